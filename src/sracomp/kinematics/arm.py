@@ -1,0 +1,361 @@
+"""The arm model: a URDF loaded with Pinocchio, reduced to the chain from the base to the EE.
+
+:class:`ArmModel` is the immutable description (Pinocchio's *model*); :class:`ArmWorkspace` holds
+the per-step buffers (Pinocchio's *data*) so the control step allocates as little as possible.
+Everything is expressed in the arm base frame Σ_B: EE position ``p_E^B`` (m), EE orientation
+``R_E^B`` and the 6×n geometric Jacobian ``J_M^B`` (linear rows first, then angular; the paper's
+``J_M^B`` in Eq. 5), with joint positions in rad (or m for prismatic joints).
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from sracomp.errors import RobotModelError, UnknownNameError
+from sracomp.spatial import FloatArray
+
+#: Built-in arms: name -> (URDF file in ``sracomp/kinematics/robots``, base frame, EE frame).
+BUILTIN_ARMS: dict[str, tuple[str, str, str]] = {
+    "gen3lite": ("gen3lite.urdf", "base_link", "tool_frame"),
+    "panda": ("panda.urdf", "panda_link0", "panda_link8"),
+}
+
+# Stand-in bound written into the URDF for a continuous joint so that Pinocchio parses it as a
+# plain 1-DoF revolute joint (nq = 1) instead of a (cos, sin) pair; sracomp then treats the joint
+# as unbounded in position.
+_CONTINUOUS_BOUND = 1.0e4
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Joint limits of the controlled joints, in joint order.
+
+    Attributes:
+        lower: lowest joint positions (rad or m); ``-inf`` where unbounded.
+        upper: highest joint positions (rad or m); ``+inf`` where unbounded.
+        velocity: symmetric joint speed limits (rad/s or m/s), all > 0.
+    """
+
+    lower: FloatArray
+    upper: FloatArray
+    velocity: FloatArray
+
+    def __post_init__(self) -> None:
+        for name in ("lower", "upper", "velocity"):
+            arr = np.array(getattr(self, name), dtype=np.float64)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        n = self.lower.shape[0]
+        if self.upper.shape != (n,) or self.velocity.shape != (n,):
+            raise RobotModelError("joint limit vectors have different lengths")
+        if np.any(np.isnan(self.lower)) or np.any(np.isnan(self.upper)):
+            raise RobotModelError("joint position limits must not be NaN")
+        if np.any(self.lower >= self.upper):
+            raise RobotModelError("every joint needs lower < upper position limit")
+        if not np.all(np.isfinite(self.velocity)) or np.any(self.velocity <= 0.0):
+            raise RobotModelError("every joint needs a finite velocity limit > 0")
+
+    def within(self, q: FloatArray, tol: float = 0.0) -> bool:
+        """True if every joint of ``q`` lies in ``[lower - tol, upper + tol]``."""
+        return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
+
+
+@dataclass
+class ArmWorkspace:
+    """Per-step buffers of one :class:`ArmModel` (not shared between threads).
+
+    After :meth:`ArmModel.update`, ``p`` holds ``p_E^B`` (m), ``rot`` holds ``R_E^B`` and ``jac``
+    holds ``J_M^B`` (6×n, linear rows first).
+    """
+
+    data: object
+    p: FloatArray
+    rot: FloatArray
+    jac: FloatArray
+    q_full: FloatArray = field(repr=False)
+
+
+class ArmModel:
+    """A serial arm from a URDF, as seen from its base frame Σ_B.
+
+    Joints that do not move the EE relative to the base (a gripper's fingers, a mobile base, the
+    joints above the chosen base frame) are locked at zero; the remaining joints, from the base
+    to the EE frame, are the controlled joints ``q`` in URDF tree order.
+
+    Args:
+        urdf: path of the URDF file.
+        base_frame: name of the link/frame used as Σ_B (default: the URDF's root link).
+        ee_frame: name of the link/frame used as Σ_E (default: the single leaf link).
+        limits: override of the URDF's joint limits (see :meth:`with_limits`).
+    """
+
+    def __init__(
+        self,
+        urdf: str | Path,
+        base_frame: str | None = None,
+        ee_frame: str | None = None,
+        *,
+        name: str | None = None,
+        velocity_limit: float | FloatArray | None = None,
+    ) -> None:
+        import pinocchio as pin  # the arm model is the one core module that needs Pinocchio
+
+        self._pin = pin
+        path = Path(urdf)
+        if not path.is_file():
+            raise RobotModelError(f"URDF not found: {path}")
+        try:
+            xml_text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise RobotModelError(f"cannot read URDF {path}: {exc}") from exc
+        xml_text, continuous, root_link, leaves = _prepare_urdf(xml_text, path)
+        try:
+            full = pin.buildModelFromXML(xml_text)
+        except (RuntimeError, ValueError) as exc:
+            raise RobotModelError(f"Pinocchio cannot load URDF {path}: {exc}") from exc
+
+        base_frame = base_frame or root_link
+        if ee_frame is None:
+            if len(leaves) != 1:
+                raise RobotModelError(
+                    f"URDF {path} has several leaf links ({', '.join(leaves)}); "
+                    "choose one with --ee-frame"
+                )
+            ee_frame = leaves[0]
+        for label, frame in (("base", base_frame), ("EE", ee_frame)):
+            if not full.existFrame(frame):
+                known = ", ".join(f.name for f in full.frames if f.name != "universe")
+                raise RobotModelError(f"unknown {label} frame {frame!r} in {path}; frames: {known}")
+
+        base_joint = _frame_parent_joint(full, full.getFrameId(base_frame))
+        ee_joint = _frame_parent_joint(full, full.getFrameId(ee_frame))
+        ee_support = set(full.supports[ee_joint].tolist()) - {0}
+        base_support = set(full.supports[base_joint].tolist()) - {0}
+        if not base_support <= ee_support:
+            raise RobotModelError(
+                f"EE frame {ee_frame!r} is not on a chain below base frame {base_frame!r}"
+            )
+        chain = sorted(ee_support - base_support)
+        if not chain:
+            raise RobotModelError(f"no joint moves {ee_frame!r} relative to {base_frame!r}")
+        for j in chain:
+            jm = full.joints[j]
+            if jm.nq != 1 or jm.nv != 1:
+                raise RobotModelError(
+                    f"joint {full.names[j]!r} ({jm.shortname()}) is not a 1-DoF joint; "
+                    "only revolute, continuous and prismatic joints can be controlled"
+                )
+        lock = [j for j in range(1, full.njoints) if j not in chain]
+        model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
+
+        self.name = name or path.stem
+        self.urdf_path = path
+        self.base_frame = base_frame
+        self.ee_frame = ee_frame
+        self.model = model
+        self.joint_names: tuple[str, ...] = tuple(model.names[1:])
+        self.n = int(model.nv)
+        self._ee_id = model.getFrameId(ee_frame)
+        self._base_id = model.getFrameId(base_frame)
+        # Σ_B is not moved by any controlled joint, so its placement in the model root is constant.
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, pin.neutral(model))
+        base = data.oMf[self._base_id]
+        self._r_root_b = np.array(base.rotation)
+        self._p_root_b = np.array(base.translation)
+        self._base_is_root = bool(
+            np.allclose(self._r_root_b, np.eye(3)) and np.allclose(self._p_root_b, 0.0)
+        )
+
+        lower = np.array(model.lowerPositionLimit, dtype=np.float64)
+        upper = np.array(model.upperPositionLimit, dtype=np.float64)
+        for i, jname in enumerate(self.joint_names):
+            if jname in continuous:
+                lower[i], upper[i] = -math.inf, math.inf
+        vel = np.array(model.velocityLimit, dtype=np.float64)
+        if velocity_limit is not None:
+            vel = np.broadcast_to(np.asarray(velocity_limit, dtype=np.float64), vel.shape).copy()
+        missing = [self.joint_names[i] for i in range(self.n) if not vel[i] > 0.0]
+        if missing:
+            raise RobotModelError(
+                f"joints {', '.join(missing)} have no velocity limit in {path}; "
+                "give one with --velocity-limit"
+            )
+        try:
+            self.limits = JointLimits(lower, upper, vel)
+        except RobotModelError as exc:
+            raise RobotModelError(f"{path}: {exc}") from exc
+        self.masses = tuple(float(model.inertias[j].mass) for j in range(1, model.njoints))
+
+    # ------------------------------------------------------------------ construction helpers
+    @classmethod
+    def builtin(cls, name: str) -> ArmModel:
+        """One of the arms shipped with sracomp (``gen3lite``, ``panda``)."""
+        if name not in BUILTIN_ARMS:
+            raise UnknownNameError("robot", name, list(BUILTIN_ARMS))
+        fname, base, ee = BUILTIN_ARMS[name]
+        path = resources.files("sracomp.kinematics") / "robots" / fname
+        with resources.as_file(path) as p:
+            return cls(p, base, ee, name=name)
+
+    @classmethod
+    def load(
+        cls,
+        robot: str,
+        base_frame: str | None = None,
+        ee_frame: str | None = None,
+        velocity_limit: float | FloatArray | None = None,
+    ) -> ArmModel:
+        """A built-in arm by name, or any URDF by path (``robot`` ending in ``.urdf``)."""
+        if robot in BUILTIN_ARMS and base_frame is None and ee_frame is None:
+            arm = cls.builtin(robot)
+            return arm.with_limits(velocity=velocity_limit) if velocity_limit is not None else arm
+        if robot in BUILTIN_ARMS:
+            fname = BUILTIN_ARMS[robot][0]
+            path = resources.files("sracomp.kinematics") / "robots" / fname
+            with resources.as_file(path) as p:
+                return cls(p, base_frame, ee_frame, name=robot, velocity_limit=velocity_limit)
+        if not robot.endswith(".urdf") and not Path(robot).exists():
+            raise UnknownNameError("robot (or URDF path)", robot, list(BUILTIN_ARMS))
+        return cls(robot, base_frame, ee_frame, velocity_limit=velocity_limit)
+
+    def with_limits(
+        self,
+        velocity: float | FloatArray | None = None,
+        lower: FloatArray | None = None,
+        upper: FloatArray | None = None,
+    ) -> ArmModel:
+        """A copy of this arm with some joint limits overridden (scalars broadcast)."""
+        lim = self.limits
+
+        def pick(value: float | FloatArray | None, old: FloatArray) -> FloatArray:
+            if value is None:
+                return old
+            return np.broadcast_to(np.asarray(value, dtype=np.float64), old.shape).copy()
+
+        new = object.__new__(ArmModel)
+        new.__dict__.update(self.__dict__)
+        new.limits = replace(
+            lim,
+            lower=pick(lower, lim.lower),
+            upper=pick(upper, lim.upper),
+            velocity=pick(velocity, lim.velocity),
+        )
+        return new
+
+    def __repr__(self) -> str:
+        return (
+            f"ArmModel(name={self.name!r}, n={self.n}, base_frame={self.base_frame!r}, "
+            f"ee_frame={self.ee_frame!r})"
+        )
+
+    # ------------------------------------------------------------------ kinematics
+    def workspace(self) -> ArmWorkspace:
+        """Fresh preallocated buffers for :meth:`update`."""
+        return ArmWorkspace(
+            data=self.model.createData(),
+            p=np.zeros(3),
+            rot=np.eye(3),
+            jac=np.zeros((6, self.n)),
+            q_full=np.zeros(self.model.nq),
+        )
+
+    def update(self, q: FloatArray, ws: ArmWorkspace) -> None:
+        """Fill ``ws`` with the EE pose and Jacobian in Σ_B at joint positions ``q``.
+
+        ``ws.p`` = ``p_E^B`` (m), ``ws.rot`` = ``R_E^B``, ``ws.jac`` = ``J_M^B`` (6×n; the linear
+        rows are the velocity of the EE origin, the angular rows the EE angular velocity, both in
+        Σ_B coordinates).
+        """
+        pin = self._pin
+        jac = pin.computeFrameJacobian(
+            self.model, ws.data, q, self._ee_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        pose = ws.data.oMf[self._ee_id]
+        if self._base_is_root:
+            ws.p[:] = pose.translation
+            ws.rot[:] = pose.rotation
+            ws.jac[:] = jac
+        else:
+            rt = self._r_root_b.T
+            ws.p[:] = rt @ (pose.translation - self._p_root_b)
+            ws.rot[:] = rt @ pose.rotation
+            ws.jac[:3] = rt @ jac[:3]
+            ws.jac[3:] = rt @ jac[3:]
+
+    def update_pose(self, q: FloatArray, ws: ArmWorkspace) -> None:
+        """Fill only ``ws.p`` and ``ws.rot`` (EE pose in Σ_B) at ``q``; cheaper than update."""
+        pin = self._pin
+        pin.forwardKinematics(self.model, ws.data, q)
+        pose = pin.updateFramePlacement(self.model, ws.data, self._ee_id)
+        if self._base_is_root:
+            ws.p[:] = pose.translation
+            ws.rot[:] = pose.rotation
+        else:
+            rt = self._r_root_b.T
+            ws.p[:] = rt @ (pose.translation - self._p_root_b)
+            ws.rot[:] = rt @ pose.rotation
+
+    def fk(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """EE position ``p_E^B`` (m) and orientation ``R_E^B`` at ``q`` (allocates)."""
+        ws = self.workspace()
+        self.update_pose(np.asarray(q, dtype=np.float64), ws)
+        return ws.p.copy(), ws.rot.copy()
+
+    def jacobian(self, q: FloatArray) -> FloatArray:
+        """The 6×n Jacobian ``J_M^B`` at ``q`` (allocates; not hot path)."""
+        ws = self.workspace()
+        self.update(np.asarray(q, dtype=np.float64), ws)
+        return ws.jac.copy()
+
+
+def _frame_parent_joint(model: object, frame_id: int) -> int:
+    frame = model.frames[frame_id]  # type: ignore[attr-defined]
+    if hasattr(frame, "parentJoint"):  # Pinocchio >= 3
+        return int(frame.parentJoint)
+    return int(frame.parent)
+
+
+def _prepare_urdf(xml_text: str, path: Path) -> tuple[str, set[str], str, list[str]]:
+    """Validate a URDF's XML, turn continuous joints into wide revolute ones.
+
+    Returns the rewritten XML, the names of the continuous joints, the root link and the leaf
+    links (links that are no joint's parent).
+    """
+    try:
+        root = ET.fromstring(xml_text)
+    except ET.ParseError as exc:
+        raise RobotModelError(f"URDF {path} is not valid XML: {exc}") from exc
+    if root.tag != "robot":
+        raise RobotModelError(f"URDF {path} has root element <{root.tag}>, expected <robot>")
+    links = [el.get("name", "") for el in root.findall("link")]
+    parents, children = set(), set()
+    continuous: set[str] = set()
+    for joint in root.findall("joint"):
+        p, c = joint.find("parent"), joint.find("child")
+        if p is None or c is None:
+            raise RobotModelError(f"URDF {path}: joint {joint.get('name')!r} lacks parent/child")
+        parents.add(p.get("link"))
+        children.add(c.get("link"))
+        if joint.get("type") == "continuous":
+            continuous.add(joint.get("name", ""))
+            joint.set("type", "revolute")
+            lim = joint.find("limit")
+            if lim is None:
+                lim = ET.SubElement(joint, "limit")
+                lim.set("effort", "0")
+                lim.set("velocity", "0")
+            lim.set("lower", str(-_CONTINUOUS_BOUND))
+            lim.set("upper", str(_CONTINUOUS_BOUND))
+    roots = [name for name in links if name not in children]
+    if len(roots) != 1:
+        raise RobotModelError(f"URDF {path} must have exactly one root link, found {roots}")
+    leaves = [name for name in links if name not in parents]
+    text = ET.tostring(root, encoding="unicode") if continuous else xml_text
+    return text, continuous, roots[0], leaves

@@ -1,0 +1,45 @@
+"""Shared fixtures: the built-in arms, mounts and setups are built once per session."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sracomp.evaluation.experiments import Setup
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.mount import Mount
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared"
+
+
+@pytest.fixture(scope="session")
+def gen3lite() -> ArmModel:
+    return ArmModel.builtin("gen3lite")
+
+
+@pytest.fixture(scope="session")
+def panda() -> ArmModel:
+    return ArmModel.builtin("panda")
+
+
+@pytest.fixture(scope="session")
+def right_mount() -> Mount:
+    return Mount.preset("right")
+
+
+@pytest.fixture(scope="session")
+def setup(gen3lite, right_mount) -> Setup:
+    return Setup.create(gen3lite, right_mount)
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(12345)
+
+
+def random_q(arm: ArmModel, rng: np.random.Generator) -> np.ndarray:
+    lo = np.maximum(arm.limits.lower, -np.pi)
+    hi = np.minimum(arm.limits.upper, np.pi)
+    return rng.uniform(lo, hi)
