@@ -1,0 +1,115 @@
+"""Controller: one object, safe on bad input, cancels base motion, config validation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sracomp.compensation.controller import CompensationController, ControllerConfig, StepStatus
+from sracomp.config import from_mapping
+from sracomp.errors import ConfigError, TrajectoryError
+from sracomp.io.configfile import load_toml
+from sracomp.motion.trajectory import TorsoSample
+
+ID = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def sample(t, p, v=None):
+    return TorsoSample(t, np.asarray(p, dtype=float), ID.copy(), v)
+
+
+@pytest.fixture
+def ctl(setup):
+    c = CompensationController(setup.arm, setup.mount, ControllerConfig(method="rjm"))
+    c.reset(sample(0.0, [0, 0, 1.3]), setup.q0)
+    return c
+
+
+def test_not_homed_gives_zero(setup):
+    c = CompensationController(setup.arm, setup.mount)
+    out = c.step(sample(0.1, [0, 0, 1.3]), setup.q0)
+    assert np.all(out == 0) and c.status == StepStatus.NOT_HOMED and c.status.halted
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        sample(1 / 60, [np.nan, 0, 1.3]),
+        TorsoSample(1 / 60, np.array([0, 0, 1.3]), np.array([2.0, 0, 0, 0])),  # not unit
+        TorsoSample(1 / 60, np.array([0, 0]), ID),
+        sample(float("inf"), [0, 0, 1.3]),
+        sample(0.0, [0.0, 0.0, 1.3]),  # time does not advance
+    ],
+)
+def test_bad_samples_stop_the_arm(ctl, setup, bad):
+    moving = ctl.step(sample(1 / 60, [0.001, 0, 1.3]), setup.q0)
+    assert np.any(moving != 0)
+    out = ctl.step(bad, setup.q0)
+    assert np.all(out == 0)
+    assert ctl.status & StepStatus.INVALID_INPUT
+
+
+def test_bad_joint_vector_stops_the_arm(ctl, setup):
+    q = setup.q0.copy()
+    q[2] = np.nan
+    assert np.all(ctl.step(sample(1 / 60, [0.001, 0, 1.3]), q) == 0)
+    assert ctl.status & StepStatus.INVALID_INPUT
+    assert np.all(ctl.step(sample(2 / 60, [0.001, 0, 1.3]), setup.q0[:3]) == 0)
+
+
+def test_implausible_jump_is_rejected_not_followed(ctl, setup):
+    out = ctl.step(sample(1 / 60, [0.5, 0, 1.3]), setup.q0)  # 30 m/s
+    assert np.all(out == 0) and ctl.status & StepStatus.REJECTED_JUMP
+    # the next plausible sample is used again
+    out = ctl.step(sample(2 / 60, [0.001, 0, 1.3]), setup.q0)
+    assert np.any(out != 0) and not ctl.status.halted
+
+
+def test_reset_refuses_bad_data(setup):
+    c = CompensationController(setup.arm, setup.mount)
+    with pytest.raises(TrajectoryError):
+        c.reset(sample(0.0, [np.nan, 0, 0]), setup.q0)
+    with pytest.raises(TrajectoryError):
+        c.reset(sample(0.0, [0, 0, 0]), setup.q0[:2])
+
+
+@pytest.mark.parametrize("method", ["nbm", "rjm"])
+def test_feedforward_cancels_base_velocity(setup, method):
+    """With the true velocity and no error, J_Mv θ̇ = −v_B exactly (far from limits)."""
+    c = CompensationController(
+        setup.arm, setup.mount, ControllerConfig(method=method, estimator="sample", pinv="mp")
+    )
+    v = np.array([0.02, -0.03, 0.01])
+    c.reset(sample(0.0, [0, 0, 1.3], np.zeros(3)), setup.q0)
+    out = c.step(sample(1 / 60, [0, 0, 1.3], v), setup.q0)
+    jac = setup.arm.jacobian(setup.q0)
+    assert jac[:3] @ out == pytest.approx(-v, abs=1e-12)
+
+
+def test_still_torso_gives_zero_command(ctl, setup):
+    for k in range(1, 10):
+        out = ctl.step(sample(k / 60, [0, 0, 1.3]), setup.q0)
+        assert np.allclose(out, 0.0, atol=1e-12)
+        assert ctl.status == StepStatus.OK
+
+
+def test_config_validation_and_loading(tmp_path):
+    with pytest.raises(ConfigError, match="method"):
+        ControllerConfig(method="pid")
+    with pytest.raises(ConfigError, match="dt"):
+        ControllerConfig(dt=0.0)
+    cfg = from_mapping(ControllerConfig, {"method": "nbm", "k_p": [1, 2, 3], "dt": 0.01})
+    assert cfg.k_p == (1.0, 2.0, 3.0) and cfg.dt == 0.01
+    with pytest.raises(ConfigError, match="unknown key kp"):
+        from_mapping(ControllerConfig, {"kp": 1.0})
+    with pytest.raises(ConfigError, match="expected a number"):
+        from_mapping(ControllerConfig, {"sigma0": "small"})
+    path = tmp_path / "c.toml"
+    path.write_text('[controller]\nmethod = "rjm"\nrjm_release = "z"\n')
+    assert load_toml(path, {"controller": ControllerConfig})["controller"].rjm_release == "z"
+    path.write_text("[controler]\nmethod = 1\n")
+    with pytest.raises(ConfigError, match="unknown table controler"):
+        load_toml(path, {"controller": ControllerConfig})
+    path.write_text("[controller\n")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_toml(path, {"controller": ControllerConfig})
