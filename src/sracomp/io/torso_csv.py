@@ -1,0 +1,82 @@
+"""Torso trajectories from CSV files.
+
+Format: comma-separated, one header row naming the columns, then one row per sample:
+
+* ``t`` — time (s), strictly increasing;
+* ``px, py, pz`` — torso position in Σ_I (m, Z up);
+* ``qw, qx, qy, qz`` — torso orientation, quaternion (w, x, y, z);
+* optionally ``vx, vy, vz`` — torso velocity in Σ_I (m/s).
+
+The ``torso_p*``/``torso_q*`` columns of sracomp's own ``trajectory.csv`` are accepted too, so a
+run's output can be fed back in. Extra columns are ignored.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from sracomp.errors import TrajectoryError
+from sracomp.motion.trajectory import TorsoTrajectory
+
+_ALIASES = {
+    "px": "torso_px",
+    "py": "torso_py",
+    "pz": "torso_pz",
+    "qw": "torso_qw",
+    "qx": "torso_qx",
+    "qy": "torso_qy",
+    "qz": "torso_qz",
+}
+_REQUIRED = ("t", "px", "py", "pz", "qw", "qx", "qy", "qz")
+
+
+def read_torso_csv(path: str | Path) -> TorsoTrajectory:
+    """Read a torso trajectory CSV (see the module docstring).
+
+    Raises:
+        TrajectoryError: naming the file, the row and the problem (missing column, a value
+            that is not a number, NaN, time not increasing, ...).
+    """
+    p = Path(path)
+    try:
+        with p.open(newline="", encoding="utf-8") as fh:
+            reader = csv.reader(fh)
+            header = [h.strip() for h in next(reader, [])]
+            rows = list(reader)
+    except FileNotFoundError:
+        raise TrajectoryError(f"trajectory file not found: {p}") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise TrajectoryError(f"cannot read trajectory {p}: {exc}") from None
+    index: dict[str, int] = {}
+    for name in (*_REQUIRED, "vx", "vy", "vz"):
+        for candidate in (name, _ALIASES.get(name, "")):
+            if candidate in header:
+                index[name] = header.index(candidate)
+                break
+    missing = [name for name in _REQUIRED if name not in index]
+    if missing:
+        raise TrajectoryError(
+            f"{p}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
+            f"(header: {', '.join(header) or 'empty'})"
+        )
+    has_v = all(k in index for k in ("vx", "vy", "vz"))
+    cols = list(_REQUIRED) + (["vx", "vy", "vz"] if has_v else [])
+    data = np.empty((len(rows), len(cols)))
+    for r, row in enumerate(rows):
+        line = r + 2  # 1-based, after the header
+        for c, name in enumerate(cols):
+            try:
+                value = float(row[index[name]])
+            except (IndexError, ValueError):
+                raise TrajectoryError(f"{p}: line {line}: column {name} is not a number") from None
+            if not math.isfinite(value):
+                raise TrajectoryError(f"{p}: line {line}: column {name} is not finite ({value})")
+            data[r, c] = value
+    if len(rows) < 2:
+        raise TrajectoryError(f"{p}: need at least 2 samples, found {len(rows)}")
+    v = data[:, 8:11] if has_v else None
+    return TorsoTrajectory(data[:, 0], data[:, 1:4], data[:, 4:8], v, name=p.stem, source=str(p))

@@ -1,0 +1,179 @@
+"""Torso samples and torso trajectories.
+
+A :class:`TorsoSample` is what a pose source (sensor model, MVNX file, MVN stream, ROS) hands to
+the controller; a :class:`TorsoTrajectory` is a whole recorded or generated motion. Positions of
+the torso frame Σ_H in the world Σ_I (m, Z up), orientations as quaternions ``(w, x, y, z)``,
+velocities in Σ_I (m/s, rad/s), time in s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sracomp.errors import TrajectoryError
+from sracomp.spatial import FloatArray
+
+
+@dataclass(slots=True)
+class TorsoSample:
+    """One torso pose measurement.
+
+    Attributes:
+        t: time stamp of the measurement (s).
+        p: torso position in Σ_I (m).
+        q: torso orientation ``(w, x, y, z)``, Σ_H in Σ_I.
+        v: torso linear velocity in Σ_I (m/s), when the source provides it.
+        w: torso angular velocity in Σ_I (rad/s), when the source provides it.
+    """
+
+    t: float
+    p: FloatArray
+    q: FloatArray
+    v: FloatArray | None = None
+    w: FloatArray | None = None
+
+    def is_valid(self) -> bool:
+        """Finite time and pose, a quaternion of norm within 1 % of one, finite velocities."""
+        if not np.isfinite(self.t):
+            return False
+        p, q = self.p, self.q
+        if p.shape != (3,) or q.shape != (4,):
+            return False
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q))):
+            return False
+        n2 = float(q @ q)
+        if not 0.98 < n2 < 1.02:
+            return False
+        for extra in (self.v, self.w):
+            if extra is not None and (extra.shape != (3,) or not np.all(np.isfinite(extra))):
+                return False
+        return True
+
+
+def _unit_quats(q: FloatArray) -> FloatArray:
+    """Normalise rows and make consecutive quaternions sign-continuous (for interpolation)."""
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    flips = np.cumsum(np.sum(q[1:] * q[:-1], axis=1) < 0.0) % 2
+    q[1:][flips == 1] *= -1.0
+    return q
+
+
+class TorsoTrajectory:
+    """A torso motion sampled at times ``t`` (strictly increasing).
+
+    Args:
+        t: (N,) times (s).
+        p: (N, 3) positions in Σ_I (m).
+        q: (N, 4) orientations ``(w, x, y, z)``.
+        v: optional (N, 3) linear velocities (m/s); estimated by central differences if absent.
+        w: optional (N, 3) angular velocities in Σ_I (rad/s); estimated if absent.
+        name: label used in outputs.
+        source: where the trajectory came from (file path or preset description).
+
+    Raises:
+        TrajectoryError: on shape mismatches, non-finite values, non-increasing time, zero-norm
+            quaternions.
+    """
+
+    def __init__(
+        self,
+        t: FloatArray,
+        p: FloatArray,
+        q: FloatArray,
+        v: FloatArray | None = None,
+        w: FloatArray | None = None,
+        *,
+        name: str = "trajectory",
+        source: str = "",
+    ) -> None:
+        t = np.asarray(t, dtype=np.float64)
+        p = np.asarray(p, dtype=np.float64)
+        q = np.asarray(q, dtype=np.float64)
+        where = f"{name}{f' ({source})' if source else ''}"
+        n = t.shape[0] if t.ndim == 1 else -1
+        if n < 2:
+            raise TrajectoryError(f"{where}: need a 1-D time vector with at least 2 samples")
+        if p.shape != (n, 3) or q.shape != (n, 4):
+            raise TrajectoryError(f"{where}: positions must be ({n}, 3) and quaternions ({n}, 4)")
+        for label, arr in (("time", t), ("position", p), ("orientation", q)):
+            bad = ~np.isfinite(arr) if arr.ndim == 1 else ~np.all(np.isfinite(arr), axis=1)
+            if np.any(bad):
+                i = int(np.argmax(bad))
+                raise TrajectoryError(f"{where}: non-finite {label} at sample {i} (t={t[i]!r})")
+        dt = np.diff(t)
+        if np.any(dt <= 0.0):
+            i = int(np.argmax(dt <= 0.0)) + 1
+            raise TrajectoryError(
+                f"{where}: time is not strictly increasing at sample {i} ({t[i - 1]} -> {t[i]})"
+            )
+        norms = np.linalg.norm(q, axis=1)
+        if np.any(norms < 1e-6):
+            i = int(np.argmax(norms < 1e-6))
+            raise TrajectoryError(f"{where}: zero-norm quaternion at sample {i}")
+        self.t = t
+        self.p = p
+        self.q = _unit_quats(q)
+        self.v = np.gradient(p, t, axis=0) if v is None else np.asarray(v, dtype=np.float64)
+        self.w = self._angular_velocity() if w is None else np.asarray(w, dtype=np.float64)
+        for label, arr in (("velocity", self.v), ("angular velocity", self.w)):
+            if arr.shape != (n, 3) or not np.all(np.isfinite(arr)):
+                raise TrajectoryError(f"{where}: {label} must be finite and ({n}, 3)")
+        self.name = name
+        self.source = source
+
+    @property
+    def duration(self) -> float:
+        """Length of the trajectory (s)."""
+        return float(self.t[-1] - self.t[0])
+
+    def _angular_velocity(self) -> FloatArray:
+        # ω (world) = 2 q̇ ⊗ q*, with q̇ by central differences of the sign-continuous quaternions.
+        qd = np.gradient(self.q, self.t, axis=0)
+        w, x, y, z = self.q.T
+        dw, dx, dy, dz = qd.T
+        return 2.0 * np.stack(
+            (
+                -dw * x + dx * w - dy * z + dz * y,
+                -dw * y + dx * z + dy * w - dz * x,
+                -dw * z - dx * y + dy * x + dz * w,
+            ),
+            axis=1,
+        )
+
+    def interpolate(self, times: FloatArray) -> tuple[FloatArray, ...]:
+        """Pose and velocities at ``times`` (clamped to the ends: the user stands still outside).
+
+        Linear interpolation for positions and velocities, normalised linear interpolation of the
+        (sign-continuous) quaternions, which differs from slerp by < 1e-4 rad between samples
+        a few degrees apart. Returns ``(p, q, v, w)`` with shapes (M, 3), (M, 4), (M, 3), (M, 3).
+        """
+        times = np.atleast_1d(np.asarray(times, dtype=np.float64))
+        tc = np.clip(times, self.t[0], self.t[-1])
+        idx = np.clip(np.searchsorted(self.t, tc, side="right") - 1, 0, len(self.t) - 2)
+        t0, t1 = self.t[idx], self.t[idx + 1]
+        a = ((tc - t0) / (t1 - t0))[:, None]
+
+        def lerp(arr: FloatArray) -> FloatArray:
+            return arr[idx] * (1.0 - a) + arr[idx + 1] * a
+
+        q = lerp(self.q)
+        q /= np.linalg.norm(q, axis=1, keepdims=True)
+        q[q[:, 0] < 0.0] *= -1.0
+        outside = (times < self.t[0]) | (times > self.t[-1])
+        v, w = lerp(self.v), lerp(self.w)
+        v[outside] = 0.0
+        w[outside] = 0.0
+        return lerp(self.p), q, v, w
+
+    def sample(self, t: float) -> TorsoSample:
+        """The true torso pose and velocity at time ``t`` as a :class:`TorsoSample`."""
+        p, q, v, w = self.interpolate(np.array([t]))
+        return TorsoSample(float(t), p[0], q[0], v[0], w[0])
+
+    def __repr__(self) -> str:
+        return (
+            f"TorsoTrajectory(name={self.name!r}, samples={len(self.t)}, "
+            f"duration={self.duration:.2f} s)"
+        )
