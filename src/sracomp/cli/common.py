@@ -1,0 +1,109 @@
+"""Options and helpers shared by the CLI commands."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import NoReturn
+
+import numpy as np
+
+from sracomp.compensation.controller import ControllerConfig
+from sracomp.errors import ConfigError, UnknownNameError
+from sracomp.evaluation.experiments import Setup
+from sracomp.io.configfile import load_toml
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.mount import Mount
+from sracomp.sim.conditions import CONDITIONS, Conditions
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line on stderr (exit code 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``sracomp: error: message`` and exit 2."""
+        sys.stderr.write(f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        sys.exit(2)
+
+
+def csv_list(text: str) -> list[str]:
+    """``"a,b , c"`` → ``["a", "b", "c"]`` (empty items dropped)."""
+    return [item.strip() for item in text.split(",") if item.strip()]
+
+
+def float_list(text: str, n: int | None = None, label: str = "value") -> np.ndarray:
+    """Comma-separated floats, optionally exactly ``n`` of them."""
+    try:
+        values = np.array([float(x) for x in csv_list(text)])
+    except ValueError:
+        raise ConfigError(f"{label} must be comma-separated numbers, got {text!r}") from None
+    if n is not None and values.shape != (n,):
+        raise ConfigError(f"{label} needs {n} comma-separated numbers, got {text!r}")
+    if not np.all(np.isfinite(values)):
+        raise ConfigError(f"{label} must be finite, got {text!r}")
+    return values
+
+
+def add_robot_options(p: argparse.ArgumentParser) -> None:
+    """--robot, --base-frame, --ee-frame, --mount, --mount-offset, --q0, --config."""
+    g = p.add_argument_group("arm and mount")
+    g.add_argument(
+        "--robot",
+        default="gen3lite",
+        help="built-in arm (gen3lite, panda) or a URDF path (default: gen3lite)",
+    )
+    g.add_argument("--base-frame", help="URDF link used as the arm base frame Σ_B")
+    g.add_argument("--ee-frame", help="URDF link used as the end-effector frame Σ_E")
+    g.add_argument(
+        "--mount",
+        choices=("right", "left"),
+        default="right",
+        help="shoulder the arm is worn on (default: right)",
+    )
+    g.add_argument(
+        "--mount-offset",
+        metavar="DX,DY,DZ",
+        help="shift of the arm base from the shoulder preset, in the torso frame (m)",
+    )
+    g.add_argument(
+        "--q0",
+        metavar="Q1,Q2,...",
+        help="working configuration (rad); default: computed for the arm and mount",
+    )
+    g.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        help="TOML file with [controller] and/or [conditions] tables",
+    )
+
+
+def load_config(args: argparse.Namespace) -> tuple[ControllerConfig, dict[str, Conditions]]:
+    """The controller config and the condition sets (built-in plus the file's custom one)."""
+    conditions = dict(CONDITIONS)
+    if not args.config:
+        return ControllerConfig(), conditions
+    loaded = load_toml(args.config, {"controller": ControllerConfig, "conditions": Conditions})
+    custom = loaded.get("conditions")
+    if custom is not None:
+        conditions[custom.name] = custom
+    return loaded.get("controller", ControllerConfig()), conditions
+
+
+def build_setup(args: argparse.Namespace, controller: ControllerConfig) -> Setup:
+    """Arm, mount and q0 from the command line."""
+    arm = ArmModel.load(args.robot, args.base_frame, args.ee_frame)
+    offset = float_list(args.mount_offset, 3, "--mount-offset") if args.mount_offset else (0, 0, 0)
+    mount = Mount.preset(args.mount, offset)
+    q0 = None
+    if args.q0:
+        q0 = float_list(args.q0, arm.n, "--q0")
+        if not arm.limits.within(q0):
+            raise ConfigError("--q0 lies outside the arm's joint limits")
+    return Setup.create(arm, mount, q0, controller)
+
+
+def pick_conditions(name: str, known: dict[str, Conditions]) -> Conditions:
+    """A condition set by name among the built-in and the config file's."""
+    if name not in known:
+        raise UnknownNameError("condition set", name, list(known))
+    return known[name]

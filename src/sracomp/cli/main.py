@@ -1,0 +1,284 @@
+"""``sracomp`` command line: simulate, compare, info (and the commands of the adapters).
+
+Errors a user can cause are printed as one line on stderr with exit code 2; nothing is written
+until the work it belongs to has succeeded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+from sracomp.cli.common import (
+    OneLineParser,
+    add_robot_options,
+    build_setup,
+    csv_list,
+    load_config,
+    pick_conditions,
+)
+from sracomp.errors import SracompError
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from sracomp.evaluation.compare import CompareRow
+
+
+def _console() -> Console:
+    from rich.console import Console
+
+    # Piped output (CI logs, make demo) gets a fixed width wide enough for the tables.
+    return Console(stderr=True, width=None if sys.stderr.isatty() else 120)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """One run of a method on a preset; writes metrics.json, trajectory.csv, figure.png."""
+    from rich.progress import Progress
+
+    from sracomp.evaluation.compare import validate_grid
+    from sracomp.evaluation.experiments import run_experiment
+    from sracomp.io.runs import prepare_dir, write_run
+    from sracomp.io.torso_csv import read_torso_csv
+    from sracomp.motion.presets import PRESETS, make_trajectory
+
+    controller, known = load_config(args)
+    validate_grid([args.preset], [args.method])
+    cond = pick_conditions(args.conditions, known)
+    if args.trajectory:
+        traj, main_axis = read_torso_csv(args.trajectory), None
+    else:
+        traj, main_axis = make_trajectory(args.preset), PRESETS[args.preset].main_axis
+    setup = build_setup(args, controller)
+    prepare_dir(args.out)
+    console = _console()
+    label = f"{args.method} on {traj.name} ({cond.name})"
+    with Progress(console=console, transient=True) as bar:
+        task = bar.add_task(label, total=1.0)
+        rec = run_experiment(
+            setup,
+            args.method,
+            traj,
+            cond,
+            seed=args.seed,
+            main_axis=main_axis,
+            progress=lambda f: bar.update(task, completed=f),
+        )
+    files = write_run(args.out, rec, figure=not args.no_figure)
+    r = rec.run
+    console.print(
+        f"{label}: RMS EE error {1000 * r.rms_pos:.2f} mm, "
+        f"max {1000 * r.max_pos:.2f} mm, orientation RMS {r.rms_rot_deg:.2f}°, "
+        f"limit violations {r.position_violations + r.velocity_violations}"
+    )
+    console.print("wrote " + ", ".join(str(f) for f in files))
+    return 0
+
+
+def print_compare_table(rows: Sequence[CompareRow], console: Console) -> None:
+    """The comparison as one rich table per condition set (lengths in mm)."""
+    from rich.table import Table
+
+    def mm(v: float) -> str:
+        return "–" if v != v else f"{1000 * v:.1f}"
+
+    for cond in dict.fromkeys(r.conditions for r in rows):
+        table = Table(title=f"{cond} conditions (lengths in mm)")
+        for col in (
+            "preset",
+            "method",
+            "axis",
+            "e",
+            "s",
+            "D_E",
+            "RMS",
+            "max",
+            "rot °",
+            "atten",
+            "viol",
+        ):
+            table.add_column(col, justify="left" if col in ("preset", "method") else "right")
+        for r in rows:
+            if r.conditions == cond:
+                table.add_row(
+                    r.preset,
+                    r.method,
+                    r.axis,
+                    mm(r.e),
+                    mm(r.s),
+                    f"{r.d_e:.3f}",
+                    f"{1000 * r.rms_pos:.2f}",
+                    mm(r.max_pos),
+                    f"{r.rms_rot_deg:.1f}",
+                    f"{r.attenuation:.1f}×",
+                    str(r.violations),
+                )
+        console.print(table)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Every preset × method × condition set; writes compare.md, compare.json, compare.png."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from sracomp.evaluation.compare import run_compare, validate_grid
+    from sracomp.io.runs import prepare_dir, write_compare
+
+    controller, known = load_config(args)
+    presets, methods = csv_list(args.presets), csv_list(args.methods)
+    validate_grid(presets, methods)
+    conds = [pick_conditions(c, known) for c in csv_list(args.conditions)]
+    if not (presets and methods and conds):
+        raise SracompError("need at least one preset, method and condition set")
+    setup = build_setup(args, controller)
+    prepare_dir(args.out)
+    console = _console()
+    total = len(presets) * len(methods) * len(conds)
+    start = time.perf_counter()
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
+    with Progress(*columns, console=console, transient=True) as bar:
+        task = bar.add_task("comparing", total=total)
+
+        def on_run(cond: str, preset: str, method: str) -> None:
+            bar.update(task, advance=1, description=f"{cond}/{preset}/{method}")
+
+        rows, _ = run_compare(setup, presets, methods, conds, seed=args.seed, on_run=on_run)
+    meta = {
+        "arm": setup.arm.name,
+        "mount": setup.mount.side,
+        "q0": [float(x) for x in setup.q0],
+        "presets": presets,
+        "methods": methods,
+        "conditions": [c.name for c in conds],
+        "seed": args.seed,
+        "wall_time_s": time.perf_counter() - start,
+    }
+    files = write_compare(args.out, rows, meta, figure=not args.no_figure)
+    print_compare_table(rows, console)
+    console.print(
+        f"{total} runs in {meta['wall_time_s']:.1f} s; wrote " + ", ".join(str(f) for f in files)
+    )
+    return 0
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    """List arms, presets, methods, condition sets and every controller option."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from sracomp.compensation.controller import ControllerConfig
+    from sracomp.config import describe
+    from sracomp.evaluation.experiments import METHOD_SPECS
+    from sracomp.kinematics.arm import BUILTIN_ARMS
+    from sracomp.motion.presets import PRESETS
+    from sracomp.sim.conditions import CONDITIONS, Conditions
+
+    console = Console()
+    console.print("[bold]arms[/]: " + ", ".join(BUILTIN_ARMS) + " (or any URDF path)")
+    t = Table(title="presets")
+    t.add_column("name")
+    t.add_column("motion")
+    for p in PRESETS.values():
+        t.add_row(p.name, p.description)
+    console.print(t)
+    t = Table(title="methods")
+    t.add_column("name")
+    t.add_column("what")
+    for m in METHOD_SPECS.values():
+        t.add_row(m.name, m.description)
+    console.print(t)
+    t = Table(title="condition sets")
+    for col in (
+        "name",
+        "speed limit (rad/s)",
+        "rate (Hz)",
+        "latency (s)",
+        "noise (m)",
+        "noise (°)",
+    ):
+        t.add_column(col)
+    for c in CONDITIONS.values():
+        t.add_row(
+            c.name,
+            f"{c.velocity_limit:g}" if c.velocity_limit else "arm's own",
+            f"{c.rate:g}",
+            f"{c.latency:g}",
+            f"{c.noise_pos:g}",
+            f"{c.noise_rot_deg:g}",
+        )
+    console.print(t)
+    for title, cls in (
+        ("[controller] options", ControllerConfig),
+        ("[conditions] options", Conditions),
+    ):
+        t = Table(title=title)
+        for col in ("key", "default", "unit", "meaning"):
+            t.add_column(col)
+        for row in describe(cls):
+            t.add_row(*row)
+        console.print(t)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every command."""
+    parser = OneLineParser(
+        prog="sracomp",
+        description="Human motion compensation for a supernumerary robotic arm.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
+
+    p = sub.add_parser("simulate", help="simulate one method on one torso motion preset")
+    p.add_argument("--preset", default="ud", help="torso motion preset (default: ud)")
+    p.add_argument(
+        "--trajectory",
+        metavar="FILE.csv",
+        help="torso trajectory CSV (t, px, py, pz, qw, qx, qy, qz) instead of a preset",
+    )
+    p.add_argument("--method", default="rjm", help="none, nbm, nbm_fb, rjm, oracle (default: rjm)")
+    p.add_argument("--conditions", default="paper", help="paper, datasheet, ideal (default: paper)")
+    p.add_argument("--out", default="runs/simulate", help="output folder (default: runs/simulate)")
+    p.add_argument("--seed", type=int, default=0, help="sensor noise seed (default: 0)")
+    p.add_argument("--no-figure", action="store_true", help="skip figure.png")
+    add_robot_options(p)
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("compare", help="compare methods on presets under condition sets")
+    p.add_argument("--presets", default="ud,lr,fb,random3d", help="comma-separated presets")
+    p.add_argument("--methods", default="none,nbm,rjm,oracle", help="comma-separated methods")
+    p.add_argument("--conditions", default="paper", help="comma-separated condition sets")
+    p.add_argument("--out", default="runs/compare", help="output folder (default: runs/compare)")
+    p.add_argument("--seed", type=int, default=0, help="sensor noise seed (default: 0)")
+    p.add_argument("--no-figure", action="store_true", help="skip compare.png")
+    add_robot_options(p)
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("info", help="list arms, presets, methods, condition sets and options")
+    p.set_defaults(func=cmd_info)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``sracomp`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except SracompError as exc:
+        message = " ".join(str(exc).split())  # always one line
+        sys.stderr.write(f"sracomp: error: {message}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("sracomp: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,187 @@
+"""The paper's experiments: a method, a torso motion and a condition set → one evaluated run.
+
+Methods (what every comparison shows):
+
+* ``none`` — arm joints held: the EE rides on the body;
+* ``nbm`` — the paper's nullspace-based method (no position feedback, as published);
+* ``nbm_fb`` — NBM with the K_P Δp_E position feedback added (fair comparison with RJM);
+* ``rjm`` — the paper's reconstructed-Jacobian method;
+* ``oracle`` — RJM fed the true torso pose and velocity at the instant of actuation (no noise,
+  no delay), same limits: the floor no causal controller can beat.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from sracomp.compensation.controller import CompensationController, ControllerConfig
+from sracomp.errors import UnknownNameError
+from sracomp.evaluation.indices import PaperIndices, RunIndices, paper_indices, run_indices
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.mount import Mount
+from sracomp.kinematics.posture import working_configuration
+from sracomp.motion.presets import PRESETS, make_trajectory
+from sracomp.motion.trajectory import TorsoTrajectory
+from sracomp.sim.conditions import Conditions
+from sracomp.sim.kinematic import SimulationResult, simulate
+from sracomp.spatial import FloatArray
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """A named method: controller overrides, and whether it gets oracle sensing."""
+
+    name: str
+    description: str
+    overrides: tuple[tuple[str, Any], ...]
+    oracle: bool = False
+
+
+METHOD_SPECS: dict[str, MethodSpec] = {
+    m.name: m
+    for m in (
+        MethodSpec("none", "joints held; the EE rides on the body", (("method", "none"),)),
+        MethodSpec(
+            "nbm",
+            "paper's nullspace-based method (no position feedback)",
+            (("method", "nbm"), ("position_feedback", False)),
+        ),
+        MethodSpec(
+            "nbm_fb",
+            "NBM with K_P Δp_E position feedback",
+            (("method", "nbm"), ("position_feedback", True)),
+        ),
+        MethodSpec("rjm", "paper's reconstructed-Jacobian method (5×6 J_MR)", (("method", "rjm"),)),
+        MethodSpec(
+            "oracle",
+            "RJM with the true torso pose and velocity, no delay or noise",
+            (("method", "rjm"), ("estimator", "sample")),
+            oracle=True,
+        ),
+    )
+}
+
+
+def get_method(name: str) -> MethodSpec:
+    """The method called ``name``."""
+    if name not in METHOD_SPECS:
+        raise UnknownNameError("method", name, list(METHOD_SPECS))
+    return METHOD_SPECS[name]
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What stays the same across runs: the arm, its mount, q0 and the base controller config."""
+
+    arm: ArmModel
+    mount: Mount
+    q0: FloatArray
+    controller: ControllerConfig = ControllerConfig()
+
+    @classmethod
+    def create(
+        cls,
+        arm: ArmModel,
+        mount: Mount,
+        q0: FloatArray | None = None,
+        controller: ControllerConfig | None = None,
+    ) -> Setup:
+        """Setup with q0 from :func:`working_configuration` unless given."""
+        if q0 is None:
+            q0 = working_configuration(arm, mount)
+        return cls(arm, mount, q0, controller or ControllerConfig())
+
+
+@dataclass
+class RunRecord:
+    """One evaluated run."""
+
+    method: str
+    motion: str
+    conditions: str
+    main_axis: int | None
+    result: SimulationResult
+    paper: PaperIndices
+    run: RunIndices
+
+
+def controller_config(setup: Setup, method: MethodSpec, conditions: Conditions) -> ControllerConfig:
+    """The base config with the method's overrides and the control period of the conditions."""
+    return dataclasses.replace(setup.controller, dt=1.0 / conditions.rate, **dict(method.overrides))
+
+
+def run_experiment(
+    setup: Setup,
+    method: str,
+    trajectory: TorsoTrajectory,
+    conditions: Conditions,
+    *,
+    seed: int = 0,
+    main_axis: int | None = None,
+    substeps: int = 4,
+    home_window: float = 0.5,
+    progress: Callable[[float], None] | None = None,
+) -> RunRecord:
+    """Simulate ``method`` on ``trajectory`` under ``conditions`` and compute every index."""
+    spec = get_method(method)
+    config = controller_config(setup, spec, conditions)
+    limits = conditions.joint_limits(setup.arm.limits)
+    controller = CompensationController(setup.arm, setup.mount, config, limits)
+    sensor = conditions.ideal_sensor() if spec.oracle else conditions.sensor(seed=seed)
+    meta = {
+        "method": method,
+        "method_description": spec.description,
+        "motion": trajectory.name,
+        "motion_source": trajectory.source,
+        "conditions": dataclasses.asdict(conditions),
+        "controller": dataclasses.asdict(config),
+        "arm": setup.arm.name,
+        "mount": setup.mount.side,
+        "mount_p_hb": setup.mount.p_hb.tolist(),
+        "q0": [float(x) for x in setup.q0],
+        "seed": seed,
+    }
+    result = simulate(
+        controller,
+        trajectory,
+        sensor,
+        setup.q0,
+        substeps=substeps,
+        home_window=home_window,
+        meta=meta,
+        progress=progress,
+    )
+    return RunRecord(
+        method=method,
+        motion=trajectory.name,
+        conditions=conditions.name,
+        main_axis=main_axis,
+        result=result,
+        paper=paper_indices(result.t, result.ee_p),
+        run=run_indices(result.t, result.ee_p, result.ee_q, result.q, result.qdot, result.limits),
+    )
+
+
+def run_preset(
+    setup: Setup,
+    method: str,
+    preset: str,
+    conditions: Conditions,
+    *,
+    seed: int = 0,
+    progress: Callable[[float], None] | None = None,
+) -> RunRecord:
+    """:func:`run_experiment` on a named preset (its main axis recorded for the tables)."""
+    traj = make_trajectory(preset)
+    return run_experiment(
+        setup,
+        method,
+        traj,
+        conditions,
+        seed=seed,
+        main_axis=PRESETS[preset].main_axis,
+        progress=progress,
+    )

@@ -1,0 +1,114 @@
+"""Figures: the paper's six-panel run figure and the comparison bar chart (matplotlib, Agg).
+
+An adapter: matplotlib is imported here only, when a figure is drawn.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from sracomp.evaluation.compare import CompareRow
+from sracomp.sim.kinematic import SimulationResult
+from sracomp.spatial import quat_conjugate, quat_multiply
+
+_AXIS_COLOURS = ("tab:red", "tab:green", "tab:blue")
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def relative_rotvec_deg(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """Rotation vector (deg) of ``q ⊗ q_ref⁻¹`` per row of q (w, x, y, z): the rotation since
+    ``q_ref`` expressed in the frame both are given in (Σ_B for the EE orientation)."""
+    rel = quat_multiply(q.T, quat_conjugate(q_ref)[:, None]).T
+    rel[rel[:, 0] < 0.0] *= -1.0
+    v = rel[:, 1:]
+    s = np.linalg.norm(v, axis=1)
+    angle = 2.0 * np.arctan2(s, rel[:, 0])
+    scale = np.where(s > 1e-12, angle / np.where(s > 0, s, 1.0), 2.0)
+    return np.degrees(v * scale[:, None])
+
+
+def run_figure(result: SimulationResult, path: str | Path, title: str = "") -> None:
+    """Six panels as in the paper's Figs. 8–9, saved as PNG at ``path``.
+
+    (a) human motion w.r.t. Σ_H,t0, (b) joint velocity, (c) joint position, (d) EE motion w.r.t.
+    Σ_B,t0, (e) EE orientation w.r.t. Σ_B,t0, (f) EE position in Σ_I (the optical tracker).
+    """
+    plt = _pyplot()
+    t = result.t
+    fig, axes = plt.subplots(3, 2, figsize=(12, 10), sharex=True)
+    human = (result.torso_p - result.torso_p[0]) @ result.home_r.T * 1000.0
+    ee_b = (result.ee_p_b - result.ee_p_b[0]) * 1000.0
+    init = t <= 3.0
+    ee_w = (result.ee_p - result.ee_p[init].mean(axis=0)) * 1000.0
+    rot = relative_rotvec_deg(result.ee_q_b, result.ee_q_b[0])
+    panels = [
+        (axes[0, 0], human, "(a) human motion w.r.t. Σ_H,t0 (mm)"),
+        (axes[1, 1], ee_b, "(d) EE motion w.r.t. Σ_B,t0 (mm)"),
+        (axes[2, 0], rot, "(e) EE orientation w.r.t. Σ_B,t0, rotation vector (deg)"),
+        (axes[2, 1], ee_w, "(f) EE position in Σ_I minus initial mean (mm)"),
+    ]
+    for ax, data, label in panels:
+        for i, name in enumerate("xyz"):
+            ax.plot(t, data[:, i], color=_AXIS_COLOURS[i], label=name, lw=1.0)
+        ax.set_title(label, fontsize=10)
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(alpha=0.3)
+    vel_lim = result.limits.velocity
+    for j, name in enumerate(result.joint_names):
+        axes[0, 1].plot(t, result.qdot[:, j], lw=1.0, label=name)
+        axes[1, 0].plot(t, result.q[:, j], lw=1.0, label=name)
+    if np.allclose(vel_lim, vel_lim[0]):
+        for sign in (-1, 1):
+            axes[0, 1].axhline(sign * vel_lim[0], color="k", ls="--", lw=0.8)
+    axes[0, 1].set_title("(b) joint velocity command (rad/s)", fontsize=10)
+    axes[1, 0].set_title("(c) joint position (rad)", fontsize=10)
+    for ax in (axes[0, 1], axes[1, 0]):
+        ax.legend(loc="upper right", fontsize=7, ncol=2)
+        ax.grid(alpha=0.3)
+    for ax in axes[2]:
+        ax.set_xlabel("time (s)")
+    fig.suptitle(title or str(result.meta.get("method", "")), fontsize=12)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90, format="png")
+    plt.close(fig)
+
+
+def compare_figure(rows: Sequence[CompareRow], path: str | Path) -> None:
+    """Bar chart of RMS EE position error (mm, log scale): presets × methods, per condition set."""
+    plt = _pyplot()
+    conds = list(dict.fromkeys(r.conditions for r in rows))
+    presets = list(dict.fromkeys(r.preset for r in rows))
+    methods = list(dict.fromkeys(r.method for r in rows))
+    fig, axes = plt.subplots(1, len(conds), figsize=(6 * len(conds), 4.5), squeeze=False)
+    width = 0.8 / max(1, len(methods))
+    x = np.arange(len(presets))
+    for ax, cond in zip(axes[0], conds, strict=True):
+        for i, method in enumerate(methods):
+            rms = {
+                r.preset: 1000.0 * r.rms_pos
+                for r in rows
+                if (r.conditions, r.method) == (cond, method)
+            }
+            vals = [rms.get(preset, np.nan) for preset in presets]
+            ax.bar(x + (i - (len(methods) - 1) / 2) * width, vals, width, label=method)
+        ax.set_xticks(x, presets)
+        ax.set_yscale("log")
+        ax.set_ylabel("RMS EE position error (mm)")
+        ax.set_title(f"conditions: {cond}")
+        ax.grid(axis="y", alpha=0.3, which="both")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=len(methods), fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
+    fig.savefig(path, dpi=90, format="png")
+    plt.close(fig)

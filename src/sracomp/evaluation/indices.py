@@ -1,0 +1,125 @@
+"""Evaluation indices: the paper's (Section V-B) and sracomp's own.
+
+Paper's indices, on ρ_E (the absolute EE position from the optical tracker, here the simulated
+ground truth in Σ_I, m) over the evaluation window (every sample after the initial window
+t ≤ t_init, t_init = 3 s):
+
+* ``ρ̄_Eχ`` — mean of ρ_Eχ (χ ∈ x, y, z);
+* ``s_χ`` — its sample standard deviation (n − 1 in the denominator);
+* ``e_χ = |ρ̄_Eχ − ρ̄_EIχ|`` — mean EE position error, ρ̄_EIχ the mean over the initial window;
+* ``D_E = ‖(e_x, e_y, e_z)‖ / ‖(e_x,max, e_y,max, e_z,max)‖`` with
+  ``e_χ,max = max_i |ρ̄_Eχ − ρ_Eχ(i)|``.
+
+sracomp's own, over the same window: RMS and max of the 3-D EE position error
+``‖p_E(t) − p_E(0)‖`` (m) and the RMS EE orientation error (deg), both from the pose at the start
+of the run; peak joint speed (rad/s); counts of joint position and joint speed limit
+violations (must be 0). ``attenuation = RMS(none) / RMS(method)`` needs the ``none`` run and is
+computed by the comparison.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from sracomp.errors import TrajectoryError
+from sracomp.kinematics.arm import JointLimits
+from sracomp.spatial import FloatArray
+
+AXIS_NAMES = ("x", "y", "z")
+INITIAL_WINDOW = 3.0
+
+
+@dataclass(frozen=True)
+class PaperIndices:
+    """The paper's indices per axis (m), in Σ_I axes, and D_E (dimensionless)."""
+
+    rho_initial: tuple[float, float, float]
+    rho_mean: tuple[float, float, float]
+    s: tuple[float, float, float]
+    e: tuple[float, float, float]
+    e_max: tuple[float, float, float]
+    d_e: float
+
+
+def paper_indices(t: FloatArray, rho: FloatArray, t_init: float = INITIAL_WINDOW) -> PaperIndices:
+    """ρ̄_Eχ, s_χ, e_χ, e_χ,max and D_E of EE positions ``rho`` (M, 3) at times ``t`` (s)."""
+    init = t <= t_init
+    win = ~init
+    if not np.any(init) or np.count_nonzero(win) < 2:
+        raise TrajectoryError(
+            f"the paper's indices need samples in the initial window t <= {t_init} s and at "
+            "least two after it; the motion is too short"
+        )
+    rho_i = rho[init].mean(axis=0)
+    rho_w = rho[win]
+    rho_m = rho_w.mean(axis=0)
+    s = rho_w.std(axis=0, ddof=1)
+    e = np.abs(rho_m - rho_i)
+    e_max = np.max(np.abs(rho_m - rho_w), axis=0)
+    den = float(np.linalg.norm(e_max))
+    d_e = float(np.linalg.norm(e)) / den if den > 0.0 else 0.0
+
+    def tup(a: FloatArray) -> tuple[float, float, float]:
+        return (float(a[0]), float(a[1]), float(a[2]))
+
+    return PaperIndices(tup(rho_i), tup(rho_m), tup(s), tup(e), tup(e_max), d_e)
+
+
+@dataclass(frozen=True)
+class RunIndices:
+    """sracomp's indices of one run (SI units; errors in m and deg)."""
+
+    rms_pos: float
+    max_pos: float
+    rms_rot_deg: float
+    peak_joint_speed: float
+    peak_speed_ratio: float
+    position_violations: int
+    velocity_violations: int
+
+
+def orientation_error_deg(q: FloatArray, q_ref: FloatArray) -> FloatArray:
+    """Angle (deg) between each quaternion row of ``q`` (M, 4) and ``q_ref`` (4,), all w,x,y,z."""
+    c = np.clip(np.abs(q @ q_ref), 0.0, 1.0)
+    return np.degrees(2.0 * np.arccos(c))
+
+
+def count_violations(q: FloatArray, qdot: FloatArray, limits: JointLimits) -> tuple[int, int]:
+    """Rows where any joint is outside its position limits / above its speed limit (strict)."""
+    pos = np.any((q < limits.lower) | (q > limits.upper), axis=1)
+    vel = np.any(np.abs(qdot) > limits.velocity, axis=1)
+    return int(np.count_nonzero(pos)), int(np.count_nonzero(vel))
+
+
+def run_indices(
+    t: FloatArray,
+    ee_p: FloatArray,
+    ee_q: FloatArray,
+    q: FloatArray,
+    qdot: FloatArray,
+    limits: JointLimits,
+    t_init: float = INITIAL_WINDOW,
+) -> RunIndices:
+    """sracomp's indices of a run logged at times ``t`` (see the module docstring)."""
+    win = t > t_init
+    err = np.linalg.norm(ee_p - ee_p[0], axis=1)[win]
+    rot = orientation_error_deg(ee_q, ee_q[0])[win]
+    speed = np.abs(qdot)
+    pos_v, vel_v = count_violations(q, qdot, limits)
+    return RunIndices(
+        rms_pos=float(math.sqrt(np.mean(err**2))),
+        max_pos=float(np.max(err)),
+        rms_rot_deg=float(math.sqrt(np.mean(rot**2))),
+        peak_joint_speed=float(np.max(speed)),
+        peak_speed_ratio=float(np.max(speed / limits.velocity)),
+        position_violations=pos_v,
+        velocity_violations=vel_v,
+    )
+
+
+def indices_dict(paper: PaperIndices, run: RunIndices) -> dict[str, object]:
+    """Both sets as one JSON-ready mapping."""
+    return {"paper": asdict(paper), "run": asdict(run)}

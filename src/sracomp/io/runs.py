@@ -1,0 +1,157 @@
+"""Writing run and comparison outputs: metrics JSON, trajectory CSV, Markdown tables, figures.
+
+Everything is computed before anything is written, and each file is written to a temporary name
+in the output folder and moved into place (``os.replace``), so an interrupted or failed command
+never leaves a half-written file; files of other names in the folder are left alone.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Callable, Sequence
+from contextlib import suppress
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sracomp.errors import SracompError
+from sracomp.evaluation.compare import CompareRow, rows_to_json, rows_to_markdown
+from sracomp.evaluation.experiments import RunRecord
+from sracomp.sim.kinematic import SimulationResult
+
+
+def prepare_dir(out: str | Path) -> Path:
+    """Create ``out`` (and parents) or fail with a one-line error if that is impossible."""
+    path = Path(out)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SracompError(f"cannot create output folder {path}: {exc.strerror or exc}") from None
+    if not os.access(path, os.W_OK):
+        raise SracompError(f"output folder {path} is not writable")
+    return path
+
+
+def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    """Call ``write(tmp)`` on a temporary file next to ``path``, then move it to ``path``."""
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        with suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def write_text(path: Path, text: str) -> None:
+    """Atomically write ``text`` (UTF-8) to ``path``."""
+    atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Atomically write ``data`` as indented JSON (NaN written as null)."""
+    write_text(path, json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n")
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        f = float(obj)
+        return f if np.isfinite(f) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def trajectory_columns(result: SimulationResult) -> tuple[list[str], np.ndarray]:
+    """Column names and the (M, C) array of a run's trajectory."""
+    names = ["t"]
+    names += [f"torso_p{a}" for a in "xyz"] + [f"torso_q{a}" for a in "wxyz"]
+    names += [f"q_{j}" for j in result.joint_names] + [f"qdot_{j}" for j in result.joint_names]
+    names += [f"ee_p{a}" for a in "xyz"] + [f"ee_q{a}" for a in "wxyz"]
+    names += [f"ee_b_p{a}" for a in "xyz"] + [f"ee_b_q{a}" for a in "wxyz"]
+    data = np.column_stack(
+        (
+            result.t,
+            result.torso_p,
+            result.torso_q,
+            result.q,
+            result.qdot,
+            result.ee_p,
+            result.ee_q,
+            result.ee_p_b,
+            result.ee_q_b,
+        )
+    )
+    return names, data
+
+
+def write_trajectory_csv(path: Path, result: SimulationResult) -> None:
+    """The run's trajectory as CSV with a header row (SI units, quaternions w, x, y, z)."""
+    names, data = trajectory_columns(result)
+    atomic_write(
+        path,
+        lambda tmp: np.savetxt(
+            tmp, data, delimiter=",", header=",".join(names), comments="", fmt="%.9g"
+        ),
+    )
+
+
+def run_metrics(record: RunRecord) -> dict[str, Any]:
+    """metrics.json content of one run."""
+    return {
+        "method": record.method,
+        "motion": record.motion,
+        "conditions": record.conditions,
+        "main_axis": None if record.main_axis is None else "xyz"[record.main_axis],
+        "units": {"length": "m", "angle": "deg", "speed": "rad/s", "time": "s"},
+        "paper_indices": asdict(record.paper),
+        "indices": asdict(record.run),
+        "t_home": record.result.t_home,
+        "meta": record.result.meta,
+    }
+
+
+def write_run(out: str | Path, record: RunRecord, *, figure: bool = True) -> list[Path]:
+    """metrics.json, trajectory.csv and (optionally) figure.png of one run into ``out``."""
+    from sracomp.evaluation.figures import run_figure
+
+    path = prepare_dir(out)
+    written = [path / "metrics.json", path / "trajectory.csv"]
+    write_json(written[0], run_metrics(record))
+    write_trajectory_csv(written[1], record.result)
+    if figure:
+        fig = path / "figure.png"
+        title = f"{record.method} on {record.motion} ({record.conditions} conditions)"
+        atomic_write(fig, lambda tmp: run_figure(record.result, tmp, title))
+        written.append(fig)
+    return written
+
+
+def write_compare(
+    out: str | Path, rows: Sequence[CompareRow], meta: dict[str, Any], *, figure: bool = True
+) -> list[Path]:
+    """compare.md, compare.json and (optionally) compare.png into ``out``."""
+    from sracomp.evaluation.figures import compare_figure
+
+    path = prepare_dir(out)
+    written = [path / "compare.md", path / "compare.json"]
+    write_text(written[0], rows_to_markdown(rows))
+    write_json(written[1], rows_to_json(rows, meta))
+    if figure:
+        fig = path / "compare.png"
+        atomic_write(fig, lambda tmp: compare_figure(rows, tmp))
+        written.append(fig)
+    return written

@@ -1,0 +1,152 @@
+"""The sracomp CLI: outputs written, bad input → one line on stderr, exit 2, nothing written."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from sracomp.cli.main import main
+
+
+def run(capsys, *argv):
+    """Exit code, stdout and stderr of ``sracomp argv`` (usage errors exit via SystemExit)."""
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_simulate_writes_outputs(tmp_path, capsys):
+    out = tmp_path / "x"
+    code, _, err = run(
+        capsys,
+        "simulate",
+        "--preset",
+        "ud",
+        "--method",
+        "rjm",
+        "--conditions",
+        "paper",
+        "--out",
+        str(out),
+    )
+    assert code == 0, err
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["method"] == "rjm" and metrics["conditions"] == "paper"
+    assert metrics["indices"]["position_violations"] == 0
+    assert metrics["paper_indices"]["d_e"] >= 0
+    header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert header[:4] == ["t", "torso_px", "torso_py", "torso_pz"]
+    assert "qdot_joint_6" in header and "ee_pz" in header
+    data = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    assert data.shape[1] == len(header)
+    assert (out / "figure.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "RMS EE error" in err
+    assert not list(out.glob(".*tmp"))
+
+
+def test_compare_writes_table(tmp_path, capsys):
+    out = tmp_path / "c"
+    code, _, err = run(
+        capsys,
+        "compare",
+        "--presets",
+        "ud,random3d",
+        "--methods",
+        "none,rjm",
+        "--conditions",
+        "datasheet",
+        "--out",
+        str(out),
+    )
+    assert code == 0, err
+    table = (out / "compare.md").read_text()
+    assert table.count("\n") == 2 + 4
+    rows = json.loads((out / "compare.json").read_text())["rows"]
+    assert [(r["preset"], r["method"]) for r in rows] == [
+        ("ud", "none"),
+        ("ud", "rjm"),
+        ("random3d", "none"),
+        ("random3d", "rjm"),
+    ]
+    assert rows[1]["attenuation"] > 5 and rows[0]["attenuation"] == pytest.approx(1.0)
+    assert (out / "compare.png").exists()
+
+
+def test_simulate_custom_trajectory_and_config(tmp_path, capsys):
+    traj = tmp_path / "torso.csv"
+    t = np.arange(0, 6, 0.01)
+    rows = np.column_stack(
+        (t, 0.02 * np.sin(t) * (t > 3), 0 * t, 1.3 + 0 * t, 1 + 0 * t, 0 * t, 0 * t, 0 * t)
+    )
+    np.savetxt(traj, rows, delimiter=",", header="t,px,py,pz,qw,qx,qy,qz", comments="")
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[controller]\nk_p = 3.0\n[conditions]\nname = "slow"\nvelocity_limit = 0.5\n')
+    out = tmp_path / "r"
+    code, _, err = run(
+        capsys,
+        "simulate",
+        "--trajectory",
+        str(traj),
+        "--conditions",
+        "slow",
+        "--config",
+        str(cfg),
+        "--out",
+        str(out),
+        "--no-figure",
+    )
+    assert code == 0, err
+    meta = json.loads((out / "metrics.json").read_text())["meta"]
+    assert meta["controller"]["k_p"] == 3.0 and meta["conditions"]["velocity_limit"] == 0.5
+    assert not (out / "figure.png").exists()
+
+
+BAD = [
+    (["simulate", "--robot", "/nowhere/arm.urdf"], "URDF not found"),
+    (["simulate", "--ee-frame", "hand"], "unknown EE frame 'hand'"),
+    (["simulate", "--preset", "jump"], "unknown preset 'jump'"),
+    (["simulate", "--method", "magic"], "unknown method 'magic'"),
+    (["simulate", "--conditions", "moon"], "unknown condition set 'moon'"),
+    (["compare", "--methods", "none,pid"], "unknown method 'pid'"),
+    (["simulate", "--q0", "1,2"], "--q0 needs 6"),
+    (["simulate", "--mount", "hip"], "invalid choice"),
+]
+
+
+@pytest.mark.parametrize(("argv", "message"), BAD)
+def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, argv, message):
+    out = tmp_path / "out"
+    code, _, err = run(capsys, *argv, "--out", str(out))
+    assert code == 2
+    assert message in err
+    assert err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_bad_files_one_line(tmp_path, capsys):
+    out = tmp_path / "out"
+    traj = tmp_path / "t.csv"
+    traj.write_text("t,px,py,pz,qw,qx,qy,qz\n0,0,0,1,1,0,0,0\n1,0,0,1,1,0,0,0\n0.5,0,0,1,1,0,0,0\n")
+    code, _, err = run(capsys, "simulate", "--trajectory", str(traj), "--out", str(out))
+    assert code == 2 and "not strictly increasing" in err and err.count("\n") == 1
+    traj.write_text("t,px,py,pz,qw,qx,qy,qz\n0,0,0,1,1,0,0,0\n1,nan,0,1,1,0,0,0\n")
+    code, _, err = run(capsys, "simulate", "--trajectory", str(traj), "--out", str(out))
+    assert code == 2 and "not finite" in err
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[controller]\ngain = 2\n")
+    code, _, err = run(capsys, "simulate", "--config", str(cfg), "--out", str(out))
+    assert code == 2 and "unknown key gain" in err and str(cfg) in err
+    assert not out.exists()
+
+
+def test_existing_outputs_survive_a_failed_run(tmp_path, capsys):
+    out = tmp_path / "keep"
+    out.mkdir()
+    (out / "metrics.json").write_text("{}")
+    code, _, _ = run(capsys, "simulate", "--preset", "nope", "--out", str(out))
+    assert code == 2 and (out / "metrics.json").read_text() == "{}"

@@ -1,0 +1,80 @@
+"""Evaluation indices against hand-computed examples."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sracomp.errors import TrajectoryError
+from sracomp.evaluation.indices import (
+    count_violations,
+    orientation_error_deg,
+    paper_indices,
+    run_indices,
+)
+from sracomp.kinematics.arm import JointLimits
+from sracomp.spatial import quat_from_axis_angle
+
+
+def test_paper_indices_hand_computed():
+    t = np.arange(7.0)  # t <= 3: samples 0..3 form the initial window; 4..6 the evaluation
+    rho = np.array(
+        [
+            [1, 0, 5],
+            [1, 0, 5],
+            [1, 0, 5],
+            [1, 0, 5],
+            [2, 0, 5],
+            [3, 0, 5],
+            [4, 0, 11],
+        ],
+        dtype=float,
+    )
+    ind = paper_indices(t, rho)
+    assert ind.rho_initial == pytest.approx((1, 0, 5))
+    assert ind.rho_mean == pytest.approx((3, 0, 7))
+    assert ind.s == pytest.approx((1.0, 0.0, math.sqrt(12.0)))
+    assert ind.e == pytest.approx((2, 0, 2))
+    assert ind.e_max == pytest.approx((1, 0, 4))
+    assert ind.d_e == pytest.approx(math.sqrt(8.0 / 17.0))
+
+
+def test_paper_indices_need_both_windows():
+    with pytest.raises(TrajectoryError):
+        paper_indices(np.arange(3.0), np.zeros((3, 3)))
+
+
+def test_run_indices_hand_computed():
+    t = np.array([0.0, 1.0, 4.0, 5.0])
+    ee_p = np.array([[0, 0, 0], [0.5, 0, 0], [0.003, 0.004, 0], [0, 0, -0.01]], dtype=float)
+    q_ref = np.array([1.0, 0, 0, 0])
+    ee_q = np.array(
+        [q_ref, q_ref, quat_from_axis_angle(np.array([0, 0, 1.0]), math.radians(3)), q_ref]
+    )
+    q = np.zeros((4, 2))
+    qdot = np.array([[0, 0], [0.1, -0.2], [0.05, 0], [0, 0]], dtype=float)
+    lim = JointLimits(np.array([-1.0, -1.0]), np.array([1.0, 1.0]), np.array([0.2, 0.4]))
+    ind = run_indices(t, ee_p, ee_q, q, qdot, lim)
+    # evaluation window t > 3: errors 5 mm and 10 mm
+    assert ind.rms_pos == pytest.approx(math.sqrt((0.005**2 + 0.01**2) / 2))
+    assert ind.max_pos == pytest.approx(0.01)
+    assert ind.rms_rot_deg == pytest.approx(math.sqrt(9.0 / 2))
+    assert ind.peak_joint_speed == pytest.approx(0.2)
+    assert ind.peak_speed_ratio == pytest.approx(0.5)
+    assert ind.position_violations == 0 and ind.velocity_violations == 0
+
+
+def test_violation_counts():
+    lim = JointLimits(np.array([-1.0]), np.array([1.0]), np.array([0.5]))
+    q = np.array([[0.0], [1.0], [1.0 + 1e-12], [-1.5]])
+    qdot = np.array([[0.5], [0.5000001], [0.0], [-0.6]])
+    assert count_violations(q, qdot, lim) == (2, 2)
+
+
+def test_orientation_error_sign_invariant():
+    q = quat_from_axis_angle(np.array([1.0, 0, 0]), 0.3)
+    assert orientation_error_deg(np.array([q, -q]), np.array([1.0, 0, 0, 0])) == pytest.approx(
+        [math.degrees(0.3)] * 2
+    )
