@@ -106,6 +106,27 @@ def test_simulate_custom_trajectory_and_config(tmp_path, capsys):
     assert not (out / "figure.png").exists()
 
 
+def test_velocity_limit_override(tmp_path, capsys):
+    out = tmp_path / "v"
+    code, _, err = run(
+        capsys,
+        "simulate",
+        "--preset",
+        "sway",
+        "--conditions",
+        "datasheet",
+        "--velocity-limit",
+        "0.2",
+        "--out",
+        str(out),
+        "--no-figure",
+    )
+    assert code == 0, err
+    indices = json.loads((out / "metrics.json").read_text())["indices"]
+    assert indices["peak_joint_speed"] == pytest.approx(0.2)  # saturated, never above
+    assert indices["velocity_violations"] == 0
+
+
 BAD = [
     (["simulate", "--robot", "/nowhere/arm.urdf"], "URDF not found"),
     (["simulate", "--ee-frame", "hand"], "unknown EE frame 'hand'"),
@@ -114,6 +135,8 @@ BAD = [
     (["simulate", "--conditions", "moon"], "unknown condition set 'moon'"),
     (["compare", "--methods", "none,pid"], "unknown method 'pid'"),
     (["simulate", "--q0", "1,2"], "--q0 needs 6"),
+    (["simulate", "--velocity-limit", "1,2"], "velocity limit needs 1 or 6 values"),
+    (["simulate", "--velocity-limit", "-1"], "velocity limit > 0"),
     (["simulate", "--mount", "hip"], "invalid choice"),
 ]
 

@@ -45,7 +45,8 @@ def float_list(text: str, n: int | None = None, label: str = "value") -> np.ndar
 
 
 def add_robot_options(p: argparse.ArgumentParser) -> None:
-    """--robot, --base-frame, --ee-frame, --mount, --mount-offset, --q0, --config."""
+    """--robot, --base-frame, --ee-frame, --mount, --mount-offset, --velocity-limit, --q0,
+    --config."""
     g = p.add_argument_group("arm and mount")
     g.add_argument(
         "--robot",
@@ -64,6 +65,11 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
         "--mount-offset",
         metavar="DX,DY,DZ",
         help="shift of the arm base from the shoulder preset, in the torso frame (m)",
+    )
+    g.add_argument(
+        "--velocity-limit",
+        metavar="V[,V...]",
+        help="joint speed limit(s) in rad/s replacing the URDF's (one for all, or one per joint)",
     )
     g.add_argument(
         "--q0",
@@ -91,7 +97,11 @@ def load_config(args: argparse.Namespace) -> tuple[ControllerConfig, dict[str, C
 
 def build_setup(args: argparse.Namespace, controller: ControllerConfig) -> Setup:
     """Arm, mount and q0 from the command line."""
-    arm = ArmModel.load(args.robot, args.base_frame, args.ee_frame)
+    vel = None
+    if args.velocity_limit:
+        values = float_list(args.velocity_limit, None, "--velocity-limit")
+        vel = float(values[0]) if values.size == 1 else values
+    arm = ArmModel.load(args.robot, args.base_frame, args.ee_frame, velocity_limit=vel)
     offset = float_list(args.mount_offset, 3, "--mount-offset") if args.mount_offset else (0, 0, 0)
     mount = Mount.preset(args.mount, offset)
     q0 = None

@@ -180,7 +180,7 @@ class ArmModel:
                 lower[i], upper[i] = -math.inf, math.inf
         vel = np.array(model.velocityLimit, dtype=np.float64)
         if velocity_limit is not None:
-            vel = np.broadcast_to(np.asarray(velocity_limit, dtype=np.float64), vel.shape).copy()
+            vel = _per_joint(velocity_limit, self.n, "velocity limit")
         missing = [self.joint_names[i] for i in range(self.n) if not vel[i] > 0.0]
         if missing:
             raise RobotModelError(
@@ -234,18 +234,16 @@ class ArmModel:
         """A copy of this arm with some joint limits overridden (scalars broadcast)."""
         lim = self.limits
 
-        def pick(value: float | FloatArray | None, old: FloatArray) -> FloatArray:
-            if value is None:
-                return old
-            return np.broadcast_to(np.asarray(value, dtype=np.float64), old.shape).copy()
+        def pick(value: float | FloatArray | None, old: FloatArray, label: str) -> FloatArray:
+            return old if value is None else _per_joint(value, self.n, label)
 
         new = object.__new__(ArmModel)
         new.__dict__.update(self.__dict__)
         new.limits = replace(
             lim,
-            lower=pick(lower, lim.lower),
-            upper=pick(upper, lim.upper),
-            velocity=pick(velocity, lim.velocity),
+            lower=pick(lower, lim.lower, "lower limit"),
+            upper=pick(upper, lim.upper, "upper limit"),
+            velocity=pick(velocity, lim.velocity, "velocity limit"),
         )
         return new
 
@@ -313,6 +311,16 @@ class ArmModel:
         ws = self.workspace()
         self.update(np.asarray(q, dtype=np.float64), ws)
         return ws.jac.copy()
+
+
+def _per_joint(value: float | FloatArray, n: int, label: str) -> FloatArray:
+    """One value for every joint, or exactly n values."""
+    arr = np.asarray(value, dtype=np.float64).reshape(-1)
+    if arr.size == 1:
+        return np.full(n, float(arr[0]))
+    if arr.size != n:
+        raise RobotModelError(f"{label} needs 1 or {n} values, got {arr.size}")
+    return arr.copy()
 
 
 def _frame_parent_joint(model: object, frame_id: int) -> int:
