@@ -43,6 +43,8 @@ def row_from_record(rec: RunRecord, none_rms: float) -> CompareRow:
     """Table row of a run; ``none_rms`` is the RMS error of ``none`` under the same conditions."""
     ax = rec.main_axis
     pick = (lambda v: v[ax]) if ax is not None else (lambda v: float("nan"))
+    if rec.paper is None:
+        raise ValueError(f"{rec.motion} is too short for the paper's indices")
     return CompareRow(
         conditions=rec.conditions,
         preset=rec.motion,

@@ -18,8 +18,14 @@ from dataclasses import dataclass
 from typing import Any
 
 from sracomp.compensation.controller import CompensationController, ControllerConfig
-from sracomp.errors import UnknownNameError
-from sracomp.evaluation.indices import PaperIndices, RunIndices, paper_indices, run_indices
+from sracomp.errors import TrajectoryError, UnknownNameError
+from sracomp.evaluation.indices import (
+    INITIAL_WINDOW,
+    PaperIndices,
+    RunIndices,
+    paper_indices,
+    run_indices,
+)
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.kinematics.posture import working_configuration
@@ -104,13 +110,22 @@ class RunRecord:
     conditions: str
     main_axis: int | None
     result: SimulationResult
-    paper: PaperIndices
+    paper: PaperIndices | None  # None when the motion is too short for the initial window
     run: RunIndices
 
 
 def controller_config(setup: Setup, method: MethodSpec, conditions: Conditions) -> ControllerConfig:
     """The base config with the method's overrides and the control period of the conditions."""
     return dataclasses.replace(setup.controller, dt=1.0 / conditions.rate, **dict(method.overrides))
+
+
+def check_duration(trajectory: TorsoTrajectory, home_window: float = 0.5) -> None:
+    """Raise TrajectoryError if the motion is too short to home and then compensate."""
+    if trajectory.duration < home_window + 1.0:
+        raise TrajectoryError(
+            f"{trajectory.name}: the motion lasts {trajectory.duration:.3f} s; compensation "
+            f"needs at least {home_window + 1.0:g} s ({home_window:g} s standing still to home)"
+        )
 
 
 def run_experiment(
@@ -127,6 +142,7 @@ def run_experiment(
 ) -> RunRecord:
     """Simulate ``method`` on ``trajectory`` under ``conditions`` and compute every index."""
     spec = get_method(method)
+    check_duration(trajectory, home_window)
     config = controller_config(setup, spec, conditions)
     limits = conditions.joint_limits(setup.arm.limits)
     controller = CompensationController(setup.arm, setup.mount, config, limits)
@@ -154,14 +170,21 @@ def run_experiment(
         meta=meta,
         progress=progress,
     )
+    # The paper's initial window is t <= 3 s; a recording too short for it is evaluated from
+    # the homing instant on, without the paper's indices.
+    t_eval = INITIAL_WINDOW if result.t[-1] > INITIAL_WINDOW + 1.0 else result.t_home
+    result.meta["evaluation_from_s"] = t_eval
+    paper = paper_indices(result.t, result.ee_p) if t_eval == INITIAL_WINDOW else None
     return RunRecord(
         method=method,
         motion=trajectory.name,
         conditions=conditions.name,
         main_axis=main_axis,
         result=result,
-        paper=paper_indices(result.t, result.ee_p),
-        run=run_indices(result.t, result.ee_p, result.ee_q, result.q, result.qdot, result.limits),
+        paper=paper,
+        run=run_indices(
+            result.t, result.ee_p, result.ee_q, result.q, result.qdot, result.limits, t_eval
+        ),
     )
 
 

@@ -117,7 +117,7 @@ def run_metrics(record: RunRecord) -> dict[str, Any]:
         "conditions": record.conditions,
         "main_axis": None if record.main_axis is None else "xyz"[record.main_axis],
         "units": {"length": "m", "angle": "deg", "speed": "rad/s", "time": "s"},
-        "paper_indices": asdict(record.paper),
+        "paper_indices": None if record.paper is None else asdict(record.paper),
         "indices": asdict(record.run),
         "t_home": record.result.t_home,
         "meta": record.result.meta,

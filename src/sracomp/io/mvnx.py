@@ -1,0 +1,439 @@
+"""Xsens MVNX recordings (versions 3 and 4): a streaming reader and a small writer.
+
+MVNX is XML in the namespace ``http://www.xsens.com/mvn/mvnx``::
+
+    <mvnx version="4">
+      <subject frameRate="60" segmentCount="23" ...>
+        <segments><segment label="Pelvis" id="1">...</segment>...</segments>
+        <frames segmentCount="23" ...>
+          <frame time="0" index="-1" ms="..." type="identity">...</frame>   calibration
+          <frame time="0" index="0" tc="..." ms="..." type="normal">
+            <orientation>w x y z (per segment)</orientation>
+            <position>x y z (per segment, m)</position>
+            <velocity>(m/s)</velocity> <acceleration>(m/s²)</acceleration>
+            <angularVelocity>(rad/s, where present)</angularVelocity> ...
+
+World frame Z up; quaternions (w, x, y, z). Frames of type ``identity``, ``tpose``,
+``tpose-isb`` and ``npose`` are calibration poses: they are skipped and counted. The reader
+parses incrementally (``xml.etree.ElementTree.iterparse``) and drops each frame once read, so
+memory does not grow with the length of the recording.
+
+Sample times: ``index / frameRate`` (the ``time`` attribute is rounded to whole milliseconds,
+which at 240 Hz gives uneven steps of 4 and 5 ms); ``time`` and ``ms`` are kept as read.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from array import array
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+
+from sracomp.errors import SracompError
+from sracomp.motion.trajectory import TorsoTrajectory
+from sracomp.spatial import FloatArray
+
+NAMESPACE = "http://www.xsens.com/mvn/mvnx"
+_NS = "{" + NAMESPACE + "}"
+CALIBRATION_TYPES = ("identity", "tpose", "tpose-isb", "npose")
+#: Per-segment value counts of the frame children sracomp reads.
+CHANNELS = {
+    "orientation": 4,
+    "position": 3,
+    "velocity": 3,
+    "acceleration": 3,
+    "angularVelocity": 3,
+}
+REQUIRED_CHANNELS = ("orientation", "position")
+#: The 23 body segments of MVN, in id order (ids 1..23), as MVNX labels them.
+MVN_SEGMENTS = (
+    "Pelvis", "L5", "L3", "T12", "T8", "Neck", "Head",
+    "RightShoulder", "RightUpperArm", "RightForeArm", "RightHand",
+    "LeftShoulder", "LeftUpperArm", "LeftForeArm", "LeftHand",
+    "RightUpperLeg", "RightLowerLeg", "RightFoot", "RightToe",
+    "LeftUpperLeg", "LeftLowerLeg", "LeftFoot", "LeftToe",
+)  # fmt: skip
+
+
+class MvnxError(SracompError):
+    """A problem in an MVNX file: names the file, the frame index (if any) and what is wrong."""
+
+    def __init__(self, path: str | Path, reason: str, frame: int | None = None) -> None:
+        self.path = str(path)
+        self.frame = frame
+        self.reason = reason
+        where = f"{self.path}: frame {frame}: " if frame is not None else f"{self.path}: "
+        super().__init__(where + reason)
+
+
+@dataclass
+class MvnxHeader:
+    """What an MVNX file says about itself before its frames."""
+
+    path: str
+    version: str
+    frame_rate: float
+    segment_count: int
+    segments: list[tuple[int, str]] = field(default_factory=list)  # (id, label) in file order
+    comment: str = ""
+
+    def segment_index(self, label: str) -> int:
+        """Position of segment ``label`` in each frame's value lists."""
+        labels = [lab for _, lab in self.segments]
+        if label not in labels:
+            raise MvnxError(self.path, f"no segment {label!r}; segments: {', '.join(labels)}")
+        return labels.index(label)
+
+
+@dataclass
+class MvnxFrame:
+    """One frame of type ``normal``: per-segment arrays (segment order of the header)."""
+
+    index: int
+    time_ms: int
+    ms: int
+    orientation: FloatArray  # (S, 4) w, x, y, z
+    position: FloatArray  # (S, 3) m
+    velocity: FloatArray | None = None  # (S, 3) m/s
+    acceleration: FloatArray | None = None  # (S, 3) m/s²
+    angular_velocity: FloatArray | None = None  # (S, 3) rad/s
+
+
+@dataclass
+class MvnxStats:
+    """What a read saw: normal frames and skipped calibration frames by type."""
+
+    normal: int = 0
+    skipped: dict[str, int] = field(default_factory=dict)
+
+
+class MvnxReader:
+    """Streams the frames of an MVNX file.
+
+    Usage::
+
+        reader = MvnxReader("walk.mvnx")
+        for frame in reader.frames():    # header is read first, available as reader.header
+            ...
+        reader.stats.skipped              # {"identity": 1, "tpose": 1, ...}
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.header: MvnxHeader | None = None
+        self.stats = MvnxStats()
+
+    def frames(self) -> Iterator[MvnxFrame]:
+        """Normal frames in file order; raises MvnxError on the first problem."""
+        try:
+            stream: IO[bytes] = self.path.open("rb")
+        except FileNotFoundError:
+            raise MvnxError(self.path, "file not found") from None
+        except OSError as exc:
+            raise MvnxError(self.path, f"cannot open: {exc.strerror or exc}") from None
+        last_index: int | None = None
+        with stream:
+            try:
+                yield from self._parse(stream)
+            except ET.ParseError as exc:
+                last_index = self.stats.normal
+                what = "truncated file" if "no element found" in str(exc) else "not valid XML"
+                detail = f"{what} ({exc})"
+                if self.header is None:
+                    raise MvnxError(self.path, detail) from None
+                raise MvnxError(self.path, f"{detail} after {last_index} normal frames") from None
+
+    def _parse(self, stream: IO[bytes]) -> Iterator[MvnxFrame]:
+        root_seen = False
+        version = ""
+        frame_rate = math.nan
+        seg_count = -1
+        segments: list[tuple[int, str]] = []
+        comment = ""
+        frames_parent: ET.Element | None = None
+        finished = False
+        for event, elem in ET.iterparse(stream, events=("start", "end")):
+            tag = elem.tag
+            if event == "start":
+                if not root_seen:
+                    root_seen = True
+                    if tag != _NS + "mvnx":
+                        raise MvnxError(
+                            self.path,
+                            f"root element is {tag!r}, expected <mvnx> in namespace {NAMESPACE}",
+                        )
+                    version = elem.get("version", "")
+                    if version not in ("3", "4"):
+                        raise MvnxError(self.path, f"unsupported MVNX version {version!r} (3, 4)")
+                elif tag == _NS + "subject":
+                    frame_rate = _float_attr(self.path, elem, "frameRate")
+                    seg_count = int(_float_attr(self.path, elem, "segmentCount"))
+                elif tag == _NS + "frames":
+                    frames_parent = elem
+                    if seg_count <= 0:
+                        raise MvnxError(self.path, "no <subject segmentCount=...> before frames")
+                    if len(segments) != seg_count:
+                        raise MvnxError(
+                            self.path,
+                            f"{len(segments)} <segment> entries but segmentCount={seg_count}",
+                        )
+                    self.header = MvnxHeader(
+                        str(self.path), version, frame_rate, seg_count, segments, comment
+                    )
+                continue
+            # end events
+            if tag == _NS + "segment":
+                label = elem.get("label")
+                try:
+                    seg_id = int(elem.get("id", ""))
+                except ValueError:
+                    raise MvnxError(self.path, f"segment {label!r} has no integer id") from None
+                segments.append((seg_id, label or f"segment{seg_id}"))
+                elem.clear()
+            elif tag == _NS + "comment" and not comment:
+                comment = (elem.text or "").strip()
+            elif tag == _NS + "frame":
+                frame = self._frame(elem, seg_count)
+                if frames_parent is not None:
+                    del frames_parent[:]  # keep memory flat
+                if frame is not None:
+                    self.stats.normal += 1
+                    yield frame
+            elif tag == _NS + "mvnx":
+                finished = True
+        if not root_seen:
+            raise MvnxError(self.path, "empty file")
+        if not finished:
+            raise MvnxError(self.path, "truncated file")
+        if self.header is None:
+            raise MvnxError(self.path, "no <frames> element")
+
+    def _frame(self, elem: ET.Element, seg_count: int) -> MvnxFrame | None:
+        ftype = elem.get("type", "normal")
+        try:
+            index = int(elem.get("index", "nan"))
+        except ValueError:
+            raise MvnxError(self.path, "frame without an integer index") from None
+        if ftype in CALIBRATION_TYPES:
+            self.stats.skipped[ftype] = self.stats.skipped.get(ftype, 0) + 1
+            return None
+        if ftype != "normal":
+            raise MvnxError(self.path, f"unknown frame type {ftype!r}", index)
+        values: dict[str, FloatArray] = {}
+        for child in elem:
+            name = child.tag[len(_NS) :] if child.tag.startswith(_NS) else child.tag
+            if name not in CHANNELS:
+                continue
+            per = CHANNELS[name]
+            try:
+                arr = np.array((child.text or "").split(), dtype=np.float64)
+            except ValueError:
+                raise MvnxError(
+                    self.path, f"{name} holds a value that is not a number", index
+                ) from None
+            if arr.size != per * seg_count:
+                raise MvnxError(
+                    self.path,
+                    f"{name} has {arr.size} values, expected {per * seg_count} "
+                    f"({per} × segmentCount {seg_count})",
+                    index,
+                )
+            if not np.all(np.isfinite(arr)):
+                raise MvnxError(self.path, f"{name} holds a non-finite value", index)
+            values[name] = arr.reshape(seg_count, per)
+        for name in REQUIRED_CHANNELS:
+            if name not in values:
+                raise MvnxError(self.path, f"normal frame without <{name}>", index)
+        try:
+            time_ms = int(float(elem.get("time", "0")))
+            ms = int(float(elem.get("ms", "0")))
+        except ValueError:
+            raise MvnxError(self.path, "time or ms attribute is not a number", index) from None
+        return MvnxFrame(
+            index=index,
+            time_ms=time_ms,
+            ms=ms,
+            orientation=values["orientation"],
+            position=values["position"],
+            velocity=values.get("velocity"),
+            acceleration=values.get("acceleration"),
+            angular_velocity=values.get("angularVelocity"),
+        )
+
+
+def _float_attr(path: Path, elem: ET.Element, name: str) -> float:
+    try:
+        value = float(elem.get(name, ""))
+    except ValueError:
+        raise MvnxError(path, f"<subject> needs a numeric {name} attribute") from None
+    if not (math.isfinite(value) and value > 0):
+        raise MvnxError(path, f"<subject> {name} must be > 0, got {value}")
+    return value
+
+
+@dataclass
+class MvnxTorso:
+    """A segment's trajectory read from an MVNX file, with what the read saw."""
+
+    trajectory: TorsoTrajectory
+    header: MvnxHeader
+    stats: MvnxStats
+    segment: str
+
+
+def read_torso(path: str | Path, segment: str = "T8") -> MvnxTorso:
+    """The trajectory of ``segment`` (default T8) from an MVNX file, t from 0 s.
+
+    Raises:
+        MvnxError: for any problem in the file, naming the file and the frame.
+    """
+    reader = MvnxReader(path)
+    # Flat arrays of doubles: rows of the selected segment only, so nothing else of a frame is
+    # kept alive (a numpy row view would keep the whole frame's arrays).
+    chunks = {name: array("d") for name in ("p", "q", "v", "w")}
+    indices = array("q")
+    col = -1
+    has_v = has_w = True
+    for frame in reader.frames():
+        if col < 0:
+            assert reader.header is not None
+            col = reader.header.segment_index(segment)
+        indices.append(frame.index)
+        chunks["p"].extend(frame.position[col])
+        chunks["q"].extend(frame.orientation[col])
+        has_v = has_v and frame.velocity is not None
+        has_w = has_w and frame.angular_velocity is not None
+        if has_v:
+            chunks["v"].extend(frame.velocity[col])  # type: ignore[index]
+        if has_w:
+            chunks["w"].extend(frame.angular_velocity[col])  # type: ignore[index]
+    header = reader.header
+    assert header is not None
+    if col < 0:
+        header.segment_index(segment)  # a missing segment is the first thing to report
+    if len(indices) < 2:
+        raise MvnxError(path, f"needs at least 2 normal frames, has {len(indices)}")
+    idx = np.frombuffer(indices, dtype=np.int64).astype(np.float64)
+    steps = np.diff(idx)
+    if np.any(steps <= 0):
+        bad = int(np.argmax(steps <= 0)) + 1
+        raise MvnxError(
+            path,
+            f"frame index does not increase ({indices[bad - 1]} then {indices[bad]})",
+            indices[bad],
+        )
+    t = (idx - idx[0]) / header.frame_rate
+
+    def rows(name: str, width: int) -> FloatArray:
+        return np.frombuffer(chunks[name], dtype=np.float64).reshape(-1, width).copy()
+
+    traj = TorsoTrajectory(
+        t,
+        rows("p", 3),
+        rows("q", 4),
+        rows("v", 3) if has_v else None,
+        rows("w", 3) if has_w else None,
+        name=Path(path).stem,
+        source=f"{path} (segment {segment}, {header.frame_rate:g} Hz, MVNX v{header.version})",
+    )
+    return MvnxTorso(traj, header, reader.stats, segment)
+
+
+# ---------------------------------------------------------------------------------- writing
+
+
+def _fmt(values: FloatArray) -> str:
+    return " ".join(f"{v:.6f}" for v in np.asarray(values).reshape(-1))
+
+
+def write_mvnx(
+    out: IO[str],
+    frames: Iterable[MvnxFrame],
+    *,
+    frame_rate: float,
+    segments: Iterable[str] = MVN_SEGMENTS,
+    version: int = 4,
+    calibration: Iterable[str] = ("identity", "tpose", "tpose-isb"),
+    comment: str = "written by sracomp",
+) -> int:
+    """Write an MVNX file (version 3 or 4) to the text stream ``out``; returns normal frames.
+
+    Values are written with 6 decimals, as MVN does. ``calibration`` frames (all-identity
+    orientations, zero positions) are written first, with negative indices.
+    """
+    labels = list(segments)
+    n = len(labels)
+    out.write('<?xml version="1.0" encoding="UTF-8"?>\n')
+    out.write(f'<mvnx xmlns="{NAMESPACE}" version="{version}">\n')
+    out.write(f'  <mvn version="sracomp" build="0"/>\n  <comment>{comment}</comment>\n')
+    out.write(f'  <subject label="sracomp" frameRate="{frame_rate:g}" segmentCount="{n}">\n')
+    out.write("    <segments>\n")
+    for i, label in enumerate(labels):
+        out.write(f'      <segment label="{label}" id="{i + 1}"><points/></segment>\n')
+    out.write("    </segments>\n")
+    out.write(f'    <frames segmentCount="{n}">\n')
+    ident = _fmt(np.tile([1.0, 0.0, 0.0, 0.0], n))
+    zeros = _fmt(np.zeros(3 * n))
+    cal = list(calibration)
+    for k, ctype in enumerate(cal):
+        out.write(f'      <frame time="0" index="{k - len(cal)}" ms="0" type="{ctype}">\n')
+        out.write(f"        <orientation>{ident}</orientation>\n")
+        out.write(f"        <position>{zeros}</position>\n      </frame>\n")
+    count = 0
+    for fr in frames:
+        out.write(
+            f'      <frame time="{fr.time_ms}" index="{fr.index}" tc="00:00:00:00" '
+            f'ms="{fr.ms}" type="normal">\n'
+        )
+        out.write(f"        <orientation>{_fmt(fr.orientation)}</orientation>\n")
+        out.write(f"        <position>{_fmt(fr.position)}</position>\n")
+        for tag, arr in (
+            ("velocity", fr.velocity),
+            ("acceleration", fr.acceleration),
+            ("angularVelocity", fr.angular_velocity),
+        ):
+            if arr is not None:
+                out.write(f"        <{tag}>{_fmt(arr)}</{tag}>\n")
+        out.write("      </frame>\n")
+        count += 1
+    out.write("    </frames>\n  </subject>\n</mvnx>\n")
+    return count
+
+
+def frames_from_trajectory(
+    traj: TorsoTrajectory,
+    *,
+    rate: float = 60.0,
+    segment: str = "T8",
+    segments: Iterable[str] = MVN_SEGMENTS,
+) -> Iterator[MvnxFrame]:
+    """MVNX frames of a body that moves rigidly with ``traj`` (resampled at ``rate`` Hz).
+
+    ``segment`` carries the trajectory exactly; every other segment is a stand-in placed at a
+    fixed vertical offset from it with the same orientation and velocities (enough for tests and
+    demos, not a body model).
+    """
+    labels = list(segments)
+    n = len(labels)
+    col = labels.index(segment)
+    offsets = np.array([[0.0, 0.0, 0.1 * (i - col)] for i in range(n)])
+    times = np.arange(0.0, traj.duration + 0.5 / rate, 1.0 / rate)
+    p, q, v, w = traj.interpolate(traj.t[0] + times)
+    acc = np.gradient(v, times, axis=0) if len(times) > 1 else np.zeros_like(v)
+    for k, t in enumerate(times):
+        pos = p[k] + offsets
+        yield MvnxFrame(
+            index=k,
+            time_ms=round(1000.0 * t),
+            ms=round(1000.0 * t),
+            orientation=np.tile(q[k], (n, 1)),
+            position=pos,
+            velocity=np.tile(v[k], (n, 1)),
+            acceleration=np.tile(acc[k], (n, 1)),
+            angular_velocity=np.tile(w[k], (n, 1)),
+        )

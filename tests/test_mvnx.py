@@ -1,0 +1,179 @@
+"""MVNX reader and writer: the real fixture, v3/v4 round trips, typed errors on bad files."""
+
+from __future__ import annotations
+
+import io
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import SHARED
+from sracomp.cli.main import main
+from sracomp.io.mvnx import (
+    MVN_SEGMENTS,
+    MvnxError,
+    MvnxReader,
+    frames_from_trajectory,
+    read_torso,
+    write_mvnx,
+)
+from sracomp.motion.presets import make_trajectory
+
+FIXTURE = SHARED / "fixtures" / "Meri-020.mvnx"
+needs_fixture = pytest.mark.skipif(not FIXTURE.exists(), reason="../shared/fixtures not present")
+
+
+@needs_fixture
+def test_real_fixture_values():
+    torso = read_torso(FIXTURE)
+    h = torso.header
+    assert (h.version, h.frame_rate, h.segment_count) == ("3", 240.0, 23)
+    assert [lab for _, lab in h.segments] == list(MVN_SEGMENTS)
+    assert torso.stats.normal == 4 and torso.stats.skipped == {"npose": 1, "tpose": 1}
+    traj = torso.trajectory
+    assert traj.t == pytest.approx([0, 1 / 240, 2 / 240, 3 / 240])
+    # T8 is the 5th segment: values as printed in the file
+    assert traj.p[0] == pytest.approx([0.191505, 0.089825, 1.308294], abs=1e-9)
+    assert traj.p[3] == pytest.approx([0.191534, 0.089797, 1.308295], abs=1e-9)
+    assert traj.q[0] == pytest.approx([0.999747, 0.007418, 0.020815, -0.004268], abs=1e-6)
+    assert traj.v[1] == pytest.approx([0.001608, -0.001216, -0.002128], abs=1e-9)
+    assert traj.w[2] == pytest.approx([0.009874, 0.010279, -0.007674], abs=1e-9)
+    pelvis = read_torso(FIXTURE, "Pelvis").trajectory
+    assert pelvis.p[0] == pytest.approx([0.212895, 0.092919, 0.930272], abs=1e-9)
+
+
+@needs_fixture
+def test_fixture_frames_keep_their_attributes():
+    frames = list(MvnxReader(FIXTURE).frames())
+    assert [f.index for f in frames] == [0, 1, 2, 3]
+    assert [f.time_ms for f in frames] == [0, 4, 8, 12]
+    assert frames[0].ms == 1478188786272
+    assert frames[0].acceleration.shape == (23, 3)
+
+
+def write(tmp_path: Path, text: str, name: str = "f.mvnx") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def generated(tmp_path: Path, version: int = 4, preset: str = "sway", rate: float = 60.0) -> Path:
+    traj = make_trajectory(preset)
+    buf = io.StringIO()
+    write_mvnx(buf, frames_from_trajectory(traj, rate=rate), frame_rate=rate, version=version)
+    return write(tmp_path, buf.getvalue(), f"gen_v{version}.mvnx")
+
+
+@pytest.mark.parametrize("version", [3, 4])
+def test_round_trip(tmp_path, version):
+    traj = make_trajectory("random3d")
+    frames = list(frames_from_trajectory(traj, rate=60.0))
+    buf = io.StringIO()
+    assert write_mvnx(buf, frames, frame_rate=60.0, version=version) == len(frames)
+    path = write(tmp_path, buf.getvalue())
+    torso = read_torso(path)
+    assert torso.header.version == str(version)
+    assert torso.stats.skipped == {"identity": 1, "tpose": 1, "tpose-isb": 1}
+    back = torso.trajectory
+    ref = np.array([f.position[4] for f in frames])
+    assert np.allclose(back.p, ref, atol=5e-7)  # 6 decimals, as MVN writes
+    assert np.allclose(back.v, [f.velocity[4] for f in frames], atol=5e-7)
+    assert back.t == pytest.approx(np.arange(len(frames)) / 60.0)
+    again = list(MvnxReader(path).frames())
+    assert all(
+        np.allclose(a.orientation, b.orientation, atol=5e-7)
+        for a, b in zip(again, frames, strict=True)
+    )
+
+
+BAD = [
+    ("not xml at all", "not valid XML"),
+    ('<?xml version="1.0"?><mvnx version="4"><subject/></mvnx>', "expected <mvnx> in namespace"),
+    ('<mvnx xmlns="http://www.xsens.com/mvn/mvnx" version="9"/>', "unsupported MVNX version"),
+]
+
+
+@pytest.mark.parametrize(("text", "message"), BAD)
+def test_bad_headers(tmp_path, text, message):
+    with pytest.raises(MvnxError, match=re.escape(message)):
+        read_torso(write(tmp_path, text))
+
+
+def mutate(tmp_path: Path, old: str, new: str, count: int = 1) -> Path:
+    path = generated(tmp_path)
+    text = path.read_text()
+    assert old in text
+    return write(tmp_path, text.replace(old, new, count), "bad.mvnx")
+
+
+def test_missing_segment(tmp_path):
+    with pytest.raises(MvnxError, match="no segment 'Sternum'; segments: Pelvis, L5"):
+        read_torso(generated(tmp_path), "Sternum")
+
+
+def test_value_count_mismatch_names_the_frame(tmp_path):
+    path = generated(tmp_path)
+    text = path.read_text()
+    start = text.index('index="7"')
+    pos = text.index("<position>", start) + len("<position>")
+    bad = text[:pos] + text[pos:].split(" ", 1)[1]  # drop the first value of frame 7
+    with pytest.raises(MvnxError, match=r"frame 7: position has 68 values, expected 69"):
+        read_torso(write(tmp_path, bad, "bad.mvnx"))
+
+
+def test_non_finite_value(tmp_path):
+    path = generated(tmp_path)
+    text = path.read_text()
+    start = text.index('index="3"')
+    pos = text.index("<orientation>", start) + len("<orientation>")
+    bad = text[:pos] + "nan " + text[pos:].split(" ", 1)[1]
+    with pytest.raises(MvnxError, match="frame 3: orientation holds a non-finite value"):
+        read_torso(write(tmp_path, bad, "bad.mvnx"))
+
+
+def test_truncated_file(tmp_path):
+    text = generated(tmp_path).read_text()
+    path = write(tmp_path, text[: len(text) // 2], "cut.mvnx")
+    with pytest.raises(MvnxError, match=r"cut.mvnx: truncated file .* after \d+ normal frames"):
+        read_torso(path)
+
+
+def test_segment_count_mismatch(tmp_path):
+    path = mutate(
+        tmp_path, 'segmentCount="23">\n    <segments>', 'segmentCount="22">\n    <segments>'
+    )
+    with pytest.raises(MvnxError, match="23 <segment> entries but segmentCount=22"):
+        read_torso(path)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(MvnxError, match="file not found"):
+        read_torso(tmp_path / "nope.mvnx")
+
+
+def test_replay_cli(tmp_path, capsys):
+    path = generated(tmp_path, version=4, preset="lr")
+    out = tmp_path / "r"
+    code = main(["replay", str(path), "--method", "rjm", "--out", str(out), "--no-figure"])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "MVNX v4" in err and "identity 1, tpose 1, tpose-isb 1" in err
+    import json
+
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["conditions"] == "recorded"
+    assert metrics["indices"]["rms_pos"] < 0.005
+    assert metrics["paper_indices"]["d_e"] >= 0.0
+
+
+def test_replay_cli_bad_file(tmp_path, capsys):
+    path = generated(tmp_path)
+    text = path.read_text()
+    bad = write(tmp_path, text[: len(text) // 3], "cut.mvnx")
+    out = tmp_path / "r"
+    code = main(["replay", str(bad), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and "cut.mvnx: truncated file" in err and err.count("\n") == 1
+    assert not out.exists()
