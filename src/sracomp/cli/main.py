@@ -26,35 +26,37 @@ if TYPE_CHECKING:
     from rich.console import Console
 
     from sracomp.evaluation.compare import CompareRow
+    from sracomp.evaluation.experiments import Setup
+    from sracomp.motion.trajectory import TorsoTrajectory
+    from sracomp.sim.conditions import Conditions
 
 
 def _console() -> Console:
     from rich.console import Console
 
     # Piped output (CI logs, make demo) gets a fixed width wide enough for the tables.
-    return Console(stderr=True, width=None if sys.stderr.isatty() else 120)
+    return Console(stderr=True, width=None if sys.stderr.isatty() else 120, soft_wrap=True)
 
 
-def cmd_simulate(args: argparse.Namespace) -> int:
-    """One run of a method on a preset; writes metrics.json, trajectory.csv, figure.png."""
+def run_and_write(
+    args: argparse.Namespace,
+    setup: Setup,
+    traj: TorsoTrajectory,
+    cond: Conditions,
+    main_axis: int | None,
+    header: str = "",
+) -> int:
+    """Run one experiment with a progress bar, write its outputs, print a summary."""
     from rich.progress import Progress
 
-    from sracomp.evaluation.compare import validate_grid
-    from sracomp.evaluation.experiments import run_experiment
+    from sracomp.evaluation.experiments import check_duration, run_experiment
     from sracomp.io.runs import prepare_dir, write_run
-    from sracomp.io.torso_csv import read_torso_csv
-    from sracomp.motion.presets import PRESETS, make_trajectory
 
-    controller, known = load_config(args)
-    validate_grid([args.preset], [args.method])
-    cond = pick_conditions(args.conditions, known)
-    if args.trajectory:
-        traj, main_axis = read_torso_csv(args.trajectory), None
-    else:
-        traj, main_axis = make_trajectory(args.preset), PRESETS[args.preset].main_axis
-    setup = build_setup(args, controller)
+    check_duration(traj)
     prepare_dir(args.out)
     console = _console()
+    if header:
+        console.print(header, highlight=False)
     label = f"{args.method} on {traj.name} ({cond.name})"
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(label, total=1.0)
@@ -70,12 +72,30 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     files = write_run(args.out, rec, figure=not args.no_figure)
     r = rec.run
     console.print(
-        f"{label}: RMS EE error {1000 * r.rms_pos:.2f} mm, "
-        f"max {1000 * r.max_pos:.2f} mm, orientation RMS {r.rms_rot_deg:.2f}°, "
-        f"limit violations {r.position_violations + r.velocity_violations}"
+        f"{label}: RMS EE error {1000 * r.rms_pos:.2f} mm, max {1000 * r.max_pos:.2f} mm, "
+        f"orientation RMS {r.rms_rot_deg:.2f}°, "
+        f"limit violations {r.position_violations + r.velocity_violations}",
+        highlight=False,
     )
-    console.print("wrote " + ", ".join(str(f) for f in files))
+    console.print("wrote " + ", ".join(str(f) for f in files), highlight=False)
     return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """One run of a method on a preset; writes metrics.json, trajectory.csv, figure.png."""
+    from sracomp.evaluation.compare import validate_grid
+    from sracomp.io.torso_csv import read_torso_csv
+    from sracomp.motion.presets import PRESETS, make_trajectory
+
+    controller, known = load_config(args)
+    validate_grid([args.preset], [args.method])
+    cond = pick_conditions(args.conditions, known)
+    if args.trajectory:
+        traj, main_axis = read_torso_csv(args.trajectory), None
+    else:
+        traj, main_axis = make_trajectory(args.preset), PRESETS[args.preset].main_axis
+    setup = build_setup(args, controller)
+    return run_and_write(args, setup, traj, cond, main_axis)
 
 
 def print_compare_table(rows: Sequence[CompareRow], console: Console) -> None:
@@ -259,6 +279,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figure", action="store_true", help="skip compare.png")
     add_robot_options(p)
     p.set_defaults(func=cmd_compare)
+
+    from sracomp.cli.xsens import add_commands
+
+    add_commands(sub)
 
     p = sub.add_parser("info", help="list arms, presets, methods, condition sets and options")
     p.set_defaults(func=cmd_info)

@@ -5,7 +5,9 @@ Format: comma-separated, one header row naming the columns, then one row per sam
 * ``t`` — time (s), strictly increasing;
 * ``px, py, pz`` — torso position in Σ_I (m, Z up);
 * ``qw, qx, qy, qz`` — torso orientation, quaternion (w, x, y, z);
-* optionally ``vx, vy, vz`` — torso velocity in Σ_I (m/s).
+* optionally ``vx, vy, vz`` — torso velocity in Σ_I (m/s); if any of these cells is empty the
+  velocity columns are ignored (``sracomp record`` leaves them empty when the stream carries no
+  velocity).
 
 The ``torso_p*``/``torso_q*`` columns of sracomp's own ``trajectory.csv`` are accepted too, so a
 run's output can be fed back in. Extra columns are ignored.
@@ -63,7 +65,9 @@ def read_torso_csv(path: str | Path) -> TorsoTrajectory:
             f"{p}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
             f"(header: {', '.join(header) or 'empty'})"
         )
-    has_v = all(k in index for k in ("vx", "vy", "vz"))
+    has_v = all(k in index for k in ("vx", "vy", "vz")) and all(
+        len(row) > index[k] and row[index[k]].strip() for row in rows for k in ("vx", "vy", "vz")
+    )
     cols = list(_REQUIRED) + (["vx", "vy", "vz"] if has_v else [])
     data = np.empty((len(rows), len(cols)))
     for r, row in enumerate(rows):

@@ -1,0 +1,356 @@
+"""CLI commands for Xsens inputs: replay, run (live loop), record, xsens-sim."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import os
+import signal
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from sracomp.cli.common import (
+    add_robot_options,
+    build_setup,
+    load_config,
+    pick_conditions,
+)
+from sracomp.errors import SracompError
+
+
+def load_recording(path: str, segment: str) -> tuple[object, str]:
+    """A torso trajectory from an MVNX or CSV recording, and a one-line report of the read."""
+    from sracomp.io.mvnx import read_torso
+    from sracomp.io.torso_csv import read_torso_csv
+
+    suffix = Path(path).suffix.lower()
+    if suffix == ".mvnx":
+        torso = read_torso(path, segment)
+        skipped = ", ".join(f"{k} {v}" for k, v in torso.stats.skipped.items()) or "none"
+        report = (
+            f"{path}: MVNX v{torso.header.version}, {torso.header.frame_rate:g} Hz, "
+            f"{torso.stats.normal} normal frames, calibration frames skipped: {skipped}; "
+            f"segment {segment}"
+        )
+        return torso.trajectory, report
+    if suffix == ".csv":
+        traj = read_torso_csv(path)
+        return traj, f"{path}: {len(traj.t)} samples over {traj.duration:.2f} s"
+    raise SracompError(f"cannot replay {path}: expected a .mvnx or .csv file")
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """Compensation on a recording through the kinematic simulator (outputs as simulate)."""
+    import numpy as np
+
+    from sracomp.cli.main import run_and_write
+    from sracomp.evaluation.compare import validate_grid
+    from sracomp.sim.conditions import Conditions
+
+    controller, known = load_config(args)
+    validate_grid([], [args.method])
+    traj, report = load_recording(args.file, args.segment)
+    if args.conditions == "recorded":
+        rate = float(1.0 / np.median(np.diff(traj.t)))
+        cond = Conditions("recorded", 0.0, rate, 0.0, 0.0, 0.0)
+    else:
+        cond = pick_conditions(args.conditions, known)
+    setup = build_setup(args, controller)
+    return run_and_write(args, setup, traj, cond, None, header=report)
+
+
+def _sinks(args: argparse.Namespace, joints: tuple[str, ...]) -> list[object]:
+    from sracomp.io.mvn_stream import parse_address
+    from sracomp.live.sinks import CsvSink, JsonLinesSink, UdpSink
+
+    sinks: list[object] = []
+    if args.log:
+        sinks.append(CsvSink(args.log, joints))
+    if args.send:
+        host, port = parse_address(args.send, "127.0.0.1")
+        sinks.append(UdpSink(host, port, joints))
+    if args.stdout or (not sinks and not args.simulate):
+        sinks.append(JsonLinesSink(sys.stdout, joints))
+    return sinks
+
+
+def _stop_on_signals() -> list[bool]:
+    flag = [False]
+
+    def handler(signum: int, frame: object) -> None:
+        flag[0] = True
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, handler)
+    return flag
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """The live loop: MVN stream in, controller, joint commands out."""
+    import dataclasses
+
+    from rich.console import Console
+
+    from sracomp.compensation.controller import CompensationController
+    from sracomp.evaluation.compare import validate_grid
+    from sracomp.evaluation.experiments import get_method
+    from sracomp.io.mvn_stream import MvnReceiver, parse_address
+    from sracomp.live.loop import LiveConfig, LiveLoop
+
+    controller_cfg, _ = load_config(args)
+    validate_grid([], [args.method])
+    spec = get_method(args.method)
+    if spec.oracle:
+        raise SracompError("the oracle needs the true torso motion; it cannot run live")
+    host, port = parse_address(args.listen)
+    live_cfg = LiveConfig(
+        still_time=args.still_time,
+        timeout=args.timeout,
+        rehome_after=args.rehome_after,
+        keepalive=1.0 / args.rate,
+    )
+    setup = build_setup(args, controller_cfg)
+    config = dataclasses.replace(setup.controller, dt=1.0 / args.rate, **dict(spec.overrides))
+    controller = CompensationController(setup.arm, setup.mount, config)
+    console = Console(stderr=True, soft_wrap=True)
+    stop = _stop_on_signals()
+    receiver = MvnReceiver(host, port, args.segment)
+    sinks = _sinks(args, setup.arm.joint_names)
+    rate = RateMeter()
+
+    def status(info: dict[str, object]) -> None:
+        st = receiver.stats
+        err = info["ee_error_mm"]
+        lat = info["latency_ms"]
+        console.print(
+            f"[{info['state']}] samples {info['samples']}  rate "
+            f"{rate(st.samples):.1f} Hz  latency {'–' if lat is None else f'{lat:.2f} ms'}  "
+            + (f"EE error {'–' if err is None else f'{err:.1f} mm'}  " if args.simulate else "")
+            + f"dropped {st.dropped_total}  controller {info['controller']}",
+            highlight=False,
+        )
+
+    console.print(
+        f"listening on {host}:{port} for MVN segment {args.segment} "
+        f"({args.method}, {setup.arm.name}); Ctrl-C stops"
+    )
+    loop = LiveLoop(
+        receiver,
+        controller,
+        setup.q0,
+        sinks,
+        live_cfg,
+        simulate=args.simulate,
+        on_status=status,
+        on_message=lambda m: console.print(f"» {m}"),
+        restarts=lambda: receiver.stats.restarts,
+    )
+    try:
+        summary = loop.run(args.duration, should_stop=lambda: stop[0])
+    finally:
+        receiver.close()
+    line = (
+        f"stopped: {summary.samples} samples, {summary.commands} commands "
+        f"({summary.zero_commands} zero), {summary.homings} homing(s), "
+        f"{summary.stale_events} stale event(s), dropped {receiver.stats.dropped_total}"
+    )
+    if args.simulate and summary.ee_errors:
+        line += (
+            f"; simulated EE error RMS {1000 * summary.rms_ee_error:.2f} mm "
+            f"(joints held: {1000 * summary.rms_none_error:.2f} mm)"
+        )
+    console.print(line)
+    return 0
+
+
+class RateMeter:
+    """Samples per second between successive calls (for the status line)."""
+
+    def __init__(self) -> None:
+        self._t = time.monotonic()
+        self._n = 0
+
+    def __call__(self, samples: int) -> float:
+        now = time.monotonic()
+        rate = (samples - self._n) / (now - self._t) if now > self._t else 0.0
+        self._t, self._n = now, samples
+        return rate
+
+
+RECORD_COLUMNS = ("arrival", "t", "px", "py", "pz", "qw", "qx", "qy", "qz", "vx", "vy", "vz")
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    """Save the received torso samples (with arrival times) as a CSV that replay reads."""
+    from rich.console import Console
+
+    from sracomp.io.mvn_stream import MvnReceiver, parse_address
+
+    host, port = parse_address(args.listen)
+    out = Path(args.out)
+    if out.suffix.lower() != ".csv":
+        raise SracompError("record writes CSV: give --out FILE.csv")
+    if not out.parent.exists():
+        raise SracompError(f"folder {out.parent} does not exist")
+    console = Console(stderr=True, soft_wrap=True)
+    stop = _stop_on_signals()
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
+    count = 0
+    with MvnReceiver(host, port, args.segment) as receiver:
+        console.print(
+            f"recording MVN segment {args.segment} from {host}:{port} to {out}; Ctrl-C stops"
+        )
+        start = time.monotonic()
+        try:
+            with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
+                writer = csv.writer(fh)
+                writer.writerow(RECORD_COLUMNS)
+                while not stop[0]:
+                    if args.duration is not None and time.monotonic() - start >= args.duration:
+                        break
+                    sample = receiver.poll(0.1)
+                    if sample is None:
+                        continue
+                    v = [f"{x:.9g}" for x in sample.v] if sample.v is not None else ["", "", ""]
+                    writer.writerow(
+                        [
+                            f"{receiver.last_arrival - start:.6f}",
+                            f"{sample.t:.6f}",
+                            *(f"{x:.9g}" for x in sample.p),
+                            *(f"{x:.9g}" for x in sample.q),
+                            *v,
+                        ]
+                    )
+                    count += 1
+            if count == 0:
+                raise SracompError(f"no samples received on {host}:{port}; nothing written")
+            os.replace(tmp_name, out)
+        finally:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp_name)
+        console.print(f"wrote {count} samples to {out} (dropped {receiver.stats.dropped_total})")
+    return 0
+
+
+def cmd_xsens_sim(args: argparse.Namespace) -> int:
+    """Stream a preset or an MVNX recording as the MVN network stream (types 21 and 02)."""
+    from rich.console import Console
+
+    from sracomp.io.mvn_stream import MvnSender, parse_address, stream_frames
+    from sracomp.io.mvnx import MvnxReader, frames_from_trajectory
+    from sracomp.motion.presets import make_trajectory
+
+    host, port = parse_address(args.to, "127.0.0.1")
+    console = Console(stderr=True, soft_wrap=True)
+    if args.mvnx:
+        reader = MvnxReader(args.mvnx)
+        first = next(iter(reader.frames()), None)  # validates the header and the first frame
+        if first is None or reader.header is None:
+            raise SracompError(f"{args.mvnx}: no normal frames to stream")
+        rate = args.rate or reader.header.frame_rate
+
+        def frames():
+            yield from MvnxReader(args.mvnx).frames()
+
+        what = f"{args.mvnx} ({reader.header.frame_rate:g} Hz)"
+    else:
+        traj = make_trajectory(args.preset)
+        rate = args.rate or 60.0
+
+        def frames():
+            yield from frames_from_trajectory(traj, rate=rate)
+
+        what = f"preset {args.preset} ({traj.duration:.0f} s)"
+    stop = _stop_on_signals()
+    start = time.monotonic()
+
+    def should_stop() -> bool:
+        late = args.duration is not None and time.monotonic() - start >= args.duration
+        return stop[0] or late
+
+    console.print(
+        f"streaming {what} at {rate:g} Hz to {host}:{port}"
+        f"{' in a loop' if args.loop else ''}; Ctrl-C stops"
+    )
+    total = 0
+    with MvnSender(host, port) as sender:
+        while True:
+            total += stream_frames(sender, frames(), rate, should_stop=should_stop)
+            if should_stop() or not args.loop:
+                break
+    console.print(f"sent {total} frames ({sender.sent} datagrams)")
+    return 0
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Register replay, run, record and xsens-sim."""
+    from sracomp.io.mvn_protocol import DEFAULT_PORT
+
+    p = sub.add_parser("replay", help="run the compensation on a recording (MVNX, CSV)")
+    p.add_argument("file", help="recording: .mvnx or .csv (t,px,py,pz,qw,qx,qy,qz)")
+    p.add_argument("--method", default="rjm", help="none, nbm, nbm_fb, rjm, oracle (default rjm)")
+    p.add_argument(
+        "--conditions",
+        default="recorded",
+        help="recorded (the file's rate, no added delay or noise; default), "
+        "paper, datasheet, ideal",
+    )
+    p.add_argument("--segment", default="T8", help="MVNX segment used as the torso (default T8)")
+    p.add_argument("--out", default="runs/replay", help="output folder (default runs/replay)")
+    p.add_argument("--seed", type=int, default=0, help="sensor noise seed")
+    p.add_argument("--no-figure", action="store_true", help="skip figure.png")
+    add_robot_options(p)
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("run", help="live loop: MVN network stream in, joint commands out")
+    p.add_argument("--listen", default=f"0.0.0.0:{DEFAULT_PORT}", help="host:port to listen on")
+    p.add_argument("--segment", default="T8", help="MVN segment carrying the torso (default T8)")
+    p.add_argument("--method", default="rjm", help="none, nbm, nbm_fb, rjm (default rjm)")
+    p.add_argument("--rate", type=float, default=60.0, help="stream rate in Hz (default 60)")
+    p.add_argument(
+        "--still-time",
+        type=float,
+        default=1.0,
+        help="stand still this long (s) before homing (default 1)",
+    )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=0.1,
+        help="zero command after this long (s) without a valid sample (default 0.1)",
+    )
+    p.add_argument(
+        "--rehome-after",
+        type=float,
+        default=2.0,
+        help="re-home after this long (s) without a valid sample (default 2)",
+    )
+    p.add_argument(
+        "--simulate", action="store_true", help="integrate a simulated arm and report its EE error"
+    )
+    p.add_argument("--stdout", action="store_true", help="JSON lines on stdout (the default sink)")
+    p.add_argument("--log", metavar="FILE.csv", help="CSV log of every command")
+    p.add_argument("--send", metavar="HOST:PORT", help="send each command as a JSON datagram")
+    p.add_argument("--duration", type=float, help="stop after this many seconds")
+    add_robot_options(p)
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("record", help="record the MVN stream's torso samples to CSV")
+    p.add_argument("--listen", default=f"0.0.0.0:{DEFAULT_PORT}", help="host:port to listen on")
+    p.add_argument("--segment", default="T8", help="MVN segment to record (default T8)")
+    p.add_argument("--out", required=True, help="output CSV (replay reads it)")
+    p.add_argument("--duration", type=float, help="stop after this many seconds")
+    p.set_defaults(func=cmd_record)
+
+    p = sub.add_parser("xsens-sim", help="stream a preset or MVNX file as the MVN network stream")
+    p.add_argument("--to", default=f"127.0.0.1:{DEFAULT_PORT}", help="host:port to send to")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--preset", default="ud", help="torso motion preset (default ud)")
+    src.add_argument("--mvnx", help="MVNX recording to stream instead of a preset")
+    p.add_argument("--rate", type=float, help="frame rate (default: 60 Hz, or the file's)")
+    p.add_argument("--loop", action="store_true", help="start again at the end")
+    p.add_argument("--duration", type=float, help="stop after this many seconds")
+    p.set_defaults(func=cmd_xsens_sim)

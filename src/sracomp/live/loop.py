@@ -1,0 +1,333 @@
+"""The live compensation loop: one controller step per new torso sample, with a watchdog.
+
+States: ``WAITING_STILL`` (zero command until the user has stood still for ``still_time``; then
+the home frame is recorded from the mean of that window) → ``RUNNING`` (one controller step per
+new sample). While running, if no *valid* sample (one the controller accepted) arrives for
+``timeout`` the command becomes zero at once and the loop says why (``STALE_INPUT``); after
+``rehome_after`` without one, or when the sender restarts, the loop goes back to waiting and
+re-homes before moving again. A sample that jumps implausibly is rejected by the controller and
+never followed.
+
+The joint positions the controller needs come from an :class:`IntegratedArm` that integrates
+the commands (open loop, or the simulated arm with ``simulate=True``, which also reports the EE
+error the simulated arm would have).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from sracomp.compensation.command import JointCommand
+from sracomp.compensation.controller import CompensationController
+from sracomp.config import option
+from sracomp.errors import ConfigError
+from sracomp.live.safety import InputState, StillnessDetector, Watchdog
+from sracomp.live.sinks import CommandSink
+from sracomp.motion.trajectory import TorsoSample
+from sracomp.sim.kinematic import mean_sample
+from sracomp.spatial import FloatArray, quat_to_matrix
+
+
+class SampleSource(Protocol):
+    """Anything that hands out torso samples (the MVN receiver, a ROS subscriber, a test)."""
+
+    last_arrival: float
+
+    def poll(self, timeout: float) -> TorsoSample | None:
+        """Wait up to ``timeout`` s; the newest new sample or None."""
+        ...
+
+
+@dataclass(frozen=True)
+class LiveConfig:
+    """Parameters of the live loop."""
+
+    still_time: float = option(1.0, "s", "stand still this long before homing, > 0")
+    still_tolerance: float = option(0.01, "m", "'still' = within this of the mean position")
+    timeout: float = option(0.1, "s", "zero command after this long without a valid sample")
+    rehome_after: float = option(2.0, "s", "re-home after this long without a valid sample")
+    keepalive: float = option(1 / 60, "s", "period of the zero commands while waiting/stale")
+    status_period: float = option(0.5, "s", "how often the status callback runs")
+
+    def __post_init__(self) -> None:
+        for name in ("still_time", "still_tolerance", "timeout", "keepalive", "status_period"):
+            if not getattr(self, name) > 0.0:
+                raise ConfigError(f"{name} must be > 0")
+        if self.rehome_after < self.timeout:
+            raise ConfigError("rehome_after must be >= timeout")
+
+
+class IntegratedArm:
+    """Joint positions obtained by integrating the commands (the simulated arm).
+
+    A command is held from the moment it is applied until the next one (zero-order hold), in
+    the loop's clock. Positions never leave the limits: the controller's clamp bounds each
+    command for its nominal period, and the integration is clipped to the limits in case a
+    period runs long.
+    """
+
+    def __init__(self, controller: CompensationController, q0: FloatArray) -> None:
+        self.controller = controller
+        self.q = np.array(q0, dtype=np.float64)
+        self._qdot = np.zeros_like(self.q)
+        self._t: float | None = None
+        self._ws = controller.arm.workspace()
+
+    def advance(self, now: float) -> None:
+        """Integrate the command in force up to ``now``."""
+        if self._t is not None and now > self._t:
+            lim = self.controller.limits
+            self.q = np.clip(self.q + self._qdot * (now - self._t), lim.lower, lim.upper)
+        self._t = now
+
+    def apply(self, qdot: FloatArray, now: float) -> None:
+        """Hold ``qdot`` from ``now`` on."""
+        self.advance(now)
+        self._qdot = np.array(qdot, dtype=np.float64)
+
+    def ee_world(self, sample: TorsoSample, q: FloatArray | None = None) -> FloatArray:
+        """EE position in Σ_I for the torso pose of ``sample`` and joints ``q`` (default: now)."""
+        arm, mount = self.controller.arm, self.controller.mount
+        arm.update_pose(self.q if q is None else q, self._ws)
+        p, _ = mount.ee_in_world(sample.p, quat_to_matrix(sample.q), self._ws.p, self._ws.rot)
+        return p
+
+
+@dataclass
+class LiveSummary:
+    """What a live run did."""
+
+    samples: int = 0
+    commands: int = 0
+    zero_commands: int = 0
+    homings: int = 0
+    stale_events: int = 0
+    rejected: int = 0
+    latencies: list[float] = field(default_factory=list)  # s, arrival → command written
+    ee_errors: list[float] = field(default_factory=list)  # m, simulated arm, while running
+    none_errors: list[float] = field(default_factory=list)  # m, joints held at home instead
+    messages: list[str] = field(default_factory=list)
+
+    @staticmethod
+    def _rms(values: Sequence[float]) -> float:
+        return math.sqrt(float(np.mean(np.square(values)))) if values else math.nan
+
+    @property
+    def rms_ee_error(self) -> float:
+        """RMS EE position error of the simulated arm while running (m)."""
+        return self._rms(self.ee_errors)
+
+    @property
+    def rms_none_error(self) -> float:
+        """RMS EE error the arm would have with its joints held (m)."""
+        return self._rms(self.none_errors)
+
+
+class LiveLoop:
+    """Runs the controller on a live sample source and writes commands to sinks."""
+
+    def __init__(
+        self,
+        source: SampleSource,
+        controller: CompensationController,
+        q0: FloatArray,
+        sinks: Sequence[CommandSink],
+        config: LiveConfig | None = None,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        simulate: bool = False,
+        on_status: Callable[[dict[str, object]], None] | None = None,
+        on_message: Callable[[str], None] | None = None,
+        restarts: Callable[[], int] = lambda: 0,
+    ) -> None:
+        self.source = source
+        self.controller = controller
+        self.config = config or LiveConfig()
+        self.sinks = list(sinks)
+        self.clock = clock
+        self.simulate = simulate
+        self.on_status = on_status
+        self.on_message = on_message
+        self._restarts = restarts
+        self._restart_count = restarts()
+        self.arm = IntegratedArm(controller, q0)
+        self.still = StillnessDetector(self.config.still_time, self.config.still_tolerance)
+        self.watchdog = Watchdog(self.config.timeout, self.config.rehome_after)
+        self.summary = LiveSummary()
+        self.state = "WAITING_STILL"
+        self._seq = 0
+        self._zero = np.zeros(controller.n)
+        self._last_zero_at = -math.inf
+        self._stale_announced = False
+        self._home_ee: FloatArray | None = None
+        self._q_home: FloatArray | None = None
+        self._last_status = -math.inf
+
+    # ------------------------------------------------------------------ output
+    def _say(self, text: str) -> None:
+        self.summary.messages.append(text)
+        if self.on_message is not None:
+            self.on_message(text)
+
+    def _emit(self, t: float, qdot: FloatArray, status: str, reason: str, now: float) -> None:
+        cmd = JointCommand(self._seq, t, np.array(qdot), status, reason, self.arm.q.copy())
+        self._seq += 1
+        self.arm.apply(cmd.qdot, now)
+        for sink in self.sinks:
+            sink.write(cmd)
+        self.summary.commands += 1
+        if cmd.is_zero:
+            self.summary.zero_commands += 1
+            self._last_zero_at = now
+
+    def _zero_keepalive(self, t: float, status: str, reason: str, now: float) -> None:
+        if now - self._last_zero_at >= self.config.keepalive - 1e-9:
+            self._emit(t, self._zero, status, reason, now)
+
+    # ------------------------------------------------------------------ events
+    def _start_waiting(self, why: str) -> None:
+        self.state = "WAITING_STILL"
+        self.controller.home = None
+        self.still.reset()
+        self._say(why)
+
+    def handle_sample(self, sample: TorsoSample, now: float) -> None:
+        """One new sample arrived at ``now`` (loop clock)."""
+        self.summary.samples += 1
+        self.arm.advance(now)
+        restarts = self._restarts()
+        if restarts != self._restart_count:
+            self._restart_count = restarts
+            if self.state == "RUNNING":
+                self._start_waiting("the sender restarted: waiting to re-home")
+        if self.state == "WAITING_STILL":
+            if sample.is_valid():
+                self.watchdog.feed(now)
+                if self.still.add(sample):
+                    self.controller.reset(mean_sample(self.still.samples()), self.arm.q)
+                    self.state = "RUNNING"
+                    self.summary.homings += 1
+                    self._stale_announced = False
+                    self._q_home = self.arm.q.copy()
+                    self._home_ee = self.arm.ee_world(sample)
+                    self._say(f"homed after {self.config.still_time:g} s standing still")
+                    self._emit(sample.t, self._zero, "HOMED", "", now)
+                    return
+            reason = (
+                f"waiting for the user to stand still ({self.still.still_for():.1f} of "
+                f"{self.config.still_time:g} s)"
+            )
+            self._emit(sample.t, self._zero, "WAITING_STILL", reason, now)
+            return
+        qdot = self.controller.step(sample, self.arm.q)
+        status = self.controller.status
+        if status.halted:
+            self.summary.rejected += 1
+            self._emit(
+                sample.t,
+                self._zero,
+                status.name or "HALTED",
+                f"sample rejected ({status.name})",
+                now,
+            )
+            return
+        self.watchdog.feed(now)
+        if self._stale_announced:
+            self._say("valid samples again: compensating")
+            self._stale_announced = False
+        self._emit(sample.t, qdot, status.name or "OK", "", now)
+        if not math.isnan(self.source.last_arrival):
+            self.summary.latencies.append(self.clock() - self.source.last_arrival)
+        if self.simulate and self._home_ee is not None and self._q_home is not None:
+            ee = self.arm.ee_world(sample)
+            self.summary.ee_errors.append(float(np.linalg.norm(ee - self._home_ee)))
+            held = self.arm.ee_world(sample, self._q_home)
+            self.summary.none_errors.append(float(np.linalg.norm(held - self._home_ee)))
+
+    def handle_idle(self, now: float) -> None:
+        """No new sample: check the watchdog at ``now``."""
+        self.arm.advance(now)
+        state = self.watchdog.state(now)
+        t = self.controller.home.t0 if self.controller.home is not None else 0.0
+        if self.state == "RUNNING":
+            if state is InputState.LOST:
+                self.summary.stale_events += not self._stale_announced
+                self._emit(t, self._zero, "REHOMING", "input lost: re-homing required", now)
+                self._start_waiting(
+                    f"no valid torso sample for more than {self.config.rehome_after:g} s: "
+                    "waiting for the user to stand still to re-home"
+                )
+            elif state is InputState.STALE:
+                age = now - (self.watchdog.last_valid or now)
+                reason = (
+                    f"no valid torso sample for {1000 * age:.0f} ms "
+                    f"(timeout {1000 * self.config.timeout:.0f} ms): holding the arm"
+                )
+                if not self._stale_announced:
+                    self._stale_announced = True
+                    self.summary.stale_events += 1
+                    self._emit(t, self._zero, "STALE_INPUT", reason, now)
+                    self._say(reason)
+                else:
+                    self._zero_keepalive(t, "STALE_INPUT", reason, now)
+        else:
+            self._zero_keepalive(t, "WAITING_STILL", "waiting for torso samples", now)
+
+    def next_wait(self, now: float) -> float:
+        """How long the next poll may block (s)."""
+        wait = self.config.keepalive
+        if self.state == "RUNNING" and self.watchdog.state(now) is InputState.FRESH:
+            deadline = self.watchdog.deadline()
+            if deadline is not None:
+                wait = max(0.0, deadline - now + 1e-4)
+        return min(wait, self.config.status_period)
+
+    def _status(self, now: float) -> None:
+        if self.on_status is None or now - self._last_status < self.config.status_period:
+            return
+        self._last_status = now
+        s = self.summary
+        self.on_status(
+            {
+                "state": self.state,
+                "samples": s.samples,
+                "commands": s.commands,
+                "latency_ms": 1000 * float(np.mean(s.latencies[-60:])) if s.latencies else None,
+                "ee_error_mm": 1000 * s.ee_errors[-1] if s.ee_errors else None,
+                "controller": self.controller.status.name,
+            }
+        )
+
+    def run(
+        self, duration: float | None = None, should_stop: Callable[[], bool] = lambda: False
+    ) -> LiveSummary:
+        """Run until ``duration`` s have passed or ``should_stop()``; then send one zero command.
+
+        Returns the summary.
+        """
+        start = self.clock()
+        self._say("waiting for the user to stand still to record the home frame")
+        try:
+            while not should_stop():
+                now = self.clock()
+                if duration is not None and now - start >= duration:
+                    break
+                sample = self.source.poll(self.next_wait(now))
+                now = self.clock()
+                if sample is not None:
+                    self.handle_sample(sample, now)
+                else:
+                    self.handle_idle(now)
+                self._status(now)
+        finally:
+            now = self.clock()
+            self._emit(0.0, self._zero, "STOPPED", "loop stopped", now)
+            for sink in self.sinks:
+                sink.close()
+        return self.summary

@@ -1,0 +1,296 @@
+"""Live loop: homing when still, watchdog zeroing, re-homing, jump rejection, loopback runs."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from sracomp.compensation.controller import CompensationController, ControllerConfig
+from sracomp.io.mvn_stream import MvnReceiver, MvnSender, stream_frames
+from sracomp.io.mvnx import frames_from_trajectory
+from sracomp.live.loop import LiveConfig, LiveLoop
+from sracomp.live.safety import InputState, StillnessDetector, Watchdog
+from sracomp.live.sinks import CsvSink, JsonLinesSink, ListSink, command_json
+from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
+
+ID = np.array([1.0, 0.0, 0.0, 0.0])
+PERIOD = 1.0 / 60.0
+
+
+def sample(t: float, x: float = 0.0) -> TorsoSample:
+    return TorsoSample(t, np.array([x, 0.0, 1.3]), ID.copy())
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+class FakeSource:
+    """Delivers (arrival time, sample) pairs, advancing a fake clock as poll() waits."""
+
+    def __init__(self, clock: FakeClock, events: list[tuple[float, TorsoSample]]) -> None:
+        self.clock = clock
+        self.events = sorted(events, key=lambda e: e[0])
+        self.last_arrival = math.nan
+
+    def poll(self, timeout: float) -> TorsoSample | None:
+        limit = self.clock.now + timeout
+        if self.events and self.events[0][0] <= limit:
+            arrival, s = self.events.pop(0)
+            self.clock.now = max(self.clock.now, arrival)
+            self.last_arrival = arrival
+            return s
+        self.clock.now = limit
+        return None
+
+
+def make_loop(setup, events, clock, **cfg):
+    controller = CompensationController(setup.arm, setup.mount, ControllerConfig(dt=PERIOD))
+    sink = ListSink(clock)
+    loop = LiveLoop(
+        FakeSource(clock, events),
+        controller,
+        setup.q0,
+        [sink],
+        LiveConfig(**cfg),
+        clock=clock,
+        simulate=True,
+    )
+    return loop, sink
+
+
+def stream(t0: float, t1: float, motion=lambda t: 0.0) -> list[tuple[float, TorsoSample]]:
+    n = round((t1 - t0) / PERIOD)
+    return [(t0 + k * PERIOD, sample(t0 + k * PERIOD, motion(t0 + k * PERIOD))) for k in range(n)]
+
+
+def test_stillness_detector():
+    det = StillnessDetector(window=1.0, tolerance=0.01)
+    assert not any(det.add(sample(k * PERIOD, 0.002 * k)) for k in range(30))  # 6 cm drift
+    det.reset()
+    flags = [det.add(sample(k * PERIOD, 0.001 * math.sin(k))) for k in range(80)]
+    assert not flags[50] and flags[61] and flags[-1]  # still once 1 s is covered
+    assert det.add(sample(0.0)) is False  # time going back restarts the window
+
+
+def test_watchdog_states():
+    dog = Watchdog(0.1, 2.0)
+    assert dog.state(0.0) is InputState.LOST
+    dog.feed(1.0)
+    assert dog.state(1.05) is InputState.FRESH and dog.deadline() == pytest.approx(1.1)
+    assert dog.state(1.2) is InputState.STALE and dog.state(3.5) is InputState.LOST
+
+
+def test_homes_after_standing_still_then_compensates(setup):
+    clock = FakeClock()
+    sway = stream(0.0, 1.5) + stream(1.5, 6.0, lambda t: 0.05 * math.sin(2 * (t - 1.5)))
+    loop, sink = make_loop(setup, sway, clock)
+    summary = loop.run(duration=6.0)
+    statuses = [c.status for c in sink.commands]
+    first_run = statuses.index("HOMED")
+    assert all(s == "WAITING_STILL" for s in statuses[:first_run])
+    assert all(c.is_zero for c in sink.commands[: first_run + 1])
+    assert sink.times[first_run] == pytest.approx(1.0, abs=2 * PERIOD)
+    assert summary.homings == 1
+    assert summary.rms_ee_error < 0.1 * summary.rms_none_error
+    assert sink.commands[-1].status == "STOPPED" and sink.commands[-1].is_zero
+
+
+def test_zero_command_within_one_period_after_timeout(setup):
+    clock = FakeClock()
+    events = stream(0.0, 3.0, lambda t: 0.02 * max(0.0, t - 1.2))  # moving when it stops
+    loop, sink = make_loop(setup, events, clock, timeout=0.1)
+    loop.run(duration=3.5)
+    last_valid = events[-1][0]
+    stale = [i for i, c in enumerate(sink.commands) if c.status == "STALE_INPUT"]
+    assert stale, "no zero command after the stream stopped"
+    i = stale[0]
+    assert sink.commands[i].is_zero and "no valid torso sample" in sink.commands[i].reason
+    assert not sink.commands[i - 1].is_zero  # it was moving right before
+    reaction = sink.times[i] - last_valid
+    assert 0.1 <= reaction <= 0.1 + PERIOD
+    assert all(c.is_zero for c in sink.commands[i:])
+
+
+def test_rehomes_after_a_long_gap(setup):
+    clock = FakeClock()
+    events = stream(0.0, 2.0) + stream(5.0, 7.0)  # 3 s gap
+    loop, sink = make_loop(setup, events, clock, rehome_after=2.0)
+    summary = loop.run(duration=7.0)
+    statuses = [c.status for c in sink.commands]
+    assert "REHOMING" in statuses and statuses.count("HOMED") == 2
+    assert summary.homings == 2
+    j = statuses.index("REHOMING")
+    assert all(c.is_zero for c in sink.commands[j : statuses.index("HOMED", j) + 1])
+
+
+def test_implausible_jump_is_not_followed(setup):
+    clock = FakeClock()
+    events = stream(0.0, 2.0)
+    events.append((2.0, sample(2.0, 0.8)))  # 0.8 m in one period
+    events += stream(2.0 + PERIOD, 3.0)
+    loop, sink = make_loop(setup, events, clock)
+    summary = loop.run(duration=3.0)
+    jumped = [c for c in sink.commands if c.status == "REJECTED_JUMP"]
+    assert len(jumped) == 1 and jumped[0].is_zero and summary.rejected == 1
+    assert summary.ee_errors and max(summary.ee_errors) < 1e-6  # never moved towards it
+
+
+def test_sinks(tmp_path, setup):
+    import io
+    import json
+
+    from sracomp.compensation.command import JointCommand
+
+    cmd = JointCommand(3, 1.5, np.array([0.1, -0.2, 0, 0, 0, 0]), "OK", "", setup.q0)
+    data = json.loads(command_json(cmd, setup.arm.joint_names))
+    assert data["seq"] == 3 and data["qdot"][1] == -0.2 and data["joints"][0] == "joint_1"
+    buf = io.StringIO()
+    JsonLinesSink(buf, setup.arm.joint_names).write(cmd)
+    assert json.loads(buf.getvalue())["status"] == "OK"
+    path = tmp_path / "log.csv"
+    csv_sink = CsvSink(path, setup.arm.joint_names)
+    csv_sink.write(cmd)
+    csv_sink.close()
+    header, row = path.read_text().splitlines()
+    assert header.startswith("seq,t,status,reason,qdot_joint_1") and row.startswith("3,1.5")
+
+
+def short_motion() -> TorsoTrajectory:
+    t = np.arange(0.0, 5.0, 0.001)
+    x = np.where(t > 1.5, 0.04 * np.sin(1.5 * (t - 1.5)), 0.0)
+    p = np.column_stack((x, 0.5 * x, 1.3 + 0 * t))
+    return TorsoTrajectory(t, p, np.tile(ID, (t.size, 1)), name="short")
+
+
+def loopback_run(setup, garbage: bool, stop_early: float | None = None):
+    controller = CompensationController(setup.arm, setup.mount, ControllerConfig(dt=PERIOD))
+    with MvnReceiver("127.0.0.1", 0) as rx, MvnSender(*rx.address) as tx:
+        frames = list(frames_from_trajectory(short_motion(), rate=60.0))
+        if stop_early is not None:
+            frames = frames[: int(stop_early * 60)]
+        if garbage:
+
+            def with_garbage():
+                for k, fr in enumerate(frames):
+                    if k % 5 == 0:
+                        tx.send_raw(b"MXTP02" + bytes(range(40)))  # wrong sizes
+                        tx.send_raw(b"\xff" * 13)
+                    yield fr
+
+            source = with_garbage()
+        else:
+            source = iter(frames)
+        sink = ListSink(time.monotonic)
+        sent_at: list[float] = []
+        thread = threading.Thread(
+            target=stream_frames,
+            args=(tx, source, 60.0),
+            kwargs={"on_frame": lambda k: sent_at.append(time.monotonic())},
+        )
+        loop = LiveLoop(
+            rx,
+            controller,
+            setup.q0,
+            [sink],
+            LiveConfig(still_time=1.0),
+            simulate=True,
+            restarts=lambda: rx.stats.restarts,
+        )
+        thread.start()
+        summary = loop.run(duration=5.6)
+        thread.join()
+        return summary, sink, rx.stats, sent_at
+
+
+def test_loopback_end_to_end_with_garbage(setup):
+    summary, _sink, stats, _ = loopback_run(setup, garbage=True)
+    assert summary.homings == 1 and summary.samples >= 250
+    assert stats.dropped_total >= 100  # every injected datagram was dropped and counted
+    assert summary.rms_none_error > 0.01
+    assert summary.rms_ee_error < 0.1 * summary.rms_none_error
+    print(
+        f"loopback: EE RMS {1000 * summary.rms_ee_error:.3f} mm vs held "
+        f"{1000 * summary.rms_none_error:.2f} mm, dropped {stats.dropped_total}"
+    )
+
+
+def test_loopback_stopped_sender_zeroes_the_command(setup):
+    _summary, sink, _, sent_at = loopback_run(setup, garbage=False, stop_early=3.0)
+    stale = [i for i, c in enumerate(sink.commands) if c.status == "STALE_INPUT"]
+    assert stale and sink.commands[stale[0]].is_zero
+    reaction = sink.times[stale[0]] - sent_at[-1]
+    assert reaction >= 0.1  # never before the timeout
+    assert all(c.is_zero for c in sink.commands[stale[0] :])
+    print(f"watchdog reaction on loopback: {1000 * reaction:.1f} ms after the last datagram")
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def sracomp(*args: str):
+    import subprocess
+    import sys
+
+    return subprocess.Popen(
+        [sys.executable, "-m", "sracomp", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def test_cli_record_replay_and_run(tmp_path):
+    """xsens-sim → record → replay, and xsens-sim → run --simulate, as a user would."""
+    port = free_port()
+    out = tmp_path / "rec.csv"
+    rec = sracomp("record", "--listen", f"127.0.0.1:{port}", "--out", str(out), "--duration", "3.5")
+    time.sleep(0.8)
+    sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--duration", "2.5")
+    assert sim.wait(timeout=30) == 0, sim.stderr.read()
+    assert rec.wait(timeout=30) == 0, rec.stderr.read()
+    lines = out.read_text().splitlines()
+    assert lines[0].startswith("arrival,t,px,py,pz,qw,qx,qy,qz,vx,vy,vz")
+    assert 120 <= len(lines) - 1 <= 160  # 2.5 s at 60 Hz
+    replay = sracomp("replay", str(out), "--out", str(tmp_path / "r"), "--no-figure")
+    assert replay.wait(timeout=60) == 0, replay.stderr.read()
+    assert (tmp_path / "r" / "metrics.json").exists()
+
+    port = free_port()
+    log = tmp_path / "cmd.csv"
+    run = sracomp(
+        "run",
+        "--listen",
+        f"127.0.0.1:{port}",
+        "--simulate",
+        "--duration",
+        "4.5",
+        "--log",
+        str(log),
+        "--still-time",
+        "0.5",
+    )
+    time.sleep(0.8)
+    sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--duration", "3")
+    assert sim.wait(timeout=30) == 0
+    assert run.wait(timeout=30) == 0
+    err = run.stderr.read()
+    assert "homed after 0.5 s standing still" in err
+    assert "no valid torso sample" in err  # the sender stopped before the loop did
+    assert "simulated EE error RMS" in err
+    rows = log.read_text().splitlines()
+    assert rows[0].startswith("seq,t,status,reason,qdot_joint_1")
+    assert any(",OK," in r for r in rows) and rows[-1].split(",")[2] == "STOPPED"
