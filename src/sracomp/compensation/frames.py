@@ -132,3 +132,53 @@ def delta_q(q_e0_b: FloatArray, q_e_b: FloatArray) -> FloatArray:
     if dq[0] < 0.0:
         dq = -dq
     return dq
+
+
+def base_jacobian_twist(v_b: FloatArray, w_b: FloatArray, p_be: FloatArray) -> FloatArray:
+    """``J_B ẋ_B``: the EE twist (v, ω) the moving base alone causes (the paper's Eq. 2).
+
+    ``J_B = [[E, −p̃_BE], [0, E]]``, so the linear part is ``v_B − p̃_BE ω_B = v_B + ω_B × p_BE``.
+    ``v_B`` is the velocity of the base origin, ``p_BE`` the EE position relative to it, all in
+    one frame (m/s, rad/s, m).
+    """
+    return np.concatenate((v_b + np.cross(w_b, p_be), w_b))
+
+
+def ee_velocity_world(
+    p_h: FloatArray,
+    r_h: FloatArray,
+    v_h: FloatArray,
+    w_h: FloatArray,
+    mount_p_hb: FloatArray,
+    mount_r_hb: FloatArray,
+    p_e_b: FloatArray,
+    jac_b: FloatArray,
+    qdot: FloatArray,
+) -> FloatArray:
+    """EE twist in Σ_I of the full floating-base model, ``ẋ_E = J_B ẋ_B + J_M θ̇`` (Eq. 1).
+
+    The torso moves with ``v_h`` (its origin, m/s) and ``w_h`` (rad/s) in Σ_I; the base rides on
+    it at ``p_hb`` (Σ_H) so ``v_B = v_H + ω × R_H p_HB``; ``J_M = diag(R_B, R_B) J_M^B``.
+    """
+    r_b = r_h @ mount_r_hb
+    p_hb_i = r_h @ mount_p_hb
+    v_b = v_h + np.cross(w_h, p_hb_i)
+    p_be = r_b @ p_e_b
+    arm = jac_b @ qdot
+    twist = base_jacobian_twist(v_b, w_h, p_be)
+    twist[:3] += r_b @ arm[:3]
+    twist[3:] += r_b @ arm[3:]
+    return twist
+
+
+def delta_q_home(
+    q_e0_b: FloatArray, q_e_b: FloatArray, q_hb: FloatArray, q_hk_h0: FloatArray
+) -> FloatArray:
+    """Orientation error of the EE in Σ_H,t0 when the torso has turned (P1 relaxed).
+
+    Desired ``Q_HB ⊗ Q_E,t0^B``, current ``Q_H,tk^{H,t0} ⊗ Q_HB ⊗ Q_E,tk^B``; returns
+    ``desired ⊗ current⁻¹`` (w, x, y, z, w ≥ 0) whose vector part is expressed in Σ_H,t0.
+    """
+    desired = quat_multiply(q_hb, q_e0_b)
+    current = quat_multiply(q_hk_h0, quat_multiply(q_hb, q_e_b))
+    return delta_q(desired, current)

@@ -247,6 +247,14 @@ class ArmModel:
         )
         return new
 
+    def base_rotation_in_root(self) -> FloatArray:
+        """Orientation of Σ_B in the URDF root frame (constant)."""
+        return self._r_root_b.copy()
+
+    def base_position_in_root(self) -> FloatArray:
+        """Position of Σ_B's origin in the URDF root frame (m, constant)."""
+        return self._p_root_b.copy()
+
     def __repr__(self) -> str:
         return (
             f"ArmModel(name={self.name!r}, n={self.n}, base_frame={self.base_frame!r}, "
