@@ -3,9 +3,12 @@
 ``reset(sample, q)`` records the local home frame Σ_H,t0 and the EE pose; each
 ``step(sample, q)`` turns a new torso sample and the measured joint positions into a joint
 velocity command (rad/s) held for one control period: frame transformation (Section IV-B),
-solver (NBM or RJM, Section III-C, with the configured pseudo-inverse, Section IV-C), joint
-clamping (Section IV-D). The paper's methods assume P1 (torso orientation unchanged since t0)
-and P2 (fixed mount), as here.
+solver (NBM or RJM, Section III-C, with the configured pseudo-inverse, Section IV-C; or the
+strict hierarchical QP, or Pink), joint clamping (Section IV-D). The paper's methods assume P1
+(torso orientation unchanged since t0) and P2 (fixed mount). With ``rotation`` the full
+floating-base model is used instead of P1 (the base Jacobian J_B with ω_B and −p̃_BE), and with
+``predict`` the torso estimate is predicted past the sensor latency and over the control
+period.
 
 Bad input never moves the arm: a step without a home frame, with a non-finite or malformed
 sample or joint vector, with a time stamp that does not advance, or with an implausible jump in
@@ -20,14 +23,22 @@ from enum import IntFlag
 
 import numpy as np
 
-from sracomp.compensation.estimation import ESTIMATORS, make_estimator
+from sracomp.compensation.estimation import (
+    ESTIMATORS,
+    ImmTuning,
+    TorsoState,
+    make_estimator,
+    quat_log,
+)
 from sracomp.compensation.filtering import PINV_METHODS, PseudoInverse
 from sracomp.compensation.frames import (
     HomeFrame,
+    base_jacobian_twist,
     delta_p_b,
     delta_p_be,
     delta_p_e,
     delta_q,
+    delta_q_home,
     v_b,
 )
 from sracomp.compensation.limits import CLAMP_MODES, JointLimiter, LimitFlags
@@ -37,9 +48,15 @@ from sracomp.errors import ConfigError, TrajectoryError
 from sracomp.kinematics.arm import ArmModel, JointLimits
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.trajectory import TorsoSample
-from sracomp.spatial import FloatArray, matrix_to_quat
+from sracomp.spatial import (
+    FloatArray,
+    matrix_to_quat,
+    quat_conjugate,
+    quat_multiply,
+    quat_to_matrix,
+)
 
-METHODS = ("none", "nbm", "rjm")
+METHODS = ("none", "nbm", "rjm", "hqp", "pink")
 Gain = float | tuple[float, float, float]
 
 
@@ -66,20 +83,40 @@ class StepStatus(IntFlag):
 class ControllerConfig:
     """Every parameter of the compensation controller, with its unit and valid range."""
 
-    method: str = option("rjm", "", "solver: none | nbm | rjm")
+    method: str = option("rjm", "", "solver: none | nbm | rjm | hqp | pink")
     dt: float = option(1.0 / 60.0, "s", "control period (the command is held this long), > 0")
     k_p: Gain = option(5.0, "1/s", "EE position feedback gain K_P (scalar or 3 values), >= 0")
     k_o: Gain = option(2.0, "1/s", "EE orientation feedback gain K_O (scalar or 3 values), >= 0")
     position_feedback: bool = option(
         False, "", "NBM only: add K_P Δp_E to the primary task (the paper's NBM has none)"
     )
-    rjm_release: str = option("x", "", "RJM: orientation axis released (x | y | z; paper: x)")
+    rjm_release: str = option(
+        "x", "", "RJM: orientation axis released (x | y | z | auto; the paper: x)"
+    )
     pinv: str = option("svf", "", "pseudo-inverse: svf | dls | mp")
     sigma0: float = option(0.005, "m/rad", "SVF minimum singular value σ0, > 0")
     nu: float = option(10.0, "", "SVF shape factor υ, σ0 <= υ <= 2/σ0")
     damping: float = option(0.01, "m/rad", "DLS damping factor λ, > 0")
     clamp: str = option("recover", "", "joint clamping: recover (default) | paper (freeze)")
-    estimator: str = option("fd", "", "torso velocity estimate: fd | sample")
+    estimator: str = option("fd", "", "torso motion estimate: fd | sample | kalman | imm")
+    rotation: bool = option(
+        False, "", "compensate torso rotation (full floating-base model); false assumes P1"
+    )
+    predict: bool = option(
+        False, "", "predict the torso past the sensor latency and over the control period"
+    )
+    latency: float = option(0.0, "s", "sensor latency to predict past (with predict), >= 0")
+    kf_process_pos: float = option(0.1, "m²/s⁵", "Kalman white-jerk PSD of the position, > 0")
+    kf_meas_pos: float = option(0.001, "m", "Kalman position measurement noise, > 0")
+    kf_process_rot: float = option(0.03, "rad²/s⁵", "Kalman white-jerk PSD of the rotation, > 0")
+    kf_meas_rot: float = option(0.0035, "rad", "Kalman orientation measurement noise, > 0")
+    imm_static_walk: float = option(1e-9, "m²/s", "IMM: random walk of the static model, > 0")
+    imm_stay: float = option(0.99, "", "IMM: probability of staying in a mode per sample")
+    posture_gain: float = option(1.0, "1/s", "HQP: gain of the posture level, >= 0")
+    pink_position_cost: float = option(1.0, "1/m", "Pink FrameTask position cost, > 0")
+    pink_orientation_cost: float = option(0.1, "1/rad", "Pink FrameTask orientation cost, >= 0")
+    pink_posture_cost: float = option(1e-3, "1/rad", "Pink PostureTask cost, >= 0")
+    pink_solver: str = option("daqp", "", "QP backend of Pink (a qpsolvers name)")
     max_torso_speed: float = option(
         3.0, "m/s", "samples implying a faster torso jump are rejected, > 0"
     )
@@ -90,7 +127,7 @@ class ControllerConfig:
     def __post_init__(self) -> None:
         choices = {
             "method": METHODS,
-            "rjm_release": AXES,
+            "rjm_release": (*AXES, "auto"),
             "pinv": PINV_METHODS,
             "clamp": CLAMP_MODES,
             "estimator": ESTIMATORS,
@@ -104,27 +141,63 @@ class ControllerConfig:
             value = getattr(self, key)
             if not (value > 0.0 and math.isfinite(value)):
                 raise ConfigError(f"{key} must be a finite number > 0, got {value}")
-        if not self.singularity_threshold >= 0.0:
-            raise ConfigError("singularity_threshold must be >= 0")
+        for key in (
+            "singularity_threshold",
+            "latency",
+            "posture_gain",
+            "pink_orientation_cost",
+            "pink_posture_cost",
+        ):
+            if not (getattr(self, key) >= 0.0 and math.isfinite(getattr(self, key))):
+                raise ConfigError(f"{key} must be a finite number >= 0")
+        if not self.pink_position_cost > 0.0:
+            raise ConfigError("pink_position_cost must be > 0")
         self.pseudo_inverse()  # validates σ0, υ, λ
+        self.kalman_tuning()
 
     def pseudo_inverse(self) -> PseudoInverse:
         """The configured pseudo-inverse."""
         return PseudoInverse(self.pinv, self.sigma0, self.nu, self.damping)
 
+    def kalman_tuning(self) -> ImmTuning:
+        """The configured Kalman/IMM filter noise parameters."""
+        return ImmTuning(
+            self.kf_process_pos,
+            self.kf_meas_pos,
+            self.kf_process_rot,
+            self.kf_meas_rot,
+            self.imm_static_walk,
+            self.imm_stay,
+        )
 
-def make_solver(config: ControllerConfig, n: int) -> Solver:
-    """The solver named by ``config.method`` for an n-joint arm."""
+
+def make_solver(config: ControllerConfig, arm: ArmModel, limits: JointLimits) -> Solver:
+    """The solver named by ``config.method``."""
     pinv = config.pseudo_inverse()
     if config.method == "nbm":
         return NBM(pinv, config.k_o, config.k_p, config.position_feedback)
     if config.method == "rjm":
         return RJM(pinv, config.k_p, config.k_o, config.rjm_release)
-    return NoCompensation(n)
+    if config.method == "hqp":
+        from sracomp.compensation.hqp import HQP
+
+        return HQP(config.k_p, config.k_o, config.posture_gain)
+    if config.method == "pink":
+        from sracomp.compensation.pink_ik import PinkSolver
+
+        return PinkSolver(
+            arm,
+            limits,
+            config.pink_position_cost,
+            config.pink_orientation_cost,
+            config.pink_posture_cost,
+            config.pink_solver,
+        )
+    return NoCompensation(arm.n)
 
 
 class CompensationController:
-    """Keeps the EE still while the torso moves (NBM / RJM with SVF and joint clamping).
+    """Keeps the EE still while the torso moves (NBM / RJM / HQP / Pink, SVF, joint limits).
 
     Args:
         arm: the arm model (Jacobian in Σ_B).
@@ -145,17 +218,21 @@ class CompensationController:
         self.config = config or ControllerConfig()
         self.limits = limits or arm.limits
         n = arm.n
-        self.solver = make_solver(self.config, n)
+        self.solver = make_solver(self.config, arm, self.limits)
         self.limiter = JointLimiter(self.limits, self.config.dt, self.config.clamp)
-        self.estimator = make_estimator(self.config.estimator)
+        self.estimator = make_estimator(self.config.estimator, self.config.kalman_tuning())
         self.home: HomeFrame | None = None
         self.status = StepStatus.NOT_HOMED
         self._ws = arm.workspace()
         self._task = TaskState.zeros(n, self.config.dt)
         self._zero = np.zeros(n)
+        self._zero3 = np.zeros(3)
         self._cmd = np.zeros(n)
         self._p_last = np.zeros(3)
         self._t_last = -math.inf
+        self._now = TorsoState()
+        self._next = TorsoState()
+        self._q_hb = matrix_to_quat(mount.r_hb)
         #: Δp_E in Σ_H,t0 (m) of the last step (home minus current).
         self.dp_e = np.zeros(3)
         #: Δε of the last step (vector part of ΔQ, Σ_B).
@@ -187,6 +264,8 @@ class CompensationController:
         self.home = HomeFrame.capture(sample.t, sample.p, sample.q, self._ws.p, self._ws.rot)
         self.estimator.reset(sample)
         self.limiter.reset()
+        self.solver.reset()
+        self._task.q_ref = q.copy()
         self._p_last[:] = sample.p
         self._t_last = sample.t
         self.dp_e[:] = 0.0
@@ -196,6 +275,27 @@ class CompensationController:
     def _halt(self, why: StepStatus) -> FloatArray:
         self.status = why
         return self._zero
+
+    def _correction(self, state: TorsoState) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Δp_E (Σ_H,t0), R_B^{H,t0} and Δε (Σ_B) for the torso in ``state`` (Section IV-B).
+
+        Under P1 (``rotation`` off) the torso orientation is taken as unchanged since t0, as the
+        paper does: Δp_B = Δp_H and R_H,tk^{H,t0} = E.
+        """
+        home, mount, ws = self.home, self.mount, self._ws
+        assert home is not None
+        if not self.config.rotation:
+            dp_b = delta_p_b(home, state.p, None, mount.p_hb)
+            dp_e = delta_p_e(dp_b, delta_p_be(home, ws.p, mount.r_hb))
+            d_eps = delta_q(home.q_e0_b, matrix_to_quat(ws.rot))[1:]
+            return dp_e, mount.r_hb, d_eps
+        r_h = quat_to_matrix(state.q)
+        r_hk_h0 = home.r_i_h0 @ r_h
+        dp_b = delta_p_b(home, state.p, r_h, mount.p_hb)
+        dp_e = delta_p_e(dp_b, delta_p_be(home, ws.p, mount.r_hb, r_hk_h0))
+        r_b_h0 = r_hk_h0 @ mount.r_hb
+        dq = delta_q_home(home.q_e0_b, matrix_to_quat(ws.rot), self._q_hb, matrix_to_quat(r_hk_h0))
+        return dp_e, r_b_h0, r_b_h0.T @ dq[1:]
 
     def step(self, sample: TorsoSample, q: FloatArray) -> FloatArray:
         """The joint velocity command (rad/s) for a new torso sample and joints at ``q`` (rad).
@@ -218,35 +318,61 @@ class CompensationController:
         self._p_last[:] = sample.p
         self._t_last = sample.t
 
-        ws, task, mount = self._ws, self._task, self.mount
+        cfg, ws, task, mount = self.config, self._ws, self._task, self.mount
+        now, nxt = self._now, self._next
+        horizon = cfg.latency if cfg.predict else 0.0
+        self.estimator.predict(horizon, now)
+        if cfg.predict:
+            # Feed-forward: the torso's mean velocity over the period the command is held.
+            self.estimator.predict(horizon + cfg.dt, nxt)
+            v_h = (nxt.p - now.p) / cfg.dt
+            w_h = quat_log(quat_multiply(nxt.q, quat_conjugate(now.q))) / cfg.dt
+        else:
+            v_h, w_h = now.v, now.w
         self.arm.update(q, ws)
-        est = self.estimator
-        # Section IV-B under P1 and P2: Δp_B = Δp_H, R_H,tk^{H,t0} = E.
-        dp_b = delta_p_b(home, est.p, None, mount.p_hb)
-        dp_be = delta_p_be(home, ws.p, mount.r_hb)
-        self.dp_e[:] = delta_p_e(dp_b, dp_be)
-        dq = delta_q(home.q_e0_b, matrix_to_quat(ws.rot))
-        self.d_eps[:] = dq[1:]
-        # Into Σ_B for the solver: R_B^{H,t0} = R_B^H (P1, P2).
-        r_hb_t = mount.r_hb.T
+        dp_e, r_b_h0, d_eps = self._correction(now)
+        self.dp_e[:] = dp_e
+        self.d_eps[:] = d_eps
         task.jac = ws.jac
-        task.v_b = r_hb_t @ v_b(home, est.v)
-        task.dp_e = r_hb_t @ self.dp_e
         task.d_eps = self.d_eps
+        task.dp_e = r_b_h0.T @ dp_e
+        v0 = v_b(home, v_h)  # torso velocity in Σ_H,t0
+        if cfg.rotation:
+            # J_B ẋ_B with the torso origin as the moving point: v_H + ω × (p_E − p_H).
+            w0 = home.r_i_h0 @ w_h
+            p_he = home.r_i_h0 @ quat_to_matrix(now.q) @ (mount.p_hb + mount.r_hb @ ws.p)
+            twist = base_jacobian_twist(v0, w0, p_he)
+            task.v_b = r_b_h0.T @ twist[:3]
+            task.w_b = r_b_h0.T @ w0
+        else:
+            task.v_b = r_b_h0.T @ v0
+            task.w_b = self._zero3
         task.q = q
+        task.lower, task.upper = self.limiter.velocity_bounds(q)
+        if self.solver.needs_target:
+            target = nxt if cfg.predict else now
+            dp_next, r_b_next, _ = self._correction(target)
+            task.target_p = ws.p + r_b_next.T @ dp_next
+            task.target_rot = r_b_next.T @ mount.r_hb @ quat_to_matrix(home.q_e0_b)
         qdot = self.solver.solve(task)
-        if not np.all(np.isfinite(qdot)):
+        if qdot.shape != (self.n,) or not np.all(np.isfinite(qdot)):
             return self._halt(StepStatus.INVALID_INPUT)
+        active_lo = qdot <= task.lower + 1e-9
+        active_hi = qdot >= task.upper - 1e-9
+        speed_bound = (active_lo & (task.lower <= -self.limits.velocity)) | (
+            active_hi & (task.upper >= self.limits.velocity)
+        )
+        position_bound = (active_lo | active_hi) & ~speed_bound
         self._cmd[:] = self.limiter.apply(q, qdot)
 
         status = StepStatus.OK
         self.sigma_min = float(np.linalg.svd(ws.jac[:3], compute_uv=False)[-1])
-        if self.sigma_min < self.config.singularity_threshold:
+        if self.sigma_min < cfg.singularity_threshold:
             status |= StepStatus.NEAR_SINGULARITY
         flags = self.limiter.flags
-        if flags & LimitFlags.VELOCITY:
+        if flags & LimitFlags.VELOCITY or np.any(speed_bound):
             status |= StepStatus.VELOCITY_LIMITED
-        if flags & LimitFlags.POSITION:
+        if flags & LimitFlags.POSITION or np.any(position_bound):
             status |= StepStatus.AT_JOINT_LIMIT
         if flags & LimitFlags.FROZEN:
             status |= StepStatus.JOINT_FROZEN

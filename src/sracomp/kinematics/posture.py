@@ -6,10 +6,13 @@ for an inspection task. sracomp's default is the configuration that
 * puts the EE at ``target`` in Σ_H: by default 0.40 m in front of the torso frame origin (T8, in the
   chest), half-way between the shoulder and the sagittal plane, at T8 height;
 * maximises the smallest singular value of the position Jacobian ``J_Mv`` (how fast the EE can
-  move in its worst direction, which is what limits compensation under a joint speed limit) and
-  of the paper's reconstructed 5×6 Jacobian ``J_MR``;
-* keeps every joint at least ``margin`` from its limits, nearer mid-range when it costs nothing,
-  and points the tool forward when it costs nothing.
+  move in its worst direction, which is what limits compensation under a joint speed limit), of
+  the paper's reconstructed 5×6 Jacobian ``J_MR`` and of the full 6×6 Jacobian (angular rows
+  scaled by 0.3 m), so that neither position nor orientation tasks start near a singularity
+  (mid-range is no good criterion: the Gen3 lite's wrist is singular at J5 = 0);
+* keeps every joint at least ``margin`` (0.6 rad, or a tenth of its range) from its limits and
+  is pushed further away by a soft barrier, so that the presets' ±10 cm body motions do not
+  drive a joint into its limit; and points the tool forward when it costs nothing.
 
 Solved once per arm and mount with SciPy's SLSQP from a few seeded starts (damped least squares
 first to reach the target); deterministic for a given seed.
@@ -40,7 +43,7 @@ def working_configuration(
     *,
     starts: int = 16,
     seed: int = 0,
-    margin: float = 0.3,
+    margin: float = 0.6,
 ) -> FloatArray:
     """Joint positions q0 (rad) placing the EE at ``target_h`` (m, in Σ_H), well conditioned.
 
@@ -56,16 +59,17 @@ def working_configuration(
     hi = np.minimum(lim.upper, math.pi)
     m = np.minimum(margin, 0.1 * (hi - lo))
     lo, hi = lo + m, hi - m
-    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     rows5 = [0, 1, 2, 4, 5]
+    scale6 = np.array([[1.0]] * 3 + [[0.3]] * 3)  # angular rows × 0.3 m: comparable units
 
     def cost(q: FloatArray) -> float:
         arm.update(q, ws)
         s3 = np.linalg.svd(ws.jac[:3], compute_uv=False)[-1]
         s5 = np.linalg.svd(ws.jac[rows5], compute_uv=False)[-1]
-        centred = float(np.sum(((q - mid) / half) ** 2))
         pointing = 1.0 - float(ws.rot[:, 2] @ forward_b)
-        return -s3 - 0.5 * s5 + 0.01 * centred + 0.1 * pointing
+        s6 = np.linalg.svd(ws.jac * scale6, compute_uv=False)[-1]
+        barrier = float(np.sum(np.exp(-np.minimum(q - lo, hi - q) / 0.3)))
+        return -s3 - 0.5 * s5 - s6 + 0.05 * barrier + 0.1 * pointing
 
     def reach_error(q: FloatArray) -> FloatArray:
         arm.update(q, ws)

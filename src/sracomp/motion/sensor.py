@@ -28,8 +28,10 @@ class SensorModel:
         latency: age of a sample when it arrives (s).
         noise_pos: position noise standard deviation (m).
         noise_rot: orientation noise standard deviation (rad).
-        true_velocity: attach the true torso velocity (at the measured instant) to each sample;
-            the oracle baseline uses it, a real sensor does not have it.
+        true_velocity: attach the true torso velocity to each sample — the mean linear and
+            angular velocity over the control period that starts at the measured instant, i.e.
+            exactly the constant velocity a command held for that period must cancel. The
+            oracle baseline uses it; a real sensor does not have it.
         seed: seed of the noise generator.
     """
 
@@ -56,6 +58,12 @@ class SensorModel:
         """The samples that arrive at ``arrivals`` (s), in order."""
         t_meas = traj.t[0] + arrivals - self.latency
         p, q, v, w = traj.interpolate(t_meas)
+        if self.true_velocity:
+            period = 1.0 / self.rate
+            p1, q1, _, _ = traj.interpolate(t_meas + period)
+            v = (p1 - p) / period
+            w = np.array([_rotvec(d) for d in quat_multiply(q1.T, (q * [1, -1, -1, -1]).T).T])
+            w /= period
         rng = np.random.default_rng(self.seed)
         n = arrivals.shape[0]
         if self.noise_pos > 0.0:
@@ -74,6 +82,13 @@ class SensorModel:
                 )
             )
         return samples
+
+
+def _rotvec(q: FloatArray) -> FloatArray:
+    """Rotation vector (rad) of a unit quaternion (w, x, y, z)."""
+    v = q[1:] if q[0] >= 0.0 else -q[1:]
+    s = float(np.linalg.norm(v))
+    return v * (2.0 * np.arctan2(s, abs(q[0])) / s) if s > 1e-12 else 2.0 * v
 
 
 def _perturb(q: FloatArray, rotvec: FloatArray) -> FloatArray:
