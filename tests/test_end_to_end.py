@@ -10,7 +10,8 @@ from sracomp.motion.presets import PRESETS
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.conditions import get_conditions
 
-CASES = [(p, c) for p in PRESETS for c in ("ideal", "datasheet")]
+TRANSLATION = [name for name, p in PRESETS.items() if not p.rotates]
+CASES = [(p, c) for p in TRANSLATION for c in ("ideal", "datasheet")]
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +38,7 @@ def test_compensation_reduces_error(results, preset, cond):
         assert run.position_violations == 0 and run.velocity_violations == 0
 
 
-@pytest.mark.parametrize("preset", list(PRESETS))
+@pytest.mark.parametrize("preset", TRANSLATION)
 def test_none_moves_the_ee_with_the_body(results, preset):
     res = results[preset, "ideal", "none"].result
     assert np.allclose(res.ee_p - res.ee_p[0], res.torso_p - res.torso_p[0], atol=1e-12)

@@ -25,7 +25,8 @@ def test_presets_shape(name):
     still = (traj.t <= STILL_BEFORE) | (traj.t >= traj.t[-1] - STILL_AFTER)
     assert np.allclose(disp[still], 0.0, atol=1e-9)
     assert np.max(np.abs(disp)) <= 0.1 + 1e-9
-    assert np.allclose(traj.w, 0.0)
+    assert np.allclose(traj.w, 0.0) != preset.rotates
+    assert np.allclose(traj.q[still], traj.q[0])
     if preset.main_axis is not None:
         amp = np.max(np.abs(disp), axis=0)
         assert np.argmax(amp) == preset.main_axis
@@ -33,6 +34,25 @@ def test_presets_shape(name):
     assert np.allclose(
         np.cumsum(traj.v[:-1] * np.diff(traj.t)[:, None], axis=0)[-1], disp[-1], atol=1e-4
     )
+
+
+def test_rotation_presets():
+    lean = make_trajectory("lean")
+    angles = 2 * np.degrees(np.arccos(np.clip(lean.q[:, 0], -1, 1)))
+    assert angles.max() == pytest.approx(10.0, abs=0.05)
+    # pitching 10° about a point 0.35 m below T8 moves T8 forward by 0.35 sin 10°
+    disp = lean.p - lean.p[0]
+    assert np.abs(disp[:, 0]).max() == pytest.approx(0.35 * math.sin(math.radians(10)), abs=1e-4)
+    assert np.abs(disp[:, 1]).max() < 1e-9
+    pitch = 2 * np.arctan2(lean.q[:, 2], lean.q[:, 0])
+    assert np.allclose(lean.w[:, 1], np.gradient(pitch, lean.t), atol=1e-6)
+    assert np.allclose(lean.w[:, [0, 2]], 0.0, atol=1e-9)
+    twist = make_trajectory("twist")
+    assert np.allclose(twist.p, twist.p[0])  # about the torso's own vertical axis
+    assert 2 * np.degrees(np.arccos(twist.q[:, 0].min())) == pytest.approx(15.0, abs=0.05)
+    r6 = make_trajectory("random6d")
+    assert np.allclose(make_trajectory("random6d").q, r6.q)
+    assert np.abs(r6.p - r6.p[0]).max() <= 0.06 * 1.8  # translation plus the turned offset
 
 
 def test_preset_amplitudes_and_coupling():
@@ -105,7 +125,10 @@ def test_sensor_latency_noise_and_rate():
     )
     truth = SensorModel(latency=0.0, noise_pos=0, noise_rot=0, true_velocity=True)
     s = truth.measure(traj, arrivals[k : k + 1])[0]
-    assert s.v == pytest.approx(traj.interpolate(np.array([arrivals[k]]))[2][0])
+    # the oracle's velocity: the mean over the control period the command will be held
+    p0, p1 = traj.interpolate(np.array([arrivals[k], arrivals[k] + 1 / 60]))[0]
+    assert s.v == pytest.approx((p1 - p0) * 60)
+    assert s.v == pytest.approx(traj.interpolate(np.array([arrivals[k] + 1 / 120]))[2][0], rel=1e-3)
 
 
 def test_torso_csv(tmp_path):

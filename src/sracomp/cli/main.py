@@ -144,10 +144,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from sracomp.evaluation.compare import run_compare, validate_grid
+    from sracomp.evaluation.experiments import METHOD_SPECS
     from sracomp.io.runs import prepare_dir, write_compare
+    from sracomp.motion.presets import PRESETS
 
     controller, known = load_config(args)
-    presets, methods = csv_list(args.presets), csv_list(args.methods)
+    presets = list(PRESETS) if args.presets == "all" else csv_list(args.presets)
+    methods = list(METHOD_SPECS) if args.methods == "all" else csv_list(args.methods)
     validate_grid(presets, methods)
     conds = [pick_conditions(c, known) for c in csv_list(args.conditions)]
     if not (presets and methods and conds):
@@ -271,8 +274,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("compare", help="compare methods on presets under condition sets")
-    p.add_argument("--presets", default="ud,lr,fb,random3d", help="comma-separated presets")
-    p.add_argument("--methods", default="none,nbm,rjm,oracle", help="comma-separated methods")
+    p.add_argument("--presets", default="ud,lr,fb,random3d", help="comma-separated presets, or all")
+    p.add_argument(
+        "--methods", default="none,nbm,rjm,oracle", help="comma-separated methods, or all"
+    )
     p.add_argument("--conditions", default="paper", help="comma-separated condition sets")
     p.add_argument("--out", default="runs/compare", help="output folder (default: runs/compare)")
     p.add_argument("--seed", type=int, default=0, help="sensor noise seed (default: 0)")

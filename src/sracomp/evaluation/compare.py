@@ -8,13 +8,15 @@ speed as a fraction of its limit, and limit violations.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import dataclasses
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from sracomp.evaluation.experiments import RunRecord, Setup, get_method, run_preset
+from sracomp.evaluation.experiments import RunRecord, Setup, get_method, run_experiment
 from sracomp.evaluation.indices import AXIS_NAMES
-from sracomp.motion.presets import get_preset
+from sracomp.motion.presets import PRESETS, get_preset, make_trajectory
+from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.conditions import Conditions
 
 
@@ -37,6 +39,7 @@ class CompareRow:
     attenuation: float
     peak_speed_ratio: float
     violations: int
+    oracle_ratio: float = float("nan")  # RMS / RMS(oracle) under the same conditions
 
 
 def row_from_record(rec: RunRecord, none_rms: float) -> CompareRow:
@@ -72,6 +75,52 @@ def validate_grid(presets: Sequence[str], methods: Sequence[str]) -> None:
         get_method(m)
 
 
+Motion = tuple[TorsoTrajectory, int | None]  # trajectory and its main axis (None: 3-D)
+
+
+def run_grid(
+    setup: Setup,
+    motions: Mapping[str, Motion],
+    methods: Sequence[str],
+    conditions: Sequence[Conditions],
+    *,
+    seed: int = 0,
+    on_run: Callable[[str, str, str], None] | None = None,
+) -> tuple[list[CompareRow], list[RunRecord]]:
+    """Run every method on every motion under every condition set.
+
+    ``none`` is always run (the attenuation reference) even when not listed; it then appears in
+    the records but not in the rows. ``× oracle`` is filled when ``oracle`` is among the methods.
+    ``on_run(conditions, motion, method)`` is called after each listed run.
+    """
+    validate_grid([], methods)
+    rows: list[CompareRow] = []
+    records: list[RunRecord] = []
+    for cond in conditions:
+        for name, (traj, axis) in motions.items():
+            ref = run_experiment(setup, "none", traj, cond, seed=seed, main_axis=axis)
+            records.append(ref)
+            block: list[CompareRow] = []
+            for method in methods:
+                rec = ref
+                if method != "none":
+                    rec = run_experiment(setup, method, traj, cond, seed=seed, main_axis=axis)
+                    records.append(rec)
+                block.append(row_from_record(rec, ref.run.rms_pos))
+                if on_run:
+                    on_run(cond.name, name, method)
+            if "oracle" in methods:
+                floor = next(r.rms_pos for r in block if r.method == "oracle")
+                block = [
+                    dataclasses.replace(
+                        r, oracle_ratio=r.rms_pos / floor if floor > 0 else float("inf")
+                    )
+                    for r in block
+                ]
+            rows += block
+    return rows, records
+
+
 def run_compare(
     setup: Setup,
     presets: Sequence[str],
@@ -81,38 +130,20 @@ def run_compare(
     seed: int = 0,
     on_run: Callable[[str, str, str], None] | None = None,
 ) -> tuple[list[CompareRow], list[RunRecord]]:
-    """Run every combination; ``on_run(conditions, preset, method)`` is called after each run.
-
-    ``none`` is always run (it is the attenuation reference) even when not listed; it then
-    appears in the records but not in the rows.
-    """
+    """:func:`run_grid` on named presets."""
     validate_grid(presets, methods)
-    rows: list[CompareRow] = []
-    records: list[RunRecord] = []
-    for cond in conditions:
-        cond_name = cond.name
-        for preset in presets:
-            ref = run_preset(setup, "none", preset, cond, seed=seed)
-            records.append(ref)
-            for method in methods:
-                rec = ref
-                if method != "none":
-                    rec = run_preset(setup, method, preset, cond, seed=seed)
-                if rec is not ref:
-                    records.append(rec)
-                rows.append(row_from_record(rec, ref.run.rms_pos))
-                if on_run:
-                    on_run(cond_name, preset, method)
-    return rows, records
+    motions = {p: (make_trajectory(p), PRESETS[p].main_axis) for p in presets}
+    return run_grid(setup, motions, methods, conditions, seed=seed, on_run=on_run)
 
 
 def rows_to_markdown(rows: Sequence[CompareRow]) -> str:
     """The table as Markdown (lengths in the paper's unit, m, for ρ̄/s/e; mm for sracomp's)."""
     head = (
         "| conditions | preset | method | axis | ρ̄_EI (m) | ρ̄_E (m) | s (m) | e (m) | D_E "
-        "| RMS (mm) | max (mm) | rot RMS (°) | attenuation | peak speed / limit | violations |"
+        "| RMS (mm) | max (mm) | rot RMS (°) | attenuation | × oracle | peak speed / limit "
+        "| violations |"
     )
-    sep = "|" + "---|" * 15
+    sep = "|" + "---|" * 16
     lines = [head, sep]
     for r in rows:
 
@@ -123,8 +154,22 @@ def rows_to_markdown(rows: Sequence[CompareRow]) -> str:
             f"| {r.conditions} | {r.preset} | {r.method} | {r.axis} | {m(r.rho_initial)} "
             f"| {m(r.rho_mean)} | {m(r.s)} | {m(r.e)} | {r.d_e:.4f} | {1000 * r.rms_pos:.2f} "
             f"| {1000 * r.max_pos:.2f} | {r.rms_rot_deg:.2f} | {r.attenuation:.1f}× "
+            f"| {'–' if r.oracle_ratio != r.oracle_ratio else f'{r.oracle_ratio:.2f}'} "
             f"| {r.peak_speed_ratio:.2f} | {r.violations} |"
         )
+    return "\n".join(lines) + "\n"
+
+
+def rows_to_matrix(rows: Sequence[CompareRow], conditions: str) -> str:
+    """RMS EE position error (mm) as a preset × method Markdown matrix for one condition set."""
+    sub = [r for r in rows if r.conditions == conditions]
+    presets = list(dict.fromkeys(r.preset for r in sub))
+    methods = list(dict.fromkeys(r.method for r in sub))
+    cell = {(r.preset, r.method): r for r in sub}
+    lines = ["| preset | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
+    for p in presets:
+        vals = [f"{1000 * cell[p, m].rms_pos:.2f}" if (p, m) in cell else "–" for m in methods]
+        lines.append(f"| {p} | " + " | ".join(vals) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -6,8 +6,20 @@ Methods (what every comparison shows):
 * ``nbm`` — the paper's nullspace-based method (no position feedback, as published);
 * ``nbm_fb`` — NBM with the K_P Δp_E position feedback added (fair comparison with RJM);
 * ``rjm`` — the paper's reconstructed-Jacobian method;
-* ``oracle`` — RJM fed the true torso pose and velocity at the instant of actuation (no noise,
-  no delay), same limits: the floor no causal controller can beat.
+* ``oracle`` — the strict hierarchical QP (below) with torso-rotation compensation, fed the true
+  torso pose and velocity at the instant of actuation (no noise, no delay), same limits: the
+  floor no causal controller can beat. (RJM fed the truth is not a floor under a tight speed
+  limit: its per-joint clamp bends the EE velocity, which a QP with hard bounds avoids.)
+
+Beyond the paper (all with torso-rotation compensation, i.e. without assumption P1):
+
+* ``ours_nopred`` — RJM on an IMM-filtered torso estimate (static / constant-acceleration
+  Kalman filters), no prediction;
+* ``ours`` — the same, predicting the torso past the sensor latency and over the control
+  period (the feed-forward is the mean torso velocity while the command is held);
+* ``hqp`` — strict hierarchical QP (position, orientation, posture) with hard joint limits on
+  the same predicted estimate;
+* ``pink`` — Pink's differential IK (the peer library) on the same predicted estimate.
 """
 
 from __future__ import annotations
@@ -38,12 +50,28 @@ from sracomp.spatial import FloatArray
 
 @dataclass(frozen=True)
 class MethodSpec:
-    """A named method: controller overrides, and whether it gets oracle sensing."""
+    """A named method: controller overrides, and whether it gets oracle sensing.
+
+    A method with ``predict`` in its overrides predicts past the latency of the conditions it
+    runs under (the sensor's latency is known to the controller, as a datasheet value would be).
+    """
 
     name: str
     description: str
     overrides: tuple[tuple[str, Any], ...]
     oracle: bool = False
+
+    @property
+    def predicts(self) -> bool:
+        """True if the method predicts past the sensor latency."""
+        return dict(self.overrides).get("predict", False)
+
+
+# Our methods: torso rotation compensated, the IMM estimator (static / constant acceleration,
+# whose default noise parameters were tuned on the presets for 1 mm / 0.2° sensor noise), and a
+# stiffer position feedback (K_P = 10 /s) than the paper-method default.
+_OURS = (("rotation", True), ("estimator", "imm"), ("k_p", 10.0))
+_PREDICT = (("predict", True),)
 
 
 METHOD_SPECS: dict[str, MethodSpec] = {
@@ -63,9 +91,29 @@ METHOD_SPECS: dict[str, MethodSpec] = {
         MethodSpec("rjm", "paper's reconstructed-Jacobian method (5×6 J_MR)", (("method", "rjm"),)),
         MethodSpec(
             "oracle",
-            "RJM with the true torso pose and velocity, no delay or noise",
-            (("method", "rjm"), ("estimator", "sample")),
+            "strict HQP with the true torso pose and velocity, no delay or noise",
+            (("method", "hqp"), ("estimator", "sample"), ("rotation", True)),
             oracle=True,
+        ),
+        MethodSpec(
+            "ours_nopred",
+            "RJM + rotation compensation on an IMM/Kalman estimate",
+            (("method", "rjm"), *_OURS),
+        ),
+        MethodSpec(
+            "ours",
+            "RJM + rotation compensation + IMM/Kalman prediction past the delay",
+            (("method", "rjm"), *_OURS, *_PREDICT),
+        ),
+        MethodSpec(
+            "hqp",
+            "strict hierarchical QP, hard limits, IMM/Kalman prediction",
+            (("method", "hqp"), *_OURS, *_PREDICT),
+        ),
+        MethodSpec(
+            "pink",
+            "Pink differential IK (peer), IMM/Kalman prediction",
+            (("method", "pink"), *_OURS, *_PREDICT),
         ),
     )
 }
@@ -116,7 +164,11 @@ class RunRecord:
 
 def controller_config(setup: Setup, method: MethodSpec, conditions: Conditions) -> ControllerConfig:
     """The base config with the method's overrides and the control period of the conditions."""
-    return dataclasses.replace(setup.controller, dt=1.0 / conditions.rate, **dict(method.overrides))
+    changes: dict[str, Any] = {"dt": 1.0 / conditions.rate}
+    if method.predicts:
+        changes["latency"] = conditions.latency
+    changes.update(method.overrides)
+    return dataclasses.replace(setup.controller, **changes)
 
 
 def check_duration(trajectory: TorsoTrajectory, home_window: float = 0.5) -> None:

@@ -90,7 +90,8 @@ def compare_figure(rows: Sequence[CompareRow], path: str | Path) -> None:
     conds = list(dict.fromkeys(r.conditions for r in rows))
     presets = list(dict.fromkeys(r.preset for r in rows))
     methods = list(dict.fromkeys(r.method for r in rows))
-    fig, axes = plt.subplots(1, len(conds), figsize=(6 * len(conds), 4.5), squeeze=False)
+    width_in = max(6.0, 0.35 * len(presets) * len(methods) ** 0.5 * 2)
+    fig, axes = plt.subplots(1, len(conds), figsize=(width_in * len(conds), 4.5), squeeze=False)
     width = 0.8 / max(1, len(methods))
     x = np.arange(len(presets))
     for ax, cond in zip(axes[0], conds, strict=True):

@@ -1,0 +1,128 @@
+"""Every method × every preset × conditions paper and datasheet, from the simulated ground truth.
+
+Usage: python benchmarks/compensation.py [--out runs/benchmark] [--methods ...] [--presets ...]
+
+Writes ``compensation.md`` (the full table — RMS and max EE position error in mm, RMS orientation
+error in degrees, the paper's e on the main axis and D_E, the ratio to ``oracle``, limit
+violations — a preset × method RMS matrix per condition set, and the targets of the
+"beyond the paper" issue checked against the numbers), ``compensation.json`` and
+``compensation.png``. Fixed seed. ``sracomp compare --presets all --methods all --conditions
+paper,datasheet`` runs the same set.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from sracomp.evaluation.compare import CompareRow, rows_to_markdown, rows_to_matrix, run_compare
+from sracomp.evaluation.experiments import METHOD_SPECS, Setup
+from sracomp.evaluation.figures import compare_figure
+from sracomp.io.runs import write_json, write_text
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.mount import Mount
+from sracomp.motion.presets import PRESETS
+from sracomp.sim.conditions import get_conditions
+
+TRANSLATION = ("ud", "lr", "fb", "random3d")
+ROTATION = ("lean", "twist", "random6d")
+OURS = ("ours_nopred", "ours", "hqp", "pink")
+
+
+def best(rows: Sequence[CompareRow], cond: str, preset: str) -> CompareRow:
+    """The lowest-RMS causal method (not the oracle, not none) on one preset."""
+    cands = [r for r in rows if (r.conditions, r.preset) == (cond, preset)
+             and r.method not in ("oracle", "none")]
+    return min(cands, key=lambda r: r.rms_pos)
+
+
+def find(rows: Sequence[CompareRow], cond: str, preset: str, method: str) -> CompareRow | None:
+    return next((r for r in rows if (r.conditions, r.preset, r.method) == (cond, preset, method)),
+                None)
+
+
+def targets(rows: Sequence[CompareRow]) -> str:
+    """The issue's targets, each checked against the measured rows."""
+    out = ["## Targets", "", "| target | preset | best method | measured | verdict |",
+           "|---|---|---|---|---|"]
+
+    def line(target: str, preset: str, b: CompareRow, measured: str, ok: bool) -> None:
+        out.append(f"| {target} | {preset} | {b.method} | {measured} | {'met' if ok else 'missed'} |")
+
+    for p in TRANSLATION:
+        b = best(rows, "datasheet", p)
+        line("datasheet: RMS ≤ 2 mm", p, b, f"{1000 * b.rms_pos:.2f} mm", b.rms_pos <= 0.002)
+        line("datasheet: ≤ 1.2 × oracle", p, b, f"{b.oracle_ratio:.1f} × oracle",
+             b.oracle_ratio <= 1.2)
+        rjm = find(rows, "datasheet", p, "rjm")
+        if rjm is not None:
+            gain = rjm.rms_pos / b.rms_pos
+            line("datasheet: ≥ 2 × lower than rjm", p, b, f"{gain:.2f} × lower", gain >= 2.0)
+    for p in dict.fromkeys(r.preset for r in rows if r.conditions == "paper"):
+        b = best(rows, "paper", p)
+        line("paper: ≤ 1.2 × oracle", p, b, f"{b.oracle_ratio:.2f} × oracle", b.oracle_ratio <= 1.2)
+    for cond in ("datasheet", "paper"):
+        for p in ROTATION:
+            rjm = find(rows, cond, p, "rjm")
+            if rjm is None or find(rows, cond, p, "none") is None:
+                continue
+            b = best(rows, cond, p)
+            gain = rjm.rms_pos / b.rms_pos
+            line(f"{cond}: rotation ≥ 5 × lower than rjm", p, b, f"{gain:.1f} × lower", gain >= 5)
+    viol = sum(r.violations for r in rows)
+    out.append(f"| zero limit violations in every run | all | all | {viol} | "
+               f"{'met' if viol == 0 else 'missed'} |")
+    return "\n".join(out) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="runs/benchmark")
+    parser.add_argument("--methods", default=",".join(METHOD_SPECS))
+    parser.add_argument("--presets", default=",".join(PRESETS))
+    parser.add_argument("--conditions", default="paper,datasheet")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    methods = args.methods.split(",")
+    presets = args.presets.split(",")
+    conds = [get_conditions(c) for c in args.conditions.split(",")]
+    setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    total = len(methods) * len(presets) * len(conds)
+    start = time.perf_counter()
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TimeElapsedColumn())
+    with Progress(*columns, transient=True) as bar:
+        task = bar.add_task("benchmark", total=total)
+        rows, _ = run_compare(
+            setup, presets, methods, conds, seed=args.seed,
+            on_run=lambda c, p, m: bar.update(task, advance=1, description=f"{c}/{p}/{m}"),
+        )
+    elapsed = time.perf_counter() - start
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    parts = [
+        "# Compensation benchmark",
+        "",
+        f"Default arm (gen3lite, right shoulder, q0 = {[round(float(x), 4) for x in setup.q0]}), "
+        f"seed {args.seed}, {total} runs in {elapsed:.0f} s. Lengths in mm unless marked; "
+        "`× oracle` = RMS / RMS(oracle) under the same conditions.",
+        "",
+    ]
+    for c in conds:
+        parts += [f"## RMS EE position error (mm), {c.name} conditions", "",
+                  rows_to_matrix(rows, c.name)]
+    parts += [targets(rows), "## Full table", "", rows_to_markdown(rows)]
+    write_text(out / "compensation.md", "\n".join(parts))
+    write_json(out / "compensation.json", {"seed": args.seed, "rows": [asdict(r) for r in rows]})
+    compare_figure(rows, out / "compensation.png")
+    print("\n".join(parts[:-3]))
+    print(f"wrote {out / 'compensation.md'}, compensation.json, compensation.png")
+
+
+if __name__ == "__main__":
+    main()
