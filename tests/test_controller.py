@@ -113,3 +113,23 @@ def test_config_validation_and_loading(tmp_path):
     path.write_text("[controller\n")
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_toml(path, {"controller": ControllerConfig})
+
+
+def test_home_refinement_averages_while_still_and_stops_on_motion(setup):
+    rng = np.random.default_rng(0)
+    cfg = ControllerConfig(home_refine=True)
+    c = CompensationController(setup.arm, setup.mount, cfg)
+    true_p = np.array([0.0, 0.0, 1.3])
+    c.reset(sample(0.0, true_p + rng.normal(0, 0.001, 3)), setup.q0)
+    first = np.linalg.norm(c.home.p_h0 - true_p)
+    for k in range(1, 200):
+        c.step(sample(k / 60, true_p + rng.normal(0, 0.001, 3)), setup.q0)
+    assert np.linalg.norm(c.home.p_h0 - true_p) < min(first, 0.0004)  # ~1 mm / sqrt(200)
+    refined = c.home.p_h0.copy()
+    for k in range(200, 260):  # the user steps 2 cm forward: refinement ends for good
+        c.step(sample(k / 60, true_p + [0.02 * (k - 199) / 60, 0, 0]), setup.q0)
+    assert np.array_equal(c.home.p_h0, refined)
+    plain = CompensationController(setup.arm, setup.mount, ControllerConfig())
+    plain.reset(sample(0.0, true_p), setup.q0)
+    plain.step(sample(1 / 60, true_p + 0.001), setup.q0)
+    assert np.array_equal(plain.home.p_h0, true_p)  # off by default (the paper's home frame)

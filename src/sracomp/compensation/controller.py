@@ -51,6 +51,7 @@ from sracomp.motion.trajectory import TorsoSample
 from sracomp.spatial import (
     FloatArray,
     matrix_to_quat,
+    quat_angle,
     quat_conjugate,
     quat_multiply,
     quat_to_matrix,
@@ -117,6 +118,15 @@ class ControllerConfig:
     pink_orientation_cost: float = option(0.1, "1/rad", "Pink FrameTask orientation cost, >= 0")
     pink_posture_cost: float = option(1e-3, "1/rad", "Pink PostureTask cost, >= 0")
     pink_solver: str = option("daqp", "", "QP backend of Pink (a qpsolvers name)")
+    home_refine: bool = option(
+        False, "", "keep averaging the home pose while the user still stands still after homing"
+    )
+    home_refine_tolerance: float = option(
+        0.004, "m", "home refinement ends at a sample this far from the running mean, > 0"
+    )
+    home_refine_tolerance_deg: float = option(
+        1.0, "deg", "... or turned this far from the running mean orientation, > 0"
+    )
     max_torso_speed: float = option(
         3.0, "m/s", "samples implying a faster torso jump are rejected, > 0"
     )
@@ -137,7 +147,7 @@ class ControllerConfig:
                 raise ConfigError(
                     f"{key} must be one of {', '.join(allowed)}, not {getattr(self, key)!r}"
                 )
-        for key in ("dt", "max_torso_speed"):
+        for key in ("dt", "max_torso_speed", "home_refine_tolerance", "home_refine_tolerance_deg"):
             value = getattr(self, key)
             if not (value > 0.0 and math.isfinite(value)):
                 raise ConfigError(f"{key} must be a finite number > 0, got {value}")
@@ -233,6 +243,10 @@ class CompensationController:
         self._now = TorsoState()
         self._next = TorsoState()
         self._q_hb = matrix_to_quat(mount.r_hb)
+        self._refining = False
+        self._home_n = 0
+        self._home_sum_p = np.zeros(3)
+        self._home_sum_q = np.zeros(4)
         #: Δp_E in Σ_H,t0 (m) of the last step (home minus current).
         self.dp_e = np.zeros(3)
         #: Δε of the last step (vector part of ΔQ, Σ_B).
@@ -262,6 +276,10 @@ class CompensationController:
             raise TrajectoryError(f"cannot home: joint vector must be {self.n} finite values")
         self.arm.update(q, self._ws)
         self.home = HomeFrame.capture(sample.t, sample.p, sample.q, self._ws.p, self._ws.rot)
+        self._refining = self.config.home_refine
+        self._home_n = 1
+        self._home_sum_p = np.array(sample.p, dtype=np.float64)
+        self._home_sum_q = np.array(self.home.q_h0)
         self.estimator.reset(sample)
         self.limiter.reset()
         self.solver.reset()
@@ -271,6 +289,39 @@ class CompensationController:
         self.dp_e[:] = 0.0
         self.d_eps[:] = 0.0
         self.status = StepStatus.OK
+
+    def _refine_home(self, sample: TorsoSample) -> HomeFrame:
+        """Average a sample into the home pose while the user has not moved since homing.
+
+        The home frame is the torso pose at homing; while the user keeps standing still, later
+        samples measure that same pose, so their mean estimates it better than the homing
+        window alone (a homing error is an EE offset for the rest of the run). The first sample
+        farther than the tolerances from the running mean ends the refinement for good. The EE
+        reference (its pose in Σ_B at homing) is unchanged.
+        """
+        home = self.home
+        assert home is not None
+        cfg = self.config
+        q = sample.q if float(sample.q @ self._home_sum_q) >= 0.0 else -sample.q
+        turned = quat_angle(quat_multiply(q, quat_conjugate(home.q_h0)))
+        if math.dist(
+            sample.p, self._home_sum_p / self._home_n
+        ) > cfg.home_refine_tolerance or turned > math.radians(cfg.home_refine_tolerance_deg):
+            self._refining = False
+            return home
+        self._home_n += 1
+        self._home_sum_p += sample.p
+        self._home_sum_q += q
+        q_mean = self._home_sum_q / np.linalg.norm(self._home_sum_q)
+        self.home = HomeFrame(
+            home.t0,
+            self._home_sum_p / self._home_n,
+            quat_to_matrix(q_mean).T,
+            q_mean,
+            home.p_e0_b,
+            home.q_e0_b,
+        )
+        return self.home
 
     def _halt(self, why: StepStatus) -> FloatArray:
         self.status = why
@@ -317,6 +368,8 @@ class CompensationController:
             return self._halt(StepStatus.INVALID_INPUT)
         self._p_last[:] = sample.p
         self._t_last = sample.t
+        if self._refining:
+            home = self._refine_home(sample)
 
         cfg, ws, task, mount = self.config, self._ws, self._task, self.mount
         now, nxt = self._now, self._next

@@ -68,9 +68,10 @@ class MethodSpec:
 
 
 # Our methods: torso rotation compensated, the IMM estimator (static / constant acceleration,
-# whose default noise parameters were tuned on the presets for 1 mm / 0.2° sensor noise), and a
-# stiffer position feedback (K_P = 10 /s) than the paper-method default.
-_OURS = (("rotation", True), ("estimator", "imm"), ("k_p", 10.0))
+# whose default noise parameters were tuned on the presets for 1 mm / 0.2° sensor noise), the
+# home pose refined while the user still stands still, and a stiffer position feedback
+# (K_P = 10 /s) than the paper-method default.
+_OURS = (("rotation", True), ("estimator", "imm"), ("home_refine", True), ("k_p", 10.0))
 _PREDICT = (("predict", True),)
 
 
