@@ -126,9 +126,12 @@ def test_home_refinement_averages_while_still_and_stops_on_motion(setup):
         c.step(sample(k / 60, true_p + rng.normal(0, 0.001, 3)), setup.q0)
     assert np.linalg.norm(c.home.p_h0 - true_p) < min(first, 0.0004)  # ~1 mm / sqrt(200)
     refined = c.home.p_h0.copy()
-    for k in range(200, 260):  # the user steps 2 cm forward: refinement ends for good
+    homes = []
+    for k in range(200, 320):  # the user walks off at 2 cm/s: refinement ends for good
         c.step(sample(k / 60, true_p + [0.02 * (k - 199) / 60, 0, 0]), setup.q0)
-    assert np.array_equal(c.home.p_h0, refined)
+        homes.append(c.home.p_h0.copy())
+    assert np.array_equal(homes[-1], homes[len(homes) // 2])  # frozen once 4 mm away
+    assert np.linalg.norm(homes[-1] - refined) < 0.0002  # the first mm of motion barely count
     plain = CompensationController(setup.arm, setup.mount, ControllerConfig())
     plain.reset(sample(0.0, true_p), setup.q0)
     plain.step(sample(1 / 60, true_p + 0.001), setup.q0)
