@@ -36,29 +36,44 @@ OURS = ("ours_nopred", "ours", "hqp", "pink")
 
 def best(rows: Sequence[CompareRow], cond: str, preset: str) -> CompareRow:
     """The lowest-RMS causal method (not the oracle, not none) on one preset."""
-    cands = [r for r in rows if (r.conditions, r.preset) == (cond, preset)
-             and r.method not in ("oracle", "none")]
+    cands = [
+        r
+        for r in rows
+        if (r.conditions, r.preset) == (cond, preset) and r.method not in ("oracle", "none")
+    ]
     return min(cands, key=lambda r: r.rms_pos)
 
 
 def find(rows: Sequence[CompareRow], cond: str, preset: str, method: str) -> CompareRow | None:
-    return next((r for r in rows if (r.conditions, r.preset, r.method) == (cond, preset, method)),
-                None)
+    return next(
+        (r for r in rows if (r.conditions, r.preset, r.method) == (cond, preset, method)), None
+    )
 
 
 def targets(rows: Sequence[CompareRow]) -> str:
     """The issue's targets, each checked against the measured rows."""
-    out = ["## Targets", "", "| target | preset | best method | measured | verdict |",
-           "|---|---|---|---|---|"]
+    out = [
+        "## Targets",
+        "",
+        "| target | preset | best method | measured | verdict |",
+        "|---|---|---|---|---|",
+    ]
 
     def line(target: str, preset: str, b: CompareRow, measured: str, ok: bool) -> None:
-        out.append(f"| {target} | {preset} | {b.method} | {measured} | {'met' if ok else 'missed'} |")
+        out.append(
+            f"| {target} | {preset} | {b.method} | {measured} | {'met' if ok else 'missed'} |"
+        )
 
     for p in TRANSLATION:
         b = best(rows, "datasheet", p)
         line("datasheet: RMS ≤ 2 mm", p, b, f"{1000 * b.rms_pos:.2f} mm", b.rms_pos <= 0.002)
-        line("datasheet: ≤ 1.2 × oracle", p, b, f"{b.oracle_ratio:.1f} × oracle",
-             b.oracle_ratio <= 1.2)
+        line(
+            "datasheet: ≤ 1.2 × oracle",
+            p,
+            b,
+            f"{b.oracle_ratio:.1f} × oracle",
+            b.oracle_ratio <= 1.2,
+        )
         rjm = find(rows, "datasheet", p, "rjm")
         if rjm is not None:
             gain = rjm.rms_pos / b.rms_pos
@@ -75,8 +90,10 @@ def targets(rows: Sequence[CompareRow]) -> str:
             gain = rjm.rms_pos / b.rms_pos
             line(f"{cond}: rotation ≥ 5 × lower than rjm", p, b, f"{gain:.1f} × lower", gain >= 5)
     viol = sum(r.violations for r in rows)
-    out.append(f"| zero limit violations in every run | all | all | {viol} | "
-               f"{'met' if viol == 0 else 'missed'} |")
+    out.append(
+        f"| zero limit violations in every run | all | all | {viol} | "
+        f"{'met' if viol == 0 else 'missed'} |"
+    )
     return "\n".join(out) + "\n"
 
 
@@ -94,12 +111,20 @@ def main() -> None:
     setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
     total = len(methods) * len(presets) * len(conds)
     start = time.perf_counter()
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-               TimeElapsedColumn())
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
     with Progress(*columns, transient=True) as bar:
         task = bar.add_task("benchmark", total=total)
         rows, _ = run_compare(
-            setup, presets, methods, conds, seed=args.seed,
+            setup,
+            presets,
+            methods,
+            conds,
+            seed=args.seed,
             on_run=lambda c, p, m: bar.update(task, advance=1, description=f"{c}/{p}/{m}"),
         )
     elapsed = time.perf_counter() - start
@@ -114,8 +139,11 @@ def main() -> None:
         "",
     ]
     for c in conds:
-        parts += [f"## RMS EE position error (mm), {c.name} conditions", "",
-                  rows_to_matrix(rows, c.name)]
+        parts += [
+            f"## RMS EE position error (mm), {c.name} conditions",
+            "",
+            rows_to_matrix(rows, c.name),
+        ]
     parts += [targets(rows), "## Full table", "", rows_to_markdown(rows)]
     write_text(out / "compensation.md", "\n".join(parts))
     write_json(out / "compensation.json", {"seed": args.seed, "rows": [asdict(r) for r in rows]})

@@ -128,7 +128,7 @@ def test_home_refinement_averages_while_still_and_stops_on_motion(setup):
     refined = c.home.p_h0.copy()
     homes = []
     for k in range(200, 320):  # the user walks off at 2 cm/s: refinement ends for good
-        c.step(sample(k / 60, true_p + [0.02 * (k - 199) / 60, 0, 0]), setup.q0)
+        c.step(sample(k / 60, true_p + np.array([0.02 * (k - 199) / 60, 0, 0])), setup.q0)
         homes.append(c.home.p_h0.copy())
     assert np.array_equal(homes[-1], homes[len(homes) // 2])  # frozen once 4 mm away
     assert np.linalg.norm(homes[-1] - refined) < 0.0002  # the first mm of motion barely count

@@ -191,6 +191,33 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    """The control-step latency benchmark (benchmarks/step_latency.py) on this machine."""
+    import json
+
+    from sracomp.compensation.controller import METHODS
+    from sracomp.evaluation.latency import format_table, run
+    from sracomp.kinematics.arm import BUILTIN_ARMS
+
+    arms, methods = csv_list(args.arms), csv_list(args.methods)
+    for a in arms:
+        if a not in BUILTIN_ARMS:
+            raise SracompError(f"unknown arm {a!r}; built-in arms: {', '.join(BUILTIN_ARMS)}")
+    for m in methods:
+        if m not in METHODS or m == "pink":
+            raise SracompError(f"cannot time method {m!r}; choose from none, nbm, rjm, hqp")
+    if args.steps < 1000:
+        raise SracompError("--steps must be at least 1000")
+    console = _console()
+    console.print(
+        f"timing {', '.join(methods)} on {', '.join(arms)}: {args.steps} steps each "
+        "(a minute or two)"
+    )
+    report = run(arms, methods, args.steps, on_progress=lambda m: console.print(m))
+    print(json.dumps(report, indent=2) if args.json else format_table(report))
+    return 0
+
+
 def cmd_info(args: argparse.Namespace) -> int:
     """List arms, presets, methods, condition sets and every controller option."""
     from rich.console import Console
@@ -288,6 +315,13 @@ def build_parser() -> argparse.ArgumentParser:
     from sracomp.cli.xsens import add_commands
 
     add_commands(sub)
+
+    p = sub.add_parser("bench", help="time the control step on this machine (see benchmarks/)")
+    p.add_argument("--steps", type=int, default=100_000, help="steps per method (default 1e5)")
+    p.add_argument("--arms", default="gen3lite,panda", help="comma-separated built-in arms")
+    p.add_argument("--methods", default="rjm,nbm,hqp,none", help="comma-separated methods")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("info", help="list arms, presets, methods, condition sets and options")
     p.set_defaults(func=cmd_info)

@@ -23,6 +23,7 @@ from enum import IntFlag
 
 import numpy as np
 
+from sracomp.compensation import fastpath
 from sracomp.compensation.estimation import (
     ESTIMATORS,
     ImmTuning,
@@ -41,7 +42,7 @@ from sracomp.compensation.frames import (
     delta_q_home,
     v_b,
 )
-from sracomp.compensation.limits import CLAMP_MODES, JointLimiter, LimitFlags
+from sracomp.compensation.limits import CLAMP_MODES, HEADROOM, JointLimiter, LimitFlags
 from sracomp.compensation.solvers import AXES, NBM, RJM, NoCompensation, Solver, TaskState
 from sracomp.config import option
 from sracomp.errors import ConfigError, TrajectoryError
@@ -73,11 +74,22 @@ class StepStatus(IntFlag):
     REJECTED_JUMP = 32
     NOT_HOMED = 64
 
+    @classmethod
+    def of(cls, bits: int) -> StepStatus:
+        """The status with these bits (cached: the hot path calls it every step)."""
+        status = _STATUS_CACHE.get(bits)
+        if status is None:
+            status = _STATUS_CACHE[bits] = cls(bits)
+        return status
+
     @property
     def halted(self) -> bool:
         """True when the command was forced to zero because of the input."""
         forced = StepStatus.INVALID_INPUT | StepStatus.REJECTED_JUMP | StepStatus.NOT_HOMED
         return bool(self & forced)
+
+
+_STATUS_CACHE: dict[int, StepStatus] = {}
 
 
 @dataclass(frozen=True)
@@ -165,6 +177,18 @@ class ControllerConfig:
         self.pseudo_inverse()  # validates σ0, υ, λ
         self.kalman_tuning()
 
+    @property
+    def compiled_path_applies(self) -> bool:
+        """True if the compiled hot path covers this configuration (see fastpath)."""
+        return (
+            self.method in ("none", "nbm", "rjm")
+            and self.rjm_release != "auto"
+            and not self.rotation
+            and not self.predict
+            and self.estimator in ("fd", "sample")
+            and not self.home_refine
+        )
+
     def pseudo_inverse(self) -> PseudoInverse:
         """The configured pseudo-inverse."""
         return PseudoInverse(self.pinv, self.sigma0, self.nu, self.damping)
@@ -209,11 +233,16 @@ def make_solver(config: ControllerConfig, arm: ArmModel, limits: JointLimits) ->
 class CompensationController:
     """Keeps the EE still while the torso moves (NBM / RJM / HQP / Pink, SVF, joint limits).
 
+    The paper's methods run on a compiled hot path (:mod:`sracomp.compensation.fastpath`) when
+    numba is installed; ``compiled=False`` forces the straightforward implementation (the
+    reference the compiled path is tested against).
+
     Args:
         arm: the arm model (Jacobian in Σ_B).
         mount: torso → base transform (P2).
         config: controller parameters.
         limits: joint limits to enforce (default: the arm's own).
+        compiled: use the compiled hot path where it applies.
     """
 
     def __init__(
@@ -222,6 +251,8 @@ class CompensationController:
         mount: Mount,
         config: ControllerConfig | None = None,
         limits: JointLimits | None = None,
+        *,
+        compiled: bool = True,
     ) -> None:
         self.arm = arm
         self.mount = mount
@@ -247,12 +278,27 @@ class CompensationController:
         self._home_n = 0
         self._home_sum_p = np.zeros(3)
         self._home_sum_q = np.zeros(4)
+        self._diag = np.zeros(7)
+        self._raw = np.zeros(n)
         #: Δp_E in Σ_H,t0 (m) of the last step (home minus current).
-        self.dp_e = np.zeros(3)
+        self.dp_e = self._diag[0:3]
         #: Δε of the last step (vector part of ΔQ, Σ_B).
-        self.d_eps = np.zeros(3)
+        self.d_eps = self._diag[3:6]
         #: Smallest singular value of J_Mv at the last step (m/rad).
         self.sigma_min = math.nan
+        self._fast = None
+        if compiled and fastpath.available() and self.config.compiled_path_applies:
+            rows = self.solver.rows if isinstance(self.solver, RJM) else (0, 1, 2, 4, 5)
+            ip, fp = fastpath.pack_params(self.config, n, rows, arm.base_is_root, HEADROOM)
+            self._fast = (
+                ip,
+                fp,
+                np.zeros(fastpath.H_SIZE),  # home and fixed transforms
+                np.zeros(4),  # last accepted sample: p, t
+                np.vstack((self.limits.lower, self.limits.upper, self.limits.velocity)),
+                fastpath.workspace(n),
+            )
+            self._no_v = np.zeros(3)
 
     def __repr__(self) -> str:
         return f"CompensationController(arm={self.arm!r}, solver={self.solver!r})"
@@ -288,6 +334,17 @@ class CompensationController:
         self._t_last = sample.t
         self.dp_e[:] = 0.0
         self.d_eps[:] = 0.0
+        if self._fast is not None:
+            _, _, home_arr, state, _, _ = self._fast
+            fastpath.pack_home(
+                self.home,
+                self.mount.r_hb,
+                self.arm.base_rotation_in_root(),
+                self.arm.base_position_in_root(),
+                home_arr,
+            )
+            state[0:3] = sample.p
+            state[3] = sample.t
         self.status = StepStatus.OK
 
     def _refine_home(self, sample: TorsoSample) -> HomeFrame:
@@ -323,6 +380,51 @@ class CompensationController:
         )
         return self.home
 
+    @property
+    def raw_command(self) -> FloatArray:
+        """The solver's output of the last step before the clamp (rad/s; a diagnostic)."""
+        if self._fast is not None:
+            return self._fast[5][22, : self.n]
+        return self._raw
+
+    def _compiled_step(self, sample: TorsoSample, q: FloatArray) -> FloatArray:
+        """:meth:`step` on the compiled path (same maths, same status; see fastpath)."""
+        p, qh, v = sample.p, sample.q, sample.v
+        if p.shape != (3,) or qh.shape != (4,) or q.shape != (self.n,):
+            return self._halt(StepStatus.INVALID_INPUT)
+        has_v = v is not None
+        if has_v and v.shape != (3,):
+            return self._halt(StepStatus.INVALID_INPUT)
+        ip, fp, home_arr, state, lim, work = self._fast  # type: ignore[misc]
+        jac, p_raw, rot_raw = self.arm.frame_jacobian_raw(q, self._ws)
+        bits = fastpath.paper_step(
+            ip,
+            fp,
+            home_arr,
+            state,
+            lim,
+            self.limiter.activation,
+            jac,
+            p_raw,
+            rot_raw,
+            float(sample.t),
+            p,
+            qh,
+            v if has_v else self._no_v,
+            has_v,
+            q,
+            self._cmd,
+            self._diag,
+            work,
+        )
+        self.status = StepStatus.of(bits)
+        self.sigma_min = float(self._diag[6])
+        return (
+            self._zero
+            if bits & (StepStatus.INVALID_INPUT | StepStatus.REJECTED_JUMP)
+            else self._cmd
+        )
+
     def _halt(self, why: StepStatus) -> FloatArray:
         self.status = why
         return self._zero
@@ -356,6 +458,8 @@ class CompensationController:
         home = self.home
         if home is None:
             return self._halt(StepStatus.NOT_HOMED)
+        if self._fast is not None:
+            return self._compiled_step(sample, np.asarray(q, dtype=np.float64))
         if not sample.is_valid() or q.shape != (self.n,) or not np.all(np.isfinite(q)):
             return self._halt(StepStatus.INVALID_INPUT)
         dt = sample.t - self._t_last
@@ -408,6 +512,7 @@ class CompensationController:
             task.target_p = ws.p + r_b_next.T @ dp_next
             task.target_rot = r_b_next.T @ mount.r_hb @ quat_to_matrix(home.q_e0_b)
         qdot = self.solver.solve(task)
+        self._raw = qdot
         if qdot.shape != (self.n,) or not np.all(np.isfinite(qdot)):
             return self._halt(StepStatus.INVALID_INPUT)
         active_lo = qdot <= task.lower + 1e-9

@@ -37,9 +37,13 @@ def svf_pinv(jac: FloatArray, sigma0: float, nu: float) -> FloatArray:
 
 
 def dls_pinv(jac: FloatArray, damping: float) -> FloatArray:
-    """Damped least-squares inverse ``Jᵀ (J Jᵀ + λ² I)⁻¹`` (n×m), λ = ``damping``."""
-    m = jac.shape[0]
-    return jac.T @ np.linalg.solve(jac @ jac.T + damping * damping * np.eye(m), np.eye(m))
+    """Damped least-squares inverse ``Σ σ_i/(σ_i² + λ²) v_i u_iᵀ`` (n×m), λ = ``damping``.
+
+    The paper's SVD form; equal to ``Jᵀ (J Jᵀ + λ² E)⁻¹`` but without squaring the condition
+    number of J.
+    """
+    u, s, vt = np.linalg.svd(jac, full_matrices=False)
+    return (vt.T * (s / (s * s + damping * damping))) @ u.T
 
 
 def mp_pinv(jac: FloatArray, rcond: float = 1e-10) -> FloatArray:

@@ -27,7 +27,7 @@ from sracomp.kinematics.arm import JointLimits
 from sracomp.spatial import FloatArray
 
 CLAMP_MODES = ("recover", "paper")
-_HEADROOM = 1.0 - 1e-12
+HEADROOM = 1.0 - 1e-12
 
 
 class LimitFlags(IntFlag):
@@ -76,10 +76,10 @@ class JointLimiter:
         """
         lim = self.limits
         np.subtract(lim.lower, q, out=self._lo)
-        self._lo *= _HEADROOM / self.dt
+        self._lo *= HEADROOM / self.dt
         np.clip(self._lo, -lim.velocity, 0.0, out=self._lo)
         np.subtract(lim.upper, q, out=self._hi)
-        self._hi *= _HEADROOM / self.dt
+        self._hi *= HEADROOM / self.dt
         np.clip(self._hi, 0.0, lim.velocity, out=self._hi)
         return self._lo, self._hi
 

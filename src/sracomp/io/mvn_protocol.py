@@ -203,7 +203,8 @@ def decode_items(message: Message, msg_type: int, payload: bytes, items: int) ->
         return "size"
     values = np.frombuffer(payload, dtype=">f4").reshape(items, size // 4)
     ids = np.frombuffer(payload, dtype=">i4").reshape(items, size // 4)[:, 0]
-    floats = values[:, 1:].astype(np.float64)
+    with np.errstate(invalid="ignore", over="ignore"):  # garbage may hold signalling NaNs
+        floats = values[:, 1:].astype(np.float64)
     if not np.all(np.isfinite(floats)):
         return "nan"
     for seg, row in zip(ids.tolist(), floats, strict=True):

@@ -295,6 +295,25 @@ class ArmModel:
             ws.jac[:3] = rt @ jac[:3]
             ws.jac[3:] = rt @ jac[3:]
 
+    @property
+    def base_is_root(self) -> bool:
+        """True if Σ_B is the URDF root frame (no base transform to apply)."""
+        return self._base_is_root
+
+    def frame_jacobian_raw(
+        self, q: FloatArray, ws: ArmWorkspace
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Pinocchio's EE Jacobian (LOCAL_WORLD_ALIGNED), position and rotation in the root.
+
+        Not yet expressed in Σ_B when the base is not the root (the compiled path does that).
+        """
+        pin = self._pin
+        jac = pin.computeFrameJacobian(
+            self.model, ws.data, q, self._ee_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        pose = ws.data.oMf[self._ee_id]
+        return jac, pose.translation, pose.rotation
+
     def update_pose(self, q: FloatArray, ws: ArmWorkspace) -> None:
         """Fill only ``ws.p`` and ``ws.rot`` (EE pose in Σ_B) at ``q``; cheaper than update."""
         pin = self._pin
