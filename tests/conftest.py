@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,10 @@ from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
+
+# MuJoCo fixes its OpenGL backend when first imported: headless EGL unless there is a display.
+if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 @pytest.fixture(scope="session")

@@ -83,6 +83,78 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_engine_options(p: argparse.ArgumentParser, *, several: bool = False) -> None:
+    """--engine, --physics-rate, --servo (and, for single runs, --video, --view)."""
+    g = p.add_argument_group("physics (--engine mujoco)")
+    g.add_argument(
+        "--engine",
+        default="kinematic",
+        help="kinematic or mujoco"
+        + (" (comma-separated: side by side)" if several else "")
+        + " (default: kinematic)",
+    )
+    g.add_argument(
+        "--physics-rate",
+        type=float,
+        default=1000.0,
+        help="MuJoCo physics rate in Hz (default 1000)",
+    )
+    g.add_argument(
+        "--servo",
+        choices=("realistic", "stiff"),
+        default="realistic",
+        help="joint servo model of the velocity mode (default realistic)",
+    )
+    if not several:
+        g.add_argument(
+            "--video",
+            metavar="OUT.mp4",
+            help="render the MuJoCo run offscreen (side and front views) to MP4/GIF",
+        )
+        g.add_argument(
+            "--video-still",
+            type=float,
+            metavar="SECONDS",
+            help="with --video: also save the frame at this time as a PNG beside the video",
+        )
+        g.add_argument(
+            "--view",
+            action="store_true",
+            help="show the MuJoCo run in the interactive viewer (needs a display)",
+        )
+
+
+def physics_options(args: argparse.Namespace) -> object:
+    """PhysicsOptions from the command line (validated)."""
+    from sracomp.evaluation.experiments import PhysicsOptions
+
+    if not 60.0 <= args.physics_rate <= 20000.0:
+        raise ConfigError("--physics-rate must be between 60 and 20000 Hz")
+    video = None
+    if getattr(args, "video", None):
+        from sracomp.sim.mujoco_sim import VideoOptions
+
+        if not args.video.lower().endswith((".mp4", ".gif")):
+            raise ConfigError("--video must name a .mp4 or .gif file")
+        video = VideoOptions(args.video, still_at=getattr(args, "video_still", None))
+    return PhysicsOptions(args.physics_rate, args.servo, video, getattr(args, "view", False))
+
+
+def engines(args: argparse.Namespace) -> list[str]:
+    """The engine names given with --engine (validated; mujoco importable)."""
+    names = csv_list(args.engine)
+    for name in names:
+        if name not in ("kinematic", "mujoco"):
+            raise UnknownNameError("engine", name, ["kinematic", "mujoco"])
+        if name == "mujoco":
+            from sracomp.sim.mujoco_sim import import_mujoco
+
+            import_mujoco()  # a clear error when missing; headless EGL when no display
+    if not names:
+        raise ConfigError("--engine needs a name")
+    return names
+
+
 def load_config(args: argparse.Namespace) -> tuple[ControllerConfig, dict[str, Conditions]]:
     """The controller config and the condition sets (built-in plus the file's custom one)."""
     conditions = dict(CONDITIONS)

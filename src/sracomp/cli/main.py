@@ -14,10 +14,13 @@ from typing import TYPE_CHECKING
 
 from sracomp.cli.common import (
     OneLineParser,
+    add_engine_options,
     add_robot_options,
     build_setup,
     csv_list,
+    engines,
     load_config,
+    physics_options,
     pick_conditions,
 )
 from sracomp.errors import SracompError
@@ -53,11 +56,18 @@ def run_and_write(
     from sracomp.io.runs import prepare_dir, write_run
 
     check_duration(traj)
+    names = engines(args)
+    if len(names) != 1:
+        raise SracompError("--engine takes one engine here (several only for compare)")
+    engine = names[0]
+    physics = physics_options(args)
+    if engine != "mujoco" and (physics.video or physics.view):
+        raise SracompError("--video and --view need --engine mujoco")
     prepare_dir(args.out)
     console = _console()
     if header:
         console.print(header, highlight=False)
-    label = f"{args.method} on {traj.name} ({cond.name})"
+    label = f"{args.method} on {traj.name} ({cond.name}, {engine})"
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(label, total=1.0)
         rec = run_experiment(
@@ -68,13 +78,23 @@ def run_and_write(
             seed=args.seed,
             main_axis=main_axis,
             progress=lambda f: bar.update(task, completed=f),
+            engine=engine,
+            physics=physics,
         )
+    if physics.video is not None:
+        for message in physics.video.messages:
+            console.print(message, highlight=False)
     files = write_run(args.out, rec, figure=not args.no_figure)
     r = rec.run
+    actual = (
+        ""
+        if r.actual_peak_speed_ratio is None
+        else f", measured peak joint speed {r.actual_peak_speed_ratio:.2f} × its limit"
+    )
     console.print(
         f"{label}: RMS EE error {1000 * r.rms_pos:.2f} mm, max {1000 * r.max_pos:.2f} mm, "
         f"orientation RMS {r.rms_rot_deg:.2f}°, "
-        f"limit violations {r.position_violations + r.velocity_violations}",
+        f"commanded limit violations {r.position_violations + r.velocity_violations}{actual}",
         highlight=False,
     )
     console.print("wrote " + ", ".join(str(f) for f in files), highlight=False)
@@ -105,25 +125,29 @@ def print_compare_table(rows: Sequence[CompareRow], console: Console) -> None:
     def mm(v: float) -> str:
         return "–" if v != v else f"{1000 * v:.1f}"
 
+    cols = (
+        "engine",
+        "preset",
+        "method",
+        "axis",
+        "e",
+        "s",
+        "D_E",
+        "RMS",
+        "max",
+        "rot °",
+        "atten",
+        "viol",
+    )
     for cond in dict.fromkeys(r.conditions for r in rows):
         table = Table(title=f"{cond} conditions (lengths in mm)")
-        for col in (
-            "preset",
-            "method",
-            "axis",
-            "e",
-            "s",
-            "D_E",
-            "RMS",
-            "max",
-            "rot °",
-            "atten",
-            "viol",
-        ):
-            table.add_column(col, justify="left" if col in ("preset", "method") else "right")
+        for col in cols:
+            left = col in ("engine", "preset", "method")
+            table.add_column(col, justify="left" if left else "right")
         for r in rows:
             if r.conditions == cond:
                 table.add_row(
+                    r.engine,
                     r.preset,
                     r.method,
                     r.axis,
@@ -158,7 +182,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     setup = build_setup(args, controller)
     prepare_dir(args.out)
     console = _console()
-    total = len(presets) * len(methods) * len(conds)
+    engine_names = engines(args)
+    total = len(presets) * len(methods) * len(conds) * len(engine_names)
     start = time.perf_counter()
     columns = (
         TextColumn("{task.description}"),
@@ -172,7 +197,16 @@ def cmd_compare(args: argparse.Namespace) -> int:
         def on_run(cond: str, preset: str, method: str) -> None:
             bar.update(task, advance=1, description=f"{cond}/{preset}/{method}")
 
-        rows, _ = run_compare(setup, presets, methods, conds, seed=args.seed, on_run=on_run)
+        rows, _ = run_compare(
+            setup,
+            presets,
+            methods,
+            conds,
+            seed=args.seed,
+            on_run=on_run,
+            engines=engine_names,
+            physics=physics_options(args),
+        )
     meta = {
         "arm": setup.arm.name,
         "mount": setup.mount.side,
@@ -180,6 +214,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         "presets": presets,
         "methods": methods,
         "conditions": [c.name for c in conds],
+        "engines": engine_names,
         "seed": args.seed,
         "wall_time_s": time.perf_counter() - start,
     }
@@ -298,6 +333,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="sensor noise seed (default: 0)")
     p.add_argument("--no-figure", action="store_true", help="skip figure.png")
     add_robot_options(p)
+    add_engine_options(p)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("compare", help="compare methods on presets under condition sets")
@@ -310,6 +346,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="sensor noise seed (default: 0)")
     p.add_argument("--no-figure", action="store_true", help="skip compare.png")
     add_robot_options(p)
+    add_engine_options(p, several=True)
     p.set_defaults(func=cmd_compare)
 
     from sracomp.cli.xsens import add_commands

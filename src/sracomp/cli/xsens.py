@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from sracomp.cli.common import (
+    add_engine_options,
     add_robot_options,
     build_setup,
     load_config,
@@ -303,6 +304,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--seed", type=int, default=0, help="sensor noise seed")
     p.add_argument("--no-figure", action="store_true", help="skip figure.png")
     add_robot_options(p)
+    add_engine_options(p)
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("run", help="live loop: MVN network stream in, joint commands out")

@@ -9,11 +9,18 @@ speed as a fraction of its limit, and limit violations.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from sracomp.evaluation.experiments import RunRecord, Setup, get_method, run_experiment
+from sracomp.evaluation.experiments import (
+    PhysicsOptions,
+    RunRecord,
+    Setup,
+    get_method,
+    run_experiment,
+)
 from sracomp.evaluation.indices import AXIS_NAMES
 from sracomp.motion.presets import PRESETS, get_preset, make_trajectory
 from sracomp.motion.trajectory import TorsoTrajectory
@@ -40,6 +47,8 @@ class CompareRow:
     peak_speed_ratio: float
     violations: int
     oracle_ratio: float = float("nan")  # RMS / RMS(oracle) under the same conditions
+    engine: str = "kinematic"
+    actual_peak_speed_ratio: float = float("nan")  # physics: measured joint speed / limit
 
 
 def row_from_record(rec: RunRecord, none_rms: float) -> CompareRow:
@@ -64,6 +73,12 @@ def row_from_record(rec: RunRecord, none_rms: float) -> CompareRow:
         attenuation=none_rms / rec.run.rms_pos if rec.run.rms_pos > 0 else float("inf"),
         peak_speed_ratio=rec.run.peak_speed_ratio,
         violations=rec.run.position_violations + rec.run.velocity_violations,
+        engine=rec.engine,
+        actual_peak_speed_ratio=(
+            float("nan")
+            if rec.run.actual_peak_speed_ratio is None
+            else rec.run.actual_peak_speed_ratio
+        ),
     )
 
 
@@ -86,8 +101,10 @@ def run_grid(
     *,
     seed: int = 0,
     on_run: Callable[[str, str, str], None] | None = None,
+    engines: Sequence[str] = ("kinematic",),
+    physics: PhysicsOptions | None = None,
 ) -> tuple[list[CompareRow], list[RunRecord]]:
-    """Run every method on every motion under every condition set.
+    """Run every method on every motion under every condition set (and engine).
 
     ``none`` is always run (the attenuation reference) even when not listed; it then appears in
     the records but not in the rows. ``× oracle`` is filled when ``oracle`` is among the methods.
@@ -96,28 +113,30 @@ def run_grid(
     validate_grid([], methods)
     rows: list[CompareRow] = []
     records: list[RunRecord] = []
-    for cond in conditions:
-        for name, (traj, axis) in motions.items():
-            ref = run_experiment(setup, "none", traj, cond, seed=seed, main_axis=axis)
-            records.append(ref)
-            block: list[CompareRow] = []
-            for method in methods:
-                rec = ref
-                if method != "none":
-                    rec = run_experiment(setup, method, traj, cond, seed=seed, main_axis=axis)
-                    records.append(rec)
-                block.append(row_from_record(rec, ref.run.rms_pos))
-                if on_run:
-                    on_run(cond.name, name, method)
-            if "oracle" in methods:
-                floor = next(r.rms_pos for r in block if r.method == "oracle")
-                block = [
-                    dataclasses.replace(
-                        r, oracle_ratio=r.rms_pos / floor if floor > 0 else float("inf")
-                    )
-                    for r in block
-                ]
-            rows += block
+    for cond, (name, (traj, axis)), engine in itertools.product(
+        conditions, motions.items(), engines
+    ):
+        kw = {"seed": seed, "main_axis": axis, "engine": engine, "physics": physics}
+        ref = run_experiment(setup, "none", traj, cond, **kw)
+        records.append(ref)
+        block: list[CompareRow] = []
+        for method in methods:
+            rec = ref
+            if method != "none":
+                rec = run_experiment(setup, method, traj, cond, **kw)
+                records.append(rec)
+            block.append(row_from_record(rec, ref.run.rms_pos))
+            if on_run:
+                on_run(cond.name, name, method)
+        if "oracle" in methods:
+            floor = next(r.rms_pos for r in block if r.method == "oracle")
+            block = [
+                dataclasses.replace(
+                    r, oracle_ratio=r.rms_pos / floor if floor > 0 else float("inf")
+                )
+                for r in block
+            ]
+        rows += block
     return rows, records
 
 
@@ -129,21 +148,32 @@ def run_compare(
     *,
     seed: int = 0,
     on_run: Callable[[str, str, str], None] | None = None,
+    engines: Sequence[str] = ("kinematic",),
+    physics: PhysicsOptions | None = None,
 ) -> tuple[list[CompareRow], list[RunRecord]]:
     """:func:`run_grid` on named presets."""
     validate_grid(presets, methods)
     motions = {p: (make_trajectory(p), PRESETS[p].main_axis) for p in presets}
-    return run_grid(setup, motions, methods, conditions, seed=seed, on_run=on_run)
+    return run_grid(
+        setup,
+        motions,
+        methods,
+        conditions,
+        seed=seed,
+        on_run=on_run,
+        engines=engines,
+        physics=physics,
+    )
 
 
 def rows_to_markdown(rows: Sequence[CompareRow]) -> str:
     """The table as Markdown (lengths in the paper's unit, m, for ρ̄/s/e; mm for sracomp's)."""
     head = (
-        "| conditions | preset | method | axis | ρ̄_EI (m) | ρ̄_E (m) | s (m) | e (m) | D_E "
+        "| conditions | engine | preset | method | axis | ρ̄_EI (m) | ρ̄_E (m) | s (m) | e (m) | D_E "
         "| RMS (mm) | max (mm) | rot RMS (°) | attenuation | × oracle | peak speed / limit "
         "| violations |"
     )
-    sep = "|" + "---|" * 16
+    sep = "|" + "---|" * 17
     lines = [head, sep]
     for r in rows:
 
@@ -151,7 +181,8 @@ def rows_to_markdown(rows: Sequence[CompareRow]) -> str:
             return "–" if v != v else f"{v:.4f}"  # NaN for 3-D motions
 
         lines.append(
-            f"| {r.conditions} | {r.preset} | {r.method} | {r.axis} | {m(r.rho_initial)} "
+            f"| {r.conditions} | {r.engine} | {r.preset} | {r.method} | {r.axis} "
+            f"| {m(r.rho_initial)} "
             f"| {m(r.rho_mean)} | {m(r.s)} | {m(r.e)} | {r.d_e:.4f} | {1000 * r.rms_pos:.2f} "
             f"| {1000 * r.max_pos:.2f} | {r.rms_rot_deg:.2f} | {r.attenuation:.1f}× "
             f"| {'–' if r.oracle_ratio != r.oracle_ratio else f'{r.oracle_ratio:.2f}'} "
@@ -160,9 +191,9 @@ def rows_to_markdown(rows: Sequence[CompareRow]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def rows_to_matrix(rows: Sequence[CompareRow], conditions: str) -> str:
+def rows_to_matrix(rows: Sequence[CompareRow], conditions: str, engine: str = "kinematic") -> str:
     """RMS EE position error (mm) as a preset × method Markdown matrix for one condition set."""
-    sub = [r for r in rows if r.conditions == conditions]
+    sub = [r for r in rows if r.conditions == conditions and r.engine == engine]
     presets = list(dict.fromkeys(r.preset for r in sub))
     methods = list(dict.fromkeys(r.method for r in sub))
     cell = {(r.preset, r.method): r for r in sub}

@@ -29,6 +29,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.errors import TrajectoryError, UnknownNameError
 from sracomp.evaluation.indices import (
@@ -127,6 +129,16 @@ def get_method(name: str) -> MethodSpec:
     return METHOD_SPECS[name]
 
 
+@dataclass
+class PhysicsOptions:
+    """Settings of the MuJoCo engine: physics rate (Hz), servo name, video, live viewer."""
+
+    rate: float = 1000.0
+    servo: str = "realistic"
+    video: Any = None  # sracomp.sim.mujoco_sim.VideoOptions
+    view: bool = False
+
+
 @dataclass(frozen=True)
 class Setup:
     """What stays the same across runs: the arm, its mount, q0 and the base controller config."""
@@ -161,6 +173,7 @@ class RunRecord:
     result: SimulationResult
     paper: PaperIndices | None  # None when the motion is too short for the initial window
     run: RunIndices
+    engine: str = "kinematic"
 
 
 def controller_config(setup: Setup, method: MethodSpec, conditions: Conditions) -> ControllerConfig:
@@ -192,8 +205,14 @@ def run_experiment(
     substeps: int = 4,
     home_window: float = 0.5,
     progress: Callable[[float], None] | None = None,
+    engine: str = "kinematic",
+    physics: PhysicsOptions | None = None,
 ) -> RunRecord:
-    """Simulate ``method`` on ``trajectory`` under ``conditions`` and compute every index."""
+    """Simulate ``method`` on ``trajectory`` under ``conditions`` and compute every index.
+
+    ``engine`` is ``kinematic`` (the arm does what it is told) or ``mujoco`` (the physics of
+    :mod:`sracomp.sim.mujoco_sim`, configured by ``physics``).
+    """
     spec = get_method(method)
     check_duration(trajectory, home_window)
     config = controller_config(setup, spec, conditions)
@@ -213,21 +232,48 @@ def run_experiment(
         "q0": [float(x) for x in setup.q0],
         "seed": seed,
     }
-    result = simulate(
-        controller,
-        trajectory,
-        sensor,
-        setup.q0,
-        substeps=substeps,
-        home_window=home_window,
-        meta=meta,
-        progress=progress,
-    )
+    if engine == "mujoco":
+        from sracomp.sim.mujoco_sim import SERVOS, simulate_mujoco
+
+        opts = physics or PhysicsOptions()
+        result = simulate_mujoco(
+            controller,
+            trajectory,
+            sensor,
+            setup.q0,
+            physics_rate=opts.rate,
+            servo=SERVOS[opts.servo],
+            home_window=home_window,
+            meta=meta,
+            video=opts.video,
+            view=opts.view,
+            progress=progress,
+        )
+    elif engine == "kinematic":
+        result = simulate(
+            controller,
+            trajectory,
+            sensor,
+            setup.q0,
+            substeps=substeps,
+            home_window=home_window,
+            meta=meta,
+            progress=progress,
+        )
+        result.meta["engine"] = "kinematic"
+    else:
+        raise UnknownNameError("engine", engine, ["kinematic", "mujoco"])
     # The paper's initial window is t <= 3 s; a recording too short for it is evaluated from
     # the homing instant on, without the paper's indices.
     t_eval = INITIAL_WINDOW if result.t[-1] > INITIAL_WINDOW + 1.0 else result.t_home
     result.meta["evaluation_from_s"] = t_eval
     paper = paper_indices(result.t, result.ee_p) if t_eval == INITIAL_WINDOW else None
+    run = run_indices(
+        result.t, result.ee_p, result.ee_q, result.q, result.qdot, result.limits, t_eval
+    )
+    if result.qvel_actual is not None:
+        ratio = float(np.max(np.abs(result.qvel_actual) / result.limits.velocity))
+        run = dataclasses.replace(run, actual_peak_speed_ratio=ratio)
     return RunRecord(
         method=method,
         motion=trajectory.name,
@@ -235,9 +281,8 @@ def run_experiment(
         main_axis=main_axis,
         result=result,
         paper=paper,
-        run=run_indices(
-            result.t, result.ee_p, result.ee_q, result.q, result.qdot, result.limits, t_eval
-        ),
+        run=run,
+        engine=engine,
     )
 
 
@@ -249,6 +294,8 @@ def run_preset(
     *,
     seed: int = 0,
     progress: Callable[[float], None] | None = None,
+    engine: str = "kinematic",
+    physics: PhysicsOptions | None = None,
 ) -> RunRecord:
     """:func:`run_experiment` on a named preset (its main axis recorded for the tables)."""
     traj = make_trajectory(preset)
@@ -260,4 +307,6 @@ def run_preset(
         seed=seed,
         main_axis=PRESETS[preset].main_axis,
         progress=progress,
+        engine=engine,
+        physics=physics,
     )

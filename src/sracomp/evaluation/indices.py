@@ -79,6 +79,7 @@ class RunIndices:
     peak_speed_ratio: float
     position_violations: int
     velocity_violations: int
+    actual_peak_speed_ratio: float | None = None  # physics: measured joint speed / limit
 
 
 def orientation_error_deg(q: FloatArray, q_ref: FloatArray) -> FloatArray:

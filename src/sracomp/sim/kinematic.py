@@ -42,7 +42,9 @@ class SimulationResult:
         t_home: time the home frame was recorded (s).
         home_r: R_I^{H,t0} of the recorded home frame (rotates Σ_I into Σ_H,t0).
         joint_names, limits: of the controlled joints (limits as enforced in the run).
-        meta: free-form description (method, preset, conditions, ...).
+        meta: free-form description (method, preset, conditions, engine, ...).
+        qvel_actual: (M, n) joint velocities the physics produced (rad/s), where there is
+            physics; ``qdot`` is always the command.
     """
 
     t: FloatArray
@@ -63,6 +65,7 @@ class SimulationResult:
     joint_names: tuple[str, ...]
     limits: JointLimits
     meta: dict[str, Any] = field(default_factory=dict)
+    qvel_actual: FloatArray | None = None  # physics engines: measured joint velocities (rad/s)
 
     @property
     def dt_log(self) -> float:

@@ -15,8 +15,9 @@
       end-effector link: half-way to the tool frame);
     * each link's inertia is that of a solid rod of radius 0.04 m and the link's length,
       aligned with that offset;
-    * effort limits (N m) are round values for a lightweight arm, used only as torque limits
-      in the physics simulation.
+    * effort limits (N m) are round values for a lightweight arm (30 for J1-J3, 10 for J4-J6),
+      enough to hold the arm against gravity with these inertias (J2 needs about 15 N m with the
+      arm horizontal); used only as torque limits in the physics simulation.
 -->
 <robot name="gen3lite">
   <link name="base_link"/>
@@ -33,7 +34,7 @@
     <child link="shoulder_link"/>
     <origin xyz="0 0 0.12825" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.76" upper="2.76" velocity="1.6" effort="10"/>
+    <limit lower="-2.76" upper="2.76" velocity="1.6" effort="30"/>
   </joint>
 
   <link name="arm_link">
@@ -48,7 +49,7 @@
     <child link="arm_link"/>
     <origin xyz="0 -0.03 0.115" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.76" upper="2.76" velocity="1.6" effort="10"/>
+    <limit lower="-2.76" upper="2.76" velocity="1.6" effort="30"/>
   </joint>
 
   <link name="forearm_link">
@@ -63,7 +64,7 @@
     <child link="forearm_link"/>
     <origin xyz="0 0.28 0" rpy="-3.141592653589793 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.76" upper="2.76" velocity="1.6" effort="10"/>
+    <limit lower="-2.76" upper="2.76" velocity="1.6" effort="30"/>
   </joint>
 
   <link name="lower_wrist_link">
@@ -78,7 +79,7 @@
     <child link="lower_wrist_link"/>
     <origin xyz="0 -0.14 0.02" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.67" upper="2.67" velocity="1.6" effort="5"/>
+    <limit lower="-2.67" upper="2.67" velocity="1.6" effort="10"/>
   </joint>
 
   <link name="upper_wrist_link">
@@ -93,7 +94,7 @@
     <child link="upper_wrist_link"/>
     <origin xyz="0.0285 0 0.105" rpy="0 1.5707963267948966 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.67" upper="2.67" velocity="1.6" effort="5"/>
+    <limit lower="-2.67" upper="2.67" velocity="1.6" effort="10"/>
   </joint>
 
   <link name="end_effector_link">
@@ -108,7 +109,7 @@
     <child link="end_effector_link"/>
     <origin xyz="-0.105 0 0.0285" rpy="0 -1.5707963267948966 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.67" upper="2.67" velocity="3.2" effort="5"/>
+    <limit lower="-2.67" upper="2.67" velocity="3.2" effort="10"/>
   </joint>
 
   <link name="tool_frame"/>

@@ -1,0 +1,217 @@
+"""MJCF for MuJoCo generated from the Pinocchio arm model: the wearer, the worn arm, the marker.
+
+Why generate MJCF instead of loading the URDF into MuJoCo: the controlled chain is the one
+Pinocchio reduced the URDF to (locked joints folded, base frame chosen), so building the MuJoCo
+model from that same Pinocchio model guarantees both engines see the same kinematics and
+inertias — and it needs no meshes, no ``<mujoco>`` extension tags in the user's URDF, and no
+merging of fixed links. ``tests/test_mujoco.py`` checks the generated model against the URDF
+and MuJoCo's kinematics (``mj_jacSite``) against Pinocchio's.
+
+The scene (Z up, metres):
+
+* a floor, two cameras (``side`` from the user's right, ``front``), lights;
+* the wearer: legs as static capsules standing at the home position, and the **torso** as a
+  mocap body driven by the true torso trajectory, carrying the pelvis, trunk, head, the other
+  arm and the shoulder support (capsules and boxes, no collisions);
+* the arm's base body welded to the torso at the mount (a child of the mocap body with no
+  joint), then one body per controlled joint with the URDF's joint placements, axes, limits,
+  masses, centres of mass and inertia tensors, joint damping and rotor armature;
+* the EE **optical marker**: a site at the EE frame, whose world position is the tracker;
+* one servo actuator per joint (force = ctrl − K_p q − K_d q̇, clamped to the URDF effort limit),
+  with gravity compensation routed through the actuators (``actuatorgravcomp``), so holding the
+  arm up counts against the same torque limits, as in a real arm's firmware.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.mount import Mount
+from sracomp.spatial import FloatArray, matrix_to_quat
+
+
+@dataclass(frozen=True)
+class JointDynamics:
+    """Per-joint passive dynamics added to the URDF's (assumed values, the same for all).
+
+    Attributes:
+        damping: viscous joint friction (N·m·s/rad).
+        armature: reflected rotor inertia (kg·m²): a ~1e-5 kg·m² motor behind a 100:1 harmonic
+            drive, the usual build of a lightweight arm joint.
+    """
+
+    damping: float = 0.1
+    armature: float = 0.1
+
+
+def _fmt(values: FloatArray | list[float] | tuple[float, ...]) -> str:
+    return " ".join(f"{float(v):.10g}" for v in np.asarray(values).reshape(-1))
+
+
+def _inertial(mass: float, com: FloatArray, inertia: FloatArray) -> str:
+    if mass <= 0.0:
+        return ""
+    i = inertia
+    full = (i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2])
+    return f'<inertial pos="{_fmt(com)}" mass="{mass:.10g}" fullinertia="{_fmt(full)}"/>'
+
+
+def _joint_axis(joint: object) -> tuple[str, np.ndarray]:
+    """MJCF joint type and axis of a 1-DoF Pinocchio joint model."""
+    name = joint.shortname()  # type: ignore[attr-defined]
+    kinds = {
+        "RX": ("hinge", [1, 0, 0]),
+        "RY": ("hinge", [0, 1, 0]),
+        "RZ": ("hinge", [0, 0, 1]),
+        "PX": ("slide", [1, 0, 0]),
+        "PY": ("slide", [0, 1, 0]),
+        "PZ": ("slide", [0, 0, 1]),
+    }
+    for suffix, (kind, axis) in kinds.items():
+        if name.endswith(suffix):
+            return kind, np.array(axis, dtype=float)
+    kind = "slide" if "Prismatic" in name else "hinge"
+    return kind, np.asarray(joint.axis, dtype=float)  # type: ignore[attr-defined]
+
+
+def _link_capsule(offset: FloatArray, radius: float, rgba: str) -> str:
+    if float(np.linalg.norm(offset)) < 1e-6:
+        return f'<geom type="sphere" size="{radius * 1.2:.4g}" rgba="{rgba}"/>'
+    return f'<geom type="capsule" fromto="0 0 0 {_fmt(offset)}" size="{radius:.4g}" rgba="{rgba}"/>'
+
+
+def build_mjcf(
+    arm: ArmModel,
+    mount: Mount,
+    home_p: FloatArray,
+    home_q: FloatArray,
+    *,
+    timestep: float = 0.001,
+    joint_dynamics: JointDynamics | None = None,
+) -> str:
+    """The MJCF XML of the wearer and the worn arm (see the module docstring).
+
+    ``home_p`` (m) and ``home_q`` (w, x, y, z) place the torso; the legs are laid out for that
+    home pose.
+    """
+    dyn = joint_dynamics or JointDynamics()
+    model = arm.model
+    n = model.njoints
+    limits = arm.limits
+    # Children of each joint, the EE frame, and the offsets to draw the links.
+    children: dict[int, list[int]] = {i: [] for i in range(n)}
+    for i in range(1, n):
+        children[int(model.parents[i])].append(i)
+    ee = model.frames[model.getFrameId(arm.ee_frame)]
+    ee_joint = int(ee.parentJoint)
+    ee_pos = np.asarray(ee.placement.translation)
+    ee_quat = matrix_to_quat(np.asarray(ee.placement.rotation))
+
+    def body(i: int, depth: int) -> str:
+        place = model.jointPlacements[i]
+        kind, axis = _joint_axis(model.joints[i])
+        inertia = model.inertias[i]
+        k = i - 1
+        lo, hi = limits.lower[k], limits.upper[k]
+        rng = f' range="{lo:.10g} {hi:.10g}"' if np.isfinite(lo) and np.isfinite(hi) else ""
+        pad = "  " * depth
+        xml = [
+            f'{pad}<body name="{model.names[i]}_link" pos="{_fmt(place.translation)}" '
+            f'quat="{_fmt(matrix_to_quat(np.asarray(place.rotation)))}" gravcomp="1">',
+            f"{pad}  {_inertial(inertia.mass, inertia.lever, inertia.inertia)}",
+            f'{pad}  <joint name="{model.names[i]}" type="{kind}" axis="{_fmt(axis)}"{rng} '
+            f'damping="{dyn.damping:g}" armature="{dyn.armature:g}" actuatorgravcomp="true"/>',
+        ]
+        offsets = [np.asarray(model.jointPlacements[c].translation) for c in children[i]]
+        if i == ee_joint:
+            offsets.append(ee_pos)
+            xml.append(
+                f'{pad}  <site name="ee_marker" pos="{_fmt(ee_pos)}" '
+                f'quat="{_fmt(ee_quat)}" size="0.012" rgba="1 0.1 0.1 1"/>'
+            )
+        for off in offsets or [np.zeros(3)]:
+            xml.append(f"{pad}  {_link_capsule(off, 0.03, '0.55 0.6 0.7 1')}")
+        for c in children[i]:
+            xml.append(body(c, depth + 1))
+        xml.append(f"{pad}</body>")
+        return "\n".join(xml)
+
+    # Σ_B in the torso frame (the mount), then the URDF root in Σ_B.
+    r_root_b = arm.base_rotation_in_root()
+    p_root_b = arm.base_position_in_root()
+    r_b_root = r_root_b.T
+    p_b_root = -r_b_root @ p_root_b
+    side = -1.0 if mount.p_hb[1] < 0 else 1.0  # the arm's side; the human arm hangs opposite
+    chain = "\n".join(body(i, 5) for i in children[0])
+    # Servo actuators: force = ctrl + b1 q + b2 q̇ (the gains b1 = −K_p, b2 = −K_d are set by
+    # the simulator), clamped to the effort limit; MuJoCo's implicit integrator then treats the
+    # −K_d q̇ term implicitly, which keeps a stiff joint loop stable at a 1 kHz step.
+    actuators = "\n".join(
+        f'    <general name="{model.names[i]}_motor" joint="{model.names[i]}" gainprm="1" '
+        f'biastype="affine" biasprm="0 0 0" '
+        f'forcerange="{-_effort(arm, i):.6g} {_effort(arm, i):.6g}"/>'
+        for i in range(1, n)
+    )
+    hip = np.asarray(home_p) + np.array([0.0, 0.0, -0.35])
+    skin = "0.85 0.7 0.6 1"
+    cloth = "0.25 0.35 0.55 1"
+    return f"""<mujoco model="sracomp wearer with {arm.name}">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{timestep:g}" gravity="0 0 -9.81" integrator="implicitfast">
+    <flag contact="disable"/>
+  </option>
+  <visual>
+    <global offwidth="1280" offheight="960"/>
+    <quality shadowsize="0"/>
+  </visual>
+  <asset>
+    <texture name="sky" type="skybox" builtin="gradient" width="256" height="256"
+             rgb1="0.85 0.9 0.95" rgb2="0.55 0.62 0.7"/>
+    <texture name="grid" type="2d" builtin="checker" width="256" height="256"
+             rgb1="0.82 0.84 0.86" rgb2="0.72 0.74 0.76"/>
+    <material name="floor" texture="grid" texrepeat="8 8"/>
+  </asset>
+  <worldbody>
+    <light pos="1 -1 3" dir="-0.3 0.3 -1" diffuse="0.8 0.8 0.8" castshadow="false"/>
+    <light pos="-1 1 3" dir="0.3 -0.3 -1" diffuse="0.4 0.4 0.4" castshadow="false"/>
+    <geom name="floor" type="plane" size="3 3 0.05" material="floor"/>
+    <camera name="side" pos="{_fmt(np.asarray(home_p) + [0.2, -1.7, 0.15])}"
+            xyaxes="1 0 0 0 0.05 1" fovy="45"/>
+    <camera name="front" pos="{_fmt(np.asarray(home_p) + [1.8, 0.0, 0.15])}"
+            xyaxes="0 1 0 -0.05 0 1" fovy="45"/>
+    <geom name="left_leg" type="capsule" size="0.07"
+          fromto="{_fmt(hip + [0, 0.1, 0])} {_fmt([hip[0], hip[1] + 0.1, 0.07])}" rgba="{cloth}"/>
+    <geom name="right_leg" type="capsule" size="0.07"
+          fromto="{_fmt(hip + [0, -0.1, 0])} {_fmt([hip[0], hip[1] - 0.1, 0.07])}" rgba="{cloth}"/>
+    <body name="torso" mocap="true" pos="{_fmt(home_p)}" quat="{_fmt(home_q)}">
+      <geom name="pelvis" type="capsule" size="0.12" fromto="0 -0.1 -0.33 0 0.1 -0.33"
+            rgba="{cloth}"/>
+      <geom name="trunk" type="capsule" size="0.15" fromto="0 0 -0.3 0 0 0.15"
+            rgba="{cloth}"/>
+      <geom name="head" type="sphere" size="0.1" pos="0 0 0.42" rgba="{skin}"/>
+      <geom name="other_arm" type="capsule" size="0.045"
+            fromto="0 {-side * 0.2:.3f} 0.17 0.05 {-side * 0.22:.3f} -0.35" rgba="{skin}"/>
+      <geom name="support" type="box" size="0.08 0.06 0.02"
+            pos="{_fmt(mount.p_hb + [0, 0, -0.02])}" rgba="0.2 0.2 0.2 1"/>
+      <body name="arm_base" pos="{_fmt(mount.p_hb)}" quat="{_fmt(matrix_to_quat(mount.r_hb))}">
+        <body name="arm_root" pos="{_fmt(p_b_root)}" quat="{_fmt(matrix_to_quat(r_b_root))}">
+          <geom type="cylinder" size="0.045 0.03" pos="0 0 0.03" rgba="0.3 0.3 0.35 1"/>
+{chain}
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+{actuators}
+  </actuator>
+</mujoco>
+"""
+
+
+def _effort(arm: ArmModel, joint: int) -> float:
+    """The URDF's effort limit of a joint (N·m), or 100 when the URDF gives none."""
+    effort = float(arm.model.effortLimit[joint - 1])
+    return effort if effort > 0.0 and np.isfinite(effort) else 100.0

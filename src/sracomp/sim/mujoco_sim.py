@@ -1,0 +1,501 @@
+"""Physics simulation in MuJoCo: the wearer's torso drives the base, the arm has dynamics.
+
+The same controller object and sensor model as the kinematic simulator; what changes is the
+arm. Each joint is driven the way a real arm's joint *velocity* mode works: the firmware
+integrates the commanded velocity into a position set-point (kept within the joint limits) and
+closes a stiff position loop with velocity feed-forward, on top of gravity compensation, and it
+never asks the joint for more than its speed limit:
+
+    q̇_ref → q̇_cmd (at most a_max Δt per step),   q_ref ← q_ref + q̇_ref Δt,
+    v_d = clip(q̇_ref + ω_p (q_ref − q), ±q̇_lim),   τ = I ω_v (v_d − q̇),
+
+clipped with the gravity compensation to the URDF's effort limits. A pure velocity servo
+(τ = K (q̇_cmd − q̇)) would let the arm sag under gravity and drift; the position loop on the
+integrated command is what makes a velocity-commanded arm hold its pose, so that is the model.
+A soft velocity loop lets the inertial coupling between joints push a joint past its speed
+limit when a neighbour reverses (which the paper's methods do every step under sensor noise at
+their 0.1 rad/s limit); the actual joint speeds are logged so that this stays visible. The
+−I ω_v q̇ term is an actuator bias MuJoCo integrates implicitly, which keeps a stiff loop
+stable at a 1 kHz step.
+The gains are set per joint from the arm's inertia I at q0 (armature included) for stated
+bandwidths ω_p, ω_v (:data:`SERVOS`): ``stiff`` (position 40 Hz, velocity 200 Hz) behaves
+almost like the kinematic simulator, ``realistic`` (8 Hz, 40 Hz) like a lightweight arm's joint
+drive. The torso is a mocap body moved along
+the *true* torso trajectory at every physics step (so the base really accelerates under the
+arm); the EE marker site is the optical tracker.
+
+Physics runs at ``physics_rate`` (default 1 kHz, rounded to a whole number of steps per
+control period: 17 steps of 0.98 ms at 60 Hz); the controller runs at the sensor rate with the
+same sensor model as the kinematic simulator.
+
+MuJoCo is imported here only (``pip install mujoco``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sracomp.compensation.controller import CompensationController, StepStatus
+from sracomp.errors import SracompError
+from sracomp.motion.sensor import SensorModel
+from sracomp.motion.trajectory import TorsoTrajectory
+from sracomp.sim.kinematic import SimulationResult, mean_sample
+from sracomp.sim.mujoco_model import JointDynamics, build_mjcf
+from sracomp.spatial import FloatArray, matrix_to_quat
+
+
+@dataclass(frozen=True)
+class Servo:
+    """Joint servo of the velocity mode.
+
+    A cascade, as in a servo drive: an outer position loop of bandwidth ``position_hz`` turns
+    the position error into a velocity set-point, an inner velocity loop of bandwidth
+    ``velocity_hz`` turns the velocity error into torque.
+
+    Attributes:
+        name: label.
+        position_hz: bandwidth of the position loop (Hz).
+        velocity_hz: bandwidth of the velocity loop (Hz), several times ``position_hz``.
+        accel_limit: the firmware's acceleration limit on the velocity set-point (rad/s²);
+            ``inf`` follows every command step at once.
+    """
+
+    name: str
+    position_hz: float
+    velocity_hz: float
+    accel_limit: float = math.inf
+
+
+SERVOS = {
+    "stiff": Servo("stiff", 40.0, 200.0),
+    "realistic": Servo("realistic", 8.0, 40.0),
+}
+ENGINES = ("kinematic", "mujoco")
+
+
+def import_mujoco() -> Any:
+    """Import MuJoCo, choosing headless EGL rendering when there is no display.
+
+    MuJoCo picks its OpenGL backend at import, from ``MUJOCO_GL``; an explicit setting wins.
+    """
+    import os
+
+    if "MUJOCO_GL" not in os.environ and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        os.environ["MUJOCO_GL"] = "egl"
+    return _mujoco()
+
+
+def _mujoco() -> Any:
+    try:
+        import mujoco
+    except ImportError as exc:
+        raise SracompError(
+            f"--engine mujoco needs the mujoco package ({exc}); pip install mujoco"
+        ) from None
+    return mujoco
+
+
+class MujocoWorld:
+    """The MuJoCo model and data of the wearer and the arm, with the joint servo."""
+
+    def __init__(
+        self,
+        controller: CompensationController,
+        home_p: FloatArray,
+        home_q: FloatArray,
+        q0: FloatArray,
+        *,
+        timestep: float = 0.001,
+        servo: Servo = SERVOS["realistic"],
+        joint_dynamics: JointDynamics | None = None,
+    ) -> None:
+        mujoco = import_mujoco()
+        self.mj = mujoco
+        arm = controller.arm
+        self.xml = build_mjcf(
+            arm, controller.mount, home_p, home_q, timestep=timestep, joint_dynamics=joint_dynamics
+        )
+        try:
+            self.model = mujoco.MjModel.from_xml_string(self.xml)
+        except ValueError as exc:
+            raise SracompError(f"MuJoCo cannot build the model of {arm.name}: {exc}") from None
+        self.data = mujoco.MjData(self.model)
+        self.servo = servo
+        names = arm.joint_names
+        self.qpos_adr = np.array([self.model.joint(j).qposadr[0] for j in names])
+        self.dof_adr = np.array([self.model.joint(j).dofadr[0] for j in names])
+        self.site = self.model.site("ee_marker").id
+        self.torso_mocap = self.model.body("torso").mocapid[0]
+        self.actuators = np.array([self.model.actuator(f"{j}_motor").id for j in names])
+        self.dt = float(self.model.opt.timestep)
+        self.reset(q0)
+        # Gains from the joint-space inertia at q0 (armature included): K_p = I ω², K_d = 2ζIω.
+        full = np.zeros((self.model.nv, self.model.nv))
+        try:  # MuJoCo >= 3.3: (model, data, dst); before: (model, dst, qM)
+            mujoco.mj_fullM(self.model, self.data, full)
+        except TypeError:
+            mujoco.mj_fullM(self.model, full, self.data.qM)
+        inertia = np.diag(full)[self.dof_adr]
+        self.omega_p = 2.0 * math.pi * servo.position_hz
+        self.kd = inertia * 2.0 * math.pi * servo.velocity_hz  # velocity-loop gain (N·m·s/rad)
+        self.kp = self.kd * self.omega_p  # equivalent position stiffness (N·m/rad)
+        self.model.actuator_biasprm[self.actuators, 1] = 0.0
+        self.model.actuator_biasprm[self.actuators, 2] = -self.kd
+        limits = controller.limits
+        self.q_lo, self.q_hi, self.v_lim = limits.lower, limits.upper, limits.velocity
+        self.q_ref = np.array(q0, dtype=np.float64)
+        self.qdot_ref = np.zeros_like(self.q_ref)
+
+    def reset(self, q0: FloatArray) -> None:
+        """Joints at ``q0`` at rest, set-point ``q0``."""
+        d = self.data
+        d.qpos[self.qpos_adr] = q0
+        d.qvel[:] = 0.0
+        self.q_ref = np.array(q0, dtype=np.float64)
+        self.qdot_ref = np.zeros_like(self.q_ref)
+        self.mj.mj_forward(self.model, d)
+
+    def set_torso(self, p: FloatArray, q: FloatArray) -> None:
+        """Move the torso mocap body (m; quaternion w, x, y, z)."""
+        self.data.mocap_pos[self.torso_mocap] = p
+        self.data.mocap_quat[self.torso_mocap] = q
+
+    @property
+    def q(self) -> FloatArray:
+        """Joint positions (rad), the arm's encoders."""
+        return self.data.qpos[self.qpos_adr].copy()
+
+    @property
+    def qdot(self) -> FloatArray:
+        """Joint velocities (rad/s)."""
+        return self.data.qvel[self.dof_adr].copy()
+
+    def step(self, qdot_cmd: FloatArray) -> None:
+        """One physics step with the velocity command ``qdot_cmd`` (rad/s) held."""
+        step = self.servo.accel_limit * self.dt
+        self.qdot_ref += np.clip(qdot_cmd - self.qdot_ref, -step, step)
+        self.q_ref = np.clip(self.q_ref + self.qdot_ref * self.dt, self.q_lo, self.q_hi)
+        q = self.data.qpos[self.qpos_adr]
+        v_d = np.clip(self.qdot_ref + self.omega_p * (self.q_ref - q), -self.v_lim, self.v_lim)
+        # actuator force = ctrl − K_d q̇ = K_d (v_d − q̇), clamped to the effort limit
+        self.data.ctrl[self.actuators] = self.kd * v_d
+        self.mj.mj_step(self.model, self.data)
+
+    def ee(self) -> tuple[FloatArray, FloatArray]:
+        """World position (m) and orientation (w, x, y, z) of the EE marker."""
+        d = self.data
+        return d.site_xpos[self.site].copy(), matrix_to_quat(d.site_xmat[self.site].reshape(3, 3))
+
+
+@dataclass
+class VideoOptions:
+    """What to render: the file (``.mp4``, or ``.gif`` where no encoder is found), size, rate."""
+
+    path: str
+    width: int = 400
+    height: int = 300
+    fps: float = 25.0
+    trail_every: float = 0.05  # s between trail points of the EE path
+    still_at: float | None = None  # also save the frame at this time (s) as <path>.png
+    messages: list[str] = field(default_factory=list)
+
+
+def simulate_mujoco(
+    controller: CompensationController,
+    trajectory: TorsoTrajectory,
+    sensor: SensorModel,
+    q0: FloatArray,
+    *,
+    physics_rate: float = 1000.0,
+    servo: Servo = SERVOS["realistic"],
+    home_window: float = 0.5,
+    log_every: int = 4,
+    meta: dict[str, Any] | None = None,
+    video: VideoOptions | None = None,
+    view: bool = False,
+    progress: Callable[[float], None] | None = None,
+) -> SimulationResult:
+    """Run ``controller`` on ``trajectory`` in MuJoCo; the result is logged every
+    ``log_every`` physics steps, in the kinematic simulator's format (plus actual joint speeds).
+
+    ``video`` renders the run offscreen; where no OpenGL backend works, the run completes
+    without video and ``video.messages`` says why. ``view`` opens MuJoCo's interactive viewer
+    (needs a display).
+    """
+    period = 1.0 / sensor.rate
+    if abs(period - controller.config.dt) > 1e-12:
+        raise ValueError(
+            f"controller period {controller.config.dt} s does not match the sensor's {period} s"
+        )
+    sub = max(1, round(period * physics_rate))
+    dt = period / sub
+    arrivals = sensor.arrival_times(trajectory.duration)
+    samples = sensor.measure(trajectory, arrivals)
+    k_total = arrivals.shape[0]
+    t_phys = (arrivals[:, None] + (np.arange(sub) * dt)[None, :]).reshape(-1)
+    torso_p, torso_q, _, _ = trajectory.interpolate(trajectory.t[0] + t_phys)
+    world = MujocoWorld(controller, torso_p[0], torso_q[0], q0, timestep=dt, servo=servo)
+    arm = controller.arm
+    n = arm.n
+    rows = np.arange(0, k_total * sub, log_every)
+    m_total = rows.shape[0]
+    log = {
+        "q": np.empty((m_total, n)),
+        "qdot": np.zeros((m_total, n)),
+        "qvel": np.empty((m_total, n)),
+        "ee_p": np.empty((m_total, 3)),
+        "ee_q": np.empty((m_total, 4)),
+        "ee_p_b": np.empty((m_total, 3)),
+        "ee_q_b": np.empty((m_total, 4)),
+    }
+    status = np.zeros(k_total, dtype=np.int64)
+    dp_e = np.zeros((k_total, 3))
+    ws = arm.workspace()
+    renderer = None
+    if video is not None:
+        try:
+            renderer = _VideoRenderer(world, video)
+        except VideoUnavailableError as exc:
+            video.messages.append(f"no video: {exc}")
+    viewer = None
+    if view:
+        import os
+
+        if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+            raise SracompError("--view needs a display (DISPLAY is not set); use --video instead")
+        import mujoco.viewer
+
+        viewer = mujoco.viewer.launch_passive(world.model, world.data)
+    homed, window, t_home, r = False, [], 0.0, 0
+    cmd = np.zeros(n)
+    try:
+        for k in range(k_total):
+            sample = samples[k]
+            q_meas = world.q
+            if not homed:
+                window.append(sample)
+                cmd = np.zeros(n)
+                if arrivals[k] >= home_window - 1e-9:
+                    controller.reset(mean_sample(window), q_meas)
+                    homed, t_home = True, float(arrivals[k])
+                status[k] = int(StepStatus.NOT_HOMED)
+            else:
+                cmd = np.array(controller.step(sample, q_meas))
+                status[k] = int(controller.status)
+                dp_e[k] = controller.dp_e
+            for j in range(sub):
+                i = k * sub + j
+                world.set_torso(torso_p[i], torso_q[i])
+                world.step(cmd)
+                if r < m_total and rows[r] == i:
+                    q = world.q
+                    log["q"][r] = q
+                    log["qdot"][r] = cmd
+                    log["qvel"][r] = world.qdot
+                    log["ee_p"][r], log["ee_q"][r] = world.ee()
+                    arm.update_pose(q, ws)
+                    log["ee_p_b"][r] = ws.p
+                    log["ee_q_b"][r] = matrix_to_quat(ws.rot)
+                    r += 1
+                if renderer is not None:
+                    renderer.maybe_render(t_phys[i], controller, world)
+                if viewer is not None and i % max(1, round(1 / (60 * dt))) == 0:
+                    viewer.sync()
+            if progress is not None and k % 64 == 0:
+                progress(k / k_total)
+    finally:
+        if renderer is not None:
+            renderer.close()
+            video.messages.append(f"wrote {renderer.frames} frames to {video.path}")  # type: ignore[union-attr]
+        if viewer is not None:
+            viewer.close()
+    if progress is not None:
+        progress(1.0)
+    home_r = controller.home.r_i_h0 if controller.home is not None else np.eye(3)
+    meta = dict(meta or {})
+    meta.update(
+        engine="mujoco",
+        physics_dt=dt,
+        servo=vars(servo),
+        servo_kp=world.kp.tolist(),
+        servo_kd=world.kd.tolist(),
+    )
+    return SimulationResult(
+        t=t_phys[rows] - t_phys[0] + arrivals[0],
+        torso_p=torso_p[rows],
+        torso_q=torso_q[rows],
+        q=log["q"],
+        qdot=log["qdot"],
+        ee_p=log["ee_p"],
+        ee_q=log["ee_q"],
+        ee_p_b=log["ee_p_b"],
+        ee_q_b=log["ee_q_b"],
+        control_t=arrivals,
+        status=status,
+        sample_p=np.array([s.p for s in samples]),
+        dp_e=dp_e,
+        t_home=t_home,
+        home_r=np.array(home_r),
+        joint_names=arm.joint_names,
+        limits=controller.limits,
+        meta=meta,
+        qvel_actual=log["qvel"],
+    )
+
+
+class _VideoRenderer:
+    """Offscreen frames (side | front) with the EE path trailed and a time / error overlay."""
+
+    def __init__(self, world: MujocoWorld, options: VideoOptions) -> None:
+        mj = world.mj
+        self.world = world
+        self.options = options
+        self.next_t = 0.0
+        self.trail: list[FloatArray] = []
+        self.next_trail = 0.0
+        self.ee0: FloatArray | None = None
+        self.frames = 0
+        self.still_saved = False
+        check_offscreen_gl()
+        try:
+            self.renderer = mj.Renderer(world.model, options.height, options.width)
+        except Exception as exc:
+            raise VideoUnavailableError(
+                f"no offscreen OpenGL ({type(exc).__name__}: {exc}); set MUJOCO_GL=egl or "
+                "osmesa and install libegl1/libosmesa6"
+            ) from None
+        self.writer = _open_writer(options)
+
+    def maybe_render(
+        self, t: float, controller: CompensationController, world: MujocoWorld
+    ) -> None:
+        if t + 1e-9 < self.next_t:
+            return
+        self.next_t += 1.0 / self.options.fps
+        mj = world.mj
+        ee, _ = world.ee()
+        if self.ee0 is None or controller.home is None:
+            self.ee0 = ee
+        if t >= self.next_trail:
+            self.trail.append(ee)
+            self.next_trail += self.options.trail_every
+        views = []
+        for cam in ("side", "front"):
+            self.renderer.update_scene(world.data, camera=cam)
+            scene = self.renderer.scene
+            marks = [(p, 0.01, (1.0, 0.6, 0.0, 0.9)) for p in self.trail[-200:]]
+            marks.append((self.ee0, 0.02, (0.1, 0.8, 0.2, 0.5)))  # where the EE should stay
+            for p, radius, rgba in marks:
+                if scene.ngeom >= scene.maxgeom:
+                    break
+                mj.mjv_initGeom(
+                    scene.geoms[scene.ngeom],
+                    mj.mjtGeom.mjGEOM_SPHERE,
+                    np.array([radius, 0, 0]),
+                    p,
+                    np.eye(3).reshape(-1),
+                    np.array(rgba, dtype=np.float32),
+                )
+                scene.ngeom += 1
+            views.append(self.renderer.render())
+        frame = np.concatenate(views, axis=1)
+        err = 1000.0 * float(np.linalg.norm(ee - self.ee0))
+        frame = _overlay(frame, f"t = {t:5.2f} s   EE error {err:5.1f} mm")
+        self.writer.append(frame)
+        self.frames += 1
+        still = self.options.still_at
+        if still is not None and t >= still and not self.still_saved:
+            from PIL import Image
+
+            path = self.options.path.rsplit(".", 1)[0] + ".png"
+            Image.fromarray(frame).save(path, optimize=True)
+            self.options.messages.append(f"wrote the frame at t = {t:.2f} s to {path}")
+            self.still_saved = True
+
+    def close(self) -> None:
+        self.writer.close()
+        self.renderer.close()
+
+
+class VideoUnavailableError(SracompError):
+    """Offscreen rendering is not possible here."""
+
+
+def check_offscreen_gl() -> None:
+    """Raise VideoUnavailableError where creating a renderer would abort the process.
+
+    MuJoCo fixes its OpenGL backend at import from ``MUJOCO_GL`` (default GLFW, which needs a
+    display); a GLFW context without a display aborts the interpreter instead of raising.
+    """
+    import os
+
+    backend = os.environ.get("MUJOCO_GL", "glfw").lower()
+    display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    if backend == "glfw" and not display:
+        raise VideoUnavailableError(
+            "MuJoCo was loaded for a window (MUJOCO_GL unset or glfw) but there is no display; "
+            "set MUJOCO_GL=egl (or osmesa) before starting"
+        )
+
+
+def _overlay(frame: np.ndarray, text: str) -> np.ndarray:
+    from PIL import Image, ImageDraw
+
+    img = Image.fromarray(frame)
+    draw = ImageDraw.Draw(img)
+    draw.rectangle((0, 0, img.width, 22), fill=(0, 0, 0))
+    legend = "   (left: side, right: front; green: EE home, orange: EE path)"
+    draw.text((8, 5), text + legend, fill=(255, 255, 255))
+    return np.asarray(img)
+
+
+class _GifWriter:
+    def __init__(self, path: str, fps: float) -> None:
+        self.path, self.fps, self.frames = path, fps, []
+
+    def append(self, frame: np.ndarray) -> None:
+        from PIL import Image
+
+        self.frames.append(Image.fromarray(frame).quantize(colors=128))
+
+    def close(self) -> None:
+        if self.frames:
+            self.frames[0].save(
+                self.path,
+                save_all=True,
+                append_images=self.frames[1:],
+                duration=int(1000 / self.fps),
+                loop=0,
+            )
+
+
+class _Mp4Writer:
+    def __init__(self, path: str, fps: float) -> None:
+        import imageio.v2 as imageio
+
+        self._w = imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=8)
+
+    def append(self, frame: np.ndarray) -> None:
+        self._w.append_data(frame)
+
+    def close(self) -> None:
+        self._w.close()
+
+
+def _open_writer(options: VideoOptions) -> _GifWriter | _Mp4Writer:
+    """An MP4 writer (imageio + ffmpeg) for .mp4, else a GIF writer (Pillow)."""
+    if options.path.lower().endswith(".mp4"):
+        try:
+            return _Mp4Writer(options.path, options.fps)
+        except (ImportError, RuntimeError, OSError) as exc:
+            gif = options.path[:-4] + ".gif"
+            options.messages.append(f"no MP4 encoder ({exc}); writing {gif} instead")
+            options.path = gif
+    return _GifWriter(options.path, options.fps)

@@ -1,0 +1,220 @@
+"""MuJoCo physics: the generated model against the URDF and Pinocchio, the wearer, rendering."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import random_q
+from sracomp.compensation.controller import CompensationController
+from sracomp.evaluation.experiments import run_experiment
+from sracomp.kinematics.mount import Mount
+from sracomp.motion.presets import make_trajectory
+from sracomp.motion.trajectory import TorsoTrajectory
+from sracomp.sim.conditions import get_conditions
+from sracomp.spatial import quat_from_rotvec, quat_to_matrix
+
+pytest.importorskip("mujoco")
+from sracomp.sim.mujoco_sim import (
+    MujocoWorld,
+    VideoUnavailableError,
+    check_offscreen_gl,
+    import_mujoco,
+)
+
+mujoco = import_mujoco()  # headless EGL unless a display or MUJOCO_GL says otherwise
+
+
+def world_for(arm, mount=None, home_p=(0.2, -0.1, 1.3), home_rv=(0.0, 0.0, 0.0), q0=None):
+    mount = mount or Mount.preset("right")
+    ctl = CompensationController(arm, mount)
+    q0 = np.zeros(arm.n) if q0 is None else q0
+    return ctl, MujocoWorld(ctl, np.array(home_p), quat_from_rotvec(np.array(home_rv)), q0)
+
+
+@pytest.mark.parametrize("arm_name", ["gen3lite", "panda"])
+def test_generated_model_matches_the_urdf(arm_name, request):
+    arm = request.getfixturevalue(arm_name)
+    _, w = world_for(arm)
+    m = w.model
+    for k, name in enumerate(arm.joint_names):
+        j = m.joint(name)
+        assert j.type[0] == mujoco.mjtJoint.mjJNT_HINGE
+        assert np.allclose(j.axis, [0, 0, 1])  # every URDF axis is z
+        assert np.allclose(j.range, [arm.limits.lower[k], arm.limits.upper[k]])
+        body = m.body(f"{name}_link")
+        inertia = arm.model.inertias[k + 1]
+        assert body.mass[0] == pytest.approx(inertia.mass)
+        assert np.allclose(body.ipos, inertia.lever)
+        # MuJoCo diagonalises the inertia: compare eigenvalues
+        assert np.allclose(
+            np.sort(body.inertia), np.sort(np.linalg.eigvalsh(inertia.inertia)), atol=1e-12
+        )
+        assert m.actuator(f"{name}_motor").forcerange[1] == pytest.approx(arm.model.effortLimit[k])
+    assert m.body("torso").mocapid[0] >= 0
+
+
+@pytest.mark.parametrize("arm_name", ["gen3lite", "panda"])
+def test_mujoco_kinematics_agree_with_pinocchio(arm_name, request, rng):
+    """An independent check of the kinematics: MuJoCo's EE site and mj_jacSite vs Pinocchio."""
+    arm = request.getfixturevalue(arm_name)
+    mount = Mount.preset("left", offset=(0.02, -0.01, 0.03), rpy=(0.1, -0.2, 0.3))
+    home_p, home_rv = np.array([0.4, -0.3, 1.25]), np.array([0.1, 0.2, 0.7])
+    _, w = world_for(arm, mount, home_p, home_rv)
+    r_h = quat_to_matrix(quat_from_rotvec(home_rv))
+    r_b = r_h @ mount.r_hb
+    jacp = np.zeros((3, w.model.nv))
+    jacr = np.zeros((3, w.model.nv))
+    for _ in range(15):
+        q = random_q(arm, rng)
+        w.data.qpos[w.qpos_adr] = q
+        mujoco.mj_forward(w.model, w.data)
+        p_e, r_e = arm.fk(q)
+        p_world, r_world = mount.ee_in_world(home_p, r_h, p_e, r_e)
+        site_p, site_q = w.ee()
+        assert site_p == pytest.approx(p_world, abs=1e-9)
+        assert np.allclose(quat_to_matrix(site_q), r_world, atol=1e-9)
+        mujoco.mj_jacSite(w.model, w.data, jacp, jacr, w.site)
+        jac_b = arm.jacobian(q)
+        assert np.allclose(jacp[:, w.dof_adr], r_b @ jac_b[:3], atol=1e-9)
+        assert np.allclose(jacr[:, w.dof_adr], r_b @ jac_b[3:], atol=1e-9)
+
+
+def run(setup, method, traj, cond="ideal", servo="realistic", engine="mujoco"):
+    from sracomp.evaluation.experiments import PhysicsOptions
+
+    return run_experiment(
+        setup,
+        method,
+        traj,
+        get_conditions(cond),
+        engine=engine,
+        physics=PhysicsOptions(servo=servo),
+    )
+
+
+def still_trajectory(seconds=4.0):
+    t = np.linspace(0.0, seconds, 401)
+    return TorsoTrajectory(
+        t,
+        np.tile([0.1, 0.2, 1.3], (t.size, 1)),
+        np.tile([0.9238795, 0, 0, 0.3826834], (t.size, 1)),
+        name="still",
+    )
+
+
+def test_still_wearer_leaves_the_ee_still(setup):
+    for method in ("none", "rjm"):
+        rec = run(setup, method, still_trajectory())
+        assert rec.run.max_pos < 1e-5  # the servo holds the arm against gravity
+
+
+def test_moving_wearer_carries_the_ee_without_compensation(setup):
+    rec = run(setup, "none", make_trajectory("ud"))
+    res = rec.result
+    ee = res.ee_p - res.ee_p[0]
+    torso = res.torso_p - res.torso_p[0]
+    assert np.max(np.linalg.norm(ee - torso, axis=1)) < 2e-4  # moves with the body
+    assert rec.run.rms_pos > 0.03
+
+
+@pytest.mark.parametrize("preset", ["lr", "fb"])
+def test_rjm_compensates_in_physics(setup, preset):
+    none = run(setup, "none", make_trajectory(preset), "datasheet")
+    rjm = run(setup, "rjm", make_trajectory(preset), "datasheet")
+    assert rjm.run.rms_pos < 0.1 * none.run.rms_pos
+    assert rjm.run.position_violations == 0 and rjm.run.velocity_violations == 0
+    # the commands respect the limit exactly; the simulated joints follow them within 10 %
+    assert rjm.run.actual_peak_speed_ratio < 1.1
+
+
+def test_stiff_servo_agrees_with_the_kinematic_simulator(setup):
+    """No latency, no noise, stiff joints: both engines give the same EE trajectory."""
+    traj = make_trajectory("random3d")
+    kin = run(setup, "rjm", traj, engine="kinematic").result
+    mj = run(setup, "rjm", traj, servo="stiff").result
+    ref = np.array([np.interp(mj.t, kin.t, kin.ee_p[:, i]) for i in range(3)]).T
+    diff = np.linalg.norm(mj.ee_p - ref, axis=1)
+    assert np.sqrt(np.mean(diff**2)) < 3e-5 and diff.max() < 1e-4  # 0.03 mm RMS, 0.1 mm max
+
+
+def test_offscreen_rendering_gives_real_frames(setup):
+    mj = import_mujoco()
+    _, w = world_for(setup.arm, q0=setup.q0)
+    try:
+        check_offscreen_gl()
+        renderer = mj.Renderer(w.model, 120, 160)
+    except VideoUnavailableError as exc:
+        pytest.skip(str(exc))
+    except Exception as exc:
+        pytest.skip(f"no OpenGL backend can render here: {exc}")
+    frames = []
+    for cam in ("side", "front"):
+        renderer.update_scene(w.data, camera=cam)
+        frames.append(renderer.render())
+    renderer.close()
+    for img in frames:
+        assert img.shape == (120, 160, 3)
+        assert img.std() > 10.0  # not blank
+        assert len(np.unique(img.reshape(-1, 3), axis=0)) > 50
+
+
+def test_cli_video_and_engine_column(tmp_path, capsys):
+    from sracomp.cli.main import main
+
+    t = np.arange(0.0, 4.0, 0.01)
+    y = np.where(t > 2.0, 0.03 * np.sin(2 * (t - 2.0)), 0.0)
+    rows = np.column_stack((t, 0 * t, y, 1.3 + 0 * t, 1 + 0 * t, 0 * t, 0 * t, 0 * t))
+    csv = tmp_path / "torso.csv"
+    np.savetxt(csv, rows, delimiter=",", header="t,px,py,pz,qw,qx,qy,qz", comments="")
+    out = tmp_path / "run"
+    code = main(
+        [
+            "simulate",
+            "--trajectory",
+            str(csv),
+            "--engine",
+            "mujoco",
+            "--video",
+            str(out / "run.gif"),
+            "--out",
+            str(out),
+            "--no-figure",
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 0, err
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["meta"]["engine"] == "mujoco"
+    if "no video" in err:
+        pytest.skip("no OpenGL backend: " + err.split("no video:")[1].splitlines()[0])
+    gif = (out / "run.gif").read_bytes()
+    assert gif[:6] in (b"GIF89a", b"GIF87a") and len(gif) > 10_000
+    code = main(
+        [
+            "compare",
+            "--presets",
+            "ud",
+            "--methods",
+            "none,rjm",
+            "--conditions",
+            "ideal",
+            "--engine",
+            "kinematic,mujoco",
+            "--out",
+            str(tmp_path / "c"),
+            "--no-figure",
+        ]
+    )
+    assert code == 0
+    data = json.loads((tmp_path / "c" / "compare.json").read_text())
+    assert {r["engine"] for r in data["rows"]} == {"kinematic", "mujoco"}
+
+
+def test_realistic_servo_adds_little_error(setup):
+    traj = make_trajectory("lr")
+    kin = run(setup, "rjm", traj, "datasheet", engine="kinematic").run.rms_pos
+    mj = run(setup, "rjm", traj, "datasheet").run.rms_pos
+    assert mj < 1.5 * kin
