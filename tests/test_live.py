@@ -52,7 +52,7 @@ class FakeSource:
         return None
 
 
-def make_loop(setup, events, clock, **cfg):
+def make_loop(setup, events, clock, joints=None, **cfg):
     controller = CompensationController(setup.arm, setup.mount, ControllerConfig(dt=PERIOD))
     sink = ListSink(clock)
     loop = LiveLoop(
@@ -62,7 +62,8 @@ def make_loop(setup, events, clock, **cfg):
         [sink],
         LiveConfig(**cfg),
         clock=clock,
-        simulate=True,
+        simulate=joints is None,
+        joints=joints,
     )
     return loop, sink
 
@@ -118,6 +119,33 @@ def test_zero_command_within_one_period_after_timeout(setup):
     reaction = sink.times[i] - last_valid
     assert 0.1 <= reaction <= 0.1 + PERIOD
     assert all(c.is_zero for c in sink.commands[i:])
+    assert loop.summary.stale_reactions == [pytest.approx(reaction)]  # what the ROS node reports
+
+
+def test_measured_joints_are_used_and_awaited(setup):
+    """With ``joints=``, nothing moves before a joint state exists; then control uses it."""
+    clock = FakeClock()
+    events = stream(0.0, 4.0, lambda t: 0.03 * max(0.0, t - 2.0))
+    measured: dict[str, np.ndarray | None] = {"q": None}
+    seen: list[np.ndarray] = []
+
+    def joints():
+        if clock.now >= 0.5:  # the driver's first joint state arrives at 0.5 s
+            measured["q"] = setup.q0 + 0.01 * (clock.now >= 3.0)  # the arm moved by 3 s
+        return measured["q"]
+
+    loop, sink = make_loop(setup, events, clock, joints=joints)
+    original = loop.controller.step
+    loop.controller.step = lambda smp, q: (seen.append(np.array(q)), original(smp, q))[1]
+    loop.run(duration=4.0)
+    statuses = [c.status for c in sink.commands]
+    waiting = [t for t, st in zip(sink.times, statuses, strict=True) if st == "WAITING_JOINTS"]
+    assert waiting and max(waiting) < 0.5
+    assert all(c.is_zero for t, c in zip(sink.times, sink.commands, strict=True) if t < 0.5)
+    homed = sink.times[statuses.index("HOMED")]
+    assert homed >= 0.5 + 1.0 - PERIOD  # standing still is counted once the joints are known
+    assert seen
+    assert np.allclose(seen[-1], setup.q0 + 0.01)  # the measured joints, not the integrated ones
 
 
 def test_rehomes_after_a_long_gap(setup):

@@ -8,9 +8,10 @@ new sample). While running, if no *valid* sample (one the controller accepted) a
 re-homes before moving again. A sample that jumps implausibly is rejected by the controller and
 never followed.
 
-The joint positions the controller needs come from an :class:`IntegratedArm` that integrates
-the commands (open loop, or the simulated arm with ``simulate=True``, which also reports the EE
-error the simulated arm would have).
+The joint positions the controller needs come from the arm (``joints``: a callable returning the
+latest measured positions, e.g. from ``/joint_states``) or, without one, from an
+:class:`IntegratedArm` that integrates the commands (open loop, or the simulated arm with
+``simulate=True``, which also reports the EE error the simulated arm would have).
 """
 
 from __future__ import annotations
@@ -110,6 +111,7 @@ class LiveSummary:
     stale_events: int = 0
     rejected: int = 0
     latencies: list[float] = field(default_factory=list)  # s, arrival → command written
+    stale_reactions: list[float] = field(default_factory=list)  # s, last valid sample → zero
     ee_errors: list[float] = field(default_factory=list)  # m, simulated arm, while running
     none_errors: list[float] = field(default_factory=list)  # m, joints held at home instead
     messages: list[str] = field(default_factory=list)
@@ -145,6 +147,7 @@ class LiveLoop:
         on_status: Callable[[dict[str, object]], None] | None = None,
         on_message: Callable[[str], None] | None = None,
         restarts: Callable[[], int] = lambda: 0,
+        joints: Callable[[], FloatArray | None] | None = None,
     ) -> None:
         self.source = source
         self.controller = controller
@@ -156,6 +159,7 @@ class LiveLoop:
         self.on_message = on_message
         self._restarts = restarts
         self._restart_count = restarts()
+        self._joints = joints
         self.arm = IntegratedArm(controller, q0)
         self.still = StillnessDetector(self.config.still_time, self.config.still_tolerance)
         self.watchdog = Watchdog(self.config.timeout, self.config.rehome_after)
@@ -197,10 +201,23 @@ class LiveLoop:
         self.still.reset()
         self._say(why)
 
+    def _measured_q(self) -> FloatArray | None:
+        """The joint positions to control from: measured if a source is given, else integrated."""
+        if self._joints is None:
+            return self.arm.q
+        q = self._joints()
+        if q is not None:
+            self.arm.q = np.array(q, dtype=np.float64)
+        return q
+
     def handle_sample(self, sample: TorsoSample, now: float) -> None:
         """One new sample arrived at ``now`` (loop clock)."""
         self.summary.samples += 1
         self.arm.advance(now)
+        q_meas = self._measured_q()
+        if q_meas is None:
+            self._emit(sample.t, self._zero, "WAITING_JOINTS", "no joint state received yet", now)
+            return
         restarts = self._restarts()
         if restarts != self._restart_count:
             self._restart_count = restarts
@@ -210,7 +227,7 @@ class LiveLoop:
             if sample.is_valid():
                 self.watchdog.feed(now)
                 if self.still.add(sample):
-                    self.controller.reset(mean_sample(self.still.samples()), self.arm.q)
+                    self.controller.reset(mean_sample(self.still.samples()), q_meas)
                     self.state = "RUNNING"
                     self.summary.homings += 1
                     self._stale_announced = False
@@ -225,7 +242,7 @@ class LiveLoop:
             )
             self._emit(sample.t, self._zero, "WAITING_STILL", reason, now)
             return
-        qdot = self.controller.step(sample, self.arm.q)
+        qdot = self.controller.step(sample, q_meas)
         status = self.controller.status
         if status.halted:
             self.summary.rejected += 1
@@ -273,6 +290,7 @@ class LiveLoop:
                     self._stale_announced = True
                     self.summary.stale_events += 1
                     self._emit(t, self._zero, "STALE_INPUT", reason, now)
+                    self.summary.stale_reactions.append(now - (self.watchdog.last_valid or now))
                     self._say(reason)
                 else:
                     self._zero_keepalive(t, "STALE_INPUT", reason, now)
@@ -300,6 +318,7 @@ class LiveLoop:
                 "commands": s.commands,
                 "latency_ms": 1000 * float(np.mean(s.latencies[-60:])) if s.latencies else None,
                 "ee_error_mm": 1000 * s.ee_errors[-1] if s.ee_errors else None,
+                "stale_reaction_ms": (1000 * s.stale_reactions[-1] if s.stale_reactions else None),
                 "controller": self.controller.status.name,
             }
         )
