@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     from rich.console import Console
 
     from sracomp.evaluation.compare import CompareRow
-    from sracomp.evaluation.experiments import Setup
+    from sracomp.evaluation.experiments import RunRecord, Setup
     from sracomp.motion.trajectory import TorsoTrajectory
     from sracomp.sim.conditions import Conditions
 
@@ -48,7 +48,7 @@ def run_and_write(
     cond: Conditions,
     main_axis: int | None,
     header: str = "",
-) -> int:
+) -> RunRecord:
     """Run one experiment with a progress bar, write its outputs, print a summary."""
     from rich.progress import Progress
 
@@ -98,7 +98,7 @@ def run_and_write(
         highlight=False,
     )
     console.print("wrote " + ", ".join(str(f) for f in files), highlight=False)
-    return 0
+    return rec
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -115,7 +115,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     else:
         traj, main_axis = make_trajectory(args.preset), PRESETS[args.preset].main_axis
     setup = build_setup(args, controller)
-    return run_and_write(args, setup, traj, cond, main_axis)
+    run_and_write(args, setup, traj, cond, main_axis)
+    return 0
 
 
 def print_compare_table(rows: Sequence[CompareRow], console: Console) -> None:

@@ -22,12 +22,25 @@ from sracomp.cli.common import (
 from sracomp.errors import SracompError
 
 
-def load_recording(path: str, segment: str) -> tuple[object, str]:
-    """A torso trajectory from an MVNX or CSV recording, and a one-line report of the read."""
+def load_recording(
+    path: str, segment: str, args: argparse.Namespace | None = None
+) -> tuple[object, str]:
+    """A torso trajectory from an MVNX, CSV or bag recording, and a one-line report."""
     from sracomp.io.mvnx import read_torso
     from sracomp.io.torso_csv import read_torso_csv
 
     suffix = Path(path).suffix.lower()
+    if suffix in (".bag", ".db3", ".mcap") or Path(path).is_dir():
+        from sracomp.ros.bags import read_bag_torso
+
+        bag = read_bag_torso(
+            path,
+            source=getattr(args, "bag_source", "auto"),
+            world_frame=getattr(args, "world_frame", "world"),
+            torso_frame=getattr(args, "torso_frame", "skeleton_t8"),
+            link_states_topic=getattr(args, "link_states_topic", "/xsens/link_states"),
+        )
+        return bag.trajectory, bag.report
     if suffix == ".mvnx":
         torso = read_torso(path, segment)
         skipped = ", ".join(f"{k} {v}" for k, v in torso.stats.skipped.items()) or "none"
@@ -40,7 +53,9 @@ def load_recording(path: str, segment: str) -> tuple[object, str]:
     if suffix == ".csv":
         traj = read_torso_csv(path)
         return traj, f"{path}: {len(traj.t)} samples over {traj.duration:.2f} s"
-    raise SracompError(f"cannot replay {path}: expected a .mvnx or .csv file")
+    raise SracompError(
+        f"cannot replay {path}: expected a .mvnx or .csv file, a ROS 1 .bag or a ROS 2 bag"
+    )
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
@@ -53,14 +68,26 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
     controller, known = load_config(args)
     validate_grid([], [args.method])
-    traj, report = load_recording(args.file, args.segment)
+    if args.write_bag and Path(args.write_bag).exists():
+        raise SracompError(
+            f"{args.write_bag} exists; choose a new name (bags are never overwritten)"
+        )
+    traj, report = load_recording(args.file, args.segment, args)
     if args.conditions == "recorded":
         rate = float(1.0 / np.median(np.diff(traj.t)))
         cond = Conditions("recorded", 0.0, rate, 0.0, 0.0, 0.0)
     else:
         cond = pick_conditions(args.conditions, known)
     setup = build_setup(args, controller)
-    return run_and_write(args, setup, traj, cond, None, header=report)
+    rec = run_and_write(args, setup, traj, cond, None, header=report)
+    if args.write_bag:
+        from sracomp.ros.bags import write_run_bag
+
+        out = write_run_bag(
+            args.write_bag, rec.result, world_frame=args.world_frame, torso_frame=args.torso_frame
+        )
+        print(f"wrote the joint states, EE pose and torso TF to {out}", file=sys.stderr)
+    return 0
 
 
 def _sinks(args: argparse.Namespace, joints: tuple[str, ...]) -> list[object]:
@@ -290,8 +317,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     """Register replay, run, record and xsens-sim."""
     from sracomp.io.mvn_protocol import DEFAULT_PORT
 
-    p = sub.add_parser("replay", help="run the compensation on a recording (MVNX, CSV)")
-    p.add_argument("file", help="recording: .mvnx or .csv (t,px,py,pz,qw,qx,qy,qz)")
+    p = sub.add_parser("replay", help="run the compensation on a recording (MVNX, CSV, bag)")
+    p.add_argument(
+        "file",
+        help="recording: .mvnx, .csv (t,px,py,pz,qw,qx,qy,qz), a ROS 1 .bag "
+        "or a ROS 2 bag folder (sqlite3 or MCAP)",
+    )
     p.add_argument("--method", default="rjm", help="none, nbm, nbm_fb, rjm, oracle (default rjm)")
     p.add_argument(
         "--conditions",
@@ -300,6 +331,30 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
         "paper, datasheet, ideal",
     )
     p.add_argument("--segment", default="T8", help="MVNX segment used as the torso (default T8)")
+    g = p.add_argument_group("bags (the Xsens bridge's TF or link states)")
+    g.add_argument(
+        "--bag-source",
+        choices=("auto", "tf", "link_states"),
+        default="auto",
+        help="where the torso pose comes from (default: TF if present)",
+    )
+    g.add_argument("--world-frame", default="world", help="TF parent frame (default world)")
+    g.add_argument(
+        "--torso-frame",
+        default="skeleton_t8",
+        help="TF child frame / link state name of the torso (default skeleton_t8)",
+    )
+    g.add_argument(
+        "--link-states-topic",
+        default="/xsens/link_states",
+        help="LinkStateArray topic (default /xsens/link_states)",
+    )
+    g.add_argument(
+        "--write-bag",
+        metavar="OUT.bag",
+        help="also write the commanded joint states, EE pose and torso TF as a bag "
+        "(ROS 1 for .bag, else a ROS 2 MCAP bag folder)",
+    )
     p.add_argument("--out", default="runs/replay", help="output folder (default runs/replay)")
     p.add_argument("--seed", type=int, default=0, help="sensor noise seed")
     p.add_argument("--no-figure", action="store_true", help="skip figure.png")
