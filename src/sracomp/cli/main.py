@@ -227,6 +227,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_ros(args: argparse.Namespace) -> int:
+    """Run one of the ROS 1 nodes (sracomp.ros.node, sim_driver, tf_player)."""
+    from importlib import import_module
+
+    module = {"node": "node", "driver": "sim_driver", "play": "tf_player"}[args.node]
+    return int(import_module(f"sracomp.ros.{module}").main(args.rest))
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """The control-step latency benchmark (benchmarks/step_latency.py) on this machine."""
     import json
@@ -353,6 +361,19 @@ def build_parser() -> argparse.ArgumentParser:
     from sracomp.cli.xsens import add_commands
 
     add_commands(sub)
+
+    p = sub.add_parser(
+        "ros",
+        help="ROS 1 nodes: the compensation node, a simulated driver, a TF player (needs rospy)",
+        add_help=False,
+    )
+    p.add_argument(
+        "node",
+        choices=("node", "driver", "play"),
+        help="node: compensation; driver: simulated arm; play: TF player",
+    )
+    p.add_argument("rest", nargs=argparse.REMAINDER, help="options of that node (see --help)")
+    p.set_defaults(func=cmd_ros)
 
     p = sub.add_parser("bench", help="time the control step on this machine (see benchmarks/)")
     p.add_argument("--steps", type=int, default=100_000, help="steps per method (default 1e5)")

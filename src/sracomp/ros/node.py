@@ -1,0 +1,211 @@
+"""The compensation node (ROS 1): the Xsens bridge's torso pose in, ros_control commands out.
+
+Inputs: the torso pose from TF (``world`` → ``skeleton_t8``, both names parameters) or from
+``/xsens/link_states``; the arm's joints from ``/joint_states``. Output: joint velocities as
+``std_msgs/Float64MultiArray`` on the group velocity controller's command topic, joints in the
+URDF's order. Homing when the user stands still, a watchdog (no valid torso sample for
+``timeout`` → zero command at once; for ``rehome_after`` → re-home), and a status topic
+(``diagnostic_msgs/DiagnosticArray`` on ``~status``). The same LiveLoop and controller as
+``sracomp run``.
+
+Run: ``sracomp ros node [options]`` or ``python -m sracomp.ros.node``; every option can also be
+set as a private ROS parameter (``_method:=ours`` on the command line, or ``<param>`` in a
+launch file); an option given on the command line wins.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import signal
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from sracomp.compensation.command import JointCommand
+from sracomp.ros.messages import (
+    DEFAULT_COMMAND_TOPIC,
+    LINK_STATES_TOPIC,
+    TORSO_FRAME,
+    WORLD_FRAME,
+)
+
+DEFAULTS: dict[str, Any] = {
+    "robot": "gen3lite",
+    "base_frame": "",
+    "ee_frame": "",
+    "mount": "right",
+    "method": "rjm",
+    "config": "",
+    "source": "tf",
+    "world_frame": WORLD_FRAME,
+    "torso_frame": TORSO_FRAME,
+    "link_states_topic": LINK_STATES_TOPIC,
+    "joint_states_topic": "/joint_states",
+    "command_topic": DEFAULT_COMMAND_TOPIC,
+    "rate": 120.0,
+    "still_time": 1.0,
+    "timeout": 0.1,
+    "rehome_after": 2.0,
+}
+
+
+def parser() -> argparse.ArgumentParser:
+    """The node's options (all also private ROS parameters of the same name)."""
+    p = argparse.ArgumentParser(prog="sracomp ros node", description=__doc__.splitlines()[0])
+    for name, default in DEFAULTS.items():
+        p.add_argument(
+            f"--{name.replace('_', '-')}", dest=name, default=default, type=type(default)
+        )
+    return p
+
+
+class CommandPublisher:
+    """A LiveLoop sink publishing Float64MultiArray commands and measuring the latency from the
+    torso sample's stamp to the publish."""
+
+    def __init__(self, rospy: Any, topic: str) -> None:
+        from std_msgs.msg import Float64MultiArray
+
+        self.rospy = rospy
+        self.msg_cls = Float64MultiArray
+        self.pub = rospy.Publisher(topic, Float64MultiArray, queue_size=10, tcp_nodelay=True)
+        self.latencies: list[float] = []
+        self.last: JointCommand | None = None
+
+    def write(self, cmd: JointCommand) -> None:
+        if self.rospy.is_shutdown():
+            return
+        self.pub.publish(self.msg_cls(data=[float(x) for x in cmd.qdot]))
+        self.last = cmd
+        if not cmd.is_zero and cmd.t > 0.0:
+            self.latencies.append(self.rospy.get_time() - cmd.t)
+
+    def close(self) -> None:
+        """Nothing to release (the final zero command was written by the loop)."""
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the node until ROS shuts down."""
+    from sracomp.compensation.controller import CompensationController, ControllerConfig
+    from sracomp.errors import SracompError
+    from sracomp.evaluation.experiments import get_method
+    from sracomp.io.configfile import load_toml
+    from sracomp.kinematics.arm import ArmModel
+    from sracomp.kinematics.mount import Mount
+    from sracomp.kinematics.posture import working_configuration
+    from sracomp.live.loop import LiveConfig, LiveLoop
+    from sracomp.ros.rosio import (
+        JointStates,
+        LinkStatesTorsoSource,
+        TfTorsoSource,
+        import_rospy,
+        ros_params,
+    )
+
+    rospy = import_rospy()
+    full = [sys.argv[0], *(sys.argv[1:] if argv is None else argv)]
+    args = parser().parse_args(rospy.myargv(full)[1:])
+    # Our own SIGINT/SIGTERM handling: the loop ends, sends its last zero command while the
+    # publisher is still open, and only then is ROS shut down.
+    rospy.init_node("sracomp", argv=full, disable_signals=True)
+    stop = [False]
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.__setitem__(0, True))
+    ros_params(rospy, args, DEFAULTS)
+    try:
+        arm = ArmModel.load(args.robot, args.base_frame or None, args.ee_frame or None)
+        mount = Mount.preset(args.mount)
+        base = ControllerConfig()
+        if args.config:
+            base = load_toml(args.config, {"controller": ControllerConfig}).get("controller", base)
+        spec = get_method(args.method)
+        if spec.oracle:
+            raise SracompError("the oracle needs the true torso motion; it cannot run live")
+        config = dataclasses.replace(base, dt=1.0 / float(args.rate), **dict(spec.overrides))
+        controller = CompensationController(arm, mount, config)
+        live = LiveConfig(
+            still_time=float(args.still_time),
+            timeout=float(args.timeout),
+            rehome_after=float(args.rehome_after),
+            keepalive=1.0 / float(args.rate),
+        )
+    except SracompError as exc:
+        rospy.logfatal(f"sracomp: {exc}")
+        return 2
+    clock = time.monotonic
+    if args.source == "link_states":
+        source = LinkStatesTorsoSource(rospy, args.link_states_topic, args.torso_frame, clock)
+    else:
+        source = TfTorsoSource(rospy, args.world_frame, args.torso_frame, clock)
+    joints = JointStates(rospy, args.joint_states_topic, arm.joint_names)
+    commands = CommandPublisher(rospy, args.command_topic)
+    status_pub = _StatusPublisher(rospy, source, joints, commands)
+    loop = LiveLoop(
+        source,
+        controller,
+        working_configuration(arm, mount),
+        [commands],
+        live,
+        clock=clock,
+        joints=joints.latest,
+        on_status=status_pub.publish,
+        on_message=rospy.loginfo,
+    )
+    rospy.loginfo(
+        f"sracomp: {args.method} on {arm.name} ({arm.n} joints), torso from "
+        f"{args.source} {args.world_frame}->{args.torso_frame}, commands on "
+        f"{args.command_topic}"
+    )
+    try:
+        loop.run(should_stop=lambda: stop[0] or rospy.is_shutdown())
+    finally:
+        time.sleep(0.1)  # let the last zero command go out
+        rospy.signal_shutdown("sracomp node stopped")
+    return 0
+
+
+class _StatusPublisher:
+    """The loop's status as diagnostic_msgs/DiagnosticArray on ~status."""
+
+    def __init__(self, rospy: Any, source: Any, joints: Any, commands: CommandPublisher) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        self.rospy, self.source, self.joints, self.commands = rospy, source, joints, commands
+        self.classes = (DiagnosticArray, DiagnosticStatus, KeyValue)
+        self.pub = rospy.Publisher("~status", DiagnosticArray, queue_size=2)
+
+    def publish(self, info: dict[str, object]) -> None:
+        array_cls, status_cls, kv = self.classes
+        lat = self.commands.latencies[-60:]
+        values = {
+            "state": info["state"],
+            "samples": info["samples"],
+            "commands": info["commands"],
+            "controller": info["controller"],
+            "latency_stamp_to_command_ms": f"{1000 * float(np.mean(lat)):.3f}" if lat else "",
+            "stale_reaction_ms": (
+                "" if info["stale_reaction_ms"] is None else f"{info['stale_reaction_ms']:.1f}"
+            ),
+            "torso_samples_dropped": self.source.dropped,
+            "joint_states_incomplete": self.joints.incomplete,
+        }
+        state = str(info["state"])
+        level = status_cls.OK if state == "RUNNING" else status_cls.WARN
+        st = status_cls(
+            level=level,
+            name="sracomp compensation",
+            message=state,
+            hardware_id="sracomp",
+            values=[kv(key=k, value=str(v)) for k, v in values.items()],
+        )
+        msg = array_cls(status=[st])
+        msg.header.stamp = self.rospy.Time.now()
+        self.pub.publish(msg)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,188 @@
+"""rospy pieces shared by the nodes: torso sources, joint states, parameters, messages.
+
+Imported only where rospy exists (Debian's python3-rospy; run with ``.venv-ros`` or
+``/usr/bin/python3``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import threading
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from sracomp.errors import SracompError
+from sracomp.motion.trajectory import TorsoSample
+from sracomp.ros.messages import LINK_STATE_ARRAY_TYPE, LINK_STATE_TYPE, genpy_full_text
+from sracomp.spatial import FloatArray
+
+
+def import_rospy() -> Any:
+    """rospy, or a one-line error saying how to get it."""
+    try:
+        import rospy
+    except ImportError:
+        raise SracompError(
+            "the ROS nodes need rospy (Debian: apt-get install python3-rospy python3-tf2-ros); "
+            "run them with a Python that sees it, e.g. `make .venv-ros` then "
+            ".venv-ros/bin/sracomp ros ..."
+        ) from None
+    return rospy
+
+
+def link_state_classes() -> tuple[type, type]:
+    """xsens_mvn_ros_msgs/LinkStateArray and LinkState, generated at run time with genpy (the
+    bridge's message package is not installed)."""
+    import genpy.dynamic
+
+    classes = genpy.dynamic.generate_dynamic(LINK_STATE_ARRAY_TYPE, genpy_full_text())
+    return classes[LINK_STATE_ARRAY_TYPE], classes[LINK_STATE_TYPE]
+
+
+class _Newest:
+    """The newest torso sample from a callback thread, handed to the loop's poll()."""
+
+    def __init__(self) -> None:
+        self._cond = threading.Condition()
+        self._sample: TorsoSample | None = None
+        self._last_t = -math.inf
+        self.last_arrival = math.nan
+        self.last_stamp = math.nan  # ROS time (s) of the newest sample
+        self.pending_arrival = math.nan
+        self.received = 0
+        self.dropped = 0
+
+    def offer(self, sample: TorsoSample, arrival: float) -> None:
+        with self._cond:
+            self.received += 1
+            if not sample.t > self._last_t:
+                self.dropped += 1
+                return
+            self._last_t = sample.t
+            self._sample = sample
+            self.last_stamp = sample.t
+            self.pending_arrival = arrival
+            self._cond.notify()
+
+    def poll(self, timeout: float) -> TorsoSample | None:
+        with self._cond:
+            if self._sample is None:
+                self._cond.wait(timeout)
+            sample, self._sample = self._sample, None
+            if sample is not None:
+                self.last_arrival = self.pending_arrival
+            return sample
+
+
+class TfTorsoSource(_Newest):
+    """Torso samples from ``/tf``: the transform ``world_frame`` → ``torso_frame`` (the bridge
+    publishes it directly), time stamp = ``header.stamp``."""
+
+    def __init__(
+        self, rospy: Any, world_frame: str, torso_frame: str, clock: Callable[[], float]
+    ) -> None:
+        from tf2_msgs.msg import TFMessage
+
+        super().__init__()
+        self.world, self.torso, self.clock = world_frame, torso_frame, clock
+        self.sub = rospy.Subscriber("/tf", TFMessage, self._on_tf, queue_size=50, tcp_nodelay=True)
+
+    def _on_tf(self, msg: Any) -> None:
+        for tr in msg.transforms:
+            if (
+                tr.header.frame_id.lstrip("/") == self.world
+                and tr.child_frame_id.lstrip("/") == self.torso
+            ):
+                t, r = tr.transform.translation, tr.transform.rotation
+                self.offer(
+                    TorsoSample(
+                        tr.header.stamp.to_sec(),
+                        np.array([t.x, t.y, t.z]),
+                        np.array([r.w, r.x, r.y, r.z]),
+                    ),
+                    self.clock(),
+                )
+
+
+class LinkStatesTorsoSource(_Newest):
+    """Torso samples from ``/xsens/link_states`` (the state named ``torso_link``; its twist is
+    the velocity)."""
+
+    def __init__(self, rospy: Any, topic: str, torso_link: str, clock: Callable[[], float]) -> None:
+        super().__init__()
+        self.names = {torso_link.lower(), torso_link.lower().removeprefix("skeleton_")}
+        self.clock = clock
+        self.sub = rospy.Subscriber(
+            topic, link_state_classes()[0], self._on_states, queue_size=50, tcp_nodelay=True
+        )
+
+    def _on_states(self, msg: Any) -> None:
+        for st in msg.states:
+            if st.header.frame_id.lstrip("/").lower() in self.names:
+                p, r = st.pose.position, st.pose.orientation
+                v, w = st.twist.linear, st.twist.angular
+                self.offer(
+                    TorsoSample(
+                        st.header.stamp.to_sec(),
+                        np.array([p.x, p.y, p.z]),
+                        np.array([r.w, r.x, r.y, r.z]),
+                        np.array([v.x, v.y, v.z]),
+                        np.array([w.x, w.y, w.z]),
+                    ),
+                    self.clock(),
+                )
+                return
+
+
+class JointStates:
+    """The newest ``sensor_msgs/JointState``, reordered to the arm's joint order."""
+
+    def __init__(self, rospy: Any, topic: str, joint_names: Sequence[str]) -> None:
+        from sensor_msgs.msg import JointState
+
+        self.names = list(joint_names)
+        self._q: FloatArray | None = None
+        self._lock = threading.Lock()
+        self.incomplete = 0
+        self.sub = rospy.Subscriber(topic, JointState, self._on_js, queue_size=10, tcp_nodelay=True)
+
+    def _on_js(self, msg: Any) -> None:
+        index = {n: i for i, n in enumerate(msg.name)}
+        if not all(n in index for n in self.names) or len(msg.position) < len(msg.name):
+            self.incomplete += 1
+            return
+        q = np.array([msg.position[index[n]] for n in self.names], dtype=np.float64)
+        with self._lock:
+            self._q = q
+
+    def latest(self) -> FloatArray | None:
+        with self._lock:
+            return None if self._q is None else self._q.copy()
+
+
+def ros_params(rospy: Any, args: argparse.Namespace, defaults: dict[str, Any]) -> None:
+    """Fill every option left at its default from the node's private ROS parameters (~name)."""
+    for name, default in defaults.items():
+        if getattr(args, name) == default and rospy.has_param(f"~{name}"):
+            setattr(args, name, rospy.get_param(f"~{name}"))
+
+
+def transform_msg(parent: str, child: str, stamp: Any, p: FloatArray, q: FloatArray) -> Any:
+    """geometry_msgs/TransformStamped of a pose (m; quaternion w, x, y, z)."""
+    from geometry_msgs.msg import TransformStamped
+
+    msg = TransformStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = parent
+    msg.child_frame_id = child
+    msg.transform.translation.x, msg.transform.translation.y, msg.transform.translation.z = (
+        float(p[0]),
+        float(p[1]),
+        float(p[2]),
+    )
+    r = msg.transform.rotation
+    r.w, r.x, r.y, r.z = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+    return msg

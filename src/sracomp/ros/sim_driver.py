@@ -1,0 +1,131 @@
+"""A simulated arm driver (ROS 1): integrates the velocity commands, publishes the joints and TF.
+
+For tests and demos on one machine without hardware: subscribes to the group velocity
+controller's command topic (``std_msgs/Float64MultiArray``, joints in URDF order), integrates it
+within the arm's speed and position limits (a command older than ``command_timeout`` counts as
+zero, as ros_control's velocity controllers stop on a stale command), publishes
+``/joint_states`` at ``rate`` and, on TF, the mount (``skeleton_t8`` → the arm's base frame,
+static) and the EE (base frame → EE frame), so ``world`` → EE is the EE in the world.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from sracomp.ros.messages import DEFAULT_COMMAND_TOPIC, TORSO_FRAME
+
+DEFAULTS: dict[str, Any] = {
+    "robot": "gen3lite",
+    "base_frame": "",
+    "ee_frame": "",
+    "mount": "right",
+    "torso_frame": TORSO_FRAME,
+    "command_topic": DEFAULT_COMMAND_TOPIC,
+    "joint_states_topic": "/joint_states",
+    "rate": 250.0,
+    "command_timeout": 0.2,
+    "q0": "",
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the simulated driver until ROS shuts down."""
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from sracomp.errors import SracompError
+    from sracomp.kinematics.arm import ArmModel
+    from sracomp.kinematics.mount import Mount
+    from sracomp.kinematics.posture import working_configuration
+    from sracomp.ros.rosio import import_rospy, ros_params, transform_msg
+    from sracomp.spatial import matrix_to_quat
+
+    rospy = import_rospy()
+    import tf2_ros
+
+    full = [sys.argv[0], *(sys.argv[1:] if argv is None else argv)]
+    p = argparse.ArgumentParser(prog="sracomp ros driver", description=__doc__.splitlines()[0])
+    for name, default in DEFAULTS.items():
+        p.add_argument(
+            f"--{name.replace('_', '-')}", dest=name, default=default, type=type(default)
+        )
+    args = p.parse_args(rospy.myargv(full)[1:])
+    rospy.init_node("sracomp_sim_driver", argv=full)
+    ros_params(rospy, args, DEFAULTS)
+    try:
+        arm = ArmModel.load(args.robot, args.base_frame or None, args.ee_frame or None)
+        mount = Mount.preset(args.mount)
+        q = (
+            np.array([float(x) for x in str(args.q0).split(",")])
+            if args.q0
+            else working_configuration(arm, mount)
+        )
+        if q.shape != (arm.n,):
+            raise SracompError(f"q0 needs {arm.n} values")
+    except (SracompError, ValueError) as exc:
+        rospy.logfatal(f"sracomp driver: {exc}")
+        return 2
+    lim = arm.limits
+    lock = threading.Lock()
+    state = {"cmd": np.zeros(arm.n), "stamp": -1e9}
+
+    def on_command(msg: Any) -> None:
+        data = np.asarray(msg.data, dtype=np.float64)
+        if data.shape != (arm.n,) or not np.all(np.isfinite(data)):
+            rospy.logwarn_throttle(5.0, f"ignoring a command of {data.shape[0]} values")
+            return
+        with lock:
+            state["cmd"] = data
+            state["stamp"] = rospy.get_time()
+
+    rospy.Subscriber(
+        args.command_topic, Float64MultiArray, on_command, queue_size=10, tcp_nodelay=True
+    )
+    js_pub = rospy.Publisher(args.joint_states_topic, JointState, queue_size=10)
+    broadcaster = tf2_ros.TransformBroadcaster()
+    static = tf2_ros.StaticTransformBroadcaster()
+    static.sendTransform(
+        transform_msg(
+            args.torso_frame,
+            arm.base_frame,
+            rospy.Time.now(),
+            mount.p_hb,
+            matrix_to_quat(mount.r_hb),
+        )
+    )
+    ws = arm.workspace()
+    rate = rospy.Rate(float(args.rate))
+    last = rospy.get_time()
+    rospy.loginfo(f"sracomp driver: simulated {arm.name} ({arm.n} joints) on {args.command_topic}")
+    while not rospy.is_shutdown():
+        now = rospy.get_time()
+        dt = max(0.0, now - last)
+        last = now
+        with lock:
+            fresh = now - state["stamp"] <= float(args.command_timeout)
+            cmd = state["cmd"] if fresh else np.zeros(arm.n)
+        qdot = np.clip(cmd, -lim.velocity, lim.velocity)
+        q = np.clip(q + qdot * dt, lim.lower, lim.upper)
+        stamp = rospy.Time.now()
+        js = JointState(name=list(arm.joint_names), position=q.tolist(), velocity=qdot.tolist())
+        js.header.stamp = stamp
+        js_pub.publish(js)
+        arm.update_pose(q, ws)
+        broadcaster.sendTransform(
+            transform_msg(arm.base_frame, arm.ee_frame, stamp, ws.p, matrix_to_quat(ws.rot))
+        )
+        try:
+            rate.sleep()
+        except rospy.ROSInterruptException:
+            break
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,236 @@
+"""ROS 1 integration with a real roscore: TF player → compensation node → simulated driver.
+
+Runs where Debian's rospy is importable (``make test`` runs it in .venv-ros); skipped elsewhere.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+rospy = pytest.importorskip("rospy")
+
+TIMEOUT = 0.1
+RATE = 120.0
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def master():
+    port = free_port()
+    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_HOSTNAME="127.0.0.1")
+    proc = subprocess.Popen(
+        ["roscore", "-p", str(port)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    import rosgraph
+
+    os.environ.update(ROS_MASTER_URI=env["ROS_MASTER_URI"], ROS_HOSTNAME="127.0.0.1")
+    for _ in range(100):
+        if rosgraph.is_master_online(env["ROS_MASTER_URI"]):
+            break
+        time.sleep(0.1)
+    else:
+        proc.kill()
+        pytest.fail("roscore did not come up")
+    rospy.init_node("sracomp_test", anonymous=True, disable_signals=True)  # once per process
+    yield env
+    rospy.signal_shutdown("tests done")
+    os.killpg(proc.pid, signal.SIGINT)
+    proc.wait(timeout=20)
+
+
+def sracomp(env, *args):
+    """A ``sracomp ros`` process; output to a file (a full pipe would block its logging)."""
+    log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115 - lives as long as the process
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sracomp", "ros", *args],
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    proc.log = log
+    return proc
+
+
+def output(proc) -> str:
+    proc.log.seek(0)
+    return proc.log.read()
+
+
+def stop(*procs) -> None:
+    """SIGINT, then each must exit cleanly (status 0, no traceback) within 30 s."""
+    for proc in procs:
+        proc.send_signal(signal.SIGINT)
+    for proc in procs:
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            pytest.fail(f"{proc.args[3:5]} did not stop on SIGINT:\n{output(proc)[-3000:]}")
+        text = output(proc)
+        assert proc.returncode == 0, text[-3000:]
+        assert "Traceback" not in text, text[-3000:]
+
+
+def test_tf_player_node_and_driver(master):
+    import tf2_ros
+    from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import Float64MultiArray
+
+    driver = sracomp(master, "driver")
+    node = sracomp(
+        master, "node", "--method", "ours", "--still-time", "1.0", "--timeout", str(TIMEOUT)
+    )
+    buffer = tf2_ros.Buffer()
+    tf2_ros.TransformListener(buffer)
+    commands: list[tuple[float, bool]] = []
+    status: dict[str, str] = {}
+    rospy.Subscriber(
+        "/joint_group_velocity_controller/command",
+        Float64MultiArray,
+        lambda m: commands.append((time.monotonic(), not any(m.data))),
+    )
+    rospy.Subscriber(
+        "/sracomp/status",
+        DiagnosticArray,
+        lambda m: status.update({kv.key: kv.value for kv in m.status[0].values}),
+    )
+    time.sleep(6.0)  # nodes up (imports, the compiled kernels) and subscribed
+    player = sracomp(master, "play", "--preset", "sway", "--duration", "11")
+    ee, torso, running = [], [], []
+    last_tf = None
+    while player.poll() is None:
+        try:
+            e = buffer.lookup_transform("world", "tool_frame", rospy.Time(0))
+            b = buffer.lookup_transform("world", "skeleton_t8", rospy.Time(0))
+        except tf2_ros.TransformException:
+            time.sleep(0.02)
+            continue
+        last_tf = time.monotonic()
+        ee.append([e.transform.translation.x, e.transform.translation.y, e.transform.translation.z])
+        torso.append(
+            [b.transform.translation.x, b.transform.translation.y, b.transform.translation.z]
+        )
+        running.append(status.get("state") == "RUNNING")
+        time.sleep(0.02)
+    stopped = time.monotonic()
+    time.sleep(1.0)
+    assert player.returncode == 0, output(player)
+    ee, torso, running = np.array(ee), np.array(torso), np.array(running)
+    assert running.any(), f"the node never ran: {status}"
+    start = int(np.argmax(running)) + 25  # half a second after homing
+    err = np.linalg.norm(ee[start:] - ee[start], axis=1)
+    none = np.linalg.norm(torso[start:] - torso[start], axis=1)  # the EE would ride the torso
+    rms_err, rms_none = np.sqrt(np.mean(err**2)), np.sqrt(np.mean(none**2))
+    assert rms_none > 0.01
+    assert rms_err < 0.2 * rms_none
+    # the watchdog: the first zero command after the stream stopped, at most a period late
+    assert last_tf is not None
+    zeros = [t for t, zero in commands if zero and t > stopped - 0.5]
+    moving = [t for t, zero in commands if not zero]
+    assert zeros and moving
+    last_moving = max(moving)
+    first_zero = min(t for t in zeros if t > last_moving)
+    seen = first_zero - last_moving  # as this (busy) process received them
+    time.sleep(0.6)  # one more status message
+    node_reaction = float(status["stale_reaction_ms"]) / 1000.0  # measured by the node itself
+    assert TIMEOUT <= node_reaction <= TIMEOUT + 1.0 / RATE
+    assert seen < 1.0
+    latency = float(status["latency_stamp_to_command_ms"])
+    print(
+        f"\nROS loop: EE error RMS {1000 * rms_err:.2f} mm on TF vs {1000 * rms_none:.1f} mm "
+        f"riding the body; TF stamp → command publish {latency:.2f} ms; zero command "
+        f"{1000 * node_reaction:.0f} ms after the last valid sample (node's clock), "
+        f"{1000 * seen:.0f} ms as received here"
+    )
+    stop(node, driver)
+
+
+def test_launch_file_runs_the_whole_loop(master):
+    """The launch file of the package in ros/: TF player + node + simulated arm, no hardware."""
+    from pathlib import Path
+
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    root = Path(__file__).resolve().parents[1]
+    env = dict(master)
+    env["ROS_PACKAGE_PATH"] = f"{root / 'ros'}:{env.get('ROS_PACKAGE_PATH', '')}"
+    env["PATH"] = f"{Path(sys.executable).parent}:{env['PATH']}"  # python3 = this interpreter
+    log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115 - lives as long as the process
+    proc = subprocess.Popen(
+        [
+            "roslaunch",
+            "--wait",
+            "sracomp",
+            "sracomp.launch",
+            "play:=true",
+            "sim_arm:=true",
+            "preset:=sway",
+            "method:=rjm",
+        ],
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    states: list[str] = []
+    sub = rospy.Subscriber(
+        "/sracomp/status", DiagnosticArray, lambda m: states.append(m.status[0].message)
+    )
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline and "RUNNING" not in states:
+        time.sleep(0.2)
+    sub.unregister()
+    os.killpg(proc.pid, signal.SIGINT)
+    proc.wait(timeout=30)
+    log.seek(0)
+    out = log.read()
+    assert "RUNNING" in states, out[-3000:]
+    assert "Traceback" not in out, out[-3000:]
+
+
+def test_link_states_source(master):
+    """The torso from /xsens/link_states (message classes generated at run time)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    node = sracomp(
+        master,
+        "node",
+        "--source",
+        "link_states",
+        "--method",
+        "rjm",
+        "--command-topic",
+        "/ls_test/command",
+    )
+    driver = sracomp(master, "driver", "--command-topic", "/ls_test/command")
+    states: list[str] = []
+    sub = rospy.Subscriber(
+        "/sracomp/status", DiagnosticArray, lambda m: states.append(m.status[0].message)
+    )
+    time.sleep(5.0)
+    player = sracomp(master, "play", "--preset", "lr", "--duration", "6", "--link-states")
+    assert player.wait(timeout=60) == 0, output(player)
+    sub.unregister()
+    stop(node, driver)
+    assert "RUNNING" in states
