@@ -173,3 +173,19 @@ def test_existing_outputs_survive_a_failed_run(tmp_path, capsys):
     (out / "metrics.json").write_text("{}")
     code, _, _ = run(capsys, "simulate", "--preset", "nope", "--out", str(out))
     assert code == 2 and (out / "metrics.json").read_text() == "{}"
+
+
+def test_bench_times_every_default_method_and_rejects_the_oracle(capsys):
+    from sracomp.evaluation.latency import DEFAULT_METHODS
+
+    code, out, err = run(capsys, "bench", "--steps", "1000", "--arms", "gen3lite", "--json")
+    assert code == 0, err
+    arm = json.loads(out)["arms"][0]
+    assert tuple(arm["methods"]) == DEFAULT_METHODS
+    assert ",".join(DEFAULT_METHODS) in run(capsys, "bench", "--help")[1]  # help is true
+    for m in DEFAULT_METHODS:
+        t = arm["methods"][m]
+        assert t["samples"] == 1000 and 0 < t["p50"] <= t["p99"] <= t["max"]
+    code, _, err = run(capsys, "bench", "--methods", "oracle", "--arms", "gen3lite")
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "oracle" in err
+

@@ -239,17 +239,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """The control-step latency benchmark (benchmarks/step_latency.py) on this machine."""
     import json
 
-    from sracomp.compensation.controller import METHODS
-    from sracomp.evaluation.latency import format_table, run
+    from sracomp.evaluation.latency import DEFAULT_METHODS, format_table, method_config, run
     from sracomp.kinematics.arm import BUILTIN_ARMS
 
-    arms, methods = csv_list(args.arms), csv_list(args.methods)
+    arms = csv_list(args.arms)
+    methods = csv_list(args.methods) if args.methods else list(DEFAULT_METHODS)
     for a in arms:
         if a not in BUILTIN_ARMS:
             raise SracompError(f"unknown arm {a!r}; built-in arms: {', '.join(BUILTIN_ARMS)}")
     for m in methods:
-        if m not in METHODS or m == "pink":
-            raise SracompError(f"cannot time method {m!r}; choose from none, nbm, rjm, hqp")
+        method_config(m)  # unknown names and the oracle: a one-line error
     if args.steps < 1000:
         raise SracompError("--steps must be at least 1000")
     console = _console()
@@ -378,7 +377,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="time the control step on this machine (see benchmarks/)")
     p.add_argument("--steps", type=int, default=100_000, help="steps per method (default 1e5)")
     p.add_argument("--arms", default="gen3lite,panda", help="comma-separated built-in arms")
-    p.add_argument("--methods", default="rjm,nbm,hqp,none", help="comma-separated methods")
+    p.add_argument(
+        "--methods",
+        help="comma-separated methods as in compare (default rjm,nbm,ours,hqp,none)",
+    )
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=cmd_bench)
 

@@ -6,7 +6,8 @@ integrated from the commands, so q changes every step), after a warm-up:
 
 * **floor** — ``pin.computeFrameJacobian`` (forward kinematics and the EE frame Jacobian) alone:
   what anything that needs the Jacobian pays;
-* **ours** — ``CompensationController.step`` for each method;
+* **ours** — ``CompensationController.step`` for each method, named as in ``sracomp compare``
+  (``ours`` and ``hqp`` include their IMM estimator and the prediction past a 30 ms latency);
 * **peer** — Pink's ``solve_ik`` with a FrameTask (position cost 1, orientation cost 0.1) and a
   PostureTask (1e-3) and its configuration and velocity limits, on the same arm and targets.
 
@@ -17,6 +18,7 @@ one run, not absolute numbers across runs.
 
 from __future__ import annotations
 
+import dataclasses
 import platform
 import time
 from collections.abc import Callable, Sequence
@@ -25,6 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sracomp.compensation.controller import CompensationController, ControllerConfig
+from sracomp.errors import SracompError
+from sracomp.evaluation.experiments import get_method
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.kinematics.posture import working_configuration
@@ -32,7 +36,19 @@ from sracomp.motion.presets import make_trajectory
 from sracomp.motion.sensor import SensorModel
 from sracomp.motion.trajectory import TorsoSample
 
-DEFAULT_METHODS = ("rjm", "nbm", "hqp", "none")
+DEFAULT_METHODS = ("rjm", "nbm", "ours", "hqp", "none")
+LATENCY = 0.03  # s, what the predicting methods predict past (the datasheet conditions)
+
+
+def method_config(name: str) -> ControllerConfig:
+    """The controller configuration of a method named as in ``sracomp compare``."""
+    spec = get_method(name)
+    if spec.oracle:
+        raise SracompError(f"{name} needs the true torso motion: it has no step to time")
+    changes = dict(spec.overrides)
+    if spec.predicts:
+        changes["latency"] = LATENCY
+    return dataclasses.replace(ControllerConfig(), **changes)
 
 
 @dataclass
@@ -152,7 +168,7 @@ def bench_arm(
     q0 = working_configuration(arm, mount)
     samples = _samples(steps + warmup)
     controllers = {
-        m: CompensationController(arm, mount, ControllerConfig(method=m)) for m in methods
+        m: CompensationController(arm, mount, method_config(m)) for m in methods
     }
     qs = {m: q0.copy() for m in methods}
     for c in controllers.values():
@@ -211,6 +227,8 @@ def run(
     on_progress: Callable[[str], None] | None = None,
 ) -> dict[str, object]:
     """The whole benchmark as a JSON-ready mapping."""
+    for m in methods:
+        method_config(m)  # an unknown or untimeable name fails before any timing
     results = []
     for name in arms:
         arm = ArmModel.builtin(name)
