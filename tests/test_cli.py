@@ -189,3 +189,20 @@ def test_bench_times_every_default_method_and_rejects_the_oracle(capsys):
     code, _, err = run(capsys, "bench", "--methods", "oracle", "--arms", "gen3lite")
     assert code == 2 and len(err.strip().splitlines()) == 1 and "oracle" in err
 
+
+def test_config_file_options_win_over_a_methods_defaults(tmp_path, capsys):
+    """``ours`` defaults to k_p = 10; a config file's k_p is the user's choice and is kept."""
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[controller]\nk_p = 3.0\nmethod = "nbm"\n')
+    used = {}
+    for label, extra in (("default", ()), ("file", ("--config", str(cfg)))):
+        out = tmp_path / label
+        code, _, err = run(
+            capsys, "simulate", "--preset", "ud", "--method", "ours", "--out", str(out),
+            "--no-figure", *extra,
+        )  # fmt: skip
+        assert code == 0, err
+        used[label] = json.loads((out / "metrics.json").read_text())["meta"]["controller"]
+    assert used["default"]["k_p"] == 10.0 and used["file"]["k_p"] == 3.0
+    assert used["file"]["estimator"] == "imm"  # what the file does not set stays the method's
+    assert used["file"]["method"] == "rjm"  # the solver is the one --method names

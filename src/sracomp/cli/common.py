@@ -11,7 +11,7 @@ import numpy as np
 from sracomp.compensation.controller import ControllerConfig
 from sracomp.errors import ConfigError, UnknownNameError
 from sracomp.evaluation.experiments import Setup
-from sracomp.io.configfile import load_toml
+from sracomp.io.configfile import load_toml, table_keys
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.sim.conditions import CONDITIONS, Conditions
@@ -181,7 +181,8 @@ def build_setup(args: argparse.Namespace, controller: ControllerConfig) -> Setup
         q0 = float_list(args.q0, arm.n, "--q0")
         if not arm.limits.within(q0):
             raise ConfigError("--q0 lies outside the arm's joint limits")
-    return Setup.create(arm, mount, q0, controller)
+    pinned = table_keys(args.config, "controller") if args.config else frozenset()
+    return Setup.create(arm, mount, q0, controller, pinned)
 
 
 def pick_conditions(name: str, known: dict[str, Conditions]) -> Conditions:

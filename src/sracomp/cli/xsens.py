@@ -118,13 +118,12 @@ def _stop_on_signals() -> list[bool]:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """The live loop: MVN stream in, controller, joint commands out."""
-    import dataclasses
 
     from rich.console import Console
 
     from sracomp.compensation.controller import CompensationController
     from sracomp.evaluation.compare import validate_grid
-    from sracomp.evaluation.experiments import get_method
+    from sracomp.evaluation.experiments import get_method, method_config
     from sracomp.io.mvn_stream import MvnReceiver, parse_address
     from sracomp.live.loop import LiveConfig, LiveLoop
 
@@ -141,7 +140,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         keepalive=1.0 / args.rate,
     )
     setup = build_setup(args, controller_cfg)
-    config = dataclasses.replace(setup.controller, dt=1.0 / args.rate, **dict(spec.overrides))
+    config = method_config(setup.controller, spec, dt=1.0 / args.rate, pinned=setup.pinned)
     controller = CompensationController(setup.arm, setup.mount, config)
     console = Console(stderr=True, soft_wrap=True)
     stop = _stop_on_signals()

@@ -141,12 +141,17 @@ class PhysicsOptions:
 
 @dataclass(frozen=True)
 class Setup:
-    """What stays the same across runs: the arm, its mount, q0 and the base controller config."""
+    """What stays the same across runs: the arm, its mount, q0 and the base controller config.
+
+    ``pinned``: the controller options the user set explicitly (a config file's keys); they
+    win over a method's defaults.
+    """
 
     arm: ArmModel
     mount: Mount
     q0: FloatArray
     controller: ControllerConfig = ControllerConfig()
+    pinned: frozenset[str] = frozenset()
 
     @classmethod
     def create(
@@ -155,11 +160,12 @@ class Setup:
         mount: Mount,
         q0: FloatArray | None = None,
         controller: ControllerConfig | None = None,
+        pinned: frozenset[str] = frozenset(),
     ) -> Setup:
         """Setup with q0 from :func:`working_configuration` unless given."""
         if q0 is None:
             q0 = working_configuration(arm, mount)
-        return cls(arm, mount, q0, controller or ControllerConfig())
+        return cls(arm, mount, q0, controller or ControllerConfig(), pinned)
 
 
 @dataclass
@@ -176,13 +182,36 @@ class RunRecord:
     engine: str = "kinematic"
 
 
+def method_config(
+    base: ControllerConfig,
+    method: MethodSpec,
+    *,
+    dt: float,
+    latency: float | None = None,
+    pinned: frozenset[str] = frozenset(),
+) -> ControllerConfig:
+    """``base`` with the method's overrides, control period ``dt`` (s) and, for a predicting
+    method, the ``latency`` (s) to predict past (None: keep the base's).
+
+    A key in ``pinned`` — set by the user's config file — keeps the base's value over the
+    method's default (e.g. ``k_p`` for ``ours``); the solver (``method``) is always the method's.
+    """
+    changes: dict[str, Any] = {"dt": dt}
+    if method.predicts and latency is not None:
+        changes["latency"] = latency
+    changes.update((k, v) for k, v in method.overrides if k == "method" or k not in pinned)
+    return dataclasses.replace(base, **changes)
+
+
 def controller_config(setup: Setup, method: MethodSpec, conditions: Conditions) -> ControllerConfig:
-    """The base config with the method's overrides and the control period of the conditions."""
-    changes: dict[str, Any] = {"dt": 1.0 / conditions.rate}
-    if method.predicts:
-        changes["latency"] = conditions.latency
-    changes.update(method.overrides)
-    return dataclasses.replace(setup.controller, **changes)
+    """The setup's config with the method's overrides and the conditions' period and latency."""
+    return method_config(
+        setup.controller,
+        method,
+        dt=1.0 / conditions.rate,
+        latency=conditions.latency,
+        pinned=setup.pinned,
+    )
 
 
 def check_duration(trajectory: TorsoTrajectory, home_window: float = 0.5) -> None:

@@ -21,6 +21,13 @@ from sracomp.config import from_mapping
 from sracomp.errors import ConfigError
 
 
+def table_keys(path: str | Path, table: str) -> frozenset[str]:
+    """The keys a (valid, already loaded) config file sets in ``[table]``; empty without it."""
+    data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    value = data.get(table, {})
+    return frozenset(value) if isinstance(value, dict) else frozenset()
+
+
 def load_toml(path: str | Path, sections: Mapping[str, type]) -> dict[str, Any]:
     """Read a TOML file whose top-level tables are ``sections`` (name -> dataclass).
 

@@ -16,7 +16,6 @@ launch file); an option given on the command line wins.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import signal
 import sys
 import time
@@ -92,8 +91,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the node until ROS shuts down."""
     from sracomp.compensation.controller import CompensationController, ControllerConfig
     from sracomp.errors import SracompError
-    from sracomp.evaluation.experiments import get_method
-    from sracomp.io.configfile import load_toml
+    from sracomp.evaluation.experiments import get_method, method_config
+    from sracomp.io.configfile import load_toml, table_keys
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount
     from sracomp.kinematics.posture import working_configuration
@@ -119,13 +118,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         arm = ArmModel.load(args.robot, args.base_frame or None, args.ee_frame or None)
         mount = Mount.preset(args.mount)
-        base = ControllerConfig()
+        base, pinned = ControllerConfig(), frozenset[str]()
         if args.config:
             base = load_toml(args.config, {"controller": ControllerConfig}).get("controller", base)
+            pinned = table_keys(args.config, "controller")
         spec = get_method(args.method)
         if spec.oracle:
             raise SracompError("the oracle needs the true torso motion; it cannot run live")
-        config = dataclasses.replace(base, dt=1.0 / float(args.rate), **dict(spec.overrides))
+        config = method_config(base, spec, dt=1.0 / float(args.rate), pinned=pinned)
         controller = CompensationController(arm, mount, config)
         live = LiveConfig(
             still_time=float(args.still_time),
