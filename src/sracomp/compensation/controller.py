@@ -180,14 +180,7 @@ class ControllerConfig:
     @property
     def compiled_path_applies(self) -> bool:
         """True if the compiled hot path covers this configuration (see fastpath)."""
-        return (
-            self.method in ("none", "nbm", "rjm")
-            and self.rjm_release != "auto"
-            and not self.rotation
-            and not self.predict
-            and self.estimator in ("fd", "sample")
-            and not self.home_refine
-        )
+        return self.method in ("none", "nbm", "rjm") and self.rjm_release != "auto"
 
     def pseudo_inverse(self) -> PseudoInverse:
         """The configured pseudo-inverse."""
@@ -233,9 +226,10 @@ def make_solver(config: ControllerConfig, arm: ArmModel, limits: JointLimits) ->
 class CompensationController:
     """Keeps the EE still while the torso moves (NBM / RJM / HQP / Pink, SVF, joint limits).
 
-    The paper's methods run on a compiled hot path (:mod:`sracomp.compensation.fastpath`) when
-    numba is installed; ``compiled=False`` forces the straightforward implementation (the
-    reference the compiled path is tested against).
+    NBM, RJM and ``none`` — with any estimator, prediction, rotation compensation and home
+    refinement — run on a compiled hot path (:mod:`sracomp.compensation.fastpath`) when numba
+    is installed; HQP and Pink use the compiled estimators. ``compiled=False`` forces the
+    straightforward implementation (the reference the compiled path is tested against).
 
     Args:
         arm: the arm model (Jacobian in Σ_B).
@@ -261,8 +255,10 @@ class CompensationController:
         n = arm.n
         self.solver = make_solver(self.config, arm, self.limits)
         self.limiter = JointLimiter(self.limits, self.config.dt, self.config.clamp)
-        self.estimator = make_estimator(self.config.estimator, self.config.kalman_tuning())
-        self.home: HomeFrame | None = None
+        self.estimator = make_estimator(
+            self.config.estimator, self.config.kalman_tuning(), compiled=compiled
+        )
+        self._home: HomeFrame | None = None
         self.status = StepStatus.NOT_HOMED
         self._ws = arm.workspace()
         self._task = TaskState.zeros(n, self.config.dt)
@@ -294,11 +290,28 @@ class CompensationController:
                 ip,
                 fp,
                 np.zeros(fastpath.H_SIZE),  # home and fixed transforms
-                np.zeros(4),  # last accepted sample: p, t
+                np.zeros(fastpath.E_SIZE),  # last sample, estimator, home refinement
                 np.vstack((self.limits.lower, self.limits.upper, self.limits.velocity)),
                 fastpath.workspace(n),
             )
             self._no_v = np.zeros(3)
+            self._home_seen = 1.0  # samples in the home pose the HomeFrame object reflects
+
+    @property
+    def home(self) -> HomeFrame | None:
+        """The home frame Σ_H,t0 (refined while the user still stands still, if configured)."""
+        if self._fast is not None and self._home is not None:
+            est = self._fast[3]
+            if est[fastpath.E_HN] != self._home_seen:  # the compiled path refined it
+                self._home_seen = float(est[fastpath.E_HN])
+                h = self._home
+                t0, p_h0, r_i_h0, q_h0 = fastpath.home_from_state(self._fast[2], h.t0)
+                self._home = HomeFrame(t0, p_h0, r_i_h0, q_h0, h.p_e0_b, h.q_e0_b)
+        return self._home
+
+    @home.setter
+    def home(self, value: HomeFrame | None) -> None:
+        self._home = value
 
     def __repr__(self) -> str:
         return f"CompensationController(arm={self.arm!r}, solver={self.solver!r})"
@@ -321,11 +334,12 @@ class CompensationController:
         if q.shape != (self.n,) or not np.all(np.isfinite(q)):
             raise TrajectoryError(f"cannot home: joint vector must be {self.n} finite values")
         self.arm.update(q, self._ws)
-        self.home = HomeFrame.capture(sample.t, sample.p, sample.q, self._ws.p, self._ws.rot)
+        home = HomeFrame.capture(sample.t, sample.p, sample.q, self._ws.p, self._ws.rot)
+        self._home = home
         self._refining = self.config.home_refine
         self._home_n = 1
         self._home_sum_p = np.array(sample.p, dtype=np.float64)
-        self._home_sum_q = np.array(self.home.q_h0)
+        self._home_sum_q = np.array(home.q_h0)
         self.estimator.reset(sample)
         self.limiter.reset()
         self.solver.reset()
@@ -335,16 +349,17 @@ class CompensationController:
         self.dp_e[:] = 0.0
         self.d_eps[:] = 0.0
         if self._fast is not None:
-            _, _, home_arr, state, _, _ = self._fast
+            ip, fp, home_arr, est, _, _ = self._fast
             fastpath.pack_home(
-                self.home,
+                home,
                 self.mount.r_hb,
+                self.mount.p_hb,
                 self.arm.base_rotation_in_root(),
                 self.arm.base_position_in_root(),
                 home_arr,
             )
-            state[0:3] = sample.p
-            state[3] = sample.t
+            fastpath.reset_state(est, ip, fp, sample, home.q_h0)
+            self._home_seen = 1.0
         self.status = StepStatus.OK
 
     def _refine_home(self, sample: TorsoSample) -> HomeFrame:
@@ -389,19 +404,19 @@ class CompensationController:
 
     def _compiled_step(self, sample: TorsoSample, q: FloatArray) -> FloatArray:
         """:meth:`step` on the compiled path (same maths, same status; see fastpath)."""
-        p, qh, v = sample.p, sample.q, sample.v
+        p, qh, v, w = sample.p, sample.q, sample.v, sample.w
         if p.shape != (3,) or qh.shape != (4,) or q.shape != (self.n,):
             return self._halt(StepStatus.INVALID_INPUT)
-        has_v = v is not None
-        if has_v and v.shape != (3,):
+        has_v, has_w = v is not None, w is not None
+        if (has_v and v.shape != (3,)) or (has_w and w.shape != (3,)):
             return self._halt(StepStatus.INVALID_INPUT)
-        ip, fp, home_arr, state, lim, work = self._fast  # type: ignore[misc]
+        ip, fp, home_arr, est, lim, work = self._fast  # type: ignore[misc]
         jac, p_raw, rot_raw = self.arm.frame_jacobian_raw(q, self._ws)
-        bits = fastpath.paper_step(
+        bits = fastpath.control_step(
             ip,
             fp,
             home_arr,
-            state,
+            est,
             lim,
             self.limiter.activation,
             jac,
@@ -412,6 +427,8 @@ class CompensationController:
             qh,
             v if has_v else self._no_v,
             has_v,
+            w if has_w else self._no_v,
+            has_w,
             q,
             self._cmd,
             self._diag,

@@ -28,6 +28,7 @@ per-call overhead would dominate.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -420,11 +421,81 @@ class ImmEstimator(KalmanEstimator):
         return self._pos_imm.mu[0].copy()
 
 
-Estimator = FiniteDifferenceEstimator | SampleVelocityEstimator | KalmanEstimator
+class CompiledEstimator:
+    """The estimator ``name`` run by the compiled kernels of :mod:`~sracomp.compensation.
+    fastpath` — the same maths as the classes above (tested to agree within 1e-12), without
+    numpy's per-call overhead: the IMM's update drops from ~120 µs to ~1 µs.
+
+    Used by the controller's methods that are not compiled as a whole (``hqp``, ``pink``,
+    ``rjm_release = "auto"``) when numba is installed.
+    """
+
+    def __init__(self, name: str, tuning: ImmTuning) -> None:
+        from sracomp.compensation import fastpath
+
+        self.name = name
+        self._fastpath = fastpath
+        self._code = fastpath.ESTIMATOR_CODES[name]
+        self._ip = np.zeros(fastpath.I_SIZE, dtype=np.int64)
+        self._ip[fastpath.I_ESTIMATOR] = self._code
+        self._fp = np.zeros(fastpath.F_SIZE)
+        fastpath.pack_tuning(tuning, self._fp)
+        self._est = np.zeros(fastpath.E_SIZE)
+        self._work = fastpath.workspace(6)
+        self._none = np.zeros(3)
+
+    @property
+    def t(self) -> float:
+        """Time of the newest sample taken (s)."""
+        return float(self._est[self._fastpath.E_T])
+
+    def reset(self, sample: TorsoSample) -> None:
+        """Start at ``sample``, still (as the estimator ``name`` does)."""
+        self._fastpath.reset_state(self._est, self._ip, self._fp, sample, sample.q)
+
+    def update(self, sample: TorsoSample) -> bool:
+        """Take a new sample; False (state unchanged) if the estimator refuses it."""
+        v, w = sample.v, sample.w
+        return bool(
+            self._fastpath.estimator_update(
+                self._code,
+                self._fp,
+                self._est,
+                float(sample.t),
+                sample.p,
+                sample.q,
+                self._none if v is None else v,
+                v is not None,
+                self._none if w is None else w,
+                w is not None,
+                self._work,
+            )
+        )
+
+    def predict(self, h: float, out: TorsoState) -> None:
+        """The estimate ``h`` s past the newest sample."""
+        self._fastpath.estimator_predict(
+            self._code, self._est, float(h), out.p, out.q, out.v, out.w, self._work
+        )
 
 
-def make_estimator(name: str, tuning: KalmanTuning | None = None) -> Estimator:
-    """The estimator called ``name`` (see :data:`ESTIMATORS`)."""
+Estimator = (
+    FiniteDifferenceEstimator | SampleVelocityEstimator | KalmanEstimator | CompiledEstimator
+)
+
+
+def make_estimator(
+    name: str, tuning: KalmanTuning | None = None, *, compiled: bool = False
+) -> Estimator:
+    """The estimator called ``name`` (see :data:`ESTIMATORS`); with ``compiled`` (and numba
+    installed) the same estimator on the compiled kernels."""
+    if compiled and name in ESTIMATORS:
+        from sracomp.compensation import fastpath
+
+        if fastpath.available():
+            if tuning is None or isinstance(tuning, ImmTuning):
+                return CompiledEstimator(name, tuning or ImmTuning())
+            return CompiledEstimator(name, ImmTuning(**dataclasses.asdict(tuning)))
     if name == "fd":
         return FiniteDifferenceEstimator()
     if name == "sample":

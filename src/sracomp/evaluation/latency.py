@@ -167,9 +167,7 @@ def bench_arm(
 
     q0 = working_configuration(arm, mount)
     samples = _samples(steps + warmup)
-    controllers = {
-        m: CompensationController(arm, mount, method_config(m)) for m in methods
-    }
+    controllers = {m: CompensationController(arm, mount, method_config(m)) for m in methods}
     qs = {m: q0.copy() for m in methods}
     for c in controllers.values():
         c.reset(TorsoSample(samples[0].t - 1 / 60, samples[0].p, samples[0].q), q0)
