@@ -130,7 +130,7 @@ def build_mjcf(
             offsets.append(ee_pos)
             xml.append(
                 f'{pad}  <site name="ee_marker" pos="{_fmt(ee_pos)}" '
-                f'quat="{_fmt(ee_quat)}" size="0.012" rgba="1 0.1 0.1 1"/>'
+                f'quat="{_fmt(ee_quat)}" size="0.033" rgba="0.9 0.1 0.1 1"/>'
             )
         for off in offsets or [np.zeros(3)]:
             xml.append(f"{pad}  {_link_capsule(off, 0.03, '0.55 0.6 0.7 1')}")

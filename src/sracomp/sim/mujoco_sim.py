@@ -199,8 +199,8 @@ class VideoOptions:
     """What to render: the file (``.mp4``, or ``.gif`` where no encoder is found), size, rate."""
 
     path: str
-    width: int = 400
-    height: int = 300
+    width: int = 400  # per view; the frame holds two side by side
+    height: int = 320  # a multiple of 16, as video encoders want
     fps: float = 25.0
     trail_every: float = 0.05  # s between trail points of the EE path
     still_at: float | None = None  # also save the frame at this time (s) as <path>.png
@@ -390,8 +390,9 @@ class _VideoRenderer:
         for cam in ("side", "front"):
             self.renderer.update_scene(world.data, camera=cam)
             scene = self.renderer.scene
-            marks = [(p, 0.01, (1.0, 0.6, 0.0, 0.9)) for p in self.trail[-200:]]
-            marks.append((self.ee0, 0.02, (0.1, 0.8, 0.2, 0.5)))  # where the EE should stay
+            marks = [(p, 0.008, (1.0, 0.55, 0.0, 1.0)) for p in self.trail[-200:]]
+            # where the EE should stay: a translucent sphere larger than the wrist around it
+            marks.append((self.ee0, 0.045, (0.1, 0.85, 0.2, 0.35)))
             for p, radius, rgba in marks:
                 if scene.ngeom >= scene.maxgeom:
                     break
@@ -451,7 +452,7 @@ def _overlay(frame: np.ndarray, text: str) -> np.ndarray:
     img = Image.fromarray(frame)
     draw = ImageDraw.Draw(img)
     draw.rectangle((0, 0, img.width, 22), fill=(0, 0, 0))
-    legend = "   (left: side, right: front; green: EE home, orange: EE path)"
+    legend = "   |  left: side view, right: front view  |  green: EE home, orange: EE path"
     draw.text((8, 5), text + legend, fill=(255, 255, 255))
     return np.asarray(img)
 
