@@ -10,7 +10,7 @@ import numpy as np
 
 from sracomp.compensation.controller import ControllerConfig
 from sracomp.errors import ConfigError, UnknownNameError
-from sracomp.evaluation.experiments import Setup
+from sracomp.evaluation.experiments import METHOD_SPECS, Setup
 from sracomp.io.configfile import load_toml, table_keys
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
@@ -153,6 +153,12 @@ def engines(args: argparse.Namespace) -> list[str]:
     if not names:
         raise ConfigError("--engine needs a name")
     return names
+
+
+def method_help(live: bool = False) -> str:
+    """Help text of --method: every method name (the oracle only offline), default rjm."""
+    names = [m for m, spec in METHOD_SPECS.items() if not (live and spec.oracle)]
+    return f"{', '.join(names)} (default rjm; sracomp info describes them)"
 
 
 def load_config(args: argparse.Namespace) -> tuple[ControllerConfig, dict[str, Conditions]]:

@@ -20,6 +20,7 @@ from sracomp.cli.common import (
     csv_list,
     engines,
     load_config,
+    method_help,
     physics_options,
     pick_conditions,
 )
@@ -335,7 +336,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE.csv",
         help="torso trajectory CSV (t, px, py, pz, qw, qx, qy, qz) instead of a preset",
     )
-    p.add_argument("--method", default="rjm", help="none, nbm, nbm_fb, rjm, oracle (default: rjm)")
+    p.add_argument("--method", default="rjm", help=method_help())
     p.add_argument("--conditions", default="paper", help="paper, datasheet, ideal (default: paper)")
     p.add_argument("--out", default="runs/simulate", help="output folder (default: runs/simulate)")
     p.add_argument("--seed", type=int, default=0, help="sensor noise seed (default: 0)")

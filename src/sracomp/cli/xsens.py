@@ -17,6 +17,7 @@ from sracomp.cli.common import (
     add_robot_options,
     build_setup,
     load_config,
+    method_help,
     pick_conditions,
 )
 from sracomp.errors import SracompError
@@ -322,7 +323,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
         help="recording: .mvnx, .csv (t,px,py,pz,qw,qx,qy,qz), a ROS 1 .bag "
         "or a ROS 2 bag folder (sqlite3 or MCAP)",
     )
-    p.add_argument("--method", default="rjm", help="none, nbm, nbm_fb, rjm, oracle (default rjm)")
+    p.add_argument("--method", default="rjm", help=method_help())
     p.add_argument(
         "--conditions",
         default="recorded",
@@ -364,7 +365,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p = sub.add_parser("run", help="live loop: MVN network stream in, joint commands out")
     p.add_argument("--listen", default=f"0.0.0.0:{DEFAULT_PORT}", help="host:port to listen on")
     p.add_argument("--segment", default="T8", help="MVN segment carrying the torso (default T8)")
-    p.add_argument("--method", default="rjm", help="none, nbm, nbm_fb, rjm (default rjm)")
+    p.add_argument("--method", default="rjm", help=method_help(live=True))
     p.add_argument("--rate", type=float, default=60.0, help="stream rate in Hz (default 60)")
     p.add_argument(
         "--still-time",
