@@ -30,7 +30,7 @@ $(VENV)/.installed-test: pyproject.toml $(VENV)/.installed
 	touch $@
 
 demo: $(VENV)/.installed
-	$(BIN)/sracomp compare --presets ud,lr,fb,random3d --methods none,nbm,rjm,oracle \
+	$(BIN)/sracomp compare --presets ud,lr,fb,random3d --methods none,nbm,rjm,ours,oracle \
 		--conditions paper,datasheet --out runs/demo
 
 # Installs what is missing with apt when running as root (CI); otherwise says what the tests
@@ -58,7 +58,7 @@ lint: $(VENV)/.installed-test
 
 test: lint sysdeps
 	$(MAKE) --no-print-directory $(ROSVENV)/.installed
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -m "not ros"
 	@if [ -f $(ROSVENV)/.installed ]; then $(ROSBIN)/python -m pytest -m ros tests/test_ros_live.py; fi
 
 clean:
