@@ -355,6 +355,17 @@ def _propagate_cov(p, dt, qm, out):
 
 
 @_njit
+def _correct_cov(p, g0, g1, g2):
+    """P ← P − g P[0, :] after a scalar measurement of the value with gain g (3×3)."""
+    r0, r1, r2 = p[0, 0], p[0, 1], p[0, 2]
+    for i in range(3):
+        g = g0 if i == 0 else (g1 if i == 1 else g2)
+        p[i, 0] -= g * r0
+        p[i, 1] -= g * r1
+        p[i, 2] -= g * r2
+
+
+@_njit
 def _kalman_step(x, p, q, r2, z, dt, qm):
     """estimation._CaFilter.predict(dt) then correct(z): x (state, axis), P shared (3×3)."""
     dt2 = dt * dt
@@ -370,12 +381,7 @@ def _kalman_step(x, p, q, r2, z, dt, qm):
         x[0, a] += g0 * innov
         x[1, a] += g1 * innov
         x[2, a] += g2 * innov
-    r0, r1, r2_ = p[0, 0], p[0, 1], p[0, 2]
-    for i in range(3):
-        g = g0 if i == 0 else (g1 if i == 1 else g2)
-        p[i, 0] -= g * r0
-        p[i, 1] -= g * r1
-        p[i, 2] -= g * r2_
+    _correct_cov(p, g0, g1, g2)
 
 
 @_njit
@@ -436,12 +442,7 @@ def _imm_step(x, p, mu, stay, q, walk, r2, z, dt, x_old, p_old, qm):
             x[j, a, 0] += g0 * innov
             x[j, a, 1] += g1 * innov
             x[j, a, 2] += g2 * innov
-            r0, r1, r2_ = pj[0, 0], pj[0, 1], pj[0, 2]
-            for i in range(3):
-                g = g0 if i == 0 else (g1 if i == 1 else g2)
-                pj[i, 0] -= g * r0
-                pj[i, 1] -= g * r1
-                pj[i, 2] -= g * r2_
+            _correct_cov(pj, g0, g1, g2)
             lik = math.exp(-0.5 * innov * innov / s) / math.sqrt(2.0 * math.pi * s)
             if j == 0:
                 lik0 = lik

@@ -207,6 +207,19 @@ def _time(store: Any, seconds: float) -> Any:
     return store.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=int((seconds - sec) * 1e9))
 
 
+def _writer(out: Path, ros2: bool, storage: str, store: Any) -> tuple[Any, Any]:
+    """A rosbags writer for ``out`` (ROS 2 with ``storage`` mcap | sqlite3, else ROS 1) and
+    the matching serializer (CDR or ROS 1)."""
+    if ros2:
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+        return Writer(out, version=9, storage_plugin=plugin), store.serialize_cdr
+    from rosbags.rosbag1 import Writer as Writer1
+
+    return Writer1(out), store.serialize_ros1
+
+
 def write_run_bag(
     out: str | Path,
     result: SimulationResult,
@@ -280,17 +293,7 @@ def write_run_bag(
             ("/tf", "tf2_msgs/msg/TFMessage", ns, T["tf2_msgs/msg/TFMessage"](transforms=[tf]))
         )
     try:
-        if ros2:
-            from rosbags.rosbag2 import StoragePlugin, Writer
-
-            plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-            writer = Writer(out, version=9, storage_plugin=plugin)
-            serialize = store.serialize_cdr
-        else:
-            from rosbags.rosbag1 import Writer
-
-            writer = Writer(out)
-            serialize = store.serialize_ros1
+        writer, serialize = _writer(out, ros2, storage, store)
         with writer:
             conns: dict[str, Any] = {}
             for topic, msgtype, ns, msg in msgs:
@@ -339,17 +342,7 @@ def write_bridge_bag(
         topic, msgtype = LINK_STATES_TOPIC, f"{PACKAGE}/msg/LinkStateArray"
     else:
         raise BagError(f"kind must be tf or link_states, not {kind!r}")
-    if ros2:
-        from rosbags.rosbag2 import StoragePlugin, Writer
-
-        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-        writer = Writer(out, version=9, storage_plugin=plugin)
-        serialize = store.serialize_cdr
-    else:
-        from rosbags.rosbag1 import Writer
-
-        writer = Writer(out)
-        serialize = store.serialize_ros1
+    writer, serialize = _writer(out, ros2, storage, store)
     vec, quat = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"]
     with writer:
         conn = writer.add_connection(topic, msgtype, typestore=store)

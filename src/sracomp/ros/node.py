@@ -54,12 +54,9 @@ DEFAULTS: dict[str, Any] = {
 
 def parser() -> argparse.ArgumentParser:
     """The node's options (all also private ROS parameters of the same name)."""
-    p = argparse.ArgumentParser(prog="sracomp ros node", description=__doc__.splitlines()[0])
-    for name, default in DEFAULTS.items():
-        p.add_argument(
-            f"--{name.replace('_', '-')}", dest=name, default=default, type=type(default)
-        )
-    return p
+    from sracomp.ros.rosio import node_options
+
+    return node_options("sracomp ros node", __doc__, DEFAULTS)
 
 
 class CommandPublisher:
@@ -102,19 +99,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         LinkStatesTorsoSource,
         TfTorsoSource,
         import_rospy,
-        ros_params,
+        start_node,
     )
 
     rospy = import_rospy()
-    full = [sys.argv[0], *(sys.argv[1:] if argv is None else argv)]
-    args = parser().parse_args(rospy.myargv(full)[1:])
     # Our own SIGINT/SIGTERM handling: the loop ends, sends its last zero command while the
     # publisher is still open, and only then is ROS shut down.
-    rospy.init_node("sracomp", argv=full, disable_signals=True)
+    args = start_node(rospy, "sracomp", parser(), DEFAULTS, argv, disable_signals=True)
     stop = [False]
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.__setitem__(0, True))
-    ros_params(rospy, args, DEFAULTS)
     try:
         arm = ArmModel.load(args.robot, args.base_frame or None, args.ee_frame or None)
         mount = Mount.preset(args.mount)

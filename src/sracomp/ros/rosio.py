@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import threading
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -31,6 +32,25 @@ def import_rospy() -> Any:
             ".venv-ros/bin/sracomp ros ..."
         ) from None
     return rospy
+
+
+def _vec(v: Any) -> FloatArray:
+    return np.array([v.x, v.y, v.z])
+
+
+def sample_from_ros(
+    stamp: Any, position: Any, orientation: Any, linear: Any = None, angular: Any = None
+) -> TorsoSample:
+    """A torso sample from ROS messages: the stamp (s), a position (m), a quaternion (ROS's
+    x, y, z, w order, here reordered to w, x, y, z) and optionally the twist (m/s, rad/s)."""
+    r = orientation
+    return TorsoSample(
+        stamp.to_sec(),
+        _vec(position),
+        np.array([r.w, r.x, r.y, r.z]),
+        None if linear is None else _vec(linear),
+        None if angular is None else _vec(angular),
+    )
 
 
 def link_state_classes() -> tuple[type, type]:
@@ -96,14 +116,9 @@ class TfTorsoSource(_Newest):
                 tr.header.frame_id.lstrip("/") == self.world
                 and tr.child_frame_id.lstrip("/") == self.torso
             ):
-                t, r = tr.transform.translation, tr.transform.rotation
+                pose = tr.transform
                 self.offer(
-                    TorsoSample(
-                        tr.header.stamp.to_sec(),
-                        np.array([t.x, t.y, t.z]),
-                        np.array([r.w, r.x, r.y, r.z]),
-                    ),
-                    self.clock(),
+                    sample_from_ros(tr.header.stamp, pose.translation, pose.rotation), self.clock()
                 )
 
 
@@ -122,15 +137,13 @@ class LinkStatesTorsoSource(_Newest):
     def _on_states(self, msg: Any) -> None:
         for st in msg.states:
             if st.header.frame_id.lstrip("/").lower() in self.names:
-                p, r = st.pose.position, st.pose.orientation
-                v, w = st.twist.linear, st.twist.angular
                 self.offer(
-                    TorsoSample(
-                        st.header.stamp.to_sec(),
-                        np.array([p.x, p.y, p.z]),
-                        np.array([r.w, r.x, r.y, r.z]),
-                        np.array([v.x, v.y, v.z]),
-                        np.array([w.x, w.y, w.z]),
+                    sample_from_ros(
+                        st.header.stamp,
+                        st.pose.position,
+                        st.pose.orientation,
+                        st.twist.linear,
+                        st.twist.angular,
                     ),
                     self.clock(),
                 )
@@ -161,6 +174,35 @@ class JointStates:
     def latest(self) -> FloatArray | None:
         with self._lock:
             return None if self._q is None else self._q.copy()
+
+
+def node_options(prog: str, doc: str | None, defaults: dict[str, Any]) -> argparse.ArgumentParser:
+    """The command-line options of a node: one per default (a bool becomes a flag)."""
+    p = argparse.ArgumentParser(prog=prog, description=(doc or "").splitlines()[0])
+    for name, default in defaults.items():
+        flag = f"--{name.replace('_', '-')}"
+        if isinstance(default, bool):
+            p.add_argument(flag, dest=name, action="store_true")
+        else:
+            p.add_argument(flag, dest=name, default=default, type=type(default))
+    return p
+
+
+def start_node(
+    rospy: Any,
+    name: str,
+    parser: argparse.ArgumentParser,
+    defaults: dict[str, Any],
+    argv: Sequence[str] | None,
+    **init: Any,
+) -> argparse.Namespace:
+    """Parse the options (without ROS remappings), start the node, then fill every option left
+    at its default from the node's private parameters."""
+    full = [sys.argv[0], *(sys.argv[1:] if argv is None else argv)]
+    args = parser.parse_args(rospy.myargv(full)[1:])
+    rospy.init_node(name, argv=full, **init)
+    ros_params(rospy, args, defaults)
+    return args
 
 
 def ros_params(rospy: Any, args: argparse.Namespace, defaults: dict[str, Any]) -> None:

@@ -10,7 +10,6 @@ static) and the EE (base frame → EE frame), so ``world`` → EE is the EE in t
 
 from __future__ import annotations
 
-import argparse
 import sys
 import threading
 from collections.abc import Sequence
@@ -43,21 +42,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount
     from sracomp.kinematics.posture import working_configuration
-    from sracomp.ros.rosio import import_rospy, ros_params, transform_msg
+    from sracomp.ros.rosio import import_rospy, node_options, start_node, transform_msg
     from sracomp.spatial import matrix_to_quat
 
     rospy = import_rospy()
     import tf2_ros
 
-    full = [sys.argv[0], *(sys.argv[1:] if argv is None else argv)]
-    p = argparse.ArgumentParser(prog="sracomp ros driver", description=__doc__.splitlines()[0])
-    for name, default in DEFAULTS.items():
-        p.add_argument(
-            f"--{name.replace('_', '-')}", dest=name, default=default, type=type(default)
-        )
-    args = p.parse_args(rospy.myargv(full)[1:])
-    rospy.init_node("sracomp_sim_driver", argv=full)
-    ros_params(rospy, args, DEFAULTS)
+    options = node_options("sracomp ros driver", __doc__, DEFAULTS)
+    args = start_node(rospy, "sracomp_sim_driver", options, DEFAULTS, argv)
     try:
         arm = ArmModel.load(args.robot, args.base_frame or None, args.ee_frame or None)
         mount = Mount.preset(args.mount)

@@ -9,7 +9,6 @@ torso's pose and twist. So the compensation node can be tried without a suit.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -34,21 +33,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     from sracomp.errors import SracompError
     from sracomp.io.mvnx import MVN_SEGMENTS, frames_from_trajectory, read_torso
     from sracomp.motion.presets import make_trajectory
-    from sracomp.ros.rosio import import_rospy, link_state_classes, ros_params, transform_msg
+    from sracomp.ros.rosio import (
+        import_rospy,
+        link_state_classes,
+        node_options,
+        start_node,
+        transform_msg,
+    )
 
     rospy = import_rospy()
-    full = [sys.argv[0], *(sys.argv[1:] if argv is None else argv)]
-    p = argparse.ArgumentParser(prog="sracomp ros play", description=__doc__.splitlines()[0])
-    for name, default in DEFAULTS.items():
-        if isinstance(default, bool):
-            p.add_argument(f"--{name.replace('_', '-')}", dest=name, action="store_true")
-        else:
-            p.add_argument(
-                f"--{name.replace('_', '-')}", dest=name, default=default, type=type(default)
-            )
-    args = p.parse_args(rospy.myargv(full)[1:])
-    rospy.init_node("sracomp_tf_player", argv=full)
-    ros_params(rospy, args, DEFAULTS)
+    options = node_options("sracomp ros play", __doc__, DEFAULTS)
+    args = start_node(rospy, "sracomp_tf_player", options, DEFAULTS, argv)
     try:
         traj = read_torso(args.mvnx).trajectory if args.mvnx else make_trajectory(args.preset)
     except SracompError as exc:
