@@ -472,7 +472,7 @@ class CompensationController:
 
         Returns an internal buffer, valid until the next call (copy it to keep it).
         """
-        home = self.home
+        home = self._home  # the compiled path refines its own copy; see the home property
         if home is None:
             return self._halt(StepStatus.NOT_HOMED)
         if self._fast is not None:
