@@ -177,3 +177,80 @@ def test_replay_cli_bad_file(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and "cut.mvnx: truncated file" in err and err.count("\n") == 1
     assert not out.exists()
+
+
+# ------------------------------------------------------------ each MVN version's real shape
+# Calibration frames as each version exports them (the frame's own attributes, values elided):
+# MVN Studio 4.x / MVNX v3 gives them negative indices; MVN 2019+ / MVNX v4 gives them no index
+# at all (the Dec-2019 schema makes it optional); some tools write index="".
+CALIBRATION_SHAPES = {
+    "v3_negative": ['index="-3" type="npose"', 'index="-2" type="tpose"'],
+    "v4_no_index": ['type="identity"', 'type="tpose"', 'type="tpose-isb"'],
+    "empty_index": ['index="" type="identity"', 'index="" type="tpose"'],
+}
+
+
+def with_calibration(tmp_path: Path, shapes: list[str], version: int) -> Path:
+    text = generated(tmp_path, version=version).read_text()
+    lines = [ln for ln in text.splitlines(keepends=True)]
+    # drop the writer's own calibration frames, put the given ones in their place
+    start = next(i for i, ln in enumerate(lines) if "<frames " in ln) + 1
+    end = next(i for i, ln in enumerate(lines) if 'type="normal"' in ln)
+    n = 23
+    ident = " ".join(["1.000000 0.000000 0.000000 0.000000"] * n)
+    zeros = " ".join(["0.000000"] * (3 * n))
+    cal = [
+        f'      <frame time="0" tc="00:00:00:00" ms="0" {attrs}>\n'
+        f"        <orientation>{ident}</orientation>\n"
+        f"        <position>{zeros}</position>\n      </frame>\n"
+        for attrs in shapes
+    ]
+    return write(tmp_path, "".join(lines[:start] + cal + lines[end:]), "shaped.mvnx")
+
+
+@pytest.mark.parametrize("shape", list(CALIBRATION_SHAPES))
+@pytest.mark.parametrize("version", [3, 4])
+def test_calibration_frames_of_every_version_are_skipped(tmp_path, shape, version):
+    path = with_calibration(tmp_path, CALIBRATION_SHAPES[shape], version)
+    torso = read_torso(path)
+    types = [a.split('type="')[1].rstrip('"') for a in CALIBRATION_SHAPES[shape]]
+    assert torso.stats.skipped == {t: 1 for t in types}
+    ref = read_torso(generated(tmp_path, version=version)).trajectory
+    assert np.array_equal(torso.trajectory.p, ref.p)
+    assert np.array_equal(torso.trajectory.t, ref.t)
+
+
+@pytest.mark.parametrize("version", [3, 4])
+def test_writer_uses_each_versions_calibration_shape(tmp_path, version):
+    text = generated(tmp_path, version=version).read_text()
+    cal = [ln for ln in text.splitlines() if 'type="identity"' in ln]
+    assert len(cal) == 1
+    assert ("index=" in cal[0]) == (version == 3)
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ('index="5" tc', "tc", r"bad\.mvnx:(\d+): normal frame with no index attribute"),
+        ('index="5" tc', 'index="" tc', r":(\d+): normal frame with index=''"),
+        ('index="5" tc', 'index="five" tc', r":(\d+): normal frame with index='five'"),
+    ],
+)
+def test_normal_frame_without_index_names_its_line(tmp_path, old, new, message):
+    path = mutate(tmp_path, old, new)
+    want = next(i for i, ln in enumerate(path.read_text().splitlines(), 1) if 'time="83"' in ln)
+    with pytest.raises(MvnxError, match=message) as err:
+        read_torso(path)
+    assert err.value.line == want
+    assert "after 5 normal frames" in str(err.value)
+
+
+def test_errors_name_line_and_frame(tmp_path):
+    path = mutate(
+        tmp_path,
+        'index="9" tc="00:00:00:00" ms="150" type="normal"',
+        'index="9" tc="00:00:00:00" ms="150" type="bogus"',
+    )
+    want = next(i for i, ln in enumerate(path.read_text().splitlines(), 1) if "bogus" in ln)
+    with pytest.raises(MvnxError, match=rf"bad\.mvnx:{want}: frame 9: unknown frame type 'bogus'"):
+        read_torso(path)

@@ -14,9 +14,19 @@ MVNX is XML in the namespace ``http://www.xsens.com/mvn/mvnx``::
             <angularVelocity>(rad/s, where present)</angularVelocity> ...
 
 World frame Z up; quaternions (w, x, y, z). Frames of type ``identity``, ``tpose``,
-``tpose-isb`` and ``npose`` are calibration poses: they are skipped and counted. The reader
-parses incrementally (``xml.etree.ElementTree.iterparse``) and drops each frame once read, so
-memory does not grow with the length of the recording.
+``tpose-isb`` and ``npose`` are calibration poses: they are skipped (and counted) by their type
+before anything else of them is read, because the versions disagree on their attributes:
+
+* MVN Studio 4.x, MVNX v3 (e.g. the ``Meri-020.mvnx`` fixture): calibration frames carry negative
+  indices (``index="-3" type="npose"``, ``index="-2" type="tpose"``);
+* MVN Analyze/Animate 2019+, MVNX v4: calibration frames (``identity``, ``tpose``,
+  ``tpose-isb``) carry no ``index`` attribute at all (the Dec-2019 MVNX schema makes it
+  optional), and some tools write ``index=""``.
+
+Normal frames need an integer ``index``. The reader parses incrementally (an
+``xml.etree.ElementTree.XMLPullParser`` fed line by line, so that every error can name the line
+it was found on) and drops each frame once read, so memory does not grow with the length of the
+recording.
 
 Sample times: ``index / frameRate`` (the ``time`` attribute is rounded to whole milliseconds,
 which at 240 Hz gives uneven steps of 4 and 5 ms); ``time`` and ``ms`` are kept as read.
@@ -61,13 +71,23 @@ MVN_SEGMENTS = (
 
 
 class MvnxError(SracompError):
-    """A problem in an MVNX file: names the file, the frame index (if any) and what is wrong."""
+    """A problem in an MVNX file: names the file, the line and the frame (where known) and what
+    is wrong, as ``file:line: frame N: reason``."""
 
-    def __init__(self, path: str | Path, reason: str, frame: int | None = None) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        reason: str,
+        frame: int | str | None = None,
+        line: int | None = None,
+    ) -> None:
         self.path = str(path)
         self.frame = frame
+        self.line = line
         self.reason = reason
-        where = f"{self.path}: frame {frame}: " if frame is not None else f"{self.path}: "
+        where = self.path + (f":{line}" if line is not None else "") + ": "
+        if frame is not None:
+            where += f"frame {frame}: "
         super().__init__(where + reason)
 
 
@@ -127,6 +147,7 @@ class MvnxReader:
         self.path = Path(path)
         self.header: MvnxHeader | None = None
         self.stats = MvnxStats()
+        self._line = 0  # the line being parsed (1-based), for error messages
 
     def frames(self) -> Iterator[MvnxFrame]:
         """Normal frames in file order; raises MvnxError on the first problem."""
@@ -136,17 +157,27 @@ class MvnxReader:
             raise MvnxError(self.path, "file not found") from None
         except OSError as exc:
             raise MvnxError(self.path, f"cannot open: {exc.strerror or exc}") from None
-        last_index: int | None = None
+        self._line = 0
         with stream:
             try:
                 yield from self._parse(stream)
             except ET.ParseError as exc:
-                last_index = self.stats.normal
                 what = "truncated file" if "no element found" in str(exc) else "not valid XML"
                 detail = f"{what} ({exc})"
                 if self.header is None:
                     raise MvnxError(self.path, detail) from None
-                raise MvnxError(self.path, f"{detail} after {last_index} normal frames") from None
+                raise MvnxError(
+                    self.path, f"{detail} after {self.stats.normal} normal frames"
+                ) from None
+
+    def _events(self, stream: IO[bytes]) -> Iterator[tuple[str, ET.Element]]:
+        """Parser events, fed line by line so that :attr:`_line` is the line being read."""
+        parser = ET.XMLPullParser(events=("start", "end"))
+        for self._line, line in enumerate(stream, 1):
+            parser.feed(line)
+            yield from parser.read_events()
+        parser.close()
+        yield from parser.read_events()
 
     def _parse(self, stream: IO[bytes]) -> Iterator[MvnxFrame]:
         root_seen = False
@@ -157,7 +188,8 @@ class MvnxReader:
         comment = ""
         frames_parent: ET.Element | None = None
         finished = False
-        for event, elem in ET.iterparse(stream, events=("start", "end")):
+        frame_line = 0
+        for event, elem in self._events(stream):
             tag = elem.tag
             if event == "start":
                 if not root_seen:
@@ -166,21 +198,33 @@ class MvnxReader:
                         raise MvnxError(
                             self.path,
                             f"root element is {tag!r}, expected <mvnx> in namespace {NAMESPACE}",
+                            line=self._line,
                         )
                     version = elem.get("version", "")
                     if version not in ("3", "4"):
-                        raise MvnxError(self.path, f"unsupported MVNX version {version!r} (3, 4)")
+                        raise MvnxError(
+                            self.path,
+                            f"unsupported MVNX version {version!r} (3, 4)",
+                            line=self._line,
+                        )
+                elif tag == _NS + "frame":
+                    frame_line = self._line
                 elif tag == _NS + "subject":
-                    frame_rate = _float_attr(self.path, elem, "frameRate")
-                    seg_count = int(_float_attr(self.path, elem, "segmentCount"))
+                    frame_rate = _float_attr(self.path, elem, "frameRate", self._line)
+                    seg_count = int(_float_attr(self.path, elem, "segmentCount", self._line))
                 elif tag == _NS + "frames":
                     frames_parent = elem
                     if seg_count <= 0:
-                        raise MvnxError(self.path, "no <subject segmentCount=...> before frames")
+                        raise MvnxError(
+                            self.path,
+                            "no <subject segmentCount=...> before frames",
+                            line=self._line,
+                        )
                     if len(segments) != seg_count:
                         raise MvnxError(
                             self.path,
                             f"{len(segments)} <segment> entries but segmentCount={seg_count}",
+                            line=self._line,
                         )
                     self.header = MvnxHeader(
                         str(self.path), version, frame_rate, seg_count, segments, comment
@@ -192,13 +236,15 @@ class MvnxReader:
                 try:
                     seg_id = int(elem.get("id", ""))
                 except ValueError:
-                    raise MvnxError(self.path, f"segment {label!r} has no integer id") from None
+                    raise MvnxError(
+                        self.path, f"segment {label!r} has no integer id", line=self._line
+                    ) from None
                 segments.append((seg_id, label or f"segment{seg_id}"))
                 elem.clear()
             elif tag == _NS + "comment" and not comment:
                 comment = (elem.text or "").strip()
             elif tag == _NS + "frame":
-                frame = self._frame(elem, seg_count)
+                frame = self._frame(elem, seg_count, frame_line)
                 if frames_parent is not None:
                     del frames_parent[:]  # keep memory flat
                 if frame is not None:
@@ -213,17 +259,35 @@ class MvnxReader:
         if self.header is None:
             raise MvnxError(self.path, "no <frames> element")
 
-    def _frame(self, elem: ET.Element, seg_count: int) -> MvnxFrame | None:
+    def _frame(self, elem: ET.Element, seg_count: int, line: int) -> MvnxFrame | None:
+        """One ``<frame>`` that started on ``line``; None for a calibration frame.
+
+        The type is read first: calibration frames are skipped whatever their other
+        attributes (v4 writes them without an index, see the module docstring).
+        """
         ftype = elem.get("type", "normal")
-        try:
-            index = int(elem.get("index", "nan"))
-        except ValueError:
-            raise MvnxError(self.path, "frame without an integer index") from None
         if ftype in CALIBRATION_TYPES:
             self.stats.skipped[ftype] = self.stats.skipped.get(ftype, 0) + 1
             return None
+        raw_index = elem.get("index")
         if ftype != "normal":
-            raise MvnxError(self.path, f"unknown frame type {ftype!r}", index)
+            raise MvnxError(
+                self.path,
+                f"unknown frame type {ftype!r} (expected normal or one of "
+                f"{', '.join(CALIBRATION_TYPES)})",
+                raw_index,
+                line,
+            )
+        try:
+            index = int(raw_index)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            got = "no index attribute" if raw_index is None else f"index={raw_index!r}"
+            raise MvnxError(
+                self.path,
+                f"normal frame with {got}: expected an integer index "
+                f"(after {self.stats.normal} normal frames)",
+                line=line,
+            ) from None
         values: dict[str, FloatArray] = {}
         for child in elem:
             name = child.tag[len(_NS) :] if child.tag.startswith(_NS) else child.tag
@@ -234,7 +298,7 @@ class MvnxReader:
                 arr = np.array((child.text or "").split(), dtype=np.float64)
             except ValueError:
                 raise MvnxError(
-                    self.path, f"{name} holds a value that is not a number", index
+                    self.path, f"{name} holds a value that is not a number", index, line
                 ) from None
             if arr.size != per * seg_count:
                 raise MvnxError(
@@ -242,18 +306,21 @@ class MvnxReader:
                     f"{name} has {arr.size} values, expected {per * seg_count} "
                     f"({per} × segmentCount {seg_count})",
                     index,
+                    line,
                 )
             if not np.all(np.isfinite(arr)):
-                raise MvnxError(self.path, f"{name} holds a non-finite value", index)
+                raise MvnxError(self.path, f"{name} holds a non-finite value", index, line)
             values[name] = arr.reshape(seg_count, per)
         for name in REQUIRED_CHANNELS:
             if name not in values:
-                raise MvnxError(self.path, f"normal frame without <{name}>", index)
+                raise MvnxError(self.path, f"normal frame without <{name}>", index, line)
         try:
             time_ms = int(float(elem.get("time", "0")))
             ms = int(float(elem.get("ms", "0")))
         except ValueError:
-            raise MvnxError(self.path, "time or ms attribute is not a number", index) from None
+            raise MvnxError(
+                self.path, "time or ms attribute is not a number", index, line
+            ) from None
         return MvnxFrame(
             index=index,
             time_ms=time_ms,
@@ -266,13 +333,13 @@ class MvnxReader:
         )
 
 
-def _float_attr(path: Path, elem: ET.Element, name: str) -> float:
+def _float_attr(path: Path, elem: ET.Element, name: str, line: int) -> float:
     try:
         value = float(elem.get(name, ""))
     except ValueError:
-        raise MvnxError(path, f"<subject> needs a numeric {name} attribute") from None
+        raise MvnxError(path, f"<subject> needs a numeric {name} attribute", line=line) from None
     if not (math.isfinite(value) and value > 0):
-        raise MvnxError(path, f"<subject> {name} must be > 0, got {value}")
+        raise MvnxError(path, f"<subject> {name} must be > 0, got {value}", line=line)
     return value
 
 
@@ -364,7 +431,9 @@ def write_mvnx(
     """Write an MVNX file (version 3 or 4) to the text stream ``out``; returns normal frames.
 
     Values are written with 6 decimals, as MVN does. ``calibration`` frames (all-identity
-    orientations, zero positions) are written first, with negative indices.
+    orientations, zero positions) are written first in each version's own shape: with negative
+    indices in v3 (as MVN Studio 4.x does), without an ``index`` attribute in v4 (as MVN
+    2019+ does).
     """
     labels = list(segments)
     n = len(labels)
@@ -381,7 +450,8 @@ def write_mvnx(
     zeros = _fmt(np.zeros(3 * n))
     cal = list(calibration)
     for k, ctype in enumerate(cal):
-        out.write(f'      <frame time="0" index="{k - len(cal)}" ms="0" type="{ctype}">\n')
+        index = f' index="{k - len(cal)}"' if version < 4 else ""
+        out.write(f'      <frame time="0"{index} ms="0" type="{ctype}">\n')
         out.write(f"        <orientation>{ident}</orientation>\n")
         out.write(f"        <position>{zeros}</position>\n      </frame>\n")
     count = 0
