@@ -322,3 +322,39 @@ def test_cli_record_replay_and_run(tmp_path):
     rows = log.read_text().splitlines()
     assert rows[0].startswith("seq,t,status,reason,qdot_joint_1")
     assert any(",OK," in r for r in rows) and rows[-1].split(",")[2] == "STOPPED"
+
+
+class QueuedSource(FakeSource):
+    """A source that queues (as the MVN receiver does): take() hands out what has arrived."""
+
+    def take(self) -> TorsoSample | None:
+        if self.events and self.events[0][0] <= self.clock.now:
+            self.last_arrival, s = self.events.pop(0)
+            return s
+        return None
+
+
+def test_queued_samples_feed_homing_and_are_skipped_while_running(setup):
+    clock = FakeClock()
+    controller = CompensationController(setup.arm, setup.mount, ControllerConfig(dt=PERIOD))
+    # bursts of 3 samples arriving together (a stalled network), 2 s still, then motion
+    events = [
+        (3 * PERIOD * (k // 3), s)
+        for k, (_, s) in enumerate(stream(0.0, 4.0, lambda t: 0.02 * max(0.0, t - 2.0)))
+    ]
+    sink = ListSink(clock)
+    loop = LiveLoop(
+        QueuedSource(clock, events),
+        controller,
+        setup.q0,
+        [sink],
+        LiveConfig(still_time=1.0),
+        clock=clock,
+        simulate=True,
+    )
+    summary = loop.run(duration=4.0)
+    assert summary.samples == len(events)  # every queued sample was seen
+    assert summary.homings == 1
+    # while running, two of every three samples were passed over for the newest
+    running = [c for c in sink.commands if c.status not in ("WAITING_STILL", "HOMED", "STOPPED")]
+    assert len(running) > 50 and summary.skipped >= 2 * (len(running) - 2)

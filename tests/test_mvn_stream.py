@@ -19,6 +19,7 @@ from sracomp.io.mvn_protocol import (
     encode_header,
     encode_message,
     encode_text,
+    parse_time_code,
 )
 from sracomp.io.mvn_stream import MvnReceiver, MvnSender, parse_address, segment_id
 from sracomp.io.mvnx import MvnxFrame
@@ -133,16 +134,20 @@ def test_size_nan_and_unknown(rng):
     nan[24 + 4 : 24 + 8] = struct.pack(">f", float("nan"))
     assert decode_datagram(bytes(nan))[1] == "nan"
     unknown = bytearray(good)
-    unknown[4:6] = b"03"
+    unknown[4:6] = b"07"
     assert decode_datagram(bytes(unknown))[1] == "unknown_type"
+    unused = bytearray(good)
+    unused[4:6] = b"24"  # centre of mass: a real MVN type sracomp does not use
+    assert decode_datagram(bytes(unused))[1] == "ignored"
 
 
 @settings(max_examples=400, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.binary(max_size=300))
 def test_random_bytes_never_crash(data):
     receiver = MvnReceiver(port=None)
-    assert receiver.feed(data, 0.0) is None or receiver.stats.samples == 1
-    assert receiver.stats.datagrams == 1
+    assert receiver.feed(data, 0.0) in (0, 1)
+    receiver.flush()
+    assert receiver.stats.datagrams == 1 and receiver.pending == receiver.stats.samples <= 1
 
 
 @settings(max_examples=300, deadline=None)
@@ -179,30 +184,167 @@ def frame(value: float, n: int = 23) -> MvnxFrame:
     )
 
 
-def test_receiver_keeps_the_newest_and_counts():
-    sender = MvnSender("127.0.0.1", 9)  # only used to build datagrams
+def taken(rx: MvnReceiver) -> list:
+    out = []
+    while (s := rx.take()) is not None:
+        out.append(s)
+    return out
+
+
+def test_receiver_queues_every_new_sample_and_counts():
+    sender = MvnSender("127.0.0.1", 9, types=(0x21, 0x02))  # only used to build datagrams
     rx = MvnReceiver(port=None, segment="T8")
-    out = [rx.feed(d, 0.0) for d in sender.datagrams(frame(0.1), 10, 166)]
-    assert out[0] is None and out[1] is not None  # type 21 first, then the pose
-    sample = out[1]
+    completed = [rx.feed(d, 0.0) for d in sender.datagrams(frame(0.1), 10, 166)]
+    assert completed == [0, 1]  # type 21 first, then the pose completes the sample
+    (sample,) = taken(rx)
     assert sample.t == pytest.approx(0.166) and sample.p == pytest.approx([0.1, 0, 1.3])
     assert sample.v == pytest.approx([0.5, 0, 0])  # velocity of the same sample attached
-    assert rx.feed(sender.datagrams(frame(0.2), 10, 166)[1], 0.0) is None
+    assert rx.feed(sender.datagrams(frame(0.2), 10, 166)[1], 0.0) == 0
     assert rx.stats.duplicates == 1
-    assert rx.feed(sender.datagrams(frame(0.2), 9, 150)[1], 0.0) is None
+    assert rx.feed(sender.datagrams(frame(0.2), 9, 150)[1], 0.0) == 0
     assert rx.stats.reordered == 1
-    assert rx.feed(sender.datagrams(frame(0.3), 1000, 200)[1], 0.0).p[0] == pytest.approx(0.3)
+    for k in (11, 12, 13):  # three samples queued before anyone takes one: all kept, in order
+        for d in sender.datagrams(frame(0.01 * k), k, 16 * k):
+            rx.feed(d, 0.0)
+    assert rx.pending == 3 and rx.stats.samples == 4
+    assert [s.p[0] for s in taken(rx)] == pytest.approx([0.11, 0.12, 0.13])
+    rx.feed(sender.datagrams(frame(0.3), 1000, 200)[1], 0.0)
     # a counter far below the newest is a restarted sender, not reordering
-    assert rx.feed(sender.datagrams(frame(0.4), 0, 0)[1], 0.0) is not None
+    rx.feed(sender.datagrams(frame(0.4), 0, 0)[1], 0.0)
+    rx.flush()
+    assert [s.p[0] for s in taken(rx)] == pytest.approx([0.3, 0.4])
     assert rx.stats.restarts == 1
     sender.close()
 
 
-def test_receiver_ignores_other_segments_and_characters():
+@pytest.mark.parametrize("order", ["21 02", "02 21", "22 02 21", "02 22 21"])
+def test_velocity_pairs_with_its_sample_in_any_order(order):
+    types = tuple(int(t, 16) for t in order.split())
+    sender = MvnSender("127.0.0.1", 9, types=types)
+    rx = MvnReceiver(port=None)
+    for k in range(100):
+        fr = frame(0.001 * k)
+        fr.velocity = np.tile([0.01 * k, 0.0, 0.0], (23, 1))
+        fr.angular_velocity = np.tile([0.0, 0.0, -0.02 * k], (23, 1))
+        for d in sender.datagrams(fr, k, 16 * k):
+            rx.feed(d, k / 60.0)  # the datagrams of one sample arrive in one burst
+    rx.flush()
+    samples = taken(rx)
+    assert len(samples) == 100
+    # every velocity is that of its own sample counter (the first sample's too: it is still
+    # queued when its velocity arrives)
+    assert all(
+        s.v is not None and s.v[0] == pytest.approx(0.01 * k)
+        for k, s in enumerate(samples)
+        if k >= 1
+    )
+    if 0x22 in types:
+        assert all(
+            s.w is not None and s.w[2] == pytest.approx(-0.02 * k) for k, s in enumerate(samples)
+        )
+    assert rx.stats.unpaired == 0 and rx.stats.late_velocity == 0
+    sender.close()
+
+
+def test_pose_leaves_without_velocity_after_the_pair_window():
+    sender = MvnSender("127.0.0.1", 9, types=(0x02, 0x21))
+    rx = MvnReceiver(port=None, pair_window=0.01)
+    for d in sender.datagrams(frame(0.1), 1, 0):
+        rx.feed(d, 0.0)  # sample 1 with its 21: the stream carries 21
+    rx.feed(sender.datagrams(frame(0.2), 2, 16)[0], 0.5)  # sample 2's pose, its 21 is lost
+    assert rx.pending == 1  # sample 1 only: sample 2 waits for its velocity
+    rx.flush(0.505)
+    assert rx.pending == 1
+    rx.flush(0.52)  # the window has closed: sample 2 goes out without
+    (s1, s2) = taken(rx)
+    assert s1.v is not None and s2.v is None and rx.stats.unpaired == 1
+    rx.feed(sender.datagrams(frame(0.2), 2, 16)[1], 0.53)  # its 21, too late
+    assert rx.stats.late_velocity == 1
+    sender.close()
+
+
+def test_receiver_ignores_other_segments():
     rx = MvnReceiver(port=None, segment="Pelvis")
     (data,) = encode_message(2, [(5, 0, 0, 1, 1, 0, 0, 0)], sample_counter=1, time_code=0)
-    assert rx.feed(data) is None and rx.stats.missing_segment == 1
+    assert rx.feed(data) == 0 and rx.stats.missing_segment == 1
     assert segment_id("T8") == 5 and segment_id("LeftHand") == 15 and segment_id(7) == 7
+
+
+def two_people(rx: MvnReceiver, frames: int = 30) -> None:
+    alice = MvnSender("127.0.0.1", 9, character=0)
+    bob = MvnSender("127.0.0.1", 9, character=1)
+    for k in range(frames):  # same sample counters, 1 m apart, interleaved as MVN sends them
+        for d in bob.datagrams(frame(1.0), k, 16 * k) + alice.datagrams(frame(0.0), k, 16 * k):
+            rx.feed(d, k / 60.0)
+    rx.flush()
+    alice.close()
+    bob.close()
+
+
+@pytest.mark.parametrize("character", [None, 0, 1])
+def test_one_character_is_followed(character):
+    rx = MvnReceiver(port=None, character=character)
+    two_people(rx)
+    samples = taken(rx)
+    assert len(samples) == 30
+    want = 1.0 if character in (None, 1) else 0.0  # default: the first seen (bob sends first)
+    assert all(s.p[0] == pytest.approx(want) for s in samples)
+    other = 0 if want == 1.0 else 1
+    assert rx.stats.other_characters[other] == 30 * 3  # its 02, 20 and 21 of every frame
+    assert rx.character == (1 if character is None else character)
+    if character is None:
+        assert rx.notices == ["following MVN character 1"]
+    assert f"other characters' messages ignored ({other}: 90)" in rx.stats.summary()
+
+
+def test_legacy_header_with_zero_payload_size():
+    sender = MvnSender("127.0.0.1", 9, legacy=True, types=(0x02, 0x20, 0x21))
+    data = sender.datagrams(frame(0.25), 7, 116)
+    for d in data:
+        assert d[16:24] == b"\0" * 8  # character 0, then 7 reserved bytes: no payload size
+    rx = MvnReceiver(port=None)
+    for d in data:
+        rx.feed(d, 0.0)
+    rx.flush()
+    (s,) = taken(rx)
+    assert s.p[0] == pytest.approx(0.25) and s.v == pytest.approx([0.5, 0, 0])
+    assert rx.stats.dropped_total == 0
+    # the derived size is still checked against the item count
+    bad = bytearray(data[0])
+    bad[11] += 1
+    assert decode_datagram(bytes(bad))[1] == "size"
+    sender.close()
+
+
+def test_text_messages_carry_their_length():
+    tc = encode_text(0x25, "00:01:02.345", sample_counter=3, time_code=62345)
+    assert struct.unpack(">i", tc[24:28]) == (12,) and tc[28:] == b"00:01:02.345"
+    meta = encode_text(0x12, "name:Alice\nxmid:12345", sample_counter=0, time_code=0)
+    assert struct.unpack(">i", meta[24:28]) == (len("name:Alice\nxmid:12345"),)
+    assert parse_time_code("00:01:02.345") == pytest.approx(62.345)
+    assert parse_time_code("25:61:00.000") is None and parse_time_code("name") is None
+    rx = MvnReceiver(port=None)
+    rx.feed(tc, 0.0)
+    rx.feed(meta, 0.0)
+    assert rx.time_code == "00:01:02.345" and rx.time_code_s == pytest.approx(62.345)
+    assert rx.meta == "name:Alice\nxmid:12345"
+    # sracomp 0.1 wrote the text without its length: still read
+    old = encode_header(Header(0x25, 1, 0x80, 1, 0, 0, 0, 0, 0, 12)) + b"00:01:02.345"
+    assert decode_datagram(old)[0].text == "00:01:02.345"
+
+
+def test_joint_angles_round_trip():
+    items = [(256 * 1 + 1, 256 * 2, 10.0, -20.5, 30.25), (256 * 5 + 1, 256 * 8, 0.0, 1.0, 2.0)]
+    (data,) = encode_message(0x20, items, sample_counter=4, time_code=0)
+    assert len(data) == 24 + 2 * 20
+    msg, reason = decode_datagram(data)
+    assert reason == "" and msg.joints[(257, 512)] == pytest.approx([10.0, -20.5, 30.25])
+    sender = MvnSender("127.0.0.1", 9)
+    kinds = [d[4:6] for d in sender.datagrams(frame(0.0), 0, 0)]
+    assert kinds == [b"02", b"20", b"21"]  # what the xsens_mvn_ros bridge needs to start
+    joints = decode_datagram(sender.datagrams(frame(0.0), 0, 0)[1])[0].joints
+    assert len(joints) == 22 and (256 * 1 + 1, 256 * 2) in joints
+    sender.close()
 
 
 def test_receiver_on_loopback():
@@ -211,12 +353,14 @@ def test_receiver_on_loopback():
         tx.send_raw(b"garbage")
         tx.send_frame(frame(0.05), 1, 16)
         tx.send_frame(frame(0.06), 2, 33)
-        got = None
+        got = []
         for _ in range(50):
-            got = rx.poll(0.05) or got
-            if got is not None and got.t == pytest.approx(0.033):
+            s = rx.poll(0.05)
+            if s is not None:
+                got.append(s)
+            if len(got) == 2:
                 break
-        assert got is not None and got.p[0] == pytest.approx(0.06)
+        assert [s.p[0] for s in got] == pytest.approx([0.05, 0.06])
         assert rx.stats.dropped["magic"] + rx.stats.dropped["truncated"] == 1
 
 

@@ -5,12 +5,14 @@ from __future__ import annotations
 import argparse
 import contextlib
 import csv
+import math
 import os
 import signal
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from sracomp.cli.common import (
     add_engine_options,
@@ -21,6 +23,12 @@ from sracomp.cli.common import (
     pick_conditions,
 )
 from sracomp.errors import SracompError
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from sracomp.io.mvn_stream import MvnReceiver
+    from sracomp.motion.trajectory import TorsoSample
 
 
 def load_recording(
@@ -145,19 +153,27 @@ def cmd_run(args: argparse.Namespace) -> int:
     controller = CompensationController(setup.arm, setup.mount, config)
     console = Console(stderr=True, soft_wrap=True)
     stop = _stop_on_signals()
-    receiver = MvnReceiver(host, port, args.segment)
+    receiver = MvnReceiver(host, port, args.segment, character=args.character)
     sinks = _sinks(args, setup.arm.joint_names)
     rate = RateMeter()
 
     def status(info: dict[str, object]) -> None:
         st = receiver.stats
+        _notices(console, receiver)
         err = info["ee_error_mm"]
         lat = info["latency_ms"]
         console.print(
             f"[{info['state']}] samples {info['samples']}  rate "
             f"{rate(st.samples):.1f} Hz  latency {'–' if lat is None else f'{lat:.2f} ms'}  "
             + (f"EE error {'–' if err is None else f'{err:.1f} mm'}  " if args.simulate else "")
-            + f"dropped {st.dropped_total}  controller {info['controller']}",
+            + f"dropped {st.dropped_total}  "
+            + (f"skipped {info['skipped']}  " if info.get("skipped") else "")
+            + (
+                f"other characters {sum(st.other_characters.values())}  "
+                if st.other_characters
+                else ""
+            )
+            + f"controller {info['controller']}",
             highlight=False,
         )
 
@@ -183,7 +199,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     line = (
         f"stopped: {summary.samples} samples, {summary.commands} commands "
         f"({summary.zero_commands} zero), {summary.homings} homing(s), "
-        f"{summary.stale_events} stale event(s), dropped {receiver.stats.dropped_total}"
+        f"{summary.stale_events} stale event(s), {summary.skipped} skipped for a newer one; "
+        f"stream: {receiver.stats.summary()}"
     )
     if args.simulate and summary.ee_errors:
         line += (
@@ -192,6 +209,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
     console.print(line)
     return 0
+
+
+def _notices(console: Console, receiver: MvnReceiver) -> None:
+    """Print (once) what the receiver wants the user told, e.g. the character it follows."""
+    while receiver.notices:
+        console.print(f"» {receiver.notices.pop(0)}")
 
 
 class RateMeter:
@@ -211,6 +234,18 @@ class RateMeter:
 RECORD_COLUMNS = ("arrival", "t", "px", "py", "pz", "qw", "qx", "qy", "qz", "vx", "vy", "vz")
 
 
+def _record_row(sample: TorsoSample, arrival: float) -> list[str]:
+    """One CSV row of :data:`RECORD_COLUMNS` for a torso sample that arrived at ``arrival``."""
+    v = [f"{x:.9g}" for x in sample.v] if sample.v is not None else ["", "", ""]
+    return [
+        f"{arrival:.6f}",
+        f"{sample.t:.6f}",
+        *(f"{x:.9g}" for x in sample.p),
+        *(f"{x:.9g}" for x in sample.q),
+        *v,
+    ]
+
+
 def cmd_record(args: argparse.Namespace) -> int:
     """Save the received torso samples (with arrival times) as a CSV that replay reads."""
     from rich.console import Console
@@ -227,7 +262,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     stop = _stop_on_signals()
     fd, tmp_name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
     count = 0
-    with MvnReceiver(host, port, args.segment) as receiver:
+    with MvnReceiver(host, port, args.segment, character=args.character) as receiver:
         console.print(
             f"recording MVN segment {args.segment} from {host}:{port} to {out}; Ctrl-C stops"
         )
@@ -236,30 +271,30 @@ def cmd_record(args: argparse.Namespace) -> int:
             with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
                 writer = csv.writer(fh)
                 writer.writerow(RECORD_COLUMNS)
+
+                def write_queued(sample: TorsoSample | None) -> int:
+                    """Write ``sample`` and every sample queued behind it; how many."""
+                    written = 0
+                    while sample is not None:
+                        writer.writerow(_record_row(sample, receiver.last_arrival - start))
+                        written += 1
+                        sample = receiver.take()
+                    return written
+
                 while not stop[0]:
                     if args.duration is not None and time.monotonic() - start >= args.duration:
                         break
-                    sample = receiver.poll(0.1)
-                    if sample is None:
-                        continue
-                    v = [f"{x:.9g}" for x in sample.v] if sample.v is not None else ["", "", ""]
-                    writer.writerow(
-                        [
-                            f"{receiver.last_arrival - start:.6f}",
-                            f"{sample.t:.6f}",
-                            *(f"{x:.9g}" for x in sample.p),
-                            *(f"{x:.9g}" for x in sample.q),
-                            *v,
-                        ]
-                    )
-                    count += 1
+                    count += write_queued(receiver.poll(0.1))
+                    _notices(console, receiver)
+                receiver.flush()
+                count += write_queued(receiver.take())
             if count == 0:
                 raise SracompError(f"no samples received on {host}:{port}; nothing written")
             os.replace(tmp_name, out)
         finally:
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(tmp_name)
-        console.print(f"wrote {count} samples to {out} (dropped {receiver.stats.dropped_total})")
+        console.print(f"wrote {count} samples to {out}; stream: {receiver.stats.summary()}")
     return 0
 
 
@@ -270,9 +305,11 @@ def cmd_xsens_sim(args: argparse.Namespace) -> int:
     from sracomp.io.mvn_stream import MvnSender, parse_address, stream_frames
     from sracomp.io.mvnx import MvnxReader, frames_from_trajectory
     from sracomp.motion.presets import make_trajectory
+    from sracomp.spatial import rpy_to_matrix
 
     host, port = parse_address(args.to, "127.0.0.1")
     console = Console(stderr=True, soft_wrap=True)
+    types = _message_types(args.types)
     if args.mvnx:
         reader = MvnxReader(args.mvnx)
         first = next(iter(reader.frames()), None)  # validates the header and the first frame
@@ -286,12 +323,17 @@ def cmd_xsens_sim(args: argparse.Namespace) -> int:
         what = f"{args.mvnx} ({reader.header.frame_rate:g} Hz)"
     else:
         traj = make_trajectory(args.preset)
+        if args.heading:
+            # The wearer faces args.heading degrees from the world x axis, as a real suit's
+            # world frame is never aligned with the body: no exactly-identity orientations
+            # (which the xsens_mvn_ros bridge skips in TF) unless --heading 0 asks for them.
+            traj = traj.in_world(rpy_to_matrix(0.0, 0.0, math.radians(args.heading)))
         rate = args.rate or 60.0
 
         def frames():
             yield from frames_from_trajectory(traj, rate=rate)
 
-        what = f"preset {args.preset} ({traj.duration:.0f} s)"
+        what = f"preset {args.preset} ({traj.duration:.0f} s, heading {args.heading:g}°)"
     stop = _stop_on_signals()
     start = time.monotonic()
 
@@ -300,17 +342,35 @@ def cmd_xsens_sim(args: argparse.Namespace) -> int:
         return stop[0] or late
 
     console.print(
-        f"streaming {what} at {rate:g} Hz to {host}:{port}"
+        f"streaming {what} at {rate:g} Hz to {host}:{port} as character {args.character}, "
+        f"types {', '.join(f'{t:02X}' for t in types)}"
+        f"{' (old MVN header)' if args.legacy_header else ''}"
         f"{' in a loop' if args.loop else ''}; Ctrl-C stops"
     )
     total = 0
-    with MvnSender(host, port) as sender:
+    with MvnSender(
+        host, port, types=types, character=args.character, legacy=args.legacy_header
+    ) as sender:
         while True:
             total += stream_frames(sender, frames(), rate, should_stop=should_stop)
             if should_stop() or not args.loop:
                 break
     console.print(f"sent {total} frames ({sender.sent} datagrams)")
     return 0
+
+
+def _message_types(text: str) -> tuple[int, ...]:
+    """``"02,20,21"`` → message types, in the order given."""
+    from sracomp.io.mvn_stream import SENDER_TYPES
+
+    try:
+        types = tuple(int(t, 16) for t in text.split(",") if t.strip())
+    except ValueError:
+        types = ()
+    if not types or 0x02 not in types or any(t not in SENDER_TYPES for t in types):
+        known = ",".join(f"{t:02X}" for t in SENDER_TYPES)
+        raise SracompError(f"--types {text!r}: give a list of {known} that includes 02")
+    return types
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -365,6 +425,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p = sub.add_parser("run", help="live loop: MVN network stream in, joint commands out")
     p.add_argument("--listen", default=f"0.0.0.0:{DEFAULT_PORT}", help="host:port to listen on")
     p.add_argument("--segment", default="T8", help="MVN segment carrying the torso (default T8)")
+    p.add_argument(
+        "--character",
+        type=int,
+        help="MVN character id to follow (default: the first one seen)",
+    )
     p.add_argument("--method", default="rjm", help=method_help(live=True))
     p.add_argument("--rate", type=float, default=60.0, help="stream rate in Hz (default 60)")
     p.add_argument(
@@ -398,6 +463,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p = sub.add_parser("record", help="record the MVN stream's torso samples to CSV")
     p.add_argument("--listen", default=f"0.0.0.0:{DEFAULT_PORT}", help="host:port to listen on")
     p.add_argument("--segment", default="T8", help="MVN segment to record (default T8)")
+    p.add_argument(
+        "--character",
+        type=int,
+        help="MVN character id to follow (default: the first one seen)",
+    )
     p.add_argument("--out", required=True, help="output CSV (replay reads it)")
     p.add_argument("--duration", type=float, help="stop after this many seconds")
     p.set_defaults(func=cmd_record)
@@ -410,4 +480,23 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--rate", type=float, help="frame rate (default: 60 Hz, or the file's)")
     p.add_argument("--loop", action="store_true", help="start again at the end")
     p.add_argument("--duration", type=float, help="stop after this many seconds")
+    p.add_argument(
+        "--types",
+        default="02,20,21",
+        help="message types per frame, in order (of 02,20,21,22,25; default 02,20,21: pose, "
+        "joint angles, linear kinematics, as MVN sends them)",
+    )
+    p.add_argument("--character", type=int, default=0, help="character id (default 0)")
+    p.add_argument(
+        "--legacy-header",
+        action="store_true",
+        help="the header of older MVN versions (7 reserved bytes, payload size 0)",
+    )
+    p.add_argument(
+        "--heading",
+        type=float,
+        default=20.0,
+        help="presets: the wearer's heading in the world (degrees, default 20; 0 streams "
+        "exactly-identity orientations)",
+    )
     p.set_defaults(func=cmd_xsens_sim)

@@ -1,8 +1,9 @@
 """The Xsens MVN real-time network streaming protocol: encoding and decoding of datagrams.
 
-Layout from Xsens' "MVN real-time network streaming protocol specification" (implemented here
-from the published facts). UDP, default port 9763, every number big-endian. Each datagram has a
-24-byte header:
+Layout from Xsens' "MVN real-time network streaming protocol specification" (document MV0305P,
+revisions I (Nov 2014, MVN Studio 4.0) to N (Sept 2018, MVN Analyze/Animate 2018); implemented
+here from the published facts). UDP, default port 9763, every number big-endian. Each datagram
+has a 24-byte header:
 
 ======  =====  ===========================================================================
 bytes   type   meaning
@@ -12,28 +13,37 @@ bytes   type   meaning
 10      u8     datagram counter: bit 7 set on the last piece of a split message (0x80 = whole)
 11      u8     number of items in this datagram
 12–15   u32    time code, ms since the start of the recording
-16      u8     character id
-17      u8     number of body segments
-18      u8     number of props
-19      u8     number of finger segments
-20–21          reserved
-22–23   u16    payload size (bytes after the header)
+16      u8     character id (one stream per suit; several characters share the port)
+17      u8     number of body segments          } MVN 2018+ (rev. N); older MVN versions and
+18      u8     number of props                  } the C++ SDK examples built on them treat
+19      u8     number of finger segments        } bytes 17–23 as 7 reserved bytes, so the
+20–21          reserved                          } payload size below arrives as 0: the
+22–23   u16    payload size (bytes after header) } decoder then derives it (items × item size)
 ======  =====  ===========================================================================
 
 Message types used by sracomp (per item):
 
 * ``02`` quaternion pose: i32 segment id, f32 x, y, z (m, Z up), f32 q1..q4 = w, x, y, z;
+* ``20`` joint angles: i32 parent connection point id, i32 child point id (each
+  256 × segment id + point id), f32 rotation x, y, z (degrees) — sent by sracomp's simulator
+  because the xsens_mvn_ros bridge starts publishing only once it has seen one;
 * ``21`` linear segment kinematics: i32 id, f32 position(3), velocity(3), acceleration(3);
 * ``22`` angular segment kinematics: i32 id, f32 quaternion(4), angular velocity(3),
   angular acceleration(3);
-* ``25`` time code (ASCII text payload); ``12`` meta data (ASCII ``key:value`` lines).
+* ``25`` time code and ``12`` meta data: a text whose payload is an i32 byte count followed by
+  that many ASCII bytes (``"HH:MM:SS.mmm"``; ``key:value`` lines such as ``name:…``,
+  ``xmid:…``). sracomp 0.1 wrote the text without the count; such payloads are still read.
+
+Other MVN types (01 Euler pose, 03 point positions, 13 scale information, 23 tracker
+kinematics, 24 centre of mass, …) are well formed but unused: they are *ignored* (counted
+apart from drops), not dropped.
 
 Segment ids: 1 Pelvis, 2 L5, 3 L3, 4 T12, 5 T8, 6 Neck, 7 Head, 8–11 right arm (Shoulder,
 UpperArm, ForeArm, Hand), 12–15 left arm, 16–19 right leg (UpperLeg, LowerLeg, Foot, Toe),
 20–23 left leg; props 24–27; fingers after.
 
 Decoding never raises on bad input: :func:`decode_datagram` returns ``(None, reason)`` with one
-of the :data:`DROP_REASONS`, so a receiver can count what it drops.
+of the :data:`DROP_REASONS` (or ``"ignored"``), so a receiver can count what it drops.
 """
 
 from __future__ import annotations
@@ -54,9 +64,14 @@ assert HEADER.size == 24
 POSE_ITEM = struct.Struct(">i3f4f")  # type 02
 LINEAR_ITEM = struct.Struct(">i9f")  # type 21
 ANGULAR_ITEM = struct.Struct(">i10f")  # type 22
-ITEM_SIZE = {2: POSE_ITEM.size, 0x21: LINEAR_ITEM.size, 0x22: ANGULAR_ITEM.size}
+JOINT_ITEM = struct.Struct(">ii3f")  # type 20
+ITEM_STRUCT = {2: POSE_ITEM, 0x20: JOINT_ITEM, 0x21: LINEAR_ITEM, 0x22: ANGULAR_ITEM}
+ITEM_SIZE = {t: st.size for t, st in ITEM_STRUCT.items()}
 TEXT_TYPES = (0x25, 0x12)
-KNOWN_TYPES = (2, 0x21, 0x22, *TEXT_TYPES)
+KNOWN_TYPES = (*ITEM_SIZE, *TEXT_TYPES)
+#: Well-formed MVN message types that sracomp does not use (spec rev. N): counted as ignored.
+IGNORED_TYPES = (0x01, 0x03, 0x04, 0x05, 0x13, 0x23, 0x24)
+TEXT_LENGTH = struct.Struct(">i")
 LAST_PIECE = 0x80
 #: Reasons a datagram is dropped (the receiver's statistics keys).
 DROP_REASONS = ("truncated", "magic", "size", "nan", "unknown_type")
@@ -100,6 +115,7 @@ class Message:
     poses: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # id -> (p, q)
     linear: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
     angular: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
+    joints: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)  # (parent, child) -> °
     text: str = ""
 
 
@@ -121,8 +137,11 @@ def encode_header(h: Header) -> bytes:
 
 
 def _items_payload(msg_type: int, items: Sequence[tuple[float, ...]]) -> list[bytes]:
-    packer = {2: POSE_ITEM, 0x21: LINEAR_ITEM, 0x22: ANGULAR_ITEM}[msg_type]
-    return [packer.pack(int(it[0]), *(float(x) for x in it[1:])) for it in items]
+    packer = ITEM_STRUCT[msg_type]
+    ints = 2 if msg_type == 0x20 else 1  # type 20 starts with two point ids
+    return [
+        packer.pack(*(int(x) for x in it[:ints]), *(float(x) for x in it[ints:])) for it in items
+    ]
 
 
 def encode_message(
@@ -134,10 +153,13 @@ def encode_message(
     character_id: int = 0,
     body_segments: int = 23,
     max_payload: int = MAX_PAYLOAD,
+    legacy: bool = False,
 ) -> list[bytes]:
-    """Datagrams of one message of type 02, 21 or 22, split at item boundaries if needed.
+    """Datagrams of one message of type 02, 20, 21 or 22, split at item boundaries if needed.
 
-    Each item is ``(segment_id, *floats)`` in the order of the type's layout.
+    Each item is ``(segment_id, *floats)`` in the order of the type's layout (type 20:
+    ``(parent_point, child_point, x, y, z)``). ``legacy`` writes the header of older MVN
+    versions: bytes 17–23 reserved (zero), so no segment counts and a payload size of 0.
     """
     packed = _items_payload(msg_type, items)
     size = ITEM_SIZE[msg_type]
@@ -154,20 +176,50 @@ def encode_message(
             len(chunk),
             time_code,
             character_id,
-            body_segments,
+            0 if legacy else body_segments,
             0,
             0,
-            len(payload),
+            0 if legacy else len(payload),
         )
         out.append(encode_header(h) + payload)
     return out
 
 
-def encode_text(msg_type: int, text: str, *, sample_counter: int, time_code: int) -> bytes:
-    """One datagram of a text message (25 time code, 12 meta data)."""
-    payload = text.encode("ascii", errors="replace")
-    h = Header(msg_type, sample_counter, LAST_PIECE, 1, time_code, 0, 0, 0, 0, len(payload))
+def encode_text(
+    msg_type: int, text: str, *, sample_counter: int, time_code: int, character_id: int = 0
+) -> bytes:
+    """One datagram of a text message (25 time code, 12 meta data): i32 length, then ASCII."""
+    raw = text.encode("ascii", errors="replace")
+    payload = TEXT_LENGTH.pack(len(raw)) + raw
+    h = Header(
+        msg_type, sample_counter, LAST_PIECE, 1, time_code, character_id, 0, 0, 0, len(payload)
+    )
     return encode_header(h) + payload
+
+
+def decode_text(payload: bytes) -> str:
+    """The text of a 25/12 payload: after its i32 byte count, or (sracomp 0.1, which wrote no
+    count) the whole payload when the first four bytes cannot be a count."""
+    if len(payload) >= TEXT_LENGTH.size:
+        (count,) = TEXT_LENGTH.unpack_from(payload)
+        if 0 <= count <= len(payload) - TEXT_LENGTH.size:
+            payload = payload[TEXT_LENGTH.size : TEXT_LENGTH.size + count]
+    return payload.decode("ascii", errors="replace").rstrip("\x00")
+
+
+def parse_time_code(text: str) -> float | None:
+    """Seconds of a type-25 time code ``"HH:MM:SS.mmm"`` (None if it is not one)."""
+    parts = text.strip().split(":")
+    if len(parts) != 3:
+        return None
+    try:
+        hours, minutes = int(parts[0]), int(parts[1])
+        seconds = float(parts[2])
+    except ValueError:
+        return None
+    if min(hours, minutes) < 0 or not (0 <= minutes < 60 and 0.0 <= seconds < 60.0):
+        return None
+    return 3600.0 * hours + 60.0 * minutes + seconds
 
 
 def decode_header(data: bytes) -> tuple[Header | None, str]:
@@ -181,11 +233,18 @@ def decode_header(data: bytes) -> tuple[Header | None, str]:
         msg_type = int(tag[4:6].decode("ascii"), 16)
     except (UnicodeDecodeError, ValueError):
         return None, "magic"
+    rest = len(data) - HEADER.size
+    if size == 0 and rest > 0:
+        # Older MVN versions (and SDK examples built on them) leave bytes 17–23 reserved, so
+        # the payload size is 0: take the datagram's own length, checked against the items.
+        size = rest
     h = Header(msg_type, counter, dgram, items, tc, char, body, props, fingers, size)
-    if len(data) - HEADER.size < size:
+    if rest < size:
         return None, "truncated"
-    if len(data) - HEADER.size > size:
+    if rest > size:
         return None, "size"
+    if msg_type in IGNORED_TYPES:
+        return None, "ignored"
     if msg_type not in KNOWN_TYPES:
         return None, "unknown_type"
     if msg_type in ITEM_SIZE and size != items * ITEM_SIZE[msg_type]:
@@ -196,18 +255,23 @@ def decode_header(data: bytes) -> tuple[Header | None, str]:
 def decode_items(message: Message, msg_type: int, payload: bytes, items: int) -> str:
     """Fill ``message`` from a payload of ``items`` items; returns a drop reason or ``""``."""
     if msg_type in TEXT_TYPES:
-        message.text = payload.decode("ascii", errors="replace")
+        message.text = decode_text(payload)
         return ""
     size = ITEM_SIZE[msg_type]
     if len(payload) != items * size:
         return "size"
+    ints = 2 if msg_type == 0x20 else 1
     values = np.frombuffer(payload, dtype=">f4").reshape(items, size // 4)
-    ids = np.frombuffer(payload, dtype=">i4").reshape(items, size // 4)[:, 0]
+    ids = np.frombuffer(payload, dtype=">i4").reshape(items, size // 4)[:, :ints]
     with np.errstate(invalid="ignore", over="ignore"):  # garbage may hold signalling NaNs
-        floats = values[:, 1:].astype(np.float64)
+        floats = values[:, ints:].astype(np.float64)
     if not np.all(np.isfinite(floats)):
         return "nan"
-    for seg, row in zip(ids.tolist(), floats, strict=True):
+    if msg_type == 0x20:
+        for (parent, child), row in zip(ids.tolist(), floats, strict=True):
+            message.joints[(parent, child)] = row
+        return ""
+    for seg, row in zip(ids[:, 0].tolist(), floats, strict=True):
         if msg_type == 2:
             message.poses[seg] = (row[0:3], row[3:7])
         elif msg_type == 0x21:

@@ -1,14 +1,26 @@
-"""MVN network stream over UDP: a receiver that yields torso samples, and a sender.
+"""MVN network stream over UDP: a receiver that queues torso samples, and a sender.
 
-The receiver decodes types 02 (pose), 21 (linear kinematics), 22 (angular kinematics), 25 and 12
-(see :mod:`sracomp.io.mvn_protocol`), reassembles split messages, keeps only the newest sample
-(an older or repeated sample counter is dropped and counted), and never raises on a bad
-datagram: truncated ones, a wrong magic, sizes that do not add up, NaN values and unknown types
-are dropped and counted in :class:`ReceiverStats`.
+The receiver decodes types 02 (pose), 21 (linear kinematics), 22 (angular kinematics), 20 (joint
+angles), 25 (time code) and 12 (meta data) (see :mod:`sracomp.io.mvn_protocol`), reassembles split
+messages and never raises on a bad datagram: truncated ones, a wrong magic, sizes that do not add
+up, NaN values and unknown types are dropped and counted in :class:`ReceiverStats`.
 
-The sender streams MVNX frames (a recording, or a preset turned into frames) as type 21 then 02
-per frame, at the frame rate, so the whole live path runs without a suit. Sending 21 first lets
-the receiver attach the velocity to the pose of the same sample the moment the pose arrives.
+* **One character.** MVN streams one character (suit) per stream, all on the same port with the
+  same sample counters. The receiver follows ``character`` (default: the first one it sees, named
+  in :attr:`MvnReceiver.notices`) and counts the messages of the others apart.
+* **Every sample, in order.** Each new pose (an older or repeated sample counter is dropped and
+  counted) goes into a bounded queue; :meth:`MvnReceiver.poll` hands them out oldest first, so a
+  recorder loses nothing and the live loop decides what to skip (and counts it).
+* **Velocities paired by sample counter.** The type-21 velocity (and the type-22 angular
+  velocity) is attached to the pose of the same sample counter whichever order 21 and 02 arrive
+  in: while the stream carries 21/22 (seen within :data:`CHANNEL_MEMORY` s), a pose waits for
+  them up to ``pair_window`` s (the datagrams of one sample arrive in one burst), then goes out
+  without (counted in ``unpaired``).
+
+The sender streams MVNX frames (a recording, or a preset turned into frames) as MVN does: per
+frame type 02, then 20 (joint angles: the xsens_mvn_ros bridge publishes only once it has seen
+one), then 21 when velocities are known, at the frame rate, so the whole live path runs without a
+suit.
 """
 
 from __future__ import annotations
@@ -18,7 +30,7 @@ import math
 import select
 import socket
 import time
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
@@ -33,13 +45,25 @@ from sracomp.io.mvn_protocol import (
     Reassembler,
     decode_datagram,
     encode_message,
+    encode_text,
     is_finite_pose,
+    parse_time_code,
 )
 from sracomp.io.mvnx import MvnxFrame
 from sracomp.motion.trajectory import TorsoSample
 
 #: A sample counter this far below the newest one means the sender restarted.
 RESTART_GAP = 600
+#: A velocity channel (type 21/22) seen within this long (s) is expected with every pose.
+CHANNEL_MEMORY = 1.0
+#: The 22 body joints of MVN as (parent segment id, child segment id), spec order.
+MVN_JOINTS = (
+    (1, 2), (2, 3), (3, 4), (4, 5), (5, 6), (6, 7),  # jL5S1 … jC1Head
+    (5, 8), (8, 9), (9, 10), (10, 11),  # jRightT4Shoulder … jRightWrist
+    (5, 12), (12, 13), (13, 14), (14, 15),  # jLeftT4Shoulder … jLeftWrist
+    (1, 16), (16, 17), (17, 18), (18, 19),  # jRightHip … jRightBallFoot
+    (1, 20), (20, 21), (21, 22), (22, 23),  # jLeftHip … jLeftBallFoot
+)  # fmt: skip
 
 
 def parse_address(text: str, default_host: str = "0.0.0.0") -> tuple[str, int]:
@@ -78,21 +102,57 @@ class ReceiverStats:
     restarts: int = 0
     missing_segment: int = 0
     incomplete: int = 0
+    ignored: Counter[int] = field(default_factory=Counter)  # well-formed, unused MVN types
+    other_characters: Counter[int] = field(default_factory=Counter)  # messages, by character id
+    paired: int = 0  # samples that left with the velocity of their own sample counter
+    unpaired: int = 0  # samples that left without a velocity the stream usually carries
+    late_velocity: int = 0  # 21/22 that arrived after their sample had left
+    overflow: int = 0  # samples pushed out of a full queue before anyone took them
 
     @property
     def dropped_total(self) -> int:
-        """Datagrams and messages dropped for any reason."""
-        return sum(self.dropped.values()) + self.duplicates + self.reordered + self.missing_segment
+        """Datagrams, messages and samples dropped for any reason (not the ignored types nor
+        the other characters, which are counted apart)."""
+        return (
+            sum(self.dropped.values())
+            + self.duplicates
+            + self.reordered
+            + self.missing_segment
+            + self.overflow
+        )
+
+    def summary(self) -> str:
+        """One line: samples and what was dropped, by reason."""
+        parts = [f"{self.samples} samples"]
+        reasons = dict(self.dropped)
+        reasons.update(
+            duplicate=self.duplicates,
+            reordered=self.reordered,
+            missing_segment=self.missing_segment,
+            queue_overflow=self.overflow,
+        )
+        dropped = ", ".join(f"{k} {v}" for k, v in reasons.items() if v)
+        parts.append(f"dropped {self.dropped_total}" + (f" ({dropped})" if dropped else ""))
+        if self.other_characters:
+            others = ", ".join(f"{c}: {n}" for c, n in sorted(self.other_characters.items()))
+            parts.append(f"other characters' messages ignored ({others})")
+        if self.unpaired or self.late_velocity:
+            parts.append(f"{self.unpaired} without their velocity ({self.late_velocity} late)")
+        return "; ".join(parts)
 
 
 class MvnReceiver:
-    """Receives the MVN stream on a UDP port and yields the chosen segment's newest samples.
+    """Receives the MVN stream on a UDP port and queues the chosen segment's samples.
 
     Args:
         host, port: where to listen (``port=0`` picks a free port, see :attr:`address`;
             ``None`` opens no socket: feed datagrams with :meth:`feed`).
         segment: segment label or id carrying the torso (default ``"T8"``, id 5).
+        character: character id to follow (None: the first one seen).
         clock: arrival time source (s).
+        queue_size: samples kept for :meth:`poll` before the oldest is pushed out (counted).
+        pair_window: longest a pose waits for its 21/22 velocity (s).
+        budget: most datagrams one :meth:`poll` reads from the socket (bounds its work).
     """
 
     def __init__(
@@ -101,17 +161,32 @@ class MvnReceiver:
         port: int | None = DEFAULT_PORT,
         segment: str | int = "T8",
         clock: Callable[[], float] = time.monotonic,
+        *,
+        character: int | None = None,
+        queue_size: int = 4096,
+        pair_window: float = 0.01,
+        budget: int = 512,
     ) -> None:
         self.segment = segment_id(segment)
+        self.character = character
         self.clock = clock
         self.stats = ReceiverStats()
+        self.pair_window = pair_window
+        self.budget = budget
         self._reassembler = Reassembler()
         self._newest = -1
         self._linear: dict[int, np.ndarray] = {}  # sample counter -> velocity of the segment
         self._angular: dict[int, np.ndarray] = {}
+        self._seen: dict[int, float] = {}  # velocity message type -> last arrival
+        self._held: tuple[int, float, TorsoSample] | None = None  # pose awaiting its velocity
+        self._queue: deque[tuple[float, int, TorsoSample]] = deque()  # arrival, counter, sample
+        self._queue_size = queue_size
         self.last_arrival = math.nan
         self.last_counter = -1
         self.meta = ""
+        self.time_code = ""
+        self.time_code_s: float | None = None
+        self.notices: list[str] = []  # things a user should be told once (character chosen)
         self._sock: socket.socket | None = None
         if port is not None:
             sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -141,54 +216,74 @@ class MvnReceiver:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    @property
+    def pending(self) -> int:
+        """Samples queued and not yet taken."""
+        return len(self._queue)
+
     # ------------------------------------------------------------------ decoding
-    def feed(self, data: bytes, arrival: float | None = None) -> TorsoSample | None:
-        """Decode one datagram; the new newest sample if it completes one, else None."""
+    def feed(self, data: bytes, arrival: float | None = None) -> int:
+        """Decode one datagram; returns how many samples it completed (now queued)."""
+        now = self.clock() if arrival is None else arrival
+        before = self.stats.samples
         self.stats.datagrams += 1
+        self._release_if_late(now)
         message, reason = decode_datagram(data, self._reassembler)
         self.stats.incomplete = self._reassembler.incomplete
         if message is None:
-            if reason:
+            if reason == "ignored":
+                header_type = data[4:6].decode("ascii", errors="replace")
+                self.stats.ignored[int(header_type, 16)] += 1
+            elif reason:
                 self.stats.dropped[reason] += 1
-            return None
-        self.stats.messages[message.header.msg_type] += 1
-        return self._use(message, self.clock() if arrival is None else arrival)
+            return self.stats.samples - before
+        h = message.header
+        if self.character is None:
+            self.character = h.character_id
+            self.notices.append(f"following MVN character {h.character_id}")
+        if h.character_id != self.character:
+            self.stats.other_characters[h.character_id] += 1
+            return self.stats.samples - before
+        self.stats.messages[h.msg_type] += 1
+        self._use(message, now)
+        return self.stats.samples - before
 
-    def _use(self, message: Message, arrival: float) -> TorsoSample | None:
+    def _use(self, message: Message, arrival: float) -> None:
         h = message.header
         counter = h.sample_counter
         if h.msg_type == 0x12:
             self.meta = message.text
-            return None
-        if h.msg_type == 0x21 and self.segment in message.linear:
-            self._linear[counter] = message.linear[self.segment][1]
-        elif h.msg_type == 0x22 and self.segment in message.angular:
-            self._angular[counter] = message.angular[self.segment][1]
+            return
+        if h.msg_type == 0x25:
+            self.time_code = message.text
+            self.time_code_s = parse_time_code(message.text)
+            return
+        if h.msg_type in (0x21, 0x22):
+            self._velocity(message, counter, arrival)
+            return
         if h.msg_type != 2:
-            self._trim(counter)
-            return None
+            return
         if self.segment not in message.poses:
             self.stats.missing_segment += 1
-            return None
+            return
         p, q = message.poses[self.segment]
         if not is_finite_pose(p, q):
             self.stats.dropped["nan"] += 1
-            return None
+            return
         if counter <= self._newest:
             if self._newest - counter > RESTART_GAP:
                 self.stats.restarts += 1
                 self._linear.clear()
                 self._angular.clear()
+                self._release()
             elif counter == self._newest:
                 self.stats.duplicates += 1
-                return None
+                return
             else:
                 self.stats.reordered += 1
-                return None
+                return
+        self._release()  # a newer pose: the held one waited long enough
         self._newest = counter
-        self.last_counter = counter
-        self.last_arrival = arrival
-        self.stats.samples += 1
         q = q / np.linalg.norm(q)
         if q[0] < 0:
             q = -q
@@ -200,41 +295,149 @@ class MvnReceiver:
             self._angular.pop(counter, None),
         )
         self._trim(counter)
-        return sample
+        self._held = (counter, arrival, sample)
+        if self._complete(sample, arrival):
+            self._release()
+
+    def _velocity(self, message: Message, counter: int, arrival: float) -> None:
+        kind = message.header.msg_type
+        self._seen[kind] = arrival
+        store = message.linear if kind == 0x21 else message.angular
+        if self.segment not in store:
+            return
+        value = store[self.segment][1]
+        if self._held is not None and self._held[0] == counter:
+            _set_velocity(self._held[2], kind, value)
+            if self._complete(self._held[2], arrival):
+                self._release()
+        elif self._queue and self._queue[-1][1] == counter:
+            _set_velocity(self._queue[-1][2], kind, value)  # left already, not yet taken
+        elif counter <= self._newest:
+            self.stats.late_velocity += 1
+        else:
+            (self._linear if kind == 0x21 else self._angular)[counter] = value
+            self._trim(counter)
+
+    def _expected(self, arrival: float) -> tuple[bool, bool]:
+        """Whether the stream currently carries type 21 and type 22."""
+        return tuple(  # type: ignore[return-value]
+            arrival - self._seen.get(kind, -math.inf) <= CHANNEL_MEMORY for kind in (0x21, 0x22)
+        )
+
+    def _complete(self, sample: TorsoSample, arrival: float) -> bool:
+        want_v, want_w = self._expected(arrival)
+        return (sample.v is not None or not want_v) and (sample.w is not None or not want_w)
+
+    def _release(self) -> None:
+        """Queue the held pose, with whatever velocity it has by now."""
+        if self._held is None:
+            return
+        counter, arrival, sample = self._held
+        self._held = None
+        want_v, want_w = self._expected(arrival)
+        if (want_v and sample.v is None) or (want_w and sample.w is None):
+            self.stats.unpaired += 1
+        elif sample.v is not None or sample.w is not None:
+            self.stats.paired += 1
+        if len(self._queue) >= self._queue_size:
+            self._queue.popleft()
+            self.stats.overflow += 1
+        self._queue.append((arrival, counter, sample))
+        self.last_counter = counter
+        self.stats.samples += 1
+
+    def _release_if_late(self, now: float) -> None:
+        if self._held is not None and now - self._held[1] >= self.pair_window:
+            self._release()
 
     def _trim(self, counter: int) -> None:
         for store in (self._linear, self._angular):
             if len(store) > 8:
-                for k in [k for k in store if k < counter - 4]:
+                for k in [k for k in store if k < counter - 4 or k > counter + RESTART_GAP]:
                     del store[k]
+
+    # ------------------------------------------------------------------ taking samples
+    def take(self) -> TorsoSample | None:
+        """The oldest queued sample (its arrival time becomes :attr:`last_arrival`), or None."""
+        if not self._queue:
+            return None
+        self.last_arrival, _, sample = self._queue.popleft()
+        return sample
+
+    def flush(self, now: float | None = None) -> None:
+        """Queue a pose still waiting for its velocity if it has waited ``pair_window``
+        (``now=None``: queue it whatever its age, e.g. at the end of a stream)."""
+        if now is None:
+            self._release()
+        else:
+            self._release_if_late(now)
 
     # ------------------------------------------------------------------ socket
     def poll(self, timeout: float) -> TorsoSample | None:
-        """Wait up to ``timeout`` s for datagrams, read all that are queued, return the newest
-        new sample (or None). Never raises on bad datagrams."""
+        """The oldest queued sample; if none is queued, wait up to ``timeout`` s for datagrams
+        and read those that are there (at most :attr:`budget`). Never raises on bad datagrams."""
         assert self._sock is not None, "receiver has no socket"
-        newest: TorsoSample | None = None
+        if not self._queue:
+            self._read(0.0 if self._held is not None else timeout)
+            if self._held is not None and not self._queue:
+                # a pose waits for its velocity: wait for it at most until its window closes
+                left = self.pair_window - (self.clock() - self._held[1])
+                self._read(max(0.0, min(timeout, left)))
+                self._release_if_late(self.clock())
+        return self.take()
+
+    def _read(self, timeout: float) -> None:
+        assert self._sock is not None
         ready, _, _ = select.select([self._sock], [], [], max(0.0, timeout))
-        while ready:
+        count = 0
+        while ready and count < self.budget:
             try:
                 data = self._sock.recv(65535)
-            except BlockingIOError:
+            except (BlockingIOError, OSError):
                 break
-            except OSError:
-                break
-            sample = self.feed(data)
-            if sample is not None:
-                newest = sample
+            count += 1
+            self.feed(data)
             ready, _, _ = select.select([self._sock], [], [], 0.0)
-        return newest
+
+
+#: Message types the sender can stream, and its default selection.
+SENDER_TYPES = (0x02, 0x20, 0x21, 0x22, 0x25)
+DEFAULT_SENDER_TYPES = (0x02, 0x20, 0x21)
 
 
 class MvnSender:
-    """Sends MVN frames (types 21 and 02) to ``host:port``."""
+    """Sends MVN frames to ``host:port`` as MVN does.
 
-    def __init__(self, host: str, port: int = DEFAULT_PORT, max_payload: int = MAX_PAYLOAD) -> None:
+    Per frame, in this order and as selected by ``types``: 02 (pose), 20 (joint angles: all
+    zero, the stand-in body is rigid; point ids ``256 × segment + 1`` for the parent and
+    ``256 × segment`` for the child), 21 (linear kinematics, if the frame has velocities), 22
+    (angular kinematics, if it has angular velocities), 25 (time code ``HH:MM:SS.mmm``).
+    ``character`` sets the header's character id; ``legacy`` writes older MVN versions' header
+    (payload size 0, see :mod:`sracomp.io.mvn_protocol`).
+    """
+
+    def __init__(
+        self,
+        host: str,
+        port: int = DEFAULT_PORT,
+        max_payload: int = MAX_PAYLOAD,
+        *,
+        types: Iterable[int] = DEFAULT_SENDER_TYPES,
+        character: int = 0,
+        legacy: bool = False,
+    ) -> None:
         self.target = (host, port)
         self.max_payload = max_payload
+        self.types = tuple(types)
+        unknown = [t for t in self.types if t not in SENDER_TYPES]
+        if unknown or 0x02 not in self.types:
+            raise SracompError(
+                "the sender streams types "
+                + ", ".join(f"{t:02X}" for t in SENDER_TYPES)
+                + " and needs 02 (the pose)"
+            )
+        self.character = character
+        self.legacy = legacy
         self.sent = 0
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
 
@@ -255,35 +458,72 @@ class MvnSender:
         self.sent += 1
 
     def datagrams(self, frame: MvnxFrame, counter: int, time_ms: int) -> list[bytes]:
-        """The datagrams of one frame: type 21 (if velocities are known) then type 02."""
+        """The datagrams of one frame, in the order of the class docstring."""
         n = frame.position.shape[0]
+        zeros = np.zeros((n, 3))
+        items_of: dict[int, list[tuple[float, ...]]] = {
+            0x02: [(i + 1, *frame.position[i], *frame.orientation[i]) for i in range(n)]
+        }
+        if 0x20 in self.types:
+            items_of[0x20] = [
+                (256 * parent + 1, 256 * child, 0.0, 0.0, 0.0)
+                for parent, child in MVN_JOINTS
+                if child <= n
+            ]
+        if 0x21 in self.types and frame.velocity is not None:
+            acc = frame.acceleration if frame.acceleration is not None else zeros
+            items_of[0x21] = [
+                (i + 1, *frame.position[i], *frame.velocity[i], *acc[i]) for i in range(n)
+            ]
+        if 0x22 in self.types and frame.angular_velocity is not None:
+            items_of[0x22] = [
+                (i + 1, *frame.orientation[i], *frame.angular_velocity[i], *zeros[i])
+                for i in range(n)
+            ]
         out: list[bytes] = []
-        if frame.velocity is not None:
-            acc = frame.acceleration if frame.acceleration is not None else np.zeros((n, 3))
-            items = [(i + 1, *frame.position[i], *frame.velocity[i], *acc[i]) for i in range(n)]
-            out += encode_message(
-                0x21,
-                items,
-                sample_counter=counter,
-                time_code=time_ms,
-                body_segments=n,
-                max_payload=self.max_payload,
-            )
-        items = [(i + 1, *frame.position[i], *frame.orientation[i]) for i in range(n)]
-        out += encode_message(
-            2,
-            items,
-            sample_counter=counter,
-            time_code=time_ms,
-            body_segments=n,
-            max_payload=self.max_payload,
-        )
+        for kind in self.types:
+            if kind in items_of:
+                out += encode_message(
+                    kind,
+                    items_of[kind],
+                    sample_counter=counter,
+                    time_code=time_ms,
+                    character_id=self.character,
+                    body_segments=n,
+                    max_payload=self.max_payload,
+                    legacy=self.legacy,
+                )
+            elif kind == 0x25:
+                out.append(
+                    encode_text(
+                        0x25,
+                        format_time_code(time_ms),
+                        sample_counter=counter,
+                        time_code=time_ms,
+                        character_id=self.character,
+                    )
+                )
         return out
 
     def send_frame(self, frame: MvnxFrame, counter: int, time_ms: int) -> None:
         """Send one frame's datagrams."""
         for data in self.datagrams(frame, counter, time_ms):
             self.send_raw(data)
+
+
+def _set_velocity(sample: TorsoSample, kind: int, value: np.ndarray) -> None:
+    if kind == 0x21:
+        sample.v = value
+    else:
+        sample.w = value
+
+
+def format_time_code(time_ms: int) -> str:
+    """``HH:MM:SS.mmm`` of a time in ms (the type-25 text)."""
+    seconds, ms = divmod(int(time_ms), 1000)
+    minutes, seconds = divmod(seconds, 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours:02d}:{minutes:02d}:{seconds:02d}.{ms:03d}"
 
 
 def stream_frames(

@@ -36,12 +36,18 @@ from sracomp.spatial import FloatArray, quat_to_matrix
 
 
 class SampleSource(Protocol):
-    """Anything that hands out torso samples (the MVN receiver, a ROS subscriber, a test)."""
+    """Anything that hands out torso samples (the MVN receiver, a ROS subscriber, a test).
+
+    A source that queues samples (the MVN receiver) also has ``take() -> TorsoSample | None``,
+    the next queued sample without waiting: the loop then drains the queue each cycle, feeds
+    the stillness test every sample while waiting, controls on the newest while running and
+    counts the older ones as skipped.
+    """
 
     last_arrival: float
 
     def poll(self, timeout: float) -> TorsoSample | None:
-        """Wait up to ``timeout`` s; the newest new sample or None."""
+        """Wait up to ``timeout`` s; the next new sample or None."""
         ...
 
 
@@ -55,11 +61,14 @@ class LiveConfig:
     rehome_after: float = option(2.0, "s", "re-home after this long without a valid sample")
     keepalive: float = option(1 / 60, "s", "period of the zero commands while waiting/stale")
     status_period: float = option(0.5, "s", "how often the status callback runs")
+    max_batch: int = option(256, "", "most queued samples drained per cycle, >= 1")
 
     def __post_init__(self) -> None:
         for name in ("still_time", "still_tolerance", "timeout", "keepalive", "status_period"):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(f"{name} must be > 0")
+        if self.max_batch < 1:
+            raise ConfigError("max_batch must be >= 1")
         if self.rehome_after < self.timeout:
             raise ConfigError("rehome_after must be >= timeout")
 
@@ -110,6 +119,7 @@ class LiveSummary:
     homings: int = 0
     stale_events: int = 0
     rejected: int = 0
+    skipped: int = 0  # queued samples passed over for a newer one while running
     latencies: list[float] = field(default_factory=list)  # s, arrival → command written
     stale_reactions: list[float] = field(default_factory=list)  # s, last valid sample → zero
     ee_errors: list[float] = field(default_factory=list)  # m, simulated arm, while running
@@ -209,6 +219,25 @@ class LiveLoop:
         if q is not None:
             self.arm.q = np.array(q, dtype=np.float64)
         return q
+
+    def newest_of(self, sample: TorsoSample) -> TorsoSample:
+        """Drain what the source has queued after ``sample`` (at most ``max_batch``); return
+        the newest. Older ones feed the stillness test while waiting, or count as skipped."""
+        take = getattr(self.source, "take", None)
+        if take is None:
+            return sample
+        for _ in range(self.config.max_batch):
+            newer = take()
+            if newer is None:
+                break
+            self.summary.samples += 1
+            if self.state == "WAITING_STILL":
+                if sample.is_valid():
+                    self.still.add(sample)
+            else:
+                self.summary.skipped += 1
+            sample = newer
+        return sample
 
     def handle_sample(self, sample: TorsoSample, now: float) -> None:
         """One new sample arrived at ``now`` (loop clock)."""
@@ -316,6 +345,7 @@ class LiveLoop:
                 "state": self.state,
                 "samples": s.samples,
                 "commands": s.commands,
+                "skipped": s.skipped,
                 "latency_ms": 1000 * float(np.mean(s.latencies[-60:])) if s.latencies else None,
                 "ee_error_mm": 1000 * s.ee_errors[-1] if s.ee_errors else None,
                 "stale_reaction_ms": (1000 * s.stale_reactions[-1] if s.stale_reactions else None),
@@ -340,7 +370,7 @@ class LiveLoop:
                 sample = self.source.poll(self.next_wait(now))
                 now = self.clock()
                 if sample is not None:
-                    self.handle_sample(sample, now)
+                    self.handle_sample(self.newest_of(sample), now)
                 else:
                     self.handle_idle(now)
                 self._status(now)

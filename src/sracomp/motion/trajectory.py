@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sracomp.errors import TrajectoryError
-from sracomp.spatial import FloatArray
+from sracomp.spatial import FloatArray, matrix_to_quat, quat_multiply
 
 
 @dataclass(slots=True)
@@ -171,6 +171,27 @@ class TorsoTrajectory:
         """The true torso pose and velocity at time ``t`` as a :class:`TorsoSample`."""
         p, q, v, w = self.interpolate(np.array([t]))
         return TorsoSample(float(t), p[0], q[0], v[0], w[0])
+
+    def in_world(
+        self, rot: FloatArray, offset: FloatArray | None = None, *, name: str | None = None
+    ) -> TorsoTrajectory:
+        """The same motion seen from another world frame Σ_I' with ``x' = rot @ x + offset``.
+
+        Positions map as points, velocities and angular velocities as vectors (``rot @ v``),
+        orientations as ``q' = q_rot ⊗ q`` (quaternions w, x, y, z).
+        """
+        rot = np.asarray(rot, dtype=np.float64)
+        o = np.zeros(3) if offset is None else np.asarray(offset, dtype=np.float64)
+        q = quat_multiply(matrix_to_quat(rot), self.q.T).T
+        return TorsoTrajectory(
+            self.t.copy(),
+            self.p @ rot.T + o,
+            q,
+            self.v @ rot.T,
+            self.w @ rot.T,
+            name=self.name if name is None else name,
+            source=self.source,
+        )
 
     def __repr__(self) -> str:
         return (
