@@ -62,8 +62,35 @@ def load_recording(
     if suffix == ".csv":
         traj = read_torso_csv(path)
         return traj, f"{path}: {len(traj.t)} samples over {traj.duration:.2f} s"
+    if suffix == ".c3d":
+        from sracomp.io.c3d_markers import read_c3d_torso
+
+        markers = getattr(args, "markers", None)
+        if not markers:
+            raise SracompError(
+                f"{path}: a C3D file holds markers: give --markers A,B,C (three or more on "
+                "the torso) to fit the torso pose to"
+            )
+        mocap = read_c3d_torso(
+            path,
+            [m.strip() for m in markers.split(",") if m.strip()],
+            units=getattr(args, "units", None),
+            up=getattr(args, "up", None),
+        )
+        return mocap.trajectory, f"{path}: {mocap.report}"
+    if suffix == ".bvh":
+        from sracomp.io.bvh import read_bvh_torso
+
+        bvh = read_bvh_torso(
+            path,
+            getattr(args, "joint", None) or "Spine2",
+            units=getattr(args, "units", None),
+            up=getattr(args, "up", None) or "y",
+        )
+        return bvh.trajectory, f"{path}: {bvh.report}"
     raise SracompError(
-        f"cannot replay {path}: expected a .mvnx or .csv file, a ROS 1 .bag or a ROS 2 bag"
+        f"cannot replay {path}: expected a .mvnx, .csv, .c3d or .bvh file, a ROS 1 .bag or a "
+        "ROS 2 bag"
     )
 
 
@@ -380,8 +407,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p = sub.add_parser("replay", help="run the compensation on a recording (MVNX, CSV, bag)")
     p.add_argument(
         "file",
-        help="recording: .mvnx, .csv (t,px,py,pz,qw,qx,qy,qz), a ROS 1 .bag "
-        "or a ROS 2 bag folder (sqlite3 or MCAP)",
+        help="recording: .mvnx, .csv (t,px,py,pz,qw,qx,qy,qz), .c3d (markers), .bvh, a ROS 1 "
+        ".bag or a ROS 2 bag folder (sqlite3 or MCAP)",
     )
     p.add_argument("--method", default="rjm", help=method_help())
     p.add_argument(
@@ -391,6 +418,24 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
         "paper, datasheet, ideal",
     )
     p.add_argument("--segment", default="T8", help="MVNX segment used as the torso (default T8)")
+    g = p.add_argument_group("optical motion capture (C3D markers, BVH)")
+    g.add_argument(
+        "--markers",
+        metavar="A,B,C",
+        help="C3D: three or more torso markers the torso pose is fitted to",
+    )
+    g.add_argument("--joint", help="BVH: the joint used as the torso (default Spine2)")
+    g.add_argument(
+        "--units",
+        choices=("m", "cm", "mm", "in"),
+        help="C3D/BVH length unit (default: the C3D file's POINT:UNITS; for BVH, the unit that "
+        "makes the skeleton 1-2.5 m tall)",
+    )
+    g.add_argument(
+        "--up",
+        choices=("y", "z"),
+        help="C3D/BVH up axis (default: C3D's POINT:Y_SCREEN, else z; BVH y)",
+    )
     g = p.add_argument_group("bags (the Xsens bridge's TF or link states)")
     g.add_argument(
         "--bag-source",

@@ -1,0 +1,335 @@
+"""Torso trajectories from BVH motion files (Biovision hierarchy: exported by Xsens MVN, Vicon,
+OptiTrack Motive, Rokoko, Blender, the CMU database, …).
+
+A BVH file is a joint hierarchy (``ROOT``/``JOINT`` with an ``OFFSET`` from the parent and
+``CHANNELS``) followed by ``MOTION``: ``Frames: N``, ``Frame Time: dt`` and one row of channel
+values per frame. Each joint's pose in its parent is the translation ``OFFSET`` (+ its position
+channels, where it has them, as the Biovision format defines) followed by its rotation channels
+composed in the order listed (``Zrotation Xrotation Yrotation`` means ``R = Rz · Rx · Ry``,
+degrees). The torso is one joint's global pose (``Spine2``, ``Chest``, ``T8`` … as the file
+names it).
+
+Units: BVH has no unit field. ``units`` (m, cm, mm, in) or, when not given, the one that makes
+the rest-pose skeleton 1–2.5 m tall (cm for the CMU files, inches for some Motion Builder
+exports, metres for others). Up axis: BVH is Y-up by convention; ``up="z"`` for files that are
+Z-up. Y-up data are turned into the Z-up world Σ_I by the proper rotation
+``(x, y, z) → (z, x, y)``, applied to the world *and* to the joint's axes, so a joint aligned
+with the BVH world at rest is aligned with Σ_I (x forward, z up) too.
+
+Why not a package: the maintained reader on PyPI (bvhio) pins an exact PyGLM release and works
+in GLM types frame by frame; this parser is a few dozen lines, reads the channels into one numpy
+array and composes the chain with SciPy's vectorised rotations, so a long file is read at
+tens of MB/s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from sracomp.errors import SracompError
+from sracomp.motion.trajectory import TorsoTrajectory
+from sracomp.spatial import FloatArray
+
+UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
+Y_UP_TO_Z_UP = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+_AXES = {"Xposition": 0, "Yposition": 1, "Zposition": 2}
+
+
+class BvhError(SracompError):
+    """A problem in a BVH file: names the file, the line (where known) and what is wrong."""
+
+    def __init__(self, path: str | Path, reason: str, line: int | None = None) -> None:
+        self.line = line
+        super().__init__(f"{path}{f':{line}' if line is not None else ''}: {reason}")
+
+
+@dataclass
+class BvhJoint:
+    """One joint of the hierarchy."""
+
+    name: str
+    parent: int  # index in the joint list, -1 for the root
+    offset: FloatArray  # (3,) in file units
+    channels: list[str] = field(default_factory=list)
+    first_channel: int = 0  # column of its first channel in a frame row
+
+
+@dataclass
+class BvhMotion:
+    """A parsed BVH file: the hierarchy and the channel values (N frames × channels)."""
+
+    joints: list[BvhJoint]
+    frame_time: float
+    values: FloatArray
+
+    def joint(self, name: str, path: str | Path) -> int:
+        """Index of the joint ``name`` (BvhError listing the joints if absent)."""
+        for i, j in enumerate(self.joints):
+            if j.name == name:
+                return i
+        raise BvhError(path, f"no joint {name!r}; joints: {', '.join(j.name for j in self.joints)}")
+
+
+def parse_bvh(path: str | Path) -> BvhMotion:
+    """Read the hierarchy and motion of a BVH file (end sites are skipped)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig", errors="replace")
+    except FileNotFoundError:
+        raise BvhError(path, "file not found") from None
+    except OSError as exc:
+        raise BvhError(path, f"cannot read: {exc.strerror or exc}") from None
+    lines = text.splitlines()
+    joints: list[BvhJoint] = []
+    stack: list[int] = []
+    column = 0
+    pending: str | None = None  # a ROOT/JOINT/End name waiting for its "{"
+    in_end = 0
+    k = 0
+    while k < len(lines):
+        raw = lines[k]
+        k += 1
+        words = raw.split()
+        if not words:
+            continue
+        key = words[0]
+        if k == 1 and key != "HIERARCHY":
+            raise BvhError(path, "does not start with HIERARCHY: not a BVH file", 1)
+        if key in ("ROOT", "JOINT"):
+            if len(words) < 2:
+                raise BvhError(path, f"{key} without a name", k)
+            pending = " ".join(words[1:])
+        elif key == "End":
+            pending = "End"
+        elif key == "{":
+            if pending is None:
+                raise BvhError(path, "'{' without ROOT, JOINT or End Site before it", k)
+            if pending == "End" or in_end:
+                in_end += 1
+            else:
+                joints.append(BvhJoint(pending, stack[-1] if stack else -1, np.zeros(3)))
+                stack.append(len(joints) - 1)
+            pending = None
+        elif key == "}":
+            if in_end:
+                in_end -= 1
+            elif stack:
+                stack.pop()
+            else:
+                raise BvhError(path, "unbalanced '}'", k)
+        elif key == "OFFSET" and not in_end:
+            if not stack or len(words) != 4:
+                raise BvhError(path, "OFFSET needs three numbers inside a joint", k)
+            joints[stack[-1]].offset = _numbers(path, words[1:], k)
+        elif key == "CHANNELS" and not in_end:
+            try:
+                count = int(words[1])
+            except (IndexError, ValueError):
+                raise BvhError(path, "CHANNELS needs a count", k) from None
+            names = words[2:]
+            if len(names) != count or not stack:
+                raise BvhError(path, f"CHANNELS {count} lists {len(names)} channels", k)
+            bad = [c for c in names if c not in _AXES and c[1:] != "rotation"]
+            if bad:
+                raise BvhError(path, f"unknown channel {bad[0]!r}", k)
+            joint = joints[stack[-1]]
+            joint.channels, joint.first_channel = names, column
+            column += count
+        elif key == "MOTION":
+            break
+    else:
+        raise BvhError(path, "no MOTION section")
+    if not joints or stack:
+        raise BvhError(path, "the hierarchy is empty or not closed", k)
+    frames, frame_time, k = _motion_header(path, lines, k)
+    rows = [(i, ln) for i, ln in enumerate(lines[k:], k + 1) if ln.strip()][:frames]
+    if len(rows) < frames:
+        raise BvhError(path, f"Frames: {frames} but only {len(rows)} rows of motion")
+    words = [ln.split() for _, ln in rows]
+    for (line, _), row in zip(rows, words, strict=True):
+        if len(row) != column:
+            raise BvhError(
+                path, f"a motion row has {len(row)} values, the channels say {column}", line
+            )
+    try:
+        values = np.array(words, dtype=np.float64).reshape(frames, column)
+    except ValueError as exc:
+        raise BvhError(path, f"motion data is not numbers ({exc})") from None
+    if not np.all(np.isfinite(values)):
+        row = int(np.argmax(~np.all(np.isfinite(values), axis=1)))
+        raise BvhError(path, f"non-finite value in motion frame {row}", rows[row][0])
+    return BvhMotion(joints, frame_time, values)
+
+
+def _numbers(path: Path, words: list[str], line: int) -> FloatArray:
+    try:
+        return np.array([float(w) for w in words])
+    except ValueError:
+        raise BvhError(path, f"expected numbers, got {' '.join(words)!r}", line) from None
+
+
+def _motion_header(path: Path, lines: list[str], k: int) -> tuple[int, float, int]:
+    """``Frames:`` and ``Frame Time:`` after MOTION; returns them and the first data line."""
+    found: dict[str, str] = {}
+    while k < len(lines) and len(found) < 2:
+        text = lines[k].strip()
+        k += 1
+        if not text:
+            continue
+        name, _, value = text.partition(":")
+        if name.strip() not in ("Frames", "Frame Time"):
+            raise BvhError(path, f"expected 'Frames:' and 'Frame Time:', got {text!r}", k)
+        found[name.strip()] = value.strip()
+    try:
+        frames = int(found.get("Frames", ""))
+        frame_time = float(found.get("Frame Time", ""))
+    except ValueError:
+        raise BvhError(path, "'Frames:' or 'Frame Time:' is not a number", k) from None
+    if frames < 2 or not (math.isfinite(frame_time) and frame_time > 0):
+        raise BvhError(path, f"needs >= 2 frames and a frame time > 0 (got {frames}, {frame_time})")
+    return frames, frame_time, k
+
+
+def global_pose(motion: BvhMotion, index: int) -> tuple[FloatArray, FloatArray]:
+    """Positions (N, 3, file units) and rotation matrices (N, 3, 3) of joint ``index`` in the
+    BVH world, composing the chain from the root."""
+    chain = []
+    j = index
+    while j >= 0:
+        chain.append(motion.joints[j])
+        j = motion.joints[j].parent
+    n = len(motion.values)
+    pos = np.zeros((n, 3))
+    rot = Rotation.identity(n)
+    for joint in reversed(chain):  # root first: x_parent = R_local x_child + t_local
+        t_local = np.tile(joint.offset, (n, 1))
+        order, angles = "", []
+        for c, name in enumerate(joint.channels):
+            col = motion.values[:, joint.first_channel + c]
+            if name in _AXES:
+                t_local[:, _AXES[name]] += col
+            else:
+                order += name[0].upper()
+                angles.append(col)
+        pos = pos + rot.apply(t_local)
+        if order:
+            # intrinsic rotations in the listed order: R = R_c1 · R_c2 · R_c3
+            rot = rot * Rotation.from_euler(order, np.column_stack(angles), degrees=True)
+    return pos, rot.as_matrix()
+
+
+def rest_height(motion: BvhMotion, axis: int = 1) -> float:
+    """Extent of the rest-pose skeleton along the file's ``axis`` (1: Y, the BVH up axis;
+    2: Z), in file units."""
+    heights = np.zeros(len(motion.joints))
+    for i, joint in enumerate(motion.joints):  # parents come before their children
+        heights[i] = joint.offset[axis] + (heights[joint.parent] if joint.parent >= 0 else 0.0)
+    return float(np.ptp(heights))
+
+
+def guess_units(height: float) -> str | None:
+    """The unit that makes a skeleton of rest height ``height`` 1–2.5 m tall (None: none)."""
+    for unit in ("m", "in", "cm", "mm"):
+        if 1.0 <= height * UNIT_SCALE[unit] <= 2.5:
+            return unit
+    return None
+
+
+@dataclass
+class BvhTorso:
+    """A joint's trajectory read from a BVH file, with what the read decided."""
+
+    trajectory: TorsoTrajectory
+    joint: str
+    frames: int
+    rate: float
+    units: str
+    units_guessed: bool
+    up: str
+
+    @property
+    def report(self) -> str:
+        """One line for the CLI."""
+        how = "from the skeleton's height" if self.units_guessed else "as given"
+        return (
+            f"BVH, {self.rate:g} Hz, {self.frames} frames, units {self.units} ({how}), "
+            f"{self.up} up; torso = joint {self.joint}"
+        )
+
+
+def read_bvh_torso(
+    path: str | Path, joint: str, *, units: str | None = None, up: str = "y"
+) -> BvhTorso:
+    """The global pose of ``joint`` over a BVH file, in Σ_I (m, Z up), t from 0 s."""
+    if units is not None and units not in UNIT_SCALE:
+        raise BvhError(path, f"--units {units!r}: expected one of {', '.join(UNIT_SCALE)}")
+    if up not in ("y", "z"):
+        raise BvhError(path, f"--up {up!r}: expected y or z")
+    motion = parse_bvh(path)
+    index = motion.joint(joint, path)
+    guessed = units is None
+    if units is None:
+        height = rest_height(motion, 1 if up == "y" else 2)
+        units = guess_units(height)
+        if units is None:
+            raise BvhError(
+                path, f"cannot tell the units (rest-pose height {height:g}): give --units"
+            )
+    p, r = global_pose(motion, index)
+    p = p * UNIT_SCALE[units]
+    if up == "y":
+        m = Y_UP_TO_Z_UP
+        p = p @ m.T
+        r = m @ r @ m.T  # world and joint axes both re-expressed in Σ_I
+    quat_xyzw = Rotation.from_matrix(r).as_quat()
+    q = np.column_stack((quat_xyzw[:, 3], quat_xyzw[:, :3]))
+    t = np.arange(len(p)) * motion.frame_time
+    traj = TorsoTrajectory(
+        t, p, q, name=Path(path).stem, source=f"{path} (joint {joint}, units {units}, {up} up)"
+    )
+    return BvhTorso(traj, joint, len(p), 1.0 / motion.frame_time, units, guessed, up)
+
+
+def write_bvh(
+    out: Path,
+    joints: list[tuple[str, int, FloatArray]],
+    positions: FloatArray,
+    euler_zxy_deg: FloatArray,
+    frame_time: float,
+) -> None:
+    """Write a BVH file: ``joints`` as (name, parent index, offset), the root's position
+    channels (N, 3) and every joint's ``Zrotation Xrotation Yrotation`` (N, J, 3) (tests)."""
+    lines = ["HIERARCHY"]
+
+    def emit(i: int, depth: int) -> None:
+        name, parent, offset = joints[i]
+        pad = "  " * depth
+        lines.append(f"{pad}{'ROOT' if parent < 0 else 'JOINT'} {name}")
+        lines.append(pad + "{")
+        lines.append(f"{pad}  OFFSET {offset[0]:.6f} {offset[1]:.6f} {offset[2]:.6f}")
+        chans = "Zrotation Xrotation Yrotation"
+        if parent < 0:
+            lines.append(f"{pad}  CHANNELS 6 Xposition Yposition Zposition {chans}")
+        else:
+            lines.append(f"{pad}  CHANNELS 3 {chans}")
+        children = [c for c, (_, p, _) in enumerate(joints) if p == i]
+        for c in children:
+            emit(c, depth + 1)
+        if not children:
+            lines.extend(
+                [f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET 0 0.1 0", f"{pad}  }}"]
+            )
+        lines.append(pad + "}")
+
+    emit(0, 0)
+    n = len(positions)
+    lines += ["MOTION", f"Frames: {n}", f"Frame Time: {frame_time:.8f}"]
+    for k in range(n):
+        vals = list(positions[k]) + list(np.asarray(euler_zxy_deg[k]).reshape(-1))
+        lines.append(" ".join(f"{v:.6f}" for v in vals))
+    out.write_text("\n".join(lines) + "\n")

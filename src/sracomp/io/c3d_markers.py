@@ -1,0 +1,268 @@
+"""Torso trajectories from optical motion capture: C3D files of markers (Vicon, OptiTrack,
+Qualisys, …).
+
+The torso pose is the rigid-body fit of three or more named markers (e.g. a cluster on the
+wearer's back or the arm's harness): at the first frame where all of them are visible the
+marker set is taken as the body's reference shape; the torso frame Σ_H is placed at their
+centroid with the world's axes (so the torso orientation is identity there); in every other
+frame the rotation and translation that carry the reference shape onto the markers seen
+(least squares, Kabsch/Umeyama by SVD) give Σ_H in Σ_I. The fit's residual (RMS distance of the
+fitted to the measured markers) says how rigid the marker set really was.
+
+A marker is missing in a frame when the file marks it so (C3D's residual word < 0) or its
+coordinates are not finite; a frame with fewer than three of the named markers is left out
+(the trajectory interpolates across it) and counted.
+
+Units: the POINT:UNITS parameter (``mm``, ``cm``, ``m``), or ``units`` when given. Up axis: the
+POINT:Y_SCREEN parameter (``+Z`` for the Z-up convention of Vicon and Qualisys, ``+Y`` for
+Y-up exports such as OptiTrack Motive's), or ``up`` when given; Y-up data are turned into the
+Z-up world Σ_I of sracomp by the proper rotation ``(x, y, z) → (z, x, y)``.
+
+Reading uses the ``c3d`` package from PyPI (pure Python over numpy, reads the Intel, DEC and
+MIPS processor formats); it is imported only here (``pip install 'sracomp[mocap]'``).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sracomp.errors import SracompError
+from sracomp.motion.trajectory import TorsoTrajectory
+from sracomp.spatial import FloatArray
+
+UNIT_SCALE = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "in": 0.0254}
+#: World axes of Σ_I (Z up) from a Y-up capture: x' = z, y' = x, z' = y (a rotation, det +1).
+Y_UP_TO_Z_UP = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+class C3dError(SracompError):
+    """A problem with a C3D file or the markers asked of it."""
+
+
+@dataclass
+class MarkerTorso:
+    """A torso trajectory fitted to markers, with what the fit saw."""
+
+    trajectory: TorsoTrajectory
+    markers: list[str]
+    rate: float
+    units: str
+    up: str
+    frames: int  # frames in the file
+    used: int  # frames with >= 3 of the markers
+    residual_rms: float  # m, over the used frames
+    residual_max: float  # m
+
+    @property
+    def report(self) -> str:
+        """One line for the CLI."""
+        return (
+            f"C3D, {self.rate:g} Hz, {self.frames} frames ({self.frames - self.used} without 3 "
+            f"of the markers), units {self.units}, {self.up} up; torso fitted to "
+            f"{', '.join(self.markers)}: residual RMS {1000 * self.residual_rms:.2f} mm, "
+            f"max {1000 * self.residual_max:.2f} mm"
+        )
+
+
+def _import_c3d() -> Any:
+    try:
+        import c3d
+    except ImportError:
+        raise C3dError(
+            "reading C3D needs the c3d package: pip install 'sracomp[mocap]' (or pip install c3d)"
+        ) from None
+    return c3d
+
+
+def kabsch(ref: FloatArray, pts: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Rotations and translations carrying ``ref`` onto ``pts`` in the least-squares sense.
+
+    ``ref`` is (M, 3) with its centroid at the origin; ``pts`` is (N, M, 3). Returns ``R``
+    (N, 3, 3) and ``t`` (N, 3) with ``pts[k] ≈ ref @ R[k].T + t[k]`` (Kabsch 1976; the sign
+    correction keeps ``det R = +1``). Batched over frames with numpy's SVD.
+    """
+    centroid = pts.mean(axis=1)
+    h = np.einsum("mi,nmj->nij", ref, pts - centroid[:, None, :])  # Σ ref ⊗ (p - c)
+    u, _, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(np.einsum("nij,njk->nik", u, vt)))
+    fix = np.ones((len(pts), 3))
+    fix[:, 2] = d
+    rot = np.einsum("nji,nj,nkj->nik", vt, fix, u)  # V diag(1, 1, d) Uᵀ
+    return rot, centroid
+
+
+def _param_str(reader: Any, group: str, name: str) -> str:
+    param = reader.get(f"{group}:{name}")
+    if param is None:
+        return ""
+    try:
+        return param.string_value.strip()
+    except (AttributeError, ValueError, UnicodeDecodeError):
+        return ""
+
+
+def read_c3d_torso(
+    path: str | Path,
+    markers: list[str],
+    *,
+    units: str | None = None,
+    up: str | None = None,
+) -> MarkerTorso:
+    """The torso trajectory of a C3D file, fitted to ``markers`` (≥ 3 labels).
+
+    Raises:
+        C3dError: unreadable file, unknown markers (the message lists the file's labels),
+            too few frames with the markers.
+    """
+    c3d = _import_c3d()
+    path = Path(path)
+    if len(markers) < 3 or len(set(markers)) != len(markers):
+        raise C3dError("--markers needs three or more different marker labels")
+    if units is not None and units not in UNIT_SCALE:
+        raise C3dError(f"--units {units!r}: expected one of {', '.join(UNIT_SCALE)}")
+    if up is not None and up not in ("y", "z"):
+        raise C3dError(f"--up {up!r}: expected y or z")
+    try:
+        with path.open("rb") as handle, warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "No analog data found": markers are all we read
+            reader = c3d.Reader(handle)
+            labels = [str(lab).strip() for lab in reader.point_labels]
+            missing = [m for m in markers if m not in labels]
+            if missing:
+                raise C3dError(
+                    f"{path}: no marker {', '.join(map(repr, missing))}; markers: "
+                    + ", ".join(labels)
+                )
+            cols = [labels.index(m) for m in markers]
+            rate = float(reader.point_rate)
+            file_units = _param_str(reader, "POINT", "UNITS").lower() or "mm"
+            y_screen = _param_str(reader, "POINT", "Y_SCREEN").upper()
+            frames = [
+                points[cols, :4].astype(np.float64)
+                for _, points, _ in reader.read_frames(copy=False, check_nan=True)
+            ]
+    except C3dError:
+        raise
+    except FileNotFoundError:
+        raise C3dError(f"{path}: file not found") from None
+    except Exception as exc:  # the c3d package raises ValueError/AssertionError/struct.error
+        raise C3dError(f"{path}: not a readable C3D file ({type(exc).__name__}: {exc})") from None
+    if not (np.isfinite(rate) and rate > 0):
+        raise C3dError(f"{path}: point rate {rate} is not > 0")
+    units = units or file_units
+    if units not in UNIT_SCALE:
+        raise C3dError(f"{path}: POINT:UNITS is {file_units!r}; give --units (mm, cm, m, in)")
+    up = up or ("y" if y_screen == "+Y" else "z")
+    data = np.array(frames)  # (N, M, 4): x, y, z, residual
+    if data.ndim != 3 or len(data) < 2:
+        raise C3dError(f"{path}: needs at least 2 frames, has {len(data)}")
+    xyz = data[:, :, :3] * UNIT_SCALE[units]
+    if up == "y":
+        xyz = xyz @ Y_UP_TO_Z_UP.T
+    seen = (data[:, :, 3] >= 0.0) & np.all(np.isfinite(xyz), axis=2)
+    return _fit(path, xyz, seen, markers, rate, units, up)
+
+
+def _fit_frames(
+    ref: FloatArray, xyz: FloatArray, seen: np.ndarray, usable: np.ndarray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Rigid fit of the shape ``ref`` (M, 3, body frame) in every usable frame, one batched fit
+    per visibility pattern (the subset of markers seen). Returns R (N, 3, 3), the origin (N, 3)
+    and the residual RMS (N,), NaN where not usable."""
+    n = len(xyz)
+    rot = np.full((n, 3, 3), np.nan)
+    pos = np.full((n, 3), np.nan)
+    resid = np.full(n, np.nan)
+    patterns, which = np.unique(seen[usable], axis=0, return_inverse=True)
+    frames = np.flatnonzero(usable)
+    for k, mask in enumerate(patterns):
+        idx = frames[which.reshape(-1) == k]
+        sub_ref = ref[mask]
+        sub_centre = sub_ref.mean(axis=0)
+        r, c = kabsch(sub_ref - sub_centre, xyz[idx][:, mask])
+        rot[idx] = r
+        pos[idx] = c - np.einsum("nij,j->ni", r, sub_centre)
+        fitted = np.einsum("mj,nij->nmi", sub_ref, r) + pos[idx][:, None, :]
+        resid[idx] = np.sqrt(np.mean(np.sum((fitted - xyz[idx][:, mask]) ** 2, axis=2), axis=1))
+    return rot, pos, resid
+
+
+def _fit(
+    path: Path,
+    xyz: FloatArray,
+    seen: np.ndarray,
+    markers: list[str],
+    rate: float,
+    units: str,
+    up: str,
+) -> MarkerTorso:
+    complete = np.all(seen, axis=1)
+    if not np.any(complete):
+        raise C3dError(f"{path}: no frame shows all of {', '.join(markers)} at once")
+    usable = seen.sum(axis=1) >= 3
+    used = int(usable.sum())
+    if used < 2:
+        raise C3dError(f"{path}: only {used} frame(s) show 3 of the markers")
+    first = int(np.argmax(complete))
+    ref = xyz[first] - xyz[first].mean(axis=0)
+    for _ in range(2):
+        # Generalised Procrustes: the body's shape is the mean of the complete frames carried
+        # back into the body frame, so one noisy reference frame does not bias every fit.
+        rot, pos, resid = _fit_frames(ref, xyz, seen, usable)
+        body = np.einsum("nji,nmj->nmi", rot[complete], xyz[complete] - pos[complete][:, None])
+        ref = body.mean(axis=0)
+        ref -= ref.mean(axis=0)
+    rot, pos, resid = _fit_frames(ref, xyz, seen, usable)
+    # Σ_H has the world's axes at the first complete frame: R_t ← R_t R_firstᵀ
+    rot = np.einsum("nij,kj->nik", rot, rot[first])
+    from scipy.spatial.transform import Rotation
+
+    quat_xyzw = Rotation.from_matrix(rot[usable]).as_quat()
+    q = np.column_stack((quat_xyzw[:, 3], quat_xyzw[:, :3]))  # to w, x, y, z
+    t = np.arange(len(xyz))[usable] / rate
+    traj = TorsoTrajectory(
+        t - t[0],
+        pos[usable],
+        q,
+        name=path.stem,
+        source=f"{path} (markers {', '.join(markers)}, {rate:g} Hz)",
+    )
+    ok = resid[usable]
+    return MarkerTorso(
+        traj, list(markers), rate, units, up, len(xyz), used, float(np.sqrt(np.mean(ok**2))),
+        float(np.max(ok)),
+    )  # fmt: skip
+
+
+def write_c3d_markers(
+    path: str | Path,
+    positions: FloatArray,
+    labels: list[str],
+    rate: float,
+    *,
+    units: str = "mm",
+    missing: np.ndarray | None = None,
+) -> None:
+    """Write marker positions (N, M, 3) in metres as a C3D file in ``units`` (tests, demos).
+
+    ``missing`` (N, M) marks occluded samples (written with residual -1, as C3D does).
+    """
+    c3d = _import_c3d()
+    scale = 1.0 / UNIT_SCALE[units]
+    writer = c3d.Writer(point_rate=float(rate), point_units=f"{units:<4s}")
+    writer.set_point_labels(labels)
+    for k, frame in enumerate(np.asarray(positions, dtype=np.float64)):
+        pts = np.zeros((len(labels), 5), dtype=np.float32)
+        pts[:, :3] = frame * scale
+        if missing is not None:
+            pts[missing[k], :3] = 0.0
+            pts[missing[k], 3] = -1.0
+        writer.add_frames([(pts, np.zeros((0, 0), dtype=np.float32))])
+    with Path(path).open("wb") as handle, warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "No analog data found": a markers-only file
+        writer.write(handle)

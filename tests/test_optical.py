@@ -1,0 +1,261 @@
+"""Optical motion capture inputs: C3D marker files and BVH files, written from known motions
+in the test and read back; the expected poses are computed here by hand (rotation matrices
+composed explicitly), not by the readers' own code."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sracomp.cli.main import main
+from sracomp.io.bvh import BvhError, read_bvh_torso, write_bvh
+from sracomp.spatial import quat_to_matrix
+
+c3d = pytest.importorskip("c3d", reason="the c3d package (extra 'mocap') is not installed")
+
+from sracomp.io.c3d_markers import C3dError, kabsch, read_c3d_torso, write_c3d_markers  # noqa: E402
+
+
+def rx(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def ry(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def rz(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def body_motion(n: int, rate: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A torso that sways, squats and turns: times, positions (m), rotations."""
+    t = np.arange(n) / rate
+    p = np.column_stack(
+        (0.05 * np.sin(0.7 * t), 0.08 * np.sin(0.4 * t), 1.3 + 0.04 * np.sin(0.9 * t))
+    )
+    r = np.array(
+        [rz(0.3 * math.sin(0.5 * tk)) @ ry(0.2 * math.sin(0.8 * tk)) @ rx(0.1 * tk) for tk in t]
+    )
+    return t, p, r
+
+
+# ------------------------------------------------------------------------------ C3D
+BACK = np.array([[0.0, 0.1, 0.05], [0.0, -0.1, 0.05], [-0.05, 0.0, -0.1], [-0.04, 0.05, 0.12]])
+LABELS = ["RBAK", "LBAK", "T10", "C7", "STRN"]
+
+
+def write_markers(path: Path, n: int = 300, rate: float = 100.0, **kw) -> tuple:
+    t, p, r = body_motion(n, rate)
+    markers = p[:, None, :] + np.einsum("nij,mj->nmi", r, BACK)
+    stray = np.tile([[1.0, 2.0, 0.5]], (n, 1, 1))  # a marker the torso fit must not use
+    write_c3d_markers(path, np.concatenate((markers, stray), axis=1), LABELS, rate, **kw)
+    return t, p, r
+
+
+def expected_torso(p: np.ndarray, r: np.ndarray, ref: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    centroid = BACK.mean(axis=0)
+    return p + r @ centroid, np.einsum("nij,kj->nik", r, r[ref])  # R_t R_ref^T
+
+
+@pytest.mark.parametrize("units", ["mm", "m"])
+def test_c3d_round_trip_recovers_the_rigid_motion(tmp_path, units):
+    path = tmp_path / "walk.c3d"
+    _t, p, r = write_markers(path, units=units)
+    torso = read_c3d_torso(path, LABELS[:4])
+    want_p, want_r = expected_torso(p, r)
+    traj = torso.trajectory
+    assert torso.units == units and torso.rate == 100.0 and torso.used == 300
+    assert np.max(np.linalg.norm(traj.p - want_p, axis=1)) < 2e-6  # float32 storage
+    got_r = np.array([quat_to_matrix(q) for q in traj.q])
+    assert np.max(np.abs(got_r - want_r)) < 1e-5
+    assert torso.residual_max < 2e-6
+    assert traj.t == pytest.approx(np.arange(300) / 100.0)
+
+
+def test_c3d_occluded_markers_and_noise(tmp_path):
+    n = 200
+    _t, p, r = body_motion(n, 100.0)
+    rng = np.random.default_rng(3)
+    markers = p[:, None, :] + np.einsum("nij,mj->nmi", r, BACK)
+    noisy = markers + rng.normal(scale=0.001, size=markers.shape)
+    missing = np.zeros((n, 4), dtype=bool)
+    missing[50:80, 1] = True  # one marker hidden: three remain, the fit goes on
+    missing[120:130, 0:2] = True  # two hidden: those frames are left out
+    path = tmp_path / "occluded.c3d"
+    write_c3d_markers(path, noisy, LABELS[:4], 100.0, missing=missing)
+    torso = read_c3d_torso(path, LABELS[:4])
+    assert torso.used == n - 10
+    want_p, _ = expected_torso(p, r)
+    kept = np.ones(n, dtype=bool)
+    kept[120:130] = False
+    err = np.linalg.norm(torso.trajectory.p - want_p[kept], axis=1)
+    assert np.sqrt(np.mean(err**2)) < 0.0015  # about the marker noise / sqrt(markers)
+    # 1 mm per axis, 12 values fitted with 6 degrees of freedom: sqrt(3 · 6/12) ≈ 1.22 mm
+    assert 0.001 < torso.residual_rms < 0.0014  # the fit reports the noise it saw
+    assert "10 without 3 of the markers" in torso.report
+
+
+def test_c3d_y_up_becomes_z_up(tmp_path):
+    n = 50
+    t = np.arange(n) / 50.0
+    rise = np.column_stack((0 * t, 0.1 * t, 0 * t))  # up, in a Y-up capture
+    markers = rise[:, None, :] + BACK[None, :, :]
+    path = tmp_path / "yup.c3d"
+    write_c3d_markers(path, markers, LABELS[:4], 50.0)
+    traj = read_c3d_torso(path, LABELS[:4], up="y").trajectory
+    dp = traj.p[-1] - traj.p[0]
+    assert dp == pytest.approx([0.0, 0.0, 0.1 * t[-1]], abs=1e-6)  # rising along Σ_I's z
+
+
+def test_kabsch_is_a_proper_rotation_under_reflection_like_data():
+    ref = BACK - BACK.mean(axis=0)
+    mirrored = ref * np.array([1.0, -1.0, 1.0])  # no rotation maps ref onto this exactly
+    rot, _ = kabsch(ref, mirrored[None])
+    assert np.linalg.det(rot[0]) == pytest.approx(1.0)
+
+
+def test_c3d_errors(tmp_path):
+    path = tmp_path / "m.c3d"
+    write_markers(path, n=20)
+    with pytest.raises(C3dError, match="no marker 'XYZ'; markers: RBAK, LBAK, T10, C7, STRN"):
+        read_c3d_torso(path, ["RBAK", "LBAK", "XYZ"])
+    with pytest.raises(C3dError, match="three or more"):
+        read_c3d_torso(path, ["RBAK", "LBAK"])
+    bad = tmp_path / "bad.c3d"
+    bad.write_bytes(b"\x02\x50" + bytes(600))
+    with pytest.raises(C3dError, match="not a readable C3D file"):
+        read_c3d_torso(bad, LABELS[:3])
+
+
+def test_replay_c3d_cli(tmp_path, capsys):
+    path = tmp_path / "sway.c3d"
+    write_markers(path, n=600, rate=60.0)
+    out = tmp_path / "r"
+    code = main(
+        ["replay", str(path), "--markers", "RBAK,LBAK,T10,C7", "--out", str(out), "--no-figure"]
+    )
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "torso fitted to RBAK, LBAK, T10, C7" in err and (out / "metrics.json").exists()
+    assert main(["replay", str(path), "--out", str(out)]) == 2
+    assert "give --markers" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------ BVH
+# A small skeleton in cm: Hips → Spine → Spine2 → Neck, and a leg (rest height 155 cm)
+SKELETON = [
+    ("Hips", -1, np.array([0.0, 0.0, 0.0])),
+    ("Spine", 0, np.array([0.0, 10.0, 0.0])),
+    ("Spine2", 1, np.array([0.0, 15.0, 2.0])),
+    ("Neck", 2, np.array([0.0, 20.0, 0.0])),
+    ("RightUpLeg", 0, np.array([-10.0, -5.0, 0.0])),
+    ("RightLeg", 4, np.array([0.0, -45.0, 0.0])),
+    ("RightFoot", 5, np.array([0.0, -45.0, 0.0])),
+]
+
+
+def bvh_motion(n: int, scale: float = 1.0):
+    """Root positions (file units) and per-joint Z, X, Y angles (degrees)."""
+    t = np.arange(n) / 60.0
+    root = np.column_stack((10 * np.sin(t), 95 + 5 * np.sin(2 * t), 30 * t)) * scale
+    angles = np.zeros((n, len(SKELETON), 3))
+    angles[:, 0] = np.column_stack((5 * np.sin(t), 10 * np.sin(0.5 * t), 40 * t))  # Hips
+    angles[:, 1] = np.column_stack((0 * t, 15 * np.sin(t), 0 * t))  # Spine bends forward
+    angles[:, 2] = np.column_stack((3 * np.sin(3 * t), 0 * t, 20 * np.sin(t)))  # Spine2 twists
+    return root, angles
+
+
+def expected_spine2(root, angles, scale: float = 1.0):
+    """Spine2's global pose in the BVH world, composed by hand (R = Rz Rx Ry per joint)."""
+    out_p, out_r = [], []
+
+    def local(k, j):
+        z, x, y = np.radians(angles[k, j])
+        return rz(z) @ rx(x) @ ry(y)
+
+    for k in range(len(root)):
+        r = local(k, 0)
+        p = root[k] + SKELETON[0][2] * scale
+        for j in (1, 2):
+            p = p + r @ (SKELETON[j][2] * scale)
+            r = r @ local(k, j)
+        out_p.append(p)
+        out_r.append(r)
+    return np.array(out_p), np.array(out_r)
+
+
+M = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # Y-up → Z-up
+
+
+@pytest.mark.parametrize(("unit", "scale"), [("cm", 1.0), ("in", 1 / 2.54), ("m", 0.01)])
+def test_bvh_round_trip_with_units_detected(tmp_path, unit, scale):
+    root, angles = bvh_motion(120, scale)
+    joints = [(name, parent, off * scale) for name, parent, off in SKELETON]
+    path = tmp_path / "walk.bvh"
+    write_bvh(path, joints, root, angles, 1 / 60)
+    torso = read_bvh_torso(path, "Spine2")
+    assert torso.units == unit and torso.units_guessed and torso.rate == pytest.approx(60.0)
+    p_bvh, r_bvh = expected_spine2(root, angles, scale)
+    to_m = {"cm": 0.01, "in": 0.0254, "m": 1.0}[unit]
+    want_p = p_bvh * to_m @ M.T
+    want_r = np.einsum("ij,njk,lk->nil", M, r_bvh, M)
+    traj = torso.trajectory
+    assert np.max(np.linalg.norm(traj.p - want_p, axis=1)) < 1e-6
+    got_r = np.array([quat_to_matrix(q) for q in traj.q])
+    assert np.max(np.abs(got_r - want_r)) < 1e-5
+
+
+def test_bvh_axes_map_to_sigma_i(tmp_path):
+    """Physically: rising along BVH's +Y is rising along Σ_I's z, and a turn about BVH's
+    vertical is a turn about Σ_I's z."""
+    n = 30
+    root = np.column_stack((np.zeros(n), 100 + np.arange(n), np.zeros(n)))
+    angles = np.zeros((n, len(SKELETON), 3))
+    angles[:, 0, 2] = np.linspace(0, 30, n)  # Hips Yrotation: a turn about the vertical
+    path = tmp_path / "turn.bvh"
+    write_bvh(path, SKELETON, root, angles, 1 / 30)
+    traj = read_bvh_torso(path, "Hips", units="cm").trajectory
+    assert traj.p[-1] - traj.p[0] == pytest.approx([0, 0, 0.01 * (n - 1)], abs=1e-9)
+    r_end = quat_to_matrix(traj.q[-1])
+    assert r_end[:, 2] == pytest.approx([0, 0, 1], abs=1e-9)  # z stays up
+    assert math.degrees(math.atan2(r_end[1, 0], r_end[0, 0])) == pytest.approx(30.0)
+
+
+def test_bvh_errors(tmp_path):
+    root, angles = bvh_motion(10)
+    path = tmp_path / "a.bvh"
+    write_bvh(path, SKELETON, root, angles, 1 / 60)
+    with pytest.raises(BvhError, match="no joint 'Chest'; joints: Hips, Spine, Spine2"):
+        read_bvh_torso(path, "Chest")
+    text = path.read_text().splitlines()
+    text[-1] = text[-1] + " 1.0"
+    (tmp_path / "b.bvh").write_text("\n".join(text))
+    with pytest.raises(
+        BvhError, match=r"b\.bvh:\d+: a motion row has 25 values, the channels say 24"
+    ):
+        read_bvh_torso(tmp_path / "b.bvh", "Spine2")
+    (tmp_path / "c.bvh").write_text("not a bvh\n")
+    with pytest.raises(BvhError, match=r"c\.bvh:1: does not start with HIERARCHY"):
+        read_bvh_torso(tmp_path / "c.bvh", "Spine2")
+    with pytest.raises(BvhError, match="--units 'ft'"):
+        read_bvh_torso(path, "Spine2", units="ft")
+
+
+def test_replay_bvh_cli(tmp_path, capsys):
+    root, angles = bvh_motion(400)
+    angles[:200] = 0.0  # stand still first, then move
+    root[:200] = root[200]
+    path = tmp_path / "walk.bvh"
+    write_bvh(path, SKELETON, root * 0.2, angles * 0.2, 1 / 60)
+    out = tmp_path / "r"
+    code = main(["replay", str(path), "--joint", "Spine2", "--out", str(out), "--no-figure"])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "torso = joint Spine2" in err and "units cm" in err
