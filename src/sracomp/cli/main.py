@@ -53,7 +53,7 @@ def run_and_write(
     """Run one experiment with a progress bar, write its outputs, print a summary."""
     from rich.progress import Progress
 
-    from sracomp.evaluation.experiments import check_duration, run_experiment
+    from sracomp.evaluation.experiments import check_duration, preview_reach, run_experiment
     from sracomp.io.runs import prepare_dir, write_run
 
     check_duration(traj)
@@ -68,6 +68,9 @@ def run_and_write(
     console = _console()
     if header:
         console.print(header, highlight=False)
+    before = preview_reach(setup, traj).warning()
+    if before:
+        console.print(before.replace("warning:", "warning (before the run):", 1), highlight=False)
     label = f"{args.method} on {traj.name} ({cond.name}, {engine})"
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(label, total=1.0)
@@ -98,6 +101,9 @@ def run_and_write(
         f"commanded limit violations {r.position_violations + r.velocity_violations}{actual}",
         highlight=False,
     )
+    after = rec.reach.warning() if rec.reach is not None else None
+    if after:
+        console.print(after + " (fraction_out_of_reach in metrics.json)", highlight=False)
     console.print("wrote " + ", ".join(str(f) for f in files), highlight=False)
     return rec
 

@@ -226,7 +226,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     line = (
         f"stopped: {summary.samples} samples, {summary.commands} commands "
         f"({summary.zero_commands} zero), {summary.homings} homing(s), "
-        f"{summary.stale_events} stale event(s), {summary.skipped} skipped for a newer one; "
+        f"{summary.stale_events} stale event(s), {summary.skipped} skipped for a newer one, "
+        f"{summary.out_of_reach} out of the arm's reach; "
         f"stream: {receiver.stats.summary()}"
     )
     if args.simulate and summary.ee_errors:

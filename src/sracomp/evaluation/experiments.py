@@ -25,6 +25,7 @@ Beyond the paper (all with torso-rotation compensation, i.e. without assumption 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -43,11 +44,12 @@ from sracomp.evaluation.indices import (
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.kinematics.posture import working_configuration
+from sracomp.kinematics.reach import ReachReport, ReachShell, reach_report
 from sracomp.motion.presets import PRESETS, make_trajectory
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.conditions import Conditions
 from sracomp.sim.kinematic import SimulationResult, simulate
-from sracomp.spatial import FloatArray
+from sracomp.spatial import FloatArray, quat_to_matrix
 
 
 @dataclass(frozen=True)
@@ -167,6 +169,11 @@ class Setup:
             q0 = working_configuration(arm, mount)
         return cls(arm, mount, q0, controller or ControllerConfig(), pinned)
 
+    @functools.cached_property
+    def reach_shell(self) -> ReachShell:
+        """The arm's workspace shell around its shoulder at q0 (computed once)."""
+        return ReachShell.of(self.arm, self.q0)
+
 
 @dataclass
 class RunRecord:
@@ -180,6 +187,7 @@ class RunRecord:
     paper: PaperIndices | None  # None when the motion is too short for the initial window
     run: RunIndices
     engine: str = "kinematic"
+    reach: ReachReport | None = None  # could the arm reach where the motion asked (after home)
 
 
 def method_config(
@@ -303,6 +311,17 @@ def run_experiment(
     if result.qvel_actual is not None:
         ratio = float(np.max(np.abs(result.qvel_actual) / result.limits.velocity))
         run = dataclasses.replace(run, actual_peak_speed_ratio=ratio)
+    after = result.t >= result.t_home
+    home = int(np.argmax(after))
+    reach = reach_report(
+        setup.reach_shell,
+        setup.mount,
+        result.t[after],
+        result.torso_p[after],
+        result.torso_q[after],
+        result.ee_p[home],
+        result.torso_p[home],
+    )
     return RunRecord(
         method=method,
         motion=trajectory.name,
@@ -312,6 +331,24 @@ def run_experiment(
         paper=paper,
         run=run,
         engine=engine,
+        reach=reach,
+    )
+
+
+def preview_reach(setup: Setup, trajectory: TorsoTrajectory) -> ReachReport:
+    """Before a run: the reach the motion needs with the EE held where q0 puts it at the
+    trajectory's first pose (the run's own report uses the pose it actually homed on)."""
+    p0, q0 = trajectory.p[0], trajectory.q[0]
+    ee_b, _ = setup.arm.fk(setup.q0)
+    ee_home, _ = setup.mount.ee_in_world(p0, quat_to_matrix(q0), ee_b, np.eye(3))
+    return reach_report(
+        setup.reach_shell,
+        setup.mount,
+        trajectory.t - trajectory.t[0],
+        trajectory.p,
+        trajectory.q,
+        ee_home,
+        p0,
     )
 
 

@@ -123,6 +123,7 @@ def run_metrics(record: RunRecord) -> dict[str, Any]:
         "paper_indices": None if record.paper is None else asdict(record.paper),
         "indices": asdict(record.run),
         "t_home": record.result.t_home,
+        "reach": None if record.reach is None else record.reach.as_dict(),
         "meta": record.result.meta,
     }
 

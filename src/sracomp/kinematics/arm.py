@@ -327,6 +327,14 @@ class ArmModel:
             ws.p[:] = rt @ (pose.translation - self._p_root_b)
             ws.rot[:] = rt @ pose.rotation
 
+    def joint_origins(self, q: FloatArray) -> FloatArray:
+        """Origins of the controlled joints in Σ_B (n, 3; m) at ``q`` (allocates)."""
+        pin = self._pin
+        data = self.model.createData()
+        pin.forwardKinematics(self.model, data, np.asarray(q, dtype=np.float64))
+        root = np.array([data.oMi[j].translation for j in range(1, self.model.njoints)])
+        return (root - self._p_root_b) @ self._r_root_b
+
     def fk(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """EE position ``p_E^B`` (m) and orientation ``R_E^B`` at ``q`` (allocates)."""
         ws = self.workspace()

@@ -28,6 +28,7 @@ from sracomp.compensation.command import JointCommand
 from sracomp.compensation.controller import CompensationController
 from sracomp.config import option
 from sracomp.errors import ConfigError
+from sracomp.kinematics.reach import ReachShell, ee_targets_in_base
 from sracomp.live.safety import InputState, StillnessDetector, Watchdog
 from sracomp.live.sinks import CommandSink
 from sracomp.motion.trajectory import TorsoSample
@@ -120,6 +121,7 @@ class LiveSummary:
     stale_events: int = 0
     rejected: int = 0
     skipped: int = 0  # queued samples passed over for a newer one while running
+    out_of_reach: int = 0  # running samples whose torso pose puts the home EE out of reach
     latencies: list[float] = field(default_factory=list)  # s, arrival → command written
     stale_reactions: list[float] = field(default_factory=list)  # s, last valid sample → zero
     ee_errors: list[float] = field(default_factory=list)  # m, simulated arm, while running
@@ -171,6 +173,8 @@ class LiveLoop:
         self._restart_count = restarts()
         self._joints = joints
         self.arm = IntegratedArm(controller, q0)
+        self.reach = ReachShell.of(controller.arm, np.asarray(q0, dtype=np.float64))
+        self._reach_warned = False
         self.still = StillnessDetector(self.config.still_time, self.config.still_tolerance)
         self.watchdog = Watchdog(self.config.timeout, self.config.rehome_after)
         self.summary = LiveSummary()
@@ -180,6 +184,7 @@ class LiveLoop:
         self._last_zero_at = -math.inf
         self._stale_announced = False
         self._home_ee: FloatArray | None = None
+        self._home_p: FloatArray | None = None
         self._q_home: FloatArray | None = None
         self._last_status = -math.inf
 
@@ -262,6 +267,8 @@ class LiveLoop:
                     self._stale_announced = False
                     self._q_home = self.arm.q.copy()
                     self._home_ee = self.arm.ee_world(sample)
+                    self._home_p = sample.p.copy()
+                    self._reach_warned = False
                     self._say(f"homed after {self.config.still_time:g} s standing still")
                     self._emit(sample.t, self._zero, "HOMED", "", now)
                     return
@@ -284,6 +291,7 @@ class LiveLoop:
             )
             return
         self.watchdog.feed(now)
+        self._check_reach(sample)
         if self._stale_announced:
             self._say("valid samples again: compensating")
             self._stale_announced = False
@@ -295,6 +303,25 @@ class LiveLoop:
             self.summary.ee_errors.append(float(np.linalg.norm(ee - self._home_ee)))
             held = self.arm.ee_world(sample, self._q_home)
             self.summary.none_errors.append(float(np.linalg.norm(held - self._home_ee)))
+
+    def _check_reach(self, sample: TorsoSample) -> None:
+        """Count (and say once per homing) a torso pose that puts the home EE out of reach."""
+        if self._home_ee is None or self._home_p is None:
+            return
+        target = ee_targets_in_base(
+            self.controller.mount, sample.p[None], sample.q[None], self._home_ee
+        )
+        margin = float(self.reach.margin(target)[0])
+        if margin >= 0.0:
+            return
+        self.summary.out_of_reach += 1
+        if not self._reach_warned:
+            self._reach_warned = True
+            self._say(
+                f"warning: the wearer is {np.linalg.norm(sample.p - self._home_p):.2f} m from "
+                f"home: the EE would have to be {-margin:.2f} m beyond the arm's reach "
+                f"({self.reach.r_max:.2f} m); compensation cannot hold it there"
+            )
 
     def handle_idle(self, now: float) -> None:
         """No new sample: check the watchdog at ``now``."""
