@@ -311,7 +311,10 @@ class MvnReceiver:
             if self._complete(self._held[2], arrival):
                 self._release()
         elif self._queue and self._queue[-1][1] == counter:
-            _set_velocity(self._queue[-1][2], kind, value)  # left already, not yet taken
+            queued = self._queue[-1][2]  # left already (nothing was expected), not yet taken
+            if queued.v is None and queued.w is None:
+                self.stats.paired += 1
+            _set_velocity(queued, kind, value)
         elif counter <= self._newest:
             self.stats.late_velocity += 1
         else:
