@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import struct
+import time
 
 import numpy as np
 import pytest
@@ -371,3 +372,36 @@ def test_parse_address():
     for bad in ("host:", "host:99999", "a:b"):
         with pytest.raises(Exception, match="bad address"):
             parse_address(bad)
+
+
+def test_xsens_sim_sends_what_the_bridge_needs():
+    """Joint angles (type 20) with every frame, and no exactly-identity orientation for a
+    preset that has none of its own (ud) unless --heading 0 asks for it."""
+    import threading
+
+    from sracomp.cli.main import main
+
+    for heading, identity_expected in (("20", False), ("0", True)):
+        with MvnReceiver("127.0.0.1", 0) as rx:
+            host, port = rx.address
+            samples = []
+            done = threading.Event()
+
+            def receive(rx=rx, samples=samples, done=done):
+                while not done.is_set() or rx.pending:
+                    s = rx.poll(0.05)
+                    if s is not None:
+                        samples.append(s)
+
+            thread = threading.Thread(target=receive)
+            thread.start()
+            args = ["xsens-sim", "--to", f"{host}:{port}", "--preset", "ud", "--duration", "0.4"]
+            assert main([*args, "--heading", heading]) == 0
+            time.sleep(0.1)
+            done.set()
+            thread.join()
+            kinds = rx.stats.messages
+        assert len(samples) >= 15
+        assert kinds[0x20] == kinds[0x02] == len(samples)
+        identity = [bool(np.all(s.q == [1.0, 0.0, 0.0, 0.0])) for s in samples]
+        assert all(identity) if identity_expected else not any(identity)
