@@ -85,9 +85,31 @@ def from_mapping(cls: type[T], mapping: Mapping[str, Any], section: str = "") ->
         raise ConfigError(f"{where}{exc}") from None
 
 
+def format_value(value: Any) -> str:
+    """A value as a user types it in a TOML file or on the command line: numbers to 6
+    significant digits (1/60 → ``0.0166667``), ``true``/``false``, strings quoted, lists."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, (tuple, list)):
+        return "[" + ", ".join(format_value(v) for v in value) + "]"
+    return str(value)
+
+
 def describe(cls: type) -> list[tuple[str, str, str, str]]:
     """``(name, default, unit, help)`` of every option of dataclass ``cls``."""
     return [
-        (f.name, repr(f.default), f.metadata.get("unit", ""), f.metadata.get("help", ""))
+        (f.name, format_value(f.default), f.metadata.get("unit", ""), f.metadata.get("help", ""))
         for f in dataclasses.fields(cls)
     ]
+
+
+def field_default(cls: type, name: str) -> Any:
+    """The declared default of option ``name`` of dataclass ``cls`` (the one source of it)."""
+    for f in dataclasses.fields(cls):
+        if f.name == name:
+            return f.default
+    raise KeyError(name)

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from typing import NoReturn
 
 import numpy as np
 
 from sracomp.compensation.controller import ControllerConfig
+from sracomp.config import format_value
 from sracomp.errors import ConfigError, UnknownNameError
 from sracomp.evaluation.experiments import METHOD_SPECS, Setup
 from sracomp.io.configfile import load_toml, table_keys
@@ -17,13 +19,56 @@ from sracomp.kinematics.mount import Mount
 from sracomp.sim.conditions import CONDITIONS, Conditions
 
 
+class DefaultsFormatter(argparse.HelpFormatter):
+    """Help that ends every option with its default, ``(default: X)``, in one style and from
+    the parser's own default (which the config options take from their dataclass fields)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        default = action.default
+        if (
+            "default" in text
+            or default in (None, False, argparse.SUPPRESS)
+            or isinstance(action, argparse._HelpAction)
+        ):
+            return text
+        shown = format_value(default).strip('"')
+        return f"{text} (default: {shown.replace('%', '%%')})"
+
+
 class OneLineParser(argparse.ArgumentParser):
-    """An ArgumentParser whose usage errors are one line on stderr (exit code 2)."""
+    """An ArgumentParser whose usage errors are one line on stderr (exit code 2), with
+    defaults shown by :class:`DefaultsFormatter`."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        kwargs.setdefault("formatter_class", DefaultsFormatter)
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
 
     def error(self, message: str) -> NoReturn:
         """Print ``sracomp: error: message`` and exit 2."""
         sys.stderr.write(f"{self.prog}: error: {message} (see {self.prog} --help)\n")
         sys.exit(2)
+
+
+#: Options whose value is a comma-separated list of numbers, which may start with "-".
+NUMBER_LIST_OPTIONS = ("--q0", "--mount-offset", "--target", "--velocity-limit")
+
+
+def join_negative_values(argv: list[str]) -> list[str]:
+    """``--q0 -0.19,0.2`` → ``--q0=-0.19,0.2``: argparse takes a value starting with "-" for an
+    option unless it is one plain negative number; a list of numbers is not."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if arg in NUMBER_LIST_OPTIONS and nxt.startswith("-") and nxt[1:2] in "0123456789.":
+            out.append(f"{arg}={nxt}")
+            i += 2
+            continue
+        out.append(arg)
+        i += 1
+    return out
 
 
 def csv_list(text: str) -> list[str]:
@@ -51,7 +96,7 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--robot",
         default="gen3lite",
-        help="built-in arm (gen3lite, panda) or a URDF path (default: gen3lite)",
+        help="built-in arm (gen3lite, panda) or a URDF path",
     )
     g.add_argument("--base-frame", help="URDF link used as the arm base frame Σ_B")
     g.add_argument("--ee-frame", help="URDF link used as the end-effector frame Σ_E")
@@ -59,7 +104,7 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
         "--mount",
         choices=("right", "left"),
         default="right",
-        help="shoulder the arm is worn on (default: right)",
+        help="shoulder the arm is worn on",
     )
     g.add_argument(
         "--mount-offset",
@@ -72,9 +117,15 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
         help="joint speed limit(s) in rad/s replacing the URDF's (one for all, or one per joint)",
     )
     g.add_argument(
+        "--target",
+        metavar="X,Y,Z",
+        help="EE working target in the torso frame (m; default: 0.40 m in front of the chest, "
+        "half-way to the midline)",
+    )
+    g.add_argument(
         "--q0",
         metavar="Q1,Q2,...",
-        help="working configuration (rad); default: computed for the arm and mount",
+        help="working configuration (rad) (default: searched for the arm, mount and target)",
     )
     g.add_argument(
         "--config",
@@ -89,21 +140,19 @@ def add_engine_options(p: argparse.ArgumentParser, *, several: bool = False) -> 
     g.add_argument(
         "--engine",
         default="kinematic",
-        help="kinematic or mujoco"
-        + (" (comma-separated: side by side)" if several else "")
-        + " (default: kinematic)",
+        help="kinematic or mujoco" + (" (comma-separated: side by side)" if several else ""),
     )
     g.add_argument(
         "--physics-rate",
         type=float,
         default=1000.0,
-        help="MuJoCo physics rate in Hz (default 1000)",
+        help="MuJoCo physics rate in Hz",
     )
     g.add_argument(
         "--servo",
         choices=("realistic", "stiff"),
         default="realistic",
-        help="joint servo model of the velocity mode (default realistic)",
+        help="joint servo model of the velocity mode",
     )
     if not several:
         g.add_argument(
@@ -158,7 +207,7 @@ def engines(args: argparse.Namespace) -> list[str]:
 def method_help(live: bool = False) -> str:
     """Help text of --method: every method name (the oracle only offline), default rjm."""
     names = [m for m, spec in METHOD_SPECS.items() if not (live and spec.oracle)]
-    return f"{', '.join(names)} (default rjm; sracomp info describes them)"
+    return f"{', '.join(names)} (sracomp info describes them)"
 
 
 def load_config(args: argparse.Namespace) -> tuple[ControllerConfig, dict[str, Conditions]]:
@@ -173,8 +222,12 @@ def load_config(args: argparse.Namespace) -> tuple[ControllerConfig, dict[str, C
     return loaded.get("controller", ControllerConfig()), conditions
 
 
-def build_setup(args: argparse.Namespace, controller: ControllerConfig) -> Setup:
-    """Arm, mount and q0 from the command line."""
+def build_setup(
+    args: argparse.Namespace, controller: ControllerConfig, say: Callable[[str], None] | None = None
+) -> Setup:
+    """Arm, mount and q0 from the command line; ``say`` (default: stderr) is told of a posture
+    search and of a poorly conditioned posture."""
+    say = say or (lambda text: print(text, file=sys.stderr, flush=True))
     vel = None
     if args.velocity_limit:
         values = float_list(args.velocity_limit, None, "--velocity-limit")
@@ -187,8 +240,13 @@ def build_setup(args: argparse.Namespace, controller: ControllerConfig) -> Setup
         q0 = float_list(args.q0, arm.n, "--q0")
         if not arm.limits.within(q0):
             raise ConfigError("--q0 lies outside the arm's joint limits")
+    target = float_list(args.target, 3, "--target") if getattr(args, "target", None) else None
     pinned = table_keys(args.config, "controller") if args.config else frozenset()
-    return Setup.create(arm, mount, q0, controller, pinned)
+    setup = Setup.create(arm, mount, q0, controller, pinned, target=target, progress=say)
+    warning = setup.posture.warning() if setup.posture is not None else None
+    if warning:
+        say(warning)
+    return setup
 
 
 def pick_conditions(name: str, known: dict[str, Conditions]) -> Conditions:

@@ -19,6 +19,7 @@ from sracomp.cli.common import (
     build_setup,
     csv_list,
     engines,
+    join_negative_values,
     load_config,
     method_help,
     physics_options,
@@ -336,16 +337,16 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
 
     p = sub.add_parser("simulate", help="simulate one method on one torso motion preset")
-    p.add_argument("--preset", default="ud", help="torso motion preset (default: ud)")
+    p.add_argument("--preset", default="ud", help="torso motion preset")
     p.add_argument(
         "--trajectory",
         metavar="FILE.csv",
         help="torso trajectory CSV (t, px, py, pz, qw, qx, qy, qz) instead of a preset",
     )
     p.add_argument("--method", default="rjm", help=method_help())
-    p.add_argument("--conditions", default="paper", help="paper, datasheet, ideal (default: paper)")
-    p.add_argument("--out", default="runs/simulate", help="output folder (default: runs/simulate)")
-    p.add_argument("--seed", type=int, default=0, help="sensor noise seed (default: 0)")
+    p.add_argument("--conditions", default="paper", help="paper, datasheet, ideal")
+    p.add_argument("--out", default="runs/simulate", help="output folder")
+    p.add_argument("--seed", type=int, default=0, help="sensor noise seed")
     p.add_argument("--no-figure", action="store_true", help="skip figure.png")
     add_robot_options(p)
     add_engine_options(p)
@@ -357,16 +358,18 @@ def build_parser() -> argparse.ArgumentParser:
         "--methods", default="none,nbm,rjm,oracle", help="comma-separated methods, or all"
     )
     p.add_argument("--conditions", default="paper", help="comma-separated condition sets")
-    p.add_argument("--out", default="runs/compare", help="output folder (default: runs/compare)")
-    p.add_argument("--seed", type=int, default=0, help="sensor noise seed (default: 0)")
+    p.add_argument("--out", default="runs/compare", help="output folder")
+    p.add_argument("--seed", type=int, default=0, help="sensor noise seed")
     p.add_argument("--no-figure", action="store_true", help="skip compare.png")
     add_robot_options(p)
     add_engine_options(p, several=True)
     p.set_defaults(func=cmd_compare)
 
+    from sracomp.cli.posture import add_command as add_posture
     from sracomp.cli.xsens import add_commands
 
     add_commands(sub)
+    add_posture(sub)
 
     p = sub.add_parser(
         "ros",
@@ -382,11 +385,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_ros)
 
     p = sub.add_parser("bench", help="time the control step on this machine (see benchmarks/)")
-    p.add_argument("--steps", type=int, default=100_000, help="steps per method (default 1e5)")
+    p.add_argument("--steps", type=int, default=100_000, help="steps per method")
     p.add_argument("--arms", default="gen3lite,panda", help="comma-separated built-in arms")
     p.add_argument(
         "--methods",
-        help="comma-separated methods as in compare (default rjm,nbm,ours,hqp,none)",
+        help="comma-separated methods as in compare (default: rjm,nbm,ours,hqp,none)",
     )
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=cmd_bench)
@@ -399,7 +402,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``sracomp`` console script."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(join_negative_values(list(sys.argv[1:] if argv is None else argv)))
     try:
         return int(args.func(args))
     except SracompError as exc:

@@ -403,7 +403,9 @@ def _message_types(text: str) -> tuple[int, ...]:
 
 def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Register replay, run, record and xsens-sim."""
+    from sracomp.config import field_default
     from sracomp.io.mvn_protocol import DEFAULT_PORT
+    from sracomp.live.loop import LiveConfig
 
     p = sub.add_parser("replay", help="run the compensation on a recording (MVNX, CSV, bag)")
     p.add_argument(
@@ -415,17 +417,16 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument(
         "--conditions",
         default="recorded",
-        help="recorded (the file's rate, no added delay or noise; default), "
-        "paper, datasheet, ideal",
+        help="recorded (the file's rate, no added delay or noise), paper, datasheet, ideal",
     )
-    p.add_argument("--segment", default="T8", help="MVNX segment used as the torso (default T8)")
+    p.add_argument("--segment", default="T8", help="MVNX segment used as the torso")
     g = p.add_argument_group("optical motion capture (C3D markers, BVH)")
     g.add_argument(
         "--markers",
         metavar="A,B,C",
         help="C3D: three or more torso markers the torso pose is fitted to",
     )
-    g.add_argument("--joint", help="BVH: the joint used as the torso (default Spine2)")
+    g.add_argument("--joint", help="BVH: the joint used as the torso (default: Spine2)")
     g.add_argument(
         "--units",
         choices=("m", "cm", "mm", "in"),
@@ -444,16 +445,16 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
         default="auto",
         help="where the torso pose comes from (default: TF if present)",
     )
-    g.add_argument("--world-frame", default="world", help="TF parent frame (default world)")
+    g.add_argument("--world-frame", default="world", help="TF parent frame")
     g.add_argument(
         "--torso-frame",
         default="skeleton_t8",
-        help="TF child frame / link state name of the torso (default skeleton_t8)",
+        help="TF child frame / link state name of the torso",
     )
     g.add_argument(
         "--link-states-topic",
         default="/xsens/link_states",
-        help="LinkStateArray topic (default /xsens/link_states)",
+        help="LinkStateArray topic",
     )
     g.add_argument(
         "--write-bag",
@@ -461,7 +462,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
         help="also write the commanded joint states, EE pose and torso TF as a bag "
         "(ROS 1 for .bag, else a ROS 2 MCAP bag folder)",
     )
-    p.add_argument("--out", default="runs/replay", help="output folder (default runs/replay)")
+    p.add_argument("--out", default="runs/replay", help="output folder")
     p.add_argument("--seed", type=int, default=0, help="sensor noise seed")
     p.add_argument("--no-figure", action="store_true", help="skip figure.png")
     add_robot_options(p)
@@ -470,31 +471,31 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
 
     p = sub.add_parser("run", help="live loop: MVN network stream in, joint commands out")
     p.add_argument("--listen", default=f"0.0.0.0:{DEFAULT_PORT}", help="host:port to listen on")
-    p.add_argument("--segment", default="T8", help="MVN segment carrying the torso (default T8)")
+    p.add_argument("--segment", default="T8", help="MVN segment carrying the torso")
     p.add_argument(
         "--character",
         type=int,
         help="MVN character id to follow (default: the first one seen)",
     )
     p.add_argument("--method", default="rjm", help=method_help(live=True))
-    p.add_argument("--rate", type=float, default=60.0, help="stream rate in Hz (default 60)")
+    p.add_argument("--rate", type=float, default=60.0, help="stream rate in Hz")
     p.add_argument(
         "--still-time",
         type=float,
-        default=1.0,
-        help="stand still this long (s) before homing (default 1)",
+        default=field_default(LiveConfig, "still_time"),
+        help="stand still this long (s) before homing",
     )
     p.add_argument(
         "--timeout",
         type=float,
-        default=0.1,
-        help="zero command after this long (s) without a valid sample (default 0.1)",
+        default=field_default(LiveConfig, "timeout"),
+        help="zero command after this long (s) without a valid sample",
     )
     p.add_argument(
         "--rehome-after",
         type=float,
-        default=2.0,
-        help="re-home after this long (s) without a valid sample (default 2)",
+        default=field_default(LiveConfig, "rehome_after"),
+        help="re-home after this long (s) without a valid sample",
     )
     p.add_argument(
         "--simulate", action="store_true", help="integrate a simulated arm and report its EE error"
@@ -508,7 +509,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
 
     p = sub.add_parser("record", help="record the MVN stream's torso samples to CSV")
     p.add_argument("--listen", default=f"0.0.0.0:{DEFAULT_PORT}", help="host:port to listen on")
-    p.add_argument("--segment", default="T8", help="MVN segment to record (default T8)")
+    p.add_argument("--segment", default="T8", help="MVN segment to record")
     p.add_argument(
         "--character",
         type=int,
@@ -521,18 +522,18 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p = sub.add_parser("xsens-sim", help="stream a preset or MVNX file as the MVN network stream")
     p.add_argument("--to", default=f"127.0.0.1:{DEFAULT_PORT}", help="host:port to send to")
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--preset", default="ud", help="torso motion preset (default ud)")
+    src.add_argument("--preset", default="ud", help="torso motion preset")
     src.add_argument("--mvnx", help="MVNX recording to stream instead of a preset")
-    p.add_argument("--rate", type=float, help="frame rate (default: 60 Hz, or the file's)")
+    p.add_argument("--rate", type=float, help="frame rate in Hz (default: 60, or the file's)")
     p.add_argument("--loop", action="store_true", help="start again at the end")
     p.add_argument("--duration", type=float, help="stop after this many seconds")
     p.add_argument(
         "--types",
         default="02,20,21",
-        help="message types per frame, in order (of 02,20,21,22,25; default 02,20,21: pose, "
-        "joint angles, linear kinematics, as MVN sends them)",
+        help="message types per frame, in order, of 02,20,21,22,25 (the default: pose, joint "
+        "angles, linear kinematics, as MVN sends them)",
     )
-    p.add_argument("--character", type=int, default=0, help="character id (default 0)")
+    p.add_argument("--character", type=int, default=0, help="character id")
     p.add_argument(
         "--legacy-header",
         action="store_true",
@@ -542,7 +543,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
         "--heading",
         type=float,
         default=20.0,
-        help="presets: the wearer's heading in the world (degrees, default 20; 0 streams "
+        help="presets: the wearer's heading in the world in degrees (0 streams "
         "exactly-identity orientations)",
     )
     p.set_defaults(func=cmd_xsens_sim)

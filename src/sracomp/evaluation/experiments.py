@@ -41,9 +41,10 @@ from sracomp.evaluation.indices import (
     paper_indices,
     run_indices,
 )
+from sracomp.io.posture_cache import working_posture
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
-from sracomp.kinematics.posture import working_configuration
+from sracomp.kinematics.posture import PostureReport, posture_report
 from sracomp.kinematics.reach import ReachReport, ReachShell, reach_report
 from sracomp.motion.presets import PRESETS, make_trajectory
 from sracomp.motion.trajectory import TorsoTrajectory
@@ -154,6 +155,7 @@ class Setup:
     q0: FloatArray
     controller: ControllerConfig = ControllerConfig()
     pinned: frozenset[str] = frozenset()
+    posture: PostureReport | None = None  # how well q0 suits compensation
 
     @classmethod
     def create(
@@ -163,11 +165,18 @@ class Setup:
         q0: FloatArray | None = None,
         controller: ControllerConfig | None = None,
         pinned: frozenset[str] = frozenset(),
+        *,
+        target: FloatArray | None = None,
+        progress: Callable[[str], None] | None = None,
     ) -> Setup:
-        """Setup with q0 from :func:`working_configuration` unless given."""
+        """Setup with q0 from the (cached) working-posture search for ``target`` (m, Σ_H;
+        default in front of the chest) unless given."""
         if q0 is None:
-            q0 = working_configuration(arm, mount)
-        return cls(arm, mount, q0, controller or ControllerConfig(), pinned)
+            posture = working_posture(arm, mount, target, progress=progress)
+            q0 = posture.q
+        else:
+            posture = posture_report(arm, mount, q0, target)
+        return cls(arm, mount, q0, controller or ControllerConfig(), pinned, posture)
 
     @functools.cached_property
     def reach_shell(self) -> ReachShell:

@@ -29,9 +29,9 @@ import numpy as np
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.errors import SracompError
 from sracomp.evaluation.experiments import get_method
+from sracomp.io.posture_cache import working_posture
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
-from sracomp.kinematics.posture import working_configuration
 from sracomp.motion.presets import make_trajectory
 from sracomp.motion.sensor import SensorModel
 from sracomp.motion.trajectory import TorsoSample
@@ -165,7 +165,7 @@ def bench_arm(
     """Time the floor, every method and the peer on ``arm`` (see the module docstring)."""
     import pinocchio as pin
 
-    q0 = working_configuration(arm, mount)
+    q0 = working_posture(arm, mount).q
     samples = _samples(steps + warmup)
     controllers = {m: CompensationController(arm, mount, method_config(m)) for m in methods}
     qs = {m: q0.copy() for m in methods}

@@ -10,6 +10,7 @@ Everything is expressed in the arm base frame Σ_B: EE position ``p_E^B`` (m), E
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, replace
 from importlib import resources
@@ -114,27 +115,39 @@ class ArmModel:
             xml_text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
             raise RobotModelError(f"cannot read URDF {path}: {exc}") from exc
-        xml_text, continuous, root_link, leaves = _prepare_urdf(xml_text, path)
+        xml_text, continuous, root_link, leaves, trimmed = _prepare_urdf(xml_text, path)
         try:
             full = pin.buildModelFromXML(xml_text)
         except (RuntimeError, ValueError) as exc:
             raise RobotModelError(f"Pinocchio cannot load URDF {path}: {exc}") from exc
 
-        base_frame = base_frame or root_link
+        #: Things a user should be told about how the URDF was read (no I/O here).
+        self.notes: list[str] = []
+        base_id = _frame_id(full, base_frame, path, "base") if base_frame else None
+        if base_id is None:
+            base_id = _frame_id(full, f"link:{root_link}", path, "base")
         if ee_frame is None:
-            if len(leaves) != 1:
+            ends = sorted({end for end, _ in trimmed.values()})
+            if len(ends) != 1:
                 raise RobotModelError(
                     f"URDF {path} has several leaf links ({', '.join(leaves)}); "
                     "choose one with --ee-frame"
                 )
-            ee_frame = leaves[0]
-        for label, frame in (("base", base_frame), ("EE", ee_frame)):
-            if not full.existFrame(frame):
-                known = ", ".join(f.name for f in full.frames if f.name != "universe")
-                raise RobotModelError(f"unknown {label} frame {frame!r} in {path}; frames: {known}")
+            grippers = sorted(j for _, joints in trimmed.values() for j in joints)
+            if grippers:
+                self.notes.append(
+                    f"{path.name}: gripper joint{'s' if len(grippers) > 1 else ''} "
+                    f"{', '.join(grippers)} locked; the EE is link {ends[0]!r} (choose another "
+                    "with --ee-frame)"
+                )
+            ee_id = _frame_id(full, f"link:{ends[0]}", path, "EE")
+        else:
+            ee_id = _frame_id(full, ee_frame, path, "EE")
+        base_frame = full.frames[base_id].name
+        ee_frame = full.frames[ee_id].name
 
-        base_joint = _frame_parent_joint(full, full.getFrameId(base_frame))
-        ee_joint = _frame_parent_joint(full, full.getFrameId(ee_frame))
+        base_joint = _frame_parent_joint(full, base_id)
+        ee_joint = _frame_parent_joint(full, ee_id)
         ee_support = set(full.supports[ee_joint].tolist()) - {0}
         base_support = set(full.supports[base_joint].tolist()) - {0}
         if not base_support <= ee_support:
@@ -161,8 +174,9 @@ class ArmModel:
         self.model = model
         self.joint_names: tuple[str, ...] = tuple(model.names[1:])
         self.n = int(model.nv)
-        self._ee_id = model.getFrameId(ee_frame)
-        self._base_id = model.getFrameId(base_frame)
+        # the reduced model keeps every frame, in order: find them again by name and type
+        self._ee_id = model.getFrameId(ee_frame, full.frames[ee_id].type)
+        self._base_id = model.getFrameId(base_frame, full.frames[base_id].type)
         # Σ_B is not moved by any controlled joint, so its placement in the model root is constant.
         data = model.createData()
         pin.framesForwardKinematics(model, data, pin.neutral(model))
@@ -327,6 +341,30 @@ class ArmModel:
             ws.p[:] = rt @ (pose.translation - self._p_root_b)
             ws.rot[:] = rt @ pose.rotation
 
+    def jacobian_derivatives(self, q: FloatArray, ws: ArmWorkspace) -> FloatArray:
+        """``∂J_M^B/∂q_k`` for every joint k, (n, 6, n), from Pinocchio's Jacobian time
+        variation with q̇ = e_k (exact, no finite differences); also fills ``ws`` as
+        :meth:`update` does."""
+        pin = self._pin
+        q = np.asarray(q, dtype=np.float64)
+        self.update(q, ws)
+        out = np.empty((self.n, 6, self.n))
+        e = np.zeros(self.n)
+        rt = self._r_root_b.T
+        for k in range(self.n):
+            e[k] = 1.0
+            pin.computeJointJacobiansTimeVariation(self.model, ws.data, q, e)
+            dj = pin.getFrameJacobianTimeVariation(
+                self.model, ws.data, self._ee_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            )
+            e[k] = 0.0
+            if self._base_is_root:
+                out[k] = dj
+            else:
+                out[k, :3] = rt @ dj[:3]
+                out[k, 3:] = rt @ dj[3:]
+        return out
+
     def joint_origins(self, q: FloatArray) -> FloatArray:
         """Origins of the controlled joints in Σ_B (n, 3; m) at ``q`` (allocates)."""
         pin = self._pin
@@ -365,11 +403,49 @@ def _frame_parent_joint(model: object, frame_id: int) -> int:
     return int(frame.parent)
 
 
-def _prepare_urdf(xml_text: str, path: Path) -> tuple[str, set[str], str, list[str]]:
+_GRIPPER = re.compile(r"grip|finger|jaw|claw|hand_?joint", re.IGNORECASE)
+_KINDS = {"link": ("BODY",), "joint": ("JOINT", "FIXED_JOINT"), "frame": ("OP_FRAME",)}
+
+
+def _frame_id(model: object, name: str, path: Path, label: str) -> int:
+    """The frame ``name`` of ``model`` (``link:NAME`` / ``joint:NAME`` pick one kind).
+
+    A name that several frames share (a link and a joint of the same name, as in some
+    description packages) is a one-line error listing the candidates.
+    """
+    kind, _, bare = name.partition(":") if ":" in name else ("", "", name)
+    if kind and kind not in _KINDS:
+        raise RobotModelError(f"{label} frame {name!r}: qualifier must be link:, joint: or frame:")
+    frames = model.frames  # type: ignore[attr-defined]
+    kinds = {v: k for k, vs in _KINDS.items() for v in vs}
+    matches = [
+        i
+        for i, f in enumerate(frames)
+        if f.name == bare and (not kind or kinds.get(str(f.type).rsplit(".", 1)[-1]) == kind)
+    ]
+    if not matches:
+        known = ", ".join(f.name for f in frames if f.name != "universe")
+        raise RobotModelError(f"unknown {label} frame {name!r} in {path}; frames: {known}")
+    if len(matches) > 1:
+        candidates = ", ".join(
+            f"{kinds.get(str(frames[i].type).rsplit('.', 1)[-1], 'frame')}:{bare}" for i in matches
+        )
+        raise RobotModelError(
+            f"{label} frame {bare!r} is ambiguous in {path.name}: several frames have that name "
+            f"({candidates}); name one of them"
+        )
+    return matches[0]
+
+
+def _prepare_urdf(
+    xml_text: str, path: Path
+) -> tuple[str, set[str], str, list[str], dict[str, tuple[str, list[str]]]]:
     """Validate a URDF's XML, turn continuous joints into wide revolute ones.
 
-    Returns the rewritten XML, the names of the continuous joints, the root link and the leaf
-    links (links that are no joint's parent).
+    Returns the rewritten XML, the names of the continuous joints, the root link, the leaf
+    links (links that are no joint's parent) and, per leaf, the link the EE defaults to once
+    trailing gripper joints are left out (a moving joint whose name or child link says grip,
+    finger, jaw or claw) with the joints left out.
     """
     try:
         root = ET.fromstring(xml_text)
@@ -400,5 +476,23 @@ def _prepare_urdf(xml_text: str, path: Path) -> tuple[str, set[str], str, list[s
     if len(roots) != 1:
         raise RobotModelError(f"URDF {path} must have exactly one root link, found {roots}")
     leaves = [name for name in links if name not in parents]
+    into = {}  # child link -> (joint name, type, parent link)
+    for joint in root.findall("joint"):
+        into[joint.find("child").get("link")] = (  # type: ignore[union-attr]
+            joint.get("name", ""),
+            joint.get("type", ""),
+            joint.find("parent").get("link"),  # type: ignore[union-attr]
+        )
+    trimmed: dict[str, tuple[str, list[str]]] = {}
+    for leaf in leaves:
+        cur, dropped = leaf, []
+        while cur in into:
+            jname, jtype, parent = into[cur]
+            moving = jtype not in ("fixed", "floating", "planar")
+            if not (moving and (_GRIPPER.search(jname) or _GRIPPER.search(cur))):
+                break
+            dropped.append(jname)
+            cur = parent
+        trimmed[leaf] = (cur, dropped)
     text = ET.tostring(root, encoding="unicode") if continuous else xml_text
-    return text, continuous, roots[0], leaves
+    return text, continuous, roots[0], leaves, trimmed

@@ -90,9 +90,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from sracomp.errors import SracompError
     from sracomp.evaluation.experiments import get_method, method_config
     from sracomp.io.configfile import load_toml, table_keys
+    from sracomp.io.posture_cache import working_posture
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount
-    from sracomp.kinematics.posture import working_configuration
     from sracomp.live.loop import LiveConfig, LiveLoop
     from sracomp.ros.rosio import (
         JointStates,
@@ -141,7 +141,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     loop = LiveLoop(
         source,
         controller,
-        working_configuration(arm, mount),
+        working_posture(arm, mount).q,
         [commands],
         live,
         clock=clock,

@@ -39,9 +39,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from std_msgs.msg import Float64MultiArray
 
     from sracomp.errors import SracompError
+    from sracomp.io.posture_cache import working_posture
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount
-    from sracomp.kinematics.posture import working_configuration
     from sracomp.ros.rosio import import_rospy, node_options, start_node, transform_msg
     from sracomp.spatial import matrix_to_quat
 
@@ -56,7 +56,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         q = (
             np.array([float(x) for x in str(args.q0).split(",")])
             if args.q0
-            else working_configuration(arm, mount)
+            else working_posture(arm, mount).q
         )
         if q.shape != (arm.n,):
             raise SracompError(f"q0 needs {arm.n} values")

@@ -1,0 +1,112 @@
+"""Start-up time: from launching a command to its first control step, as a ratio to importing
+Pinocchio, measured side by side in one run.
+
+Usage: python benchmarks/startup.py [--repeat 3] [--robot gen3lite] [--json]
+
+Each case is a fresh ``python`` process (so every import and cache counts as a user sees it):
+
+* ``import pinocchio``: the floor every sracomp process pays;
+* ``simulate``: ``sracomp simulate --preset ud`` until its controller takes its first step
+  (the process is told to print the time of that first call and stops there);
+* ``run``: ``sracomp run`` until it prints its "listening" line (set-up done, ready for the
+  suit), with a free UDP port.
+
+The posture cache is cleared before the ``cold`` rows (``SRACOMP_CACHE`` points at a fresh
+folder) and kept for the ``warm`` ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+FIRST_STEP = """
+import os, sys, time
+import sracomp.compensation.controller as c
+_orig = c.CompensationController.step
+def _first(self, *a, **k):
+    sys.stderr.write(f"FIRST_STEP {time.time()}\\n"); sys.stderr.flush(); os._exit(0)
+c.CompensationController.step = _first
+from sracomp.cli.main import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def time_until(cmd: list[str], marker: str, env: dict[str, str]) -> float:
+    """Seconds from launching ``cmd`` until ``marker`` appears on its stderr."""
+    start = time.time()
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, env=env,
+                            text=True)  # fmt: skip
+    assert proc.stderr is not None
+    try:
+        for line in proc.stderr:
+            if marker in line:
+                if line.startswith("FIRST_STEP"):
+                    return float(line.split()[1]) - start
+                return time.time() - start
+        raise RuntimeError(f"{' '.join(cmd)} ended without printing {marker!r}")
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--robot", default="gen3lite")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    py = sys.executable
+    robot = ["--robot", args.robot]
+    warm_cache = tempfile.mkdtemp(prefix="sracomp-cache-")
+    cases = {
+        "import pinocchio": ([py, "-c", "import pinocchio, sys; sys.stderr.write('DONE\\n')"],
+                             "DONE"),
+        "simulate": ([py, "-c", FIRST_STEP, "simulate", "--preset", "ud", "--out",
+                      tempfile.mkdtemp(), "--no-figure", *robot], "FIRST_STEP"),
+        "run": ([py, "-m", "sracomp", "run", "--listen", "127.0.0.1:{port}", *robot],
+                "listening on"),
+    }  # fmt: skip
+    results: dict[str, list[float]] = {}
+    for rep in range(args.repeat):
+        for name, (cmd, marker) in cases.items():
+            for cache in ("cold", "warm"):
+                if name == "import pinocchio" and cache == "warm":
+                    continue
+                env = dict(os.environ)
+                env["SRACOMP_CACHE"] = tempfile.mkdtemp() if cache == "cold" else warm_cache
+                argv = [c.replace("{port}", str(free_port())) for c in cmd]
+                key = name if name == "import pinocchio" else f"{name} ({cache} cache)"
+                if cache == "warm" and rep == 0:
+                    time_until(argv, marker, env)  # fill the cache once
+                results.setdefault(key, []).append(time_until(argv, marker, env))
+    floor = statistics.median(results["import pinocchio"])
+    rows = {
+        k: {"median_s": statistics.median(v), "ratio_to_import_pinocchio":
+            statistics.median(v) / floor, "runs": v}
+        for k, v in results.items()
+    }  # fmt: skip
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return
+    print(f"start-up to the first control step / ready line, {args.robot}, median of "
+          f"{args.repeat} (fresh processes)")  # fmt: skip
+    for k, r in rows.items():
+        print(f"  {k:28s} {r['median_s']:7.2f} s  {r['ratio_to_import_pinocchio']:6.1f}× import")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,157 @@
+"""Working postures kept on disk, so a start does not search again for the same arm.
+
+:func:`working_posture` returns :func:`sracomp.kinematics.posture.find_posture`'s result for an
+arm, mount, target and limits, looking it up first
+
+1. in the postures shipped with sracomp for its built-in arms (``kinematics/robots/
+   postures.json``, both shoulders, default target), then
+2. in the user's cache folder: ``$SRACOMP_CACHE``, else ``$XDG_CACHE_HOME/sracomp``, else
+   ``~/.cache/sracomp`` (one small JSON file per posture under ``postures/``).
+
+The key is a SHA-256 of everything the search depends on: the URDF's bytes, the base and EE
+frames, the controlled joints and their limits, the mount transform, the target, the search's
+parameters and :data:`ALGORITHM` (bumped whenever the search changes). A cache that cannot be
+read or written is passed over silently: the posture is then searched, as without a cache.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.mount import Mount
+from sracomp.kinematics.posture import PostureReport, default_target, find_posture
+from sracomp.spatial import FloatArray
+
+ALGORITHM = "posture-2"
+SHIPPED = Path(__file__).resolve().parents[1] / "kinematics" / "robots" / "postures.json"
+
+
+def cache_dir() -> Path:
+    """The user's cache folder for sracomp (see the module docstring)."""
+    if os.environ.get("SRACOMP_CACHE"):
+        return Path(os.environ["SRACOMP_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "sracomp"
+
+
+def posture_key(
+    arm: ArmModel, mount: Mount, target_h: FloatArray, params: dict[str, float | int]
+) -> str:
+    """SHA-256 of what the posture search depends on."""
+    h = hashlib.sha256()
+    h.update(ALGORITHM.encode())
+    h.update(Path(arm.urdf_path).read_bytes())
+    lim = arm.limits
+    parts = [
+        arm.base_frame,
+        arm.ee_frame,
+        ",".join(arm.joint_names),
+        *(np.round(np.nan_to_num(a, posinf=1e9, neginf=-1e9), 9).tobytes().hex()
+          for a in (lim.lower, lim.upper)),
+        np.round(mount.p_hb, 9).tobytes().hex(),
+        np.round(mount.r_hb, 9).tobytes().hex(),
+        np.round(np.asarray(target_h, dtype=float), 9).tobytes().hex(),
+        json.dumps(params, sort_keys=True),
+    ]  # fmt: skip
+    for part in parts:
+        h.update(b"\0" + part.encode())
+    return h.hexdigest()
+
+
+def _report(data: dict[str, object]) -> PostureReport:
+    return PostureReport(
+        q=np.array(data["q0"], dtype=float),
+        target_h=np.array(data["target_h"], dtype=float),
+        sigma_position=float(data["sigma_position"]),  # type: ignore[arg-type]
+        sigma_rjm=float(data["sigma_rjm"]),  # type: ignore[arg-type]
+        worst_sigma_position=float(data["worst_sigma_position"]),  # type: ignore[arg-type]
+        worst_sigma_rjm=float(data["worst_sigma_rjm"]),  # type: ignore[arg-type]
+        limit_margin=float(data["limit_margin"]),  # type: ignore[arg-type]
+        worst_limit_margin=float(data["worst_limit_margin"]),  # type: ignore[arg-type]
+        excursion=float(data["excursion"]),  # type: ignore[arg-type]
+    )
+
+
+def _shipped() -> dict[str, dict[str, object]]:
+    try:
+        return json.loads(SHIPPED.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def working_posture(
+    arm: ArmModel,
+    mount: Mount,
+    target_h: FloatArray | None = None,
+    *,
+    starts: int = 6,
+    seed: int = 0,
+    margin: float = 0.6,
+    excursion: float = 0.10,
+    progress: Callable[[str], None] | None = None,
+) -> PostureReport:
+    """The working posture of :func:`find_posture`, from the shipped table or the cache when
+    it is there (``progress`` is told when a search starts)."""
+    target = default_target(mount) if target_h is None else np.asarray(target_h, dtype=float)
+    params = {"starts": starts, "seed": seed, "margin": margin, "excursion": excursion}
+    key = posture_key(arm, mount, target, params)
+    shipped = _shipped().get(key)
+    if shipped is not None:
+        return _report(shipped)
+    path = cache_dir() / "postures" / f"{key}.json"
+    try:
+        return _report(json.loads(path.read_text()))
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    if progress is not None:
+        progress(f"searching the working posture of {arm.name} (once; cached in {path.parent})")
+    report = find_posture(
+        arm, mount, target, starts=starts, seed=seed, margin=margin, excursion=excursion
+    )
+    _store(path, report.as_dict())
+    return report
+
+
+def _store(path: Path, data: dict[str, object]) -> None:
+    """Write ``data`` atomically; a cache that cannot be written is no error."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".posture-", suffix=".tmp")
+        with os.fdopen(fd, "w") as fh:
+            json.dump(data, fh)
+        os.replace(tmp, path)
+    except OSError:
+        return
+
+
+def ship_builtin_postures() -> dict[str, dict[str, object]]:
+    """Search the built-in arms' postures (both shoulders, default target) and write them to
+    :data:`SHIPPED` (a maintainer's step, after the search or a built-in URDF changes)."""
+    from sracomp.kinematics.arm import BUILTIN_ARMS
+
+    table: dict[str, dict[str, object]] = {}
+    for name in BUILTIN_ARMS:
+        arm = ArmModel.builtin(name)
+        for side in ("right", "left"):
+            mount = Mount.preset(side)
+            target = default_target(mount)
+            params = {"starts": 6, "seed": 0, "margin": 0.6, "excursion": 0.10}
+            report = find_posture(arm, mount, target, **params)  # type: ignore[arg-type]
+            table[posture_key(arm, mount, target, params)] = {
+                "arm": name, "mount": side, **report.as_dict()
+            }  # fmt: skip
+    SHIPPED.write_text(json.dumps(table, indent=1) + "\n")
+    return table
+
+
+if __name__ == "__main__":
+    for entry in ship_builtin_postures().values():
+        print(entry["arm"], entry["mount"], np.round(entry["q0"], 4).tolist())
