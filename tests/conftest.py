@@ -19,6 +19,12 @@ if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _posture_cache(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """The tests' posture cache lives in a temporary folder, never in the user's home."""
+    os.environ["SRACOMP_CACHE"] = str(tmp_path_factory.mktemp("sracomp-cache"))
+
+
 @pytest.fixture(scope="session")
 def gen3lite() -> ArmModel:
     return ArmModel.builtin("gen3lite")

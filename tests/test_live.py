@@ -281,15 +281,31 @@ def sracomp(*args: str):
     )
 
 
+def wait_for_line(proc, marker: str, timeout: float = 60.0) -> str:
+    """Read ``proc``'s stderr until a line contains ``marker`` (the process is ready then);
+    returns what was read. A watchdog kills the process if the line never comes."""
+    timer = threading.Timer(timeout, proc.kill)
+    timer.start()
+    seen = ""
+    try:
+        for line in proc.stderr:
+            seen += line
+            if marker in line:
+                return seen
+    finally:
+        timer.cancel()
+    raise AssertionError(f"{marker!r} never printed; stderr: {seen}")
+
+
 def test_cli_record_replay_and_run(tmp_path):
     """xsens-sim → record → replay, and xsens-sim → run --simulate, as a user would."""
     port = free_port()
     out = tmp_path / "rec.csv"
     rec = sracomp("record", "--listen", f"127.0.0.1:{port}", "--out", str(out), "--duration", "3.5")
-    time.sleep(0.8)
+    rec_err = wait_for_line(rec, "recording MVN segment")
     sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--duration", "2.5")
     assert sim.wait(timeout=30) == 0, sim.stderr.read()
-    assert rec.wait(timeout=30) == 0, rec.stderr.read()
+    assert rec.wait(timeout=30) == 0, rec_err + rec.stderr.read()
     lines = out.read_text().splitlines()
     assert lines[0].startswith("arrival,t,px,py,pz,qw,qx,qy,qz,vx,vy,vz")
     assert 120 <= len(lines) - 1 <= 160  # 2.5 s at 60 Hz
@@ -311,11 +327,11 @@ def test_cli_record_replay_and_run(tmp_path):
         "--still-time",
         "0.5",
     )
-    time.sleep(0.8)
+    run_err = wait_for_line(run, "listening on")
     sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--duration", "3")
     assert sim.wait(timeout=30) == 0
     assert run.wait(timeout=30) == 0
-    err = run.stderr.read()
+    err = run_err + run.stderr.read()
     assert "homed after 0.5 s standing still" in err
     assert "no valid torso sample" in err  # the sender stopped before the loop did
     assert "simulated EE error RMS" in err

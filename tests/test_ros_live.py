@@ -57,6 +57,16 @@ def master():
     proc.wait(timeout=20)
 
 
+def wait_until(ready, what: str, timeout: float = 60.0) -> float:
+    """Poll ``ready()`` until true (seconds waited); fail naming ``what`` after ``timeout``."""
+    start = time.monotonic()
+    while not ready():
+        if time.monotonic() - start > timeout:
+            pytest.fail(f"no {what} within {timeout:g} s")
+        time.sleep(0.05)
+    return time.monotonic() - start
+
+
 def sracomp(env, *args):
     """A ``sracomp ros`` process; output to a file (a full pipe would block its logging)."""
     log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115 - lives as long as the process
@@ -114,7 +124,7 @@ def test_tf_player_node_and_driver(master):
         DiagnosticArray,
         lambda m: status.update({kv.key: kv.value for kv in m.status[0].values}),
     )
-    time.sleep(6.0)  # nodes up (imports, the compiled kernels) and subscribed
+    wait_until(lambda: status, "the node's first status")  # up and subscribed
     player = sracomp(master, "play", "--preset", "sway", "--duration", "11")
     ee, torso, running = [], [], []
     last_tf = None
@@ -228,7 +238,7 @@ def test_link_states_source(master):
     sub = rospy.Subscriber(
         "/sracomp/status", DiagnosticArray, lambda m: states.append(m.status[0].message)
     )
-    time.sleep(5.0)
+    wait_until(lambda: states, "the node's first status")
     player = sracomp(master, "play", "--preset", "lr", "--duration", "6", "--link-states")
     assert player.wait(timeout=60) == 0, output(player)
     sub.unregister()

@@ -270,58 +270,64 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    """List arms, presets, methods, condition sets and every controller option."""
+    """List arms, presets, methods, condition sets and every option, one table per kind."""
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     from sracomp.compensation.controller import ControllerConfig
-    from sracomp.config import describe
+    from sracomp.config import describe, format_value
     from sracomp.evaluation.experiments import METHOD_SPECS
     from sracomp.kinematics.arm import BUILTIN_ARMS
+    from sracomp.live.loop import LiveConfig
     from sracomp.motion.presets import PRESETS
     from sracomp.sim.conditions import CONDITIONS, Conditions
 
-    console = Console()
-    console.print("[bold]arms[/]: " + ", ".join(BUILTIN_ARMS) + " (or any URDF path)")
-    t = Table(title="presets")
-    t.add_column("name")
-    t.add_column("motion")
+    # Wide enough that no key a user must type is ever cut: keys never wrap, text folds.
+    console = Console(width=max(120, Console().width), soft_wrap=False)
+
+    def table(title: str, columns: Sequence[str]) -> Table:
+        t = Table(title=escape(title), title_justify="left", expand=False)
+        for k, col in enumerate(columns):
+            if k == 0:
+                t.add_column(col, no_wrap=True, style="bold")
+            else:
+                t.add_column(col, overflow="fold")
+        return t
+
+    t = table("arms (--robot)", ("name", "what"))
+    for name in BUILTIN_ARMS:
+        t.add_row(name, "built-in")
+    t.add_row("PATH.urdf", "any serial arm's URDF (--base-frame, --ee-frame)")
+    console.print(t)
+    t = table("presets (--preset)", ("name", "motion"))
     for p in PRESETS.values():
         t.add_row(p.name, p.description)
     console.print(t)
-    t = Table(title="methods")
-    t.add_column("name")
-    t.add_column("what")
+    t = table("methods (--method)", ("name", "what"))
     for m in METHOD_SPECS.values():
         t.add_row(m.name, m.description)
     console.print(t)
-    t = Table(title="condition sets")
-    for col in (
-        "name",
-        "speed limit (rad/s)",
-        "rate (Hz)",
-        "latency (s)",
-        "noise (m)",
-        "noise (°)",
-    ):
-        t.add_column(col)
+    t = table(
+        "condition sets (--conditions)",
+        ("name", "speed limit (rad/s)", "rate (Hz)", "latency (s)", "noise (m)", "noise (°)"),
+    )
     for c in CONDITIONS.values():
         t.add_row(
             c.name,
-            f"{c.velocity_limit:g}" if c.velocity_limit else "arm's own",
-            f"{c.rate:g}",
-            f"{c.latency:g}",
-            f"{c.noise_pos:g}",
-            f"{c.noise_rot_deg:g}",
+            format_value(c.velocity_limit) if c.velocity_limit else "arm's own",
+            format_value(c.rate),
+            format_value(c.latency),
+            format_value(c.noise_pos),
+            format_value(c.noise_rot_deg),
         )
     console.print(t)
     for title, cls in (
-        ("[controller] options", ControllerConfig),
-        ("[conditions] options", Conditions),
+        ("controller options: the [controller] table of --config", ControllerConfig),
+        ("condition set options: the [conditions] table of --config", Conditions),
+        ("live loop options (sracomp run, the ROS node)", LiveConfig),
     ):
-        t = Table(title=title)
-        for col in ("key", "default", "unit", "meaning"):
-            t.add_column(col)
+        t = table(title, ("key", "default", "unit", "meaning"))
         for row in describe(cls):
             t.add_row(*row)
         console.print(t)

@@ -36,6 +36,7 @@ from scipy.optimize import minimize
 from sracomp.errors import RobotModelError
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
+from sracomp.kinematics.reach import ReachShell
 from sracomp.spatial import FloatArray
 
 #: Below this smallest singular value of J_Mv (m/rad) a posture is called poorly conditioned.
@@ -254,13 +255,29 @@ def find_posture(
     """
     target_h = default_target(mount) if target_h is None else np.asarray(target_h, dtype=float)
     prob = _Problem(arm, mount, target_h, margin)
+    shell = ReachShell.of(arm, np.clip(np.zeros(arm.n), prob.lo, prob.hi))
+    if shell.margin(prob.target_b)[0] < 0.0:
+        dist = float(np.linalg.norm(prob.target_b - shell.centre))
+        raise RobotModelError(
+            f"arm {arm.name!r} cannot reach {np.round(target_h, 3).tolist()} m in the torso "
+            f"frame: it is {dist:.2f} m from the arm's shoulder, which reaches "
+            f"{shell.r_min:.2f}–{shell.r_max:.2f} m; give a reachable --target x,y,z (torso "
+            "frame, m) or move the mount with --mount-offset"
+        )
     rng = np.random.default_rng(seed)
     guesses = [] if initial is None else [np.clip(np.asarray(initial, dtype=float), *prob.bounds)]
     guesses += [rng.uniform(prob.lo, prob.hi) for _ in range(starts)]
+    extra = 3 * starts  # more random starts, only if none of the first reached the target
     best: PostureReport | None = None
     best_score = -math.inf
     found: list[FloatArray] = []
-    for guess in guesses:
+    k = 0
+    while k < len(guesses):
+        guess = guesses[k]
+        k += 1
+        if k == len(guesses) and best is None and extra > 0:
+            guesses += [rng.uniform(prob.lo, prob.hi) for _ in range(extra)]
+            extra = 0
         q = prob.solve(guess)
         if q is None or any(np.allclose(q, other, atol=1e-3) for other in found):
             continue

@@ -1,0 +1,196 @@
+"""Working posture and bringing your own arm: gradients against finite differences, the
+compensation-aware choice, the cache, the posture command, and URDFs written here (a UR3 from its
+published DH table, a Z1-like arm whose gripper joint and a link share a name)."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sracomp.cli.main import main
+from sracomp.errors import RobotModelError
+from sracomp.io.posture_cache import SHIPPED, posture_key, working_posture
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.dh import UR3_DH, urdf_from_dh
+from sracomp.kinematics.mount import Mount
+from sracomp.kinematics.posture import (
+    POOR_SIGMA,
+    _Problem,
+    default_target,
+    find_posture,
+    posture_report,
+)
+
+
+@pytest.fixture
+def ur3(tmp_path) -> Path:
+    path = tmp_path / "ur3.urdf"
+    path.write_text(urdf_from_dh("ur3", UR3_DH))
+    return path
+
+
+@pytest.fixture
+def z1_like(tmp_path) -> Path:
+    """A 6-DoF arm ending in a gripper: a fixed joint *and* a link called gripperStator, then a
+    revolute jointGripper moving gripperMover (the shape of Unitree Z1's description)."""
+    text = urdf_from_dh("z1like", UR3_DH).replace("</robot>\n", "")
+    text += (
+        '  <link name="gripperStator"/>\n  <link name="gripperMover"/>\n'
+        '  <joint name="gripperStator" type="fixed"><parent link="tool0"/>'
+        '<child link="gripperStator"/><origin xyz="0 0 0.05"/></joint>\n'
+        '  <joint name="jointGripper" type="revolute"><parent link="gripperStator"/>'
+        '<child link="gripperMover"/><origin xyz="0.03 0 0"/><axis xyz="0 1 0"/>'
+        '<limit lower="-1.5" upper="0" velocity="1" effort="10"/></joint>\n</robot>\n'
+    )
+    path = tmp_path / "z1like.urdf"
+    path.write_text(text)
+    return path
+
+
+def test_dh_urdf_matches_the_dh_product(ur3):
+    """FK of the URDF written from the DH table equals the product of DH transforms."""
+    arm = ArmModel(ur3)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        q = rng.uniform(-3, 3, 6)
+        t = np.eye(4)
+        for row, th in zip(UR3_DH, q, strict=True):
+            c, s, ca, sa = np.cos(th), np.sin(th), np.cos(row.alpha), np.sin(row.alpha)
+            t = t @ np.array(
+                [[c, -s * ca, s * sa, row.a * c], [s, c * ca, -c * sa, row.a * s],
+                 [0, sa, ca, row.d], [0, 0, 0, 1]]
+            )  # fmt: skip
+        p, r = arm.fk(q)
+        assert np.allclose(p, t[:3, 3], atol=1e-9) and np.allclose(r, t[:3, :3], atol=1e-9)
+
+
+def test_cost_gradient_matches_finite_differences(gen3lite, right_mount):
+    prob = _Problem(gen3lite, right_mount, default_target(right_mount), margin=0.6)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = rng.uniform(prob.lo, prob.hi)
+        _, grad = prob.cost_and_grad(q)
+        fd = np.zeros_like(q)
+        for k in range(len(q)):
+            dq = np.zeros_like(q)
+            dq[k] = 1e-6
+            fd[k] = (prob.cost_and_grad(q + dq)[0] - prob.cost_and_grad(q - dq)[0]) / 2e-6
+        assert np.allclose(grad, fd, atol=1e-5)
+        assert np.allclose(prob.reach_jacobian(q), gen3lite.jacobian(q)[:3])
+
+
+def test_worst_case_choice_is_never_worse_than_the_nominal(ur3, panda):
+    for arm, side in ((ArmModel(ur3), "right"), (panda, "left")):
+        mount = Mount.preset(side)
+        nominal = find_posture(arm, mount, criterion="nominal")
+        chosen = find_posture(arm, mount)
+        assert chosen.worst_sigma_position >= nominal.worst_sigma_position - 1e-9
+        p, _ = arm.fk(chosen.q)
+        target_b = mount.r_hb.T @ (default_target(mount) - mount.p_hb)
+        assert np.allclose(p, target_b, atol=1e-6)
+
+
+def test_report_worst_case_against_a_displaced_target(gen3lite, right_mount):
+    """The excursion's postures really hold the EE: σ at the displaced target, recomputed."""
+    q0 = working_posture(gen3lite, right_mount).q
+    rep = posture_report(gen3lite, right_mount, q0, excursion=0.10)
+    assert rep.worst_sigma_position <= rep.sigma_position
+    assert 0.05 < rep.worst_sigma_position < rep.sigma_position
+    small = posture_report(gen3lite, right_mount, q0, excursion=0.0)
+    assert small.worst_sigma_position == pytest.approx(small.sigma_position)
+
+
+def test_ur3_default_target_warns_and_a_closer_target_is_better(ur3, tmp_path, capsys):
+    arm = ArmModel(ur3)
+    far = find_posture(arm, Mount.preset("right"))
+    assert far.poorly_conditioned and far.worst_sigma_position < POOR_SIGMA
+    assert "poorly conditioned" in far.warning() and "--target" in far.warning()
+    near = find_posture(arm, Mount.preset("right"), np.array([0.30, -0.09, 0.10]))
+    assert near.worst_sigma_position > 2 * far.worst_sigma_position
+    assert main(["posture", "--robot", str(ur3), "--target", "0.30,-0.09,0.10"]) == 0
+    out = capsys.readouterr()
+    assert "poorly conditioned" not in out.err and "σ_min(J_Mv)" in out.out
+
+
+def test_cache_is_used_and_shipped_postures_are_current(gen3lite, tmp_path, monkeypatch, ur3):
+    monkeypatch.setenv("SRACOMP_CACHE", str(tmp_path / "cache"))
+    said: list[str] = []
+    arm = ArmModel(ur3)
+    first = working_posture(arm, Mount.preset("right"), progress=said.append)
+    assert len(said) == 1 and "searching the working posture" in said[0]
+    again = working_posture(arm, Mount.preset("right"), progress=said.append)
+    assert len(said) == 1 and np.array_equal(first.q, again.q)  # from the cache
+    other = working_posture(arm, Mount.preset("right"), np.array([0.3, -0.09, 0.1]),
+                            progress=said.append)  # fmt: skip
+    assert len(said) == 2 and not np.allclose(other.q, first.q)  # another key
+    (tmp_path / "cache" / "postures").chmod(0o500)  # a cache that cannot be written: no error
+    try:
+        working_posture(arm, Mount.preset("left"), progress=said.append)
+    finally:
+        (tmp_path / "cache" / "postures").chmod(0o700)
+    # the built-in arms' shipped postures are what the search finds today
+    shipped = json.loads(SHIPPED.read_text())
+    for mount_side in ("right", "left"):
+        mount = Mount.preset(mount_side)
+        params = {"starts": 6, "seed": 0, "margin": 0.6, "excursion": 0.10}
+        key = posture_key(gen3lite, mount, default_target(mount), params)
+        assert key in shipped
+        fresh = find_posture(gen3lite, mount, **params)
+        assert np.allclose(shipped[key]["q0"], fresh.q, atol=1e-6)
+
+
+def test_gripper_joint_is_locked_and_ambiguous_names_are_one_line(z1_like, capsys):
+    arm = ArmModel(z1_like)
+    assert arm.n == 6 and "jointGripper" not in arm.joint_names
+    assert arm.ee_frame == "gripperStator"
+    assert any("jointGripper locked" in note for note in arm.notes)
+    with pytest.raises(RobotModelError, match=re.escape(
+        "EE frame 'gripperStator' is ambiguous in z1like.urdf: several frames have that name "
+        "(joint:gripperStator, link:gripperStator)"
+    )):  # fmt: skip
+        ArmModel(z1_like, ee_frame="gripperStator")
+    assert ArmModel(z1_like, ee_frame="link:gripperStator").n == 6
+    with_gripper = ArmModel(z1_like, ee_frame="gripperMover")
+    assert with_gripper.n == 7 and with_gripper.joint_names[-1] == "jointGripper"
+    code = main(["posture", "--robot", str(z1_like), "--ee-frame", "gripperStator"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "ambiguous" in err
+
+
+def test_negative_list_values_are_accepted(capsys):
+    q0 = "-0.5938,-1.8659,0.7541,0.0619,-0.8996,0.0"
+    assert main(["posture", "--mount", "left", "--q0", q0, "--mount-offset", "-0.02,0,0"]) == 0
+    out = capsys.readouterr().out
+    assert "-0.5938" in out
+
+
+def test_unreachable_target_says_what_to_do(capsys):
+    code = main(["posture", "--target", "1.5,0,0"])
+    errors = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("sracomp:")]
+    assert code == 2 and len(errors) == 1
+    assert "which reaches" in errors[0] and "--target" in errors[0]
+
+
+def test_posture_figure(tmp_path, capsys):
+    out = tmp_path / "posture.png"
+    assert main(["posture", "--robot", "panda", "--out", str(out)]) == 0
+    assert out.stat().st_size > 10_000 and out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_info_shows_every_key_whole(capsys):
+    from sracomp.compensation.controller import ControllerConfig
+    from sracomp.config import describe
+    from sracomp.live.loop import LiveConfig
+    from sracomp.sim.conditions import Conditions
+
+    assert main(["info"]) == 0
+    out = capsys.readouterr().out
+    for cls in (ControllerConfig, Conditions, LiveConfig):
+        for key, default, _, _ in describe(cls):
+            assert re.search(rf"│ {re.escape(key)} +│ {re.escape(default)} ", out), key
+    assert "0.0166667" in out and "0.016666666" not in out
+    assert "[controller] table" in out and "[conditions] table" in out
