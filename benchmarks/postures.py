@@ -21,14 +21,13 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 from scipy import stats
 
 from sracomp.evaluation.experiments import Setup, run_preset
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.dh import UR3_DH, urdf_from_dh
 from sracomp.kinematics.mount import Mount
-from sracomp.kinematics.posture import PostureReport, default_target, find_posture
+from sracomp.kinematics.posture import find_posture, suggest_target
 from sracomp.sim.conditions import CONDITIONS
 
 
@@ -38,21 +37,6 @@ def interval(values: list[float]) -> tuple[float, float]:
         return mean, math.nan
     half = stats.t.ppf(0.975, len(values) - 1) * statistics.stdev(values) / math.sqrt(len(values))
     return mean, half
-
-
-def suggest(arm: ArmModel, mount: Mount) -> tuple[np.ndarray, PostureReport] | None:
-    best = None
-    base = default_target(mount)
-    for x in (0.25, 0.30, 0.35, 0.40):
-        for z in (-0.10, 0.0, 0.10):
-            target = np.array([x, base[1], z])
-            try:
-                rep = find_posture(arm, mount, target, starts=2)
-            except Exception:  # noqa: BLE001 - an unreachable candidate is skipped
-                continue
-            if best is None or rep.worst_sigma_position > best[1].worst_sigma_position:
-                best = (target, rep)
-    return best
 
 
 def main() -> None:
@@ -82,7 +66,7 @@ def main() -> None:
                 candidates.append((label, rep, time.perf_counter() - start))
             if candidates[-1][1].poorly_conditioned:
                 start = time.perf_counter()
-                found = suggest(arm, mount)
+                found = suggest_target(arm, mount)
                 if found is not None:
                     target, rep = found
                     label = f"chosen, --target {','.join(f'{v:g}' for v in target)}"

@@ -11,27 +11,7 @@ import numpy as np
 
 from sracomp.cli.common import add_robot_options, build_setup, load_config
 from sracomp.errors import SracompError
-
-
-def suggest_target(setup: object, starts: int = 2) -> tuple[np.ndarray, float] | None:
-    """A target in Σ_H (m) near the default whose posture has the best worst-case σ(J_Mv):
-    forward 0.25–0.45 m, height −0.10–0.10 m, half-way to the midline."""
-    from sracomp.errors import RobotModelError
-    from sracomp.kinematics.posture import default_target, find_posture
-
-    arm, mount = setup.arm, setup.mount  # type: ignore[attr-defined]
-    base = default_target(mount)
-    best: tuple[np.ndarray, float] | None = None
-    for x in (0.25, 0.30, 0.35, 0.40, 0.45):
-        for z in (-0.10, 0.0, 0.10):
-            target = np.array([x, base[1], z])
-            try:
-                rep = find_posture(arm, mount, target, starts=starts)
-            except RobotModelError:
-                continue
-            if best is None or rep.worst_sigma_position > best[1]:
-                best = (target, rep.worst_sigma_position)
-    return best
+from sracomp.kinematics.posture import suggest_target
 
 
 def posture_figure(setup: object, path: Path) -> None:
@@ -119,11 +99,11 @@ def cmd_posture(args: argparse.Namespace) -> int:
     )
     if rep.poorly_conditioned and not args.target:
         console.print("looking for a better-conditioned target nearby …", highlight=False)
-        best = suggest_target(setup)
-        if best is not None and best[1] > rep.worst_sigma_position:
+        best = suggest_target(setup.arm, setup.mount)
+        if best is not None and best[1].worst_sigma_position > rep.worst_sigma_position:
             console.print(
                 f"suggestion: --target {','.join(f'{x:g}' for x in best[0])} "
-                f"(worst σ_min(J_Mv) {best[1]:.3f} m/rad)",
+                f"(worst σ_min(J_Mv) {best[1].worst_sigma_position:.3f} m/rad)",
                 highlight=False,
             )
     if args.out:

@@ -295,6 +295,25 @@ def find_posture(
     return best
 
 
+def suggest_target(
+    arm: ArmModel, mount: Mount, starts: int = 2
+) -> tuple[FloatArray, PostureReport] | None:
+    """A target in Σ_H (m) near the default whose posture has the best worst-case σ(J_Mv):
+    forward 0.25–0.45 m, height −0.10–0.10 m, half-way to the midline (None: none reached)."""
+    base = default_target(mount)
+    best: tuple[FloatArray, PostureReport] | None = None
+    for x in (0.25, 0.30, 0.35, 0.40, 0.45):
+        for z in (-0.10, 0.0, 0.10):
+            target = np.array([x, base[1], z])
+            try:
+                rep = find_posture(arm, mount, target, starts=starts)
+            except RobotModelError:
+                continue
+            if best is None or rep.worst_sigma_position > best[1].worst_sigma_position:
+                best = (target, rep)
+    return best
+
+
 def working_configuration(
     arm: ArmModel,
     mount: Mount,
