@@ -6,8 +6,8 @@ Usage: python benchmarks/startup.py [--repeat 3] [--robot gen3lite] [--json]
 Each case is a fresh ``python`` process (so every import and cache counts as a user sees it):
 
 * ``import pinocchio``: the floor every sracomp process pays;
-* ``simulate``: ``sracomp simulate --preset ud`` until its controller takes its first step
-  (the process is told to print the time of that first call and stops there);
+* ``simulate``: ``sracomp simulate --preset ud`` until its controller has taken its first step
+  (the process is told to print the time when that first call returns, and stops there);
 * ``run``: ``sracomp run`` until it prints its "listening" line (set-up done, ready for the
   suit), with a free UDP port.
 
@@ -32,6 +32,7 @@ import os, sys, time
 import sracomp.compensation.controller as c
 _orig = c.CompensationController.step
 def _first(self, *a, **k):
+    _orig(self, *a, **k)  # the first step itself counts (kernels loaded or compiled)
     sys.stderr.write(f"FIRST_STEP {time.time()}\\n"); sys.stderr.flush(); os._exit(0)
 c.CompensationController.step = _first
 from sracomp.cli.main import main

@@ -136,3 +136,24 @@ def test_home_refinement_averages_while_still_and_stops_on_motion(setup):
     plain.reset(sample(0.0, true_p), setup.q0)
     plain.step(sample(1 / 60, true_p + 0.001), setup.q0)
     assert np.array_equal(plain.home.p_h0, true_p)  # off by default (the paper's home frame)
+
+
+@pytest.mark.parametrize("method", ["rjm", "hqp"])
+def test_warm_up_leaves_no_trace(setup, method):
+    """warm_up loads the kernels and forgets: no home frame, and a later run is the same as
+    on a controller that was never warmed up."""
+    from sracomp.motion.presets import make_trajectory
+
+    cfg = ControllerConfig(method=method, estimator="imm")
+    warm = CompensationController(setup.arm, setup.mount, cfg)
+    cold = CompensationController(setup.arm, setup.mount, cfg)
+    warm.warm_up(setup.q0 + 0.1)
+    assert warm.home is None
+    assert not np.any(warm.step(TorsoSample(0.1, np.zeros(3), ID), setup.q0))
+    assert warm.status == StepStatus.NOT_HOMED
+    traj = make_trajectory("sway")
+    samples = [traj.sample(3.0 + k / 60) for k in range(60)]
+    for c in (warm, cold):
+        c.reset(samples[0], setup.q0)
+    for s in samples[1:]:
+        assert np.array_equal(warm.step(s, setup.q0), cold.step(s, setup.q0))

@@ -71,6 +71,22 @@ def join_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+def announce_if_slow(
+    say: Callable[[str], None], message: str, work: Callable[[], object], after: float = 0.5
+) -> None:
+    """Run ``work()``; if it takes longer than ``after`` seconds, ``say(message)`` meanwhile
+    (a set-up step the user would otherwise wait through without a word)."""
+    import threading
+
+    timer = threading.Timer(after, say, args=(message,))
+    timer.daemon = True
+    timer.start()
+    try:
+        work()
+    finally:
+        timer.cancel()
+
+
 def csv_list(text: str) -> list[str]:
     """``"a,b , c"`` → ``["a", "b", "c"]`` (empty items dropped)."""
     return [item.strip() for item in text.split(",") if item.strip()]

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 from sracomp.cli.common import (
     add_engine_options,
     add_robot_options,
+    announce_if_slow,
     build_setup,
     load_config,
     method_help,
@@ -179,6 +180,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     config = method_config(setup.controller, spec, dt=1.0 / args.rate, pinned=setup.pinned)
     controller = CompensationController(setup.arm, setup.mount, config)
     console = Console(stderr=True, soft_wrap=True)
+    announce_if_slow(
+        lambda text: console.print(text, highlight=False),
+        "loading the compiled control step (compiled once per installation, ~15 s) …",
+        lambda: controller.warm_up(setup.q0),
+    )
     stop = _stop_on_signals()
     receiver = MvnReceiver(host, port, args.segment, character=args.character)
     sinks = _sinks(args, setup.arm.joint_names)

@@ -321,6 +321,19 @@ class CompensationController:
         """Number of controlled joints."""
         return self.arm.n
 
+    def warm_up(self, q: FloatArray) -> None:
+        """Run one homing and two steps on a synthetic still torso at joints ``q``, then forget
+        them (no home frame): the compiled kernels are loaded (or compiled, once per
+        installation) before the first real step, so that step takes no longer than the others.
+        """
+        still = TorsoSample(0.0, np.array([0.0, 0.0, 1.3]), np.array([1.0, 0.0, 0.0, 0.0]))
+        q = np.array(q, dtype=np.float64)
+        self.reset(still, q)
+        for k in (1, 2):
+            self.step(TorsoSample(k * self.config.dt, still.p.copy(), still.q.copy()), q)
+        self._home = None
+        self.status = StepStatus.NOT_HOMED
+
     def reset(self, sample: TorsoSample, q: FloatArray) -> None:
         """Record the home frame Σ_H,t0 from ``sample`` and the EE pose at joint positions ``q``.
 

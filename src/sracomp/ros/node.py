@@ -138,10 +138,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     joints = JointStates(rospy, args.joint_states_topic, arm.joint_names)
     commands = CommandPublisher(rospy, args.command_topic)
     status_pub = _StatusPublisher(rospy, source, joints, commands)
+    q0 = working_posture(arm, mount).q
+    controller.warm_up(q0)  # the kernels load before the first real step, not during it
     loop = LiveLoop(
         source,
         controller,
-        working_posture(arm, mount).q,
+        q0,
         [commands],
         live,
         clock=clock,
