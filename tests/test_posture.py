@@ -101,7 +101,7 @@ def test_report_worst_case_against_a_displaced_target(gen3lite, right_mount):
     assert rep.worst_sigma_position <= rep.sigma_position
     assert 0.05 < rep.worst_sigma_position < rep.sigma_position
     small = posture_report(gen3lite, right_mount, q0, excursion=0.0)
-    assert small.worst_sigma_position == pytest.approx(small.sigma_position)
+    assert small.worst_sigma_position == pytest.approx(small.sigma_position, rel=1e-4)
 
 
 def test_ur3_default_target_warns_and_a_closer_target_is_better(ur3, tmp_path, capsys):

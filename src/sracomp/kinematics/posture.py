@@ -190,7 +190,7 @@ class _Problem:
             method="SLSQP",
             bounds=list(zip(self.lo, self.hi, strict=True)),
             constraints=[{"type": "eq", "fun": self.reach_error, "jac": self.reach_jacobian}],
-            options={"maxiter": 100, "ftol": 1e-7},
+            options={"maxiter": 40, "ftol": 1e-6},
         )
         x = np.clip(res.x, self.lo, self.hi)
         return x if np.linalg.norm(self.reach_error(x)) < 1e-6 else None
