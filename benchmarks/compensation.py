@@ -20,8 +20,9 @@ from pathlib import Path
 
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from sracomp.compensation.methods import METHOD_SPECS
 from sracomp.evaluation.compare import CompareRow, rows_to_markdown, rows_to_matrix, run_compare
-from sracomp.evaluation.experiments import METHOD_SPECS, Setup
+from sracomp.evaluation.experiments import Setup
 from sracomp.evaluation.figures import compare_figure
 from sracomp.io.runs import write_json, write_text
 from sracomp.kinematics.arm import ArmModel

@@ -193,7 +193,7 @@ def test_bench_times_every_default_method_and_rejects_the_oracle(capsys):
 def test_config_file_options_win_over_a_methods_defaults(tmp_path, capsys):
     """``ours`` defaults to k_p = 10; a config file's k_p is the user's choice and is kept."""
     cfg = tmp_path / "c.toml"
-    cfg.write_text('[controller]\nk_p = 3.0\nmethod = "nbm"\n')
+    cfg.write_text('[controller]\nk_p = 3.0\nsolver = "nbm"\n')
     used = {}
     for label, extra in (("default", ()), ("file", ("--config", str(cfg)))):
         out = tmp_path / label
@@ -205,4 +205,4 @@ def test_config_file_options_win_over_a_methods_defaults(tmp_path, capsys):
         used[label] = json.loads((out / "metrics.json").read_text())["meta"]["controller"]
     assert used["default"]["k_p"] == 10.0 and used["file"]["k_p"] == 3.0
     assert used["file"]["estimator"] == "imm"  # what the file does not set stays the method's
-    assert used["file"]["method"] == "rjm"  # the solver is the one --method names
+    assert used["file"]["solver"] == "rjm"  # the solver is the one --method names

@@ -20,7 +20,7 @@ def sample(t, p, v=None):
 
 @pytest.fixture
 def ctl(setup):
-    c = CompensationController(setup.arm, setup.mount, ControllerConfig(method="rjm"))
+    c = CompensationController(setup.arm, setup.mount, ControllerConfig(solver="rjm"))
     c.reset(sample(0.0, [0, 0, 1.3]), setup.q0)
     return c
 
@@ -77,7 +77,7 @@ def test_reset_refuses_bad_data(setup):
 def test_feedforward_cancels_base_velocity(setup, method):
     """With the true velocity and no error, J_Mv θ̇ = −v_B exactly (far from limits)."""
     c = CompensationController(
-        setup.arm, setup.mount, ControllerConfig(method=method, estimator="sample", pinv="mp")
+        setup.arm, setup.mount, ControllerConfig(solver=method, estimator="sample", pinv="mp")
     )
     v = np.array([0.02, -0.03, 0.01])
     c.reset(sample(0.0, [0, 0, 1.3], np.zeros(3)), setup.q0)
@@ -94,19 +94,22 @@ def test_still_torso_gives_zero_command(ctl, setup):
 
 
 def test_config_validation_and_loading(tmp_path):
-    with pytest.raises(ConfigError, match="method"):
-        ControllerConfig(method="pid")
+    with pytest.raises(ConfigError, match="solver"):
+        ControllerConfig(solver="pid")
     with pytest.raises(ConfigError, match="dt"):
         ControllerConfig(dt=0.0)
-    cfg = from_mapping(ControllerConfig, {"method": "nbm", "k_p": [1, 2, 3], "dt": 0.01})
+    cfg = from_mapping(ControllerConfig, {"solver": "nbm", "k_p": [1, 2, 3], "dt": 0.01})
     assert cfg.k_p == (1.0, 2.0, 3.0) and cfg.dt == 0.01
     with pytest.raises(ConfigError, match="unknown key kp"):
         from_mapping(ControllerConfig, {"kp": 1.0})
     with pytest.raises(ConfigError, match="expected a number"):
         from_mapping(ControllerConfig, {"sigma0": "small"})
     path = tmp_path / "c.toml"
-    path.write_text('[controller]\nmethod = "rjm"\nrjm_release = "z"\n')
+    path.write_text('[controller]\nsolver = "rjm"\nrjm_release = "z"\n')
     assert load_toml(path, {"controller": ControllerConfig})["controller"].rjm_release == "z"
+    path.write_text('[controller]\nmethod = "rjm"\n')  # the key of sracomp 0.1
+    with pytest.raises(ConfigError, match=r"\[controller\] key method is now called solver"):
+        load_toml(path, {"controller": ControllerConfig})
     path.write_text("[controler]\nmethod = 1\n")
     with pytest.raises(ConfigError, match="unknown table controler"):
         load_toml(path, {"controller": ControllerConfig})
@@ -144,7 +147,7 @@ def test_warm_up_leaves_no_trace(setup, method):
     on a controller that was never warmed up."""
     from sracomp.motion.presets import make_trajectory
 
-    cfg = ControllerConfig(method=method, estimator="imm")
+    cfg = ControllerConfig(solver=method, estimator="imm")
     warm = CompensationController(setup.arm, setup.mount, cfg)
     cold = CompensationController(setup.arm, setup.mount, cfg)
     warm.warm_up(setup.q0 + 0.1)

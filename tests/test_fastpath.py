@@ -138,7 +138,7 @@ def test_compiled_matches_reference(
     rng = np.random.default_rng(seed)
     arm = gen3lite.with_limits(velocity=0.1) if slow else gen3lite
     config = ControllerConfig(
-        method=method,
+        solver=method,
         pinv=pinv,
         clamp=clamp,
         position_feedback=feedback,
@@ -173,7 +173,7 @@ def test_compiled_matches_reference_for_ours(gen3lite, panda, rng):
 
 def test_compiled_matches_reference_on_a_redundant_arm(panda, rng):
     for method in ("nbm", "rjm"):
-        fast, ref = pair(panda, ControllerConfig(method=method))
+        fast, ref = pair(panda, ControllerConfig(solver=method))
         drive(fast, ref, random_q(panda, rng), random_samples(rng, 300))
 
 
@@ -183,10 +183,10 @@ def test_compiled_matches_reference_near_limits_and_singularities(gen3lite, rng)
     # SVF there; closer still, agreement degrades with the condition number, as it must)
     q0 = 0.02 * rng.uniform(-1.0, 1.0, 6)
     for method in ("nbm", "rjm"):
-        fast, ref = pair(gen3lite, ControllerConfig(method=method))
+        fast, ref = pair(gen3lite, ControllerConfig(solver=method))
         drive(fast, ref, q0, random_samples(rng, 200, speed=0.2))
         q_lim = gen3lite.limits.upper - 1e-4
-        fast, ref = pair(gen3lite, ControllerConfig(method=method, clamp="paper"))
+        fast, ref = pair(gen3lite, ControllerConfig(solver=method, clamp="paper"))
         drive(fast, ref, np.clip(q_lim, -2.6, 2.6), random_samples(rng, 200, speed=0.2))
 
 
@@ -198,13 +198,13 @@ def test_compiled_matches_reference_with_a_non_root_base(tmp_path, gen3lite, rng
     )
     assert not arm.base_is_root
     mount = Mount.preset("left", rpy=(0.1, -0.2, 0.3))
-    fast, ref = pair(arm, ControllerConfig(method="rjm"), mount)
+    fast, ref = pair(arm, ControllerConfig(solver="rjm"), mount)
     drive(fast, ref, random_q(arm, rng), random_samples(rng, 200))
 
 
 def test_configurations_outside_the_compiled_path_use_the_reference(gen3lite):
     mount = Mount.preset("right")
-    for config in (ControllerConfig(method="hqp"), ControllerConfig(rjm_release="auto")):
+    for config in (ControllerConfig(solver="hqp"), ControllerConfig(rjm_release="auto")):
         assert CompensationController(gen3lite, mount, config)._fast is None
 
 

@@ -67,6 +67,9 @@ def from_mapping(cls: type[T], mapping: Mapping[str, Any], section: str = "") ->
     where = f"[{section}] " if section else ""
     hints = typing.get_type_hints(cls)
     names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    renamed = getattr(cls, "RENAMED_KEYS", {})
+    for old in sorted(set(mapping) & set(renamed)):
+        raise ConfigError(f"{where}key {old} is now called {renamed[old]}")
     unknown = sorted(set(mapping) - names)
     if unknown:
         raise ConfigError(

@@ -10,9 +10,10 @@ from typing import NoReturn
 import numpy as np
 
 from sracomp.compensation.controller import ControllerConfig
+from sracomp.compensation.methods import METHOD_SPECS
 from sracomp.config import format_value
 from sracomp.errors import ConfigError, UnknownNameError
-from sracomp.evaluation.experiments import METHOD_SPECS, Setup
+from sracomp.evaluation.experiments import Setup
 from sracomp.io.configfile import load_toml, table_keys
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount

@@ -176,8 +176,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """Every preset × method × condition set; writes compare.md, compare.json, compare.png."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from sracomp.compensation.methods import METHOD_SPECS
     from sracomp.evaluation.compare import run_compare, validate_grid
-    from sracomp.evaluation.experiments import METHOD_SPECS
     from sracomp.io.runs import prepare_dir, write_compare
     from sracomp.motion.presets import PRESETS
 
@@ -276,8 +276,8 @@ def cmd_info(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     from sracomp.compensation.controller import ControllerConfig
+    from sracomp.compensation.methods import METHOD_SPECS
     from sracomp.config import describe, format_value
-    from sracomp.evaluation.experiments import METHOD_SPECS
     from sracomp.kinematics.arm import BUILTIN_ARMS
     from sracomp.live.loop import LiveConfig
     from sracomp.motion.presets import PRESETS

@@ -159,8 +159,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from sracomp.compensation.controller import CompensationController
+    from sracomp.compensation.methods import get_method, method_config
     from sracomp.evaluation.compare import validate_grid
-    from sracomp.evaluation.experiments import get_method, method_config
     from sracomp.io.mvn_stream import MvnReceiver, parse_address
     from sracomp.live.loop import LiveConfig, LiveLoop
 

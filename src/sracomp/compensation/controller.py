@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntFlag
+from typing import ClassVar
 
 import numpy as np
 
@@ -58,7 +59,7 @@ from sracomp.spatial import (
     quat_to_matrix,
 )
 
-METHODS = ("none", "nbm", "rjm", "hqp", "pink")
+SOLVERS = ("none", "nbm", "rjm", "hqp", "pink")
 Gain = float | tuple[float, float, float]
 
 
@@ -96,7 +97,10 @@ _STATUS_CACHE: dict[int, StepStatus] = {}
 class ControllerConfig:
     """Every parameter of the compensation controller, with its unit and valid range."""
 
-    method: str = option("rjm", "", "solver: none | nbm | rjm | hqp | pink")
+    #: Keys of earlier releases, for a one-line error that names the new one.
+    RENAMED_KEYS: ClassVar[dict[str, str]] = {"method": "solver"}
+
+    solver: str = option("rjm", "", "solver: none | nbm | rjm | hqp | pink")
     dt: float = option(1.0 / 60.0, "s", "control period (the command is held this long), > 0")
     k_p: Gain = option(5.0, "1/s", "EE position feedback gain K_P (scalar or 3 values), >= 0")
     k_o: Gain = option(2.0, "1/s", "EE orientation feedback gain K_O (scalar or 3 values), >= 0")
@@ -148,7 +152,7 @@ class ControllerConfig:
 
     def __post_init__(self) -> None:
         choices = {
-            "method": METHODS,
+            "solver": SOLVERS,
             "rjm_release": (*AXES, "auto"),
             "pinv": PINV_METHODS,
             "clamp": CLAMP_MODES,
@@ -180,7 +184,7 @@ class ControllerConfig:
     @property
     def compiled_path_applies(self) -> bool:
         """True if the compiled hot path covers this configuration (see fastpath)."""
-        return self.method in ("none", "nbm", "rjm") and self.rjm_release != "auto"
+        return self.solver in ("none", "nbm", "rjm") and self.rjm_release != "auto"
 
     def pseudo_inverse(self) -> PseudoInverse:
         """The configured pseudo-inverse."""
@@ -199,17 +203,17 @@ class ControllerConfig:
 
 
 def make_solver(config: ControllerConfig, arm: ArmModel, limits: JointLimits) -> Solver:
-    """The solver named by ``config.method``."""
+    """The solver named by ``config.solver``."""
     pinv = config.pseudo_inverse()
-    if config.method == "nbm":
+    if config.solver == "nbm":
         return NBM(pinv, config.k_o, config.k_p, config.position_feedback)
-    if config.method == "rjm":
+    if config.solver == "rjm":
         return RJM(pinv, config.k_p, config.k_o, config.rjm_release)
-    if config.method == "hqp":
+    if config.solver == "hqp":
         from sracomp.compensation.hqp import HQP
 
         return HQP(config.k_p, config.k_o, config.posture_gain)
-    if config.method == "pink":
+    if config.solver == "pink":
         from sracomp.compensation.pink_ik import PinkSolver
 
         return PinkSolver(

@@ -962,7 +962,7 @@ def pack_params(
     """Integer and float parameter arrays of ``control_step`` for a ControllerConfig."""
     c: Any = config
     ip = np.zeros(I_SIZE, dtype=np.int64)
-    ip[I_METHOD] = METHOD_CODES[c.method]
+    ip[I_METHOD] = METHOD_CODES[c.solver]
     ip[I_PINV] = PINV_CODES[c.pinv]
     ip[I_FEEDBACK] = int(c.position_feedback)
     ip[I_CLAMP] = 1 if c.clamp == "paper" else 0

@@ -14,11 +14,11 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from sracomp.compensation.methods import get_method
 from sracomp.evaluation.experiments import (
     PhysicsOptions,
     RunRecord,
     Setup,
-    get_method,
     run_experiment,
 )
 from sracomp.evaluation.indices import AXIS_NAMES

@@ -1,25 +1,7 @@
 """The paper's experiments: a method, a torso motion and a condition set → one evaluated run.
 
-Methods (what every comparison shows):
-
-* ``none`` — arm joints held: the EE rides on the body;
-* ``nbm`` — the paper's nullspace-based method (no position feedback, as published);
-* ``nbm_fb`` — NBM with the K_P Δp_E position feedback added (fair comparison with RJM);
-* ``rjm`` — the paper's reconstructed-Jacobian method;
-* ``oracle`` — the strict hierarchical QP (below) with torso-rotation compensation, fed the true
-  torso pose and velocity at the instant of actuation (no noise, no delay), same limits: the
-  floor no causal controller can beat. (RJM fed the truth is not a floor under a tight speed
-  limit: its per-joint clamp bends the EE velocity, which a QP with hard bounds avoids.)
-
-Beyond the paper (all with torso-rotation compensation, i.e. without assumption P1):
-
-* ``ours_nopred`` — RJM on an IMM-filtered torso estimate (static / constant-acceleration
-  Kalman filters), no prediction;
-* ``ours`` — the same, predicting the torso past the sensor latency and over the control
-  period (the feed-forward is the mean torso velocity while the command is held);
-* ``hqp`` — strict hierarchical QP (position, orientation, posture) with hard joint limits on
-  the same predicted estimate;
-* ``pink`` — Pink's differential IK (the peer library) on the same predicted estimate.
+The methods themselves (``none``, ``nbm``, ``rjm``, ``ours``, ``hqp``, ``pink``, ``oracle``, …)
+are named in :mod:`sracomp.compensation.methods`.
 """
 
 from __future__ import annotations
@@ -33,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from sracomp.compensation.controller import CompensationController, ControllerConfig
+from sracomp.compensation.methods import MethodSpec, get_method, method_config
 from sracomp.errors import TrajectoryError, UnknownNameError
 from sracomp.evaluation.indices import (
     INITIAL_WINDOW,
@@ -51,85 +34,6 @@ from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.conditions import Conditions
 from sracomp.sim.kinematic import SimulationResult, simulate
 from sracomp.spatial import FloatArray, quat_to_matrix
-
-
-@dataclass(frozen=True)
-class MethodSpec:
-    """A named method: controller overrides, and whether it gets oracle sensing.
-
-    A method with ``predict`` in its overrides predicts past the latency of the conditions it
-    runs under (the sensor's latency is known to the controller, as a datasheet value would be).
-    """
-
-    name: str
-    description: str
-    overrides: tuple[tuple[str, Any], ...]
-    oracle: bool = False
-
-    @property
-    def predicts(self) -> bool:
-        """True if the method predicts past the sensor latency."""
-        return dict(self.overrides).get("predict", False)
-
-
-# Our methods: torso rotation compensated, the IMM estimator (static / constant acceleration,
-# whose default noise parameters were tuned on the presets for 1 mm / 0.2° sensor noise), the
-# home pose refined while the user still stands still, and a stiffer position feedback
-# (K_P = 10 /s) than the paper-method default.
-_OURS = (("rotation", True), ("estimator", "imm"), ("home_refine", True), ("k_p", 10.0))
-_PREDICT = (("predict", True),)
-
-
-METHOD_SPECS: dict[str, MethodSpec] = {
-    m.name: m
-    for m in (
-        MethodSpec("none", "joints held; the EE rides on the body", (("method", "none"),)),
-        MethodSpec(
-            "nbm",
-            "paper's nullspace-based method (no position feedback)",
-            (("method", "nbm"), ("position_feedback", False)),
-        ),
-        MethodSpec(
-            "nbm_fb",
-            "NBM with K_P Δp_E position feedback",
-            (("method", "nbm"), ("position_feedback", True)),
-        ),
-        MethodSpec("rjm", "paper's reconstructed-Jacobian method (5×6 J_MR)", (("method", "rjm"),)),
-        MethodSpec(
-            "oracle",
-            "strict HQP with the true torso pose and velocity, no delay or noise",
-            (("method", "hqp"), ("estimator", "sample"), ("rotation", True)),
-            oracle=True,
-        ),
-        MethodSpec(
-            "ours_nopred",
-            "RJM + rotation compensation on an IMM/Kalman estimate",
-            (("method", "rjm"), *_OURS),
-        ),
-        MethodSpec(
-            "ours",
-            "RJM + rotation compensation + IMM/Kalman prediction past the delay",
-            (("method", "rjm"), *_OURS, *_PREDICT),
-        ),
-        MethodSpec(
-            "hqp",
-            "strict hierarchical QP, hard limits, IMM/Kalman prediction",
-            (("method", "hqp"), *_OURS, *_PREDICT),
-        ),
-        MethodSpec(
-            "pink",
-            "Pink differential IK (peer), IMM/Kalman prediction",
-            (("method", "pink"), *_OURS, *_PREDICT),
-        ),
-    )
-}
-
-
-def get_method(name: str) -> MethodSpec:
-    """The method called ``name``."""
-    if name not in METHOD_SPECS:
-        raise UnknownNameError("method", name, list(METHOD_SPECS))
-    return METHOD_SPECS[name]
 
 
 @dataclass
@@ -197,27 +101,6 @@ class RunRecord:
     run: RunIndices
     engine: str = "kinematic"
     reach: ReachReport | None = None  # could the arm reach where the motion asked (after home)
-
-
-def method_config(
-    base: ControllerConfig,
-    method: MethodSpec,
-    *,
-    dt: float,
-    latency: float | None = None,
-    pinned: frozenset[str] = frozenset(),
-) -> ControllerConfig:
-    """``base`` with the method's overrides, control period ``dt`` (s) and, for a predicting
-    method, the ``latency`` (s) to predict past (None: keep the base's).
-
-    A key in ``pinned`` — set by the user's config file — keeps the base's value over the
-    method's default (e.g. ``k_p`` for ``ours``); the solver (``method``) is always the method's.
-    """
-    changes: dict[str, Any] = {"dt": dt}
-    if method.predicts and latency is not None:
-        changes["latency"] = latency
-    changes.update((k, v) for k, v in method.overrides if k == "method" or k not in pinned)
-    return dataclasses.replace(base, **changes)
 
 
 def controller_config(setup: Setup, method: MethodSpec, conditions: Conditions) -> ControllerConfig:

@@ -27,8 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sracomp.compensation.controller import CompensationController, ControllerConfig
+from sracomp.compensation.methods import get_method
 from sracomp.errors import SracompError
-from sracomp.evaluation.experiments import get_method
 from sracomp.io.posture_cache import working_posture
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount

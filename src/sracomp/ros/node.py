@@ -87,8 +87,8 @@ class CommandPublisher:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the node until ROS shuts down."""
     from sracomp.compensation.controller import CompensationController, ControllerConfig
+    from sracomp.compensation.methods import get_method, method_config
     from sracomp.errors import SracompError
-    from sracomp.evaluation.experiments import get_method, method_config
     from sracomp.io.configfile import load_toml, table_keys
     from sracomp.io.posture_cache import working_posture
     from sracomp.kinematics.arm import ArmModel

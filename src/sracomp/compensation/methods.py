@@ -1,0 +1,137 @@
+"""The named methods every comparison, the live loop and the ROS node offer.
+
+Methods (what every comparison shows):
+
+* ``none`` — arm joints held: the EE rides on the body;
+* ``nbm`` — the paper's nullspace-based method (no position feedback, as published);
+* ``nbm_fb`` — NBM with the K_P Δp_E position feedback added (fair comparison with RJM);
+* ``rjm`` — the paper's reconstructed-Jacobian method;
+* ``oracle`` — the strict hierarchical QP with torso-rotation compensation, fed the true
+  torso pose and velocity at the instant of actuation (no noise, no delay), same limits: the
+  floor no causal controller can beat. (RJM fed the truth is not a floor under a tight speed
+  limit: its per-joint clamp bends the EE velocity, which a QP with hard bounds avoids.)
+
+Beyond the paper (all with torso-rotation compensation, i.e. without assumption P1):
+
+* ``ours_nopred`` — RJM on an IMM-filtered torso estimate (static / constant-acceleration
+  Kalman filters), no prediction;
+* ``ours`` — the same, predicting the torso past the sensor latency and over the control
+  period (the feed-forward is the mean torso velocity while the command is held);
+* ``hqp`` — strict hierarchical QP (position, orientation, posture) with hard joint limits on
+  the same predicted estimate;
+* ``pink`` — Pink's differential IK (the peer library) on the same predicted estimate.
+
+A method is a set of :class:`~sracomp.compensation.controller.ControllerConfig` overrides; its
+``solver`` is the config's ``solver`` (none, nbm, rjm, hqp, pink).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from sracomp.compensation.controller import ControllerConfig
+from sracomp.errors import UnknownNameError
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """A named method: controller overrides, and whether it gets oracle sensing.
+
+    A method with ``predict`` in its overrides predicts past the latency of the conditions it
+    runs under (the sensor's latency is known to the controller, as a datasheet value would be).
+    """
+
+    name: str
+    description: str
+    overrides: tuple[tuple[str, Any], ...]
+    oracle: bool = False
+
+    @property
+    def predicts(self) -> bool:
+        """True if the method predicts past the sensor latency."""
+        return dict(self.overrides).get("predict", False)
+
+
+# Our methods: torso rotation compensated, the IMM estimator (static / constant acceleration,
+# whose default noise parameters were tuned on the presets for 1 mm / 0.2° sensor noise), the
+# home pose refined while the user still stands still, and a stiffer position feedback
+# (K_P = 10 /s) than the paper-method default.
+_OURS = (("rotation", True), ("estimator", "imm"), ("home_refine", True), ("k_p", 10.0))
+_PREDICT = (("predict", True),)
+
+
+METHOD_SPECS: dict[str, MethodSpec] = {
+    m.name: m
+    for m in (
+        MethodSpec("none", "joints held; the EE rides on the body", (("solver", "none"),)),
+        MethodSpec(
+            "nbm",
+            "paper's nullspace-based method (no position feedback)",
+            (("solver", "nbm"), ("position_feedback", False)),
+        ),
+        MethodSpec(
+            "nbm_fb",
+            "NBM with K_P Δp_E position feedback",
+            (("solver", "nbm"), ("position_feedback", True)),
+        ),
+        MethodSpec("rjm", "paper's reconstructed-Jacobian method (5×6 J_MR)", (("solver", "rjm"),)),
+        MethodSpec(
+            "oracle",
+            "strict HQP with the true torso pose and velocity, no delay or noise",
+            (("solver", "hqp"), ("estimator", "sample"), ("rotation", True)),
+            oracle=True,
+        ),
+        MethodSpec(
+            "ours_nopred",
+            "RJM + rotation compensation on an IMM/Kalman estimate",
+            (("solver", "rjm"), *_OURS),
+        ),
+        MethodSpec(
+            "ours",
+            "RJM + rotation compensation + IMM/Kalman prediction past the delay",
+            (("solver", "rjm"), *_OURS, *_PREDICT),
+        ),
+        MethodSpec(
+            "hqp",
+            "strict hierarchical QP, hard limits, IMM/Kalman prediction",
+            (("solver", "hqp"), *_OURS, *_PREDICT),
+        ),
+        MethodSpec(
+            "pink",
+            "Pink differential IK (peer), IMM/Kalman prediction",
+            (("solver", "pink"), *_OURS, *_PREDICT),
+        ),
+    )
+}
+
+
+def get_method(name: str) -> MethodSpec:
+    """The method called ``name``."""
+    if name not in METHOD_SPECS:
+        raise UnknownNameError("method", name, list(METHOD_SPECS))
+    return METHOD_SPECS[name]
+
+
+def method_config(
+    base: ControllerConfig,
+    method: MethodSpec,
+    *,
+    dt: float,
+    latency: float | None = None,
+    pinned: frozenset[str] = frozenset(),
+) -> ControllerConfig:
+    """``base`` with the method's overrides, control period ``dt`` (s) and, for a predicting
+    method, the ``latency`` (s) to predict past (None: keep the base's).
+
+    A key in ``pinned`` — set by the user's config file — keeps the base's value over the
+    method's default (e.g. ``k_p`` for ``ours``); the solver is always the method's.
+    """
+    changes: dict[str, Any] = {"dt": dt}
+    if method.predicts and latency is not None:
+        changes["latency"] = latency
+    changes.update((k, v) for k, v in method.overrides if k == "solver" or k not in pinned)
+    return dataclasses.replace(base, **changes)
+
+
