@@ -24,7 +24,7 @@ from sracomp.compensation.methods import METHOD_SPECS
 from sracomp.evaluation.compare import CompareRow, rows_to_markdown, rows_to_matrix, run_compare
 from sracomp.evaluation.experiments import Setup
 from sracomp.evaluation.figures import compare_figure
-from sracomp.io.runs import write_json, write_text
+from sracomp.evaluation.runs import write_json, write_text
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import PRESETS

@@ -25,88 +25,13 @@ from sracomp.cli.common import (
     physics_options,
     pick_conditions,
 )
+from sracomp.cli.runs import run_and_write, stderr_console
 from sracomp.errors import SracompError
 
 if TYPE_CHECKING:
     from rich.console import Console
 
     from sracomp.evaluation.compare import CompareRow
-    from sracomp.evaluation.experiments import RunRecord, Setup
-    from sracomp.motion.trajectory import TorsoTrajectory
-    from sracomp.sim.conditions import Conditions
-
-
-def _console() -> Console:
-    from rich.console import Console
-
-    # Piped output (CI logs, make demo) gets a fixed width wide enough for the tables.
-    return Console(stderr=True, width=None if sys.stderr.isatty() else 120, soft_wrap=True)
-
-
-def run_and_write(
-    args: argparse.Namespace,
-    setup: Setup,
-    traj: TorsoTrajectory,
-    cond: Conditions,
-    main_axis: int | None,
-    header: str = "",
-) -> RunRecord:
-    """Run one experiment with a progress bar, write its outputs, print a summary."""
-    from rich.progress import Progress
-
-    from sracomp.evaluation.experiments import check_duration, preview_reach, run_experiment
-    from sracomp.io.runs import prepare_dir, write_run
-
-    check_duration(traj)
-    names = engines(args)
-    if len(names) != 1:
-        raise SracompError("--engine takes one engine here (several only for compare)")
-    engine = names[0]
-    physics = physics_options(args)
-    if engine != "mujoco" and (physics.video or physics.view):
-        raise SracompError("--video and --view need --engine mujoco")
-    prepare_dir(args.out)
-    console = _console()
-    if header:
-        console.print(header, highlight=False)
-    before = preview_reach(setup, traj).warning()
-    if before:
-        console.print(before.replace("warning:", "warning (before the run):", 1), highlight=False)
-    label = f"{args.method} on {traj.name} ({cond.name}, {engine})"
-    with Progress(console=console, transient=True) as bar:
-        task = bar.add_task(label, total=1.0)
-        rec = run_experiment(
-            setup,
-            args.method,
-            traj,
-            cond,
-            seed=args.seed,
-            main_axis=main_axis,
-            progress=lambda f: bar.update(task, completed=f),
-            engine=engine,
-            physics=physics,
-        )
-    if physics.video is not None:
-        for message in physics.video.messages:
-            console.print(message, highlight=False)
-    files = write_run(args.out, rec, figure=not args.no_figure)
-    r = rec.run
-    actual = (
-        ""
-        if r.actual_peak_speed_ratio is None
-        else f", measured peak joint speed {r.actual_peak_speed_ratio:.2f} × its limit"
-    )
-    console.print(
-        f"{label}: RMS EE error {1000 * r.rms_pos:.2f} mm, max {1000 * r.max_pos:.2f} mm, "
-        f"orientation RMS {r.rms_rot_deg:.2f}°, "
-        f"commanded limit violations {r.position_violations + r.velocity_violations}{actual}",
-        highlight=False,
-    )
-    after = rec.reach.warning() if rec.reach is not None else None
-    if after:
-        console.print(after + " (fraction_out_of_reach in metrics.json)", highlight=False)
-    console.print("wrote " + ", ".join(str(f) for f in files), highlight=False)
-    return rec
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -178,7 +103,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     from sracomp.compensation.methods import METHOD_SPECS
     from sracomp.evaluation.compare import run_compare, validate_grid
-    from sracomp.io.runs import prepare_dir, write_compare
+    from sracomp.evaluation.runs import prepare_dir, write_compare
     from sracomp.motion.presets import PRESETS
 
     controller, known = load_config(args)
@@ -190,7 +115,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise SracompError("need at least one preset, method and condition set")
     setup = build_setup(args, controller)
     prepare_dir(args.out)
-    console = _console()
+    console = stderr_console()
     engine_names = engines(args)
     total = len(presets) * len(methods) * len(conds) * len(engine_names)
     start = time.perf_counter()
@@ -259,7 +184,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         method_config(m)  # unknown names and the oracle: a one-line error
     if args.steps < 1000:
         raise SracompError("--steps must be at least 1000")
-    console = _console()
+    console = stderr_console()
     console.print(
         f"timing {', '.join(methods)} on {', '.join(arms)}: {args.steps} steps each "
         "(a minute or two)"

@@ -99,7 +99,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     """Compensation on a recording through the kinematic simulator (outputs as simulate)."""
     import numpy as np
 
-    from sracomp.cli.main import run_and_write
+    from sracomp.cli.runs import run_and_write
     from sracomp.evaluation.compare import validate_grid
     from sracomp.sim.conditions import Conditions
 
@@ -158,27 +158,24 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     from rich.console import Console
 
-    from sracomp.compensation.controller import CompensationController
-    from sracomp.compensation.methods import get_method, method_config
-    from sracomp.evaluation.compare import validate_grid
     from sracomp.io.mvn_stream import MvnReceiver, parse_address
-    from sracomp.live.loop import LiveConfig, LiveLoop
+    from sracomp.live.builder import build_live_controller
+    from sracomp.live.loop import LiveLoop
 
     controller_cfg, _ = load_config(args)
-    validate_grid([], [args.method])
-    spec = get_method(args.method)
-    if spec.oracle:
-        raise SracompError("the oracle needs the true torso motion; it cannot run live")
     host, port = parse_address(args.listen)
-    live_cfg = LiveConfig(
+    setup = build_setup(args, controller_cfg)
+    controller, live_cfg = build_live_controller(
+        setup.arm,
+        setup.mount,
+        args.method,
+        args.rate,
+        setup.controller,
+        setup.pinned,
         still_time=args.still_time,
         timeout=args.timeout,
         rehome_after=args.rehome_after,
-        keepalive=1.0 / args.rate,
     )
-    setup = build_setup(args, controller_cfg)
-    config = method_config(setup.controller, spec, dt=1.0 / args.rate, pinned=setup.pinned)
-    controller = CompensationController(setup.arm, setup.mount, config)
     console = Console(stderr=True, soft_wrap=True)
     announce_if_slow(
         lambda text: console.print(text, highlight=False),

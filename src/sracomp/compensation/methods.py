@@ -133,5 +133,3 @@ def method_config(
         changes["latency"] = latency
     changes.update((k, v) for k, v in method.overrides if k == "solver" or k not in pinned)
     return dataclasses.replace(base, **changes)
-
-

@@ -31,8 +31,7 @@ from sracomp.errors import ConfigError
 from sracomp.kinematics.reach import ReachShell, ee_targets_in_base
 from sracomp.live.safety import InputState, StillnessDetector, Watchdog
 from sracomp.live.sinks import CommandSink
-from sracomp.motion.trajectory import TorsoSample
-from sracomp.sim.kinematic import mean_sample
+from sracomp.motion.trajectory import TorsoSample, mean_sample
 from sracomp.spatial import FloatArray, quat_to_matrix
 
 

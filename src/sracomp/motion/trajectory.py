@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sracomp.errors import TrajectoryError
-from sracomp.spatial import FloatArray, matrix_to_quat, quat_multiply
+from sracomp.spatial import FloatArray, matrix_to_quat, quat_multiply, quat_normalize
 
 
 @dataclass(slots=True)
@@ -50,6 +50,20 @@ class TorsoSample:
             if extra is not None and (extra.shape != (3,) or not np.all(np.isfinite(extra))):
                 return False
         return True
+
+
+def mean_sample(samples: list[TorsoSample]) -> TorsoSample:
+    """Average of torso samples: mean position, normalised sign-aligned mean quaternion.
+
+    Time stamp and velocity of the last sample. For a user standing still the orientations are
+    within a degree of each other, where the normalised mean equals the rotation average to
+    well below the noise.
+    """
+    p = np.mean([s.p for s in samples], axis=0)
+    ref = samples[-1].q
+    qs = np.array([s.q if float(s.q @ ref) >= 0.0 else -s.q for s in samples])
+    last = samples[-1]
+    return TorsoSample(last.t, p, quat_normalize(qs.mean(axis=0)), last.v, last.w)
 
 
 def _unit_quats(q: FloatArray) -> FloatArray:

@@ -86,14 +86,14 @@ class CommandPublisher:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the node until ROS shuts down."""
-    from sracomp.compensation.controller import CompensationController, ControllerConfig
-    from sracomp.compensation.methods import get_method, method_config
+    from sracomp.compensation.controller import ControllerConfig
     from sracomp.errors import SracompError
     from sracomp.io.configfile import load_toml, table_keys
     from sracomp.io.posture_cache import working_posture
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount
-    from sracomp.live.loop import LiveConfig, LiveLoop
+    from sracomp.live.builder import build_live_controller
+    from sracomp.live.loop import LiveLoop
     from sracomp.ros.rosio import (
         JointStates,
         LinkStatesTorsoSource,
@@ -116,16 +116,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.config:
             base = load_toml(args.config, {"controller": ControllerConfig}).get("controller", base)
             pinned = table_keys(args.config, "controller")
-        spec = get_method(args.method)
-        if spec.oracle:
-            raise SracompError("the oracle needs the true torso motion; it cannot run live")
-        config = method_config(base, spec, dt=1.0 / float(args.rate), pinned=pinned)
-        controller = CompensationController(arm, mount, config)
-        live = LiveConfig(
+        controller, live = build_live_controller(
+            arm,
+            mount,
+            args.method,
+            float(args.rate),
+            base,
+            pinned,
             still_time=float(args.still_time),
             timeout=float(args.timeout),
             rehome_after=float(args.rehome_after),
-            keepalive=1.0 / float(args.rate),
         )
     except SracompError as exc:
         rospy.logfatal(f"sracomp: {exc}")

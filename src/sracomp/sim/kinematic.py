@@ -19,11 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from sracomp.compensation.controller import CompensationController, StepStatus
+from sracomp.compensation.controller import CompensationController
 from sracomp.kinematics.arm import JointLimits
 from sracomp.motion.sensor import SensorModel
-from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
-from sracomp.spatial import FloatArray, matrix_to_quat, quat_normalize, quat_to_matrix
+from sracomp.motion.trajectory import TorsoTrajectory
+from sracomp.sim.loop import control_loop
+from sracomp.spatial import FloatArray, matrix_to_quat, quat_to_matrix
 
 
 @dataclass
@@ -73,18 +74,52 @@ class SimulationResult:
         return float(self.t[1] - self.t[0])
 
 
-def mean_sample(samples: list[TorsoSample]) -> TorsoSample:
-    """Average of torso samples: mean position, normalised sign-aligned mean quaternion.
+class _KinematicPlant:
+    """The arm does exactly what it is told: θ(k+1) = θ(k) + θ̇ Δt, logged ``substeps`` times
+    per period with the EE pose in Σ_B and, from the true torso, in Σ_I."""
 
-    Time stamp and velocity of the last sample. For a user standing still the orientations are
-    within a degree of each other, where the normalised mean equals the rotation average to
-    well below the noise.
-    """
-    p = np.mean([s.p for s in samples], axis=0)
-    ref = samples[-1].q
-    qs = np.array([s.q if float(s.q @ ref) >= 0.0 else -s.q for s in samples])
-    last = samples[-1]
-    return TorsoSample(last.t, p, quat_normalize(qs.mean(axis=0)), last.v, last.w)
+    def __init__(
+        self,
+        controller: CompensationController,
+        q0: FloatArray,
+        torso_p: FloatArray,
+        torso_q: FloatArray,
+        substeps: int,
+        period: float,
+    ) -> None:
+        self.arm, self.mount = controller.arm, controller.mount
+        self.q = q0
+        self.torso_p, self.torso_q = torso_p, torso_q
+        self.substeps, self.period = substeps, period
+        self.frac = np.arange(substeps) / substeps
+        m, n = len(torso_p), self.arm.n
+        self.q_log = np.empty((m, n))
+        self.qdot_log = np.zeros((m, n))
+        self.ee_p_b = np.empty((m, 3))
+        self.ee_q_b = np.empty((m, 4))
+        self.ee_p = np.empty((m, 3))
+        self.ee_q = np.empty((m, 4))
+        self.ws = self.arm.workspace()
+
+    def measured_q(self) -> FloatArray:
+        return self.q
+
+    def hold(self, k: int, qdot: FloatArray) -> None:
+        ws = self.ws
+        for j in range(self.substeps):
+            row = k * self.substeps + j
+            qj = self.q + qdot * (self.frac[j] * self.period)
+            self.q_log[row] = qj
+            self.qdot_log[row] = qdot
+            self.arm.update_pose(qj, ws)
+            self.ee_p_b[row] = ws.p
+            self.ee_q_b[row] = matrix_to_quat(ws.rot)
+            pe, re = self.mount.ee_in_world(
+                self.torso_p[row], quat_to_matrix(self.torso_q[row]), ws.p, ws.rot
+            )
+            self.ee_p[row] = pe
+            self.ee_q[row] = matrix_to_quat(re)
+        self.q = self.q + qdot * self.period
 
 
 def simulate(
@@ -103,82 +138,40 @@ def simulate(
     The control period is ``1 / sensor.rate``; it must equal ``controller.config.dt``.
     ``progress``, if given, is called with the fraction done every few hundred steps.
     """
-    arm, mount = controller.arm, controller.mount
+    arm = controller.arm
     period = 1.0 / sensor.rate
     if abs(period - controller.config.dt) > 1e-12:
         raise ValueError(
             f"controller period {controller.config.dt} s does not match the sensor's {period} s"
         )
-    n = arm.n
     arrivals = sensor.arrival_times(trajectory.duration)
     samples = sensor.measure(trajectory, arrivals)
-    k_total = arrivals.shape[0]
-    m_total = k_total * substeps
     frac = np.arange(substeps) / substeps
     t_log = (arrivals[:, None] + frac[None, :] * period).reshape(-1)
     torso_p, torso_q, _, _ = trajectory.interpolate(trajectory.t[0] + t_log)
 
-    q_log = np.empty((m_total, n))
-    qdot_log = np.zeros((m_total, n))
-    ee_p_b = np.empty((m_total, 3))
-    ee_q_b = np.empty((m_total, 4))
-    ee_p = np.empty((m_total, 3))
-    ee_q = np.empty((m_total, 4))
-    status = np.zeros(k_total, dtype=np.int64)
-    dp_e = np.zeros((k_total, 3))
-    sample_p = np.array([s.p for s in samples])
-
-    ws = arm.workspace()
-    q = np.array(q0, dtype=np.float64)
-    homed = False
-    window: list[TorsoSample] = []
-    t_home = 0.0
-    for k in range(k_total):
-        sample = samples[k]
-        if not homed:
-            window.append(sample)
-            cmd = np.zeros(n)
-            if arrivals[k] >= home_window - 1e-9:
-                controller.reset(mean_sample(window), q)
-                homed, t_home = True, float(arrivals[k])
-            status[k] = int(StepStatus.NOT_HOMED)
-        else:
-            cmd = np.array(controller.step(sample, q))
-            status[k] = int(controller.status)
-            dp_e[k] = controller.dp_e
-        for j in range(substeps):
-            row = k * substeps + j
-            qj = q + cmd * (frac[j] * period)
-            q_log[row] = qj
-            qdot_log[row] = cmd
-            arm.update_pose(qj, ws)
-            ee_p_b[row] = ws.p
-            ee_q_b[row] = matrix_to_quat(ws.rot)
-            r_h = quat_to_matrix(torso_q[row])
-            pe, re = mount.ee_in_world(torso_p[row], r_h, ws.p, ws.rot)
-            ee_p[row] = pe
-            ee_q[row] = matrix_to_quat(re)
-        q = q + cmd * period
-        if progress is not None and k % 256 == 0:
-            progress(k / k_total)
-    if progress is not None:
-        progress(1.0)
+    plant = _KinematicPlant(
+        controller, np.array(q0, dtype=np.float64), torso_p, torso_q, substeps, period
+    )
+    log = control_loop(
+        controller, samples, arrivals, plant, home_window=home_window, progress=progress
+    )
     home_r = controller.home.r_i_h0 if controller.home is not None else np.eye(3)
     return SimulationResult(
         t=t_log,
         torso_p=torso_p,
         torso_q=torso_q,
-        q=q_log,
-        qdot=qdot_log,
-        ee_p=ee_p,
-        ee_q=ee_q,
-        ee_p_b=ee_p_b,
-        ee_q_b=ee_q_b,
+        q=plant.q_log,
+        qdot=plant.qdot_log,
+        ee_p=plant.ee_p,
+        ee_q=plant.ee_q,
+        ee_p_b=plant.ee_p_b,
+        ee_q_b=plant.ee_q_b,
         control_t=arrivals,
-        status=status,
-        sample_p=sample_p,
-        dp_e=dp_e,
-        t_home=t_home,
+        status=log.status,
+        sample_p=np.array([s.p for s in samples]),
+        dp_e=log.dp_e,
+        t_home=log.t_home,
         home_r=np.array(home_r),
         joint_names=arm.joint_names,
         limits=controller.limits,

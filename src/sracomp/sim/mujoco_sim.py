@@ -40,11 +40,12 @@ from typing import Any
 
 import numpy as np
 
-from sracomp.compensation.controller import CompensationController, StepStatus
+from sracomp.compensation.controller import CompensationController
 from sracomp.errors import SracompError
 from sracomp.motion.sensor import SensorModel
 from sracomp.motion.trajectory import TorsoTrajectory
-from sracomp.sim.kinematic import SimulationResult, mean_sample
+from sracomp.sim.kinematic import SimulationResult
+from sracomp.sim.loop import control_loop
 from sracomp.sim.mujoco_model import JointDynamics, build_mjcf
 from sracomp.spatial import FloatArray, matrix_to_quat
 
@@ -255,9 +256,6 @@ def simulate_mujoco(
         "ee_p_b": np.empty((m_total, 3)),
         "ee_q_b": np.empty((m_total, 4)),
     }
-    status = np.zeros(k_total, dtype=np.int64)
-    dp_e = np.zeros((k_total, 3))
-    ws = arm.workspace()
     renderer = None
     if video is not None:
         try:
@@ -273,51 +271,24 @@ def simulate_mujoco(
         import mujoco.viewer
 
         viewer = mujoco.viewer.launch_passive(world.model, world.data)
-    homed, window, t_home, r = False, [], 0.0, 0
-    cmd = np.zeros(n)
+    plant = _MujocoPlant(world, controller, torso_p, torso_q, t_phys, sub, rows, log,
+                         renderer, viewer)  # fmt: skip
     try:
-        for k in range(k_total):
-            sample = samples[k]
-            q_meas = world.q
-            if not homed:
-                window.append(sample)
-                cmd = np.zeros(n)
-                if arrivals[k] >= home_window - 1e-9:
-                    controller.reset(mean_sample(window), q_meas)
-                    homed, t_home = True, float(arrivals[k])
-                status[k] = int(StepStatus.NOT_HOMED)
-            else:
-                cmd = np.array(controller.step(sample, q_meas))
-                status[k] = int(controller.status)
-                dp_e[k] = controller.dp_e
-            for j in range(sub):
-                i = k * sub + j
-                world.set_torso(torso_p[i], torso_q[i])
-                world.step(cmd)
-                if r < m_total and rows[r] == i:
-                    q = world.q
-                    log["q"][r] = q
-                    log["qdot"][r] = cmd
-                    log["qvel"][r] = world.qdot
-                    log["ee_p"][r], log["ee_q"][r] = world.ee()
-                    arm.update_pose(q, ws)
-                    log["ee_p_b"][r] = ws.p
-                    log["ee_q_b"][r] = matrix_to_quat(ws.rot)
-                    r += 1
-                if renderer is not None:
-                    renderer.maybe_render(t_phys[i], controller, world)
-                if viewer is not None and i % max(1, round(1 / (60 * dt))) == 0:
-                    viewer.sync()
-            if progress is not None and k % 64 == 0:
-                progress(k / k_total)
+        loop = control_loop(
+            controller,
+            samples,
+            arrivals,
+            plant,
+            home_window=home_window,
+            progress=progress,
+            progress_every=64,
+        )
     finally:
         if renderer is not None:
             renderer.close()
             video.messages.append(f"wrote {renderer.frames} frames to {video.path}")  # type: ignore[union-attr]
         if viewer is not None:
             viewer.close()
-    if progress is not None:
-        progress(1.0)
     home_r = controller.home.r_i_h0 if controller.home is not None else np.eye(3)
     meta = dict(meta or {})
     meta.update(
@@ -338,16 +309,67 @@ def simulate_mujoco(
         ee_p_b=log["ee_p_b"],
         ee_q_b=log["ee_q_b"],
         control_t=arrivals,
-        status=status,
+        status=loop.status,
         sample_p=np.array([s.p for s in samples]),
-        dp_e=dp_e,
-        t_home=t_home,
+        dp_e=loop.dp_e,
+        t_home=loop.t_home,
         home_r=np.array(home_r),
         joint_names=arm.joint_names,
         limits=controller.limits,
         meta=meta,
         qvel_actual=log["qvel"],
     )
+
+
+class _MujocoPlant:
+    """MuJoCo as the plant of :func:`~sracomp.sim.loop.control_loop`: each command is held
+    for ``sub`` physics steps with the torso driven along its true path; every
+    ``log_every``-th step is logged (rows ``rows``), frames rendered, the viewer synced."""
+
+    def __init__(
+        self,
+        world: MujocoWorld,
+        controller: CompensationController,
+        torso_p: FloatArray,
+        torso_q: FloatArray,
+        t_phys: FloatArray,
+        sub: int,
+        rows: np.ndarray,
+        log: dict[str, np.ndarray],
+        renderer: _VideoRenderer | None,
+        viewer: object | None,
+    ) -> None:
+        self.world, self.controller = world, controller
+        self.torso_p, self.torso_q, self.t_phys = torso_p, torso_q, t_phys
+        self.sub, self.rows, self.log = sub, rows, log
+        self.renderer, self.viewer = renderer, viewer
+        self.r = 0
+        self.ws = controller.arm.workspace()
+        self.sync_every = max(1, round(1 / (60 * world.model.opt.timestep)))
+
+    def measured_q(self) -> FloatArray:
+        return self.world.q
+
+    def hold(self, k: int, qdot: FloatArray) -> None:
+        world, log, rows = self.world, self.log, self.rows
+        for j in range(self.sub):
+            i = k * self.sub + j
+            world.set_torso(self.torso_p[i], self.torso_q[i])
+            world.step(qdot)
+            if self.r < len(rows) and rows[self.r] == i:
+                r, q = self.r, world.q
+                log["q"][r] = q
+                log["qdot"][r] = qdot
+                log["qvel"][r] = world.qdot
+                log["ee_p"][r], log["ee_q"][r] = world.ee()
+                self.controller.arm.update_pose(q, self.ws)
+                log["ee_p_b"][r] = self.ws.p
+                log["ee_q_b"][r] = matrix_to_quat(self.ws.rot)
+                self.r += 1
+            if self.renderer is not None:
+                self.renderer.maybe_render(self.t_phys[i], self.controller, world)
+            if self.viewer is not None and i % self.sync_every == 0:
+                self.viewer.sync()  # type: ignore[attr-defined]
 
 
 class _VideoRenderer:

@@ -1,0 +1,91 @@
+"""Running one experiment from the command line: progress, outputs, the summary line
+(shared by ``simulate`` and ``replay``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import TYPE_CHECKING
+
+from sracomp.cli.common import engines, physics_options
+from sracomp.errors import SracompError
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from sracomp.evaluation.experiments import RunRecord, Setup
+    from sracomp.motion.trajectory import TorsoTrajectory
+    from sracomp.sim.conditions import Conditions
+
+
+def stderr_console() -> Console:
+    from rich.console import Console
+
+    # Piped output (CI logs, make demo) gets a fixed width wide enough for the tables.
+    return Console(stderr=True, width=None if sys.stderr.isatty() else 120, soft_wrap=True)
+
+
+def run_and_write(
+    args: argparse.Namespace,
+    setup: Setup,
+    traj: TorsoTrajectory,
+    cond: Conditions,
+    main_axis: int | None,
+    header: str = "",
+) -> RunRecord:
+    """Run one experiment with a progress bar, write its outputs, print a summary."""
+    from rich.progress import Progress
+
+    from sracomp.evaluation.experiments import check_duration, preview_reach, run_experiment
+    from sracomp.evaluation.runs import prepare_dir, write_run
+
+    check_duration(traj)
+    names = engines(args)
+    if len(names) != 1:
+        raise SracompError("--engine takes one engine here (several only for compare)")
+    engine = names[0]
+    physics = physics_options(args)
+    if engine != "mujoco" and (physics.video or physics.view):
+        raise SracompError("--video and --view need --engine mujoco")
+    prepare_dir(args.out)
+    console = stderr_console()
+    if header:
+        console.print(header, highlight=False)
+    before = preview_reach(setup, traj).warning()
+    if before:
+        console.print(before.replace("warning:", "warning (before the run):", 1), highlight=False)
+    label = f"{args.method} on {traj.name} ({cond.name}, {engine})"
+    with Progress(console=console, transient=True) as bar:
+        task = bar.add_task(label, total=1.0)
+        rec = run_experiment(
+            setup,
+            args.method,
+            traj,
+            cond,
+            seed=args.seed,
+            main_axis=main_axis,
+            progress=lambda f: bar.update(task, completed=f),
+            engine=engine,
+            physics=physics,
+        )
+    if physics.video is not None:
+        for message in physics.video.messages:
+            console.print(message, highlight=False)
+    files = write_run(args.out, rec, figure=not args.no_figure)
+    r = rec.run
+    actual = (
+        ""
+        if r.actual_peak_speed_ratio is None
+        else f", measured peak joint speed {r.actual_peak_speed_ratio:.2f} × its limit"
+    )
+    console.print(
+        f"{label}: RMS EE error {1000 * r.rms_pos:.2f} mm, max {1000 * r.max_pos:.2f} mm, "
+        f"orientation RMS {r.rms_rot_deg:.2f}°, "
+        f"commanded limit violations {r.position_violations + r.velocity_violations}{actual}",
+        highlight=False,
+    )
+    after = rec.reach.warning() if rec.reach is not None else None
+    if after:
+        console.print(after + " (fraction_out_of_reach in metrics.json)", highlight=False)
+    console.print("wrote " + ", ".join(str(f) for f in files), highlight=False)
+    return rec

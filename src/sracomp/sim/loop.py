@@ -1,0 +1,80 @@
+"""The one simulation loop: homing, then one controller step per sensor sample, the command
+held by a *plant* for one control period. The kinematic simulator and the MuJoCo engine are two
+plants of this loop; homing, status and Δp_E logging live here once."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from sracomp.compensation.controller import CompensationController, StepStatus
+from sracomp.motion.trajectory import TorsoSample, mean_sample
+from sracomp.spatial import FloatArray
+
+
+class Plant(Protocol):
+    """What moves the arm in a simulation: it reports the joint positions the controller
+    measures and holds each command for one control period (logging what it needs)."""
+
+    def measured_q(self) -> FloatArray:
+        """The joint positions the controller sees now (rad)."""
+        ...
+
+    def hold(self, k: int, qdot: FloatArray) -> None:
+        """Apply ``qdot`` (rad/s) over control period ``k``."""
+        ...
+
+
+@dataclass
+class LoopLog:
+    """Per control step: status bits, the controller's Δp_E (m, Σ_H,t0); the homing time (s)."""
+
+    status: np.ndarray
+    dp_e: FloatArray
+    t_home: float
+
+
+def control_loop(
+    controller: CompensationController,
+    samples: Sequence[TorsoSample],
+    arrivals: FloatArray,
+    plant: Plant,
+    *,
+    home_window: float = 0.5,
+    progress: Callable[[float], None] | None = None,
+    progress_every: int = 256,
+) -> LoopLog:
+    """Run ``controller`` on ``samples`` (arriving at ``arrivals``, s) against ``plant``.
+
+    Homing: the controller records Σ_H,t0 once the user has stood still for ``home_window``
+    seconds, from the mean of the samples received so far (the paper records it once the user
+    "stands firmly"); until then the arm holds still.
+    """
+    k_total = len(samples)
+    n = controller.n
+    status = np.zeros(k_total, dtype=np.int64)
+    dp_e = np.zeros((k_total, 3))
+    zero = np.zeros(n)
+    homed, window, t_home = False, [], 0.0
+    for k in range(k_total):
+        sample = samples[k]
+        if not homed:
+            window.append(sample)
+            cmd = zero
+            if arrivals[k] >= home_window - 1e-9:
+                controller.reset(mean_sample(window), plant.measured_q())
+                homed, t_home = True, float(arrivals[k])
+            status[k] = int(StepStatus.NOT_HOMED)
+        else:
+            cmd = np.array(controller.step(sample, plant.measured_q()))
+            status[k] = int(controller.status)
+            dp_e[k] = controller.dp_e
+        plant.hold(k, cmd)
+        if progress is not None and k % progress_every == 0:
+            progress(k / k_total)
+    if progress is not None:
+        progress(1.0)
+    return LoopLog(status, dp_e, t_home)
