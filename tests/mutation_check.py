@@ -1,0 +1,84 @@
+"""Mutation check of the signs that matter: each mutation is applied to a copy of the sources
+and ``tests/test_physics.py`` must fail on it.
+
+Usage: python tests/mutation_check.py   (about a minute per mutation: the kernels recompile)
+
+Mutations (each applied wherever the formula is implemented):
+
+* ``lever arm``: J_B ẋ_B's linear part ``v + ω × p`` becomes ``v − ω × p``;
+* ``omega_B``: the base angular velocity to cancel, ω_B, changes sign;
+* ``quaternion error order``: ΔQ = Q_d ⊗ Q_c⁻¹ becomes Q_c ⊗ Q_d⁻¹.
+
+Prints one line per mutation with the tests that caught it; exits 1 if one survived.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+COMP = "src/sracomp/compensation"
+MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
+    "lever arm": [
+        (f"{COMP}/frames.py", "v_b + np.cross(w_b, p_be)", "v_b - np.cross(w_b, p_be)"),
+        (f"{COMP}/fastpath.py", "lin[0] = v0[0] + (", "lin[0] = v0[0] - ("),
+        (f"{COMP}/fastpath.py", "lin[1] = v0[1] + (", "lin[1] = v0[1] - ("),
+        (f"{COMP}/fastpath.py", "lin[2] = v0[2] + (", "lin[2] = v0[2] - ("),
+    ],
+    "omega_B": [
+        (f"{COMP}/controller.py", "task.w_b = r_b_h0.T @ w0", "task.w_b = -(r_b_h0.T @ w0)"),
+        (f"{COMP}/fastpath.py", "            wb[i] = acc2", "            wb[i] = -acc2"),
+    ],
+    "quaternion error order": [
+        (
+            f"{COMP}/frames.py",
+            "quat_multiply(q_e0_b, quat_conjugate(q_e_b))",
+            "quat_multiply(q_e_b, quat_conjugate(q_e0_b))",
+        ),
+        (
+            f"{COMP}/fastpath.py",
+            "_qmul_conj(home[H_Q_E0 : H_Q_E0 + 4], qe, dq)",
+            "_qmul_conj(qe, home[H_Q_E0 : H_Q_E0 + 4], dq)",
+        ),
+        (f"{COMP}/fastpath.py", "_qmul_conj(des, cur, dq)", "_qmul_conj(cur, des, dq)"),
+    ],
+}
+
+
+def run(name: str, edits: list[tuple[str, str, str]]) -> list[str]:
+    """Failed test ids with the mutation applied."""
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = Path(tmp) / "src"
+        shutil.copytree(ROOT / "src", copy, ignore=shutil.ignore_patterns("__pycache__"))
+        for rel, old, new in edits:
+            path = Path(tmp) / rel
+            text = path.read_text()
+            if old not in text:
+                raise SystemExit(f"{name}: {old!r} not found in {rel}: update this script")
+            path.write_text(text.replace(old, new))
+        env = dict(os.environ, PYTHONPATH=str(copy), NUMBA_CACHE_DIR=str(Path(tmp) / "nb"))
+        out = subprocess.run(
+            [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rf",
+             str(ROOT / "tests" / "test_physics.py")],
+            cwd=ROOT, env=env, capture_output=True, text=True,
+        )  # fmt: skip
+    return [ln.split()[1] for ln in out.stdout.splitlines() if ln.startswith("FAILED")]
+
+
+def main() -> int:
+    survived = 0
+    for name, edits in MUTATIONS.items():
+        failed = run(name, edits)
+        caught = ", ".join(f.split("::", 1)[1] for f in failed) or "nothing: SURVIVED"
+        print(f"{name:24s} caught by {len(failed)} test(s): {caught}", flush=True)
+        survived += not failed
+    return 1 if survived else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
