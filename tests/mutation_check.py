@@ -3,11 +3,13 @@ and ``tests/test_physics.py`` must fail on it.
 
 Usage: python tests/mutation_check.py   (about a minute per mutation: the kernels recompile)
 
-Mutations (each applied wherever the formula is implemented):
+Mutations:
 
 * ``lever arm``: J_B ẋ_B's linear part ``v + ω × p`` becomes ``v − ω × p``;
 * ``omega_B``: the base angular velocity to cancel, ω_B, changes sign;
 * ``quaternion error order``: ΔQ = Q_d ⊗ Q_c⁻¹ becomes Q_c ⊗ Q_d⁻¹.
+
+The formulas live once (``compensation/frames.py``), so each mutation is one edit there.
 
 Prints one line per mutation with the tests that caught it; exits 1 if one survived.
 """
@@ -25,27 +27,28 @@ ROOT = Path(__file__).resolve().parents[1]
 COMP = "src/sracomp/compensation"
 MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
     "lever arm": [
-        (f"{COMP}/frames.py", "v_b + np.cross(w_b, p_be)", "v_b - np.cross(w_b, p_be)"),
-        (f"{COMP}/fastpath.py", "lin[0] = v0[0] + (", "lin[0] = v0[0] - ("),
-        (f"{COMP}/fastpath.py", "lin[1] = v0[1] + (", "lin[1] = v0[1] - ("),
-        (f"{COMP}/fastpath.py", "lin[2] = v0[2] + (", "lin[2] = v0[2] - ("),
+        (f"{COMP}/frames.py", "lin0 = v0[0] + (", "lin0 = v0[0] - ("),
+        (f"{COMP}/frames.py", "lin1 = v0[1] + (", "lin1 = v0[1] - ("),
+        (f"{COMP}/frames.py", "lin2 = v0[2] + (", "lin2 = v0[2] - ("),
     ],
     "omega_B": [
-        (f"{COMP}/controller.py", "task.w_b = r_b_h0.T @ w0", "task.w_b = -(r_b_h0.T @ w0)"),
-        (f"{COMP}/fastpath.py", "            wb[i] = acc2", "            wb[i] = -acc2"),
+        (
+            f"{COMP}/frames.py",
+            "w_b[i] = r_b0[0, i] * w0[0] + r_b0[1, i] * w0[1] + r_b0[2, i] * w0[2]",
+            "w_b[i] = -(r_b0[0, i] * w0[0] + r_b0[1, i] * w0[1] + r_b0[2, i] * w0[2])",
+        ),
     ],
     "quaternion error order": [
         (
             f"{COMP}/frames.py",
-            "quat_multiply(q_e0_b, quat_conjugate(q_e_b))",
-            "quat_multiply(q_e_b, quat_conjugate(q_e0_b))",
+            "qmul_conj(g.q_e0, fw.f_qe, fw.f_dq)",
+            "qmul_conj(fw.f_qe, g.q_e0, fw.f_dq)",
         ),
         (
-            f"{COMP}/fastpath.py",
-            "_qmul_conj(home[H_Q_E0 : H_Q_E0 + 4], qe, dq)",
-            "_qmul_conj(qe, home[H_Q_E0 : H_Q_E0 + 4], dq)",
+            f"{COMP}/frames.py",
+            "qmul_conj(fw.f_des, fw.f_cur, fw.f_dq)",
+            "qmul_conj(fw.f_cur, fw.f_des, fw.f_dq)",
         ),
-        (f"{COMP}/fastpath.py", "_qmul_conj(des, cur, dq)", "_qmul_conj(cur, des, dq)"),
     ],
 }
 

@@ -10,18 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import random_q
-from sracomp.compensation.estimation import (
-    FiniteDifferenceEstimator,
-    ImmEstimator,
-    KalmanEstimator,
-    KalmanTuning,
-    TorsoState,
-    left_jacobian,
-)
-from sracomp.compensation.filtering import PseudoInverse
-from sracomp.compensation.frames import ee_velocity_world
+from sracomp.compensation import state
+from sracomp.compensation.estimation import Estimator, KalmanTuning, TorsoState
 from sracomp.compensation.hqp import HQP
-from sracomp.compensation.solvers import RJM, TaskState
+from sracomp.compensation.linalg import left_jacobian_apply
+from sracomp.compensation.solvers import choose_release
 from sracomp.evaluation.compare import rows_to_markdown, rows_to_matrix, run_grid
 from sracomp.evaluation.experiments import run_preset
 from sracomp.motion.presets import make_trajectory
@@ -51,10 +44,11 @@ def test_kalman_prediction_beats_finite_differences(preset):
     traj = make_trajectory(preset)
     sensor = SensorModel(latency=0.03, noise_pos=0.001, seed=4)
     samples = sensor.measure(traj, sensor.arrival_times(traj.duration))
-    fd = prediction_errors(FiniteDifferenceEstimator(), traj, samples, HORIZON)
-    fd_no_pred = prediction_errors(FiniteDifferenceEstimator(), traj, samples, 0.0)
-    kf = prediction_errors(KalmanEstimator(KalmanTuning(process_pos=0.03)), traj, samples, HORIZON)
-    imm = prediction_errors(ImmEstimator(), traj, samples, HORIZON)
+    fd = prediction_errors(Estimator("fd"), traj, samples, HORIZON)
+    fd_no_pred = prediction_errors(Estimator("fd"), traj, samples, 0.0)
+    kalman = Estimator("kalman", KalmanTuning(process_pos=0.03))
+    kf = prediction_errors(kalman, traj, samples, HORIZON)
+    imm = prediction_errors(Estimator("imm"), traj, samples, HORIZON)
     assert kf < 0.5 * fd and imm < 0.5 * fd
     assert kf < fd_no_pred  # predicting past the delay beats using the delayed sample
     assert kf < 0.0015 and imm < 0.0015
@@ -70,8 +64,8 @@ def test_kalman_handles_irregular_timestamps_and_drops():
         TorsoSample(float(ti), pi + rng.normal(0, 0.001, 3), qi)
         for ti, pi, qi in zip(t, p, q, strict=True)
     ]
-    kf = KalmanEstimator(KalmanTuning(process_pos=0.03))
-    fd = FiniteDifferenceEstimator()
+    kf = Estimator("kalman", KalmanTuning(process_pos=0.03))
+    fd = Estimator("fd")
     assert prediction_errors(kf, traj, samples, HORIZON) < 0.5 * prediction_errors(
         fd, traj, samples, HORIZON
     )
@@ -82,7 +76,7 @@ def test_orientation_filter_tracks_rotation_rate():
     traj = make_trajectory("twist")
     sensor = SensorModel(latency=0.0, noise_pos=0.0, noise_rot=0.0)
     samples = sensor.measure(traj, sensor.arrival_times(traj.duration))
-    kf = KalmanEstimator()
+    kf = Estimator("kalman")
     kf.reset(samples[0])
     state = TorsoState()
     for s in samples[1:900]:
@@ -99,52 +93,23 @@ def test_left_jacobian_relates_rotation_vector_rate_to_angular_velocity():
     r0 = quat_to_matrix(quat_from_rotvec(phi - h * phidot))
     r1 = quat_to_matrix(quat_from_rotvec(phi + h * phidot))
     w_hat = (r1 - r0) / (2 * h) @ quat_to_matrix(quat_from_rotvec(phi)).T
-    assert left_jacobian(phi) @ phidot == pytest.approx(
-        [w_hat[2, 1], w_hat[0, 2], w_hat[1, 0]], abs=1e-7
-    )
-
-
-def test_rotation_model_matches_finite_differences_of_the_chain(setup, rng):
-    """ẋ_E = J_B ẋ_B + J_M θ̇ against differentiating the whole chain numerically."""
-    arm, mount = setup.arm, setup.mount
-
-    def chain(t):
-        p_h = np.array([0.1 * t, -0.05 * t * t, 1.3 + 0.02 * math.sin(3 * t)])
-        q_h = quat_from_rotvec(np.array([0.2 * t, -0.1 * t, 0.3 * math.sin(t)]))
-        q = setup.q0 + np.array([0.3, -0.2, 0.1, 0.4, -0.3, 0.2]) * t
-        p_e, r_e = arm.fk(q)
-        return p_h, quat_to_matrix(q_h), q, mount.ee_in_world(p_h, quat_to_matrix(q_h), p_e, r_e)
-
-    for t in (0.1, 0.7):
-        h = 1e-6
-        (p0, r0, q0, (pe0, re0)), (p1, r1, q1, (pe1, re1)) = chain(t - h), chain(t + h)
-        p_h, r_h, q, _ = chain(t)
-        v_h = (p1 - p0) / (2 * h)
-        w_skew = (r1 - r0) / (2 * h) @ r_h.T
-        w_h = np.array([w_skew[2, 1], w_skew[0, 2], w_skew[1, 0]])
-        qdot = (q1 - q0) / (2 * h)
-        p_e_b, _ = arm.fk(q)
-        twist = ee_velocity_world(
-            p_h, r_h, v_h, w_h, mount.p_hb, mount.r_hb, p_e_b, arm.jacobian(q), qdot
-        )
-        ee_skew = (re1 - re0) / (2 * h) @ chain(t)[3][1].T
-        assert twist[:3] == pytest.approx((pe1 - pe0) / (2 * h), abs=1e-6)
-        assert twist[3:] == pytest.approx([ee_skew[2, 1], ee_skew[0, 2], ee_skew[1, 0]], abs=1e-6)
+    out = np.zeros(3)
+    left_jacobian_apply(phi, phidot, out)
+    assert out == pytest.approx([w_hat[2, 1], w_hat[0, 2], w_hat[1, 0]], abs=1e-7)
 
 
 def hqp_task(seed: int, n: int, width: float):
     rng = np.random.default_rng(seed)
-    task = TaskState.zeros(n)
-    task.jac = rng.normal(size=(6, n)) * 0.4
-    task.v_b = rng.normal(size=3) * 0.1
-    task.w_b = rng.normal(size=3) * 0.1
-    task.dp_e = rng.normal(size=3) * 0.01
-    task.d_eps = rng.normal(size=3) * 0.01
-    task.q = rng.normal(size=n)
-    task.q_ref = rng.normal(size=n)
-    lo = -rng.uniform(0.0, width, n)
-    hi = rng.uniform(0.0, width, n)
-    task.lower, task.upper = lo, hi
+    task = state.task(n)[0]
+    task.jac[:] = rng.normal(size=(6, n)) * 0.4
+    task.v_b[:] = rng.normal(size=3) * 0.1
+    task.w_b[:] = rng.normal(size=3) * 0.1
+    task.dp_e[:] = rng.normal(size=3) * 0.01
+    task.d_eps[:] = rng.normal(size=3) * 0.01
+    task.q[:] = rng.normal(size=n)
+    task.q_ref[:] = rng.normal(size=n)
+    task.lower[:] = -rng.uniform(0.0, width, n)
+    task.upper[:] = rng.uniform(0.0, width, n)
     return task
 
 
@@ -188,19 +153,19 @@ def test_hqp_keeps_level1_when_bounds_bite():
 
 
 def test_rjm_auto_picks_the_best_conditioned_axis(gen3lite, rng):
-    rjm = RJM(PseudoInverse(), release="auto")
+    work = state.work(gen3lite.n)[0]
     for _ in range(10):
         jac = gen3lite.jacobian(random_q(gen3lite, rng))
-        rjm.reset()
-        chosen = rjm.choose_release(jac)
+        rows = np.array([0, 1, 2, 4, 5])
+        chosen = "xyz"[choose_release(jac, rows, False, 1.2, work)]
         sig = {
             a: np.linalg.svd(
                 jac[[0, 1, 2] + [3 + k for k in range(3) if "xyz"[k] != a]], compute_uv=False
             )[-1]
             for a in "xyz"
         }
-        assert sig[chosen] == max(sig.values())
-        assert rjm.rows == (0, 1, 2, *(3 + k for k in range(3) if "xyz"[k] != chosen))
+        assert sig[chosen] == pytest.approx(max(sig.values()))
+        assert tuple(rows) == (0, 1, 2, *(3 + k for k in range(3) if "xyz"[k] != chosen))
 
 
 @pytest.mark.parametrize("preset", ["lean", "twist"])

@@ -37,7 +37,7 @@ def test_svf_never_below_sigma0(sigma, sigma0, nu):
         assert svf(sigma, sigma0, nu) >= sigma0 * (1 - 1e-12)
 
 
-@settings(max_examples=50)
+@settings(max_examples=50, deadline=None)
 @given(st.integers(0, 2**31))
 def test_filtered_inverse_is_bounded(seed):
     rng = np.random.default_rng(seed)

@@ -1,4 +1,4 @@
-"""Joint clamping: limits never exceeded (hypothesis), recover vs paper (freeze) modes."""
+"""Joint clamping kernels: limits never exceeded (hypothesis), recover vs paper (freeze) modes."""
 
 from __future__ import annotations
 
@@ -7,15 +7,38 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sracomp.compensation.limits import JointLimiter, LimitFlags
-from sracomp.errors import ConfigError
-from sracomp.kinematics.arm import JointLimits
+from sracomp.compensation.limits import (
+    HEADROOM,
+    POSITION_CLIPPED,
+    VELOCITY_CLIPPED,
+    clamp,
+    velocity_bounds,
+)
 
 DT = 1.0 / 60.0
 
 
-def limits(n: int = 3, vel: float = 1.0) -> JointLimits:
-    return JointLimits(np.full(n, -1.0), np.full(n, 1.0), np.full(n, vel))
+class Limiter:
+    """The step's two kernels in sequence, as the controller calls them."""
+
+    def __init__(self, lower, upper, vel, dt, mode="recover"):
+        self.lim = np.vstack((lower, upper, vel)).astype(float)
+        self.dt, self.mode = dt, 1 if mode == "paper" else 0
+        n = self.lim.shape[1]
+        self.activation = np.ones(n)
+        self.lo, self.hi, self.out = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.bits = 0
+
+    def apply(self, q, qdot):
+        q, qdot = np.asarray(q, float), np.asarray(qdot, float)
+        velocity_bounds(self.lim, q, self.dt, HEADROOM, self.lo, self.hi)
+        self.bits = clamp(self.mode, self.lim, q, qdot, self.lo, self.hi, self.activation,
+                          self.out)  # fmt: skip
+        return self.out.copy()
+
+
+def unit(n=3, vel=1.0, mode="recover"):
+    return Limiter(np.full(n, -1.0), np.full(n, 1.0), np.full(n, vel), DT, mode)
 
 
 @settings(max_examples=60, deadline=None)
@@ -31,8 +54,7 @@ def test_limits_never_exceeded(seed, mode, scale, dt):
     lower = rng.uniform(-3.0, -0.1, n)
     upper = rng.uniform(0.1, 3.0, n)
     vel = rng.uniform(0.05, 3.0, n)
-    lim = JointLimits(lower, upper, vel)
-    limiter = JointLimiter(lim, dt, mode)
+    limiter = Limiter(lower, upper, vel, dt, mode)
     q = rng.uniform(lower, upper)
     bias = rng.normal(size=n) * scale  # a steady push towards a limit, plus noise
     for _ in range(400):
@@ -43,20 +65,19 @@ def test_limits_never_exceeded(seed, mode, scale, dt):
 
 
 def test_velocity_clamp_is_per_joint():
-    limiter = JointLimiter(limits(), DT)
-    out = limiter.apply(np.zeros(3), np.array([2.0, -0.5, -3.0]))
-    assert out == pytest.approx([1.0, -0.5, -1.0])
-    assert limiter.flags & LimitFlags.VELOCITY
+    limiter = unit()
+    assert limiter.apply(np.zeros(3), [2.0, -0.5, -3.0]) == pytest.approx([1.0, -0.5, -1.0])
+    assert limiter.bits & VELOCITY_CLIPPED and not limiter.bits & POSITION_CLIPPED
 
 
 def drive_to_limit_and_back(mode: str) -> tuple[np.ndarray, np.ndarray]:
-    limiter = JointLimiter(limits(1), DT, mode)
+    limiter = unit(1, mode=mode)
     q = np.array([0.9])
     for _ in range(30):  # push past the upper limit
-        q = q + limiter.apply(q, np.array([1.0])) * DT
+        q = q + limiter.apply(q, [1.0]) * DT
     at_limit = q.copy()
     for _ in range(30):  # then ask to come back
-        q = q + limiter.apply(q, np.array([-1.0])) * DT
+        q = q + limiter.apply(q, [-1.0]) * DT
     return at_limit, q
 
 
@@ -74,21 +95,8 @@ def test_paper_mode_freezes_a_joint_that_reached_its_limit():
 
 def test_joint_found_outside_may_only_move_back():
     for mode in ("recover", "paper"):
-        limiter = JointLimiter(limits(2), DT, mode)
+        limiter = unit(2, mode=mode)
         q = np.array([1.2, -1.1])  # e.g. measured slightly beyond its limits
-        out = limiter.apply(q, np.array([0.5, -0.5]))
-        assert out == pytest.approx([0.0, 0.0])
-        back = limiter.apply(q, np.array([-0.5, 0.5]))
+        assert limiter.apply(q, [0.5, -0.5]) == pytest.approx([0.0, 0.0])
+        back = limiter.apply(q, [-0.5, 0.5])
         assert back == pytest.approx([-0.5, 0.5] if mode == "recover" else [0.0, 0.0])
-
-
-def test_activation_reset_and_bad_config():
-    limiter = JointLimiter(limits(1), DT, "paper")
-    limiter.apply(np.array([1.0]), np.array([0.1]))
-    assert limiter.activation[0] == 0.0
-    limiter.reset()
-    assert limiter.activation[0] == 1.0
-    with pytest.raises(ConfigError):
-        JointLimiter(limits(), DT, "soft")
-    with pytest.raises(ConfigError):
-        JointLimiter(limits(), 0.0)

@@ -2,13 +2,12 @@
 
 ``reset(sample, q)`` records the local home frame Σ_H,t0 and the EE pose; each
 ``step(sample, q)`` turns a new torso sample and the measured joint positions into a joint
-velocity command (rad/s) held for one control period: frame transformation (Section IV-B),
-solver (NBM or RJM, Section III-C, with the configured pseudo-inverse, Section IV-C; or the
-strict hierarchical QP, or Pink), joint clamping (Section IV-D). The paper's methods assume P1
-(torso orientation unchanged since t0) and P2 (fixed mount). With ``rotation`` the full
-floating-base model is used instead of P1 (the base Jacobian J_B with ω_B and −p̃_BE), and with
-``predict`` the torso estimate is predicted past the sensor latency and over the control
-period.
+velocity command (rad/s) held for one control period: the pipeline of
+:mod:`sracomp.compensation.step` — sample checks and the torso estimate (predicted past the
+sensor latency with ``predict``), frame transformation (Section IV-B; the full floating-base
+model with ``rotation``, else the paper's P1), the solver (NBM or RJM, Section III-C, with the
+configured pseudo-inverse, Section IV-C; or the strict hierarchical QP, or Pink), joint
+clamping (Section IV-D). The maths lives once, in those kernels.
 
 Bad input never moves the arm: a step without a home frame, with a non-finite or malformed
 sample or joint vector, with a time stamp that does not advance, or with an implausible jump in
@@ -24,40 +23,26 @@ from typing import ClassVar
 
 import numpy as np
 
-from sracomp.compensation import fastpath
+from sracomp.compensation import state
+from sracomp.compensation import step as kernels
 from sracomp.compensation.estimation import (
+    ESTIMATOR_CODES,
     ESTIMATORS,
-    ImmTuning,
-    TorsoState,
-    make_estimator,
-    quat_log,
+    KalmanTuning,
+    estimator_reset,
+    set_tuning,
 )
 from sracomp.compensation.filtering import PINV_METHODS, PseudoInverse
-from sracomp.compensation.frames import (
-    HomeFrame,
-    base_jacobian_twist,
-    delta_p_b,
-    delta_p_be,
-    delta_p_e,
-    delta_q,
-    delta_q_home,
-    v_b,
-)
-from sracomp.compensation.limits import CLAMP_MODES, HEADROOM, JointLimiter, LimitFlags
-from sracomp.compensation.solvers import AXES, NBM, RJM, NoCompensation, Solver, TaskState
+from sracomp.compensation.frames import HomeFrame, set_geometry, set_home
+from sracomp.compensation.limits import CLAMP_MODES, HEADROOM
+from sracomp.compensation.linalg import PINV_CODES
+from sracomp.compensation.solvers import AXES, SOLVER_CODES, gain3, rjm_rows
 from sracomp.config import option
 from sracomp.errors import ConfigError, TrajectoryError
 from sracomp.kinematics.arm import ArmModel, JointLimits
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.trajectory import TorsoSample
-from sracomp.spatial import (
-    FloatArray,
-    matrix_to_quat,
-    quat_angle,
-    quat_conjugate,
-    quat_multiply,
-    quat_to_matrix,
-)
+from sracomp.spatial import FloatArray
 
 SOLVERS = ("none", "nbm", "rjm", "hqp", "pink")
 Gain = float | tuple[float, float, float]
@@ -181,18 +166,13 @@ class ControllerConfig:
         self.pseudo_inverse()  # validates σ0, υ, λ
         self.kalman_tuning()
 
-    @property
-    def compiled_path_applies(self) -> bool:
-        """True if the compiled hot path covers this configuration (see fastpath)."""
-        return self.solver in ("none", "nbm", "rjm") and self.rjm_release != "auto"
-
     def pseudo_inverse(self) -> PseudoInverse:
         """The configured pseudo-inverse."""
         return PseudoInverse(self.pinv, self.sigma0, self.nu, self.damping)
 
-    def kalman_tuning(self) -> ImmTuning:
+    def kalman_tuning(self) -> KalmanTuning:
         """The configured Kalman/IMM filter noise parameters."""
-        return ImmTuning(
+        return KalmanTuning(
             self.kf_process_pos,
             self.kf_meas_pos,
             self.kf_process_rot,
@@ -202,13 +182,9 @@ class ControllerConfig:
         )
 
 
-def make_solver(config: ControllerConfig, arm: ArmModel, limits: JointLimits) -> Solver:
-    """The solver named by ``config.solver``."""
-    pinv = config.pseudo_inverse()
-    if config.solver == "nbm":
-        return NBM(pinv, config.k_o, config.k_p, config.position_feedback)
-    if config.solver == "rjm":
-        return RJM(pinv, config.k_p, config.k_o, config.rjm_release)
+def make_solver(config: ControllerConfig, arm: ArmModel, limits: JointLimits) -> object | None:
+    """The Python solver of ``config.solver`` when it is solved outside the kernels (HQP,
+    Pink), else None (none, NBM and RJM run inside the step)."""
     if config.solver == "hqp":
         from sracomp.compensation.hqp import HQP
 
@@ -224,23 +200,45 @@ def make_solver(config: ControllerConfig, arm: ArmModel, limits: JointLimits) ->
             config.pink_posture_cost,
             config.pink_solver,
         )
-    return NoCompensation(arm.n)
+    return None
+
+
+def make_params(config: ControllerConfig, base_is_root: bool, needs_target: bool) -> np.recarray:
+    """The kernels' parameter record (:func:`sracomp.compensation.state.params`) of a config."""
+    c = config
+    arr = state.params()
+    r = arr[0]
+    r.solver = SOLVER_CODES[c.solver]
+    r.pinv = PINV_CODES[c.pinv]
+    r.feedback = int(c.position_feedback)
+    r.clamp = 1 if c.clamp == "paper" else 0
+    r.estimator = ESTIMATOR_CODES[c.estimator]
+    r.base_is_root = int(base_is_root)
+    r.auto_release = int(c.rjm_release == "auto")
+    r.rotation = int(c.rotation)
+    r.predict = int(c.predict)
+    r.refine = int(c.home_refine)
+    r.needs_target = int(needs_target)
+    r.sigma0, r.nu, r.damping = c.sigma0, c.nu, c.damping
+    r.dt, r.headroom = c.dt, HEADROOM
+    r.max_speed, r.singular = c.max_torso_speed, c.singularity_threshold
+    r.latency = c.latency
+    r.ref_tol, r.ref_rot = c.home_refine_tolerance, math.radians(c.home_refine_tolerance_deg)
+    r.switch_margin = 1.2
+    r.k_p[:] = gain3(c.k_p, "k_p")
+    r.k_o[:] = gain3(c.k_o, "k_o")
+    set_tuning(r, c.kalman_tuning())
+    return arr
 
 
 class CompensationController:
     """Keeps the EE still while the torso moves (NBM / RJM / HQP / Pink, SVF, joint limits).
-
-    NBM, RJM and ``none`` — with any estimator, prediction, rotation compensation and home
-    refinement — run on a compiled hot path (:mod:`sracomp.compensation.fastpath`) when numba
-    is installed; HQP and Pink use the compiled estimators. ``compiled=False`` forces the
-    straightforward implementation (the reference the compiled path is tested against).
 
     Args:
         arm: the arm model (Jacobian in Σ_B).
         mount: torso → base transform (P2).
         config: controller parameters.
         limits: joint limits to enforce (default: the arm's own).
-        compiled: use the compiled hot path where it applies.
     """
 
     def __init__(
@@ -249,8 +247,6 @@ class CompensationController:
         mount: Mount,
         config: ControllerConfig | None = None,
         limits: JointLimits | None = None,
-        *,
-        compiled: bool = True,
     ) -> None:
         self.arm = arm
         self.mount = mount
@@ -258,72 +254,79 @@ class CompensationController:
         self.limits = limits or arm.limits
         n = arm.n
         self.solver = make_solver(self.config, arm, self.limits)
-        self.limiter = JointLimiter(self.limits, self.config.dt, self.config.clamp)
-        self.estimator = make_estimator(
-            self.config.estimator, self.config.kalman_tuning(), compiled=compiled
-        )
-        self._home: HomeFrame | None = None
-        self.status = StepStatus.NOT_HOMED
+        needs_target = bool(getattr(self.solver, "needs_target", False))
+        self._params = make_params(self.config, arm.base_is_root, needs_target)
+        release = "x" if self.config.rjm_release == "auto" else self.config.rjm_release
+        self._rows = rjm_rows(release)
+        self._geometry = state.geometry()
+        set_geometry(
+            self._geometry[0], mount.r_hb, mount.p_hb, arm.base_rotation_in_root(),
+            arm.base_position_in_root(),
+        )  # fmt: skip
+        self._state = state.ctrl_state(n)
+        self._state[0].rows[:] = self._rows
+        self._estimator = state.estimator_state()
+        self._lim = np.vstack((self.limits.lower, self.limits.upper, self.limits.velocity))
+        self._task = state.task(n, self.config.dt)
+        self._work = state.work(n)
+        # the kernels take plain ndarray views of the records: a recarray crosses into numba
+        # through a slow path (about 2 µs each, against 0.15 µs for an ndarray)
+        self._kernel_args = tuple(
+            a.view(np.ndarray)
+            for a in (self._params, self._geometry, self._state, self._estimator, self._task,
+                      self._work)
+        )  # fmt: skip
         self._ws = arm.workspace()
-        self._task = TaskState.zeros(n, self.config.dt)
-        self._zero = np.zeros(n)
-        self._zero3 = np.zeros(3)
         self._cmd = np.zeros(n)
-        self._p_last = np.zeros(3)
-        self._t_last = -math.inf
-        self._now = TorsoState()
-        self._next = TorsoState()
-        self._q_hb = matrix_to_quat(mount.r_hb)
-        self._refining = False
-        self._home_n = 0
-        self._home_sum_p = np.zeros(3)
-        self._home_sum_q = np.zeros(4)
-        self._diag = np.zeros(7)
-        self._raw = np.zeros(n)
+        self._zero = np.zeros(n)
+        self._no_v = np.zeros(3)
+        self._home: HomeFrame | None = None
+        self._home_seen = 1.0
+        self.status = StepStatus.NOT_HOMED
         #: Δp_E in Σ_H,t0 (m) of the last step (home minus current).
-        self.dp_e = self._diag[0:3]
+        self.dp_e = self._state[0].dp_e
         #: Δε of the last step (vector part of ΔQ, Σ_B).
-        self.d_eps = self._diag[3:6]
-        #: Smallest singular value of J_Mv at the last step (m/rad).
-        self.sigma_min = math.nan
-        self._fast = None
-        if compiled and fastpath.available() and self.config.compiled_path_applies:
-            rows = self.solver.rows if isinstance(self.solver, RJM) else (0, 1, 2, 4, 5)
-            ip, fp = fastpath.pack_params(self.config, n, rows, arm.base_is_root, HEADROOM)
-            self._fast = (
-                ip,
-                fp,
-                np.zeros(fastpath.H_SIZE),  # home and fixed transforms
-                np.zeros(fastpath.E_SIZE),  # last sample, estimator, home refinement
-                np.vstack((self.limits.lower, self.limits.upper, self.limits.velocity)),
-                fastpath.workspace(n),
-            )
-            self._no_v = np.zeros(3)
-            self._home_seen = 1.0  # samples in the home pose the HomeFrame object reflects
+        self.d_eps = self._state[0].d_eps
 
     @property
     def home(self) -> HomeFrame | None:
         """The home frame Σ_H,t0 (refined while the user still stands still, if configured)."""
-        if self._fast is not None and self._home is not None:
-            est = self._fast[3]
-            if est[fastpath.E_HN] != self._home_seen:  # the compiled path refined it
-                self._home_seen = float(est[fastpath.E_HN])
-                h = self._home
-                t0, p_h0, r_i_h0, q_h0 = fastpath.home_from_state(self._fast[2], h.t0)
-                self._home = HomeFrame(t0, p_h0, r_i_h0, q_h0, h.p_e0_b, h.q_e0_b)
-        return self._home
+        h = self._home
+        if h is not None and self._state[0].hn != self._home_seen:  # refined since
+            self._home_seen = float(self._state[0].hn)
+            g = self._geometry[0]
+            h = HomeFrame(h.t0, g.p_h0.copy(), g.r_i_h0.copy(), g.q_h0.copy(), h.p_e0_b, h.q_e0_b)
+            self._home = h
+        return h
 
     @home.setter
     def home(self, value: HomeFrame | None) -> None:
+        """Set (or clear, with None) the home frame the step holds the EE at."""
         self._home = value
+        if value is not None:
+            set_home(self._geometry[0], value)
+            self._home_seen = float(self._state[0].hn)
 
     def __repr__(self) -> str:
-        return f"CompensationController(arm={self.arm!r}, solver={self.solver!r})"
+        return (
+            f"CompensationController(arm={self.arm!r}, solver={self.config.solver!r}, "
+            f"estimator={self.config.estimator!r})"
+        )
 
     @property
     def n(self) -> int:
         """Number of controlled joints."""
         return self.arm.n
+
+    @property
+    def sigma_min(self) -> float:
+        """Smallest singular value of J_Mv at the last step (m/rad)."""
+        return float(self._state[0].sigma_min)
+
+    @property
+    def raw_command(self) -> FloatArray:
+        """The solver's output of the last step before the clamp (rad/s; a diagnostic)."""
+        return self._state[0].raw
 
     def warm_up(self, q: FloatArray) -> None:
         """Run one homing and two steps on a synthetic still torso at joints ``q``, then forget
@@ -352,221 +355,73 @@ class CompensationController:
             raise TrajectoryError(f"cannot home: joint vector must be {self.n} finite values")
         self.arm.update(q, self._ws)
         home = HomeFrame.capture(sample.t, sample.p, sample.q, self._ws.p, self._ws.rot)
-        self._home = home
-        self._refining = self.config.home_refine
-        self._home_n = 1
-        self._home_sum_p = np.array(sample.p, dtype=np.float64)
-        self._home_sum_q = np.array(home.q_h0)
-        self.estimator.reset(sample)
-        self.limiter.reset()
-        self.solver.reset()
-        self._task.q_ref = q.copy()
-        self._p_last[:] = sample.p
-        self._t_last = sample.t
-        self.dp_e[:] = 0.0
-        self.d_eps[:] = 0.0
-        if self._fast is not None:
-            ip, fp, home_arr, est, _, _ = self._fast
-            fastpath.pack_home(
-                home,
-                self.mount.r_hb,
-                self.mount.p_hb,
-                self.arm.base_rotation_in_root(),
-                self.arm.base_position_in_root(),
-                home_arr,
-            )
-            fastpath.reset_state(est, ip, fp, sample, home.q_h0)
-            self._home_seen = 1.0
+        cs, pr = self._state[0], self._params[0]
+        cs.t_last = sample.t
+        cs.p_last[:] = sample.p
+        cs.refining = float(pr.refine)
+        cs.hn = 1.0
+        cs.hsp[:] = sample.p
+        cs.hsq[:] = home.q_h0
+        cs.activation[:] = 1.0
+        cs.rows[:] = self._rows
+        cs.chosen = 0
+        cs.dp_e[:] = 0.0
+        cs.d_eps[:] = 0.0
+        self.home = home
+        estimator_reset(pr.estimator, pr, self._estimator[0], *self._sample_parts(sample))
+        self._task[0].q_ref[:] = q
+        if self.solver is not None:
+            self.solver.reset()
         self.status = StepStatus.OK
 
-    def _refine_home(self, sample: TorsoSample) -> HomeFrame:
-        """Average a sample into the home pose while the user has not moved since homing.
-
-        The home frame is the torso pose at homing; while the user keeps standing still, later
-        samples measure that same pose, so their mean estimates it better than the homing
-        window alone (a homing error is an EE offset for the rest of the run). The first sample
-        farther than the tolerances from the running mean ends the refinement for good. The EE
-        reference (its pose in Σ_B at homing) is unchanged.
-        """
-        home = self.home
-        assert home is not None
-        cfg = self.config
-        q = sample.q if float(sample.q @ self._home_sum_q) >= 0.0 else -sample.q
-        turned = quat_angle(quat_multiply(q, quat_conjugate(home.q_h0)))
-        if math.dist(
-            sample.p, self._home_sum_p / self._home_n
-        ) > cfg.home_refine_tolerance or turned > math.radians(cfg.home_refine_tolerance_deg):
-            self._refining = False
-            return home
-        self._home_n += 1
-        self._home_sum_p += sample.p
-        self._home_sum_q += q
-        q_mean = self._home_sum_q / np.linalg.norm(self._home_sum_q)
-        self.home = HomeFrame(
-            home.t0,
-            self._home_sum_p / self._home_n,
-            quat_to_matrix(q_mean).T,
-            q_mean,
-            home.p_e0_b,
-            home.q_e0_b,
-        )
-        return self.home
-
-    @property
-    def raw_command(self) -> FloatArray:
-        """The solver's output of the last step before the clamp (rad/s; a diagnostic)."""
-        if self._fast is not None:
-            return self._fast[5][22, : self.n]
-        return self._raw
-
-    def _compiled_step(self, sample: TorsoSample, q: FloatArray) -> FloatArray:
-        """:meth:`step` on the compiled path (same maths, same status; see fastpath)."""
-        p, qh, v, w = sample.p, sample.q, sample.v, sample.w
-        if p.shape != (3,) or qh.shape != (4,) or q.shape != (self.n,):
-            return self._halt(StepStatus.INVALID_INPUT)
-        has_v, has_w = v is not None, w is not None
-        if (has_v and v.shape != (3,)) or (has_w and w.shape != (3,)):
-            return self._halt(StepStatus.INVALID_INPUT)
-        ip, fp, home_arr, est, lim, work = self._fast  # type: ignore[misc]
-        jac, p_raw, rot_raw = self.arm.frame_jacobian_raw(q, self._ws)
-        bits = fastpath.control_step(
-            ip,
-            fp,
-            home_arr,
-            est,
-            lim,
-            self.limiter.activation,
-            jac,
-            p_raw,
-            rot_raw,
-            float(sample.t),
-            p,
-            qh,
-            v if has_v else self._no_v,
-            has_v,
-            w if has_w else self._no_v,
-            has_w,
-            q,
-            self._cmd,
-            self._diag,
-            work,
-        )
-        self.status = StepStatus.of(bits)
-        self.sigma_min = float(self._diag[6])
+    def _sample_parts(self, sample: TorsoSample) -> tuple:
+        v, w = sample.v, sample.w
         return (
-            self._zero
-            if bits & (StepStatus.INVALID_INPUT | StepStatus.REJECTED_JUMP)
-            else self._cmd
-        )
+            float(sample.t), sample.p, sample.q,
+            self._no_v if v is None else v, v is not None,
+            self._no_v if w is None else w, w is not None,
+        )  # fmt: skip
 
     def _halt(self, why: StepStatus) -> FloatArray:
         self.status = why
         return self._zero
-
-    def _correction(self, state: TorsoState) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Δp_E (Σ_H,t0), R_B^{H,t0} and Δε (Σ_B) for the torso in ``state`` (Section IV-B).
-
-        Under P1 (``rotation`` off) the torso orientation is taken as unchanged since t0, as the
-        paper does: Δp_B = Δp_H and R_H,tk^{H,t0} = E.
-        """
-        home, mount, ws = self.home, self.mount, self._ws
-        assert home is not None
-        if not self.config.rotation:
-            dp_b = delta_p_b(home, state.p, None, mount.p_hb)
-            dp_e = delta_p_e(dp_b, delta_p_be(home, ws.p, mount.r_hb))
-            d_eps = delta_q(home.q_e0_b, matrix_to_quat(ws.rot))[1:]
-            return dp_e, mount.r_hb, d_eps
-        r_h = quat_to_matrix(state.q)
-        r_hk_h0 = home.r_i_h0 @ r_h
-        dp_b = delta_p_b(home, state.p, r_h, mount.p_hb)
-        dp_e = delta_p_e(dp_b, delta_p_be(home, ws.p, mount.r_hb, r_hk_h0))
-        r_b_h0 = r_hk_h0 @ mount.r_hb
-        dq = delta_q_home(home.q_e0_b, matrix_to_quat(ws.rot), self._q_hb, matrix_to_quat(r_hk_h0))
-        return dp_e, r_b_h0, r_b_h0.T @ dq[1:]
 
     def step(self, sample: TorsoSample, q: FloatArray) -> FloatArray:
         """The joint velocity command (rad/s) for a new torso sample and joints at ``q`` (rad).
 
         Returns an internal buffer, valid until the next call (copy it to keep it).
         """
-        home = self._home  # the compiled path refines its own copy; see the home property
-        if home is None:
+        if self._home is None:
             return self._halt(StepStatus.NOT_HOMED)
-        if self._fast is not None:
-            return self._compiled_step(sample, np.asarray(q, dtype=np.float64))
-        if not sample.is_valid() or q.shape != (self.n,) or not np.all(np.isfinite(q)):
+        q = np.asarray(q, dtype=np.float64)
+        p, qh = np.asarray(sample.p, dtype=np.float64), np.asarray(sample.q, dtype=np.float64)
+        v, w = sample.v, sample.w
+        if p.shape != (3,) or qh.shape != (4,) or q.shape != (self.n,):
             return self._halt(StepStatus.INVALID_INPUT)
-        dt = sample.t - self._t_last
-        if not dt > 0.0:
+        if (v is not None and np.shape(v) != (3,)) or (w is not None and np.shape(w) != (3,)):
             return self._halt(StepStatus.INVALID_INPUT)
-        jump = math.dist(sample.p, self._p_last)
-        if jump > self.config.max_torso_speed * dt:
-            return self._halt(StepStatus.REJECTED_JUMP)
-        if not self.estimator.update(sample):
-            return self._halt(StepStatus.INVALID_INPUT)
-        self._p_last[:] = sample.p
-        self._t_last = sample.t
-        if self._refining:
-            home = self._refine_home(sample)
-
-        cfg, ws, task, mount = self.config, self._ws, self._task, self.mount
-        now, nxt = self._now, self._next
-        horizon = cfg.latency if cfg.predict else 0.0
-        self.estimator.predict(horizon, now)
-        if cfg.predict:
-            # Feed-forward: the torso's mean velocity over the period the command is held.
-            self.estimator.predict(horizon + cfg.dt, nxt)
-            v_h = (nxt.p - now.p) / cfg.dt
-            w_h = quat_log(quat_multiply(nxt.q, quat_conjugate(now.q))) / cfg.dt
+        parts = (
+            float(sample.t), p, qh,
+            self._no_v if v is None else np.asarray(v, dtype=np.float64), v is not None,
+            self._no_v if w is None else np.asarray(w, dtype=np.float64), w is not None,
+        )  # fmt: skip
+        pr, g, cs, st, task, wk = self._kernel_args
+        jac, p_raw, rot_raw = self.arm.frame_jacobian_raw(q, self._ws)
+        lim = self._lim
+        if self.solver is None:
+            bits = kernels.control_step_entry(
+                pr, g, cs, st, lim, jac, p_raw, rot_raw, *parts, q, task, self._cmd, wk
+            )
         else:
-            v_h, w_h = now.v, now.w
-        self.arm.update(q, ws)
-        dp_e, r_b_h0, d_eps = self._correction(now)
-        self.dp_e[:] = dp_e
-        self.d_eps[:] = d_eps
-        task.jac = ws.jac
-        task.d_eps = self.d_eps
-        task.dp_e = r_b_h0.T @ dp_e
-        v0 = v_b(home, v_h)  # torso velocity in Σ_H,t0
-        if cfg.rotation:
-            # J_B ẋ_B with the torso origin as the moving point: v_H + ω × (p_E − p_H).
-            w0 = home.r_i_h0 @ w_h
-            p_he = home.r_i_h0 @ quat_to_matrix(now.q) @ (mount.p_hb + mount.r_hb @ ws.p)
-            twist = base_jacobian_twist(v0, w0, p_he)
-            task.v_b = r_b_h0.T @ twist[:3]
-            task.w_b = r_b_h0.T @ w0
-        else:
-            task.v_b = r_b_h0.T @ v0
-            task.w_b = self._zero3
-        task.q = q
-        task.lower, task.upper = self.limiter.velocity_bounds(q)
-        if self.solver.needs_target:
-            target = nxt if cfg.predict else now
-            dp_next, r_b_next, _ = self._correction(target)
-            task.target_p = ws.p + r_b_next.T @ dp_next
-            task.target_rot = r_b_next.T @ mount.r_hb @ quat_to_matrix(home.q_e0_b)
-        qdot = self.solver.solve(task)
-        self._raw = qdot
-        if qdot.shape != (self.n,) or not np.all(np.isfinite(qdot)):
-            return self._halt(StepStatus.INVALID_INPUT)
-        active_lo = qdot <= task.lower + 1e-9
-        active_hi = qdot >= task.upper - 1e-9
-        speed_bound = (active_lo & (task.lower <= -self.limits.velocity)) | (
-            active_hi & (task.upper >= self.limits.velocity)
-        )
-        position_bound = (active_lo | active_hi) & ~speed_bound
-        self._cmd[:] = self.limiter.apply(q, qdot)
-
-        status = StepStatus.OK
-        self.sigma_min = float(np.linalg.svd(ws.jac[:3], compute_uv=False)[-1])
-        if self.sigma_min < cfg.singularity_threshold:
-            status |= StepStatus.NEAR_SINGULARITY
-        flags = self.limiter.flags
-        if flags & LimitFlags.VELOCITY or np.any(speed_bound):
-            status |= StepStatus.VELOCITY_LIMITED
-        if flags & LimitFlags.POSITION or np.any(position_bound):
-            status |= StepStatus.AT_JOINT_LIMIT
-        if flags & LimitFlags.FROZEN:
-            status |= StepStatus.JOINT_FROZEN
-        self.status = status
+            bits = kernels.prepare_entry(pr, g, cs, st, lim, jac, p_raw, rot_raw, *parts, q, task,
+                                         wk)  # fmt: skip
+            if bits == 0:
+                solve = self.solver.solve  # type: ignore[attr-defined]
+                qdot = np.asarray(solve(task[0]), dtype=np.float64)
+                if qdot.shape != (self.n,):
+                    return self._halt(StepStatus.INVALID_INPUT)
+                bits = kernels.finish_entry(pr, cs, task, lim, qdot, self._cmd, wk)
+        self.status = StepStatus.of(bits)
+        if bits & (StepStatus.INVALID_INPUT | StepStatus.REJECTED_JUMP):
+            return self._zero
         return self._cmd

@@ -1,14 +1,14 @@
 """Torso motion estimation from the sampled poses, with prediction past the sensor delay.
 
 Every estimator takes torso samples (Σ_I; positions m, quaternions w, x, y, z) and answers
-:meth:`~Estimator.predict`: the torso pose, velocity (m/s) and angular velocity (rad/s, Σ_I) at
+:meth:`Estimator.predict`: the torso pose, velocity (m/s) and angular velocity (rad/s, Σ_I) at
 ``h`` seconds after the newest sample's time stamp.
 
 * ``fd`` — backward finite differences of successive samples (what a controller can do with
   nothing but the poses); prediction extrapolates at constant velocity.
 * ``sample`` — the velocities carried by the samples (the MVN stream's type 21/22, the ROS
   bridge's twist, or the simulator's truth for the oracle); missing angular velocity falls back
-  to finite differences.
+  to finite differences; a sample without a linear velocity is refused.
 * ``kalman`` — a constant-acceleration Kalman filter (white-jerk process noise, per axis) on the
   position, and one on the rotation vector φ of the orientation relative to a reference taken at
   reset (``R = exp(φ) R_ref``, angular velocity ``ω = J_l(φ) φ̇`` with the left Jacobian of
@@ -18,33 +18,36 @@ Every estimator takes torso samples (Σ_I; positions m, quaternions w, x, y, z) 
   constant-acceleration filter above with a *static* model (value constant up to a tiny random
   walk, rate and acceleration zero). A person standing at the working position is mostly still:
   there the static model wins and the sensor noise is averaged away; when they move, the
-  constant-acceleration model takes over within a few samples. The same on the orientation
-  matters most: a 0.2° orientation noise moves the EE target by about 2 mm at the arm's 0.5 m
-  lever unless it is filtered, and only a still-or-moving model filters it hard when still.
+  constant-acceleration model takes over within a few samples.
 
-The small 3×3 filter algebra is written out by hand: it runs on the hot path, where numpy's
-per-call overhead would dominate.
+The filters are numba kernels over a named state (a record of
+:func:`sracomp.compensation.state.estimator_state`): the one implementation, used by the
+controller's step and by :class:`Estimator` alike (plain Python with ``NUMBA_DISABLE_JIT=1``).
+The 3×3 algebra is written out by hand because numpy's per-call overhead would dominate on the
+hot path.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from sracomp.compensation import state
+from sracomp.compensation.linalg import (
+    left_jacobian_apply,
+    njit,
+    qmul_conj,
+    quat_log,
+    rotate_by,
+)
 from sracomp.errors import ConfigError
 from sracomp.motion.trajectory import TorsoSample
-from sracomp.spatial import (
-    FloatArray,
-    quat_conjugate,
-    quat_from_rotvec,
-    quat_multiply,
-    quat_normalize,
-)
+from sracomp.spatial import FloatArray
 
 ESTIMATORS = ("fd", "sample", "kalman", "imm")
+ESTIMATOR_CODES = {name: i for i, name in enumerate(ESTIMATORS)}
 
 
 @dataclass
@@ -57,451 +60,402 @@ class TorsoState:
     w: FloatArray = field(default_factory=lambda: np.zeros(3))
 
 
-def quat_log(q: FloatArray) -> FloatArray:
-    """Rotation vector (rad) of a unit quaternion (w, x, y, z), shortest path."""
-    w = q[0]
-    v = q[1:] if w >= 0.0 else -q[1:]
-    s = math.sqrt(float(v @ v))
-    if s < 1e-12:
-        return 2.0 * v
-    return (2.0 * math.atan2(s, abs(w)) / s) * v
-
-
-def left_jacobian(phi: FloatArray) -> FloatArray:
-    """Left Jacobian of SO(3): ``ω = J_l(φ) φ̇`` for ``R = exp(φ) R_ref`` (ω in the world)."""
-    theta = math.sqrt(float(phi @ phi))
-    x, y, z = phi
-    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    if theta < 1e-6:
-        return np.eye(3) + 0.5 * k
-    a = (1.0 - math.cos(theta)) / theta**2
-    b = (theta - math.sin(theta)) / theta**3
-    return np.eye(3) + a * k + b * (k @ k)
-
-
-def _rotate_by(q: FloatArray, rotvec: FloatArray) -> FloatArray:
-    """``exp(rotvec) ⊗ q`` (a world-frame increment), w >= 0."""
-    return quat_normalize(quat_multiply(quat_from_rotvec(rotvec), q))
-
-
-class FiniteDifferenceEstimator:
-    """Backward finite differences of successive samples (zero velocity on the first one)."""
-
-    name = "fd"
-
-    def __init__(self) -> None:
-        self.t = 0.0
-        self._state = TorsoState()
-
-    def reset(self, sample: TorsoSample) -> None:
-        """Start from ``sample`` at rest."""
-        self.t = sample.t
-        s = self._state
-        s.p[:] = sample.p
-        s.q[:] = sample.q
-        s.v[:] = 0.0
-        s.w[:] = 0.0
-
-    def update(self, sample: TorsoSample) -> bool:
-        """Take a new sample; False (state unchanged) if its time does not advance."""
-        dt = sample.t - self.t
-        if not dt > 0.0:
-            return False
-        s = self._state
-        np.subtract(sample.p, s.p, out=s.v)
-        s.v /= dt
-        s.w[:] = quat_log(quat_multiply(sample.q, quat_conjugate(s.q))) / dt
-        s.p[:] = sample.p
-        s.q[:] = sample.q
-        self.t = sample.t
-        return True
-
-    def predict(self, h: float, out: TorsoState) -> None:
-        """Constant-velocity extrapolation ``h`` s past the newest sample."""
-        s = self._state
-        np.multiply(s.v, h, out=out.p)
-        out.p += s.p
-        out.v[:] = s.v
-        out.w[:] = s.w
-        out.q[:] = s.q if h == 0.0 else _rotate_by(s.q, s.w * h)
-
-
-class SampleVelocityEstimator(FiniteDifferenceEstimator):
-    """Velocities carried by the samples; a sample without a linear velocity is rejected."""
-
-    name = "sample"
-
-    def reset(self, sample: TorsoSample) -> None:
-        """Start from ``sample`` (with its velocities if it has them)."""
-        super().reset(sample)
-        if sample.v is not None:
-            self._state.v[:] = sample.v
-        if sample.w is not None:
-            self._state.w[:] = sample.w
-
-    def update(self, sample: TorsoSample) -> bool:
-        """Take a new sample; False if it has no velocity or its time does not advance."""
-        if sample.v is None:
-            return False
-        if not super().update(sample):
-            return False
-        self._state.v[:] = sample.v
-        if sample.w is not None:
-            self._state.w[:] = sample.w
-        return True
-
-
 @dataclass(frozen=True)
 class KalmanTuning:
-    """Noise parameters of the constant-acceleration Kalman filters.
-
-    Defaults were tuned on the presets for a sensor with 1 mm / 0.2° noise at 60 Hz.
+    """Noise parameters of the constant-acceleration Kalman filters (and the IMM's static
+    model). Defaults were tuned on the presets for a sensor with 1 mm / 0.2° noise at 60 Hz.
 
     Attributes:
         process_pos: white-jerk power spectral density of the position (m²/s⁵).
         meas_pos: position measurement noise standard deviation (m).
         process_rot: white angular-jerk PSD of the rotation vector (rad²/s⁵).
         meas_rot: orientation measurement noise standard deviation (rad).
+        static_walk: IMM: random-walk PSD of the static model's value (m²/s or rad²/s).
+        stay: IMM: probability of staying in the same mode from one sample to the next.
     """
 
     process_pos: float = 0.1
     meas_pos: float = 0.001
     process_rot: float = 0.03
     meas_rot: float = 0.0035
+    static_walk: float = 1e-9
+    stay: float = 0.99
 
     def __post_init__(self) -> None:
         for name in ("process_pos", "meas_pos", "process_rot", "meas_rot"):
             if not (getattr(self, name) > 0.0 and math.isfinite(getattr(self, name))):
                 raise ConfigError(f"Kalman {name} must be a finite number > 0")
-
-
-class _CaFilter:
-    """Three independent constant-acceleration filters sharing one model and covariance.
-
-    State ``x`` is 3×3: rows (value, rate, acceleration), columns the axes. The measurement is
-    the value on every axis with the same noise, so one 3×3 covariance serves all three axes.
-    """
-
-    def __init__(self, q: float, r: float) -> None:
-        self.q = q
-        self.r2 = r * r
-        self.x = np.zeros((3, 3))
-        self.P = np.zeros((3, 3))
-
-    def reset(self, value: FloatArray, rate_sd: float, acc_sd: float) -> None:
-        self.x[:] = 0.0
-        self.x[0] = value
-        self.P[:] = 0.0
-        self.P[0, 0] = self.r2
-        self.P[1, 1] = rate_sd * rate_sd
-        self.P[2, 2] = acc_sd * acc_sd
-
-    def predict(self, dt: float) -> None:
-        x, P, q = self.x, self.P, self.q
-        dt2 = dt * dt
-        x[0] += dt * x[1] + 0.5 * dt2 * x[2]
-        x[1] += dt * x[2]
-        f = np.array([[1.0, dt, 0.5 * dt2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-        qm = q * np.array(
-            [
-                [dt2 * dt2 * dt / 20.0, dt2 * dt2 / 8.0, dt2 * dt / 6.0],
-                [dt2 * dt2 / 8.0, dt2 * dt / 3.0, dt2 / 2.0],
-                [dt2 * dt / 6.0, dt2 / 2.0, dt],
-            ]
-        )
-        self.P = f @ P @ f.T + qm
-
-    def correct(self, z: FloatArray) -> None:
-        P = self.P
-        gain = P[:, 0] / (P[0, 0] + self.r2)
-        innov = z - self.x[0]
-        self.x += np.outer(gain, innov)
-        self.P = P - np.outer(gain, P[0, :])
-
-    def extrapolate(self, h: float) -> tuple[FloatArray, FloatArray]:
-        x = self.x
-        return x[0] + h * x[1] + 0.5 * h * h * x[2], x[1] + h * x[2]
-
-
-class KalmanEstimator:
-    """Constant-acceleration Kalman filters on torso position and orientation (see module)."""
-
-    name = "kalman"
-
-    def __init__(self, tuning: KalmanTuning | None = None) -> None:
-        self.tuning = tuning or KalmanTuning()
-        tu = self.tuning
-        self._pos = _CaFilter(tu.process_pos, tu.meas_pos)
-        self._rot = _CaFilter(tu.process_rot, tu.meas_rot)
-        self._q_ref = np.array([1.0, 0.0, 0.0, 0.0])
-        self.t = 0.0
-
-    def reset(self, sample: TorsoSample) -> None:
-        """Start at ``sample``, at rest (the user stands still when the home frame is taken)."""
-        self.t = sample.t
-        self._q_ref = quat_normalize(sample.q)
-        self._pos.reset(sample.p, 0.01, 0.1)
-        self._rot.reset(np.zeros(3), 0.02, 0.2)
-
-    def update(self, sample: TorsoSample) -> bool:
-        """Predict to the sample's time and correct with it; False if time does not advance."""
-        dt = sample.t - self.t
-        if not dt > 0.0:
-            return False
-        self._pos.predict(dt)
-        self._pos.correct(sample.p)
-        self._rot.predict(dt)
-        phi = quat_log(quat_multiply(sample.q, quat_conjugate(self._q_ref)))
-        self._rot.correct(phi)
-        self.t = sample.t
-        if float(self._rot.x[0] @ self._rot.x[0]) > 1.0:  # > 1 rad from the reference
-            self._rebase()
-        return True
-
-    def _rebase(self) -> None:
-        """Move the orientation reference to the current estimate (keeps φ small)."""
-        phi = self._rot.x[0].copy()
-        omega = left_jacobian(phi) @ self._rot.x[1]
-        alpha = left_jacobian(phi) @ self._rot.x[2]
-        self._q_ref = _rotate_by(self._q_ref, phi)
-        self._rot.x[0] = 0.0
-        self._rot.x[1] = omega  # J_l(0) = E
-        self._rot.x[2] = alpha
-
-    def predict(self, h: float, out: TorsoState) -> None:
-        """Filtered state extrapolated ``h`` s past the newest sample with the CA model."""
-        p, v = self._pos.extrapolate(h)
-        out.p[:] = p
-        out.v[:] = v
-        phi, phidot = self._rot.extrapolate(h)
-        out.q[:] = _rotate_by(self._q_ref, phi)
-        out.w[:] = left_jacobian(phi) @ phidot
-
-
-@dataclass(frozen=True)
-class ImmTuning(KalmanTuning):
-    """:class:`KalmanTuning` plus the static model and the mode switching of the IMM.
-
-    Attributes:
-        static_walk: random-walk PSD of the static model's value (m²/s or rad²/s).
-        stay: probability of staying in the same mode from one sample to the next.
-    """
-
-    static_walk: float = 1e-9
-    stay: float = 0.99
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
         if not (self.static_walk > 0.0 and 0.5 < self.stay < 1.0):
             raise ConfigError("IMM needs static_walk > 0 and 0.5 < stay < 1")
 
 
-class _ImmFilter:
-    """Per-axis two-mode IMM: mode 0 static, mode 1 constant acceleration (see module).
+#: The IMM's parameters are the Kalman filter's plus the static model's (one class since 0.2).
+ImmTuning = KalmanTuning
 
-    Arrays: ``x`` (2 modes, 3 axes, 3 states), ``P`` (2, 3, 3, 3), ``mu`` (2, 3).
+
+@njit
+def process_noise(q, dt, qm):
+    """White-jerk process noise of the constant-acceleration model over dt (3×3)."""
+    dt2 = dt * dt
+    qm[0, 0] = q * (dt2 * dt2 * dt / 20.0)
+    qm[0, 1] = q * (dt2 * dt2 / 8.0)
+    qm[0, 2] = q * (dt2 * dt / 6.0)
+    qm[1, 0] = q * (dt2 * dt2 / 8.0)
+    qm[1, 1] = q * (dt2 * dt / 3.0)
+    qm[1, 2] = q * (dt2 / 2.0)
+    qm[2, 0] = q * (dt2 * dt / 6.0)
+    qm[2, 1] = q * (dt2 / 2.0)
+    qm[2, 2] = q * dt
+
+
+@njit
+def propagate_cov(p, dt, qm, out):
+    """out = F P Fᵀ + Q for the constant-acceleration F over dt (out may alias p)."""
+    h = 0.5 * dt * dt
+    # F P: rows 0 = P0 + dt P1 + h P2, 1 = P1 + dt P2, 2 = P2
+    a00 = p[0, 0] + dt * p[1, 0] + h * p[2, 0]
+    a01 = p[0, 1] + dt * p[1, 1] + h * p[2, 1]
+    a02 = p[0, 2] + dt * p[1, 2] + h * p[2, 2]
+    a10 = p[1, 0] + dt * p[2, 0]
+    a11 = p[1, 1] + dt * p[2, 1]
+    a12 = p[1, 2] + dt * p[2, 2]
+    a20, a21, a22 = p[2, 0], p[2, 1], p[2, 2]
+    # (F P) Fᵀ: columns likewise
+    out[0, 0] = a00 + dt * a01 + h * a02 + qm[0, 0]
+    out[0, 1] = a01 + dt * a02 + qm[0, 1]
+    out[0, 2] = a02 + qm[0, 2]
+    out[1, 0] = a10 + dt * a11 + h * a12 + qm[1, 0]
+    out[1, 1] = a11 + dt * a12 + qm[1, 1]
+    out[1, 2] = a12 + qm[1, 2]
+    out[2, 0] = a20 + dt * a21 + h * a22 + qm[2, 0]
+    out[2, 1] = a21 + dt * a22 + qm[2, 1]
+    out[2, 2] = a22 + qm[2, 2]
+
+
+@njit
+def correct_cov(p, g0, g1, g2):
+    """P ← P − g P[0, :] after a scalar measurement of the value with gain g (3×3)."""
+    r0, r1, r2 = p[0, 0], p[0, 1], p[0, 2]
+    for i in range(3):
+        g = g0 if i == 0 else (g1 if i == 1 else g2)
+        p[i, 0] -= g * r0
+        p[i, 1] -= g * r1
+        p[i, 2] -= g * r2
+
+
+@njit
+def kalman_step(x, p, q, r2, z, dt, qm):
+    """The constant-acceleration filter over dt, then the correction with z: x (state, axis),
+    one 3×3 covariance P shared by the axes (the same noise on each)."""
+    dt2 = dt * dt
+    for a in range(3):
+        x[0, a] += dt * x[1, a] + 0.5 * dt2 * x[2, a]
+        x[1, a] += dt * x[2, a]
+    process_noise(q, dt, qm)
+    propagate_cov(p, dt, qm, p)
+    s = p[0, 0] + r2
+    g0, g1, g2 = p[0, 0] / s, p[1, 0] / s, p[2, 0] / s
+    for a in range(3):
+        innov = z[a] - x[0, a]
+        x[0, a] += g0 * innov
+        x[1, a] += g1 * innov
+        x[2, a] += g2 * innov
+    correct_cov(p, g0, g1, g2)
+
+
+@njit
+def imm_step(x, p, mu, stay, q, walk, r2, z, dt, x_old, p_old, qm):
+    """IMM step: mix, predict each mode (static, CA), correct, re-weight.
+
+    x (mode, axis, state), P (mode, axis, 3, 3), mu (mode, axis); x_old, p_old scratch.
     """
-
-    def __init__(self, q_ca: float, r: float, walk: float, stay: float) -> None:
-        self.q = q_ca
-        self.walk = walk
-        self.r2 = r * r
-        self.trans = np.array([[stay, 1.0 - stay], [1.0 - stay, stay]])
-        self.x = np.zeros((2, 3, 3))
-        self.P = np.zeros((2, 3, 3, 3))
-        self.mu = np.full((2, 3), 0.5)
-
-    def reset(self, value: FloatArray, rate_sd: float, acc_sd: float) -> None:
-        self.x[:] = 0.0
-        self.x[:, :, 0] = value
-        self.P[:] = 0.0
-        self.P[:, :, 0, 0] = self.r2
-        self.P[1, :, 1, 1] = rate_sd * rate_sd
-        self.P[1, :, 2, 2] = acc_sd * acc_sd
-        self.mu[0] = 0.9  # the user stands still at homing
-        self.mu[1] = 0.1
-
-    def step(self, z: FloatArray, dt: float) -> None:
-        trans, mu = self.trans, self.mu
-        c = trans.T @ mu  # (2, axes): predicted mode probabilities
-        mix = trans[:, :, None] * mu[:, None, :] / c[None, :, :]  # (from i, to j, axes)
-        x_old, p_old = self.x.copy(), self.P.copy()
-        lik = np.empty((2, 3))
-        dt2 = dt * dt
-        f = np.array([[1.0, dt, 0.5 * dt2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-        qm = self.q * np.array(
-            [
-                [dt2 * dt2 * dt / 20.0, dt2 * dt2 / 8.0, dt2 * dt / 6.0],
-                [dt2 * dt2 / 8.0, dt2 * dt / 3.0, dt2 / 2.0],
-                [dt2 * dt / 6.0, dt2 / 2.0, dt],
-            ]
-        )
+    for j in range(2):
+        for a in range(3):
+            for i in range(3):
+                x_old[j, a, i] = x[j, a, i]
+                for k in range(3):
+                    p_old[j, a, i, k] = p[j, a, i, k]
+    process_noise(q, dt, qm)
+    for a in range(3):
+        c0 = stay * mu[0, a] + (1.0 - stay) * mu[1, a]  # predicted mode probabilities
+        c1 = (1.0 - stay) * mu[0, a] + stay * mu[1, a]
+        lik0 = 0.0
+        lik1 = 0.0
         for j in range(2):
-            w = mix[:, j, :]  # (from i, axes)
-            x0 = np.einsum("ia,ias->as", w, x_old)
-            d = x_old - x0[None]
-            p0 = np.einsum("ia,iast->ast", w, p_old + d[..., :, None] * d[..., None, :])
+            cj = c0 if j == 0 else c1
+            w0 = (stay if j == 0 else 1.0 - stay) * mu[0, a] / cj  # from mode 0 into j
+            w1 = (1.0 - stay if j == 0 else stay) * mu[1, a] / cj
+            m0 = w0 * x_old[0, a, 0] + w1 * x_old[1, a, 0]
+            m1 = w0 * x_old[0, a, 1] + w1 * x_old[1, a, 1]
+            m2 = w0 * x_old[0, a, 2] + w1 * x_old[1, a, 2]
+            d00, d01, d02 = x_old[0, a, 0] - m0, x_old[0, a, 1] - m1, x_old[0, a, 2] - m2
+            d10, d11, d12 = x_old[1, a, 0] - m0, x_old[1, a, 1] - m1, x_old[1, a, 2] - m2
+            pj = p[j, a]  # the mixed covariance of mode j, then its prediction and correction
+            for s_ in range(3):
+                ds0 = d00 if s_ == 0 else (d01 if s_ == 1 else d02)
+                ds1 = d10 if s_ == 0 else (d11 if s_ == 1 else d12)
+                for t_ in range(3):
+                    dt0 = d00 if t_ == 0 else (d01 if t_ == 1 else d02)
+                    dt1 = d10 if t_ == 0 else (d11 if t_ == 1 else d12)
+                    pj[s_, t_] = w0 * (p_old[0, a, s_, t_] + ds0 * dt0) + w1 * (
+                        p_old[1, a, s_, t_] + ds1 * dt1
+                    )
             if j == 0:  # static: the value random-walks, rate and acceleration are zero
-                x = np.zeros((3, 3))
-                x[:, 0] = x0[:, 0]
-                p = np.zeros((3, 3, 3))
-                p[:, 0, 0] = p0[:, 0, 0] + self.walk * dt
+                x[0, a, 0] = m0
+                x[0, a, 1] = 0.0
+                x[0, a, 2] = 0.0
+                p00 = pj[0, 0] + walk * dt
+                for s_ in range(3):
+                    for t_ in range(3):
+                        pj[s_, t_] = 0.0
+                pj[0, 0] = p00
             else:
-                x = x0 @ f.T
-                p = f @ p0 @ f.T + qm
-            s = p[:, 0, 0] + self.r2  # (axes,)
-            gain = p[:, :, 0] / s[:, None]  # (axes, states)
-            innov = z - x[:, 0]
-            self.x[j] = x + gain * innov[:, None]
-            self.P[j] = p - gain[:, :, None] * p[:, 0, None, :]
-            lik[j] = np.exp(-0.5 * innov * innov / s) / np.sqrt(2.0 * math.pi * s)
-        post = c * lik + 1e-300
-        self.mu = post / post.sum(axis=0, keepdims=True)
+                h = 0.5 * dt * dt
+                x[1, a, 0] = m0 + dt * m1 + h * m2
+                x[1, a, 1] = m1 + dt * m2
+                x[1, a, 2] = m2
+                propagate_cov(pj, dt, qm, pj)
+            s = pj[0, 0] + r2
+            g0, g1, g2 = pj[0, 0] / s, pj[1, 0] / s, pj[2, 0] / s
+            innov = z[a] - x[j, a, 0]
+            x[j, a, 0] += g0 * innov
+            x[j, a, 1] += g1 * innov
+            x[j, a, 2] += g2 * innov
+            correct_cov(pj, g0, g1, g2)
+            lik = math.exp(-0.5 * innov * innov / s) / math.sqrt(2.0 * math.pi * s)
+            if j == 0:
+                lik0 = lik
+            else:
+                lik1 = lik
+        post0 = c0 * lik0 + 1e-300
+        post1 = c1 * lik1 + 1e-300
+        tot = post0 + post1
+        mu[0, a] = post0 / tot
+        mu[1, a] = post1 / tot
 
-    def estimate(self) -> FloatArray:
-        """Mode-weighted state, (axes, states)."""
-        return np.einsum("ja,jas->as", self.mu, self.x)
 
-    def extrapolate(self, h: float) -> tuple[FloatArray, FloatArray]:
-        x = self.estimate()
-        return x[:, 0] + h * x[:, 1] + 0.5 * h * h * x[:, 2], x[:, 1] + h * x[:, 2]
-
-    def shift(self, delta: FloatArray) -> None:
-        """Move every mode's value by ``-delta`` (after re-referencing)."""
-        self.x[:, :, 0] -= delta
+@njit
+def imm_estimate(x, mu, out):
+    """Mode-weighted state (axis, state) of one IMM filter."""
+    for a in range(3):
+        for s_ in range(3):
+            out[a, s_] = mu[0, a] * x[0, a, s_] + mu[1, a] * x[1, a, s_]
 
 
-class ImmEstimator(KalmanEstimator):
-    """IMM (static / constant acceleration) on torso position and orientation (see module)."""
+@njit
+def estimator_reset(code, tu, st, t, p, qh, v, has_v, w, has_w):
+    """Start at the sample (t, p, qh): the user stands still at homing, so velocities are zero
+    (``sample`` takes the sample's own), the Kalman filters start at rest and the IMM's static
+    mode at 0.9."""
+    st.t = t
+    n = math.sqrt(qh[0] * qh[0] + qh[1] * qh[1] + qh[2] * qh[2] + qh[3] * qh[3])
+    sign = -1.0 if qh[0] < 0.0 else 1.0
+    for i in range(3):
+        st.p[i] = p[i]
+        st.v[i] = v[i] if (code == 1 and has_v) else 0.0
+        st.w[i] = w[i] if (code == 1 and has_w) else 0.0
+    for i in range(4):
+        st.q[i] = qh[i]
+        st.q_ref[i] = sign * qh[i] / n
+    st.kx[:] = 0.0
+    st.kp[:] = 0.0
+    st.mx[:] = 0.0
+    st.mp[:] = 0.0
+    for f in range(2):
+        r = tu.r_pos if f == 0 else tu.r_rot
+        rate_sd = 0.01 if f == 0 else 0.02
+        acc_sd = 0.1 if f == 0 else 0.2
+        for a in range(3):
+            value = p[a] if f == 0 else 0.0
+            st.kx[f, 0, a] = value
+            for mode in range(2):
+                st.mx[f, mode, a, 0] = value
+                st.mp[f, mode, a, 0, 0] = r * r
+            st.mp[f, 1, a, 1, 1] = rate_sd * rate_sd
+            st.mp[f, 1, a, 2, 2] = acc_sd * acc_sd
+            st.mu[f, 0, a] = 0.9
+            st.mu[f, 1, a] = 0.1
+        st.kp[f, 0, 0] = r * r
+        st.kp[f, 1, 1] = rate_sd * rate_sd
+        st.kp[f, 2, 2] = acc_sd * acc_sd
 
-    name = "imm"
 
-    def __init__(self, tuning: ImmTuning | None = None) -> None:
-        self.tuning = tuning or ImmTuning()
-        tu = self.tuning
-        self._pos_imm = _ImmFilter(tu.process_pos, tu.meas_pos, tu.static_walk, tu.stay)
-        self._rot_imm = _ImmFilter(tu.process_rot, tu.meas_rot, tu.static_walk, tu.stay)
-        self._q_ref = np.array([1.0, 0.0, 0.0, 0.0])
-        self.t = 0.0
-
-    def reset(self, sample: TorsoSample) -> None:
-        """Start at ``sample``, still."""
-        self.t = sample.t
-        self._q_ref = quat_normalize(sample.q)
-        self._pos_imm.reset(sample.p, 0.01, 0.1)
-        self._rot_imm.reset(np.zeros(3), 0.02, 0.2)
-
-    def update(self, sample: TorsoSample) -> bool:
-        """Mix, predict to the sample's time, correct; False if time does not advance."""
-        dt = sample.t - self.t
-        if not dt > 0.0:
+@njit
+def estimator_update(code, tu, st, t, p, qh, v, has_v, w, has_w, wk):
+    """Take an accepted sample; False (state unchanged) if the estimator refuses it (time
+    does not advance; ``sample`` without a velocity)."""
+    dt = t - st.t
+    if not dt > 0.0:
+        return False
+    tmp4, phi = wk.tmp4, wk.phi
+    if code <= 1:  # fd / sample
+        if code == 1 and not has_v:
             return False
-        self._pos_imm.step(sample.p, dt)
-        phi = quat_log(quat_multiply(sample.q, quat_conjugate(self._q_ref)))
-        self._rot_imm.step(phi, dt)
-        self.t = sample.t
-        est = self._rot_imm.estimate()[:, 0]
-        if float(est @ est) > 1.0:  # > 1 rad from the reference: re-reference
-            self._q_ref = _rotate_by(self._q_ref, est)
-            self._rot_imm.shift(est)
+        qmul_conj(qh, st.q, tmp4)
+        quat_log(tmp4, phi)
+        for i in range(3):
+            st.v[i] = (p[i] - st.p[i]) / dt
+            st.w[i] = phi[i] / dt
+            st.p[i] = p[i]
+        for i in range(4):
+            st.q[i] = qh[i]
+        st.t = t
+        if code == 1:
+            for i in range(3):
+                st.v[i] = v[i]
+            if has_w:
+                for i in range(3):
+                    st.w[i] = w[i]
         return True
+    qmul_conj(qh, st.q_ref, tmp4)
+    quat_log(tmp4, phi)
+    if code == 2:  # kalman
+        kalman_step(st.kx[0], st.kp[0], tu.q_pos, tu.r_pos**2, p, dt, wk.qm)
+        kalman_step(st.kx[1], st.kp[1], tu.q_rot, tu.r_rot**2, phi, dt, wk.qm)
+        st.t = t
+        xr = st.kx[1]
+        if xr[0, 0] ** 2 + xr[0, 1] ** 2 + xr[0, 2] ** 2 > 1.0:
+            # > 1 rad from the reference: move the reference to the estimate (keeps φ small)
+            for i in range(3):
+                phi[i] = xr[0, i]
+                wk.rate[i] = xr[1, i]
+            left_jacobian_apply(phi, wk.rate, wk.omega)
+            for i in range(3):
+                wk.rate[i] = xr[2, i]
+            left_jacobian_apply(phi, wk.rate, wk.alpha)
+            rotate_by(st.q_ref, phi, wk.q_new, tmp4)
+            for i in range(4):
+                st.q_ref[i] = wk.q_new[i]
+            for i in range(3):
+                xr[0, i] = 0.0
+                xr[1, i] = wk.omega[i]  # J_l(0) = E
+                xr[2, i] = wk.alpha[i]
+        return True
+    imm_step(st.mx[0], st.mp[0], st.mu[0], tu.stay, tu.q_pos, tu.walk, tu.r_pos**2, p, dt,
+             wk.x_old, wk.p_old, wk.qm)  # fmt: skip
+    imm_step(st.mx[1], st.mp[1], st.mu[1], tu.stay, tu.q_rot, tu.walk, tu.r_rot**2, phi, dt,
+             wk.x_old, wk.p_old, wk.qm)  # fmt: skip
+    st.t = t
+    xe = wk.xs
+    imm_estimate(st.mx[1], st.mu[1], xe)
+    if xe[0, 0] ** 2 + xe[1, 0] ** 2 + xe[2, 0] ** 2 > 1.0:  # re-reference
+        for i in range(3):
+            phi[i] = xe[i, 0]
+        rotate_by(st.q_ref, phi, wk.q_new, tmp4)
+        for i in range(4):
+            st.q_ref[i] = wk.q_new[i]
+        for j in range(2):
+            for i in range(3):
+                st.mx[1, j, i, 0] -= phi[i]
+    return True
 
-    def predict(self, h: float, out: TorsoState) -> None:
-        """Mode-weighted state extrapolated ``h`` s past the newest sample."""
-        p, v = self._pos_imm.extrapolate(h)
-        out.p[:] = p
-        out.v[:] = v
-        phi, phidot = self._rot_imm.extrapolate(h)
-        out.q[:] = _rotate_by(self._q_ref, phi)
-        out.w[:] = left_jacobian(phi) @ phidot
 
-    @property
-    def still_probability(self) -> FloatArray:
-        """Probability of the static mode per position axis (a diagnostic)."""
-        return self._pos_imm.mu[0].copy()
+@njit
+def estimator_predict(code, st, h, out_p, out_q, out_v, out_w, wk):
+    """The estimate ``h`` s past the newest sample: constant velocity (fd / sample) or the
+    constant-acceleration model (Kalman / IMM, mode-weighted)."""
+    tmp4 = wk.tmp4
+    if code <= 1:
+        for i in range(3):
+            out_p[i] = st.v[i] * h + st.p[i]
+            out_v[i] = st.v[i]
+            out_w[i] = st.w[i]
+        if h == 0.0:
+            for i in range(4):
+                out_q[i] = st.q[i]
+        else:
+            for i in range(3):
+                wk.phi[i] = st.w[i] * h
+            rotate_by(st.q, wk.phi, out_q, tmp4)
+        return
+    xs, phi, phidot = wk.xs, wk.phi, wk.rate
+    for f in range(2):
+        if code == 2:
+            for a in range(3):
+                for s_ in range(3):
+                    xs[a, s_] = st.kx[f, s_, a]
+        else:
+            imm_estimate(st.mx[f], st.mu[f], xs)
+        for a in range(3):
+            val = xs[a, 0] + h * xs[a, 1] + 0.5 * h * h * xs[a, 2]
+            rate = xs[a, 1] + h * xs[a, 2]
+            if f == 0:
+                out_p[a] = val
+                out_v[a] = rate
+            else:
+                phi[a] = val
+                phidot[a] = rate
+    rotate_by(st.q_ref, phi, out_q, tmp4)
+    left_jacobian_apply(phi, phidot, out_w)
 
 
-class CompiledEstimator:
-    """The estimator ``name`` run by the compiled kernels of :mod:`~sracomp.compensation.
-    fastpath` — the same maths as the classes above (tested to agree within 1e-12), without
-    numpy's per-call overhead: the IMM's update drops from ~120 µs to ~1 µs.
+_NO_VELOCITY = np.zeros(3)
 
-    Used by the controller's methods that are not compiled as a whole (``hqp``, ``pink``,
-    ``rjm_release = "auto"``) when numba is installed.
-    """
 
-    def __init__(self, name: str, tuning: ImmTuning) -> None:
-        from sracomp.compensation import fastpath
+def set_tuning(rec: np.record, t: KalmanTuning) -> None:
+    """Write the Kalman/IMM noise parameters into a parameter record."""
+    rec.q_pos, rec.r_pos = t.process_pos, t.meas_pos
+    rec.q_rot, rec.r_rot = t.process_rot, t.meas_rot
+    rec.walk, rec.stay = t.static_walk, t.stay
 
+
+class Estimator:
+    """The estimator ``name`` (see the module docstring) on its own, for replays, analyses and
+    tests; the controller runs the same kernels inside its step."""
+
+    def __init__(self, name: str = "fd", tuning: KalmanTuning | None = None) -> None:
+        if name not in ESTIMATOR_CODES:
+            raise ConfigError(
+                f"velocity estimator must be one of {', '.join(ESTIMATORS)}, not {name!r}"
+            )
         self.name = name
-        self._fastpath = fastpath
-        self._code = fastpath.ESTIMATOR_CODES[name]
-        self._ip = np.zeros(fastpath.I_SIZE, dtype=np.int64)
-        self._ip[fastpath.I_ESTIMATOR] = self._code
-        self._fp = np.zeros(fastpath.F_SIZE)
-        fastpath.pack_tuning(tuning, self._fp)
-        self._est = np.zeros(fastpath.E_SIZE)
-        self._work = fastpath.workspace(6)
-        self._none = np.zeros(3)
+        self.tuning = tuning or KalmanTuning()
+        self._code = ESTIMATOR_CODES[name]
+        self._params = state.params()
+        set_tuning(self._params[0], self.tuning)
+        self.state = state.estimator_state()
+        self._work = state.work(6)
+
+    def __repr__(self) -> str:
+        return f"Estimator({self.name!r}, {self.tuning!r})"
 
     @property
     def t(self) -> float:
         """Time of the newest sample taken (s)."""
-        return float(self._est[self._fastpath.E_T])
+        return float(self.state[0].t)
+
+    @staticmethod
+    def _parts(sample: TorsoSample) -> tuple:
+        v, w = sample.v, sample.w
+        return (
+            float(sample.t), np.asarray(sample.p, dtype=np.float64),
+            np.asarray(sample.q, dtype=np.float64),
+            _NO_VELOCITY if v is None else np.asarray(v, dtype=np.float64), v is not None,
+            _NO_VELOCITY if w is None else np.asarray(w, dtype=np.float64), w is not None,
+        )  # fmt: skip
 
     def reset(self, sample: TorsoSample) -> None:
-        """Start at ``sample``, still (as the estimator ``name`` does)."""
-        self._fastpath.reset_state(self._est, self._ip, self._fp, sample, sample.q)
+        """Start at ``sample``, still."""
+        estimator_reset(self._code, self._params[0], self.state[0], *self._parts(sample))
 
     def update(self, sample: TorsoSample) -> bool:
         """Take a new sample; False (state unchanged) if the estimator refuses it."""
-        v, w = sample.v, sample.w
+        parts = self._parts(sample)
         return bool(
-            self._fastpath.estimator_update(
-                self._code,
-                self._fp,
-                self._est,
-                float(sample.t),
-                sample.p,
-                sample.q,
-                self._none if v is None else v,
-                v is not None,
-                self._none if w is None else w,
-                w is not None,
-                self._work,
-            )
+            estimator_update(self._code, self._params[0], self.state[0], *parts, self._work[0])
         )
 
     def predict(self, h: float, out: TorsoState) -> None:
-        """The estimate ``h`` s past the newest sample."""
-        self._fastpath.estimator_predict(
-            self._code, self._est, float(h), out.p, out.q, out.v, out.w, self._work
-        )
+        """The estimate ``h`` s past the newest sample into ``out``."""
+        estimator_predict(self._code, self.state[0], float(h), out.p, out.q, out.v, out.w,
+                          self._work[0])  # fmt: skip
+
+    @property
+    def still_probability(self) -> FloatArray:
+        """IMM: probability of the static mode per position axis (a diagnostic)."""
+        return self.state[0].mu[0, 0].copy()
 
 
-Estimator = (
-    FiniteDifferenceEstimator | SampleVelocityEstimator | KalmanEstimator | CompiledEstimator
-)
-
-
-def make_estimator(
-    name: str, tuning: KalmanTuning | None = None, *, compiled: bool = False
-) -> Estimator:
-    """The estimator called ``name`` (see :data:`ESTIMATORS`); with ``compiled`` (and numba
-    installed) the same estimator on the compiled kernels."""
-    if compiled and name in ESTIMATORS:
-        from sracomp.compensation import fastpath
-
-        if fastpath.available():
-            if tuning is None or isinstance(tuning, ImmTuning):
-                return CompiledEstimator(name, tuning or ImmTuning())
-            return CompiledEstimator(name, ImmTuning(**dataclasses.asdict(tuning)))
-    if name == "fd":
-        return FiniteDifferenceEstimator()
-    if name == "sample":
-        return SampleVelocityEstimator()
-    if name == "kalman":
-        return KalmanEstimator(tuning)
-    if name == "imm":
-        return ImmEstimator(tuning if isinstance(tuning, ImmTuning) else None)
-    raise ConfigError(f"velocity estimator must be one of {', '.join(ESTIMATORS)}, not {name!r}")
+def make_estimator(name: str, tuning: KalmanTuning | None = None) -> Estimator:
+    """The estimator called ``name`` (see :data:`ESTIMATORS`)."""
+    return Estimator(name, tuning)

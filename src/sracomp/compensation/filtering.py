@@ -9,7 +9,9 @@ For ``J = U Σ Vᵀ`` (m×n, singular values σ₁ ≥ … ≥ σ_p, p = min(m, 
   and the inverse gain never exceeds 1/σ₀. The sum runs over all p singular directions (the
   filtered Jacobian has full rank by construction).
 
-Units follow the Jacobian: for a position Jacobian σ is in m/rad and σ₀ too.
+Units follow the Jacobian: for a position Jacobian σ is in m/rad and σ₀ too. The gains and the
+SVD are the kernels of :mod:`sracomp.compensation.linalg` that the control step uses; the
+matrices here are built from them (for analyses and tests, not the hot path).
 """
 
 from __future__ import annotations
@@ -18,43 +20,55 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sracomp.compensation.linalg import PINV_CODES, pinv_gain, svd_rows, svf_gain
 from sracomp.errors import ConfigError
 from sracomp.spatial import FloatArray
 
-PINV_METHODS = ("svf", "dls", "mp")
+PINV_METHODS = tuple(PINV_CODES)
 
 
 def svf(sigma: FloatArray | float, sigma0: float, nu: float) -> FloatArray:
     """The SVF filtering function f(σ) of the paper's Section IV-C (vectorised)."""
     s = np.asarray(sigma, dtype=np.float64)
-    return (s**3 + nu * s**2 + 2.0 * s + 2.0 * sigma0) / (s**2 + nu * s + 2.0)
+    return 1.0 / np.vectorize(svf_gain, otypes=[np.float64])(s, sigma0, nu)
+
+
+def pseudo_inverse_matrix(
+    jac: FloatArray, method: str = "svf", sigma0: float = 0.005, nu: float = 10.0,
+    damping: float = 0.01,
+) -> FloatArray:  # fmt: skip
+    """``J†`` (n×m) of the m×n ``jac`` (m ≤ n) by ``method`` (svf, dls, mp), from the step's
+    own SVD and gain kernels: ``Σ g(σ_i) v_i u_iᵀ``."""
+    a = np.ascontiguousarray(jac, dtype=np.float64)
+    m, n = a.shape
+    if m > n:
+        raise ValueError("the pseudo-inverses here take a wide or square matrix (m <= n)")
+    u, s, v = np.zeros((m, m)), np.zeros(m), np.zeros((n, m))
+    svd_rows(a, m, n, u, s, v)
+    kind = PINV_CODES[method]
+    gains = np.array([pinv_gain(kind, si, s.max(), sigma0, nu, damping) for si in s])
+    return (v * gains) @ u.T
 
 
 def svf_pinv(jac: FloatArray, sigma0: float, nu: float) -> FloatArray:
     """Filtered pseudo-inverse ``J_F† = V diag(1/f(σ)) Uᵀ`` (n×m)."""
-    u, s, vt = np.linalg.svd(jac, full_matrices=False)
-    return (vt.T / svf(s, sigma0, nu)) @ u.T
+    return pseudo_inverse_matrix(jac, "svf", sigma0, nu)
 
 
 def dls_pinv(jac: FloatArray, damping: float) -> FloatArray:
-    """Damped least-squares inverse ``Σ σ_i/(σ_i² + λ²) v_i u_iᵀ`` (n×m), λ = ``damping``.
-
-    The paper's SVD form; equal to ``Jᵀ (J Jᵀ + λ² E)⁻¹`` but without squaring the condition
-    number of J.
-    """
-    u, s, vt = np.linalg.svd(jac, full_matrices=False)
-    return (vt.T * (s / (s * s + damping * damping))) @ u.T
+    """Damped least-squares inverse ``Σ σ_i/(σ_i² + λ²) v_i u_iᵀ`` (n×m), λ = ``damping``."""
+    return pseudo_inverse_matrix(jac, "dls", damping=damping)
 
 
-def mp_pinv(jac: FloatArray, rcond: float = 1e-10) -> FloatArray:
-    """Moore–Penrose pseudo-inverse (n×m); singular values below ``rcond·σ₁`` are dropped."""
-    return np.linalg.pinv(jac, rcond=rcond)
+def mp_pinv(jac: FloatArray) -> FloatArray:
+    """Moore–Penrose pseudo-inverse (n×m); singular values below 1e-10·σ₁ are dropped."""
+    return pseudo_inverse_matrix(jac, "mp")
 
 
-def nullspace_projector(jac: FloatArray, rcond: float = 1e-10) -> FloatArray:
+def nullspace_projector(jac: FloatArray) -> FloatArray:
     """``N = E − J⁺ J`` with the Moore–Penrose ``J⁺`` (the paper's NBM Eq. for N), n×n."""
-    n = jac.shape[1]
-    return np.eye(n) - mp_pinv(jac, rcond) @ jac
+    n = np.shape(jac)[1]
+    return np.eye(n) - mp_pinv(jac) @ np.asarray(jac)
 
 
 @dataclass(frozen=True)
@@ -88,8 +102,4 @@ class PseudoInverse:
 
     def __call__(self, jac: FloatArray) -> FloatArray:
         """The pseudo-inverse of ``jac`` (n×m)."""
-        if self.method == "svf":
-            return svf_pinv(jac, self.sigma0, self.nu)
-        if self.method == "dls":
-            return dls_pinv(jac, self.damping)
-        return mp_pinv(jac)
+        return pseudo_inverse_matrix(jac, self.method, self.sigma0, self.nu, self.damping)

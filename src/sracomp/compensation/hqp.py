@@ -11,10 +11,10 @@ step's solution of the same level:
    working posture, away from the limits it was chosen to avoid);
 
 and at every level ``lower ≤ x ≤ upper``: the joint speed limits and the position limits turned
-into velocity bounds over the step (:meth:`JointLimiter.velocity_bounds`) — hard constraints, no
-clamping after the fact. ``J x*`` of a convex least-squares level is unique, so fixing it keeps
-that level's optimum exactly. ε (1e-6 at level 1, 1e-9 at level 2) keeps each Hessian positive
-definite near singularities.
+into velocity bounds over the step (:func:`~sracomp.compensation.limits.velocity_bounds`) —
+hard constraints, no clamping after the fact. ``J x*`` of a convex least-squares level is
+unique, so fixing it keeps that level's optimum exactly. ε (1e-6 at level 1, 1e-9 at level 2)
+keeps each Hessian positive definite near singularities.
 If a level fails numerically (an equality barely compatible with the bounds), the previous
 level's solution, which satisfies every constraint, is kept.
 """
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sracomp.compensation.solvers import TaskState, _gain
+from sracomp.compensation.solvers import gain3
 from sracomp.spatial import FloatArray
 
 _PRIMAL_TOL = 1e-9
@@ -52,8 +52,8 @@ class HQP:
         import daqp  # the QP solver is needed only by this method
 
         self._daqp = daqp
-        self.k_p = _gain(k_p, "k_p")
-        self.k_o = _gain(k_o, "k_o")
+        self.k_p = gain3(k_p, "k_p")
+        self.k_o = gain3(k_o, "k_o")
         self.posture_gain = float(posture_gain)
         self.regularization = float(regularization)
         self.name = "hqp"
@@ -100,7 +100,7 @@ class HQP:
         self._warm[level] = x
         return x
 
-    def solve(self, task: TaskState) -> FloatArray:
+    def solve(self, task: np.record) -> FloatArray:
         """Joint velocities (rad/s) within ``task.lower``/``task.upper``."""
         jac, n = task.jac, task.jac.shape[1]
         jv, jw = jac[:3], jac[3:]

@@ -14,92 +14,54 @@ Per step, with joint positions θ (rad), command θ̇ (rad/s) and control period
      instead, and from then on H_i = 0: the joint stays frozen for the rest of the run.
    * ``"recover"`` mode (default): ``H_i = 1`` always; step 2 alone keeps the joint in range and
      lets it move back as soon as the task asks.
+
+The kernels here are the one implementation (the controller's step calls them).
 """
 
 from __future__ import annotations
 
-from enum import IntFlag
-
-import numpy as np
-
-from sracomp.errors import ConfigError
-from sracomp.kinematics.arm import JointLimits
-from sracomp.spatial import FloatArray
+from sracomp.compensation.linalg import njit
 
 CLAMP_MODES = ("recover", "paper")
 HEADROOM = 1.0 - 1e-12
+#: Which limit shaped a command (bits returned by :func:`clamp`).
+VELOCITY_CLIPPED, POSITION_CLIPPED, FROZEN = 1, 2, 4
 
 
-class LimitFlags(IntFlag):
-    """Which limit shaped the last command."""
+@njit
+def velocity_bounds(lim, q, dt, headroom, lo, hi):
+    """Per-joint bounds ``lo ≤ θ̇ ≤ hi`` (rad/s) that keep ``q + θ̇ Δt`` within the position
+    limits and θ̇ within the speed limits; ``lim`` rows are lower, upper, speed."""
+    factor = headroom / dt
+    for k in range(q.shape[0]):
+        x = (lim[0, k] - q[k]) * factor
+        lo[k] = min(max(x, -lim[2, k]), 0.0)
+        x = (lim[1, k] - q[k]) * factor
+        hi[k] = min(max(x, 0.0), lim[2, k])
 
-    NONE = 0
-    VELOCITY = 1
-    POSITION = 2
-    FROZEN = 4
 
-
-class JointLimiter:
-    """Applies the joint clamp and activation matrix to a joint-velocity command.
-
-    Args:
-        limits: the joint limits (positions rad, speeds rad/s).
-        dt: control period Δt (s): the command is held for Δt.
-        mode: ``"recover"`` (default) or ``"paper"``.
-    """
-
-    def __init__(self, limits: JointLimits, dt: float, mode: str = "recover") -> None:
-        if mode not in CLAMP_MODES:
-            raise ConfigError(f"clamp mode must be one of {', '.join(CLAMP_MODES)}, not {mode!r}")
-        if not dt > 0.0:
-            raise ConfigError(f"control period must be > 0, got {dt}")
-        self.limits = limits
-        self.dt = float(dt)
-        self.mode = mode
-        n = limits.lower.shape[0]
-        self.activation = np.ones(n)  # the diagonal of H
-        self.flags = LimitFlags.NONE
-        self._lo = np.empty(n)
-        self._hi = np.empty(n)
-        self._out = np.empty(n)
-        self._vel = np.empty(n)
-
-    def reset(self) -> None:
-        """All joints active again (H = E)."""
-        self.activation[:] = 1.0
-        self.flags = LimitFlags.NONE
-
-    def velocity_bounds(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Per-joint bounds ``(v_lo, v_hi)`` (rad/s) that keep ``q + v Δt`` within the limits.
-
-        The returned arrays are internal buffers, valid until the next call.
-        """
-        lim = self.limits
-        np.subtract(lim.lower, q, out=self._lo)
-        self._lo *= HEADROOM / self.dt
-        np.clip(self._lo, -lim.velocity, 0.0, out=self._lo)
-        np.subtract(lim.upper, q, out=self._hi)
-        self._hi *= HEADROOM / self.dt
-        np.clip(self._hi, 0.0, lim.velocity, out=self._hi)
-        return self._lo, self._hi
-
-    def apply(self, q: FloatArray, qdot: FloatArray) -> FloatArray:
-        """The limited command ``H θ̇`` (rad/s) for joints at ``q``; an internal buffer."""
-        lim = self.limits
-        out, vel = self._out, self._vel
-        np.clip(qdot, -lim.velocity, lim.velocity, out=vel)
-        flags = LimitFlags.VELOCITY if np.any(vel != qdot) else LimitFlags.NONE
-        lo, hi = self.velocity_bounds(q)
-        np.clip(vel, lo, hi, out=out)
-        bound = out != vel
-        if np.any(bound):
-            flags |= LimitFlags.POSITION
-        if self.mode == "paper":
-            self.activation[(q <= lim.lower) | (q >= lim.upper)] = 0.0
-            out *= self.activation
-            # A step cut short by the position bound lands on the limit: freeze it from now on.
-            self.activation[bound] = 0.0
-            if np.any(self.activation == 0.0):
-                flags |= LimitFlags.FROZEN
-        self.flags = flags
-        return out
+@njit
+def clamp(mode, lim, q, qdot, lo, hi, activation, out):
+    """The limited command ``H θ̇`` into ``out`` (steps 1–3 above; ``mode`` 1 is the paper's
+    freezing activation). Returns the bits VELOCITY_CLIPPED | POSITION_CLIPPED | FROZEN."""
+    bits = 0
+    frozen = False
+    for k in range(q.shape[0]):
+        vk = min(max(qdot[k], -lim[2, k]), lim[2, k])
+        if vk != qdot[k]:
+            bits |= VELOCITY_CLIPPED
+        ok = min(max(vk, lo[k]), hi[k])
+        bound = ok != vk
+        if bound:
+            bits |= POSITION_CLIPPED
+        if mode == 1:
+            if q[k] <= lim[0, k] or q[k] >= lim[1, k]:
+                activation[k] = 0.0
+            ok = ok * activation[k]
+            if bound:
+                activation[k] = 0.0
+            frozen = frozen or activation[k] == 0.0
+        out[k] = ok
+    if frozen:
+        bits |= FROZEN
+    return bits

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from sracomp.compensation.solvers import TaskState
 from sracomp.errors import ConfigError
 from sracomp.kinematics.arm import ArmModel, JointLimits
 from sracomp.spatial import FloatArray
@@ -93,7 +92,7 @@ class PinkSolver:
             f"orientation_cost={cost[3:].tolist()})"
         )
 
-    def solve(self, task: TaskState) -> FloatArray:
+    def solve(self, task: np.record) -> FloatArray:
         """Joint velocities (rad/s) from Pink's solve_ik."""
         pin = self._pin
         config = self._configuration_cls(self.model, self.data, task.q, copy_data=False)
@@ -107,7 +106,7 @@ class PinkSolver:
         return self._solve_ik(
             config,
             [self.frame_task, self.posture_task],
-            task.dt,
+            float(task.dt),
             solver=self.solver,
             limits=self.limits,
             safety_break=False,

@@ -1,0 +1,267 @@
+"""Small dense linear algebra and quaternion kernels of the control step.
+
+Why by hand: the step runs on 3-, 5- and 6-element vectors and 3×3 matrices every 17 ms, where
+numpy's per-call overhead (microseconds per call, dozens of calls) would dominate; written as
+numba kernels over preallocated arrays they cost nanoseconds. They are *the* implementation —
+the public pseudo-inverses (:mod:`sracomp.compensation.filtering`) and every other caller use
+them, compiled or (``NUMBA_DISABLE_JIT=1``) as plain Python. Quaternions are (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+njit = numba.njit(cache=True, nogil=True)
+
+#: Moore–Penrose cut-off: singular values below RCOND·σ_max are dropped.
+RCOND = 1e-10
+PINV_CODES = {"svf": 0, "dls": 1, "mp": 2}
+
+
+@njit
+def svf_gain(s, sigma0, nu):
+    """1 / f(σ) of singular value filtering (the paper's Section IV-C; Colomé & Torras 2014):
+    ``f(σ) = (σ³ + υσ² + 2σ + 2σ₀) / (σ² + υσ + 2)``, so f(0) = σ₀ and f(σ) → σ for large σ."""
+    return (s * s + nu * s + 2.0) / (s * s * s + nu * s * s + 2.0 * s + 2.0 * sigma0)
+
+
+@njit
+def pinv_gain(kind, s, smax, sigma0, nu, damping):
+    """The gain of singular value ``s`` in the pseudo-inverse ``kind`` (0 SVF, 1 DLS
+    σ/(σ²+λ²), 2 Moore–Penrose 1/σ above RCOND·σ_max)."""
+    if kind == 0:
+        return svf_gain(s, sigma0, nu)
+    if kind == 1:
+        return s / (s * s + damping * damping)
+    return 1.0 / s if s > RCOND * smax else 0.0
+
+
+@njit
+def svd_rows(a, m, n, u, s, v):
+    """One-sided Jacobi SVD of the first m rows of ``a`` (m ≤ n): a = U diag(s) Vᵀ.
+
+    Fills u (m×m), s (m), v (n×m, columns the right singular vectors). Accurate to rounding,
+    like LAPACK's, because it never forms a aᵀ.
+    """
+    for i in range(m):
+        for k in range(n):
+            v[k, i] = a[i, k]
+        for j in range(m):
+            u[i, j] = 1.0 if i == j else 0.0
+    for _sweep in range(40):
+        off = 0.0
+        for p in range(m - 1):
+            for q in range(p + 1, m):
+                alpha = 0.0
+                beta = 0.0
+                gamma = 0.0
+                for k in range(n):
+                    x = v[k, p]
+                    y = v[k, q]
+                    alpha += x * x
+                    beta += y * y
+                    gamma += x * y
+                if gamma == 0.0 or alpha == 0.0 or beta == 0.0:
+                    continue
+                c0 = abs(gamma) / math.sqrt(alpha * beta)
+                if c0 > off:
+                    off = c0
+                if c0 < 1e-16:
+                    continue
+                zeta = (beta - alpha) / (2.0 * gamma)
+                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                sn = c * t
+                for k in range(n):
+                    x = v[k, p]
+                    y = v[k, q]
+                    v[k, p] = c * x - sn * y
+                    v[k, q] = sn * x + c * y
+                for k in range(m):
+                    x = u[k, p]
+                    y = u[k, q]
+                    u[k, p] = c * x - sn * y
+                    u[k, q] = sn * x + c * y
+        if off < 1e-16:
+            break
+    for i in range(m):
+        nrm = 0.0
+        for k in range(n):
+            nrm += v[k, i] * v[k, i]
+        nrm = math.sqrt(nrm)
+        s[i] = nrm
+        if nrm > 0.0:
+            for k in range(n):
+                v[k, i] /= nrm
+
+
+@njit
+def pinv_apply(a, m, n, b, kind, sigma0, nu, damping, out, u, s, v):
+    """out = A† b for the first m rows of ``a``; A† per ``kind`` (0 SVF, 1 DLS, 2 MP).
+
+    All three from the SVD of A (left in u, s, v). Returns σ_min.
+    """
+    svd_rows(a, m, n, u, s, v)
+    for k in range(n):
+        out[k] = 0.0
+    smax = 0.0
+    smin = 1e300
+    for i in range(m):
+        smax = max(smax, s[i])
+        smin = min(smin, s[i])
+    for i in range(m):
+        gain = pinv_gain(kind, s[i], smax, sigma0, nu, damping)
+        ub = 0.0
+        for j in range(m):
+            ub += u[j, i] * b[j]
+        ub *= gain
+        for k in range(n):
+            out[k] += ub * v[k, i]
+    return smin
+
+
+@njit
+def mat3_vec(mat, off, x, out):
+    """out = M x for a 3×3 matrix stored row-major at mat[off:off+9]."""
+    for i in range(3):
+        out[i] = mat[off + 3 * i] * x[0] + mat[off + 3 * i + 1] * x[1] + mat[off + 3 * i + 2] * x[2]
+
+
+@njit
+def mat3t_vec(mat, off, x, out):
+    """out = Mᵀ x for a 3×3 matrix stored row-major at mat[off:off+9]."""
+    for i in range(3):
+        out[i] = mat[off + i] * x[0] + mat[off + 3 + i] * x[1] + mat[off + 6 + i] * x[2]
+
+
+@njit
+def matrix_to_quat(r, out):
+    """spatial.matrix_to_quat (Shepperd) into out, unit, w ≥ 0."""
+    t = r[0, 0] + r[1, 1] + r[2, 2]
+    if t > 0.0:
+        s = math.sqrt(t + 1.0) * 2.0
+        out[0] = 0.25 * s
+        out[1] = (r[2, 1] - r[1, 2]) / s
+        out[2] = (r[0, 2] - r[2, 0]) / s
+        out[3] = (r[1, 0] - r[0, 1]) / s
+    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
+        s = math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2]) * 2.0
+        out[0] = (r[2, 1] - r[1, 2]) / s
+        out[1] = 0.25 * s
+        out[2] = (r[0, 1] + r[1, 0]) / s
+        out[3] = (r[0, 2] + r[2, 0]) / s
+    elif r[1, 1] > r[2, 2]:
+        s = math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2]) * 2.0
+        out[0] = (r[0, 2] - r[2, 0]) / s
+        out[1] = (r[0, 1] + r[1, 0]) / s
+        out[2] = 0.25 * s
+        out[3] = (r[1, 2] + r[2, 1]) / s
+    else:
+        s = math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1]) * 2.0
+        out[0] = (r[1, 0] - r[0, 1]) / s
+        out[1] = (r[0, 2] + r[2, 0]) / s
+        out[2] = (r[1, 2] + r[2, 1]) / s
+        out[3] = 0.25 * s
+    nrm = math.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2] + out[3] * out[3])
+    sign = -1.0 if out[0] < 0.0 else 1.0
+    for i in range(4):
+        out[i] = out[i] / nrm * sign
+
+
+@njit
+def qmul_conj(a, b, out):
+    """out = a ⊗ b* (Hamilton product with the conjugate of b), quaternions (w, x, y, z)."""
+    aw, ax, ay, az = a[0], a[1], a[2], a[3]
+    bw, bx, by, bz = b[0], -b[1], -b[2], -b[3]
+    out[0] = aw * bw - ax * bx - ay * by - az * bz
+    out[1] = aw * bx + ax * bw + ay * bz - az * by
+    out[2] = aw * by - ax * bz + ay * bw + az * bx
+    out[3] = aw * bz + ax * by - ay * bx + az * bw
+
+
+@njit
+def qmul(a, b, out):
+    """out = a ⊗ b, quaternions (w, x, y, z); out must not alias a or b."""
+    aw, ax, ay, az = a[0], a[1], a[2], a[3]
+    bw, bx, by, bz = b[0], b[1], b[2], b[3]
+    out[0] = aw * bw - ax * bx - ay * by - az * bz
+    out[1] = aw * bx + ax * bw + ay * bz - az * by
+    out[2] = aw * by - ax * bz + ay * bw + az * bx
+    out[3] = aw * bz + ax * by - ay * bx + az * bw
+
+
+@njit
+def quat_log(q, out):
+    """estimation.quat_log: rotation vector (rad) of a unit quaternion, shortest path."""
+    sign = 1.0 if q[0] >= 0.0 else -1.0
+    vx, vy, vz = sign * q[1], sign * q[2], sign * q[3]
+    s = math.sqrt(vx * vx + vy * vy + vz * vz)
+    k = 2.0 if s < 1e-12 else 2.0 * math.atan2(s, abs(q[0])) / s
+    out[0] = k * vx
+    out[1] = k * vy
+    out[2] = k * vz
+
+
+@njit
+def normalize_quat(q):
+    """spatial.quat_normalize in place: unit norm, w ≥ 0."""
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    sign = -1.0 if q[0] / n < 0.0 else 1.0
+    for i in range(4):
+        q[i] = sign * (q[i] / n)
+
+
+@njit
+def rotate_by(q, rv, out, tmp):
+    """estimation._rotate_by: out = exp(rv) ⊗ q, unit, w ≥ 0 (a world-frame increment)."""
+    n = math.sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2])
+    if n < 1e-15:
+        tmp[0], tmp[1], tmp[2], tmp[3] = 1.0, 0.0, 0.0, 0.0
+    else:
+        h = 0.5 * n
+        sh = math.sin(h)
+        tmp[0] = math.cos(h)
+        for i in range(3):
+            tmp[i + 1] = sh * rv[i] / n
+        normalize_quat(tmp)
+    qmul(tmp, q, out)
+    normalize_quat(out)
+
+
+@njit
+def left_jacobian_apply(phi, x, out):
+    """out = J_l(φ) x, the left Jacobian of SO(3) (estimation.left_jacobian)."""
+    theta = math.sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2])
+    kx0 = phi[1] * x[2] - phi[2] * x[1]  # K x = φ × x
+    kx1 = phi[2] * x[0] - phi[0] * x[2]
+    kx2 = phi[0] * x[1] - phi[1] * x[0]
+    if theta < 1e-6:
+        out[0] = x[0] + 0.5 * kx0
+        out[1] = x[1] + 0.5 * kx1
+        out[2] = x[2] + 0.5 * kx2
+        return
+    a = (1.0 - math.cos(theta)) / theta**2
+    b = (theta - math.sin(theta)) / theta**3
+    kk0 = phi[1] * kx2 - phi[2] * kx1  # K² x = φ × (φ × x)
+    kk1 = phi[2] * kx0 - phi[0] * kx2
+    kk2 = phi[0] * kx1 - phi[1] * kx0
+    out[0] = x[0] + a * kx0 + b * kk0
+    out[1] = x[1] + a * kx1 + b * kk1
+    out[2] = x[2] + a * kx2 + b * kk2
+
+
+@njit
+def quat_to_matrix(q, r):
+    """spatial.quat_to_matrix into r (3×3)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    r[0, 0] = 1 - 2 * (y * y + z * z)
+    r[0, 1] = 2 * (x * y - w * z)
+    r[0, 2] = 2 * (x * z + w * y)
+    r[1, 0] = 2 * (x * y + w * z)
+    r[1, 1] = 1 - 2 * (x * x + z * z)
+    r[1, 2] = 2 * (y * z - w * x)
+    r[2, 0] = 2 * (x * z - w * y)
+    r[2, 1] = 2 * (y * z + w * x)
+    r[2, 2] = 1 - 2 * (x * x + y * y)

@@ -1,0 +1,160 @@
+"""The named containers of the control step: NumPy structured records.
+
+Each container is a one-element structured array whose fields have names, units and shapes
+(``state.p_last`` is the last accepted torso position, m) — names, not row numbers. The kernels
+take the record (``arr[0]``) and read and write its fields in place. A record crosses into a
+numba kernel as one pointer (about 0.3 µs), where a tuple of arrays would be unboxed array by
+array (about 0.25 µs each, 20 µs for the step's hundred arrays): that is why records and not
+namedtuples.
+
+* :func:`params` — the configuration (scalars and gains), read-only in the kernels;
+* :func:`geometry` — the home frame and the fixed transforms;
+* :func:`ctrl_state` — what the step remembers between calls;
+* :func:`estimator_state` — the torso estimator's filters;
+* :func:`task` — one step's solver inputs in Σ_B (also read by HQP and Pink);
+* :func:`work` — scratch, no meaning between calls.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+F8, I8 = np.float64, np.int64
+
+
+def _record(fields: list[tuple]) -> np.recarray:
+    """A one-element record array (attribute access: ``arr[0].field`` is a view)."""
+    return np.zeros(1, dtype=np.dtype(fields)).view(np.recarray)
+
+
+PARAM_FIELDS = [
+    ("solver", I8),  # 0 none, 1 NBM, 2 RJM, 3 solved outside (HQP, Pink)
+    ("pinv", I8),  # 0 SVF, 1 DLS, 2 Moore–Penrose
+    ("feedback", I8),  # NBM's position feedback
+    ("clamp", I8),  # 0 recover, 1 the paper's freezing activation
+    ("estimator", I8),  # 0 fd, 1 sample, 2 kalman, 3 imm
+    ("base_is_root", I8),
+    ("auto_release", I8),  # RJM chooses its released axis
+    ("rotation", I8),  # full floating-base model (0: the paper's P1)
+    ("predict", I8),
+    ("refine", I8),  # home refinement
+    ("needs_target", I8),  # fill the task's EE target (pose-tracking solvers)
+    ("sigma0", F8),  # m/rad, SVF
+    ("nu", F8),  # SVF shape factor
+    ("damping", F8),  # m/rad, DLS λ
+    ("dt", F8),  # s, control period
+    ("headroom", F8),  # position-bound headroom factor (1 − 1e-12)
+    ("max_speed", F8),  # m/s, implausible torso jumps
+    ("singular", F8),  # m/rad, NEAR_SINGULARITY threshold
+    ("latency", F8),  # s, predicted past
+    ("ref_tol", F8),  # m, home refinement
+    ("ref_rot", F8),  # rad, home refinement
+    ("switch_margin", F8),  # RJM auto release hysteresis
+    ("k_p", F8, (3,)),  # 1/s
+    ("k_o", F8, (3,)),  # 1/s
+    ("q_pos", F8),  # m²/s⁵, Kalman white-jerk PSD of the position
+    ("r_pos", F8),  # m, position measurement noise
+    ("q_rot", F8),  # rad²/s⁵
+    ("r_rot", F8),  # rad
+    ("walk", F8),  # IMM static model random walk
+    ("stay", F8),  # IMM mode persistence
+]
+
+
+def params() -> np.ndarray:
+    """A zeroed parameter record (fill it from a ControllerConfig)."""
+    return _record(PARAM_FIELDS)
+
+
+def geometry() -> np.ndarray:
+    """The home frame and fixed transforms: ``r_i_h0`` R_I^{H,t0}; ``p_h0`` (m, Σ_I) and
+    ``q_h0`` the torso at homing; ``p_e0``, ``q_e0`` the EE in Σ_B at homing; ``r_hb``, ``q_hb``,
+    ``p_hb`` the mount (R_B^H, its quaternion, Σ_B's origin in Σ_H, m); ``r_root``, ``p_root`` Σ_B
+    in the URDF root (Pinocchio's frame). Quaternions w, x, y, z."""
+    g = _record(
+        [("r_i_h0", F8, (3, 3)), ("p_h0", F8, (3,)), ("q_h0", F8, (4,)), ("p_e0", F8, (3,)),
+         ("q_e0", F8, (4,)), ("r_hb", F8, (3, 3)), ("q_hb", F8, (4,)), ("p_hb", F8, (3,)),
+         ("r_root", F8, (3, 3)), ("p_root", F8, (3,))]
+    )  # fmt: skip
+    r = g[0]
+    r["r_i_h0"] = np.eye(3)
+    r["r_hb"] = np.eye(3)
+    r["r_root"] = np.eye(3)
+    for name in ("q_h0", "q_e0", "q_hb"):
+        r[name][0] = 1.0
+    return g
+
+
+def ctrl_state(n: int) -> np.ndarray:
+    """What the step remembers: the last accepted sample (``t_last`` s, ``p_last`` m), the home
+    refinement (``refining``, count ``hn``, running sums ``hsp``, ``hsq``), the activation H,
+    RJM's kept ``rows`` and whether the auto release has ``chosen``, and the last step's
+    diagnostics: ``dp_e`` (Δp_E, Σ_H,t0, m), ``d_eps`` (Δε, Σ_B), ``sigma_min`` (σ_min of J_Mv,
+    m/rad), ``raw`` (the solver's output before the clamp, rad/s)."""
+    return _record(
+        [("t_last", F8), ("p_last", F8, (3,)), ("refining", F8), ("hn", F8),
+         ("hsp", F8, (3,)), ("hsq", F8, (4,)), ("activation", F8, (n,)), ("rows", I8, (5,)),
+         ("chosen", I8), ("dp_e", F8, (3,)), ("d_eps", F8, (3,)), ("sigma_min", F8),
+         ("raw", F8, (n,))]
+    )  # fmt: skip
+
+
+def estimator_state() -> np.ndarray:
+    """The torso estimator: ``t`` the newest sample's time (s); ``p``, ``q``, ``v``, ``w``
+    fd/sample's newest pose and velocities (m, w x y z, m/s, rad/s); ``q_ref`` the Kalman/IMM
+    orientation reference; ``kx`` (filter, state, axis) and ``kp`` (filter, 3, 3) the Kalman
+    filters of position (0) and rotation vector (1); ``mx`` (filter, mode, axis, state), ``mp``
+    (…, 3, 3), ``mu`` (filter, mode, axis) the IMM's (mode 0 static, 1 moving)."""
+    st = _record(
+        [("t", F8), ("p", F8, (3,)), ("q", F8, (4,)), ("v", F8, (3,)), ("w", F8, (3,)),
+         ("q_ref", F8, (4,)), ("kx", F8, (2, 3, 3)), ("kp", F8, (2, 3, 3)),
+         ("mx", F8, (2, 2, 3, 3)), ("mp", F8, (2, 2, 3, 3, 3)), ("mu", F8, (2, 2, 3))]
+    )  # fmt: skip
+    st[0]["q"][0] = st[0]["q_ref"][0] = 1.0
+    return st
+
+
+def task(n: int, dt: float = 1.0 / 60.0) -> np.ndarray:
+    """One step's solver inputs, all in Σ_B: ``jac`` J_M^B (6×n, linear rows first); ``v_b``,
+    ``w_b`` the EE twist the moving base causes, to cancel (m/s, rad/s; w_b zero under P1);
+    ``dp_e`` Δp_E home minus current (m); ``d_eps`` Δε; ``q`` the joints (rad); ``q_ref`` the
+    posture at homing; ``lower``, ``upper`` joint velocity bounds for the step (rad/s);
+    ``target_p``, ``target_rot`` where the EE must be at the end of the step (m, rotation);
+    ``dt`` the control period (s)."""
+    t = _record(
+        [("jac", F8, (6, n)), ("v_b", F8, (3,)), ("w_b", F8, (3,)), ("dp_e", F8, (3,)),
+         ("d_eps", F8, (3,)), ("q", F8, (n,)), ("q_ref", F8, (n,)), ("lower", F8, (n,)),
+         ("upper", F8, (n,)), ("target_p", F8, (3,)), ("target_rot", F8, (3, 3)), ("dt", F8)]
+    )  # fmt: skip
+    r = t[0]
+    r["lower"] = -np.inf
+    r["upper"] = np.inf
+    r["target_rot"] = np.eye(3)
+    r["dt"] = dt
+    return t
+
+
+def work(n: int) -> np.ndarray:
+    """Scratch of every stage (estimator, frames, solvers, step), one record."""
+    m = max(n, 6)
+    z3, z4, z33 = (3,), (4,), (3, 3)
+    return _record(
+        [  # estimator
+            ("tmp4", F8, z4), ("phi", F8, z3), ("rate", F8, z3), ("omega", F8, z3),
+            ("alpha", F8, z3), ("q_new", F8, z4), ("qm", F8, z33), ("xs", F8, z33),
+            ("x_old", F8, (2, 3, 3)), ("p_old", F8, (2, 3, 3, 3)),
+            # frames
+            ("f_tmp", F8, z3), ("f_dp_b", F8, z3), ("f_a3", F8, z3), ("f_b3", F8, z3),
+            ("f_qe", F8, z4), ("f_dq", F8, z4), ("f_r_h", F8, z33), ("f_r_hk", F8, z33),
+            ("f_des", F8, z4), ("f_cur", F8, z4), ("f_q_hk", F8, z4), ("f_tmp4", F8, z4),
+            # solvers
+            ("rhs", F8, (6,)), ("s_rows", F8, (5, n)), ("u", F8, (6, 6)), ("s", F8, (6,)),
+            ("v", F8, (m, 6)), ("xi0", F8, (n,)), ("wrows", F8, (3, n)), ("jx", F8, z3),
+            ("back", F8, (n,)), ("sig3", F8, z3),
+            # step
+            ("now_p", F8, z3), ("now_q", F8, z4), ("vel", F8, z3), ("omg", F8, z3),
+            ("nxt_p", F8, z3), ("nxt_q", F8, z4), ("nxt_v", F8, z3), ("st_tmp4", F8, z4),
+            ("p_e", F8, z3), ("rot", F8, z33), ("r_b0", F8, z33), ("r_t", F8, z33),
+            ("dp_t", F8, z3), ("de_t", F8, z3), ("qdot", F8, (n,)),
+        ]
+    )  # fmt: skip

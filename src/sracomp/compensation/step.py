@@ -1,0 +1,296 @@
+"""The control step as one pipeline of kernels over named state (the one implementation).
+
+1. :func:`gate_and_estimate` — the sample and joint checks, the torso estimator's update, the
+   home refinement, and the torso now (past the latency, with prediction) with its velocity
+   over the period the command is held;
+2. :func:`frames_task` — the EE pose and Jacobian in Σ_B, Section IV-B's Δp_E, Δε and the base
+   twist to cancel, the velocity bounds and (for pose-tracking solvers) the EE target;
+3. :func:`solve_builtin` — none, NBM or RJM (HQP and Pink are solved outside, from the same
+   :class:`~sracomp.compensation.solvers.Task`);
+4. :func:`finish` — the clamp and activation matrix of Section IV-D and the status bits.
+
+:func:`control_step` runs 1–4. Every stage is a numba kernel (``cache=True``: a second process
+loads it from disk); with ``NUMBA_DISABLE_JIT=1`` the same code runs as plain Python. The
+state is in the named records of :mod:`sracomp.compensation.state`; the ``*_entry`` kernels
+take the one-element record arrays (one pointer each across the call) and hand their records on.
+"""
+
+from __future__ import annotations
+
+import math
+
+from sracomp.compensation.estimation import estimator_predict, estimator_update
+from sracomp.compensation.frames import base_twist, correction
+from sracomp.compensation.limits import (
+    FROZEN,
+    POSITION_CLIPPED,
+    VELOCITY_CLIPPED,
+    clamp,
+    velocity_bounds,
+)
+from sracomp.compensation.linalg import njit, qmul_conj, quat_log, quat_to_matrix, svd_rows
+from sracomp.compensation.solvers import choose_release, nbm_solve, rjm_solve
+
+# Status bits (the values of controller.StepStatus).
+NEAR_SINGULARITY, VELOCITY_LIMITED, AT_JOINT_LIMIT, JOINT_FROZEN = 1, 2, 4, 8
+INVALID_INPUT, REJECTED_JUMP = 16, 32
+
+
+@njit
+def _refine_home(pr, g, cs, p, qh, wk):
+    """Average a sample into the home pose while the user has not moved since homing.
+
+    The home frame is the torso pose at homing; while the user keeps standing still, later
+    samples measure that same pose, so their mean estimates it better than the homing window
+    alone (a homing error is an EE offset for the rest of the run). The first sample farther
+    than the tolerances from the running mean ends the refinement for good. The EE reference
+    (its pose in Σ_B at homing) is unchanged.
+    """
+    n_h = cs.hn
+    sq = cs.hsq
+    dot = qh[0] * sq[0] + qh[1] * sq[1] + qh[2] * sq[2] + qh[3] * sq[3]
+    sign = 1.0 if dot >= 0.0 else -1.0
+    qs = wk.nxt_q  # scratch here
+    for i in range(4):
+        qs[i] = sign * qh[i]
+    qmul_conj(qs, g.q_h0, wk.st_tmp4)
+    vn = math.sqrt(wk.st_tmp4[1] ** 2 + wk.st_tmp4[2] ** 2 + wk.st_tmp4[3] ** 2)
+    turned = 2.0 * math.atan2(vn, abs(wk.st_tmp4[0]))
+    d2 = 0.0
+    for i in range(3):
+        d = p[i] - cs.hsp[i] / n_h
+        d2 += d * d
+    if math.sqrt(d2) > pr.ref_tol or turned > pr.ref_rot:
+        cs.refining = 0.0
+        return
+    n_h += 1.0
+    cs.hn = n_h
+    for i in range(3):
+        cs.hsp[i] += p[i]
+        g.p_h0[i] = cs.hsp[i] / n_h
+    for i in range(4):
+        sq[i] += qs[i]
+    nq = math.sqrt(sq[0] ** 2 + sq[1] ** 2 + sq[2] ** 2 + sq[3] ** 2)
+    for i in range(4):
+        g.q_h0[i] = sq[i] / nq
+    quat_to_matrix(g.q_h0, wk.r_t)
+    for i in range(3):
+        for j in range(3):
+            g.r_i_h0[i, j] = wk.r_t[j, i]  # R_I^{H,t0} = R(q_mean)ᵀ
+
+
+@njit
+def gate_and_estimate(pr, g, cs, st, t, p, qh, v, has_v, w, has_w, q, wk):
+    """Stage 1 (see the module docstring). Returns 0, INVALID_INPUT or REJECTED_JUMP: a
+    non-finite or malformed sample or joint vector, a quaternion norm off by > 1 %, a time
+    stamp that does not advance, a torso jump faster than ``max_speed``, or a sample the
+    estimator refuses."""
+    ok = math.isfinite(t)
+    n2 = 0.0
+    for i in range(3):
+        ok = ok and math.isfinite(p[i])
+    for i in range(4):
+        ok = ok and math.isfinite(qh[i])
+        n2 += qh[i] * qh[i]
+    ok = ok and 0.98 < n2 < 1.02
+    if has_v:
+        for i in range(3):
+            ok = ok and math.isfinite(v[i])
+    if has_w:
+        for i in range(3):
+            ok = ok and math.isfinite(w[i])
+    for k in range(q.shape[0]):
+        ok = ok and math.isfinite(q[k])
+    if not ok:
+        return INVALID_INPUT
+    dt_s = t - cs.t_last
+    if not dt_s > 0.0:
+        return INVALID_INPUT
+    dx = p[0] - cs.p_last[0]
+    dy = p[1] - cs.p_last[1]
+    dz = p[2] - cs.p_last[2]
+    if math.sqrt(dx * dx + dy * dy + dz * dz) > pr.max_speed * dt_s:
+        return REJECTED_JUMP
+    if not estimator_update(pr.estimator, pr, st, t, p, qh, v, has_v, w, has_w, wk):
+        return INVALID_INPUT
+    for i in range(3):
+        cs.p_last[i] = p[i]
+    cs.t_last = t
+    if pr.refine == 1 and cs.refining == 1.0:
+        _refine_home(pr, g, cs, p, qh, wk)
+    if pr.predict == 1:
+        # Feed-forward: the torso's mean velocity over the period the command is held.
+        estimator_predict(pr.estimator, st, pr.latency, wk.now_p, wk.now_q, wk.vel, wk.omg,
+                          wk)  # fmt: skip
+        estimator_predict(pr.estimator, st, pr.latency + pr.dt, wk.nxt_p, wk.nxt_q, wk.nxt_v,
+                          wk.omg, wk)  # fmt: skip
+        for i in range(3):
+            wk.vel[i] = (wk.nxt_p[i] - wk.now_p[i]) / pr.dt
+        qmul_conj(wk.nxt_q, wk.now_q, wk.st_tmp4)
+        quat_log(wk.st_tmp4, wk.omg)
+        for i in range(3):
+            wk.omg[i] = wk.omg[i] / pr.dt
+    else:
+        estimator_predict(pr.estimator, st, 0.0, wk.now_p, wk.now_q, wk.vel, wk.omg, wk)
+        for i in range(3):
+            wk.nxt_p[i] = wk.now_p[i]
+        for i in range(4):
+            wk.nxt_q[i] = wk.now_q[i]
+    return 0
+
+
+@njit
+def frames_task(pr, g, cs, jac_raw, p_raw, rot_raw, q, lim, task, wk):
+    """Stage 2 (see the module docstring): fills ``task`` in Σ_B."""
+    n = q.shape[0]
+    jac, p_e, rot = task.jac, wk.p_e, wk.rot
+    if pr.base_is_root == 1:
+        for i in range(3):
+            p_e[i] = p_raw[i]
+            for j in range(3):
+                rot[i, j] = rot_raw[i, j]
+        for r in range(6):
+            for k in range(n):
+                jac[r, k] = jac_raw[r, k]
+    else:  # Σ_B is not the URDF root: R_rootᵀ (· − p_root)
+        for i in range(3):
+            acc = 0.0
+            for k in range(3):
+                acc += g.r_root[k, i] * (p_raw[k] - g.p_root[k])
+            p_e[i] = acc
+            for j in range(3):
+                acc = 0.0
+                for k in range(3):
+                    acc += g.r_root[k, i] * rot_raw[k, j]
+                rot[i, j] = acc
+        for blk in range(2):
+            for i in range(3):
+                for k in range(n):
+                    acc = 0.0
+                    for r in range(3):
+                        acc += g.r_root[r, i] * jac_raw[3 * blk + r, k]
+                    jac[3 * blk + i, k] = acc
+    correction(g, pr.rotation, wk.now_p, wk.now_q, p_e, rot, cs.dp_e, wk.r_b0, cs.d_eps,
+               wk)  # fmt: skip
+    for i in range(3):
+        acc = 0.0
+        for k in range(3):
+            acc += wk.r_b0[k, i] * cs.dp_e[k]
+        task.dp_e[i] = acc
+        task.d_eps[i] = cs.d_eps[i]
+    base_twist(g, pr.rotation, wk.now_q, wk.vel, wk.omg, p_e, wk.r_b0, task.v_b, task.w_b,
+               wk)  # fmt: skip
+    for k in range(n):
+        task.q[k] = q[k]
+    velocity_bounds(lim, q, pr.dt, pr.headroom, task.lower, task.upper)
+    if pr.needs_target == 1:
+        # where the EE must be in Σ_B at the end of the step to be where it was at homing
+        correction(g, pr.rotation, wk.nxt_p, wk.nxt_q, p_e, rot, wk.dp_t, wk.r_t, wk.de_t,
+                   wk)  # fmt: skip
+        quat_to_matrix(g.q_e0, wk.rot)  # R_E,t0 (rot is no longer needed)
+        for i in range(3):
+            acc = 0.0
+            for k in range(3):
+                acc += wk.r_t[k, i] * wk.dp_t[k]
+            task.target_p[i] = p_e[i] + acc
+        for i in range(3):
+            for j in range(3):
+                acc = 0.0
+                for k in range(3):
+                    acc2 = 0.0
+                    for m in range(3):
+                        acc2 += g.r_hb[k, m] * wk.rot[m, j]
+                    acc += wk.r_t[k, i] * acc2
+                task.target_rot[i, j] = acc
+
+
+@njit
+def solve_builtin(pr, cs, task, wk):
+    """Stage 3: none, NBM or RJM into ``wk.qdot``."""
+    out = wk.qdot
+    for k in range(out.shape[0]):
+        out[k] = 0.0
+    if pr.solver == 2:
+        if pr.auto_release == 1:
+            choose_release(task.jac, cs.rows, cs.chosen == 1, pr.switch_margin, wk)
+            cs.chosen = 1
+        rjm_solve(task, cs.rows, pr.pinv, pr.sigma0, pr.nu, pr.damping, pr.k_p, pr.k_o, out,
+                  wk)  # fmt: skip
+    elif pr.solver == 1:
+        nbm_solve(task, pr.pinv, pr.sigma0, pr.nu, pr.damping, pr.k_p, pr.k_o, pr.feedback,
+                  out, wk)  # fmt: skip
+
+
+@njit
+def finish(pr, cs, task, lim, qdot, out, wk):
+    """Stage 4: the limited command into ``out`` and the status bits (INVALID_INPUT, with a
+    zero command, if the solver's output is not finite)."""
+    n = out.shape[0]
+    for k in range(n):
+        cs.raw[k] = qdot[k]
+        if not math.isfinite(qdot[k]):
+            for j in range(n):
+                out[j] = 0.0
+            return INVALID_INPUT
+    speed_bound = False
+    position_bound = False
+    for k in range(n):  # a solver that enforced the bounds itself sits on them
+        a_lo = qdot[k] <= task.lower[k] + 1e-9
+        a_hi = qdot[k] >= task.upper[k] - 1e-9
+        sb = (a_lo and task.lower[k] <= -lim[2, k]) or (a_hi and task.upper[k] >= lim[2, k])
+        speed_bound = speed_bound or sb
+        position_bound = position_bound or ((a_lo or a_hi) and not sb)
+    bits = clamp(pr.clamp, lim, task.q, qdot, task.lower, task.upper, cs.activation, out)
+    status = 0
+    svd_rows(task.jac, 3, n, wk.u, wk.s, wk.v)
+    smin = min(wk.s[0], min(wk.s[1], wk.s[2]))
+    cs.sigma_min = smin
+    if smin < pr.singular:
+        status |= NEAR_SINGULARITY
+    if (bits & VELOCITY_CLIPPED) or speed_bound:
+        status |= VELOCITY_LIMITED
+    if (bits & POSITION_CLIPPED) or position_bound:
+        status |= AT_JOINT_LIMIT
+    if bits & FROZEN:
+        status |= JOINT_FROZEN
+    return status
+
+
+@njit
+def control_step(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, p, qh, v, has_v, w, has_w, q,
+                 task, out, wk):  # fmt: skip
+    """Stages 1–4 for the built-in solvers; the command into ``out`` (zero when halted),
+    returns the status bits."""
+    for k in range(out.shape[0]):
+        out[k] = 0.0
+    bits = gate_and_estimate(pr, g, cs, st, t, p, qh, v, has_v, w, has_w, q, wk)
+    if bits != 0:
+        return bits
+    frames_task(pr, g, cs, jac_raw, p_raw, rot_raw, q, lim, task, wk)
+    solve_builtin(pr, cs, task, wk)
+    return finish(pr, cs, task, lim, wk.qdot, out, wk)
+
+
+@njit
+def control_step_entry(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, p, qh, v, has_v, w,
+                       has_w, q, task, out, wk):  # fmt: skip
+    """:func:`control_step` on the one-element record arrays."""
+    return control_step(pr[0], g[0], cs[0], st[0], lim, jac_raw, p_raw, rot_raw, t, p, qh, v,
+                        has_v, w, has_w, q, task[0], out, wk[0])  # fmt: skip
+
+
+@njit
+def prepare_entry(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, p, qh, v, has_v, w, has_w,
+                  q, task, wk):  # fmt: skip
+    """Stages 1 and 2 on the record arrays, for a solver outside the kernels; the status bits
+    of stage 1 (non-zero: halted, the task not filled)."""
+    bits = gate_and_estimate(pr[0], g[0], cs[0], st[0], t, p, qh, v, has_v, w, has_w, q, wk[0])
+    if bits == 0:
+        frames_task(pr[0], g[0], cs[0], jac_raw, p_raw, rot_raw, q, lim, task[0], wk[0])
+    return bits
+
+
+@njit
+def finish_entry(pr, cs, task, lim, qdot, out, wk):
+    """:func:`finish` on the record arrays."""
+    return finish(pr[0], cs[0], task[0], lim, qdot, out, wk[0])
