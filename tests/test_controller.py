@@ -160,3 +160,27 @@ def test_warm_up_leaves_no_trace(setup, method):
         c.reset(samples[0], setup.q0)
     for s in samples[1:]:
         assert np.array_equal(warm.step(s, setup.q0), cold.step(s, setup.q0))
+
+
+@pytest.mark.parametrize("method", ["rjm", "ours", "hqp"])
+def test_acceleration_limits_hold_in_the_command(setup, method):
+    """With acceleration_limits on, no command changes by more than a·Δt from the one before
+    (the arm's own limits: 5 rad/s² for the Gen3 lite), while the position and speed limits
+    still hold, on noisy paper-condition sensing (the worst case for jumpy commands)."""
+    import dataclasses
+
+    from sracomp.compensation.methods import get_method, method_config
+    from sracomp.evaluation.experiments import run_experiment
+    from sracomp.motion.presets import make_trajectory
+    from sracomp.sim.conditions import get_conditions
+
+    base = ControllerConfig(acceleration_limits=True)
+    limited = dataclasses.replace(setup, controller=base, pinned=frozenset({"acceleration_limits"}))
+    assert method_config(base, get_method(method), dt=1 / 60).acceleration_limits
+    rec = run_experiment(limited, method, make_trajectory("random3d"), get_conditions("paper"))
+    cmd = rec.result.qdot[::4]  # one row per control period
+    accel = np.abs(np.diff(cmd, axis=0)) * 60.0
+    assert np.max(accel) <= 5.0 * (1 + 1e-9)
+    assert rec.run.position_violations == 0 and rec.run.velocity_violations == 0
+    free = run_experiment(setup, method, make_trajectory("random3d"), get_conditions("paper"))
+    assert np.max(np.abs(np.diff(free.result.qdot[::4], axis=0))) * 60.0 > 5.0  # it mattered

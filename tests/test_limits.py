@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sracomp.compensation.limits import (
+    ACCELERATION_CLIPPED,
     HEADROOM,
     POSITION_CLIPPED,
     VELOCITY_CLIPPED,
@@ -21,19 +22,23 @@ DT = 1.0 / 60.0
 class Limiter:
     """The step's two kernels in sequence, as the controller calls them."""
 
-    def __init__(self, lower, upper, vel, dt, mode="recover"):
-        self.lim = np.vstack((lower, upper, vel)).astype(float)
+    def __init__(self, lower, upper, vel, dt, mode="recover", acc=np.inf):
+        n = len(lower)
+        self.lim = np.vstack((lower, upper, vel, np.broadcast_to(acc, (n,)))).astype(float)
         self.dt, self.mode = dt, 1 if mode == "paper" else 0
-        n = self.lim.shape[1]
         self.activation = np.ones(n)
+        self.prev = np.zeros(n)
+        self.lo_pv, self.hi_pv = np.zeros(n), np.zeros(n)
         self.lo, self.hi, self.out = np.zeros(n), np.zeros(n), np.zeros(n)
         self.bits = 0
 
     def apply(self, q, qdot):
         q, qdot = np.asarray(q, float), np.asarray(qdot, float)
-        velocity_bounds(self.lim, q, self.dt, HEADROOM, self.lo, self.hi)
-        self.bits = clamp(self.mode, self.lim, q, qdot, self.lo, self.hi, self.activation,
-                          self.out)  # fmt: skip
+        velocity_bounds(self.lim, q, self.prev, self.dt, HEADROOM, self.lo_pv, self.hi_pv,
+                        self.lo, self.hi)  # fmt: skip
+        self.bits = clamp(self.mode, self.lim, q, qdot, self.lo_pv, self.hi_pv, self.lo,
+                          self.hi, self.activation, self.out)  # fmt: skip
+        self.prev[:] = self.out
         return self.out.copy()
 
 
@@ -41,27 +46,47 @@ def unit(n=3, vel=1.0, mode="recover"):
     return Limiter(np.full(n, -1.0), np.full(n, 1.0), np.full(n, vel), DT, mode)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(
     seed=st.integers(0, 2**32 - 1),
     mode=st.sampled_from(["recover", "paper"]),
     scale=st.floats(0.1, 100.0),
     dt=st.floats(1e-3, 0.1),
+    accel=st.sampled_from([np.inf, 0.5, 5.0, 50.0]),
 )
-def test_limits_never_exceeded(seed, mode, scale, dt):
+def test_limits_never_exceeded(seed, mode, scale, dt, accel):
+    """Position, speed and acceleration limits hold whatever the solver asks (a steady push
+    towards a limit plus noise), the braking bound stopping the joint in time."""
     rng = np.random.default_rng(seed)
     n = 6
     lower = rng.uniform(-3.0, -0.1, n)
     upper = rng.uniform(0.1, 3.0, n)
     vel = rng.uniform(0.05, 3.0, n)
-    limiter = Limiter(lower, upper, vel, dt, mode)
+    limiter = Limiter(lower, upper, vel, dt, mode, accel)
     q = rng.uniform(lower, upper)
-    bias = rng.normal(size=n) * scale  # a steady push towards a limit, plus noise
+    bias = rng.normal(size=n) * scale
+    prev = np.zeros(n)
     for _ in range(400):
         cmd = limiter.apply(q, bias + rng.normal(size=n) * scale)
         assert np.all(np.abs(cmd) <= vel)
+        if mode == "recover":  # the paper's activation zeroes a joint at once, by design
+            assert np.all(np.abs(cmd - prev) <= accel * dt * (1 + 1e-9) + 1e-12)
+        prev = cmd
         q = q + cmd * dt
         assert np.all(q >= lower) and np.all(q <= upper)
+
+
+def test_acceleration_window_and_braking():
+    dt, a = 0.01, 2.0
+    limiter = Limiter(np.array([-10.0]), np.array([10.0]), np.array([1.0]), dt, acc=a)
+    out = [limiter.apply([0.0], [1.0])[0] for _ in range(3)]
+    assert out == pytest.approx([0.02, 0.04, 0.06])  # a·Δt per step from rest
+    assert limiter.bits & ACCELERATION_CLIPPED
+    # near a limit the speed towards it is the braking speed: v Δt + v²/2a = d
+    limiter = Limiter(np.array([-1.0]), np.array([0.01]), np.array([5.0]), dt, acc=a)
+    limiter.prev[:] = 5.0  # as if it had been moving at full speed
+    v = limiter.apply([0.0], [5.0])[0]
+    assert v * dt + v * v / (2 * a) == pytest.approx(0.01 * HEADROOM, rel=1e-9)
 
 
 def test_velocity_clamp_is_per_joint():

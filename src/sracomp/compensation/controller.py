@@ -59,6 +59,7 @@ class StepStatus(IntFlag):
     INVALID_INPUT = 16
     REJECTED_JUMP = 32
     NOT_HOMED = 64
+    ACCELERATION_LIMITED = 128
 
     @classmethod
     def of(cls, bits: int) -> StepStatus:
@@ -128,6 +129,12 @@ class ControllerConfig:
     home_refine_tolerance_deg: float = option(
         1.0, "deg", "... or turned this far from the running mean orientation, > 0"
     )
+    acceleration_limits: bool = option(
+        False, "", "limit joint accelerations (the arm's own, or max_acceleration); off: the paper"
+    )
+    max_acceleration: float = option(
+        0.0, "rad/s²", "with acceleration_limits: this limit on every joint; 0: the arm's own"
+    )
     max_torso_speed: float = option(
         3.0, "m/s", "samples implying a faster torso jump are rejected, > 0"
     )
@@ -154,6 +161,7 @@ class ControllerConfig:
                 raise ConfigError(f"{key} must be a finite number > 0, got {value}")
         for key in (
             "singularity_threshold",
+            "max_acceleration",
             "latency",
             "posture_gain",
             "pink_orientation_cost",
@@ -266,7 +274,12 @@ class CompensationController:
         self._state = state.ctrl_state(n)
         self._state[0].rows[:] = self._rows
         self._estimator = state.estimator_state()
-        self._lim = np.vstack((self.limits.lower, self.limits.upper, self.limits.velocity))
+        acc = np.full(n, np.inf)
+        if self.config.acceleration_limits:
+            acc = self.limits.acceleration
+            if self.config.max_acceleration > 0.0:
+                acc = np.full(n, self.config.max_acceleration)
+        self._lim = np.vstack((self.limits.lower, self.limits.upper, self.limits.velocity, acc))
         self._task = state.task(n, self.config.dt)
         self._work = state.work(n)
         # the kernels take plain ndarray views of the records: a recarray crosses into numba
@@ -367,6 +380,7 @@ class CompensationController:
         cs.chosen = 0
         cs.dp_e[:] = 0.0
         cs.d_eps[:] = 0.0
+        cs.prev[:] = 0.0  # the arm is at rest when it homes
         self.home = home
         estimator_reset(pr.estimator, pr, self._estimator[0], *self._sample_parts(sample))
         self._task[0].q_ref[:] = q
@@ -384,6 +398,7 @@ class CompensationController:
 
     def _halt(self, why: StepStatus) -> FloatArray:
         self.status = why
+        self._state[0].prev[:] = 0.0  # the zero command is the one in force now
         return self._zero
 
     def step(self, sample: TorsoSample, q: FloatArray) -> FloatArray:

@@ -7,6 +7,11 @@ Per step, with joint positions θ (rad), command θ̇ (rad/s) and control period
    ``v_lo = clip((θ_min − θ)/Δt, −θ̇_lim, 0)`` and ``v_hi = clip((θ_max − θ)/Δt, 0, θ̇_lim)``, so
    ``θ + θ̇ Δt`` stays in ``[θ_min, θ_max]`` (the headroom is shrunk by 1e-12 relative so rounding
    never crosses a limit) and a joint found outside may move back in but not further out;
+   with an acceleration limit a the bound towards a limit at distance d is also the braking
+   speed ``−aΔt + √((aΔt)² + 2ad)``, so the joint can always stop in time;
+2b. acceleration bound (beyond the paper): ``θ̇_i`` within ``θ̇_prev ± a Δt`` of the command in
+   force, intersected with step 2's window — where the two do not meet (a limit reached
+   faster than a allows), the position and speed bounds win;
 3. activation ``H = diag(H_i)``, output ``H θ̇``:
 
    * ``"paper"`` mode: ``H_i = 1`` while ``θ_min < θ_i < θ_max``, else 0. The paper's rule, as
@@ -20,40 +25,67 @@ The kernels here are the one implementation (the controller's step calls them).
 
 from __future__ import annotations
 
+import math
+
 from sracomp.compensation.linalg import njit
 
 CLAMP_MODES = ("recover", "paper")
 HEADROOM = 1.0 - 1e-12
 #: Which limit shaped a command (bits returned by :func:`clamp`).
-VELOCITY_CLIPPED, POSITION_CLIPPED, FROZEN = 1, 2, 4
+VELOCITY_CLIPPED, POSITION_CLIPPED, FROZEN, ACCELERATION_CLIPPED = 1, 2, 4, 8
 
 
 @njit
-def velocity_bounds(lim, q, dt, headroom, lo, hi):
-    """Per-joint bounds ``lo ≤ θ̇ ≤ hi`` (rad/s) that keep ``q + θ̇ Δt`` within the position
-    limits and θ̇ within the speed limits; ``lim`` rows are lower, upper, speed."""
+def _braking(d, a, dt):
+    """Largest speed towards a limit ``d`` away that can still stop within it at deceleration
+    ``a`` (after this step's Δt at that speed): ``v Δt + v²/(2a) ≤ d``."""
+    if not math.isfinite(a):
+        return math.inf
+    ad = a * dt
+    return -ad + math.sqrt(ad * ad + 2.0 * a * max(d, 0.0))
+
+
+@njit
+def velocity_bounds(lim, q, prev, dt, headroom, lo_pv, hi_pv, lo, hi):
+    """Per-joint bounds (rad/s): ``lo_pv ≤ θ̇ ≤ hi_pv`` keep ``q + θ̇ Δt`` within the position
+    limits (and able to brake before them) and θ̇ within the speed limits; ``lo ≤ θ̇ ≤ hi``
+    also keep it within ``prev ± aΔt``. ``lim`` rows: lower, upper, speed, acceleration."""
     factor = headroom / dt
     for k in range(q.shape[0]):
-        x = (lim[0, k] - q[k]) * factor
-        lo[k] = min(max(x, -lim[2, k]), 0.0)
-        x = (lim[1, k] - q[k]) * factor
-        hi[k] = min(max(x, 0.0), lim[2, k])
+        a = lim[3, k]
+        x = max((lim[0, k] - q[k]) * factor, -_braking(headroom * (q[k] - lim[0, k]), a, dt))
+        lo_pv[k] = min(max(x, -lim[2, k]), 0.0)
+        x = min((lim[1, k] - q[k]) * factor, _braking(headroom * (lim[1, k] - q[k]), a, dt))
+        hi_pv[k] = min(max(x, 0.0), lim[2, k])
+        lo_a = prev[k] - a * dt
+        hi_a = prev[k] + a * dt
+        lo[k] = max(lo_pv[k], lo_a)
+        hi[k] = min(hi_pv[k], hi_a)
+        if lo[k] > hi[k]:  # the acceleration window misses the safe one: safety first
+            if lo_a > hi_pv[k]:
+                lo[k] = hi[k] = hi_pv[k]
+            else:
+                lo[k] = hi[k] = lo_pv[k]
 
 
 @njit
-def clamp(mode, lim, q, qdot, lo, hi, activation, out):
+def clamp(mode, lim, q, qdot, lo_pv, hi_pv, lo, hi, activation, out):
     """The limited command ``H θ̇`` into ``out`` (steps 1–3 above; ``mode`` 1 is the paper's
-    freezing activation). Returns the bits VELOCITY_CLIPPED | POSITION_CLIPPED | FROZEN."""
+    freezing activation). Returns the bits VELOCITY_CLIPPED | POSITION_CLIPPED | FROZEN |
+    ACCELERATION_CLIPPED."""
     bits = 0
     frozen = False
     for k in range(q.shape[0]):
         vk = min(max(qdot[k], -lim[2, k]), lim[2, k])
         if vk != qdot[k]:
             bits |= VELOCITY_CLIPPED
-        ok = min(max(vk, lo[k]), hi[k])
-        bound = ok != vk
+        safe = min(max(vk, lo_pv[k]), hi_pv[k])
+        bound = safe != vk
         if bound:
             bits |= POSITION_CLIPPED
+        ok = min(max(safe, lo[k]), hi[k])
+        if ok != safe:
+            bits |= ACCELERATION_CLIPPED
         if mode == 1:
             if q[k] <= lim[0, k] or q[k] >= lim[1, k]:
                 activation[k] = 0.0

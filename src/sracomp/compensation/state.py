@@ -90,12 +90,13 @@ def ctrl_state(n: int) -> np.ndarray:
     refinement (``refining``, count ``hn``, running sums ``hsp``, ``hsq``), the activation H,
     RJM's kept ``rows`` and whether the auto release has ``chosen``, and the last step's
     diagnostics: ``dp_e`` (Δp_E, Σ_H,t0, m), ``d_eps`` (Δε, Σ_B), ``sigma_min`` (σ_min of J_Mv,
-    m/rad), ``raw`` (the solver's output before the clamp, rad/s)."""
+    m/rad), ``raw`` (the solver's output before the clamp, rad/s); ``prev`` the command in force
+    (rad/s), from which the acceleration limit counts."""
     return _record(
         [("t_last", F8), ("p_last", F8, (3,)), ("refining", F8), ("hn", F8),
          ("hsp", F8, (3,)), ("hsq", F8, (4,)), ("activation", F8, (n,)), ("rows", I8, (5,)),
          ("chosen", I8), ("dp_e", F8, (3,)), ("d_eps", F8, (3,)), ("sigma_min", F8),
-         ("raw", F8, (n,))]
+         ("raw", F8, (n,)), ("prev", F8, (n,))]
     )  # fmt: skip
 
 
@@ -155,6 +156,7 @@ def work(n: int) -> np.ndarray:
             ("now_p", F8, z3), ("now_q", F8, z4), ("vel", F8, z3), ("omg", F8, z3),
             ("nxt_p", F8, z3), ("nxt_q", F8, z4), ("nxt_v", F8, z3), ("st_tmp4", F8, z4),
             ("p_e", F8, z3), ("rot", F8, z33), ("r_b0", F8, z33), ("r_t", F8, z33),
-            ("dp_t", F8, z3), ("de_t", F8, z3), ("qdot", F8, (n,)),
+            ("dp_t", F8, z3), ("de_t", F8, z3), ("qdot", F8, (n,)), ("lo_pv", F8, (n,)),
+            ("hi_pv", F8, (n,)),
         ]
     )  # fmt: skip

@@ -22,6 +22,7 @@ import math
 from sracomp.compensation.estimation import estimator_predict, estimator_update
 from sracomp.compensation.frames import base_twist, correction
 from sracomp.compensation.limits import (
+    ACCELERATION_CLIPPED,
     FROZEN,
     POSITION_CLIPPED,
     VELOCITY_CLIPPED,
@@ -34,6 +35,7 @@ from sracomp.compensation.solvers import choose_release, nbm_solve, rjm_solve
 # Status bits (the values of controller.StepStatus).
 NEAR_SINGULARITY, VELOCITY_LIMITED, AT_JOINT_LIMIT, JOINT_FROZEN = 1, 2, 4, 8
 INVALID_INPUT, REJECTED_JUMP = 16, 32
+ACCELERATION_LIMITED = 128
 
 
 @njit
@@ -182,7 +184,8 @@ def frames_task(pr, g, cs, jac_raw, p_raw, rot_raw, q, lim, task, wk):
                wk)  # fmt: skip
     for k in range(n):
         task.q[k] = q[k]
-    velocity_bounds(lim, q, pr.dt, pr.headroom, task.lower, task.upper)
+    velocity_bounds(lim, q, cs.prev, pr.dt, pr.headroom, wk.lo_pv, wk.hi_pv, task.lower,
+                    task.upper)  # fmt: skip
     if pr.needs_target == 1:
         # where the EE must be in Σ_B at the end of the step to be where it was at homing
         correction(g, pr.rotation, wk.nxt_p, wk.nxt_q, p_e, rot, wk.dp_t, wk.r_t, wk.de_t,
@@ -231,16 +234,23 @@ def finish(pr, cs, task, lim, qdot, out, wk):
         if not math.isfinite(qdot[k]):
             for j in range(n):
                 out[j] = 0.0
+                cs.prev[j] = 0.0
             return INVALID_INPUT
     speed_bound = False
     position_bound = False
+    accel_bound = False
     for k in range(n):  # a solver that enforced the bounds itself sits on them
         a_lo = qdot[k] <= task.lower[k] + 1e-9
         a_hi = qdot[k] >= task.upper[k] - 1e-9
+        by_acc = (a_lo and task.lower[k] > wk.lo_pv[k]) or (a_hi and task.upper[k] < wk.hi_pv[k])
         sb = (a_lo and task.lower[k] <= -lim[2, k]) or (a_hi and task.upper[k] >= lim[2, k])
-        speed_bound = speed_bound or sb
-        position_bound = position_bound or ((a_lo or a_hi) and not sb)
-    bits = clamp(pr.clamp, lim, task.q, qdot, task.lower, task.upper, cs.activation, out)
+        accel_bound = accel_bound or by_acc
+        speed_bound = speed_bound or (sb and not by_acc)
+        position_bound = position_bound or ((a_lo or a_hi) and not sb and not by_acc)
+    bits = clamp(pr.clamp, lim, task.q, qdot, wk.lo_pv, wk.hi_pv, task.lower, task.upper,
+                 cs.activation, out)  # fmt: skip
+    for k in range(n):
+        cs.prev[k] = out[k]
     status = 0
     svd_rows(task.jac, 3, n, wk.u, wk.s, wk.v)
     smin = min(wk.s[0], min(wk.s[1], wk.s[2]))
@@ -253,6 +263,8 @@ def finish(pr, cs, task, lim, qdot, out, wk):
         status |= AT_JOINT_LIMIT
     if bits & FROZEN:
         status |= JOINT_FROZEN
+    if (bits & ACCELERATION_CLIPPED) or accel_bound:
+        status |= ACCELERATION_LIMITED
     return status
 
 
@@ -265,6 +277,8 @@ def control_step(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, p, qh, v, has_v
         out[k] = 0.0
     bits = gate_and_estimate(pr, g, cs, st, t, p, qh, v, has_v, w, has_w, q, wk)
     if bits != 0:
+        for k in range(out.shape[0]):
+            cs.prev[k] = 0.0  # the zero command is the one in force now
         return bits
     frames_task(pr, g, cs, jac_raw, p_raw, rot_raw, q, lim, task, wk)
     solve_builtin(pr, cs, task, wk)
@@ -287,6 +301,9 @@ def prepare_entry(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, p, qh, v, has_
     bits = gate_and_estimate(pr[0], g[0], cs[0], st[0], t, p, qh, v, has_v, w, has_w, q, wk[0])
     if bits == 0:
         frames_task(pr[0], g[0], cs[0], jac_raw, p_raw, rot_raw, q, lim, task[0], wk[0])
+    else:
+        for k in range(q.shape[0]):
+            cs[0].prev[k] = 0.0
     return bits
 
 

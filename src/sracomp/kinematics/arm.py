@@ -26,6 +26,16 @@ BUILTIN_ARMS: dict[str, tuple[str, str, str]] = {
     "gen3lite": ("gen3lite.urdf", "base_link", "tool_frame"),
     "panda": ("panda.urdf", "panda_link0", "panda_link8"),
 }
+#: Joint acceleration limits (rad/s²) of the built-in arms. Panda: Franka Emika's published
+#: joint limits ("Robot and interface specifications": 15, 7.5, 10, 12.5, 15, 20, 20 rad/s²).
+#: Gen3 lite: Kinova publishes none; 5 rad/s² on every joint is sracomp's assumption (about a
+#: fifth of a second from rest to its 1.6 rad/s speed limit).
+BUILTIN_ACCELERATION: dict[str, tuple[float, ...]] = {
+    "gen3lite": (5.0,) * 6,
+    "panda": (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0),
+}
+#: Joint acceleration limit assumed for a URDF arm, which has none (rad/s²); set your arm's.
+DEFAULT_ACCELERATION = 10.0
 
 # Stand-in bound written into the URDF for a continuous joint so that Pinocchio parses it as a
 # plain 1-DoF revolute joint (nq = 1) instead of a (cos, sin) pair; sracomp then treats the joint
@@ -41,14 +51,19 @@ class JointLimits:
         lower: lowest joint positions (rad or m); ``-inf`` where unbounded.
         upper: highest joint positions (rad or m); ``+inf`` where unbounded.
         velocity: symmetric joint speed limits (rad/s or m/s), all > 0.
+        acceleration: symmetric joint acceleration limits (rad/s² or m/s²), > 0; ``inf`` (the
+            default) where none applies.
     """
 
     lower: FloatArray
     upper: FloatArray
     velocity: FloatArray
+    acceleration: FloatArray | None = None
 
     def __post_init__(self) -> None:
-        for name in ("lower", "upper", "velocity"):
+        if self.acceleration is None:
+            object.__setattr__(self, "acceleration", np.full(np.shape(self.lower), np.inf))
+        for name in ("lower", "upper", "velocity", "acceleration"):
             arr = np.array(getattr(self, name), dtype=np.float64)
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
@@ -61,6 +76,8 @@ class JointLimits:
             raise RobotModelError("every joint needs lower < upper position limit")
         if not np.all(np.isfinite(self.velocity)) or np.any(self.velocity <= 0.0):
             raise RobotModelError("every joint needs a finite velocity limit > 0")
+        if self.acceleration.shape != (n,) or np.any(~(self.acceleration > 0.0)):
+            raise RobotModelError("joint acceleration limits must be > 0 (inf: none)")
 
     def within(self, q: FloatArray, tol: float = 0.0) -> bool:
         """True if every joint of ``q`` lies in ``[lower - tol, upper + tol]``."""
@@ -201,8 +218,11 @@ class ArmModel:
                 f"joints {', '.join(missing)} have no velocity limit in {path}; "
                 "give one with --velocity-limit"
             )
+        acc = np.full(self.n, DEFAULT_ACCELERATION)
+        if name in BUILTIN_ACCELERATION and len(BUILTIN_ACCELERATION[name]) == self.n:
+            acc = np.array(BUILTIN_ACCELERATION[name])
         try:
-            self.limits = JointLimits(lower, upper, vel)
+            self.limits = JointLimits(lower, upper, vel, acc)
         except RobotModelError as exc:
             raise RobotModelError(f"{path}: {exc}") from exc
         self.masses = tuple(float(model.inertias[j].mass) for j in range(1, model.njoints))
@@ -244,6 +264,7 @@ class ArmModel:
         velocity: float | FloatArray | None = None,
         lower: FloatArray | None = None,
         upper: FloatArray | None = None,
+        acceleration: float | FloatArray | None = None,
     ) -> ArmModel:
         """A copy of this arm with some joint limits overridden (scalars broadcast)."""
         lim = self.limits
@@ -258,6 +279,7 @@ class ArmModel:
             lower=pick(lower, lim.lower, "lower limit"),
             upper=pick(upper, lim.upper, "upper limit"),
             velocity=pick(velocity, lim.velocity, "velocity limit"),
+            acceleration=pick(acceleration, lim.acceleration, "acceleration limit"),
         )
         return new
 

@@ -57,7 +57,7 @@ class Conditions:
         if self.velocity_limit == 0.0:
             return arm_limits
         vel = np.full_like(arm_limits.velocity, self.velocity_limit)
-        return JointLimits(arm_limits.lower, arm_limits.upper, vel)
+        return JointLimits(arm_limits.lower, arm_limits.upper, vel, arm_limits.acceleration)
 
 
 CONDITIONS: dict[str, Conditions] = {
