@@ -282,10 +282,9 @@ class CompensationController:
         self._lim = np.vstack((self.limits.lower, self.limits.upper, self.limits.velocity, acc))
         self._task = state.task(n, self.config.dt)
         self._work = state.work(n)
-        # the kernels take plain ndarray views of the records: a recarray crosses into numba
-        # through a slow path (about 2 µs each, against 0.15 µs for an ndarray)
+        # the kernels take plain ndarray views of the records (see state.kernel_view)
         self._kernel_args = tuple(
-            a.view(np.ndarray)
+            state.kernel_view(a)
             for a in (self._params, self._geometry, self._state, self._estimator, self._task,
                       self._work)
         )  # fmt: skip
@@ -432,7 +431,7 @@ class CompensationController:
                                          wk)  # fmt: skip
             if bits == 0:
                 solve = self.solver.solve  # type: ignore[attr-defined]
-                qdot = np.asarray(solve(task[0]), dtype=np.float64)
+                qdot = np.asarray(solve(self._task[0]), dtype=np.float64)
                 if qdot.shape != (self.n,):
                     return self._halt(StepStatus.INVALID_INPUT)
                 bits = kernels.finish_entry(pr, cs, task, lim, qdot, self._cmd, wk)

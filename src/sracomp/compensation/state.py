@@ -17,14 +17,32 @@ namedtuples.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 F8, I8 = np.float64, np.int64
 
 
+@functools.cache
+def _dtype(fields: tuple[tuple, ...]) -> np.dtype:
+    # One dtype object per layout: numba recognises a dtype it has seen by identity on its
+    # fast dispatch path; an equal but new dtype object per controller costs ~6 µs a call.
+    return np.dtype(list(fields))
+
+
 def _record(fields: list[tuple]) -> np.recarray:
     """A one-element record array (attribute access: ``arr[0].field`` is a view)."""
-    return np.zeros(1, dtype=np.dtype(fields)).view(np.recarray)
+    return np.zeros(1, dtype=_dtype(tuple(fields))).view(np.recarray)
+
+
+def kernel_view(arr: np.recarray) -> np.ndarray:
+    """The plain-ndarray view of a record array that the kernels take, with the one shared
+    dtype object of its layout: numba's dispatcher then recognises the type on its fast path
+    (a recarray, or a fresh dtype object, goes through ``typeof`` at ~100 µs per argument)."""
+    base = _dtype(tuple(tuple(f) if len(f) == 2 else (f[0], f[1], f[2])
+                        for f in arr.dtype.descr))  # fmt: skip
+    return arr.view(dtype=base, type=np.ndarray)
 
 
 PARAM_FIELDS = [
