@@ -205,4 +205,4 @@ def test_config_file_options_win_over_a_methods_defaults(tmp_path, capsys):
         used[label] = json.loads((out / "metrics.json").read_text())["meta"]["controller"]
     assert used["default"]["k_p"] == 10.0 and used["file"]["k_p"] == 3.0
     assert used["file"]["estimator"] == "imm"  # what the file does not set stays the method's
-    assert used["file"]["solver"] == "rjm"  # the solver is the one --method names
+    assert used["file"]["solver"] == "bounded"  # the solver is the one --method names

@@ -83,7 +83,7 @@ def test_rjm_step_cancels_position_and_kept_orientation(setup, v, w):
 
 
 @pytest.mark.parametrize(("v", "w"), TWISTS)
-@pytest.mark.parametrize("solver", ["nbm", "hqp"])
+@pytest.mark.parametrize("solver", ["nbm", "hqp", "bounded"])
 def test_position_twist_is_cancelled(setup, solver, v, w):
     _, qdot, (p0, q0, t, q) = one_step(setup, solver, v, w)
     lin, _ = ee_twist(setup, p0, q0, v, w, t, q, qdot)
@@ -123,10 +123,10 @@ def test_orientation_feedback_turns_back(setup):
 
 @pytest.mark.parametrize(
     ("preset", "pos_mm", "rot_deg"),
-    # twist turns the torso about z, which RJM keeps: tight on both. lean and random6d also
-    # turn it about the axis RJM releases (ω_x of Σ_B), which the bound on the orientation
-    # reflects (about 17° and 11° today); a wrong ω_B or lever arm still breaks them.
-    [("twist", 3.0, 6.0), ("lean", 3.0, 20.0), ("random6d", 3.0, 13.0)],
+    # ours keeps all three orientation axes (below the position): 0.3° on twist and random6d,
+    # 7.5° on lean today, where the joints cannot also hold the EE's pitch; a wrong ω_B or
+    # lever arm breaks these bounds.
+    [("twist", 3.0, 3.0), ("lean", 3.0, 10.0), ("random6d", 3.0, 3.0)],
 )
 def test_rotating_presets_are_compensated_in_position_and_orientation(
     setup, preset, pos_mm, rot_deg
@@ -140,4 +140,4 @@ def test_rotating_presets_are_compensated_in_position_and_orientation(
 
 def test_method_registry_gives_the_physics_tests_real_methods():
     cfg = method_config(ControllerConfig(), get_method("ours"), dt=DT)
-    assert cfg.rotation and cfg.solver == "rjm"
+    assert cfg.rotation and cfg.solver == "bounded"

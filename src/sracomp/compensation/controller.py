@@ -44,7 +44,7 @@ from sracomp.kinematics.mount import Mount
 from sracomp.motion.trajectory import TorsoSample
 from sracomp.spatial import FloatArray
 
-SOLVERS = ("none", "nbm", "rjm", "hqp", "pink")
+SOLVERS = ("none", "nbm", "rjm", "bounded", "hqp", "pink")
 Gain = float | tuple[float, float, float]
 
 
@@ -86,7 +86,7 @@ class ControllerConfig:
     #: Keys of earlier releases, for a one-line error that names the new one.
     RENAMED_KEYS: ClassVar[dict[str, str]] = {"method": "solver"}
 
-    solver: str = option("rjm", "", "solver: none | nbm | rjm | hqp | pink")
+    solver: str = option("rjm", "", "solver: none | nbm | rjm | bounded | hqp | pink")
     dt: float = option(1.0 / 60.0, "s", "control period (the command is held this long), > 0")
     k_p: Gain = option(5.0, "1/s", "EE position feedback gain K_P (scalar or 3 values), >= 0")
     k_o: Gain = option(2.0, "1/s", "EE orientation feedback gain K_O (scalar or 3 values), >= 0")

@@ -13,8 +13,9 @@ Methods (what every comparison shows):
 
 Beyond the paper (all with torso-rotation compensation, i.e. without assumption P1):
 
-* ``ours_nopred`` — RJM on an IMM-filtered torso estimate (static / constant-acceleration
-  Kalman filters), no prediction;
+* ``ours_nopred`` — the bounded two-level least squares (EE position strictly before EE
+  orientation, the joint bounds as constraints; ``solver = "bounded"``) on an IMM-filtered
+  torso estimate (static / constant-acceleration Kalman filters), no prediction;
 * ``ours`` — the same, predicting the torso past the sensor latency and over the control
   period (the feed-forward is the mean torso velocity while the command is held);
 * ``hqp`` — strict hierarchical QP (position, orientation, posture) with hard joint limits on
@@ -85,13 +86,13 @@ METHOD_SPECS: dict[str, MethodSpec] = {
         ),
         MethodSpec(
             "ours_nopred",
-            "RJM + rotation compensation on an IMM/Kalman estimate",
-            (("solver", "rjm"), *_OURS),
+            "bounded least squares + rotation compensation on an IMM/Kalman estimate",
+            (("solver", "bounded"), *_OURS),
         ),
         MethodSpec(
             "ours",
-            "RJM + rotation compensation + IMM/Kalman prediction past the delay",
-            (("solver", "rjm"), *_OURS, *_PREDICT),
+            "bounded least squares + rotation compensation + IMM/Kalman prediction",
+            (("solver", "bounded"), *_OURS, *_PREDICT),
         ),
         MethodSpec(
             "hqp",

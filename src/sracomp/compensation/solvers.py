@@ -18,7 +18,7 @@ from sracomp.errors import ConfigError
 from sracomp.spatial import FloatArray
 
 AXES = ("x", "y", "z")
-SOLVER_CODES = {"none": 0, "nbm": 1, "rjm": 2, "hqp": 3, "pink": 3}
+SOLVER_CODES = {"none": 0, "nbm": 1, "rjm": 2, "hqp": 3, "pink": 3, "bounded": 4}
 
 
 def gain3(value: float | tuple[float, float, float], label: str) -> FloatArray:
@@ -115,3 +115,161 @@ def choose_release(jac, rows, chosen, margin, sw):
             rows[r] = 3 + a
             r += 1
     return current
+
+
+@njit
+def _solve_kkt(kkt, rhs, m, sol):
+    """Solve the m×m system ``kkt sol = rhs`` in place by Gaussian elimination with partial
+    pivoting (kkt and rhs are overwritten); a pivot below 1e-14 leaves its unknown at 0."""
+    for col in range(m):
+        piv = col
+        best = abs(kkt[col, col])
+        for r in range(col + 1, m):
+            if abs(kkt[r, col]) > best:
+                best, piv = abs(kkt[r, col]), r
+        if piv != col:
+            for c in range(m):
+                kkt[col, c], kkt[piv, c] = kkt[piv, c], kkt[col, c]
+            rhs[col], rhs[piv] = rhs[piv], rhs[col]
+        if best < 1e-14:
+            continue
+        for r in range(col + 1, m):
+            f = kkt[r, col] / kkt[col, col]
+            if f != 0.0:
+                for c in range(col, m):
+                    kkt[r, c] -= f * kkt[col, c]
+                rhs[r] -= f * rhs[col]
+    for col in range(m - 1, -1, -1):
+        if abs(kkt[col, col]) < 1e-14:
+            sol[col] = 0.0
+            continue
+        acc = rhs[col]
+        for c in range(col + 1, m):
+            acc -= kkt[col, c] * sol[c]
+        sol[col] = acc / kkt[col, col]
+
+
+@njit
+def box_qp(h, g, e_mat, me, lo, hi, x, sw):
+    """``min ½ xᵀ h x + gᵀ x`` s.t. ``e_mat[:me] x = e_mat[:me] x₀`` and ``lo ≤ x ≤ hi``, from a
+    feasible ``x`` (= x₀, overwritten with the optimum): a primal active-set method on the box
+    (Nocedal & Wright, Alg. 16.3) with the equalities always active. ``h`` positive definite.
+    Returns the number of iterations."""
+    n = x.shape[0]
+    fixed = sw.fixed
+    for i in range(n):
+        fixed[i] = -1 if x[i] <= lo[i] else (1 if x[i] >= hi[i] else 0)
+    kkt, rhs, sol, grad = sw.kkt, sw.kkt_rhs, sw.kkt_sol, sw.grad
+    for it in range(4 * n + 8):
+        for i in range(n):  # gradient of the objective at x
+            acc = g[i]
+            for j in range(n):
+                acc += h[i, j] * x[j]
+            grad[i] = acc
+        # equality-constrained step on the free variables: [H_FF E_Fᵀ; E_F −δI] [p; ν] = [−∇_F; 0]
+        nf = 0
+        for i in range(n):
+            if fixed[i] == 0:
+                sw.free[nf] = i
+                nf += 1
+        m = nf + me
+        for r in range(m):
+            rhs[r] = 0.0
+            for c in range(m):
+                kkt[r, c] = 0.0
+        for a in range(nf):
+            i = sw.free[a]
+            rhs[a] = -grad[i]
+            for b in range(nf):
+                kkt[a, b] = h[i, sw.free[b]]
+            for k in range(me):
+                kkt[a, nf + k] = e_mat[k, i]
+                kkt[nf + k, a] = e_mat[k, i]
+        for k in range(me):
+            kkt[nf + k, nf + k] = -1e-12
+        _solve_kkt(kkt, rhs, m, sol)
+        step = 0.0
+        for a in range(nf):
+            step = max(step, abs(sol[a]))
+        if step < 1e-12:
+            # optimal on this working set: release the fixed variable whose multiplier has
+            # the wrong sign (the objective would fall moving it off its bound), if any
+            worst, which = 1e-10, -1
+            for i in range(n):
+                if fixed[i] == 0:
+                    continue
+                lag = grad[i]
+                for k in range(me):
+                    lag += e_mat[k, i] * sol[nf + k]
+                viol = -lag if fixed[i] < 0 else lag
+                if viol > worst:
+                    worst, which = viol, i
+            if which < 0:
+                return it
+            fixed[which] = 0
+            continue
+        alpha, block = 1.0, -1
+        for a in range(nf):
+            i, p = sw.free[a], sol[a]
+            if p < 0.0 and lo[i] - x[i] > alpha * p:
+                alpha, block = (lo[i] - x[i]) / p, i
+            elif p > 0.0 and hi[i] - x[i] < alpha * p:
+                alpha, block = (hi[i] - x[i]) / p, i
+        for a in range(nf):
+            x[sw.free[a]] += alpha * sol[a]
+        if block >= 0:
+            fixed[block] = -1 if sol_sign(sol, sw.free, nf, block) < 0.0 else 1
+            x[block] = lo[block] if fixed[block] < 0 else hi[block]
+    return 4 * n + 8
+
+
+@njit
+def sol_sign(sol, free, nf, i):
+    """The step's component for variable ``i`` (a free one)."""
+    for a in range(nf):
+        if free[a] == i:
+            return sol[a]
+    return 0.0
+
+
+@njit
+def bounded_solve(task, rows, k_p, k_o, out, sw):
+    """The compensation task as a strict two-level least squares with the joint bounds as
+    constraints (``solver = "bounded"``, ``ours``): level 1 the EE position,
+    ``min ‖J_Mv x − b_v‖² + ε₁‖x‖²``, b_v = −v_B + K_P Δp_E; level 2 the EE orientation,
+    ``min ‖J_Mω x − b_ω‖² + ε₂‖x‖²``, b_ω = K_O Δε − ω_B, keeping ``J_Mv x`` at level 1's
+    optimum; both within ``lower ≤ x ≤ upper`` (ε₁ = 1e-6, ε₂ = 1e-9 keep each level strictly
+    convex near singularities). Where the bounds bite, the EE velocity keeps its direction as
+    far as the joints allow, instead of a per-joint clip bending it. ``rows`` is unused (all
+    three orientation axes are kept: the hierarchy, not a released axis, resolves the
+    redundancy)."""
+    jac = task.jac
+    n = jac.shape[1]
+    h, g = sw.h, sw.g
+    for i in range(3):
+        sw.rhs[i] = -task.v_b[i] + k_p[i] * task.dp_e[i]
+    for i in range(n):  # level 1
+        acc = 0.0
+        for r in range(3):
+            acc -= jac[r, i] * sw.rhs[r]
+        g[i] = acc
+        for j in range(n):
+            acc = 0.0
+            for r in range(3):
+                acc += jac[r, i] * jac[r, j]
+            h[i, j] = acc + (1e-6 if i == j else 0.0)
+        out[i] = min(max(0.0, task.lower[i]), task.upper[i])
+    box_qp(h, g, jac, 0, task.lower, task.upper, out, sw)
+    for ax in range(3):  # level 2: the EE orientation
+        sw.rhs[3 + ax] = k_o[ax] * task.d_eps[ax] - task.w_b[ax]
+    for i in range(n):
+        acc = 0.0
+        for ax in range(3):
+            acc -= jac[3 + ax, i] * sw.rhs[3 + ax]
+        g[i] = acc
+        for j in range(n):
+            acc = 0.0
+            for ax in range(3):
+                acc += jac[3 + ax, i] * jac[3 + ax, j]
+            h[i, j] = acc + (1e-9 if i == j else 0.0)
+    box_qp(h, g, jac, 3, task.lower, task.upper, out, sw)

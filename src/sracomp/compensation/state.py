@@ -169,7 +169,9 @@ def work(n: int) -> np.ndarray:
             # solvers
             ("rhs", F8, (6,)), ("s_rows", F8, (5, n)), ("u", F8, (6, 6)), ("s", F8, (6,)),
             ("v", F8, (m, 6)), ("xi0", F8, (n,)), ("wrows", F8, (3, n)), ("jx", F8, z3),
-            ("back", F8, (n,)), ("sig3", F8, z3),
+            ("back", F8, (n,)), ("sig3", F8, z3), ("h", F8, (n, n)), ("g", F8, (n,)),
+            ("grad", F8, (n,)), ("kkt", F8, (n + 3, n + 3)), ("kkt_rhs", F8, (n + 3,)),
+            ("kkt_sol", F8, (n + 3,)), ("fixed", I8, (n,)), ("free", I8, (n,)),
             # step
             ("now_p", F8, z3), ("now_q", F8, z4), ("vel", F8, z3), ("omg", F8, z3),
             ("nxt_p", F8, z3), ("nxt_q", F8, z4), ("nxt_v", F8, z3), ("st_tmp4", F8, z4),

@@ -5,7 +5,8 @@
    over the period the command is held;
 2. :func:`frames_task` — the EE pose and Jacobian in Σ_B, Section IV-B's Δp_E, Δε and the base
    twist to cancel, the velocity bounds and (for pose-tracking solvers) the EE target;
-3. :func:`solve_builtin` — none, NBM or RJM (HQP and Pink are solved outside, from the same
+3. :func:`solve_builtin` — none, NBM, RJM or the bounded two-level least squares (HQP and Pink
+   are solved outside, from the same
    :class:`~sracomp.compensation.solvers.Task`);
 4. :func:`finish` — the clamp and activation matrix of Section IV-D and the status bits.
 
@@ -30,7 +31,7 @@ from sracomp.compensation.limits import (
     velocity_bounds,
 )
 from sracomp.compensation.linalg import njit, qmul_conj, quat_log, quat_to_matrix, svd_rows
-from sracomp.compensation.solvers import choose_release, nbm_solve, rjm_solve
+from sracomp.compensation.solvers import bounded_solve, choose_release, nbm_solve, rjm_solve
 
 # Status bits (the values of controller.StepStatus).
 NEAR_SINGULARITY, VELOCITY_LIMITED, AT_JOINT_LIMIT, JOINT_FROZEN = 1, 2, 4, 8
@@ -209,7 +210,7 @@ def frames_task(pr, g, cs, jac_raw, p_raw, rot_raw, q, lim, task, wk):
 
 @njit
 def solve_builtin(pr, cs, task, wk):
-    """Stage 3: none, NBM or RJM into ``wk.qdot``."""
+    """Stage 3: none, NBM, RJM or the bounded least squares into ``wk.qdot``."""
     out = wk.qdot
     for k in range(out.shape[0]):
         out[k] = 0.0
@@ -219,6 +220,8 @@ def solve_builtin(pr, cs, task, wk):
             cs.chosen = 1
         rjm_solve(task, cs.rows, pr.pinv, pr.sigma0, pr.nu, pr.damping, pr.k_p, pr.k_o, out,
                   wk)  # fmt: skip
+    elif pr.solver == 4:
+        bounded_solve(task, cs.rows, pr.k_p, pr.k_o, out, wk)
     elif pr.solver == 1:
         nbm_solve(task, pr.pinv, pr.sigma0, pr.nu, pr.damping, pr.k_p, pr.k_o, pr.feedback,
                   out, wk)  # fmt: skip

@@ -1,0 +1,84 @@
+"""The bounded least-squares solver of `ours`: the box QP against SciPy's bounded least squares
+and the hierarchy against its closed form (independent maths)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import lsq_linear
+
+from conftest import random_q
+from sracomp.compensation import state
+from sracomp.compensation.solvers import bounded_solve, box_qp
+
+K = np.full(3, 1.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2**31), n=st.sampled_from([6, 7]), width=st.floats(0.01, 1.0))
+def test_box_qp_matches_scipy_bounded_least_squares(seed, n, width):
+    rng = np.random.default_rng(seed)
+    a, b = rng.normal(size=(3, n)), rng.normal(size=3)
+    lo, hi = -rng.uniform(0, width, n), rng.uniform(0, width, n)
+    h, g = a.T @ a + 1e-6 * np.eye(n), -a.T @ b
+    x = np.clip(np.zeros(n), lo, hi)
+    box_qp(h, g, a, 0, lo, hi, x, state.work(n)[0])
+    ref = lsq_linear(np.vstack((a, 1e-3 * np.eye(n))), np.concatenate((b, np.zeros(n))),
+                     bounds=(lo, hi), tol=1e-12).x  # fmt: skip
+    f = lambda z: 0.5 * z @ h @ z + g @ z  # noqa: E731
+    assert np.all(x >= lo - 1e-12) and np.all(x <= hi + 1e-12)
+    assert f(x) <= f(ref) + 1e-7  # H has eigenvalues down to ε = 1e-6: a flat valley
+
+
+def task_for(arm, rng, width):
+    task = state.task(arm.n)[0]
+    task.q[:] = random_q(arm, rng)
+    task.jac[:] = arm.jacobian(task.q)
+    task.v_b[:] = rng.normal(size=3) * 0.05
+    task.w_b[:] = rng.normal(size=3) * 0.1
+    task.dp_e[:] = rng.normal(size=3) * 0.01
+    task.d_eps[:] = rng.normal(size=3) * 0.02
+    task.lower[:] = -rng.uniform(0.0, width, arm.n)
+    task.upper[:] = rng.uniform(0.0, width, arm.n)
+    return task
+
+
+def solve(task):
+    out = np.zeros(task.jac.shape[1])
+    bounded_solve(task, np.array([0, 1, 2, 4, 5]), K, K, out, state.work(out.size)[0])
+    return out
+
+
+@pytest.mark.parametrize("arm_name", ["gen3lite", "panda"])
+def test_without_active_bounds_it_is_the_closed_form_hierarchy(arm_name, request, rng):
+    """x = J_v⁺ b_v + N (J_ω N)⁺ (b_ω − J_ω J_v⁺ b_v): position exactly, orientation as well as
+    the nullspace allows."""
+    arm = request.getfixturevalue(arm_name)
+    for _ in range(10):
+        task = task_for(arm, rng, 1e3)
+        jv, jw = task.jac[:3], task.jac[3:]
+        b_v = -task.v_b + task.dp_e
+        b_w = task.d_eps - task.w_b
+        x1 = np.linalg.pinv(jv) @ b_v
+        nullspace = np.eye(arm.n) - np.linalg.pinv(jv) @ jv
+        x = x1 + nullspace @ np.linalg.pinv(jw @ nullspace) @ (b_w - jw @ x1)
+        got = solve(task)
+        assert jv @ got == pytest.approx(b_v, abs=1e-5)  # ε₁ = 1e-6 biases it that little
+        assert jw @ got == pytest.approx(jw @ x, abs=1e-4)
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**31), width=st.floats(0.01, 0.5))
+def test_position_is_strictly_first_and_bounds_hold(gen3lite, seed, width):
+    rng = np.random.default_rng(seed)
+    task = task_for(gen3lite, rng, width)
+    x = solve(task)
+    assert np.all(x >= task.lower - 1e-12) and np.all(x <= task.upper + 1e-12)
+    jv = task.jac[:3]
+    b_v = -task.v_b + task.dp_e
+    alone = lsq_linear(np.vstack((jv, 1e-3 * np.eye(6))), np.concatenate((b_v, np.zeros(6))),
+                       bounds=(task.lower, task.upper), tol=1e-12).x  # fmt: skip
+    # the orientation never costs position: level 1's residual is level 1's optimum
+    assert np.linalg.norm(jv @ x - b_v) <= np.linalg.norm(jv @ alone - b_v) + 1e-6
