@@ -91,10 +91,45 @@ def targets(rows: Sequence[CompareRow]) -> str:
             gain = rjm.rms_pos / b.rms_pos
             line(f"{cond}: rotation ≥ 5 × lower than rjm", p, b, f"{gain:.1f} × lower", gain >= 5)
     viol = sum(r.violations for r in rows)
+    for cond in ("paper", "datasheet"):  # the one-control-core issue: ours ≤ 1.1 × the best
+        for p in dict.fromkeys(r.preset for r in rows if r.conditions == cond):
+            ours = find(rows, cond, p, "ours")
+            if ours is None:
+                continue
+            b = best([r for r in rows if r.method != "ours"], cond, p)
+            ratio = ours.rms_pos / b.rms_pos
+            line(f"{cond}: ours ≤ 1.1 × best causal", p, b, f"{ratio:.2f} × {b.method}",
+                 ratio <= 1.1)  # fmt: skip
     out.append(
         f"| zero limit violations in every run | all | all | {viol} | "
         f"{'met' if viol == 0 else 'missed'} |"
     )
+    return "\n".join(out) + "\n"
+
+
+def smoothness(rows: Sequence[CompareRow]) -> str:
+    """Per condition set and method: RMS EE error beside how jumpy the command is."""
+    out = [
+        "## Error beside command smoothness",
+        "",
+        "Mean over the presets: RMS EE position error (mm), RMS orientation error (°), RMS change",
+        "of the joint command per second (rad/s²) and joint-command sign reversals per second.",
+        "",
+        "| conditions | method | RMS mm | rot ° | RMS command accel rad/s² | reversals /s |",
+        "|---|---|---|---|---|---|",
+    ]
+    for cond in dict.fromkeys(r.conditions for r in rows):
+        for m in dict.fromkeys(r.method for r in rows):
+            sel = [r for r in rows if (r.conditions, r.method) == (cond, m)]
+            if not sel:
+                continue
+            pos, rot, acc, rev = (
+                sum(getattr(r, f) for r in sel) / len(sel)
+                for f in ("rms_pos", "rms_rot_deg", "rms_command_accel", "sign_reversals_per_s")
+            )
+            out.append(
+                f"| {cond} | {m} | {1000 * pos:.2f} | {rot:.1f} | {acc:.2f} | {rev:.1f} |"
+            )
     return "\n".join(out) + "\n"
 
 
@@ -145,7 +180,7 @@ def main() -> None:
             "",
             rows_to_matrix(rows, c.name),
         ]
-    parts += [targets(rows), "## Full table", "", rows_to_markdown(rows)]
+    parts += [targets(rows), smoothness(rows), "## Full table", "", rows_to_markdown(rows)]
     write_text(out / "compensation.md", "\n".join(parts))
     write_json(out / "compensation.json", {"seed": args.seed, "rows": [asdict(r) for r in rows]})
     compare_figure(rows, out / "compensation.png")

@@ -78,3 +78,18 @@ def test_orientation_error_sign_invariant():
     assert orientation_error_deg(np.array([q, -q]), np.array([1.0, 0, 0, 0])) == pytest.approx(
         [math.degrees(0.3)] * 2
     )
+
+
+def test_command_smoothness_of_a_known_command():
+    """A command alternating ±0.1 rad/s every 0.1 s (logged 4× per period) on one joint and
+    held at 0.05 on another: changes of 0.2 rad/s per 0.1 s, 10 reversals per second."""
+    from sracomp.evaluation.indices import command_smoothness
+
+    k = np.arange(80)
+    t = 0.025 * k
+    flip = np.where((k // 4) % 2 == 0, 0.1, -0.1)
+    qdot = np.column_stack((flip, np.full_like(t, 0.05)))
+    acc, rev = command_smoothness(t, qdot, t_init=-1.0)
+    # changes of 0.2 rad/s every 0.1 s on joint 1, none on joint 2: RMS over both joints
+    assert acc == pytest.approx(np.sqrt(0.5 * (0.2 / 0.1) ** 2), rel=1e-6)
+    assert rev == pytest.approx(19 / (t[-1] - t[0]), rel=1e-6)

@@ -49,6 +49,8 @@ class CompareRow:
     oracle_ratio: float = float("nan")  # RMS / RMS(oracle) under the same conditions
     engine: str = "kinematic"
     actual_peak_speed_ratio: float = float("nan")  # physics: measured joint speed / limit
+    rms_command_accel: float = 0.0  # rad/s²
+    sign_reversals_per_s: float = 0.0
 
 
 def row_from_record(rec: RunRecord, none_rms: float) -> CompareRow:
@@ -79,6 +81,8 @@ def row_from_record(rec: RunRecord, none_rms: float) -> CompareRow:
             if rec.run.actual_peak_speed_ratio is None
             else rec.run.actual_peak_speed_ratio
         ),
+        rms_command_accel=rec.run.rms_command_accel,
+        sign_reversals_per_s=rec.run.sign_reversals_per_s,
     )
 
 

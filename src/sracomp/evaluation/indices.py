@@ -80,6 +80,8 @@ class RunIndices:
     position_violations: int
     velocity_violations: int
     actual_peak_speed_ratio: float | None = None  # physics: measured joint speed / limit
+    rms_command_accel: float = 0.0  # rad/s², RMS of the command's change per second
+    sign_reversals_per_s: float = 0.0  # joint commands changing sign, per second (all joints)
 
 
 def orientation_error_deg(q: FloatArray, q_ref: FloatArray) -> FloatArray:
@@ -110,6 +112,7 @@ def run_indices(
     rot = orientation_error_deg(ee_q, ee_q[0])[win]
     speed = np.abs(qdot)
     pos_v, vel_v = count_violations(q, qdot, limits)
+    accel, reversals = command_smoothness(t, qdot, t_init)
     return RunIndices(
         rms_pos=float(math.sqrt(np.mean(err**2))),
         max_pos=float(np.max(err)),
@@ -118,7 +121,32 @@ def run_indices(
         peak_speed_ratio=float(np.max(speed / limits.velocity)),
         position_violations=pos_v,
         velocity_violations=vel_v,
+        rms_command_accel=accel,
+        sign_reversals_per_s=reversals,
     )
+
+
+def command_smoothness(t: FloatArray, qdot: FloatArray, t_init: float) -> tuple[float, float]:
+    """How jumpy the command is after ``t_init``: the RMS of its change per second between
+    successive commands (rad/s², over joints and time) and how often a joint's command
+    changes sign (per second, all joints together; exact zeros do not count as a sign)."""
+    keep = t > t_init
+    tt, cmd = t[keep], qdot[keep]
+    if len(tt) < 3:
+        return 0.0, 0.0
+    change = np.any(cmd[1:] != cmd[:-1], axis=1)  # rows where a new command took over
+    idx = np.concatenate(([0], np.flatnonzero(change) + 1))
+    ct, cq = tt[idx], cmd[idx]
+    if len(ct) < 2:
+        return 0.0, 0.0
+    acc = np.diff(cq, axis=0) / np.diff(ct)[:, None]
+    signs = np.sign(cq)
+    flips = 0
+    for j in range(cq.shape[1]):
+        s = signs[:, j][signs[:, j] != 0]
+        flips += int(np.count_nonzero(s[1:] != s[:-1]))
+    duration = float(tt[-1] - tt[0])
+    return float(np.sqrt(np.mean(acc**2))), flips / duration if duration > 0 else 0.0
 
 
 def indices_dict(paper: PaperIndices, run: RunIndices) -> dict[str, object]:
