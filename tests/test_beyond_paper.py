@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from conftest import random_q
@@ -115,6 +115,7 @@ def hqp_task(seed: int, n: int, width: float):
 
 @settings(max_examples=150, deadline=None)
 @given(seed=st.integers(0, 2**31), n=st.sampled_from([6, 7]), width=st.floats(0.0, 2.0))
+@example(seed=11549, n=7, width=5.960464477539063e-08)  # a nearly collapsed box (found by search)
 def test_hqp_respects_every_bound(seed, n, width):
     task = hqp_task(seed, n, width)
     solver = HQP()
@@ -194,8 +195,10 @@ def test_table_numbers_come_from_the_ground_truth(setup):
     x = np.where(t > 3.0, 0.05 * np.sin(2 * math.pi * 0.25 * (t - 3.0)), 0.0)
     p = np.column_stack((x, 0 * t, 1.3 + 0 * t))
     traj = TorsoTrajectory(t, p, np.tile([1.0, 0, 0, 0], (t.size, 1)), name="known")
+    # ideal sensing: the homing target (what errors are measured from) is then exactly the EE
+    # pose at t = 0, and the EE of 'none' is the torso displacement from it
     rows, records = run_grid(
-        setup, {"known": (traj, 0)}, ["none", "rjm", "oracle"], [get_conditions("datasheet")]
+        setup, {"known": (traj, 0)}, ["none", "rjm", "oracle"], [get_conditions("ideal")]
     )
     none = rows[0]
     truth = records[0].result
@@ -210,4 +213,5 @@ def test_table_numbers_come_from_the_ground_truth(setup):
     assert rows[1].oracle_ratio == pytest.approx(rows[1].rms_pos / oracle.rms_pos)
     md = rows_to_markdown(rows)
     assert f"| {1000 * none.rms_pos:.2f} |" in md.splitlines()[2]
-    assert f"| known | {1000 * none.rms_pos:.2f} |" in rows_to_matrix(rows, "datasheet")
+    assert f"| known | {1000 * none.rms_pos:.2f} |" in rows_to_matrix(rows, "ideal")
+    assert np.allclose(truth.home_ee_p, truth.ee_p[0], atol=1e-12)

@@ -93,3 +93,25 @@ def test_command_smoothness_of_a_known_command():
     # changes of 0.2 rad/s every 0.1 s on joint 1, none on joint 2: RMS over both joints
     assert acc == pytest.approx(np.sqrt(0.5 * (0.2 / 0.1) ** 2), rel=1e-6)
     assert rev == pytest.approx(19 / (t[-1] - t[0]), rel=1e-6)
+
+
+def test_errors_are_measured_from_the_homing_target(setup):
+    """The wearer moves 2 cm while the arm homes (the first 0.5 s), then stands still: the
+    controller holds the EE where its home estimate (the mean of that window, ≈ 1 cm in) puts
+    it, and that — not the first logged pose — is what its error is measured from."""
+    from sracomp.evaluation.experiments import run_experiment
+    from sracomp.motion.trajectory import TorsoTrajectory
+    from sracomp.sim.conditions import get_conditions
+
+    t = np.arange(0.0, 6.0, 0.001)
+    x = np.clip(t / 0.5, 0.0, 1.0) * 0.02
+    p = np.column_stack((x, 0 * t, 1.3 + 0 * t))
+    traj = TorsoTrajectory(t, p, np.tile([1.0, 0, 0, 0], (t.size, 1)), name="homing_moves")
+    rec = run_experiment(setup, "rjm", traj, get_conditions("ideal"))
+    res = rec.result
+    late = res.t > 3.0
+    from_t0 = np.sqrt(np.mean(np.sum((res.ee_p[late] - res.ee_p[0]) ** 2, axis=1)))
+    assert rec.run.rms_pos < 0.0005  # it holds its target
+    assert 0.008 < from_t0 < 0.012  # which is ≈ 1 cm from where the EE was at t = 0
+    assert res.home_ee_p[0] - res.ee_p[0, 0] == pytest.approx(from_t0, abs=0.001)
+    assert rec.result.meta["errors_from"].startswith("the homing target")

@@ -120,11 +120,13 @@ class HQP:
         x2 = self._solve(1, jw.T @ jw + 1e-3 * eye, -jw.T @ b_w, jv, jv @ x1, lower, upper)
         if x2 is None:
             self.levels_solved = 1
-            return x1
+            return np.clip(x1, lower, upper)
         x_post = self.posture_gain * (task.q_ref - task.q) if task.q_ref.size else np.zeros(n)
         x3 = self._solve(2, np.eye(n), -x_post, jac, jac @ x2, lower, upper)
         if x3 is None:
             self.levels_solved = 2
-            return x2
+            return np.clip(x2, lower, upper)
         self.levels_solved = 3
-        return x3
+        # DAQP meets the box only to its primal tolerance; a collapsed box (a joint at its
+        # limit) can leave ~1e-7 rad/s outside, so the result is clipped onto the hard bounds.
+        return np.clip(x3, lower, upper)

@@ -198,8 +198,10 @@ def run_experiment(
     result.meta["evaluation_from_s"] = t_eval
     paper = paper_indices(result.t, result.ee_p) if t_eval == INITIAL_WINDOW else None
     run = run_indices(
-        result.t, result.ee_p, result.ee_q, result.q, result.qdot, result.limits, t_eval
-    )
+        result.t, result.ee_p, result.ee_q, result.q, result.qdot, result.limits, t_eval,
+        result.home_ee_p, result.home_ee_q,
+    )  # fmt: skip
+    result.meta["errors_from"] = "the homing target (the EE pose the controller holds)"
     if result.qvel_actual is not None:
         ratio = float(np.max(np.abs(result.qvel_actual) / result.limits.velocity))
         run = dataclasses.replace(run, actual_peak_speed_ratio=ratio)

@@ -11,10 +11,13 @@ t ≤ t_init, t_init = 3 s):
   ``e_χ,max = max_i |ρ̄_Eχ − ρ_Eχ(i)|``.
 
 sracomp's own, over the same window: RMS and max of the 3-D EE position error
-``‖p_E(t) − p_E(0)‖`` (m) and the RMS EE orientation error (deg), both from the pose at the start
-of the run; peak joint speed (rad/s); counts of joint position and joint speed limit
-violations (must be 0). ``attenuation = RMS(none) / RMS(method)`` needs the ``none`` run and is
-computed by the comparison.
+``‖p_E(t) − p_E*‖`` (m) and the RMS EE orientation error (deg), both from the pose the controller
+holds — its homing target p_E*, Q_E* (the home torso estimate ∘ mount ∘ the EE at homing; for a
+run that starts still the EE pose at t = 0 up to the homing window's noise) — not from the first
+logged pose, which a wearer moving while the arm homes would make wrong; peak joint speed
+(rad/s); counts of joint position and joint speed limit violations (must be 0).
+``attenuation = RMS(none) / RMS(method)`` needs the ``none`` run and is computed by the
+comparison.
 """
 
 from __future__ import annotations
@@ -105,11 +108,16 @@ def run_indices(
     qdot: FloatArray,
     limits: JointLimits,
     t_init: float = INITIAL_WINDOW,
+    ref_p: FloatArray | None = None,
+    ref_q: FloatArray | None = None,
 ) -> RunIndices:
-    """sracomp's indices of a run logged at times ``t`` (see the module docstring)."""
+    """sracomp's indices of a run logged at times ``t`` (see the module docstring), errors
+    from the homing target ``ref_p``/``ref_q`` (default: the first logged pose)."""
     win = t > t_init
-    err = np.linalg.norm(ee_p - ee_p[0], axis=1)[win]
-    rot = orientation_error_deg(ee_q, ee_q[0])[win]
+    p0 = ee_p[0] if ref_p is None or not np.all(np.isfinite(ref_p)) else ref_p
+    q0 = ee_q[0] if ref_q is None or not np.all(np.isfinite(ref_q)) else ref_q
+    err = np.linalg.norm(ee_p - p0, axis=1)[win]
+    rot = orientation_error_deg(ee_q, q0)[win]
     speed = np.abs(qdot)
     pos_v, vel_v = count_violations(q, qdot, limits)
     accel, reversals = command_smoothness(t, qdot, t_init)

@@ -41,6 +41,8 @@ class SimulationResult:
             sample_p: (K, 3) torso position the controller received (m, Σ_I);
             dp_e: (K, 3) the controller's Δp_E (m, Σ_H,t0, home minus current).
         t_home: time the home frame was recorded (s).
+        home_ee_p, home_ee_q: the EE pose in Σ_I the controller holds, its homing target
+            (m; w, x, y, z): what the run's errors are measured from.
         home_r: R_I^{H,t0} of the recorded home frame (rotates Σ_I into Σ_H,t0).
         joint_names, limits: of the controlled joints (limits as enforced in the run).
         meta: free-form description (method, preset, conditions, engine, ...).
@@ -62,6 +64,8 @@ class SimulationResult:
     sample_p: FloatArray
     dp_e: FloatArray
     t_home: float
+    home_ee_p: FloatArray
+    home_ee_q: FloatArray
     home_r: FloatArray
     joint_names: tuple[str, ...]
     limits: JointLimits
@@ -172,6 +176,8 @@ def simulate(
         sample_p=np.array([s.p for s in samples]),
         dp_e=log.dp_e,
         t_home=log.t_home,
+        home_ee_p=log.home_ee_p,
+        home_ee_q=log.home_ee_q,
         home_r=np.array(home_r),
         joint_names=arm.joint_names,
         limits=controller.limits,

@@ -12,7 +12,7 @@ import numpy as np
 
 from sracomp.compensation.controller import CompensationController, StepStatus
 from sracomp.motion.trajectory import TorsoSample, mean_sample
-from sracomp.spatial import FloatArray
+from sracomp.spatial import FloatArray, matrix_to_quat, quat_to_matrix
 
 
 class Plant(Protocol):
@@ -30,11 +30,27 @@ class Plant(Protocol):
 
 @dataclass
 class LoopLog:
-    """Per control step: status bits, the controller's Δp_E (m, Σ_H,t0); the homing time (s)."""
+    """Per control step: status bits, the controller's Δp_E (m, Σ_H,t0); the homing time (s);
+    and the EE pose in Σ_I the controller holds — its homing target, from its (final, refined)
+    home frame: ``home_ee_p`` (m) and ``home_ee_q`` (w, x, y, z); NaN if it never homed."""
 
     status: np.ndarray
     dp_e: FloatArray
     t_home: float
+    home_ee_p: FloatArray
+    home_ee_q: FloatArray
+
+
+def homing_target(controller: CompensationController) -> tuple[FloatArray, FloatArray]:
+    """The EE pose in Σ_I that ``controller`` holds: its home torso pose ∘ mount ∘ the EE pose
+    in Σ_B at homing (Δp_E = 0 and ΔQ = identity there, by the definitions of Section IV-B)."""
+    home = controller.home
+    if home is None:
+        return np.full(3, np.nan), np.full(4, np.nan)
+    p, r = controller.mount.ee_in_world(
+        home.p_h0, home.r_i_h0.T, home.p_e0_b, quat_to_matrix(home.q_e0_b)
+    )
+    return p, matrix_to_quat(r)
 
 
 def control_loop(
@@ -77,4 +93,4 @@ def control_loop(
             progress(k / k_total)
     if progress is not None:
         progress(1.0)
-    return LoopLog(status, dp_e, t_home)
+    return LoopLog(status, dp_e, t_home, *homing_target(controller))

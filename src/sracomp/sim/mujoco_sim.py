@@ -313,6 +313,8 @@ def simulate_mujoco(
         sample_p=np.array([s.p for s in samples]),
         dp_e=loop.dp_e,
         t_home=loop.t_home,
+        home_ee_p=loop.home_ee_p,
+        home_ee_q=loop.home_ee_q,
         home_r=np.array(home_r),
         joint_names=arm.joint_names,
         limits=controller.limits,
