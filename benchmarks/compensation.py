@@ -1,13 +1,16 @@
 """Every method × every preset × conditions paper and datasheet, from the simulated ground truth.
 
 Usage: python benchmarks/compensation.py [--out runs/benchmark] [--methods ...] [--presets ...]
+                                         [--seed S] [--seeds N]
 
 Writes ``compensation.md`` (the full table — RMS and max EE position error in mm, RMS orientation
 error in degrees, the paper's e on the main axis and D_E, the ratio to ``oracle``, limit
 violations — a preset × method RMS matrix per condition set, and the targets of the
 "beyond the paper" issue checked against the numbers), ``compensation.json`` and
-``compensation.png``. Fixed seed. ``sracomp compare --presets all --methods all --conditions
-paper,datasheet`` runs the same set.
+``compensation.png``. The RMS matrices are over ``--seeds`` sensor-noise seeds (default 10,
+starting at ``--seed``) as mean ± the 95 % Student-t interval of the mean; the targets, the
+smoothness table and the full table are those of the first seed. ``sracomp compare --presets
+all --methods all --conditions paper,datasheet`` runs the same set for one seed.
 """
 
 from __future__ import annotations
@@ -35,14 +38,14 @@ ROTATION = ("lean", "twist", "random6d")
 OURS = ("ours_nopred", "ours", "hqp", "pink")
 
 
-def best(rows: Sequence[CompareRow], cond: str, preset: str) -> CompareRow:
-    """The lowest-RMS causal method (not the oracle, not none) on one preset."""
+def best(rows: Sequence[CompareRow], cond: str, preset: str) -> CompareRow | None:
+    """The lowest-RMS causal method (not the oracle, not none) on one preset, if it was run."""
     cands = [
         r
         for r in rows
         if (r.conditions, r.preset) == (cond, preset) and r.method not in ("oracle", "none")
     ]
-    return min(cands, key=lambda r: r.rms_pos)
+    return min(cands, key=lambda r: r.rms_pos, default=None)
 
 
 def find(rows: Sequence[CompareRow], cond: str, preset: str, method: str) -> CompareRow | None:
@@ -67,6 +70,8 @@ def targets(rows: Sequence[CompareRow]) -> str:
 
     for p in TRANSLATION:
         b = best(rows, "datasheet", p)
+        if b is None:
+            continue
         line("datasheet: RMS ≤ 2 mm", p, b, f"{1000 * b.rms_pos:.2f} mm", b.rms_pos <= 0.002)
         line(
             "datasheet: ≤ 1.2 × oracle",
@@ -81,6 +86,8 @@ def targets(rows: Sequence[CompareRow]) -> str:
             line("datasheet: ≥ 2 × lower than rjm", p, b, f"{gain:.2f} × lower", gain >= 2.0)
     for p in dict.fromkeys(r.preset for r in rows if r.conditions == "paper"):
         b = best(rows, "paper", p)
+        if b is None:
+            continue
         line("paper: ≤ 1.2 × oracle", p, b, f"{b.oracle_ratio:.2f} × oracle", b.oracle_ratio <= 1.2)
     for cond in ("datasheet", "paper"):
         for p in ROTATION:
@@ -88,6 +95,8 @@ def targets(rows: Sequence[CompareRow]) -> str:
             if rjm is None or find(rows, cond, p, "none") is None:
                 continue
             b = best(rows, cond, p)
+            if b is None:
+                continue
             gain = rjm.rms_pos / b.rms_pos
             line(f"{cond}: rotation ≥ 5 × lower than rjm", p, b, f"{gain:.1f} × lower", gain >= 5)
     viol = sum(r.violations for r in rows)
@@ -97,6 +106,8 @@ def targets(rows: Sequence[CompareRow]) -> str:
             if ours is None:
                 continue
             b = best([r for r in rows if r.method != "ours"], cond, p)
+            if b is None:
+                continue
             ratio = ours.rms_pos / b.rms_pos
             line(f"{cond}: ours ≤ 1.1 × best causal", p, b, f"{ratio:.2f} × {b.method}",
                  ratio <= 1.1)  # fmt: skip
@@ -139,13 +150,17 @@ def main() -> None:
     parser.add_argument("--methods", default=",".join(METHOD_SPECS))
     parser.add_argument("--presets", default=",".join(PRESETS))
     parser.add_argument("--conditions", default="paper,datasheet")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="first sensor-noise seed")
+    parser.add_argument("--seeds", type=int, default=10, help="how many seeds (≥ 1)")
     args = parser.parse_args()
+    if args.seeds < 1:
+        parser.error("--seeds must be at least 1")
+    seeds = list(range(args.seed, args.seed + args.seeds))
     methods = args.methods.split(",")
     presets = args.presets.split(",")
     conds = [get_conditions(c) for c in args.conditions.split(",")]
     setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
-    total = len(methods) * len(presets) * len(conds)
+    total = len(methods) * len(presets) * len(conds) * len(seeds)
     start = time.perf_counter()
     columns = (
         TextColumn("{task.description}"),
@@ -155,14 +170,20 @@ def main() -> None:
     )
     with Progress(*columns, transient=True) as bar:
         task = bar.add_task("benchmark", total=total)
-        rows, _ = run_compare(
-            setup,
-            presets,
-            methods,
-            conds,
-            seed=args.seed,
-            on_run=lambda c, p, m: bar.update(task, advance=1, description=f"{c}/{p}/{m}"),
-        )
+        by_seed: dict[int, list[CompareRow]] = {}
+        for seed in seeds:
+            by_seed[seed], _ = run_compare(
+                setup,
+                presets,
+                methods,
+                conds,
+                seed=seed,
+                on_run=lambda c, p, m, seed=seed: bar.update(
+                    task, advance=1, description=f"seed {seed} {c}/{p}/{m}"
+                ),
+            )
+    rows = by_seed[seeds[0]]
+    all_rows = [r for seed in seeds for r in by_seed[seed]]
     elapsed = time.perf_counter() - start
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -170,7 +191,9 @@ def main() -> None:
         "# Compensation benchmark",
         "",
         f"Default arm (gen3lite, right shoulder, q0 = {[round(float(x), 4) for x in setup.q0]}), "
-        f"seed {args.seed}, {total} runs in {elapsed:.0f} s. Lengths in mm unless marked; "
+        f"seeds {seeds[0]}–{seeds[-1]} ({len(seeds)}), {total} runs in {elapsed:.0f} s. "
+        "Lengths in mm unless marked; RMS matrices give mean ± the 95 % interval of the mean "
+        f"over the seeds; targets and the tables after them are seed {seeds[0]}; "
         "`× oracle` = RMS / RMS(oracle) under the same conditions.",
         "",
     ]
@@ -178,11 +201,17 @@ def main() -> None:
         parts += [
             f"## RMS EE position error (mm), {c.name} conditions",
             "",
-            rows_to_matrix(rows, c.name),
+            rows_to_matrix(all_rows, c.name),
         ]
     parts += [targets(rows), smoothness(rows), "## Full table", "", rows_to_markdown(rows)]
     write_text(out / "compensation.md", "\n".join(parts))
-    write_json(out / "compensation.json", {"seed": args.seed, "rows": [asdict(r) for r in rows]})
+    write_json(
+        out / "compensation.json",
+        {
+            "seeds": seeds,
+            "rows": [{"seed": seed, **asdict(r)} for seed in seeds for r in by_seed[seed]],
+        },
+    )
     compare_figure(rows, out / "compensation.png")
     print("\n".join(parts[:-3]))
     print(f"wrote {out / 'compensation.md'}, compensation.json, compensation.png")

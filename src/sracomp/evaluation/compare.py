@@ -22,6 +22,7 @@ from sracomp.evaluation.experiments import (
     run_experiment,
 )
 from sracomp.evaluation.indices import AXIS_NAMES
+from sracomp.evaluation.stats import mean_interval
 from sracomp.motion.presets import PRESETS, get_preset, make_trajectory
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.conditions import Conditions
@@ -196,16 +197,30 @@ def rows_to_markdown(rows: Sequence[CompareRow]) -> str:
 
 
 def rows_to_matrix(rows: Sequence[CompareRow], conditions: str, engine: str = "kinematic") -> str:
-    """RMS EE position error (mm) as a preset × method Markdown matrix for one condition set."""
+    """RMS EE position error (mm) as a preset × method Markdown matrix for one condition set.
+
+    Rows repeating a (preset, method) cell — the same run under several seeds — are summarised
+    as ``mean ± h`` with ``h`` the half-width of the 95 % Student-t interval of the mean
+    (:func:`sracomp.evaluation.stats.mean_interval`); a cell with one row prints its value.
+    """
     sub = [r for r in rows if r.conditions == conditions and r.engine == engine]
     presets = list(dict.fromkeys(r.preset for r in sub))
     methods = list(dict.fromkeys(r.method for r in sub))
-    cell = {(r.preset, r.method): r for r in sub}
+    cell: dict[tuple[str, str], list[float]] = {}
+    for r in sub:
+        cell.setdefault((r.preset, r.method), []).append(1000.0 * r.rms_pos)
     lines = ["| preset | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
     for p in presets:
-        vals = [f"{1000 * cell[p, m].rms_pos:.2f}" if (p, m) in cell else "–" for m in methods]
+        vals = [_cell_text(cell[p, m]) if (p, m) in cell else "–" for m in methods]
         lines.append(f"| {p} | " + " | ".join(vals) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _cell_text(values: list[float]) -> str:
+    if len(values) == 1:
+        return f"{values[0]:.2f}"
+    mean, half = mean_interval(values)
+    return f"{mean:.2f} ± {half:.2f}"
 
 
 def rows_to_json(rows: Sequence[CompareRow], meta: dict[str, Any]) -> dict[str, Any]:
