@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     from rich.console import Console
 
     from sracomp.io.mvn_stream import MvnReceiver
-    from sracomp.motion.trajectory import TorsoSample
+    from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
 
 
 def load_recording(
@@ -95,6 +95,35 @@ def load_recording(
     )
 
 
+HOME_WINDOW = 0.5  # s, the replay's homing window (run_experiment's default)
+HOME_TOLERANCE = 0.01  # m, the live loop's default still_tolerance
+
+
+def homing_motion_warning(traj: TorsoTrajectory, home_at: float | None) -> str | None:
+    """A warning if the torso was not still while the replay homes (its first HOME_WINDOW s).
+
+    The controller holds the pose it homed on and every error is measured from it, so motion in
+    that window is a different reference, not error; the warning says how much motion there was
+    and where the first still window is, for ``--home-at``.
+    """
+    moved = traj.window_motion(float(traj.t[0]), HOME_WINDOW)
+    if not moved > HOME_TOLERANCE:
+        return None
+    where = "the recording's start" if home_at is None else f"--home-at {home_at:g} s"
+    still = traj.first_still(HOME_WINDOW, HOME_TOLERANCE)
+    offset = 0.0 if home_at is None else home_at
+    hint = (
+        "no still window in the recording"
+        if still is None
+        else f"the first still {HOME_WINDOW:g} s starts at t = {offset + still - traj.t[0]:.2f} s: "
+        f"--home-at {offset + still - traj.t[0]:.2f}"
+    )
+    return (
+        f"warning: the torso moved {1000 * moved:.1f} mm (> {1000 * HOME_TOLERANCE:g} mm) during "
+        f"homing ({HOME_WINDOW:g} s from {where}); the arm holds the pose homed there; {hint}"
+    )
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     """Compensation on a recording through the kinematic simulator (outputs as simulate)."""
     import numpy as np
@@ -110,6 +139,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
             f"{args.write_bag} exists; choose a new name (bags are never overwritten)"
         )
     traj, report = load_recording(args.file, args.segment, args)
+    if args.home_at is not None:
+        if not args.home_at >= 0.0:
+            raise SracompError(f"--home-at must be ≥ 0 s, got {args.home_at:g}")
+        traj = traj.from_time(float(traj.t[0]) + args.home_at)
+        report = f"{report}\nreplaying from t = {args.home_at:g} s (--home-at)"
+    warning = homing_motion_warning(traj, args.home_at)
+    if warning:
+        report = f"{report}\n{warning}"
     if args.conditions == "recorded":
         rate = float(1.0 / np.median(np.diff(traj.t)))
         cond = Conditions("recorded", 0.0, rate, 0.0, 0.0, 0.0)
@@ -464,6 +501,13 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
         metavar="OUT.bag",
         help="also write the commanded joint states, EE pose and torso TF as a bag "
         "(ROS 1 for .bag, else a ROS 2 MCAP bag folder)",
+    )
+    p.add_argument(
+        "--home-at",
+        type=float,
+        metavar="T",
+        help="start the replay (and its 0.5 s homing) T s into the recording; without it, "
+        "replay homes at the start and warns if the torso moved more than 10 mm there",
     )
     p.add_argument("--out", default="runs/replay", help="output folder")
     p.add_argument("--seed", type=int, default=0, help="sensor noise seed")

@@ -207,6 +207,46 @@ class TorsoTrajectory:
             source=self.source,
         )
 
+    def from_time(self, t0: float) -> TorsoTrajectory:
+        """The samples at ``t ≥ t0`` (s, on this trajectory's clock), re-timed to start at 0.
+
+        Raises:
+            TrajectoryError: if fewer than two samples remain.
+        """
+        keep = self.t >= t0 - 1e-9
+        if np.count_nonzero(keep) < 2:
+            raise TrajectoryError(
+                f"{self.name}: nothing to replay from t = {t0:g} s "
+                f"(the recording ends at {self.t[-1]:g} s)"
+            )
+        return TorsoTrajectory(
+            self.t[keep] - self.t[keep][0],
+            self.p[keep],
+            self.q[keep],
+            self.v[keep],
+            self.w[keep],
+            name=self.name,
+            source=self.source,
+        )
+
+    def window_motion(self, start: float, length: float) -> float:
+        """Largest distance (m) of the torso position from its mean over ``[start, start+length]``
+        (s) — the quantity the live loop's stillness test bounds before homing."""
+        sel = (self.t >= start - 1e-9) & (self.t <= start + length + 1e-9)
+        if not np.any(sel):
+            return float("nan")
+        p = self.p[sel]
+        return float(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1)))
+
+    def first_still(self, length: float, tolerance: float) -> float | None:
+        """Earliest sample time ``s`` whose window ``[s, s+length]`` moves at most ``tolerance`` (m)
+        (see :meth:`window_motion`), or None if the trajectory has no such window."""
+        last = self.t[-1] - length
+        for start in self.t[self.t <= last + 1e-9]:
+            if self.window_motion(float(start), length) <= tolerance:
+                return float(start)
+        return None
+
     def __repr__(self) -> str:
         return (
             f"TorsoTrajectory(name={self.name!r}, samples={len(self.t)}, "
