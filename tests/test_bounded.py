@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import lsq_linear
 
@@ -18,6 +18,7 @@ K = np.full(3, 1.0)
 
 @settings(max_examples=200, deadline=None)
 @given(seed=st.integers(0, 2**31), n=st.sampled_from([6, 7]), width=st.floats(0.01, 1.0))
+@example(seed=1199, n=7, width=0.796875)  # ε-flat valley: re-solving at the minimiser cycled
 def test_box_qp_matches_scipy_bounded_least_squares(seed, n, width):
     rng = np.random.default_rng(seed)
     a, b = rng.normal(size=(3, n)), rng.normal(size=3)

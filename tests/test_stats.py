@@ -54,3 +54,30 @@ def test_matrix_summarises_repeated_cells_over_seeds():
     lines = rows_to_matrix(rows, "paper").splitlines()
     assert lines[0] == "| preset | rjm | ours |"
     assert lines[2] == f"| ud | {mean:.2f} ± {half:.2f} | 1.00 |"
+
+
+def test_compare_cli_over_seeds(tmp_path, capsys):
+    import json
+
+    from sracomp.cli.main import main
+
+    out = tmp_path / "c"
+    argv = ["compare", "--presets", "ud", "--methods", "none,rjm", "--seeds", "2", "--seed", "5"]
+    code = main([*argv, "--out", str(out), "--no-figure"])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    data = json.loads((out / "compare.json").read_text())
+    assert data["meta"]["seeds"] == [5, 6]
+    by_method: dict[str, list[float]] = {}
+    for r in data["seed_rows"]:
+        by_method.setdefault(r["method"], []).append(1000 * r["rms_pos"])
+    assert {m: len(v) for m, v in by_method.items()} == {"none": 2, "rjm": 2}
+    # two seeds: half-width = t_{0.975, 1} · |a − b| / 2 (sd of two values = |a − b| / √2)
+    a, b = by_method["rjm"]
+    text = (out / "compare_seeds.md").read_text()
+    assert f"{(a + b) / 2:.2f} ± {12.7062047362 * abs(a - b) / 2:.2f}" in text
+    assert a != b  # the seeds differ
+    # compare.md keeps the first seed's full table
+    assert f"{a:.2f}" in (out / "compare.md").read_text()
+    code = main(["compare", "--presets", "ud", "--methods", "rjm", "--seeds", "0", "--out", "x"])
+    assert code != 0 and "--seeds must be at least 1" in capsys.readouterr().err

@@ -103,7 +103,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     from sracomp.compensation.methods import METHOD_SPECS
     from sracomp.evaluation.compare import run_compare, validate_grid
-    from sracomp.evaluation.runs import prepare_dir, write_compare
+    from sracomp.evaluation.runs import prepare_dir, seeds_markdown, write_compare
     from sracomp.motion.presets import PRESETS
 
     controller, known = load_config(args)
@@ -113,11 +113,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
     conds = [pick_conditions(c, known) for c in csv_list(args.conditions)]
     if not (presets and methods and conds):
         raise SracompError("need at least one preset, method and condition set")
+    if args.seeds < 1:
+        raise SracompError(f"--seeds must be at least 1, got {args.seeds}")
+    seeds = list(range(args.seed, args.seed + args.seeds))
     setup = build_setup(args, controller)
     prepare_dir(args.out)
     console = stderr_console()
     engine_names = engines(args)
-    total = len(presets) * len(methods) * len(conds) * len(engine_names)
+    total = len(presets) * len(methods) * len(conds) * len(engine_names) * len(seeds)
     start = time.perf_counter()
     columns = (
         TextColumn("{task.description}"),
@@ -128,19 +131,23 @@ def cmd_compare(args: argparse.Namespace) -> int:
     with Progress(*columns, console=console, transient=True) as bar:
         task = bar.add_task("comparing", total=total)
 
-        def on_run(cond: str, preset: str, method: str) -> None:
-            bar.update(task, advance=1, description=f"{cond}/{preset}/{method}")
+        by_seed: dict[int, list[CompareRow]] = {}
+        for seed in seeds:
 
-        rows, _ = run_compare(
-            setup,
-            presets,
-            methods,
-            conds,
-            seed=args.seed,
-            on_run=on_run,
-            engines=engine_names,
-            physics=physics_options(args),
-        )
+            def on_run(cond: str, preset: str, method: str, seed: int = seed) -> None:
+                bar.update(task, advance=1, description=f"seed {seed} {cond}/{preset}/{method}")
+
+            by_seed[seed], _ = run_compare(
+                setup,
+                presets,
+                methods,
+                conds,
+                seed=seed,
+                on_run=on_run,
+                engines=engine_names,
+                physics=physics_options(args),
+            )
+    rows = by_seed[seeds[0]]
     meta = {
         "arm": setup.arm.name,
         "mount": setup.mount.side,
@@ -150,10 +157,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
         "conditions": [c.name for c in conds],
         "engines": engine_names,
         "seed": args.seed,
+        "seeds": seeds,
         "wall_time_s": time.perf_counter() - start,
     }
-    files = write_compare(args.out, rows, meta, figure=not args.no_figure)
+    files = write_compare(
+        args.out, rows, meta, figure=not args.no_figure, by_seed=by_seed if len(seeds) > 1 else None
+    )
     print_compare_table(rows, console)
+    if len(seeds) > 1:
+        console.print(
+            f"RMS EE position error (mm) over seeds {seeds[0]}–{seeds[-1]}, mean ± 95 % interval:",
+            highlight=False,
+        )
+        console.print(seeds_markdown(by_seed), highlight=False, markup=False)
     console.print(
         f"{total} runs in {meta['wall_time_s']:.1f} s; wrote " + ", ".join(str(f) for f in files)
     )
@@ -290,7 +306,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--conditions", default="paper", help="comma-separated condition sets")
     p.add_argument("--out", default="runs/compare", help="output folder")
-    p.add_argument("--seed", type=int, default=0, help="sensor noise seed")
+    p.add_argument("--seed", type=int, default=0, help="sensor noise seed (the first of --seeds)")
+    p.add_argument(
+        "--seeds",
+        type=int,
+        default=1,
+        metavar="N",
+        help="run N seeds from --seed; with N > 1 also writes compare_seeds.md, each cell's "
+        "RMS as mean ± its 95 %% interval",
+    )
     p.add_argument("--no-figure", action="store_true", help="skip compare.png")
     add_robot_options(p)
     add_engine_options(p, several=True)

@@ -160,6 +160,10 @@ def box_qp(h, g, e_mat, me, lo, hi, x, sw):
     for i in range(n):
         fixed[i] = -1 if x[i] <= lo[i] else (1 if x[i] >= hi[i] else 0)
     kkt, rhs, sol, grad = sw.kkt, sw.kkt_rhs, sw.kkt_sol, sw.grad
+    # After an unblocked full step x is the working set's minimiser by construction (N&W
+    # §16.5), and the step's ν are its equality multipliers; the next step is then skipped
+    # rather than re-solved: with ε-flat H its round-off (~1e-10) would never pass 1e-12.
+    at_min = False
     for it in range(4 * n + 8):
         for i in range(n):  # gradient of the objective at x
             acc = g[i]
@@ -172,25 +176,26 @@ def box_qp(h, g, e_mat, me, lo, hi, x, sw):
             if fixed[i] == 0:
                 sw.free[nf] = i
                 nf += 1
-        m = nf + me
-        for r in range(m):
-            rhs[r] = 0.0
-            for c in range(m):
-                kkt[r, c] = 0.0
-        for a in range(nf):
-            i = sw.free[a]
-            rhs[a] = -grad[i]
-            for b in range(nf):
-                kkt[a, b] = h[i, sw.free[b]]
-            for k in range(me):
-                kkt[a, nf + k] = e_mat[k, i]
-                kkt[nf + k, a] = e_mat[k, i]
-        for k in range(me):
-            kkt[nf + k, nf + k] = -1e-12
-        _solve_kkt(kkt, rhs, m, sol)
         step = 0.0
-        for a in range(nf):
-            step = max(step, abs(sol[a]))
+        if not at_min:
+            m = nf + me
+            for r in range(m):
+                rhs[r] = 0.0
+                for c in range(m):
+                    kkt[r, c] = 0.0
+            for a in range(nf):
+                i = sw.free[a]
+                rhs[a] = -grad[i]
+                for b in range(nf):
+                    kkt[a, b] = h[i, sw.free[b]]
+                for k in range(me):
+                    kkt[a, nf + k] = e_mat[k, i]
+                    kkt[nf + k, a] = e_mat[k, i]
+            for k in range(me):
+                kkt[nf + k, nf + k] = -1e-12
+            _solve_kkt(kkt, rhs, m, sol)
+            for a in range(nf):
+                step = max(step, abs(sol[a]))
         if step < 1e-12:
             # optimal on this working set: release the fixed variable whose multiplier has
             # the wrong sign (the objective would fall moving it off its bound), if any
@@ -207,6 +212,7 @@ def box_qp(h, g, e_mat, me, lo, hi, x, sw):
             if which < 0:
                 return it
             fixed[which] = 0
+            at_min = False
             continue
         alpha, block = 1.0, -1
         for a in range(nf):
@@ -220,6 +226,7 @@ def box_qp(h, g, e_mat, me, lo, hi, x, sw):
         if block >= 0:
             fixed[block] = -1 if sol_sign(sol, sw.free, nf, block) < 0.0 else 1
             x[block] = lo[block] if fixed[block] < 0 else hi[block]
+        at_min = block < 0
     return 4 * n + 8
 
 

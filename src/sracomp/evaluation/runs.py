@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from sracomp.errors import SracompError
-from sracomp.evaluation.compare import CompareRow, rows_to_json, rows_to_markdown
+from sracomp.evaluation.compare import CompareRow, rows_to_json, rows_to_markdown, rows_to_matrix
 from sracomp.evaluation.experiments import RunRecord
 from sracomp.sim.kinematic import SimulationResult
 
@@ -144,16 +144,38 @@ def write_run(out: str | Path, record: RunRecord, *, figure: bool = True) -> lis
     return written
 
 
+def seeds_markdown(by_seed: dict[int, list[CompareRow]]) -> str:
+    """One RMS matrix per condition set and engine over every seed's rows (mean ± 95 %)."""
+    rows = [r for seed_rows in by_seed.values() for r in seed_rows]
+    parts = []
+    for cond, engine in dict.fromkeys((r.conditions, r.engine) for r in rows):
+        parts += [f"### {cond} conditions, {engine}", "", rows_to_matrix(rows, cond, engine)]
+    return "\n".join(parts)
+
+
 def write_compare(
-    out: str | Path, rows: Sequence[CompareRow], meta: dict[str, Any], *, figure: bool = True
+    out: str | Path,
+    rows: Sequence[CompareRow],
+    meta: dict[str, Any],
+    *,
+    figure: bool = True,
+    by_seed: dict[int, list[CompareRow]] | None = None,
 ) -> list[Path]:
-    """compare.md, compare.json and (optionally) compare.png into ``out``."""
+    """compare.md, compare.json and (optionally) compare.png into ``out``; with ``by_seed``
+    (several seeds' rows) also compare_seeds.md, and every seed's rows in compare.json."""
     from sracomp.evaluation.figures import compare_figure
 
     path = prepare_dir(out)
     written = [path / "compare.md", path / "compare.json"]
+    data = rows_to_json(rows, meta)
+    if by_seed is not None:
+        data["seed_rows"] = [
+            {"seed": seed, **asdict(r)} for seed, seed_rows in by_seed.items() for r in seed_rows
+        ]
+        written.append(path / "compare_seeds.md")
+        write_text(written[-1], seeds_markdown(by_seed))
     write_text(written[0], rows_to_markdown(rows))
-    write_json(written[1], rows_to_json(rows, meta))
+    write_json(written[1], data)
     if figure:
         fig = path / "compare.png"
         atomic_write(fig, lambda tmp: compare_figure(rows, tmp))
