@@ -24,7 +24,12 @@ from pathlib import Path
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from sracomp.compensation.methods import METHOD_SPECS
-from sracomp.evaluation.compare import CompareRow, rows_to_markdown, rows_to_matrix, run_compare
+from sracomp.evaluation.compare import (
+    CompareRow,
+    rows_to_markdown,
+    rows_to_matrix,
+    run_compare_seeds,
+)
 from sracomp.evaluation.experiments import Setup
 from sracomp.evaluation.figures import compare_figure
 from sracomp.evaluation.runs import write_json, write_text
@@ -170,18 +175,16 @@ def main() -> None:
     )
     with Progress(*columns, transient=True) as bar:
         task = bar.add_task("benchmark", total=total)
-        by_seed: dict[int, list[CompareRow]] = {}
-        for seed in seeds:
-            by_seed[seed], _ = run_compare(
-                setup,
-                presets,
-                methods,
-                conds,
-                seed=seed,
-                on_run=lambda c, p, m, seed=seed: bar.update(
-                    task, advance=1, description=f"seed {seed} {c}/{p}/{m}"
-                ),
-            )
+        by_seed = run_compare_seeds(
+            setup,
+            presets,
+            methods,
+            conds,
+            seeds,
+            on_run=lambda seed, c, p, m: bar.update(
+                task, advance=1, description=f"seed {seed} {c}/{p}/{m}"
+            ),
+        )
     rows = by_seed[seeds[0]]
     all_rows = [r for seed in seeds for r in by_seed[seed]]
     elapsed = time.perf_counter() - start

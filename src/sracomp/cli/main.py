@@ -102,7 +102,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from sracomp.compensation.methods import METHOD_SPECS
-    from sracomp.evaluation.compare import run_compare, validate_grid
+    from sracomp.evaluation.compare import run_compare_seeds, validate_grid
     from sracomp.evaluation.runs import prepare_dir, seeds_markdown, write_compare
     from sracomp.motion.presets import PRESETS
 
@@ -131,22 +131,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
     with Progress(*columns, console=console, transient=True) as bar:
         task = bar.add_task("comparing", total=total)
 
-        by_seed: dict[int, list[CompareRow]] = {}
-        for seed in seeds:
+        def on_run(seed: int, cond: str, preset: str, method: str) -> None:
+            bar.update(task, advance=1, description=f"seed {seed} {cond}/{preset}/{method}")
 
-            def on_run(cond: str, preset: str, method: str, seed: int = seed) -> None:
-                bar.update(task, advance=1, description=f"seed {seed} {cond}/{preset}/{method}")
-
-            by_seed[seed], _ = run_compare(
-                setup,
-                presets,
-                methods,
-                conds,
-                seed=seed,
-                on_run=on_run,
-                engines=engine_names,
-                physics=physics_options(args),
-            )
+        by_seed = run_compare_seeds(
+            setup,
+            presets,
+            methods,
+            conds,
+            seeds,
+            on_run=on_run,
+            engines=engine_names,
+            physics=physics_options(args),
+        )
     rows = by_seed[seeds[0]]
     meta = {
         "arm": setup.arm.name,

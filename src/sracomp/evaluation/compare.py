@@ -9,6 +9,7 @@ speed as a fraction of its limit, and limit violations.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -169,6 +170,36 @@ def run_compare(
         engines=engines,
         physics=physics,
     )
+
+
+def run_compare_seeds(
+    setup: Setup,
+    presets: Sequence[str],
+    methods: Sequence[str],
+    conditions: Sequence[Conditions],
+    seeds: Sequence[int],
+    *,
+    on_run: Callable[[int, str, str, str], None] | None = None,
+    engines: Sequence[str] = ("kinematic",),
+    physics: PhysicsOptions | None = None,
+) -> dict[int, list[CompareRow]]:
+    """:func:`run_compare` once per sensor-noise seed (the presets built once); the rows of each
+    seed by seed. ``on_run(seed, conditions, motion, method)`` is called after each listed run."""
+    validate_grid(presets, methods)
+    motions = {p: (make_trajectory(p), PRESETS[p].main_axis) for p in presets}
+    by_seed: dict[int, list[CompareRow]] = {}
+    for seed in seeds:
+        by_seed[seed], _ = run_grid(
+            setup,
+            motions,
+            methods,
+            conditions,
+            seed=seed,
+            on_run=None if on_run is None else functools.partial(on_run, seed),
+            engines=engines,
+            physics=physics,
+        )
+    return by_seed
 
 
 def rows_to_markdown(rows: Sequence[CompareRow]) -> str:
