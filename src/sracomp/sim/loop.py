@@ -5,7 +5,7 @@ plants of this loop; homing, status and Δp_E logging live here once."""
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Protocol
 
 import numpy as np
@@ -39,6 +39,11 @@ class LoopLog:
     t_home: float
     home_ee_p: FloatArray
     home_ee_q: FloatArray
+
+    def result_fields(self) -> dict[str, object]:
+        """These fields by name, as :class:`~sracomp.sim.kinematic.SimulationResult` takes them
+        (both plants' results carry the loop's log unchanged)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 def homing_target(controller: CompensationController) -> tuple[FloatArray, FloatArray]:
