@@ -206,3 +206,27 @@ def test_config_file_options_win_over_a_methods_defaults(tmp_path, capsys):
     assert used["default"]["k_p"] == 10.0 and used["file"]["k_p"] == 3.0
     assert used["file"]["estimator"] == "imm"  # what the file does not set stays the method's
     assert used["file"]["solver"] == "bounded"  # the solver is the one --method names
+
+
+def test_simulate_reports_a_jump_that_stays(tmp_path, capsys):
+    """A 1 m torso jump at 3 s that stays: the run says the controller refused it, required
+    re-homing, and metrics.json marks the span as not compensated; the arm never followed."""
+    traj = tmp_path / "jump.csv"
+    t = np.arange(0, 6, 0.005)
+    x = np.where(t >= 3.0, 1.0, 0.0)
+    rows = np.column_stack((t, x, 0 * t, 1.3 + 0 * t, 1 + 0 * t, 0 * t, 0 * t, 0 * t))
+    np.savetxt(traj, rows, delimiter=",", header="t,px,py,pz,qw,qx,qy,qz", comments="")
+    out = tmp_path / "j"
+    code, _, err = run(
+        capsys, "simulate", "--trajectory", str(traj), "--out", str(out), "--no-figure"
+    )
+    assert code == 0, err
+    assert "refused" in err and "re-homing" in err
+    faults = json.loads((out / "metrics.json").read_text())["input_faults"]
+    assert faults["rejected"] >= 6 and 3.0 <= faults["rehome_required_at"] <= 3.2
+    assert faults["spans"][0][0] >= 3.0 and faults["spans"][-1][1] >= 5.9
+    data = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1, ndmin=2)
+    header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    qdot = data[:, [i for i, h in enumerate(header) if h.startswith("qdot")]]
+    after = data[:, header.index("t")] > 3.05
+    assert np.all(qdot[after] == 0.0)

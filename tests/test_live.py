@@ -136,7 +136,7 @@ def test_measured_joints_are_used_and_awaited(setup):
 
     loop, sink = make_loop(setup, events, clock, joints=joints)
     original = loop.controller.step
-    loop.controller.step = lambda smp, q: (seen.append(np.array(q)), original(smp, q))[1]
+    loop.controller.step = lambda smp, q, a=None: (seen.append(np.array(q)), original(smp, q, a))[1]
     loop.run(duration=4.0)
     statuses = [c.status for c in sink.commands]
     waiting = [t for t, st in zip(sink.times, statuses, strict=True) if st == "WAITING_JOINTS"]
@@ -170,6 +170,25 @@ def test_implausible_jump_is_not_followed(setup):
     jumped = [c for c in sink.commands if c.status == "REJECTED_JUMP"]
     assert len(jumped) == 1 and jumped[0].is_zero and summary.rejected == 1
     assert summary.ee_errors and max(summary.ee_errors) < 1e-6  # never moved towards it
+
+
+def test_jump_that_stays_is_never_followed_and_rehomes(setup):
+    """A 1 m torso jump that persists (the wearer then stands still at the new pose): zero
+    commands from the jump on, REHOMING once the rejection run lasts the plausibility horizon,
+    then a new homing at the new pose once still, and compensation from there."""
+    clock = FakeClock()
+    events = stream(0.0, 2.0) + stream(2.0, 5.0, motion=lambda t: 1.0)
+    loop, sink = make_loop(setup, events, clock)
+    summary = loop.run(duration=5.0)
+    statuses = [c.status for c in sink.commands]
+    j = next(i for i, t in enumerate(sink.times) if t >= 2.0)
+    rehome = statuses.index("REHOMING", j)
+    second = statuses.index("HOMED", rehome)
+    assert all(c.is_zero for c in sink.commands[j : second + 1])
+    assert sink.times[rehome] - 2.0 <= 0.1 + 2 * PERIOD  # the horizon, not the watchdog's 2 s
+    assert summary.rehomes_required == 1 and summary.homings == 2
+    assert sink.times[second] >= 2.0 + 0.1 + 1.0 - PERIOD  # re-homed once still for 1 s
+    assert max(summary.ee_errors[: len(summary.ee_errors)]) < 1e-6  # never moved towards it
 
 
 def test_sinks(tmp_path, setup):

@@ -353,6 +353,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``sracomp`` console script."""
+    try:
+        return _main(argv)
+    finally:
+        try:
+            sys.stdout.flush()
+        except (BrokenPipeError, ValueError):
+            _quiet_stdout()
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(join_negative_values(list(sys.argv[1:] if argv is None else argv)))
     try:
@@ -364,6 +374,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("sracomp: interrupted\n")
         return 130
+    except BrokenPipeError:
+        _quiet_stdout()
+        sys.stderr.write("sracomp: error: output closed by its reader (broken pipe)\n")
+        return 2
+    except OSError as exc:
+        where = f" ({exc.filename})" if exc.filename else ""
+        sys.stderr.write(f"sracomp: error: {exc.strerror or exc}{where}\n")
+        return 2
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null: its reader is gone, and Python's final flush would otherwise
+    print a second error."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":

@@ -37,7 +37,7 @@ def run_and_write(
     from rich.progress import Progress
 
     from sracomp.evaluation.experiments import check_duration, preview_reach, run_experiment
-    from sracomp.evaluation.runs import prepare_dir, write_run
+    from sracomp.evaluation.runs import input_faults_of, prepare_dir, write_run
 
     check_duration(traj)
     names = engines(args)
@@ -84,6 +84,9 @@ def run_and_write(
         f"commanded limit violations {r.position_violations + r.velocity_violations}{actual}",
         highlight=False,
     )
+    faults = input_faults_of(rec.result).summary()
+    if faults:
+        console.print(faults + " (input_faults in metrics.json)", highlight=False)
     after = rec.reach.warning() if rec.reach is not None else None
     if after:
         console.print(after + " (fraction_out_of_reach in metrics.json)", highlight=False)

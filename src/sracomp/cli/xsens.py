@@ -7,7 +7,6 @@ import contextlib
 import csv
 import math
 import os
-import signal
 import sys
 import tempfile
 import time
@@ -24,6 +23,7 @@ from sracomp.cli.common import (
     pick_conditions,
 )
 from sracomp.errors import SracompError
+from sracomp.live.stopping import stop_on_signals
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -179,17 +179,6 @@ def _sinks(args: argparse.Namespace, joints: tuple[str, ...]) -> list[object]:
     return sinks
 
 
-def _stop_on_signals() -> list[bool]:
-    flag = [False]
-
-    def handler(signum: int, frame: object) -> None:
-        flag[0] = True
-
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, handler)
-    return flag
-
-
 def cmd_run(args: argparse.Namespace) -> int:
     """The live loop: MVN stream in, controller, joint commands out."""
 
@@ -219,7 +208,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         "loading the compiled control step (compiled once per installation, ~15 s) …",
         lambda: controller.warm_up(setup.q0),
     )
-    stop = _stop_on_signals()
+    stop = stop_on_signals()
     receiver = MvnReceiver(host, port, args.segment, character=args.character)
     sinks = _sinks(args, setup.arm.joint_names)
     rate = RateMeter()
@@ -327,7 +316,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     if not out.parent.exists():
         raise SracompError(f"folder {out.parent} does not exist")
     console = Console(stderr=True, soft_wrap=True)
-    stop = _stop_on_signals()
+    stop = stop_on_signals()
     fd, tmp_name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
     count = 0
     with MvnReceiver(host, port, args.segment, character=args.character) as receiver:
@@ -402,7 +391,7 @@ def cmd_xsens_sim(args: argparse.Namespace) -> int:
             yield from frames_from_trajectory(traj, rate=rate)
 
         what = f"preset {args.preset} ({traj.duration:.0f} s, heading {args.heading:g}°)"
-    stop = _stop_on_signals()
+    stop = stop_on_signals()
     start = time.monotonic()
 
     def should_stop() -> bool:

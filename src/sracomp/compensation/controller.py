@@ -60,6 +60,7 @@ class StepStatus(IntFlag):
     REJECTED_JUMP = 32
     NOT_HOMED = 64
     ACCELERATION_LIMITED = 128
+    REHOME_REQUIRED = 256
 
     @classmethod
     def of(cls, bits: int) -> StepStatus:
@@ -72,10 +73,17 @@ class StepStatus(IntFlag):
     @property
     def halted(self) -> bool:
         """True when the command was forced to zero because of the input."""
-        forced = StepStatus.INVALID_INPUT | StepStatus.REJECTED_JUMP | StepStatus.NOT_HOMED
+        forced = (
+            StepStatus.INVALID_INPUT
+            | StepStatus.REJECTED_JUMP
+            | StepStatus.NOT_HOMED
+            | StepStatus.REHOME_REQUIRED
+        )
         return bool(self & forced)
 
 
+#: The statuses of a sample the step refused (its command is zero).
+REFUSED_INPUT = StepStatus.INVALID_INPUT | StepStatus.REJECTED_JUMP | StepStatus.REHOME_REQUIRED
 _STATUS_CACHE: dict[int, StepStatus] = {}
 
 
@@ -136,7 +144,13 @@ class ControllerConfig:
         0.0, "rad/s²", "with acceleration_limits: this limit on every joint; 0: the arm's own"
     )
     max_torso_speed: float = option(
-        3.0, "m/s", "samples implying a faster torso jump are rejected, > 0"
+        3.0, "m/s", "plausibility envelope: samples implying a faster torso are rejected, > 0"
+    )
+    max_torso_rate: float = option(
+        10.0, "rad/s", "plausibility envelope: ... or a faster torso rotation, > 0"
+    )
+    plausibility_horizon: float = option(
+        0.1, "s", "envelope's longest time span; a rejection run this long requires re-homing"
     )
     singularity_threshold: float = option(
         0.02, "m/rad", "report NEAR_SINGULARITY below this smallest position singular value"
@@ -155,7 +169,14 @@ class ControllerConfig:
                 raise ConfigError(
                     f"{key} must be one of {', '.join(allowed)}, not {getattr(self, key)!r}"
                 )
-        for key in ("dt", "max_torso_speed", "home_refine_tolerance", "home_refine_tolerance_deg"):
+        for key in (
+            "dt",
+            "max_torso_speed",
+            "max_torso_rate",
+            "plausibility_horizon",
+            "home_refine_tolerance",
+            "home_refine_tolerance_deg",
+        ):
             value = getattr(self, key)
             if not (value > 0.0 and math.isfinite(value)):
                 raise ConfigError(f"{key} must be a finite number > 0, got {value}")
@@ -230,6 +251,7 @@ def make_params(config: ControllerConfig, base_is_root: bool, needs_target: bool
     r.sigma0, r.nu, r.damping = c.sigma0, c.nu, c.damping
     r.dt, r.headroom = c.dt, HEADROOM
     r.max_speed, r.singular = c.max_torso_speed, c.singularity_threshold
+    r.max_rate, r.horizon = c.max_torso_rate, c.plausibility_horizon
     r.latency = c.latency
     r.ref_tol, r.ref_rot = c.home_refine_tolerance, math.radians(c.home_refine_tolerance_deg)
     r.switch_margin = 1.2
@@ -353,8 +375,10 @@ class CompensationController:
         self._home = None
         self.status = StepStatus.NOT_HOMED
 
-    def reset(self, sample: TorsoSample, q: FloatArray) -> None:
-        """Record the home frame Σ_H,t0 from ``sample`` and the EE pose at joint positions ``q``.
+    def reset(self, sample: TorsoSample, q: FloatArray, arrival: float | None = None) -> None:
+        """Record the home frame Σ_H,t0 from ``sample`` and the EE pose at joint positions ``q``
+        (rad). ``arrival`` (s, the caller's clock; default the sample's time stamp) is when the
+        sample arrived: the plausibility gate counts from it (see :meth:`step`).
 
         Raises:
             TrajectoryError: if the sample or the joint vector is not valid (homing on bad data
@@ -369,7 +393,10 @@ class CompensationController:
         home = HomeFrame.capture(sample.t, sample.p, sample.q, self._ws.p, self._ws.rot)
         cs, pr = self._state[0], self._params[0]
         cs.t_last = sample.t
+        cs.a_last = sample.t if arrival is None else float(arrival)
         cs.p_last[:] = sample.p
+        cs.q_last[:] = sample.q
+        cs.rej_since, cs.need_home = -1.0, 0.0
         cs.refining = float(pr.refine)
         cs.hn = 1.0
         cs.hsp[:] = sample.p
@@ -400,8 +427,15 @@ class CompensationController:
         self._state[0].prev[:] = 0.0  # the zero command is the one in force now
         return self._zero
 
-    def step(self, sample: TorsoSample, q: FloatArray) -> FloatArray:
+    def step(self, sample: TorsoSample, q: FloatArray, arrival: float | None = None) -> FloatArray:
         """The joint velocity command (rad/s) for a new torso sample and joints at ``q`` (rad).
+
+        ``arrival`` (s, the same clock as :meth:`reset`'s; default the sample's time stamp) is
+        when the sample arrived. The sample is judged against a fixed envelope around the last
+        accepted one, counted in arrival time: farther than ``max_torso_speed`` and
+        ``max_torso_rate`` allow (over at most ``plausibility_horizon``) → zero command,
+        ``REJECTED_JUMP``; rejections never widen the envelope, and a run of them lasting
+        ``plausibility_horizon`` latches ``REHOME_REQUIRED`` (zero until :meth:`reset`).
 
         Returns an internal buffer, valid until the next call (copy it to keep it).
         """
@@ -415,7 +449,7 @@ class CompensationController:
         if (v is not None and np.shape(v) != (3,)) or (w is not None and np.shape(w) != (3,)):
             return self._halt(StepStatus.INVALID_INPUT)
         parts = (
-            float(sample.t), p, qh,
+            float(sample.t), float(sample.t) if arrival is None else float(arrival), p, qh,
             self._no_v if v is None else np.asarray(v, dtype=np.float64), v is not None,
             self._no_v if w is None else np.asarray(w, dtype=np.float64), w is not None,
         )  # fmt: skip
@@ -436,6 +470,6 @@ class CompensationController:
                     return self._halt(StepStatus.INVALID_INPUT)
                 bits = kernels.finish_entry(pr, cs, task, lim, qdot, self._cmd, wk)
         self.status = StepStatus.of(bits)
-        if bits & (StepStatus.INVALID_INPUT | StepStatus.REJECTED_JUMP):
+        if bits & REFUSED_INPUT:
             return self._zero
         return self._cmd

@@ -39,7 +39,13 @@ def _record(fields: list[tuple]) -> np.recarray:
 def kernel_view(arr: np.recarray) -> np.ndarray:
     """The plain-ndarray view of a record array that the kernels take, with the one shared
     dtype object of its layout: numba's dispatcher then recognises the type on its fast path
-    (a recarray, or a fresh dtype object, goes through ``typeof`` at ~100 µs per argument)."""
+    (a recarray, or a fresh dtype object, goes through ``typeof`` at ~100 µs per argument).
+    With ``NUMBA_DISABLE_JIT=1`` the record array itself: plain Python needs its attribute
+    access (``arr[0].field``)."""
+    import numba
+
+    if numba.config.DISABLE_JIT:
+        return arr
     base = _dtype(tuple(tuple(f) if len(f) == 2 else (f[0], f[1], f[2])
                         for f in arr.dtype.descr))  # fmt: skip
     return arr.view(dtype=base, type=np.ndarray)
@@ -62,7 +68,9 @@ PARAM_FIELDS = [
     ("damping", F8),  # m/rad, DLS λ
     ("dt", F8),  # s, control period
     ("headroom", F8),  # position-bound headroom factor (1 − 1e-12)
-    ("max_speed", F8),  # m/s, implausible torso jumps
+    ("max_speed", F8),  # m/s, plausibility envelope: torso speed
+    ("max_rate", F8),  # rad/s, plausibility envelope: torso angular rate
+    ("horizon", F8),  # s, envelope's longest time; longest rejection run before re-homing
     ("singular", F8),  # m/rad, NEAR_SINGULARITY threshold
     ("latency", F8),  # s, predicted past
     ("ref_tol", F8),  # m, home refinement
@@ -104,14 +112,18 @@ def geometry() -> np.ndarray:
 
 
 def ctrl_state(n: int) -> np.ndarray:
-    """What the step remembers: the last accepted sample (``t_last`` s, ``p_last`` m), the home
+    """What the step remembers: the last accepted sample (``t_last`` its time stamp and
+    ``a_last`` its arrival, s; ``p_last`` m; ``q_last`` w, x, y, z), the plausibility gate's
+    run of rejections (``rej_since``: arrival of its first sample, s, −1 when none;
+    ``need_home``: 1 once a re-homing is required), the home
     refinement (``refining``, count ``hn``, running sums ``hsp``, ``hsq``), the activation H,
     RJM's kept ``rows`` and whether the auto release has ``chosen``, and the last step's
     diagnostics: ``dp_e`` (Δp_E, Σ_H,t0, m), ``d_eps`` (Δε, Σ_B), ``sigma_min`` (σ_min of J_Mv,
     m/rad), ``raw`` (the solver's output before the clamp, rad/s); ``prev`` the command in force
     (rad/s), from which the acceleration limit counts."""
     return _record(
-        [("t_last", F8), ("p_last", F8, (3,)), ("refining", F8), ("hn", F8),
+        [("t_last", F8), ("a_last", F8), ("p_last", F8, (3,)), ("q_last", F8, (4,)),
+         ("rej_since", F8), ("need_home", F8), ("refining", F8), ("hn", F8),
          ("hsp", F8, (3,)), ("hsq", F8, (4,)), ("activation", F8, (n,)), ("rows", I8, (5,)),
          ("chosen", I8), ("dp_e", F8, (3,)), ("d_eps", F8, (3,)), ("sigma_min", F8),
          ("raw", F8, (n,)), ("prev", F8, (n,))]

@@ -36,7 +36,12 @@ from sracomp.compensation.solvers import bounded_solve, choose_release, nbm_solv
 # Status bits (the values of controller.StepStatus).
 NEAR_SINGULARITY, VELOCITY_LIMITED, AT_JOINT_LIMIT, JOINT_FROZEN = 1, 2, 4, 8
 INVALID_INPUT, REJECTED_JUMP = 16, 32
-ACCELERATION_LIMITED = 128
+ACCELERATION_LIMITED, REHOME_REQUIRED = 128, 256
+
+# The plausibility envelope's fixed allowance for sensor noise between two samples (it keeps a
+# 1 mm / 0.2° suit at 1 kHz from rejecting its own noise): 5 mm and 2°.
+GATE_SLACK_P = 0.005  # m
+GATE_SLACK_Q = 0.035  # rad
 
 
 @njit
@@ -83,12 +88,45 @@ def _refine_home(pr, g, cs, p, qh, wk):
 
 
 @njit
-def gate_and_estimate(pr, g, cs, st, t, p, qh, v, has_v, w, has_w, q, wk):
-    """Stage 1 (see the module docstring). Returns 0, INVALID_INPUT or REJECTED_JUMP: a
-    non-finite or malformed sample or joint vector, a quaternion norm off by > 1 %, a time
-    stamp that does not advance, a torso jump faster than ``max_speed``, or a sample the
-    estimator refuses."""
-    ok = math.isfinite(t)
+def _plausible(pr, cs, a, p, qh, wk):
+    """The plausibility gate: is the sample within the fixed envelope around the last accepted
+    one? Returns 0, REJECTED_JUMP or REJECTED_JUMP | REHOME_REQUIRED.
+
+    Envelope: ‖Δp‖ ≤ GATE_SLACK_P + v_max·h and ∠(q, q_last) ≤ GATE_SLACK_Q + ω_max·h, where
+    h = min(a − a_last, horizon) counts in *arrival* time ``a`` (s) from the last accepted
+    sample. While a run of rejections lasts, h stays the one of its first rejected sample: the
+    rejections never widen the envelope, so a jump that stays is never followed. A run longer
+    than ``horizon`` latches REHOME_REQUIRED: zero commands until the next reset (re-homing).
+    """
+    h = min((cs.rej_since if cs.rej_since >= 0.0 else a) - cs.a_last, pr.horizon)
+    dx = p[0] - cs.p_last[0]
+    dy = p[1] - cs.p_last[1]
+    dz = p[2] - cs.p_last[2]
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    qmul_conj(qh, cs.q_last, wk.st_tmp4)
+    vn = math.sqrt(wk.st_tmp4[1] ** 2 + wk.st_tmp4[2] ** 2 + wk.st_tmp4[3] ** 2)
+    angle = 2.0 * math.atan2(vn, abs(wk.st_tmp4[0]))
+    if dist <= GATE_SLACK_P + pr.max_speed * h and angle <= GATE_SLACK_Q + pr.max_rate * h:
+        return 0
+    if cs.rej_since < 0.0:
+        cs.rej_since = a
+    if a - cs.rej_since >= pr.horizon:
+        cs.need_home = 1.0
+        return REJECTED_JUMP | REHOME_REQUIRED
+    return REJECTED_JUMP
+
+
+@njit
+def gate_and_estimate(pr, g, cs, st, t, a, p, qh, v, has_v, w, has_w, q, wk):
+    """Stage 1 (see the module docstring). ``t`` is the sample's time stamp (s, the sensor's
+    clock), ``a`` its arrival time (s, the loop's clock; offline: the simulated arrival).
+    Returns 0, INVALID_INPUT, REJECTED_JUMP (see :func:`_plausible`), with REHOME_REQUIRED
+    once latched: a non-finite or malformed sample or joint vector, a quaternion norm off by
+    > 1 %, a time stamp or arrival that does not advance, a sample outside the plausibility
+    envelope, or one the estimator refuses."""
+    if cs.need_home == 1.0:
+        return REHOME_REQUIRED
+    ok = math.isfinite(t) and math.isfinite(a)
     n2 = 0.0
     for i in range(3):
         ok = ok and math.isfinite(p[i])
@@ -106,19 +144,20 @@ def gate_and_estimate(pr, g, cs, st, t, p, qh, v, has_v, w, has_w, q, wk):
         ok = ok and math.isfinite(q[k])
     if not ok:
         return INVALID_INPUT
-    dt_s = t - cs.t_last
-    if not dt_s > 0.0:
+    if not (t - cs.t_last > 0.0 and a - cs.a_last > 0.0):
         return INVALID_INPUT
-    dx = p[0] - cs.p_last[0]
-    dy = p[1] - cs.p_last[1]
-    dz = p[2] - cs.p_last[2]
-    if math.sqrt(dx * dx + dy * dy + dz * dz) > pr.max_speed * dt_s:
-        return REJECTED_JUMP
+    bits = _plausible(pr, cs, a, p, qh, wk)
+    if bits != 0:
+        return bits
     if not estimator_update(pr.estimator, pr, st, t, p, qh, v, has_v, w, has_w, wk):
         return INVALID_INPUT
     for i in range(3):
         cs.p_last[i] = p[i]
+    for i in range(4):
+        cs.q_last[i] = qh[i]
     cs.t_last = t
+    cs.a_last = a
+    cs.rej_since = -1.0
     if pr.refine == 1 and cs.refining == 1.0:
         _refine_home(pr, g, cs, p, qh, wk)
     if pr.predict == 1:
@@ -272,13 +311,13 @@ def finish(pr, cs, task, lim, qdot, out, wk):
 
 
 @njit
-def control_step(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, p, qh, v, has_v, w, has_w, q,
-                 task, out, wk):  # fmt: skip
+def control_step(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, has_v, w, has_w,
+                 q, task, out, wk):  # fmt: skip
     """Stages 1–4 for the built-in solvers; the command into ``out`` (zero when halted),
     returns the status bits."""
     for k in range(out.shape[0]):
         out[k] = 0.0
-    bits = gate_and_estimate(pr, g, cs, st, t, p, qh, v, has_v, w, has_w, q, wk)
+    bits = gate_and_estimate(pr, g, cs, st, t, a, p, qh, v, has_v, w, has_w, q, wk)
     if bits != 0:
         for k in range(out.shape[0]):
             cs.prev[k] = 0.0  # the zero command is the one in force now
@@ -289,19 +328,19 @@ def control_step(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, p, qh, v, has_v
 
 
 @njit
-def control_step_entry(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, p, qh, v, has_v, w,
+def control_step_entry(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, has_v, w,
                        has_w, q, task, out, wk):  # fmt: skip
     """:func:`control_step` on the one-element record arrays."""
-    return control_step(pr[0], g[0], cs[0], st[0], lim, jac_raw, p_raw, rot_raw, t, p, qh, v,
-                        has_v, w, has_w, q, task[0], out, wk[0])  # fmt: skip
+    return control_step(pr[0], g[0], cs[0], st[0], lim, jac_raw, p_raw, rot_raw, t, a, p, qh,
+                        v, has_v, w, has_w, q, task[0], out, wk[0])  # fmt: skip
 
 
 @njit
-def prepare_entry(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, p, qh, v, has_v, w, has_w,
-                  q, task, wk):  # fmt: skip
+def prepare_entry(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, has_v, w,
+                  has_w, q, task, wk):  # fmt: skip
     """Stages 1 and 2 on the record arrays, for a solver outside the kernels; the status bits
     of stage 1 (non-zero: halted, the task not filled)."""
-    bits = gate_and_estimate(pr[0], g[0], cs[0], st[0], t, p, qh, v, has_v, w, has_w, q, wk[0])
+    bits = gate_and_estimate(pr[0], g[0], cs[0], st[0], t, a, p, qh, v, has_v, w, has_w, q, wk[0])
     if bits == 0:
         frames_task(pr[0], g[0], cs[0], jac_raw, p_raw, rot_raw, q, lim, task[0], wk[0])
     else:

@@ -27,6 +27,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from sracomp.compensation.controller import REFUSED_INPUT, StepStatus
 from sracomp.errors import TrajectoryError
 from sracomp.kinematics.arm import JointLimits
 from sracomp.spatial import FloatArray
@@ -155,6 +156,61 @@ def command_smoothness(t: FloatArray, qdot: FloatArray, t_init: float) -> tuple[
         flips += int(np.count_nonzero(s[1:] != s[:-1]))
     duration = float(tt[-1] - tt[0])
     return float(np.sqrt(np.mean(acc**2))), flips / duration if duration > 0 else 0.0
+
+
+@dataclass(frozen=True)
+class InputFaults:
+    """Where the controller refused its input (the arm held still instead of compensating):
+    ``rejected`` steps outside the plausibility envelope, ``invalid`` malformed steps,
+    ``rehome_required_at`` the time (s) a rejection run lasted long enough to require
+    re-homing (no compensation after it; None if never), and the ``spans`` [t0, t1] (s) of
+    consecutive halted steps after homing. The EE errors over these spans are those of an arm
+    that was not compensating."""
+
+    rejected: int
+    invalid: int
+    rehome_required_at: float | None
+    spans: tuple[tuple[float, float], ...]
+
+    @property
+    def any(self) -> bool:
+        """True when some input was refused."""
+        return bool(self.spans)
+
+    def summary(self) -> str:
+        """One line for the user ('' when nothing was refused)."""
+        if not self.any:
+            return ""
+        span = sum(t1 - t0 for t0, t1 in self.spans)
+        text = (
+            f"warning: the controller refused {self.rejected} implausible and {self.invalid} "
+            f"invalid torso sample(s) over {len(self.spans)} span(s) ({span:.2f} s, first at "
+            f"{self.spans[0][0]:.2f} s); the arm held still there, not compensating"
+        )
+        if self.rehome_required_at is not None:
+            text += (
+                f"; a jump that stayed required re-homing at {self.rehome_required_at:.2f} s: "
+                "no compensation after it"
+            )
+        return text
+
+
+def input_faults(t: FloatArray, status: np.ndarray, dt: float) -> InputFaults:
+    """The :class:`InputFaults` of a run logged at control times ``t`` (s) with StepStatus
+    bits ``status``; ``dt`` (s) the control period, the length each halted step counts."""
+    st = np.asarray(status, dtype=np.int64)
+    halted = (st & int(REFUSED_INPUT)) != 0
+    rehome = np.flatnonzero(st & int(StepStatus.REHOME_REQUIRED))
+    spans: list[tuple[float, float]] = []
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], halted.astype(np.int8), [0]))))
+    for i0, i1 in zip(edges[::2], edges[1::2], strict=True):
+        spans.append((float(t[i0]), float(t[i1 - 1] + dt)))
+    return InputFaults(
+        rejected=int(np.count_nonzero(st & int(StepStatus.REJECTED_JUMP))),
+        invalid=int(np.count_nonzero(st & int(StepStatus.INVALID_INPUT))),
+        rehome_required_at=float(t[rehome[0]]) if len(rehome) else None,
+        spans=tuple(spans),
+    )
 
 
 def indices_dict(paper: PaperIndices, run: RunIndices) -> dict[str, object]:

@@ -21,6 +21,7 @@ import numpy as np
 from sracomp.errors import SracompError
 from sracomp.evaluation.compare import CompareRow, rows_to_json, rows_to_markdown, rows_to_matrix
 from sracomp.evaluation.experiments import RunRecord
+from sracomp.evaluation.indices import InputFaults, input_faults
 from sracomp.sim.kinematic import SimulationResult
 
 
@@ -112,6 +113,13 @@ def write_trajectory_csv(path: Path, result: SimulationResult) -> None:
     )
 
 
+def input_faults_of(result: SimulationResult) -> InputFaults:
+    """Where the controller of a run refused its input (:func:`input_faults` of its log)."""
+    t = result.control_t
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    return input_faults(t, result.status, dt)
+
+
 def run_metrics(record: RunRecord) -> dict[str, Any]:
     """metrics.json content of one run."""
     return {
@@ -123,6 +131,7 @@ def run_metrics(record: RunRecord) -> dict[str, Any]:
         "paper_indices": None if record.paper is None else asdict(record.paper),
         "indices": asdict(record.run),
         "t_home": record.result.t_home,
+        "input_faults": asdict(input_faults_of(record.result)),
         "reach": None if record.reach is None else record.reach.as_dict(),
         "meta": record.result.meta,
     }

@@ -25,12 +25,12 @@ from typing import Protocol
 import numpy as np
 
 from sracomp.compensation.command import JointCommand
-from sracomp.compensation.controller import CompensationController
+from sracomp.compensation.controller import CompensationController, StepStatus
 from sracomp.config import option
-from sracomp.errors import ConfigError
+from sracomp.errors import ConfigError, SracompError
 from sracomp.kinematics.reach import ReachShell, ee_targets_in_base
 from sracomp.live.safety import InputState, StillnessDetector, Watchdog
-from sracomp.live.sinks import CommandSink
+from sracomp.live.sinks import CommandSink, sink_error
 from sracomp.motion.trajectory import TorsoSample, mean_sample
 from sracomp.spatial import FloatArray, quat_to_matrix
 
@@ -119,6 +119,8 @@ class LiveSummary:
     homings: int = 0
     stale_events: int = 0
     rejected: int = 0
+    rehomes_required: int = 0  # rejection runs that lasted the plausibility horizon
+    stale_samples: int = 0  # samples that arrived older than the timeout (not followed)
     skipped: int = 0  # queued samples passed over for a newer one while running
     out_of_reach: int = 0  # running samples whose torso pose puts the home EE out of reach
     latencies: list[float] = field(default_factory=list)  # s, arrival → command written
@@ -198,7 +200,10 @@ class LiveLoop:
         self._seq += 1
         self.arm.apply(cmd.qdot, now)
         for sink in self.sinks:
-            sink.write(cmd)
+            try:
+                sink.write(cmd)
+            except (OSError, ValueError) as exc:  # ValueError: a closed stream
+                raise sink_error(sink, exc) from None
         self.summary.commands += 1
         if cmd.is_zero:
             self.summary.zero_commands += 1
@@ -260,7 +265,7 @@ class LiveLoop:
             if sample.is_valid():
                 self.watchdog.feed(now)
                 if self.still.add(sample):
-                    self.controller.reset(mean_sample(self.still.samples()), q_meas)
+                    self.controller.reset(mean_sample(self.still.samples()), q_meas, now)
                     self.state = "RUNNING"
                     self.summary.homings += 1
                     self._stale_announced = False
@@ -277,8 +282,18 @@ class LiveLoop:
             )
             self._emit(sample.t, self._zero, "WAITING_STILL", reason, now)
             return
-        qdot = self.controller.step(sample, q_meas)
+        qdot = self.controller.step(sample, q_meas, now)
         status = self.controller.status
+        if status & StepStatus.REHOME_REQUIRED:
+            self.summary.rejected += 1
+            self.summary.rehomes_required += 1
+            self._emit(sample.t, self._zero, "REHOMING", "implausible torso jump persisted", now)
+            self._start_waiting(
+                "the torso sample stayed implausibly far from the last accepted one for "
+                f"{1000 * self.controller.config.plausibility_horizon:.0f} ms: never following "
+                "it; waiting for the user to stand still to re-home"
+            )
+            return
         if status.halted:
             self.summary.rejected += 1
             self._emit(
@@ -384,10 +399,16 @@ class LiveLoop:
     ) -> LiveSummary:
         """Run until ``duration`` s have passed or ``should_stop()``; then send one zero command.
 
+        Every way out — the end, a stop request (signals set ``should_stop``), an error in a
+        sink or anywhere in the loop — ends in :meth:`stop`: the last command every sink gets
+        is a zero with status ``STOPPED``. A sink that fails is reported as a
+        :class:`~sracomp.errors.SracompError` naming it, after the others got their zero.
+
         Returns the summary.
         """
         start = self.clock()
         self._say("waiting for the user to stand still to record the home frame")
+        failure: BaseException | None = None
         try:
             while not should_stop():
                 now = self.clock()
@@ -400,9 +421,29 @@ class LiveLoop:
                 else:
                     self.handle_idle(now)
                 self._status(now)
+        except BaseException as exc:
+            failure = exc
+            raise
         finally:
-            now = self.clock()
-            self._emit(0.0, self._zero, "STOPPED", "loop stopped", now)
-            for sink in self.sinks:
-                sink.close()
+            problem = self.stop(self.clock())
+            if problem is not None and failure is None:
+                raise problem
         return self.summary
+
+    def stop(self, now: float) -> SracompError | None:
+        """Send the zero ``STOPPED`` command to every sink and close them, each on its own (a
+        failing sink does not keep the others from their zero). Returns the first failure as
+        a one-line error naming the sink, or None."""
+        cmd = JointCommand(self._seq, 0.0, self._zero.copy(), "STOPPED", "loop stopped",
+                           self.arm.q.copy())  # fmt: skip
+        self._seq += 1
+        problem: SracompError | None = None
+        for action in ("write", "close"):
+            for sink in self.sinks:
+                try:
+                    sink.write(cmd) if action == "write" else sink.close()
+                except (OSError, ValueError) as exc:
+                    problem = problem or sink_error(sink, exc)
+        self.summary.commands += 1
+        self.summary.zero_commands += 1
+        return problem

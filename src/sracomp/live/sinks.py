@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import json
 import socket
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import IO, Protocol
@@ -35,6 +36,15 @@ class CommandSink(Protocol):
     def close(self) -> None:
         """Flush and release resources."""
         ...
+
+
+def sink_error(sink: CommandSink, exc: BaseException) -> SracompError:
+    """A one-line error for a sink that failed to take a command (names the sink)."""
+    what = getattr(sink, "label", type(sink).__name__)
+    if isinstance(exc, BrokenPipeError):
+        return SracompError(f"{what} was closed by its reader (broken pipe): stopped")
+    reason = getattr(exc, "strerror", None) or str(exc)
+    return SracompError(f"cannot write commands to {what}: {reason}: stopped")
 
 
 def command_json(cmd: JointCommand, joints: Sequence[str]) -> str:
@@ -59,6 +69,7 @@ class JsonLinesSink:
     def __init__(self, stream: IO[str], joints: Sequence[str]) -> None:
         self.stream = stream
         self.joints = tuple(joints)
+        self.label = "stdout" if stream is sys.stdout else getattr(stream, "name", "the stream")
 
     def write(self, cmd: JointCommand) -> None:
         """Write and flush one line."""
@@ -82,6 +93,7 @@ class CsvSink:
         names += [f"qdot_{j}" for j in joints] + [f"q_{j}" for j in joints]
         self._fh.write(",".join(names) + "\n")
         self._n = len(joints)
+        self.label = f"command log {path}"
 
     def write(self, cmd: JointCommand) -> None:
         """Append one row."""
@@ -101,6 +113,7 @@ class UdpSink:
     def __init__(self, host: str, port: int, joints: Sequence[str]) -> None:
         self.target = (host, port)
         self.joints = tuple(joints)
+        self.label = f"udp {host}:{port}"
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
 
     def write(self, cmd: JointCommand) -> None:

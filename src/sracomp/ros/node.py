@@ -16,7 +16,6 @@ launch file); an option given on the command line wins.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -25,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from sracomp.compensation.command import JointCommand
+from sracomp.live.stopping import stop_on_signals
 from sracomp.ros.messages import (
     DEFAULT_COMMAND_TOPIC,
     LINK_STATES_TOPIC,
@@ -103,12 +103,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
 
     rospy = import_rospy()
-    # Our own SIGINT/SIGTERM handling: the loop ends, sends its last zero command while the
-    # publisher is still open, and only then is ROS shut down.
+    # Our own signal handling (SIGINT, SIGTERM, SIGHUP, SIGPIPE): the loop ends, sends its last
+    # zero command while the publisher is still open, and only then is ROS shut down.
     args = start_node(rospy, "sracomp", parser(), DEFAULTS, argv, disable_signals=True)
-    stop = [False]
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.__setitem__(0, True))
+    stop = stop_on_signals()
     try:
         arm = ArmModel.load(args.robot, args.base_frame or None, args.ee_frame or None)
         mount = Mount.preset(args.mount)

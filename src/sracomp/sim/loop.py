@@ -86,11 +86,11 @@ def control_loop(
             window.append(sample)
             cmd = zero
             if arrivals[k] >= home_window - 1e-9:
-                controller.reset(mean_sample(window), plant.measured_q())
+                controller.reset(mean_sample(window), plant.measured_q(), float(arrivals[k]))
                 homed, t_home = True, float(arrivals[k])
             status[k] = int(StepStatus.NOT_HOMED)
         else:
-            cmd = np.array(controller.step(sample, plant.measured_q()))
+            cmd = np.array(controller.step(sample, plant.measured_q(), float(arrivals[k])))
             status[k] = int(controller.status)
             dp_e[k] = controller.dp_e
         plant.hold(k, cmd)

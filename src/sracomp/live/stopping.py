@@ -1,0 +1,27 @@
+"""The one stop path's trigger: signals that end a live loop instead of killing the process.
+
+A handler only sets a flag; the loop polls it at least every control period, ends, and sends
+its zero ``STOPPED`` command to every output before closing them
+(:meth:`sracomp.live.loop.LiveLoop.stop`). Killed by a signal without this (SIGHUP's default,
+for one), the process would leave the arm's driver with its last non-zero command.
+"""
+
+from __future__ import annotations
+
+import signal
+
+#: Ctrl-C, kill, a closed terminal, a closed pipe.
+STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP", "SIGPIPE")
+
+
+def stop_on_signals() -> list[bool]:
+    """Make every signal of :data:`STOP_SIGNALS` set the returned one-element flag."""
+    flag = [False]
+
+    def handler(signum: int, frame: object) -> None:
+        flag[0] = True
+
+    for name in STOP_SIGNALS:
+        if hasattr(signal, name):  # SIGHUP and SIGPIPE are POSIX only
+            signal.signal(getattr(signal, name), handler)
+    return flag
