@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -54,3 +57,40 @@ def random_q(arm: ArmModel, rng: np.random.Generator) -> np.ndarray:
     lo = np.maximum(arm.limits.lower, -np.pi)
     hi = np.minimum(arm.limits.upper, np.pi)
     return rng.uniform(lo, hi)
+
+
+# ---------------------------------------------------------------- subprocess helpers
+def free_port() -> int:
+    """A free UDP port on the loopback interface."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def sracomp(*args: str, **popen: object) -> subprocess.Popen:
+    """``python -m sracomp args`` as a child process, text pipes for stdout and stderr."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "sracomp", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **popen,
+    )
+
+
+def wait_for_line(proc, marker: str, timeout: float = 60.0) -> str:
+    """Read ``proc``'s stderr until a line contains ``marker`` (the process is ready then);
+    returns what was read. A watchdog kills the process if the line never comes."""
+    timer = threading.Timer(timeout, proc.kill)
+    timer.start()
+    seen = ""
+    try:
+        for line in proc.stderr:
+            seen += line
+            if marker in line:
+                return seen
+    finally:
+        timer.cancel()
+    raise AssertionError(f"{marker!r} never printed; stderr: {seen}")

@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 
+from conftest import free_port, sracomp, wait_for_line
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.io.mvn_stream import MvnReceiver, MvnSender, stream_frames
 from sracomp.io.mvnx import frames_from_trajectory
@@ -278,42 +279,6 @@ def test_loopback_stopped_sender_zeroes_the_command(setup):
     assert reaction >= 0.1  # never before the timeout
     assert all(c.is_zero for c in sink.commands[stale[0] :])
     print(f"watchdog reaction on loopback: {1000 * reaction:.1f} ms after the last datagram")
-
-
-def free_port() -> int:
-    import socket
-
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def sracomp(*args: str):
-    import subprocess
-    import sys
-
-    return subprocess.Popen(
-        [sys.executable, "-m", "sracomp", *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-
-
-def wait_for_line(proc, marker: str, timeout: float = 60.0) -> str:
-    """Read ``proc``'s stderr until a line contains ``marker`` (the process is ready then);
-    returns what was read. A watchdog kills the process if the line never comes."""
-    timer = threading.Timer(timeout, proc.kill)
-    timer.start()
-    seen = ""
-    try:
-        for line in proc.stderr:
-            seen += line
-            if marker in line:
-                return seen
-    finally:
-        timer.cancel()
-    raise AssertionError(f"{marker!r} never printed; stderr: {seen}")
 
 
 def test_cli_record_replay_and_run(tmp_path):

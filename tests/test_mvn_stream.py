@@ -209,12 +209,25 @@ def test_receiver_queues_every_new_sample_and_counts():
             rx.feed(d, 0.0)
     assert rx.pending == 3 and rx.stats.samples == 4
     assert [s.p[0] for s in taken(rx)] == pytest.approx([0.11, 0.12, 0.13])
-    rx.feed(sender.datagrams(frame(0.3), 1000, 200)[1], 0.0)
-    # a counter far below the newest is a restarted sender, not reordering
-    rx.feed(sender.datagrams(frame(0.4), 0, 0)[1], 0.0)
+    # a stray counter +300 is dropped, not followed: the stream goes on (no reorder storm)
+    rx.feed(sender.datagrams(frame(0.3), 313, 200)[1], 0.0)
+    for k in (14, 15):
+        rx.feed(sender.datagrams(frame(0.01 * k), k, 16 * k)[1], 0.0)
     rx.flush()
-    assert [s.p[0] for s in taken(rx)] == pytest.approx([0.3, 0.4])
-    assert rx.stats.restarts == 1
+    assert [s.p[0] for s in taken(rx)] == pytest.approx([0.14, 0.15])
+    assert rx.stats.dropped["counter_jump"] == 1 and rx.stats.reordered == 1
+    # a sender that restarts far away (here from 2000, then from 0) is adopted at its second
+    # pose, counted as a restart each time
+    for k, x in ((2000, 0.5), (2001, 0.6), (0, 0.7), (1, 0.8)):
+        rx.feed(sender.datagrams(frame(x), k, 16 * k)[1], 0.0)
+    rx.flush()
+    assert [s.p[0] for s in taken(rx)] == pytest.approx([0.6, 0.8])
+    assert rx.stats.restarts == 2
+    # after an outage of more than COUNTER_JUMP samples the stream is adopted again, no restart
+    for k, x in ((40, 0.9), (41, 1.0)):
+        rx.feed(sender.datagrams(frame(x), k, 16 * k)[1], 0.0)
+    rx.flush()
+    assert [s.p[0] for s in taken(rx)] == pytest.approx([1.0]) and rx.stats.restarts == 2
     sender.close()
 
 

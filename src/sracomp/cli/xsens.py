@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import csv
 import math
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -311,23 +309,25 @@ def cmd_record(args: argparse.Namespace) -> int:
 
     host, port = parse_address(args.listen)
     out = Path(args.out)
-    if out.suffix.lower() != ".csv":
-        raise SracompError("record writes CSV: give --out FILE.csv")
-    if not out.parent.exists():
-        raise SracompError(f"folder {out.parent} does not exist")
+    partial = _check_record_out(out)
     console = Console(stderr=True, soft_wrap=True)
     stop = stop_on_signals()
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
     count = 0
     with MvnReceiver(host, port, args.segment, character=args.character) as receiver:
+        try:
+            fh = partial.open("w", newline="", encoding="utf-8")
+        except OSError as exc:
+            raise SracompError(f"cannot write {partial}: {exc.strerror}") from None
         console.print(
-            f"recording MVN segment {args.segment} from {host}:{port} to {out}; Ctrl-C stops"
+            f"recording MVN segment {args.segment} from {host}:{port} to {out} (rows kept in "
+            f"{partial.name} until the end); Ctrl-C stops"
         )
         start = time.monotonic()
         try:
-            with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
+            with fh:
                 writer = csv.writer(fh)
                 writer.writerow(RECORD_COLUMNS)
+                flushed = start
 
                 def write_queued(sample: TorsoSample | None) -> int:
                     """Write ``sample`` and every sample queued behind it; how many."""
@@ -339,20 +339,53 @@ def cmd_record(args: argparse.Namespace) -> int:
                     return written
 
                 while not stop[0]:
-                    if args.duration is not None and time.monotonic() - start >= args.duration:
+                    now = time.monotonic()
+                    if args.duration is not None and now - start >= args.duration:
                         break
                     count += write_queued(receiver.poll(0.1))
+                    if now - flushed >= RECORD_FLUSH:  # a reader, or a kill, sees these rows
+                        fh.flush()
+                        os.fsync(fh.fileno())
+                        flushed = now
                     _notices(console, receiver)
                 receiver.flush()
                 count += write_queued(receiver.take())
-            if count == 0:
-                raise SracompError(f"no samples received on {host}:{port}; nothing written")
-            os.replace(tmp_name, out)
-        finally:
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(tmp_name)
+        except OSError as exc:
+            raise SracompError(
+                f"cannot write {partial}: {exc.strerror}; the samples recorded so far are kept "
+                "there (complete rows)"
+            ) from None
+        if count == 0:
+            partial.unlink(missing_ok=True)
+            raise SracompError(f"no samples received on {host}:{port}; nothing written")
+        try:
+            os.replace(partial, out)
+        except OSError as exc:
+            raise SracompError(
+                f"cannot move {partial} to {out}: {exc.strerror}; the {count} samples are in "
+                f"{partial}"
+            ) from None
         console.print(f"wrote {count} samples to {out}; stream: {receiver.stats.summary()}")
     return 0
+
+
+#: How often ``record`` flushes its rows to disk (s).
+RECORD_FLUSH = 0.5
+
+
+def _check_record_out(out: Path) -> Path:
+    """Check ``record --out`` before listening; the partial file the rows go to meanwhile
+    (``NAME.partial.csv`` beside it: a CSV replay reads, up to its last complete row, if the
+    recording is killed)."""
+    if out.suffix.lower() != ".csv":
+        raise SracompError("record writes CSV: give --out FILE.csv")
+    if out.is_dir():
+        raise SracompError(f"--out {out} is a folder: give a file name, FILE.csv")
+    if not out.parent.is_dir():
+        raise SracompError(f"--out: folder {out.parent} does not exist")
+    if not os.access(out.parent, os.W_OK):
+        raise SracompError(f"--out: cannot write in folder {out.parent} (permission denied)")
+    return out.with_name(f"{out.stem}.partial.csv")
 
 
 def cmd_xsens_sim(args: argparse.Namespace) -> int:

@@ -29,6 +29,8 @@ import contextlib
 import math
 import select
 import socket
+import struct
+import sys
 import time
 from collections import Counter, deque
 from collections.abc import Callable, Iterable
@@ -52,7 +54,12 @@ from sracomp.io.mvn_protocol import (
 from sracomp.io.mvnx import MvnxFrame
 from sracomp.motion.trajectory import TorsoSample
 
-#: A sample counter this far below the newest one means the sender restarted.
+#: A sample counter more than this from the newest (either way) is not followed at once: it
+#: is held as a candidate, and adopted only when the next pose continues from it (a new or
+#: restarted sender, or the stream after an outage); a lone stray counter is dropped
+#: (``counter_jump``) instead of making every later sample look reordered.
+COUNTER_JUMP = 30
+#: An adopted candidate this far ahead of the newest, or any behind it, is a restarted sender.
 RESTART_GAP = 600
 #: A velocity channel (type 21/22) seen within this long (s) is expected with every pose.
 CHANNEL_MEMORY = 1.0
@@ -153,6 +160,9 @@ class MvnReceiver:
         queue_size: samples kept for :meth:`poll` before the oldest is pushed out (counted).
         pair_window: longest a pose waits for its 21/22 velocity (s).
         budget: most datagrams one :meth:`poll` reads from the socket (bounds its work).
+        read_time: most time one :meth:`poll` spends reading them (s).
+        datagrams: where :meth:`poll` gets datagrams instead of the socket (a capture, a
+            test): called with the longest wait (s), returns ``(data, arrival)`` or None.
     """
 
     def __init__(
@@ -166,6 +176,8 @@ class MvnReceiver:
         queue_size: int = 4096,
         pair_window: float = 0.01,
         budget: int = 512,
+        read_time: float = 0.004,
+        datagrams: Callable[[float], tuple[bytes, float] | None] | None = None,
     ) -> None:
         self.segment = segment_id(segment)
         self.character = character
@@ -173,8 +185,11 @@ class MvnReceiver:
         self.stats = ReceiverStats()
         self.pair_window = pair_window
         self.budget = budget
+        self.read_time = read_time
+        self._receive = self._from_socket if datagrams is None else datagrams
         self._reassembler = Reassembler()
         self._newest = -1
+        self._candidate: int | None = None  # a far-off sample counter awaiting confirmation
         self._linear: dict[int, np.ndarray] = {}  # sample counter -> velocity of the segment
         self._angular: dict[int, np.ndarray] = {}
         self._seen: dict[int, float] = {}  # velocity message type -> last arrival
@@ -196,6 +211,9 @@ class MvnReceiver:
                 sock.close()
                 raise SracompError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
             sock.setblocking(False)
+            if _SO_TIMESTAMPNS:
+                with contextlib.suppress(OSError):
+                    sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
             self._sock = sock
 
     @property
@@ -270,18 +288,24 @@ class MvnReceiver:
         if not is_finite_pose(p, q):
             self.stats.dropped["nan"] += 1
             return
-        if counter <= self._newest:
-            if self._newest - counter > RESTART_GAP:
+        jump = counter - self._newest
+        if self._newest >= 0 and abs(jump) > COUNTER_JUMP:
+            cand = self._candidate
+            if cand is None or not 0 < counter - cand <= COUNTER_JUMP:
+                self._candidate = counter
+                self.stats.dropped["counter_jump"] += 1
+                return
+            if jump < 0 or jump > RESTART_GAP:
                 self.stats.restarts += 1
                 self._linear.clear()
                 self._angular.clear()
-                self._release()
-            elif counter == self._newest:
-                self.stats.duplicates += 1
-                return
-            else:
-                self.stats.reordered += 1
-                return
+        elif jump == 0:
+            self.stats.duplicates += 1
+            return
+        elif jump < 0:
+            self.stats.reordered += 1
+            return
+        self._candidate = None
         self._release()  # a newer pose: the held one waited long enough
         self._newest = counter
         q = q / np.linalg.norm(q)
@@ -379,7 +403,6 @@ class MvnReceiver:
     def poll(self, timeout: float) -> TorsoSample | None:
         """The oldest queued sample; if none is queued, wait up to ``timeout`` s for datagrams
         and read those that are there (at most :attr:`budget`). Never raises on bad datagrams."""
-        assert self._sock is not None, "receiver has no socket"
         if not self._queue:
             self._read(0.0 if self._held is not None else timeout)
             if self._held is not None and not self._queue:
@@ -390,17 +413,52 @@ class MvnReceiver:
         return self.take()
 
     def _read(self, timeout: float) -> None:
-        assert self._sock is not None
-        ready, _, _ = select.select([self._sock], [], [], max(0.0, timeout))
-        count = 0
-        while ready and count < self.budget:
-            try:
-                data = self._sock.recv(65535)
-            except (BlockingIOError, OSError):
+        """Read what is there (waiting up to ``timeout`` s for the first datagram), at most
+        :attr:`budget` datagrams or :attr:`read_time` s of work, so a flood cannot hold the
+        control loop: the rest waits for the next poll."""
+        start = self.clock()
+        wait = timeout
+        for _ in range(self.budget):
+            got = self._receive(max(0.0, wait))
+            if got is None:
                 break
-            count += 1
-            self.feed(data)
-            ready, _, _ = select.select([self._sock], [], [], 0.0)
+            wait = 0.0
+            self.feed(*got)
+            if self.clock() - start > self.read_time:
+                break
+
+    def _from_socket(self, wait: float) -> tuple[bytes, float] | None:
+        """The next datagram and its arrival, waiting up to ``wait`` s; None if none. The
+        arrival is when the kernel received it (SO_TIMESTAMPNS, Linux), in :attr:`clock`'s
+        time; elsewhere, when it is read."""
+        assert self._sock is not None, "receiver has no socket"
+        ready, _, _ = select.select([self._sock], [], [], wait)
+        if not ready:
+            return None
+        try:
+            data, anc, _, _ = self._sock.recvmsg(65535, _ANC_SIZE)
+        except OSError:  # BlockingIOError included: nothing there after all
+            return None
+        return data, _kernel_arrival(anc, self.clock)
+
+
+# Kernel receive time stamps: SO_TIMESTAMPNS (= its SCM_TIMESTAMPNS control message) is 35 in
+# Linux's <asm-generic/socket.h>; the payload is a struct timespec of two native longs.
+# Python's socket module does not export it.
+_SO_TIMESTAMPNS = 35 if sys.platform.startswith("linux") else 0
+_TIMESPEC = struct.Struct("@ll")
+_ANC_SIZE = socket.CMSG_SPACE(_TIMESPEC.size) if hasattr(socket, "CMSG_SPACE") else 0
+
+
+def _kernel_arrival(ancillary: list, clock: Callable[[], float]) -> float:
+    """When the kernel received a datagram, in ``clock``'s time (s): ``clock()`` minus the
+    datagram's age on the wall clock; ``clock()`` without a time stamp."""
+    now = clock()
+    for level, kind, data in ancillary:
+        if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(data) >= _TIMESPEC.size:
+            sec, nsec = _TIMESPEC.unpack_from(data)
+            return now - max(0.0, time.time() - (sec + 1e-9 * nsec))
+    return now
 
 
 #: Message types the sender can stream, and its default selection.

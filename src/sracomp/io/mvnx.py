@@ -45,7 +45,7 @@ from typing import IO
 import numpy as np
 
 from sracomp.errors import SracompError
-from sracomp.motion.trajectory import TorsoTrajectory
+from sracomp.motion.trajectory import TorsoTrajectory, check_samples
 from sracomp.spatial import FloatArray
 
 NAMESPACE = "http://www.xsens.com/mvn/mvnx"
@@ -398,11 +398,14 @@ def read_torso(path: str | Path, segment: str = "T8") -> MvnxTorso:
 
     def rows(name: str, width: int) -> FloatArray:
         return np.frombuffer(chunks[name], dtype=np.float64).reshape(-1, width).copy()
-
+    p, q = rows("p", 3), rows("q", 4)
+    problem = check_samples(t, p, q)
+    if problem is not None:
+        raise MvnxError(path, f"segment {segment}: {problem[1]}", indices[problem[0]])
     traj = TorsoTrajectory(
         t,
-        rows("p", 3),
-        rows("q", 4),
+        p,
+        q,
         rows("v", 3) if has_v else None,
         rows("w", 3) if has_w else None,
         name=Path(path).stem,

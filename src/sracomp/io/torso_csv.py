@@ -10,7 +10,14 @@ Format: comma-separated, one header row naming the columns, then one row per sam
   velocity).
 
 The ``torso_p*``/``torso_q*`` columns of sracomp's own ``trajectory.csv`` are accepted too, so a
-run's output can be fed back in. Extra columns are ignored.
+run's output can be fed back in. Extra columns are ignored. A UTF-8 byte-order mark (spreadsheet
+exports) is skipped. A last row cut off mid-write (no line end: a recording killed while writing)
+is left out; every other row must be complete.
+
+Implausible content is refused with its line number rather than run: positions beyond
+:data:`~sracomp.motion.trajectory.MAX_POSITION` m, quaternions whose norm is off by more than
+:data:`~sracomp.motion.trajectory.QUAT_NORM_TOLERANCE`, and time steps that look like
+milliseconds (see :func:`~sracomp.motion.trajectory.check_samples`).
 """
 
 from __future__ import annotations
@@ -22,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from sracomp.errors import TrajectoryError
-from sracomp.motion.trajectory import TorsoTrajectory
+from sracomp.motion.trajectory import TorsoTrajectory, check_samples
 
 _ALIASES = {
     "px": "torso_px",
@@ -45,10 +52,13 @@ def read_torso_csv(path: str | Path) -> TorsoTrajectory:
     """
     p = Path(path)
     try:
-        with p.open(newline="", encoding="utf-8") as fh:
-            reader = csv.reader(fh)
-            header = [h.strip() for h in next(reader, [])]
-            rows = list(reader)
+        with p.open(newline="", encoding="utf-8-sig") as fh:
+            text = fh.read()
+        reader = csv.reader(text.splitlines(keepends=True))
+        header = [h.strip() for h in next(reader, [])]
+        rows = list(reader)
+        if rows and text and not text.endswith(("\n", "\r")):
+            rows.pop()  # cut off while being written
     except FileNotFoundError:
         raise TrajectoryError(f"trajectory file not found: {p}") from None
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
@@ -82,5 +92,9 @@ def read_torso_csv(path: str | Path) -> TorsoTrajectory:
             data[r, c] = value
     if len(rows) < 2:
         raise TrajectoryError(f"{p}: need at least 2 samples, found {len(rows)}")
+    problem = check_samples(data[:, 0], data[:, 1:4], data[:, 4:8])
+    if problem is not None:
+        row, why = problem
+        raise TrajectoryError(f"{p}: line {row + 2}: {why}")
     v = data[:, 8:11] if has_v else None
     return TorsoTrajectory(data[:, 0], data[:, 1:4], data[:, 4:8], v, name=p.stem, source=str(p))

@@ -249,8 +249,17 @@ class LiveLoop:
         return sample
 
     def handle_sample(self, sample: TorsoSample, now: float) -> None:
-        """One new sample arrived at ``now`` (loop clock)."""
+        """One new sample, handled at ``now`` (loop clock). Its arrival is the source's
+        ``last_arrival`` (same clock; ``now`` if the source does not know): a sample older
+        than the timeout by then is stale — counted, never followed (the watchdog decides)."""
         self.summary.samples += 1
+        arrival = self.source.last_arrival
+        if not math.isfinite(arrival):
+            arrival = now
+        elif now - arrival > self.config.timeout:
+            self.summary.stale_samples += 1
+            self._stale_sample(sample, now - arrival, now)
+            return
         self.arm.advance(now)
         q_meas = self._measured_q()
         if q_meas is None:
@@ -265,7 +274,7 @@ class LiveLoop:
             if sample.is_valid():
                 self.watchdog.feed(now)
                 if self.still.add(sample):
-                    self.controller.reset(mean_sample(self.still.samples()), q_meas, now)
+                    self.controller.reset(mean_sample(self.still.samples()), q_meas, arrival)
                     self.state = "RUNNING"
                     self.summary.homings += 1
                     self._stale_announced = False
@@ -282,7 +291,7 @@ class LiveLoop:
             )
             self._emit(sample.t, self._zero, "WAITING_STILL", reason, now)
             return
-        qdot = self.controller.step(sample, q_meas, now)
+        qdot = self.controller.step(sample, q_meas, arrival)
         status = self.controller.status
         if status & StepStatus.REHOME_REQUIRED:
             self.summary.rejected += 1
@@ -317,6 +326,26 @@ class LiveLoop:
             self.summary.ee_errors.append(float(np.linalg.norm(ee - self._home_ee)))
             held = self.arm.ee_world(sample, self._q_home)
             self.summary.none_errors.append(float(np.linalg.norm(held - self._home_ee)))
+
+    def _stale_sample(self, sample: TorsoSample, age: float, now: float) -> None:
+        """A sample that arrived ``age`` s ago, more than the timeout: the loop is behind its
+        input (a flood, a stall), so the command in force is as old: zero at once."""
+        self.arm.advance(now)
+        if self.state != "RUNNING":
+            self._zero_keepalive(sample.t, "WAITING_STILL", "stale torso samples", now)
+            return
+        reason = (
+            f"torso sample arrived {1000 * age:.0f} ms ago "
+            f"(timeout {1000 * self.config.timeout:.0f} ms): holding the arm"
+        )
+        if not self._stale_announced:
+            self._stale_announced = True
+            self.summary.stale_events += 1
+            self.summary.stale_reactions.append(now - (self.watchdog.last_valid or now))
+            self._emit(sample.t, self._zero, "STALE_INPUT", reason, now)
+            self._say(reason)
+        else:
+            self._zero_keepalive(sample.t, "STALE_INPUT", reason, now)
 
     def _check_reach(self, sample: TorsoSample) -> None:
         """Count (and say once per homing) a torso pose that puts the home EE out of reach."""
@@ -369,7 +398,8 @@ class LiveLoop:
 
     def next_wait(self, now: float) -> float:
         """How long the next poll may block (s)."""
-        wait = self.config.keepalive
+        # the next keepalive zero is due one keepalive period after the last one
+        wait = max(0.0, self._last_zero_at + self.config.keepalive - now)
         if self.state == "RUNNING" and self.watchdog.state(now) is InputState.FRESH:
             deadline = self.watchdog.deadline()
             if deadline is not None:

@@ -52,6 +52,37 @@ class TorsoSample:
         return True
 
 
+#: Positions farther than this from the world origin (m) are not a person's torso.
+MAX_POSITION = 1000.0
+#: Quaternion norms farther than this from 1 are not a rotation (unit-quaternion data rounded
+#: to 4 decimals is off by ~1e-4; a near-zero or doubled quaternion is a fault).
+QUAT_NORM_TOLERANCE = 0.05
+
+
+def check_samples(t: FloatArray, p: FloatArray, q: FloatArray) -> tuple[int, str] | None:
+    """The first implausible sample of a recording, as (row index, why), or None: a position
+    beyond :data:`MAX_POSITION` m, a quaternion (w, x, y, z) whose norm is off by more than
+    :data:`QUAT_NORM_TOLERANCE`, or time steps (s) that look like milliseconds (median
+    > 1 s with at least 10 samples: a 60 Hz recording in ms has steps of 16.7)."""
+    far = np.flatnonzero(np.any(np.abs(p) > MAX_POSITION, axis=1))
+    if len(far):
+        i = int(far[0])
+        return i, f"torso position {np.round(p[i], 3).tolist()} m is not plausible (|x| > 1 km)"
+    norm = np.linalg.norm(q, axis=1)
+    bad = np.flatnonzero(np.abs(norm - 1.0) > QUAT_NORM_TOLERANCE)
+    if len(bad):
+        i = int(bad[0])
+        return i, f"quaternion norm {norm[i]:.3g} is not 1 (a rotation's quaternion is unit)"
+    if len(t) >= 10:
+        step = float(np.median(np.diff(t)))
+        if step > 1.0:
+            return 1, (
+                f"time steps of {step:g} look like milliseconds, not seconds: the t column "
+                "must be in seconds"
+            )
+    return None
+
+
 def mean_sample(samples: list[TorsoSample]) -> TorsoSample:
     """Average of torso samples: mean position, normalised sign-aligned mean quaternion.
 

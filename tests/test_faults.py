@@ -1,0 +1,236 @@
+"""Fault injection: floods, stale samples, signals, broken pipes — the live path under attack.
+
+Floods run deterministically: the receiver takes its datagrams from an injected source that
+moves a fake clock (each datagram costs ``COST`` s of processing, as a real read and decode
+does), so the loop's structure — how much it reads per cycle, when it commands, when it
+zeroes — is checked without depending on this machine's speed. Signals and broken pipes run
+the real ``sracomp run`` process.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import heapq
+import itertools
+import json
+import math
+import signal
+import socket
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from conftest import free_port, sracomp
+from sracomp.compensation.controller import CompensationController, ControllerConfig
+from sracomp.io.mvn_stream import MvnReceiver, MvnSender
+from sracomp.io.mvnx import MvnxFrame
+from sracomp.live.loop import LiveConfig, LiveLoop
+from sracomp.live.sinks import ListSink
+
+COST = 30e-6  # s of work per datagram (the receiver decodes ~30 000 datagrams/s here)
+PERIOD = 1 / 60
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def frame(x: float) -> MvnxFrame:
+    n = 23
+    pos = np.tile([x, 0.0, 1.3], (n, 1))
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    return MvnxFrame(0, 0, 0, quat, pos, velocity=np.zeros((n, 3)))
+
+
+class Schedule:
+    """Datagrams at given arrival times, handed to the receiver as its socket would."""
+
+    def __init__(self, clock: Clock, events: Iterator[tuple[float, int, bytes]]) -> None:
+        self.clock = clock
+        self.events = events
+        self.next = next(events, None)
+        self.arrival_of: dict[int, float] = {}  # time code (ms) -> arrival of its pose
+
+    def __call__(self, wait: float) -> tuple[bytes, float] | None:
+        ev = self.next
+        if ev is None or ev[0] > self.clock.now + wait:
+            self.clock.now += wait
+            return None
+        self.clock.now = max(self.clock.now, ev[0]) + COST
+        self.next = next(self.events, None)
+        return ev[2], ev[0]
+
+
+def stream(t0: float, t1: float, rate: float, first: int, x=lambda t: 0.0, burst=False):
+    """(arrival, order, datagram) of frames at ``rate`` Hz in [t0, t1), sample counters from
+    ``first``; time codes (ms) of the arrival, or with ``burst`` 1 ms apart from t0 (a burst of
+    buffered samples: stamped at their own rate, arriving faster)."""
+    tx = MvnSender("127.0.0.1", 9)
+    n = round((t1 - t0) * rate)
+    for k in range(n):
+        t = t0 + k / rate
+        ms = round(1000 * t0) + k if burst else round(1000 * t)
+        for j, d in enumerate(tx.datagrams(frame(x(t)), first + k, ms)):
+            yield (t + j * 1e-7, j, d)
+    tx.close()
+
+
+def garbage(t0: float, t1: float, rate: float):
+    n = round((t1 - t0) * rate)
+    for k in range(n):
+        yield (t0 + k / rate, 9, b"MXTP02" + bytes((k * 7 + i) % 256 for i in range(40)))
+
+
+def flood_run(setup, method: str, events) -> tuple[LiveLoop, ListSink, Schedule, float]:
+    clock = Clock()
+    schedule = Schedule(clock, events)
+    rx = MvnReceiver(port=None, clock=clock, datagrams=schedule)
+    controller = CompensationController(
+        setup.arm, setup.mount, ControllerConfig(solver=method, dt=PERIOD)
+    )
+    sink = ListSink(clock)
+    cfg = LiveConfig(still_time=0.5)
+    loop = LiveLoop(rx, controller, setup.q0, [sink], cfg, clock=clock, simulate=True)
+    loop.run(duration=5.0)
+    return loop, sink, schedule, cfg.timeout
+
+
+@pytest.mark.parametrize("method", ["rjm", "bounded", "hqp"])
+def test_floods_never_starve_the_command_tick(setup, method):
+    """Normal 60 Hz stream (0–2 s, the wearer sways 2 cm), a burst of 40 000 valid datagrams
+    (2–3 s, faster than they can be read: a backlog builds), then a garbage flood (3–4 s) and
+    silence. Asserted: a command goes out at least every keepalive period plus one read
+    budget; no command follows a sample that arrived more than the timeout before it; the zero
+    comes within one period of the timeout after the last valid sample."""
+    sway = lambda t: 0.02 * math.sin(2.0 * max(0.0, t - 0.8))  # noqa: E731
+    events = heapq.merge(
+        stream(0.0, 2.0, 60.0, 0, sway),
+        stream(2.0, 3.0, 40_000 / 3, 120, sway, burst=True),  # 3 datagrams per frame
+        garbage(3.0, 4.0, 40_000),
+    )
+    loop, sink, _schedule, timeout = flood_run(setup, method, events)
+    times = np.array(sink.times)
+    gaps = np.diff(times)
+    assert gaps.max() <= loop.config.keepalive + 0.004 + 10 * COST, gaps.max()
+    assert loop.summary.homings == 1
+    # the sample behind each command: its time code (ms) is the frame's, its arrival known
+    arrival = {round(1000 * k / 60): k / 60 for k in range(120)}
+    arrival.update({2000 + k: 2.0 + k * 3 / 40_000 for k in range(13_333)})
+    moving = [(c, t) for c, t in zip(sink.commands, times, strict=True) if not c.is_zero]
+    assert moving, "the arm never compensated"
+    for c, t in moving:
+        assert t - arrival[round(1000 * c.t)] <= timeout + 1e-9
+    assert loop.summary.stale_samples > 0  # the backlog's old samples were not followed
+    # after the last command that followed a sample: a zero within timeout + one period
+    last = max(t for c, t in moving)
+    last_sample = arrival[round(1000 * moving[-1][0].t)]
+    zero = next(t for c, t in zip(sink.commands, times, strict=True) if t > last and c.is_zero)
+    assert zero - last_sample <= timeout + PERIOD + 1e-9
+    assert sink.commands[-1].status == "STOPPED" and sink.commands[-1].is_zero
+
+
+def test_a_backlog_of_old_samples_is_not_followed(setup):
+    """A queue of samples that all arrived 1 s before the loop reads them (a process stalled,
+    a socket buffer full of old data): none is followed."""
+    sway = lambda t: 0.02 * math.sin(2.0 * max(0.0, t - 0.8))  # noqa: E731
+    # homing first, then the stream stops; at 3 s a burst whose datagrams arrived at 2 s
+    events = itertools.chain(stream(0.0, 1.5, 60.0, 0, sway), stream(2.0, 2.2, 60.0, 90, sway))
+    clock = Clock()
+    schedule = Schedule(clock, events)
+    stalled = {"done": False}
+
+    def source(wait: float):
+        if not stalled["done"] and schedule.next is not None and schedule.next[0] >= 2.0:
+            clock.now = max(clock.now, 3.0)  # nothing read between 1.5 s and 3 s
+            stalled["done"] = True
+        return schedule(wait)
+
+    rx = MvnReceiver(port=None, clock=clock, datagrams=source)
+    ctl = CompensationController(setup.arm, setup.mount, ControllerConfig(dt=PERIOD))
+    sink = ListSink(clock)
+    loop = LiveLoop(rx, ctl, setup.q0, [sink], LiveConfig(still_time=0.5), clock=clock)
+    summary = loop.run(duration=4.0)
+    late = [c for c, t in zip(sink.commands, sink.times, strict=True) if t >= 3.0]
+    assert late and all(c.is_zero for c in late)
+    assert summary.stale_samples >= 1 and summary.stale_samples + summary.skipped >= 12
+    assert any("arrived" in m and "ago" in m for m in summary.messages)
+
+
+# ---------------------------------------------------------------- signals and broken pipes
+class CommandListener:
+    """Collects the JSON command datagrams a ``sracomp run --send`` process sends."""
+
+    def __init__(self) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.2)
+        self.port = self.sock.getsockname()[1]
+        self.commands: list[dict] = []
+
+    def read_until(self, done, timeout: float) -> None:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not done():
+            with contextlib.suppress(TimeoutError):
+                self.commands.append(json.loads(self.sock.recv(65535)))
+
+    def moving(self) -> bool:
+        return any(c["status"] == "OK" and any(c["qdot"]) for c in self.commands)
+
+
+def live_run(*extra: str, **popen):
+    """``sracomp run`` compensating a streamed sway, its commands sent to a listener: the
+    process, the simulator and the listener, once a non-zero command has arrived."""
+    port = free_port()
+    listener = CommandListener()
+    run = sracomp(
+        "run", "--listen", f"127.0.0.1:{port}", "--send", f"127.0.0.1:{listener.port}",
+        "--still-time", "0.3", "--simulate", *extra, **popen,
+    )  # fmt: skip
+    sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--loop")
+    listener.read_until(listener.moving, 90.0)
+    assert listener.moving(), "the live loop never compensated"
+    return run, sim, listener
+
+
+@pytest.mark.parametrize("name", ["SIGINT", "SIGTERM", "SIGHUP", "SIGPIPE"])
+def test_every_signal_ends_with_a_zero_command(name):
+    """While the arm moves, each stop signal: the last datagram the driver gets is a zero with
+    status STOPPED, the process exits on its own (no traceback)."""
+    run, sim, listener = live_run()
+    try:
+        run.send_signal(getattr(signal, name))
+        code = run.wait(timeout=30)
+        listener.read_until(lambda: False, 0.5)
+    finally:
+        sim.kill()
+        run.kill()
+    err = run.stderr.read()
+    last = listener.commands[-1]
+    assert last["status"] == "STOPPED" and not any(last["qdot"]), last
+    assert code == 0 and "Traceback" not in err, err
+
+
+def test_broken_pipe_stops_with_a_zero_and_one_line():
+    """``sracomp run --stdout … | head -n 3``: the reader goes away; the driver still gets the
+    final zero, the process says so in one line and exits 2."""
+    run, sim, listener = live_run("--stdout")
+    try:
+        for _ in range(3):
+            run.stdout.readline()
+        run.stdout.close()
+        code = run.wait(timeout=30)
+        listener.read_until(lambda: False, 0.5)
+    finally:
+        sim.kill()
+        run.kill()
+    err = run.stderr.read()
+    last = listener.commands[-1]
+    assert last["status"] == "STOPPED" and not any(last["qdot"]), last
+    assert code == 2 and "Traceback" not in err, err
+    assert "broken pipe" in err.splitlines()[-1]
