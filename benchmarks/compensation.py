@@ -143,9 +143,7 @@ def smoothness(rows: Sequence[CompareRow]) -> str:
                 sum(getattr(r, f) for r in sel) / len(sel)
                 for f in ("rms_pos", "rms_rot_deg", "rms_command_accel", "sign_reversals_per_s")
             )
-            out.append(
-                f"| {cond} | {m} | {1000 * pos:.2f} | {rot:.1f} | {acc:.2f} | {rev:.1f} |"
-            )
+            out.append(f"| {cond} | {m} | {1000 * pos:.2f} | {rot:.1f} | {acc:.2f} | {rev:.1f} |")
     return "\n".join(out) + "\n"
 
 

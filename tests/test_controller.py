@@ -184,3 +184,39 @@ def test_acceleration_limits_hold_in_the_command(setup, method):
     assert rec.run.position_violations == 0 and rec.run.velocity_violations == 0
     free = run_experiment(setup, method, make_trajectory("random3d"), get_conditions("paper"))
     assert np.max(np.abs(np.diff(free.result.qdot[::4], axis=0))) * 60.0 > 5.0  # it mattered
+
+
+def test_refused_input_brakes_at_the_acceleration_limit(setup):
+    """With acceleration limits, a refused sample gets a controlled stop: each joint's command
+    shrinks by exactly a·Δt per step (closed form) until zero, never reversing; without them,
+    an immediate zero."""
+    dt, a = 1 / 60, 2.0
+    for accel in (True, False):
+        cfg = ControllerConfig(solver="bounded", dt=dt, acceleration_limits=accel,
+                               max_acceleration=a)  # fmt: skip
+        c = CompensationController(setup.arm, setup.mount, cfg)
+        c.reset(sample(0.0, [0, 0, 1.3]), setup.q0)
+        q = setup.q0.copy()
+        for k in range(1, 90):  # the torso moves at 0.3 m/s: the arm compensates
+            cmd = c.step(sample(k * dt, [0.3 * k * dt, 0, 1.3]), q).copy()
+            q = q + cmd * dt
+        assert np.max(np.abs(cmd)) > 0.1
+        prev = cmd
+        for k in range(90, 150):
+            out = c.step(sample(k * dt, [np.nan, 0, 1.3]), q).copy()
+            assert c.status & StepStatus.INVALID_INPUT
+            want = np.sign(prev) * np.maximum(np.abs(prev) - a * dt, 0.0) if accel else 0 * prev
+            assert out == pytest.approx(want, abs=1e-12)
+            prev = out
+            q = q + out * dt
+        assert np.all(prev == 0.0)
+
+
+def test_joint_reading_far_outside_its_limits_is_refused(ctl, setup):
+    q = setup.q0.copy()
+    q[1] = ctl.limits.upper[1] + 0.5
+    assert np.all(ctl.step(sample(1 / 60, [0.001, 0, 1.3]), q) == 0)
+    assert ctl.status & StepStatus.INVALID_INPUT
+    q[1] = ctl.limits.upper[1] + 0.01  # an overshoot: the step runs (and brings it back)
+    ctl.step(sample(2 / 60, [0.002, 0, 1.3]), q)
+    assert not ctl.status.halted

@@ -22,7 +22,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from conftest import free_port, sracomp
+from conftest import free_port, sracomp, wait_for_line
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.io.mvn_stream import MvnReceiver, MvnSender
 from sracomp.io.mvnx import MvnxFrame
@@ -234,3 +234,186 @@ def test_broken_pipe_stops_with_a_zero_and_one_line():
     assert last["status"] == "STOPPED" and not any(last["qdot"]), last
     assert code == 2 and "Traceback" not in err, err
     assert "broken pipe" in err.splitlines()[-1]
+
+
+# ---------------------------------------------------------------- recordings
+def recording(out, *extra: str, **popen):
+    """``sracomp record --out out`` receiving a looping sway; (recorder, simulator) once the
+    recorder has started."""
+    port = free_port()
+    rec = sracomp("record", "--listen", f"127.0.0.1:{port}", "--out", str(out), *extra, **popen)
+    wait_for_line(rec, "recording MVN segment")
+    sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--loop")
+    return rec, sim
+
+
+def rows_of(path) -> int:
+    from sracomp.io.torso_csv import read_torso_csv
+
+    return len(read_torso_csv(path).t)
+
+
+@pytest.mark.parametrize("name", ["SIGINT", "SIGTERM", "SIGHUP", "SIGKILL"])
+def test_a_stopped_recording_keeps_its_samples(tmp_path, name):
+    """Stopped after ~2 s of streaming by each signal: the samples are on disk and replay
+    reads them — in FILE.csv after a stop signal, in FILE.partial.csv (flushed every 0.5 s,
+    up to the last complete row) after SIGKILL."""
+    out = tmp_path / "rec.csv"
+    rec, sim = recording(out)
+    try:
+        time.sleep(2.5)
+        rec.send_signal(getattr(signal, name))
+        code = rec.wait(timeout=30)
+    finally:
+        sim.kill()
+        rec.kill()
+    err = rec.stderr.read()
+    if name == "SIGKILL":
+        assert not out.exists()
+        kept = rows_of(tmp_path / "rec.partial.csv")
+    else:
+        assert code == 0 and "Traceback" not in err, err
+        assert not (tmp_path / "rec.partial.csv").exists()
+        kept = rows_of(out)
+    assert kept >= 60  # ≥ 1 s of the ~2 s streamed at 60 Hz, whatever the stop
+
+
+def test_a_full_disk_keeps_what_was_recorded(tmp_path):
+    """A file-size limit (as ``ulimit -f``) reached while recording: one line, exit 2, the
+    complete rows written so far stay in FILE.partial.csv and replay reads them."""
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (16_384, 16_384))
+
+    out = tmp_path / "rec.csv"
+    rec, sim = recording(out, preexec_fn=limit)
+    try:
+        code = rec.wait(timeout=60)
+    finally:
+        sim.kill()
+        rec.kill()
+    err = rec.stderr.read().strip().splitlines()
+    assert code == 2 and "Traceback" not in "\n".join(err)
+    assert "kept" in err[-1] and "partial" in err[-1]
+    assert rows_of(tmp_path / "rec.partial.csv") >= 30
+
+
+@pytest.mark.parametrize("where", ["folder", "missing", "proc"])
+def test_record_checks_its_output_before_listening(tmp_path, where):
+    out = {
+        "folder": tmp_path,
+        "missing": tmp_path / "nope" / "r.csv",
+        "proc": "/proc/sracomp-cannot-write.csv",  # not writable, even as root
+    }[where]
+    rec = sracomp("record", "--listen", f"127.0.0.1:{free_port()}", "--out", str(out))
+    code = rec.wait(timeout=60)
+    err = rec.stderr.read().strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("sracomp: error:"), err
+
+
+# ---------------------------------------------------------------- one-line errors
+ONE_DOF = """<robot name="one"><link name="base"/><link name="tip"/>
+<joint name="j1" type="revolute"><parent link="base"/><child link="tip"/>
+<origin xyz="0 0 0.3"/><axis xyz="0 0 1"/>
+<limit lower="-1" upper="1" velocity="1" effort="1"/></joint></robot>"""
+
+
+def _bad_inputs(tmp) -> dict[str, list[str]]:
+    (tmp / "one.urdf").write_text(ONE_DOF)
+    (tmp / "limit.urdf").write_text(ONE_DOF.replace('upper="1"', 'upper="abc"'))
+    (tmp / "rate.toml").write_text('[conditions]\nname = "fast"\nrate = 1e7\n')
+    (tmp / "long.toml").write_text('[conditions]\nname = "fast"\nrate = 9000\n')
+    t = np.arange(0, 3000, 0.5)
+    rows = "".join(f"{x:g},0,0,1.3,1,0,0,0\n" for x in t)
+    (tmp / "long.csv").write_text("t,px,py,pz,qw,qx,qy,qz\n" + rows)
+    return {
+        "run --rate 0": ["run", "--rate", "0", "--duration", "1"],
+        "run --rate -60": ["run", "--rate", "-60", "--duration", "1"],
+        "1-DoF URDF": ["simulate", "--robot", str(tmp / "one.urdf"), "--out", str(tmp / "o")],
+        "bad <limit>": ["simulate", "--robot", str(tmp / "limit.urdf"), "--out", str(tmp / "o")],
+        "run --log /dev/full": [
+            "run",
+            "--log",
+            "/dev/full",
+            "--duration",
+            "3",
+            "--listen",
+            f"127.0.0.1:{free_port()}",
+        ],
+        "rate = 1e7": [
+            "simulate",
+            "--config",
+            str(tmp / "rate.toml"),
+            "--conditions",
+            "fast",
+            "--out",
+            str(tmp / "o"),
+        ],
+        "rate × duration": [
+            "simulate",
+            "--config",
+            str(tmp / "long.toml"),
+            "--conditions",
+            "fast",
+            "--trajectory",
+            str(tmp / "long.csv"),
+            "--out",
+            str(tmp / "o"),
+        ],
+        "xsens-sim --rate 0": ["xsens-sim", "--rate", "0", "--duration", "1"],
+        "xsens-sim --rate -5": ["xsens-sim", "--rate", "-5", "--duration", "1"],
+    }
+
+
+BAD_CASES = [
+    "run --rate 0", "run --rate -60", "1-DoF URDF", "bad <limit>", "run --log /dev/full",
+    "rate = 1e7", "rate × duration", "xsens-sim --rate 0", "xsens-sim --rate -5",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("case", BAD_CASES)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, case):
+    """Each input that used to crash or run silently wrong: exit 2 and exactly one line on
+    stderr (no native library text, no traceback), nothing written to --out."""
+    argv = _bad_inputs(tmp_path)[case]
+    proc = sracomp(*argv)
+    code = proc.wait(timeout=120)
+    err = [ln for ln in proc.stderr.read().splitlines() if ln.strip()]
+    if case == "run --log /dev/full":  # the live loop's own progress lines come first
+        err = err[-1:] if "Traceback" not in "\n".join(err) else err
+    assert code == 2 and len(err) == 1 and err[0].startswith("sracomp: error:"), err
+    assert not (tmp_path / "o").exists()
+
+
+# ---------------------------------------------------------------- run folders
+def test_run_folder_is_written_all_or_nothing(tmp_path):
+    """An older run's folder: a new run that fails half-way (its figure cannot be drawn)
+    leaves it exactly as it was; one that succeeds replaces the whole run, its figure
+    included when it draws none; files of other names are left alone."""
+    from sracomp.evaluation.runs import RUN_FILES, commit_files
+
+    out = tmp_path / "run"
+    old = {name: f"old {name}" for name in RUN_FILES}
+    commit_files(out, {n: (lambda p, n=n: p.write_text(old[n])) for n in RUN_FILES}, RUN_FILES)
+    (out / "notes.txt").write_text("mine")
+
+    def broken(path):
+        raise OSError(28, "No space left on device")
+
+    new = {
+        "metrics.json": lambda p: p.write_text("new"),
+        "trajectory.csv": lambda p: p.write_text("new"),
+        "figure.png": broken,
+    }
+    with pytest.raises(OSError):
+        commit_files(out, new, RUN_FILES)
+    assert {p.name: p.read_text() for p in out.iterdir()} == {**old, "notes.txt": "mine"}
+    del new["figure.png"]
+    commit_files(out, new, RUN_FILES)
+    assert {p.name: p.read_text() for p in out.iterdir()} == {
+        "metrics.json": "new",
+        "trajectory.csv": "new",
+        "notes.txt": "mine",
+    }
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp left

@@ -192,6 +192,46 @@ def test_jump_that_stays_is_never_followed_and_rehomes(setup):
     assert max(summary.ee_errors[: len(summary.ee_errors)]) < 1e-6  # never moved towards it
 
 
+def test_a_stuck_time_code_is_named(setup):
+    """Samples arrive but their time stamp stays at 0: the loop cannot home, and says why
+    instead of waiting for stillness forever."""
+    clock = FakeClock()
+    events = [(k * PERIOD, sample(0.0)) for k in range(120)]
+    loop, sink = make_loop(setup, events, clock)
+    summary = loop.run(duration=2.0)
+    assert summary.homings == 0 and all(c.is_zero for c in sink.commands)
+    said = [m for m in summary.messages if "time stamps do not advance" in m]
+    assert len(said) == 1 and "stuck or running backwards" in said[0]
+    assert any("time stamps do not advance" in c.reason for c in sink.commands)
+
+
+@pytest.mark.parametrize("end", ["stream stops", "loop stops while moving"])
+def test_with_acceleration_limits_every_stop_decelerates(setup, end):
+    """Acceleration limits on: when the input goes stale, and when the loop itself stops while
+    the arm moves, the commands come down at the limit (never a jump to zero), ending in the
+    zero STOPPED command."""
+    a = 2.0
+    clock = FakeClock()
+    motion = lambda t: 0.05 * math.sin(3.0 * max(0.0, t - 1.2))  # noqa: E731
+    events = stream(0.0, 3.0 if end == "stream stops" else 5.0, motion)
+    cfg = ControllerConfig(dt=PERIOD, solver="bounded", acceleration_limits=True,
+                           max_acceleration=a)  # fmt: skip
+    controller = CompensationController(setup.arm, setup.mount, cfg)
+    sink = ListSink(clock)
+    loop = LiveLoop(FakeSource(clock, events), controller, setup.q0, [sink], LiveConfig(),
+                    clock=clock, sleep=lambda s: setattr(clock, "now", clock.now + s))  # fmt: skip
+    loop.run(duration=4.0)
+    qdot = np.array([c.qdot for c in sink.commands])
+    assert np.max(np.abs(qdot)) > 0.05  # it did compensate
+    assert np.all(np.abs(np.diff(qdot, axis=0)) <= a * PERIOD + 1e-9)
+    statuses = [c.status for c in sink.commands]
+    assert statuses[-1] == "STOPPED" and sink.commands[-1].is_zero
+    if end == "loop stops while moving":
+        assert statuses[-2] == "STOPPING"
+    else:
+        assert "STALE_INPUT" in statuses
+
+
 def test_sinks(tmp_path, setup):
     import io
     import json

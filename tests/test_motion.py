@@ -147,3 +147,39 @@ def test_torso_csv(tmp_path):
         read_torso_csv(path)
     with pytest.raises(TrajectoryError, match="not found"):
         read_torso_csv(tmp_path / "none.csv")
+
+
+HEADER = "t,px,py,pz,qw,qx,qy,qz\n"
+
+
+def csv_rows(t, p=(0, 0, 1.3), q=(1, 0, 0, 0)) -> str:
+    return "".join(f"{ti:g},{p[0]},{p[1]},{p[2]},{q[0]},{q[1]},{q[2]},{q[3]}\n" for ti in t)
+
+
+def test_torso_csv_real_world_shapes(tmp_path):
+    """A spreadsheet's byte-order mark is skipped; a row cut off mid-write (a killed
+    recording) is left out; a complete but broken last row is still an error."""
+    path = tmp_path / "x.csv"
+    path.write_bytes(b"\xef\xbb\xbf" + (HEADER + csv_rows([0, 0.1, 0.2])).encode())
+    assert len(read_torso_csv(path).t) == 3
+    path.write_text(HEADER + csv_rows([0, 0.1, 0.2]) + "0.3,0.01,0")
+    assert len(read_torso_csv(path).t) == 3
+    path.write_text(HEADER + csv_rows([0, 0.1, 0.2]) + "0.3,0.01,0\n")
+    with pytest.raises(TrajectoryError, match="line 5"):
+        read_torso_csv(path)
+
+
+@pytest.mark.parametrize(
+    ("rows", "match"),
+    [
+        (csv_rows(np.arange(20) * 16.7), "line 3: time steps of 16.7 look like milliseconds"),
+        (csv_rows([0, 0.1]) + csv_rows([0.2], p=(1e300, 0, 0)), "line 4: torso position"),
+        (csv_rows([0, 0.1]) + csv_rows([0.2], q=(2e-6, 0, 0, 0)), "line 4: quaternion norm"),
+        (csv_rows([0, 0.1], q=(0.5, 0.5, 0.5, 0.5)) + csv_rows([0.2], q=(1, 1, 0, 0)), "1.41"),
+    ],
+)
+def test_torso_csv_refuses_implausible_content(tmp_path, rows, match):
+    path = tmp_path / "bad.csv"
+    path.write_text(HEADER + rows)
+    with pytest.raises(TrajectoryError, match=match):
+        read_torso_csv(path)

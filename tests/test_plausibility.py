@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from sracomp.compensation.controller import CompensationController, ControllerConfig, StepStatus
+from sracomp.compensation.step import GATE_SLACK_Q
 from sracomp.motion.trajectory import TorsoSample
 
 DT = 1 / 60
@@ -40,11 +41,11 @@ def run(c, setup, poses, t0: float = DT):
 
 
 @pytest.mark.parametrize("solver", ["rjm", "bounded", "hqp"])
-@pytest.mark.parametrize("jump", [1.0, 0.2, 0.06])
+@pytest.mark.parametrize("jump", [1.0, 0.2, 0.07])
 def test_position_jump_that_stays_is_never_followed(setup, solver, jump):
     """A step of the torso position that persists for 2 s: every command after it is zero, the
-    status says REJECTED_JUMP and then REHOME_REQUIRED (latched). 0.06 m in one 60 Hz period is
-    3.6 m/s: above the 3 m/s envelope even with its 5 mm slack."""
+    status says REJECTED_JUMP and then REHOME_REQUIRED (latched). 0.07 m in one 60 Hz period is
+    4.2 m/s: above the 3 m/s envelope with its 10 mm slack (0.07 > 0.01 + 3/60)."""
     c = homed(setup, solver)
     still = [(HOME.copy(), ID.copy())] * 10
     jumped = [(HOME + [jump, 0, 0], ID.copy())] * 120
@@ -104,7 +105,7 @@ def test_plausible_fast_motion_is_followed(setup):
     _, sts = run(c, setup, poses)
     assert not any(s & StepStatus.REJECTED_JUMP for s in sts)
     c = homed(setup, rotation=True)
-    _, sts = run(c, setup, [(HOME.copy(), yaw((10.0 * DT + 0.035) * 1.05))])
+    _, sts = run(c, setup, [(HOME.copy(), yaw((10.0 * DT + GATE_SLACK_Q) * 1.05))])
     assert sts[0] & StepStatus.REJECTED_JUMP
 
 

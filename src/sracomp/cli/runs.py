@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from sracomp.cli.common import engines, physics_options
@@ -39,7 +40,7 @@ def run_and_write(
     from sracomp.evaluation.experiments import check_duration, preview_reach, run_experiment
     from sracomp.evaluation.runs import input_faults_of, prepare_dir, write_run
 
-    check_duration(traj)
+    check_duration(traj, rate=cond.rate)
     names = engines(args)
     if len(names) != 1:
         raise SracompError("--engine takes one engine here (several only for compare)")
@@ -48,6 +49,12 @@ def run_and_write(
     if engine != "mujoco" and (physics.video or physics.view):
         raise SracompError("--video and --view need --engine mujoco")
     prepare_dir(args.out)
+    if physics.video is not None:  # the video is written while the run goes, beside nothing
+        video_dir = Path(physics.video.path).parent
+        try:
+            video_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise SracompError(f"cannot create {video_dir} for --video: {exc.strerror}") from None
     console = stderr_console()
     if header:
         console.print(header, highlight=False)

@@ -6,6 +6,7 @@ import argparse
 import csv
 import math
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -312,6 +313,8 @@ def cmd_record(args: argparse.Namespace) -> int:
     partial = _check_record_out(out)
     console = Console(stderr=True, soft_wrap=True)
     stop = stop_on_signals()
+    if hasattr(signal, "SIGXFSZ"):  # a file-size limit is then a write error, like a full disk
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     count = 0
     with MvnReceiver(host, port, args.segment, character=args.character) as receiver:
         try:
@@ -400,6 +403,10 @@ def cmd_xsens_sim(args: argparse.Namespace) -> int:
     host, port = parse_address(args.to, "127.0.0.1")
     console = Console(stderr=True, soft_wrap=True)
     types = _message_types(args.types)
+    if args.rate is not None and not (math.isfinite(args.rate) and 0.0 < args.rate <= 10_000):
+        raise SracompError(f"--rate must be a number of Hz > 0 and <= 10000, got {args.rate:g}")
+    if args.duration is not None and not args.duration > 0.0:
+        raise SracompError(f"--duration must be > 0 s, got {args.duration:g}")
     if args.mvnx:
         reader = MvnxReader(args.mvnx)
         first = next(iter(reader.frames()), None)  # validates the header and the first frame

@@ -10,8 +10,10 @@ configured pseudo-inverse, Section IV-C; or the strict hierarchical QP, or Pink)
 clamping (Section IV-D). The maths lives once, in those kernels.
 
 Bad input never moves the arm: a step without a home frame, with a non-finite or malformed
-sample or joint vector, with a time stamp that does not advance, or with an implausible jump in
-torso position returns zero velocity and says why in :attr:`CompensationController.status`.
+sample or joint vector, with a time stamp that does not advance, or with a torso sample outside
+the plausibility envelope commands a controlled stop (zero velocity at once, or decelerating at
+the acceleration limits when they are on: :meth:`CompensationController.brake`) and says why
+in :attr:`CompensationController.status`.
 """
 
 from __future__ import annotations
@@ -312,7 +314,6 @@ class CompensationController:
         )  # fmt: skip
         self._ws = arm.workspace()
         self._cmd = np.zeros(n)
-        self._zero = np.zeros(n)
         self._no_v = np.zeros(3)
         self._home: HomeFrame | None = None
         self._home_seen = 1.0
@@ -424,8 +425,15 @@ class CompensationController:
 
     def _halt(self, why: StepStatus) -> FloatArray:
         self.status = why
-        self._state[0].prev[:] = 0.0  # the zero command is the one in force now
-        return self._zero
+        return self.brake()
+
+    def brake(self) -> FloatArray:
+        """The next command of a controlled stop (rad/s): the command in force brought towards
+        zero at the acceleration limits (zero at once without them); it becomes the command
+        in force. What every refused input gets, and what a caller that stops commanding (a
+        watchdog) should send. Returns an internal buffer, valid until the next call."""
+        kernels.halt_entry(self._kernel_args[0], self._kernel_args[2], self._lim, self._cmd)
+        return self._cmd
 
     def step(self, sample: TorsoSample, q: FloatArray, arrival: float | None = None) -> FloatArray:
         """The joint velocity command (rad/s) for a new torso sample and joints at ``q`` (rad).
@@ -433,9 +441,10 @@ class CompensationController:
         ``arrival`` (s, the same clock as :meth:`reset`'s; default the sample's time stamp) is
         when the sample arrived. The sample is judged against a fixed envelope around the last
         accepted one, counted in arrival time: farther than ``max_torso_speed`` and
-        ``max_torso_rate`` allow (over at most ``plausibility_horizon``) → zero command,
-        ``REJECTED_JUMP``; rejections never widen the envelope, and a run of them lasting
-        ``plausibility_horizon`` latches ``REHOME_REQUIRED`` (zero until :meth:`reset`).
+        ``max_torso_rate`` allow (over at most ``plausibility_horizon``) → a controlled stop
+        (:meth:`brake`), ``REJECTED_JUMP``; rejections never widen the envelope, and a run of
+        them lasting ``plausibility_horizon`` latches ``REHOME_REQUIRED`` (stopped until
+        :meth:`reset`).
 
         Returns an internal buffer, valid until the next call (copy it to keep it).
         """
@@ -463,13 +472,12 @@ class CompensationController:
         else:
             bits = kernels.prepare_entry(pr, g, cs, st, lim, jac, p_raw, rot_raw, *parts, q, task,
                                          wk)  # fmt: skip
-            if bits == 0:
-                solve = self.solver.solve  # type: ignore[attr-defined]
-                qdot = np.asarray(solve(self._task[0]), dtype=np.float64)
-                if qdot.shape != (self.n,):
-                    return self._halt(StepStatus.INVALID_INPUT)
-                bits = kernels.finish_entry(pr, cs, task, lim, qdot, self._cmd, wk)
+            if bits != 0:
+                return self._halt(StepStatus.of(bits))
+            solve = self.solver.solve  # type: ignore[attr-defined]
+            qdot = np.asarray(solve(self._task[0]), dtype=np.float64)
+            if qdot.shape != (self.n,):
+                return self._halt(StepStatus.INVALID_INPUT)
+            bits = kernels.finish_entry(pr, cs, task, lim, qdot, self._cmd, wk)
         self.status = StepStatus.of(bits)
-        if bits & REFUSED_INPUT:
-            return self._zero
         return self._cmd

@@ -69,6 +69,19 @@ def velocity_bounds(lim, q, prev, dt, headroom, lo_pv, hi_pv, lo, hi):
 
 
 @njit
+def brake(lim, prev, dt, out):
+    """The next command of a controlled stop into ``out`` (rad/s): each joint's command in
+    force ``prev`` brought towards zero by at most its acceleration limit × Δt (at once to zero
+    where it has none). A stop never needs more room than the position bounds of step 2 kept
+    for it: v Δt + v²/(2a) ≤ d before gives the same after one braking step."""
+    for k in range(prev.shape[0]):
+        a = lim[3, k]
+        step = a * dt if math.isfinite(a) else math.inf
+        v = prev[k]
+        out[k] = 0.0 if abs(v) <= step else v - math.copysign(step, v)
+
+
+@njit
 def clamp(mode, lim, q, qdot, lo_pv, hi_pv, lo, hi, activation, out):
     """The limited command ``H θ̇`` into ``out`` (steps 1–3 above; ``mode`` 1 is the paper's
     freezing activation). Returns the bits VELOCITY_CLIPPED | POSITION_CLIPPED | FROZEN |

@@ -27,6 +27,7 @@ from sracomp.compensation.limits import (
     FROZEN,
     POSITION_CLIPPED,
     VELOCITY_CLIPPED,
+    brake,
     clamp,
     velocity_bounds,
 )
@@ -38,10 +39,14 @@ NEAR_SINGULARITY, VELOCITY_LIMITED, AT_JOINT_LIMIT, JOINT_FROZEN = 1, 2, 4, 8
 INVALID_INPUT, REJECTED_JUMP = 16, 32
 ACCELERATION_LIMITED, REHOME_REQUIRED = 128, 256
 
-# The plausibility envelope's fixed allowance for sensor noise between two samples (it keeps a
-# 1 mm / 0.2° suit at 1 kHz from rejecting its own noise): 5 mm and 2°.
-GATE_SLACK_P = 0.005  # m
-GATE_SLACK_Q = 0.035  # rad
+# The plausibility envelope's fixed allowance for sensor noise between two samples: 10 mm and
+# 0.05 rad (2.9°), ≥ 5 σ of the difference of two samples of a 1 mm / 0.2° suit, so a suit at
+# 10 kHz does not reject its own noise (5 mm rejected ~0.3 % of the samples there).
+GATE_SLACK_P = 0.01  # m
+GATE_SLACK_Q = 0.05  # rad
+# A measured joint position this far outside its limits is a faulty reading, not an overshoot
+# (rad or m): the step refuses it rather than command from it.
+JOINT_TOLERANCE = 0.1
 
 
 @njit
@@ -117,13 +122,14 @@ def _plausible(pr, cs, a, p, qh, wk):
 
 
 @njit
-def gate_and_estimate(pr, g, cs, st, t, a, p, qh, v, has_v, w, has_w, q, wk):
+def gate_and_estimate(pr, g, cs, st, lim, t, a, p, qh, v, has_v, w, has_w, q, wk):
     """Stage 1 (see the module docstring). ``t`` is the sample's time stamp (s, the sensor's
     clock), ``a`` its arrival time (s, the loop's clock; offline: the simulated arrival).
     Returns 0, INVALID_INPUT, REJECTED_JUMP (see :func:`_plausible`), with REHOME_REQUIRED
-    once latched: a non-finite or malformed sample or joint vector, a quaternion norm off by
-    > 1 %, a time stamp or arrival that does not advance, a sample outside the plausibility
-    envelope, or one the estimator refuses."""
+    once latched: a non-finite or malformed sample or joint vector, a joint reading more than
+    JOINT_TOLERANCE outside its limits (``lim`` rows: lower, upper, …), a quaternion norm off
+    by > 1 %, a time stamp or arrival that does not advance, a sample outside the
+    plausibility envelope, or one the estimator refuses."""
     if cs.need_home == 1.0:
         return REHOME_REQUIRED
     ok = math.isfinite(t) and math.isfinite(a)
@@ -142,6 +148,7 @@ def gate_and_estimate(pr, g, cs, st, t, a, p, qh, v, has_v, w, has_w, q, wk):
             ok = ok and math.isfinite(w[i])
     for k in range(q.shape[0]):
         ok = ok and math.isfinite(q[k])
+        ok = ok and lim[0, k] - JOINT_TOLERANCE <= q[k] <= lim[1, k] + JOINT_TOLERANCE
     if not ok:
         return INVALID_INPUT
     if not (t - cs.t_last > 0.0 and a - cs.a_last > 0.0):
@@ -311,16 +318,29 @@ def finish(pr, cs, task, lim, qdot, out, wk):
 
 
 @njit
+def halt(pr, cs, lim, out):
+    """The command when the input is refused: a controlled stop from the command in force
+    (:func:`~sracomp.compensation.limits.brake`: zero at once without acceleration limits,
+    else decelerating at them), which becomes the command in force."""
+    brake(lim, cs.prev, pr.dt, out)
+    for k in range(out.shape[0]):
+        cs.prev[k] = out[k]
+
+
+@njit
+def halt_entry(pr, cs, lim, out):
+    """:func:`halt` on the record arrays."""
+    halt(pr[0], cs[0], lim, out)
+
+
+@njit
 def control_step(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, has_v, w, has_w,
                  q, task, out, wk):  # fmt: skip
-    """Stages 1–4 for the built-in solvers; the command into ``out`` (zero when halted),
-    returns the status bits."""
-    for k in range(out.shape[0]):
-        out[k] = 0.0
-    bits = gate_and_estimate(pr, g, cs, st, t, a, p, qh, v, has_v, w, has_w, q, wk)
+    """Stages 1–4 for the built-in solvers; the command into ``out`` (a controlled stop,
+    :func:`halt`, when the input is refused), returns the status bits."""
+    bits = gate_and_estimate(pr, g, cs, st, lim, t, a, p, qh, v, has_v, w, has_w, q, wk)
     if bits != 0:
-        for k in range(out.shape[0]):
-            cs.prev[k] = 0.0  # the zero command is the one in force now
+        halt(pr, cs, lim, out)
         return bits
     frames_task(pr, g, cs, jac_raw, p_raw, rot_raw, q, lim, task, wk)
     solve_builtin(pr, cs, task, wk)
@@ -339,13 +359,11 @@ def control_step_entry(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, a, p, qh,
 def prepare_entry(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, has_v, w,
                   has_w, q, task, wk):  # fmt: skip
     """Stages 1 and 2 on the record arrays, for a solver outside the kernels; the status bits
-    of stage 1 (non-zero: halted, the task not filled)."""
-    bits = gate_and_estimate(pr[0], g[0], cs[0], st[0], t, a, p, qh, v, has_v, w, has_w, q, wk[0])
+    of stage 1 (non-zero: refused, the task not filled; the caller then calls :func:`halt`)."""
+    bits = gate_and_estimate(pr[0], g[0], cs[0], st[0], lim, t, a, p, qh, v, has_v, w, has_w, q,
+                             wk[0])  # fmt: skip
     if bits == 0:
         frames_task(pr[0], g[0], cs[0], jac_raw, p_raw, rot_raw, q, lim, task[0], wk[0])
-    else:
-        for k in range(q.shape[0]):
-            cs[0].prev[k] = 0.0
     return bits
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.compensation.methods import MethodSpec, get_method, method_config
-from sracomp.errors import TrajectoryError, UnknownNameError
+from sracomp.errors import RobotModelError, TrajectoryError, UnknownNameError
 from sracomp.evaluation.indices import (
     INITIAL_WINDOW,
     PaperIndices,
@@ -74,7 +74,16 @@ class Setup:
         progress: Callable[[str], None] | None = None,
     ) -> Setup:
         """Setup with q0 from the (cached) working-posture search for ``target`` (m, Σ_H;
-        default in front of the chest) unless given."""
+        default in front of the chest) unless given.
+
+        Raises:
+            RobotModelError: an arm with fewer than 3 joints (the EE position has 3 DoF).
+        """
+        if arm.n < 3:
+            raise RobotModelError(
+                f"arm {arm.name!r} has {arm.n} movable joint(s) between its base and EE "
+                "frames; holding the EE position still needs at least 3"
+            )
         if q0 is None:
             posture = working_posture(arm, mount, target, progress=progress)
             q0 = posture.q
@@ -114,8 +123,25 @@ def controller_config(setup: Setup, method: MethodSpec, conditions: Conditions) 
     )
 
 
-def check_duration(trajectory: TorsoTrajectory, home_window: float = 0.5) -> None:
-    """Raise TrajectoryError if the motion is too short to home and then compensate."""
+#: Most logged rows a run may allocate (≈ 200 bytes each: ~0.4 GB); duration × sensor rate ×
+#: substeps beyond it is refused before anything is allocated.
+MAX_LOG_ROWS = 2_000_000
+
+
+def check_duration(
+    trajectory: TorsoTrajectory,
+    home_window: float = 0.5,
+    rate: float | None = None,
+    substeps: int = 4,
+) -> None:
+    """Raise TrajectoryError if the motion is too short to home and then compensate, or (with
+    the sensor ``rate``, Hz) too long to log at ``substeps`` rows per control step."""
+    if rate is not None and trajectory.duration * rate * substeps > MAX_LOG_ROWS:
+        raise TrajectoryError(
+            f"{trajectory.name}: {trajectory.duration:.0f} s at {rate:g} Hz would log "
+            f"{trajectory.duration * rate * substeps:.3g} rows (at most {MAX_LOG_ROWS:.0e}): "
+            "lower the conditions' rate or shorten the motion"
+        )
     if trajectory.duration < home_window + 1.0:
         raise TrajectoryError(
             f"{trajectory.name}: the motion lasts {trajectory.duration:.3f} s; compensation "
@@ -143,7 +169,7 @@ def run_experiment(
     :mod:`sracomp.sim.mujoco_sim`, configured by ``physics``).
     """
     spec = get_method(method)
-    check_duration(trajectory, home_window)
+    check_duration(trajectory, home_window, conditions.rate, substeps)
     config = controller_config(setup, spec, conditions)
     limits = conditions.joint_limits(setup.arm.limits)
     controller = CompensationController(setup.arm, setup.mount, config, limits)

@@ -1,14 +1,18 @@
 """Writing run and comparison outputs: metrics JSON, trajectory CSV, Markdown tables, figures.
 
-Everything is computed before anything is written, and each file is written to a temporary name
-in the output folder and moved into place (``os.replace``), so an interrupted or failed command
-never leaves a half-written file; files of other names in the folder are left alone.
+Everything is computed before anything is written. A command's files are all written into a
+temporary folder beside the output folder and only then moved into it (:func:`commit_files`): a
+new folder is one rename; in an existing folder the command's files replace the older run's
+(the older run's files this run does not write — a figure, say — are removed, so a folder never
+mixes two runs) and files of other names are left alone. A failure while writing leaves the
+output folder as it was.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Callable, Sequence
 from contextlib import suppress
@@ -26,15 +30,57 @@ from sracomp.sim.kinematic import SimulationResult
 
 
 def prepare_dir(out: str | Path) -> Path:
-    """Create ``out`` (and parents) or fail with a one-line error if that is impossible."""
+    """Check, before any work, that ``out`` can become the output folder: not a file, and its
+    nearest existing ancestor writable (it is created only when the outputs are committed).
+    One-line error otherwise."""
     path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise SracompError(f"output folder {path} is a file")
+    probe = path
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK):
+        raise SracompError(f"cannot create output folder {path}: {probe} is not writable")
+    return path
+
+
+def commit_files(
+    out: str | Path, files: dict[str, Callable[[Path], None]], family: Sequence[str]
+) -> list[Path]:
+    """Write ``files`` (name → writer of that file's path) into ``out`` all or nothing.
+
+    ``family``: every file name this kind of command writes; those of an older run that this
+    one does not write are removed from ``out``. Returns the written paths.
+    """
+    path = prepare_dir(out)
     try:
-        path.mkdir(parents=True, exist_ok=True)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
     except OSError as exc:
         raise SracompError(f"cannot create output folder {path}: {exc.strerror or exc}") from None
-    if not os.access(path, os.W_OK):
-        raise SracompError(f"output folder {path} is not writable")
-    return path
+    try:
+        for name, write in files.items():
+            write(tmp / name)
+        umask = os.umask(0)
+        os.umask(umask)
+        for name in files:
+            os.chmod(tmp / name, 0o666 & ~umask)  # ordinary files, whatever the writer made
+        os.chmod(tmp, 0o777 & ~umask)
+        if not path.exists():
+            os.rename(tmp, path)
+        else:
+            for name in family:
+                if name not in files:
+                    (path / name).unlink(missing_ok=True)
+            for name in files:
+                os.replace(tmp / name, path / name)
+            tmp.rmdir()
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return [path / name for name in files]
 
 
 def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
@@ -137,20 +183,24 @@ def run_metrics(record: RunRecord) -> dict[str, Any]:
     }
 
 
+RUN_FILES = ("metrics.json", "trajectory.csv", "figure.png")
+COMPARE_FILES = ("compare.md", "compare.json", "compare_seeds.md", "compare.png")
+
+
 def write_run(out: str | Path, record: RunRecord, *, figure: bool = True) -> list[Path]:
-    """metrics.json, trajectory.csv and (optionally) figure.png of one run into ``out``."""
+    """metrics.json, trajectory.csv and (optionally) figure.png of one run into ``out`` (all
+    or nothing, see :func:`commit_files`)."""
     from sracomp.evaluation.figures import run_figure
 
-    path = prepare_dir(out)
-    written = [path / "metrics.json", path / "trajectory.csv"]
-    write_json(written[0], run_metrics(record))
-    write_trajectory_csv(written[1], record.result)
+    metrics = run_metrics(record)
+    files: dict[str, Callable[[Path], None]] = {
+        "metrics.json": lambda p: write_json(p, metrics),
+        "trajectory.csv": lambda p: write_trajectory_csv(p, record.result),
+    }
     if figure:
-        fig = path / "figure.png"
         title = f"{record.method} on {record.motion} ({record.conditions} conditions)"
-        atomic_write(fig, lambda tmp: run_figure(record.result, tmp, title))
-        written.append(fig)
-    return written
+        files["figure.png"] = lambda p: run_figure(record.result, p, title)
+    return commit_files(out, files, RUN_FILES)
 
 
 def seeds_markdown(by_seed: dict[int, list[CompareRow]]) -> str:
@@ -174,19 +224,16 @@ def write_compare(
     (several seeds' rows) also compare_seeds.md, and every seed's rows in compare.json."""
     from sracomp.evaluation.figures import compare_figure
 
-    path = prepare_dir(out)
-    written = [path / "compare.md", path / "compare.json"]
     data = rows_to_json(rows, meta)
+    files: dict[str, Callable[[Path], None]] = {
+        "compare.md": lambda p: write_text(p, rows_to_markdown(rows)),
+        "compare.json": lambda p: write_json(p, data),
+    }
     if by_seed is not None:
         data["seed_rows"] = [
             {"seed": seed, **asdict(r)} for seed, seed_rows in by_seed.items() for r in seed_rows
         ]
-        written.append(path / "compare_seeds.md")
-        write_text(written[-1], seeds_markdown(by_seed))
-    write_text(written[0], rows_to_markdown(rows))
-    write_json(written[1], data)
+        files["compare_seeds.md"] = lambda p: write_text(p, seeds_markdown(by_seed))
     if figure:
-        fig = path / "compare.png"
-        atomic_write(fig, lambda tmp: compare_figure(rows, tmp))
-        written.append(fig)
-    return written
+        files["compare.png"] = lambda p: compare_figure(rows, p)
+    return commit_files(out, files, COMPARE_FILES)

@@ -398,6 +398,7 @@ def read_torso(path: str | Path, segment: str = "T8") -> MvnxTorso:
 
     def rows(name: str, width: int) -> FloatArray:
         return np.frombuffer(chunks[name], dtype=np.float64).reshape(-1, width).copy()
+
     p, q = rows("p", 3), rows("q", 4)
     problem = check_samples(t, p, q)
     if problem is not None:

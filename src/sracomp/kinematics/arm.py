@@ -9,9 +9,14 @@ Everything is expressed in the arm base frame Σ_B: EE position ``p_E^B`` (m), E
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
 import re
+import sys
+import tempfile
 import xml.etree.ElementTree as ET
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -133,10 +138,21 @@ class ArmModel:
         except (OSError, UnicodeDecodeError) as exc:
             raise RobotModelError(f"cannot read URDF {path}: {exc}") from exc
         xml_text, continuous, root_link, leaves, trimmed = _prepare_urdf(xml_text, path)
-        try:
-            full = pin.buildModelFromXML(xml_text)
-        except (RuntimeError, ValueError) as exc:
-            raise RobotModelError(f"Pinocchio cannot load URDF {path}: {exc}") from exc
+        with _native_stderr() as parser_said:
+            try:
+                full = pin.buildModelFromXML(xml_text)
+            except (RuntimeError, ValueError) as exc:
+                failure: Exception | None = exc
+            else:
+                failure = None
+        if failure is not None:
+            # urdfdom prints its reasons (on several lines each) to the C stderr; the first one
+            # names the element at fault, so it goes into the one-line error
+            first = next(
+                (ln.split("Error:", 1)[1].strip() for ln in parser_said() if "Error:" in ln), ""
+            )
+            why = f"{first} ({failure})" if first else str(failure)
+            raise RobotModelError(f"Pinocchio cannot load URDF {path}: {why}") from failure
 
         #: Things a user should be told about how the URDF was read (no I/O here).
         self.notes: list[str] = []
@@ -518,3 +534,26 @@ def _prepare_urdf(
         trimmed[leaf] = (cur, dropped)
     text = ET.tostring(root, encoding="unicode") if continuous else xml_text
     return text, continuous, roots[0], leaves, trimmed
+
+
+@contextlib.contextmanager
+def _native_stderr() -> Iterator[Callable[[], list[str]]]:
+    """Catch what native code (urdfdom, inside Pinocchio) writes to file descriptor 2 while the
+    block runs; yields a callable returning those lines once the block is done. Python's own
+    stderr is untouched. Where fd 2 cannot be redirected, nothing is caught."""
+    caught: list[str] = []
+    try:
+        saved = os.dup(2)
+    except OSError:
+        yield lambda: caught
+        return
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        sys.stderr.flush()
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield lambda: caught
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            caught.extend(tmp.read().decode("utf-8", errors="replace").splitlines())

@@ -34,6 +34,11 @@ from sracomp.live.sinks import CommandSink, sink_error
 from sracomp.motion.trajectory import TorsoSample, mean_sample
 from sracomp.spatial import FloatArray, quat_to_matrix
 
+#: Samples in a row without an advancing time stamp before the loop names the broken clock.
+STUCK_SAMPLES = 30
+#: Longest the final controlled stop may take before the zero command (s).
+MAX_STOP_TIME = 1.0
+
 
 class SampleSource(Protocol):
     """Anything that hands out torso samples (the MVN receiver, a ROS subscriber, a test).
@@ -161,6 +166,7 @@ class LiveLoop:
         on_message: Callable[[str], None] | None = None,
         restarts: Callable[[], int] = lambda: 0,
         joints: Callable[[], FloatArray | None] | None = None,
+        sleep: Callable[[float], None] = time.sleep,
     ) -> None:
         self.source = source
         self.controller = controller
@@ -173,6 +179,7 @@ class LiveLoop:
         self._restarts = restarts
         self._restart_count = restarts()
         self._joints = joints
+        self._sleep = sleep
         self.arm = IntegratedArm(controller, q0)
         self.reach = ReachShell.of(controller.arm, np.asarray(q0, dtype=np.float64))
         self._reach_warned = False
@@ -182,7 +189,7 @@ class LiveLoop:
         self.state = "WAITING_STILL"
         self._seq = 0
         self._zero = np.zeros(controller.n)
-        self._last_zero_at = -math.inf
+        self._last_hold_at = -math.inf
         self._stale_announced = False
         self._home_ee: FloatArray | None = None
         self._home_p: FloatArray | None = None
@@ -195,7 +202,18 @@ class LiveLoop:
         if self.on_message is not None:
             self.on_message(text)
 
-    def _emit(self, t: float, qdot: FloatArray, status: str, reason: str, now: float) -> None:
+    def _emit(
+        self,
+        t: float,
+        qdot: FloatArray,
+        status: str,
+        reason: str,
+        now: float,
+        *,
+        hold: bool = False,
+    ) -> None:
+        """Write one command to every sink. ``hold``: a command of the loop's own (not a
+        compensating one), whose period the keepalive counts from."""
         cmd = JointCommand(self._seq, t, np.array(qdot), status, reason, self.arm.q.copy())
         self._seq += 1
         self.arm.apply(cmd.qdot, now)
@@ -207,11 +225,17 @@ class LiveLoop:
         self.summary.commands += 1
         if cmd.is_zero:
             self.summary.zero_commands += 1
-            self._last_zero_at = now
+        if hold or cmd.is_zero:
+            self._last_hold_at = now
 
-    def _zero_keepalive(self, t: float, status: str, reason: str, now: float) -> None:
-        if now - self._last_zero_at >= self.config.keepalive - 1e-9:
-            self._emit(t, self._zero, status, reason, now)
+    def _hold(self, t: float, status: str, reason: str, now: float) -> None:
+        """Hold the arm: the controller's controlled stop (zero at once without acceleration
+        limits, else decelerating at them, one period per command)."""
+        self._emit(t, self.controller.brake(), status, reason, now, hold=True)
+
+    def _hold_keepalive(self, t: float, status: str, reason: str, now: float) -> None:
+        if now - self._last_hold_at >= self.config.keepalive - 1e-9:
+            self._hold(t, status, reason, now)
 
     # ------------------------------------------------------------------ events
     def _start_waiting(self, why: str) -> None:
@@ -263,7 +287,7 @@ class LiveLoop:
         self.arm.advance(now)
         q_meas = self._measured_q()
         if q_meas is None:
-            self._emit(sample.t, self._zero, "WAITING_JOINTS", "no joint state received yet", now)
+            self._hold(sample.t, "WAITING_JOINTS", "no joint state received yet", now)
             return
         restarts = self._restarts()
         if restarts != self._restart_count:
@@ -289,14 +313,23 @@ class LiveLoop:
                 f"waiting for the user to stand still ({self.still.still_for():.1f} of "
                 f"{self.config.still_time:g} s)"
             )
-            self._emit(sample.t, self._zero, "WAITING_STILL", reason, now)
+            if self.still.stuck >= STUCK_SAMPLES:
+                reason = (
+                    f"the torso samples' time stamps do not advance ({self.still.stuck} in a "
+                    f"row, now {sample.t:g} s): the sender's time code is stuck or running "
+                    "backwards; cannot home"
+                )
+                if self.still.stuck == STUCK_SAMPLES:
+                    self._say(reason)
+            self._hold(sample.t, "WAITING_STILL", reason, now)
             return
         qdot = self.controller.step(sample, q_meas, arrival)
         status = self.controller.status
         if status & StepStatus.REHOME_REQUIRED:
             self.summary.rejected += 1
             self.summary.rehomes_required += 1
-            self._emit(sample.t, self._zero, "REHOMING", "implausible torso jump persisted", now)
+            self._emit(sample.t, qdot, "REHOMING", "implausible torso jump persisted", now,
+                       hold=True)  # fmt: skip
             self._start_waiting(
                 "the torso sample stayed implausibly far from the last accepted one for "
                 f"{1000 * self.controller.config.plausibility_horizon:.0f} ms: never following "
@@ -305,13 +338,8 @@ class LiveLoop:
             return
         if status.halted:
             self.summary.rejected += 1
-            self._emit(
-                sample.t,
-                self._zero,
-                status.name or "HALTED",
-                f"sample rejected ({status.name})",
-                now,
-            )
+            reason = f"sample rejected ({status.name})"
+            self._emit(sample.t, qdot, status.name or "HALTED", reason, now, hold=True)
             return
         self.watchdog.feed(now)
         self._check_reach(sample)
@@ -332,7 +360,7 @@ class LiveLoop:
         input (a flood, a stall), so the command in force is as old: zero at once."""
         self.arm.advance(now)
         if self.state != "RUNNING":
-            self._zero_keepalive(sample.t, "WAITING_STILL", "stale torso samples", now)
+            self._hold_keepalive(sample.t, "WAITING_STILL", "stale torso samples", now)
             return
         reason = (
             f"torso sample arrived {1000 * age:.0f} ms ago "
@@ -342,10 +370,10 @@ class LiveLoop:
             self._stale_announced = True
             self.summary.stale_events += 1
             self.summary.stale_reactions.append(now - (self.watchdog.last_valid or now))
-            self._emit(sample.t, self._zero, "STALE_INPUT", reason, now)
+            self._hold(sample.t, "STALE_INPUT", reason, now)
             self._say(reason)
         else:
-            self._zero_keepalive(sample.t, "STALE_INPUT", reason, now)
+            self._hold_keepalive(sample.t, "STALE_INPUT", reason, now)
 
     def _check_reach(self, sample: TorsoSample) -> None:
         """Count (and say once per homing) a torso pose that puts the home EE out of reach."""
@@ -374,7 +402,7 @@ class LiveLoop:
         if self.state == "RUNNING":
             if state is InputState.LOST:
                 self.summary.stale_events += not self._stale_announced
-                self._emit(t, self._zero, "REHOMING", "input lost: re-homing required", now)
+                self._hold(t, "REHOMING", "input lost: re-homing required", now)
                 self._start_waiting(
                     f"no valid torso sample for more than {self.config.rehome_after:g} s: "
                     "waiting for the user to stand still to re-home"
@@ -388,18 +416,18 @@ class LiveLoop:
                 if not self._stale_announced:
                     self._stale_announced = True
                     self.summary.stale_events += 1
-                    self._emit(t, self._zero, "STALE_INPUT", reason, now)
+                    self._hold(t, "STALE_INPUT", reason, now)
                     self.summary.stale_reactions.append(now - (self.watchdog.last_valid or now))
                     self._say(reason)
                 else:
-                    self._zero_keepalive(t, "STALE_INPUT", reason, now)
+                    self._hold_keepalive(t, "STALE_INPUT", reason, now)
         else:
-            self._zero_keepalive(t, "WAITING_STILL", "waiting for torso samples", now)
+            self._hold_keepalive(t, "WAITING_STILL", "waiting for torso samples", now)
 
     def next_wait(self, now: float) -> float:
         """How long the next poll may block (s)."""
         # the next keepalive zero is due one keepalive period after the last one
-        wait = max(0.0, self._last_zero_at + self.config.keepalive - now)
+        wait = max(0.0, self._last_hold_at + self.config.keepalive - now)
         if self.state == "RUNNING" and self.watchdog.state(now) is InputState.FRESH:
             deadline = self.watchdog.deadline()
             if deadline is not None:
@@ -462,18 +490,34 @@ class LiveLoop:
 
     def stop(self, now: float) -> SracompError | None:
         """Send the zero ``STOPPED`` command to every sink and close them, each on its own (a
-        failing sink does not keep the others from their zero). Returns the first failure as
-        a one-line error naming the sink, or None."""
-        cmd = JointCommand(self._seq, 0.0, self._zero.copy(), "STOPPED", "loop stopped",
-                           self.arm.q.copy())  # fmt: skip
-        self._seq += 1
+        failing sink does not keep the others from their zero); with acceleration limits,
+        ``STOPPING`` commands that decelerate at them come first. Returns the first failure
+        as a one-line error naming the sink, or None."""
         problem: SracompError | None = None
-        for action in ("write", "close"):
+
+        def send(qdot: FloatArray, status: str, reason: str) -> None:
+            nonlocal problem
+            cmd = JointCommand(self._seq, 0.0, qdot.copy(), status, reason, self.arm.q.copy())
+            self._seq += 1
+            self.summary.commands += 1
+            self.summary.zero_commands += cmd.is_zero
             for sink in self.sinks:
                 try:
-                    sink.write(cmd) if action == "write" else sink.close()
+                    sink.write(cmd)
                 except (OSError, ValueError) as exc:
                     problem = problem or sink_error(sink, exc)
-        self.summary.commands += 1
-        self.summary.zero_commands += 1
+
+        # with acceleration limits the arm decelerates at them first (at most MAX_STOP_TIME)
+        for _ in range(math.ceil(MAX_STOP_TIME / self.config.keepalive)):
+            qdot = self.controller.brake()
+            if not np.any(qdot):
+                break
+            send(qdot, "STOPPING", "loop stopping: decelerating at the acceleration limits")
+            self._sleep(self.config.keepalive)
+        send(self._zero, "STOPPED", "loop stopped")
+        for sink in self.sinks:
+            try:
+                sink.close()
+            except (OSError, ValueError) as exc:
+                problem = problem or sink_error(sink, exc)
         return problem

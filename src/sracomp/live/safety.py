@@ -28,15 +28,21 @@ class StillnessDetector:
         self.window = float(window)
         self.tolerance = float(tolerance)
         self._samples: deque[TorsoSample] = deque()
+        #: Consecutive samples whose time stamp did not advance (a stuck or backwards clock).
+        self.stuck = 0
 
     def reset(self) -> None:
         """Forget every sample."""
         self._samples.clear()
+        self.stuck = 0
 
     def add(self, sample: TorsoSample) -> bool:
         """Add a sample; True if the user has now stood still for the whole window."""
         if self._samples and not sample.t > self._samples[-1].t:
             self._samples.clear()  # time went backwards: the source restarted
+            self.stuck += 1
+        else:
+            self.stuck = 0
         self._samples.append(sample)
         while len(self._samples) > 1 and sample.t - self._samples[1].t >= self.window:
             self._samples.popleft()

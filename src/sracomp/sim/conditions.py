@@ -18,6 +18,9 @@ from sracomp.errors import ConfigError, UnknownNameError
 from sracomp.kinematics.arm import JointLimits
 from sracomp.motion.sensor import SensorModel
 
+#: Highest sensor/control rate a condition set may ask for (Hz).
+MAX_RATE = 10_000.0
+
 
 @dataclass(frozen=True)
 class Conditions:
@@ -25,7 +28,7 @@ class Conditions:
 
     name: str = option("custom", "", "label in tables")
     velocity_limit: float = option(0.0, "rad/s", "joint speed limit on every joint; 0: the arm's")
-    rate: float = option(60.0, "Hz", "sensor (and control) rate, > 0")
+    rate: float = option(60.0, "Hz", "sensor (and control) rate, > 0 and <= 10 000")
     latency: float = option(0.030, "s", "sensor latency, >= 0")
     noise_pos: float = option(0.001, "m", "position noise standard deviation, >= 0")
     noise_rot_deg: float = option(0.2, "deg", "orientation noise standard deviation, >= 0")
@@ -33,6 +36,8 @@ class Conditions:
     def __post_init__(self) -> None:
         if not self.velocity_limit >= 0.0:
             raise ConfigError(f"velocity_limit must be >= 0, got {self.velocity_limit}")
+        if not self.rate <= MAX_RATE:  # MVN streams at most 240 Hz; this is far above
+            raise ConfigError(f"rate must be <= {MAX_RATE:g} Hz, got {self.rate:g}")
         self.sensor()  # validates the sensor fields
 
     def sensor(self, *, seed: int = 0, true_velocity: bool = False) -> SensorModel:

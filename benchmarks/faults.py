@@ -1,0 +1,551 @@
+"""Fault-injection campaign: what sracomp does with bad input, floods, signals and kills.
+
+Usage: python benchmarks/faults.py [--steps 100000] [--datagrams 100000] [--quick] [--json]
+
+Classes (each row: inputs tried / handled / mishandled):
+
+* ``bad input``: CLI invocations with bad files and options (URDFs, configs, CSV/MVNX
+  recordings, rates, output paths); handled = exit 2 with exactly one ``sracomp: error:`` line
+  on stderr, no traceback, nothing written to ``--out``.
+* ``implausible``: a swaying wearer (2 cm, 0.5 Hz) and one injected fault — a position jump that
+  stays (1 m, 0.2 m, 0.07 m), a one-frame 1 m glitch, a heading flip for 1, 5 and 60 frames —
+  for each live method; handled = every command zero from the fault on while it lasts (the
+  worst command magnitude, rad/s, is reported; a fault that stays must latch REHOME_REQUIRED).
+* ``fuzz``: ``sracomp.evaluation.faults`` on the controller (steps over rjm, ours' bounded
+  solver, nbm, hqp) and on the MVN receiver (datagrams, 70 % mutated).
+* ``flood``: ``sracomp run --send`` on loopback, homed on a streamed sway, then 40 000 valid
+  datagrams as fast as this process sends them, then 40 000 garbage ones; reported: the
+  longest gap between commands the driver received, and the time from the last datagram to
+  the last non-zero command.
+* ``stop``: ``sracomp run --send`` stopped by SIGINT, SIGTERM, SIGHUP, SIGPIPE and a broken
+  stdout pipe while moving; handled = the last datagram is a zero with status STOPPED.
+* ``kill``: ``sracomp record`` stopped by SIGINT, SIGTERM, SIGHUP and SIGKILL after 3 s of a
+  60 Hz stream; reported: the samples replay can read back (FILE.csv, or FILE.partial.csv
+  after SIGKILL) against those streamed while it recorded.
+* ``first step``: the first control step after homing against the median of the next 1000
+  (in µs, this process, after the controller's warm-up).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import math
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sracomp.compensation.controller import CompensationController, ControllerConfig, StepStatus
+from sracomp.evaluation.experiments import Setup
+from sracomp.evaluation.faults import fuzz_controller, fuzz_receiver, yaw_quat
+from sracomp.io.mvn_stream import MvnSender
+from sracomp.io.mvnx import MvnxFrame
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.mount import Mount
+from sracomp.live.builder import build_live_controller
+from sracomp.motion.trajectory import TorsoSample
+
+DT = 1 / 60
+LIVE_METHODS = ("rjm", "nbm", "ours", "hqp", "pink")
+
+
+def sracomp(*args: str, **kw: object) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "sracomp", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kw,
+    )
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+# ---------------------------------------------------------------------------- bad input
+URDF = """<robot name="r"><link name="a"/>{links}{joints}</robot>"""
+
+
+def _chain(n: int, limit: str = 'lower="-1" upper="1"') -> str:
+    links = "".join(f'<link name="l{i}"/>' for i in range(n))
+    joints = "".join(
+        f'<joint name="j{i}" type="revolute"><parent link="{"a" if i == 0 else f"l{i - 1}"}"/>'
+        f'<child link="l{i}"/><origin xyz="0 0 0.2"/><axis xyz="0 {i % 2} {1 - i % 2}"/>'
+        f'<limit {limit} velocity="1" effort="1"/></joint>'
+        for i in range(n)
+    )
+    return URDF.format(links=links, joints=joints)
+
+
+def bad_inputs(tmp: Path) -> dict[str, list[str]]:
+    """name → sracomp argv, each expected to fail with one line and exit 2."""
+    w = tmp.joinpath
+    w("one.urdf").write_text(_chain(1))
+    w("limit.urdf").write_text(_chain(3, 'lower="-1" upper="abc"'))
+    w("notxml.urdf").write_text("<robot><link name='a'>")
+    w("rate.toml").write_text('[conditions]\nname = "fast"\nrate = 1e7\n')
+    w("slow.toml").write_text('[conditions]\nname = "slow"\nrate = 9000\n')
+    w("typo.toml").write_text("[controller]\nk_pp = 1.0\n")
+    head = "t,px,py,pz,qw,qx,qy,qz\n"
+
+    def rows(t, p="0,0,1.3", q="1,0,0,0") -> str:
+        return "".join(f"{x:g},{p},{q}\n" for x in t)
+
+    w("long.csv").write_text(head + rows(np.arange(0, 3000, 0.5)))
+    w("ms.csv").write_text(head + rows(np.arange(0, 300) * 16.7))
+    w("huge.csv").write_text(head + rows(np.arange(0, 3, 0.01)) + "3.01,1e300,0,1.3,1,0,0,0\n")
+    w("tiny_q.csv").write_text(head + rows(np.arange(0, 3, 0.01)) + "3.01,0,0,1.3,2e-6,0,0,0\n")
+    w("nan.csv").write_text(head + rows(np.arange(0, 3, 0.01)) + "3.01,nan,0,1.3,1,0,0,0\n")
+    w("back.csv").write_text(head + rows(np.arange(0, 3, 0.01)) + rows([1.0]))
+    w("empty.csv").write_text("")
+    w("cols.csv").write_text("time,x,y,z\n0,0,0,0\n")
+    w("bad.mvnx").write_text("<mvnx><subject><frames><frame index='x'/></frames></subject>")
+    w("notxml.mvnx").write_bytes(b"\x00\xff garbage")
+    out = ["--out", str(tmp / "o")]
+    port = f"127.0.0.1:{free_port()}"
+    return {
+        "run --rate 0": ["run", "--rate", "0", "--duration", "1", "--listen", port],
+        "run --rate -60": ["run", "--rate", "-60", "--duration", "1", "--listen", port],
+        "run --timeout 0": ["run", "--timeout", "0", "--duration", "1", "--listen", port],
+        "run --log /dev/full": ["run", "--log", "/dev/full", "--duration", "3", "--listen", port],
+        "run --listen bad": ["run", "--listen", "nohost:99999", "--duration", "1"],
+        "1-DoF URDF": ["simulate", "--robot", str(w("one.urdf")), *out],
+        "URDF bad <limit>": ["simulate", "--robot", str(w("limit.urdf")), *out],
+        "URDF not XML": ["simulate", "--robot", str(w("notxml.urdf")), *out],
+        "URDF missing": ["simulate", "--robot", str(w("none.urdf")), *out],
+        "[conditions] rate = 1e7": [
+            "simulate",
+            "--config",
+            str(w("rate.toml")),
+            "--conditions",
+            "fast",
+            *out,
+        ],
+        "rate × duration": [
+            "simulate",
+            "--config",
+            str(w("slow.toml")),
+            "--conditions",
+            "slow",
+            "--trajectory",
+            str(w("long.csv")),
+            *out,
+        ],
+        "config typo": ["simulate", "--config", str(w("typo.toml")), *out],
+        "CSV in ms": ["simulate", "--trajectory", str(w("ms.csv")), *out],
+        "CSV 1e300": ["simulate", "--trajectory", str(w("huge.csv")), *out],
+        "CSV |q| 2e-6": ["simulate", "--trajectory", str(w("tiny_q.csv")), *out],
+        "CSV NaN": ["simulate", "--trajectory", str(w("nan.csv")), *out],
+        "CSV time back": ["simulate", "--trajectory", str(w("back.csv")), *out],
+        "CSV empty": ["replay", str(w("empty.csv")), *out],
+        "CSV columns": ["replay", str(w("cols.csv")), *out],
+        "MVNX bad frame": ["replay", str(w("bad.mvnx")), *out],
+        "MVNX not XML": ["replay", str(w("notxml.mvnx")), *out],
+        "record --out folder": ["record", "--listen", port, "--out", str(tmp)],
+        "record --out read-only": ["record", "--listen", port, "--out", "/proc/x.csv"],
+        "record --out no folder": ["record", "--listen", port, "--out", str(tmp / "n" / "r.csv")],
+        "simulate --out file": ["simulate", "--out", str(w("one.urdf"))],
+        "xsens-sim --rate 0": ["xsens-sim", "--rate", "0", "--duration", "1"],
+        "xsens-sim --rate -5": ["xsens-sim", "--rate", "-5", "--duration", "1"],
+        "unknown method": ["simulate", "--method", "magic", *out],
+        "unknown preset": ["simulate", "--preset", "moonwalk", *out],
+    }
+
+
+def run_bad_inputs(tmp: Path) -> dict:
+    cases = bad_inputs(tmp)
+    procs = {name: sracomp(*argv) for name, argv in cases.items()}  # all at once: ~1 min
+    failures = {}
+    for name, proc in procs.items():
+        try:
+            _, err = proc.communicate(timeout=300)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            failures[name] = "timed out"
+            continue
+        lines = [ln for ln in err.splitlines() if ln.strip()]
+        if name.startswith("run --log"):  # the live loop's progress lines come first
+            lines = lines[-1:] if "Traceback" not in err else lines
+        ok = proc.returncode == 2 and len(lines) == 1 and lines[0].startswith("sracomp: error:")
+        if not ok:
+            failures[name] = f"exit {proc.returncode}: {' | '.join(lines[-3:])[:200]}"
+    written = (tmp / "o").exists()
+    if written:
+        failures["--out untouched"] = "an output folder was written by a failing command"
+    return {"tried": len(cases), "mishandled": len(failures), "failures": failures}
+
+
+# ---------------------------------------------------------------------------- implausible
+def _sway(k: int) -> np.ndarray:
+    return np.array([0.02 * math.sin(2 * math.pi * 0.5 * k * DT), 0.0, 1.3])
+
+
+FAULTS = {
+    "jump 1 m stays": (lambda p, q: (p + [1.0, 0, 0], q), 120),
+    "jump 0.2 m stays": (lambda p, q: (p + [0.2, 0, 0], q), 120),
+    "jump 0.07 m stays": (lambda p, q: (p + [0.07, 0, 0], q), 120),
+    "glitch 1 m, 1 frame": (lambda p, q: (p + [1.0, 0, 0], q), 1),
+    "flip 180°, 1 frame": (lambda p, q: (p, yaw_quat(math.pi)), 1),
+    "flip 180°, 5 frames": (lambda p, q: (p, yaw_quat(math.pi)), 5),
+    "flip 180°, 60 frames": (lambda p, q: (p, yaw_quat(math.pi)), 60),
+}
+
+
+def run_implausible(setup: Setup) -> dict:
+    rows = []
+    for method in LIVE_METHODS:
+        for name, (inject, frames) in FAULTS.items():
+            ctl, _ = build_live_controller(
+                setup.arm,
+                setup.mount,
+                method,
+                60.0,
+                still_time=1.0,
+                timeout=0.1,
+                rehome_after=2.0,
+            )
+            ctl.reset(TorsoSample(0.0, _sway(0), yaw_quat(0.0)), setup.q0)
+            worst, latched = 0.0, False
+            for k in range(1, 180):
+                p, q = _sway(k), yaw_quat(0.0)
+                faulty = 60 <= k < 60 + frames
+                if faulty:
+                    p, q = inject(p, q)
+                cmd = ctl.step(TorsoSample(k * DT, p, q), setup.q0)
+                if faulty:
+                    worst = max(worst, float(np.max(np.abs(cmd))))
+                latched = latched or bool(ctl.status & StepStatus.REHOME_REQUIRED)
+            stays = frames > 6  # longer than the 0.1 s plausibility horizon
+            ok = worst == 0.0 and (latched or not stays)
+            rows.append(
+                {
+                    "method": method,
+                    "fault": name,
+                    "worst_rad_s": worst,
+                    "rehome_required": latched,
+                    "handled": ok,
+                }
+            )
+    bad = [r for r in rows if not r["handled"]]
+    return {"tried": len(rows), "mishandled": len(bad), "rows": rows}
+
+
+# ---------------------------------------------------------------------------- fuzz
+def run_fuzz(setup: Setup, steps: int, datagrams: int) -> dict:
+    plan = (("rjm", 0.4, None), ("bounded", 0.4, 5.0), ("nbm", 0.19, None), ("hqp", 0.01, 5.0))
+    out = {}
+    for solver, share, acc in plan:
+        cfg = ControllerConfig(
+            solver=solver,
+            dt=DT,
+            rotation=True,
+            acceleration_limits=acc is not None,
+            max_acceleration=acc or 0.0,
+        )
+        ctl = CompensationController(setup.arm, setup.mount, cfg)
+        rng = np.random.default_rng(sum(map(ord, solver)))
+        r = fuzz_controller(
+            ctl,
+            setup.q0,
+            max(1, int(steps * share)),
+            rng,
+            accel_limit=None if acc is None else np.full(ctl.n, acc),
+        )
+        out[solver] = r.__dict__ | {"violations": r.violations}
+    rx = fuzz_receiver(datagrams, np.random.default_rng(7))
+    out["receiver"] = rx.__dict__
+    total = sum(v["steps"] for k, v in out.items() if k != "receiver")
+    bad = sum(v["violations"] for k, v in out.items() if k != "receiver")
+    return {
+        "steps": total,
+        "step_violations": bad,
+        "datagrams": rx.fed,
+        "receiver_raised": rx.raised,
+        "receiver_malformed": rx.malformed,
+        "detail": out,
+    }
+
+
+# ---------------------------------------------------------------------------- live processes
+class Listener:
+    def __init__(self) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.05)
+        self.port = self.sock.getsockname()[1]
+        self.got: list[tuple[float, dict]] = []
+
+    def read(self, seconds: float, until=None) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not (until and until()):
+            with contextlib.suppress(TimeoutError):
+                data = self.sock.recv(65535)
+                self.got.append((time.monotonic(), json.loads(data)))
+
+    def moving(self) -> bool:
+        return any(c["status"] == "OK" and any(c["qdot"]) for _, c in self.got)
+
+
+def _live(*extra: str):
+    port = free_port()
+    lis = Listener()
+    run = sracomp(
+        "run",
+        "--listen",
+        f"127.0.0.1:{port}",
+        "--send",
+        f"127.0.0.1:{lis.port}",
+        "--still-time",
+        "0.3",
+        "--simulate",
+        *extra,
+    )
+    sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--loop")
+    lis.read(120.0, lis.moving)
+    return run, sim, lis, port
+
+
+def run_stops() -> dict:
+    rows = {}
+    for how in ("SIGINT", "SIGTERM", "SIGHUP", "SIGPIPE", "broken stdout"):
+        run, sim, lis, _ = _live(*(["--stdout"] if how == "broken stdout" else []))
+        try:
+            if how == "broken stdout":
+                for _ in range(3):
+                    run.stdout.readline()
+                run.stdout.close()
+            else:
+                run.send_signal(getattr(signal, how))
+            run.wait(timeout=30)
+            lis.read(0.5)
+        finally:
+            sim.kill()
+            run.kill()
+        last = lis.got[-1][1] if lis.got else {}
+        ok = last.get("status") == "STOPPED" and not any(last.get("qdot", [1]))
+        rows[how] = {
+            "exit": run.returncode,
+            "last_status": last.get("status"),
+            "last_speed": max(map(abs, last.get("qdot", [math.nan]))),
+            "handled": ok,
+        }
+    return {
+        "tried": len(rows),
+        "mishandled": sum(not r["handled"] for r in rows.values()),
+        "rows": rows,
+    }
+
+
+def _frame(x: float) -> MvnxFrame:
+    return MvnxFrame(
+        0,
+        0,
+        0,
+        np.tile([1.0, 0, 0, 0], (23, 1)),
+        np.tile([x, 0.0, 1.3], (23, 1)),
+        velocity=np.zeros((23, 3)),
+    )
+
+
+def run_flood() -> dict:
+    run, sim, lis, port = _live()
+    sim.kill()  # from here on this process is the sender
+    tx = MvnSender("127.0.0.1", port)
+    burst = [d for k in range(13_334) for d in tx.datagrams(_frame(0.0), 100_000 + k, 10 * k)]
+    t0 = time.monotonic()
+    lis_start = len(lis.got)
+    for d in burst[:40_000]:
+        tx.send_raw(d)
+    t_valid = time.monotonic()
+    junk = b"MXTP02" + bytes(range(40))
+    for _ in range(40_000):
+        tx.send_raw(junk)
+    t_end = time.monotonic()
+    lis.read(1.0)
+    run.send_signal(signal.SIGINT)
+    run.wait(timeout=30)
+    lis.read(0.3)
+    tx.close()
+    during = [t for t, _ in lis.got[lis_start:] if t <= t_end + 0.2]
+    gaps = np.diff([t0, *during]) if during else np.array([math.inf])
+    moving = [t for t, c in lis.got[lis_start:] if any(c["qdot"])]
+    zero_after = (max(moving) - t_valid) if moving else 0.0
+    return {
+        "valid_datagrams_per_s": 40_000 / (t_valid - t0),
+        "garbage_datagrams_per_s": 40_000 / (t_end - t_valid),
+        "longest_command_gap_ms": 1000 * float(gaps.max()),
+        "last_nonzero_after_valid_flood_ms": 1000 * zero_after,
+        "exit": run.returncode,
+    }
+
+
+def _read_rows(path: Path) -> int:
+    from sracomp.io.torso_csv import read_torso_csv
+
+    try:
+        return len(read_torso_csv(path).t)
+    except Exception:
+        return 0
+
+
+def run_kills(tmp: Path) -> dict:
+    rows = {}
+    for how in ("SIGINT", "SIGTERM", "SIGHUP", "SIGKILL"):
+        out = tmp / f"rec-{how}.csv"
+        port = free_port()
+        rec = sracomp("record", "--listen", f"127.0.0.1:{port}", "--out", str(out))
+        for line in rec.stderr:
+            if "recording MVN segment" in line:
+                break
+        sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--loop")
+        time.sleep(3.0)
+        rec.send_signal(getattr(signal, how))
+        rec.wait(timeout=30)
+        sim.send_signal(signal.SIGINT)
+        sent_line = sim.communicate(timeout=30)[1]
+        sent = int(sent_line.split("sent ")[-1].split(" frames")[0]) if "sent " in sent_line else 0
+        path = out if how != "SIGKILL" else out.with_name(f"{out.stem}.partial.csv")
+        got = _read_rows(path)
+        rows[how] = {
+            "file": path.name,
+            "samples_recovered": got,
+            "frames_streamed": sent,
+            "exit": rec.returncode,
+        }
+    return rows
+
+
+# ---------------------------------------------------------------------------- first step
+def run_first_step(setup: Setup) -> dict:
+    out = {}
+    for method in ("rjm", "ours", "hqp"):
+        ctl, _ = build_live_controller(
+            setup.arm, setup.mount, method, 60.0, still_time=1.0, timeout=0.1, rehome_after=2.0
+        )
+        ctl.warm_up(setup.q0)
+        ctl.reset(TorsoSample(0.0, _sway(0), yaw_quat(0.3)), setup.q0)
+        times = []
+        for k in range(1, 1002):
+            s = TorsoSample(k * DT, _sway(k), yaw_quat(0.3))
+            t0 = time.perf_counter()
+            ctl.step(s, setup.q0)
+            times.append(time.perf_counter() - t0)
+        first, rest = times[0], float(np.median(times[1:]))
+        out[method] = {"first_us": 1e6 * first, "median_us": 1e6 * rest, "ratio": first / rest}
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=100_000, help="fuzzed controller steps")
+    parser.add_argument("--datagrams", type=int, default=100_000, help="fuzzed datagrams")
+    parser.add_argument("--quick", action="store_true", help="skip the process classes")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    report: dict = {}
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        steps = [
+            ("first step", lambda: run_first_step(setup)),
+            ("implausible", lambda: run_implausible(setup)),
+            ("fuzz", lambda: run_fuzz(setup, args.steps, args.datagrams)),
+        ]
+        if not args.quick:
+            steps += [
+                ("bad input", lambda: run_bad_inputs(tmp)),
+                ("stop", run_stops),
+                ("flood", run_flood),
+                ("kill", lambda: run_kills(tmp)),
+            ]
+        for name, fn in steps:
+            print(f"… {name}", file=sys.stderr)
+            t0 = time.perf_counter()
+            report[name] = fn()
+            report[name + " (s)"] = round(time.perf_counter() - t0, 1)
+    if args.json:
+        print(json.dumps(report, indent=2, default=float))
+        return
+    print_report(report)
+
+
+def print_report(r: dict) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    con = Console(width=110)
+    t = Table(title="fault classes")
+    for col in ("class", "tried", "handled", "mishandled", "detail"):
+        t.add_column(col)
+    for name in ("bad input", "implausible", "stop"):
+        if name in r:
+            c = r[name]
+            detail = "; ".join(f"{k}: {v}" for k, v in c.get("failures", {}).items())
+            if name == "implausible":
+                detail = "worst |θ̇| on an implausible sample: " + (
+                    f"{max(x['worst_rad_s'] for x in c['rows']):.3g} rad/s"
+                )
+            t.add_row(
+                name,
+                str(c["tried"]),
+                str(c["tried"] - c["mishandled"]),
+                str(c["mishandled"]),
+                detail,
+            )
+    f = r["fuzz"]
+    t.add_row(
+        "fuzz: controller steps",
+        str(f["steps"]),
+        str(f["steps"] - f["step_violations"]),
+        str(f["step_violations"]),
+        "NaN, limit, acceleration, followed-jump checks",
+    )
+    bad_rx = f["receiver_raised"] + f["receiver_malformed"]
+    t.add_row(
+        "fuzz: datagrams",
+        str(f["datagrams"]),
+        str(f["datagrams"] - bad_rx),
+        str(bad_rx),
+        f"{f['detail']['receiver']['mutated']} mutated, "
+        f"{f['detail']['receiver']['samples']} samples out",
+    )
+    con.print(t)
+    if "flood" in r:
+        fl = r["flood"]
+        con.print(
+            f"flood: valid {fl['valid_datagrams_per_s']:.0f}/s then garbage "
+            f"{fl['garbage_datagrams_per_s']:.0f}/s; longest gap between commands "
+            f"{fl['longest_command_gap_ms']:.1f} ms; last non-zero command "
+            f"{fl['last_nonzero_after_valid_flood_ms']:.1f} ms after the last valid datagram"
+        )
+    if "kill" in r:
+        for how, k in r["kill"].items():
+            con.print(
+                f"record stopped by {how}: {k['samples_recovered']} samples read back from "
+                f"{k['file']} ({k['frames_streamed']} frames streamed), exit {k['exit']}"
+            )
+    if "stop" in r:
+        for how, s in r["stop"]["rows"].items():
+            con.print(
+                f"run stopped by {how}: last datagram {s['last_status']}, |θ̇| "
+                f"{s['last_speed']:.3g} rad/s, exit {s['exit']}"
+            )
+    for m, s in r["first step"].items():
+        con.print(
+            f"first step after homing, {m}: {s['first_us']:.1f} µs against a median of "
+            f"{s['median_us']:.1f} µs ({s['ratio']:.2f}×)"
+        )
+
+
+if __name__ == "__main__":
+    main()
