@@ -8,22 +8,24 @@ Classes (each row: inputs tried / handled / mishandled):
   recordings, rates, output paths); handled = exit 2 with exactly one ``sracomp: error:`` line
   on stderr, no traceback, nothing written to ``--out``.
 * ``implausible``: a swaying wearer (2 cm, 0.5 Hz) and one injected fault — a position jump that
-  stays (1 m, 0.2 m, 0.07 m), a one-frame 1 m glitch, a heading flip for 1, 5 and 60 frames —
+  stays (1 m, 0.2 m, 0.07 m), a one-frame 1 m glitch, a heading flip for 1, 5 and 60 frames, a
+  suit velocity of 1000 m/s for 5 frames —
   for each live method; handled = every command zero from the fault on while it lasts (the
   worst command magnitude, rad/s, is reported; a fault that stays must latch REHOME_REQUIRED).
 * ``fuzz``: ``sracomp.evaluation.faults`` on the controller (steps over rjm, ours' bounded
   solver, nbm, hqp) and on the MVN receiver (datagrams, 70 % mutated).
-* ``flood``: ``sracomp run --send`` on loopback, homed on a streamed sway, then 40 000 valid
-  datagrams as fast as this process sends them, then 40 000 garbage ones; reported: the
-  longest gap between commands the driver received, and the time from the last datagram to
-  the last non-zero command.
+* ``flood``: ``sracomp run --send`` on loopback; a sender process streams a 60 Hz sway (homing),
+  then the same motion as a burst of 40 000 valid datagrams (buffered samples, stamps 1 ms
+  apart) as fast as it can, then 300 000 garbage datagrams, then 1 s at 60 Hz again; reported:
+  the commands the driver got meanwhile, the longest gap between them, and whether
+  compensation went on during the burst and after.
 * ``stop``: ``sracomp run --send`` stopped by SIGINT, SIGTERM, SIGHUP, SIGPIPE and a broken
   stdout pipe while moving; handled = the last datagram is a zero with status STOPPED.
-* ``kill``: ``sracomp record`` stopped by SIGINT, SIGTERM, SIGHUP and SIGKILL after 3 s of a
-  60 Hz stream; reported: the samples replay can read back (FILE.csv, or FILE.partial.csv
-  after SIGKILL) against those streamed while it recorded.
-* ``first step``: the first control step after homing against the median of the next 1000
-  (in µs, this process, after the controller's warm-up).
+* ``kill``: ``sracomp record`` stopped by SIGINT, SIGTERM, SIGHUP and SIGKILL 0.8 s after a
+  2.5 s, 60 Hz stream ended; reported: the samples replay reads back (FILE.csv, or
+  FILE.partial.csv after SIGKILL) against the frames streamed.
+* ``first step``: the live loop's handling time of the first sample after homing against the
+  next 140 (median, max), after the controller's warm-up, and a step fed float32 arrays.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -45,11 +48,11 @@ import numpy as np
 from sracomp.compensation.controller import CompensationController, ControllerConfig, StepStatus
 from sracomp.evaluation.experiments import Setup
 from sracomp.evaluation.faults import fuzz_controller, fuzz_receiver, yaw_quat
-from sracomp.io.mvn_stream import MvnSender
-from sracomp.io.mvnx import MvnxFrame
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.live.builder import build_live_controller
+from sracomp.live.loop import LiveLoop
+from sracomp.live.sinks import ListSink
 from sracomp.motion.trajectory import TorsoSample
 
 DT = 1 / 60
@@ -190,14 +193,15 @@ def _sway(k: int) -> np.ndarray:
     return np.array([0.02 * math.sin(2 * math.pi * 0.5 * k * DT), 0.0, 1.3])
 
 
-FAULTS = {
-    "jump 1 m stays": (lambda p, q: (p + [1.0, 0, 0], q), 120),
-    "jump 0.2 m stays": (lambda p, q: (p + [0.2, 0, 0], q), 120),
-    "jump 0.07 m stays": (lambda p, q: (p + [0.07, 0, 0], q), 120),
-    "glitch 1 m, 1 frame": (lambda p, q: (p + [1.0, 0, 0], q), 1),
-    "flip 180°, 1 frame": (lambda p, q: (p, yaw_quat(math.pi)), 1),
-    "flip 180°, 5 frames": (lambda p, q: (p, yaw_quat(math.pi)), 5),
-    "flip 180°, 60 frames": (lambda p, q: (p, yaw_quat(math.pi)), 60),
+FAULTS = {  # name: (p, q -> p, q, v of the faulty sample), frames it lasts
+    "jump 1 m stays": (lambda p, q: (p + [1.0, 0, 0], q, None), 120),
+    "jump 0.2 m stays": (lambda p, q: (p + [0.2, 0, 0], q, None), 120),
+    "jump 0.07 m stays": (lambda p, q: (p + [0.07, 0, 0], q, None), 120),
+    "glitch 1 m, 1 frame": (lambda p, q: (p + [1.0, 0, 0], q, None), 1),
+    "flip 180°, 1 frame": (lambda p, q: (p, yaw_quat(math.pi), None), 1),
+    "flip 180°, 5 frames": (lambda p, q: (p, yaw_quat(math.pi), None), 5),
+    "flip 180°, 60 frames": (lambda p, q: (p, yaw_quat(math.pi), None), 60),
+    "suit velocity 1000 m/s, 5 frames": (lambda p, q: (p, q, np.array([1e3, 0, 0])), 5),
 }
 
 
@@ -219,9 +223,10 @@ def run_implausible(setup: Setup) -> dict:
             for k in range(1, 180):
                 p, q = _sway(k), yaw_quat(0.0)
                 faulty = 60 <= k < 60 + frames
+                v = None
                 if faulty:
-                    p, q = inject(p, q)
-                cmd = ctl.step(TorsoSample(k * DT, p, q), setup.q0)
+                    p, q, v = inject(p, q)
+                cmd = ctl.step(TorsoSample(k * DT, p, q, v), setup.q0)
                 if faulty:
                     worst = max(worst, float(np.max(np.abs(cmd))))
                 latched = latched or bool(ctl.status & StepStatus.REHOME_REQUIRED)
@@ -296,20 +301,18 @@ class Listener:
         return any(c["status"] == "OK" and any(c["qdot"]) for _, c in self.got)
 
 
+def _run_process(port: int, send_to: int, *extra: str) -> subprocess.Popen:
+    """``sracomp run --simulate`` listening on ``port``, commands sent to ``send_to``."""
+    return sracomp(
+        "run", "--listen", f"127.0.0.1:{port}", "--send", f"127.0.0.1:{send_to}",
+        "--still-time", "0.3", "--simulate", *extra,
+    )  # fmt: skip
+
+
 def _live(*extra: str):
     port = free_port()
     lis = Listener()
-    run = sracomp(
-        "run",
-        "--listen",
-        f"127.0.0.1:{port}",
-        "--send",
-        f"127.0.0.1:{lis.port}",
-        "--still-time",
-        "0.3",
-        "--simulate",
-        *extra,
-    )
+    run = _run_process(port, lis.port, *extra)
     sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--loop")
     lis.read(120.0, lis.moving)
     return run, sim, lis, port
@@ -346,45 +349,91 @@ def run_stops() -> dict:
     }
 
 
-def _frame(x: float) -> MvnxFrame:
-    return MvnxFrame(
-        0,
-        0,
-        0,
-        np.tile([1.0, 0, 0, 0], (23, 1)),
-        np.tile([x, 0.0, 1.3], (23, 1)),
-        velocity=np.zeros((23, 3)),
-    )
+FLOODER = """
+import math, socket, sys, time
+import numpy as np
+from sracomp.io.mvn_stream import MvnSender
+from sracomp.io.mvnx import MvnxFrame
+
+port = int(sys.argv[1])
+tx = MvnSender("127.0.0.1", port)
+quat = np.tile([1.0, 0.0, 0.0, 0.0], (23, 1))
+k = 0
+
+def send(t):
+    global k
+    x = 0.02 * math.sin(2 * math.pi * 0.5 * max(0.0, t - 1.0))
+    frame = MvnxFrame(k, 0, 0, quat, np.tile([x, 0.0, 1.3], (23, 1)),
+                      velocity=np.zeros((23, 3)))
+    for d in tx.datagrams(frame, k, round(1000 * t)):
+        tx.send_raw(d)
+    k += 1
+
+def stream(t0, seconds):
+    start = time.monotonic()
+    for i in range(round(60 * seconds)):
+        time.sleep(max(0.0, start + i / 60 - time.monotonic()))
+        send(t0 + i / 60)
+
+stream(0.0, 2.5)
+print("burst", time.monotonic(), flush=True)
+for j in range(13_334):  # a burst of buffered samples: stamps 1 ms apart, 40 000 datagrams
+    send(2.5 + j / 1000)
+print("garbage", time.monotonic(), flush=True)
+junk = b"MXTP02" + bytes(range(40))
+for _ in range(int(sys.argv[2])):
+    tx.send_raw(junk)
+print("end", time.monotonic(), flush=True)
+stream(2.5 + 13.334, 1.0)
+print("done", time.monotonic(), flush=True)
+"""
+
+
+GARBAGE = 300_000  # datagrams: ~0.5 s of garbage, longer than the 100 ms timeout
 
 
 def run_flood() -> dict:
-    run, sim, lis, port = _live()
-    sim.kill()  # from here on this process is the sender
-    tx = MvnSender("127.0.0.1", port)
-    burst = [d for k in range(13_334) for d in tx.datagrams(_frame(0.0), 100_000 + k, 10 * k)]
-    t0 = time.monotonic()
-    lis_start = len(lis.got)
-    for d in burst[:40_000]:
-        tx.send_raw(d)
-    t_valid = time.monotonic()
-    junk = b"MXTP02" + bytes(range(40))
-    for _ in range(40_000):
-        tx.send_raw(junk)
-    t_end = time.monotonic()
-    lis.read(1.0)
+    """A sender process streams a 60 Hz sway (2.5 s, homing), then the same motion as a burst of
+    40 000 datagrams (13 334 buffered samples, stamps 1 ms apart), then GARBAGE garbage
+    datagrams, then 1 s more at 60 Hz; the listener here reads the commands all along."""
+    port = free_port()
+    lis = Listener()
+    run = _run_process(port, lis.port)
+    lis.read(3.0)  # the run is listening (its first commands came)
+    tx = subprocess.Popen(
+        [sys.executable, "-c", FLOODER, str(port), str(GARBAGE)], stdout=subprocess.PIPE, text=True
+    )
+    marks: dict[str, float] = {}
+
+    def read_marks() -> None:
+        for line in tx.stdout:
+            name, t = line.split()
+            marks[name] = float(t)
+
+    reader = threading.Thread(target=read_marks)
+    reader.start()
+    while tx.poll() is None:
+        lis.read(0.05)
+    reader.join()
+    lis.read(0.3)
     run.send_signal(signal.SIGINT)
     run.wait(timeout=30)
     lis.read(0.3)
-    tx.close()
-    during = [t for t, _ in lis.got[lis_start:] if t <= t_end + 0.2]
-    gaps = np.diff([t0, *during]) if during else np.array([math.inf])
-    moving = [t for t, c in lis.got[lis_start:] if any(c["qdot"])]
-    zero_after = (max(moving) - t_valid) if moving else 0.0
+    t0, t1, t2 = marks["burst"], marks["garbage"], marks["end"]
+    during = [t for t, _ in lis.got if t0 <= t <= t2 + 0.2]
+    gaps = np.diff([t0, *during, t2 + 0.2])
+    moving = [t for t, c in lis.got if c["status"] == "OK" and any(c["qdot"])]
+    after = [t for t in moving if t > marks["done"] - 1.0]
+    held = [t for t, c in lis.got if t1 < t < t2 + 0.2 and c["status"] == "STALE_INPUT"]
     return {
-        "valid_datagrams_per_s": 40_000 / (t_valid - t0),
-        "garbage_datagrams_per_s": 40_000 / (t_end - t_valid),
+        "hold_after_last_valid_ms": 1000 * (held[0] - t1) if held else None,
+        "burst_datagrams_per_s": 40_000 / (t1 - t0),
+        "garbage_datagrams": GARBAGE,
+        "garbage_datagrams_per_s": GARBAGE / (t2 - t1),
+        "commands_during_floods": len(during),
+        "compensating_commands_during_burst": sum(t0 <= t <= t1 + 0.1 for t in moving),
         "longest_command_gap_ms": 1000 * float(gaps.max()),
-        "last_nonzero_after_valid_flood_ms": 1000 * zero_after,
+        "compensating_after_floods": len(after),
         "exit": run.returncode,
     }
 
@@ -399,6 +448,8 @@ def _read_rows(path: Path) -> int:
 
 
 def run_kills(tmp: Path) -> dict:
+    """Each stop of ``record`` after a 2.5 s stream has ended (and > 0.5 s more, one flush):
+    every streamed frame should be read back."""
     rows = {}
     for how in ("SIGINT", "SIGTERM", "SIGHUP", "SIGKILL"):
         out = tmp / f"rec-{how}.csv"
@@ -407,18 +458,18 @@ def run_kills(tmp: Path) -> dict:
         for line in rec.stderr:
             if "recording MVN segment" in line:
                 break
-        sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--loop")
-        time.sleep(3.0)
+        sim = sracomp(
+            "xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--duration", "2.5"
+        )
+        said = sim.communicate(timeout=60)[1]
+        sent = int(said.split("sent ")[-1].split(" frames")[0]) if "sent " in said else 0
+        time.sleep(0.8)
         rec.send_signal(getattr(signal, how))
         rec.wait(timeout=30)
-        sim.send_signal(signal.SIGINT)
-        sent_line = sim.communicate(timeout=30)[1]
-        sent = int(sent_line.split("sent ")[-1].split(" frames")[0]) if "sent " in sent_line else 0
         path = out if how != "SIGKILL" else out.with_name(f"{out.stem}.partial.csv")
-        got = _read_rows(path)
         rows[how] = {
             "file": path.name,
-            "samples_recovered": got,
+            "samples_recovered": _read_rows(path),
             "frames_streamed": sent,
             "exit": rec.returncode,
         }
@@ -427,21 +478,42 @@ def run_kills(tmp: Path) -> dict:
 
 # ---------------------------------------------------------------------------- first step
 def run_first_step(setup: Setup) -> dict:
+    """The live loop's handling time (ms) of the first sample after homing against the others
+    (median and max over the next 140), after the controller's warm-up; and one step fed
+    float32 arrays (a new argument type must not recompile the kernels)."""
+
+    class Silent:
+        last_arrival = math.nan
+
+        def poll(self, timeout: float) -> None:
+            return None
+
     out = {}
     for method in ("rjm", "ours", "hqp"):
-        ctl, _ = build_live_controller(
-            setup.arm, setup.mount, method, 60.0, still_time=1.0, timeout=0.1, rehome_after=2.0
+        ctl, live = build_live_controller(
+            setup.arm, setup.mount, method, 60.0, still_time=0.5, timeout=0.1, rehome_after=2.0
         )
         ctl.warm_up(setup.q0)
-        ctl.reset(TorsoSample(0.0, _sway(0), yaw_quat(0.3)), setup.q0)
-        times = []
-        for k in range(1, 1002):
+        loop = LiveLoop(Silent(), ctl, setup.q0, [ListSink()], live, simulate=True)
+        took, states = [], []
+        for k in range(200):
             s = TorsoSample(k * DT, _sway(k), yaw_quat(0.3))
             t0 = time.perf_counter()
-            ctl.step(s, setup.q0)
-            times.append(time.perf_counter() - t0)
-        first, rest = times[0], float(np.median(times[1:]))
-        out[method] = {"first_us": 1e6 * first, "median_us": 1e6 * rest, "ratio": first / rest}
+            loop.handle_sample(s, k * DT)
+            took.append(time.perf_counter() - t0)
+            states.append(loop.state)
+        i = states.index("RUNNING") + 1  # the first sample handled while running
+        rest = took[i + 1 :]
+        t0 = time.perf_counter()
+        f32 = np.float32
+        ctl.step(TorsoSample(10.0, _sway(0).astype(f32), yaw_quat(0.3).astype(f32)),
+                 setup.q0.astype(f32))  # fmt: skip
+        out[method] = {
+            "first_ms": 1e3 * took[i],
+            "median_ms": 1e3 * float(np.median(rest)),
+            "max_ms": 1e3 * max(rest),
+            "float32_step_ms": 1e3 * (time.perf_counter() - t0),
+        }
     return out
 
 
@@ -523,10 +595,14 @@ def print_report(r: dict) -> None:
     if "flood" in r:
         fl = r["flood"]
         con.print(
-            f"flood: valid {fl['valid_datagrams_per_s']:.0f}/s then garbage "
-            f"{fl['garbage_datagrams_per_s']:.0f}/s; longest gap between commands "
-            f"{fl['longest_command_gap_ms']:.1f} ms; last non-zero command "
-            f"{fl['last_nonzero_after_valid_flood_ms']:.1f} ms after the last valid datagram"
+            f"flood: 40 000 valid datagrams at {fl['burst_datagrams_per_s']:.0f}/s "
+            f"({fl['compensating_commands_during_burst']} compensating commands meanwhile), then "
+            f"{fl['garbage_datagrams']} garbage at {fl['garbage_datagrams_per_s']:.0f}/s: "
+            f"{fl['commands_during_floods']} commands, longest gap "
+            f"{fl['longest_command_gap_ms']:.1f} ms (the last command holds until the "
+            f"{100} ms timeout), held {fl['hold_after_last_valid_ms']:.1f} ms after the last "
+            f"valid datagram; {fl['compensating_after_floods']} compensating commands in the 1 s "
+            "of normal stream after"
         )
     if "kill" in r:
         for how, k in r["kill"].items():
@@ -542,8 +618,9 @@ def print_report(r: dict) -> None:
             )
     for m, s in r["first step"].items():
         con.print(
-            f"first step after homing, {m}: {s['first_us']:.1f} µs against a median of "
-            f"{s['median_us']:.1f} µs ({s['ratio']:.2f}×)"
+            f"live loop, {m}: first sample after homing {s['first_ms']:.2f} ms, the next 140 "
+            f"median {s['median_ms']:.2f} ms, max {s['max_ms']:.2f} ms; a float32 step "
+            f"{s['float32_step_ms']:.2f} ms"
         )
 
 

@@ -198,20 +198,24 @@ def live_run(*extra: str, **popen):
     return run, sim, listener
 
 
-@pytest.mark.parametrize("name", ["SIGINT", "SIGTERM", "SIGHUP", "SIGPIPE"])
-def test_every_signal_ends_with_a_zero_command(name):
-    """While the arm moves, each stop signal: the last datagram the driver gets is a zero with
-    status STOPPED, the process exits on its own (no traceback)."""
-    run, sim, listener = live_run()
+def stop_live_run(stop, *extra: str) -> tuple[int, str, dict]:
+    """Start a compensating live run, ``stop(run)`` it; (exit code, stderr, last command)."""
+    run, sim, listener = live_run(*extra)
     try:
-        run.send_signal(getattr(signal, name))
+        stop(run)
         code = run.wait(timeout=30)
         listener.read_until(lambda: False, 0.5)
     finally:
         sim.kill()
         run.kill()
-    err = run.stderr.read()
-    last = listener.commands[-1]
+    return code, run.stderr.read(), listener.commands[-1]
+
+
+@pytest.mark.parametrize("name", ["SIGINT", "SIGTERM", "SIGHUP", "SIGPIPE"])
+def test_every_signal_ends_with_a_zero_command(name):
+    """While the arm moves, each stop signal: the last datagram the driver gets is a zero with
+    status STOPPED, the process exits on its own (no traceback)."""
+    code, err, last = stop_live_run(lambda run: run.send_signal(getattr(signal, name)))
     assert last["status"] == "STOPPED" and not any(last["qdot"]), last
     assert code == 0 and "Traceback" not in err, err
 
@@ -219,18 +223,13 @@ def test_every_signal_ends_with_a_zero_command(name):
 def test_broken_pipe_stops_with_a_zero_and_one_line():
     """``sracomp run --stdout … | head -n 3``: the reader goes away; the driver still gets the
     final zero, the process says so in one line and exits 2."""
-    run, sim, listener = live_run("--stdout")
-    try:
+
+    def close_after_three_lines(run) -> None:
         for _ in range(3):
             run.stdout.readline()
         run.stdout.close()
-        code = run.wait(timeout=30)
-        listener.read_until(lambda: False, 0.5)
-    finally:
-        sim.kill()
-        run.kill()
-    err = run.stderr.read()
-    last = listener.commands[-1]
+
+    code, err, last = stop_live_run(close_after_three_lines, "--stdout")
     assert last["status"] == "STOPPED" and not any(last["qdot"]), last
     assert code == 2 and "Traceback" not in err, err
     assert "broken pipe" in err.splitlines()[-1]

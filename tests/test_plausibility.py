@@ -129,3 +129,19 @@ def test_arrival_must_advance(setup):
     c.step(TorsoSample(DT, HOME.copy(), ID.copy()), setup.q0, arrival=1.0)
     c.step(TorsoSample(2 * DT, HOME.copy(), ID.copy()), setup.q0, arrival=1.0)
     assert c.status & StepStatus.INVALID_INPUT
+
+
+def test_an_implausible_suit_velocity_is_not_followed(setup):
+    """The suit's own velocity channel (types 21/22) is judged against the same envelope: a
+    linear velocity above 3 m/s or an angular one above 10 rad/s → the sample is refused."""
+    for v, w in (([5.0, 0, 0], None), (None, [0, 0, 12.0]), ([1e6, 0, 0], None)):
+        c = homed(setup, estimator="sample")
+        out = c.step(
+            TorsoSample(DT, HOME.copy(), ID.copy(), None if v is None else np.array(v),
+                        None if w is None else np.array(w)),
+            setup.q0,
+        )  # fmt: skip
+        assert np.all(out == 0) and c.status & StepStatus.REJECTED_JUMP
+    c = homed(setup, estimator="sample")
+    c.step(TorsoSample(DT, HOME.copy(), ID.copy(), np.array([2.0, 0, 0])), setup.q0)
+    assert not c.status.halted

@@ -93,11 +93,12 @@ def _refine_home(pr, g, cs, p, qh, wk):
 
 
 @njit
-def _plausible(pr, cs, a, p, qh, wk):
+def _plausible(pr, cs, a, p, qh, v, has_v, w, has_w, wk):
     """The plausibility gate: is the sample within the fixed envelope around the last accepted
     one? Returns 0, REJECTED_JUMP or REJECTED_JUMP | REHOME_REQUIRED.
 
-    Envelope: ‖Δp‖ ≤ GATE_SLACK_P + v_max·h and ∠(q, q_last) ≤ GATE_SLACK_Q + ω_max·h, where
+    Envelope: ‖Δp‖ ≤ GATE_SLACK_P + v_max·h and ∠(q, q_last) ≤ GATE_SLACK_Q + ω_max·h, and the
+    suit's own velocities (when the sample has them) ‖v‖ ≤ v_max (m/s), ‖ω‖ ≤ ω_max (rad/s), where
     h = min(a − a_last, horizon) counts in *arrival* time ``a`` (s) from the last accepted
     sample. While a run of rejections lasts, h stays the one of its first rejected sample: the
     rejections never widen the envelope, so a jump that stays is never followed. A run longer
@@ -111,7 +112,12 @@ def _plausible(pr, cs, a, p, qh, wk):
     qmul_conj(qh, cs.q_last, wk.st_tmp4)
     vn = math.sqrt(wk.st_tmp4[1] ** 2 + wk.st_tmp4[2] ** 2 + wk.st_tmp4[3] ** 2)
     angle = 2.0 * math.atan2(vn, abs(wk.st_tmp4[0]))
-    if dist <= GATE_SLACK_P + pr.max_speed * h and angle <= GATE_SLACK_Q + pr.max_rate * h:
+    ok = dist <= GATE_SLACK_P + pr.max_speed * h and angle <= GATE_SLACK_Q + pr.max_rate * h
+    if has_v:
+        ok = ok and math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) <= pr.max_speed
+    if has_w:
+        ok = ok and math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]) <= pr.max_rate
+    if ok:
         return 0
     if cs.rej_since < 0.0:
         cs.rej_since = a
@@ -153,7 +159,7 @@ def gate_and_estimate(pr, g, cs, st, lim, t, a, p, qh, v, has_v, w, has_w, q, wk
         return INVALID_INPUT
     if not (t - cs.t_last > 0.0 and a - cs.a_last > 0.0):
         return INVALID_INPUT
-    bits = _plausible(pr, cs, a, p, qh, wk)
+    bits = _plausible(pr, cs, a, p, qh, v, has_v, w, has_w, wk)
     if bits != 0:
         return bits
     if not estimator_update(pr.estimator, pr, st, t, p, qh, v, has_v, w, has_w, wk):

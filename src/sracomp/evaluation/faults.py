@@ -3,8 +3,9 @@ they did with it (used by the fuzz tests and ``benchmarks/faults.py``).
 
 :func:`fuzz_controller` feeds a controller a plausible random torso walk — its ground truth —
 with faults injected at random: non-finite values, 1–3 m position jumps, heading flips of
-120–180°, time stamps that stand still or go back, non-unit quaternions, joint vectors that
-are NaN or outside the limits, arrival jitter and arrivals that do not advance. Every command
+120–180°, suit velocities of 10 m/s to 10⁶ m/s, time stamps that stand still or go back,
+non-unit quaternions, joint vectors that are NaN or outside the limits, arrival jitter and
+arrivals that do not advance. Every command
 is checked against the limits the controller was given (speed; position after one period
 from a joint vector inside the limits; acceleration when limited) and, for each injected jump
 or flip — implausible against any accepted sample, since those lie on the walk — against
@@ -40,7 +41,7 @@ class ControllerFuzz:
     that carried an implausible sample."""
 
     steps: int = 0
-    injected: int = 0  # implausible jumps and flips
+    injected: int = 0  # implausible jumps, flips and velocities
     other_faults: int = 0  # NaN/inf, non-unit quaternions, time, joints, arrival
     rehomings: int = 0  # REHOME_REQUIRED latched (then re-homed on the walk)
     followed: int = 0  # non-zero commands on an implausible sample
@@ -102,8 +103,12 @@ def fuzz_controller(
             sqj[rng.integers(c.n)] = rng.choice([np.nan, 10.0, -10.0])
         elif fault < 0.085:
             sa = arrival - 0.5  # arrival does not advance
+        elif fault < 0.095:  # the suit's velocity channel far beyond a torso's
+            sv = rng.normal(0.0, 1.0, 3) * rng.choice([10.0, 1e3, 1e6])
+            implausible = bool(np.linalg.norm(sv) > 3.0)
         report.other_faults += (not implausible) and fault < 0.085
-        cmd = c.step(TorsoSample(st, sp, sq), sqj, sa).copy()
+        cmd = c.step(TorsoSample(st, sp, sq, sv if 0.085 <= fault < 0.095 else None), sqj,
+                     sa).copy()  # fmt: skip
         report.steps += 1
         report.nonfinite += not np.all(np.isfinite(cmd))
         report.speed_violations += bool(np.any(np.abs(cmd) > lim.velocity + 1e-9))

@@ -366,14 +366,19 @@ class LiveLoop:
             f"torso sample arrived {1000 * age:.0f} ms ago "
             f"(timeout {1000 * self.config.timeout:.0f} ms): holding the arm"
         )
+        self._hold_stale(sample.t, reason, now)
+
+    def _hold_stale(self, t: float, reason: str, now: float) -> None:
+        """Hold the arm for stale input: said (and counted) once per stale spell, then the
+        keepalive holds."""
         if not self._stale_announced:
             self._stale_announced = True
             self.summary.stale_events += 1
             self.summary.stale_reactions.append(now - (self.watchdog.last_valid or now))
-            self._hold(sample.t, "STALE_INPUT", reason, now)
+            self._hold(t, "STALE_INPUT", reason, now)
             self._say(reason)
         else:
-            self._hold_keepalive(sample.t, "STALE_INPUT", reason, now)
+            self._hold_keepalive(t, "STALE_INPUT", reason, now)
 
     def _check_reach(self, sample: TorsoSample) -> None:
         """Count (and say once per homing) a torso pose that puts the home EE out of reach."""
@@ -413,14 +418,7 @@ class LiveLoop:
                     f"no valid torso sample for {1000 * age:.0f} ms "
                     f"(timeout {1000 * self.config.timeout:.0f} ms): holding the arm"
                 )
-                if not self._stale_announced:
-                    self._stale_announced = True
-                    self.summary.stale_events += 1
-                    self._hold(t, "STALE_INPUT", reason, now)
-                    self.summary.stale_reactions.append(now - (self.watchdog.last_valid or now))
-                    self._say(reason)
-                else:
-                    self._hold_keepalive(t, "STALE_INPUT", reason, now)
+                self._hold_stale(t, reason, now)
         else:
             self._hold_keepalive(t, "WAITING_STILL", "waiting for torso samples", now)
 

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from sracomp.errors import SracompError, TrajectoryError
-from sracomp.motion.trajectory import TorsoTrajectory
+from sracomp.motion.trajectory import TorsoTrajectory, check_samples
 from sracomp.ros.messages import (
     LINK_STATE,
     LINK_STATE_ARRAY,
@@ -179,6 +179,10 @@ def read_bag_torso(
         v, w = tw[:, :3], tw[:, 3:]
     if not np.all(np.isfinite(pose)):
         raise BagError(f"{path}: non-finite torso pose in the bag")
+    problem = check_samples(t - t[0], pose[:, :3], pose[:, 3:])
+    if problem is not None:
+        i, why = problem
+        raise BagError(f"{path}: torso sample {i} (stamp {t[i]:.3f} s): {why}")
     try:
         traj = TorsoTrajectory(
             t - t[0],
