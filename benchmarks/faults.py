@@ -302,7 +302,8 @@ class Listener:
 
 
 def _run_process(port: int, send_to: int, *extra: str) -> subprocess.Popen:
-    """``sracomp run --simulate`` listening on ``port``, commands sent to ``send_to``."""
+    """``sracomp run --simulate`` listening on ``port``, commands sent to ``send_to``
+    (``extra``: more options, e.g. ``--method hqp``)."""
     return sracomp(
         "run", "--listen", f"127.0.0.1:{port}", "--send", f"127.0.0.1:{send_to}",
         "--still-time", "0.3", "--simulate", *extra,
@@ -392,13 +393,13 @@ print("done", time.monotonic(), flush=True)
 GARBAGE = 300_000  # datagrams: ~0.5 s of garbage, longer than the 100 ms timeout
 
 
-def run_flood() -> dict:
+def run_flood(method: str = "rjm") -> dict:
     """A sender process streams a 60 Hz sway (2.5 s, homing), then the same motion as a burst of
     40 000 datagrams (13 334 buffered samples, stamps 1 ms apart), then GARBAGE garbage
     datagrams, then 1 s more at 60 Hz; the listener here reads the commands all along."""
     port = free_port()
     lis = Listener()
-    run = _run_process(port, lis.port)
+    run = _run_process(port, lis.port, "--method", method)
     lis.read(3.0)  # the run is listening (its first commands came)
     tx = subprocess.Popen(
         [sys.executable, "-c", FLOODER, str(port), str(GARBAGE)], stdout=subprocess.PIPE, text=True
@@ -520,7 +521,9 @@ def run_first_step(setup: Setup) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=100_000, help="fuzzed controller steps")
-    parser.add_argument("--datagrams", type=int, default=100_000, help="fuzzed datagrams")
+    parser.add_argument(
+        "--datagrams", type=int, default=145_000, help="fuzzed datagrams (70 %% mutated)"
+    )
     parser.add_argument("--quick", action="store_true", help="skip the process classes")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
@@ -537,7 +540,7 @@ def main() -> None:
             steps += [
                 ("bad input", lambda: run_bad_inputs(tmp)),
                 ("stop", run_stops),
-                ("flood", run_flood),
+                ("flood", lambda: {m: run_flood(m) for m in ("rjm", "hqp")}),
                 ("kill", lambda: run_kills(tmp)),
             ]
         for name, fn in steps:
@@ -592,10 +595,9 @@ def print_report(r: dict) -> None:
         f"{f['detail']['receiver']['samples']} samples out",
     )
     con.print(t)
-    if "flood" in r:
-        fl = r["flood"]
+    for method, fl in r.get("flood", {}).items():
         con.print(
-            f"flood: 40 000 valid datagrams at {fl['burst_datagrams_per_s']:.0f}/s "
+            f"flood ({method}): 40 000 valid datagrams at {fl['burst_datagrams_per_s']:.0f}/s "
             f"({fl['compensating_commands_during_burst']} compensating commands meanwhile), then "
             f"{fl['garbage_datagrams']} garbage at {fl['garbage_datagrams_per_s']:.0f}/s: "
             f"{fl['commands_during_floods']} commands, longest gap "

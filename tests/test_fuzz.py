@@ -1,7 +1,8 @@
 """Seeded fuzzing of the controller step (≥ 10⁵ steps over the solvers) and of the MVN
-receiver (10⁵ datagrams, 70 % mutated), with :mod:`sracomp.evaluation.faults` (see there for
-what is injected and checked): no NaN, no limit exceeded, nothing implausible followed; the
-receiver never raises nor hands out a malformed sample.
+receiver (145 000 datagrams, 70 % of them — ≥ 10⁵ — mutated), with
+:mod:`sracomp.evaluation.faults` (see there for what is injected and checked): no NaN, no limit
+exceeded, nothing implausible followed; the receiver never raises nor hands out a malformed
+sample.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ def test_controller_fuzz(setup, solver, steps, accel):
 
 
 def test_receiver_fuzz():
-    r = fuzz_receiver(100_000, np.random.default_rng(7))
-    assert r.fed == r.counted == 100_000 and r.mutated > 60_000
+    r = fuzz_receiver(145_000, np.random.default_rng(7))
+    assert r.fed == r.counted == 145_000 and r.mutated >= 100_000
     assert r.raised == 0 and r.malformed == 0, r
     assert r.samples > 1_000  # the valid datagrams still get through
