@@ -16,7 +16,7 @@ import numpy as np
 
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.compensation.methods import MethodSpec, get_method, method_config
-from sracomp.errors import RobotModelError, TrajectoryError, UnknownNameError
+from sracomp.errors import ConfigError, RobotModelError, TrajectoryError, UnknownNameError
 from sracomp.evaluation.indices import (
     INITIAL_WINDOW,
     PaperIndices,
@@ -187,6 +187,12 @@ def run_experiment(
         "q0": [float(x) for x in setup.q0],
         "seed": seed,
     }
+    error = conditions.mount_error_si()
+    true_mount = setup.mount.perturbed(error) if np.any(error != 0.0) else None
+    if true_mount is not None:
+        meta["true_mount_p_hb"] = true_mount.p_hb.tolist()
+    if engine == "mujoco" and true_mount is not None:
+        raise ConfigError("mount_error is simulated by the kinematic engine (not mujoco)")
     if engine == "mujoco":
         from sracomp.sim.mujoco_sim import SERVOS, simulate_mujoco
 
@@ -214,6 +220,7 @@ def run_experiment(
             home_window=home_window,
             meta=meta,
             progress=progress,
+            true_mount=true_mount,
         )
         result.meta["engine"] = "kinematic"
     else:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sracomp.errors import ConfigError
-from sracomp.spatial import FloatArray, rpy_to_matrix
+from sracomp.spatial import FloatArray, quat_from_rotvec, quat_to_matrix, rpy_to_matrix
 
 #: Position of the arm base in Σ_H for the two shoulder presets (m).
 SHOULDER_PRESETS: dict[str, tuple[float, float, float]] = {
@@ -69,6 +69,15 @@ class Mount:
             raise ConfigError(f"unknown mount {side!r}; known: {', '.join(SHOULDER_PRESETS)}")
         p = np.array(SHOULDER_PRESETS[side]) + np.asarray(offset, dtype=np.float64)
         return cls(p, rpy_to_matrix(*rpy), side)
+
+    def perturbed(self, error: FloatArray | tuple[float, ...]) -> Mount:
+        """This mount moved by ``error`` = (dx, dy, dz, rx, ry, rz): a shift of Σ_B's origin by
+        (dx, dy, dz) m in Σ_H and a rotation of Σ_B by the rotation vector (rx, ry, rz) rad in
+        Σ_H (R_B^H ← exp([r]×) R_B^H). The simulator's *true* mount under a mount error."""
+        e = np.asarray(error, dtype=np.float64).reshape(6)
+        return Mount(
+            self.p_hb + e[:3], quat_to_matrix(quat_from_rotvec(e[3:])) @ self.r_hb, self.side
+        )
 
     def base_in_world(self, p_h: FloatArray, r_h: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Pose of Σ_B in Σ_I given the torso pose (``p_H`` in m, ``R_H^I``)."""

@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,10 +33,19 @@ class Conditions:
     latency: float = option(0.030, "s", "sensor latency, >= 0")
     noise_pos: float = option(0.001, "m", "position noise standard deviation, >= 0")
     noise_rot_deg: float = option(0.2, "deg", "orientation noise standard deviation, >= 0")
+    mount_error: tuple[float, float, float, float, float, float] = option(
+        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        "m, m, m, deg, deg, deg",
+        "the true mount minus the configured one: shift (Σ_H) and rotation vector (Σ_H)",
+    )
 
     def __post_init__(self) -> None:
         if not self.velocity_limit >= 0.0:
             raise ConfigError(f"velocity_limit must be >= 0, got {self.velocity_limit}")
+        if len(self.mount_error) != 6 or not all(math.isfinite(x) for x in self.mount_error):
+            raise ConfigError(
+                "mount_error must be 6 finite numbers: dx, dy, dz (m), rx, ry, rz (deg)"
+            )
         if not self.rate <= MAX_RATE:  # MVN streams at most 240 Hz; this is far above
             raise ConfigError(f"rate must be <= {MAX_RATE:g} Hz, got {self.rate:g}")
         self.sensor()  # validates the sensor fields
@@ -56,6 +66,11 @@ class Conditions:
         return SensorModel(
             rate=self.rate, latency=0.0, noise_pos=0.0, noise_rot=0.0, true_velocity=True
         )
+
+    def mount_error_si(self) -> np.ndarray:
+        """:attr:`mount_error` in SI units: (dx, dy, dz) m, rotation vector rad."""
+        e = np.array(self.mount_error, dtype=np.float64)
+        return np.concatenate((e[:3], np.deg2rad(e[3:])))
 
     def joint_limits(self, arm_limits: JointLimits) -> JointLimits:
         """The arm's limits with the speed limit of these conditions applied."""

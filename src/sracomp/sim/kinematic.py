@@ -21,6 +21,7 @@ import numpy as np
 
 from sracomp.compensation.controller import CompensationController
 from sracomp.kinematics.arm import JointLimits
+from sracomp.kinematics.mount import Mount
 from sracomp.motion.sensor import SensorModel
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.loop import control_loop
@@ -90,8 +91,9 @@ class _KinematicPlant:
         torso_q: FloatArray,
         substeps: int,
         period: float,
+        mount: Mount | None = None,
     ) -> None:
-        self.arm, self.mount = controller.arm, controller.mount
+        self.arm, self.mount = controller.arm, mount or controller.mount
         self.q = q0
         self.torso_p, self.torso_q = torso_p, torso_q
         self.substeps, self.period = substeps, period
@@ -136,8 +138,13 @@ def simulate(
     home_window: float = 0.5,
     meta: dict[str, Any] | None = None,
     progress: Callable[[float], None] | None = None,
+    true_mount: Mount | None = None,
 ) -> SimulationResult:
     """Run ``controller`` on ``trajectory`` as seen through ``sensor``, from joints ``q0``.
+
+    ``true_mount``: where the arm is really mounted when that differs from the controller's
+    configured mount (a mount error): the EE's ground truth, and the homing target the errors
+    are measured from, use it; the controller does not know it.
 
     The control period is ``1 / sensor.rate``; it must equal ``controller.config.dt``.
     ``progress``, if given, is called with the fraction done every few hundred steps.
@@ -155,10 +162,16 @@ def simulate(
     torso_p, torso_q, _, _ = trajectory.interpolate(trajectory.t[0] + t_log)
 
     plant = _KinematicPlant(
-        controller, np.array(q0, dtype=np.float64), torso_p, torso_q, substeps, period
+        controller, np.array(q0, dtype=np.float64), torso_p, torso_q, substeps, period, true_mount
     )
     log = control_loop(
-        controller, samples, arrivals, plant, home_window=home_window, progress=progress
+        controller,
+        samples,
+        arrivals,
+        plant,
+        home_window=home_window,
+        progress=progress,
+        true_mount=true_mount,
     )
     home_r = controller.home.r_i_h0 if controller.home is not None else np.eye(3)
     return SimulationResult(

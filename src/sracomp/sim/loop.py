@@ -11,6 +11,7 @@ from typing import Protocol
 import numpy as np
 
 from sracomp.compensation.controller import CompensationController, StepStatus
+from sracomp.kinematics.mount import Mount
 from sracomp.motion.trajectory import TorsoSample, mean_sample
 from sracomp.spatial import FloatArray, matrix_to_quat, quat_to_matrix
 
@@ -46,13 +47,17 @@ class LoopLog:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
-def homing_target(controller: CompensationController) -> tuple[FloatArray, FloatArray]:
+def homing_target(
+    controller: CompensationController, mount: Mount | None = None
+) -> tuple[FloatArray, FloatArray]:
     """The EE pose in Σ_I that ``controller`` holds: its home torso pose ∘ mount ∘ the EE pose
-    in Σ_B at homing (Δp_E = 0 and ΔQ = identity there, by the definitions of Section IV-B)."""
+    in Σ_B at homing (Δp_E = 0 and ΔQ = identity there, by the definitions of Section IV-B).
+    ``mount``: the arm's true mount when it differs from the controller's (a mount error):
+    the EE was physically there at homing."""
     home = controller.home
     if home is None:
         return np.full(3, np.nan), np.full(4, np.nan)
-    p, r = controller.mount.ee_in_world(
+    p, r = (mount or controller.mount).ee_in_world(
         home.p_h0, home.r_i_h0.T, home.p_e0_b, quat_to_matrix(home.q_e0_b)
     )
     return p, matrix_to_quat(r)
@@ -67,12 +72,14 @@ def control_loop(
     home_window: float = 0.5,
     progress: Callable[[float], None] | None = None,
     progress_every: int = 256,
+    true_mount: Mount | None = None,
 ) -> LoopLog:
     """Run ``controller`` on ``samples`` (arriving at ``arrivals``, s) against ``plant``.
 
     Homing: the controller records Σ_H,t0 once the user has stood still for ``home_window``
     seconds, from the mean of the samples received so far (the paper records it once the user
-    "stands firmly"); until then the arm holds still.
+    "stands firmly"); until then the arm holds still. ``true_mount``: the plant's mount when it
+    differs from the controller's (the homing target is then where the EE physically was).
     """
     k_total = len(samples)
     n = controller.n
@@ -98,4 +105,4 @@ def control_loop(
             progress(k / k_total)
     if progress is not None:
         progress(1.0)
-    return LoopLog(status, dp_e, t_home, *homing_target(controller))
+    return LoopLog(status, dp_e, t_home, *homing_target(controller, true_mount))
