@@ -1,0 +1,81 @@
+"""Mount calibration against simulated sessions whose true mount is known."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sracomp.errors import SracompError
+from sracomp.evaluation.calibration_sessions import simulate_session
+from sracomp.kinematics.mount_fit import calibrate_mount, fit_fixed_point
+from sracomp.spatial import rotation_angle_between
+
+ERROR = np.array([0.01, 0.01, 0.01, math.radians(3), math.radians(3), math.radians(3)])
+
+
+@pytest.fixture(scope="module", params=["fixed-point", "tracker"])
+def session(request, setup):
+    true = setup.mount.perturbed(ERROR)
+    tracker = request.param == "tracker"
+    s = simulate_session(setup.arm, true, setup.q0, duration=60.0, hold=not tracker,
+                         tracker_noise=0.0005 if tracker else None)  # fmt: skip
+    assert s.ik_error < 1e-6  # the simulated arm really held the point
+    ee_b = np.array([setup.arm.fk(q)[0] for q in s.q])
+    return request.param, s, ee_b, true
+
+
+def test_recovers_a_known_mount_error(setup, session):
+    """3° about each axis and 1 cm along each, 60 s with the suit's noise: recovered to
+    ≤ 1 mm and ≤ 0.2°, inside 4 σ of the reported uncertainty; the fixed point (or the
+    tracker registration) recovered too."""
+    procedure, s, ee_b, true = session
+    fit = calibrate_mount(s.t, s.p_h, s.q_h, ee_b, setup.mount, s.tracked)
+    assert fit.procedure == procedure
+    if procedure == "fixed-point":
+        assert np.linalg.norm(fit.extra["point"] - s.point) < 0.002
+    else:
+        assert rotation_angle_between(
+            fit.extra["r_w"],
+            np.array(
+                [
+                    [math.cos(math.pi / 6), -math.sin(math.pi / 6), 0],
+                    [math.sin(math.pi / 6), math.cos(math.pi / 6), 0],
+                    [0, 0, 1],
+                ]
+            ),
+        ) < math.radians(0.2)
+    dp = fit.mount.p_hb - true.p_hb
+    assert np.linalg.norm(dp) <= 0.001
+    assert math.degrees(rotation_angle_between(fit.mount.r_hb, true.r_hb)) <= 0.2
+    assert np.all(np.abs(dp) <= 4 * fit.std[:3])
+    assert fit.poorly_observed == [] and fit.samples == len(s.t)
+
+
+def test_noise_free_session_is_recovered_exactly(setup):
+    """Without noise the fit is exact: the residual model and its Jacobian are right (a wrong
+    sign in either leaves an error or no convergence)."""
+    true = setup.mount.perturbed(ERROR)
+    s = simulate_session(setup.arm, true, setup.q0, duration=20.0, noise_pos=0.0,
+                         noise_rot_deg=0.0, noise_joint=0.0)  # fmt: skip
+    ee_b = np.array([setup.arm.fk(q)[0] for q in s.q])
+    fit = calibrate_mount(s.t, s.p_h, s.q_h, ee_b, setup.mount, smooth=0.0)
+    assert fit.mount.p_hb == pytest.approx(true.p_hb, abs=1e-9)
+    assert rotation_angle_between(fit.mount.r_hb, true.r_hb) < 1e-8
+
+
+def test_a_motion_without_rotation_cannot_separate_the_lever_arm(setup):
+    """A wearer who only translates: in the fixed-point procedure the mount position and the
+    point are the same unknown to the data, and the fit says so."""
+    s = simulate_session(setup.arm, setup.mount, setup.q0, duration=20.0)
+    ee_b = np.array([setup.arm.fk(q)[0] for q in s.q])
+    still = np.tile([1.0, 0.0, 0.0, 0.0], (len(s.t), 1))
+    fit = fit_fixed_point(s.p_h, still, ee_b, setup.mount)
+    assert {"x", "y", "z"} <= set(fit.poorly_observed)
+
+
+def test_bad_calibration_input(setup):
+    with pytest.raises(SracompError, match="at least 30"):
+        fit_fixed_point(np.zeros((5, 3)), np.tile([1.0, 0, 0, 0], (5, 1)), np.zeros((5, 3)),
+                        setup.mount)  # fmt: skip
