@@ -79,3 +79,33 @@ def test_bad_calibration_input(setup):
     with pytest.raises(SracompError, match="at least 30"):
         fit_fixed_point(np.zeros((5, 3)), np.tile([1.0, 0, 0, 0], (5, 1)), np.zeros((5, 3)),
                         setup.mount)  # fmt: skip
+
+
+def test_cli_calibrate_writes_a_mount_the_other_commands_read(tmp_path, setup, capsys):
+    """A session CSV (fixed point, 30 s) → ``sracomp calibrate`` → mount.toml close to the true
+    mount → ``simulate --config mount.toml`` runs on it; bad input is one line, exit 2."""
+    from sracomp.cli.main import main
+    from sracomp.io.configfile import load_toml
+    from sracomp.io.session_csv import write_session_csv
+    from sracomp.kinematics.mount import MountConfig
+
+    true = setup.mount.perturbed(ERROR)
+    s = simulate_session(setup.arm, true, setup.q0, duration=30.0)
+    session = tmp_path / "session.csv"
+    write_session_csv(session, s.t, s.p_h, s.q_h, s.q, setup.arm.joint_names)
+    out = tmp_path / "mount.toml"
+    assert main(["calibrate", str(session), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "fixed-point calibration from 1800 samples" in err
+    mount = load_toml(out, {"mount": MountConfig})["mount"].mount()
+    assert np.linalg.norm(mount.p_hb - true.p_hb) < 0.0015
+    assert math.degrees(rotation_angle_between(mount.r_hb, true.r_hb)) < 0.3
+    run = tmp_path / "run"
+    assert main(["simulate", "--config", str(out), "--out", str(run), "--no-figure"]) == 0
+    import json
+
+    meta = json.loads((run / "metrics.json").read_text())["meta"]
+    assert meta["mount_p_hb"] == pytest.approx(mount.p_hb.tolist())
+    session.write_text("t,px\n0,1\n")
+    assert main(["calibrate", str(session), "--out", str(out)]) == 2
+    assert "missing column" in capsys.readouterr().err

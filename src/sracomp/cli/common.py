@@ -16,7 +16,7 @@ from sracomp.errors import ConfigError, UnknownNameError
 from sracomp.evaluation.experiments import Setup
 from sracomp.io.configfile import load_toml, table_keys
 from sracomp.kinematics.arm import ArmModel
-from sracomp.kinematics.mount import Mount
+from sracomp.kinematics.mount import Mount, MountConfig
 from sracomp.sim.conditions import CONDITIONS, Conditions
 
 
@@ -147,7 +147,8 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--config",
         metavar="FILE.toml",
-        help="TOML file with [controller] and/or [conditions] tables",
+        help="TOML file with [controller], [conditions] and/or [mount] tables (sracomp "
+        "calibrate writes [mount]: it replaces --mount)",
     )
 
 
@@ -227,12 +228,24 @@ def method_help(live: bool = False) -> str:
     return f"{', '.join(names)} (sracomp info describes them)"
 
 
+#: The tables a ``--config`` file may hold.
+CONFIG_TABLES = {"controller": ControllerConfig, "conditions": Conditions, "mount": MountConfig}
+
+
+def config_mount(path: str | None, default: Mount) -> Mount:
+    """The ``[mount]`` of config file ``path`` (a calibration), else ``default``."""
+    if not path:
+        return default
+    table = load_toml(path, CONFIG_TABLES).get("mount")
+    return default if table is None else table.mount()
+
+
 def load_config(args: argparse.Namespace) -> tuple[ControllerConfig, dict[str, Conditions]]:
     """The controller config and the condition sets (built-in plus the file's custom one)."""
     conditions = dict(CONDITIONS)
     if not args.config:
         return ControllerConfig(), conditions
-    loaded = load_toml(args.config, {"controller": ControllerConfig, "conditions": Conditions})
+    loaded = load_toml(args.config, CONFIG_TABLES)
     custom = loaded.get("conditions")
     if custom is not None:
         conditions[custom.name] = custom
@@ -251,7 +264,8 @@ def build_setup(
         vel = float(values[0]) if values.size == 1 else values
     arm = ArmModel.load(args.robot, args.base_frame, args.ee_frame, velocity_limit=vel)
     offset = float_list(args.mount_offset, 3, "--mount-offset") if args.mount_offset else (0, 0, 0)
-    mount = Mount.preset(args.mount, offset)
+    mount = config_mount(args.config, Mount.preset(args.mount))
+    mount = Mount(mount.p_hb + np.asarray(offset, dtype=np.float64), mount.r_hb, mount.side)
     q0 = None
     if args.q0:
         q0 = float_list(args.q0, arm.n, "--q0")

@@ -12,6 +12,7 @@ import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
+from sracomp.cli.calibrate import add_calibrate_parser
 from sracomp.cli.common import (
     OneLineParser,
     add_engine_options,
@@ -345,6 +346,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=cmd_bench)
+
+    add_calibrate_parser(sub)
 
     p = sub.add_parser("info", help="list arms, presets, methods, condition sets and options")
     p.set_defaults(func=cmd_info)

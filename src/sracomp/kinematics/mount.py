@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sracomp.config import option
 from sracomp.errors import ConfigError
 from sracomp.spatial import FloatArray, quat_from_rotvec, quat_to_matrix, rpy_to_matrix
 
@@ -89,3 +90,32 @@ class Mount:
         """Pose of Σ_E in Σ_I from the torso pose and the EE pose in Σ_B (the optical tracker)."""
         p_b, r_b = self.base_in_world(p_h, r_h)
         return p_b + r_b @ p_e_b, r_b @ r_e_b
+
+
+@dataclass(frozen=True)
+class MountConfig:
+    """A ``[mount]`` config table: a calibrated (or measured) mount that replaces the shoulder
+    preset — ``sracomp calibrate`` writes it; the CLI, the live loop and the ROS node read it."""
+
+    p_hb: tuple[float, float, float] = option(
+        (0.0, 0.0, 0.0), "m", "position of Σ_B's origin in Σ_H (the T8 segment frame)"
+    )
+    q_hb: tuple[float, float, float, float] = option(
+        (1.0, 0.0, 0.0, 0.0), "", "orientation R_B^H as a unit quaternion w, x, y, z"
+    )
+    side: str = option("custom", "", "label: right, left or custom")
+    std_mm: tuple[float, float, float] = option(
+        (0.0, 0.0, 0.0), "mm", "calibration: 1-σ uncertainty of p_hb (information only)"
+    )
+    std_deg: tuple[float, float, float] = option(
+        (0.0, 0.0, 0.0), "deg", "calibration: 1-σ uncertainty of the rotation (information only)"
+    )
+    procedure: str = option("", "", "calibration procedure (information only)")
+    samples: int = option(0, "", "calibration samples (information only)")
+
+    def mount(self) -> Mount:
+        """The :class:`Mount` (raises ConfigError for a quaternion that is not unit)."""
+        q = np.array(self.q_hb, dtype=np.float64)
+        if not abs(float(np.linalg.norm(q)) - 1.0) < 1e-6:
+            raise ConfigError(f"[mount] q_hb must be a unit quaternion (w, x, y, z), got {q}")
+        return Mount(np.array(self.p_hb, dtype=np.float64), quat_to_matrix(q), self.side)

@@ -91,7 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from sracomp.io.configfile import load_toml, table_keys
     from sracomp.io.posture_cache import working_posture
     from sracomp.kinematics.arm import ArmModel
-    from sracomp.kinematics.mount import Mount
+    from sracomp.kinematics.mount import Mount, MountConfig
     from sracomp.live.builder import build_live_controller
     from sracomp.live.loop import LiveLoop
     from sracomp.ros.rosio import (
@@ -112,7 +112,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         mount = Mount.preset(args.mount)
         base, pinned = ControllerConfig(), frozenset[str]()
         if args.config:
-            base = load_toml(args.config, {"controller": ControllerConfig}).get("controller", base)
+            tables = load_toml(args.config, {"controller": ControllerConfig, "mount": MountConfig})
+            base = tables.get("controller", base)
+            if "mount" in tables:  # a calibration (sracomp calibrate) replaces the preset
+                mount = tables["mount"].mount()
             pinned = table_keys(args.config, "controller")
         controller, live = build_live_controller(
             arm,

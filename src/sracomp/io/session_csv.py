@@ -1,0 +1,106 @@
+"""Mount-calibration sessions as CSV: torso samples, joint positions and optional tracker points.
+
+Format: one header row, then one row per sample:
+
+* ``t`` — time (s), strictly increasing;
+* ``px, py, pz`` — torso position in Σ_I (m); ``qw, qx, qy, qz`` — its orientation
+  (quaternion w, x, y, z), as the suit gave them;
+* ``q_<joint>`` — each controlled joint's measured position (rad or m), named as in the URDF;
+* optionally ``ee_x, ee_y, ee_z`` — the EE position an external tracker measured, in the
+  tracker's frame (m). With them ``sracomp calibrate`` runs the tracker procedure, without them
+  the fixed-point one (the EE held on one point of the world while the wearer moved).
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sracomp.errors import TrajectoryError
+from sracomp.motion.trajectory import check_samples
+from sracomp.spatial import FloatArray
+
+TORSO = ("t", "px", "py", "pz", "qw", "qx", "qy", "qz")
+TRACKER = ("ee_x", "ee_y", "ee_z")
+
+
+@dataclass(frozen=True)
+class SessionData:
+    """A session read back: times (s), torso positions (m), quaternions (w, x, y, z), joints
+    (rad), tracker points (m) or None."""
+
+    t: FloatArray
+    p_h: FloatArray
+    q_h: FloatArray
+    q: FloatArray
+    tracked: FloatArray | None
+
+
+def write_session_csv(
+    path: str | Path,
+    t: FloatArray,
+    p_h: FloatArray,
+    q_h: FloatArray,
+    q: FloatArray,
+    joint_names: Sequence[str],
+    tracked: FloatArray | None = None,
+) -> None:
+    """Write a session (see the module docstring)."""
+    cols = [*TORSO, *(f"q_{j}" for j in joint_names), *(TRACKER if tracked is not None else ())]
+    parts = [np.asarray(t)[:, None], p_h, q_h, q] + ([tracked] if tracked is not None else [])
+    data = np.hstack(parts)
+    np.savetxt(path, data, delimiter=",", header=",".join(cols), comments="", fmt="%.9g")
+
+
+def read_session_csv(path: str | Path, joint_names: Sequence[str]) -> SessionData:
+    """Read a session for an arm with ``joint_names``.
+
+    Raises:
+        TrajectoryError: naming the file, the line and the problem.
+    """
+    p = Path(path)
+    try:
+        with p.open(newline="", encoding="utf-8-sig") as fh:
+            rows = list(csv.reader(fh))
+    except FileNotFoundError:
+        raise TrajectoryError(f"session file not found: {p}") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise TrajectoryError(f"cannot read session {p}: {exc}") from None
+    if not rows:
+        raise TrajectoryError(f"{p}: empty file")
+    header = [h.strip() for h in rows[0]]
+    joints = [f"q_{j}" for j in joint_names]
+    missing = [c for c in (*TORSO, *joints) if c not in header]
+    if missing:
+        raise TrajectoryError(
+            f"{p}: missing column(s) {', '.join(missing)} (header: {', '.join(header)})"
+        )
+    has_tracker = all(c in header for c in TRACKER)
+    cols = [*TORSO, *joints, *(TRACKER if has_tracker else ())]
+    idx = [header.index(c) for c in cols]
+    data = np.empty((len(rows) - 1, len(cols)))
+    for r, row in enumerate(rows[1:]):
+        try:
+            data[r] = [float(row[i]) for i in idx]
+        except (IndexError, ValueError):
+            raise TrajectoryError(f"{p}: line {r + 2}: a cell is missing or not a number") from None
+    if not np.all(np.isfinite(data)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(data), axis=1))[0])
+        raise TrajectoryError(f"{p}: line {bad + 2}: a value is not finite")
+    if len(data) < 2 or np.any(np.diff(data[:, 0]) <= 0.0):
+        raise TrajectoryError(f"{p}: t must increase strictly, over at least 2 samples")
+    problem = check_samples(data[:, 0], data[:, 1:4], data[:, 4:8])
+    if problem is not None:
+        raise TrajectoryError(f"{p}: line {problem[0] + 2}: {problem[1]}")
+    n = len(joints)
+    return SessionData(
+        t=data[:, 0],
+        p_h=data[:, 1:4],
+        q_h=data[:, 4:8] / np.linalg.norm(data[:, 4:8], axis=1, keepdims=True),
+        q=data[:, 8 : 8 + n],
+        tracked=data[:, 8 + n : 11 + n] if has_tracker else None,
+    )
