@@ -232,6 +232,28 @@ def test_with_acceleration_limits_every_stop_decelerates(setup, end):
         assert "STALE_INPUT" in statuses
 
 
+def test_a_calibration_session_is_recorded_alongside(tmp_path, setup):
+    """``on_sample`` with a SessionWriter: every valid sample with the joints the loop used,
+    read back by the calibration reader; a killed recorder leaves the partial file."""
+    from sracomp.io.session_csv import SessionWriter, read_session_csv
+
+    clock = FakeClock()
+    events = stream(0.0, 3.0, lambda t: 0.02 * math.sin(t))
+    events.insert(30, (30 * PERIOD + 1e-4, TorsoSample(0.5, np.array([np.nan, 0, 1.3]), ID)))
+    writer = SessionWriter(tmp_path / "s.csv", setup.arm.joint_names)
+    controller = CompensationController(setup.arm, setup.mount, ControllerConfig(dt=PERIOD))
+    loop = LiveLoop(FakeSource(clock, events), controller, setup.q0, [ListSink(clock)],
+                    LiveConfig(), clock=clock, simulate=True,
+                    on_sample=lambda s, q, a: writer.write(a, s.p, s.q, q))  # fmt: skip
+    loop.run(duration=3.5)
+    assert (tmp_path / "s.partial.csv").exists() and not (tmp_path / "s.csv").exists()
+    assert writer.close() == tmp_path / "s.csv"
+    data = read_session_csv(tmp_path / "s.csv", setup.arm.joint_names)
+    assert len(data.t) == 180 and data.tracked is None  # the NaN sample left out
+    assert data.p_h[:, 0] == pytest.approx(0.02 * np.sin(np.arange(180) * PERIOD), abs=1e-9)
+    assert np.all(np.abs(data.q - setup.q0) < 0.5)
+
+
 def test_sinks(tmp_path, setup):
     import io
     import json

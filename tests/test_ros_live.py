@@ -101,15 +101,17 @@ def stop(*procs) -> None:
         assert "Traceback" not in text, text[-3000:]
 
 
-def test_tf_player_node_and_driver(master):
+def test_tf_player_node_and_driver(master, tmp_path):
     import tf2_ros
     from diagnostic_msgs.msg import DiagnosticArray
     from std_msgs.msg import Float64MultiArray
 
     driver = sracomp(master, "driver")
+    session = tmp_path / "session.csv"
     node = sracomp(
-        master, "node", "--method", "ours", "--still-time", "1.0", "--timeout", str(TIMEOUT)
-    )
+        master, "node", "--method", "ours", "--still-time", "1.0", "--timeout", str(TIMEOUT),
+        "--session", str(session),
+    )  # fmt: skip
     buffer = tf2_ros.Buffer()
     tf2_ros.TransformListener(buffer)
     commands: list[tuple[float, bool]] = []
@@ -173,6 +175,12 @@ def test_tf_player_node_and_driver(master):
         f"{1000 * seen:.0f} ms as received here"
     )
     stop(node, driver)
+    # the calibration session the node recorded: torso from TF, joints from /joint_states
+    from sracomp.io.session_csv import read_session_csv
+    from sracomp.kinematics.arm import ArmModel
+
+    data = read_session_csv(session, ArmModel.builtin("gen3lite").joint_names)
+    assert len(data.t) > 500 and np.ptp(data.q, axis=0).max() > 0.01  # the arm moved
 
 
 def test_launch_file_runs_the_whole_loop(master):

@@ -184,6 +184,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from sracomp.io.mvn_stream import MvnReceiver, parse_address
+    from sracomp.io.session_csv import SessionWriter
     from sracomp.live.builder import build_live_controller
     from sracomp.live.loop import LiveLoop
 
@@ -236,6 +237,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"listening on {host}:{port} for MVN segment {args.segment} "
         f"({args.method}, {setup.arm.name}); Ctrl-C stops"
     )
+    session = SessionWriter(args.session, setup.arm.joint_names) if args.session else None
     loop = LiveLoop(
         receiver,
         controller,
@@ -246,11 +248,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         on_status=status,
         on_message=lambda m: console.print(f"» {m}"),
         restarts=lambda: receiver.stats.restarts,
+        on_sample=None if session is None else lambda s, q, a: session.write(a, s.p, s.q, q),
     )
     try:
         summary = loop.run(args.duration, should_stop=lambda: stop[0])
     finally:
         receiver.close()
+        if session is not None:
+            console.print(f"» calibration session: {session.rows} samples in {session.close()}")
     line = (
         f"stopped: {summary.samples} samples, {summary.commands} commands "
         f"({summary.zero_commands} zero), {summary.homings} homing(s), "
@@ -579,6 +584,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--stdout", action="store_true", help="JSON lines on stdout (the default sink)")
     p.add_argument("--log", metavar="FILE.csv", help="CSV log of every command")
     p.add_argument("--send", metavar="HOST:PORT", help="send each command as a JSON datagram")
+    p.add_argument(
+        "--session",
+        metavar="FILE.csv",
+        help="also record a mount-calibration session (torso samples + joints) for "
+        "sracomp calibrate",
+    )
     p.add_argument("--duration", type=float, help="stop after this many seconds")
     add_robot_options(p)
     p.set_defaults(func=cmd_run)

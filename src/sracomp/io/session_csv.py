@@ -104,3 +104,51 @@ def read_session_csv(path: str | Path, joint_names: Sequence[str]) -> SessionDat
         q=data[:, 8 : 8 + n],
         tracked=data[:, 8 + n : 11 + n] if has_tracker else None,
     )
+
+
+#: How often a :class:`SessionWriter` flushes its rows to disk (s of samples).
+FLUSH_EVERY = 0.5
+
+
+class SessionWriter:
+    """Writes a session while it is recorded (the live loop's ``on_sample``): rows go to
+    ``NAME.partial.csv`` beside ``path``, flushed every :data:`FLUSH_EVERY` s of samples (a
+    killed process leaves a file ``calibrate`` reads up to its last complete row), and the
+    file is renamed to ``path`` by :meth:`close`."""
+
+    def __init__(self, path: str | Path, joint_names: Sequence[str]) -> None:
+        self.path = Path(path)
+        if self.path.suffix.lower() != ".csv":
+            raise TrajectoryError("a session is a CSV: give FILE.csv")
+        if not self.path.parent.is_dir():
+            raise TrajectoryError(f"folder {self.path.parent} does not exist")
+        self.partial = self.path.with_name(f"{self.path.stem}.partial.csv")
+        try:
+            self._fh = self.partial.open("w", encoding="utf-8")
+        except OSError as exc:
+            raise TrajectoryError(f"cannot write {self.partial}: {exc.strerror}") from None
+        self._fh.write(",".join([*TORSO, *(f"q_{j}" for j in joint_names)]) + "\n")
+        self.rows = 0
+        self._flushed: float | None = None
+
+    def write(self, t: float, p_h: FloatArray, q_h: FloatArray, q: FloatArray) -> None:
+        """One sample: time (s), torso position (m), quaternion (w, x, y, z), joints (rad)."""
+        cells = [t, *p_h, *q_h, *q]
+        try:
+            self._fh.write(",".join(f"{float(x):.9g}" for x in cells) + "\n")
+            if self._flushed is None or t - self._flushed >= FLUSH_EVERY:
+                self._fh.flush()
+                self._flushed = t
+        except OSError as exc:
+            raise TrajectoryError(
+                f"cannot write {self.partial}: {exc.strerror}; the rows so far are kept there"
+            ) from None
+        self.rows += 1
+
+    def close(self) -> Path:
+        """Finish the file; returns its path (the partial one if nothing was written)."""
+        self._fh.close()
+        if self.rows == 0:
+            return self.partial
+        self.partial.replace(self.path)
+        return self.path

@@ -150,7 +150,12 @@ class LiveSummary:
 
 
 class LiveLoop:
-    """Runs the controller on a live sample source and writes commands to sinks."""
+    """Runs the controller on a live sample source and writes commands to sinks.
+
+    ``on_sample(sample, q, arrival)``, if given, is called with every valid sample, the joint
+    positions it was handled with (rad) and its arrival (s): a calibration session recorder
+    (:class:`~sracomp.io.session_csv.SessionWriter`).
+    """
 
     def __init__(
         self,
@@ -167,6 +172,7 @@ class LiveLoop:
         restarts: Callable[[], int] = lambda: 0,
         joints: Callable[[], FloatArray | None] | None = None,
         sleep: Callable[[float], None] = time.sleep,
+        on_sample: Callable[[TorsoSample, FloatArray, float], None] | None = None,
     ) -> None:
         self.source = source
         self.controller = controller
@@ -180,6 +186,7 @@ class LiveLoop:
         self._restart_count = restarts()
         self._joints = joints
         self._sleep = sleep
+        self._on_sample = on_sample
         self.arm = IntegratedArm(controller, q0)
         self.reach = ReachShell.of(controller.arm, np.asarray(q0, dtype=np.float64))
         self._reach_warned = False
@@ -286,6 +293,8 @@ class LiveLoop:
             return
         self.arm.advance(now)
         q_meas = self._measured_q()
+        if q_meas is not None and self._on_sample is not None and sample.is_valid():
+            self._on_sample(sample, q_meas, arrival)  # e.g. a calibration session's row
         if q_meas is None:
             self._hold(sample.t, "WAITING_JOINTS", "no joint state received yet", now)
             return

@@ -49,6 +49,7 @@ DEFAULTS: dict[str, Any] = {
     "still_time": 1.0,
     "timeout": 0.1,
     "rehome_after": 2.0,
+    "session": "",  # FILE.csv: record a mount-calibration session (torso + /joint_states)
 }
 
 
@@ -90,6 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from sracomp.errors import SracompError
     from sracomp.io.configfile import load_toml, table_keys
     from sracomp.io.posture_cache import working_posture
+    from sracomp.io.session_csv import SessionWriter
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount, MountConfig
     from sracomp.live.builder import build_live_controller
@@ -141,6 +143,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     status_pub = _StatusPublisher(rospy, source, joints, commands)
     q0 = working_posture(arm, mount).q
     controller.warm_up(q0)  # the kernels load before the first real step, not during it
+    try:
+        session = SessionWriter(args.session, arm.joint_names) if args.session else None
+    except SracompError as exc:
+        rospy.logfatal(f"sracomp: {exc}")
+        return 2
     loop = LiveLoop(
         source,
         controller,
@@ -151,6 +158,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         joints=joints.latest,
         on_status=status_pub.publish,
         on_message=rospy.loginfo,
+        on_sample=None if session is None else lambda s, q, a: session.write(a, s.p, s.q, q),
     )
     rospy.loginfo(
         f"sracomp: {args.method} on {arm.name} ({arm.n} joints), torso from "
@@ -161,6 +169,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         loop.run(should_stop=lambda: stop[0] or rospy.is_shutdown())
     finally:
         time.sleep(0.1)  # let the last zero command go out
+        if session is not None:
+            rospy.loginfo(f"sracomp: calibration session, {session.rows} samples in "
+                          f"{session.close()}")  # fmt: skip
         rospy.signal_shutdown("sracomp node stopped")
     return 0
 
