@@ -74,7 +74,8 @@ class StepStatus(IntFlag):
 
     @property
     def halted(self) -> bool:
-        """True when the command was forced to zero because of the input."""
+        """True when the input was refused: the command is a controlled stop (zero at once
+        without acceleration limits), not compensation."""
         forced = (
             StepStatus.INVALID_INPUT
             | StepStatus.REJECTED_JUMP
@@ -84,7 +85,7 @@ class StepStatus(IntFlag):
         return bool(self & forced)
 
 
-#: The statuses of a sample the step refused (its command is zero).
+#: The statuses of a sample the step refused (its command is a controlled stop).
 REFUSED_INPUT = StepStatus.INVALID_INPUT | StepStatus.REJECTED_JUMP | StepStatus.REHOME_REQUIRED
 _STATUS_CACHE: dict[int, StepStatus] = {}
 

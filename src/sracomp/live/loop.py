@@ -366,7 +366,7 @@ class LiveLoop:
 
     def _stale_sample(self, sample: TorsoSample, age: float, now: float) -> None:
         """A sample that arrived ``age`` s ago, more than the timeout: the loop is behind its
-        input (a flood, a stall), so the command in force is as old: zero at once."""
+        input (a flood, a stall), so the command in force is as old: hold the arm at once."""
         self.arm.advance(now)
         if self.state != "RUNNING":
             self._hold_keepalive(sample.t, "WAITING_STILL", "stale torso samples", now)
