@@ -67,3 +67,23 @@ def test_replay_warns_about_motion_while_homing_and_home_at_fixes_it(tmp_path, c
     code = main(["replay", str(path), "--home-at", "-1", "--out", str(tmp_path / "c")])
     err = capsys.readouterr().err
     assert code != 0 and "--home-at must be" in err and err.count("\n") == 1
+
+
+def test_replay_refuses_an_absurd_recording_in_any_format(tmp_path, capsys):
+    """A BVH whose units were given wrong (millimetres read as metres: a torso 1.3 km up) is
+    refused in one line naming the sample, like a CSV or MVNX would be."""
+    from sracomp.cli.main import main
+
+    bvh = tmp_path / "big.bvh"
+    frames = "\n".join(f"0 {1300000 + k} 0 0 0 0 0 0 0" for k in range(200))  # 6 + 3 channels
+    bvh.write_text(
+        "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition "
+        "Zrotation Xrotation Yrotation\n JOINT Spine2\n {\n  OFFSET 0 100 0\n  CHANNELS 3 "
+        "Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 10 0\n  }\n }\n}\n"
+        f"MOTION\nFrames: 200\nFrame Time: 0.0166667\n{frames}\n"
+    )
+    code = main(["replay", str(bvh), "--joint", "Spine2", "--units", "m", "--out",
+                 str(tmp_path / "r")])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "sample 0" in err[0] and "1 km" in err[0], err
+    assert not (tmp_path / "r").exists()

@@ -33,8 +33,22 @@ if TYPE_CHECKING:
 
 def load_recording(
     path: str, segment: str, args: argparse.Namespace | None = None
-) -> tuple[object, str]:
-    """A torso trajectory from an MVNX, CSV or bag recording, and a one-line report."""
+) -> tuple[TorsoTrajectory, str]:
+    """A torso trajectory from an MVNX, CSV, bag, C3D or BVH recording, and a one-line report.
+    Whatever the format, an implausible sample (a position beyond 1 km, time steps that look
+    like milliseconds, see ``check_samples``) is refused naming its index and time."""
+    from sracomp.motion.trajectory import check_samples
+
+    traj, report = _read_recording(path, segment, args)
+    problem = check_samples(traj.t, traj.p, traj.q)
+    if problem is not None:
+        i, why = problem
+        raise SracompError(f"{path}: sample {i} (t = {traj.t[i]:.3f} s): {why}")
+    return traj, report
+
+
+def _read_recording(path: str, segment: str, args: argparse.Namespace | None) -> tuple[object, str]:
+    """The reader of ``path``'s format (see :func:`load_recording`)."""
     from sracomp.io.mvnx import read_torso
     from sracomp.io.torso_csv import read_torso_csv
 
