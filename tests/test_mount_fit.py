@@ -109,3 +109,19 @@ def test_cli_calibrate_writes_a_mount_the_other_commands_read(tmp_path, setup, c
     session.write_text("t,px\n0,1\n")
     assert main(["calibrate", str(session), "--out", str(out)]) == 2
     assert "missing column" in capsys.readouterr().err
+
+
+def test_session_writer_with_a_tracker(tmp_path, setup):
+    """With tracker columns, a sample the tracker did not see is left out; the file reads back
+    with the tracker procedure's columns."""
+    from sracomp.io.session_csv import SessionWriter, read_session_csv
+
+    w = SessionWriter(tmp_path / "s.csv", setup.arm.joint_names, tracker=True)
+    ident = np.array([1.0, 0.0, 0.0, 0.0])
+    for k in range(40):
+        seen = None if k == 7 else np.array([0.1 * k, 0.0, 1.0])
+        w.write(k / 60, np.array([0.0, 0.0, 1.3]), ident, setup.q0, seen)
+    assert w.close() == tmp_path / "s.csv"
+    data = read_session_csv(tmp_path / "s.csv", setup.arm.joint_names)
+    assert len(data.t) == 39 and data.tracked is not None
+    assert 0.7 not in np.round(data.tracked[:, 0], 6)

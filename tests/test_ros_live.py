@@ -110,7 +110,7 @@ def test_tf_player_node_and_driver(master, tmp_path):
     session = tmp_path / "session.csv"
     node = sracomp(
         master, "node", "--method", "ours", "--still-time", "1.0", "--timeout", str(TIMEOUT),
-        "--session", str(session),
+        "--session", str(session), "--session-tracker-frame", "tool_frame",
     )  # fmt: skip
     buffer = tf2_ros.Buffer()
     tf2_ros.TransformListener(buffer)
@@ -175,12 +175,34 @@ def test_tf_player_node_and_driver(master, tmp_path):
         f"{1000 * seen:.0f} ms as received here"
     )
     stop(node, driver)
-    # the calibration session the node recorded: torso from TF, joints from /joint_states
+    # the calibration session the node recorded: torso from TF, joints from /joint_states,
+    # and — the EE's TF standing in for an optical tracker — the tracker columns. The sway
+    # only translates the torso, so the tracker procedure can find the mount's rotation but not
+    # its lever arm, and must say so; what it reports must cover the truth (the simulated
+    # driver's right-shoulder preset), started from a wrong guess.
     from sracomp.io.session_csv import read_session_csv
     from sracomp.kinematics.arm import ArmModel
+    from sracomp.kinematics.mount import Mount
+    from sracomp.kinematics.mount_fit import calibrate_mount
+    from sracomp.spatial import rotation_angle_between
 
-    data = read_session_csv(session, ArmModel.builtin("gen3lite").joint_names)
+    arm = ArmModel.builtin("gen3lite")
+    data = read_session_csv(session, arm.joint_names)
     assert len(data.t) > 500 and np.ptp(data.q, axis=0).max() > 0.01  # the arm moved
+    assert data.tracked is not None
+    ee_b = np.array([arm.fk(q)[0] for q in data.q])
+    truth = Mount.preset("right")
+    start = Mount(truth.p_hb + [0.01, -0.01, 0.01], truth.r_hb)
+    fit = calibrate_mount(data.t, data.p_h, data.q_h, ee_b, start, data.tracked)
+    angle = rotation_angle_between(fit.mount.r_hb, truth.r_hb)
+    print(
+        f"ROS session: {len(data.t)} samples; tracker calibration: rotation off by "
+        f"{np.degrees(angle):.3f}° (± {np.degrees(fit.std[3:].max()):.3f}°), poorly observed "
+        f"{fit.poorly_observed}"
+    )
+    assert {"x", "y", "z"} <= set(fit.poorly_observed)
+    assert np.all(np.abs(fit.mount.p_hb - truth.p_hb) <= 4 * fit.std[:3])
+    assert angle <= 4 * fit.std[3:].max()
 
 
 def test_launch_file_runs_the_whole_loop(master):

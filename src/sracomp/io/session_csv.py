@@ -116,8 +116,9 @@ class SessionWriter:
     killed process leaves a file ``calibrate`` reads up to its last complete row), and the
     file is renamed to ``path`` by :meth:`close`."""
 
-    def __init__(self, path: str | Path, joint_names: Sequence[str]) -> None:
+    def __init__(self, path: str | Path, joint_names: Sequence[str], tracker: bool = False) -> None:
         self.path = Path(path)
+        self.tracker = tracker
         if self.path.suffix.lower() != ".csv":
             raise TrajectoryError("a session is a CSV: give FILE.csv")
         if not self.path.parent.is_dir():
@@ -127,13 +128,24 @@ class SessionWriter:
             self._fh = self.partial.open("w", encoding="utf-8")
         except OSError as exc:
             raise TrajectoryError(f"cannot write {self.partial}: {exc.strerror}") from None
-        self._fh.write(",".join([*TORSO, *(f"q_{j}" for j in joint_names)]) + "\n")
+        cols = [*TORSO, *(f"q_{j}" for j in joint_names), *(TRACKER if tracker else ())]
+        self._fh.write(",".join(cols) + "\n")
         self.rows = 0
         self._flushed: float | None = None
 
-    def write(self, t: float, p_h: FloatArray, q_h: FloatArray, q: FloatArray) -> None:
-        """One sample: time (s), torso position (m), quaternion (w, x, y, z), joints (rad)."""
-        cells = [t, *p_h, *q_h, *q]
+    def write(
+        self,
+        t: float,
+        p_h: FloatArray,
+        q_h: FloatArray,
+        q: FloatArray,
+        tracked: FloatArray | None = None,
+    ) -> None:
+        """One sample: time (s), torso position (m), quaternion (w, x, y, z), joints (rad), and
+        with ``tracker`` the tracker's EE position (m; a sample without one is left out)."""
+        if self.tracker and tracked is None:
+            return
+        cells = [t, *p_h, *q_h, *q, *(tracked if self.tracker else ())]
         try:
             self._fh.write(",".join(f"{float(x):.9g}" for x in cells) + "\n")
             if self._flushed is None or t - self._flushed >= FLUSH_EVERY:

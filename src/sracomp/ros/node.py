@@ -18,7 +18,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -50,6 +50,8 @@ DEFAULTS: dict[str, Any] = {
     "timeout": 0.1,
     "rehome_after": 2.0,
     "session": "",  # FILE.csv: record a mount-calibration session (torso + /joint_states)
+    "session_tracker_frame": "",  # TF frame of a tracked EE marker: adds ee_x, ee_y, ee_z
+    "session_tracker_world": "",  # the tracker's world frame (default: world_frame)
 }
 
 
@@ -143,8 +145,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     status_pub = _StatusPublisher(rospy, source, joints, commands)
     q0 = working_posture(arm, mount).q
     controller.warm_up(q0)  # the kernels load before the first real step, not during it
+    tracked = None
+    if args.session_tracker_frame:
+        world = args.session_tracker_world or args.world_frame
+        tracked = _tf_point(rospy, world, args.session_tracker_frame)
     try:
-        session = SessionWriter(args.session, arm.joint_names) if args.session else None
+        session = (
+            SessionWriter(args.session, arm.joint_names, tracker=tracked is not None)
+            if args.session
+            else None
+        )
     except SracompError as exc:
         rospy.logfatal(f"sracomp: {exc}")
         return 2
@@ -158,7 +168,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         joints=joints.latest,
         on_status=status_pub.publish,
         on_message=rospy.loginfo,
-        on_sample=None if session is None else lambda s, q, a: session.write(a, s.p, s.q, q),
+        on_sample=None
+        if session is None
+        else lambda s, q, a: session.write(a, s.p, s.q, q, tracked() if tracked else None),
     )
     rospy.loginfo(
         f"sracomp: {args.method} on {arm.name} ({arm.n} joints), torso from "
@@ -174,6 +186,27 @@ def main(argv: Sequence[str] | None = None) -> int:
                           f"{session.close()}")  # fmt: skip
         rospy.signal_shutdown("sracomp node stopped")
     return 0
+
+
+def _tf_point(rospy: Any, parent: str, child: str) -> Callable[[], np.ndarray | None]:
+    """The latest position (m) of TF frame ``child`` in ``parent`` (a tracker's EE marker), or
+    None while TF has none (a tf2 buffer fed by /tf)."""
+    import tf2_ros
+
+    buffer = tf2_ros.Buffer()
+    listener = tf2_ros.TransformListener(buffer)
+
+    def latest() -> np.ndarray | None:
+        _ = listener  # kept alive with the closure
+        try:
+            tr = buffer.lookup_transform(parent, child, rospy.Time(0))
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException,
+                tf2_ros.ExtrapolationException):  # fmt: skip
+            return None
+        t = tr.transform.translation
+        return np.array([t.x, t.y, t.z])
+
+    return latest
 
 
 class _StatusPublisher:
