@@ -416,3 +416,49 @@ def test_run_folder_is_written_all_or_nothing(tmp_path):
         "notes.txt": "mine",
     }
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp left
+
+
+def test_record_a_calibration_session_with_joint_datagrams(tmp_path, setup):
+    """``record --joints``: the MVN stream plus joint-state JSON datagrams (the command
+    datagram's shape) → a session CSV with each torso sample's joints, that ``calibrate``
+    reads; malformed joint datagrams are counted, not raised on."""
+    import threading
+
+    from sracomp.io.session_csv import read_session_csv
+
+    port, jport = free_port(), free_port()
+    out = tmp_path / "session.csv"
+    rec = sracomp("record", "--listen", f"127.0.0.1:{port}", "--out", str(out), "--joints",
+                  f"127.0.0.1:{jport}", "--duration", "4")  # fmt: skip
+    wait_for_line(rec, "recording a calibration session")
+    names = list(setup.arm.joint_names)
+    done = threading.Event()
+
+    def send_joints() -> None:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            k = 0
+            while not done.is_set():
+                q = (setup.q0 + 0.001 * k).tolist()
+                s.sendto(json.dumps({"joints": names, "q": q}).encode(), ("127.0.0.1", jport))
+                if k % 50 == 0:
+                    s.sendto(b"not json", ("127.0.0.1", jport))
+                k += 1
+                time.sleep(0.005)
+
+    sender = threading.Thread(target=send_joints)
+    sender.start()
+    sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--duration", "3")
+    try:
+        assert sim.wait(timeout=60) == 0
+        code = rec.wait(timeout=60)
+    finally:
+        done.set()
+        sender.join()
+        rec.kill()
+    err = rec.stderr.read()
+    assert code == 0 and "Traceback" not in err, err
+    assert "malformed" in err
+    data = read_session_csv(out, setup.arm.joint_names)
+    assert len(data.t) >= 150  # 3 s at 60 Hz, minus at most a few without a fresh state
+    steps = np.diff(data.q[:, 0]) / 0.001
+    assert np.all(steps >= 0) and np.median(steps) > 1  # the joints as sent, in order

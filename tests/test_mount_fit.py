@@ -125,3 +125,51 @@ def test_session_writer_with_a_tracker(tmp_path, setup):
     data = read_session_csv(tmp_path / "s.csv", setup.arm.joint_names)
     assert len(data.t) == 39 and data.tracked is not None
     assert 0.7 not in np.round(data.tracked[:, 0], 6)
+
+
+def test_cli_calibrate_with_a_tracker_log(tmp_path, setup, capsys):
+    """The tracker procedure from a session CSV plus the tracker's own log (t, x, y, z, at
+    its own rate on the same clock): interpolated, fitted, within 1 mm / 0.2°."""
+    from sracomp.cli.main import main
+    from sracomp.io.configfile import load_toml
+    from sracomp.io.session_csv import write_session_csv
+    from sracomp.kinematics.mount import MountConfig
+
+    true = setup.mount.perturbed(ERROR)
+    s = simulate_session(setup.arm, true, setup.q0, duration=60.0, hold=False,
+                         tracker_noise=0.0005)  # fmt: skip
+    session = tmp_path / "session.csv"
+    write_session_csv(session, s.t, s.p_h, s.q_h, s.q, setup.arm.joint_names)
+    log = tmp_path / "tracker.csv"
+    every = slice(None, None, 2)  # the tracker at 30 Hz
+    np.savetxt(log, np.column_stack((s.t[every], s.tracked[every])), delimiter=",",
+               header="t,x,y,z", comments="")  # fmt: skip
+    out = tmp_path / "mount.toml"
+    assert main(["calibrate", str(session), "--tracker", str(log), "--out", str(out)]) == 0
+    assert "tracker calibration" in capsys.readouterr().err
+    mount = load_toml(out, {"mount": MountConfig})["mount"].mount()
+    assert np.linalg.norm(mount.p_hb - true.p_hb) <= 0.001
+    assert math.degrees(rotation_angle_between(mount.r_hb, true.r_hb)) <= 0.2
+    log.write_text("t,x\n0,1\n")
+    assert main(["calibrate", str(session), "--tracker", str(log), "--out", str(out)]) == 2
+    assert "needs columns t, x, y, z" in capsys.readouterr().err
+
+
+def test_joint_state_datagrams_are_decoded_by_name_or_position(setup):
+    from sracomp.io.joint_stream import JointStateReceiver
+
+    rx = JointStateReceiver("127.0.0.1", 0, setup.arm.joint_names)
+    try:
+        names = list(setup.arm.joint_names)
+        q = np.arange(len(names), dtype=float) * 0.1
+        import json
+
+        by_name = json.dumps({"joints": names[::-1] + ["gripper"], "q": [*q[::-1], 9.0]})
+        assert rx.decode(by_name.encode()) == pytest.approx(q)
+        assert rx.decode(json.dumps({"q": q.tolist()}).encode()) == pytest.approx(q)
+        for bad in (b"", b"[1, 2]", b'{"q": [1]}', b'{"q": [1, "x"]}',
+                    json.dumps({"joints": names[:2], "q": [0, 0]}).encode(),
+                    json.dumps({"q": [float("nan")] * len(names)}).encode()):  # fmt: skip
+            assert rx.decode(bad) is None, bad
+    finally:
+        rx.close()

@@ -27,6 +27,12 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("session", help="session CSV: t, px..qz, q_<joint>..., [ee_x, ee_y, ee_z]")
     p.add_argument("--out", default="mount.toml", help="the [mount] config file to write")
+    p.add_argument(
+        "--tracker",
+        metavar="FILE.csv",
+        help="optical tracker log of the EE (t, x, y, z; the session's clock): the tracker "
+        "procedure, interpolated at the session's samples",
+    )
     p.add_argument("--smooth", type=float, default=0.5, help=WINDOW_HELP)
     add_robot_options(p)
     p.set_defaults(func=cmd_calibrate)
@@ -63,7 +69,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     import sys
 
     from sracomp.evaluation.runs import write_text
-    from sracomp.io.session_csv import read_session_csv
+    from sracomp.io.session_csv import merge_tracker, read_session_csv, read_tracker_csv
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount
     from sracomp.kinematics.mount_fit import calibrate_mount
@@ -80,6 +86,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     nominal = config_mount(args.config, Mount.preset(args.mount))
     nominal = Mount(nominal.p_hb + np.asarray(offset, dtype=np.float64), nominal.r_hb, nominal.side)
     data = read_session_csv(args.session, arm.joint_names)
+    if args.tracker:
+        data = merge_tracker(data, *read_tracker_csv(args.tracker))
     if not arm.limits.within(data.q.min(axis=0)) or not arm.limits.within(data.q.max(axis=0)):
         raise SracompError(f"{args.session}: joint positions outside the arm's limits")
     ee_b = np.array([arm.fk(q)[0] for q in data.q])

@@ -334,6 +334,8 @@ def cmd_record(args: argparse.Namespace) -> int:
     stop = stop_on_signals()
     if hasattr(signal, "SIGXFSZ"):  # a file-size limit is then a write error, like a full disk
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    if args.joints:
+        return _record_session(args, host, port, out, console, stop)
     count = 0
     with MvnReceiver(host, port, args.segment, character=args.character) as receiver:
         try:
@@ -388,6 +390,66 @@ def cmd_record(args: argparse.Namespace) -> int:
                 f"{partial}"
             ) from None
         console.print(f"wrote {count} samples to {out}; stream: {receiver.stats.summary()}")
+    return 0
+
+
+def _record_session(
+    args: argparse.Namespace,
+    host: str,
+    port: int,
+    out: Path,
+    console: Console,
+    stop: list[bool],
+) -> int:
+    """``record --joints``: a mount-calibration session — each torso sample with the newest
+    joint state that arrived at most 50 ms before it (samples without one are counted, not
+    written), in the session format ``sracomp calibrate`` reads."""
+    from sracomp.io.joint_stream import JointStateReceiver
+    from sracomp.io.mvn_stream import MvnReceiver, parse_address
+    from sracomp.io.session_csv import SessionWriter
+    from sracomp.kinematics.arm import ArmModel
+
+    arm = ArmModel.load(args.robot, args.base_frame, args.ee_frame)
+    jhost, jport = parse_address(args.joints)
+    skipped = 0
+    with MvnReceiver(host, port, args.segment, character=args.character) as receiver:
+        joints = JointStateReceiver(jhost, jport, arm.joint_names)
+        writer = SessionWriter(out, arm.joint_names)
+        console.print(
+            f"recording a calibration session: MVN segment {args.segment} from {host}:{port}, "
+            f"joint states of {arm.name} from {jhost}:{jport}, to {out} (rows kept in "
+            f"{writer.partial.name} until the end); Ctrl-C stops"
+        )
+        start = time.monotonic()
+        try:
+            while not stop[0]:
+                if args.duration is not None and time.monotonic() - start >= args.duration:
+                    break
+                sample = receiver.poll(0.1)
+                joints.poll()
+                while sample is not None:
+                    q = joints.at(receiver.last_arrival)
+                    if q is None:
+                        skipped += 1
+                    else:
+                        writer.write(receiver.last_arrival - start, sample.p, sample.q, q)
+                    sample = receiver.take()
+                _notices(console, receiver)
+        finally:
+            joints.close()
+            rows = writer.rows
+            path = writer.close()
+    if rows == 0:
+        path.unlink(missing_ok=True)
+        raise SracompError(
+            f"no torso sample with a joint state within 50 ms ({joints.received} joint states, "
+            f"{joints.dropped} malformed, {skipped} torso samples without one); nothing written"
+        )
+    console.print(
+        f"wrote {rows} samples to {path}; {skipped} torso samples had no joint state within "
+        f"50 ms; joint states: {joints.received} received, {joints.dropped} malformed; "
+        f"stream: {receiver.stats.summary()}"
+    )
     return 0
 
 
@@ -618,6 +680,16 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     )
     p.add_argument("--out", required=True, help="output CSV (replay reads it)")
     p.add_argument("--duration", type=float, help="stop after this many seconds")
+    g = p.add_argument_group("calibration session (sracomp calibrate reads it)")
+    g.add_argument(
+        "--joints",
+        metavar="HOST:PORT",
+        help="also receive the arm's joint states as JSON datagrams "
+        '({"joints": [...], "q": [...]}) and write a calibration session',
+    )
+    g.add_argument("--robot", default="gen3lite", help="built-in arm or URDF, for joint names")
+    g.add_argument("--base-frame", help="URDF link used as the arm base frame Σ_B")
+    g.add_argument("--ee-frame", help="URDF link used as the end-effector frame Σ_E")
     p.set_defaults(func=cmd_record)
 
     p = sub.add_parser("xsens-sim", help="stream a preset or MVNX file as the MVN network stream")

@@ -27,10 +27,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-import select
 import socket
-import struct
-import sys
 import time
 from collections import Counter, deque
 from collections.abc import Callable, Iterable
@@ -52,6 +49,7 @@ from sracomp.io.mvn_protocol import (
     parse_time_code,
 )
 from sracomp.io.mvnx import MvnxFrame
+from sracomp.io.udp_arrival import listen_udp, receive
 from sracomp.motion.trajectory import TorsoSample
 
 #: A sample counter more than this from the newest (either way) is not followed at once: it
@@ -204,17 +202,7 @@ class MvnReceiver:
         self.notices: list[str] = []  # things a user should be told once (character chosen)
         self._sock: socket.socket | None = None
         if port is not None:
-            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            try:
-                sock.bind((host, port))
-            except OSError as exc:
-                sock.close()
-                raise SracompError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
-            sock.setblocking(False)
-            if _SO_TIMESTAMPNS:
-                with contextlib.suppress(OSError):
-                    sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
-            self._sock = sock
+            self._sock = listen_udp(host, port)
 
     @property
     def address(self) -> tuple[str, int]:
@@ -429,36 +417,10 @@ class MvnReceiver:
 
     def _from_socket(self, wait: float) -> tuple[bytes, float] | None:
         """The next datagram and its arrival, waiting up to ``wait`` s; None if none. The
-        arrival is when the kernel received it (SO_TIMESTAMPNS, Linux), in :attr:`clock`'s
-        time; elsewhere, when it is read."""
+        arrival is when the kernel received it (:mod:`sracomp.io.udp_arrival`), in
+        :attr:`clock`'s time."""
         assert self._sock is not None, "receiver has no socket"
-        ready, _, _ = select.select([self._sock], [], [], wait)
-        if not ready:
-            return None
-        try:
-            data, anc, _, _ = self._sock.recvmsg(65535, _ANC_SIZE)
-        except OSError:  # BlockingIOError included: nothing there after all
-            return None
-        return data, _kernel_arrival(anc, self.clock)
-
-
-# Kernel receive time stamps: SO_TIMESTAMPNS (= its SCM_TIMESTAMPNS control message) is 35 in
-# Linux's <asm-generic/socket.h>; the payload is a struct timespec of two native longs.
-# Python's socket module does not export it.
-_SO_TIMESTAMPNS = 35 if sys.platform.startswith("linux") else 0
-_TIMESPEC = struct.Struct("@ll")
-_ANC_SIZE = socket.CMSG_SPACE(_TIMESPEC.size) if hasattr(socket, "CMSG_SPACE") else 0
-
-
-def _kernel_arrival(ancillary: list, clock: Callable[[], float]) -> float:
-    """When the kernel received a datagram, in ``clock``'s time (s): ``clock()`` minus the
-    datagram's age on the wall clock; ``clock()`` without a time stamp."""
-    now = clock()
-    for level, kind, data in ancillary:
-        if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(data) >= _TIMESPEC.size:
-            sec, nsec = _TIMESPEC.unpack_from(data)
-            return now - max(0.0, time.time() - (sec + 1e-9 * nsec))
-    return now
+        return receive(self._sock, wait, self.clock)
 
 
 #: Message types the sender can stream, and its default selection.

@@ -164,3 +164,46 @@ class SessionWriter:
             return self.partial
         self.partial.replace(self.path)
         return self.path
+
+
+def read_tracker_csv(path: str | Path) -> tuple[FloatArray, FloatArray]:
+    """An optical tracker's EE log: columns ``t`` (s, on the session's clock) and ``x, y, z``
+    (or ``ee_x, ee_y, ee_z``; m, the tracker's frame). Returns (times, points).
+
+    Raises:
+        TrajectoryError: naming the file, the line and the problem.
+    """
+    p = Path(path)
+    try:
+        with p.open(newline="", encoding="utf-8-sig") as fh:
+            rows = list(csv.reader(fh))
+    except FileNotFoundError:
+        raise TrajectoryError(f"tracker file not found: {p}") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise TrajectoryError(f"cannot read tracker log {p}: {exc}") from None
+    header = [h.strip() for h in rows[0]] if rows else []
+    names = next((c for c in (("t", "x", "y", "z"), ("t", *TRACKER)) if set(c) <= set(header)),
+                 None)  # fmt: skip
+    if names is None:
+        raise TrajectoryError(f"{p}: needs columns t, x, y, z (header: {', '.join(header)})")
+    idx = [header.index(c) for c in names]
+    data = np.empty((len(rows) - 1, 4))
+    for r, row in enumerate(rows[1:]):
+        try:
+            data[r] = [float(row[i]) for i in idx]
+        except (IndexError, ValueError):
+            raise TrajectoryError(f"{p}: line {r + 2}: a cell is missing or not a number") from None
+    if len(data) < 2 or not np.all(np.isfinite(data)) or np.any(np.diff(data[:, 0]) <= 0.0):
+        raise TrajectoryError(f"{p}: needs ≥ 2 finite rows with t strictly increasing")
+    return data[:, 0], data[:, 1:]
+
+
+def merge_tracker(session: SessionData, t: FloatArray, points: FloatArray) -> SessionData:
+    """The session with the tracker's points linearly interpolated at its sample times; the
+    samples outside the tracker log's time span are left out."""
+    keep = (session.t >= t[0]) & (session.t <= t[-1])
+    if np.count_nonzero(keep) < 2:
+        raise TrajectoryError("the tracker log does not overlap the session in time")
+    ts = session.t[keep]
+    tracked = np.column_stack([np.interp(ts, t, points[:, i]) for i in range(3)])
+    return SessionData(ts, session.p_h[keep], session.q_h[keep], session.q[keep], tracked)
