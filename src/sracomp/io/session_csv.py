@@ -56,6 +56,28 @@ def write_session_csv(
     np.savetxt(path, data, delimiter=",", header=",".join(cols), comments="", fmt="%.9g")
 
 
+def _rows(p: Path, what: str) -> list[list[str]]:
+    """The CSV rows of ``p`` (a byte-order mark skipped); one-line errors naming ``what``."""
+    try:
+        with p.open(newline="", encoding="utf-8-sig") as fh:
+            return list(csv.reader(fh))
+    except FileNotFoundError:
+        raise TrajectoryError(f"{what} file not found: {p}") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise TrajectoryError(f"cannot read {what} {p}: {exc}") from None
+
+
+def _numbers(p: Path, rows: list[list[str]], idx: list[int]) -> FloatArray:
+    """The columns ``idx`` of the data rows (after the header) as floats."""
+    data = np.empty((len(rows) - 1, len(idx)))
+    for r, row in enumerate(rows[1:]):
+        try:
+            data[r] = [float(row[i]) for i in idx]
+        except (IndexError, ValueError):
+            raise TrajectoryError(f"{p}: line {r + 2}: a cell is missing or not a number") from None
+    return data
+
+
 def read_session_csv(path: str | Path, joint_names: Sequence[str]) -> SessionData:
     """Read a session for an arm with ``joint_names``.
 
@@ -63,13 +85,7 @@ def read_session_csv(path: str | Path, joint_names: Sequence[str]) -> SessionDat
         TrajectoryError: naming the file, the line and the problem.
     """
     p = Path(path)
-    try:
-        with p.open(newline="", encoding="utf-8-sig") as fh:
-            rows = list(csv.reader(fh))
-    except FileNotFoundError:
-        raise TrajectoryError(f"session file not found: {p}") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise TrajectoryError(f"cannot read session {p}: {exc}") from None
+    rows = _rows(p, "session")
     if not rows:
         raise TrajectoryError(f"{p}: empty file")
     header = [h.strip() for h in rows[0]]
@@ -81,13 +97,7 @@ def read_session_csv(path: str | Path, joint_names: Sequence[str]) -> SessionDat
         )
     has_tracker = all(c in header for c in TRACKER)
     cols = [*TORSO, *joints, *(TRACKER if has_tracker else ())]
-    idx = [header.index(c) for c in cols]
-    data = np.empty((len(rows) - 1, len(cols)))
-    for r, row in enumerate(rows[1:]):
-        try:
-            data[r] = [float(row[i]) for i in idx]
-        except (IndexError, ValueError):
-            raise TrajectoryError(f"{p}: line {r + 2}: a cell is missing or not a number") from None
+    data = _numbers(p, rows, [header.index(c) for c in cols])
     if not np.all(np.isfinite(data)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(data), axis=1))[0])
         raise TrajectoryError(f"{p}: line {bad + 2}: a value is not finite")
@@ -174,25 +184,13 @@ def read_tracker_csv(path: str | Path) -> tuple[FloatArray, FloatArray]:
         TrajectoryError: naming the file, the line and the problem.
     """
     p = Path(path)
-    try:
-        with p.open(newline="", encoding="utf-8-sig") as fh:
-            rows = list(csv.reader(fh))
-    except FileNotFoundError:
-        raise TrajectoryError(f"tracker file not found: {p}") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise TrajectoryError(f"cannot read tracker log {p}: {exc}") from None
+    rows = _rows(p, "tracker log")
     header = [h.strip() for h in rows[0]] if rows else []
     names = next((c for c in (("t", "x", "y", "z"), ("t", *TRACKER)) if set(c) <= set(header)),
                  None)  # fmt: skip
     if names is None:
         raise TrajectoryError(f"{p}: needs columns t, x, y, z (header: {', '.join(header)})")
-    idx = [header.index(c) for c in names]
-    data = np.empty((len(rows) - 1, 4))
-    for r, row in enumerate(rows[1:]):
-        try:
-            data[r] = [float(row[i]) for i in idx]
-        except (IndexError, ValueError):
-            raise TrajectoryError(f"{p}: line {r + 2}: a cell is missing or not a number") from None
+    data = _numbers(p, rows, [header.index(c) for c in names])
     if len(data) < 2 or not np.all(np.isfinite(data)) or np.any(np.diff(data[:, 0]) <= 0.0):
         raise TrajectoryError(f"{p}: needs ≥ 2 finite rows with t strictly increasing")
     return data[:, 0], data[:, 1:]
