@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from sracomp.cli.common import add_robot_options, config_mount, float_list
+from sracomp.cli.common import add_robot_options, mount_from_args
 from sracomp.errors import SracompError
 
 if TYPE_CHECKING:
@@ -71,7 +71,6 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from sracomp.evaluation.runs import write_text
     from sracomp.io.session_csv import merge_tracker, read_session_csv, read_tracker_csv
     from sracomp.kinematics.arm import ArmModel
-    from sracomp.kinematics.mount import Mount
     from sracomp.kinematics.mount_fit import calibrate_mount
 
     out = Path(args.out)
@@ -82,9 +81,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.smooth) and args.smooth >= 0.0):
         raise SracompError(f"--smooth must be >= 0 s, got {args.smooth:g}")
     arm = ArmModel.load(args.robot, args.base_frame, args.ee_frame)
-    offset = float_list(args.mount_offset, 3, "--mount-offset") if args.mount_offset else (0, 0, 0)
-    nominal = config_mount(args.config, Mount.preset(args.mount))
-    nominal = Mount(nominal.p_hb + np.asarray(offset, dtype=np.float64), nominal.r_hb, nominal.side)
+    nominal = mount_from_args(args)
     data = read_session_csv(args.session, arm.joint_names)
     if args.tracker:
         data = merge_tracker(data, *read_tracker_csv(args.tracker))

@@ -240,6 +240,14 @@ def config_mount(path: str | None, default: Mount) -> Mount:
     return default if table is None else table.mount()
 
 
+def mount_from_args(args: argparse.Namespace) -> Mount:
+    """The mount of --mount, replaced by a --config file's [mount] table, shifted by
+    --mount-offset (m, in Σ_H)."""
+    offset = float_list(args.mount_offset, 3, "--mount-offset") if args.mount_offset else (0, 0, 0)
+    mount = config_mount(args.config, Mount.preset(args.mount))
+    return Mount(mount.p_hb + np.asarray(offset, dtype=np.float64), mount.r_hb, mount.side)
+
+
 def load_config(args: argparse.Namespace) -> tuple[ControllerConfig, dict[str, Conditions]]:
     """The controller config and the condition sets (built-in plus the file's custom one)."""
     conditions = dict(CONDITIONS)
@@ -263,9 +271,7 @@ def build_setup(
         values = float_list(args.velocity_limit, None, "--velocity-limit")
         vel = float(values[0]) if values.size == 1 else values
     arm = ArmModel.load(args.robot, args.base_frame, args.ee_frame, velocity_limit=vel)
-    offset = float_list(args.mount_offset, 3, "--mount-offset") if args.mount_offset else (0, 0, 0)
-    mount = config_mount(args.config, Mount.preset(args.mount))
-    mount = Mount(mount.p_hb + np.asarray(offset, dtype=np.float64), mount.r_hb, mount.side)
+    mount = mount_from_args(args)
     q0 = None
     if args.q0:
         q0 = float_list(args.q0, arm.n, "--q0")

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import math
-import os
 import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -28,6 +27,7 @@ if TYPE_CHECKING:
     from rich.console import Console
 
     from sracomp.io.mvn_stream import MvnReceiver
+    from sracomp.io.partial_csv import PartialCsv
     from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
 
 
@@ -322,75 +322,66 @@ def _record_row(sample: TorsoSample, arrival: float) -> list[str]:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    """Save the received torso samples (with arrival times) as a CSV that replay reads."""
+    """Save the received torso samples (with arrival times) as a CSV that replay reads; with
+    ``--joints`` a mount-calibration session instead (see :func:`_record_session`)."""
     from rich.console import Console
 
     from sracomp.io.mvn_stream import MvnReceiver, parse_address
+    from sracomp.io.partial_csv import PartialCsv, check_csv_out
 
     host, port = parse_address(args.listen)
     out = Path(args.out)
-    partial = _check_record_out(out)
+    check_csv_out(out)  # before listening
     console = Console(stderr=True, soft_wrap=True)
     stop = stop_on_signals()
     if hasattr(signal, "SIGXFSZ"):  # a file-size limit is then a write error, like a full disk
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     if args.joints:
         return _record_session(args, host, port, out, console, stop)
-    count = 0
     with MvnReceiver(host, port, args.segment, character=args.character) as receiver:
-        try:
-            fh = partial.open("w", newline="", encoding="utf-8")
-        except OSError as exc:
-            raise SracompError(f"cannot write {partial}: {exc.strerror}") from None
+        writer = PartialCsv(out, RECORD_COLUMNS)
         console.print(
             f"recording MVN segment {args.segment} from {host}:{port} to {out} (rows kept in "
-            f"{partial.name} until the end); Ctrl-C stops"
+            f"{writer.partial.name} until the end); Ctrl-C stops"
         )
-        start = time.monotonic()
-        try:
-            with fh:
-                writer = csv.writer(fh)
-                writer.writerow(RECORD_COLUMNS)
-                flushed = start
-
-                def write_queued(sample: TorsoSample | None) -> int:
-                    """Write ``sample`` and every sample queued behind it; how many."""
-                    written = 0
-                    while sample is not None:
-                        writer.writerow(_record_row(sample, receiver.last_arrival - start))
-                        written += 1
-                        sample = receiver.take()
-                    return written
-
-                while not stop[0]:
-                    now = time.monotonic()
-                    if args.duration is not None and now - start >= args.duration:
-                        break
-                    count += write_queued(receiver.poll(0.1))
-                    if now - flushed >= RECORD_FLUSH:  # a reader, or a kill, sees these rows
-                        fh.flush()
-                        os.fsync(fh.fileno())
-                        flushed = now
-                    _notices(console, receiver)
-                receiver.flush()
-                count += write_queued(receiver.take())
-        except OSError as exc:
-            raise SracompError(
-                f"cannot write {partial}: {exc.strerror}; the samples recorded so far are kept "
-                "there (complete rows)"
-            ) from None
-        if count == 0:
-            partial.unlink(missing_ok=True)
+        _record_loop(args, receiver, stop, console,
+                     lambda s, arrival: writer.row(_record_row(s, arrival)), writer)  # fmt: skip
+        if writer.rows == 0:
             raise SracompError(f"no samples received on {host}:{port}; nothing written")
-        try:
-            os.replace(partial, out)
-        except OSError as exc:
-            raise SracompError(
-                f"cannot move {partial} to {out}: {exc.strerror}; the {count} samples are in "
-                f"{partial}"
-            ) from None
-        console.print(f"wrote {count} samples to {out}; stream: {receiver.stats.summary()}")
+        console.print(
+            f"wrote {writer.rows} samples to {writer.path}; stream: {receiver.stats.summary()}"
+        )
     return 0
+
+
+def _record_loop(
+    args: argparse.Namespace,
+    receiver: MvnReceiver,
+    stop: list[bool],
+    console: Console,
+    take: Callable[[TorsoSample, float], None],
+    writer: PartialCsv,
+    each_cycle: Callable[[], None] = lambda: None,
+) -> None:
+    """Hand every sample the receiver queues to ``take(sample, arrival)`` (s from the start)
+    until a stop signal or ``--duration``, the last held pose included; then finish
+    ``writer`` (renamed, or kept as the partial file after a write error)."""
+    start = time.monotonic()
+    try:
+        while not stop[0]:
+            if args.duration is not None and time.monotonic() - start >= args.duration:
+                break
+            sample = receiver.poll(0.1)
+            each_cycle()
+            while sample is not None:
+                take(sample, receiver.last_arrival - start)
+                sample = receiver.take()
+            _notices(console, receiver)
+        receiver.flush()
+        while (sample := receiver.take()) is not None:
+            take(sample, receiver.last_arrival - start)
+    finally:
+        writer.finish()
 
 
 def _record_session(
@@ -411,7 +402,7 @@ def _record_session(
 
     arm = ArmModel.load(args.robot, args.base_frame, args.ee_frame)
     jhost, jport = parse_address(args.joints)
-    skipped = 0
+    skipped = [0]
     with MvnReceiver(host, port, args.segment, character=args.character) as receiver:
         joints = JointStateReceiver(jhost, jport, arm.joint_names)
         writer = SessionWriter(out, arm.joint_names)
@@ -420,56 +411,30 @@ def _record_session(
             f"joint states of {arm.name} from {jhost}:{jport}, to {out} (rows kept in "
             f"{writer.partial.name} until the end); Ctrl-C stops"
         )
-        start = time.monotonic()
+
+        def take(sample: TorsoSample, arrival: float) -> None:
+            q = joints.at(receiver.last_arrival)
+            if q is None:
+                skipped[0] += 1
+            else:
+                writer.write(arrival, sample.p, sample.q, q)
+
         try:
-            while not stop[0]:
-                if args.duration is not None and time.monotonic() - start >= args.duration:
-                    break
-                sample = receiver.poll(0.1)
-                joints.poll()
-                while sample is not None:
-                    q = joints.at(receiver.last_arrival)
-                    if q is None:
-                        skipped += 1
-                    else:
-                        writer.write(receiver.last_arrival - start, sample.p, sample.q, q)
-                    sample = receiver.take()
-                _notices(console, receiver)
+            _record_loop(args, receiver, stop, console, take, writer, joints.poll)
         finally:
             joints.close()
-            rows = writer.rows
-            path = writer.close()
-    if rows == 0:
-        path.unlink(missing_ok=True)
+    if writer.rows == 0:
         raise SracompError(
             f"no torso sample with a joint state within 50 ms ({joints.received} joint states, "
-            f"{joints.dropped} malformed, {skipped} torso samples without one); nothing written"
+            f"{joints.dropped} malformed, {skipped[0]} torso samples without one); nothing "
+            "written"
         )
     console.print(
-        f"wrote {rows} samples to {path}; {skipped} torso samples had no joint state within "
-        f"50 ms; joint states: {joints.received} received, {joints.dropped} malformed; "
-        f"stream: {receiver.stats.summary()}"
+        f"wrote {writer.rows} samples to {writer.path}; {skipped[0]} torso samples had no joint "
+        f"state within 50 ms; joint states: {joints.received} received, {joints.dropped} "
+        f"malformed; stream: {receiver.stats.summary()}"
     )
     return 0
-
-
-#: How often ``record`` flushes its rows to disk (s).
-RECORD_FLUSH = 0.5
-
-
-def _check_record_out(out: Path) -> Path:
-    """Check ``record --out`` before listening; the partial file the rows go to meanwhile
-    (``NAME.partial.csv`` beside it: a CSV replay reads, up to its last complete row, if the
-    recording is killed)."""
-    if out.suffix.lower() != ".csv":
-        raise SracompError("record writes CSV: give --out FILE.csv")
-    if out.is_dir():
-        raise SracompError(f"--out {out} is a folder: give a file name, FILE.csv")
-    if not out.parent.is_dir():
-        raise SracompError(f"--out: folder {out.parent} does not exist")
-    if not os.access(out.parent, os.W_OK):
-        raise SracompError(f"--out: cannot write in folder {out.parent} (permission denied)")
-    return out.with_name(f"{out.stem}.partial.csv")
 
 
 def cmd_xsens_sim(args: argparse.Namespace) -> int:

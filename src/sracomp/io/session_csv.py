@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from sracomp.errors import TrajectoryError
+from sracomp.io.partial_csv import PartialCsv
 from sracomp.motion.trajectory import check_samples
 from sracomp.spatial import FloatArray
 
@@ -116,32 +117,15 @@ def read_session_csv(path: str | Path, joint_names: Sequence[str]) -> SessionDat
     )
 
 
-#: How often a :class:`SessionWriter` flushes its rows to disk (s of samples).
-FLUSH_EVERY = 0.5
-
-
-class SessionWriter:
-    """Writes a session while it is recorded (the live loop's ``on_sample``): rows go to
-    ``NAME.partial.csv`` beside ``path``, flushed every :data:`FLUSH_EVERY` s of samples (a
-    killed process leaves a file ``calibrate`` reads up to its last complete row), and the
-    file is renamed to ``path`` by :meth:`close`."""
+class SessionWriter(PartialCsv):
+    """Writes a session while it is recorded (the live loop's ``on_sample``, ``record
+    --joints``): a :class:`~sracomp.io.partial_csv.PartialCsv` of the columns above — rows in
+    ``NAME.partial.csv`` beside ``path``, flushed every 0.5 s, renamed by :meth:`close`."""
 
     def __init__(self, path: str | Path, joint_names: Sequence[str], tracker: bool = False) -> None:
-        self.path = Path(path)
         self.tracker = tracker
-        if self.path.suffix.lower() != ".csv":
-            raise TrajectoryError("a session is a CSV: give FILE.csv")
-        if not self.path.parent.is_dir():
-            raise TrajectoryError(f"folder {self.path.parent} does not exist")
-        self.partial = self.path.with_name(f"{self.path.stem}.partial.csv")
-        try:
-            self._fh = self.partial.open("w", encoding="utf-8")
-        except OSError as exc:
-            raise TrajectoryError(f"cannot write {self.partial}: {exc.strerror}") from None
         cols = [*TORSO, *(f"q_{j}" for j in joint_names), *(TRACKER if tracker else ())]
-        self._fh.write(",".join(cols) + "\n")
-        self.rows = 0
-        self._flushed: float | None = None
+        super().__init__(path, cols, "--session")
 
     def write(
         self,
@@ -156,24 +140,11 @@ class SessionWriter:
         if self.tracker and tracked is None:
             return
         cells = [t, *p_h, *q_h, *q, *(tracked if self.tracker else ())]
-        try:
-            self._fh.write(",".join(f"{float(x):.9g}" for x in cells) + "\n")
-            if self._flushed is None or t - self._flushed >= FLUSH_EVERY:
-                self._fh.flush()
-                self._flushed = t
-        except OSError as exc:
-            raise TrajectoryError(
-                f"cannot write {self.partial}: {exc.strerror}; the rows so far are kept there"
-            ) from None
-        self.rows += 1
+        self.row([f"{float(x):.9g}" for x in cells])
 
     def close(self) -> Path:
-        """Finish the file; returns its path (the partial one if nothing was written)."""
-        self._fh.close()
-        if self.rows == 0:
-            return self.partial
-        self.partial.replace(self.path)
-        return self.path
+        """Finish the file (:meth:`~sracomp.io.partial_csv.PartialCsv.finish`); its path."""
+        return self.finish()
 
 
 def read_tracker_csv(path: str | Path) -> tuple[FloatArray, FloatArray]:

@@ -1,0 +1,95 @@
+"""CSV files written while recording, that a kill or a full disk cannot take away.
+
+Rows go to ``NAME.partial.csv`` beside the final ``NAME.csv``, flushed to disk (and fsynced)
+every :data:`FLUSH_EVERY` s, so a reader can parse the file up to its last complete row even
+after SIGKILL. :meth:`PartialCsv.finish` renames it to the final name — unless a write failed:
+then the partial file stays where it is, with every complete row written before the failure.
+``sracomp record`` (torso samples or calibration sessions), ``run --session`` and the ROS node's
+session recorder all write through it.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from sracomp.errors import SracompError
+
+#: How often the rows are flushed to disk (s).
+FLUSH_EVERY = 0.5
+
+
+def check_csv_out(path: str | Path, option: str = "--out") -> Path:
+    """Check, before any work, that ``path`` can be written as a CSV (one-line errors naming
+    ``option``); returns the partial file's path beside it."""
+    out = Path(path)
+    if out.suffix.lower() != ".csv":
+        raise SracompError(f"{option} writes CSV: give FILE.csv")
+    if out.is_dir():
+        raise SracompError(f"{option} {out} is a folder: give a file name, FILE.csv")
+    if not out.parent.is_dir():
+        raise SracompError(f"{option}: folder {out.parent} does not exist")
+    if not os.access(out.parent, os.W_OK):
+        raise SracompError(f"{option}: cannot write in folder {out.parent} (permission denied)")
+    return out.with_name(f"{out.stem}.partial.csv")
+
+
+class PartialCsv:
+    """A CSV of ``columns`` being recorded to ``path`` (see the module docstring)."""
+
+    def __init__(self, path: str | Path, columns: Sequence[str], option: str = "--out") -> None:
+        self.path = Path(path)
+        self.partial = check_csv_out(self.path, option)
+        self.rows = 0
+        self.failed = False
+        try:
+            self._fh = self.partial.open("w", encoding="utf-8")
+            self._fh.write(",".join(columns) + "\n")
+        except OSError as exc:
+            raise SracompError(f"cannot write {self.partial}: {exc.strerror}") from None
+        self._flushed = time.monotonic()
+
+    def row(self, cells: Sequence[str]) -> None:
+        """Append one row of already formatted cells."""
+        try:
+            self._fh.write(",".join(cells) + "\n")
+            now = time.monotonic()
+            if now - self._flushed >= FLUSH_EVERY:  # a reader, or a kill, sees these rows
+                self._fh.flush()
+                os.fsync(self._fh.fileno())
+                self._flushed = now
+        except OSError as exc:
+            self.failed = True
+            raise self._kept(exc) from None
+        self.rows += 1
+
+    def _kept(self, exc: OSError) -> SracompError:
+        return SracompError(
+            f"cannot write {self.partial}: {exc.strerror}; the rows recorded so far are kept "
+            "there (complete rows)"
+        )
+
+    def finish(self) -> Path:
+        """Close the file; rename it to :attr:`path` and return that — or, after a write error,
+        keep and return the partial file (a failure to close is such an error, raised); with
+        no rows, remove it and return :attr:`path` (which then does not exist)."""
+        try:
+            self._fh.close()
+        except OSError as exc:
+            self.failed = True
+            raise self._kept(exc) from None
+        if self.failed:
+            return self.partial
+        if self.rows == 0:
+            self.partial.unlink(missing_ok=True)
+            return self.path
+        try:
+            self.partial.replace(self.path)
+        except OSError as exc:
+            raise SracompError(
+                f"cannot move {self.partial} to {self.path}: {exc.strerror}; the {self.rows} "
+                f"rows are in {self.partial}"
+            ) from None
+        return self.path
