@@ -277,6 +277,25 @@ def test_a_stopped_recording_keeps_its_samples(tmp_path, name):
     assert kept >= 60  # ≥ 1 s of the ~2 s streamed at 60 Hz, whatever the stop
 
 
+def test_a_killed_recording_keeps_every_sample_once_the_stream_paused(tmp_path):
+    """A 2 s stream ends; more than one flush period later the recorder is killed: every
+    streamed frame is in FILE.partial.csv (flushed while the stream is silent too)."""
+    out = tmp_path / "rec.csv"
+    port = free_port()
+    rec = sracomp("record", "--listen", f"127.0.0.1:{port}", "--out", str(out))
+    wait_for_line(rec, "recording MVN segment")
+    sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--duration", "2")
+    try:
+        said = sim.communicate(timeout=60)[1]
+        time.sleep(1.5)  # three flush periods of silence
+        rec.send_signal(signal.SIGKILL)
+        rec.wait(timeout=30)
+    finally:
+        rec.kill()
+    sent = int(said.split("sent ")[-1].split(" frames")[0])
+    assert sent >= 100 and rows_of(tmp_path / "rec.partial.csv") == sent
+
+
 def test_a_full_disk_keeps_what_was_recorded(tmp_path):
     """A file-size limit (as ``ulimit -f``) reached while recording: one line, exit 2, the
     complete rows written so far stay in FILE.partial.csv and replay reads them."""

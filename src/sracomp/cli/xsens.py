@@ -376,6 +376,7 @@ def _record_loop(
             while sample is not None:
                 take(sample, receiver.last_arrival - start)
                 sample = receiver.take()
+            writer.tick()
             _notices(console, receiver)
         receiver.flush()
         while (sample := receiver.take()) is not None:

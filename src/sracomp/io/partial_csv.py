@@ -55,15 +55,26 @@ class PartialCsv:
         """Append one row of already formatted cells."""
         try:
             self._fh.write(",".join(cells) + "\n")
-            now = time.monotonic()
-            if now - self._flushed >= FLUSH_EVERY:  # a reader, or a kill, sees these rows
-                self._fh.flush()
-                os.fsync(self._fh.fileno())
-                self._flushed = now
         except OSError as exc:
             self.failed = True
             raise self._kept(exc) from None
         self.rows += 1
+        self.tick()
+
+    def tick(self) -> None:
+        """Flush (and fsync) if :data:`FLUSH_EVERY` has passed since the last flush: called by
+        :meth:`row` and by a recording loop each cycle, so rows never wait longer on disk
+        when the stream pauses or ends."""
+        now = time.monotonic()
+        if now - self._flushed < FLUSH_EVERY:
+            return
+        try:  # a reader, or a kill, sees these rows
+            self._fh.flush()
+            os.fsync(self._fh.fileno())
+        except OSError as exc:
+            self.failed = True
+            raise self._kept(exc) from None
+        self._flushed = now
 
     def _kept(self, exc: OSError) -> SracompError:
         return SracompError(
