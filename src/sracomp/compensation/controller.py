@@ -112,7 +112,9 @@ class ControllerConfig:
     nu: float = option(10.0, "", "SVF shape factor υ, σ0 <= υ <= 2/σ0")
     damping: float = option(0.01, "m/rad", "DLS damping factor λ, > 0")
     clamp: str = option("recover", "", "joint clamping: recover (default) | paper (freeze)")
-    estimator: str = option("fd", "", "torso motion estimate: fd | sample | kalman | imm")
+    estimator: str = option(
+        "fd", "", "torso motion estimate: fd | sample | suit (its velocity channel) | kalman | imm"
+    )
     rotation: bool = option(
         False, "", "compensate torso rotation (full floating-base model); false assumes P1"
     )
@@ -126,6 +128,16 @@ class ControllerConfig:
     kf_meas_rot: float = option(0.0035, "rad", "Kalman orientation measurement noise, > 0")
     imm_static_walk: float = option(1e-9, "m²/s", "IMM: random walk of the static model, > 0")
     imm_stay: float = option(0.99, "", "IMM: probability of staying in a mode per sample")
+    kf_fuse_velocity: bool = option(
+        False, "", "Kalman/IMM: fuse the suit's velocity channel where samples carry it"
+    )
+    kf_meas_vel: float = option(0.01, "m/s", "Kalman/IMM: noise of the suit's velocity, > 0")
+    kf_meas_angvel: float = option(
+        0.002, "rad/s", "Kalman/IMM: noise of the suit's angular velocity, > 0"
+    )
+    kf_adaptive: bool = option(
+        False, "", "Kalman/IMM: estimate the position/orientation noise online (kf_meas_* first)"
+    )
     posture_gain: float = option(1.0, "1/s", "HQP: gain of the posture level, >= 0")
     pink_position_cost: float = option(1.0, "1/m", "Pink FrameTask position cost, > 0")
     pink_orientation_cost: float = option(0.1, "1/rad", "Pink FrameTask orientation cost, >= 0")
@@ -211,6 +223,10 @@ class ControllerConfig:
             self.kf_meas_rot,
             self.imm_static_walk,
             self.imm_stay,
+            self.kf_meas_vel,
+            self.kf_meas_angvel,
+            self.kf_fuse_velocity,
+            self.kf_adaptive,
         )
 
 

@@ -9,6 +9,9 @@ Every estimator takes torso samples (Σ_I; positions m, quaternions w, x, y, z) 
 * ``sample`` — the velocities carried by the samples (the MVN stream's type 21/22, the ROS
   bridge's twist, or the simulator's truth for the oracle); missing angular velocity falls back
   to finite differences; a sample without a linear velocity is refused.
+* ``suit`` — the suit's own velocity channel where a sample carries it (types 21/22, an MVNX
+  file's ``velocity``/``angularVelocity``, a bridge's twist), finite differences where it does
+  not: what the paper's system had (its controller took v_H from the suit).
 * ``kalman`` — a constant-acceleration Kalman filter (white-jerk process noise, per axis) on the
   position, and one on the rotation vector φ of the orientation relative to a reference taken at
   reset (``R = exp(φ) R_ref``, angular velocity ``ω = J_l(φ) φ̇`` with the left Jacobian of
@@ -19,6 +22,18 @@ Every estimator takes torso samples (Σ_I; positions m, quaternions w, x, y, z) 
   walk, rate and acceleration zero). A person standing at the working position is mostly still:
   there the static model wins and the sensor noise is averaged away; when they move, the
   constant-acceleration model takes over within a few samples.
+
+Kalman and IMM can also **fuse the suit's velocity channel** (``fuse_velocity``): after the
+position, the sample's linear velocity is a measurement of the rate (noise ``meas_vel``), and
+its angular velocity, mapped to the rotation vector's rate by ``φ̇ = J_l(φ)⁻¹ ω``, one of the
+rotation's rate (``meas_angvel``); in the IMM it also weighs the modes (the static model
+predicts zero rate). And they can **estimate the measurement noise online** (``adaptive``):
+the variance of the third differences of the samples (positions; rotation increments), which
+is ``20 σ²`` for white noise of standard deviation σ and nearly free of the motion's own part
+at 60 Hz (a jerk of 10 m/s³ adds 0.05 mm), averaged over the last ``ADAPT_TAU`` seconds, sets
+σ (at least ``ADAPT_FLOOR_POS`` / ``ADAPT_FLOOR_ROT``) in place of ``meas_pos`` / ``meas_rot``
+once ``ADAPT_WARMUP`` samples have been seen: clean data then gets a filter that does not lag,
+noisy data one that averages.
 
 The filters are numba kernels over a named state (a record of
 :func:`sracomp.compensation.state.estimator_state`): the one implementation, used by the
@@ -37,6 +52,7 @@ import numpy as np
 from sracomp.compensation import state
 from sracomp.compensation.linalg import (
     left_jacobian_apply,
+    left_jacobian_inverse_apply,
     njit,
     qmul_conj,
     quat_log,
@@ -46,8 +62,16 @@ from sracomp.errors import ConfigError
 from sracomp.motion.trajectory import TorsoSample
 from sracomp.spatial import FloatArray
 
-ESTIMATORS = ("fd", "sample", "kalman", "imm")
+ESTIMATORS = ("fd", "sample", "suit", "kalman", "imm")
 ESTIMATOR_CODES = {name: i for i, name in enumerate(ESTIMATORS)}
+_SAMPLE, _SUIT, _KALMAN = 1, 2, 3  # codes 0–2 take the samples directly; 4 is the IMM
+
+#: Online noise estimation: averaging time constant (s), samples before it is used, floors
+#: of the estimated standard deviations (m, rad) — a perfect recording still gets a filter.
+ADAPT_TAU = 2.0
+ADAPT_WARMUP = 10
+ADAPT_FLOOR_POS = 5e-5
+ADAPT_FLOOR_ROT = 1e-4
 
 
 @dataclass
@@ -72,6 +96,11 @@ class KalmanTuning:
         meas_rot: orientation measurement noise standard deviation (rad).
         static_walk: IMM: random-walk PSD of the static model's value (m²/s or rad²/s).
         stay: IMM: probability of staying in the same mode from one sample to the next.
+        meas_vel: noise of the suit's linear velocity channel (m/s), when fused.
+        meas_angvel: noise of its angular velocity channel (rad/s), when fused.
+        fuse_velocity: fuse the samples' velocities where they carry them.
+        adaptive: estimate the position/orientation measurement noise online (see the module
+            docstring); ``meas_pos`` / ``meas_rot`` until it has enough samples.
     """
 
     process_pos: float = 0.1
@@ -80,9 +109,14 @@ class KalmanTuning:
     meas_rot: float = 0.0035
     static_walk: float = 1e-9
     stay: float = 0.99
+    meas_vel: float = 0.01
+    meas_angvel: float = 0.002
+    fuse_velocity: bool = False
+    adaptive: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("process_pos", "meas_pos", "process_rot", "meas_rot"):
+        for name in ("process_pos", "meas_pos", "process_rot", "meas_rot", "meas_vel",
+                     "meas_angvel"):  # fmt: skip
             if not (getattr(self, name) > 0.0 and math.isfinite(getattr(self, name))):
                 raise ConfigError(f"Kalman {name} must be a finite number > 0")
         if not (self.static_walk > 0.0 and 0.5 < self.stay < 1.0):
@@ -133,9 +167,10 @@ def propagate_cov(p, dt, qm, out):
 
 
 @njit
-def correct_cov(p, g0, g1, g2):
-    """P ← P − g P[0, :] after a scalar measurement of the value with gain g (3×3)."""
-    r0, r1, r2 = p[0, 0], p[0, 1], p[0, 2]
+def correct_cov(p, row, g0, g1, g2):
+    """P ← P − g P[row, :] after a scalar measurement of state ``row`` (0 the value, 1 the
+    rate) with gain g (3×3)."""
+    r0, r1, r2 = p[row, 0], p[row, 1], p[row, 2]
     for i in range(3):
         g = g0 if i == 0 else (g1 if i == 1 else g2)
         p[i, 0] -= g * r0
@@ -144,9 +179,10 @@ def correct_cov(p, g0, g1, g2):
 
 
 @njit
-def kalman_step(x, p, q, r2, z, dt, qm):
-    """The constant-acceleration filter over dt, then the correction with z: x (state, axis),
-    one 3×3 covariance P shared by the axes (the same noise on each)."""
+def kalman_step(x, p, q, r2, z, dt, qm, zv, has_v, rv2):
+    """The constant-acceleration filter over dt, then the correction with z (and, with
+    ``has_v``, with the rate measurement zv of variance rv2): x (state, axis), one 3×3
+    covariance P shared by the axes (the same noise on each)."""
     dt2 = dt * dt
     for a in range(3):
         x[0, a] += dt * x[1, a] + 0.5 * dt2 * x[2, a]
@@ -160,14 +196,31 @@ def kalman_step(x, p, q, r2, z, dt, qm):
         x[0, a] += g0 * innov
         x[1, a] += g1 * innov
         x[2, a] += g2 * innov
-    correct_cov(p, g0, g1, g2)
+    correct_cov(p, 0, g0, g1, g2)
+    if has_v:
+        s = p[1, 1] + rv2
+        g0, g1, g2 = p[0, 1] / s, p[1, 1] / s, p[2, 1] / s
+        for a in range(3):
+            innov = zv[a] - x[1, a]
+            x[0, a] += g0 * innov
+            x[1, a] += g1 * innov
+            x[2, a] += g2 * innov
+        correct_cov(p, 1, g0, g1, g2)
 
 
 @njit
-def imm_step(x, p, mu, stay, q, walk, r2, z, dt, x_old, p_old, qm):
+def _gauss(innov, s):
+    """The normal density of an innovation of variance s."""
+    return math.exp(-0.5 * innov * innov / s) / math.sqrt(2.0 * math.pi * s)
+
+
+@njit
+def imm_step(x, p, mu, stay, q, walk, r2, z, dt, x_old, p_old, qm, zv, has_v, rv2):
     """IMM step: mix, predict each mode (static, CA), correct, re-weight.
 
-    x (mode, axis, state), P (mode, axis, 3, 3), mu (mode, axis); x_old, p_old scratch.
+    x (mode, axis, state), P (mode, axis, 3, 3), mu (mode, axis); x_old, p_old scratch. With
+    ``has_v`` the rate measurement zv (variance rv2) corrects the CA mode and weighs both (the
+    static mode predicts a zero rate, exactly).
     """
     for j in range(2):
         for a in range(3):
@@ -221,8 +274,19 @@ def imm_step(x, p, mu, stay, q, walk, r2, z, dt, x_old, p_old, qm):
             x[j, a, 0] += g0 * innov
             x[j, a, 1] += g1 * innov
             x[j, a, 2] += g2 * innov
-            correct_cov(pj, g0, g1, g2)
-            lik = math.exp(-0.5 * innov * innov / s) / math.sqrt(2.0 * math.pi * s)
+            correct_cov(pj, 0, g0, g1, g2)
+            lik = _gauss(innov, s)
+            if has_v and j == 0:
+                lik *= _gauss(zv[a], rv2)
+            elif has_v:
+                s = pj[1, 1] + rv2
+                g0, g1, g2 = pj[0, 1] / s, pj[1, 1] / s, pj[2, 1] / s
+                innov = zv[a] - x[j, a, 1]
+                x[j, a, 0] += g0 * innov
+                x[j, a, 1] += g1 * innov
+                x[j, a, 2] += g2 * innov
+                correct_cov(pj, 1, g0, g1, g2)
+                lik *= _gauss(innov, s)
             if j == 0:
                 lik0 = lik
             else:
@@ -245,18 +309,25 @@ def imm_estimate(x, mu, out):
 @njit
 def estimator_reset(code, tu, st, t, p, qh, v, has_v, w, has_w):
     """Start at the sample (t, p, qh): the user stands still at homing, so velocities are zero
-    (``sample`` takes the sample's own), the Kalman filters start at rest and the IMM's static
-    mode at 0.9."""
+    (``sample`` and ``suit`` take the sample's own), the Kalman filters start at rest and the
+    IMM's static mode at 0.9; the online noise estimate starts over at the configured noise."""
     st.t = t
     n = math.sqrt(qh[0] * qh[0] + qh[1] * qh[1] + qh[2] * qh[2] + qh[3] * qh[3])
     sign = -1.0 if qh[0] < 0.0 else 1.0
+    direct = _SAMPLE <= code <= _SUIT
     for i in range(3):
         st.p[i] = p[i]
-        st.v[i] = v[i] if (code == 1 and has_v) else 0.0
-        st.w[i] = w[i] if (code == 1 and has_w) else 0.0
+        st.p_raw[i] = p[i]
+        st.v[i] = v[i] if (direct and has_v) else 0.0
+        st.w[i] = w[i] if (direct and has_w) else 0.0
     for i in range(4):
         st.q[i] = qh[i]
+        st.q_raw[i] = qh[i]
         st.q_ref[i] = sign * qh[i] / n
+    st.inc[:] = 0.0
+    st.n_inc = 0.0
+    st.var_pos = tu.r_pos * tu.r_pos
+    st.var_rot = tu.r_rot * tu.r_rot
     st.kx[:] = 0.0
     st.kp[:] = 0.0
     st.mx[:] = 0.0
@@ -281,6 +352,45 @@ def estimator_reset(code, tu, st, t, p, qh, v, has_v, w, has_w):
 
 
 @njit
+def track_noise(st, p, qh, dt, wk):
+    """Update the online estimate of the measurement noise variances (``st.var_pos`` m²,
+    ``st.var_rot`` rad²) with a new raw sample: third differences of positions and of rotation
+    increments (``inc[0]`` the last increments, ``inc[1]`` the ones before; position, then
+    rotation), whose variance is 20 σ² for white noise."""
+    qmul_conj(qh, st.q_raw, wk.tmp4)
+    quat_log(wk.tmp4, wk.phi)  # this rotation increment (Σ_I, rad)
+    e_pos = 0.0
+    e_rot = 0.0
+    for i in range(3):
+        d = p[i] - st.p_raw[i]
+        e = d - 2.0 * st.inc[0, i] + st.inc[1, i]
+        e_pos += e * e
+        e = wk.phi[i] - 2.0 * st.inc[0, 3 + i] + st.inc[1, 3 + i]
+        e_rot += e * e
+        st.inc[1, i], st.inc[0, i] = st.inc[0, i], d
+        st.inc[1, 3 + i], st.inc[0, 3 + i] = st.inc[0, 3 + i], wk.phi[i]
+        st.p_raw[i] = p[i]
+    for i in range(4):
+        st.q_raw[i] = qh[i]
+    st.n_inc += 1.0
+    if st.n_inc >= 3.0:  # two increments before this one: a third difference
+        # the running mean first, then an exponential average over ADAPT_TAU
+        alpha = max(1.0 / (st.n_inc - 2.0), min(1.0, dt / ADAPT_TAU))
+        st.var_pos += alpha * (e_pos / 60.0 - st.var_pos)  # 3 axes × 20 σ²
+        st.var_rot += alpha * (e_rot / 60.0 - st.var_rot)
+
+
+@njit
+def measurement_noise(tu, st):
+    """The (position m, rotation rad) measurement noise standard deviations the filters use:
+    the configured ones, or the online estimate once it has ``ADAPT_WARMUP`` samples."""
+    if tu.adaptive == 1 and st.n_inc >= ADAPT_WARMUP:
+        return (max(math.sqrt(st.var_pos), ADAPT_FLOOR_POS),
+                max(math.sqrt(st.var_rot), ADAPT_FLOOR_ROT))  # fmt: skip
+    return tu.r_pos, tu.r_rot
+
+
+@njit
 def estimator_update(code, tu, st, t, p, qh, v, has_v, w, has_w, wk):
     """Take an accepted sample; False (state unchanged) if the estimator refuses it (time
     does not advance; ``sample`` without a velocity)."""
@@ -288,8 +398,8 @@ def estimator_update(code, tu, st, t, p, qh, v, has_v, w, has_w, wk):
     if not dt > 0.0:
         return False
     tmp4, phi = wk.tmp4, wk.phi
-    if code <= 1:  # fd / sample
-        if code == 1 and not has_v:
+    if code <= _SUIT:  # fd / sample / suit
+        if code == _SAMPLE and not has_v:
             return False
         qmul_conj(qh, st.q, tmp4)
         quat_log(tmp4, phi)
@@ -300,18 +410,27 @@ def estimator_update(code, tu, st, t, p, qh, v, has_v, w, has_w, wk):
         for i in range(4):
             st.q[i] = qh[i]
         st.t = t
-        if code == 1:
+        if code != 0 and has_v:
             for i in range(3):
                 st.v[i] = v[i]
-            if has_w:
-                for i in range(3):
-                    st.w[i] = w[i]
+        if code != 0 and has_w:
+            for i in range(3):
+                st.w[i] = w[i]
         return True
+    if tu.adaptive == 1:
+        track_noise(st, p, qh, dt, wk)
+    r_pos, r_rot = measurement_noise(tu, st)
+    fuse_v = tu.fuse_vel == 1 and has_v
+    fuse_w = tu.fuse_vel == 1 and has_w
     qmul_conj(qh, st.q_ref, tmp4)
     quat_log(tmp4, phi)
-    if code == 2:  # kalman
-        kalman_step(st.kx[0], st.kp[0], tu.q_pos, tu.r_pos**2, p, dt, wk.qm)
-        kalman_step(st.kx[1], st.kp[1], tu.q_rot, tu.r_rot**2, phi, dt, wk.qm)
+    if fuse_w:  # the rotation vector's rate: φ̇ = J_l(φ)⁻¹ ω
+        left_jacobian_inverse_apply(phi, w, wk.omega)
+    if code == _KALMAN:
+        kalman_step(st.kx[0], st.kp[0], tu.q_pos, r_pos**2, p, dt, wk.qm, v, fuse_v,
+                    tu.r_vel**2)  # fmt: skip
+        kalman_step(st.kx[1], st.kp[1], tu.q_rot, r_rot**2, phi, dt, wk.qm, wk.omega, fuse_w,
+                    tu.r_angvel**2)  # fmt: skip
         st.t = t
         xr = st.kx[1]
         if xr[0, 0] ** 2 + xr[0, 1] ** 2 + xr[0, 2] ** 2 > 1.0:
@@ -331,10 +450,10 @@ def estimator_update(code, tu, st, t, p, qh, v, has_v, w, has_w, wk):
                 xr[1, i] = wk.omega[i]  # J_l(0) = E
                 xr[2, i] = wk.alpha[i]
         return True
-    imm_step(st.mx[0], st.mp[0], st.mu[0], tu.stay, tu.q_pos, tu.walk, tu.r_pos**2, p, dt,
-             wk.x_old, wk.p_old, wk.qm)  # fmt: skip
-    imm_step(st.mx[1], st.mp[1], st.mu[1], tu.stay, tu.q_rot, tu.walk, tu.r_rot**2, phi, dt,
-             wk.x_old, wk.p_old, wk.qm)  # fmt: skip
+    imm_step(st.mx[0], st.mp[0], st.mu[0], tu.stay, tu.q_pos, tu.walk, r_pos**2, p, dt,
+             wk.x_old, wk.p_old, wk.qm, v, fuse_v, tu.r_vel**2)  # fmt: skip
+    imm_step(st.mx[1], st.mp[1], st.mu[1], tu.stay, tu.q_rot, tu.walk, r_rot**2, phi, dt,
+             wk.x_old, wk.p_old, wk.qm, wk.omega, fuse_w, tu.r_angvel**2)  # fmt: skip
     st.t = t
     xe = wk.xs
     imm_estimate(st.mx[1], st.mu[1], xe)
@@ -355,7 +474,7 @@ def estimator_predict(code, st, h, out_p, out_q, out_v, out_w, wk):
     """The estimate ``h`` s past the newest sample: constant velocity (fd / sample) or the
     constant-acceleration model (Kalman / IMM, mode-weighted)."""
     tmp4 = wk.tmp4
-    if code <= 1:
+    if code <= _SUIT:
         for i in range(3):
             out_p[i] = st.v[i] * h + st.p[i]
             out_v[i] = st.v[i]
@@ -370,7 +489,7 @@ def estimator_predict(code, st, h, out_p, out_q, out_v, out_w, wk):
         return
     xs, phi, phidot = wk.xs, wk.phi, wk.rate
     for f in range(2):
-        if code == 2:
+        if code == _KALMAN:
             for a in range(3):
                 for s_ in range(3):
                     xs[a, s_] = st.kx[f, s_, a]
@@ -397,6 +516,8 @@ def set_tuning(rec: np.record, t: KalmanTuning) -> None:
     rec.q_pos, rec.r_pos = t.process_pos, t.meas_pos
     rec.q_rot, rec.r_rot = t.process_rot, t.meas_rot
     rec.walk, rec.stay = t.static_walk, t.stay
+    rec.r_vel, rec.r_angvel = t.meas_vel, t.meas_angvel
+    rec.fuse_vel, rec.adaptive = int(t.fuse_velocity), int(t.adaptive)
 
 
 class Estimator:

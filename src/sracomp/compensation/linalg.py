@@ -272,6 +272,26 @@ def left_jacobian_apply(phi, x, out):
 
 
 @njit
+def left_jacobian_inverse_apply(phi, x, out):
+    """out = J_l(φ)⁻¹ x = x − ½ φ×x + c φ×(φ×x), c = 1/θ² − (1 + cos θ) / (2 θ sin θ)
+    (θ = |φ| < π; c → 1/12 as θ → 0): the inverse of :func:`left_jacobian_apply`."""
+    theta = math.sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2])
+    kx0 = phi[1] * x[2] - phi[2] * x[1]
+    kx1 = phi[2] * x[0] - phi[0] * x[2]
+    kx2 = phi[0] * x[1] - phi[1] * x[0]
+    kk0 = phi[1] * kx2 - phi[2] * kx1
+    kk1 = phi[2] * kx0 - phi[0] * kx2
+    kk2 = phi[0] * kx1 - phi[1] * kx0
+    if theta < 1e-4:
+        c = 1.0 / 12.0
+    else:
+        c = 1.0 / theta**2 - (1.0 + math.cos(theta)) / (2.0 * theta * math.sin(theta))
+    out[0] = x[0] - 0.5 * kx0 + c * kk0
+    out[1] = x[1] - 0.5 * kx1 + c * kk1
+    out[2] = x[2] - 0.5 * kx2 + c * kk2
+
+
+@njit
 def quat_to_matrix(q, r):
     """spatial.quat_to_matrix into r (3×3)."""
     w, x, y, z = q[0], q[1], q[2], q[3]

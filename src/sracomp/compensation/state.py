@@ -56,7 +56,7 @@ PARAM_FIELDS = [
     ("pinv", I8),  # 0 SVF, 1 DLS, 2 Moore–Penrose
     ("feedback", I8),  # NBM's position feedback
     ("clamp", I8),  # 0 recover, 1 the paper's freezing activation
-    ("estimator", I8),  # 0 fd, 1 sample, 2 kalman, 3 imm
+    ("estimator", I8),  # 0 fd, 1 sample, 2 suit, 3 kalman, 4 imm
     ("base_is_root", I8),
     ("auto_release", I8),  # RJM chooses its released axis
     ("rotation", I8),  # full floating-base model (0: the paper's P1)
@@ -84,6 +84,10 @@ PARAM_FIELDS = [
     ("r_rot", F8),  # rad
     ("walk", F8),  # IMM static model random walk
     ("stay", F8),  # IMM mode persistence
+    ("r_vel", F8),  # m/s, noise of the suit's linear velocity channel
+    ("r_angvel", F8),  # rad/s, of its angular velocity channel
+    ("fuse_vel", I8),  # Kalman/IMM fuse the samples' velocities
+    ("adaptive", I8),  # Kalman/IMM estimate the measurement noise online
 ]
 
 
@@ -135,13 +139,18 @@ def estimator_state() -> np.ndarray:
     fd/sample's newest pose and velocities (m, w x y z, m/s, rad/s); ``q_ref`` the Kalman/IMM
     orientation reference; ``kx`` (filter, state, axis) and ``kp`` (filter, 3, 3) the Kalman
     filters of position (0) and rotation vector (1); ``mx`` (filter, mode, axis, state), ``mp``
-    (…, 3, 3), ``mu`` (filter, mode, axis) the IMM's (mode 0 static, 1 moving)."""
+    (…, 3, 3), ``mu`` (filter, mode, axis) the IMM's (mode 0 static, 1 moving); the online
+    noise estimate: ``p_raw``, ``q_raw`` the newest raw sample, ``inc`` its last two increments
+    (newest first; position m, then rotation rad), ``n_inc`` samples seen, ``var_pos`` (m²),
+    ``var_rot`` (rad²) the estimated noise variances."""
     st = _record(
         [("t", F8), ("p", F8, (3,)), ("q", F8, (4,)), ("v", F8, (3,)), ("w", F8, (3,)),
          ("q_ref", F8, (4,)), ("kx", F8, (2, 3, 3)), ("kp", F8, (2, 3, 3)),
-         ("mx", F8, (2, 2, 3, 3)), ("mp", F8, (2, 2, 3, 3, 3)), ("mu", F8, (2, 2, 3))]
+         ("mx", F8, (2, 2, 3, 3)), ("mp", F8, (2, 2, 3, 3, 3)), ("mu", F8, (2, 2, 3)),
+         ("p_raw", F8, (3,)), ("q_raw", F8, (4,)), ("inc", F8, (2, 6)), ("n_inc", F8),
+         ("var_pos", F8), ("var_rot", F8)]
     )  # fmt: skip
-    st[0]["q"][0] = st[0]["q_ref"][0] = 1.0
+    st[0]["q"][0] = st[0]["q_ref"][0] = st[0]["q_raw"][0] = 1.0
     return st
 
 

@@ -6,6 +6,23 @@ before it reaches the controller and carries measurement noise. Sample k arrives
 with white Gaussian noise of standard deviation ``noise_pos`` (m, per axis) on the position and a
 random rotation of standard deviation ``noise_rot`` (rad, per axis of its rotation vector)
 applied in Σ_I to the orientation. Seeded, so runs are reproducible.
+
+Beyond white noise (all off by default; the ``suit`` condition set turns them on, with their
+sources in :mod:`sracomp.sim.conditions`):
+
+* the suit's **velocity channel** (``velocity``): what the MVN stream's types 21 and 22 carry,
+  the fusion filter's linear and angular velocity of the segment in Σ_I — modelled as the true
+  velocity ``velocity_lag`` seconds before the measured instant plus white noise
+  (``noise_vel`` m/s, ``noise_angvel`` rad/s per axis);
+* slow **position drift**: a random walk of ``drift`` m/√s per axis;
+* **re-anchoring jumps**: at Poisson instants (``jump_rate`` per second) the position steps by
+  ``jump_size`` m in a random direction and stays offset (the contact model moved its anchor);
+* **packet loss**: each sample is lost with probability ``loss``;
+* **latency jitter**: each sample arrives an extra exponentially distributed delay of mean
+  ``jitter`` s late (kept in order).
+
+These draw from their own random stream, so turning one on leaves the white noise of the same
+seed unchanged.
 """
 
 from __future__ import annotations
@@ -32,6 +49,13 @@ class SensorModel:
             angular velocity over the control period that starts at the measured instant, i.e.
             exactly the constant velocity a command held for that period must cancel. The
             oracle baseline uses it; a real sensor does not have it.
+        velocity: attach the suit's velocity channel (types 21/22) to each sample.
+        noise_vel, noise_angvel: its noise standard deviations (m/s, rad/s per axis).
+        velocity_lag: its lag behind the measured pose (s).
+        drift: position random walk (m/√s per axis).
+        jump_rate, jump_size: re-anchoring jumps per second and their size (m).
+        loss: probability that a sample is lost.
+        jitter: mean extra arrival delay (s, exponential).
         seed: seed of the noise generator.
     """
 
@@ -40,6 +64,15 @@ class SensorModel:
     noise_pos: float = 0.001
     noise_rot: float = float(np.deg2rad(0.2))
     true_velocity: bool = False
+    velocity: bool = False
+    noise_vel: float = 0.0
+    noise_angvel: float = 0.0
+    velocity_lag: float = 0.0
+    drift: float = 0.0
+    jump_rate: float = 0.0
+    jump_size: float = 0.0
+    loss: float = 0.0
+    jitter: float = 0.0
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -49,6 +82,38 @@ class SensorModel:
             raise ConfigError(f"sensor latency must be >= 0 s, got {self.latency}")
         if not (self.noise_pos >= 0.0 and self.noise_rot >= 0.0):
             raise ConfigError("sensor noise must be >= 0")
+        extra = ("noise_vel", "noise_angvel", "velocity_lag", "drift", "jump_rate",
+                 "jump_size", "jitter")  # fmt: skip
+        for name in extra:
+            value = getattr(self, name)
+            if not (value >= 0.0 and np.isfinite(value)):
+                raise ConfigError(f"sensor {name} must be a finite number >= 0, got {value}")
+        if not 0.0 <= self.loss < 1.0:
+            raise ConfigError(f"sensor loss must be a probability in [0, 1), got {self.loss}")
+        if self.velocity and self.true_velocity:
+            raise ConfigError("a sensor carries either the suit's velocity or the true one")
+
+    @property
+    def irregular(self) -> bool:
+        """True when samples may be lost or arrive late (arrivals off the k / rate grid)."""
+        return self.loss > 0.0 or self.jitter > 0.0
+
+    def observe(self, traj: TorsoTrajectory) -> tuple[list[TorsoSample], FloatArray]:
+        """The samples of ``traj`` that reach the controller and their arrival times (s):
+        :meth:`measure` at the nominal arrivals ``k / rate``, minus the lost samples, each late
+        by its jitter."""
+        nominal = self.arrival_times(traj.duration)
+        samples = self.measure(traj, nominal)
+        if not self.irregular:
+            return samples, nominal
+        rng = np.random.default_rng([self.seed, 2])
+        kept = rng.random(nominal.shape[0]) >= self.loss
+        kept[0] = True  # the stream has started
+        late = rng.exponential(self.jitter, nominal.shape[0]) if self.jitter > 0 else 0.0
+        arrivals = nominal + late
+        arrivals = arrivals[kept]
+        arrivals = np.maximum.accumulate(arrivals)  # UDP on one link keeps its order
+        return [s for s, k in zip(samples, kept, strict=True) if k], arrivals
 
     def arrival_times(self, duration: float) -> FloatArray:
         """Arrival times ``k / rate`` of the samples within ``[0, duration]`` (s)."""
@@ -70,18 +135,34 @@ class SensorModel:
             p = p + rng.normal(0.0, self.noise_pos, size=(n, 3))
         if self.noise_rot > 0.0:
             q = _perturb(q, rng.normal(0.0, self.noise_rot, size=(n, 3)))
-        samples = []
-        for k in range(n):
-            samples.append(
-                TorsoSample(
-                    float(t_meas[k]),
-                    p[k],
-                    q[k],
-                    v[k] if self.true_velocity else None,
-                    w[k] if self.true_velocity else None,
-                )
-            )
-        return samples
+        extra = np.random.default_rng([self.seed, 1])  # its own stream: white noise unchanged
+        if self.velocity:
+            _, _, v, w = traj.interpolate(t_meas - self.velocity_lag)
+            v = v + extra.normal(0.0, self.noise_vel, size=(n, 3)) if self.noise_vel else v
+            w = w + extra.normal(0.0, self.noise_angvel, size=(n, 3)) if self.noise_angvel else w
+        p = p + self._position_error(arrivals, extra)
+        has_v = self.true_velocity or self.velocity
+        if not has_v:
+            return [TorsoSample(float(t_meas[k]), p[k], q[k]) for k in range(n)]
+        return [TorsoSample(float(t_meas[k]), p[k], q[k], v[k], w[k]) for k in range(n)]
+
+    def _position_error(self, arrivals: FloatArray, rng: np.random.Generator) -> FloatArray:
+        """Drift (random walk) plus re-anchoring jumps (steps that stay) at ``arrivals`` (m)."""
+        n = arrivals.shape[0]
+        err = np.zeros((n, 3))
+        if self.drift > 0.0 and n > 1:
+            steps = rng.normal(0.0, 1.0, size=(n, 3)) * (self.drift * np.sqrt(np.diff(
+                arrivals, prepend=arrivals[0]))[:, None])  # fmt: skip
+            err += np.cumsum(steps, axis=0)
+        if self.jump_rate > 0.0 and self.jump_size > 0.0 and n > 1:
+            span = float(arrivals[-1] - arrivals[0])
+            count = rng.poisson(self.jump_rate * span)
+            times = np.sort(rng.uniform(arrivals[0], arrivals[-1], count))
+            dirs = rng.normal(size=(count, 3))
+            dirs *= self.jump_size / np.linalg.norm(dirs, axis=1, keepdims=True)
+            for t_jump, d in zip(times, dirs, strict=True):
+                err[arrivals >= t_jump] += d
+        return err
 
 
 def _rotvec(q: FloatArray) -> FloatArray:

@@ -1,8 +1,9 @@
 """Kinematic simulator of the human–SRA system.
 
-The arm does exactly what it is told: the joint command θ̇ of control step k is held for one
-control period Δt and integrated, ``θ(k+1) = θ(k) + H Δθ`` with ``Δθ = θ̇ Δt`` (the activation H is
-already applied by the controller). Ground truth — the paper's optical tracker — is the EE pose
+The arm does exactly what it is told: the joint command θ̇ of control step k is held until the
+next sample arrives (one control period Δt on a regular stream) and integrated,
+``θ(k+1) = θ(k) + H Δθ`` with ``Δθ = θ̇ Δt`` (the activation H is already applied by the
+controller). Ground truth — the paper's optical tracker — is the EE pose
 in Σ_I computed from the *true* torso pose: ``T_E^I = T_H^I(t) · T_B^H · T_E^B(θ(t))``, logged
 ``substeps`` times per control period.
 
@@ -80,8 +81,8 @@ class SimulationResult:
 
 
 class _KinematicPlant:
-    """The arm does exactly what it is told: θ(k+1) = θ(k) + θ̇ Δt, logged ``substeps`` times
-    per period with the EE pose in Σ_B and, from the true torso, in Σ_I."""
+    """The arm does exactly what it is told: θ(t) = θ(t_c) + θ̇ (t − t_c) while θ̇ is held,
+    logged at the rows ``t_log`` (s) with the EE pose in Σ_B and, from the true torso, in Σ_I."""
 
     def __init__(
         self,
@@ -89,15 +90,15 @@ class _KinematicPlant:
         q0: FloatArray,
         torso_p: FloatArray,
         torso_q: FloatArray,
-        substeps: int,
-        period: float,
+        t_log: FloatArray,
+        t_end: float,
         mount: Mount | None = None,
     ) -> None:
         self.arm, self.mount = controller.arm, mount or controller.mount
         self.q = q0
         self.torso_p, self.torso_q = torso_p, torso_q
-        self.substeps, self.period = substeps, period
-        self.frac = np.arange(substeps) / substeps
+        self.t_log, self.t_now, self.row = t_log, float(t_log[0]), 0
+        self.t_end = t_end
         m, n = len(torso_p), self.arm.n
         self.q_log = np.empty((m, n))
         self.qdot_log = np.zeros((m, n))
@@ -110,11 +111,13 @@ class _KinematicPlant:
     def measured_q(self) -> FloatArray:
         return self.q
 
-    def hold(self, k: int, qdot: FloatArray) -> None:
-        ws = self.ws
-        for j in range(self.substeps):
-            row = k * self.substeps + j
-            qj = self.q + qdot * (self.frac[j] * self.period)
+    def hold(self, qdot: FloatArray, until: float) -> None:
+        ws, t_log = self.ws, self.t_log
+        until = min(until, self.t_end)
+        while self.row < len(t_log) and t_log[self.row] < until - 1e-12:
+            row = self.row
+            self.row += 1
+            qj = self.q + qdot * (t_log[row] - self.t_now)
             self.q_log[row] = qj
             self.qdot_log[row] = qdot
             self.arm.update_pose(qj, ws)
@@ -125,7 +128,9 @@ class _KinematicPlant:
             )
             self.ee_p[row] = pe
             self.ee_q[row] = matrix_to_quat(re)
-        self.q = self.q + qdot * self.period
+        if until > self.t_now:
+            self.q = self.q + qdot * (until - self.t_now)
+            self.t_now = until
 
 
 def simulate(
@@ -155,14 +160,20 @@ def simulate(
         raise ValueError(
             f"controller period {controller.config.dt} s does not match the sensor's {period} s"
         )
-    arrivals = sensor.arrival_times(trajectory.duration)
-    samples = sensor.measure(trajectory, arrivals)
+    samples, arrivals = sensor.observe(trajectory)
+    nominal = sensor.arrival_times(trajectory.duration)  # the log's grid: substeps per period
     frac = np.arange(substeps) / substeps
-    t_log = (arrivals[:, None] + frac[None, :] * period).reshape(-1)
+    t_log = (nominal[:, None] + frac[None, :] * period).reshape(-1)
     torso_p, torso_q, _, _ = trajectory.interpolate(trajectory.t[0] + t_log)
 
     plant = _KinematicPlant(
-        controller, np.array(q0, dtype=np.float64), torso_p, torso_q, substeps, period, true_mount
+        controller,
+        np.array(q0, dtype=np.float64),
+        torso_p,
+        torso_q,
+        t_log,
+        float(nominal[-1]) + period,
+        true_mount,
     )
     log = control_loop(
         controller,

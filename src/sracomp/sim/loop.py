@@ -1,9 +1,17 @@
 """The one simulation loop: homing, then one controller step per sensor sample, the command
-held by a *plant* for one control period. The kinematic simulator and the MuJoCo engine are two
-plants of this loop; homing, status and Δp_E logging live here once."""
+held by a *plant* until the next sample arrives. The kinematic simulator and the MuJoCo engine
+are two plants of this loop; homing, status, the input watchdog and Δp_E logging live here
+once.
+
+Samples may arrive irregularly (lost packets, latency jitter: the ``suit`` conditions): the
+command is held from one arrival to the next, as the live loop does, and a gap longer than the
+live watchdog's timeout (:data:`INPUT_TIMEOUT`) gets the controller's controlled stop
+(:meth:`~sracomp.compensation.controller.CompensationController.brake`) until the next sample.
+"""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from typing import Protocol
@@ -15,17 +23,21 @@ from sracomp.kinematics.mount import Mount
 from sracomp.motion.trajectory import TorsoSample, mean_sample
 from sracomp.spatial import FloatArray, matrix_to_quat, quat_to_matrix
 
+#: The live watchdog's input timeout (s, :class:`~sracomp.live.safety.Watchdog`'s default).
+INPUT_TIMEOUT = 0.1
+
 
 class Plant(Protocol):
     """What moves the arm in a simulation: it reports the joint positions the controller
-    measures and holds each command for one control period (logging what it needs)."""
+    measures and holds each command until a given time (logging what it needs)."""
 
     def measured_q(self) -> FloatArray:
         """The joint positions the controller sees now (rad)."""
         ...
 
-    def hold(self, k: int, qdot: FloatArray) -> None:
-        """Apply ``qdot`` (rad/s) over control period ``k``."""
+    def hold(self, qdot: FloatArray, until: float) -> None:
+        """Apply ``qdot`` (rad/s) from the plant's present time until ``until`` (s, the run's
+        clock; ``math.inf``: to the end of its log)."""
         ...
 
 
@@ -73,8 +85,11 @@ def control_loop(
     progress: Callable[[float], None] | None = None,
     progress_every: int = 256,
     true_mount: Mount | None = None,
+    timeout: float = INPUT_TIMEOUT,
 ) -> LoopLog:
-    """Run ``controller`` on ``samples`` (arriving at ``arrivals``, s) against ``plant``.
+    """Run ``controller`` on ``samples`` (arriving at ``arrivals``, s) against ``plant``; the
+    command of each sample is held until the next one arrives, at most ``timeout`` s — then a
+    controlled stop until the next (the live watchdog's rule).
 
     Homing: the controller records Σ_H,t0 once the user has stood still for ``home_window``
     seconds, from the mean of the samples received so far (the paper records it once the user
@@ -87,6 +102,9 @@ def control_loop(
     dp_e = np.zeros((k_total, 3))
     zero = np.zeros(n)
     homed, window, t_home = False, [], 0.0
+    period = controller.config.dt
+    if k_total:
+        plant.hold(zero, float(arrivals[0]))  # nothing has arrived yet
     for k in range(k_total):
         sample = samples[k]
         if not homed:
@@ -100,7 +118,16 @@ def control_loop(
             cmd = np.array(controller.step(sample, plant.measured_q(), float(arrivals[k])))
             status[k] = int(controller.status)
             dp_e[k] = controller.dp_e
-        plant.hold(k, cmd)
+        t_next = float(arrivals[k + 1]) if k + 1 < k_total else math.inf
+        t_out = float(arrivals[k]) + timeout
+        if homed and t_next < math.inf and t_next > t_out + 1e-9:
+            plant.hold(cmd, t_out)
+            t = t_out
+            while t < t_next:  # the watchdog: a controlled stop until the next sample
+                plant.hold(np.array(controller.brake()), min(t + period, t_next))
+                t += period
+        else:
+            plant.hold(cmd, t_next)
         if progress is not None and k % progress_every == 0:
             progress(k / k_total)
     if progress is not None:

@@ -237,10 +237,10 @@ def simulate_mujoco(
         )
     sub = max(1, round(period * physics_rate))
     dt = period / sub
-    arrivals = sensor.arrival_times(trajectory.duration)
-    samples = sensor.measure(trajectory, arrivals)
-    k_total = arrivals.shape[0]
-    t_phys = (arrivals[:, None] + (np.arange(sub) * dt)[None, :]).reshape(-1)
+    samples, arrivals = sensor.observe(trajectory)
+    nominal = sensor.arrival_times(trajectory.duration)  # the physics grid: sub steps a period
+    k_total = nominal.shape[0]
+    t_phys = (nominal[:, None] + (np.arange(sub) * dt)[None, :]).reshape(-1)
     torso_p, torso_q, _, _ = trajectory.interpolate(trajectory.t[0] + t_phys)
     world = MujocoWorld(controller, torso_p[0], torso_q[0], q0, timestep=dt, servo=servo)
     arm = controller.arm
@@ -271,7 +271,7 @@ def simulate_mujoco(
         import mujoco.viewer
 
         viewer = mujoco.viewer.launch_passive(world.model, world.data)
-    plant = _MujocoPlant(world, controller, torso_p, torso_q, t_phys, sub, rows, log,
+    plant = _MujocoPlant(world, controller, torso_p, torso_q, t_phys, rows, log,
                          renderer, viewer)  # fmt: skip
     try:
         loop = control_loop(
@@ -299,7 +299,7 @@ def simulate_mujoco(
         servo_kd=world.kd.tolist(),
     )
     return SimulationResult(
-        t=t_phys[rows] - t_phys[0] + arrivals[0],
+        t=t_phys[rows] - t_phys[0] + nominal[0],
         torso_p=torso_p[rows],
         torso_q=torso_q[rows],
         q=log["q"],
@@ -321,8 +321,9 @@ def simulate_mujoco(
 
 class _MujocoPlant:
     """MuJoCo as the plant of :func:`~sracomp.sim.loop.control_loop`: each command is held
-    for ``sub`` physics steps with the torso driven along its true path; every
-    ``log_every``-th step is logged (rows ``rows``), frames rendered, the viewer synced."""
+    for the physics steps of ``t_phys`` (s) before its end time, the torso driven along its true
+    path; every ``log_every``-th step is logged (rows ``rows``), frames rendered, the viewer
+    synced."""
 
     def __init__(
         self,
@@ -331,7 +332,6 @@ class _MujocoPlant:
         torso_p: FloatArray,
         torso_q: FloatArray,
         t_phys: FloatArray,
-        sub: int,
         rows: np.ndarray,
         log: dict[str, np.ndarray],
         renderer: _VideoRenderer | None,
@@ -339,19 +339,20 @@ class _MujocoPlant:
     ) -> None:
         self.world, self.controller = world, controller
         self.torso_p, self.torso_q, self.t_phys = torso_p, torso_q, t_phys
-        self.sub, self.rows, self.log = sub, rows, log
+        self.rows, self.log = rows, log
         self.renderer, self.viewer = renderer, viewer
-        self.r = 0
+        self.r, self.i = 0, 0
         self.ws = controller.arm.workspace()
         self.sync_every = max(1, round(1 / (60 * world.model.opt.timestep)))
 
     def measured_q(self) -> FloatArray:
         return self.world.q
 
-    def hold(self, k: int, qdot: FloatArray) -> None:
-        world, log, rows = self.world, self.log, self.rows
-        for j in range(self.sub):
-            i = k * self.sub + j
+    def hold(self, qdot: FloatArray, until: float) -> None:
+        world, log, rows, t_phys = self.world, self.log, self.rows, self.t_phys
+        while self.i < len(t_phys) and t_phys[self.i] < until - 1e-12:
+            i = self.i
+            self.i += 1
             world.set_torso(self.torso_p[i], self.torso_q[i])
             world.step(qdot)
             if self.r < len(rows) and rows[self.r] == i:
