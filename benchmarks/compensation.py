@@ -1,4 +1,4 @@
-"""Every method × every preset × conditions paper and datasheet, from the simulated ground truth.
+"""Every method × every preset × conditions paper, datasheet and suit, from the simulated truth.
 
 Usage: python benchmarks/compensation.py [--out runs/benchmark] [--methods ...] [--presets ...]
                                          [--seed S] [--seeds N]
@@ -43,13 +43,14 @@ ROTATION = ("lean", "twist", "random6d")
 OURS = ("ours_nopred", "ours", "hqp", "pink")
 
 
+def causal(method: str) -> bool:
+    """True for a method a live controller could run (not none, not an oracle)."""
+    return method != "none" and not METHOD_SPECS[method].oracle
+
+
 def best(rows: Sequence[CompareRow], cond: str, preset: str) -> CompareRow | None:
-    """The lowest-RMS causal method (not the oracle, not none) on one preset, if it was run."""
-    cands = [
-        r
-        for r in rows
-        if (r.conditions, r.preset) == (cond, preset) and r.method not in ("oracle", "none")
-    ]
+    """The lowest-RMS causal method (not an oracle, not none) on one preset, if it was run."""
+    cands = [r for r in rows if (r.conditions, r.preset) == (cond, preset) and causal(r.method)]
     return min(cands, key=lambda r: r.rms_pos, default=None)
 
 
@@ -57,6 +58,40 @@ def find(rows: Sequence[CompareRow], cond: str, preset: str, method: str) -> Com
     return next(
         (r for r in rows if (r.conditions, r.preset, r.method) == (cond, preset, method)), None
     )
+
+
+def seed_means(rows: Sequence[CompareRow]) -> dict[tuple[str, str, str], float]:
+    """Mean RMS EE position error (m) over the seeds per (conditions, preset, method)."""
+    acc: dict[tuple[str, str, str], list[float]] = {}
+    for r in rows:
+        acc.setdefault((r.conditions, r.preset, r.method), []).append(r.rms_pos)
+    return {k: sum(v) / len(v) for k, v in acc.items()}
+
+
+def noisy_floor_targets(all_rows: Sequence[CompareRow]) -> str:
+    """The trustworthy-numbers issue's targets on the seed means: ours ≤ 0.8 mm on the
+    translation presets under datasheet and suit conditions; ours ≤ 1.1 × the noisy-input
+    floor (``oracle_rts``) everywhere."""
+    mean = seed_means(all_rows)
+    out = [
+        "## Targets on the seed means (ours)",
+        "",
+        "| target | conditions | preset | measured | verdict |",
+        "|---|---|---|---|---|",
+    ]
+    for (cond, preset, method), value in mean.items():
+        if method != "ours":
+            continue
+        if cond in ("datasheet", "suit") and preset in TRANSLATION:
+            ok = value <= 0.0008
+            out.append(f"| ours ≤ 0.8 mm | {cond} | {preset} | {1000 * value:.2f} mm | "
+                       f"{'met' if ok else 'missed'} |")  # fmt: skip
+        floor = mean.get((cond, preset, "oracle_rts"))
+        if floor:
+            ratio = value / floor
+            out.append(f"| ours ≤ 1.1 × oracle_rts | {cond} | {preset} | {ratio:.2f} × | "
+                       f"{'met' if ratio <= 1.1 else 'missed'} |")  # fmt: skip
+    return "\n".join(out) + "\n"
 
 
 def targets(rows: Sequence[CompareRow]) -> str:
@@ -152,7 +187,7 @@ def main() -> None:
     parser.add_argument("--out", default="runs/benchmark")
     parser.add_argument("--methods", default=",".join(METHOD_SPECS))
     parser.add_argument("--presets", default=",".join(PRESETS))
-    parser.add_argument("--conditions", default="paper,datasheet")
+    parser.add_argument("--conditions", default="paper,datasheet,suit")
     parser.add_argument("--seed", type=int, default=0, help="first sensor-noise seed")
     parser.add_argument("--seeds", type=int, default=10, help="how many seeds (≥ 1)")
     args = parser.parse_args()
@@ -204,7 +239,8 @@ def main() -> None:
             "",
             rows_to_matrix(all_rows, c.name),
         ]
-    parts += [targets(rows), smoothness(rows), "## Full table", "", rows_to_markdown(rows)]
+    parts += [noisy_floor_targets(all_rows), targets(rows), smoothness(rows), "## Full table", "",
+              rows_to_markdown(rows)]  # fmt: skip
     write_text(out / "compensation.md", "\n".join(parts))
     write_json(
         out / "compensation.json",

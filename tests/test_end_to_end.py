@@ -32,7 +32,9 @@ def test_compensation_reduces_error(results, preset, cond):
     assert none > 0.02  # the body really moves the EE (≥ 2 cm RMS)
     assert nbm < 0.4 * none
     assert rjm < 0.2 * none
-    assert oracle <= min(nbm, rjm)
+    # the floor; under ideal conditions RJM gets the suit's exact velocity channel and comes
+    # within a few µm of it (its released orientation axis frees the position task)
+    assert oracle <= 1.05 * min(nbm, rjm) + 1e-5
     for method in ("none", "nbm", "rjm", "oracle"):
         run = results[preset, cond, method].run
         assert run.position_violations == 0 and run.velocity_violations == 0
@@ -51,10 +53,15 @@ def test_still_torso_leaves_the_ee_still(setup):
     q = np.tile([0.9238795, 0.0, 0.0, 0.3826834], (t.size, 1))  # facing 45° left
     still = TorsoTrajectory(t, p, q, name="still")
     for cond in ("ideal", "datasheet"):
-        for method in ("nbm", "rjm"):
+        for method in ("nbm", "nbm_fd", "rjm", "rjm_fd"):
             rec = run_experiment(setup, method, still, get_conditions(cond))
             if cond == "ideal":
                 assert rec.run.max_pos < 1e-9
+            elif method == "nbm":
+                # no position feedback: the EE integrates the suit velocity's white noise, a
+                # random walk of 0.01 m/s · √(1/60 s) per step — about 3.5 mm per axis after
+                # the 7.5 s since homing (3-D: 6 mm); finite differences telescope instead
+                assert 0.001 < rec.run.rms_pos < 0.015
             else:  # only the 1 mm sensor noise moves it
                 assert rec.run.rms_pos < 0.003 and rec.run.max_pos < 0.008
             assert rec.run.position_violations == 0

@@ -6,10 +6,19 @@ Methods (what every comparison shows):
 * ``nbm`` — the paper's nullspace-based method (no position feedback, as published);
 * ``nbm_fb`` — NBM with the K_P Δp_E position feedback added (fair comparison with RJM);
 * ``rjm`` — the paper's reconstructed-Jacobian method;
+* ``nbm_fd``, ``rjm_fd`` — the same with the torso velocity from finite differences of the
+  poses (what the first release gave them).
+
+The paper's methods take the torso velocity v_H from the suit's velocity channel where the
+samples carry it (estimator ``suit``), as the paper's system took it from the suit.
 * ``oracle`` — the strict hierarchical QP with torso-rotation compensation, fed the true
   torso pose and velocity at the instant of actuation (no noise, no delay), same limits: the
   floor no causal controller can beat. (RJM fed the truth is not a floor under a tight speed
   limit: its per-joint clamp bends the EE velocity, which a QP with hard bounds avoids.)
+* ``oracle_rts`` — the noisy-input floor: the same strict QP fed a Rauch–Tung–Striebel
+  smoothing of the *same* noisy samples the causal methods get, over the whole take, without
+  latency (:mod:`sracomp.evaluation.smoothing`): what "x× the floor" should compare with under
+  noise, drift and jumps.
 
 Beyond the paper (all with torso-rotation compensation, i.e. without assumption P1):
 
@@ -35,10 +44,14 @@ from typing import Any
 from sracomp.compensation.controller import ControllerConfig
 from sracomp.errors import UnknownNameError
 
+#: What a method is fed: the sensor's samples, the truth (oracle), or the RTS smoothing of
+#: the sensor's samples over the whole take (the noisy-input floor).
+SENSINGS = ("sensor", "truth", "smoothed")
+
 
 @dataclass(frozen=True)
 class MethodSpec:
-    """A named method: controller overrides, and whether it gets oracle sensing.
+    """A named method: controller overrides, and what it is fed (:data:`SENSINGS`).
 
     A method with ``predict`` in its overrides predicts past the latency of the conditions it
     runs under (the sensor's latency is known to the controller, as a datasheet value would be).
@@ -47,7 +60,12 @@ class MethodSpec:
     name: str
     description: str
     overrides: tuple[tuple[str, Any], ...]
-    oracle: bool = False
+    sensing: str = "sensor"
+
+    @property
+    def oracle(self) -> bool:
+        """True if the method needs the whole take or the truth (it cannot run live)."""
+        return self.sensing != "sensor"
 
     @property
     def predicts(self) -> bool:
@@ -55,11 +73,15 @@ class MethodSpec:
         return dict(self.overrides).get("predict", False)
 
 
-# Our methods: torso rotation compensated, the IMM estimator (static / constant acceleration,
-# whose default noise parameters were tuned on the presets for 1 mm / 0.2° sensor noise), the
-# home pose refined while the user still stands still, and a stiffer position feedback
-# (K_P = 10 /s) than the paper-method default.
-_OURS = (("rotation", True), ("estimator", "imm"), ("home_refine", True), ("k_p", 10.0))
+# Our methods: torso rotation compensated, the IMM estimator (static / constant acceleration)
+# fusing the suit's velocity channel where the samples carry it and estimating the sensor's
+# noise online (the configured 1 mm / 0.2° until it has seen ten samples), the home pose
+# refined while the user still stands still, and a stiffer position feedback (K_P = 10 /s)
+# than the paper-method default.
+_OURS = (("rotation", True), ("estimator", "imm"), ("kf_fuse_velocity", True),
+         ("kf_adaptive", True), ("home_refine", True), ("k_p", 10.0))  # fmt: skip
+_SUIT_V = (("estimator", "suit"),)
+_FD = (("estimator", "fd"),)
 _PREDICT = (("predict", True),)
 
 
@@ -69,20 +91,40 @@ METHOD_SPECS: dict[str, MethodSpec] = {
         MethodSpec("none", "joints held; the EE rides on the body", (("solver", "none"),)),
         MethodSpec(
             "nbm",
-            "paper's nullspace-based method (no position feedback)",
-            (("solver", "nbm"), ("position_feedback", False)),
+            "paper's nullspace-based method (no position feedback), the suit's velocity",
+            (("solver", "nbm"), ("position_feedback", False), *_SUIT_V),
         ),
         MethodSpec(
             "nbm_fb",
-            "NBM with K_P Δp_E position feedback",
-            (("solver", "nbm"), ("position_feedback", True)),
+            "NBM with K_P Δp_E position feedback, the suit's velocity",
+            (("solver", "nbm"), ("position_feedback", True), *_SUIT_V),
         ),
-        MethodSpec("rjm", "paper's reconstructed-Jacobian method (5×6 J_MR)", (("solver", "rjm"),)),
+        MethodSpec(
+            "nbm_fd",
+            "paper's NBM, velocity by finite differences of the poses",
+            (("solver", "nbm"), ("position_feedback", False), *_FD),
+        ),
+        MethodSpec(
+            "rjm",
+            "paper's reconstructed-Jacobian method (5×6 J_MR), the suit's velocity",
+            (("solver", "rjm"), *_SUIT_V),
+        ),
+        MethodSpec(
+            "rjm_fd",
+            "paper's RJM, velocity by finite differences of the poses",
+            (("solver", "rjm"), *_FD),
+        ),
         MethodSpec(
             "oracle",
             "strict HQP with the true torso pose and velocity, no delay or noise",
             (("solver", "hqp"), ("estimator", "sample"), ("rotation", True)),
-            oracle=True,
+            sensing="truth",
+        ),
+        MethodSpec(
+            "oracle_rts",
+            "strict HQP on an RTS smoothing of the same noisy samples, no delay (noisy floor)",
+            (("solver", "hqp"), ("estimator", "sample"), ("rotation", True)),
+            sensing="smoothed",
         ),
         MethodSpec(
             "ours_nopred",

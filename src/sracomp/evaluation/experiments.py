@@ -24,6 +24,7 @@ from sracomp.evaluation.indices import (
     paper_indices,
     run_indices,
 )
+from sracomp.evaluation.smoothing import SmoothedSensor
 from sracomp.io.posture_cache import working_posture
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
@@ -151,7 +152,7 @@ def check_duration(
 
 def run_experiment(
     setup: Setup,
-    method: str,
+    method: str | MethodSpec,
     trajectory: TorsoTrajectory,
     conditions: Conditions,
     *,
@@ -163,17 +164,24 @@ def run_experiment(
     engine: str = "kinematic",
     physics: PhysicsOptions | None = None,
 ) -> RunRecord:
-    """Simulate ``method`` on ``trajectory`` under ``conditions`` and compute every index.
+    """Simulate ``method`` (a name, or a :class:`MethodSpec` of your own, e.g. an ablation
+    step) on ``trajectory`` under ``conditions`` and compute every index.
 
     ``engine`` is ``kinematic`` (the arm does what it is told) or ``mujoco`` (the physics of
     :mod:`sracomp.sim.mujoco_sim`, configured by ``physics``).
     """
-    spec = get_method(method)
+    spec = method if isinstance(method, MethodSpec) else get_method(method)
+    method = spec.name
     check_duration(trajectory, home_window, conditions.rate, substeps)
     config = controller_config(setup, spec, conditions)
     limits = conditions.joint_limits(setup.arm.limits)
     controller = CompensationController(setup.arm, setup.mount, config, limits)
-    sensor = conditions.ideal_sensor() if spec.oracle else conditions.sensor(seed=seed)
+    if spec.sensing == "truth":
+        sensor = conditions.ideal_sensor()
+    elif spec.sensing == "smoothed":
+        sensor = SmoothedSensor(conditions.sensor(seed=seed), config.kalman_tuning())
+    else:
+        sensor = conditions.sensor(seed=seed)
     meta = {
         "method": method,
         "method_description": spec.description,

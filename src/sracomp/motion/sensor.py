@@ -28,12 +28,31 @@ seed unchanged.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from sracomp.errors import ConfigError
 from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
 from sracomp.spatial import FloatArray, quat_multiply
+
+
+class Sampler(Protocol):
+    """What a simulation needs from its sensing: the rate, the nominal arrival instants and
+    the samples of a trajectory with their arrival times (:class:`SensorModel` is one)."""
+
+    @property
+    def rate(self) -> float:
+        """Nominal sample (and control) rate (Hz)."""
+        ...
+
+    def arrival_times(self, duration: float) -> FloatArray:
+        """The nominal arrival instants within ``[0, duration]`` (s)."""
+        ...
+
+    def observe(self, traj: TorsoTrajectory) -> tuple[list[TorsoSample], FloatArray]:
+        """The samples that reach the controller and their arrival times (s)."""
+        ...
 
 
 @dataclass(frozen=True)

@@ -1,10 +1,30 @@
 """Condition sets: the joint speed limit and the sensor the controller works with.
 
-| set | joint velocity limit | sensor | latency | noise |
-|---|---|---|---|---|
-| paper | ±0.1 rad/s on every joint (the paper's experiments) | 60 Hz | 30 ms | 1 mm, 0.2° |
-| datasheet | the arm's own limits from its URDF | 60 Hz | 30 ms | 1 mm, 0.2° |
-| ideal | the arm's own limits | 60 Hz (the control rate) | 0 | 0 |
+| set | joint velocity limit | sensor | latency | noise | beyond white noise |
+|---|---|---|---|---|---|
+| paper | ±0.1 rad/s on every joint (the paper's experiments) | 60 Hz | 30 ms | 1 mm, 0.2° | |
+| datasheet | the arm's own limits from its URDF | 60 Hz | 30 ms | 1 mm, 0.2° | |
+| suit | the arm's own limits | 60 Hz | 30 ms + jitter | 1 mm, 0.2° | drift, jumps, loss |
+| ideal | the arm's own limits | 60 Hz (the control rate) | 0 | 0 | |
+
+Every set but ``ideal`` streams the suit's velocity channel (MVN types 21/22: the fusion
+filter's segment velocity and angular velocity in Σ_I), modelled as the true velocity 10 ms
+late plus white noise of 0.01 m/s and 0.1 °/s per axis. Where the figures come from, and which
+are assumptions (docs/beyond-paper.md, "The suit's error model"):
+
+* 60 Hz, the 17-sensor MVN suit: the paper (Section V). 30 ms: the paper's measured latency.
+* 1 mm / 0.2°: the first release's white noise (kept so results stay comparable).
+* 0.1 °/s angular-rate noise: an MTw's gyroscope noise density (0.01 °/s/√Hz, Paulich et al.,
+  "Xsens MTw Awinda", Xsens white paper 2018) over the 60 Hz output's band, rounded up for
+  residual bias — derived.
+* 0.01 m/s velocity noise and 10 ms lag: an assumption. The filter's velocity is the
+  accelerometer integrated and corrected by the body model's contacts; a 0.2° tilt error alone
+  leaks 0.03 m/s² of gravity, integrated over the correction's ~0.3 s.
+* ``suit``: drift 0.1 mm/√s (standing in place, the contact model anchors the body: an
+  assumption — walking drifts by about 1 % of the distance instead), re-anchoring jumps of 2 mm
+  every 20 s on average (an assumption), 1 % packet loss (an assumption: Awinda's radio recovers
+  short losses itself, Xsens MTw manual), 3 ms mean latency jitter (an assumption: a LAN and the
+  receiver's scheduler).
 """
 
 from __future__ import annotations
@@ -33,6 +53,17 @@ class Conditions:
     latency: float = option(0.030, "s", "sensor latency, >= 0")
     noise_pos: float = option(0.001, "m", "position noise standard deviation, >= 0")
     noise_rot_deg: float = option(0.2, "deg", "orientation noise standard deviation, >= 0")
+    suit_velocity: bool = option(
+        True, "", "the sensor streams the suit's velocity channel (MVN types 21/22)"
+    )
+    noise_vel: float = option(0.01, "m/s", "suit velocity noise standard deviation, >= 0")
+    noise_angvel_deg: float = option(0.1, "deg/s", "suit angular velocity noise, >= 0")
+    velocity_lag: float = option(0.01, "s", "suit velocity channel's lag behind the pose, >= 0")
+    drift: float = option(0.0, "m/√s", "position drift: random walk per axis, >= 0")
+    jump_rate: float = option(0.0, "1/s", "re-anchoring jumps per second (Poisson), >= 0")
+    jump_size: float = option(0.0, "m", "size of a re-anchoring jump (it stays), >= 0")
+    loss: float = option(0.0, "", "probability that a sample is lost, in [0, 1)")
+    jitter: float = option(0.0, "s", "mean extra arrival delay (exponential), >= 0")
     mount_error: tuple[float, float, float, float, float, float] = option(
         (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
         "m, m, m, deg, deg, deg",
@@ -58,6 +89,15 @@ class Conditions:
             noise_pos=self.noise_pos,
             noise_rot=float(np.deg2rad(self.noise_rot_deg)),
             true_velocity=true_velocity,
+            velocity=self.suit_velocity and not true_velocity,
+            noise_vel=self.noise_vel,
+            noise_angvel=float(np.deg2rad(self.noise_angvel_deg)),
+            velocity_lag=self.velocity_lag,
+            drift=self.drift,
+            jump_rate=self.jump_rate,
+            jump_size=self.jump_size,
+            loss=self.loss,
+            jitter=self.jitter,
             seed=seed,
         )
 
@@ -83,7 +123,22 @@ class Conditions:
 CONDITIONS: dict[str, Conditions] = {
     "paper": Conditions("paper", 0.1, 60.0, 0.030, 0.001, 0.2),
     "datasheet": Conditions("datasheet", 0.0, 60.0, 0.030, 0.001, 0.2),
-    "ideal": Conditions("ideal", 0.0, 60.0, 0.0, 0.0, 0.0),
+    "suit": Conditions(
+        "suit",
+        0.0,
+        60.0,
+        0.030,
+        0.001,
+        0.2,
+        drift=0.0001,
+        jump_rate=0.05,
+        jump_size=0.002,
+        loss=0.01,
+        jitter=0.003,
+    ),
+    "ideal": Conditions(
+        "ideal", 0.0, 60.0, 0.0, 0.0, 0.0, noise_vel=0.0, noise_angvel_deg=0.0, velocity_lag=0.0
+    ),
 }
 
 

@@ -23,7 +23,7 @@ import numpy as np
 from sracomp.compensation.controller import CompensationController
 from sracomp.kinematics.arm import JointLimits
 from sracomp.kinematics.mount import Mount
-from sracomp.motion.sensor import SensorModel
+from sracomp.motion.sensor import Sampler
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.loop import control_loop
 from sracomp.spatial import FloatArray, matrix_to_quat, quat_to_matrix
@@ -136,7 +136,7 @@ class _KinematicPlant:
 def simulate(
     controller: CompensationController,
     trajectory: TorsoTrajectory,
-    sensor: SensorModel,
+    sensor: Sampler,
     q0: FloatArray,
     *,
     substeps: int = 4,

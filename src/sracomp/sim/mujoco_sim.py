@@ -42,7 +42,7 @@ import numpy as np
 
 from sracomp.compensation.controller import CompensationController
 from sracomp.errors import SracompError
-from sracomp.motion.sensor import SensorModel
+from sracomp.motion.sensor import Sampler
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.kinematic import SimulationResult
 from sracomp.sim.loop import control_loop
@@ -211,7 +211,7 @@ class VideoOptions:
 def simulate_mujoco(
     controller: CompensationController,
     trajectory: TorsoTrajectory,
-    sensor: SensorModel,
+    sensor: Sampler,
     q0: FloatArray,
     *,
     physics_rate: float = 1000.0,
