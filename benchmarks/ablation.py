@@ -127,10 +127,15 @@ def main() -> None:
             "seeds": args.seeds,
             "steps": [{"name": s.name, "overrides": dict(s.overrides)} for s in specs],
             "rows": [
-                {"conditions": c, "preset": p, "step": s, "rms_pos_m": [v[0] for v in vals],
-                 "rms_rot_deg": [v[1] for v in vals]}
+                {
+                    "conditions": c,
+                    "preset": p,
+                    "step": s,
+                    "rms_pos_m": [v[0] for v in vals],
+                    "rms_rot_deg": [v[1] for v in vals],
+                }
                 for (c, p, s), vals in results.items()
-            ],  # fmt: skip
+            ],
         },
     )
     print("\n".join(parts))

@@ -1,0 +1,225 @@
+"""The suit's error model, irregular arrivals, velocity fusion, online noise estimation and the
+RTS noisy-input floor — each against independent maths (closed forms, the truth, statistics
+of known noise)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from sracomp.compensation.estimation import KalmanTuning, TorsoState, make_estimator
+from sracomp.compensation.linalg import left_jacobian_apply, left_jacobian_inverse_apply
+from sracomp.compensation.methods import get_method
+from sracomp.evaluation.experiments import run_experiment
+from sracomp.evaluation.smoothing import SmoothedSensor, rts_smooth
+from sracomp.motion.presets import make_trajectory
+from sracomp.motion.sensor import SensorModel
+from sracomp.motion.trajectory import TorsoSample
+from sracomp.sim.conditions import Conditions, get_conditions
+
+
+def test_velocity_channel_is_the_lagged_truth_plus_its_noise():
+    traj = make_trajectory("fb")
+    exact = SensorModel(noise_pos=0, noise_rot=0, velocity=True, velocity_lag=0.01)
+    samples = exact.measure(traj, exact.arrival_times(traj.duration))
+    k = 500
+    _, _, v, w = traj.interpolate(np.array([samples[k].t - 0.01]))
+    assert samples[k].v == pytest.approx(v[0]) and samples[k].w == pytest.approx(w[0])
+    noisy = SensorModel(velocity=True, noise_vel=0.01, noise_angvel=0.002, velocity_lag=0.01)
+    ns = noisy.measure(traj, noisy.arrival_times(traj.duration))
+    dv = np.array([a.v - b.v for a, b in zip(ns, samples, strict=True)])
+    dw = np.array([a.w - b.w for a, b in zip(ns, samples, strict=True)])
+    assert np.std(dv) == pytest.approx(0.01, rel=0.05)
+    assert np.std(dw) == pytest.approx(0.002, rel=0.05)
+    # the white pose noise of a seed does not change when the extras are turned on
+    plain = SensorModel().measure(traj, noisy.arrival_times(traj.duration))
+    assert all(np.array_equal(a.p, b.p) for a, b in zip(plain, ns, strict=True))
+
+
+def test_drift_and_jumps_have_their_stated_statistics():
+    traj = make_trajectory("ud")
+    base = SensorModel(noise_pos=0, noise_rot=0)
+    arr = base.arrival_times(traj.duration)
+    clean = np.array([s.p for s in base.measure(traj, arr)])
+    steps = []
+    for seed in range(20):
+        drifted = SensorModel(noise_pos=0, noise_rot=0, drift=0.001, seed=seed)
+        err = np.array([s.p for s in drifted.measure(traj, arr)]) - clean
+        steps.append(np.diff(err, axis=0))
+    # a random walk of 1 mm/√s: increments of 1 mm · √(1/60 s) per axis
+    assert np.std(np.concatenate(steps)) == pytest.approx(0.001 * math.sqrt(1 / 60), rel=0.03)
+    counts, sizes = [], []
+    for seed in range(200):
+        jumpy = SensorModel(noise_pos=0, noise_rot=0, jump_rate=0.2, jump_size=0.003, seed=seed)
+        err = np.array([s.p for s in jumpy.measure(traj, arr)]) - clean
+        d = np.linalg.norm(np.diff(err, axis=0), axis=1)
+        counts.append(int(np.sum(d > 1e-9)))
+        sizes += list(d[d > 1e-9])
+        assert np.allclose(err[0], 0.0)
+    # Poisson with mean rate × span; each jump 3 mm and it stays (the offset persists)
+    assert np.mean(counts) == pytest.approx(0.2 * (arr[-1] - arr[0]), rel=0.1)
+    assert np.mean(np.isclose(sizes, 0.003)) > 0.97  # (two in one period add up)
+
+
+def test_loss_and_jitter_thin_and_delay_the_arrivals():
+    traj = make_trajectory("lr")
+    sensor = SensorModel(loss=0.1, jitter=0.004, seed=3)
+    samples, arrivals = sensor.observe(traj)
+    nominal = sensor.arrival_times(traj.duration)
+    assert len(samples) == len(arrivals)
+    assert 1.0 - len(arrivals) / len(nominal) == pytest.approx(0.1, abs=0.02)
+    assert np.all(np.diff(arrivals) >= 0.0)
+    # each sample's delay past its nominal instant k / rate = its time stamp + latency
+    delay = arrivals - (np.array([s.t for s in samples]) - traj.t[0] + sensor.latency)
+    assert np.all(delay >= -1e-12)
+    assert np.mean(delay) == pytest.approx(0.004, rel=0.15)
+
+
+def test_plant_holds_each_command_until_the_next_arrival_and_the_watchdog_stops_it(setup):
+    traj = make_trajectory("fb")
+    lossy = Conditions("lossy", 0.0, 60.0, 0.03, 0.001, 0.2, loss=0.5)
+    res = run_experiment(setup, "rjm", traj, lossy, seed=1).result
+    # the log integrates the command in force: q(t + δ) − q(t) = q̇ δ on every row
+    dq = np.diff(res.q, axis=0)
+    dt = np.diff(res.t)[:, None]
+    assert np.allclose(dq, res.qdot[:-1] * dt, atol=1e-12)
+    # the command changes only at arrivals (and where the watchdog stops it)
+    arrivals = res.control_t
+    changed = np.flatnonzero(np.any(np.diff(res.qdot, axis=0) != 0.0, axis=1)) + 1
+    gaps = np.diff(arrivals)
+    long = np.flatnonzero(gaps > 0.1 + 1e-9)
+    assert len(long) > 0  # 50 % loss: gaps of 7+ periods happen
+    stops = arrivals[long] + 0.1
+    for row in changed:
+        t_row = res.t[row]
+        at_arrival = np.min(np.abs(arrivals - t_row)) < 1e-9 or np.any(
+            (arrivals[:-1] < t_row) & (t_row < arrivals[1:]) & (arrivals[1:] - t_row < 1 / 240)
+        )
+        assert at_arrival or np.min(np.abs(stops - t_row)) < 1 / 120
+    for k in long:  # beyond the timeout the command is zero until the next sample
+        rows = (res.t >= arrivals[k] + 0.1 + 1 / 240) & (res.t < arrivals[k + 1])
+        assert np.all(res.qdot[rows] == 0.0)
+
+
+def test_left_jacobian_inverse_inverts_the_left_jacobian():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        phi = rng.normal(size=3) * rng.uniform(0.0, 2.5)
+        jl = np.zeros((3, 3))
+        for i in range(3):
+            left_jacobian_apply(phi, np.eye(3)[i], jl[:, i])
+        x = rng.normal(size=3)
+        out = np.zeros(3)
+        left_jacobian_inverse_apply(phi, x, out)
+        assert out == pytest.approx(np.linalg.solve(jl, x), abs=1e-10)
+
+
+def _run_estimator(name, tuning, traj, sensor):
+    est = make_estimator(name, tuning)
+    samples = sensor.measure(traj, sensor.arrival_times(traj.duration))
+    est.reset(samples[0])
+    out, errs = TorsoState(), []
+    for s in samples[1:]:
+        est.update(s)
+        est.predict(0.0, out)
+        _, _, v, _ = traj.interpolate(np.array([s.t]))
+        errs.append(out.v - v[0])
+    return est, np.array(errs)
+
+
+@pytest.mark.parametrize("name", ["kalman", "imm"])
+def test_fusing_the_velocity_channel_sharpens_the_velocity_estimate(name):
+    traj = make_trajectory("fb")
+    sensor = SensorModel(velocity=True, noise_vel=0.01, noise_angvel=0.002)
+    _, plain = _run_estimator(name, KalmanTuning(), traj, sensor)
+    _, fused = _run_estimator(name, KalmanTuning(fuse_velocity=True), traj, sensor)
+    after = slice(180, None)  # once moving
+    rms_plain = np.sqrt(np.mean(plain[after] ** 2))
+    rms_fused = np.sqrt(np.mean(fused[after] ** 2))
+    # the channel's noise is 0.01 m/s; fused, the estimate is well below it, and clearly
+    # better than from the 1 mm positions alone (measured: 1.6–1.7× better)
+    assert rms_fused < 0.005 and rms_fused < 0.7 * rms_plain
+
+
+def test_suit_estimator_takes_the_channel_or_falls_back_to_differences():
+    est = make_estimator("suit")
+    q = np.array([1.0, 0, 0, 0])
+    est.reset(TorsoSample(0.0, np.zeros(3), q))
+    out = TorsoState()
+    est.update(TorsoSample(0.1, np.array([0.01, 0, 0]), q, np.array([0.5, 0, 0])))
+    est.predict(0.0, out)
+    assert out.v == pytest.approx([0.5, 0, 0])  # the suit's channel, not 0.1 m/s
+    est.update(TorsoSample(0.2, np.array([0.03, 0, 0]), q))
+    est.predict(0.0, out)
+    assert out.v == pytest.approx([0.2, 0, 0])  # no channel: (0.03 − 0.01) / 0.1
+
+
+@pytest.mark.parametrize("sigma", [0.0005, 0.001, 0.003])
+def test_online_noise_estimate_finds_the_sensor_noise(sigma):
+    traj = make_trajectory("random3d")
+    sensor = SensorModel(noise_pos=sigma, noise_rot=math.radians(0.3))
+    est, _ = _run_estimator("imm", KalmanTuning(adaptive=True), traj, sensor)
+    assert math.sqrt(est.state[0].var_pos) == pytest.approx(sigma, rel=0.15)
+    assert math.sqrt(est.state[0].var_rot) == pytest.approx(math.radians(0.3), rel=0.15)
+    clean = SensorModel(noise_pos=0.0, noise_rot=0.0)
+    est, _ = _run_estimator("imm", KalmanTuning(adaptive=True), traj, clean)
+    assert math.sqrt(est.state[0].var_pos) < 1e-4  # the motion's own third differences
+
+
+def test_rts_smoother_beats_the_filter_and_recovers_a_clean_line():
+    rng = np.random.default_rng(1)
+    t = np.arange(0.0, 10.0, 1 / 60)
+    truth = np.column_stack((0.05 * t, 0.02 * np.sin(t), 0 * t))
+    z = truth + rng.normal(0.0, 0.001, truth.shape)
+    smooth, rate = rts_smooth(t, z, 0.1, 0.001)
+    err = np.sqrt(np.mean((smooth[60:-60] - truth[60:-60]) ** 2))
+    assert err < 0.45 * 0.001  # well below the raw 1 mm
+    clean, rate = rts_smooth(t, truth, 0.1, 1e-6)
+    assert np.allclose(clean, truth, atol=1e-6)
+    assert np.allclose(rate[120:, 0], 0.05, atol=1e-3)
+
+
+def test_noisy_floor_sees_the_same_samples_without_latency():
+    traj = make_trajectory("ud")
+    cond = get_conditions("datasheet")
+    smoothed = SmoothedSensor(cond.sensor(seed=2))
+    samples, arrivals = smoothed.observe(traj)
+    assert np.allclose(np.diff(arrivals), 1 / 60)
+    # the time stamp is the arrival instant itself: no latency
+    assert samples[100].t == pytest.approx(traj.t[0] + arrivals[100])
+    p_true = traj.interpolate(np.array([s.t for s in samples]))[0]
+    raw = cond.sensor(seed=2).measure(traj, arrivals)
+    p_raw_true = traj.interpolate(np.array([s.t for s in raw]))[0]
+    err_s = np.sqrt(np.mean((np.array([s.p for s in samples]) - p_true) ** 2))
+    err_r = np.sqrt(np.mean((np.array([s.p for s in raw]) - p_raw_true) ** 2))
+    assert err_s < 0.5 * err_r
+
+
+CLEAN = Conditions("clean", 0.0, 60.0, 0.03, 0.0, 0.0, suit_velocity=False)  # poses only
+
+
+@pytest.mark.parametrize("preset", ["ud", "fb", "sway"])
+def test_ours_does_not_lose_to_rjm_on_clean_poses(setup, preset):
+    # a clean recording (no noise, poses only): the online noise estimate lets ours' filter
+    # follow the samples instead of lagging as if they carried 1 mm of noise
+    traj = make_trajectory(preset)
+    ours = run_experiment(setup, "ours", traj, CLEAN).run.rms_pos
+    rjm = run_experiment(setup, "rjm", traj, CLEAN).run.rms_pos
+    fixed = dataclasses.replace(get_method("ours"), name="ours_fixed_noise", overrides=(
+        *get_method("ours").overrides, ("kf_adaptive", False)))  # fmt: skip
+    lagging = run_experiment(setup, fixed, traj, CLEAN).run.rms_pos
+    assert ours <= rjm and ours < 0.5 * lagging
+
+
+def test_paper_methods_take_the_suits_velocity(setup):
+    traj = make_trajectory("ud")
+    paper = get_conditions("paper")
+    suit_v = run_experiment(setup, "rjm", traj, paper).run
+    fd = run_experiment(setup, "rjm_fd", traj, paper).run
+    # finite differences of 1 mm noise: ~85 mm/s of velocity noise against a squat's 25 mm/s,
+    # so RJM(fd) sits at the 0.1 rad/s limit, its command jumping from step to step
+    assert suit_v.rms_pos < 0.3 * fd.rms_pos
+    assert suit_v.rms_command_accel < 0.5 * fd.rms_command_accel
