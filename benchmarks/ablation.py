@@ -6,7 +6,7 @@ Usage: python benchmarks/ablation.py [--out runs/ablation] [--seeds 10] [--prese
 Each step adds one ingredient to the one before (the controller options in brackets):
 
 1. ``rjm(fd)`` — the paper's RJM, torso velocity by finite differences of the poses
-   [solver rjm, estimator fd];
+   [solver rjm, estimator fd, acceleration_limits off — the paper's commands];
 2. ``rjm(suit v)`` — the suit's own velocity channel, as the paper's system had [estimator suit];
 3. ``+ IMM`` — the IMM estimator fusing that velocity, its noise estimated online
    [estimator imm, kf_fuse_velocity, kf_adaptive];
@@ -14,8 +14,9 @@ Each step adds one ingredient to the one before (the controller options in brack
 5. ``+ rotation`` — torso-rotation compensation, the full floating-base model [rotation];
 6. ``+ limit-aware`` — the bounded two-level least squares instead of RJM + clamp
    [solver bounded];
-7. ``+ home, K_P`` — home refinement and K_P = 10 /s: this step is ``ours``;
-8. ``+ accel limits`` — the arm's joint acceleration limits on [acceleration_limits].
+7. ``+ home, K_P`` — home refinement and K_P = 10 /s;
+8. ``+ accel limits`` — the arm's joint acceleration limits on [acceleration_limits]: this
+   step is ``ours`` as shipped (acceleration limits are every method's default).
 
 Default arm (Gen3 lite, right shoulder), the translation presets ud, fb, random3d and the
 rotation presets lean, twist, random6d, N sensor seeds; each cell is the mean RMS EE position
@@ -42,7 +43,7 @@ from sracomp.motion.presets import PRESETS, make_trajectory
 from sracomp.sim.conditions import get_conditions
 
 STEPS: tuple[tuple[str, tuple[tuple[str, object], ...]], ...] = (
-    ("rjm(fd)", (("solver", "rjm"), ("estimator", "fd"))),
+    ("rjm(fd)", (("solver", "rjm"), ("estimator", "fd"), ("acceleration_limits", False))),
     ("rjm(suit v)", (("estimator", "suit"),)),
     ("+ IMM", (("estimator", "imm"), ("kf_fuse_velocity", True), ("kf_adaptive", True))),
     ("+ prediction", (("predict", True),)),
@@ -78,7 +79,8 @@ def main() -> None:
     conds = [get_conditions(c) for c in args.conditions.split(",")]
     specs = ablation_specs()
     ours = dict(get_method("ours").overrides)
-    assert dict(specs[-2].overrides) == ours, "step 7 must be ours"  # the chain ends at ours
+    last = dict(specs[-1].overrides)
+    assert all(last[k] == v for k, v in ours.items()), "the chain must end at ours"
     setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
     motions = {p: make_trajectory(p) for p in presets}
     total = len(conds) * len(presets) * len(specs) * args.seeds

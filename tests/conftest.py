@@ -48,6 +48,18 @@ def setup(gen3lite, right_mount) -> Setup:
     return Setup.create(gen3lite, right_mount)
 
 
+@pytest.fixture(scope="session")
+def setup_no_accel(setup) -> Setup:
+    """The default setup with acceleration limits off (the paper's commands): for tests of
+    one step's maths or of an immediate zero, which the acceleration limit would shape."""
+    import dataclasses
+
+    from sracomp.compensation.controller import ControllerConfig
+
+    return dataclasses.replace(setup, controller=ControllerConfig(acceleration_limits=False),
+                               pinned=frozenset({"acceleration_limits"}))  # fmt: skip
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)

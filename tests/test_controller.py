@@ -182,7 +182,11 @@ def test_acceleration_limits_hold_in_the_command(setup, method):
     accel = np.abs(np.diff(cmd, axis=0)) * 60.0
     assert np.max(accel) <= 5.0 * (1 + 1e-9)
     assert rec.run.position_violations == 0 and rec.run.velocity_violations == 0
-    free = run_experiment(setup, method, make_trajectory("random3d"), get_conditions("paper"))
+    off = ControllerConfig(acceleration_limits=False)
+    unlimited = dataclasses.replace(
+        setup, controller=off, pinned=frozenset({"acceleration_limits"})
+    )
+    free = run_experiment(unlimited, method, make_trajectory("random3d"), get_conditions("paper"))
     assert np.max(np.abs(np.diff(free.result.qdot[::4], axis=0))) * 60.0 > 5.0  # it mattered
 
 

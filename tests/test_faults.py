@@ -92,7 +92,9 @@ def flood_run(setup, method: str, events) -> tuple[LiveLoop, ListSink, Schedule,
     schedule = Schedule(clock, events)
     rx = MvnReceiver(port=None, clock=clock, datagrams=schedule)
     controller = CompensationController(
-        setup.arm, setup.mount, ControllerConfig(solver=method, dt=PERIOD)
+        setup.arm,
+        setup.mount,
+        ControllerConfig(solver=method, dt=PERIOD, acceleration_limits=False),
     )
     sink = ListSink(clock)
     cfg = LiveConfig(still_time=0.5)

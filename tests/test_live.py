@@ -282,7 +282,8 @@ def short_motion() -> TorsoTrajectory:
 
 
 def loopback_run(setup, garbage: bool, stop_early: float | None = None):
-    controller = CompensationController(setup.arm, setup.mount, ControllerConfig(dt=PERIOD))
+    cfg = ControllerConfig(dt=PERIOD, acceleration_limits=False)  # the zero comes at once
+    controller = CompensationController(setup.arm, setup.mount, cfg)
     with MvnReceiver("127.0.0.1", 0) as rx, MvnSender(*rx.address) as tx:
         frames = list(frames_from_trajectory(short_motion(), rate=60.0))
         if stop_early is not None:

@@ -50,7 +50,7 @@ def one_step(setup, solver, v, w, *, k_p=0.0, k_o=0.0, pinv="mp", q=None):
     zero latency, exact velocities in the sample, feedback gains as given."""
     cfg = ControllerConfig(
         solver=solver, rotation=True, estimator="sample", predict=False, k_p=k_p, k_o=k_o,
-        pinv=pinv, max_torso_speed=50.0,
+        pinv=pinv, max_torso_speed=50.0, acceleration_limits=False,
     )  # fmt: skip
     c = CompensationController(setup.arm, setup.mount, cfg)
     p0 = np.array([0.1, -0.2, 1.3])
@@ -122,18 +122,27 @@ def test_orientation_feedback_turns_back(setup):
 
 
 @pytest.mark.parametrize(
-    ("preset", "pos_mm", "rot_deg"),
+    ("preset", "pos_mm", "rot_deg", "accel"),
     # ours keeps all three orientation axes (below the position): 0.3° on twist and random6d,
-    # 7.5° on lean today, where the joints cannot also hold the EE's pitch; a wrong ω_B or
+    # 2.3° on lean today, where the joints cannot also hold the EE's pitch; a wrong ω_B or
     # lever arm breaks these bounds.
-    [("twist", 3.0, 3.0), ("lean", 3.0, 10.0), ("random6d", 3.0, 3.0)],
+    # With the acceleration limits (the default) random6d's orientation pays for them: the
+    # position level takes the 5 rad/s² budget first (6° measured).
+    [
+        ("twist", 3.0, 3.0, False),
+        ("lean", 3.0, 10.0, False),
+        ("random6d", 3.0, 3.0, False),
+        ("twist", 3.0, 3.0, True),
+        ("lean", 3.0, 10.0, True),
+        ("random6d", 3.0, 8.0, True),
+    ],
 )
 def test_rotating_presets_are_compensated_in_position_and_orientation(
-    setup, preset, pos_mm, rot_deg
+    setup, setup_no_accel, preset, pos_mm, rot_deg, accel
 ):
     """ours under datasheet conditions keeps the EE within absolute bounds on the presets
     that turn the torso (the ω × p lever arm and ω_B both matter there)."""
-    rec = run_preset(setup, "ours", preset, CONDITIONS["datasheet"])
+    rec = run_preset(setup if accel else setup_no_accel, "ours", preset, CONDITIONS["datasheet"])
     assert 1000 * rec.run.rms_pos < pos_mm
     assert rec.run.rms_rot_deg < rot_deg
 

@@ -26,6 +26,7 @@ def yaw(angle: float) -> np.ndarray:
 
 
 def homed(setup, solver: str = "rjm", **kw) -> CompensationController:
+    kw.setdefault("acceleration_limits", False)  # refused samples then get an immediate zero
     c = CompensationController(setup.arm, setup.mount, ControllerConfig(solver=solver, **kw))
     c.reset(TorsoSample(0.0, HOME.copy(), ID.copy()), setup.q0)
     return c

@@ -78,7 +78,10 @@ def test_loss_and_jitter_thin_and_delay_the_arrivals():
     assert np.mean(delay) == pytest.approx(0.004, rel=0.15)
 
 
-def test_plant_holds_each_command_until_the_next_arrival_and_the_watchdog_stops_it(setup):
+def test_plant_holds_each_command_until_the_next_arrival_and_the_watchdog_stops_it(
+    setup_no_accel,
+):
+    setup = setup_no_accel  # the watchdog's stop is then an immediate zero
     traj = make_trajectory("fb")
     lossy = Conditions("lossy", 0.0, 60.0, 0.03, 0.001, 0.2, loss=0.5)
     res = run_experiment(setup, "rjm", traj, lossy, seed=1).result
@@ -214,7 +217,8 @@ def test_ours_does_not_lose_to_rjm_on_clean_poses(setup, preset):
     assert ours <= rjm and ours < 0.5 * lagging
 
 
-def test_paper_methods_take_the_suits_velocity(setup):
+def test_paper_methods_take_the_suits_velocity(setup_no_accel):
+    setup = setup_no_accel  # the paper's commands
     traj = make_trajectory("ud")
     paper = get_conditions("paper")
     suit_v = run_experiment(setup, "rjm", traj, paper).run

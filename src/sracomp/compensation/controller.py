@@ -153,7 +153,7 @@ class ControllerConfig:
         1.0, "deg", "... or turned this far from the running mean orientation, > 0"
     )
     acceleration_limits: bool = option(
-        False, "", "limit joint accelerations (the arm's own, or max_acceleration); off: the paper"
+        True, "", "limit joint accelerations (the arm's own, or max_acceleration); off: the paper"
     )
     max_acceleration: float = option(
         0.0, "rad/s²", "with acceleration_limits: this limit on every joint; 0: the arm's own"
