@@ -30,7 +30,7 @@ $(VENV)/.installed-test: pyproject.toml $(VENV)/.installed
 	touch $@
 
 demo: $(VENV)/.installed
-	$(BIN)/sracomp compare --presets ud,lr,fb,random3d --methods none,nbm,rjm,ours,oracle \
+	$(BIN)/sracomp compare --presets ud,lr,fb,random3d --methods none,nbm,rjm_fd,rjm,ours,oracle_rts,oracle \
 		--conditions paper,datasheet --out runs/demo
 
 # Installs what is missing with apt when running as root (CI); otherwise says what the tests

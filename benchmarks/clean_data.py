@@ -1,0 +1,74 @@
+"""Clean data: does ``ours`` lose to the paper's RJM when the samples carry no noise?
+
+Usage: python benchmarks/clean_data.py [--out runs/clean] [--presets ...]
+
+A clean recording (a 240 Hz optical take, a good MVN export) has far less than the simulated
+1 mm / 0.2° of noise; a filter tuned for that noise lags on it. Two clean condition sets, both
+with the 30 ms latency and the arm's own speed limits: ``clean-poses`` (poses only, no velocity
+channel: a mocap file) and ``clean-suit`` (poses and the suit's velocity channel, both
+noise-free). Methods: ``rjm`` (the suit's velocity where there is one, else finite
+differences), ``ours``, and ``ours`` with its noise fixed at the configured 1 mm / 0.2°
+(``kf_adaptive = false``: what it did before the online noise estimate). Seed 0 (nothing is
+random here). Writes ``clean.md``; prints it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+from sracomp.compensation.methods import get_method
+from sracomp.evaluation.experiments import Setup, run_experiment
+from sracomp.evaluation.runs import write_text
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.mount import Mount
+from sracomp.motion.presets import PRESETS, make_trajectory
+from sracomp.sim.conditions import Conditions
+
+CLEAN = (
+    Conditions("clean-poses", 0.0, 60.0, 0.03, 0.0, 0.0, suit_velocity=False),
+    Conditions("clean-suit", 0.0, 60.0, 0.03, 0.0, 0.0, noise_vel=0.0, noise_angvel_deg=0.0),
+)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="runs/clean")
+    parser.add_argument("--presets", default=",".join(PRESETS))
+    args = parser.parse_args()
+    presets = args.presets.split(",")
+    ours = get_method("ours")
+    fixed = dataclasses.replace(ours, name="ours (fixed noise)",
+                                overrides=(*ours.overrides, ("kf_adaptive", False)))  # fmt: skip
+    methods = (get_method("rjm"), ours, fixed)
+    setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    parts = [
+        "# Clean data: ours against the paper's RJM",
+        "",
+        "RMS EE position error (mm) from the homing target; 30 ms latency, datasheet speed "
+        "limits, no noise (`python benchmarks/clean_data.py`).",
+        "",
+    ]
+    wins = 0
+    for cond in CLEAN:
+        parts += [f"## {cond.name}", "", "| method | " + " | ".join(presets) + " |",
+                  "|---|" + "---|" * len(presets)]  # fmt: skip
+        rms = {}
+        for m in methods:
+            rms[m.name] = [
+                run_experiment(setup, m, make_trajectory(p), cond).run.rms_pos for p in presets
+            ]
+            parts.append(f"| {m.name} | " + " | ".join(f"{1000 * v:.2f}" for v in rms[m.name])
+                         + " |")  # fmt: skip
+        wins += sum(o <= r for o, r in zip(rms["ours"], rms["rjm"], strict=True))
+        parts.append("")
+    parts.append(f"ours ≤ rjm on {wins} of {len(presets) * len(CLEAN)} clean cells.")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_text(out / "clean.md", "\n".join(parts) + "\n")
+    print("\n".join(parts))
+
+
+if __name__ == "__main__":
+    main()
