@@ -22,8 +22,9 @@ DT = 1.0 / 60.0
 class Limiter:
     """The step's two kernels in sequence, as the controller calls them."""
 
-    def __init__(self, lower, upper, vel, dt, mode="recover", acc=np.inf):
+    def __init__(self, lower, upper, vel, dt, mode="recover", acc=np.inf, hold=0.0):
         n = len(lower)
+        self.hold = hold  # position bounds' horizon max(dt, hold); 0: one period
         self.lim = np.vstack((lower, upper, vel, np.broadcast_to(acc, (n,)))).astype(float)
         self.dt, self.mode = dt, 1 if mode == "paper" else 0
         self.activation = np.ones(n)
@@ -34,8 +35,8 @@ class Limiter:
 
     def apply(self, q, qdot):
         q, qdot = np.asarray(q, float), np.asarray(qdot, float)
-        velocity_bounds(self.lim, q, self.prev, self.dt, HEADROOM, self.lo_pv, self.hi_pv,
-                        self.lo, self.hi)  # fmt: skip
+        velocity_bounds(self.lim, q, self.prev, self.dt, self.hold, HEADROOM, self.lo_pv,
+                        self.hi_pv, self.lo, self.hi)  # fmt: skip
         self.bits = clamp(self.mode, self.lim, q, qdot, self.lo_pv, self.hi_pv, self.lo,
                           self.hi, self.activation, self.out)  # fmt: skip
         self.prev[:] = self.out
@@ -125,3 +126,20 @@ def test_joint_found_outside_may_only_move_back():
         assert limiter.apply(q, [0.5, -0.5]) == pytest.approx([0.0, 0.0])
         back = limiter.apply(q, [-0.5, 0.5])
         assert back == pytest.approx([-0.5, 0.5] if mode == "recover" else [0.0, 0.0])
+
+
+def test_position_bounds_hold_for_the_hold_horizon():
+    """With a hold horizon T (a late sample leaves the command in force), q + θ̇ T stays
+    within the limits and, with an acceleration limit, the joint can still stop: the closed
+    form v T + v²/(2a) ≤ d at the bound."""
+    dt, hold, a = 1 / 60, 0.1, 5.0
+    lim = Limiter([-1.0], [1.0], [2.0], dt, acc=a, hold=hold)
+    lim.prev[:] = 2.0
+    for d in (0.5, 0.2, 0.05, 0.01):
+        lim.prev[:] = 2.0
+        v = lim.apply([1.0 - d], [2.0])[0]
+        assert (1.0 - d) + v * hold <= 1.0 + 1e-12
+        assert v * hold + v * v / (2 * a) <= d * (1 + 1e-9)
+        one = Limiter([-1.0], [1.0], [2.0], dt, acc=a)  # one period only: faster, not safe
+        one.prev[:] = 2.0
+        assert one.apply([1.0 - d], [2.0])[0] >= v

@@ -13,7 +13,7 @@ import pytest
 from sracomp.compensation.estimation import KalmanTuning, TorsoState, make_estimator
 from sracomp.compensation.linalg import left_jacobian_apply, left_jacobian_inverse_apply
 from sracomp.compensation.methods import get_method
-from sracomp.evaluation.experiments import run_experiment
+from sracomp.evaluation.experiments import run_experiment, run_preset
 from sracomp.evaluation.smoothing import SmoothedSensor, rts_smooth
 from sracomp.motion.presets import make_trajectory
 from sracomp.motion.sensor import SensorModel
@@ -227,3 +227,12 @@ def test_paper_methods_take_the_suits_velocity(setup_no_accel):
     # so RJM(fd) sits at the 0.1 rad/s limit, its command jumping from step to step
     assert suit_v.rms_pos < 0.3 * fd.rms_pos
     assert suit_v.rms_command_accel < 0.5 * fd.rms_command_accel
+
+
+@pytest.mark.parametrize("method", ["ours", "hqp", "rjm"])
+def test_late_samples_never_carry_a_joint_past_its_limit(setup, method):
+    # random6d drives joint 2 to its lower limit; under the suit's jitter and loss a command
+    # stays in force past its period. The position bounds hold for the watchdog's 0.1 s, so
+    # no logged row is outside the limits (with a one-period horizon seed 0 had 2 068).
+    rec = run_preset(setup, method, "random6d", get_conditions("suit"), seed=0)
+    assert rec.run.position_violations == 0 and rec.run.velocity_violations == 0

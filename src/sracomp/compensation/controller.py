@@ -164,6 +164,12 @@ class ControllerConfig:
     max_torso_rate: float = option(
         10.0, "rad/s", "plausibility envelope: ... or a faster torso rotation, > 0"
     )
+    limit_hold: float = option(
+        0.1,
+        "s",
+        "position limits hold while a command stays in force this long (the watchdog "
+        "timeout: a late sample), >= 0",
+    )
     plausibility_horizon: float = option(
         0.1, "s", "envelope's longest time span; a rejection run this long requires re-homing"
     )
@@ -197,6 +203,7 @@ class ControllerConfig:
                 raise ConfigError(f"{key} must be a finite number > 0, got {value}")
         for key in (
             "singularity_threshold",
+            "limit_hold",
             "max_acceleration",
             "latency",
             "posture_gain",
@@ -268,7 +275,7 @@ def make_params(config: ControllerConfig, base_is_root: bool, needs_target: bool
     r.refine = int(c.home_refine)
     r.needs_target = int(needs_target)
     r.sigma0, r.nu, r.damping = c.sigma0, c.nu, c.damping
-    r.dt, r.headroom = c.dt, HEADROOM
+    r.dt, r.headroom, r.limit_hold = c.dt, HEADROOM, c.limit_hold
     r.max_speed, r.singular = c.max_torso_speed, c.singularity_threshold
     r.max_rate, r.horizon = c.max_torso_rate, c.plausibility_horizon
     r.latency = c.latency

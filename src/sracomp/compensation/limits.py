@@ -4,11 +4,14 @@ Per step, with joint positions θ (rad), command θ̇ (rad/s) and control period
 
 1. velocity clamp, the paper's per-joint saturation: ``θ̇_i ← clip(θ̇_i, −θ̇_i,lim, θ̇_i,lim)``;
 2. position bound: ``θ̇_i ← clip(θ̇_i, v_lo,i, v_hi,i)`` with
-   ``v_lo = clip((θ_min − θ)/Δt, −θ̇_lim, 0)`` and ``v_hi = clip((θ_max − θ)/Δt, 0, θ̇_lim)``, so
-   ``θ + θ̇ Δt`` stays in ``[θ_min, θ_max]`` (the headroom is shrunk by 1e-12 relative so rounding
-   never crosses a limit) and a joint found outside may move back in but not further out;
-   with an acceleration limit a the bound towards a limit at distance d is also the braking
-   speed ``−aΔt + √((aΔt)² + 2ad)``, so the joint can always stop in time;
+   ``v_lo = clip((θ_min − θ)/T, −θ̇_lim, 0)`` and ``v_hi = clip((θ_max − θ)/T, 0, θ̇_lim)``, so
+   ``θ + θ̇ T`` stays in ``[θ_min, θ_max]`` (the headroom is shrunk by 1e-12 relative so rounding
+   never crosses a limit) and a joint found outside may move back in but not further out.
+   ``T = max(Δt, hold)`` is the longest a command may stay in force: a late or lost sample
+   leaves it in force until the next one or the watchdog's timeout (``hold``, default 0.1 s),
+   not just one period — with ``T = Δt`` a sample 10 ms late let a joint run past its limit.
+   With an acceleration limit a the bound towards a limit at distance d is also the braking
+   speed ``−aT + √((aT)² + 2ad)``, so the joint can always stop in time;
 2b. acceleration bound (beyond the paper): ``θ̇_i`` within ``θ̇_prev ± a Δt`` of the command in
    force, intersected with step 2's window — where the two do not meet (a limit reached
    faster than a allows), the position and speed bounds win;
@@ -46,16 +49,19 @@ def _braking(d, a, dt):
 
 
 @njit
-def velocity_bounds(lim, q, prev, dt, headroom, lo_pv, hi_pv, lo, hi):
-    """Per-joint bounds (rad/s): ``lo_pv ≤ θ̇ ≤ hi_pv`` keep ``q + θ̇ Δt`` within the position
-    limits (and able to brake before them) and θ̇ within the speed limits; ``lo ≤ θ̇ ≤ hi``
-    also keep it within ``prev ± aΔt``. ``lim`` rows: lower, upper, speed, acceleration."""
-    factor = headroom / dt
+def velocity_bounds(lim, q, prev, dt, hold, headroom, lo_pv, hi_pv, lo, hi):
+    """Per-joint bounds (rad/s): ``lo_pv ≤ θ̇ ≤ hi_pv`` keep ``q + θ̇ T`` within the position
+    limits for ``T = max(Δt, hold)`` s (and able to brake before them) and θ̇ within the speed
+    limits; ``lo ≤ θ̇ ≤ hi`` also keep it within ``prev ± aΔt``. ``lim`` rows: lower, upper,
+    speed, acceleration."""
+    horizon = max(dt, hold)
+    factor = headroom / horizon
     for k in range(q.shape[0]):
         a = lim[3, k]
-        x = max((lim[0, k] - q[k]) * factor, -_braking(headroom * (q[k] - lim[0, k]), a, dt))
+        x = max((lim[0, k] - q[k]) * factor,
+                -_braking(headroom * (q[k] - lim[0, k]), a, horizon))  # fmt: skip
         lo_pv[k] = min(max(x, -lim[2, k]), 0.0)
-        x = min((lim[1, k] - q[k]) * factor, _braking(headroom * (lim[1, k] - q[k]), a, dt))
+        x = min((lim[1, k] - q[k]) * factor, _braking(headroom * (lim[1, k] - q[k]), a, horizon))
         hi_pv[k] = min(max(x, 0.0), lim[2, k])
         lo_a = prev[k] - a * dt
         hi_a = prev[k] + a * dt

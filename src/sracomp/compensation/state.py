@@ -68,6 +68,7 @@ PARAM_FIELDS = [
     ("damping", F8),  # m/rad, DLS λ
     ("dt", F8),  # s, control period
     ("headroom", F8),  # position-bound headroom factor (1 − 1e-12)
+    ("limit_hold", F8),  # s, longest a command may stay in force (position bounds' horizon)
     ("max_speed", F8),  # m/s, plausibility envelope: torso speed
     ("max_rate", F8),  # rad/s, plausibility envelope: torso angular rate
     ("horizon", F8),  # s, envelope's longest time; longest rejection run before re-homing

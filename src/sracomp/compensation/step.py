@@ -237,8 +237,8 @@ def frames_task(pr, g, cs, jac_raw, p_raw, rot_raw, q, lim, task, wk):
                wk)  # fmt: skip
     for k in range(n):
         task.q[k] = q[k]
-    velocity_bounds(lim, q, cs.prev, pr.dt, pr.headroom, wk.lo_pv, wk.hi_pv, task.lower,
-                    task.upper)  # fmt: skip
+    velocity_bounds(lim, q, cs.prev, pr.dt, pr.limit_hold, pr.headroom, wk.lo_pv, wk.hi_pv,
+                    task.lower, task.upper)  # fmt: skip
     if pr.needs_target == 1:
         # where the EE must be in Σ_B at the end of the step to be where it was at homing
         correction(g, pr.rotation, wk.nxt_p, wk.nxt_q, p_e, rot, wk.dp_t, wk.r_t, wk.de_t,

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from sracomp.compensation.controller import CompensationController, ControllerConfig
@@ -45,6 +46,8 @@ def build_live_controller(
     if not (math.isfinite(rehome_after) and rehome_after >= timeout):
         raise ConfigError(f"--rehome-after must be >= --timeout ({timeout:g} s)")
     config = method_config(base or ControllerConfig(), spec, dt=1.0 / rate, pinned=pinned)
+    # a command stays in force until the watchdog's timeout: the position limits must hold that long
+    config = dataclasses.replace(config, limit_hold=max(config.limit_hold, timeout))
     live = LiveConfig(
         still_time=still_time, timeout=timeout, rehome_after=rehome_after, keepalive=1.0 / rate
     )
