@@ -71,7 +71,7 @@ def test_loss_and_jitter_thin_and_delay_the_arrivals():
     nominal = sensor.arrival_times(traj.duration)
     assert len(samples) == len(arrivals)
     assert 1.0 - len(arrivals) / len(nominal) == pytest.approx(0.1, abs=0.02)
-    assert np.all(np.diff(arrivals) >= 0.0)
+    assert np.all(np.diff(arrivals) > 0.0)  # strictly: read one after the other
     # each sample's delay past its nominal instant k / rate = its time stamp + latency
     delay = arrivals - (np.array([s.t for s in samples]) - traj.t[0] + sensor.latency)
     assert np.all(delay >= -1e-12)
@@ -236,3 +236,13 @@ def test_late_samples_never_carry_a_joint_past_its_limit(setup, method):
     # no logged row is outside the limits (with a one-period horizon seed 0 had 2 068).
     rec = run_preset(setup, method, "random6d", get_conditions("suit"), seed=0)
     assert rec.run.position_violations == 0 and rec.run.velocity_violations == 0
+
+
+def test_jitter_never_makes_the_controller_refuse_a_sample(setup):
+    # large jitter: samples overtaken by their predecessor's delay still arrive one after the
+    # other, so none is refused as "time does not advance"
+    jittery = Conditions("jittery", 0.0, 60.0, 0.03, 0.001, 0.2, jitter=0.01, loss=0.05)
+    rec = run_experiment(setup, "ours", make_trajectory("fb"), jittery, seed=4)
+    from sracomp.compensation.controller import REFUSED_INPUT
+
+    assert not np.any(rec.result.status & int(REFUSED_INPUT))

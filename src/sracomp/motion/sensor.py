@@ -36,6 +36,9 @@ from sracomp.errors import ConfigError
 from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
 from sracomp.spatial import FloatArray, quat_multiply
 
+#: Least spacing of two arrivals (s): a receiver reads datagrams one after the other.
+RECEIVE_GAP = 1e-4
+
 
 class Sampler(Protocol):
     """What a simulation needs from its sensing: the rate, the nominal arrival instants and
@@ -129,9 +132,11 @@ class SensorModel:
         kept = rng.random(nominal.shape[0]) >= self.loss
         kept[0] = True  # the stream has started
         late = rng.exponential(self.jitter, nominal.shape[0]) if self.jitter > 0 else 0.0
-        arrivals = nominal + late
-        arrivals = arrivals[kept]
-        arrivals = np.maximum.accumulate(arrivals)  # UDP on one link keeps its order
+        arrivals = (nominal + late)[kept]
+        # UDP on one link keeps its order, and datagrams are read one after the other: a sample
+        # overtaken by its predecessor's delay arrives just after it (RECEIVE_GAP s)
+        for k in range(1, arrivals.shape[0]):
+            arrivals[k] = max(arrivals[k], arrivals[k - 1] + RECEIVE_GAP)
         return [s for s, k in zip(samples, kept, strict=True) if k], arrivals
 
     def arrival_times(self, duration: float) -> FloatArray:
