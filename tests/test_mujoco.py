@@ -218,3 +218,16 @@ def test_realistic_servo_adds_little_error(setup):
     kin = run(setup, "rjm", traj, "datasheet", engine="kinematic").run.rms_pos
     mj = run(setup, "rjm", traj, "datasheet").run.rms_pos
     assert mj < 1.5 * kin
+
+
+def test_irregular_arrivals_drive_the_physics_too(setup):
+    """Under the suit conditions (lost packets, jitter) MuJoCo holds each command until the next
+    arrival as the kinematic plant does: the two agree within a millimetre and no limit is
+    crossed."""
+    traj = make_trajectory("ud")
+    suit = get_conditions("suit")
+    phys = run_experiment(setup, "ours", traj, suit, seed=1, engine="mujoco")
+    kin = run_experiment(setup, "ours", traj, suit, seed=1)
+    assert len(phys.result.control_t) < 0.995 * (traj.duration * 60)  # samples were lost
+    assert abs(phys.run.rms_pos - kin.run.rms_pos) < 0.001
+    assert phys.run.position_violations == 0 and phys.run.velocity_violations == 0
