@@ -10,8 +10,11 @@ Classes (each row: inputs tried / handled / mishandled):
 * ``implausible``: a swaying wearer (2 cm, 0.5 Hz) and one injected fault — a position jump that
   stays (1 m, 0.2 m, 0.07 m), a one-frame 1 m glitch, a heading flip for 1, 5 and 60 frames, a
   suit velocity of 1000 m/s for 5 frames —
-  for each live method; handled = every command zero from the fault on while it lasts (the
-  worst command magnitude, rad/s, is reported; a fault that stays must latch REHOME_REQUIRED).
+  for each live method; handled = every command from the fault on, while it lasts, is the
+  controlled stop from the command in force (with the default acceleration limits: each joint
+  brought towards zero by a·Δt, checked against an independent closed form; without them,
+  zero), never compensation (the worst command magnitude while braking, rad/s, is reported;
+  a fault that stays must latch REHOME_REQUIRED).
 * ``fuzz``: ``sracomp.evaluation.faults`` on the controller (steps over rjm, ours' bounded
   solver, nbm, hqp) and on the MVN receiver (datagrams, 70 % mutated).
 * ``flood``: ``sracomp run --send`` on loopback; a sender process streams a 60 Hz sway (homing),
@@ -47,7 +50,7 @@ import numpy as np
 
 from sracomp.compensation.controller import CompensationController, ControllerConfig, StepStatus
 from sracomp.evaluation.experiments import Setup
-from sracomp.evaluation.faults import fuzz_controller, fuzz_receiver, yaw_quat
+from sracomp.evaluation.faults import braked, fuzz_controller, fuzz_receiver, yaw_quat
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.live.builder import build_live_controller
@@ -219,24 +222,33 @@ def run_implausible(setup: Setup) -> dict:
                 rehome_after=2.0,
             )
             ctl.reset(TorsoSample(0.0, _sway(0), yaw_quat(0.0)), setup.q0)
-            worst, latched = 0.0, False
+            acc = None
+            if ctl.config.acceleration_limits:  # the default: the stop decelerates at them
+                acc = ctl.limits.acceleration
+                if ctl.config.max_acceleration > 0.0:
+                    acc = np.full(ctl.n, ctl.config.max_acceleration)
+            worst, latched, followed = 0.0, False, 0
+            prev = np.zeros(ctl.n)
             for k in range(1, 180):
                 p, q = _sway(k), yaw_quat(0.0)
                 faulty = 60 <= k < 60 + frames
                 v = None
                 if faulty:
                     p, q, v = inject(p, q)
-                cmd = ctl.step(TorsoSample(k * DT, p, q, v), setup.q0)
-                if faulty:
+                cmd = ctl.step(TorsoSample(k * DT, p, q, v), setup.q0).copy()
+                if faulty:  # never followed: the controlled stop from the command in force
                     worst = max(worst, float(np.max(np.abs(cmd))))
+                    followed += not np.allclose(cmd, braked(prev, acc, DT), atol=1e-12)
+                prev = cmd
                 latched = latched or bool(ctl.status & StepStatus.REHOME_REQUIRED)
             stays = frames > 6  # longer than the 0.1 s plausibility horizon
-            ok = worst == 0.0 and (latched or not stays)
+            ok = followed == 0 and (latched or not stays)
             rows.append(
                 {
                     "method": method,
                     "fault": name,
                     "worst_rad_s": worst,
+                    "followed": followed,
                     "rehome_required": latched,
                     "handled": ok,
                 }
@@ -567,7 +579,7 @@ def print_report(r: dict) -> None:
             c = r[name]
             detail = "; ".join(f"{k}: {v}" for k, v in c.get("failures", {}).items())
             if name == "implausible":
-                detail = "worst |θ̇| on an implausible sample: " + (
+                detail = "each a controlled stop; worst |θ̇| while braking: " + (
                     f"{max(x['worst_rad_s'] for x in c['rows']):.3g} rad/s"
                 )
             t.add_row(

@@ -124,7 +124,7 @@ def fuzz_controller(
         if implausible:
             # never followed: the command is the controlled stop from the one in force
             report.injected += 1
-            report.followed += not np.allclose(cmd, _braked(prev, accel_limit, dt), atol=1e-12)
+            report.followed += not np.allclose(cmd, braked(prev, accel_limit, dt), atol=1e-12)
             report.worst_after_implausible = max(
                 report.worst_after_implausible, float(np.max(np.abs(cmd)))
             )
@@ -142,8 +142,10 @@ def fuzz_controller(
     return report
 
 
-def _braked(prev: FloatArray, accel: FloatArray | None, dt: float) -> FloatArray:
-    """The controlled stop's next command, written out independently of the kernel."""
+def braked(prev: FloatArray, accel: FloatArray | None, dt: float) -> FloatArray:
+    """The controlled stop's next command (rad/s) from the command in force ``prev``, each
+    joint brought towards zero by at most ``accel`` × ``dt`` (rad/s², s; None: zero at once) —
+    written out independently of the kernel."""
     if accel is None:
         return np.zeros_like(prev)
     return np.sign(prev) * np.maximum(np.abs(prev) - accel * dt, 0.0)
