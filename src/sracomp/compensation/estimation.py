@@ -179,6 +179,34 @@ def correct_cov(p, row, g0, g1, g2):
 
 
 @njit
+def shared_update(x, p, row, z, r2):
+    """Correct x (state, axis) by a measurement z (axis) of state ``row`` (0 the value, 1 the
+    rate) of variance r2 on every axis, with one 3×3 covariance P shared by the axes."""
+    s = p[row, row] + r2
+    g0, g1, g2 = p[0, row] / s, p[1, row] / s, p[2, row] / s
+    for a in range(3):
+        innov = z[a] - x[row, a]
+        x[0, a] += g0 * innov
+        x[1, a] += g1 * innov
+        x[2, a] += g2 * innov
+    correct_cov(p, row, g0, g1, g2)
+
+
+@njit
+def axis_update(xs, p, row, z, r2):
+    """Correct one axis' state xs (3,) and covariance P (3×3) by a measurement z of state
+    ``row`` of variance r2; returns the innovation and its variance (for a likelihood)."""
+    s = p[row, row] + r2
+    g0, g1, g2 = p[0, row] / s, p[1, row] / s, p[2, row] / s
+    innov = z - xs[row]
+    xs[0] += g0 * innov
+    xs[1] += g1 * innov
+    xs[2] += g2 * innov
+    correct_cov(p, row, g0, g1, g2)
+    return innov, s
+
+
+@njit
 def kalman_step(x, p, q, r2, z, dt, qm, zv, has_v, rv2):
     """The constant-acceleration filter over dt, then the correction with z (and, with
     ``has_v``, with the rate measurement zv of variance rv2): x (state, axis), one 3×3
@@ -189,23 +217,9 @@ def kalman_step(x, p, q, r2, z, dt, qm, zv, has_v, rv2):
         x[1, a] += dt * x[2, a]
     process_noise(q, dt, qm)
     propagate_cov(p, dt, qm, p)
-    s = p[0, 0] + r2
-    g0, g1, g2 = p[0, 0] / s, p[1, 0] / s, p[2, 0] / s
-    for a in range(3):
-        innov = z[a] - x[0, a]
-        x[0, a] += g0 * innov
-        x[1, a] += g1 * innov
-        x[2, a] += g2 * innov
-    correct_cov(p, 0, g0, g1, g2)
+    shared_update(x, p, 0, z, r2)
     if has_v:
-        s = p[1, 1] + rv2
-        g0, g1, g2 = p[0, 1] / s, p[1, 1] / s, p[2, 1] / s
-        for a in range(3):
-            innov = zv[a] - x[1, a]
-            x[0, a] += g0 * innov
-            x[1, a] += g1 * innov
-            x[2, a] += g2 * innov
-        correct_cov(p, 1, g0, g1, g2)
+        shared_update(x, p, 1, zv, rv2)
 
 
 @njit
@@ -268,24 +282,12 @@ def imm_step(x, p, mu, stay, q, walk, r2, z, dt, x_old, p_old, qm, zv, has_v, rv
                 x[1, a, 1] = m1 + dt * m2
                 x[1, a, 2] = m2
                 propagate_cov(pj, dt, qm, pj)
-            s = pj[0, 0] + r2
-            g0, g1, g2 = pj[0, 0] / s, pj[1, 0] / s, pj[2, 0] / s
-            innov = z[a] - x[j, a, 0]
-            x[j, a, 0] += g0 * innov
-            x[j, a, 1] += g1 * innov
-            x[j, a, 2] += g2 * innov
-            correct_cov(pj, 0, g0, g1, g2)
+            innov, s = axis_update(x[j, a], pj, 0, z[a], r2)
             lik = _gauss(innov, s)
             if has_v and j == 0:
                 lik *= _gauss(zv[a], rv2)
             elif has_v:
-                s = pj[1, 1] + rv2
-                g0, g1, g2 = pj[0, 1] / s, pj[1, 1] / s, pj[2, 1] / s
-                innov = zv[a] - x[j, a, 1]
-                x[j, a, 0] += g0 * innov
-                x[j, a, 1] += g1 * innov
-                x[j, a, 2] += g2 * innov
-                correct_cov(pj, 1, g0, g1, g2)
+                innov, s = axis_update(x[j, a], pj, 1, zv[a], rv2)
                 lik *= _gauss(innov, s)
             if j == 0:
                 lik0 = lik
