@@ -56,7 +56,9 @@ def test_bag_replay_equals_mvnx_replay(tmp_path, capsys):
     results = {}
     for label, path in (("bag", bag), ("mvnx", mvnx)):
         out = tmp_path / label
-        code = main(["replay", str(path), "--method", "rjm", "--out", str(out), "--no-figure"])
+        # rjm_fd: the poses alone (rjm would take the MVNX file's velocities, which TF lacks)
+        args = ["replay", str(path), "--method", "rjm_fd", "--out", str(out), "--no-figure"]
+        code = main(args)
         assert code == 0, capsys.readouterr().err
         results[label] = json.loads((out / "metrics.json").read_text())["indices"]
     assert results["bag"]["rms_pos"] == pytest.approx(results["mvnx"]["rms_pos"], abs=2e-5)
@@ -72,7 +74,7 @@ def test_bag_replay_equals_the_preset_run(setup, tmp_path):
 
     times = got.trajectory.t
     p, q, _, _ = traj.interpolate(traj.t[0] + times)
-    direct = TorsoTrajectory(times, p, q, name="fb")
+    direct = TorsoTrajectory(times, p, q, name="fb", recorded=True)  # poses only, as the bag
     a = run_experiment(setup, "ours", got.trajectory, cond).run
     b = run_experiment(setup, "ours", direct, cond).run
     assert a.rms_pos == pytest.approx(b.rms_pos, rel=1e-6)

@@ -17,7 +17,7 @@ from sracomp.evaluation.experiments import run_experiment, run_preset
 from sracomp.evaluation.smoothing import SmoothedSensor, rts_smooth
 from sracomp.motion.presets import make_trajectory
 from sracomp.motion.sensor import SensorModel
-from sracomp.motion.trajectory import TorsoSample
+from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
 from sracomp.sim.conditions import Conditions, get_conditions
 
 
@@ -246,3 +246,21 @@ def test_jitter_never_makes_the_controller_refuse_a_sample(setup):
     from sracomp.compensation.controller import REFUSED_INPUT
 
     assert not np.any(rec.result.status & int(REFUSED_INPUT))
+
+
+def test_a_recordings_velocity_channel_is_what_the_file_carried():
+    t = np.linspace(0.0, 4.0, 241)
+    p = np.column_stack((0.05 * t, 0 * t, 1.2 + 0 * t))
+    q = np.tile([1.0, 0, 0, 0], (t.size, 1))
+    v = np.tile([0.3, 0.0, 0.0], (t.size, 1))  # deliberately not dp/dt: the file's own value
+    sensor = SensorModel(latency=0.0, noise_pos=0, noise_rot=0, velocity=True)
+    arr = sensor.arrival_times(3.0)
+    poses_only = TorsoTrajectory(t, p, q, recorded=True)
+    assert all(s.v is None and s.w is None for s in sensor.measure(poses_only, arr))
+    with_v = TorsoTrajectory(t, p, q, v, recorded=True)
+    samples = sensor.measure(with_v, arr)
+    assert all(s.v == pytest.approx([0.3, 0, 0]) and s.w is None for s in samples)
+    # derived trajectories keep the record
+    assert not with_v.from_time(1.0).has_w and with_v.in_world(np.eye(3)).has_v
+    generated = TorsoTrajectory(t, p, q)  # a preset: its velocities are its truth
+    assert all(s.v is not None and s.w is not None for s in sensor.measure(generated, arr))

@@ -162,7 +162,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
         report = f"{report}\n{warning}"
     if args.conditions == "recorded":
         rate = float(1.0 / np.median(np.diff(traj.t)))
-        cond = Conditions("recorded", 0.0, rate, 0.0, 0.0, 0.0)
+        # the file's own samples: no added delay or noise, its velocities (if any) as recorded
+        cond = Conditions("recorded", 0.0, rate, 0.0, 0.0, 0.0,
+                          suit_velocity=traj.has_v or traj.has_w, noise_vel=0.0,
+                          noise_angvel_deg=0.0, velocity_lag=0.0)  # fmt: skip
     else:
         cond = pick_conditions(args.conditions, known)
     setup = build_setup(args, controller)

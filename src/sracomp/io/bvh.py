@@ -290,7 +290,12 @@ def read_bvh_torso(
     q = np.column_stack((quat_xyzw[:, 3], quat_xyzw[:, :3]))
     t = np.arange(len(p)) * motion.frame_time
     traj = TorsoTrajectory(
-        t, p, q, name=Path(path).stem, source=f"{path} (joint {joint}, units {units}, {up} up)"
+        t,
+        p,
+        q,
+        name=Path(path).stem,
+        source=f"{path} (joint {joint}, units {units}, {up} up)",
+        recorded=True,
     )
     return BvhTorso(traj, joint, len(p), 1.0 / motion.frame_time, units, guessed, up)
 

@@ -231,6 +231,7 @@ def _fit(
         q,
         name=path.stem,
         source=f"{path} (markers {', '.join(markers)}, {rate:g} Hz)",
+        recorded=True,
     )
     ok = resid[usable]
     return MarkerTorso(

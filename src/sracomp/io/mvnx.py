@@ -411,6 +411,7 @@ def read_torso(path: str | Path, segment: str = "T8") -> MvnxTorso:
         rows("w", 3) if has_w else None,
         name=Path(path).stem,
         source=f"{path} (segment {segment}, {header.frame_rate:g} Hz, MVNX v{header.version})",
+        recorded=True,
     )
     return MvnxTorso(traj, header, reader.stats, segment)
 

@@ -97,4 +97,6 @@ def read_torso_csv(path: str | Path) -> TorsoTrajectory:
         row, why = problem
         raise TrajectoryError(f"{p}: line {row + 2}: {why}")
     v = data[:, 8:11] if has_v else None
-    return TorsoTrajectory(data[:, 0], data[:, 1:4], data[:, 4:8], v, name=p.stem, source=str(p))
+    return TorsoTrajectory(
+        data[:, 0], data[:, 1:4], data[:, 4:8], v, name=p.stem, source=str(p), recorded=True
+    )

@@ -165,10 +165,17 @@ class SensorModel:
             v = v + extra.normal(0.0, self.noise_vel, size=(n, 3)) if self.noise_vel else v
             w = w + extra.normal(0.0, self.noise_angvel, size=(n, 3)) if self.noise_angvel else w
         p = p + self._position_error(arrivals, extra)
-        has_v = self.true_velocity or self.velocity
-        if not has_v:
-            return [TorsoSample(float(t_meas[k]), p[k], q[k]) for k in range(n)]
-        return [TorsoSample(float(t_meas[k]), p[k], q[k], v[k], w[k]) for k in range(n)]
+        if self.true_velocity:
+            return [TorsoSample(float(t_meas[k]), p[k], q[k], v[k], w[k]) for k in range(n)]
+        # the suit's channel carries what was measured: a recording's own velocities only
+        keep_v = self.velocity and traj.has_v
+        keep_w = self.velocity and traj.has_w
+        return [
+            TorsoSample(
+                float(t_meas[k]), p[k], q[k], v[k] if keep_v else None, w[k] if keep_w else None
+            )
+            for k in range(n)
+        ]
 
     def _position_error(self, arrivals: FloatArray, rng: np.random.Generator) -> FloatArray:
         """Drift (random walk) plus re-anchoring jumps (steps that stay) at ``arrivals`` (m)."""

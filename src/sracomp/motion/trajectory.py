@@ -132,6 +132,7 @@ class TorsoTrajectory:
         *,
         name: str = "trajectory",
         source: str = "",
+        recorded: bool = False,
     ) -> None:
         t = np.asarray(t, dtype=np.float64)
         p = np.asarray(p, dtype=np.float64)
@@ -167,6 +168,10 @@ class TorsoTrajectory:
                 raise TrajectoryError(f"{where}: {label} must be finite and ({n}, 3)")
         self.name = name
         self.source = source
+        # Whether the velocities are measurements a sensor would stream: a generated motion's
+        # are its truth (True); a recording's only where the file carried them.
+        self.has_v = not recorded or v is not None
+        self.has_w = not recorded or w is not None
 
     @property
     def duration(self) -> float:
@@ -236,7 +241,7 @@ class TorsoTrajectory:
             self.w @ rot.T,
             name=self.name if name is None else name,
             source=self.source,
-        )
+        )._measured_as(self)
 
     def from_time(self, t0: float) -> TorsoTrajectory:
         """The samples at ``t ≥ t0`` (s, on this trajectory's clock), re-timed to start at 0.
@@ -258,7 +263,12 @@ class TorsoTrajectory:
             self.w[keep],
             name=self.name,
             source=self.source,
-        )
+        )._measured_as(self)
+
+    def _measured_as(self, other: TorsoTrajectory) -> TorsoTrajectory:
+        """This trajectory with ``other``'s record of which velocities were measured."""
+        self.has_v, self.has_w = other.has_v, other.has_w
+        return self
 
     def window_motion(self, start: float, length: float) -> float:
         """Largest distance (m) of the torso position from its mean over ``[start, start+length]``

@@ -192,6 +192,7 @@ def read_bag_torso(
             w,
             name=Path(path).stem,
             source=f"{path} ({used})",
+            recorded=True,
         )
     except TrajectoryError as exc:
         raise BagError(f"{path}: {exc}") from None
