@@ -1,5 +1,5 @@
-"""Mutation check of the signs that matter: each mutation is applied to a copy of the sources
-and ``tests/test_physics.py`` must fail on it.
+"""Mutation check of the signs and terms that matter: each mutation is applied to a copy of the
+sources and its test file must fail on it.
 
 Usage: python tests/mutation_check.py   (about a minute per mutation: the kernels recompile)
 
@@ -7,9 +7,17 @@ Mutations:
 
 * ``lever arm``: J_B ẋ_B's linear part ``v + ω × p`` becomes ``v − ω × p``;
 * ``omega_B``: the base angular velocity to cancel, ω_B, changes sign;
-* ``quaternion error order``: ΔQ = Q_d ⊗ Q_c⁻¹ becomes Q_c ⊗ Q_d⁻¹.
+* ``quaternion error order``: ΔQ = Q_d ⊗ Q_c⁻¹ becomes Q_c ⊗ Q_d⁻¹ (these three against
+  ``tests/test_physics.py``);
+* ``velocity row``: the fused velocity corrects the acceleration instead of the rate;
+* ``J_l inverse``: the −½ φ× term of J_l(φ)⁻¹ changes sign;
+* ``noise estimate``: the third differences' 20 σ² becomes σ² × 20/3 (a wrong variance factor);
+* ``watchdog``: a gap past the timeout keeps the last command instead of the controlled stop;
+* ``arrival order``: jittered arrivals may equal their predecessor;
+* ``limit horizon``: the position bounds hold for one period only (these six against
+  ``tests/test_suit_sensing.py``).
 
-The formulas live once (``compensation/frames.py``), so each mutation is one edit there.
+The formulas live once, so each mutation is an edit or two there.
 
 Prints one line per mutation with the tests that caught it; exits 1 if one survived.
 """
@@ -25,35 +33,98 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 COMP = "src/sracomp/compensation"
-MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
-    "lever arm": [
-        (f"{COMP}/frames.py", "lin0 = v0[0] + (", "lin0 = v0[0] - ("),
-        (f"{COMP}/frames.py", "lin1 = v0[1] + (", "lin1 = v0[1] - ("),
-        (f"{COMP}/frames.py", "lin2 = v0[2] + (", "lin2 = v0[2] - ("),
-    ],
-    "omega_B": [
-        (
-            f"{COMP}/frames.py",
-            "w_b[i] = r_b0[0, i] * w0[0] + r_b0[1, i] * w0[1] + r_b0[2, i] * w0[2]",
-            "w_b[i] = -(r_b0[0, i] * w0[0] + r_b0[1, i] * w0[1] + r_b0[2, i] * w0[2])",
-        ),
-    ],
-    "quaternion error order": [
-        (
-            f"{COMP}/frames.py",
-            "qmul_conj(g.q_e0, fw.f_qe, fw.f_dq)",
-            "qmul_conj(fw.f_qe, g.q_e0, fw.f_dq)",
-        ),
-        (
-            f"{COMP}/frames.py",
-            "qmul_conj(fw.f_des, fw.f_cur, fw.f_dq)",
-            "qmul_conj(fw.f_cur, fw.f_des, fw.f_dq)",
-        ),
-    ],
+PHYSICS, SUIT = "test_physics.py", "test_suit_sensing.py"
+MUTATIONS: dict[str, tuple[str, list[tuple[str, str, str]]]] = {
+    "lever arm": (
+        PHYSICS,
+        [
+            (f"{COMP}/frames.py", "lin0 = v0[0] + (", "lin0 = v0[0] - ("),
+            (f"{COMP}/frames.py", "lin1 = v0[1] + (", "lin1 = v0[1] - ("),
+            (f"{COMP}/frames.py", "lin2 = v0[2] + (", "lin2 = v0[2] - ("),
+        ],
+    ),
+    "omega_B": (
+        PHYSICS,
+        [
+            (
+                f"{COMP}/frames.py",
+                "w_b[i] = r_b0[0, i] * w0[0] + r_b0[1, i] * w0[1] + r_b0[2, i] * w0[2]",
+                "w_b[i] = -(r_b0[0, i] * w0[0] + r_b0[1, i] * w0[1] + r_b0[2, i] * w0[2])",
+            ),
+        ],
+    ),
+    "quaternion error order": (
+        PHYSICS,
+        [
+            (
+                f"{COMP}/frames.py",
+                "qmul_conj(g.q_e0, fw.f_qe, fw.f_dq)",
+                "qmul_conj(fw.f_qe, g.q_e0, fw.f_dq)",
+            ),
+            (
+                f"{COMP}/frames.py",
+                "qmul_conj(fw.f_des, fw.f_cur, fw.f_dq)",
+                "qmul_conj(fw.f_cur, fw.f_des, fw.f_dq)",
+            ),
+        ],
+    ),
+    "velocity row": (
+        SUIT,
+        [
+            (
+                f"{COMP}/estimation.py",
+                "shared_update(x, p, 1, zv, rv2)",
+                "shared_update(x, p, 2, zv, rv2)",
+            ),
+            (
+                f"{COMP}/estimation.py",
+                "axis_update(x[j, a], pj, 1, zv[a], rv2)",
+                "axis_update(x[j, a], pj, 2, zv[a], rv2)",
+            ),
+        ],
+    ),
+    "J_l inverse": (
+        SUIT,
+        [
+            (
+                f"{COMP}/linalg.py",
+                "out[0] = x[0] - 0.5 * kx0 + c * kk0",
+                "out[0] = x[0] + 0.5 * kx0 + c * kk0",
+            ),
+        ],
+    ),
+    "noise estimate": (
+        SUIT,
+        [
+            (f"{COMP}/estimation.py", "(e_pos / 60.0 - st.var_pos)", "(e_pos / 20.0 - st.var_pos)"),
+        ],
+    ),
+    "watchdog": (
+        SUIT,
+        [
+            (
+                "src/sracomp/sim/loop.py",
+                "plant.hold(np.array(controller.brake()), min(t + period, t_next))",
+                "plant.hold(cmd, min(t + period, t_next))",
+            ),
+        ],
+    ),
+    "arrival order": (
+        SUIT,
+        [
+            ("src/sracomp/motion/sensor.py", "RECEIVE_GAP = 1e-4", "RECEIVE_GAP = 0.0"),
+        ],
+    ),
+    "limit horizon": (
+        SUIT,
+        [
+            (f"{COMP}/limits.py", "horizon = max(dt, hold)", "horizon = dt"),
+        ],
+    ),
 }
 
 
-def run(name: str, edits: list[tuple[str, str, str]]) -> list[str]:
+def run(name: str, tests: str, edits: list[tuple[str, str, str]]) -> list[str]:
     """Failed test ids with the mutation applied."""
     with tempfile.TemporaryDirectory() as tmp:
         copy = Path(tmp) / "src"
@@ -67,7 +138,7 @@ def run(name: str, edits: list[tuple[str, str, str]]) -> list[str]:
         env = dict(os.environ, PYTHONPATH=str(copy), NUMBA_CACHE_DIR=str(Path(tmp) / "nb"))
         out = subprocess.run(
             [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rf",
-             str(ROOT / "tests" / "test_physics.py")],
+             str(ROOT / "tests" / tests)],
             cwd=ROOT, env=env, capture_output=True, text=True,
         )  # fmt: skip
     return [ln.split()[1] for ln in out.stdout.splitlines() if ln.startswith("FAILED")]
@@ -75,8 +146,8 @@ def run(name: str, edits: list[tuple[str, str, str]]) -> list[str]:
 
 def main() -> int:
     survived = 0
-    for name, edits in MUTATIONS.items():
-        failed = run(name, edits)
+    for name, (tests, edits) in MUTATIONS.items():
+        failed = run(name, tests, edits)
         caught = ", ".join(f.split("::", 1)[1] for f in failed) or "nothing: SURVIVED"
         print(f"{name:24s} caught by {len(failed)} test(s): {caught}", flush=True)
         survived += not failed
