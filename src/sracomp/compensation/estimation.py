@@ -72,6 +72,10 @@ ADAPT_TAU = 2.0
 ADAPT_WARMUP = 10
 ADAPT_FLOOR_POS = 5e-5
 ADAPT_FLOOR_ROT = 1e-4
+#: Standard deviations the filters start with at homing, (position, rotation): of the rate
+#: (m/s, rad/s) and of the acceleration (m/s², rad/s²).
+START_RATE_SD = (0.01, 0.02)
+START_ACC_SD = (0.1, 0.2)
 
 
 @dataclass
@@ -336,8 +340,8 @@ def estimator_reset(code, tu, st, t, p, qh, v, has_v, w, has_w):
     st.mp[:] = 0.0
     for f in range(2):
         r = tu.r_pos if f == 0 else tu.r_rot
-        rate_sd = 0.01 if f == 0 else 0.02
-        acc_sd = 0.1 if f == 0 else 0.2
+        rate_sd = START_RATE_SD[f]
+        acc_sd = START_ACC_SD[f]
         for a in range(3):
             value = p[a] if f == 0 else 0.0
             st.kx[f, 0, a] = value

@@ -22,11 +22,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sracomp.compensation.estimation import KalmanTuning
-from sracomp.compensation.linalg import left_jacobian_inverse_apply
+from sracomp.compensation.estimation import (
+    START_ACC_SD,
+    START_RATE_SD,
+    KalmanTuning,
+    process_noise,
+    propagate_cov,
+    shared_update,
+)
+from sracomp.compensation.linalg import left_jacobian_inverse_apply, qmul_conj, quat_log, rotate_by
 from sracomp.motion.sensor import SensorModel
 from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
-from sracomp.spatial import FloatArray, quat_conjugate, quat_from_rotvec, quat_multiply
+from sracomp.spatial import FloatArray
 
 
 def rts_smooth(
@@ -36,58 +43,44 @@ def rts_smooth(
     meas: float,
     rate: FloatArray | None = None,
     meas_rate: float = 1.0,
+    start_sd: tuple[float, float] = (START_RATE_SD[0], START_ACC_SD[0]),
 ) -> tuple[FloatArray, FloatArray]:
     """Smoothed value and rate of ``z`` (N, 3) measured at times ``t`` (s), per axis, under
     the constant-acceleration model with white-jerk PSD ``process`` and measurement noise
     standard deviation ``meas`` (and, with ``rate`` (N, 3), rate measurements of standard
-    deviation ``meas_rate``). Starts at rest at the first measurement, as the controller's
-    filters do. Returns ``(value, rate)``, both (N, 3)."""
+    deviation ``meas_rate``). The forward pass is the controller's own Kalman kernels
+    (:func:`~sracomp.compensation.estimation.process_noise`, ``propagate_cov``,
+    ``shared_update``), starting at rest at the first measurement with the rate and
+    acceleration standard deviations ``start_sd`` (default the controller's position filter's);
+    the
+    backward pass is Rauch–Tung–Striebel's. Returns ``(value, rate)``, both (N, 3)."""
     n = len(t)
-    x = np.zeros((n, 3, 3))  # filtered (sample, state, axis)
+    xf = np.zeros((n, 3, 3))  # filtered (sample, state, axis)
     xp = np.zeros((n, 3, 3))  # predicted
     pf = np.zeros((n, 3, 3))
     pp = np.zeros((n, 3, 3))
-    f_all = np.zeros((n, 3, 3))
+    fm = np.zeros((n, 3, 3))  # transition into each sample
     state = np.zeros((3, 3))
     state[0] = z[0]
-    cov = np.diag([meas**2, 0.01**2, 0.1**2])
+    cov = np.diag([meas**2, start_sd[0] ** 2, start_sd[1] ** 2])
+    qm = np.zeros((3, 3))
     for k in range(n):
         if k > 0:
-            dt = t[k] - t[k - 1]
-            f = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-            d2 = dt * dt
-            qm = process * np.array(
-                [[d2 * d2 * dt / 20, d2 * d2 / 8, d2 * dt / 6],
-                 [d2 * d2 / 8, d2 * dt / 3, d2 / 2],
-                 [d2 * dt / 6, d2 / 2, dt]]
-            )  # fmt: skip
-            state = f @ state
-            cov = f @ cov @ f.T + qm
-            f_all[k] = f
+            dt = float(t[k] - t[k - 1])
+            fm[k] = [[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]]
+            state = fm[k] @ state
+            process_noise(process, dt, qm)
+            propagate_cov(cov, dt, qm, cov)
         xp[k], pp[k] = state, cov
-        rows = [(0, z[k], meas**2)]
+        shared_update(state, cov, 0, z[k], meas**2)
         if rate is not None:
-            rows.append((1, rate[k], meas_rate**2))
-        for i, zi, r2 in rows:  # sequential scalar updates, the same gain on every axis
-            s = cov[i, i] + r2
-            gain = cov[:, i] / s
-            state = state + np.outer(gain, zi - state[i])
-            cov = cov - np.outer(gain, cov[i])
-        x[k], pf[k] = state, cov
-    smooth = x.copy()
+            shared_update(state, cov, 1, rate[k], meas_rate**2)
+        xf[k], pf[k] = state, cov
+    smooth = xf.copy()
     for k in range(n - 2, -1, -1):
-        c = pf[k] @ f_all[k + 1].T @ np.linalg.inv(pp[k + 1])
-        smooth[k] = x[k] + c @ (smooth[k + 1] - xp[k + 1])
+        c = pf[k] @ fm[k + 1].T @ np.linalg.inv(pp[k + 1])
+        smooth[k] = xf[k] + c @ (smooth[k + 1] - xp[k + 1])
     return smooth[:, 0, :], smooth[:, 1, :]
-
-
-def _log(q: FloatArray) -> FloatArray:
-    """Rotation vectors (N, 3) of unit quaternions (N, 4), w, x, y, z."""
-    q = np.where(q[:, :1] < 0.0, -q, q)
-    s = np.linalg.norm(q[:, 1:], axis=1)
-    angle = 2.0 * np.arctan2(s, q[:, 0])
-    scale = np.where(s > 1e-12, angle / np.where(s > 0, s, 1.0), 2.0)
-    return q[:, 1:] * scale[:, None]
 
 
 def smooth_samples(
@@ -97,23 +90,27 @@ def smooth_samples(
     sensor's stated noise as the measurement noise and ``tuning``'s process noise."""
     t = np.array([s.t for s in samples])
     p = np.array([s.p for s in samples])
-    q = np.array([s.q for s in samples])
     has_v = all(s.v is not None for s in samples)
     has_w = all(s.w is not None for s in samples)
-    r_pos = max(sensor.noise_pos, 1e-5)
-    r_rot = max(sensor.noise_rot, 1e-5)
     v = np.array([s.v for s in samples]) if has_v else None
-    p_s, _ = rts_smooth(t, p, tuning.process_pos, r_pos, v, max(sensor.noise_vel, 1e-4))
-    q0 = q[0]
-    phi = _log(quat_multiply(q.T, np.tile(quat_conjugate(q0), (len(q), 1)).T).T)
-    rate = None
-    if has_w:
-        rate = np.zeros_like(phi)
-        for k, s in enumerate(samples):
+    p_s, _ = rts_smooth(t, p, tuning.process_pos, max(sensor.noise_pos, 1e-5), v,
+                        max(sensor.noise_vel, 1e-4))  # fmt: skip
+    q0 = np.asarray(samples[0].q, dtype=np.float64)
+    phi = np.zeros((len(samples), 3))  # φ = log(q ⊗ q₀*), and φ̇ = J_l(φ)⁻¹ ω
+    rate = np.zeros_like(phi) if has_w else None
+    tmp = np.zeros(4)
+    for k, s in enumerate(samples):
+        qmul_conj(np.asarray(s.q, dtype=np.float64), q0, tmp)
+        quat_log(tmp, phi[k])
+        if rate is not None:
             left_jacobian_inverse_apply(phi[k], np.asarray(s.w, dtype=np.float64), rate[k])
-    phi_s, _ = rts_smooth(t, phi, tuning.process_rot, r_rot, rate,
+    # (the rotation starts with the position's start deviations, as since the first release;
+    # the controller's rotation filter starts with START_*_SD[1])
+    phi_s, _ = rts_smooth(t, phi, tuning.process_rot, max(sensor.noise_rot, 1e-5), rate,
                           max(sensor.noise_angvel, 1e-5))  # fmt: skip
-    q_s = np.array([quat_multiply(quat_from_rotvec(f), q0) for f in phi_s])
+    q_s = np.zeros((len(samples), 4))
+    for k in range(len(samples)):
+        rotate_by(q0, phi_s[k], q_s[k], tmp)  # exp(φ) ⊗ q₀
     return TorsoTrajectory(t, p_s, q_s, name="rts-smoothed samples")
 
 
@@ -136,14 +133,13 @@ class SmoothedSensor:
         return self.noisy.arrival_times(duration)
 
     def observe(self, traj: TorsoTrajectory) -> tuple[list[TorsoSample], FloatArray]:
-        """The smoothed samples at every nominal instant and those instants (s)."""
+        """The smoothed samples at every nominal instant and those instants (s): the smoothed
+        take sampled as the oracle samples the truth (no latency, no noise, the mean velocity
+        over the period the command is held), on the take's own clock."""
         noisy, _ = self.noisy.observe(traj)
         smooth = smooth_samples(noisy, self.tuning, self.noisy)
         arrivals = self.arrival_times(traj.duration)
-        t = traj.t[0] + arrivals
-        period = 1.0 / self.rate
-        p, q, _, _ = smooth.interpolate(t)
-        p1, q1, _, _ = smooth.interpolate(t + period)
-        v = (p1 - p) / period
-        w = _log(quat_multiply(q1.T, (q * [1, -1, -1, -1]).T).T) / period
-        return [TorsoSample(float(t[k]), p[k], q[k], v[k], w[k]) for k in range(len(t))], arrivals
+        exact = SensorModel(rate=self.rate, latency=0.0, noise_pos=0.0, noise_rot=0.0,
+                            true_velocity=True)  # fmt: skip
+        # the smoothed take starts at the first sample's stamp, a latency before traj's start
+        return exact.measure(smooth, arrivals + (traj.t[0] - smooth.t[0])), arrivals
