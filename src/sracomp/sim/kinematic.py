@@ -25,7 +25,7 @@ from sracomp.kinematics.arm import JointLimits
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.sensor import Sampler
 from sracomp.motion.trajectory import TorsoTrajectory
-from sracomp.sim.loop import control_loop
+from sracomp.sim.loop import control_loop, sense
 from sracomp.spatial import FloatArray, matrix_to_quat, quat_to_matrix
 
 
@@ -155,13 +155,7 @@ def simulate(
     ``progress``, if given, is called with the fraction done every few hundred steps.
     """
     arm = controller.arm
-    period = 1.0 / sensor.rate
-    if abs(period - controller.config.dt) > 1e-12:
-        raise ValueError(
-            f"controller period {controller.config.dt} s does not match the sensor's {period} s"
-        )
-    samples, arrivals = sensor.observe(trajectory)
-    nominal = sensor.arrival_times(trajectory.duration)  # the log's grid: substeps per period
+    samples, arrivals, nominal, period = sense(controller, trajectory, sensor)
     frac = np.arange(substeps) / substeps
     t_log = (nominal[:, None] + frac[None, :] * period).reshape(-1)
     torso_p, torso_q, _, _ = trajectory.interpolate(trajectory.t[0] + t_log)

@@ -20,7 +20,8 @@ import numpy as np
 
 from sracomp.compensation.controller import CompensationController, StepStatus
 from sracomp.kinematics.mount import Mount
-from sracomp.motion.trajectory import TorsoSample, mean_sample
+from sracomp.motion.sensor import Sampler
+from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory, mean_sample
 from sracomp.spatial import FloatArray, matrix_to_quat, quat_to_matrix
 
 #: The live watchdog's input timeout (s, :class:`~sracomp.live.safety.Watchdog`'s default).
@@ -73,6 +74,21 @@ def homing_target(
         home.p_h0, home.r_i_h0.T, home.p_e0_b, quat_to_matrix(home.q_e0_b)
     )
     return p, matrix_to_quat(r)
+
+
+def sense(
+    controller: CompensationController, trajectory: TorsoTrajectory, sensor: Sampler
+) -> tuple[list[TorsoSample], FloatArray, FloatArray, float]:
+    """What the controller receives of ``trajectory`` through ``sensor``: the samples, their
+    arrival times (s), the nominal instants ``k / rate`` (s, a plant's logging grid) and the
+    control period (s), which must equal ``controller.config.dt``."""
+    period = 1.0 / sensor.rate
+    if abs(period - controller.config.dt) > 1e-12:
+        raise ValueError(
+            f"controller period {controller.config.dt} s does not match the sensor's {period} s"
+        )
+    samples, arrivals = sensor.observe(trajectory)
+    return samples, arrivals, sensor.arrival_times(trajectory.duration), period
 
 
 def control_loop(

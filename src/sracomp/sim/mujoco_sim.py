@@ -45,7 +45,7 @@ from sracomp.errors import SracompError
 from sracomp.motion.sensor import Sampler
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.kinematic import SimulationResult
-from sracomp.sim.loop import control_loop
+from sracomp.sim.loop import control_loop, sense
 from sracomp.sim.mujoco_model import JointDynamics, build_mjcf
 from sracomp.spatial import FloatArray, matrix_to_quat
 
@@ -230,15 +230,9 @@ def simulate_mujoco(
     without video and ``video.messages`` says why. ``view`` opens MuJoCo's interactive viewer
     (needs a display).
     """
-    period = 1.0 / sensor.rate
-    if abs(period - controller.config.dt) > 1e-12:
-        raise ValueError(
-            f"controller period {controller.config.dt} s does not match the sensor's {period} s"
-        )
-    sub = max(1, round(period * physics_rate))
+    samples, arrivals, nominal, period = sense(controller, trajectory, sensor)
+    sub = max(1, round(period * physics_rate))  # the physics grid: sub steps a period
     dt = period / sub
-    samples, arrivals = sensor.observe(trajectory)
-    nominal = sensor.arrival_times(trajectory.duration)  # the physics grid: sub steps a period
     k_total = nominal.shape[0]
     t_phys = (nominal[:, None] + (np.arange(sub) * dt)[None, :]).reshape(-1)
     torso_p, torso_q, _, _ = trajectory.interpolate(trajectory.t[0] + t_phys)
