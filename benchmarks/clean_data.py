@@ -16,11 +16,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-from pathlib import Path
 
 from sracomp.compensation.methods import get_method
 from sracomp.evaluation.experiments import Setup, run_experiment
-from sracomp.evaluation.runs import write_text
+from sracomp.evaluation.runs import write_report
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import PRESETS, make_trajectory
@@ -64,10 +63,7 @@ def main() -> None:
         wins += sum(o <= r for o, r in zip(rms["ours"], rms["rjm"], strict=True))
         parts.append("")
     parts.append(f"ours ≤ rjm on {wins} of {len(presets) * len(CLEAN)} clean cells.")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    write_text(out / "clean.md", "\n".join(parts) + "\n")
-    print("\n".join(parts))
+    print(write_report(args.out, "clean.md", parts), end="")
 
 
 if __name__ == "__main__":

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 
 import numpy as np
 import pytest
@@ -18,6 +20,7 @@ from sracomp.spatial import quat_from_rotvec, quat_to_matrix
 
 pytest.importorskip("mujoco")
 from sracomp.sim.mujoco_sim import (
+    SERVOS,
     MujocoWorld,
     VideoUnavailableError,
     check_offscreen_gl,
@@ -27,11 +30,15 @@ from sracomp.sim.mujoco_sim import (
 mujoco = import_mujoco()  # headless EGL unless a display or MUJOCO_GL says otherwise
 
 
-def world_for(arm, mount=None, home_p=(0.2, -0.1, 1.3), home_rv=(0.0, 0.0, 0.0), q0=None):
+def world_for(
+    arm, mount=None, home_p=(0.2, -0.1, 1.3), home_rv=(0.0, 0.0, 0.0), q0=None, servo=None
+):
     mount = mount or Mount.preset("right")
     ctl = CompensationController(arm, mount)
     q0 = np.zeros(arm.n) if q0 is None else q0
-    return ctl, MujocoWorld(ctl, np.array(home_p), quat_from_rotvec(np.array(home_rv)), q0)
+    servo = servo or SERVOS["realistic"]
+    home_q = quat_from_rotvec(np.array(home_rv))
+    return ctl, MujocoWorld(ctl, np.array(home_p), home_q, q0, servo=servo)
 
 
 @pytest.mark.parametrize("arm_name", ["gen3lite", "panda"])
@@ -211,6 +218,33 @@ def test_cli_video_and_engine_column(tmp_path, capsys):
     assert code == 0
     data = json.loads((tmp_path / "c" / "compare.json").read_text())
     assert {r["engine"] for r in data["rows"]} == {"kinematic", "mujoco"}
+
+
+def test_drive_ramps_a_command_step_at_the_arm_acceleration_limit(gen3lite):
+    """The drive's set-point limiter: a 1 rad/s step reaches the set-point after 1/a s in
+    steps of a·Δt (the arm's own a, 5 rad/s² on the Gen3 lite); ``accel_limit = inf`` takes
+    the step at once."""
+    ctl, world = world_for(gen3lite)
+    a = ctl.limits.acceleration
+    cmd = np.full(gen3lite.n, 1.0)
+    world.step(cmd)
+    np.testing.assert_allclose(world.qdot_ref, a * world.dt)
+    for _ in range(int(np.ceil(1.0 / (a.min() * world.dt))) + 1):
+        world.step(cmd)
+    np.testing.assert_allclose(world.qdot_ref, cmd)
+    servo = dataclasses.replace(SERVOS["realistic"], accel_limit=math.inf)
+    ctl, world = world_for(gen3lite, servo=servo)
+    world.step(cmd)
+    np.testing.assert_allclose(world.qdot_ref, cmd)
+
+
+def test_stiff_drive_keeps_the_actual_speed_at_the_limit_under_saturation(setup):
+    """Paper conditions (0.1 rad/s, saturated most of the time on fb): with acceleration-limited
+    commands ramped by the drive, a stiff joint's actual speed stays within 6 % of its limit
+    (measured 1.048; commands applied as steps overshoot to 1.2–2.5×)."""
+    rec = run(setup, "ours", make_trajectory("fb"), "paper", servo="stiff")
+    assert rec.run.velocity_violations == 0
+    assert rec.run.actual_peak_speed_ratio < 1.06
 
 
 def test_realistic_servo_adds_little_error(setup):

@@ -105,6 +105,16 @@ def write_text(path: Path, text: str) -> None:
     atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
+def write_report(directory: str | Path, filename: str, lines: list[str]) -> str:
+    """Write a benchmark's Markdown ``lines`` to ``directory/filename`` (the directory made if
+    needed, the file atomically) and return the text, for the caller to print."""
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    text = "\n".join(lines) + "\n"
+    write_text(out / filename, text)
+    return text
+
+
 def write_json(path: Path, data: Any) -> None:
     """Atomically write ``data`` as indented JSON (NaN written as null)."""
     write_text(path, json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n")

@@ -62,14 +62,18 @@ class Servo:
         name: label.
         position_hz: bandwidth of the position loop (Hz).
         velocity_hz: bandwidth of the velocity loop (Hz), several times ``position_hz``.
-        accel_limit: the firmware's acceleration limit on the velocity set-point (rad/s²);
-            ``inf`` follows every command step at once.
+        accel_limit: the firmware's acceleration limit on the velocity set-point (rad/s²):
+            None (default) ramps each command change at the arm's own joint acceleration
+            limits, as a drive's set-point limiter does (libfranka's ``franka::limitRate``;
+            Kinova's joint ``Limitation`` acceleration parameters): the 60 Hz command is a
+            step every period, which no drive applies as a step; ``inf`` follows every
+            command step at once.
     """
 
     name: str
     position_hz: float
     velocity_hz: float
-    accel_limit: float = math.inf
+    accel_limit: float | None = None
 
 
 SERVOS = {
@@ -151,6 +155,11 @@ class MujocoWorld:
         self.model.actuator_biasprm[self.actuators, 2] = -self.kd
         limits = controller.limits
         self.q_lo, self.q_hi, self.v_lim = limits.lower, limits.upper, limits.velocity
+        self.accel = (
+            np.asarray(limits.acceleration, dtype=np.float64)
+            if servo.accel_limit is None
+            else np.full(arm.n, float(servo.accel_limit))
+        )
         self.q_ref = np.array(q0, dtype=np.float64)
         self.qdot_ref = np.zeros_like(self.q_ref)
 
@@ -180,7 +189,7 @@ class MujocoWorld:
 
     def step(self, qdot_cmd: FloatArray) -> None:
         """One physics step with the velocity command ``qdot_cmd`` (rad/s) held."""
-        step = self.servo.accel_limit * self.dt
+        step = self.accel * self.dt
         self.qdot_ref += np.clip(qdot_cmd - self.qdot_ref, -step, step)
         self.q_ref = np.clip(self.q_ref + self.qdot_ref * self.dt, self.q_lo, self.q_hi)
         q = self.data.qpos[self.qpos_adr]

@@ -1,0 +1,88 @@
+"""Actual joint speed in MuJoCo under the paper's 0.1 rad/s limit: how far the joints overshoot.
+
+Usage: python benchmarks/physics_overshoot.py [--out runs/overshoot] [--seeds 10]
+       [--methods rjm,ours,hqp] [--presets random3d,fb]
+
+Every command respects the limit; the simulated joints follow it through their servo. This
+measures the peak of |actual joint speed| / limit (the issue's "actual peak joint speed
+ratio", target ≤ 1.05 for ``ours``), the number of logged rows above 1.05× and the RMS EE
+position error (mm, from the homing target), mean ± 95 % interval over the seeds, for both
+servos (``stiff``: 40 / 200 Hz position / velocity loops, ``realistic``: 8 / 40 Hz) with the
+drive ramping each command change at the arm's acceleration limit (the default) and with
+commands applied as steps (``accel_limit = inf``, what the simulator did before). Writes
+``overshoot.md``; prints it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from sracomp.evaluation.experiments import PhysicsOptions, Setup, run_experiment
+from sracomp.evaluation.runs import write_report
+from sracomp.evaluation.stats import mean_interval
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.mount import Mount
+from sracomp.motion.presets import make_trajectory
+from sracomp.sim import mujoco_sim
+from sracomp.sim.conditions import get_conditions
+
+#: The two drives compared: the set-point ramped at the arm's acceleration limit, or not at all.
+RAMPS = (("ramped", None), ("steps", math.inf))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="runs/overshoot")
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--methods", default="rjm,ours,hqp")
+    parser.add_argument("--presets", default="random3d,fb")
+    args = parser.parse_args()
+    setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    paper = get_conditions("paper")
+    parts = [
+        "# Actual joint speed in MuJoCo, paper conditions (0.1 rad/s)",
+        "",
+        f"`python benchmarks/physics_overshoot.py` (seeds 0–{args.seeds - 1}, mean ± 95 % "
+        "interval): peak |actual speed| / limit, logged rows above 1.05× (of ~6 000–9 000), "
+        "RMS EE position error (mm).",
+        "",
+        "| servo | drive | preset | method | peak / limit | rows > 1.05 | RMS mm |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    start = time.perf_counter()
+    for servo_name in ("stiff", "realistic"):
+        for ramp_name, accel in RAMPS:
+            label = f"{servo_name}-{ramp_name}"
+            servo = dataclasses.replace(mujoco_sim.SERVOS[servo_name], accel_limit=accel)
+            mujoco_sim.SERVOS[label] = servo  # a named servo, as PhysicsOptions takes names
+            for preset in args.presets.split(","):
+                traj = make_trajectory(preset)
+                for method in args.methods.split(","):
+                    peak, rows, rms = [], [], []
+                    for seed in range(args.seeds):
+                        rec = run_experiment(setup, method, traj, paper, seed=seed,
+                                             engine="mujoco",
+                                             physics=PhysicsOptions(servo=label))  # fmt: skip
+                        ratio = np.abs(rec.result.qvel_actual) / rec.result.limits.velocity
+                        peak.append(float(ratio.max()))
+                        rows.append(float(np.sum(ratio.max(axis=1) > 1.05)))
+                        rms.append(1000.0 * rec.run.rms_pos)
+                    cells = [mean_interval(v) for v in (peak, rows, rms)]
+                    parts.append(
+                        f"| {servo_name} | {ramp_name} | {preset} | {method} | "
+                        f"{cells[0][0]:.3f} ± {cells[0][1]:.3f} (max {max(peak):.3f}) | "
+                        f"{cells[1][0]:.0f} ± {cells[1][1]:.0f} | "
+                        f"{cells[2][0]:.2f} ± {cells[2][1]:.2f} |"
+                    )
+                    print(parts[-1], flush=True)
+    parts += ["", f"{time.perf_counter() - start:.0f} s."]
+    print(write_report(args.out, "overshoot.md", parts), end="")
+
+
+if __name__ == "__main__":
+    main()
