@@ -32,6 +32,7 @@ from typing import Protocol
 
 import numpy as np
 
+from sracomp.compensation.linalg import quat_log
 from sracomp.errors import ConfigError
 from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
 from sracomp.spatial import FloatArray, quat_multiply
@@ -151,7 +152,10 @@ class SensorModel:
             period = 1.0 / self.rate
             p1, q1, _, _ = traj.interpolate(t_meas + period)
             v = (p1 - p) / period
-            w = np.array([_rotvec(d) for d in quat_multiply(q1.T, (q * [1, -1, -1, -1]).T).T])
+            turn = quat_multiply(q1.T, (q * [1, -1, -1, -1]).T).T  # q1 ⊗ q*, world frame
+            w = np.empty((turn.shape[0], 3))
+            for k in range(turn.shape[0]):
+                quat_log(turn[k], w[k])
             w /= period
         rng = np.random.default_rng(self.seed)
         n = arrivals.shape[0]
@@ -194,13 +198,6 @@ class SensorModel:
             for t_jump, d in zip(times, dirs, strict=True):
                 err[arrivals >= t_jump] += d
         return err
-
-
-def _rotvec(q: FloatArray) -> FloatArray:
-    """Rotation vector (rad) of a unit quaternion (w, x, y, z)."""
-    v = q[1:] if q[0] >= 0.0 else -q[1:]
-    s = float(np.linalg.norm(v))
-    return v * (2.0 * np.arctan2(s, abs(q[0])) / s) if s > 1e-12 else 2.0 * v
 
 
 def _perturb(q: FloatArray, rotvec: FloatArray) -> FloatArray:
