@@ -104,10 +104,9 @@ def smooth_samples(
         quat_log(tmp, phi[k])
         if rate is not None:
             left_jacobian_inverse_apply(phi[k], np.asarray(s.w, dtype=np.float64), rate[k])
-    # (the rotation starts with the position's start deviations, as since the first release;
-    # the controller's rotation filter starts with START_*_SD[1])
     phi_s, _ = rts_smooth(t, phi, tuning.process_rot, max(sensor.noise_rot, 1e-5), rate,
-                          max(sensor.noise_angvel, 1e-5))  # fmt: skip
+                          max(sensor.noise_angvel, 1e-5),
+                          (START_RATE_SD[1], START_ACC_SD[1]))  # the rotation filter's  # fmt: skip
     q_s = np.zeros((len(samples), 4))
     for k in range(len(samples)):
         rotate_by(q0, phi_s[k], q_s[k], tmp)  # exp(φ) ⊗ q₀
