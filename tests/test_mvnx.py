@@ -220,6 +220,76 @@ def test_calibration_frames_of_every_version_are_skipped(tmp_path, shape, versio
     assert np.array_equal(torso.trajectory.t, ref.t)
 
 
+def mvn2019_shaped(tmp_path: Path, configuration: str, scenario: str = "singleLevel") -> Path:
+    """A generated v4 file in the shape an MVN Analyze 2019 export has (values ours): the DTD
+    comment, the schema attributes on the root, a build string, the subject's colour,
+    configuration, scenario and dates, the sensor / joint / ergonomic-angle / foot-contact
+    definitions before the frames, counts on <frames>, absolute ``ms`` stamps and the extra
+    per-frame elements after the pose and velocities."""
+    text = generated(tmp_path, version=4).read_text()
+    text = text.replace(
+        '<mvnx xmlns="http://www.xsens.com/mvn/mvnx" version="4">',
+        "<!-- Uncomment this part to use the DTD.\n"
+        '<!DOCTYPE mvnx SYSTEM "http://www.xsens.com/mvn/mvnx/schema.dtd">\n-->\n'
+        '<mvnx xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
+        'xmlns="http://www.xsens.com/mvn/mvnx" xsi:schemaLocation="http://www.xsens.com/mvn/mvnx '
+        'http://www.xsens.com/mvn/mvnx/schema.xsd" version="4">',
+    )
+    text = text.replace(
+        '<mvn version="sracomp" build="0"/>',
+        '<mvn version="2019.0.0" build="Version 2018.0.0. Build 290. Date 2017-10-30."/>',
+    )
+    text = text.replace(
+        '<subject label="sracomp" frameRate="60" segmentCount="23">',
+        '<subject label="MVN System 1" torsoColor="#e96417" frameRate="60" segmentCount="23" '
+        f'recDate="Tue Nov 13 05:17:11.827 2018" originalFilename="C:\\take.mvn" '
+        f'configuration="{configuration}" userScenario="{scenario}">\n    <comment></comment>',
+    )
+    definitions = (
+        '    <sensors><sensor label="Pelvis"/><sensor label="T8"/></sensors>\n'
+        '    <joints><joint label="jL5S1"><connector1>Pelvis/jL5S1</connector1>'
+        "<connector2>L5/jL5S1</connector2></joint></joints>\n"
+        '    <ergonomicJointAngles><ergonomicJointAngle label="Pelvis_T8" index="0" '
+        'parentSegment="Pelvis" childSegment="T8"/></ergonomicJointAngles>\n'
+        '    <footContactDefinition><contactDefinition label="LeftFoot_Heel" index="0"/>'
+        "</footContactDefinition>\n"
+    )
+    text = re.sub(r"\n(\s*)<frames[^>]*>",
+                  lambda m: f"\n{definitions}{m.group(1)}<frames segmentCount=\"23\" "
+                  'sensorCount="11" jointCount="22">', text, count=1)  # fmt: skip
+    epoch = 1542082631842  # the absolute ms stamps of a 2018 take
+    text = re.sub(r' ms="(\d+)" type="normal"',
+                  lambda m: f' ms="{epoch + int(m.group(1))}" type="normal"', text)  # fmt: skip
+    extra = (
+        "        <footContacts>1 1 1 1</footContacts>\n"
+        f"        <sensorFreeAcceleration>{' '.join(['0.01'] * 33)}</sensorFreeAcceleration>\n"
+        f"        <jointAngleErgo>{' '.join(['2.5'] * 12)}</jointAngleErgo>\n"
+        "        <centerOfMass>0.031696 -0.008734 0.051804</centerOfMass>\n"
+    )
+    text = text.replace("      </frame>\n", extra + "      </frame>\n")
+    return write(tmp_path, text, f"mvn2019_{configuration}.mvnx")
+
+
+def test_mvn2019_upper_body_export_reads_and_says_what_its_positions_hold(tmp_path, capsys):
+    ref = read_torso(generated(tmp_path, version=4)).trajectory
+    upper = read_torso(mvn2019_shaped(tmp_path, "UpperBody"))
+    assert np.array_equal(upper.trajectory.p, ref.p) and np.array_equal(upper.trajectory.t, ref.t)
+    assert np.array_equal(upper.trajectory.v, ref.v)
+    assert upper.header.configuration == "UpperBody"
+    assert upper.header.user_scenario == "singleLevel"
+    assert "pelvis at the origin" in upper.header.translation_note
+    full = read_torso(mvn2019_shaped(tmp_path, "FullBody"))
+    assert np.array_equal(full.trajectory.p, ref.p) and full.header.translation_note is None
+    no_level = read_torso(mvn2019_shaped(tmp_path, "FullBody", "noLevel"))
+    assert "user scenario 'noLevel'" in no_level.header.translation_note
+    out = tmp_path / "r"
+    path = tmp_path / "mvn2019_UpperBody.mvnx"
+    code = main(["replay", str(path), "--method", "rjm", "--out", str(out), "--no-figure"])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "configuration 'UpperBody'" in err and "pelvis at the origin" in err
+
+
 @pytest.mark.parametrize("version", [3, 4])
 def test_writer_uses_each_versions_calibration_shape(tmp_path, version):
     text = generated(tmp_path, version=version).read_text()

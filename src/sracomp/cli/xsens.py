@@ -72,7 +72,8 @@ def _read_recording(path: str, segment: str, args: argparse.Namespace | None) ->
             f"{torso.stats.normal} normal frames, calibration frames skipped: {skipped}; "
             f"segment {segment}"
         )
-        return torso.trajectory, report
+        note = torso.header.translation_note
+        return torso.trajectory, report if note is None else f"{report}\n{note}"
     if suffix == ".csv":
         traj = read_torso_csv(path)
         return traj, f"{path}: {len(traj.t)} samples over {traj.duration:.2f} s"

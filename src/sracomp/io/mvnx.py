@@ -30,6 +30,14 @@ recording.
 
 Sample times: ``index / frameRate`` (the ``time`` attribute is rounded to whole milliseconds,
 which at 240 Hz gives uneven steps of 4 and 5 ms); ``time`` and ``ms`` are kept as read.
+
+The subject's ``configuration`` (``FullBody``, ``UpperBody``, …) and ``userScenario``
+(``singleLevel``, ``noLevel``, …) are kept: an upper-body suit has no legs to place the body
+on the floor, and a no-level scenario does not estimate the body's translation, so MVN holds
+the pelvis at the origin (an MVN 2019 upper-body export has the pelvis within a millimetre of
+it throughout): the torso positions then carry the trunk's motion above the pelvis and none of
+the whole body's (steps, squats, sway from the ankles). :attr:`MvnxHeader.translation_note`
+says so, and ``sracomp replay`` prints it.
 """
 
 from __future__ import annotations
@@ -101,6 +109,23 @@ class MvnxHeader:
     segment_count: int
     segments: list[tuple[int, str]] = field(default_factory=list)  # (id, label) in file order
     comment: str = ""
+    configuration: str = ""  # the subject's suit configuration, e.g. FullBody, UpperBody
+    user_scenario: str = ""  # e.g. singleLevel, noLevel
+
+    @property
+    def translation_note(self) -> str | None:
+        """A note when the file's positions cannot hold the body's translation (see the module
+        docstring): an upper-body configuration or a no-level scenario; None otherwise."""
+        upper = self.configuration.lower().startswith("upperbody")
+        no_level = self.user_scenario.lower() == "nolevel"
+        if not (upper or no_level):
+            return None
+        why = (f"configuration {self.configuration!r}" if upper
+               else f"user scenario {self.user_scenario!r}")  # fmt: skip
+        return (
+            f"note: {why}: MVN holds the pelvis at the origin, so these torso positions carry "
+            "the trunk's motion above the pelvis, not the whole body's (steps, squats)"
+        )
 
     def segment_index(self, label: str) -> int:
         """Position of segment ``label`` in each frame's value lists."""
@@ -186,6 +211,7 @@ class MvnxReader:
         seg_count = -1
         segments: list[tuple[int, str]] = []
         comment = ""
+        configuration = user_scenario = ""
         frames_parent: ET.Element | None = None
         finished = False
         frame_line = 0
@@ -212,6 +238,8 @@ class MvnxReader:
                 elif tag == _NS + "subject":
                     frame_rate = _float_attr(self.path, elem, "frameRate", self._line)
                     seg_count = int(_float_attr(self.path, elem, "segmentCount", self._line))
+                    configuration = elem.get("configuration", "")
+                    user_scenario = elem.get("userScenario", "")
                 elif tag == _NS + "frames":
                     frames_parent = elem
                     if seg_count <= 0:
@@ -227,8 +255,9 @@ class MvnxReader:
                             line=self._line,
                         )
                     self.header = MvnxHeader(
-                        str(self.path), version, frame_rate, seg_count, segments, comment
-                    )
+                        str(self.path), version, frame_rate, seg_count, segments, comment,
+                        configuration, user_scenario,
+                    )  # fmt: skip
                 continue
             # end events
             if tag == _NS + "segment":
