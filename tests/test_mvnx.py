@@ -277,7 +277,7 @@ def test_mvn2019_upper_body_export_reads_and_says_what_its_positions_hold(tmp_pa
     assert np.array_equal(upper.trajectory.v, ref.v)
     assert upper.header.configuration == "UpperBody"
     assert upper.header.user_scenario == "singleLevel"
-    assert "pelvis at the origin" in upper.header.translation_note
+    assert "pelvis near the origin" in upper.header.translation_note
     full = read_torso(mvn2019_shaped(tmp_path, "FullBody"))
     assert np.array_equal(full.trajectory.p, ref.p) and full.header.translation_note is None
     no_level = read_torso(mvn2019_shaped(tmp_path, "FullBody", "noLevel"))
@@ -287,7 +287,7 @@ def test_mvn2019_upper_body_export_reads_and_says_what_its_positions_hold(tmp_pa
     code = main(["replay", str(path), "--method", "rjm", "--out", str(out), "--no-figure"])
     err = capsys.readouterr().err
     assert code == 0, err
-    assert "configuration 'UpperBody'" in err and "pelvis at the origin" in err
+    assert "configuration 'UpperBody'" in err and "not the whole body's" in err
 
 
 @pytest.mark.parametrize("version", [3, 4])

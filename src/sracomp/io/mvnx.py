@@ -32,11 +32,12 @@ Sample times: ``index / frameRate`` (the ``time`` attribute is rounded to whole 
 which at 240 Hz gives uneven steps of 4 and 5 ms); ``time`` and ``ms`` are kept as read.
 
 The subject's ``configuration`` (``FullBody``, ``UpperBody``, …) and ``userScenario``
-(``singleLevel``, ``noLevel``, …) are kept: an upper-body suit has no legs to place the body
-on the floor, and a no-level scenario does not estimate the body's translation, so MVN holds
-the pelvis at the origin (an MVN 2019 upper-body export has the pelvis within a millimetre of
-it throughout): the torso positions then carry the trunk's motion above the pelvis and none of
-the whole body's (steps, squats, sway from the ankles). :attr:`MvnxHeader.translation_note`
+(``singleLevel``, ``noLevel``, …) are kept: an upper-body suit has no leg trackers to place the
+body on the floor, and a no-level scenario assumes no floor contact, so MVN keeps the pelvis
+near the origin and the torso positions carry the trunk's motion above the pelvis, not the
+whole body's (steps, squats, sway from the ankles). In a public MVN 2019 upper-body export
+(60 Hz) the pelvis is 0.7 mm from the origin in the first frame and 6.7 mm at frame 109, 1.8 s
+in, and the eight leg segments repeat the pelvis's orientation and velocity. :attr:`MvnxHeader.translation_note`
 says so, and ``sracomp replay`` prints it.
 """
 
@@ -120,11 +121,12 @@ class MvnxHeader:
         no_level = self.user_scenario.lower() == "nolevel"
         if not (upper or no_level):
             return None
-        why = (f"configuration {self.configuration!r}" if upper
-               else f"user scenario {self.user_scenario!r}")  # fmt: skip
+        why = (f"configuration {self.configuration!r}: no leg trackers place the body on the "
+               "floor" if upper else
+               f"user scenario {self.user_scenario!r}: no floor contact is assumed")  # fmt: skip
         return (
-            f"note: {why}: MVN holds the pelvis at the origin, so these torso positions carry "
-            "the trunk's motion above the pelvis, not the whole body's (steps, squats)"
+            f"note: {why}, so MVN keeps the pelvis near the origin and these torso positions "
+            "carry the trunk's motion above the pelvis, not the whole body's (steps, squats)"
         )
 
     def segment_index(self, label: str) -> int:
