@@ -37,8 +37,8 @@ body on the floor, and a no-level scenario assumes no floor contact, so MVN keep
 near the origin and the torso positions carry the trunk's motion above the pelvis, not the
 whole body's (steps, squats, sway from the ankles). In a public MVN 2019 upper-body export
 (60 Hz) the pelvis is 0.7 mm from the origin in the first frame and 6.7 mm at frame 109, 1.8 s
-in, and the eight leg segments repeat the pelvis's orientation and velocity. :attr:`MvnxHeader.translation_note`
-says so, and ``sracomp replay`` prints it.
+in, and the eight leg segments repeat the pelvis's orientation and velocity.
+:attr:`MvnxHeader.translation_note` says so, and ``sracomp replay`` prints it.
 """
 
 from __future__ import annotations

@@ -65,9 +65,9 @@ class Servo:
         accel_limit: the firmware's acceleration limit on the velocity set-point (rad/s²):
             None (default) ramps each command change at the arm's own joint acceleration
             limits, as a drive's set-point limiter does (libfranka's ``franka::limitRate``;
-            Kinova's joint ``Limitation`` acceleration parameters): the 60 Hz command is a
-            step every period, which no drive applies as a step; ``inf`` follows every
-            command step at once.
+            the joint acceleration parameters of ``Limitation`` in Kinova's Jaco API): the
+            60 Hz command is a step every period, which no drive applies as a step; ``inf``
+            follows every command step at once.
     """
 
     name: str
