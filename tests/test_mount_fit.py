@@ -67,12 +67,16 @@ def test_noise_free_session_is_recovered_exactly(setup):
 
 def test_a_motion_without_rotation_cannot_separate_the_lever_arm(setup):
     """A wearer who only translates: in the fixed-point procedure the mount position and the
-    point are the same unknown to the data, and the fit says so."""
+    point are the same unknown to the data, and the fit says so — with an unbounded
+    uncertainty (a pseudo-inverse reported ±5 mm for what the data cannot fix at all), while
+    the rotation, which the data do see, keeps a finite one."""
     s = simulate_session(setup.arm, setup.mount, setup.q0, duration=20.0)
     ee_b = np.array([setup.arm.fk(q)[0] for q in s.q])
     still = np.tile([1.0, 0.0, 0.0, 0.0], (len(s.t), 1))
     fit = fit_fixed_point(s.p_h, still, ee_b, setup.mount)
     assert {"x", "y", "z"} <= set(fit.poorly_observed)
+    assert np.all(np.isposinf(fit.std[:3]))
+    assert np.all(np.isfinite(fit.std[3:]))
 
 
 def test_bad_calibration_input(setup):

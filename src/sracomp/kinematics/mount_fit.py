@@ -152,7 +152,29 @@ def _gauss_newton(
             break
     r, jac = step()
     sigma2 = float(r @ r) / max(len(r) - n, 1)
-    return sigma2 * np.linalg.pinv(jac.T @ jac), math.sqrt(sigma2), done
+    return sigma2 * _information_inverse(jac.T @ jac), math.sqrt(sigma2), done
+
+
+#: Eigenvalues of JᵀJ below this fraction of the largest are directions the data do not see.
+UNOBSERVED = 1e-12
+
+
+def _information_inverse(info: FloatArray) -> FloatArray:
+    """(JᵀJ)⁻¹ with infinite variance along the directions the data do not see.
+
+    A pseudo-inverse would drop those directions — variance 0, a parameter the data cannot
+    fix reported as known (a lever arm no rotation separates came out at ±5 mm) — and its
+    round-off can leave a diagonal slightly negative (a NaN σ). Here the eigenvalues of JᵀJ
+    below ``UNOBSERVED`` of the largest count as unseen: every parameter with a share in such a
+    direction gets an infinite variance on the diagonal; the rest is the inverse over the seen
+    directions."""
+    w, v = np.linalg.eigh(info)
+    seen = w > UNOBSERVED * max(float(w.max()), 0.0)
+    cov = (v[:, seen] / w[seen]) @ v[:, seen].T
+    if not np.all(seen):
+        blind = np.max(np.abs(v[:, ~seen]), axis=1) > 1e-9
+        cov[np.flatnonzero(blind), np.flatnonzero(blind)] = np.inf
+    return cov
 
 
 def _mount_of(nominal: Mount, x: FloatArray) -> Mount:
