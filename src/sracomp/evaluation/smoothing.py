@@ -52,8 +52,7 @@ def rts_smooth(
     (:func:`~sracomp.compensation.estimation.process_noise`, ``propagate_cov``,
     ``shared_update``), starting at rest at the first measurement with the rate and
     acceleration standard deviations ``start_sd`` (default the controller's position filter's);
-    the
-    backward pass is Rauch–Tung–Striebel's. Returns ``(value, rate)``, both (N, 3)."""
+    the backward pass is Rauch–Tung–Striebel's. Returns ``(value, rate)``, both (N, 3)."""
     n = len(t)
     xf = np.zeros((n, 3, 3))  # filtered (sample, state, axis)
     xp = np.zeros((n, 3, 3))  # predicted
@@ -138,7 +137,6 @@ class SmoothedSensor:
         noisy, _ = self.noisy.observe(traj)
         smooth = smooth_samples(noisy, self.tuning, self.noisy)
         arrivals = self.arrival_times(traj.duration)
-        exact = SensorModel(rate=self.rate, latency=0.0, noise_pos=0.0, noise_rot=0.0,
-                            true_velocity=True)  # fmt: skip
         # the smoothed take starts at the first sample's stamp, a latency before traj's start
+        exact = SensorModel.exact(self.rate)
         return exact.measure(smooth, arrivals + (traj.t[0] - smooth.t[0])), arrivals

@@ -116,6 +116,12 @@ class SensorModel:
         if self.velocity and self.true_velocity:
             raise ConfigError("a sensor carries either the suit's velocity or the true one")
 
+    @classmethod
+    def exact(cls, rate: float) -> SensorModel:
+        """Noise-free, delay-free sampling at ``rate`` (Hz) with the true velocity over each
+        period (the oracle's sensing)."""
+        return cls(rate=rate, latency=0.0, noise_pos=0.0, noise_rot=0.0, true_velocity=True)
+
     @property
     def irregular(self) -> bool:
         """True when samples may be lost or arrive late (arrivals off the k / rate grid)."""

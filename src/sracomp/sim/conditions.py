@@ -103,9 +103,7 @@ class Conditions:
 
     def ideal_sensor(self) -> SensorModel:
         """Noise-free, delay-free sampling at the same rate, with the true velocity (oracle)."""
-        return SensorModel(
-            rate=self.rate, latency=0.0, noise_pos=0.0, noise_rot=0.0, true_velocity=True
-        )
+        return SensorModel.exact(self.rate)
 
     def mount_error_si(self) -> np.ndarray:
         """:attr:`mount_error` in SI units: (dx, dy, dz) m, rotation vector rad."""
