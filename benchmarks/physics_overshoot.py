@@ -57,9 +57,7 @@ def main() -> None:
     start = time.perf_counter()
     for servo_name in ("stiff", "realistic"):
         for ramp_name, accel in RAMPS:
-            label = f"{servo_name}-{ramp_name}"
             servo = dataclasses.replace(mujoco_sim.SERVOS[servo_name], accel_limit=accel)
-            mujoco_sim.SERVOS[label] = servo  # a named servo, as PhysicsOptions takes names
             for preset in args.presets.split(","):
                 traj = make_trajectory(preset)
                 for method in args.methods.split(","):
@@ -67,7 +65,7 @@ def main() -> None:
                     for seed in range(args.seeds):
                         rec = run_experiment(setup, method, traj, paper, seed=seed,
                                              engine="mujoco",
-                                             physics=PhysicsOptions(servo=label))  # fmt: skip
+                                             physics=PhysicsOptions(servo=servo))  # fmt: skip
                         ratio = np.abs(rec.result.qvel_actual) / rec.result.limits.velocity
                         peak.append(float(ratio.max()))
                         rows.append(float(np.sum(ratio.max(axis=1) > 1.05)))

@@ -39,10 +39,11 @@ from sracomp.spatial import FloatArray, quat_to_matrix
 
 @dataclass
 class PhysicsOptions:
-    """Settings of the MuJoCo engine: physics rate (Hz), servo name, video, live viewer."""
+    """Settings of the MuJoCo engine: physics rate (Hz), servo (a name of
+    :data:`sracomp.sim.mujoco_sim.SERVOS` or a ``Servo`` of your own), video, live viewer."""
 
     rate: float = 1000.0
-    servo: str = "realistic"
+    servo: Any = "realistic"  # str | sracomp.sim.mujoco_sim.Servo
     video: Any = None  # sracomp.sim.mujoco_sim.VideoOptions
     view: bool = False
 
@@ -211,7 +212,7 @@ def run_experiment(
             sensor,
             setup.q0,
             physics_rate=opts.rate,
-            servo=SERVOS[opts.servo],
+            servo=SERVOS[opts.servo] if isinstance(opts.servo, str) else opts.servo,
             home_window=home_window,
             meta=meta,
             video=opts.video,
