@@ -154,7 +154,6 @@ def simulate(
     The control period is ``1 / sensor.rate``; it must equal ``controller.config.dt``.
     ``progress``, if given, is called with the fraction done every few hundred steps.
     """
-    arm = controller.arm
     samples, arrivals, nominal, period = sense(controller, trajectory, sensor)
     frac = np.arange(substeps) / substeps
     t_log = (nominal[:, None] + frac[None, :] * period).reshape(-1)
@@ -178,7 +177,6 @@ def simulate(
         progress=progress,
         true_mount=true_mount,
     )
-    home_r = controller.home.r_i_h0 if controller.home is not None else np.eye(3)
     return SimulationResult(
         t=t_log,
         torso_p=torso_p,
@@ -189,11 +187,6 @@ def simulate(
         ee_q=plant.ee_q,
         ee_p_b=plant.ee_p_b,
         ee_q_b=plant.ee_q_b,
-        control_t=arrivals,
-        sample_p=np.array([s.p for s in samples]),
         **log.result_fields(),
-        home_r=np.array(home_r),
-        joint_names=arm.joint_names,
-        limits=controller.limits,
         meta=dict(meta or {}),
     )

@@ -19,6 +19,7 @@ from typing import Protocol
 import numpy as np
 
 from sracomp.compensation.controller import CompensationController, StepStatus
+from sracomp.kinematics.arm import JointLimits
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.sensor import Sampler
 from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory, mean_sample
@@ -44,15 +45,22 @@ class Plant(Protocol):
 
 @dataclass
 class LoopLog:
-    """Per control step: status bits, the controller's Δp_E (m, Σ_H,t0); the homing time (s);
-    and the EE pose in Σ_I the controller holds — its homing target, from its (final, refined)
-    home frame: ``home_ee_p`` (m) and ``home_ee_q`` (w, x, y, z); NaN if it never homed."""
+    """Per control step: its time (s), the torso position the controller received (m, Σ_I),
+    status bits, the controller's Δp_E (m, Σ_H,t0); the homing time (s); the EE pose in Σ_I
+    the controller holds — its homing target, from its (final, refined) home frame:
+    ``home_ee_p`` (m) and ``home_ee_q`` (w, x, y, z), NaN if it never homed — and that home
+    frame's R_I^{H,t0} (identity if it never homed); the controlled joints' names and limits."""
 
+    control_t: FloatArray
+    sample_p: FloatArray
     status: np.ndarray
     dp_e: FloatArray
     t_home: float
     home_ee_p: FloatArray
     home_ee_q: FloatArray
+    home_r: FloatArray
+    joint_names: list[str]
+    limits: JointLimits
 
     def result_fields(self) -> dict[str, object]:
         """These fields by name, as :class:`~sracomp.sim.kinematic.SimulationResult` takes them
@@ -148,4 +156,15 @@ def control_loop(
             progress(k / k_total)
     if progress is not None:
         progress(1.0)
-    return LoopLog(status, dp_e, t_home, *homing_target(controller, true_mount))
+    home_r = controller.home.r_i_h0 if controller.home is not None else np.eye(3)
+    return LoopLog(
+        np.asarray(arrivals),
+        np.array([s.p for s in samples]),
+        status,
+        dp_e,
+        t_home,
+        *homing_target(controller, true_mount),
+        np.array(home_r),
+        controller.arm.joint_names,
+        controller.limits,
+    )

@@ -292,7 +292,6 @@ def simulate_mujoco(
             video.messages.append(f"wrote {renderer.frames} frames to {video.path}")  # type: ignore[union-attr]
         if viewer is not None:
             viewer.close()
-    home_r = controller.home.r_i_h0 if controller.home is not None else np.eye(3)
     meta = dict(meta or {})
     meta.update(
         engine="mujoco",
@@ -311,12 +310,7 @@ def simulate_mujoco(
         ee_q=log["ee_q"],
         ee_p_b=log["ee_p_b"],
         ee_q_b=log["ee_q_b"],
-        control_t=arrivals,
-        sample_p=np.array([s.p for s in samples]),
         **loop.result_fields(),
-        home_r=np.array(home_r),
-        joint_names=arm.joint_names,
-        limits=controller.limits,
         meta=meta,
         qvel_actual=log["qvel"],
     )
