@@ -47,6 +47,10 @@ from sracomp.motion.trajectory import TorsoSample
 from sracomp.spatial import FloatArray
 
 SOLVERS = ("none", "nbm", "rjm", "bounded", "hqp", "pink")
+#: The input watchdog's default timeout (s): after this long without a valid sample the
+#: command is a controlled stop — live (:class:`~sracomp.live.safety.Watchdog`) and in the
+#: simulation loop alike; the position bounds hold at least this long (``limit_hold``).
+INPUT_TIMEOUT = 0.1
 Gain = float | tuple[float, float, float]
 
 
@@ -165,7 +169,7 @@ class ControllerConfig:
         10.0, "rad/s", "plausibility envelope: ... or a faster torso rotation, > 0"
     )
     limit_hold: float = option(
-        0.1,
+        INPUT_TIMEOUT,
         "s",
         "position limits hold while a command stays in force this long (the watchdog "
         "timeout: a late sample), >= 0",

@@ -25,7 +25,7 @@ from typing import Protocol
 import numpy as np
 
 from sracomp.compensation.command import JointCommand
-from sracomp.compensation.controller import CompensationController, StepStatus
+from sracomp.compensation.controller import INPUT_TIMEOUT, CompensationController, StepStatus
 from sracomp.config import option
 from sracomp.errors import ConfigError, SracompError
 from sracomp.kinematics.reach import ReachShell, ee_targets_in_base
@@ -62,7 +62,9 @@ class LiveConfig:
 
     still_time: float = option(1.0, "s", "stand still this long before homing, > 0")
     still_tolerance: float = option(0.01, "m", "'still' = within this of the mean position")
-    timeout: float = option(0.1, "s", "zero command after this long without a valid sample")
+    timeout: float = option(
+        INPUT_TIMEOUT, "s", "zero command after this long without a valid sample"
+    )
     rehome_after: float = option(2.0, "s", "re-home after this long without a valid sample")
     keepalive: float = option(1 / 60, "s", "period of the zero commands while waiting/stale")
     status_period: float = option(0.5, "s", "how often the status callback runs")

@@ -11,6 +11,7 @@ from enum import Enum
 
 import numpy as np
 
+from sracomp.compensation.controller import INPUT_TIMEOUT
 from sracomp.errors import ConfigError
 from sracomp.motion.trajectory import TorsoSample
 
@@ -82,7 +83,7 @@ class Watchdog:
             (default 2 s).
     """
 
-    timeout: float = 0.1
+    timeout: float = INPUT_TIMEOUT
     rehome_after: float = 2.0
     last_valid: float | None = None
 

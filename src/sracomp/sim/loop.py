@@ -18,15 +18,12 @@ from typing import Protocol
 
 import numpy as np
 
-from sracomp.compensation.controller import CompensationController, StepStatus
+from sracomp.compensation.controller import INPUT_TIMEOUT, CompensationController, StepStatus
 from sracomp.kinematics.arm import JointLimits
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.sensor import Sampler
 from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory, mean_sample
 from sracomp.spatial import FloatArray, matrix_to_quat, quat_to_matrix
-
-#: The live watchdog's input timeout (s, :class:`~sracomp.live.safety.Watchdog`'s default).
-INPUT_TIMEOUT = 0.1
 
 
 class Plant(Protocol):
