@@ -60,7 +60,7 @@ def test_generated_model_matches_the_urdf(arm_name, request):
             np.sort(body.inertia), np.sort(np.linalg.eigvalsh(inertia.inertia)), atol=1e-12
         )
         assert m.actuator(f"{name}_motor").forcerange[1] == pytest.approx(arm.model.effortLimit[k])
-    assert m.body("torso").mocapid[0] >= 0
+    assert m.joint("torso_free").type[0] == mujoco.mjtJoint.mjJNT_FREE
 
 
 @pytest.mark.parametrize("arm_name", ["gen3lite", "panda"])
@@ -87,6 +87,61 @@ def test_mujoco_kinematics_agree_with_pinocchio(arm_name, request, rng):
         jac_b = arm.jacobian(q)
         assert np.allclose(jacp[:, w.dof_adr], r_b @ jac_b[:3], atol=1e-9)
         assert np.allclose(jacr[:, w.dof_adr], r_b @ jac_b[3:], atol=1e-9)
+
+
+@pytest.mark.parametrize("arm_name", ["gen3lite", "panda"])
+def test_the_arm_feels_the_acceleration_of_the_torso(arm_name, request, rng):
+    """The base's acceleration reaches the arm's dynamics. Independent maths: Pinocchio's
+    fixed-base arm, whose root is given the spatial acceleration of the torso's (a, ω̇) at
+    rest through its gravity field (RNEA starts from a₀ = −gravity); with gravity compensated
+    and no drive torque, q̈ = −(M + armature)⁻¹ τ(q), τ the RNEA torque at q̇ = q̈ = 0. (A mocap
+    torso leaves q̈ = 0; a flipped sign of the imposed linear or angular acceleration, or an
+    angular one imposed in Σ_I instead of the torso frame, fails.)"""
+    import pinocchio as pin
+
+    from sracomp.sim.mujoco_model import JointDynamics
+
+    arm = request.getfixturevalue(arm_name)
+    mount = Mount.preset("right")
+    home_p, home_rv = np.array([0.2, -0.1, 1.3]), np.array([0.05, -0.1, 0.4])
+    home_q = quat_from_rotvec(home_rv)
+    ctl = CompensationController(arm, mount)
+    dyn = JointDynamics(damping=0.0, armature=0.1)
+    world = MujocoWorld(ctl, home_p, home_q, np.zeros(arm.n), joint_dynamics=dyn)
+    world.data.ctrl[:] = 0.0
+    world.model.actuator_biasprm[world.actuators, :] = 0.0  # drive off; gravity compensated
+    model = arm.model.copy()
+    data = model.createData()
+    r_world_root = quat_to_matrix(home_q) @ mount.r_hb @ arm.base_rotation_in_root().T
+    for _ in range(4):
+        q = random_q(arm, rng)
+        acc = rng.normal(size=3) * 3.0  # m/s², world frame
+        alpha = rng.normal(size=3) * 3.0  # rad/s², world frame
+        world.data.qpos[world.qpos_adr] = q
+        world.data.qvel[:] = 0.0
+        world.set_torso(home_p, home_q, acc=acc, ang_acc=alpha)
+        mujoco.mj_forward(world.model, world.data)
+        root = world.data.xpos[world.model.body("arm_root").id] - home_p
+        model.gravity = pin.Motion(
+            -r_world_root.T @ (acc + np.cross(alpha, root)), -r_world_root.T @ alpha
+        )
+        mass = pin.crba(model, data, q) + np.eye(arm.n) * dyn.armature
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        expected = -np.linalg.solve(mass, pin.computeGeneralizedGravity(model, data, q))
+        got = world.data.qacc[world.dof_adr]
+        assert np.abs(expected).max() > 0.1  # the push is there to be felt
+        np.testing.assert_allclose(got, expected, rtol=1e-3, atol=1e-4)
+        base = world.data.qacc[world.torso_dof : world.torso_dof + 3]
+        np.testing.assert_allclose(base, acc, rtol=1e-3, atol=1e-4)
+    # the torso's velocity lands in Σ_I as given (MuJoCo holds ω in the body frame)
+    v, w = rng.normal(size=3), rng.normal(size=3)
+    world.set_torso(home_p, home_q, v, w)
+    mujoco.mj_forward(world.model, world.data)
+    twist = np.zeros(6)  # (ω, v) in Σ_I at the torso origin
+    mujoco.mj_objectVelocity(
+        world.model, world.data, mujoco.mjtObj.mjOBJ_XBODY, world.model.body("torso").id, twist, 0
+    )
+    np.testing.assert_allclose(twist, np.r_[w, v], atol=1e-12)
 
 
 def run(setup, method, traj, cond="ideal", servo="realistic", engine="mujoco"):

@@ -11,9 +11,10 @@ The scene (Z up, metres):
 
 * a floor, two cameras (``side`` from the user's right, ``front``), lights;
 * the wearer: legs as static capsules standing at the home position, and the **torso** as a
-  mocap body driven by the true torso trajectory, carrying the pelvis, trunk, head, the other
-  arm and the shoulder support (capsules and boxes, no collisions);
-* the arm's base body welded to the torso at the mount (a child of the mocap body with no
+  free body whose motion the simulator prescribes (:data:`TORSO_ARMATURE`), carrying the
+  pelvis, trunk, head, the other arm and the shoulder support (capsules and boxes, no
+  collisions);
+* the arm's base body welded to the torso at the mount (a child of the torso body with no
   joint), then one body per controlled joint with the URDF's joint placements, axes, limits,
   masses, centres of mass and inertia tensors, joint damping and rotor armature;
 * the EE **optical marker**: a site at the EE frame, whose world position is the tracker;
@@ -31,6 +32,16 @@ import numpy as np
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.spatial import FloatArray, matrix_to_quat
+
+#: Armature of the torso's free joint (kg on the linear, kg·m² on the angular DoFs). Why the
+#: torso is not a mocap body: MuJoCo treats a mocap body as static in the dynamics (its
+#: velocity is zero; its subtree is only re-posed), so an arm on a mocap torso would never
+#: feel the base's acceleration. On a free joint, the simulator sets the torso's pose and
+#: velocity along the true path each physics step and applies ``TORSO_ARMATURE × (linear
+#: acceleration, angular acceleration in the torso frame)`` to its DoFs: the armature dwarfs
+#: the torso's own mass and the arm's reaction (a few kg), so the base follows the prescribed
+#: acceleration to a relative 1e-5 and the arm receives the inertial forces of a moving base.
+TORSO_ARMATURE = 1e6
 
 
 @dataclass(frozen=True)
@@ -186,7 +197,8 @@ def build_mjcf(
           fromto="{_fmt(hip + [0, 0.1, 0])} {_fmt([hip[0], hip[1] + 0.1, 0.07])}" rgba="{cloth}"/>
     <geom name="right_leg" type="capsule" size="0.07"
           fromto="{_fmt(hip + [0, -0.1, 0])} {_fmt([hip[0], hip[1] - 0.1, 0.07])}" rgba="{cloth}"/>
-    <body name="torso" mocap="true" pos="{_fmt(home_p)}" quat="{_fmt(home_q)}">
+    <body name="torso" pos="{_fmt(home_p)}" quat="{_fmt(home_q)}" gravcomp="1">
+      <joint name="torso_free" type="free" armature="{TORSO_ARMATURE:g}" damping="0"/>
       <geom name="pelvis" type="capsule" size="0.12" fromto="0 -0.1 -0.33 0 0.1 -0.33"
             rgba="{cloth}"/>
       <geom name="trunk" type="capsule" size="0.15" fromto="0 0 -0.3 0 0 0.15"

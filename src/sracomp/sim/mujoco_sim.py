@@ -20,9 +20,10 @@ stable at a 1 kHz step.
 The gains are set per joint from the arm's inertia I at q0 (armature included) for stated
 bandwidths ω_p, ω_v (:data:`SERVOS`): ``stiff`` (position 40 Hz, velocity 200 Hz) behaves
 almost like the kinematic simulator, ``realistic`` (8 Hz, 40 Hz) like a lightweight arm's joint
-drive. The torso is a mocap body moved along
-the *true* torso trajectory at every physics step (so the base really accelerates under the
-arm); the EE marker site is the optical tracker.
+drive. The torso is a free body put on the *true* torso trajectory at every physics step:
+its pose and velocity are set and its acceleration over the step imposed
+(:meth:`MujocoWorld.set_torso`), so the arm feels the inertial forces of the moving base
+(a mocap body would only re-pose it); the EE marker site is the optical tracker.
 
 Physics runs at ``physics_rate`` (default 1 kHz, rounded to a whole number of steps per
 control period: 17 steps of 0.98 ms at 60 Hz); the controller runs at the sensor rate with the
@@ -47,7 +48,7 @@ from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.kinematic import SimulationResult
 from sracomp.sim.loop import control_loop, sense
 from sracomp.sim.mujoco_model import JointDynamics, build_mjcf
-from sracomp.spatial import FloatArray, matrix_to_quat
+from sracomp.spatial import FloatArray, matrix_to_quat, quat_to_matrix
 
 
 @dataclass(frozen=True)
@@ -137,7 +138,10 @@ class MujocoWorld:
         self.qpos_adr = np.array([self.model.joint(j).qposadr[0] for j in names])
         self.dof_adr = np.array([self.model.joint(j).dofadr[0] for j in names])
         self.site = self.model.site("ee_marker").id
-        self.torso_mocap = self.model.body("torso").mocapid[0]
+        torso = self.model.joint("torso_free")
+        self.torso_qpos = int(torso.qposadr[0])
+        self.torso_dof = int(torso.dofadr[0])
+        self.torso_armature = self.model.dof_armature[self.torso_dof : self.torso_dof + 6].copy()
         self.actuators = np.array([self.model.actuator(f"{j}_motor").id for j in names])
         self.dt = float(self.model.opt.timestep)
         self.reset(q0)
@@ -172,10 +176,33 @@ class MujocoWorld:
         self.qdot_ref = np.zeros_like(self.q_ref)
         self.mj.mj_forward(self.model, d)
 
-    def set_torso(self, p: FloatArray, q: FloatArray) -> None:
-        """Move the torso mocap body (m; quaternion w, x, y, z)."""
-        self.data.mocap_pos[self.torso_mocap] = p
-        self.data.mocap_quat[self.torso_mocap] = q
+    def set_torso(
+        self,
+        p: FloatArray,
+        q: FloatArray,
+        v: FloatArray | None = None,
+        w: FloatArray | None = None,
+        acc: FloatArray | None = None,
+        ang_acc: FloatArray | None = None,
+    ) -> None:
+        """Put the torso on its path for the next physics step: pose (m; quaternion w, x, y,
+        z), velocity ``v`` and angular velocity ``w`` (m/s, rad/s, Σ_I) and the accelerations
+        ``acc``, ``ang_acc`` (m/s², rad/s², Σ_I) it has over the step (zero where None).
+
+        MuJoCo's free joint holds the angular velocity in the body frame, hence R_IHᵀ ω; its
+        derivative there is R_IHᵀ ω̇ (the ω × ω term vanishes). The acceleration is imposed
+        through the torso's armature (:data:`~sracomp.sim.mujoco_model.TORSO_ARMATURE`)."""
+        d, a, k = self.data, self.torso_qpos, self.torso_dof
+        d.qpos[a : a + 3] = p
+        d.qpos[a + 3 : a + 7] = q
+        r_t = quat_to_matrix(q).T
+        zero = np.zeros(3)
+        d.qvel[k : k + 3] = zero if v is None else v
+        d.qvel[k + 3 : k + 6] = zero if w is None else r_t @ w
+        d.qfrc_applied[k : k + 3] = self.torso_armature[:3] * (zero if acc is None else acc)
+        d.qfrc_applied[k + 3 : k + 6] = self.torso_armature[3:] * (
+            zero if ang_acc is None else r_t @ ang_acc
+        )
 
     @property
     def q(self) -> FloatArray:
@@ -244,7 +271,13 @@ def simulate_mujoco(
     dt = period / sub
     k_total = nominal.shape[0]
     t_phys = (nominal[:, None] + (np.arange(sub) * dt)[None, :]).reshape(-1)
-    torso_p, torso_q, _, _ = trajectory.interpolate(trajectory.t[0] + t_phys)
+    torso_p, torso_q, torso_v, torso_w = trajectory.interpolate(trajectory.t[0] + t_phys)
+    # the accelerations over each physics step, so that the torso's velocity at the step's end
+    # is the path's (zero after the last)
+    torso_a = np.zeros_like(torso_v)
+    torso_alpha = np.zeros_like(torso_w)
+    torso_a[:-1] = np.diff(torso_v, axis=0) / dt
+    torso_alpha[:-1] = np.diff(torso_w, axis=0) / dt
     world = MujocoWorld(controller, torso_p[0], torso_q[0], q0, timestep=dt, servo=servo)
     arm = controller.arm
     n = arm.n
@@ -274,8 +307,8 @@ def simulate_mujoco(
         import mujoco.viewer
 
         viewer = mujoco.viewer.launch_passive(world.model, world.data)
-    plant = _MujocoPlant(world, controller, torso_p, torso_q, t_phys, rows, log,
-                         renderer, viewer)  # fmt: skip
+    path = (torso_p, torso_q, torso_v, torso_w, torso_a, torso_alpha)
+    plant = _MujocoPlant(world, controller, path, t_phys, rows, log, renderer, viewer)
     try:
         loop = control_loop(
             controller,
@@ -326,8 +359,7 @@ class _MujocoPlant:
         self,
         world: MujocoWorld,
         controller: CompensationController,
-        torso_p: FloatArray,
-        torso_q: FloatArray,
+        path: tuple[FloatArray, ...],
         t_phys: FloatArray,
         rows: np.ndarray,
         log: dict[str, np.ndarray],
@@ -335,7 +367,7 @@ class _MujocoPlant:
         viewer: object | None,
     ) -> None:
         self.world, self.controller = world, controller
-        self.torso_p, self.torso_q, self.t_phys = torso_p, torso_q, t_phys
+        self.path, self.t_phys = path, t_phys
         self.rows, self.log = rows, log
         self.renderer, self.viewer = renderer, viewer
         self.r, self.i = 0, 0
@@ -350,7 +382,7 @@ class _MujocoPlant:
         while self.i < len(t_phys) and t_phys[self.i] < until - 1e-12:
             i = self.i
             self.i += 1
-            world.set_torso(self.torso_p[i], self.torso_q[i])
+            world.set_torso(*(x[i] for x in self.path))
             world.step(qdot)
             if self.r < len(rows) and rows[self.r] == i:
                 r, q = self.r, world.q
