@@ -9,7 +9,8 @@ ratio", target ≤ 1.05 for ``ours``), the number of logged rows above 1.05× an
 position error (mm, from the homing target), mean ± 95 % interval over the seeds, for both
 servos (``stiff``: 40 / 200 Hz position / velocity loops, ``realistic``: 8 / 40 Hz) with the
 drive ramping each command change at the arm's acceleration limit (the default) and with
-commands applied as steps (``accel_limit = inf``, what the simulator did before). Writes
+commands applied as steps (``accel_limit = inf``, what the simulator did before), and ramped
+with the ramp's torque fed forward through the joint-space inertia (``feedforward``). Writes
 ``overshoot.md``; prints it.
 """
 
@@ -31,8 +32,13 @@ from sracomp.motion.presets import make_trajectory
 from sracomp.sim import mujoco_sim
 from sracomp.sim.conditions import get_conditions
 
-#: The two drives compared: the set-point ramped at the arm's acceleration limit, or not at all.
-RAMPS = (("ramped", None), ("steps", math.inf))
+#: The drives compared: the set-point ramped at the arm's acceleration limit, or not at all,
+#: and ramped with the ramp's torque fed forward through M(q) (``Servo.feedforward``).
+DRIVES = {
+    "ramped": {"accel_limit": None},
+    "steps": {"accel_limit": math.inf},
+    "ramped+ff": {"accel_limit": None, "feedforward": True},
+}
 
 
 def main() -> None:
@@ -56,8 +62,8 @@ def main() -> None:
     ]
     start = time.perf_counter()
     for servo_name in ("stiff", "realistic"):
-        for ramp_name, accel in RAMPS:
-            servo = dataclasses.replace(mujoco_sim.SERVOS[servo_name], accel_limit=accel)
+        for ramp_name, drive in DRIVES.items():
+            servo = dataclasses.replace(mujoco_sim.SERVOS[servo_name], **drive)
             for preset in args.presets.split(","):
                 traj = make_trajectory(preset)
                 for method in args.methods.split(","):

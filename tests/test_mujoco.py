@@ -320,3 +320,24 @@ def test_irregular_arrivals_drive_the_physics_too(setup):
     assert len(phys.result.control_t) < 0.995 * (traj.duration * 60)  # samples were lost
     assert abs(phys.run.rms_pos - kin.run.rms_pos) < 0.001
     assert phys.run.position_violations == 0 and phys.run.velocity_violations == 0
+
+
+def test_feedforward_drive_keeps_one_joints_ramp_from_pushing_the_others(gen3lite):
+    """``Servo.feedforward``: the ramp's torque through M(q), so a ramp on the shoulder joint
+    leaves the other joints' speeds an order of magnitude smaller than the decentralised drive
+    does (their coupling through the off-diagonal inertia is fed forward)."""
+    cmd = np.zeros(gen3lite.n)
+    cmd[1] = 0.1
+    others = np.arange(gen3lite.n) != 1
+    pushed = {}
+    for ff in (False, True):
+        servo = dataclasses.replace(SERVOS["realistic"], feedforward=ff)
+        _, world = world_for(gen3lite, q0=np.array([0.0, 0.6, 1.2, 0.3, 0.8, 0.2]), servo=servo)
+        peak = 0.0
+        for _ in range(40):
+            world.step(cmd)
+            peak = max(peak, float(np.abs(world.qdot[others]).max()))
+        pushed[ff] = peak
+        assert world.qdot[1] > 0.09  # the ramped joint itself moves as commanded
+    assert pushed[False] > 1e-4
+    assert pushed[True] < 0.1 * pushed[False]

@@ -69,12 +69,18 @@ class Servo:
             the joint acceleration parameters of ``Limitation`` in Kinova's Jaco API): the
             60 Hz command is a step every period, which no drive applies as a step; ``inf``
             follows every command step at once.
+        feedforward: add the torque the ramp's set-point acceleration needs through the arm's
+            joint-space inertia, M(q) q̈_ref (computed-torque feed-forward, Siciliano et al.,
+            *Robotics: Modelling, Planning and Control*, 2009, §8.5.2, as the model-based
+            drives of torque-controlled arms do), so that one joint's ramp does not push its
+            neighbours; off by default (a decentralised drive).
     """
 
     name: str
     position_hz: float
     velocity_hz: float
     accel_limit: float | None = None
+    feedforward: bool = False
 
 
 SERVOS = {
@@ -106,6 +112,14 @@ def _mujoco() -> Any:
             f"--engine mujoco needs the mujoco package ({exc}); pip install mujoco"
         ) from None
     return mujoco
+
+
+def full_inertia(mujoco: Any, model: Any, data: Any, out: FloatArray) -> None:
+    """The dense joint-space inertia M(q) (armature included) into ``out`` (nv × nv)."""
+    try:  # MuJoCo >= 3.3: (model, data, dst); before: (model, dst, qM)
+        mujoco.mj_fullM(model, data, out)
+    except TypeError:
+        mujoco.mj_fullM(model, out, data.qM)
 
 
 class MujocoWorld:
@@ -147,10 +161,7 @@ class MujocoWorld:
         self.reset(q0)
         # Gains from the joint-space inertia at q0 (armature included): K_p = I ω², K_d = 2ζIω.
         full = np.zeros((self.model.nv, self.model.nv))
-        try:  # MuJoCo >= 3.3: (model, data, dst); before: (model, dst, qM)
-            mujoco.mj_fullM(self.model, self.data, full)
-        except TypeError:
-            mujoco.mj_fullM(self.model, full, self.data.qM)
+        full_inertia(mujoco, self.model, self.data, full)
         inertia = np.diag(full)[self.dof_adr]
         self.omega_p = 2.0 * math.pi * servo.position_hz
         self.kd = inertia * 2.0 * math.pi * servo.velocity_hz  # velocity-loop gain (N·m·s/rad)
@@ -166,6 +177,8 @@ class MujocoWorld:
         )
         self.q_ref = np.array(q0, dtype=np.float64)
         self.qdot_ref = np.zeros_like(self.q_ref)
+        self._mass = np.zeros((self.model.nv, self.model.nv))
+        self._arm_block = np.ix_(self.dof_adr, self.dof_adr)
 
     def reset(self, q0: FloatArray) -> None:
         """Joints at ``q0`` at rest, set-point ``q0``."""
@@ -217,12 +230,17 @@ class MujocoWorld:
     def step(self, qdot_cmd: FloatArray) -> None:
         """One physics step with the velocity command ``qdot_cmd`` (rad/s) held."""
         step = self.accel * self.dt
-        self.qdot_ref += np.clip(qdot_cmd - self.qdot_ref, -step, step)
+        change = np.clip(qdot_cmd - self.qdot_ref, -step, step)
+        self.qdot_ref += change
         self.q_ref = np.clip(self.q_ref + self.qdot_ref * self.dt, self.q_lo, self.q_hi)
         q = self.data.qpos[self.qpos_adr]
         v_d = np.clip(self.qdot_ref + self.omega_p * (self.q_ref - q), -self.v_lim, self.v_lim)
         # actuator force = ctrl − K_d q̇ = K_d (v_d − q̇), clamped to the effort limit
-        self.data.ctrl[self.actuators] = self.kd * v_d
+        ctrl = self.kd * v_d
+        if self.servo.feedforward:  # M(q) at the current state (mj_step's last mj_forward)
+            full_inertia(self.mj, self.model, self.data, self._mass)
+            ctrl += self._mass[self._arm_block] @ (change / self.dt)
+        self.data.ctrl[self.actuators] = ctrl
         self.mj.mj_step(self.model, self.data)
 
     def ee(self) -> tuple[FloatArray, FloatArray]:
