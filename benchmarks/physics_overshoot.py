@@ -10,7 +10,8 @@ position error (mm, from the homing target), mean ± 95 % interval over the seed
 servos (``stiff``: 40 / 200 Hz position / velocity loops, ``realistic``: 8 / 40 Hz) with the
 drive ramping each command change at the arm's acceleration limit (the default) and with
 commands applied as steps (``accel_limit = inf``, what the simulator did before), and ramped
-with the ramp's torque fed forward through the joint-space inertia (``feedforward``). Writes
+with the set-point's torque fed forward through the joint-space inertia (``feedforward``,
+the ``model`` servo). Writes
 ``overshoot.md``; prints it.
 """
 
@@ -33,7 +34,8 @@ from sracomp.sim import mujoco_sim
 from sracomp.sim.conditions import get_conditions
 
 #: The drives compared: the set-point ramped at the arm's acceleration limit, or not at all,
-#: and ramped with the ramp's torque fed forward through M(q) (``Servo.feedforward``).
+#: and ramped with the set-point's torque fed forward through M(q) (``Servo.feedforward``;
+#: the ``model`` servo is ``realistic`` ramped+ff).
 DRIVES = {
     "ramped": {"accel_limit": None},
     "steps": {"accel_limit": math.inf},

@@ -302,6 +302,16 @@ def test_stiff_drive_keeps_the_actual_speed_at_the_limit_under_saturation(setup)
     assert rec.run.actual_peak_speed_ratio < 1.06
 
 
+def test_model_based_drive_keeps_the_actual_speed_within_5_percent_of_the_limit(setup):
+    """The ``model`` drive (the realistic loops plus the set-point's inertia feed-forward)
+    under paper conditions on fb: the actual joint speed stays within 5 % of the 0.1 rad/s
+    limit (measured 1.018 on seeds 0–2; the decentralised ``realistic`` drive lets the joints'
+    inertial coupling through, 1.10–1.13)."""
+    rec = run(setup, "ours", make_trajectory("fb"), "paper", servo="model")
+    assert rec.run.velocity_violations == 0
+    assert rec.run.actual_peak_speed_ratio < 1.05
+
+
 def test_realistic_servo_adds_little_error(setup):
     traj = make_trajectory("lr")
     kin = run(setup, "rjm", traj, "datasheet", engine="kinematic").run.rms_pos

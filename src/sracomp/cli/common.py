@@ -168,9 +168,10 @@ def add_engine_options(p: argparse.ArgumentParser, *, several: bool = False) -> 
     )
     g.add_argument(
         "--servo",
-        choices=("realistic", "stiff"),
+        choices=("realistic", "model", "stiff"),
         default="realistic",
-        help="joint servo model of the velocity mode",
+        help="joint drive of the velocity mode: realistic (8/40 Hz loops, decentralised), "
+        "model (the same with the set-point's inertia feed-forward), stiff (40/200 Hz)",
     )
     if not several:
         g.add_argument(

@@ -69,11 +69,13 @@ class Servo:
             the joint acceleration parameters of ``Limitation`` in Kinova's Jaco API): the
             60 Hz command is a step every period, which no drive applies as a step; ``inf``
             follows every command step at once.
-        feedforward: add the torque the ramp's set-point acceleration needs through the arm's
-            joint-space inertia, M(q) q̈_ref (computed-torque feed-forward, Siciliano et al.,
-            *Robotics: Modelling, Planning and Control*, 2009, §8.5.2, as the model-based
-            drives of torque-controlled arms do), so that one joint's ramp does not push its
-            neighbours; off by default (a decentralised drive).
+        feedforward: add the torque the velocity set-point's change needs through the arm's
+            joint-space inertia, M(q) v̇_d with v̇_d = (v_d − v_d⁻)/Δt (computed-torque
+            feed-forward, Siciliano et al., *Robotics: Modelling, Planning and Control*, 2009,
+            §8.5.2, as a model-based drive does), so that one joint's change does not push
+            its neighbours. It is the *clipped* set-point's rate: a joint held at its speed
+            limit gets no feed-forward, however the ramp behind it moves. Off in ``stiff``
+            and ``realistic`` (decentralised drives), on in ``model``.
     """
 
     name: str
@@ -86,6 +88,7 @@ class Servo:
 SERVOS = {
     "stiff": Servo("stiff", 40.0, 200.0),
     "realistic": Servo("realistic", 8.0, 40.0),
+    "model": Servo("model", 8.0, 40.0, feedforward=True),
 }
 ENGINES = ("kinematic", "mujoco")
 
@@ -179,6 +182,7 @@ class MujocoWorld:
         self.qdot_ref = np.zeros_like(self.q_ref)
         self._mass = np.zeros((self.model.nv, self.model.nv))
         self._arm_block = np.ix_(self.dof_adr, self.dof_adr)
+        self._v_d = np.zeros_like(self.q_ref)
 
     def reset(self, q0: FloatArray) -> None:
         """Joints at ``q0`` at rest, set-point ``q0``."""
@@ -187,6 +191,7 @@ class MujocoWorld:
         d.qvel[:] = 0.0
         self.q_ref = np.array(q0, dtype=np.float64)
         self.qdot_ref = np.zeros_like(self.q_ref)
+        self._v_d = np.zeros_like(self.q_ref)
         self.mj.mj_forward(self.model, d)
 
     def set_torso(
@@ -230,8 +235,7 @@ class MujocoWorld:
     def step(self, qdot_cmd: FloatArray) -> None:
         """One physics step with the velocity command ``qdot_cmd`` (rad/s) held."""
         step = self.accel * self.dt
-        change = np.clip(qdot_cmd - self.qdot_ref, -step, step)
-        self.qdot_ref += change
+        self.qdot_ref += np.clip(qdot_cmd - self.qdot_ref, -step, step)
         self.q_ref = np.clip(self.q_ref + self.qdot_ref * self.dt, self.q_lo, self.q_hi)
         q = self.data.qpos[self.qpos_adr]
         v_d = np.clip(self.qdot_ref + self.omega_p * (self.q_ref - q), -self.v_lim, self.v_lim)
@@ -239,7 +243,8 @@ class MujocoWorld:
         ctrl = self.kd * v_d
         if self.servo.feedforward:  # M(q) at the current state (mj_step's last mj_forward)
             full_inertia(self.mj, self.model, self.data, self._mass)
-            ctrl += self._mass[self._arm_block] @ (change / self.dt)
+            ctrl += self._mass[self._arm_block] @ ((v_d - self._v_d) / self.dt)
+        self._v_d = v_d
         self.data.ctrl[self.actuators] = ctrl
         self.mj.mj_step(self.model, self.data)
 
