@@ -48,7 +48,7 @@ def task_for(arm, rng, width):
 
 def solve(task):
     out = np.zeros(task.jac.shape[1])
-    bounded_solve(task, np.array([0, 1, 2, 4, 5]), K, K, out, state.work(out.size)[0])
+    bounded_solve(task, np.array([0, 1, 2, 4, 5]), K, K, K, out, state.work(out.size)[0])
     return out
 
 
@@ -83,3 +83,41 @@ def test_position_is_strictly_first_and_bounds_hold(gen3lite, seed, width):
                        bounds=(task.lower, task.upper), tol=1e-12).x  # fmt: skip
     # the orientation never costs position: level 1's residual is level 1's optimum
     assert np.linalg.norm(jv @ x - b_v) <= np.linalg.norm(jv @ alone - b_v) + 1e-6
+
+
+def box_optimum(jv, b, lower, upper):
+    """Independent level 1: SciPy's bounded least squares for ``min ‖J x − b‖`` in the box."""
+    x = lsq_linear(np.vstack((jv, 1e-3 * np.eye(jv.shape[1]))),
+                   np.concatenate((b, np.zeros(jv.shape[1]))), bounds=(lower, upper),
+                   tol=1e-12).x  # fmt: skip
+    return np.linalg.norm(jv @ x - b)
+
+
+def test_saturated_motion_aims_at_the_reduced_feedback(gen3lite):
+    """``k_p_sat``: where −v_B alone is out of the box's reach, level 1 is the optimum for
+    b = −v_B + K_P,sat Δp_E; where −v_B is reachable, the optimum for the full K_P target
+    (SciPy's bounded least squares as the independent level 1). Both cases occur."""
+    rng = np.random.default_rng(7)
+    k_sat = np.full(3, 0.2)
+    cases = {"motion out of reach": 0, "motion reachable": 0}
+    for _ in range(300):
+        task = task_for(gen3lite, rng, 0.05)
+        task.dp_e[:] = rng.normal(size=3) * 0.05
+        task.v_b[:] *= rng.choice([0.02, 1.0])  # a slow base the box can follow, or a fast one
+        jv = task.jac[:3]
+        out = np.zeros(gen3lite.n)
+        bounded_solve(task, np.array([0, 1, 2, 4, 5]), K, k_sat, K, out,
+                      state.work(out.size)[0])  # fmt: skip
+        assert np.all(out >= task.lower - 1e-12) and np.all(out <= task.upper + 1e-12)
+        b_full, b_sat = -task.v_b + K * task.dp_e, -task.v_b + k_sat * task.dp_e
+        reach = np.linalg.norm(jv @ lsq_linear(jv, -task.v_b, bounds=(task.lower, task.upper),
+                                               tol=1e-12).x + task.v_b)  # fmt: skip
+        if reach > 1e-3 * np.linalg.norm(task.v_b):
+            cases["motion out of reach"] += 1
+            best = box_optimum(jv, b_sat, task.lower, task.upper)
+            assert np.linalg.norm(jv @ out - b_sat) <= best + 1e-6
+        elif reach < 1e-9:
+            cases["motion reachable"] += 1
+            best = box_optimum(jv, b_full, task.lower, task.upper)
+            assert np.linalg.norm(jv @ out - b_full) <= best + 1e-6
+    assert min(cases.values()) >= 10, cases

@@ -105,6 +105,12 @@ class ControllerConfig:
     dt: float = option(1.0 / 60.0, "s", "control period (the command is held this long), > 0")
     k_p: Gain = option(5.0, "1/s", "EE position feedback gain K_P (scalar or 3 values), >= 0")
     k_o: Gain = option(2.0, "1/s", "EE orientation feedback gain K_O (scalar or 3 values), >= 0")
+    k_p_saturated: float = option(
+        math.inf,
+        "1/s",
+        "bounded solver: K_P while the torso moves faster than the joints can follow "
+        "(at most k_p; inf: k_p), >= 0",
+    )
     position_feedback: bool = option(
         False, "", "NBM only: add K_P Δp_E to the primary task (the paper's NBM has none)"
     )
@@ -216,6 +222,8 @@ class ControllerConfig:
         ):
             if not (getattr(self, key) >= 0.0 and math.isfinite(getattr(self, key))):
                 raise ConfigError(f"{key} must be a finite number >= 0")
+        if not self.k_p_saturated >= 0.0:  # inf allowed: no change under saturation
+            raise ConfigError(f"k_p_saturated must be >= 0, got {self.k_p_saturated}")
         if not self.pink_position_cost > 0.0:
             raise ConfigError("pink_position_cost must be > 0")
         self.pseudo_inverse()  # validates σ0, υ, λ
@@ -286,6 +294,7 @@ def make_params(config: ControllerConfig, base_is_root: bool, needs_target: bool
     r.ref_tol, r.ref_rot = c.home_refine_tolerance, math.radians(c.home_refine_tolerance_deg)
     r.switch_margin = 1.2
     r.k_p[:] = gain3(c.k_p, "k_p")
+    r.k_p_sat[:] = np.minimum(r.k_p, c.k_p_saturated)
     r.k_o[:] = gain3(c.k_o, "k_o")
     set_tuning(r, c.kalman_tuning())
     return arr

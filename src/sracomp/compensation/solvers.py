@@ -240,22 +240,18 @@ def sol_sign(sol, free, nf, i):
 
 
 @njit
-def bounded_solve(task, rows, k_p, k_o, out, sw):
-    """The compensation task as a strict two-level least squares with the joint bounds as
-    constraints (``solver = "bounded"``, ``ours``): level 1 the EE position,
-    ``min ‖J_Mv x − b_v‖² + ε₁‖x‖²``, b_v = −v_B + K_P Δp_E; level 2 the EE orientation,
-    ``min ‖J_Mω x − b_ω‖² + ε₂‖x‖²``, b_ω = K_O Δε − ω_B, keeping ``J_Mv x`` at level 1's
-    optimum; both within ``lower ≤ x ≤ upper`` (ε₁ = 1e-6, ε₂ = 1e-9 keep each level strictly
-    convex near singularities). Where the bounds bite, the EE velocity keeps its direction as
-    far as the joints allow, instead of a per-joint clip bending it. ``rows`` is unused (all
-    three orientation axes are kept: the hierarchy, not a released axis, resolves the
-    redundancy)."""
+def _position_level(task, k_fb, out, sw):
+    """Level 1 of :func:`bounded_solve`: ``min ‖J_Mv x − b_v‖² + ε₁‖x‖²`` within the bounds,
+    b_v = −v_B + k_fb Δp_E (``k_fb`` per axis, 1/s), into ``out``. Returns True if the bounds
+    keep the position from its target: a joint ends on a bound and ``‖J_Mv x − b_v‖`` exceeds
+    0.1 % of ``‖b_v‖`` + 1 µm/s (more than the ε₁ bias, ~ε₁/σ² of ``‖b_v‖``, away from
+    singularities)."""
     jac = task.jac
     n = jac.shape[1]
     h, g = sw.h, sw.g
     for i in range(3):
-        sw.rhs[i] = -task.v_b[i] + k_p[i] * task.dp_e[i]
-    for i in range(n):  # level 1
+        sw.rhs[i] = -task.v_b[i] + k_fb[i] * task.dp_e[i]
+    for i in range(n):
         acc = 0.0
         for r in range(3):
             acc -= jac[r, i] * sw.rhs[r]
@@ -267,6 +263,51 @@ def bounded_solve(task, rows, k_p, k_o, out, sw):
             h[i, j] = acc + (1e-6 if i == j else 0.0)
         out[i] = min(max(0.0, task.lower[i]), task.upper[i])
     box_qp(h, g, jac, 0, task.lower, task.upper, out, sw)
+    bound = False
+    for i in range(n):
+        bound = bound or sw.fixed[i] != 0
+    if not bound:
+        return False
+    res = 0.0
+    ref = 0.0
+    for r in range(3):
+        acc = -sw.rhs[r]
+        for k in range(n):
+            acc += jac[r, k] * out[k]
+        res += acc * acc
+        ref += sw.rhs[r] * sw.rhs[r]
+    return res > 1e-6 * ref + 1e-12
+
+
+@njit
+def bounded_solve(task, rows, k_p, k_p_sat, k_o, out, sw):
+    """The compensation task as a strict two-level least squares with the joint bounds as
+    constraints (``solver = "bounded"``, ``ours``): level 1 the EE position,
+    ``min ‖J_Mv x − b_v‖² + ε₁‖x‖²``, b_v = −v_B + K_P Δp_E; level 2 the EE orientation,
+    ``min ‖J_Mω x − b_ω‖² + ε₂‖x‖²``, b_ω = K_O Δε − ω_B, keeping ``J_Mv x`` at level 1's
+    optimum; both within ``lower ≤ x ≤ upper`` (ε₁ = 1e-6, ε₂ = 1e-9 keep each level strictly
+    convex near singularities). Where the bounds bite, the EE velocity keeps its direction as
+    far as the joints allow, instead of a per-joint clip bending it.
+
+    Saturation (``k_p_sat`` < ``k_p``): where the bounds keep even the feed-forward −v_B
+    alone out of reach (the torso moves faster than the joints can follow), level 1 aims at
+    b_v = −v_B + K_P,sat Δp_E instead: while the motion itself cannot be cancelled, the
+    accumulated error is to be closed over 1/K_P,sat rather than 1/K_P seconds, so the joints
+    are not spent chasing it in directions they can hardly move the EE in. The order stays
+    strict: level 2 keeps whichever level-1 optimum was taken. ``rows`` is unused (all three
+    orientation axes are kept: the hierarchy, not a released axis, resolves the redundancy)."""
+    jac = task.jac
+    n = jac.shape[1]
+    h, g = sw.h, sw.g
+    saturated = False
+    for i in range(3):
+        if k_p_sat[i] < k_p[i]:
+            saturated = True
+    if saturated:  # is the motion alone out of reach? (level 1 with no feedback)
+        for i in range(3):
+            sw.jx[i] = 0.0
+        saturated = _position_level(task, sw.jx, out, sw)
+    _position_level(task, k_p_sat if saturated else k_p, out, sw)
     for ax in range(3):  # level 2: the EE orientation
         sw.rhs[3 + ax] = k_o[ax] * task.d_eps[ax] - task.w_b[ax]
     for i in range(n):

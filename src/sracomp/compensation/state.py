@@ -78,6 +78,7 @@ PARAM_FIELDS = [
     ("ref_rot", F8),  # rad, home refinement
     ("switch_margin", F8),  # RJM auto release hysteresis
     ("k_p", F8, (3,)),  # 1/s
+    ("k_p_sat", F8, (3,)),  # 1/s, bounded solver: K_P while the motion saturates the joints
     ("k_o", F8, (3,)),  # 1/s
     ("q_pos", F8),  # m²/s⁵, Kalman white-jerk PSD of the position
     ("r_pos", F8),  # m, position measurement noise

@@ -273,7 +273,7 @@ def solve_builtin(pr, cs, task, wk):
         rjm_solve(task, cs.rows, pr.pinv, pr.sigma0, pr.nu, pr.damping, pr.k_p, pr.k_o, out,
                   wk)  # fmt: skip
     elif pr.solver == 4:
-        bounded_solve(task, cs.rows, pr.k_p, pr.k_o, out, wk)
+        bounded_solve(task, cs.rows, pr.k_p, pr.k_p_sat, pr.k_o, out, wk)
     elif pr.solver == 1:
         nbm_solve(task, pr.pinv, pr.sigma0, pr.nu, pr.damping, pr.k_p, pr.k_o, pr.feedback,
                   out, wk)  # fmt: skip
