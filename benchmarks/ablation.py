@@ -15,8 +15,10 @@ Each step adds one ingredient to the one before (the controller options in brack
 6. ``+ limit-aware`` — the bounded two-level least squares instead of RJM + clamp
    [solver bounded];
 7. ``+ home, K_P`` — home refinement and K_P = 10 /s;
-8. ``+ accel limits`` — the arm's joint acceleration limits on [acceleration_limits]: this
-   step is ``ours`` as shipped (acceleration limits are every method's default).
+8. ``+ accel limits`` — the arm's joint acceleration limits on [acceleration_limits]
+   (every method's default);
+9. ``+ saturation K_P`` — K_P = 2 /s at the steps where the torso moves faster than the
+   joints can follow [k_p_saturated]: this step is ``ours`` as shipped.
 
 Default arm (Gen3 lite, right shoulder), the translation presets ud, fb, random3d and the
 rotation presets lean, twist, random6d, N sensor seeds; each cell is the mean RMS EE position
@@ -51,6 +53,7 @@ STEPS: tuple[tuple[str, tuple[tuple[str, object], ...]], ...] = (
     ("+ limit-aware", (("solver", "bounded"),)),
     ("+ home, K_P", (("home_refine", True), ("k_p", 10.0))),
     ("+ accel limits", (("acceleration_limits", True),)),
+    ("+ saturation K_P", (("k_p_saturated", 2.0),)),
 )
 
 

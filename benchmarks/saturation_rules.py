@@ -8,7 +8,8 @@ lean and random6d: the EE velocity the position level asks for, b_v = −v_B + K
 outside what the joint box allows, and the strict least squares takes the allowed velocity
 nearest to it. Which target is best then is a question about the future the myopic step does
 not see. This runs the strict hierarchical QP (``hqp``, the same order and bounds as ``ours``)
-with the position target shaped three ways, beside ``ours`` and Pink (soft priority, its
+with the position target shaped three ways, beside ``ours`` (whose kernel softens K_P to
+``k_p_saturated`` = 2 /s at the steps where −v_B is out of reach) and Pink (soft priority, its
 default weights), on every preset under paper conditions:
 
 * ``strict``: b_v as is (``hqp`` unchanged);

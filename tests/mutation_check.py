@@ -1,7 +1,8 @@
 """Mutation check of the signs and terms that matter: each mutation is applied to a copy of the
 sources and its test file must fail on it.
 
-Usage: python tests/mutation_check.py   (about a minute per mutation: the kernels recompile)
+Usage: python tests/mutation_check.py [NAME ...]   (about a minute per mutation: the kernels
+recompile; names select mutations, default all)
 
 Mutations:
 
@@ -15,7 +16,14 @@ Mutations:
 * ``watchdog``: a gap past the timeout keeps the last command instead of the controlled stop;
 * ``arrival order``: jittered arrivals may equal their predecessor;
 * ``limit horizon``: the position bounds hold for one period only (these six against
-  ``tests/test_suit_sensing.py``).
+  ``tests/test_suit_sensing.py``);
+* ``saturation gain``: the bounded solver keeps K_P where the motion is out of reach;
+* ``saturation check``: it softens K_P where the motion is *within* reach (these two against
+  ``tests/test_bounded.py``);
+* ``base acceleration``: the torso's imposed linear acceleration changes sign;
+* ``base angular frame``: its angular acceleration is imposed in Σ_I, not the torso frame;
+* ``drive feed-forward``: the ``model`` drive's inertia feed-forward changes sign (these three
+  against ``tests/test_mujoco.py``).
 
 The formulas live once, so each mutation is an edit or two there.
 
@@ -34,6 +42,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 COMP = "src/sracomp/compensation"
 PHYSICS, SUIT = "test_physics.py", "test_suit_sensing.py"
+BOUNDED, MUJOCO = "test_bounded.py", "test_mujoco.py"
+SIM = "src/sracomp/sim/mujoco_sim.py"
 MUTATIONS: dict[str, tuple[str, list[tuple[str, str, str]]]] = {
     "lever arm": (
         PHYSICS,
@@ -121,6 +131,44 @@ MUTATIONS: dict[str, tuple[str, list[tuple[str, str, str]]]] = {
             (f"{COMP}/limits.py", "horizon = max(dt, hold)", "horizon = dt"),
         ],
     ),
+    "saturation gain": (
+        BOUNDED,
+        [
+            (
+                f"{COMP}/solvers.py",
+                "_position_level(task, k_p_sat if saturated else k_p, out, sw)",
+                "_position_level(task, k_p, out, sw)",
+            ),
+        ],
+    ),
+    "saturation check": (
+        BOUNDED,
+        [
+            (
+                f"{COMP}/solvers.py",
+                "saturated = _position_level(task, sw.jx, out, sw)",
+                "saturated = not _position_level(task, sw.jx, out, sw)",
+            ),
+        ],
+    ),
+    "base acceleration": (
+        MUJOCO,
+        [(SIM, "(zero if acc is None else acc)", "(zero if acc is None else -acc)")],
+    ),
+    "base angular frame": (
+        MUJOCO,
+        [
+            (
+                SIM,
+                "zero if ang_acc is None else r_t @ ang_acc",
+                "zero if ang_acc is None else ang_acc",
+            )
+        ],
+    ),
+    "drive feed-forward": (
+        MUJOCO,
+        [(SIM, "ctrl += self._mass[self._arm_block]", "ctrl -= self._mass[self._arm_block]")],
+    ),
 }
 
 
@@ -146,7 +194,12 @@ def run(name: str, tests: str, edits: list[tuple[str, str, str]]) -> list[str]:
 
 def main() -> int:
     survived = 0
-    for name, (tests, edits) in MUTATIONS.items():
+    chosen = sys.argv[1:] or list(MUTATIONS)
+    unknown = [n for n in chosen if n not in MUTATIONS]
+    if unknown:
+        raise SystemExit(f"unknown mutation(s) {unknown}; known: {', '.join(MUTATIONS)}")
+    for name in chosen:
+        tests, edits = MUTATIONS[name]
         failed = run(name, tests, edits)
         caught = ", ".join(f.split("::", 1)[1] for f in failed) or "nothing: SURVIVED"
         print(f"{name:24s} caught by {len(failed)} test(s): {caught}", flush=True)
