@@ -95,8 +95,8 @@ def test_the_arm_feels_the_acceleration_of_the_torso(arm_name, request, rng):
     fixed-base arm, whose root is given the spatial acceleration of the torso's (a, ω̇) at
     rest through its gravity field (RNEA starts from a₀ = −gravity); with gravity compensated
     and no drive torque, q̈ = −(M + armature)⁻¹ τ(q), τ the RNEA torque at q̇ = q̈ = 0. (A mocap
-    torso leaves q̈ = 0; a flipped sign of the imposed linear or angular acceleration, or an
-    angular one imposed in Σ_I instead of the torso frame, fails.)"""
+    torso leaves q̈ = 0; a flipped sign of the imposed linear acceleration, or the angular one
+    imposed in Σ_I instead of the torso frame, fails.)"""
     import pinocchio as pin
 
     from sracomp.sim.mujoco_model import JointDynamics
