@@ -240,6 +240,28 @@ def sol_sign(sol, free, nf, i):
 
 
 @njit
+def _ls_level(task, first, eps, me, out, sw):
+    """One level of :func:`bounded_solve`: ``min ‖J_r x − b‖² + ε‖x‖²`` within the bounds, J_r
+    the three Jacobian rows from ``first`` (0: linear, 3: angular) and b their entries of
+    ``sw.rhs``, keeping ``e_mat[:me] x`` (the rows above, ``me`` = 3 at level 2) as it is; from
+    the feasible ``out``, overwritten with the optimum."""
+    jac = task.jac
+    n = jac.shape[1]
+    h, g = sw.h, sw.g
+    for i in range(n):
+        acc = 0.0
+        for r in range(first, first + 3):
+            acc -= jac[r, i] * sw.rhs[r]
+        g[i] = acc
+        for j in range(n):
+            acc = 0.0
+            for r in range(first, first + 3):
+                acc += jac[r, i] * jac[r, j]
+            h[i, j] = acc + (eps if i == j else 0.0)
+    box_qp(h, g, jac, me, task.lower, task.upper, out, sw)
+
+
+@njit
 def _position_level(task, k_fb, out, sw):
     """Level 1 of :func:`bounded_solve`: ``min ‖J_Mv x − b_v‖² + ε₁‖x‖²`` within the bounds,
     b_v = −v_B + k_fb Δp_E (``k_fb`` per axis, 1/s), into ``out``. Returns True if the bounds
@@ -248,21 +270,11 @@ def _position_level(task, k_fb, out, sw):
     singularities)."""
     jac = task.jac
     n = jac.shape[1]
-    h, g = sw.h, sw.g
     for i in range(3):
         sw.rhs[i] = -task.v_b[i] + k_fb[i] * task.dp_e[i]
     for i in range(n):
-        acc = 0.0
-        for r in range(3):
-            acc -= jac[r, i] * sw.rhs[r]
-        g[i] = acc
-        for j in range(n):
-            acc = 0.0
-            for r in range(3):
-                acc += jac[r, i] * jac[r, j]
-            h[i, j] = acc + (1e-6 if i == j else 0.0)
         out[i] = min(max(0.0, task.lower[i]), task.upper[i])
-    box_qp(h, g, jac, 0, task.lower, task.upper, out, sw)
+    _ls_level(task, 0, 1e-6, 0, out, sw)
     bound = False
     for i in range(n):
         bound = bound or sw.fixed[i] != 0
@@ -296,9 +308,6 @@ def bounded_solve(task, rows, k_p, k_p_sat, k_o, out, sw):
     are not spent chasing it in directions they can hardly move the EE in. The order stays
     strict: level 2 keeps whichever level-1 optimum was taken. ``rows`` is unused (all three
     orientation axes are kept: the hierarchy, not a released axis, resolves the redundancy)."""
-    jac = task.jac
-    n = jac.shape[1]
-    h, g = sw.h, sw.g
     saturated = False
     for i in range(3):
         if k_p_sat[i] < k_p[i]:
@@ -310,14 +319,4 @@ def bounded_solve(task, rows, k_p, k_p_sat, k_o, out, sw):
     _position_level(task, k_p_sat if saturated else k_p, out, sw)
     for ax in range(3):  # level 2: the EE orientation
         sw.rhs[3 + ax] = k_o[ax] * task.d_eps[ax] - task.w_b[ax]
-    for i in range(n):
-        acc = 0.0
-        for ax in range(3):
-            acc -= jac[3 + ax, i] * sw.rhs[3 + ax]
-        g[i] = acc
-        for j in range(n):
-            acc = 0.0
-            for ax in range(3):
-                acc += jac[3 + ax, i] * jac[3 + ax, j]
-            h[i, j] = acc + (1e-9 if i == j else 0.0)
-    box_qp(h, g, jac, 3, task.lower, task.upper, out, sw)
+    _ls_level(task, 3, 1e-9, 3, out, sw)

@@ -162,10 +162,11 @@ class MujocoWorld:
         self.actuators = np.array([self.model.actuator(f"{j}_motor").id for j in names])
         self.dt = float(self.model.opt.timestep)
         self.reset(q0)
+        self._mass = np.zeros((self.model.nv, self.model.nv))  # M(q), refilled by feed-forward
+        self._arm_block = np.ix_(self.dof_adr, self.dof_adr)
         # Gains from the joint-space inertia at q0 (armature included): K_p = I ω², K_d = 2ζIω.
-        full = np.zeros((self.model.nv, self.model.nv))
-        full_inertia(mujoco, self.model, self.data, full)
-        inertia = np.diag(full)[self.dof_adr]
+        full_inertia(mujoco, self.model, self.data, self._mass)
+        inertia = np.diag(self._mass)[self.dof_adr]
         self.omega_p = 2.0 * math.pi * servo.position_hz
         self.kd = inertia * 2.0 * math.pi * servo.velocity_hz  # velocity-loop gain (N·m·s/rad)
         self.kp = self.kd * self.omega_p  # equivalent position stiffness (N·m/rad)
@@ -178,11 +179,6 @@ class MujocoWorld:
             if servo.accel_limit is None
             else np.full(arm.n, float(servo.accel_limit))
         )
-        self.q_ref = np.array(q0, dtype=np.float64)
-        self.qdot_ref = np.zeros_like(self.q_ref)
-        self._mass = np.zeros((self.model.nv, self.model.nv))
-        self._arm_block = np.ix_(self.dof_adr, self.dof_adr)
-        self._v_d = np.zeros_like(self.q_ref)
 
     def reset(self, q0: FloatArray) -> None:
         """Joints at ``q0`` at rest, set-point ``q0``."""
