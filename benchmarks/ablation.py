@@ -18,7 +18,9 @@ Each step adds one ingredient to the one before (the controller options in brack
 8. ``+ accel limits`` — the arm's joint acceleration limits on [acceleration_limits]
    (every method's default);
 9. ``+ saturation K_P`` — K_P = 2 /s at the steps where the torso moves faster than the
-   joints can follow [k_p_saturated]: this step is ``ours`` as shipped.
+   joints can follow [k_p_saturated];
+10. ``+ saturation hold`` — ... and for 0.1 s after such a step [k_p_saturated_hold]: this
+   step is ``ours`` as shipped.
 
 Default arm (Gen3 lite, right shoulder), the translation presets ud, fb, random3d and the
 rotation presets lean, twist, random6d, N sensor seeds; each cell is the mean RMS EE position
@@ -54,6 +56,7 @@ STEPS: tuple[tuple[str, tuple[tuple[str, object], ...]], ...] = (
     ("+ home, K_P", (("home_refine", True), ("k_p", 10.0))),
     ("+ accel limits", (("acceleration_limits", True),)),
     ("+ saturation K_P", (("k_p_saturated", 2.0),)),
+    ("+ saturation hold", (("k_p_saturated_hold", 0.1),)),
 )
 
 

@@ -136,7 +136,7 @@ MUTATIONS: dict[str, tuple[str, list[tuple[str, str, str]]]] = {
         [
             (
                 f"{COMP}/solvers.py",
-                "_position_level(task, k_p_sat if saturated else k_p, out, sw)",
+                "_position_level(task, k_p_sat if saturated or held else k_p, out, sw)",
                 "_position_level(task, k_p, out, sw)",
             ),
         ],
@@ -148,6 +148,16 @@ MUTATIONS: dict[str, tuple[str, list[tuple[str, str, str]]]] = {
                 f"{COMP}/solvers.py",
                 "saturated = _position_level(task, sw.jx, out, sw)",
                 "saturated = not _position_level(task, sw.jx, out, sw)",
+            ),
+        ],
+    ),
+    "saturation hold": (
+        BOUNDED,
+        [
+            (
+                f"{COMP}/solvers.py",
+                "_position_level(task, k_p_sat if saturated or held else k_p, out, sw)",
+                "_position_level(task, k_p_sat if saturated else k_p, out, sw)",
             ),
         ],
     ),

@@ -11,7 +11,9 @@ from scipy.optimize import lsq_linear
 
 from conftest import random_q
 from sracomp.compensation import state
+from sracomp.compensation.linalg import njit
 from sracomp.compensation.solvers import bounded_solve, box_qp
+from sracomp.compensation.step import solve_builtin
 
 K = np.full(3, 1.0)
 
@@ -48,7 +50,8 @@ def task_for(arm, rng, width):
 
 def solve(task):
     out = np.zeros(task.jac.shape[1])
-    bounded_solve(task, np.array([0, 1, 2, 4, 5]), K, K, K, out, state.work(out.size)[0])
+    bounded_solve(task, np.array([0, 1, 2, 4, 5]), K, K, K, False, out,
+                  state.work(out.size)[0])  # fmt: skip
     return out
 
 
@@ -106,18 +109,67 @@ def test_saturated_motion_aims_at_the_reduced_feedback(gen3lite):
         task.v_b[:] *= rng.choice([0.02, 1.0])  # a slow base the box can follow, or a fast one
         jv = task.jac[:3]
         out = np.zeros(gen3lite.n)
-        bounded_solve(task, np.array([0, 1, 2, 4, 5]), K, k_sat, K, out,
-                      state.work(out.size)[0])  # fmt: skip
+        saturated = bounded_solve(task, np.array([0, 1, 2, 4, 5]), K, k_sat, K, False, out,
+                                  state.work(out.size)[0])  # fmt: skip
         assert np.all(out >= task.lower - 1e-12) and np.all(out <= task.upper + 1e-12)
         b_full, b_sat = -task.v_b + K * task.dp_e, -task.v_b + k_sat * task.dp_e
         reach = np.linalg.norm(jv @ lsq_linear(jv, -task.v_b, bounds=(task.lower, task.upper),
                                                tol=1e-12).x + task.v_b)  # fmt: skip
         if reach > 1e-3 * np.linalg.norm(task.v_b):
             cases["motion out of reach"] += 1
+            assert saturated
             best = box_optimum(jv, b_sat, task.lower, task.upper)
             assert np.linalg.norm(jv @ out - b_sat) <= best + 1e-6
         elif reach < 1e-9:
             cases["motion reachable"] += 1
+            assert not saturated
             best = box_optimum(jv, b_full, task.lower, task.upper)
             assert np.linalg.norm(jv @ out - b_full) <= best + 1e-6
     assert min(cases.values()) >= 10, cases
+
+
+@njit
+def solver_stage(pr, cs, task, wk):
+    """The control step's solver stage on the one-element record arrays (as the controller
+    calls the kernels: a record's scalar fields persist only through its array)."""
+    solve_builtin(pr[0], cs[0], task[0], wk[0])
+
+
+def test_the_reduced_feedback_is_held_after_a_saturated_step(gen3lite):
+    """``k_p_saturated_hold``: after a step whose motion was out of reach, the next
+    ⌈hold / Δt⌉ steps aim at −v_B + K_P,sat Δp_E although their motion is within reach; the
+    step after them at the full K_P target again (SciPy's bounded least squares as the
+    independent level 1, the control step's solver stage as the code under test)."""
+    rng = np.random.default_rng(3)
+    n = gen3lite.n
+    pr, cs, tk, wk = state.params(), state.ctrl_state(n), state.task(n), state.work(n)
+    pr[0].solver, pr[0].dt, pr[0].sat_hold = 4, 1.0 / 60.0, 0.05  # bounded; 3 periods
+    pr[0].k_p[:], pr[0].k_p_sat[:], pr[0].k_o[:] = 10.0, 2.0, 1.0
+    fast = slow = None
+
+    def miss(task, b):  # how far the box keeps J_v x from b (SciPy)
+        jv, box = task.jac[:3], (task.lower, task.upper)
+        return np.linalg.norm(jv @ lsq_linear(jv, b, bounds=box, tol=1e-12).x - b)
+
+    # one task whose motion is out of reach, one whose motion and both targets are within it
+    while fast is None or slow is None:
+        task = task_for(gen3lite, rng, 0.05)
+        task.dp_e[:] = rng.normal(size=3) * 0.002
+        if miss(task, -task.v_b) > 1e-3 * np.linalg.norm(task.v_b):
+            fast = task.copy()
+        elif max(miss(task, -task.v_b + k * task.dp_e) for k in (0.0, 2.0, 10.0)) < 1e-9:
+            slow = task.copy()
+    jv, box = slow.jac[:3], (slow.lower, slow.upper)
+    b_full, b_sat = -slow.v_b + 10.0 * slow.dp_e, -slow.v_b + 2.0 * slow.dp_e
+    aims = []
+    args = [state.kernel_view(a) for a in (pr, cs, tk, wk)]
+    for task in [fast, slow, slow, slow, slow, slow]:
+        tk[0] = task
+        solver_stage(*args)
+        x = wk[0].qdot
+        aims.append(
+            "sat" if np.linalg.norm(jv @ x - b_sat) <= box_optimum(jv, b_sat, *box) + 1e-6
+            else "full" if np.linalg.norm(jv @ x - b_full) <= box_optimum(jv, b_full, *box) + 1e-6
+            else "neither"
+        )  # fmt: skip
+    assert aims[1:] == ["sat", "sat", "sat", "full", "full"]

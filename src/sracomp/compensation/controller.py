@@ -111,6 +111,12 @@ class ControllerConfig:
         "bounded solver: K_P while the torso moves faster than the joints can follow "
         "(at most k_p; inf: k_p), >= 0",
     )
+    k_p_saturated_hold: float = option(
+        0.0,
+        "s",
+        "bounded solver: keep k_p_saturated this long after the last step that needed it, "
+        "so the gain does not alternate from one step to the next, >= 0",
+    )
     position_feedback: bool = option(
         False, "", "NBM only: add K_P Δp_E to the primary task (the paper's NBM has none)"
     )
@@ -215,6 +221,7 @@ class ControllerConfig:
             "singularity_threshold",
             "limit_hold",
             "max_acceleration",
+            "k_p_saturated_hold",
             "latency",
             "posture_gain",
             "pink_orientation_cost",
@@ -295,6 +302,7 @@ def make_params(config: ControllerConfig, base_is_root: bool, needs_target: bool
     r.switch_margin = 1.2
     r.k_p[:] = gain3(c.k_p, "k_p")
     r.k_p_sat[:] = np.minimum(r.k_p, c.k_p_saturated)
+    r.sat_hold = c.k_p_saturated_hold
     r.k_o[:] = gain3(c.k_o, "k_o")
     set_tuning(r, c.kalman_tuning())
     return arr
@@ -445,6 +453,7 @@ class CompensationController:
         cs.dp_e[:] = 0.0
         cs.d_eps[:] = 0.0
         cs.prev[:] = 0.0  # the arm is at rest when it homes
+        cs.sat_left = 0.0
         self.home = home
         estimator_reset(pr.estimator, pr, self._estimator[0], *self._sample_parts(sample))
         self._task[0].q_ref[:] = q

@@ -78,10 +78,11 @@ class MethodSpec:
 # noise online (the configured 1 mm / 0.2° until it has seen ten samples), the home pose
 # refined while the user still stands still, and a stiffer position feedback (K_P = 10 /s)
 # than the paper-method default, softened to 2 /s at the steps where the torso moves faster
-# than the joints can follow (``k_p_saturated``; benchmarks/saturation_rules.py).
+# than the joints can follow and for 0.1 s after (``k_p_saturated``, ``k_p_saturated_hold``;
+# benchmarks/saturation_rules.py).
 _OURS = (("rotation", True), ("estimator", "imm"), ("kf_fuse_velocity", True),
          ("kf_adaptive", True), ("home_refine", True), ("k_p", 10.0),
-         ("k_p_saturated", 2.0))  # fmt: skip
+         ("k_p_saturated", 2.0), ("k_p_saturated_hold", 0.1))  # fmt: skip
 _SUIT_V = (("estimator", "suit"),)
 _FD = (("estimator", "fd"),)
 _PREDICT = (("predict", True),)

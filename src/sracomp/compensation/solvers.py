@@ -292,7 +292,7 @@ def _position_level(task, k_fb, out, sw):
 
 
 @njit
-def bounded_solve(task, rows, k_p, k_p_sat, k_o, out, sw):
+def bounded_solve(task, rows, k_p, k_p_sat, k_o, held, out, sw):
     """The compensation task as a strict two-level least squares with the joint bounds as
     constraints (``solver = "bounded"``, ``ours``): level 1 the EE position,
     ``min ‖J_Mv x − b_v‖² + ε₁‖x‖²``, b_v = −v_B + K_P Δp_E; level 2 the EE orientation,
@@ -306,8 +306,13 @@ def bounded_solve(task, rows, k_p, k_p_sat, k_o, out, sw):
     b_v = −v_B + K_P,sat Δp_E instead: while the motion itself cannot be cancelled, the
     accumulated error is to be closed over 1/K_P,sat rather than 1/K_P seconds, so the joints
     are not spent chasing it in directions they can hardly move the EE in. The order stays
-    strict: level 2 keeps whichever level-1 optimum was taken. ``rows`` is unused (all three
-    orientation axes are kept: the hierarchy, not a released axis, resolves the redundancy)."""
+    strict: level 2 keeps whichever level-1 optimum was taken. ``held`` (the caller's hold
+    after a saturated step, ``k_p_saturated_hold``) takes K_P,sat whatever the check says: the
+    check sees the acceleration window around the last command, so a saturated step's command
+    can make the next step reachable and the full K_P's command the one after unreachable,
+    and the gain, then the command, alternated every period. Returns whether this step's check
+    found the motion out of reach. ``rows`` is unused (all three orientation axes are kept: the
+    hierarchy, not a released axis, resolves the redundancy)."""
     saturated = False
     for i in range(3):
         if k_p_sat[i] < k_p[i]:
@@ -316,7 +321,8 @@ def bounded_solve(task, rows, k_p, k_p_sat, k_o, out, sw):
         for i in range(3):
             sw.jx[i] = 0.0
         saturated = _position_level(task, sw.jx, out, sw)
-    _position_level(task, k_p_sat if saturated else k_p, out, sw)
+    _position_level(task, k_p_sat if saturated or held else k_p, out, sw)
     for ax in range(3):  # level 2: the EE orientation
         sw.rhs[3 + ax] = k_o[ax] * task.d_eps[ax] - task.w_b[ax]
     _ls_level(task, 3, 1e-9, 3, out, sw)
+    return saturated

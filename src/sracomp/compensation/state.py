@@ -79,6 +79,7 @@ PARAM_FIELDS = [
     ("switch_margin", F8),  # RJM auto release hysteresis
     ("k_p", F8, (3,)),  # 1/s
     ("k_p_sat", F8, (3,)),  # 1/s, bounded solver: K_P while the motion saturates the joints
+    ("sat_hold", F8),  # s, ... and for this long after the last such step
     ("k_o", F8, (3,)),  # 1/s
     ("q_pos", F8),  # m²/s⁵, Kalman white-jerk PSD of the position
     ("r_pos", F8),  # m, position measurement noise
@@ -126,13 +127,14 @@ def ctrl_state(n: int) -> np.ndarray:
     RJM's kept ``rows`` and whether the auto release has ``chosen``, and the last step's
     diagnostics: ``dp_e`` (Δp_E, Σ_H,t0, m), ``d_eps`` (Δε, Σ_B), ``sigma_min`` (σ_min of J_Mv,
     m/rad), ``raw`` (the solver's output before the clamp, rad/s); ``prev`` the command in force
-    (rad/s), from which the acceleration limit counts."""
+    (rad/s), from which the acceleration limit counts; ``sat_left`` how much longer the bounded
+    solver keeps K_P,sat (s)."""
     return _record(
         [("t_last", F8), ("a_last", F8), ("p_last", F8, (3,)), ("q_last", F8, (4,)),
          ("rej_since", F8), ("need_home", F8), ("refining", F8), ("hn", F8),
          ("hsp", F8, (3,)), ("hsq", F8, (4,)), ("activation", F8, (n,)), ("rows", I8, (5,)),
          ("chosen", I8), ("dp_e", F8, (3,)), ("d_eps", F8, (3,)), ("sigma_min", F8),
-         ("raw", F8, (n,)), ("prev", F8, (n,))]
+         ("raw", F8, (n,)), ("prev", F8, (n,)), ("sat_left", F8)]
     )  # fmt: skip
 
 

@@ -273,7 +273,13 @@ def solve_builtin(pr, cs, task, wk):
         rjm_solve(task, cs.rows, pr.pinv, pr.sigma0, pr.nu, pr.damping, pr.k_p, pr.k_o, out,
                   wk)  # fmt: skip
     elif pr.solver == 4:
-        bounded_solve(task, cs.rows, pr.k_p, pr.k_p_sat, pr.k_o, out, wk)
+        # K_P,sat also within sat_hold s of the last saturated step (1 ns: the rounding of
+        # the subtractions, so that sat_hold = 6 Δt holds six steps, not seven)
+        held = cs.sat_left > 1e-9
+        if bounded_solve(task, cs.rows, pr.k_p, pr.k_p_sat, pr.k_o, held, out, wk):
+            cs.sat_left = pr.sat_hold
+        else:
+            cs.sat_left = max(cs.sat_left - pr.dt, 0.0)
     elif pr.solver == 1:
         nbm_solve(task, pr.pinv, pr.sigma0, pr.nu, pr.damping, pr.k_p, pr.k_o, pr.feedback,
                   out, wk)  # fmt: skip
