@@ -43,6 +43,12 @@ DRIVES = {
 }
 
 
+def cell(values: list[float], fmt: str) -> str:
+    """Mean ± 95 % interval of ``values``; the value alone for a single seed."""
+    mean, half = mean_interval(values)
+    return f"{mean:{fmt}}" if len(values) == 1 else f"{mean:{fmt}} ± {half:{fmt}}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/overshoot")
@@ -78,12 +84,10 @@ def main() -> None:
                         peak.append(float(ratio.max()))
                         rows.append(float(np.sum(ratio.max(axis=1) > 1.05)))
                         rms.append(1000.0 * rec.run.rms_pos)
-                    cells = [mean_interval(v) for v in (peak, rows, rms)]
                     parts.append(
                         f"| {servo_name} | {ramp_name} | {preset} | {method} | "
-                        f"{cells[0][0]:.3f} ± {cells[0][1]:.3f} (max {max(peak):.3f}) | "
-                        f"{cells[1][0]:.0f} ± {cells[1][1]:.0f} | "
-                        f"{cells[2][0]:.2f} ± {cells[2][1]:.2f} |"
+                        f"{cell(peak, '.3f')} (max {max(peak):.3f}) | {cell(rows, '.0f')} | "
+                        f"{cell(rms, '.2f')} |"
                     )
                     print(parts[-1], flush=True)
     parts += ["", f"{time.perf_counter() - start:.0f} s."]
