@@ -114,8 +114,8 @@ class ControllerConfig:
     k_p_saturated_hold: float = option(
         0.0,
         "s",
-        "bounded solver: keep k_p_saturated this long after the last step that needed it, "
-        "so the gain does not alternate from one step to the next, >= 0",
+        "bounded solver: keep k_p_saturated this long (counted in periods of dt) after the "
+        "last step that needed it, so the gain does not alternate from step to step, >= 0",
     )
     position_feedback: bool = option(
         False, "", "NBM only: add K_P Δp_E to the primary task (the paper's NBM has none)"
