@@ -21,6 +21,7 @@ import numpy as np
 
 from sracomp.compensation.methods import MethodSpec, get_method
 from sracomp.evaluation.experiments import Setup, run_experiment
+from sracomp.evaluation.indices import successive_commands
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory
@@ -29,11 +30,10 @@ from sracomp.sim.conditions import get_conditions
 STEP = 0.02  # rad/s: a command change smaller than this is not counted
 
 
-def alternations(qdot: np.ndarray) -> int:
+def alternations(t: np.ndarray, qdot: np.ndarray) -> int:
     """Alternations in a logged command (rows: log samples, the command held between
     arrivals): consecutive per-period changes of opposite sign, both above :data:`STEP`."""
-    changed = np.r_[True, np.any(np.diff(qdot, axis=0) != 0.0, axis=1)]
-    d = np.diff(qdot[changed], axis=0)
+    d = np.diff(successive_commands(t, qdot)[1], axis=0)
     big = np.abs(d) > STEP
     return int(np.sum((d[1:] * d[:-1] < 0.0) & big[1:] & big[:-1]))
 
@@ -65,7 +65,7 @@ def main() -> None:
             runs = [run_experiment(setup, spec, traj, paper, seed=s) for s in range(args.seeds)]
             rms = np.mean([1000.0 * r.run.rms_pos for r in runs])
             rot = np.mean([r.run.rms_rot_deg for r in runs])
-            count = sum(alternations(r.result.qdot) for r in runs)
+            count = sum(alternations(r.result.t, r.result.qdot) for r in runs)
             print(f"| {preset} | {spec.name} | {rms:.2f} | {rot:.1f} | {count} |", flush=True)
 
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from sracomp.evaluation.experiments import PhysicsOptions, Setup, run_experiment
 from sracomp.evaluation.runs import write_report
-from sracomp.evaluation.stats import mean_interval
+from sracomp.evaluation.stats import mean_interval_text
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory
@@ -41,12 +41,6 @@ DRIVES = {
     "steps": {"accel_limit": math.inf},
     "ramped+ff": {"accel_limit": None, "feedforward": True},
 }
-
-
-def cell(values: list[float], fmt: str) -> str:
-    """Mean ± 95 % interval of ``values``; the value alone for a single seed."""
-    mean, half = mean_interval(values)
-    return f"{mean:{fmt}}" if len(values) == 1 else f"{mean:{fmt}} ± {half:{fmt}}"
 
 
 def main() -> None:
@@ -86,8 +80,8 @@ def main() -> None:
                         rms.append(1000.0 * rec.run.rms_pos)
                     parts.append(
                         f"| {servo_name} | {ramp_name} | {preset} | {method} | "
-                        f"{cell(peak, '.3f')} (max {max(peak):.3f}) | {cell(rows, '.0f')} | "
-                        f"{cell(rms, '.2f')} |"
+                        f"{mean_interval_text(peak, '.3f')} (max {max(peak):.3f}) | "
+                        f"{mean_interval_text(rows, '.0f')} | {mean_interval_text(rms)} |"
                     )
                     print(parts[-1], flush=True)
     parts += ["", f"{time.perf_counter() - start:.0f} s."]

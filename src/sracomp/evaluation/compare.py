@@ -23,7 +23,7 @@ from sracomp.evaluation.experiments import (
     run_experiment,
 )
 from sracomp.evaluation.indices import AXIS_NAMES
-from sracomp.evaluation.stats import mean_interval
+from sracomp.evaluation.stats import mean_interval_text
 from sracomp.motion.presets import PRESETS, get_preset, make_trajectory
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.conditions import Conditions
@@ -242,16 +242,9 @@ def rows_to_matrix(rows: Sequence[CompareRow], conditions: str, engine: str = "k
         cell.setdefault((r.preset, r.method), []).append(1000.0 * r.rms_pos)
     lines = ["| preset | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
     for p in presets:
-        vals = [_cell_text(cell[p, m]) if (p, m) in cell else "–" for m in methods]
+        vals = [mean_interval_text(cell[p, m]) if (p, m) in cell else "–" for m in methods]
         lines.append(f"| {p} | " + " | ".join(vals) + " |")
     return "\n".join(lines) + "\n"
-
-
-def _cell_text(values: list[float]) -> str:
-    if len(values) == 1:
-        return f"{values[0]:.2f}"
-    mean, half = mean_interval(values)
-    return f"{mean:.2f} ± {half:.2f}"
 
 
 def rows_to_json(rows: Sequence[CompareRow], meta: dict[str, Any]) -> dict[str, Any]:

@@ -135,6 +135,14 @@ def run_indices(
     )
 
 
+def successive_commands(t: FloatArray, qdot: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The commands of a log that holds each command until the next (rows ``t``, s; ``qdot``,
+    rad/s): the first row and every row where a new command took over, with their times."""
+    change = np.any(qdot[1:] != qdot[:-1], axis=1)
+    idx = np.concatenate(([0], np.flatnonzero(change) + 1))
+    return t[idx], qdot[idx]
+
+
 def command_smoothness(t: FloatArray, qdot: FloatArray, t_init: float) -> tuple[float, float]:
     """How jumpy the command is after ``t_init``: the RMS of its change per second between
     successive commands (rad/s², over joints and time) and how often a joint's command
@@ -143,9 +151,7 @@ def command_smoothness(t: FloatArray, qdot: FloatArray, t_init: float) -> tuple[
     tt, cmd = t[keep], qdot[keep]
     if len(tt) < 3:
         return 0.0, 0.0
-    change = np.any(cmd[1:] != cmd[:-1], axis=1)  # rows where a new command took over
-    idx = np.concatenate(([0], np.flatnonzero(change) + 1))
-    ct, cq = tt[idx], cmd[idx]
+    ct, cq = successive_commands(tt, cmd)
     if len(ct) < 2:
         return 0.0, 0.0
     acc = np.diff(cq, axis=0) / np.diff(ct)[:, None]

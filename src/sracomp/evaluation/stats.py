@@ -8,6 +8,13 @@ import numpy as np
 from scipy import stats
 
 
+def mean_interval_text(values: Sequence[float], fmt: str = ".2f") -> str:
+    """``values`` as "mean ± half-width" of :func:`mean_interval` in format ``fmt``; the value
+    alone where there is a single one (no interval)."""
+    mean, half = mean_interval(values)
+    return f"{mean:{fmt}}" if len(values) == 1 else f"{mean:{fmt}} ± {half:{fmt}}"
+
+
 def mean_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float]:
     """Mean of ``values`` and the half-width of its two-sided ``level`` confidence interval.
 
