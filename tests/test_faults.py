@@ -254,15 +254,30 @@ def rows_of(path) -> int:
     return len(read_torso_csv(path).t)
 
 
+def wait_for_rows(path, rows: int, timeout: float = 60.0) -> None:
+    """Until the recorder's flushed ``path`` holds ``rows`` samples (it flushes every 0.5 s;
+    before its first flush, or mid-row, it does not parse yet)."""
+    from sracomp.errors import TrajectoryError
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with contextlib.suppress(TrajectoryError):
+            if path.exists() and rows_of(path) >= rows:
+                return
+        time.sleep(0.05)
+    raise AssertionError(f"{path} never held {rows} samples")
+
+
 @pytest.mark.parametrize("name", ["SIGINT", "SIGTERM", "SIGHUP", "SIGKILL"])
 def test_a_stopped_recording_keeps_its_samples(tmp_path, name):
-    """Stopped after ~2 s of streaming by each signal: the samples are on disk and replay
-    reads them — in FILE.csv after a stop signal, in FILE.partial.csv (flushed every 0.5 s,
-    up to the last complete row) after SIGKILL."""
+    """Stopped by each signal once it has flushed 1 s of streaming: the samples are on disk and
+    replay reads them — in FILE.csv after a stop signal, in FILE.partial.csv (flushed every
+    0.5 s, up to the last complete row) after SIGKILL. Awaited by the flushed rows, not by a
+    sleep: the simulator's start-up time varies with the machine's load."""
     out = tmp_path / "rec.csv"
     rec, sim = recording(out)
     try:
-        time.sleep(2.5)
+        wait_for_rows(tmp_path / "rec.partial.csv", 60)
         rec.send_signal(getattr(signal, name))
         code = rec.wait(timeout=30)
     finally:
@@ -276,7 +291,7 @@ def test_a_stopped_recording_keeps_its_samples(tmp_path, name):
         assert code == 0 and "Traceback" not in err, err
         assert not (tmp_path / "rec.partial.csv").exists()
         kept = rows_of(out)
-    assert kept >= 60  # ≥ 1 s of the ~2 s streamed at 60 Hz, whatever the stop
+    assert kept >= 60  # ≥ 1 s streamed at 60 Hz, whatever the stop
 
 
 def test_a_killed_recording_keeps_every_sample_once_the_stream_paused(tmp_path):
