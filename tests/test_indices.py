@@ -95,10 +95,12 @@ def test_command_smoothness_of_a_known_command():
     assert rev == pytest.approx(19 / (t[-1] - t[0]), rel=1e-6)
 
 
-def test_errors_are_measured_from_the_homing_target(setup):
-    """The wearer moves 2 cm while the arm homes (the first 0.5 s), then stands still: the
-    controller holds the EE where its home estimate (the mean of that window, ≈ 1 cm in) puts
-    it, and that — not the first logged pose — is what its error is measured from."""
+def test_errors_are_measured_from_where_the_ee_was_at_homing(setup):
+    """The wearer moves 2 cm in the first 0.5 s, then stands still: the loop homes once a
+    0.5 s window is still (the ramp stays within 10 mm of its mean), on that window's trend at
+    its end, so the reference — the EE's true pose at homing, from the simulated torso, not the
+    controller's state — is the EE 2 cm on from its first logged pose, and the arm holding the
+    EE there scores ≈ 0 from it (the window's mean would have held it 1 cm short)."""
     from sracomp.evaluation.experiments import run_experiment
     from sracomp.motion.trajectory import TorsoTrajectory
     from sracomp.sim.conditions import get_conditions
@@ -109,9 +111,9 @@ def test_errors_are_measured_from_the_homing_target(setup):
     traj = TorsoTrajectory(t, p, np.tile([1.0, 0, 0, 0], (t.size, 1)), name="homing_moves")
     rec = run_experiment(setup, "rjm", traj, get_conditions("ideal"))
     res = rec.result
-    late = res.t > 3.0
-    from_t0 = np.sqrt(np.mean(np.sum((res.ee_p[late] - res.ee_p[0]) ** 2, axis=1)))
-    assert rec.run.rms_pos < 0.0005  # it holds its target
-    assert 0.008 < from_t0 < 0.012  # which is ≈ 1 cm from where the EE was at t = 0
-    assert res.home_ee_p[0] - res.ee_p[0, 0] == pytest.approx(from_t0, abs=0.001)
-    assert rec.result.meta["errors_from"].startswith("the homing target")
+    assert 0.5 - 1e-9 <= res.t_home < 1.1
+    k = int(np.argmax(res.t >= res.t_home))
+    assert res.home_ee_p == pytest.approx(res.ee_p[k], abs=1e-4)  # the plant's EE at homing
+    assert res.home_ee_p[0] - res.ee_p[0, 0] == pytest.approx(0.02, abs=1e-4)
+    assert rec.run.rms_pos < 0.0005  # it holds the EE where it was
+    assert rec.result.meta["errors_from"].startswith("the reference")

@@ -14,8 +14,9 @@ from sracomp.compensation.controller import CompensationController, ControllerCo
 from sracomp.io.mvn_stream import MvnReceiver, MvnSender, stream_frames
 from sracomp.io.mvnx import frames_from_trajectory
 from sracomp.live.loop import LiveConfig, LiveLoop
-from sracomp.live.safety import InputState, StillnessDetector, Watchdog
+from sracomp.live.safety import InputState, Watchdog
 from sracomp.live.sinks import CsvSink, JsonLinesSink, ListSink, command_json
+from sracomp.motion.stillness import StillnessDetector
 from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
 
 ID = np.array([1.0, 0.0, 0.0, 0.0])

@@ -117,6 +117,19 @@ def quat_from_rotvec(rv: FloatArray) -> FloatArray:
     return quat_from_axis_angle(rv, float(np.linalg.norm(rv)))
 
 
+def relative_rotvec(q: FloatArray, q_ref: FloatArray) -> FloatArray:
+    """Rotation vectors (rad, axis × angle, angle in [0, π]) of ``q ⊗ q_ref⁻¹`` for each row of
+    ``q`` (M, 4), quaternions (w, x, y, z): the rotation since ``q_ref`` expressed in the
+    frame both are given in."""
+    rel = quat_multiply(np.asarray(q, dtype=np.float64).T, quat_conjugate(q_ref)[:, None]).T
+    rel[rel[:, 0] < 0.0] *= -1.0
+    v = rel[:, 1:]
+    s = np.linalg.norm(v, axis=1)
+    angle = 2.0 * np.arctan2(s, rel[:, 0])
+    scale = np.where(s > 1e-12, angle / np.where(s > 0, s, 1.0), 2.0)
+    return v * scale[:, None]
+
+
 def quat_angle(q: FloatArray) -> float:
     """Rotation angle (rad, in [0, π]) of a unit quaternion ``(w, x, y, z)``."""
     v = math.sqrt(float(q[1] * q[1] + q[2] * q[2] + q[3] * q[3]))

@@ -33,8 +33,10 @@ def run_and_write(
     cond: Conditions,
     main_axis: int | None,
     header: str = "",
+    home_at: float | None = None,
 ) -> RunRecord:
-    """Run one experiment with a progress bar, write its outputs, print a summary."""
+    """Run one experiment with a progress bar, write its outputs, print a summary
+    (``home_at``: see :func:`~sracomp.evaluation.experiments.run_experiment`)."""
     from rich.progress import Progress
 
     from sracomp.evaluation.experiments import check_duration, preview_reach, run_experiment
@@ -74,6 +76,7 @@ def run_and_write(
             progress=lambda f: bar.update(task, completed=f),
             engine=engine,
             physics=physics,
+            home_at=home_at,
         )
     if physics.video is not None:
         for message in physics.video.messages:

@@ -28,123 +28,15 @@ if TYPE_CHECKING:
 
     from sracomp.io.mvn_stream import MvnReceiver
     from sracomp.io.partial_csv import PartialCsv
-    from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
-
-
-def load_recording(
-    path: str, segment: str, args: argparse.Namespace | None = None
-) -> tuple[TorsoTrajectory, str]:
-    """A torso trajectory from an MVNX, CSV, bag, C3D or BVH recording, and a one-line report.
-    Whatever the format, an implausible sample (a position beyond 1 km, time steps that look
-    like milliseconds, see ``check_samples``) is refused naming its index and time."""
-    from sracomp.motion.trajectory import check_samples
-
-    traj, report = _read_recording(path, segment, args)
-    problem = check_samples(traj.t, traj.p, traj.q)
-    if problem is not None:
-        i, why = problem
-        raise SracompError(f"{path}: sample {i} (t = {traj.t[i]:.3f} s): {why}")
-    return traj, report
-
-
-def _read_recording(path: str, segment: str, args: argparse.Namespace | None) -> tuple[object, str]:
-    """The reader of ``path``'s format (see :func:`load_recording`)."""
-    from sracomp.io.mvnx import read_torso
-    from sracomp.io.torso_csv import read_torso_csv
-
-    suffix = Path(path).suffix.lower()
-    if suffix in (".bag", ".db3", ".mcap") or Path(path).is_dir():
-        from sracomp.ros.bags import read_bag_torso
-
-        bag = read_bag_torso(
-            path,
-            source=getattr(args, "bag_source", "auto"),
-            world_frame=getattr(args, "world_frame", "world"),
-            torso_frame=getattr(args, "torso_frame", "skeleton_t8"),
-            link_states_topic=getattr(args, "link_states_topic", "/xsens/link_states"),
-        )
-        return bag.trajectory, bag.report
-    if suffix == ".mvnx":
-        torso = read_torso(path, segment)
-        skipped = ", ".join(f"{k} {v}" for k, v in torso.stats.skipped.items()) or "none"
-        report = (
-            f"{path}: MVNX v{torso.header.version}, {torso.header.frame_rate:g} Hz, "
-            f"{torso.stats.normal} normal frames, calibration frames skipped: {skipped}; "
-            f"segment {segment}"
-        )
-        note = torso.header.translation_note
-        return torso.trajectory, report if note is None else f"{report}\n{note}"
-    if suffix == ".csv":
-        traj = read_torso_csv(path)
-        return traj, f"{path}: {len(traj.t)} samples over {traj.duration:.2f} s"
-    if suffix == ".c3d":
-        from sracomp.io.c3d_markers import read_c3d_torso
-
-        markers = getattr(args, "markers", None)
-        if not markers:
-            raise SracompError(
-                f"{path}: a C3D file holds markers: give --markers A,B,C (three or more on "
-                "the torso) to fit the torso pose to"
-            )
-        mocap = read_c3d_torso(
-            path,
-            [m.strip() for m in markers.split(",") if m.strip()],
-            units=getattr(args, "units", None),
-            up=getattr(args, "up", None),
-        )
-        return mocap.trajectory, f"{path}: {mocap.report}"
-    if suffix == ".bvh":
-        from sracomp.io.bvh import read_bvh_torso
-
-        bvh = read_bvh_torso(
-            path,
-            getattr(args, "joint", None) or "Spine2",
-            units=getattr(args, "units", None),
-            up=getattr(args, "up", None) or "y",
-        )
-        return bvh.trajectory, f"{path}: {bvh.report}"
-    raise SracompError(
-        f"cannot replay {path}: expected a .mvnx, .csv, .c3d or .bvh file, a ROS 1 .bag or a "
-        "ROS 2 bag"
-    )
-
-
-HOME_WINDOW = 0.5  # s, the replay's homing window (run_experiment's default)
-HOME_TOLERANCE = 0.01  # m, the live loop's default still_tolerance
-
-
-def homing_motion_warning(traj: TorsoTrajectory, home_at: float | None) -> str | None:
-    """A warning if the torso was not still while the replay homes (its first HOME_WINDOW s).
-
-    The controller holds the pose it homed on and every error is measured from it, so motion in
-    that window is a different reference, not error; the warning says how much motion there was
-    and where the first still window is, for ``--home-at``.
-    """
-    moved = traj.window_motion(float(traj.t[0]), HOME_WINDOW)
-    if not moved > HOME_TOLERANCE:
-        return None
-    where = "the recording's start" if home_at is None else f"--home-at {home_at:g} s"
-    still = traj.first_still(HOME_WINDOW, HOME_TOLERANCE)
-    offset = 0.0 if home_at is None else home_at
-    hint = (
-        "no still window in the recording"
-        if still is None
-        else f"the first still {HOME_WINDOW:g} s starts at t = {offset + still - traj.t[0]:.2f} s: "
-        f"--home-at {offset + still - traj.t[0]:.2f}"
-    )
-    return (
-        f"warning: the torso moved {1000 * moved:.1f} mm (> {1000 * HOME_TOLERANCE:g} mm) during "
-        f"homing ({HOME_WINDOW:g} s from {where}); the arm holds the pose homed there; {hint}"
-    )
+    from sracomp.motion.trajectory import TorsoSample
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
     """Compensation on a recording through the kinematic simulator (outputs as simulate)."""
-    import numpy as np
-
     from sracomp.cli.runs import run_and_write
     from sracomp.evaluation.compare import validate_grid
-    from sracomp.sim.conditions import Conditions
+    from sracomp.io.recordings import load_recording, recorded_conditions
+    from sracomp.motion.stillness import HOME_WINDOW, homing_plan
 
     controller, known = load_config(args)
     validate_grid([], [args.method])
@@ -158,19 +50,17 @@ def cmd_replay(args: argparse.Namespace) -> int:
             raise SracompError(f"--home-at must be ≥ 0 s, got {args.home_at:g}")
         traj = traj.from_time(float(traj.t[0]) + args.home_at)
         report = f"{report}\nreplaying from t = {args.home_at:g} s (--home-at)"
-    warning = homing_motion_warning(traj, args.home_at)
-    if warning:
-        report = f"{report}\n{warning}"
+    plan = homing_plan(traj, HOME_WINDOW)
+    note = plan.note(HOME_WINDOW)
+    if note:
+        report = f"{report}\n{note}"
     if args.conditions == "recorded":
-        rate = float(1.0 / np.median(np.diff(traj.t)))
-        # the file's own samples: no added delay or noise, its velocities (if any) as recorded
-        cond = Conditions("recorded", 0.0, rate, 0.0, 0.0, 0.0,
-                          suit_velocity=traj.has_v or traj.has_w, noise_vel=0.0,
-                          noise_angvel_deg=0.0, velocity_lag=0.0)  # fmt: skip
+        cond = recorded_conditions(traj)
     else:
         cond = pick_conditions(args.conditions, known)
     setup = build_setup(args, controller)
-    rec = run_and_write(args, setup, traj, cond, None, header=report)
+    home_at = plan.stillest if plan.first_still is None else None
+    rec = run_and_write(args, setup, traj, cond, None, header=report, home_at=home_at)
     if args.write_bag:
         from sracomp.ros.bags import write_run_bag
 
@@ -546,7 +436,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
         metavar="A,B,C",
         help="C3D: three or more torso markers the torso pose is fitted to",
     )
-    g.add_argument("--joint", help="BVH: the joint used as the torso (default: Spine2)")
+    g.add_argument(
+        "--joint",
+        help="BVH: the joint used as the torso (default: the first of T8, Chest4, Spine2, …, "
+        "Spine the file has; the choice is printed)",
+    )
     g.add_argument(
         "--units",
         choices=("m", "cm", "mm", "in"),

@@ -421,27 +421,40 @@ class CompensationController:
         self._home = None
         self.status = StepStatus.NOT_HOMED
 
-    def reset(self, sample: TorsoSample, q: FloatArray, arrival: float | None = None) -> None:
+    def reset(
+        self,
+        sample: TorsoSample,
+        q: FloatArray,
+        arrival: float | None = None,
+        *,
+        last: TorsoSample | None = None,
+    ) -> None:
         """Record the home frame Σ_H,t0 from ``sample`` and the EE pose at joint positions ``q``
         (rad). ``arrival`` (s, the caller's clock; default the sample's time stamp) is when the
-        sample arrived: the plausibility gate counts from it (see :meth:`step`).
+        newest sample arrived: the plausibility gate counts from it (see :meth:`step`).
+
+        ``last``: the newest sample actually received, when ``sample`` is an average of a
+        still window (:meth:`~sracomp.motion.stillness.StillnessDetector.home_sample`): the
+        gate judges the next sample against it, the last accepted one, not against the
+        average (default: ``sample`` itself).
 
         Raises:
-            TrajectoryError: if the sample or the joint vector is not valid (homing on bad data
+            TrajectoryError: if a sample or the joint vector is not valid (homing on bad data
                 would make every later command wrong).
         """
         q = np.asarray(q, dtype=np.float64)
-        if not sample.is_valid():
+        last = sample if last is None else last
+        if not (sample.is_valid() and last.is_valid()):
             raise TrajectoryError("cannot record the home frame from an invalid torso sample")
         if q.shape != (self.n,) or not np.all(np.isfinite(q)):
             raise TrajectoryError(f"cannot home: joint vector must be {self.n} finite values")
         self.arm.update(q, self._ws)
         home = HomeFrame.capture(sample.t, sample.p, sample.q, self._ws.p, self._ws.rot)
         cs, pr = self._state[0], self._params[0]
-        cs.t_last = sample.t
-        cs.a_last = sample.t if arrival is None else float(arrival)
-        cs.p_last[:] = sample.p
-        cs.q_last[:] = sample.q
+        cs.t_last = last.t
+        cs.a_last = last.t if arrival is None else float(arrival)
+        cs.p_last[:] = last.p
+        cs.q_last[:] = last.q
         cs.rej_since, cs.need_home = -1.0, 0.0
         cs.refining = float(pr.refine)
         cs.hn = 1.0

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -31,6 +32,7 @@ from sracomp.kinematics.mount import Mount
 from sracomp.kinematics.posture import PostureReport, posture_report
 from sracomp.kinematics.reach import ReachReport, ReachShell, reach_report
 from sracomp.motion.presets import PRESETS, make_trajectory
+from sracomp.motion.stillness import STILL_ROTATION_TOLERANCE, STILL_TOLERANCE
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.conditions import Conditions
 from sracomp.sim.kinematic import SimulationResult, simulate
@@ -164,9 +166,11 @@ def run_experiment(
     progress: Callable[[float], None] | None = None,
     engine: str = "kinematic",
     physics: PhysicsOptions | None = None,
+    home_at: float | None = None,
 ) -> RunRecord:
     """Simulate ``method`` (a name, or a :class:`MethodSpec` of your own, e.g. an ablation
-    step) on ``trajectory`` under ``conditions`` and compute every index.
+    step) on ``trajectory`` under ``conditions`` and compute every index. ``home_at`` (s from
+    the start): home then, still or not (default: at the first still window).
 
     ``engine`` is ``kinematic`` (the arm does what it is told) or ``mujoco`` (the physics of
     :mod:`sracomp.sim.mujoco_sim`, configured by ``physics``).
@@ -218,6 +222,7 @@ def run_experiment(
             video=opts.video,
             view=opts.view,
             progress=progress,
+            home_at=home_at,
         )
     elif engine == "kinematic":
         result = simulate(
@@ -230,20 +235,28 @@ def run_experiment(
             meta=meta,
             progress=progress,
             true_mount=true_mount,
+            home_at=home_at,
         )
         result.meta["engine"] = "kinematic"
     else:
         raise UnknownNameError("engine", engine, ["kinematic", "mujoco"])
-    # The paper's initial window is t <= 3 s; a recording too short for it is evaluated from
-    # the homing instant on, without the paper's indices.
-    t_eval = INITIAL_WINDOW if result.t[-1] > INITIAL_WINDOW + 1.0 else result.t_home
+    if not np.all(np.isfinite(result.home_ee_p)):
+        raise TrajectoryError(
+            f"{trajectory.name}: the torso never stood still for {home_window:g} s (within "
+            f"{1000 * STILL_TOLERANCE:g} mm and {math.degrees(STILL_ROTATION_TOLERANCE):g}° "
+            "of the window's mean), so the controller never homed and compensated nothing"
+        )
+    t_eval = evaluation_start(result)
     result.meta["evaluation_from_s"] = t_eval
     paper = paper_indices(result.t, result.ee_p) if t_eval == INITIAL_WINDOW else None
     run = run_indices(
         result.t, result.ee_p, result.ee_q, result.q, result.qdot, result.limits, t_eval,
         result.home_ee_p, result.home_ee_q,
     )  # fmt: skip
-    result.meta["errors_from"] = "the homing target (the EE pose the controller holds)"
+    result.meta["errors_from"] = (
+        "the reference: the EE's true pose in the world at the homing instant (the same for "
+        "every method on a motion; see metrics.json 'reference')"
+    )
     if result.qvel_actual is not None:
         ratio = float(np.max(np.abs(result.qvel_actual) / result.limits.velocity))
         run = dataclasses.replace(run, actual_peak_speed_ratio=ratio)
@@ -269,6 +282,16 @@ def run_experiment(
         engine=engine,
         reach=reach,
     )
+
+
+def evaluation_start(result: SimulationResult) -> float:
+    """Start of the evaluation window (s; every logged row after it is evaluated): the paper's
+    initial window t ≤ 3 s when the run homed within it and lasts at least a second beyond
+    it, else the homing instant (a short recording, or one whose first still window comes
+    later: the errors are then counted from the homing on, without the paper's indices)."""
+    if result.t_home <= INITIAL_WINDOW and result.t[-1] > INITIAL_WINDOW + 1.0:
+        return INITIAL_WINDOW
+    return float(result.t_home)
 
 
 def preview_reach(setup: Setup, trajectory: TorsoTrajectory) -> ReachReport:

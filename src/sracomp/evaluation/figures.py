@@ -12,7 +12,7 @@ import numpy as np
 
 from sracomp.evaluation.compare import CompareRow
 from sracomp.sim.kinematic import SimulationResult
-from sracomp.spatial import quat_conjugate, quat_multiply
+from sracomp.spatial import relative_rotvec
 
 _AXIS_COLOURS = ("tab:red", "tab:green", "tab:blue")
 
@@ -29,35 +29,37 @@ def _pyplot():
 def relative_rotvec_deg(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     """Rotation vector (deg) of ``q ⊗ q_ref⁻¹`` per row of q (w, x, y, z): the rotation since
     ``q_ref`` expressed in the frame both are given in (Σ_B for the EE orientation)."""
-    rel = quat_multiply(q.T, quat_conjugate(q_ref)[:, None]).T
-    rel[rel[:, 0] < 0.0] *= -1.0
-    v = rel[:, 1:]
-    s = np.linalg.norm(v, axis=1)
-    angle = 2.0 * np.arctan2(s, rel[:, 0])
-    scale = np.where(s > 1e-12, angle / np.where(s > 0, s, 1.0), 2.0)
-    return np.degrees(v * scale[:, None])
+    return np.degrees(relative_rotvec(q, q_ref))
 
 
 def run_figure(result: SimulationResult, path: str | Path, title: str = "") -> None:
     """Six panels as in the paper's Figs. 8–9, saved as PNG at ``path``.
 
     (a) human motion w.r.t. Σ_H,t0, (b) joint velocity, (c) joint position, (d) EE motion w.r.t.
-    Σ_B,t0, (e) EE orientation w.r.t. Σ_B,t0, (f) EE position in Σ_I (the optical tracker).
+    Σ_B,t0, (e) EE orientation w.r.t. Σ_B,t0, (f) EE position in Σ_I (the optical tracker)
+    minus the reference the indices use (the EE's true pose at homing). Every panel marks the
+    homing instant (dashed) and shades the evaluation window.
     """
     plt = _pyplot()
     t = result.t
     fig, axes = plt.subplots(3, 2, figsize=(12, 10), sharex=True)
-    human = (result.torso_p - result.torso_p[0]) @ result.home_r.T * 1000.0
-    ee_b = (result.ee_p_b - result.ee_p_b[0]) * 1000.0
-    init = t <= 3.0
-    ee_w = (result.ee_p - result.ee_p[init].mean(axis=0)) * 1000.0
-    rot = relative_rotvec_deg(result.ee_q_b, result.ee_q_b[0])
+    home = int(np.argmax(t >= result.t_home))
+    human = (result.torso_p - result.torso_p[home]) @ result.home_r.T * 1000.0
+    ee_b = (result.ee_p_b - result.ee_p_b[home]) * 1000.0
+    ee_w = (result.ee_p - result.home_ee_p) * 1000.0
+    rot = relative_rotvec_deg(result.ee_q_b, result.ee_q_b[home])
+    t_eval = float(result.meta.get("evaluation_from_s", result.t_home))
     panels = [
         (axes[0, 0], human, "(a) human motion w.r.t. Σ_H,t0 (mm)"),
         (axes[1, 1], ee_b, "(d) EE motion w.r.t. Σ_B,t0 (mm)"),
         (axes[2, 0], rot, "(e) EE orientation w.r.t. Σ_B,t0, rotation vector (deg)"),
-        (axes[2, 1], ee_w, "(f) EE position in Σ_I minus initial mean (mm)"),
+        (axes[2, 1], ee_w, "(f) EE position in Σ_I minus the reference (EE at homing) (mm)"),
     ]
+    for ax in axes.flat:
+        ax.axvline(result.t_home, color="0.3", ls="--", lw=0.8)
+        ax.axvspan(t_eval, float(t[-1]), color="0.9", zorder=0)
+    axes[0, 0].text(result.t_home, 1.0, " homed", transform=axes[0, 0].get_xaxis_transform(),
+                    va="top", fontsize=8, color="0.3")  # fmt: skip
     for ax, data, label in panels:
         for i, name in enumerate("xyz"):
             ax.plot(t, data[:, i], color=_AXIS_COLOURS[i], label=name, lw=1.0)

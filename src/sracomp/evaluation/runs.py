@@ -136,12 +136,18 @@ def _jsonable(obj: Any) -> Any:
 
 
 def trajectory_columns(result: SimulationResult) -> tuple[list[str], np.ndarray]:
-    """Column names and the (M, C) array of a run's trajectory."""
+    """Column names and the (M, C) array of a run's trajectory: time, true torso pose, joints
+    and commands, the EE in Σ_I and Σ_B, the reference every error is measured from
+    (``ref_*``: the EE's true pose in Σ_I at homing, the same on every row) and ``evaluated``
+    (1 on the rows the indices count: ``rms_pos`` is the RMS of ‖ee_p − ref_p‖ over them)."""
     names = ["t"]
     names += [f"torso_p{a}" for a in "xyz"] + [f"torso_q{a}" for a in "wxyz"]
     names += [f"q_{j}" for j in result.joint_names] + [f"qdot_{j}" for j in result.joint_names]
     names += [f"ee_p{a}" for a in "xyz"] + [f"ee_q{a}" for a in "wxyz"]
     names += [f"ee_b_p{a}" for a in "xyz"] + [f"ee_b_q{a}" for a in "wxyz"]
+    names += [f"ref_p{a}" for a in "xyz"] + [f"ref_q{a}" for a in "wxyz"] + ["evaluated"]
+    m = len(result.t)
+    t_eval = result.meta.get("evaluation_from_s", result.t_home)
     data = np.column_stack(
         (
             result.t,
@@ -153,6 +159,9 @@ def trajectory_columns(result: SimulationResult) -> tuple[list[str], np.ndarray]
             result.ee_q,
             result.ee_p_b,
             result.ee_q_b,
+            np.tile(result.home_ee_p, (m, 1)),
+            np.tile(result.home_ee_q, (m, 1)),
+            (result.t > t_eval).astype(np.float64),
         )
     )
     return names, data
@@ -187,9 +196,28 @@ def run_metrics(record: RunRecord) -> dict[str, Any]:
         "paper_indices": None if record.paper is None else asdict(record.paper),
         "indices": asdict(record.run),
         "t_home": record.result.t_home,
+        "reference": reference_of(record.result),
         "input_faults": asdict(input_faults_of(record.result)),
         "reach": None if record.reach is None else record.reach.as_dict(),
         "meta": record.result.meta,
+    }
+
+
+def reference_of(result: SimulationResult) -> dict[str, Any]:
+    """What every error of a run is measured from, and over which rows (metrics.json)."""
+    held_offset = float(np.linalg.norm(result.held_ee_p - result.home_ee_p))
+    return {
+        "what": "the EE's true pose in the world (Σ_I) at the homing instant",
+        "ee_p": result.home_ee_p,
+        "ee_q_wxyz": result.home_ee_q,
+        "t_home": result.t_home,
+        "evaluation_from_s": result.meta.get("evaluation_from_s", result.t_home),
+        "evaluation_to_s": float(result.t[-1]),
+        "held_by_controller": {
+            "ee_p": result.held_ee_p,
+            "ee_q_wxyz": result.held_ee_q,
+            "offset_from_reference_m": held_offset,
+        },
     }
 
 

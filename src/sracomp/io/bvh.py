@@ -262,15 +262,41 @@ class BvhTorso:
         )
 
 
+#: Torso joint names, best first (compared without case and without a ``prefix:``): MVN's BVH
+#: names T8 ``Chest4`` (its chain Chest … Chest4), Mixamo/Rokoko/Blender ``Spine2``, the CMU
+#: and mocap-bank files ``Spine1``/``Spine``, others ``Chest``/``UpperChest``/``Thorax``.
+TORSO_JOINTS = ("T8", "Chest4", "Spine2", "Chest3", "UpperChest", "Spine3", "Chest2",
+                "Spine1", "Chest", "Thorax", "Spine")  # fmt: skip
+
+
+def pick_torso_joint(names: list[str]) -> str | None:
+    """The joint of ``names`` that best stands for the T8 torso (:data:`TORSO_JOINTS`), or
+    None when none matches."""
+    bare = {n.split(":")[-1].lower(): n for n in reversed(names)}
+    for want in TORSO_JOINTS:
+        if want.lower() in bare:
+            return bare[want.lower()]
+    return None
+
+
 def read_bvh_torso(
-    path: str | Path, joint: str, *, units: str | None = None, up: str = "y"
+    path: str | Path, joint: str | None = None, *, units: str | None = None, up: str = "y"
 ) -> BvhTorso:
-    """The global pose of ``joint`` over a BVH file, in Σ_I (m, Z up), t from 0 s."""
+    """The global pose of ``joint`` (None: chosen by :func:`pick_torso_joint`) over a BVH
+    file, in Σ_I (m, Z up), t from 0 s."""
     if units is not None and units not in UNIT_SCALE:
         raise BvhError(path, f"--units {units!r}: expected one of {', '.join(UNIT_SCALE)}")
     if up not in ("y", "z"):
         raise BvhError(path, f"--up {up!r}: expected y or z")
     motion = parse_bvh(path)
+    if joint is None:
+        names = [j.name for j in motion.joints]
+        joint = pick_torso_joint(names)
+        if joint is None:
+            raise BvhError(
+                path, f"no joint looks like the torso (T8, Chest4, Spine2, …): give --joint; "
+                f"joints: {', '.join(names)}"
+            )
     index = motion.joint(joint, path)
     guessed = units is None
     if units is None:

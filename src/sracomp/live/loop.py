@@ -29,9 +29,10 @@ from sracomp.compensation.controller import INPUT_TIMEOUT, CompensationControlle
 from sracomp.config import option
 from sracomp.errors import ConfigError, SracompError
 from sracomp.kinematics.reach import ReachShell, ee_targets_in_base
-from sracomp.live.safety import InputState, StillnessDetector, Watchdog
+from sracomp.live.safety import InputState, Watchdog
 from sracomp.live.sinks import CommandSink, sink_error
-from sracomp.motion.trajectory import TorsoSample, mean_sample
+from sracomp.motion.stillness import STILL_ROTATION_TOLERANCE, StillnessDetector
+from sracomp.motion.trajectory import TorsoSample
 from sracomp.spatial import FloatArray, quat_to_matrix
 
 #: Samples in a row without an advancing time stamp before the loop names the broken clock.
@@ -62,6 +63,9 @@ class LiveConfig:
 
     still_time: float = option(1.0, "s", "stand still this long before homing, > 0")
     still_tolerance: float = option(0.01, "m", "'still' = within this of the mean position")
+    still_rotation_tolerance: float = option(
+        math.degrees(STILL_ROTATION_TOLERANCE), "deg", "... and turned at most this from the mean"
+    )
     timeout: float = option(
         INPUT_TIMEOUT, "s", "zero command after this long without a valid sample"
     )
@@ -71,9 +75,10 @@ class LiveConfig:
     max_batch: int = option(256, "", "most queued samples drained per cycle, >= 1")
 
     def __post_init__(self) -> None:
-        for name in ("still_time", "still_tolerance", "timeout", "keepalive", "status_period"):
-            if not getattr(self, name) > 0.0:
-                raise ConfigError(f"{name} must be > 0")
+        for name in ("still_time", "still_tolerance", "still_rotation_tolerance", "timeout",
+                     "keepalive", "status_period"):  # fmt: skip
+            if not (getattr(self, name) > 0.0 and math.isfinite(getattr(self, name))):
+                raise ConfigError(f"{name} must be a finite number > 0")
         if self.max_batch < 1:
             raise ConfigError("max_batch must be >= 1")
         if self.rehome_after < self.timeout:
@@ -192,7 +197,11 @@ class LiveLoop:
         self.arm = IntegratedArm(controller, q0)
         self.reach = ReachShell.of(controller.arm, np.asarray(q0, dtype=np.float64))
         self._reach_warned = False
-        self.still = StillnessDetector(self.config.still_time, self.config.still_tolerance)
+        self.still = StillnessDetector(
+            self.config.still_time,
+            self.config.still_tolerance,
+            math.radians(self.config.still_rotation_tolerance),
+        )
         self.watchdog = Watchdog(self.config.timeout, self.config.rehome_after)
         self.summary = LiveSummary()
         self.state = "WAITING_STILL"
@@ -309,7 +318,7 @@ class LiveLoop:
             if sample.is_valid():
                 self.watchdog.feed(now)
                 if self.still.add(sample):
-                    self.controller.reset(mean_sample(self.still.samples()), q_meas, arrival)
+                    self.controller.reset(self.still.home_sample(), q_meas, arrival, last=sample)
                     self.state = "RUNNING"
                     self.summary.homings += 1
                     self._stale_announced = False

@@ -1,68 +1,16 @@
-"""Pure state machines of the live loop: standing-still detection and the input watchdog.
+"""Pure state machines of the live loop: the input watchdog (standing-still detection is
+:mod:`sracomp.motion.stillness`, shared with the simulation loop).
 
 No sockets, no clocks of their own: they are fed times, so they are tested deterministically.
 """
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 from enum import Enum
 
-import numpy as np
-
 from sracomp.compensation.controller import INPUT_TIMEOUT
 from sracomp.errors import ConfigError
-from sracomp.motion.trajectory import TorsoSample
-
-
-class StillnessDetector:
-    """True once the torso has stayed within ``tolerance`` (m) of its mean for ``window`` (s).
-
-    Times are the samples' own time stamps. :meth:`mean_sample` is the average the home frame
-    is recorded from.
-    """
-
-    def __init__(self, window: float = 1.0, tolerance: float = 0.01) -> None:
-        if not (window > 0.0 and tolerance > 0.0):
-            raise ConfigError("still window and tolerance must be > 0")
-        self.window = float(window)
-        self.tolerance = float(tolerance)
-        self._samples: deque[TorsoSample] = deque()
-        #: Consecutive samples whose time stamp did not advance (a stuck or backwards clock).
-        self.stuck = 0
-
-    def reset(self) -> None:
-        """Forget every sample."""
-        self._samples.clear()
-        self.stuck = 0
-
-    def add(self, sample: TorsoSample) -> bool:
-        """Add a sample; True if the user has now stood still for the whole window."""
-        if self._samples and not sample.t > self._samples[-1].t:
-            self._samples.clear()  # time went backwards: the source restarted
-            self.stuck += 1
-        else:
-            self.stuck = 0
-        self._samples.append(sample)
-        while len(self._samples) > 1 and sample.t - self._samples[1].t >= self.window:
-            self._samples.popleft()
-        return self.is_still()
-
-    def is_still(self) -> bool:
-        """Window covered and every sample within tolerance of the mean position."""
-        if len(self._samples) < 2 or self._samples[-1].t - self._samples[0].t < self.window:
-            return False
-        p = np.array([s.p for s in self._samples])
-        return bool(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1)) <= self.tolerance)
-
-    def still_for(self) -> float:
-        """How long the samples in hand span (s), a progress hint while waiting."""
-        return self._samples[-1].t - self._samples[0].t if len(self._samples) > 1 else 0.0
-
-    def samples(self) -> list[TorsoSample]:
-        """The samples of the current window."""
-        return list(self._samples)
 
 
 class InputState(Enum):

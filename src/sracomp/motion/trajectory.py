@@ -270,24 +270,6 @@ class TorsoTrajectory:
         self.has_v, self.has_w = other.has_v, other.has_w
         return self
 
-    def window_motion(self, start: float, length: float) -> float:
-        """Largest distance (m) of the torso position from its mean over ``[start, start+length]``
-        (s) — the quantity the live loop's stillness test bounds before homing."""
-        sel = (self.t >= start - 1e-9) & (self.t <= start + length + 1e-9)
-        if not np.any(sel):
-            return float("nan")
-        p = self.p[sel]
-        return float(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1)))
-
-    def first_still(self, length: float, tolerance: float) -> float | None:
-        """Earliest sample time ``s`` whose window ``[s, s+length]`` moves at most ``tolerance`` (m)
-        (see :meth:`window_motion`), or None if the trajectory has no such window."""
-        last = self.t[-1] - length
-        for start in self.t[self.t <= last + 1e-9]:
-            if self.window_motion(float(start), length) <= tolerance:
-                return float(start)
-        return None
-
     def __repr__(self) -> str:
         return (
             f"TorsoTrajectory(name={self.name!r}, samples={len(self.t)}, "

@@ -8,8 +8,8 @@ in Σ_I computed from the *true* torso pose: ``T_E^I = T_H^I(t) · T_B^H · T_E^
 ``substeps`` times per control period.
 
 Homing: the controller records Σ_H,t0 once the user has stood still for ``home_window`` seconds,
-from the mean of the samples received so far (the paper records it once the user "stands
-firmly"); until then the arm holds still.
+from the mean of that still window (the paper records it once the user "stands firmly"); until
+then the arm holds still. Errors are measured from where the EE truly was at that instant.
 """
 
 from __future__ import annotations
@@ -43,8 +43,10 @@ class SimulationResult:
             sample_p: (K, 3) torso position the controller received (m, Σ_I);
             dp_e: (K, 3) the controller's Δp_E (m, Σ_H,t0, home minus current).
         t_home: time the home frame was recorded (s).
-        home_ee_p, home_ee_q: the EE pose in Σ_I the controller holds, its homing target
-            (m; w, x, y, z): what the run's errors are measured from.
+        home_ee_p, home_ee_q: the reference every error is measured from: the EE's true pose
+            in Σ_I at the homing instant (m; w, x, y, z), from the true torso and mount.
+        held_ee_p, held_ee_q: the EE pose in Σ_I the controller holds, from its final home
+            frame (a diagnostic: its distance from the reference is the homing error).
         home_r: R_I^{H,t0} of the recorded home frame (rotates Σ_I into Σ_H,t0).
         joint_names, limits: of the controlled joints (limits as enforced in the run).
         meta: free-form description (method, preset, conditions, engine, ...).
@@ -68,6 +70,8 @@ class SimulationResult:
     t_home: float
     home_ee_p: FloatArray
     home_ee_q: FloatArray
+    held_ee_p: FloatArray
+    held_ee_q: FloatArray
     home_r: FloatArray
     joint_names: tuple[str, ...]
     limits: JointLimits
@@ -82,18 +86,21 @@ class SimulationResult:
 
 class _KinematicPlant:
     """The arm does exactly what it is told: θ(t) = θ(t_c) + θ̇ (t − t_c) while θ̇ is held,
-    logged at the rows ``t_log`` (s) with the EE pose in Σ_B and, from the true torso, in Σ_I."""
+    logged at the rows ``t_log`` (s) with the EE pose in Σ_B and, from the true torso, in Σ_I.
+    ``trajectory``: the true torso (its own clock starts ``t_log``'s zero at its first time)."""
 
     def __init__(
         self,
         controller: CompensationController,
         q0: FloatArray,
+        trajectory: TorsoTrajectory,
         torso_p: FloatArray,
         torso_q: FloatArray,
         t_log: FloatArray,
         t_end: float,
         mount: Mount | None = None,
     ) -> None:
+        self.trajectory = trajectory
         self.arm, self.mount = controller.arm, mount or controller.mount
         self.q = q0
         self.torso_p, self.torso_q = torso_p, torso_q
@@ -110,6 +117,13 @@ class _KinematicPlant:
 
     def measured_q(self) -> FloatArray:
         return self.q
+
+    def ee_world(self) -> tuple[FloatArray, FloatArray]:
+        traj = self.trajectory
+        p, q, _, _ = traj.interpolate(np.array([traj.t[0] + self.t_now]))
+        self.arm.update_pose(self.q, self.ws)
+        pe, re = self.mount.ee_in_world(p[0], quat_to_matrix(q[0]), self.ws.p, self.ws.rot)
+        return pe, matrix_to_quat(re)
 
     def hold(self, qdot: FloatArray, until: float) -> None:
         ws, t_log = self.ws, self.t_log
@@ -144,15 +158,18 @@ def simulate(
     meta: dict[str, Any] | None = None,
     progress: Callable[[float], None] | None = None,
     true_mount: Mount | None = None,
+    home_at: float | None = None,
 ) -> SimulationResult:
     """Run ``controller`` on ``trajectory`` as seen through ``sensor``, from joints ``q0``.
 
     ``true_mount``: where the arm is really mounted when that differs from the controller's
-    configured mount (a mount error): the EE's ground truth, and the homing target the errors
-    are measured from, use it; the controller does not know it.
+    configured mount (a mount error): the EE's ground truth, and so the reference the errors
+    are measured from (the true EE pose at homing), use it; the controller does not know it.
 
     The control period is ``1 / sensor.rate``; it must equal ``controller.config.dt``.
     ``progress``, if given, is called with the fraction done every few hundred steps.
+    ``home_at`` (s from the start): home then even if the torso is not still (see
+    :func:`~sracomp.sim.loop.control_loop`).
     """
     samples, arrivals, nominal, period = sense(controller, trajectory, sensor)
     frac = np.arange(substeps) / substeps
@@ -162,6 +179,7 @@ def simulate(
     plant = _KinematicPlant(
         controller,
         np.array(q0, dtype=np.float64),
+        trajectory,
         torso_p,
         torso_q,
         t_log,
@@ -176,6 +194,7 @@ def simulate(
         home_window=home_window,
         progress=progress,
         true_mount=true_mount,
+        home_at=home_at,
     )
     return SimulationResult(
         t=t_log,

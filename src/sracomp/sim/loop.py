@@ -22,16 +22,23 @@ from sracomp.compensation.controller import INPUT_TIMEOUT, CompensationControlle
 from sracomp.kinematics.arm import JointLimits
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.sensor import Sampler
-from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory, mean_sample
+from sracomp.motion.stillness import StillnessDetector
+from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
 from sracomp.spatial import FloatArray, matrix_to_quat, quat_to_matrix
 
 
 class Plant(Protocol):
     """What moves the arm in a simulation: it reports the joint positions the controller
-    measures and holds each command until a given time (logging what it needs)."""
+    measures, where the EE truly is, and holds each command until a given time (logging what
+    it needs)."""
 
     def measured_q(self) -> FloatArray:
         """The joint positions the controller sees now (rad)."""
+        ...
+
+    def ee_world(self) -> tuple[FloatArray, FloatArray]:
+        """The EE's true pose in Σ_I now, from the true torso and the true mount: position (m)
+        and orientation (w, x, y, z)."""
         ...
 
     def hold(self, qdot: FloatArray, until: float) -> None:
@@ -43,10 +50,14 @@ class Plant(Protocol):
 @dataclass
 class LoopLog:
     """Per control step: its time (s), the torso position the controller received (m, Σ_I),
-    status bits, the controller's Δp_E (m, Σ_H,t0); the homing time (s); the EE pose in Σ_I
-    the controller holds — its homing target, from its (final, refined) home frame:
-    ``home_ee_p`` (m) and ``home_ee_q`` (w, x, y, z), NaN if it never homed — and that home
-    frame's R_I^{H,t0} (identity if it never homed); the controlled joints' names and limits."""
+    status bits, the controller's Δp_E (m, Σ_H,t0); the homing time (s); the **reference**
+    every error is measured from — the EE's true pose in Σ_I at the homing instant, where it
+    really was when the controller recorded its home frame (``home_ee_p`` m, ``home_ee_q``
+    w, x, y, z; NaN if it never homed), from the plant, not from the controller's state; the
+    EE pose the controller holds, from its (final, possibly refined) home frame
+    (``held_ee_p``, ``held_ee_q``: a diagnostic, the homing error is their difference from
+    the reference); that home frame's R_I^{H,t0} (identity if it never homed); the controlled
+    joints' names and limits."""
 
     control_t: FloatArray
     sample_p: FloatArray
@@ -55,6 +66,8 @@ class LoopLog:
     t_home: float
     home_ee_p: FloatArray
     home_ee_q: FloatArray
+    held_ee_p: FloatArray
+    held_ee_q: FloatArray
     home_r: FloatArray
     joint_names: list[str]
     limits: JointLimits
@@ -70,8 +83,9 @@ def homing_target(
 ) -> tuple[FloatArray, FloatArray]:
     """The EE pose in Σ_I that ``controller`` holds: its home torso pose ∘ mount ∘ the EE pose
     in Σ_B at homing (Δp_E = 0 and ΔQ = identity there, by the definitions of Section IV-B).
-    ``mount``: the arm's true mount when it differs from the controller's (a mount error):
-    the EE was physically there at homing."""
+    ``mount``: the arm's true mount when it differs from the controller's (a mount error).
+    A diagnostic: runs are scored against the plant's true EE pose at homing
+    (:attr:`LoopLog.home_ee_p`), which a wrong home estimate does not move."""
     home = controller.home
     if home is None:
         return np.full(3, np.nan), np.full(4, np.nan)
@@ -107,33 +121,43 @@ def control_loop(
     progress_every: int = 256,
     true_mount: Mount | None = None,
     timeout: float = INPUT_TIMEOUT,
+    home_at: float | None = None,
 ) -> LoopLog:
     """Run ``controller`` on ``samples`` (arriving at ``arrivals``, s) against ``plant``; the
     command of each sample is held until the next one arrives, at most ``timeout`` s — then a
     controlled stop until the next (the live watchdog's rule).
 
-    Homing: the controller records Σ_H,t0 once the user has stood still for ``home_window``
-    seconds, from the mean of the samples received so far (the paper records it once the user
-    "stands firmly"); until then the arm holds still. ``true_mount``: the plant's mount when it
-    differs from the controller's (the homing target is then where the EE physically was).
+    Homing: the controller records Σ_H,t0 once the user has stood still (position and
+    orientation, :class:`~sracomp.motion.stillness.StillnessDetector`) for ``home_window``
+    seconds, from the mean of that still window — the first one, wherever the take puts it (a
+    take that starts moving is homed when it first stops); the gate then judges the next
+    sample against the newest one received. Until then the arm holds still. ``home_at`` (s,
+    the arrivals' clock): home at the first sample arriving then or later, from the last
+    ``home_window`` s of samples, still or not (a take that is never still: see
+    :func:`~sracomp.motion.stillness.homing_plan`). ``true_mount``: the plant's mount when it
+    differs from the controller's (for the held-pose diagnostic).
     """
     k_total = len(samples)
     n = controller.n
     status = np.zeros(k_total, dtype=np.int64)
     dp_e = np.zeros((k_total, 3))
     zero = np.zeros(n)
-    homed, window, t_home = False, [], 0.0
+    homed, t_home = False, 0.0
+    ref_p, ref_q = np.full(3, np.nan), np.full(4, np.nan)
+    still = StillnessDetector(home_window)
     period = controller.config.dt
     if k_total:
         plant.hold(zero, float(arrivals[0]))  # nothing has arrived yet
     for k in range(k_total):
         sample = samples[k]
         if not homed:
-            window.append(sample)
             cmd = zero
-            if arrivals[k] >= home_window - 1e-9:
-                controller.reset(mean_sample(window), plant.measured_q(), float(arrivals[k]))
+            forced = home_at is not None and arrivals[k] >= home_at - 1e-9
+            if sample.is_valid() and (still.add(sample) or (forced and still.still_for() > 0)):
+                controller.reset(still.home_sample(), plant.measured_q(), float(arrivals[k]),
+                                 last=sample)  # fmt: skip
                 homed, t_home = True, float(arrivals[k])
+                ref_p, ref_q = plant.ee_world()  # where the EE really is as the home is taken
             status[k] = int(StepStatus.NOT_HOMED)
         else:
             cmd = np.array(controller.step(sample, plant.measured_q(), float(arrivals[k])))
@@ -160,6 +184,8 @@ def control_loop(
         status,
         dp_e,
         t_home,
+        np.asarray(ref_p, dtype=np.float64),
+        np.asarray(ref_q, dtype=np.float64),
         *homing_target(controller, true_mount),
         np.array(home_r),
         controller.arm.joint_names,

@@ -277,6 +277,7 @@ def simulate_mujoco(
     video: VideoOptions | None = None,
     view: bool = False,
     progress: Callable[[float], None] | None = None,
+    home_at: float | None = None,
 ) -> SimulationResult:
     """Run ``controller`` on ``trajectory`` in MuJoCo; the result is logged every
     ``log_every`` physics steps, in the kinematic simulator's format (plus actual joint speeds).
@@ -337,6 +338,7 @@ def simulate_mujoco(
             home_window=home_window,
             progress=progress,
             progress_every=64,
+            home_at=home_at,
         )
     finally:
         if renderer is not None:
@@ -395,6 +397,9 @@ class _MujocoPlant:
 
     def measured_q(self) -> FloatArray:
         return self.world.q
+
+    def ee_world(self) -> tuple[FloatArray, FloatArray]:
+        return self.world.ee()
 
     def hold(self, qdot: FloatArray, until: float) -> None:
         world, log, rows, t_phys = self.world, self.log, self.rows, self.t_phys

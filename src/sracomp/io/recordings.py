@@ -1,0 +1,108 @@
+"""Recorded torso takes of every format, read into one :class:`TorsoTrajectory`: MVNX, CSV,
+ROS bags, C3D markers, BVH. An adapter: each format's optional dependency is imported by its
+reader only.
+
+``args``: the command line's format options (``bag_source``, ``world_frame``, ``torso_frame``,
+``link_states_topic``, ``markers``, ``units``, ``up``, ``joint``), any of which may be absent.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from sracomp.errors import SracompError
+from sracomp.motion.trajectory import TorsoTrajectory
+from sracomp.sim.conditions import Conditions
+
+RECORDING_SUFFIXES = (".mvnx", ".csv", ".c3d", ".bvh", ".bag", ".db3", ".mcap")
+
+
+def load_recording(
+    path: str, segment: str, args: argparse.Namespace | None = None
+) -> tuple[TorsoTrajectory, str]:
+    """A torso trajectory from an MVNX, CSV, bag, C3D or BVH recording, and a one-line report.
+    Whatever the format, an implausible sample (a position beyond 1 km, time steps that look
+    like milliseconds, see ``check_samples``) is refused naming its index and time."""
+    from sracomp.motion.trajectory import check_samples
+
+    traj, report = _read_recording(path, segment, args)
+    problem = check_samples(traj.t, traj.p, traj.q)
+    if problem is not None:
+        i, why = problem
+        raise SracompError(f"{path}: sample {i} (t = {traj.t[i]:.3f} s): {why}")
+    return traj, report
+
+
+def _read_recording(path: str, segment: str, args: argparse.Namespace | None) -> tuple[object, str]:
+    """The reader of ``path``'s format (see :func:`load_recording`)."""
+    from sracomp.io.mvnx import read_torso
+    from sracomp.io.torso_csv import read_torso_csv
+
+    suffix = Path(path).suffix.lower()
+    if suffix in (".bag", ".db3", ".mcap") or Path(path).is_dir():
+        from sracomp.ros.bags import read_bag_torso
+
+        bag = read_bag_torso(
+            path,
+            source=getattr(args, "bag_source", "auto"),
+            world_frame=getattr(args, "world_frame", "world"),
+            torso_frame=getattr(args, "torso_frame", "skeleton_t8"),
+            link_states_topic=getattr(args, "link_states_topic", "/xsens/link_states"),
+        )
+        return bag.trajectory, bag.report
+    if suffix == ".mvnx":
+        torso = read_torso(path, segment)
+        skipped = ", ".join(f"{k} {v}" for k, v in torso.stats.skipped.items()) or "none"
+        report = (
+            f"{path}: MVNX v{torso.header.version}, {torso.header.frame_rate:g} Hz, "
+            f"{torso.stats.normal} normal frames, calibration frames skipped: {skipped}; "
+            f"segment {segment}"
+        )
+        note = torso.header.translation_note
+        return torso.trajectory, report if note is None else f"{report}\n{note}"
+    if suffix == ".csv":
+        traj = read_torso_csv(path, segment)
+        report = f"{path}: {len(traj.t)} samples over {traj.duration:.2f} s"
+        return traj, report if "positions" not in traj.source else f"{report}; {traj.source}"
+    if suffix == ".c3d":
+        from sracomp.io.c3d_markers import read_c3d_torso
+
+        markers = getattr(args, "markers", None)
+        if not markers:
+            raise SracompError(
+                f"{path}: a C3D file holds markers: give --markers A,B,C (three or more on "
+                "the torso) to fit the torso pose to"
+            )
+        mocap = read_c3d_torso(
+            path,
+            [m.strip() for m in markers.split(",") if m.strip()],
+            units=getattr(args, "units", None),
+            up=getattr(args, "up", None),
+        )
+        return mocap.trajectory, f"{path}: {mocap.report}"
+    if suffix == ".bvh":
+        from sracomp.io.bvh import read_bvh_torso
+
+        bvh = read_bvh_torso(
+            path,
+            getattr(args, "joint", None),
+            units=getattr(args, "units", None),
+            up=getattr(args, "up", None) or "y",
+        )
+        return bvh.trajectory, f"{path}: {bvh.report}"
+    raise SracompError(
+        f"cannot replay {path}: expected a .mvnx, .csv, .c3d or .bvh file, a ROS 1 .bag or a "
+        "ROS 2 bag"
+    )
+
+
+def recorded_conditions(traj: TorsoTrajectory) -> Conditions:
+    """The conditions ``recorded``: the file's own samples at its own (median) rate, no added
+    delay or noise, its velocities (if any) as recorded."""
+    rate = float(1.0 / np.median(np.diff(traj.t)))
+    return Conditions("recorded", 0.0, rate, 0.0, 0.0, 0.0,
+                      suit_velocity=traj.has_v or traj.has_w, noise_vel=0.0,
+                      noise_angvel_deg=0.0, velocity_lag=0.0)  # fmt: skip

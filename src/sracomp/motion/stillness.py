@@ -1,0 +1,210 @@
+"""Standing-still detection: when the home frame Σ_H,t0 may be recorded.
+
+The paper records the home frame once the user "stands firmly". Offline (the simulation loop,
+replays) and live (the live loop, the ROS nodes) the same detector decides it: the torso has
+stayed, over the last ``window`` seconds of samples, within ``tolerance`` (m) of the window's
+mean position *and* within ``rotation_tolerance`` (rad) of its mean orientation. Homing then
+averages exactly that window (:meth:`StillnessDetector.samples`). A take that starts moving
+is homed at its first still window, never on the motion before it.
+
+Pure: fed samples (their own time stamps, s), no clocks of its own.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from sracomp.errors import ConfigError
+from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory, mean_sample
+from sracomp.spatial import (
+    FloatArray,
+    quat_from_rotvec,
+    quat_multiply,
+    quat_normalize,
+    relative_rotvec,
+)
+
+#: Defaults of the detector: position (m) and orientation (rad, 2°) tolerances around the
+#: window's mean. 10 mm and 2° are ≥ 10 σ of a 1 mm / 0.2° suit; a 20°/s turn leaves a 0.5 s
+#: window by ±5°.
+STILL_TOLERANCE = 0.01
+STILL_ROTATION_TOLERANCE = math.radians(2.0)
+#: Offline (simulation, replays): how long the torso must have been still to home (s).
+HOME_WINDOW = 0.5
+
+
+class StillnessDetector:
+    """True once the torso has stayed still (position and orientation) for ``window`` (s).
+
+    Args:
+        window: how long the torso must have been still (s), > 0.
+        tolerance: largest distance of a window's position from its mean (m), > 0.
+        rotation_tolerance: largest angle of a window's orientation from its mean (rad), > 0.
+    """
+
+    def __init__(
+        self,
+        window: float = 1.0,
+        tolerance: float = STILL_TOLERANCE,
+        rotation_tolerance: float = STILL_ROTATION_TOLERANCE,
+    ) -> None:
+        for name, value in (("window", window), ("tolerance", tolerance),
+                            ("rotation tolerance", rotation_tolerance)):  # fmt: skip
+            if not (value > 0.0 and math.isfinite(value)):
+                raise ConfigError(f"still {name} must be a finite number > 0, got {value}")
+        self.window = float(window)
+        self.tolerance = float(tolerance)
+        self.rotation_tolerance = float(rotation_tolerance)
+        self._samples: deque[TorsoSample] = deque()
+        #: Consecutive samples whose time stamp did not advance (a stuck or backwards clock).
+        self.stuck = 0
+
+    def reset(self) -> None:
+        """Forget every sample."""
+        self._samples.clear()
+        self.stuck = 0
+
+    def add(self, sample: TorsoSample) -> bool:
+        """Add a (valid) sample; True if the user has now stood still for the whole window."""
+        if self._samples and not sample.t > self._samples[-1].t:
+            self._samples.clear()  # time went backwards: the source restarted
+            self.stuck += 1
+        else:
+            self.stuck = 0
+        self._samples.append(sample)
+        while len(self._samples) > 1 and sample.t - self._samples[1].t >= self.window:
+            self._samples.popleft()
+        return self.is_still()
+
+    def motion(self) -> tuple[float, float]:
+        """The window's largest distance from its mean position (m) and largest angle from
+        its mean orientation (rad); (inf, inf) with fewer than two samples."""
+        if len(self._samples) < 2:
+            return math.inf, math.inf
+        p = np.array([s.p for s in self._samples])
+        dist = float(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1)))
+        q_mean = mean_sample(list(self._samples)).q
+        q = np.array([s.q for s in self._samples])
+        cos_half = np.clip(np.abs(q @ q_mean), 0.0, 1.0)
+        return dist, float(np.max(2.0 * np.arccos(cos_half)))
+
+    def is_still(self) -> bool:
+        """Window covered and every sample within both tolerances of the window's mean."""
+        if len(self._samples) < 2 or self._samples[-1].t - self._samples[0].t < self.window:
+            return False
+        dist, angle = self.motion()
+        return dist <= self.tolerance and angle <= self.rotation_tolerance
+
+    def still_for(self) -> float:
+        """How long the samples in hand span (s), a progress hint while waiting."""
+        return self._samples[-1].t - self._samples[0].t if len(self._samples) > 1 else 0.0
+
+    def samples(self) -> list[TorsoSample]:
+        """The samples of the current window (oldest first)."""
+        return list(self._samples)
+
+    def home_sample(self) -> TorsoSample:
+        """The torso pose at the window's newest sample, to record the home frame from: the
+        window's mean, moved along the window's trend where the trend is real
+        (:func:`pose_at_end`). Time stamp and velocities of the newest sample."""
+        return pose_at_end(list(self._samples))
+
+
+#: A window's trend (the top coefficient of a least-squares polynomial in time) counts only
+#: beyond this many of its standard errors: noise alone passes it with probability 0.3 %.
+TREND_SIGMAS = 3.0
+#: Highest polynomial degree tried for a window's trend (a quadratic: a sway's curvature).
+TREND_DEGREE = 2
+
+
+def _at_end(t: FloatArray, x: FloatArray) -> FloatArray:
+    """Per column of ``x`` (M, k) sampled at ``t`` (M,): the value at ``t[-1]`` of the
+    least-squares polynomial of the highest degree ≤ TREND_DEGREE whose top coefficient is
+    significant (> TREND_SIGMAS standard errors, the error from the fit's residuals); degree
+    0 is the mean. The end value of a line has twice the standard deviation of the mean
+    (4/M σ² against 1/M σ²), of a quadratic three times, so a still torso keeps the mean and a
+    drifting one (a slow sway while 'still' within the tolerance) gets where it is at the end
+    of the window, not where it was on average."""
+    m, k = x.shape
+    tau = (t - t.mean()) / max(float(np.ptp(t)), 1e-12)  # well-conditioned powers
+    out = x.mean(axis=0)
+    done = np.zeros(k, dtype=bool)
+    for degree in range(min(TREND_DEGREE, m - 3), 0, -1):
+        a = np.vander(tau, degree + 1)  # columns tau^degree … 1
+        coef, _, _, _ = np.linalg.lstsq(a, x, rcond=None)
+        resid = x - a @ coef
+        cov = np.linalg.inv(a.T @ a)[0, 0]
+        se = np.sqrt(np.sum(resid**2, axis=0) / (m - degree - 1) * cov)
+        take = ~done & (np.abs(coef[0]) > TREND_SIGMAS * se)
+        out = np.where(take, np.vander(tau[-1:], degree + 1) @ coef, out).reshape(k)
+        done |= take
+    return out
+
+
+def pose_at_end(samples: list[TorsoSample]) -> TorsoSample:
+    """The torso pose at the newest of ``samples`` (a still window) estimated from all of them
+    (see :func:`_at_end`): positions (m, Σ_I) directly, orientations (w, x, y, z) as rotation
+    vectors about the window's mean orientation."""
+    mean = mean_sample(samples)
+    t = np.array([s.t for s in samples])
+    p = _at_end(t, np.array([s.p for s in samples]))
+    phi = _at_end(t, relative_rotvec(np.array([s.q for s in samples]), mean.q))
+    q = quat_multiply(quat_from_rotvec(phi), mean.q)
+    return TorsoSample(mean.t, p, quat_normalize(q), mean.v, mean.w)
+
+
+@dataclass(frozen=True)
+class HomingPlan:
+    """Where a recorded take can be homed (times in s from its first sample).
+
+    ``first_still``: the end of its first still window (where the simulation loop homes on
+    its own), None if it has none; ``stillest``: the end of its least-moving window and that
+    window's motion (m, rad) — where to home a take that is never still (a walk), by
+    ``home_at``, with a warning that the home is taken in motion."""
+
+    first_still: float | None
+    stillest: float
+    stillest_motion: tuple[float, float]
+
+    def note(self, window: float) -> str | None:
+        """One line for the user when the take does not start still (None when it does)."""
+        if self.first_still is not None:
+            if self.first_still <= window + 1e-6:
+                return None
+            return (
+                f"the torso moves at the start: homing at its first still {window:g} s window, "
+                f"t = {self.first_still:.2f} s (compensation starts there)"
+            )
+        dist, angle = self.stillest_motion
+        return (
+            f"warning: the torso is never still for {window:g} s (within "
+            f"{1000 * STILL_TOLERANCE:g} mm and {math.degrees(STILL_ROTATION_TOLERANCE):g}°): "
+            f"homing in motion at its stillest window, t = {self.stillest:.2f} s (it moves "
+            f"{1000 * dist:.1f} mm, {math.degrees(angle):.1f}° there)"
+        )
+
+
+def homing_plan(traj: TorsoTrajectory, window: float) -> HomingPlan:
+    """Scan ``traj`` with a :class:`StillnessDetector` of ``window`` s (default tolerances):
+    its first still window and its stillest one (the smallest position motion relative to the
+    tolerance, or rotation's, whichever is larger)."""
+    det = StillnessDetector(window)
+    first: float | None = None
+    best, best_score, best_motion = float(traj.t[-1]), math.inf, (math.inf, math.inf)
+    t0 = float(traj.t[0])
+    for i in range(len(traj.t)):
+        sample = TorsoSample(float(traj.t[i]), traj.p[i], traj.q[i])
+        still = det.add(sample)
+        if det.still_for() < window - 1e-9:
+            continue
+        if still and first is None:
+            first = float(traj.t[i]) - t0
+        dist, angle = det.motion()
+        score = max(dist / det.tolerance, angle / det.rotation_tolerance)
+        if score < best_score:
+            best, best_score, best_motion = float(traj.t[i]) - t0, score, (dist, angle)
+    return HomingPlan(first, best, best_motion)
