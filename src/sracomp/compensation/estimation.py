@@ -76,6 +76,10 @@ ADAPT_FLOOR_ROT = 1e-4
 #: (m/s, rad/s) and of the acceleration (m/s², rad/s²).
 START_RATE_SD = (0.01, 0.02)
 START_ACC_SD = (0.1, 0.2)
+#: Strong tracking (with ``adaptive``): averaging time of the innovations' mean square (s) and
+#: the largest fading factor.
+STF_TAU = 0.1
+STF_MAX = 1e6
 
 
 @dataclass
@@ -147,8 +151,9 @@ def process_noise(q, dt, qm):
 
 
 @njit
-def propagate_cov(p, dt, qm, out):
-    """out = F P Fᵀ + Q for the constant-acceleration F over dt (out may alias p)."""
+def propagate_cov(p, dt, qm, out, lam=1.0):
+    """out = λ F P Fᵀ + Q for the constant-acceleration F over dt (out may alias p); λ ≥ 1 the
+    strong-tracking fading factor (:func:`fading_factor`), 1 for the plain filter."""
     h = 0.5 * dt * dt
     # F P: rows 0 = P0 + dt P1 + h P2, 1 = P1 + dt P2, 2 = P2
     a00 = p[0, 0] + dt * p[1, 0] + h * p[2, 0]
@@ -159,15 +164,42 @@ def propagate_cov(p, dt, qm, out):
     a12 = p[1, 2] + dt * p[2, 2]
     a20, a21, a22 = p[2, 0], p[2, 1], p[2, 2]
     # (F P) Fᵀ: columns likewise
-    out[0, 0] = a00 + dt * a01 + h * a02 + qm[0, 0]
-    out[0, 1] = a01 + dt * a02 + qm[0, 1]
-    out[0, 2] = a02 + qm[0, 2]
-    out[1, 0] = a10 + dt * a11 + h * a12 + qm[1, 0]
-    out[1, 1] = a11 + dt * a12 + qm[1, 1]
-    out[1, 2] = a12 + qm[1, 2]
-    out[2, 0] = a20 + dt * a21 + h * a22 + qm[2, 0]
-    out[2, 1] = a21 + dt * a22 + qm[2, 1]
-    out[2, 2] = a22 + qm[2, 2]
+    out[0, 0] = lam * (a00 + dt * a01 + h * a02) + qm[0, 0]
+    out[0, 1] = lam * (a01 + dt * a02) + qm[0, 1]
+    out[0, 2] = lam * a02 + qm[0, 2]
+    out[1, 0] = lam * (a10 + dt * a11 + h * a12) + qm[1, 0]
+    out[1, 1] = lam * (a11 + dt * a12) + qm[1, 1]
+    out[1, 2] = lam * a12 + qm[1, 2]
+    out[2, 0] = lam * (a20 + dt * a21 + h * a22) + qm[2, 0]
+    out[2, 1] = lam * (a21 + dt * a22) + qm[2, 1]
+    out[2, 2] = lam * a22 + qm[2, 2]
+
+
+@njit
+def predicted_value_var(p, dt):
+    """(F P Fᵀ)[0, 0]: the variance of the predicted value before the process noise."""
+    h = 0.5 * dt * dt
+    a00 = p[0, 0] + dt * p[1, 0] + h * p[2, 0]
+    a01 = p[0, 1] + dt * p[1, 1] + h * p[2, 1]
+    a02 = p[0, 2] + dt * p[1, 2] + h * p[2, 2]
+    return a00 + dt * a01 + h * a02
+
+
+@njit
+def fading_factor(v_ema, innov, r2, q00, m00, dt, first):
+    """The strong-tracking fading factor (Zhou & Frank's suboptimal fading filter, for a
+    scalar measurement of the value): ``λ = max(1, (V − r² − Q₀₀) / (F P Fᵀ)₀₀)`` with V the
+    innovations' mean square over the last ``STF_TAU`` s (an exponential average; the
+    innovation ``innov`` of the prediction before fading). A filter whose innovations are as
+    large as it expects keeps λ = 1 (the tuned filter); one that lags a motion its process
+    noise underrates (clean real data, a dancer) sees innovations far beyond them and lets
+    the measurements through. Returns (the new V, λ)."""
+    w = 1.0 if first else min(1.0, dt / STF_TAU)
+    v_new = v_ema + w * (innov * innov - v_ema)
+    lam = 1.0
+    if m00 > 0.0:
+        lam = max(1.0, min((v_new - r2 - q00) / m00, STF_MAX))
+    return v_new, lam
 
 
 @njit
@@ -211,16 +243,24 @@ def axis_update(xs, p, row, z, r2):
 
 
 @njit
-def kalman_step(x, p, q, r2, z, dt, qm, zv, has_v, rv2):
+def kalman_step(x, p, q, r2, z, dt, qm, zv, has_v, rv2, vi, track):
     """The constant-acceleration filter over dt, then the correction with z (and, with
     ``has_v``, with the rate measurement zv of variance rv2): x (state, axis), one 3×3
-    covariance P shared by the axes (the same noise on each)."""
+    covariance P shared by the axes (the same noise on each). With ``track`` the prediction
+    is faded by :func:`fading_factor` of the axes' mean innovation square (``vi[0]``)."""
     dt2 = dt * dt
     for a in range(3):
         x[0, a] += dt * x[1, a] + 0.5 * dt2 * x[2, a]
         x[1, a] += dt * x[2, a]
     process_noise(q, dt, qm)
-    propagate_cov(p, dt, qm, p)
+    lam = 1.0
+    if track:
+        e2 = 0.0
+        for a in range(3):
+            e2 += (z[a] - x[0, a]) ** 2
+        vi[0], lam = fading_factor(max(vi[0], 0.0), math.sqrt(e2 / 3.0), r2, qm[0, 0],
+                                   predicted_value_var(p, dt), dt, vi[0] < 0.0)  # fmt: skip
+    propagate_cov(p, dt, qm, p, lam)
     shared_update(x, p, 0, z, r2)
     if has_v:
         shared_update(x, p, 1, zv, rv2)
@@ -233,12 +273,14 @@ def _gauss(innov, s):
 
 
 @njit
-def imm_step(x, p, mu, stay, q, walk, r2, z, dt, x_old, p_old, qm, zv, has_v, rv2):
+def imm_step(x, p, mu, stay, q, walk, r2, z, dt, x_old, p_old, qm, zv, has_v, rv2, vi, track):
     """IMM step: mix, predict each mode (static, CA), correct, re-weight.
 
     x (mode, axis, state), P (mode, axis, 3, 3), mu (mode, axis); x_old, p_old scratch. With
     ``has_v`` the rate measurement zv (variance rv2) corrects the CA mode and weighs both (the
-    static mode predicts a zero rate, exactly).
+    static mode predicts a zero rate, exactly). With ``track`` the CA mode's prediction is
+    faded by :func:`fading_factor` (``vi`` (axis,) its innovations' mean square, negative
+    before the first).
     """
     for j in range(2):
         for a in range(3):
@@ -285,7 +327,12 @@ def imm_step(x, p, mu, stay, q, walk, r2, z, dt, x_old, p_old, qm, zv, has_v, rv
                 x[1, a, 0] = m0 + dt * m1 + h * m2
                 x[1, a, 1] = m1 + dt * m2
                 x[1, a, 2] = m2
-                propagate_cov(pj, dt, qm, pj)
+                lam = 1.0
+                if track:
+                    m00 = predicted_value_var(pj, dt)
+                    vi[a], lam = fading_factor(max(vi[a], 0.0), z[a] - x[1, a, 0], r2, qm[0, 0],
+                                               m00, dt, vi[a] < 0.0)  # fmt: skip
+                propagate_cov(pj, dt, qm, pj, lam)
             innov, s = axis_update(x[j, a], pj, 0, z[a], r2)
             lik = _gauss(innov, s)
             if has_v and j == 0:
@@ -332,6 +379,7 @@ def estimator_reset(code, tu, st, t, p, qh, v, has_v, w, has_w):
         st.q_ref[i] = sign * qh[i] / n
     st.inc[:] = 0.0
     st.n_inc = 0.0
+    st.vi[:] = -1.0  # no innovation yet
     st.var_pos = tu.r_pos * tu.r_pos
     st.var_rot = tu.r_rot * tu.r_rot
     st.kx[:] = 0.0
@@ -432,11 +480,12 @@ def estimator_update(code, tu, st, t, p, qh, v, has_v, w, has_w, wk):
     quat_log(tmp4, phi)
     if fuse_w:  # the rotation vector's rate: φ̇ = J_l(φ)⁻¹ ω
         left_jacobian_inverse_apply(phi, w, wk.omega)
+    track = tu.adaptive == 1
     if code == _KALMAN:
         kalman_step(st.kx[0], st.kp[0], tu.q_pos, r_pos**2, p, dt, wk.qm, v, fuse_v,
-                    tu.r_vel**2)  # fmt: skip
+                    tu.r_vel**2, st.vi[0], track)  # fmt: skip
         kalman_step(st.kx[1], st.kp[1], tu.q_rot, r_rot**2, phi, dt, wk.qm, wk.omega, fuse_w,
-                    tu.r_angvel**2)  # fmt: skip
+                    tu.r_angvel**2, st.vi[1], track)  # fmt: skip
         st.t = t
         xr = st.kx[1]
         if xr[0, 0] ** 2 + xr[0, 1] ** 2 + xr[0, 2] ** 2 > 1.0:
@@ -457,9 +506,10 @@ def estimator_update(code, tu, st, t, p, qh, v, has_v, w, has_w, wk):
                 xr[2, i] = wk.alpha[i]
         return True
     imm_step(st.mx[0], st.mp[0], st.mu[0], tu.stay, tu.q_pos, tu.walk, r_pos**2, p, dt,
-             wk.x_old, wk.p_old, wk.qm, v, fuse_v, tu.r_vel**2)  # fmt: skip
+             wk.x_old, wk.p_old, wk.qm, v, fuse_v, tu.r_vel**2, st.vi[0], track)  # fmt: skip
     imm_step(st.mx[1], st.mp[1], st.mu[1], tu.stay, tu.q_rot, tu.walk, r_rot**2, phi, dt,
-             wk.x_old, wk.p_old, wk.qm, wk.omega, fuse_w, tu.r_angvel**2)  # fmt: skip
+             wk.x_old, wk.p_old, wk.qm, wk.omega, fuse_w, tu.r_angvel**2, st.vi[1],
+             track)  # fmt: skip
     st.t = t
     xe = wk.xs
     imm_estimate(st.mx[1], st.mu[1], xe)

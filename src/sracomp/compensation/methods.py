@@ -74,15 +74,19 @@ class MethodSpec:
 
 
 # Our methods: torso rotation compensated, the IMM estimator (static / constant acceleration)
-# fusing the suit's velocity channel where the samples carry it and estimating the sensor's
-# noise online (the configured 1 mm / 0.2° until it has seen ten samples), the home pose
-# refined while the user still stands still, and a stiffer position feedback (K_P = 10 /s)
-# than the paper-method default, softened to 2 /s at the steps where the torso moves faster
-# than the joints can follow and for 0.1 s after (``k_p_saturated``, ``k_p_saturated_hold``;
-# benchmarks/saturation_rules.py).
+# fusing the suit's velocity channel where the samples carry it, estimating the sensor's
+# noise online (the configured 1 mm / 0.2° until it has seen ten samples) and fading its
+# prediction where the innovations outgrow it (strong tracking: clean real data passes
+# unfiltered), and a stiffer position feedback (K_P = 10 /s) than the paper-method default,
+# softened to 2 /s at the steps where the torso moves faster than the joints' speed and
+# position bounds let them follow and for 0.1 s after (``k_p_saturated``,
+# ``k_p_saturated_hold``; benchmarks/saturation_rules.py). The home pose is not refined
+# after homing (``home_refine``): on a real take the wearer drifts while "still", and the
+# refined average lagged the true home by 2.2 mm on the dancer (the homing window's own
+# estimate, its trend included, is 0.5 mm off).
 _OURS = (("rotation", True), ("estimator", "imm"), ("kf_fuse_velocity", True),
-         ("kf_adaptive", True), ("home_refine", True), ("k_p", 10.0),
-         ("k_p_saturated", 2.0), ("k_p_saturated_hold", 0.1))  # fmt: skip
+         ("kf_adaptive", True), ("k_p", 10.0), ("k_p_saturated", 2.0),
+         ("k_p_saturated_hold", 0.1))  # fmt: skip
 _SUIT_V = (("estimator", "suit"),)
 _FD = (("estimator", "fd"),)
 _PREDICT = (("predict", True),)

@@ -320,7 +320,13 @@ def bounded_solve(task, rows, k_p, k_p_sat, k_o, held, out, sw):
     if saturated:  # is the motion alone out of reach? (level 1 with no feedback)
         for i in range(3):
             sw.jx[i] = 0.0
+        n = out.shape[0]
+        for k in range(n):  # ... of the speed and position bounds, not the acceleration's
+            sw.lo_keep[k], sw.hi_keep[k] = task.lower[k], task.upper[k]
+            task.lower[k], task.upper[k] = sw.lo_pv[k], sw.hi_pv[k]
         saturated = _position_level(task, sw.jx, out, sw)
+        for k in range(n):
+            task.lower[k], task.upper[k] = sw.lo_keep[k], sw.hi_keep[k]
     _position_level(task, k_p_sat if saturated or held else k_p, out, sw)
     for ax in range(3):  # level 2: the EE orientation
         sw.rhs[3 + ax] = k_o[ax] * task.d_eps[ax] - task.w_b[ax]

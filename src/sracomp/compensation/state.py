@@ -146,13 +146,14 @@ def estimator_state() -> np.ndarray:
     (…, 3, 3), ``mu`` (filter, mode, axis) the IMM's (mode 0 static, 1 moving); the online
     noise estimate: ``p_raw``, ``q_raw`` the newest raw sample, ``inc`` its last two increments
     (newest first; position m, then rotation rad), ``n_inc`` samples seen, ``var_pos`` (m²),
-    ``var_rot`` (rad²) the estimated noise variances."""
+    ``var_rot`` (rad²) the estimated noise variances; ``vi`` (filter, axis) the strong
+    tracking's mean square of the CA model's innovations (m², rad²; −1 before the first)."""
     st = _record(
         [("t", F8), ("p", F8, (3,)), ("q", F8, (4,)), ("v", F8, (3,)), ("w", F8, (3,)),
          ("q_ref", F8, (4,)), ("kx", F8, (2, 3, 3)), ("kp", F8, (2, 3, 3)),
          ("mx", F8, (2, 2, 3, 3)), ("mp", F8, (2, 2, 3, 3, 3)), ("mu", F8, (2, 2, 3)),
          ("p_raw", F8, (3,)), ("q_raw", F8, (4,)), ("inc", F8, (2, 6)), ("n_inc", F8),
-         ("var_pos", F8), ("var_rot", F8)]
+         ("var_pos", F8), ("var_rot", F8), ("vi", F8, (2, 3))]
     )  # fmt: skip
     st[0]["q"][0] = st[0]["q_ref"][0] = st[0]["q_raw"][0] = 1.0
     return st
@@ -197,6 +198,7 @@ def work(n: int) -> np.ndarray:
             ("back", F8, (n,)), ("sig3", F8, z3), ("h", F8, (n, n)), ("g", F8, (n,)),
             ("grad", F8, (n,)), ("kkt", F8, (n + 3, n + 3)), ("kkt_rhs", F8, (n + 3,)),
             ("kkt_sol", F8, (n + 3,)), ("fixed", I8, (n,)), ("free", I8, (n,)),
+            ("lo_keep", F8, (n,)), ("hi_keep", F8, (n,)),
             # step
             ("now_p", F8, z3), ("now_q", F8, z4), ("vel", F8, z3), ("omg", F8, z3),
             ("nxt_p", F8, z3), ("nxt_q", F8, z4), ("nxt_v", F8, z3), ("st_tmp4", F8, z4),
