@@ -318,10 +318,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_engine_options(p, several=True)
     p.set_defaults(func=cmd_compare)
 
+    from sracomp.cli.evaluate import add_command as add_evaluate
     from sracomp.cli.posture import add_command as add_posture
     from sracomp.cli.xsens import add_commands
 
     add_commands(sub)
+    add_evaluate(sub)
     add_posture(sub)
 
     p = sub.add_parser(

@@ -1,0 +1,128 @@
+"""``sracomp evaluate DIR``: every recording in a folder × methods × arms → one table."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+from sracomp.cli.common import csv_list
+from sracomp.errors import ConfigError, SracompError
+
+#: What evaluate writes (all or nothing, see sracomp.evaluation.runs.commit_files).
+EVALUATE_FILES = ("evaluate.md", "evaluate.json", "evaluate.png")
+
+
+def default_jobs() -> int:
+    """Worker processes by default: every core this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def add_command(sub: argparse._SubParsersAction) -> None:
+    """Register ``evaluate``."""
+    p = sub.add_parser(
+        "evaluate",
+        help="every recording in a folder × methods × arms → one table, JSON and a figure",
+    )
+    p.add_argument("folder", help="folder of recordings (MVNX, CSV, C3D, BVH, bags), searched "
+                   "recursively")  # fmt: skip
+    p.add_argument("--methods", default="none,rjm,ours,hqp", help="comma-separated methods")
+    p.add_argument(
+        "--arms",
+        default="gen3lite",
+        help="comma-separated arms: built-in names, URDF paths, or PATH.urdf:BASE:EE",
+    )
+    p.add_argument(
+        "--conditions",
+        default="recorded",
+        help="recorded (each file's own samples and rate) or a built-in condition set",
+    )
+    p.add_argument("--mount", choices=("right", "left"), default="right", help="shoulder")
+    p.add_argument("--segment", default="T8", help="MVNX segment of the torso")
+    p.add_argument("--joint", help="BVH joint of the torso (default: chosen by name)")
+    p.add_argument("--markers", help="C3D torso markers A,B,C")
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=default_jobs(),
+        help="worker processes on this machine (default: every core)",
+    )
+    p.add_argument(
+        "--cluster",
+        metavar="ADDRESS",
+        help="run on a cluster instead: tcp://HOST:PORT (a Dask scheduler) or ray://HOST:PORT",
+    )
+    p.add_argument("--out", default="runs/evaluate", help="output folder")
+    p.add_argument("--no-figure", action="store_true", help="skip evaluate.png")
+    p.set_defaults(func=cmd_evaluate)
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    """Run the grid, print and write the table."""
+    from rich.console import Console
+
+    from sracomp.compensation.methods import get_method
+    from sracomp.evaluation import corpus
+    from sracomp.evaluation.runs import commit_files, prepare_dir, write_json, write_text
+
+    if args.jobs < 1:
+        raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")
+    methods = csv_list(args.methods)
+    for m in methods:
+        if get_method(m).oracle:
+            raise ConfigError(f"method {m!r} needs a simulated truth; evaluate replays files")
+    arms = [corpus.ArmSpec.parse(a) for a in csv_list(args.arms)]
+    if not methods or not arms:
+        raise ConfigError("--methods and --arms need at least one name each")
+    prepare_dir(args.out)
+    recordings = corpus.find_recordings(args.folder)
+    if not recordings:
+        raise SracompError(f"no recordings (MVNX, CSV, C3D, BVH, bags) in {args.folder}")
+    formats = tuple((k, getattr(args, k)) for k in ("joint", "markers") if getattr(args, k))
+    jobs = [
+        corpus.EvalJob(str(rec), arm, method, args.conditions, args.mount, args.segment,
+                       formats=formats)
+        for rec in recordings
+        for arm in arms
+        for method in methods
+    ]
+    console = Console(stderr=True, soft_wrap=True)
+    where = args.cluster or f"{min(args.jobs, len(jobs))} process(es)"
+    console.print(
+        f"evaluating {len(recordings)} recording(s) × {len(arms)} arm(s) × {len(methods)} "
+        f"method(s) = {len(jobs)} runs on {where}",
+        highlight=False,
+    )
+    done = [0]
+
+    def progress(o: corpus.EvalOutcome) -> None:
+        done[0] += 1
+        what = o.failed or f"RMS {1000 * o.rms_pos:.2f} mm, {o.rms_rot_deg:.2f}°"
+        console.print(f"[{done[0]}/{len(jobs)}] {o.recording} {o.arm} {o.method}: {what}",
+                      highlight=False)  # fmt: skip
+
+    start = time.perf_counter()
+    outcomes = corpus.run_jobs(jobs, workers=args.jobs, cluster=args.cluster, progress=progress)
+    wall = time.perf_counter() - start
+    text = corpus.markdown(outcomes)
+    meta = {"folder": str(args.folder), "methods": methods, "arms": [a.label for a in arms],
+            "conditions": args.conditions, "jobs": args.jobs, "cluster": args.cluster,
+            "wall_s": wall}  # fmt: skip
+    data = corpus.as_json(outcomes, meta)
+    files = {
+        "evaluate.md": lambda p: write_text(p, text),
+        "evaluate.json": lambda p: write_json(p, data),
+    }
+    if not args.no_figure and any(o.failed is None for o in outcomes):
+        files["evaluate.png"] = lambda p: corpus.figure(outcomes, p)
+    written = commit_files(args.out, files, EVALUATE_FILES)
+    sys.stdout.write(text)
+    console.print(
+        f"{len(jobs)} runs in {wall:.1f} s; wrote {', '.join(str(p) for p in written)}",
+        highlight=False,
+    )
+    return 0 if any(o.failed is None for o in outcomes) else 2

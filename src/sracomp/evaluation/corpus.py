@@ -1,0 +1,333 @@
+"""``sracomp evaluate``: every recording of a folder × methods × arms, one table.
+
+Each (recording, arm, method) is one :class:`EvalJob`, run by :func:`run_job` — a plain
+top-level function of picklable arguments, so the same code runs one after the other
+(``jobs=1``), on this machine's cores (a process pool) or on a Dask or Ray cluster
+(:func:`run_jobs`): the cluster gets the very function the pool gets. Every job homes its take
+as ``replay`` does (:func:`~sracomp.motion.stillness.homing_plan`) and is scored from the one
+reference every method shares on that take and arm: the EE's true pose at the homing instant.
+
+Aggregates (:func:`summary_rows`): per arm and method, the mean ± 95 % Student-t interval of
+the RMS errors across recordings, and every recording's own figures.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sracomp.errors import ConfigError, SracompError
+from sracomp.evaluation.stats import mean_interval_text
+
+#: How many points of each take's error-against-time curve a job returns (for the figure).
+CURVE_POINTS = 600
+
+
+@dataclass(frozen=True)
+class ArmSpec:
+    """An arm as ``evaluate`` names it: a built-in name or a URDF path, with optional base
+    and EE frames (``path.urdf:base_link:tool0``)."""
+
+    robot: str
+    base_frame: str | None = None
+    ee_frame: str | None = None
+
+    @classmethod
+    def parse(cls, text: str) -> ArmSpec:
+        """``gen3lite`` | ``arm.urdf`` | ``arm.urdf:BASE:EE``."""
+        parts = text.split(":")
+        if len(parts) == 1:
+            return cls(parts[0])
+        if len(parts) == 3 and all(parts):
+            return cls(parts[0], parts[1], parts[2])
+        raise ConfigError(
+            f"arm {text!r}: expected a built-in name, a URDF path, or PATH.urdf:BASE:EE"
+        )
+
+    @property
+    def label(self) -> str:
+        """Short name for tables: the built-in name, or the URDF's file stem."""
+        return Path(self.robot).stem if self.robot.endswith(".urdf") else self.robot
+
+
+@dataclass(frozen=True)
+class EvalJob:
+    """One run of ``evaluate``: a recording, an arm, a method (and the replay options)."""
+
+    recording: str
+    arm: ArmSpec
+    method: str
+    conditions: str = "recorded"
+    mount: str = "right"
+    segment: str = "T8"
+    seed: int = 0
+    formats: tuple[tuple[str, Any], ...] = ()  # replay's format options (joint, markers, …)
+
+
+@dataclass
+class EvalOutcome:
+    """What a job measured (SI: m, deg, s), or why it could not (``failed``: one line)."""
+
+    recording: str
+    arm: str
+    method: str
+    rms_pos: float = float("nan")
+    max_pos: float = float("nan")
+    rms_rot_deg: float = float("nan")
+    t_home: float = float("nan")
+    evaluation_from_s: float = float("nan")
+    fraction_out_of_reach: float = float("nan")
+    homing: str | None = None
+    failed: str | None = None
+    seconds: float = 0.0
+    curve_t: list[float] = field(default_factory=list)
+    curve_mm: list[float] = field(default_factory=list)
+
+
+def find_recordings(folder: str | Path) -> list[Path]:
+    """The recordings in ``folder`` and its sub-folders, sorted: files of a replayable
+    format, and ROS 2 bag folders (a ``metadata.yaml`` beside the data)."""
+    from sracomp.io.recordings import RECORDING_SUFFIXES
+
+    root = Path(folder)
+    if not root.is_dir():
+        raise SracompError(f"{root} is not a folder")
+    found: set[Path] = set()
+    for path in root.rglob("*"):
+        if path.is_file() and path.suffix.lower() in RECORDING_SUFFIXES:
+            bag_dir = path.parent if (path.parent / "metadata.yaml").exists() else None
+            found.add(bag_dir if bag_dir is not None else path)
+    return sorted(found)
+
+
+def run_job(job: EvalJob) -> EvalOutcome:
+    """Run one job (in this process; the pool's and the cluster's workers call this too)."""
+    import argparse
+
+    from sracomp.evaluation.experiments import Setup, run_experiment
+    from sracomp.io.recordings import load_recording, recorded_conditions
+    from sracomp.kinematics.arm import ArmModel
+    from sracomp.kinematics.mount import Mount
+    from sracomp.motion.stillness import HOME_WINDOW, homing_plan
+    from sracomp.sim.conditions import CONDITIONS
+
+    out = EvalOutcome(Path(job.recording).name, job.arm.label, job.method)
+    start = time.perf_counter()
+    try:
+        fmt = argparse.Namespace(**dict(job.formats))
+        traj, _ = load_recording(job.recording, job.segment, fmt)
+        arm = ArmModel.load(job.arm.robot, job.arm.base_frame, job.arm.ee_frame)
+        setup = Setup.create(arm, Mount.preset(job.mount))
+        if job.conditions == "recorded":
+            cond = recorded_conditions(traj)
+        elif job.conditions in CONDITIONS:
+            cond = CONDITIONS[job.conditions]
+        else:
+            raise ConfigError(f"unknown condition set {job.conditions!r}")
+        plan = homing_plan(traj, HOME_WINDOW)
+        home_at = plan.stillest if plan.first_still is None else None
+        rec = run_experiment(setup, job.method, traj, cond, seed=job.seed, home_at=home_at)
+    except SracompError as exc:
+        out.failed = str(exc).splitlines()[0]
+        out.seconds = time.perf_counter() - start
+        return out
+    res, run = rec.result, rec.run
+    out.rms_pos, out.max_pos, out.rms_rot_deg = run.rms_pos, run.max_pos, run.rms_rot_deg
+    out.t_home = float(res.t_home)
+    out.evaluation_from_s = float(res.meta["evaluation_from_s"])
+    out.fraction_out_of_reach = rec.reach.fraction_out if rec.reach else float("nan")
+    out.homing = plan.note(HOME_WINDOW)
+    err = np.linalg.norm(res.ee_p - res.home_ee_p, axis=1) * 1000.0
+    step = max(1, len(res.t) // CURVE_POINTS)
+    out.curve_t = res.t[::step].tolist()
+    out.curve_mm = err[::step].tolist()
+    out.seconds = time.perf_counter() - start
+    return out
+
+
+def run_jobs(
+    jobs: Sequence[EvalJob],
+    *,
+    workers: int = 1,
+    cluster: str | None = None,
+    progress: Callable[[EvalOutcome], None] | None = None,
+) -> list[EvalOutcome]:
+    """Every job's outcome, in the jobs' order: one after the other (``workers`` 1), on a
+    process pool of ``workers``, or on the Dask (``tcp://host:port``, a scheduler address)
+    or Ray (``ray://host:port``) cluster ``cluster``. ``progress`` is told of each outcome as
+    it arrives."""
+    if cluster is not None:
+        return _on_cluster(jobs, cluster, progress)
+    if workers <= 1:
+        outcomes = []
+        for job in jobs:
+            outcomes.append(run_job(job))
+            if progress is not None:
+                progress(outcomes[-1])
+        return outcomes
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    # spawn: a fresh interpreter per worker (numba and Pinocchio are not fork-safe)
+    context = multiprocessing.get_context("spawn")
+    results: dict[int, EvalOutcome] = {}
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
+        for future in as_completed(futures):
+            results[futures[future]] = future.result()
+            if progress is not None:
+                progress(results[futures[future]])
+    return [results[i] for i in range(len(jobs))]
+
+
+def _on_cluster(
+    jobs: Sequence[EvalJob], address: str, progress: Callable[[EvalOutcome], None] | None
+) -> list[EvalOutcome]:
+    """:func:`run_job` mapped over a Dask or Ray cluster (imported here only)."""
+    if address.startswith("ray://"):
+        try:
+            import ray
+        except ImportError:
+            raise SracompError("--cluster ray://… needs Ray: pip install 'ray[default]'") from None
+        ray.init(address=address, ignore_reinit_error=True)
+        remote = ray.remote(run_job)
+        outcomes = ray.get([remote.remote(job) for job in jobs])
+        for outcome in outcomes if progress else ():
+            progress(outcome)  # type: ignore[misc]
+        return list(outcomes)
+    if address.startswith("tcp://"):
+        try:
+            from distributed import Client, as_completed
+        except ImportError:
+            raise SracompError(
+                "--cluster tcp://… needs Dask's scheduler client: pip install distributed"
+            ) from None
+        try:
+            client = Client(address, timeout=10)
+        except (OSError, TimeoutError) as exc:
+            raise SracompError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+        with client:
+            futures = client.map(run_job, list(jobs), pure=False)
+            index = {f.key: i for i, f in enumerate(futures)}
+            results: dict[int, EvalOutcome] = {}
+            for future in as_completed(futures):
+                results[index[future.key]] = future.result()
+                if progress is not None:
+                    progress(results[index[future.key]])
+        return [results[i] for i in range(len(jobs))]
+    raise ConfigError(f"--cluster {address!r}: expected tcp://HOST:PORT (Dask) or ray://HOST:PORT")
+
+
+def summary_rows(outcomes: Iterable[EvalOutcome]) -> list[dict[str, Any]]:
+    """Per arm and method: the recordings that ran, and the mean ± 95 % interval of their
+    RMS position (mm) and orientation (deg) errors."""
+    groups: dict[tuple[str, str], list[EvalOutcome]] = {}
+    for o in outcomes:
+        groups.setdefault((o.arm, o.method), []).append(o)
+    rows = []
+    for (arm, method), group in groups.items():
+        ok = [o for o in group if o.failed is None]
+        pos = [1000.0 * o.rms_pos for o in ok]
+        rot = [o.rms_rot_deg for o in ok]
+        rows.append(
+            {
+                "arm": arm,
+                "method": method,
+                "recordings": len(ok),
+                "failed": len(group) - len(ok),
+                "rms_mm": mean_interval_text(pos) if pos else "–",
+                "rms_deg": mean_interval_text(rot) if rot else "–",
+                "rms_mm_mean": float(np.mean(pos)) if pos else None,
+            }
+        )
+    return rows
+
+
+def markdown(outcomes: Sequence[EvalOutcome]) -> str:
+    """The summary table, then one row per recording (RMS mm / deg, homing, reach)."""
+    lines = [
+        "RMS EE error from the reference (the EE's true pose at homing), mean ± 95 % interval "
+        "across recordings",
+        "",
+        "| arm | method | recordings | RMS mm | RMS ° |",
+        "|---|---|---|---|---|",
+    ]
+    for r in summary_rows(outcomes):
+        failed = f" ({r['failed']} failed)" if r["failed"] else ""
+        lines.append(
+            f"| {r['arm']} | {r['method']} | {r['recordings']}{failed} | {r['rms_mm']} | "
+            f"{r['rms_deg']} |"
+        )
+    lines += [
+        "",
+        "| recording | arm | method | RMS mm | max mm | RMS ° | homed at s | out of reach |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for o in outcomes:
+        if o.failed is not None:
+            lines.append(f"| {o.recording} | {o.arm} | {o.method} | failed: {o.failed} ||||||")
+            continue
+        lines.append(
+            f"| {o.recording} | {o.arm} | {o.method} | {1000 * o.rms_pos:.2f} | "
+            f"{1000 * o.max_pos:.2f} | {o.rms_rot_deg:.2f} | {o.t_home:.2f} | "
+            f"{100 * o.fraction_out_of_reach:.0f} % |"
+        )
+    notes = sorted({(o.recording, o.homing) for o in outcomes if o.homing})
+    if notes:
+        lines += ["", *[f"- {rec}: {note}" for rec, note in notes]]
+    return "\n".join(lines) + "\n"
+
+
+def as_json(outcomes: Sequence[EvalOutcome], meta: dict[str, Any]) -> dict[str, Any]:
+    """compare.json's counterpart: the summary and every outcome (curves included)."""
+    return {
+        "meta": meta,
+        "units": {"rms_pos": "m", "max_pos": "m", "rms_rot_deg": "deg", "curve_mm": "mm"},
+        "summary": summary_rows(outcomes),
+        "outcomes": [asdict(o) for o in outcomes],
+    }
+
+
+def figure(outcomes: Sequence[EvalOutcome], path: str | Path) -> None:
+    """Error against time per take (one panel per recording and arm, a line per method),
+    the homing instant dashed and the evaluation window shaded (matplotlib, Agg)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = [o for o in outcomes if o.failed is None]
+    panels = list(dict.fromkeys((o.recording, o.arm) for o in ok))
+    if not panels:
+        raise SracompError("no recording ran: nothing to draw")
+    cols = min(3, len(panels))
+    rows = -(-len(panels) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(5 * cols, 3.2 * rows), squeeze=False)
+    for ax, (rec, arm) in zip(axes.flat, panels, strict=False):
+        first = None
+        for o in ok:
+            if (o.recording, o.arm) != (rec, arm):
+                continue
+            ax.plot(o.curve_t, o.curve_mm, lw=1.0, label=f"{o.method} {1000 * o.rms_pos:.2f}")
+            first = first or o
+        assert first is not None
+        ax.axvline(first.t_home, color="0.3", ls="--", lw=0.8)
+        ax.axvspan(first.evaluation_from_s, first.curve_t[-1], color="0.92", zorder=0)
+        ax.set_yscale("symlog", linthresh=1.0)
+        ax.set_ylim(bottom=0.0)
+        ax.set_title(f"{rec} · {arm}", fontsize=9)
+        ax.set_xlabel("time (s)", fontsize=8)
+        ax.set_ylabel("EE error (mm)", fontsize=8)
+        ax.legend(fontsize=7, title="method, RMS mm", title_fontsize=7)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(panels):]:
+        ax.set_visible(False)
+    fig.suptitle("EE error from the EE's pose at homing (dashed: homing; shaded: evaluated)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90, format="png")
+    plt.close(fig)
