@@ -23,7 +23,13 @@ Mutations:
 * ``base acceleration``: the torso's imposed linear acceleration changes sign;
 * ``base angular frame``: its angular acceleration is imposed in Σ_I, not the torso frame;
 * ``drive feed-forward``: the ``model`` drive's inertia feed-forward changes sign (these three
-  against ``tests/test_mujoco.py``).
+  against ``tests/test_mujoco.py``);
+* ``d_eps frame``: Δε is rotated by R_B^{H,t0} instead of its transpose;
+* ``mount transposed``: the controller is given the mount's R_B^H transposed;
+* ``refined home frame``: the refined R_I^{H,t0} is the averaged orientation, not its
+  transpose;
+* ``release hysteresis``: RJM's automatic release switches when another axis is *not* better
+  by the margin (these four against ``tests/test_frames_pinned.py``).
 
 The formulas live once, so each mutation is an edit or two there.
 
@@ -43,6 +49,7 @@ ROOT = Path(__file__).resolve().parents[1]
 COMP = "src/sracomp/compensation"
 PHYSICS, SUIT = "test_physics.py", "test_suit_sensing.py"
 BOUNDED, MUJOCO = "test_bounded.py", "test_mujoco.py"
+PINNED = "test_frames_pinned.py"
 SIM = "src/sracomp/sim/mujoco_sim.py"
 MUTATIONS: dict[str, tuple[str, list[tuple[str, str, str]]]] = {
     "lever arm": (
@@ -178,6 +185,46 @@ MUTATIONS: dict[str, tuple[str, list[tuple[str, str, str]]]] = {
     "drive feed-forward": (
         MUJOCO,
         [(SIM, "ctrl += self._mass[self._arm_block]", "ctrl -= self._mass[self._arm_block]")],
+    ),
+    "d_eps frame": (
+        PINNED,
+        [
+            (
+                f"{COMP}/frames.py",
+                "acc += r_b0[k, i] * (sign * fw.f_dq[1 + k])",
+                "acc += r_b0[i, k] * (sign * fw.f_dq[1 + k])",
+            )
+        ],
+    ),
+    "mount transposed": (
+        PINNED,
+        [
+            (
+                f"{COMP}/controller.py",
+                "self._geometry[0], mount.r_hb, mount.p_hb,",
+                "self._geometry[0], mount.r_hb.T, mount.p_hb,",
+            )
+        ],
+    ),
+    "refined home frame": (
+        PINNED,
+        [
+            (
+                f"{COMP}/step.py",
+                "g.r_i_h0[i, j] = wk.r_t[j, i]  # R_I^{H,t0} = R(q_mean)ᵀ",
+                "g.r_i_h0[i, j] = wk.r_t[i, j]",
+            )
+        ],
+    ),
+    "release hysteresis": (
+        PINNED,
+        [
+            (
+                f"{COMP}/solvers.py",
+                "if not chosen or sig[best] > margin * sig[current]:",
+                "if not chosen or sig[best] <= margin * sig[current]:",
+            )
+        ],
     ),
 }
 

@@ -47,7 +47,8 @@ def body_motion(n: int, rate: float) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 
 # ------------------------------------------------------------------------------ C3D
-BACK = np.array([[0.0, 0.1, 0.05], [0.0, -0.1, 0.05], [-0.05, 0.0, -0.1], [-0.04, 0.05, 0.12]])
+# RBAK on the subject's right (−y), LBAK on the left: the names give heading 0 at rest
+BACK = np.array([[0.0, -0.1, 0.05], [0.0, 0.1, 0.05], [-0.05, 0.0, -0.1], [-0.04, 0.05, 0.12]])
 LABELS = ["RBAK", "LBAK", "T10", "C7", "STRN"]
 
 
@@ -112,6 +113,44 @@ def test_c3d_y_up_becomes_z_up(tmp_path):
     traj = read_c3d_torso(path, LABELS[:4], up="y").trajectory
     dp = traj.p[-1] - traj.p[0]
     assert dp == pytest.approx([0.0, 0.0, 0.1 * t[-1]], abs=1e-6)  # rising along Σ_I's z
+
+
+def test_c3d_torso_faces_where_the_subject_faces(tmp_path):
+    """A subject facing the lab's −x (markers turned 180° about z): the torso's x axis points
+    along −x at the first frame (from the LBAK/RBAK pair), so the right-shoulder arm is on the
+    subject's right; --heading overrides; unprefixed names find Vicon's Subject:NAME."""
+    n = 60
+    t = np.arange(n) / 60.0
+    turn = rz(math.pi)
+    p = np.column_stack((-0.05 * t, 0 * t, 1.3 + 0 * t))  # walking forward, i.e. along −x
+    markers = p[:, None, :] + (BACK @ turn.T)[None]
+    path = tmp_path / "facing.c3d"
+    write_c3d_markers(path, markers, [f"Subject:{lab}" for lab in LABELS[:4]], 60.0)
+    torso = read_c3d_torso(path, LABELS[:4])
+    r0 = quat_to_matrix(torso.trajectory.q[0])
+    assert r0 @ [1.0, 0.0, 0.0] == pytest.approx([-1.0, 0.0, 0.0], abs=1e-5)
+    assert r0 @ [0.0, 0.0, 1.0] == pytest.approx([0.0, 0.0, 1.0], abs=1e-5)
+    assert "heading 180°" in torso.report and "LBAK-RBAK" in torso.report
+    # the walk is forward in the torso frame: +x of Σ_H
+    assert r0.T @ (torso.trajectory.p[-1] - torso.trajectory.p[0]) == pytest.approx(
+        [0.05 * t[-1], 0.0, 0.0], abs=1e-5
+    )
+    given = read_c3d_torso(path, LABELS[:4], heading=math.radians(90.0))
+    r0 = quat_to_matrix(given.trajectory.q[0])
+    assert r0 @ [1.0, 0.0, 0.0] == pytest.approx([0.0, 1.0, 0.0], abs=1e-5)
+    assert "given" in given.report
+    with pytest.raises(C3dError, match="no marker 'XYZ'"):
+        read_c3d_torso(path, ["RBAK", "LBAK", "XYZ"])
+
+
+def test_c3d_frame_count_differing_from_the_header_is_said(tmp_path):
+    path = tmp_path / "short.c3d"
+    write_markers(path, n=29)
+    data = bytearray(path.read_bytes())
+    data[8:10] = (1149).to_bytes(2, "little")  # header word 5: the last frame
+    path.write_bytes(bytes(data))
+    torso = read_c3d_torso(path, LABELS[:4])
+    assert "the header says 1149 frames" in torso.report
 
 
 def test_kabsch_is_a_proper_rotation_under_reflection_like_data():
@@ -259,3 +298,56 @@ def test_replay_bvh_cli(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 0, err
     assert "torso = joint Spine2" in err and "units cm" in err
+
+
+def test_bvh_up_axis_is_detected_from_the_skeleton(tmp_path):
+    """A Z-up export (the skeleton stands along its z, as some Blender and MotionBuilder files
+    do): detected without --up, and rising along the file's z is rising along Σ_I's z; the
+    Y-up file of the other tests stays Y-up."""
+    to_z = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # file y → z
+    joints = [(name, parent, to_z @ off) for name, parent, off in SKELETON]
+    n = 30
+    root = np.column_stack((np.zeros(n), np.zeros(n), 100 + np.arange(n)))
+    path = tmp_path / "zup.bvh"
+    write_bvh(path, joints, root, np.zeros((n, len(SKELETON), 3)), 1 / 30)
+    torso = read_bvh_torso(path, "Spine2", units="cm")
+    assert torso.up == "z" and torso.up_detected and "z up (detected)" in torso.report
+    assert torso.trajectory.p[-1] - torso.trajectory.p[0] == pytest.approx(
+        [0, 0, 0.01 * (n - 1)], abs=1e-9
+    )
+    path = tmp_path / "yup.bvh"
+    write_bvh(path, SKELETON, *bvh_motion(10), 1 / 60)
+    assert read_bvh_torso(path, "Spine2").up == "y"
+
+
+def test_bvh_rest_pose_first_frame_and_torso_joint_by_name(tmp_path):
+    """MVN's BVH starts with a rest pose (every rotation 0): it is left out; without --joint
+    the torso is chosen by name (Spine2 here) and said."""
+    root, angles = bvh_motion(60)
+    angles[1:, 1, 1] += 25.0  # the take starts bent forward 25°; frame 0 is the rest pose
+    angles[0] = 0.0
+    path = tmp_path / "mvn.bvh"
+    write_bvh(path, SKELETON, root, angles, 1 / 60)
+    torso = read_bvh_torso(path)
+    assert torso.skipped_rest and torso.frames == 59 and "rest-pose first frame" in torso.report
+    assert torso.joint == "Spine2" and "torso = joint Spine2" in torso.report
+    p_bvh, _ = expected_spine2(root, angles)
+    assert torso.trajectory.p[0] == pytest.approx(p_bvh[1] * 0.01 @ M.T, abs=1e-6)
+
+
+def test_bvh_bad_rotation_channels_are_one_line_errors(tmp_path):
+    path = tmp_path / "a.bvh"
+    write_bvh(path, SKELETON, *bvh_motion(10), 1 / 60)
+    text = path.read_text()
+    for bad, why in (("Zrotation Xrotation Yrotation", "unknown channel 'Wrotation'"),
+                     ("Xrotation Xrotation Yrotation", "no axis twice")):  # fmt: skip
+        broken = text.replace("CHANNELS 3 Zrotation Xrotation Yrotation",
+                              "CHANNELS 3 " + bad.replace("Zrotation", "Wrotation"), 1)  # fmt: skip
+        (tmp_path / "b.bvh").write_text(broken)
+        with pytest.raises(BvhError, match=why):
+            read_bvh_torso(tmp_path / "b.bvh", "Spine2")
+    four = text.replace("CHANNELS 3 Zrotation Xrotation Yrotation",
+                        "CHANNELS 4 Zrotation Xrotation Yrotation Xrotation", 1)  # fmt: skip
+    (tmp_path / "c.bvh").write_text(four)
+    with pytest.raises(BvhError, match=r"up to three|values"):
+        read_bvh_torso(tmp_path / "c.bvh", "Spine2")

@@ -71,6 +71,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     if args.jobs < 1:
         raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")
+    if args.cluster is not None:
+        corpus.check_cluster(args.cluster)
     methods = csv_list(args.methods)
     for m in methods:
         if get_method(m).oracle:

@@ -437,6 +437,13 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
         help="C3D: three or more torso markers the torso pose is fitted to",
     )
     g.add_argument(
+        "--heading",
+        type=float,
+        metavar="DEG",
+        help="C3D: the subject's forward direction in the lab (deg about the up axis; default: "
+        "from the markers' left/right or front/back names)",
+    )
+    g.add_argument(
         "--joint",
         help="BVH: the joint used as the torso (default: the first of T8, Chest4, Spine2, …, "
         "Spine the file has; the choice is printed)",

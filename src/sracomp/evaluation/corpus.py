@@ -77,6 +77,7 @@ class EvalOutcome:
     arm: str
     method: str
     rms_pos: float = float("nan")
+    rms_pos_in_reach: float = float("nan")
     max_pos: float = float("nan")
     rms_rot_deg: float = float("nan")
     t_home: float = float("nan")
@@ -138,6 +139,7 @@ def run_job(job: EvalJob) -> EvalOutcome:
         return out
     res, run = rec.result, rec.run
     out.rms_pos, out.max_pos, out.rms_rot_deg = run.rms_pos, run.max_pos, run.rms_rot_deg
+    out.rms_pos_in_reach = run.rms_pos_in_reach
     out.t_home = float(res.t_home)
     out.evaluation_from_s = float(res.meta["evaluation_from_s"])
     out.fraction_out_of_reach = rec.reach.fraction_out if rec.reach else float("nan")
@@ -185,10 +187,19 @@ def run_jobs(
     return [results[i] for i in range(len(jobs))]
 
 
+def check_cluster(address: str) -> None:
+    """One-line ConfigError unless ``address`` names a Dask or a Ray cluster."""
+    if not address.startswith(("tcp://", "ray://")):
+        raise ConfigError(
+            f"--cluster {address!r}: expected tcp://HOST:PORT (Dask) or ray://HOST:PORT"
+        )
+
+
 def _on_cluster(
     jobs: Sequence[EvalJob], address: str, progress: Callable[[EvalOutcome], None] | None
 ) -> list[EvalOutcome]:
     """:func:`run_job` mapped over a Dask or Ray cluster (imported here only)."""
+    check_cluster(address)
     if address.startswith("ray://"):
         try:
             import ray
@@ -200,27 +211,25 @@ def _on_cluster(
         for outcome in outcomes if progress else ():
             progress(outcome)  # type: ignore[misc]
         return list(outcomes)
-    if address.startswith("tcp://"):
-        try:
-            from distributed import Client, as_completed
-        except ImportError:
-            raise SracompError(
-                "--cluster tcp://… needs Dask's scheduler client: pip install distributed"
-            ) from None
-        try:
-            client = Client(address, timeout=10)
-        except (OSError, TimeoutError) as exc:
-            raise SracompError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
-        with client:
-            futures = client.map(run_job, list(jobs), pure=False)
-            index = {f.key: i for i, f in enumerate(futures)}
-            results: dict[int, EvalOutcome] = {}
-            for future in as_completed(futures):
-                results[index[future.key]] = future.result()
-                if progress is not None:
-                    progress(results[index[future.key]])
-        return [results[i] for i in range(len(jobs))]
-    raise ConfigError(f"--cluster {address!r}: expected tcp://HOST:PORT (Dask) or ray://HOST:PORT")
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise SracompError(
+            "--cluster tcp://… needs Dask's scheduler client: pip install distributed"
+        ) from None
+    try:
+        client = Client(address, timeout=10)
+    except (OSError, TimeoutError) as exc:
+        raise SracompError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    with client:
+        futures = client.map(run_job, list(jobs), pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        results: dict[int, EvalOutcome] = {}
+        for future in as_completed(futures):
+            results[index[future.key]] = future.result()
+            if progress is not None:
+                progress(results[index[future.key]])
+    return [results[i] for i in range(len(jobs))]
 
 
 def summary_rows(outcomes: Iterable[EvalOutcome]) -> list[dict[str, Any]]:
@@ -265,17 +274,18 @@ def markdown(outcomes: Sequence[EvalOutcome]) -> str:
         )
     lines += [
         "",
-        "| recording | arm | method | RMS mm | max mm | RMS ° | homed at s | out of reach |",
-        "|---|---|---|---|---|---|---|---|",
+        "| recording | arm | method | RMS mm | max mm | RMS ° | homed at s | out of reach | "
+        "RMS mm in reach |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for o in outcomes:
         if o.failed is not None:
-            lines.append(f"| {o.recording} | {o.arm} | {o.method} | failed: {o.failed} ||||||")
+            lines.append(f"| {o.recording} | {o.arm} | {o.method} | failed: {o.failed} |||||||")
             continue
         lines.append(
             f"| {o.recording} | {o.arm} | {o.method} | {1000 * o.rms_pos:.2f} | "
             f"{1000 * o.max_pos:.2f} | {o.rms_rot_deg:.2f} | {o.t_home:.2f} | "
-            f"{100 * o.fraction_out_of_reach:.0f} % |"
+            f"{100 * o.fraction_out_of_reach:.0f} % | {1000 * o.rms_pos_in_reach:.2f} |"
         )
     notes = sorted({(o.recording, o.homing) for o in outcomes if o.homing})
     if notes:
@@ -287,7 +297,8 @@ def as_json(outcomes: Sequence[EvalOutcome], meta: dict[str, Any]) -> dict[str, 
     """compare.json's counterpart: the summary and every outcome (curves included)."""
     return {
         "meta": meta,
-        "units": {"rms_pos": "m", "max_pos": "m", "rms_rot_deg": "deg", "curve_mm": "mm"},
+        "units": {"rms_pos": "m", "rms_pos_in_reach": "m", "max_pos": "m", "rms_rot_deg": "deg",
+                  "curve_mm": "mm"},
         "summary": summary_rows(outcomes),
         "outcomes": [asdict(o) for o in outcomes],
     }

@@ -246,7 +246,7 @@ def run_experiment(
             f"{1000 * STILL_TOLERANCE:g} mm and {math.degrees(STILL_ROTATION_TOLERANCE):g}° "
             "of the window's mean), so the controller never homed and compensated nothing"
         )
-    t_eval = evaluation_start(result)
+    t_eval = evaluation_start(result, trajectory.recorded)
     result.meta["evaluation_from_s"] = t_eval
     paper = paper_indices(result.t, result.ee_p) if t_eval == INITIAL_WINDOW else None
     run = run_indices(
@@ -268,8 +268,16 @@ def run_experiment(
         result.t[after],
         result.torso_p[after],
         result.torso_q[after],
-        result.ee_p[home],
+        result.home_ee_p,
         result.torso_p[home],
+    )
+    # the RMS over the evaluated rows the arm could reach (a walk leaves the workspace)
+    reachable = np.zeros(len(result.t), dtype=bool)
+    reachable[after] = reach.in_reach
+    keep = reachable & (result.t > t_eval)
+    err = np.linalg.norm(result.ee_p[keep] - result.home_ee_p, axis=1)
+    run = dataclasses.replace(
+        run, rms_pos_in_reach=float(np.sqrt(np.mean(err**2))) if len(err) else math.nan
     )
     return RunRecord(
         method=method,
@@ -284,12 +292,13 @@ def run_experiment(
     )
 
 
-def evaluation_start(result: SimulationResult) -> float:
-    """Start of the evaluation window (s; every logged row after it is evaluated): the paper's
-    initial window t ≤ 3 s when the run homed within it and lasts at least a second beyond
-    it, else the homing instant (a short recording, or one whose first still window comes
-    later: the errors are then counted from the homing on, without the paper's indices)."""
-    if result.t_home <= INITIAL_WINDOW and result.t[-1] > INITIAL_WINDOW + 1.0:
+def evaluation_start(result: SimulationResult, recorded: bool = False) -> float:
+    """Start of the evaluation window (s; every logged row after it is evaluated). A preset
+    (every one stands still for 3 s first): the paper's initial window t ≤ 3 s, when the run
+    homed within it and lasts at least a second beyond it. A recording (``recorded``), or a
+    run that homed later: the homing instant — a real take moves whenever it likes, and the
+    errors count from the moment the arm holds the EE, without the paper's indices."""
+    if not recorded and result.t_home <= INITIAL_WINDOW and result.t[-1] > INITIAL_WINDOW + 1.0:
         return INITIAL_WINDOW
     return float(result.t_home)
 

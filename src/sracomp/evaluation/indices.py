@@ -86,6 +86,7 @@ class RunIndices:
     actual_peak_speed_ratio: float | None = None  # physics: measured joint speed / limit
     rms_command_accel: float = 0.0  # rad/s², RMS of the command's change per second
     sign_reversals_per_s: float = 0.0  # joint commands changing sign, per second (all joints)
+    rms_pos_in_reach: float = math.nan  # m, rms_pos over the rows the arm could reach
 
 
 def orientation_error_deg(q: FloatArray, q_ref: FloatArray) -> FloatArray:

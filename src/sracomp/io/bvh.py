@@ -11,10 +11,12 @@ names it).
 
 Units: BVH has no unit field. ``units`` (m, cm, mm, in) or, when not given, the one that makes
 the rest-pose skeleton 1–2.5 m tall (cm for the CMU files, inches for some Motion Builder
-exports, metres for others). Up axis: BVH is Y-up by convention; ``up="z"`` for files that are
-Z-up. Y-up data are turned into the Z-up world Σ_I by the proper rotation
-``(x, y, z) → (z, x, y)``, applied to the world *and* to the joint's axes, so a joint aligned
-with the BVH world at rest is aligned with Σ_I (x forward, z up) too.
+exports, metres for others). Up axis: BVH is Y-up by convention, but some exports are Z-up: the
+axis the rest-pose skeleton stands along (root to head) is taken, or ``up`` when given. Y-up
+data are turned into the Z-up world Σ_I by the proper rotation ``(x, y, z) → (z, x, y)``,
+applied to the world *and* to the joint's axes, so a joint aligned with the BVH world at rest is
+aligned with Σ_I (x forward, z up) too. MVN's BVH export writes a rest pose (every rotation
+channel 0) as its first frame: it is left out.
 
 Why not a package: the maintained reader on PyPI (bvhio) pins an exact PyGLM release and works
 in GLM types frame by frame; this parser is a few dozen lines, reads the channels into one numpy
@@ -24,6 +26,7 @@ tens of MB/s.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -134,9 +137,16 @@ def parse_bvh(path: str | Path) -> BvhMotion:
             names = words[2:]
             if len(names) != count or not stack:
                 raise BvhError(path, f"CHANNELS {count} lists {len(names)} channels", k)
-            bad = [c for c in names if c not in _AXES and c[1:] != "rotation"]
+            bad = [c for c in names if c not in _AXES and not (c[1:] == "rotation"
+                                                               and c[0] in "XYZ")]  # fmt: skip
             if bad:
-                raise BvhError(path, f"unknown channel {bad[0]!r}", k)
+                raise BvhError(path, f"unknown channel {bad[0]!r} (expected X/Y/Z position "
+                               "or rotation)", k)  # fmt: skip
+            axes = "".join(c[0] for c in names if c not in _AXES)
+            if len(axes) > 3 or any(a == b for a, b in itertools.pairwise(axes)):
+                listed = " ".join(n for n in names if n not in _AXES)
+                raise BvhError(path, f"rotation channels {listed}: expected up to three, no "
+                               "axis twice in a row", k)  # fmt: skip
             joint = joints[stack[-1]]
             joint.channels, joint.first_channel = names, column
             column += count
@@ -251,14 +261,18 @@ class BvhTorso:
     units: str
     units_guessed: bool
     up: str
+    up_detected: bool = False
+    skipped_rest: bool = False
 
     @property
     def report(self) -> str:
         """One line for the CLI."""
         how = "from the skeleton's height" if self.units_guessed else "as given"
+        up_how = " (detected)" if self.up_detected else ""
+        rest = "; the rest-pose first frame skipped" if self.skipped_rest else ""
         return (
             f"BVH, {self.rate:g} Hz, {self.frames} frames, units {self.units} ({how}), "
-            f"{self.up} up; torso = joint {self.joint}"
+            f"{self.up} up{up_how}; torso = joint {self.joint}{rest}"
         )
 
 
@@ -279,14 +293,49 @@ def pick_torso_joint(names: list[str]) -> str | None:
     return None
 
 
+def detect_up(motion: BvhMotion, index: int) -> str:
+    """The file's up axis, ``y`` or ``z``: the larger component of the rest-pose chain from the
+    root to the ``Head`` joint (or to ``index``, the torso, where there is no head) — a person
+    stands along it."""
+    names = [j.name.split(":")[-1].lower() for j in motion.joints]
+    j = names.index("head") if "head" in names else index
+    v = np.zeros(3)
+    while motion.joints[j].parent >= 0:
+        v += motion.joints[j].offset
+        j = motion.joints[j].parent
+    return "z" if abs(v[2]) > abs(v[1]) else "y"
+
+
+#: A rest-pose first frame jumps to the take by more than this (deg) and ten times the take's
+#: own typical step.
+REST_JUMP_DEG = 5.0
+
+
+def rest_first_frame(motion: BvhMotion) -> bool:
+    """True when frame 0 is a rest pose written before the take (MVN's BVH export: every
+    rotation channel exactly 0, then a jump to the take's first pose) — not a take that merely
+    starts at zero angles and moves on smoothly."""
+    rot = [j.first_channel + c for j in motion.joints for c, name in enumerate(j.channels)
+           if name not in _AXES]  # fmt: skip
+    if not rot or len(motion.values) < 4:
+        return False
+    v = motion.values[:, rot]
+    if not np.all(v[0] == 0.0):
+        return False
+    steps = np.max(np.abs(np.diff(v, axis=0)), axis=1)
+    return bool(steps[0] > max(REST_JUMP_DEG, 10.0 * float(np.median(steps[1:]))))
+
+
 def read_bvh_torso(
-    path: str | Path, joint: str | None = None, *, units: str | None = None, up: str = "y"
+    path: str | Path, joint: str | None = None, *, units: str | None = None,
+    up: str | None = None,
 ) -> BvhTorso:
     """The global pose of ``joint`` (None: chosen by :func:`pick_torso_joint`) over a BVH
-    file, in Σ_I (m, Z up), t from 0 s."""
+    file, in Σ_I (m, Z up), t from 0 s; ``up`` None: detected (:func:`detect_up`). A rest-pose
+    first frame (:func:`rest_first_frame`) is left out."""  # fmt: skip
     if units is not None and units not in UNIT_SCALE:
         raise BvhError(path, f"--units {units!r}: expected one of {', '.join(UNIT_SCALE)}")
-    if up not in ("y", "z"):
+    if up not in (None, "y", "z"):
         raise BvhError(path, f"--up {up!r}: expected y or z")
     motion = parse_bvh(path)
     if joint is None:
@@ -298,6 +347,11 @@ def read_bvh_torso(
                 f"joints: {', '.join(names)}"
             )
     index = motion.joint(joint, path)
+    up_detected = up is None
+    up = detect_up(motion, index) if up is None else up
+    skipped_rest = rest_first_frame(motion)
+    if skipped_rest:
+        motion = BvhMotion(motion.joints, motion.frame_time, motion.values[1:])
     guessed = units is None
     if units is None:
         height = rest_height(motion, 1 if up == "y" else 2)
@@ -323,7 +377,8 @@ def read_bvh_torso(
         source=f"{path} (joint {joint}, units {units}, {up} up)",
         recorded=True,
     )
-    return BvhTorso(traj, joint, len(p), 1.0 / motion.frame_time, units, guessed, up)
+    return BvhTorso(traj, joint, len(p), 1.0 / motion.frame_time, units, guessed, up,
+                    up_detected, skipped_rest)  # fmt: skip
 
 
 def write_bvh(

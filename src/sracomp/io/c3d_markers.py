@@ -4,10 +4,21 @@ Qualisys, …).
 The torso pose is the rigid-body fit of three or more named markers (e.g. a cluster on the
 wearer's back or the arm's harness): at the first frame where all of them are visible the
 marker set is taken as the body's reference shape; the torso frame Σ_H is placed at their
-centroid with the world's axes (so the torso orientation is identity there); in every other
-frame the rotation and translation that carry the reference shape onto the markers seen
-(least squares, Kabsch/Umeyama by SVD) give Σ_H in Σ_I. The fit's residual (RMS distance of the
-fitted to the measured markers) says how rigid the marker set really was.
+centroid, z up and x along the subject's heading (below); in every other frame the rotation and
+translation that carry the reference shape onto the markers seen (least squares,
+Kabsch/Umeyama by SVD) give Σ_H in Σ_I. The fit's residual (RMS distance of the fitted to the
+measured markers) says how rigid the marker set really was.
+
+Heading: the lab's axes are not the subject's (a subject facing −x would get the "right
+shoulder" arm on their left). The torso's forward axis is taken from the markers' names, as
+the Plug-in Gait and similar sets name them: left minus right of the L…/R… pairs (``LBAK``/
+``RBAK``, ``LSHO``/``RSHO``, …) is the subject's left, or front minus back (``CLAV``, ``STRN``,
+``STER``, ``XIPH`` against ``C7``, ``T10``, ``T8``, ``BACK``) its forward, both horizontal at the
+first complete frame; ``heading`` (rad about z, the torso's x in the lab) overrides it, and
+without either the lab's axes are kept and the report says so.
+
+Marker labels: Vicon writes ``Subject:LABEL``; a label given without the prefix matches the one
+file label that ends in ``:LABEL``.
 
 A marker is missing in a frame when the file marks it so (C3D's residual word < 0) or its
 coordinates are not finite; a frame with fewer than three of the named markers is left out
@@ -57,16 +68,67 @@ class MarkerTorso:
     used: int  # frames with >= 3 of the markers
     residual_rms: float  # m, over the used frames
     residual_max: float  # m
+    heading: float = 0.0  # rad, the torso's x axis in the lab at the first complete frame
+    heading_from: str = "the lab's axes"
+    notes: tuple[str, ...] = ()
 
     @property
     def report(self) -> str:
-        """One line for the CLI."""
-        return (
+        """One line for the CLI (and a line per note)."""
+        line = (
             f"C3D, {self.rate:g} Hz, {self.frames} frames ({self.frames - self.used} without 3 "
             f"of the markers), units {self.units}, {self.up} up; torso fitted to "
             f"{', '.join(self.markers)}: residual RMS {1000 * self.residual_rms:.2f} mm, "
-            f"max {1000 * self.residual_max:.2f} mm"
+            f"max {1000 * self.residual_max:.2f} mm; heading "
+            f"{round(np.degrees(self.heading)) % 360}° ({self.heading_from})"
         )
+        return "\n".join((line, *self.notes))
+
+
+FRONT = ("CLAV", "STRN", "STER", "XIPH", "STERNUM", "CHEST")
+BACK = ("C7", "T10", "T8", "BACK", "RBAK", "LBAK", "T12")
+
+
+def bare(label: str) -> str:
+    """A marker label without its ``Subject:`` prefix."""
+    return label.split(":")[-1].strip()
+
+
+def resolve_markers(path: Path, asked: list[str], labels: list[str]) -> list[int]:
+    """File columns of the ``asked`` labels: exact, or the one label whose unprefixed name
+    matches (C3dError listing the file's labels when absent or ambiguous)."""
+    cols = []
+    for name in asked:
+        if name in labels:
+            cols.append(labels.index(name))
+            continue
+        hits = [i for i, lab in enumerate(labels) if bare(lab) == bare(name)]
+        if len(hits) != 1:
+            why = "no marker" if not hits else "several markers match"
+            raise C3dError(f"{path}: {why} {name!r}; markers: " + ", ".join(labels))
+        cols.append(hits[0])
+    return cols
+
+
+def subject_heading(names: list[str], xyz: FloatArray) -> tuple[float, str] | None:
+    """The subject's heading (rad about z) from marker names and one frame's positions
+    (M, 3, Σ_I): left minus right of the L/R pairs is the subject's y, or front minus back
+    its x (horizontal parts); None when the names give neither."""
+    names = [bare(n).upper() for n in names]
+    pairs = [(names.index("L" + n[1:]), i) for i, n in enumerate(names)
+             if n.startswith("R") and "L" + n[1:] in names]  # fmt: skip
+    if pairs:
+        left = np.mean([xyz[li] - xyz[ri] for li, ri in pairs], axis=0)
+        if np.hypot(left[0], left[1]) > 1e-6:
+            how = "/".join(f"{names[li]}-{names[ri]}" for li, ri in pairs)
+            return float(np.arctan2(-left[0], left[1])), f"from the left-right pairs {how}"
+    front = [i for i, n in enumerate(names) if n in FRONT]
+    back = [i for i, n in enumerate(names) if n in BACK]
+    if front and back:
+        fwd = xyz[front].mean(axis=0) - xyz[back].mean(axis=0)
+        if np.hypot(fwd[0], fwd[1]) > 1e-6:
+            return float(np.arctan2(fwd[1], fwd[0])), "from the front and back markers"
+    return None
 
 
 def _import_c3d() -> Any:
@@ -112,8 +174,11 @@ def read_c3d_torso(
     *,
     units: str | None = None,
     up: str | None = None,
+    heading: float | None = None,
 ) -> MarkerTorso:
-    """The torso trajectory of a C3D file, fitted to ``markers`` (≥ 3 labels).
+    """The torso trajectory of a C3D file, fitted to ``markers`` (≥ 3 labels); ``heading``
+    (rad about z) the torso's forward axis in the lab, default from the marker names (see the
+    module docstring).
 
     Raises:
         C3dError: unreadable file, unknown markers (the message lists the file's labels),
@@ -132,13 +197,8 @@ def read_c3d_torso(
             warnings.simplefilter("ignore")  # "No analog data found": markers are all we read
             reader = c3d.Reader(handle)
             labels = [str(lab).strip() for lab in reader.point_labels]
-            missing = [m for m in markers if m not in labels]
-            if missing:
-                raise C3dError(
-                    f"{path}: no marker {', '.join(map(repr, missing))}; markers: "
-                    + ", ".join(labels)
-                )
-            cols = [labels.index(m) for m in markers]
+            cols = resolve_markers(path, markers, labels)
+            header_frames = int(reader.last_frame) - int(reader.first_frame) + 1
             rate = float(reader.point_rate)
             file_units = _param_str(reader, "POINT", "UNITS").lower() or "mm"
             y_screen = _param_str(reader, "POINT", "Y_SCREEN").upper()
@@ -165,7 +225,13 @@ def read_c3d_torso(
     if up == "y":
         xyz = xyz @ Y_UP_TO_Z_UP.T
     seen = (data[:, :, 3] >= 0.0) & np.all(np.isfinite(xyz), axis=2)
-    return _fit(path, xyz, seen, markers, rate, units, up)
+    torso = _fit(path, xyz, seen, [labels[c] for c in cols], rate, units, up, heading)
+    if header_frames != len(data):
+        torso.notes += (
+            f"note: the header says {header_frames} frames, the file holds {len(data)}: "
+            "replaying the frames it holds",
+        )
+    return torso
 
 
 def _fit_frames(
@@ -200,6 +266,7 @@ def _fit(
     rate: float,
     units: str,
     up: str,
+    heading: float | None = None,
 ) -> MarkerTorso:
     complete = np.all(seen, axis=1)
     if not np.any(complete):
@@ -218,9 +285,15 @@ def _fit(
         ref = body.mean(axis=0)
         ref -= ref.mean(axis=0)
     rot, pos, resid = _fit_frames(ref, xyz, seen, usable)
-    # Σ_H has the world's axes at the first complete frame: R_t ← R_t R_firstᵀ
-    rot = np.einsum("nij,kj->nik", rot, rot[first])
     from scipy.spatial.transform import Rotation
+
+    found = subject_heading(markers, xyz[first]) if heading is None else None
+    how = "given" if heading is not None else (found[1] if found else "the lab's axes: the "
+                                                "marker names give no heading; --heading sets it")
+    psi = heading if heading is not None else (found[0] if found else 0.0)
+    # Σ_H at the first complete frame: z up, x along the heading: R_t ← R_t R_firstᵀ R_z(ψ)
+    yaw = Rotation.from_euler("z", psi).as_matrix()
+    rot = np.einsum("nij,kj,kl->nil", rot, rot[first], yaw)
 
     quat_xyzw = Rotation.from_matrix(rot[usable]).as_quat()
     q = np.column_stack((quat_xyzw[:, 3], quat_xyzw[:, :3]))  # to w, x, y, z
@@ -236,7 +309,7 @@ def _fit(
     ok = resid[usable]
     return MarkerTorso(
         traj, list(markers), rate, units, up, len(xyz), used, float(np.sqrt(np.mean(ok**2))),
-        float(np.max(ok)),
+        float(np.max(ok)), psi, how,
     )  # fmt: skip
 
 

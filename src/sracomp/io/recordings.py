@@ -9,6 +9,7 @@ reader only.
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 import numpy as np
@@ -76,11 +77,15 @@ def _read_recording(path: str, segment: str, args: argparse.Namespace | None) ->
                 f"{path}: a C3D file holds markers: give --markers A,B,C (three or more on "
                 "the torso) to fit the torso pose to"
             )
+        heading = getattr(args, "heading", None)
+        if heading is not None and not math.isfinite(heading):
+            raise SracompError(f"--heading must be a finite angle in degrees, got {heading}")
         mocap = read_c3d_torso(
             path,
             [m.strip() for m in markers.split(",") if m.strip()],
             units=getattr(args, "units", None),
             up=getattr(args, "up", None),
+            heading=None if heading is None else math.radians(heading),
         )
         return mocap.trajectory, f"{path}: {mocap.report}"
     if suffix == ".bvh":
@@ -90,7 +95,7 @@ def _read_recording(path: str, segment: str, args: argparse.Namespace | None) ->
             path,
             getattr(args, "joint", None),
             units=getattr(args, "units", None),
-            up=getattr(args, "up", None) or "y",
+            up=getattr(args, "up", None),
         )
         return bvh.trajectory, f"{path}: {bvh.report}"
     raise SracompError(

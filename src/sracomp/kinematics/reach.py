@@ -17,7 +17,7 @@ named for what it is.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -77,6 +77,8 @@ class ReachReport:
     worst_margin: float  # m (negative: that far out of reach)
     max_excursion: float  # m, farthest torso position from home
     r_max: float  # m, the arm's outer reach from its shoulder
+    #: per checked sample: True where the EE target was within the workspace
+    in_reach: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool), repr=False)
 
     def as_dict(self) -> dict[str, float | None]:
         """For metrics.json (lengths in m, times in s)."""
@@ -119,4 +121,5 @@ def reach_report(
         worst_margin=float(np.min(margin)) if len(margin) else math.inf,
         max_excursion=float(np.max(np.linalg.norm(torso_p - torso_home, axis=1))),
         r_max=shell.r_max,
+        in_reach=~out,
     )

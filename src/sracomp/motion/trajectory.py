@@ -172,6 +172,8 @@ class TorsoTrajectory:
         # are its truth (True); a recording's only where the file carried them.
         self.has_v = not recorded or v is not None
         self.has_w = not recorded or w is not None
+        #: A recording (a file, a stream), not a generated motion (a preset).
+        self.recorded = recorded
 
     @property
     def duration(self) -> float:
@@ -266,8 +268,10 @@ class TorsoTrajectory:
         )._measured_as(self)
 
     def _measured_as(self, other: TorsoTrajectory) -> TorsoTrajectory:
-        """This trajectory with ``other``'s record of which velocities were measured."""
+        """This trajectory with ``other``'s record of which velocities were measured (and
+        whether it is a recording)."""
         self.has_v, self.has_w = other.has_v, other.has_w
+        self.recorded = other.recorded
         return self
 
     def __repr__(self) -> str:
