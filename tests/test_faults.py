@@ -465,7 +465,7 @@ def test_record_a_calibration_session_with_joint_datagrams(tmp_path, setup):
     port, jport = free_port(), free_port()
     out = tmp_path / "session.csv"
     rec = sracomp("record", "--listen", f"127.0.0.1:{port}", "--out", str(out), "--joints",
-                  f"127.0.0.1:{jport}", "--duration", "4")  # fmt: skip
+                  f"127.0.0.1:{jport}", "--duration", "600")  # fmt: skip
     wait_for_line(rec, "recording a calibration session")
     names = list(setup.arm.joint_names)
     done = threading.Event()
@@ -484,8 +484,10 @@ def test_record_a_calibration_session_with_joint_datagrams(tmp_path, setup):
     sender = threading.Thread(target=send_joints)
     sender.start()
     sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--duration", "3")
-    try:
-        assert sim.wait(timeout=60) == 0
+    try:  # readiness, not durations: stop the recorder once the sender has finished
+        assert sim.wait(timeout=120) == 0
+        time.sleep(0.3)
+        rec.send_signal(signal.SIGINT)
         code = rec.wait(timeout=60)
     finally:
         done.set()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import signal
 import threading
 import time
 
@@ -347,13 +348,18 @@ def test_loopback_stopped_sender_zeroes_the_command(setup):
 
 def test_cli_record_replay_and_run(tmp_path):
     """xsens-sim → record → replay, and xsens-sim → run --simulate, as a user would."""
+    # Readiness, not durations: each listener is started and awaited until it says it listens,
+    # the sender runs to its end, and only then is the listener stopped (SIGINT, the user's
+    # Ctrl-C) — however slowly the machine starts the processes.
     port = free_port()
     out = tmp_path / "rec.csv"
-    rec = sracomp("record", "--listen", f"127.0.0.1:{port}", "--out", str(out), "--duration", "3.5")
+    rec = sracomp("record", "--listen", f"127.0.0.1:{port}", "--out", str(out), "--duration", "600")
     rec_err = wait_for_line(rec, "recording MVN segment")
     sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--duration", "2.5")
-    assert sim.wait(timeout=30) == 0, sim.stderr.read()
-    assert rec.wait(timeout=30) == 0, rec_err + rec.stderr.read()
+    assert sim.wait(timeout=120) == 0, sim.stderr.read()
+    time.sleep(0.3)  # the last datagrams in flight on loopback
+    rec.send_signal(signal.SIGINT)
+    assert rec.wait(timeout=60) == 0, rec_err + rec.stderr.read()
     lines = out.read_text().splitlines()
     assert lines[0].startswith("arrival,t,px,py,pz,qw,qx,qy,qz,vx,vy,vz")
     assert 120 <= len(lines) - 1 <= 160  # 2.5 s at 60 Hz
@@ -369,7 +375,7 @@ def test_cli_record_replay_and_run(tmp_path):
         f"127.0.0.1:{port}",
         "--simulate",
         "--duration",
-        "4.5",
+        "600",
         "--log",
         str(log),
         "--still-time",
@@ -377,8 +383,10 @@ def test_cli_record_replay_and_run(tmp_path):
     )
     run_err = wait_for_line(run, "listening on")
     sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--duration", "3")
-    assert sim.wait(timeout=30) == 0
-    assert run.wait(timeout=30) == 0
+    assert sim.wait(timeout=120) == 0
+    time.sleep(0.5)  # past the 100 ms input timeout: the loop has seen the sender stop
+    run.send_signal(signal.SIGINT)
+    assert run.wait(timeout=60) == 0
     err = run_err + run.stderr.read()
     assert "homed after 0.5 s standing still" in err
     assert "no valid torso sample" in err  # the sender stopped before the loop did

@@ -131,3 +131,32 @@ def test_live_loop_says_when_the_wearer_walks_out_of_reach(setup):
     assert len(said) == 1  # once per homing
     assert summary.out_of_reach > 60  # the last ~1.5 s of samples at least
     assert not math.isnan(summary.rms_ee_error)
+
+
+def test_a_turning_trunk_is_out_of_reach_even_where_the_position_is_not(setup):
+    """The trunk bends 80° sideways (a roll about its forward axis): the EE position stays
+    inside the shell throughout, but the EE orientation (held in Σ_I) is not reachable within
+    the joint limits for much of it: the pose check reports it, the distance check alone does
+    not. A small sway stays in reach by both."""
+    from sracomp.kinematics.reach import pose_out_of_reach, reach_report
+
+    arm, mount, q0 = setup.arm, setup.mount, setup.q0
+    n = 60
+    s = np.linspace(0.0, 1.0, n)
+    p = np.column_stack((0 * s, 0 * s, 1.3 + 0 * s))
+    q = np.array([matrix_to_quat(rpy_to_matrix(math.radians(80.0) * k, 0.0, 0.0)) for k in s])
+    p_b, r_b = arm.fk(q0)
+    ee_p, ee_r = mount.ee_in_world(p[0], np.eye(3), p_b, r_b)
+    shell = ReachShell.of(arm, q0)
+    only_shell = reach_report(shell, mount, s, p, q, ee_p, p[0])
+    both = reach_report(shell, mount, s, p, q, ee_p, p[0], pose=(arm, q0, ee_r))
+    pos_bad, rot_bad = pose_out_of_reach(arm, mount, q0, p, q, ee_p, ee_r)
+    assert not pos_bad[0] and not rot_bad[0]  # at homing the pose is where the arm is
+    assert only_shell.fraction_out == 0.0 and only_shell.warning() is None
+    out = np.mean(pos_bad | rot_bad)
+    assert both.fraction_out + both.fraction_orientation_out == pytest.approx(out) and out > 0.2
+    assert both.warning() is not None
+    sway = np.column_stack((0.02 * np.sin(6 * s), 0 * s, 1.3 + 0 * s))
+    still_q = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    pos_bad, rot_bad = pose_out_of_reach(arm, mount, q0, sway, still_q, ee_p, ee_r)
+    assert not np.any(pos_bad | rot_bad)

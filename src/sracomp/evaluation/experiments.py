@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -99,6 +100,12 @@ class Setup:
     def reach_shell(self) -> ReachShell:
         """The arm's workspace shell around its shoulder at q0 (computed once)."""
         return ReachShell.of(self.arm, self.q0)
+
+    @functools.cached_property
+    def reach_memo(self) -> dict[tuple, ReachReport]:
+        """Reach reports by motion and homing instant: every method run on one motion homes
+        at the same instant on the same true pose, so the pose IK runs once for all of them."""
+        return {}
 
 
 @dataclass
@@ -262,15 +269,23 @@ def run_experiment(
         run = dataclasses.replace(run, actual_peak_speed_ratio=ratio)
     after = result.t >= result.t_home
     home = int(np.argmax(after))
-    reach = reach_report(
-        setup.reach_shell,
-        setup.mount,
-        result.t[after],
-        result.torso_p[after],
-        result.torso_q[after],
-        result.home_ee_p,
-        result.torso_p[home],
+    key = (
+        hashlib.sha1(result.torso_p.tobytes() + result.torso_q.tobytes()).hexdigest(),
+        result.t_home,
+        tuple(np.round(result.home_ee_p, 9)),
     )
+    reach = setup.reach_memo.get(key)
+    if reach is None:
+        reach = setup.reach_memo[key] = reach_report(
+            setup.reach_shell,
+            setup.mount,
+            result.t[after],
+            result.torso_p[after],
+            result.torso_q[after],
+            result.home_ee_p,
+            result.torso_p[home],
+            pose=(setup.arm, result.q[home], quat_to_matrix(result.home_ee_q)),
+        )
     # the RMS over the evaluated rows the arm could reach (a walk leaves the workspace)
     reachable = np.zeros(len(result.t), dtype=bool)
     reachable[after] = reach.in_reach
@@ -307,8 +322,8 @@ def preview_reach(setup: Setup, trajectory: TorsoTrajectory) -> ReachReport:
     """Before a run: the reach the motion needs with the EE held where q0 puts it at the
     trajectory's first pose (the run's own report uses the pose it actually homed on)."""
     p0, q0 = trajectory.p[0], trajectory.q[0]
-    ee_b, _ = setup.arm.fk(setup.q0)
-    ee_home, _ = setup.mount.ee_in_world(p0, quat_to_matrix(q0), ee_b, np.eye(3))
+    ee_b, ee_rb = setup.arm.fk(setup.q0)
+    ee_home, ee_r = setup.mount.ee_in_world(p0, quat_to_matrix(q0), ee_b, ee_rb)
     return reach_report(
         setup.reach_shell,
         setup.mount,
@@ -317,6 +332,7 @@ def preview_reach(setup: Setup, trajectory: TorsoTrajectory) -> ReachReport:
         trajectory.q,
         ee_home,
         p0,
+        pose=(setup.arm, setup.q0, ee_r),
     )
 
 

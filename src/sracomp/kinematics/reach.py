@@ -12,6 +12,13 @@ cannot be reached by any posture; the *margin* is the distance to the nearer of 
 negative outside). The shell is an outer bound of the true workspace, so "in reach" is
 necessary, not sufficient — but a walk of metres, or a squat deeper than the arm is long, is
 named for what it is.
+
+The EE must also keep its *orientation* in Σ_I, which a turning trunk asks of the wrist: a
+take whose trunk turns 80° may keep the EE's position within the shell and still be out of
+reach. :func:`pose_out_of_reach` solves the pose IK (position and orientation, within the joint
+limits: SciPy's bounded least squares, warm-started from the previous check's solution, at most
+:data:`POSE_CHECKS` samples of the take) and marks the samples it cannot meet within 5 mm and
+5°; :func:`reach_report` combines both checks.
 """
 
 from __future__ import annotations
@@ -77,6 +84,8 @@ class ReachReport:
     worst_margin: float  # m (negative: that far out of reach)
     max_excursion: float  # m, farthest torso position from home
     r_max: float  # m, the arm's outer reach from its shoulder
+    #: of the samples in reach: where no posture also holds the EE's orientation (5°)
+    fraction_orientation_out: float = 0.0
     #: per checked sample: True where the EE target was within the workspace
     in_reach: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool), repr=False)
 
@@ -88,19 +97,100 @@ class ReachReport:
             "worst_workspace_margin_m": self.worst_margin,
             "max_torso_excursion_m": self.max_excursion,
             "arm_reach_m": self.r_max,
+            "fraction_orientation_out_of_reach": self.fraction_orientation_out,
         }
 
     def warning(self) -> str | None:
-        """One line for the user, or None when the whole motion stays in reach."""
+        """One line for the user, or None when the whole motion stays in reach (position and
+        orientation)."""
         if self.fraction_out <= 0.0:
-            return None
+            if self.fraction_orientation_out <= 0.0:
+                return None
+            return (
+                f"warning: the EE's orientation cannot be held "
+                f"{100 * self.fraction_orientation_out:.1f} % of the time: the trunk turns "
+                "beyond what the wrist can follow within its joint limits (the position is held "
+                "first, as the controller's hierarchy does)"
+            )
+        where = (
+            f"the EE would have to be {-self.worst_margin:.2f} m beyond the workspace (reach "
+            f"{self.r_max:.2f} m)"
+            if self.worst_margin < 0.0
+            else "no posture within the joint limits puts the EE there"
+        )
         return (
             f"warning: the motion is out of the arm's reach {100 * self.fraction_out:.1f} % of "
             f"the time (from t = {self.first_out_t:.2f} s): the torso goes "
-            f"{self.max_excursion:.2f} m from home, the EE would have to be "
-            f"{-self.worst_margin:.2f} m beyond the workspace (reach {self.r_max:.2f} m); "
-            "no controller can compensate there"
+            f"{self.max_excursion:.2f} m from home, {where}; no controller can compensate there"
         )
+
+
+#: Most samples of a take the pose IK checks; tolerances of a reachable pose (m, rad).
+POSE_CHECKS = 80
+POSE_TOL = (0.005, math.radians(5.0))
+POSE_RESTARTS = 4
+POSITION_WEIGHT = 100.0
+
+
+def pose_out_of_reach(
+    arm: ArmModel,
+    mount: Mount,
+    q_start: FloatArray,
+    torso_p: FloatArray,
+    torso_q: FloatArray,
+    ee_p: FloatArray,
+    ee_r: FloatArray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per torso pose (N; positions m, quaternions w, x, y, z, Σ_I): whether joints within the
+    limits can put the EE at ``ee_p`` (m, Σ_I) — (position out of reach) — and, where they
+    can, also turn it to ``ee_r`` (3×3, Σ_I) — (orientation out of reach), with the tolerances
+    :data:`POSE_TOL`. Position first, as the controller's hierarchy has it: the least squares
+    weighs the position error :data:`POSITION_WEIGHT` times the orientation's. Checked at
+    :data:`POSE_CHECKS` evenly spaced samples (the others take the nearest check's answer),
+    each solved from the previous solution, then from the homing posture and
+    :data:`POSE_RESTARTS` seeded random ones."""
+    import pinocchio as pin
+    from scipy.optimize import least_squares
+
+    n = len(torso_p)
+    if n == 0:
+        return np.zeros(0, dtype=bool), np.zeros(0, dtype=bool)
+    idx = np.unique(np.linspace(0, n - 1, min(n, POSE_CHECKS)).round().astype(int))
+    lo = np.where(np.isfinite(arm.limits.lower), arm.limits.lower, -np.inf)
+    hi = np.where(np.isfinite(arm.limits.upper), arm.limits.upper, np.inf)
+    ws = arm.workspace()
+    q = home = np.clip(np.asarray(q_start, dtype=np.float64), lo, hi)
+    lo_s, hi_s = np.maximum(lo, -math.pi), np.minimum(hi, math.pi)
+    rng = np.random.default_rng(0)
+    w = np.array([POSITION_WEIGHT] * 3 + [1.0] * 3)
+    pos_bad = np.ones(len(idx), dtype=bool)
+    rot_bad = np.ones(len(idx), dtype=bool)
+    for k, i in enumerate(idx):
+        p_b, r_b = mount.base_in_world(torso_p[i], quat_to_matrix(torso_q[i]))
+        want_p, want_r = r_b.T @ (ee_p - p_b), r_b.T @ ee_r
+
+        def residual(x: FloatArray, want_p: FloatArray = want_p,
+                     want_r: FloatArray = want_r) -> FloatArray:  # fmt: skip
+            arm.update_pose(x, ws)
+            return w * np.concatenate((ws.p - want_p, pin.log3(ws.rot @ want_r.T)))
+
+        def jac(x: FloatArray) -> FloatArray:
+            arm.update(x, ws)
+            return w[:, None] * ws.jac
+
+        # a local solver: a continuation can end on a joint limit that another posture avoids
+        for start in (q, home, *rng.uniform(lo_s, hi_s, size=(POSE_RESTARTS, len(q)))):
+            sol = least_squares(residual, start, jac=jac, bounds=(lo, hi), method="trf",
+                                max_nfev=60, xtol=1e-10, ftol=1e-10)  # fmt: skip
+            err = residual(sol.x) / w
+            p_ok = np.linalg.norm(err[:3]) <= POSE_TOL[0]
+            r_ok = p_ok and np.linalg.norm(err[3:]) <= POSE_TOL[1]
+            if p_ok and (pos_bad[k] or r_ok):
+                pos_bad[k], rot_bad[k], q = False, not r_ok, sol.x
+            if r_ok:
+                break
+    nearest = np.abs(np.arange(n)[:, None] - idx[None, :]).argmin(axis=1)
+    return pos_bad[nearest], rot_bad[nearest]
 
 
 def reach_report(
@@ -111,10 +201,20 @@ def reach_report(
     torso_q: FloatArray,
     ee_home: FloatArray,
     torso_home: FloatArray,
+    *,
+    pose: tuple[ArmModel, FloatArray, FloatArray] | None = None,
 ) -> ReachReport:
-    """Check the torso poses at times ``t`` against ``shell`` for the EE held at ``ee_home``."""
+    """Check the torso poses at times ``t`` against ``shell`` for the EE held at ``ee_home``;
+    with ``pose`` = (arm, joints at homing, the EE's orientation at homing R_E^I) also the
+    EE orientation (:func:`pose_out_of_reach`)."""
     margin = shell.margin(ee_targets_in_base(mount, torso_p, torso_q, ee_home))
     out = margin < 0.0
+    turn_out = np.zeros_like(out)
+    if pose is not None:
+        arm, q_home, ee_r = pose
+        pos_bad, rot_bad = pose_out_of_reach(arm, mount, q_home, torso_p, torso_q, ee_home, ee_r)
+        out = out | pos_bad
+        turn_out = rot_bad & ~out
     return ReachReport(
         fraction_out=float(np.mean(out)) if len(out) else 0.0,
         first_out_t=float(t[np.argmax(out)]) if np.any(out) else None,
@@ -122,4 +222,5 @@ def reach_report(
         max_excursion=float(np.max(np.linalg.norm(torso_p - torso_home, axis=1))),
         r_max=shell.r_max,
         in_reach=~out,
+        fraction_orientation_out=float(np.mean(turn_out)) if len(out) else 0.0,
     )
