@@ -146,3 +146,48 @@ def test_an_implausible_suit_velocity_is_not_followed(setup):
     c = homed(setup, estimator="sample")
     c.step(TorsoSample(DT, HOME.copy(), ID.copy(), np.array([2.0, 0, 0])), setup.q0)
     assert not c.status.halted
+
+
+def run_v(c, setup, samples, t0: float = DT):
+    """Step ``c`` through ``samples`` [(p, q, v)] one period apart; (commands, statuses)."""
+    cmds, sts = [], []
+    for k, (p, q, v) in enumerate(samples):
+        cmds.append(c.step(TorsoSample(t0 + k * DT, p, q, v), setup.q0).copy())
+        sts.append(c.status)
+    return np.array(cmds), sts
+
+
+@pytest.mark.parametrize("solver", ["rjm", "nbm", "bounded"])
+@pytest.mark.parametrize("claim", [2.5, 1.0, 0.3])
+def test_a_velocity_channel_that_contradicts_the_poses_is_never_followed(setup, solver, claim):
+    """Poses still, the suit's velocity channel claiming ``claim`` m/s for 2 s (the issue's
+    2.5 and 1 m/s, and a walk's 0.3): from the first contradicting sample on, every command is
+    zero (acceleration limits off: the controlled stop is an immediate zero), the status says
+    VELOCITY_CONTRADICTED, and the run of them latches REHOME_REQUIRED."""
+    c = homed(setup, solver, estimator="suit")
+    zero = np.zeros(3)
+    still = [(HOME.copy(), ID.copy(), zero.copy())] * 30
+    lie = [(HOME.copy(), ID.copy(), np.array([claim, 0.0, 0.0]))] * 120
+    cmds, sts = run_v(c, setup, still + lie)
+    # 0.3 m/s is 5 mm over one 60 Hz sample: within what noise and lag allow for one sample,
+    # refused from the second (10 mm); 1 m/s and more from the first
+    first = 30 if claim >= 1.0 else 31
+    assert np.all(cmds[first:] == 0.0)
+    assert all(s & StepStatus.VELOCITY_CONTRADICTED for s in sts[first : first + 6])
+    assert sts[-1] & StepStatus.REHOME_REQUIRED
+
+
+def test_a_velocity_channel_that_agrees_is_followed_with_noise_and_lag(setup):
+    """A torso swaying ±5 cm at 1 Hz (0.31 m/s peak), poses with 1 mm noise, the velocity
+    channel with 0.01 m/s noise and 10 ms behind the poses (the suit conditions' lag): never
+    refused."""
+    rng = np.random.default_rng(4)
+    c = homed(setup, "rjm", estimator="suit")
+    samples = []
+    for k in range(600):
+        t = (k + 1) * DT
+        p = HOME + [0.05 * math.sin(2 * math.pi * t), 0.0, 0.0] + rng.normal(0, 0.001, 3)
+        v = np.array([0.05 * 2 * math.pi * math.cos(2 * math.pi * (t - 0.01)), 0.0, 0.0])
+        samples.append((p, ID.copy(), v + rng.normal(0, 0.01, 3)))
+    _, sts = run_v(c, setup, samples)
+    assert not any(s.halted for s in sts)

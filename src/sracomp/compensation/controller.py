@@ -67,6 +67,7 @@ class StepStatus(IntFlag):
     NOT_HOMED = 64
     ACCELERATION_LIMITED = 128
     REHOME_REQUIRED = 256
+    VELOCITY_CONTRADICTED = 512  # with REJECTED_JUMP: the suit's velocity contradicts its poses
 
     @classmethod
     def of(cls, bits: int) -> StepStatus:
@@ -467,6 +468,7 @@ class CompensationController:
         cs.d_eps[:] = 0.0
         cs.prev[:] = 0.0  # the arm is at rest when it homes
         cs.sat_left = 0.0
+        kernels.vel_ring_home_entry(self._kernel_args[2], *self._sample_parts(last))
         self.home = home
         estimator_reset(pr.estimator, pr, self._estimator[0], *self._sample_parts(sample))
         self._task[0].q_ref[:] = q

@@ -22,6 +22,8 @@ import functools
 import numpy as np
 
 F8, I8 = np.float64, np.int64
+#: Entries of the velocity cross-check's ring (the last accepted samples).
+VRING = 64
 
 
 @functools.cache
@@ -128,13 +130,19 @@ def ctrl_state(n: int) -> np.ndarray:
     diagnostics: ``dp_e`` (Δp_E, Σ_H,t0, m), ``d_eps`` (Δε, Σ_B), ``sigma_min`` (σ_min of J_Mv,
     m/rad), ``raw`` (the solver's output before the clamp, rad/s); ``prev`` the command in force
     (rad/s), from which the acceleration limit counts; ``sat_left`` how much longer the bounded
-    solver keeps K_P,sat (s)."""
+    solver keeps K_P,sat (s); the velocity cross-check's ring of the last accepted samples
+    (``vr_t`` s, ``vr_p`` m, ``vr_q`` w x y z, and ``vr_c`` / ``vr_cw`` the running integrals
+    of the suit's linear (m) and angular (rad) velocity up to each; ``vr_n`` entries, ``vr_i``
+    the next slot, ``vr_kind`` bit 1: linear, bit 2: angular velocities carried)."""
     return _record(
         [("t_last", F8), ("a_last", F8), ("p_last", F8, (3,)), ("q_last", F8, (4,)),
          ("rej_since", F8), ("need_home", F8), ("refining", F8), ("hn", F8),
          ("hsp", F8, (3,)), ("hsq", F8, (4,)), ("activation", F8, (n,)), ("rows", I8, (5,)),
          ("chosen", I8), ("dp_e", F8, (3,)), ("d_eps", F8, (3,)), ("sigma_min", F8),
-         ("raw", F8, (n,)), ("prev", F8, (n,)), ("sat_left", F8)]
+         ("raw", F8, (n,)), ("prev", F8, (n,)), ("sat_left", F8),
+         ("vr_t", F8, (VRING,)), ("vr_p", F8, (VRING, 3)), ("vr_c", F8, (VRING, 3)),
+         ("vr_q", F8, (VRING, 4)), ("vr_cw", F8, (VRING, 3)), ("vr_n", I8), ("vr_i", I8),
+         ("vr_kind", I8)]
     )  # fmt: skip
 
 

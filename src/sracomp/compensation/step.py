@@ -47,6 +47,21 @@ GATE_SLACK_Q = 0.05  # rad
 # A measured joint position this far outside its limits is a faulty reading, not an overshoot
 # (rad or m): the step refuses it rather than command from it.
 JOINT_TOLERANCE = 0.1
+VELOCITY_CONTRADICTED = 512
+# The velocity cross-check: over the last VEL_WINDOW s of accepted samples, the suit's velocity
+# channel integrated (each sample's velocity over the step that ends at it) must match the
+# poses' displacement within VEL_SLACK_P + VEL_SLACK_RATE × span + VEL_REL × |displacement|
+# (m; and VEL_SLACK_Q, VEL_SLACK_OMEGA, VEL_REL in rad for the angular velocity). What a real
+# suit can differ by: pose noise (1 mm → ≤ 4.2 mm at 3 σ of a difference), its velocity
+# channel's lag behind the poses (10 ms × 3 m/s² = 0.03 m/s over the span), its velocity noise
+# (0.01 m/s), a gain error of the velocity (25 %). A claim of 1 m/s over still poses is 17 mm
+# off after one 60 Hz sample (allowed: 6.8), 2.5 m/s is 42 mm off.
+VEL_WINDOW = 0.1  # s
+VEL_SLACK_P = 0.006  # m
+VEL_SLACK_RATE = 0.03  # m/s
+VEL_SLACK_Q = 0.02  # rad
+VEL_SLACK_OMEGA = 0.5  # rad/s
+VEL_REL = 0.25
 
 
 @njit
@@ -93,7 +108,97 @@ def _refine_home(pr, g, cs, p, qh, wk):
 
 
 @njit
-def _plausible(pr, cs, a, p, qh, v, has_v, w, has_w, wk):
+def vel_ring_reset(cs):
+    """Forget the velocity cross-check's history (homing, or a sample without velocities)."""
+    cs.vr_n = 0
+    cs.vr_i = 0
+    cs.vr_kind = 0
+
+
+@njit
+def _vel_consistent(cs, t, p, qh, v, has_v, w, has_w, wk):
+    """Does the suit's velocity channel agree with the poses? The new sample's velocities over
+    the step since the last accepted sample, added to the ring's running integrals, against
+    the poses' displacement since the oldest ring entry within VEL_WINDOW s (the newest, when
+    none is that recent); see VEL_SLACK_P. True when nothing can be checked (no velocity, or
+    no history of samples that carried the same ones)."""
+    kind = (1 if has_v else 0) | (2 if has_w else 0)
+    if kind == 0 or cs.vr_n == 0 or cs.vr_kind != kind:
+        return True
+    size = cs.vr_t.shape[0]
+    last = (cs.vr_i - 1) % size
+    dt = t - cs.vr_t[last]
+    j = last
+    for back in range(1, cs.vr_n):
+        k = (cs.vr_i - 1 - back) % size
+        if t - cs.vr_t[k] > VEL_WINDOW:
+            break
+        j = k
+    span = t - cs.vr_t[j]
+    if has_v:
+        d2 = 0.0
+        m2 = 0.0
+        for i in range(3):
+            dc = cs.vr_c[last, i] + v[i] * dt - cs.vr_c[j, i]
+            dp = p[i] - cs.vr_p[j, i]
+            d2 += (dc - dp) ** 2
+            m2 += dp * dp
+        if math.sqrt(d2) > VEL_SLACK_P + VEL_SLACK_RATE * span + VEL_REL * math.sqrt(m2):
+            return False
+    if has_w:
+        qmul_conj(qh, cs.vr_q[j], wk.st_tmp4)
+        quat_log(wk.st_tmp4, wk.de_t)  # the rotation since entry j (Σ_I, rad)
+        d2 = 0.0
+        m2 = 0.0
+        for i in range(3):
+            dc = cs.vr_cw[last, i] + w[i] * dt - cs.vr_cw[j, i]
+            d2 += (dc - wk.de_t[i]) ** 2
+            m2 += wk.de_t[i] ** 2
+        if math.sqrt(d2) > VEL_SLACK_Q + VEL_SLACK_OMEGA * span + VEL_REL * math.sqrt(m2):
+            return False
+    return True
+
+
+@njit
+def _vel_ring_push(cs, t, p, qh, v, has_v, w, has_w):
+    """Record an accepted sample in the velocity cross-check's ring (a sample carrying other
+    velocities than the ring's starts it over)."""
+    kind = (1 if has_v else 0) | (2 if has_w else 0)
+    if kind == 0:
+        vel_ring_reset(cs)
+        return
+    size = cs.vr_t.shape[0]
+    i = cs.vr_i
+    if cs.vr_n > 0 and cs.vr_kind == kind:
+        last = (i - 1) % size
+        dt = t - cs.vr_t[last]
+        for k in range(3):
+            cs.vr_c[i, k] = cs.vr_c[last, k] + (v[k] * dt if has_v else 0.0)
+            cs.vr_cw[i, k] = cs.vr_cw[last, k] + (w[k] * dt if has_w else 0.0)
+    else:
+        cs.vr_n = 0
+        for k in range(3):
+            cs.vr_c[i, k] = 0.0
+            cs.vr_cw[i, k] = 0.0
+    cs.vr_kind = kind
+    cs.vr_t[i] = t
+    for k in range(3):
+        cs.vr_p[i, k] = p[k]
+    for k in range(4):
+        cs.vr_q[i, k] = qh[k]
+    cs.vr_i = (i + 1) % size
+    cs.vr_n = min(cs.vr_n + 1, size)
+
+
+@njit
+def vel_ring_home_entry(cs, t, p, qh, v, has_v, w, has_w):
+    """At homing: the ring holds only the newest sample received (on the record array)."""
+    vel_ring_reset(cs[0])
+    _vel_ring_push(cs[0], t, p, qh, v, has_v, w, has_w)
+
+
+@njit
+def _plausible(pr, cs, t, a, p, qh, v, has_v, w, has_w, wk):
     """The plausibility gate: is the sample within the fixed envelope around the last accepted
     one? Returns 0, REJECTED_JUMP or REJECTED_JUMP | REHOME_REQUIRED.
 
@@ -103,6 +208,8 @@ def _plausible(pr, cs, a, p, qh, v, has_v, w, has_w, wk):
     sample. While a run of rejections lasts, h stays the one of its first rejected sample: the
     rejections never widen the envelope, so a jump that stays is never followed. A run longer
     than ``horizon`` latches REHOME_REQUIRED: zero commands until the next reset (re-homing).
+    A velocity channel that contradicts the poses (:func:`_vel_consistent`) is refused the same
+    way, with VELOCITY_CONTRADICTED.
     """
     h = min((cs.rej_since if cs.rej_since >= 0.0 else a) - cs.a_last, pr.horizon)
     dx = p[0] - cs.p_last[0]
@@ -117,14 +224,16 @@ def _plausible(pr, cs, a, p, qh, v, has_v, w, has_w, wk):
         ok = ok and math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) <= pr.max_speed
     if has_w:
         ok = ok and math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]) <= pr.max_rate
-    if ok:
+    contradicted = ok and not _vel_consistent(cs, t, p, qh, v, has_v, w, has_w, wk)
+    if ok and not contradicted:
         return 0
     if cs.rej_since < 0.0:
         cs.rej_since = a
+    bits = REJECTED_JUMP | (VELOCITY_CONTRADICTED if contradicted else 0)
     if a - cs.rej_since >= pr.horizon:
         cs.need_home = 1.0
-        return REJECTED_JUMP | REHOME_REQUIRED
-    return REJECTED_JUMP
+        return bits | REHOME_REQUIRED
+    return bits
 
 
 @njit
@@ -135,7 +244,8 @@ def gate_and_estimate(pr, g, cs, st, lim, t, a, p, qh, v, has_v, w, has_w, q, wk
     once latched: a non-finite or malformed sample or joint vector, a joint reading more than
     JOINT_TOLERANCE outside its limits (``lim`` rows: lower, upper, …), a quaternion norm off
     by > 1 %, a time stamp or arrival that does not advance, a sample outside the
-    plausibility envelope, or one the estimator refuses."""
+    plausibility envelope or whose velocity channel contradicts its poses, or one the estimator
+    refuses."""
     if cs.need_home == 1.0:
         return REHOME_REQUIRED
     ok = math.isfinite(t) and math.isfinite(a)
@@ -159,7 +269,7 @@ def gate_and_estimate(pr, g, cs, st, lim, t, a, p, qh, v, has_v, w, has_w, q, wk
         return INVALID_INPUT
     if not (t - cs.t_last > 0.0 and a - cs.a_last > 0.0):
         return INVALID_INPUT
-    bits = _plausible(pr, cs, a, p, qh, v, has_v, w, has_w, wk)
+    bits = _plausible(pr, cs, t, a, p, qh, v, has_v, w, has_w, wk)
     if bits != 0:
         return bits
     if not estimator_update(pr.estimator, pr, st, t, p, qh, v, has_v, w, has_w, wk):
@@ -171,6 +281,7 @@ def gate_and_estimate(pr, g, cs, st, lim, t, a, p, qh, v, has_v, w, has_w, q, wk
     cs.t_last = t
     cs.a_last = a
     cs.rej_since = -1.0
+    _vel_ring_push(cs, t, p, qh, v, has_v, w, has_w)
     if pr.refine == 1 and cs.refining == 1.0:
         _refine_home(pr, g, cs, p, qh, wk)
     if pr.predict == 1:
