@@ -213,7 +213,8 @@ def stop_live_run(stop, *extra: str) -> tuple[int, str, dict]:
     return code, run.stderr.read(), listener.commands[-1]
 
 
-@pytest.mark.parametrize("name", ["SIGINT", "SIGTERM", "SIGHUP", "SIGPIPE"])
+@pytest.mark.parametrize("name", ["SIGINT", "SIGTERM", "SIGHUP", "SIGPIPE", "SIGQUIT", "SIGUSR1",
+                                  "SIGUSR2", "SIGALRM", "SIGXCPU", "SIGTSTP"])  # fmt: skip
 def test_every_signal_ends_with_a_zero_command(name):
     """While the arm moves, each stop signal: the last datagram the driver gets is a zero with
     status STOPPED, the process exits on its own (no traceback)."""
@@ -292,6 +293,27 @@ def test_a_stopped_recording_keeps_its_samples(tmp_path, name):
         assert not (tmp_path / "rec.partial.csv").exists()
         kept = rows_of(out)
     assert kept >= 60  # ≥ 1 s streamed at 60 Hz, whatever the stop
+
+
+def test_a_recording_is_never_overwritten(tmp_path):
+    """``record --out keep.csv`` where a killed recording left keep.partial.csv (its rows are
+    the rescue) or where keep.csv exists: one line, exit 2, both files untouched; --force
+    replaces (checked before anything listens)."""
+    from sracomp.cli.main import main
+
+    partial = tmp_path / "keep.partial.csv"
+    partial.write_text("arrival,t,px,py,pz,qw,qx,qy,qz,vx,vy,vz\n0,0,0,0,1.3,1,0,0,0,,,\n")
+    before = partial.read_text()
+    args = ["record", "--listen", "127.0.0.1:0", "--out", str(tmp_path / "keep.csv"),
+            "--duration", "0.2"]  # fmt: skip
+    assert main(args) == 2
+    assert partial.read_text() == before
+    partial.rename(tmp_path / "keep.csv")
+    assert main(args) == 2
+    assert (tmp_path / "keep.csv").read_text() == before
+    # --force: allowed to replace (nothing arrives in 0.2 s: the recorder says so, writes none)
+    assert main([*args, "--force"]) == 2
+    assert (tmp_path / "keep.csv").read_text() == before  # a run with no samples writes nothing
 
 
 def test_a_killed_recording_keeps_every_sample_once_the_stream_paused(tmp_path):

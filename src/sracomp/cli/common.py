@@ -134,6 +134,11 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
         help="joint speed limit(s) in rad/s replacing the URDF's (one for all, or one per joint)",
     )
     g.add_argument(
+        "--allow-above-urdf",
+        action="store_true",
+        help="let --velocity-limit exceed the URDF's joint speed limits (refused otherwise)",
+    )
+    g.add_argument(
         "--target",
         metavar="X,Y,Z",
         help="EE working target in the torso frame (m; default: 0.40 m in front of the chest, "
@@ -257,6 +262,18 @@ def load_config(args: argparse.Namespace) -> tuple[ControllerConfig, dict[str, C
     loaded = load_toml(args.config, CONFIG_TABLES)
     custom = loaded.get("conditions")
     if custom is not None:
+        if custom.name in CONDITIONS:
+            raise ConfigError(
+                f"{args.config}: [conditions] name {custom.name!r} is a built-in condition set's; "
+                "give your set a name of its own"
+            )
+        asked = csv_list(getattr(args, "conditions", "") or "")
+        if asked and custom.name not in asked:
+            raise ConfigError(
+                f"{args.config} defines the condition set {custom.name!r}, but --conditions asks "
+                f"for {', '.join(asked)}: add {custom.name} to --conditions to use it (a table "
+                "never changes a built-in set)"
+            )
         conditions[custom.name] = custom
     return loaded.get("controller", ControllerConfig()), conditions
 
@@ -271,7 +288,19 @@ def build_setup(
     if args.velocity_limit:
         values = float_list(args.velocity_limit, None, "--velocity-limit")
         vel = float(values[0]) if values.size == 1 else values
-    arm = ArmModel.load(args.robot, args.base_frame, args.ee_frame, velocity_limit=vel)
+    arm = ArmModel.load(args.robot, args.base_frame, args.ee_frame)
+    if vel is not None:
+        urdf = arm.limits.velocity
+        limited = arm.with_limits(velocity=vel)  # checks the count and the signs
+        above = limited.limits.velocity > urdf + 1e-12
+        if np.any(above) and not getattr(args, "allow_above_urdf", False):
+            j = int(np.argmax(above))
+            raise ConfigError(
+                f"--velocity-limit {args.velocity_limit} exceeds the URDF's limit of joint "
+                f"{arm.joint_names[j]} ({urdf[j]:g} rad/s); the arm's own limits are the most "
+                "it may be commanded (--allow-above-urdf if you know the drive allows more)"
+            )
+        arm = limited
     mount = mount_from_args(args)
     q0 = None
     if args.q0:
@@ -279,12 +308,29 @@ def build_setup(
         if not arm.limits.within(q0):
             raise ConfigError("--q0 lies outside the arm's joint limits")
     target = float_list(args.target, 3, "--target") if getattr(args, "target", None) else None
+    if target is not None and torso_contains(target):
+        raise ConfigError(
+            f"--target {args.target} lies inside the wearer's torso (x {TORSO_BOX[0]}, y "
+            f"{TORSO_BOX[1]}, z {TORSO_BOX[2]} m in the T8 frame): the EE would be held in "
+            "the body; give a point in front of the chest"
+        )
     pinned = table_keys(args.config, "controller") if args.config else frozenset()
     setup = Setup.create(arm, mount, q0, controller, pinned, target=target, progress=say)
     warning = setup.posture.warning() if setup.posture is not None else None
     if warning:
         say(warning)
     return setup
+
+
+#: The wearer's trunk as a box in the T8 frame Σ_H (m: x back–front, y right–left, z down–up
+#: from the T8 origin): an adult chest is about 0.25 m deep and 0.35 m wide, the trunk runs
+#: from the pelvis 0.5 m below T8 to the neck 0.3 m above.
+TORSO_BOX = ((-0.15, 0.12), (-0.18, 0.18), (-0.55, 0.3))
+
+
+def torso_contains(point: np.ndarray) -> bool:
+    """True when ``point`` (m, Σ_H) lies inside :data:`TORSO_BOX`."""
+    return all(lo < float(x) < hi for x, (lo, hi) in zip(point, TORSO_BOX, strict=True))
 
 
 def pick_conditions(name: str, known: dict[str, Conditions]) -> Conditions:

@@ -96,6 +96,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from sracomp.live.builder import build_live_controller
     from sracomp.live.loop import LiveLoop
 
+    check_duration_arg(args.duration)
+    if not (math.isfinite(args.rate) and 1.0 <= args.rate <= 10_000.0):
+        raise SracompError(f"--rate must be a number of Hz in [1, 10000], got {args.rate}")
     controller_cfg, _ = load_config(args)
     host, port = parse_address(args.listen)
     setup = build_setup(args, controller_cfg)
@@ -145,7 +148,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"listening on {host}:{port} for MVN segment {args.segment} "
         f"({args.method}, {setup.arm.name}); Ctrl-C stops"
     )
-    session = SessionWriter(args.session, setup.arm.joint_names) if args.session else None
+    session = (
+        SessionWriter(args.session, setup.arm.joint_names, force=args.force)
+        if args.session
+        else None
+    )
     loop = LiveLoop(
         receiver,
         controller,
@@ -215,17 +222,24 @@ def _record_row(sample: TorsoSample, arrival: float) -> list[str]:
     ]
 
 
+def check_duration_arg(duration: float | None) -> None:
+    """``--duration``: a finite number of seconds > 0 (NaN would never end a loop)."""
+    if duration is not None and not (math.isfinite(duration) and duration > 0.0):
+        raise SracompError(f"--duration must be a finite number of seconds > 0, got {duration}")
+
+
 def cmd_record(args: argparse.Namespace) -> int:
     """Save the received torso samples (with arrival times) as a CSV that replay reads; with
     ``--joints`` a mount-calibration session instead (see :func:`_record_session`)."""
     from rich.console import Console
 
+    check_duration_arg(args.duration)
     from sracomp.io.mvn_stream import MvnReceiver, parse_address
     from sracomp.io.partial_csv import PartialCsv, check_csv_out
 
     host, port = parse_address(args.listen)
     out = Path(args.out)
-    check_csv_out(out)  # before listening
+    check_csv_out(out, force=args.force)  # before listening
     console = Console(stderr=True, soft_wrap=True)
     stop = stop_on_signals()
     if hasattr(signal, "SIGXFSZ"):  # a file-size limit is then a write error, like a full disk
@@ -233,7 +247,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     if args.joints:
         return _record_session(args, host, port, out, console, stop)
     with MvnReceiver(host, port, args.segment, character=args.character) as receiver:
-        writer = PartialCsv(out, RECORD_COLUMNS)
+        writer = PartialCsv(out, RECORD_COLUMNS, force=args.force)
         console.print(
             f"recording MVN segment {args.segment} from {host}:{port} to {out} (rows kept in "
             f"{writer.partial.name} until the end); Ctrl-C stops"
@@ -300,7 +314,7 @@ def _record_session(
     skipped = [0]
     with MvnReceiver(host, port, args.segment, character=args.character) as receiver:
         joints = JointStateReceiver(jhost, jport, arm.joint_names)
-        writer = SessionWriter(out, arm.joint_names)
+        writer = SessionWriter(out, arm.joint_names, option="--out", force=args.force)
         console.print(
             f"recording a calibration session: MVN segment {args.segment} from {host}:{port}, "
             f"joint states of {arm.name} from {jhost}:{jport}, to {out} (rows kept in "
@@ -346,8 +360,7 @@ def cmd_xsens_sim(args: argparse.Namespace) -> int:
     types = _message_types(args.types)
     if args.rate is not None and not (math.isfinite(args.rate) and 0.0 < args.rate <= 10_000):
         raise SracompError(f"--rate must be a number of Hz > 0 and <= 10000, got {args.rate:g}")
-    if args.duration is not None and not args.duration > 0.0:
-        raise SracompError(f"--duration must be > 0 s, got {args.duration:g}")
+    check_duration_arg(args.duration)
     if args.mvnx:
         reader = MvnxReader(args.mvnx)
         first = next(iter(reader.frames()), None)  # validates the header and the first frame
@@ -538,6 +551,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
         "sracomp calibrate",
     )
     p.add_argument("--duration", type=float, help="stop after this many seconds")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="--session may replace an existing recording (never done otherwise)",
+    )
     add_robot_options(p)
     p.set_defaults(func=cmd_run)
 
@@ -551,6 +569,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     )
     p.add_argument("--out", required=True, help="output CSV (replay reads it)")
     p.add_argument("--duration", type=float, help="stop after this many seconds")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an existing recording or partial file (never done otherwise)",
+    )
     g = p.add_argument_group("calibration session (sracomp calibrate reads it)")
     g.add_argument(
         "--joints",

@@ -127,8 +127,10 @@ class KalmanTuning:
                      "meas_angvel"):  # fmt: skip
             if not (getattr(self, name) > 0.0 and math.isfinite(getattr(self, name))):
                 raise ConfigError(f"Kalman {name} must be a finite number > 0")
-        if not (self.static_walk > 0.0 and 0.5 < self.stay < 1.0):
-            raise ConfigError("IMM needs static_walk > 0 and 0.5 < stay < 1")
+        if not (0.0 < self.static_walk <= 1.0 and 0.5 < self.stay < 1.0):
+            # a walk of inf (or any larger than 1 m²/s) makes the static model follow every
+            # sample: the estimator stops filtering without a word
+            raise ConfigError("IMM needs 0 < static_walk <= 1 and 0.5 < stay < 1")
 
 
 #: The IMM's parameters are the Kalman filter's plus the static model's (one class since 0.2).

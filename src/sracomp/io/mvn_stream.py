@@ -85,9 +85,26 @@ def parse_address(text: str, default_host: str = "0.0.0.0") -> tuple[str, int]:
     return host or default_host, number
 
 
+#: Segment ids a stream can carry: the 23 body segments, then MVN's props (up to four).
+MAX_SEGMENT_ID = 27
+
+
+def check_character(character: int | None) -> int | None:
+    """A character id as the header's one byte carries it (0–255), or None (any)."""
+    if character is not None and not 0 <= int(character) <= 255:
+        raise SracompError(f"character id must be 0-255 (one byte in the header), got {character}")
+    return character
+
+
 def segment_id(segment: str | int) -> int:
-    """Protocol segment id of a label (``"T8"`` → 5) or an id given as a number."""
+    """Protocol segment id of a label (``"T8"`` → 5) or an id given as a number (1–27: the 23
+    body segments and the props)."""
     if isinstance(segment, int) or str(segment).isdigit():
+        if not 1 <= int(segment) <= MAX_SEGMENT_ID:
+            raise SracompError(
+                f"segment id {segment} is not one a stream carries (1-{MAX_SEGMENT_ID}); or give "
+                f"a label: {', '.join(SEGMENT_IDS)}"
+            )
         return int(segment)
     if segment not in SEGMENT_IDS:
         raise SracompError(f"unknown segment {segment!r}; known: {', '.join(SEGMENT_IDS)}")
@@ -178,7 +195,7 @@ class MvnReceiver:
         datagrams: Callable[[float], tuple[bytes, float] | None] | None = None,
     ) -> None:
         self.segment = segment_id(segment)
-        self.character = character
+        self.character = check_character(character)
         self.clock = clock
         self.stats = ReceiverStats()
         self.pair_window = pair_window
@@ -459,7 +476,7 @@ class MvnSender:
                 + ", ".join(f"{t:02X}" for t in SENDER_TYPES)
                 + " and needs 02 (the pose)"
             )
-        self.character = character
+        self.character = check_character(character)
         self.legacy = legacy
         self.sent = 0
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

@@ -21,27 +21,42 @@ from sracomp.errors import SracompError
 FLUSH_EVERY = 0.5
 
 
-def check_csv_out(path: str | Path, option: str = "--out") -> Path:
+def check_csv_out(path: str | Path, option: str = "--out", force: bool = False) -> Path:
     """Check, before any work, that ``path`` can be written as a CSV (one-line errors naming
-    ``option``); returns the partial file's path beside it."""
+    ``option``); returns the partial file's path beside it. A recording is never overwritten:
+    an existing ``path``, or a partial file left by a recording that was killed (its rows are
+    the rescue), is refused unless ``force``."""
     out = Path(path)
     if out.suffix.lower() != ".csv":
         raise SracompError(f"{option} writes CSV: give FILE.csv")
     if out.is_dir():
         raise SracompError(f"{option} {out} is a folder: give a file name, FILE.csv")
+    partial = out.with_name(f"{out.stem}.partial.csv")
+    if not force and partial.exists():
+        raise SracompError(
+            f"{option}: {partial} holds the rows of an earlier recording that did not finish; "
+            "rename or move it (or give --force to replace it)"
+        )
+    if not force and out.exists():
+        raise SracompError(
+            f"{option}: {out} exists and a recording is never overwritten; choose a new name "
+            "(or give --force to replace it)"
+        )
     if not out.parent.is_dir():
         raise SracompError(f"{option}: folder {out.parent} does not exist")
     if not os.access(out.parent, os.W_OK):
         raise SracompError(f"{option}: cannot write in folder {out.parent} (permission denied)")
-    return out.with_name(f"{out.stem}.partial.csv")
+    return partial
 
 
 class PartialCsv:
     """A CSV of ``columns`` being recorded to ``path`` (see the module docstring)."""
 
-    def __init__(self, path: str | Path, columns: Sequence[str], option: str = "--out") -> None:
+    def __init__(
+        self, path: str | Path, columns: Sequence[str], option: str = "--out", force: bool = False
+    ) -> None:
         self.path = Path(path)
-        self.partial = check_csv_out(self.path, option)
+        self.partial = check_csv_out(self.path, option, force)
         self.rows = 0
         self.failed = False
         try:

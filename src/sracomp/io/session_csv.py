@@ -122,10 +122,18 @@ class SessionWriter(PartialCsv):
     --joints``): a :class:`~sracomp.io.partial_csv.PartialCsv` of the columns above — rows in
     ``NAME.partial.csv`` beside ``path``, flushed every 0.5 s, renamed by :meth:`close`."""
 
-    def __init__(self, path: str | Path, joint_names: Sequence[str], tracker: bool = False) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        joint_names: Sequence[str],
+        tracker: bool = False,
+        *,
+        option: str = "--session",
+        force: bool = False,
+    ) -> None:
         self.tracker = tracker
         cols = [*TORSO, *(f"q_{j}" for j in joint_names), *(TRACKER if tracker else ())]
-        super().__init__(path, cols, "--session")
+        super().__init__(path, cols, option, force)
 
     def write(
         self,

@@ -111,7 +111,13 @@ class UdpSink:
     """Sends each command as one JSON datagram to ``host:port``."""
 
     def __init__(self, host: str, port: int, joints: Sequence[str]) -> None:
-        self.target = (host, port)
+        # resolved once, here: a name that does not resolve is a one-line error at start, not
+        # every command silently dropped (and no name lookup on the control path)
+        try:
+            info = socket.getaddrinfo(host, port, socket.AF_INET, socket.SOCK_DGRAM)
+        except (socket.gaierror, UnicodeError) as exc:
+            raise SracompError(f"--send {host}:{port}: cannot resolve {host!r} ({exc})") from None
+        self.target = info[0][4]
         self.joints = tuple(joints)
         self.label = f"udp {host}:{port}"
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

@@ -10,8 +10,13 @@ from __future__ import annotations
 
 import signal
 
-#: Ctrl-C, kill, a closed terminal, a closed pipe.
-STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP", "SIGPIPE")
+#: Every signal whose default would end (or suspend) the process and that can be caught:
+#: Ctrl-C, kill, a closed terminal, a closed pipe, Ctrl-\ (SIGQUIT), the user signals, timers
+#: (SIGALRM, SIGVTALRM, SIGPROF), the CPU-time limit (SIGXCPU) and Ctrl-Z (SIGTSTP: a
+#: suspended process would leave the driver its last command). SIGKILL and SIGSTOP cannot be
+#: caught: the drive's own stale-command stop is the only guard there (docs/xsens-and-live.md).
+STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP", "SIGPIPE", "SIGQUIT", "SIGUSR1", "SIGUSR2",
+                "SIGALRM", "SIGVTALRM", "SIGPROF", "SIGXCPU", "SIGTSTP")  # fmt: skip
 
 
 def stop_on_signals() -> list[bool]:

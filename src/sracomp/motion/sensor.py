@@ -59,6 +59,16 @@ class Sampler(Protocol):
         ...
 
 
+#: What a sensor model may be asked for (upper bounds, SI units; all >= 0): far beyond any suit
+#: or tracker, and small enough that no simulation hangs on them (a jitter of 10⁶ s, a jump
+#: rate of 10⁶ /s did). latency s, noise_pos m, noise_rot rad, noise_vel m/s, noise_angvel
+#: rad/s, velocity_lag s, drift m/√s, jump_rate 1/s, jump_size m, jitter s.
+SENSOR_RANGES = {
+    "latency": 1.0, "noise_pos": 0.1, "noise_rot": 0.5, "noise_vel": 1.0, "noise_angvel": 1.0,
+    "velocity_lag": 0.5, "drift": 0.1, "jump_rate": 10.0, "jump_size": 1.0, "jitter": 1.0,
+}  # fmt: skip
+
+
 @dataclass(frozen=True)
 class SensorModel:
     """Sampling of a torso trajectory as the controller receives it.
@@ -101,16 +111,10 @@ class SensorModel:
     def __post_init__(self) -> None:
         if not self.rate > 0.0:
             raise ConfigError(f"sensor rate must be > 0 Hz, got {self.rate}")
-        if not self.latency >= 0.0:
-            raise ConfigError(f"sensor latency must be >= 0 s, got {self.latency}")
-        if not (self.noise_pos >= 0.0 and self.noise_rot >= 0.0):
-            raise ConfigError("sensor noise must be >= 0")
-        extra = ("noise_vel", "noise_angvel", "velocity_lag", "drift", "jump_rate",
-                 "jump_size", "jitter")  # fmt: skip
-        for name in extra:
+        for name, top in SENSOR_RANGES.items():
             value = getattr(self, name)
-            if not (value >= 0.0 and np.isfinite(value)):
-                raise ConfigError(f"sensor {name} must be a finite number >= 0, got {value}")
+            if not (0.0 <= value <= top):
+                raise ConfigError(f"sensor {name} must be in [0, {top:g}], got {value}")
         if not 0.0 <= self.loss < 1.0:
             raise ConfigError(f"sensor loss must be a probability in [0, 1), got {self.loss}")
         if self.velocity and self.true_velocity:

@@ -111,9 +111,16 @@ class Conditions:
         return np.concatenate((e[:3], np.deg2rad(e[3:])))
 
     def joint_limits(self, arm_limits: JointLimits) -> JointLimits:
-        """The arm's limits with the speed limit of these conditions applied."""
+        """The arm's limits with the speed limit of these conditions applied (never above the
+        arm's own: ConfigError)."""
         if self.velocity_limit == 0.0:
             return arm_limits
+        if np.any(self.velocity_limit > arm_limits.velocity + 1e-12):
+            raise ConfigError(
+                f"conditions {self.name!r}: velocity_limit {self.velocity_limit:g} rad/s is above "
+                f"the arm's own joint speed limits (as low as {float(arm_limits.velocity.min()):g}"
+                " rad/s); an arm is never commanded beyond them"
+            )
         vel = np.full_like(arm_limits.velocity, self.velocity_limit)
         return JointLimits(arm_limits.lower, arm_limits.upper, vel, arm_limits.acceleration)
 
