@@ -133,7 +133,10 @@ def test_size_nan_and_unknown(rng):
     assert decode_datagram(bytes(bad_items))[1] == "size"
     nan = bytearray(good)
     nan[24 + 4 : 24 + 8] = struct.pack(">f", float("nan"))
-    assert decode_datagram(bytes(nan))[1] == "nan"
+    message, reason = decode_datagram(bytes(nan))  # kept: the reader of a segment checks it
+    assert reason == "" and len(message.poses) == 2
+    bad = [seg for seg, (p, q) in message.poses.items() if not np.all(np.isfinite(p))]
+    assert len(bad) == 1
     unknown = bytearray(good)
     unknown[4:6] = b"07"
     assert decode_datagram(bytes(unknown))[1] == "unknown_type"
@@ -418,3 +421,39 @@ def test_xsens_sim_sends_what_the_bridge_needs():
         assert kinds[0x20] == kinds[0x02] == len(samples)
         identity = [bool(np.all(s.q == [1.0, 0.0, 0.0, 0.0])) for s in samples]
         assert all(identity) if identity_expected else not any(identity)
+
+
+def test_a_nan_in_another_segment_does_not_drop_the_torso():
+    """MVN sends every segment in one message; a NaN in the pelvis (segment 1) leaves T8's
+    pose usable, and a NaN in T8 itself is dropped and counted."""
+    sender = MvnSender("127.0.0.1", 9, types=(0x02,))
+    rx = MvnReceiver(port=None, segment="T8")
+    f = frame(0.1)
+    f.position[0] = np.nan  # the pelvis
+    for d in sender.datagrams(f, 1, 16):
+        rx.feed(d, 0.0)
+    f = frame(0.2)
+    f.position[4] = np.nan  # T8 (segment 5, row 4)
+    for d in sender.datagrams(f, 2, 32):
+        rx.feed(d, 0.0)
+    rx.flush()
+    assert [s.p[0] for s in taken(rx)] == pytest.approx([0.1])
+    assert rx.stats.dropped["nan"] == 1
+
+
+def test_a_stray_counter_ahead_does_not_drop_the_real_samples():
+    """A stray datagram 25 counters ahead of the stream (and one at 1 km) is dropped; the
+    real samples after it all arrive."""
+    sender = MvnSender("127.0.0.1", 9, types=(0x02,))
+    rx = MvnReceiver(port=None, segment="T8")
+    for k in range(1, 6):
+        rx.feed(sender.datagrams(frame(0.01 * k), k, 16 * k)[0], 0.0)
+    rx.feed(sender.datagrams(frame(0.5), 30, 480)[0], 0.0)  # stray, 25 ahead
+    rx.feed(sender.datagrams(frame(1.0e6), 6, 96)[0], 0.0)  # a torso 1000 km away
+    for k in range(7, 12):
+        rx.feed(sender.datagrams(frame(0.01 * k), k, 16 * k)[0], 0.0)
+    rx.flush()
+    got = [s.p[0] for s in taken(rx)]
+    assert got == pytest.approx([0.01 * k for k in (1, 2, 3, 4, 5, 7, 8, 9, 10, 11)])
+    assert rx.stats.dropped["counter_jump"] == 1 and rx.stats.dropped["far"] == 1
+    assert rx.stats.reordered == 0

@@ -265,8 +265,8 @@ def decode_items(message: Message, msg_type: int, payload: bytes, items: int) ->
     ids = np.frombuffer(payload, dtype=">i4").reshape(items, size // 4)[:, :ints]
     with np.errstate(invalid="ignore", over="ignore"):  # garbage may hold signalling NaNs
         floats = values[:, ints:].astype(np.float64)
-    if not np.all(np.isfinite(floats)):
-        return "nan"
+    # A non-finite value is kept with its segment: the reader of a segment checks it, so a NaN
+    # in the pelvis does not take the T8 sample of the same message with it.
     if msg_type == 0x20:
         for (parent, child), row in zip(ids.tolist(), floats, strict=True):
             message.joints[(parent, child)] = row

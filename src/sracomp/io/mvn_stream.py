@@ -50,13 +50,17 @@ from sracomp.io.mvn_protocol import (
 )
 from sracomp.io.mvnx import MvnxFrame
 from sracomp.io.udp_arrival import listen_udp, receive
-from sracomp.motion.trajectory import TorsoSample
+from sracomp.motion.trajectory import MAX_POSITION, TorsoSample
 
 #: A sample counter more than this from the newest (either way) is not followed at once: it
 #: is held as a candidate, and adopted only when the next pose continues from it (a new or
 #: restarted sender, or the stream after an outage); a lone stray counter is dropped
 #: (``counter_jump``) instead of making every later sample look reordered.
 COUNTER_JUMP = 30
+#: A pose more than this many counters ahead of the newest is held as a candidate too: a stray
+#: datagram 25 ahead would otherwise make the next 24 real samples look reordered (a loss of
+#: this many samples in a row costs one more sample, the candidate's, until the next confirms).
+STRAY_GAP = 5
 #: An adopted candidate this far ahead of the newest, or any behind it, is a restarted sender.
 RESTART_GAP = 600
 #: A velocity channel (type 21/22) seen within this long (s) is expected with every pose.
@@ -293,8 +297,11 @@ class MvnReceiver:
         if not is_finite_pose(p, q):
             self.stats.dropped["nan"] += 1
             return
+        if np.any(np.abs(p) > MAX_POSITION):  # a file's check too (check_samples)
+            self.stats.dropped["far"] += 1
+            return
         jump = counter - self._newest
-        if self._newest >= 0 and abs(jump) > COUNTER_JUMP:
+        if self._newest >= 0 and (jump > STRAY_GAP or jump < -COUNTER_JUMP):
             cand = self._candidate
             if cand is None or not 0 < counter - cand <= COUNTER_JUMP:
                 self._candidate = counter
@@ -335,6 +342,9 @@ class MvnReceiver:
         if self.segment not in store:
             return
         value = store[self.segment][1]
+        if not np.all(np.isfinite(value)):
+            self.stats.dropped["nan"] += 1
+            return
         if self._held is not None and self._held[0] == counter:
             _set_velocity(self._held[2], kind, value)
             if self._complete(self._held[2], arrival):
