@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import signal
 import threading
@@ -126,16 +127,25 @@ def test_zero_command_within_one_period_after_timeout(setup):
 
 
 def test_measured_joints_are_used_and_awaited(setup):
-    """With ``joints=``, nothing moves before a joint state exists; then control uses it."""
+    """With ``joints=``, nothing moves before a joint state exists; then control uses it. The
+    driver's joints follow the commands (integrated here) and, at 3 s, read 0.01 rad more than
+    the commands explain (the arm was pushed): the controller steps from the readings."""
     clock = FakeClock()
     events = stream(0.0, 4.0, lambda t: 0.03 * max(0.0, t - 2.0))
-    measured: dict[str, np.ndarray | None] = {"q": None}
+    measured: dict[str, object] = {"q": None, "t": 0.0, "pushed": False}
     seen: list[np.ndarray] = []
+    loop = None
 
     def joints():
-        if clock.now >= 0.5:  # the driver's first joint state arrives at 0.5 s
-            measured["q"] = setup.q0 + 0.01 * (clock.now >= 3.0)  # the arm moved by 3 s
-        return measured["q"]
+        if clock.now < 0.5:  # the driver's first joint state arrives at 0.5 s
+            return None
+        if measured["q"] is None:
+            measured["q"] = setup.q0.copy()
+        measured["q"] = measured["q"] + loop.arm.command * (clock.now - measured["t"])
+        measured["t"] = clock.now
+        if clock.now >= 3.0 and not measured["pushed"]:
+            measured["q"], measured["pushed"] = measured["q"] + 0.01, True
+        return measured["q"].copy()
 
     loop, sink = make_loop(setup, events, clock, joints=joints)
     original = loop.controller.step
@@ -147,8 +157,9 @@ def test_measured_joints_are_used_and_awaited(setup):
     assert all(c.is_zero for t, c in zip(sink.times, sink.commands, strict=True) if t < 0.5)
     homed = sink.times[statuses.index("HOMED")]
     assert homed >= 0.5 + 1.0 - PERIOD  # standing still is counted once the joints are known
-    assert seen
-    assert np.allclose(seen[-1], setup.q0 + 0.01)  # the measured joints, not the integrated ones
+    assert seen and measured["pushed"]
+    assert np.allclose(seen[-1], measured["q"], atol=1e-9)  # the readings, push included
+    assert "JOINTS_NOT_ANSWERING" not in statuses
 
 
 def test_rehomes_after_a_long_gap(setup):
@@ -430,3 +441,31 @@ def test_queued_samples_feed_homing_and_are_skipped_while_running(setup):
     # while running, two of every three samples were passed over for the newest
     running = [c for c in sink.commands if c.status not in ("WAITING_STILL", "HOMED", "STOPPED")]
     assert len(running) > 50 and summary.skipped >= 2 * (len(running) - 2)
+
+
+def test_joints_that_do_not_follow_the_commands_stop_the_arm(setup):
+    """/joint_states frozen at q0 while the torso is displaced 5 cm (the issue's case: a
+    constant 0.68 rad/s for 5 s): within two 0.3 s response windows the loop says
+    JOINTS_NOT_ANSWERING and from then on only brakes to zero; readings that move again make
+    it re-home. A joint source that follows the commands (the integrated arm) is never
+    refused."""
+    clock = FakeClock()
+    events = stream(0.0, 1.5) + stream(1.5, 5.0, lambda t: 0.05)
+    frozen = setup.q0.copy()
+    loop, sink = make_loop(setup, events, clock, joints=lambda: frozen.copy())
+    loop.run(duration=5.0)
+    statuses = [c.status for c in sink.commands]
+    assert "HOMED" in statuses and "JOINTS_NOT_ANSWERING" in statuses
+    first = statuses.index("JOINTS_NOT_ANSWERING")
+    moving = [k for k, s in enumerate(statuses)
+              if s == "OK" and np.max(np.abs(sink.commands[k].qdot)) > 0.1]  # fmt: skip
+    # the window that sees it ends at most two windows after the arm was asked to move
+    assert moving and sink.times[first] - sink.times[moving[0]] <= 2 * 0.3 + 2 * PERIOD
+    speeds = [float(np.max(np.abs(c.qdot))) for c in sink.commands[first:]]
+    assert all(b <= a + 1e-12 for a, b in itertools.pairwise(speeds))  # braking
+    assert speeds[-1] == 0.0 and loop.summary.joint_faults == 1
+    # the same motion with joints that answer: never stopped for them
+    clock = FakeClock()
+    loop2, sink2 = make_loop(setup, stream(0.0, 1.5) + stream(1.5, 5.0, lambda t: 0.05), clock)
+    loop2.run(duration=5.0)
+    assert all(c.status != "JOINTS_NOT_ANSWERING" for c in sink2.commands)

@@ -29,7 +29,7 @@ from sracomp.compensation.controller import INPUT_TIMEOUT, CompensationControlle
 from sracomp.config import option
 from sracomp.errors import ConfigError, SracompError
 from sracomp.kinematics.reach import ReachShell, ee_targets_in_base
-from sracomp.live.safety import InputState, Watchdog
+from sracomp.live.safety import InputState, JointResponse, Watchdog
 from sracomp.live.sinks import CommandSink, sink_error
 from sracomp.motion.stillness import STILL_ROTATION_TOLERANCE, StillnessDetector
 from sracomp.motion.trajectory import TorsoSample
@@ -113,6 +113,11 @@ class IntegratedArm:
         self.advance(now)
         self._qdot = np.array(qdot, dtype=np.float64)
 
+    @property
+    def command(self) -> FloatArray:
+        """The command in force (rad/s)."""
+        return self._qdot
+
     def ee_world(self, sample: TorsoSample, q: FloatArray | None = None) -> FloatArray:
         """EE position in Σ_I for the torso pose of ``sample`` and joints ``q`` (default: now)."""
         arm, mount = self.controller.arm, self.controller.mount
@@ -132,6 +137,7 @@ class LiveSummary:
     stale_events: int = 0
     rejected: int = 0
     rehomes_required: int = 0  # rejection runs that lasted the plausibility horizon
+    joint_faults: int = 0  # measured joints that did not follow the commands (stopped)
     stale_samples: int = 0  # samples that arrived older than the timeout (not followed)
     skipped: int = 0  # queued samples passed over for a newer one while running
     out_of_reach: int = 0  # running samples whose torso pose puts the home EE out of reach
@@ -203,6 +209,8 @@ class LiveLoop:
             math.radians(self.config.still_rotation_tolerance),
         )
         self.watchdog = Watchdog(self.config.timeout, self.config.rehome_after)
+        self.response = JointResponse()
+        self._frozen_q: FloatArray | None = None  # joints that did not answer, until they move
         self.summary = LiveSummary()
         self.state = "WAITING_STILL"
         self._seq = 0
@@ -260,7 +268,34 @@ class LiveLoop:
         self.state = "WAITING_STILL"
         self.controller.home = None
         self.still.reset()
+        self.response.reset()
         self._say(why)
+
+    def _joints_answer(self, t: float, q_meas: FloatArray, now: float) -> bool:
+        """With measured joints: False (and the arm held) while they do not follow the
+        commands (:class:`~sracomp.live.safety.JointResponse`), until the readings move again;
+        then the loop re-homes."""
+        if self._frozen_q is not None:
+            if np.any(np.abs(q_meas - self._frozen_q) > 1e-6):
+                self._frozen_q = None
+                self._start_waiting("the joint readings move again: waiting to re-home")
+                return False
+            self._hold_keepalive(t, "JOINTS_NOT_ANSWERING", "the joints do not follow the "
+                                 "commands: holding", now)  # fmt: skip
+            return False
+        bad = self.response.check(now, q_meas, self.arm.command)
+        if bad is None:
+            return True
+        self.summary.joint_faults += 1
+        self._frozen_q = np.array(q_meas, dtype=np.float64)
+        reason = (
+            f"joint {self.controller.arm.joint_names[bad]} did not follow the commands over "
+            f"{self.response.window:g} s (a frozen joint state, or a driver not listening): "
+            "stopping until the readings move"
+        )
+        self._hold(t, "JOINTS_NOT_ANSWERING", reason, now)
+        self._say(reason)
+        return False
 
     def _measured_q(self) -> FloatArray | None:
         """The joint positions to control from: measured if a source is given, else integrated."""
@@ -342,6 +377,8 @@ class LiveLoop:
                 if self.still.stuck == STUCK_SAMPLES:
                     self._say(reason)
             self._hold(sample.t, "WAITING_STILL", reason, now)
+            return
+        if self._joints is not None and not self._joints_answer(sample.t, q_meas, now):
             return
         qdot = self.controller.step(sample, q_meas, arrival)
         status = self.controller.status

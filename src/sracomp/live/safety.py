@@ -9,6 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
+import numpy as np
+
 from sracomp.compensation.controller import INPUT_TIMEOUT
 from sracomp.errors import ConfigError
 
@@ -57,3 +59,47 @@ class Watchdog:
     def deadline(self) -> float | None:
         """When the input turns stale if nothing valid arrives (loop clock), or None."""
         return None if self.last_valid is None else self.last_valid + self.timeout
+
+
+@dataclass
+class JointResponse:
+    """Do the measured joints follow the commands? Over each ``window`` (s, the loop's clock):
+    the displacement the commands in force asked of each joint, ∫ q̇ dt (rad, signed), against
+    the displacement measured. A joint asked to move at least ``min_motion`` that moved less
+    than ``fraction`` of it, or the other way, does not answer: a frozen ``/joint_states``, a
+    driver that stopped listening, a joint in its brake. A real drive's tracking lag (tens of
+    ms) costs well under half of a 0.3 s window's motion."""
+
+    window: float = 0.3
+    min_motion: float = 0.03
+    fraction: float = 0.3
+    _t0: float | None = None
+    _t: float = 0.0
+    _q0: np.ndarray | None = None
+    _asked: np.ndarray | None = None
+    _qdot: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Start over (homing, a stop)."""
+        self._t0 = None
+
+    def check(self, now: float, q: np.ndarray, qdot: np.ndarray) -> int | None:
+        """Feed the joints measured at ``now`` and the command in force from now on; the index
+        of a joint that did not answer over the window just ended, or None."""
+        if self._t0 is None:
+            self._t0, self._t, self._q0 = now, now, np.array(q, dtype=np.float64)
+            self._asked = np.zeros_like(self._q0)
+            self._qdot = np.array(qdot, dtype=np.float64)
+            return None
+        self._asked += self._qdot * max(now - self._t, 0.0)
+        self._t = now
+        self._qdot = np.array(qdot, dtype=np.float64)
+        if now - self._t0 < self.window:
+            return None
+        moved = np.asarray(q, dtype=np.float64) - self._q0
+        asked = self._asked
+        big = np.abs(asked) >= self.min_motion
+        answered = moved * np.sign(asked) >= self.fraction * np.abs(asked)
+        self._t0, self._q0, self._asked = now, np.array(q, dtype=np.float64), np.zeros_like(asked)
+        bad = np.flatnonzero(big & ~answered)
+        return int(bad[0]) if len(bad) else None

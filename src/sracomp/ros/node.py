@@ -140,7 +140,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         source = LinkStatesTorsoSource(rospy, args.link_states_topic, args.torso_frame, clock)
     else:
         source = TfTorsoSource(rospy, args.world_frame, args.torso_frame, clock)
-    joints = JointStates(rospy, args.joint_states_topic, arm.joint_names)
+    # a joint state older than the input timeout is never controlled from (the loop holds)
+    joints = JointStates(rospy, args.joint_states_topic, arm.joint_names, clock,
+                         float(args.timeout))  # fmt: skip
     commands = CommandPublisher(rospy, args.command_topic)
     status_pub = _StatusPublisher(rospy, source, joints, commands)
     q0 = working_posture(arm, mount).q
@@ -233,6 +235,7 @@ class _StatusPublisher:
             ),
             "torso_samples_dropped": self.source.dropped,
             "joint_states_incomplete": self.joints.incomplete,
+            "joint_states_stale": self.joints.stale,
         }
         state = str(info["state"])
         level = status_cls.OK if state == "RUNNING" else status_cls.WARN

@@ -10,6 +10,7 @@ import argparse
 import math
 import sys
 import threading
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -151,15 +152,27 @@ class LinkStatesTorsoSource(_Newest):
 
 
 class JointStates:
-    """The newest ``sensor_msgs/JointState``, reordered to the arm's joint order."""
+    """The newest ``sensor_msgs/JointState``, reordered to the arm's joint order; older than
+    ``max_age`` (s, ``clock``'s) it is not handed out (see :meth:`latest`)."""
 
-    def __init__(self, rospy: Any, topic: str, joint_names: Sequence[str]) -> None:
+    def __init__(
+        self,
+        rospy: Any,
+        topic: str,
+        joint_names: Sequence[str],
+        clock: Callable[[], float] = time.monotonic,
+        max_age: float | None = None,
+    ) -> None:
         from sensor_msgs.msg import JointState
 
         self.names = list(joint_names)
         self._q: FloatArray | None = None
+        self._at = -math.inf
         self._lock = threading.Lock()
         self.incomplete = 0
+        self.stale = 0  # reads refused because the newest state was older than max_age
+        self.clock = clock
+        self.max_age = max_age
         self.sub = rospy.Subscriber(topic, JointState, self._on_js, queue_size=10, tcp_nodelay=True)
 
     def _on_js(self, msg: Any) -> None:
@@ -170,10 +183,18 @@ class JointStates:
         q = np.array([msg.position[index[n]] for n in self.names], dtype=np.float64)
         with self._lock:
             self._q = q
+            self._at = self.clock()
 
     def latest(self) -> FloatArray | None:
+        """The newest joint positions (rad, URDF order), or None when none arrived within
+        ``max_age`` s (a stale joint state is never controlled from: the loop holds)."""
         with self._lock:
-            return None if self._q is None else self._q.copy()
+            if self._q is None:
+                return None
+            if self.max_age is not None and self.clock() - self._at > self.max_age:
+                self.stale += 1
+                return None
+            return self._q.copy()
 
 
 def node_options(prog: str, doc: str | None, defaults: dict[str, Any]) -> argparse.ArgumentParser:
