@@ -177,3 +177,39 @@ def test_joint_state_datagrams_are_decoded_by_name_or_position(setup):
             assert rx.decode(bad) is None, bad
     finally:
         rx.close()
+
+
+def test_cli_calibrate_refuses_what_it_cannot_know(tmp_path, setup, capsys):
+    """A session whose torso jumps 1 m and stays there (a re-anchoring), and one that only
+    translates (the lever arm unknown): one line, exit 2, nothing written — unless --force. A
+    mount written with 8 decimals loads back (it was refused as 'not a proper rotation')."""
+    from sracomp.cli.main import main
+    from sracomp.io.configfile import load_toml
+    from sracomp.io.session_csv import write_session_csv
+    from sracomp.kinematics.mount import MountConfig
+
+    s = simulate_session(setup.arm, setup.mount.perturbed(ERROR), setup.q0, duration=20.0)
+    out = tmp_path / "mount.toml"
+    jumped = s.p_h.copy()
+    jumped[600:, 0] += 1.0
+    session = tmp_path / "jump.csv"
+    write_session_csv(session, s.t, jumped, s.q_h, s.q, setup.arm.joint_names)
+    assert main(["calibrate", str(session), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "the torso jumps 99" in err[0] and not out.exists()
+    still = np.tile([1.0, 0.0, 0.0, 0.0], (len(s.t), 1))
+    session = tmp_path / "translation.csv"
+    write_session_csv(session, s.t, s.p_h, still, s.q, setup.arm.joint_names)
+    assert main(["calibrate", str(session), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "unknown" in err[-1] and "x, y, z" in err[-1] and not out.exists()
+    assert main(["calibrate", str(session), "--out", str(out), "--force"]) == 0
+    assert out.exists()
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        q = rng.normal(size=4)
+        q = np.round(q / np.linalg.norm(q), 8)
+        cfg = MountConfig(p_hb=(0.0, -0.2, 0.1), q_hb=tuple(q))
+        cfg.mount()  # raises ConfigError if the rotation is refused
+    text = out.read_text()
+    assert load_toml(out, {"mount": MountConfig})["mount"].mount() is not None and "q_hb" in text

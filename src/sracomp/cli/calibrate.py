@@ -34,6 +34,11 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
         "procedure, interpolated at the session's samples",
     )
     p.add_argument("--smooth", type=float, default=0.5, help=WINDOW_HELP)
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write a fit that leaves a parameter unknown or is implausible (refused otherwise)",
+    )
     add_robot_options(p)
     p.set_defaults(func=cmd_calibrate)
 
@@ -64,6 +69,31 @@ def mount_toml(fit: MountFit, nominal_label: str) -> str:
     )
 
 
+
+
+def session_jump(t: np.ndarray, p: np.ndarray, q: np.ndarray) -> str | None:
+    """The first step between consecutive torso samples of a session that the controller's
+    plausibility gate would refuse with its default envelope (a re-anchoring, a glitch), said
+    in words; None if none."""
+    from sracomp.compensation.controller import ControllerConfig
+    from sracomp.compensation.step import GATE_SLACK_P, GATE_SLACK_Q
+
+    speed, rate = ControllerConfig().max_torso_speed, ControllerConfig().max_torso_rate
+    dt = np.diff(t)
+    dist = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    dots = np.clip(np.abs(np.sum(q[1:] * q[:-1], axis=1)), 0.0, 1.0)
+    angle = 2.0 * np.arccos(dots)
+    bad = (dist > GATE_SLACK_P + speed * dt) | (angle > GATE_SLACK_Q + rate * dt)
+    if not np.any(bad):
+        return None
+    k = int(np.argmax(bad))
+    return (
+        f"the torso jumps {1000 * dist[k]:.0f} mm / {math.degrees(angle[k]):.1f}° in "
+        f"{1000 * dt[k]:.0f} ms at t = {t[k + 1]:.2f} s (beyond {speed:g} m/s, {rate:g} rad/s: "
+        "the controller's plausibility envelope)"
+    )
+
+
 def cmd_calibrate(args: argparse.Namespace) -> int:
     """Read the session, fit, print the estimate and its uncertainty, write ``--out``."""
     import sys
@@ -87,6 +117,10 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         data = merge_tracker(data, *read_tracker_csv(args.tracker))
     if not arm.limits.within(data.q.min(axis=0)) or not arm.limits.within(data.q.max(axis=0)):
         raise SracompError(f"{args.session}: joint positions outside the arm's limits")
+    jump = session_jump(data.t, data.p_h, data.q_h)
+    if jump is not None and not args.force:
+        raise SracompError(f"{args.session}: {jump}; such a session cannot be fitted (record "
+                           "again, or --force)")  # fmt: skip
     ee_b = np.array([arm.fk(q)[0] for q in data.q])
     fit = calibrate_mount(data.t, data.p_h, data.q_h, ee_b, nominal, data.tracked, args.smooth)
     say = sys.stderr.write
@@ -106,6 +140,14 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
             "longer session with more torso rotation (lean, twist, nod), see "
             "docs/calibration.md\n"
         )
+    why = fit.implausible(nominal)
+    if fit.unobservable:
+        why = (
+            f"the session leaves {', '.join(fit.unobservable)} unknown (uncertainty above 10 mm "
+            "/ 2°): record more torso rotation (lean, twist, nod; docs/calibration.md)"
+        )
+    if why is not None and not args.force:
+        raise SracompError(f"not writing {out}: {why} (--force writes it anyway)")
     write_text(out, mount_toml(fit, nominal.side))
     say(f"wrote {out}: pass it with --config to simulate, replay, run or the ROS node\n")
     return 0

@@ -118,4 +118,7 @@ class MountConfig:
         q = np.array(self.q_hb, dtype=np.float64)
         if not abs(float(np.linalg.norm(q)) - 1.0) < 1e-6:
             raise ConfigError(f"[mount] q_hb must be a unit quaternion (w, x, y, z), got {q}")
+        # normalised: a quaternion written with 8 decimals is unit to 1e-8 only, and its matrix
+        # would miss the proper-rotation check (1e-9) that the Mount applies
+        q = q / np.linalg.norm(q)
         return Mount(np.array(self.p_hb, dtype=np.float64), quat_to_matrix(q), self.side)

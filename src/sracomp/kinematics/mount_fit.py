@@ -41,6 +41,14 @@ from sracomp.spatial import FloatArray
 OBSERVED_POSITION = 0.001
 OBSERVED_ANGLE = math.radians(0.2)
 MOUNT_PARAMETERS = ("x", "y", "z", "rx", "ry", "rz")
+#: A fit beyond these is not written without --force: uncertainties (1 σ: m, rad) that leave a
+#: parameter unknown rather than poorly known, a residual (m) no rigid mount explains, an
+#: estimate farther from the nominal mount (m, rad) than any harness adjustment.
+UNKNOWN_POSITION = 0.01
+UNKNOWN_ANGLE = math.radians(2.0)
+IMPLAUSIBLE_RESIDUAL = 0.01
+IMPLAUSIBLE_SHIFT = 0.25
+IMPLAUSIBLE_TURN = math.radians(45.0)
 
 
 @dataclass(frozen=True)
@@ -64,6 +72,31 @@ class MountFit:
     samples: int
     procedure: str
     extra: dict[str, FloatArray] = field(default_factory=dict)
+
+    @property
+    def unobservable(self) -> list[str]:
+        """The mount parameters the session leaves unknown (uncertainty above 10 mm / 2°)."""
+        limits = (UNKNOWN_POSITION,) * 3 + (UNKNOWN_ANGLE,) * 3
+        return [n for n, s, lim in zip(MOUNT_PARAMETERS, self.std, limits, strict=True)
+                if not s <= lim]  # fmt: skip
+
+    def implausible(self, nominal: Mount) -> str | None:
+        """Why this fit cannot be a real mount, or None: its residual, or its distance from
+        the ``nominal`` mount the harness was set to."""
+        if not self.residual_rms <= IMPLAUSIBLE_RESIDUAL:
+            return (
+                f"the residual is {1000 * self.residual_rms:.1f} mm RMS (> "
+                f"{1000 * IMPLAUSIBLE_RESIDUAL:g}): no rigid mount explains the session"
+            )
+        shift = float(np.linalg.norm(self.mount.p_hb - nominal.p_hb))
+        turn = float(Rotation.from_matrix(self.mount.r_hb @ nominal.r_hb.T).magnitude())
+        if shift > IMPLAUSIBLE_SHIFT or turn > IMPLAUSIBLE_TURN:
+            return (
+                f"the estimate is {1000 * shift:.0f} mm and {math.degrees(turn):.0f}° from the "
+                f"nominal mount (at most {1000 * IMPLAUSIBLE_SHIFT:g} mm and "
+                f"{math.degrees(IMPLAUSIBLE_TURN):g}° are plausible)"
+            )
+        return None
 
     @property
     def poorly_observed(self) -> list[str]:
