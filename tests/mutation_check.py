@@ -24,6 +24,8 @@ Mutations:
 * ``base angular frame``: its angular acceleration is imposed in Σ_I, not the torso frame;
 * ``drive feed-forward``: the ``model`` drive's inertia feed-forward changes sign (these three
   against ``tests/test_mujoco.py``);
+* ``saturation box``: the saturation check judges reachability in the acceleration window
+  instead of the speed and position bounds (against ``tests/test_bounded.py``);
 * ``d_eps frame``: Δε is rotated by R_B^{H,t0} instead of its transpose;
 * ``mount transposed``: the controller is given the mount's R_B^H transposed;
 * ``refined home frame``: the refined R_I^{H,t0} is the averaged orientation, not its
@@ -185,6 +187,16 @@ MUTATIONS: dict[str, tuple[str, list[tuple[str, str, str]]]] = {
     "drive feed-forward": (
         MUJOCO,
         [(SIM, "ctrl += self._mass[self._arm_block]", "ctrl -= self._mass[self._arm_block]")],
+    ),
+    "saturation box": (
+        BOUNDED,
+        [
+            (
+                f"{COMP}/solvers.py",
+                "task.lower[k], task.upper[k] = sw.lo_pv[k], sw.hi_pv[k]",
+                "task.lower[k], task.upper[k] = sw.lo_keep[k], sw.hi_keep[k]",
+            )
+        ],
     ),
     "d_eps frame": (
         PINNED,

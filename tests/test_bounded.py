@@ -109,8 +109,10 @@ def test_saturated_motion_aims_at_the_reduced_feedback(gen3lite):
         task.v_b[:] *= rng.choice([0.02, 1.0])  # a slow base the box can follow, or a fast one
         jv = task.jac[:3]
         out = np.zeros(gen3lite.n)
+        wk = state.work(out.size)[0]
+        wk.lo_pv[:], wk.hi_pv[:] = task.lower, task.upper  # no acceleration window here
         saturated = bounded_solve(task, np.array([0, 1, 2, 4, 5]), K, k_sat, K, False, out,
-                                  state.work(out.size)[0])  # fmt: skip
+                                  wk)  # fmt: skip
         assert np.all(out >= task.lower - 1e-12) and np.all(out <= task.upper + 1e-12)
         b_full, b_sat = -task.v_b + K * task.dp_e, -task.v_b + k_sat * task.dp_e
         reach = np.linalg.norm(jv @ lsq_linear(jv, -task.v_b, bounds=(task.lower, task.upper),
@@ -165,6 +167,7 @@ def test_the_reduced_feedback_is_held_after_a_saturated_step(gen3lite):
     args = [state.kernel_view(a) for a in (pr, cs, tk, wk)]
     for task in [fast, slow, slow, slow, slow, slow]:
         tk[0] = task
+        wk[0].lo_pv[:], wk[0].hi_pv[:] = task.lower, task.upper  # no acceleration window
         solver_stage(*args)
         x = wk[0].qdot
         aims.append(
@@ -173,3 +176,34 @@ def test_the_reduced_feedback_is_held_after_a_saturated_step(gen3lite):
             else "neither"
         )  # fmt: skip
     assert aims[1:] == ["sat", "sat", "sat", "full", "full"]
+
+
+def test_the_saturation_check_ignores_the_acceleration_window(gen3lite):
+    """A motion the speed and position bounds can follow, inside an acceleration window too
+    narrow for it this step (the command in force far from it): not 'saturated' — K_P stays
+    full (an acceleration-limited step is not a torso outrunning the joints) — and the command
+    still keeps to the narrow window."""
+    rng = np.random.default_rng(3)
+    checked = 0
+    for _ in range(200):
+        task = task_for(gen3lite, rng, 2.0)  # a wide speed box
+        task.v_b[:] *= 0.05
+        jv = task.jac[:3]
+        wk = state.work(gen3lite.n)[0]
+        wk.lo_pv[:], wk.hi_pv[:] = task.lower, task.upper
+        x = lsq_linear(jv, -task.v_b, bounds=(task.lower, task.upper), tol=1e-12).x
+        if np.linalg.norm(jv @ x + task.v_b) > 1e-9:
+            continue  # not reachable in the speed box: not this case
+        centre = rng.uniform(task.lower, task.upper)
+        task.lower[:] = np.maximum(task.lower, centre - 1e-3)  # a narrow acceleration window
+        task.upper[:] = np.minimum(task.upper, centre + 1e-3)
+        out = np.zeros(gen3lite.n)
+        saturated = bounded_solve(task, np.array([0, 1, 2, 4, 5]), K, np.full(3, 0.2), K, False,
+                                  out, wk)  # fmt: skip
+        assert not saturated
+        assert np.all(out >= task.lower - 1e-12) and np.all(out <= task.upper + 1e-12)
+        b_full = -task.v_b + K * task.dp_e
+        assert np.linalg.norm(jv @ out - b_full) <= box_optimum(jv, b_full, task.lower,
+                                                                 task.upper) + 1e-6  # fmt: skip
+        checked += 1
+    assert checked >= 10
