@@ -20,7 +20,11 @@ from __future__ import annotations
 
 import math
 
-from sracomp.compensation.estimation import estimator_predict, estimator_update
+from sracomp.compensation.estimation import (
+    estimator_predict,
+    estimator_update,
+    measurement_noise,
+)
 from sracomp.compensation.frames import base_twist, correction
 from sracomp.compensation.limits import (
     ACCELERATION_CLIPPED,
@@ -48,6 +52,9 @@ GATE_SLACK_Q = 0.05  # rad
 # (rad or m): the step refuses it rather than command from it.
 JOINT_TOLERANCE = 0.1
 VELOCITY_CONTRADICTED = 512
+# Home refinement ends at a sample this many estimated noise σ from the running mean (3-D:
+# a still torso's 1 mm noise leaves 5 σ with probability ~1e-5 per sample).
+REFINE_SIGMAS = 5.0
 # The velocity cross-check: over the last VEL_WINDOW s of accepted samples, the suit's velocity
 # channel integrated (each sample's velocity over the step that ends at it) must match the
 # poses' displacement within VEL_SLACK_P + VEL_SLACK_RATE × span + VEL_REL × |displacement|
@@ -65,15 +72,22 @@ VEL_REL = 0.25
 
 
 @njit
-def _refine_home(pr, g, cs, p, qh, wk):
+def _refine_home(pr, g, cs, st, p, qh, wk):
     """Average a sample into the home pose while the user has not moved since homing.
 
     The home frame is the torso pose at homing; while the user keeps standing still, later
     samples measure that same pose, so their mean estimates it better than the homing window
     alone (a homing error is an EE offset for the rest of the run). The first sample farther
-    than the tolerances from the running mean ends the refinement for good. The EE reference
-    (its pose in Σ_B at homing) is unchanged.
+    than the tolerances from the running mean ends the refinement for good: the configured
+    ones (``ref_tol``, ``ref_rot``), or REFINE_SIGMAS times the sensor noise the estimator
+    measures, if that is smaller — on clean data a slow drift ends it at once (a real wearer
+    drifts while 'still', and averaging the drift would lag the home behind the true one:
+    2.2 mm on the MVN dancer with the 4 mm tolerance alone), on a noisy suit the configured
+    tolerance applies. The EE reference (its pose in Σ_B at homing) is unchanged.
     """
+    sig_p, sig_r = measurement_noise(pr, st)
+    tol_p = min(pr.ref_tol, REFINE_SIGMAS * sig_p)
+    tol_r = min(pr.ref_rot, REFINE_SIGMAS * sig_r)
     n_h = cs.hn
     sq = cs.hsq
     dot = qh[0] * sq[0] + qh[1] * sq[1] + qh[2] * sq[2] + qh[3] * sq[3]
@@ -88,7 +102,7 @@ def _refine_home(pr, g, cs, p, qh, wk):
     for i in range(3):
         d = p[i] - cs.hsp[i] / n_h
         d2 += d * d
-    if math.sqrt(d2) > pr.ref_tol or turned > pr.ref_rot:
+    if math.sqrt(d2) > tol_p or turned > tol_r:
         cs.refining = 0.0
         return
     n_h += 1.0
@@ -283,7 +297,7 @@ def gate_and_estimate(pr, g, cs, st, lim, t, a, p, qh, v, has_v, w, has_w, q, wk
     cs.rej_since = -1.0
     _vel_ring_push(cs, t, p, qh, v, has_v, w, has_w)
     if pr.refine == 1 and cs.refining == 1.0:
-        _refine_home(pr, g, cs, p, qh, wk)
+        _refine_home(pr, g, cs, st, p, qh, wk)
     if pr.predict == 1:
         # Feed-forward: the torso's mean velocity over the period the command is held.
         estimator_predict(pr.estimator, st, pr.latency, wk.now_p, wk.now_q, wk.vel, wk.omg,

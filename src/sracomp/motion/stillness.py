@@ -115,8 +115,10 @@ class StillnessDetector:
 
 
 #: A window's trend (the top coefficient of a least-squares polynomial in time) counts only
-#: beyond this many of its standard errors: noise alone passes it with probability 0.3 %.
-TREND_SIGMAS = 3.0
+#: beyond this many of its standard errors: noise alone passes one test with probability 6e-7
+#: (twelve are made per homing: two degrees × six columns; at 3 σ one homing in thirty took a
+#: spurious yaw trend, 0.15° and 1.7 mm off on the ud preset).
+TREND_SIGMAS = 5.0
 #: Highest polynomial degree tried for a window's trend (a quadratic: a sway's curvature).
 TREND_DEGREE = 2
 
