@@ -165,7 +165,10 @@ def test_replay_cli(tmp_path, capsys):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["conditions"] == "recorded"
     assert metrics["indices"]["rms_pos"] < 0.005
-    assert metrics["paper_indices"]["d_e"] >= 0.0
+    # a recording is evaluated from its homing on: the paper's indices (whose reference is the
+    # mean over t <= 3 s of a preset that stands still that long) are not computed for it
+    assert metrics["paper_indices"] is None
+    assert metrics["reference"]["evaluation_from_s"] == pytest.approx(metrics["t_home"])
 
 
 def test_replay_cli_bad_file(tmp_path, capsys):
