@@ -59,8 +59,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     else:
         cond = pick_conditions(args.conditions, known)
     setup = build_setup(args, controller)
-    home_at = plan.stillest if plan.first_still is None else None
-    rec = run_and_write(args, setup, traj, cond, None, header=report, home_at=home_at)
+    rec = run_and_write(args, setup, traj, cond, None, header=report, home_at=plan.home_at)
     if args.write_bag:
         from sracomp.ros.bags import write_run_bag
 

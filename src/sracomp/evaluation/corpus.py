@@ -115,7 +115,7 @@ def run_job(job: EvalJob) -> EvalOutcome:
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount
     from sracomp.motion.stillness import HOME_WINDOW, homing_plan
-    from sracomp.sim.conditions import CONDITIONS
+    from sracomp.sim.conditions import get_conditions
 
     out = EvalOutcome(Path(job.recording).name, job.arm.label, job.method)
     start = time.perf_counter()
@@ -126,13 +126,10 @@ def run_job(job: EvalJob) -> EvalOutcome:
         setup = Setup.create(arm, Mount.preset(job.mount))
         if job.conditions == "recorded":
             cond = recorded_conditions(traj)
-        elif job.conditions in CONDITIONS:
-            cond = CONDITIONS[job.conditions]
         else:
-            raise ConfigError(f"unknown condition set {job.conditions!r}")
+            cond = get_conditions(job.conditions)
         plan = homing_plan(traj, HOME_WINDOW)
-        home_at = plan.stillest if plan.first_still is None else None
-        rec = run_experiment(setup, job.method, traj, cond, seed=job.seed, home_at=home_at)
+        rec = run_experiment(setup, job.method, traj, cond, seed=job.seed, home_at=plan.home_at)
     except SracompError as exc:
         out.failed = str(exc).splitlines()[0]
         out.seconds = time.perf_counter() - start

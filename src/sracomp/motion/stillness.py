@@ -172,6 +172,12 @@ class HomingPlan:
     stillest: float
     stillest_motion: tuple[float, float]
 
+    @property
+    def home_at(self) -> float | None:
+        """The forced homing instant to pass to the simulation loop: the stillest window's end
+        for a take that is never still, else None (it homes at its first still window)."""
+        return self.stillest if self.first_still is None else None
+
     def note(self, window: float) -> str | None:
         """One line for the user when the take does not start still (None when it does)."""
         if self.first_still is not None:
