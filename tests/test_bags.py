@@ -137,3 +137,35 @@ def test_bad_bags(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and "cannot read bag" in err and err.count("\n") == 1
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(("kind", "storage"), [("tf", "mcap"), ("link_states", "sqlite3")])
+def test_ros2_bridge_bags_read_by_default(tmp_path, kind, storage):
+    """A bag shaped like Xsens' ROS 2 bridge's output — the skeleton as a TF tree of segments
+    relative to their parents, sent one transform per message, or /link_states of type
+    xsens_mvn_msgs/msg/LinkStateArray — read with the defaults: the composed T8 pose equals the
+    recorded motion."""
+    traj = make_trajectory("random6d")
+    out = write_bridge_bag(tmp_path / "b", traj, kind=kind, bridge="ros2", storage=storage)
+    got = read_bag_torso(out)
+    assert got.source == kind and got.samples == int(traj.duration * 120) + 1
+    p, q, _, _ = traj.interpolate(traj.t[0] + got.trajectory.t)
+    assert np.abs(got.trajectory.p - p).max() < 1e-9
+    assert np.abs(np.abs(np.sum(got.trajectory.q * q, axis=1)) - 1).max() < 1e-12
+    if kind == "tf":  # the tree really is a tree: T8's own transform is relative to T12
+        from rosbags.highlevel import AnyReader
+
+        with AnyReader([out]) as reader:
+            conn, _, raw = next(iter(reader.messages()))
+            (tr,) = reader.deserialize(raw, conn.msgtype).transforms
+        assert (tr.header.frame_id, tr.child_frame_id) == ("skeleton_t12", "skeleton_t8")
+    assert ("/link_states" in got.report) == (kind == "link_states")
+
+
+def test_bag_errors_list_what_the_bag_holds(tmp_path):
+    out = write_bridge_bag(tmp_path / "b", make_trajectory("ud"), bridge="ros2", rate=30.0)
+    with pytest.raises(BagError) as err:
+        read_bag_torso(out, torso_frame="skeleton_chest4")
+    text = str(err.value)
+    assert "/tf (tf2_msgs/msg/TFMessage)" in text
+    assert "skeleton_t12" in text and "skeleton_t8" in text and "world" in text

@@ -20,15 +20,21 @@ import numpy as np
 
 from sracomp.errors import SracompError, TrajectoryError
 from sracomp.motion.trajectory import TorsoTrajectory, check_samples
+from sracomp.io.mvnx import MVN_SEGMENTS
 from sracomp.ros.messages import (
+    BRIDGE2_PACKAGE,
+    BRIDGE2_PARENT_INDEX,
+    BRIDGE_LINKS,
     LINK_STATE,
     LINK_STATE_ARRAY,
     LINK_STATES_TOPIC,
     PACKAGE,
+    ROS2_LINK_STATES_TOPIC,
     TF_MESSAGE,
     TORSO_FRAME,
     WORLD_FRAME,
 )
+from sracomp.ros.tftree import TfTree, relative_to_parents
 from sracomp.sim.kinematic import SimulationResult
 
 BAG_SUFFIXES = (".bag", ".db3", ".mcap")
@@ -50,18 +56,21 @@ def _rosbags() -> Any:
 
 
 def typestore(ros2: bool) -> Any:
-    """A rosbags type store (ROS 1 Noetic or ROS 2 Humble) with the bridge's messages added."""
+    """A rosbags type store (ROS 1 Noetic or ROS 2 Jazzy) with the bridges' messages added:
+    LinkState/LinkStateArray of the ROS 1 bridge (xsens_mvn_ros_msgs) and of the ROS 2 bridge
+    (xsens_mvn_msgs), and tf2_msgs/TFMessage where the store lacks it."""
     rb = _rosbags()
     ts_mod = rb.typesys
-    store = ts_mod.get_typestore(ts_mod.Stores.ROS2_HUMBLE if ros2 else ts_mod.Stores.ROS1_NOETIC)
+    store = ts_mod.get_typestore(ts_mod.Stores.ROS2_JAZZY if ros2 else ts_mod.Stores.ROS1_NOETIC)
     extra: dict[str, Any] = {}
-    extra.update(ts_mod.get_types_from_msg(LINK_STATE, f"{PACKAGE}/msg/LinkState"))
-    extra.update(
-        ts_mod.get_types_from_msg(
-            LINK_STATE_ARRAY.replace("LinkState[]", f"{PACKAGE}/LinkState[]"),
-            f"{PACKAGE}/msg/LinkStateArray",
+    for package in (PACKAGE, BRIDGE2_PACKAGE):
+        extra.update(ts_mod.get_types_from_msg(LINK_STATE, f"{package}/msg/LinkState"))
+        extra.update(
+            ts_mod.get_types_from_msg(
+                LINK_STATE_ARRAY.replace("LinkState[]", f"{package}/LinkState[]"),
+                f"{package}/msg/LinkStateArray",
+            )
         )
-    )
     if "tf2_msgs/msg/TFMessage" not in store.types:
         extra.update(ts_mod.get_types_from_msg(TF_MESSAGE, "tf2_msgs/msg/TFMessage"))
     store.register(extra)
@@ -99,6 +108,23 @@ def _stamp(header: Any) -> float:
     return float(header.stamp.sec) + 1e-9 * float(header.stamp.nanosec)
 
 
+def _link_states_topics(topics: dict[str, Any], asked: str) -> list[str]:
+    """The topics to read link states from: ``asked`` if the bag has it, else every topic of a
+    LinkStateArray type (the ROS 1 bridge's ``/xsens/link_states``, the ROS 2 bridge's
+    ``/link_states``, under whatever namespace)."""
+    if asked in topics:
+        return [asked]
+    return sorted(t for t, c in topics.items() if c.msgtype.endswith("/LinkStateArray"))
+
+
+def _holdings(topics: dict[str, Any], tree: TfTree) -> str:
+    """What a bag holds, for an error: its topics with their types and the TF frames seen."""
+    listed = ", ".join(f"{t} ({c.msgtype})" for t, c in sorted(topics.items())) or "none"
+    frames = tree.frames()
+    shown = ", ".join(frames[:40]) + (f" … ({len(frames)} in all)" if len(frames) > 40 else "")
+    return f"topics: {listed}; TF frames: {shown or 'none'}"
+
+
 def read_bag_torso(
     path: str | Path,
     *,
@@ -109,9 +135,13 @@ def read_bag_torso(
 ) -> BagTorso:
     """The torso trajectory in a bag (see the module docstring).
 
-    ``source`` is ``tf``, ``link_states`` or ``auto`` (TF when the bag has the transform,
-    else link_states). ``torso_frame`` names the TF child frame and the link state's frame id
-    (``skeleton_t8`` matches a link state called ``skeleton_t8`` or ``t8``).
+    ``source`` is ``tf``, ``link_states`` or ``auto`` (TF when the bag's tree connects
+    ``world_frame`` to ``torso_frame``, else link states). TF may hold the transform directly
+    (the ROS 1 bridge) or as a tree of segments relative to their parents (the ROS 2 bridge):
+    the chain is composed (:class:`~sracomp.ros.tftree.TfTree`). Link states come from
+    ``link_states_topic`` or, when the bag lacks it, from every LinkStateArray topic it has;
+    ``torso_frame`` names the link state's frame id (``skeleton_t8`` matches a link state
+    called ``skeleton_t8`` or ``t8``). An error lists the topics and frames the bag holds.
     """
     if source not in ("auto", "tf", "link_states"):
         raise BagError(f"bag source must be auto, tf or link_states, not {source!r}")
@@ -123,27 +153,32 @@ def read_bag_torso(
     poses: list[tuple[float, ...]] = []
     twists: list[tuple[float, ...]] = []
     used = ""
+    tree = TfTree()
+    topics: dict[str, Any] = {}
     try:
         with rb.highlevel.AnyReader([open_path], default_typestore=store) as reader:
             topics = {c.topic: c for c in reader.connections}
-            has_tf = any(t in topics for t in ("/tf", "/tf_static"))
             order = ["tf", "link_states"] if source == "auto" else [source]
             for kind in order:
-                if kind == "tf" and has_tf:
+                if kind == "tf":
                     conns = [c for c in reader.connections if c.topic in ("/tf", "/tf_static")]
-                    for conn, _, raw in reader.messages(connections=conns):
+                    last = -math.inf
+                    for conn, _, raw in reader.messages(connections=conns) if conns else ():
                         msg = reader.deserialize(raw, conn.msgtype)
+                        static = conn.topic == "/tf_static"
                         for tr in msg.transforms:
-                            if (
-                                tr.header.frame_id.lstrip("/") == world_frame
-                                and tr.child_frame_id.lstrip("/") == torso_frame
-                            ):
-                                t, r = tr.transform.translation, tr.transform.rotation
-                                stamps.append(_stamp(tr.header))
-                                poses.append((t.x, t.y, t.z, r.w, r.x, r.y, r.z))
-                elif kind == "link_states" and link_states_topic in topics:
-                    conns = [c for c in reader.connections if c.topic == link_states_topic]
-                    for conn, _, raw in reader.messages(connections=conns):
+                            t, r = tr.transform.translation, tr.transform.rotation
+                            tree.update(tr.header.frame_id, tr.child_frame_id, _stamp(tr.header),
+                                        (t.x, t.y, t.z), (r.w, r.x, r.y, r.z), static)  # fmt: skip
+                        found = tree.lookup(world_frame, torso_frame)
+                        if found is not None and found[0] > last:
+                            last = found[0]
+                            stamps.append(found[0])
+                            poses.append((*found[1], *found[2]))
+                elif kind == "link_states":
+                    names = _link_states_topics(topics, link_states_topic)
+                    conns = [c for c in reader.connections if c.topic in names]
+                    for conn, _, raw in reader.messages(connections=conns) if conns else ():
                         msg = reader.deserialize(raw, conn.msgtype)
                         for st in msg.states:
                             name = st.header.frame_id.lstrip("/").lower()
@@ -153,6 +188,8 @@ def read_bag_torso(
                                 stamps.append(_stamp(st.header))
                                 poses.append((p.x, p.y, p.z, r.w, r.x, r.y, r.z))
                                 twists.append((v.x, v.y, v.z, w.x, w.y, w.z))
+                    if stamps and len(names) == 1 and names[0] != link_states_topic:
+                        link_states_topic = names[0]
                 if stamps:
                     used = kind
                     break
@@ -161,12 +198,15 @@ def read_bag_torso(
     except Exception as exc:
         raise BagError(f"cannot read bag {path}: {type(exc).__name__}: {exc}") from None
     if not stamps:
-        what = (
-            "TF " + f"{world_frame} → {torso_frame}"
-            if source != "link_states"
-            else f"{link_states_topic} states named {torso_frame}"
+        what = {
+            "tf": f"TF {world_frame} → {torso_frame}",
+            "link_states": f"link states named {torso_frame}",
+            "auto": f"TF {world_frame} → {torso_frame}, nor link states named {torso_frame}",
+        }[source]
+        raise BagError(
+            f"{path}: no torso samples ({what}) in the bag; it holds {_holdings(topics, tree)} "
+            "(choose with --world-frame/--torso-frame or --bag-source/--link-states-topic)"
         )
-        raise BagError(f"{path}: no torso samples ({what}) in the bag")
     order_idx = np.argsort(np.array(stamps), kind="stable")
     t = np.array(stamps)[order_idx]
     pose = np.array(poses)[order_idx]
@@ -191,14 +231,16 @@ def read_bag_torso(
             v,
             w,
             name=Path(path).stem,
-            source=f"{path} ({used})",
+            source=f"{path} ({used if used == 'tf' else link_states_topic})",
             recorded=True,
         )
     except TrajectoryError as exc:
         raise BagError(f"{path}: {exc}") from None
     rate = (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 and t[-1] > t[0] else math.nan
     report = (
-        f"{path}: ROS {'2' if ros2 else '1'} bag, torso from {used} ({len(t)} samples, "
+        f"{path}: ROS {'2' if ros2 else '1'} bag, torso from "
+        f"{'TF ' + world_frame + ' → ' + torso_frame if used == 'tf' else link_states_topic} "
+        f"({len(t)} samples, "
         f"{rate:.0f} Hz, {traj.duration:.1f} s; {duplicates} repeated stamps dropped)"
     )
     return BagTorso(traj, used, len(t), duplicates, report)
@@ -316,69 +358,105 @@ def write_bridge_bag(
     *,
     rate: float = 120.0,
     kind: str = "tf",
+    bridge: str = "ros1",
     world_frame: str = WORLD_FRAME,
     torso_frame: str = TORSO_FRAME,
     storage: str = "mcap",
     start: float = 1000.0,
 ) -> Path:
-    """A bag as the Xsens bridge would record it: the torso sampled at ``rate`` Hz on ``/tf``
-    (``kind="tf"``) or in ``/xsens/link_states`` (``kind="link_states"``, with the twist).
+    """A bag as an Xsens bridge would record it, the torso sampled at ``rate`` Hz: on ``/tf``
+    (``kind="tf"``) or as link states (``kind="link_states"``, with the twist).
 
+    ``bridge="ros1"`` (hrii-iit's xsens_mvn_ros): ``world`` → ``skeleton_t8`` directly, or
+    ``/xsens/link_states`` with the torso's state. ``bridge="ros2"`` (Xsens' xsens_mvn_ros2):
+    the 23 segments as a TF tree, each relative to its kinematic parent, one message per
+    transform and not in tree order (as its TransformBroadcaster sends them), or
+    ``/link_states`` (xsens_mvn_msgs/msg/LinkStateArray) with every segment's world pose; the
+    segments other than ``torso_frame`` are a rigid stand-in (:func:`frames_from_trajectory`).
     ROS 1 for ``.bag``, else a ROS 2 folder (``storage`` mcap or sqlite3). For tests and demos.
     """
+    from sracomp.io.mvnx import frames_from_trajectory
+
     _rosbags()  # fail early with the install hint
+    if bridge not in ("ros1", "ros2"):
+        raise BagError(f"bridge must be ros1 or ros2, not {bridge!r}")
+    if kind not in ("tf", "link_states"):
+        raise BagError(f"kind must be tf or link_states, not {kind!r}")
     out = Path(out)
     ros2 = out.suffix != ".bag"
     store = typestore(ros2)
     T = store.types
-    times = np.arange(0.0, trajectory.duration + 0.5 / rate, 1.0 / rate)
-    p, q, v, w = trajectory.interpolate(trajectory.t[0] + times)
+    package = BRIDGE2_PACKAGE if bridge == "ros2" else PACKAGE
+    link = torso_frame.removeprefix("skeleton_").lower()
+    t8 = BRIDGE_LINKS.index(link) if link in BRIDGE_LINKS else BRIDGE_LINKS.index("t8")
+    frames = list(frames_from_trajectory(trajectory, rate=rate, segment=MVN_SEGMENTS[t8]))
     header_cls = T["std_msgs/msg/Header"]
+    vec, quat = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"]
+    names = [torso_frame if i == t8 else f"skeleton_{n}" for i, n in enumerate(BRIDGE_LINKS)]
 
-    def header(i: int, frame: str) -> Any:
-        stamp = _time(store, start + float(times[i]))
+    def header(i: int, stamp: float, frame: str) -> Any:
         if ros2:
-            return header_cls(stamp=stamp, frame_id=frame)
-        return header_cls(seq=i, stamp=stamp, frame_id=frame)
+            return header_cls(stamp=_time(store, stamp), frame_id=frame)
+        return header_cls(seq=i, stamp=_time(store, stamp), frame_id=frame)
+
+    def transform(i: int, stamp: float, parent: str, child: str, p: Any, q: Any) -> Any:
+        return T["geometry_msgs/msg/TransformStamped"](
+            header=header(i, stamp, parent),
+            child_frame_id=child,
+            transform=T["geometry_msgs/msg/Transform"](
+                translation=vec(x=p[0], y=p[1], z=p[2]),
+                rotation=quat(x=q[1], y=q[2], z=q[3], w=q[0]),
+            ),
+        )
+
+    def state(i: int, stamp: float, name: str, fr: Any, k: int) -> Any:
+        p, q = fr.position[k], fr.orientation[k]
+        v, w, a = fr.velocity[k], fr.angular_velocity[k], fr.acceleration[k]
+        return T[f"{package}/msg/LinkState"](
+            header=header(i, stamp, name),
+            pose=T["geometry_msgs/msg/Pose"](
+                position=T["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=p[2]),
+                orientation=quat(x=q[1], y=q[2], z=q[3], w=q[0]),
+            ),
+            twist=T["geometry_msgs/msg/Twist"](
+                linear=vec(x=v[0], y=v[1], z=v[2]), angular=vec(x=w[0], y=w[1], z=w[2])
+            ),
+            accel=T["geometry_msgs/msg/Accel"](
+                linear=vec(x=a[0], y=a[1], z=a[2]), angular=vec(x=0.0, y=0.0, z=0.0)
+            ),
+        )
 
     if kind == "tf":
         topic, msgtype = "/tf", "tf2_msgs/msg/TFMessage"
-    elif kind == "link_states":
-        topic, msgtype = LINK_STATES_TOPIC, f"{PACKAGE}/msg/LinkStateArray"
     else:
-        raise BagError(f"kind must be tf or link_states, not {kind!r}")
+        topic = ROS2_LINK_STATES_TOPIC if bridge == "ros2" else LINK_STATES_TOPIC
+        msgtype = f"{package}/msg/LinkStateArray"
+    # the ROS 2 bridge sends its transforms in hash-map order: here the torso first, the root last
+    tree_order = sorted(range(len(BRIDGE_LINKS)), key=lambda k: (k != t8, -k))
     writer, serialize = _writer(out, ros2, storage, store)
-    vec, quat = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"]
     with writer:
         conn = writer.add_connection(topic, msgtype, typestore=store)
-        for i in range(times.shape[0]):
-            rot = quat(x=q[i, 1], y=q[i, 2], z=q[i, 3], w=q[i, 0])
-            if kind == "tf":
-                tr = T["geometry_msgs/msg/TransformStamped"](
-                    header=header(i, world_frame),
-                    child_frame_id=torso_frame,
-                    transform=T["geometry_msgs/msg/Transform"](
-                        translation=vec(x=p[i, 0], y=p[i, 1], z=p[i, 2]), rotation=rot
-                    ),
-                )
-                msg = T["tf2_msgs/msg/TFMessage"](transforms=[tr])
+        for i, fr in enumerate(frames):
+            stamp = start + i / rate  # the frames are sampled at i / rate exactly
+            ns = round(stamp * 1e9)
+            if kind == "tf" and bridge == "ros1":
+                msgs = [T["tf2_msgs/msg/TFMessage"](transforms=[transform(
+                    i, stamp, world_frame, torso_frame, fr.position[t8], fr.orientation[t8])])]
+            elif kind == "tf":
+                p_rel, q_rel = relative_to_parents(fr.position, fr.orientation,
+                                                   BRIDGE2_PARENT_INDEX)  # fmt: skip
+                msgs = [
+                    T["tf2_msgs/msg/TFMessage"](transforms=[transform(
+                        i, stamp,
+                        world_frame if BRIDGE2_PARENT_INDEX[k] < 0
+                        else names[BRIDGE2_PARENT_INDEX[k]],
+                        names[k], p_rel[k], q_rel[k])])
+                    for k in tree_order
+                ]  # fmt: skip
             else:
-                state = T[f"{PACKAGE}/msg/LinkState"](
-                    header=header(i, torso_frame),
-                    pose=T["geometry_msgs/msg/Pose"](
-                        position=T["geometry_msgs/msg/Point"](x=p[i, 0], y=p[i, 1], z=p[i, 2]),
-                        orientation=rot,
-                    ),
-                    twist=T["geometry_msgs/msg/Twist"](
-                        linear=vec(x=v[i, 0], y=v[i, 1], z=v[i, 2]),
-                        angular=vec(x=w[i, 0], y=w[i, 1], z=w[i, 2]),
-                    ),
-                    accel=T["geometry_msgs/msg/Accel"](
-                        linear=vec(x=0.0, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=0.0)
-                    ),
-                )
-                msg = T[f"{PACKAGE}/msg/LinkStateArray"](
-                    header=header(i, world_frame), states=[state]
-                )
-            writer.write(conn, round((start + float(times[i])) * 1e9), serialize(msg, msgtype))
+                ks = range(len(BRIDGE_LINKS)) if bridge == "ros2" else [t8]
+                msgs = [T[msgtype](header=header(i, stamp, world_frame),
+                                   states=[state(i, stamp, names[k], fr, k) for k in ks])]
+            for msg in msgs:
+                writer.write(conn, ns, serialize(msg, msgtype))
     return out

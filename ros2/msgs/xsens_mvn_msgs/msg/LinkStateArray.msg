@@ -1,0 +1,2 @@
+std_msgs/Header header
+xsens_mvn_msgs/LinkState[] states

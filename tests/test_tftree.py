@@ -1,0 +1,77 @@
+"""The TF tree (sracomp.ros.tftree) against poses composed by hand with homogeneous matrices."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sracomp.ros.tftree import TfTree, relative_to_parents
+from sracomp.spatial import quat_to_matrix
+
+
+def random_pose(rng):
+    q = rng.normal(size=4)
+    return rng.normal(size=3), q / np.linalg.norm(q)
+
+
+def homogeneous(p, q):
+    m = np.eye(4)
+    m[:3, :3], m[:3, 3] = quat_to_matrix(q), p
+    return m
+
+
+def test_chain_composes_like_matrices():
+    rng = np.random.default_rng(3)
+    tree = TfTree()
+    links = [("world", "a"), ("a", "b"), ("b", "c"), ("c", "d")]
+    total = np.eye(4)
+    for parent, child in links:
+        p, q = random_pose(rng)
+        tree.update(parent, child, 5.0, p, q)
+        total = total @ homogeneous(p, q)  # world_T_d = world_T_a a_T_b b_T_c c_T_d
+    stamp, p, q = tree.lookup("world", "d")
+    assert stamp == 5.0
+    assert np.allclose(p, total[:3, 3], atol=1e-12)
+    assert np.allclose(quat_to_matrix(q), total[:3, :3], atol=1e-12)
+
+
+def test_links_of_different_updates_are_not_mixed():
+    tree = TfTree()
+    tree.update("world", "a", 1.00, [1, 0, 0], [1, 0, 0, 0])
+    tree.update("a", "b", 1.01, [0, 1, 0], [1, 0, 0, 0])
+    assert tree.lookup("world", "b") is None  # a is still of the older update
+    tree.update("world", "a", 1.01, [2, 0, 0], [1, 0, 0, 0])
+    stamp, p, _ = tree.lookup("world", "b")
+    assert stamp == 1.01 and np.allclose(p, [2, 1, 0])
+    tree.update("world", "mount", 0.0, [0, 0, 1], [1, 0, 0, 0], static=True)
+    tree.update("mount", "x", 7.0, [0, 0, 1], [1, 0, 0, 0])
+    assert np.allclose(tree.lookup("world", "x")[1], [0, 0, 2])  # a static link counts always
+
+
+def test_unconnected_and_looping_trees():
+    tree = TfTree()
+    tree.update("odom", "a", 1.0, [0, 0, 0], [1, 0, 0, 0])
+    assert tree.lookup("world", "a") is None
+    tree.update("a", "odom", 1.0, [0, 0, 0], [1, 0, 0, 0])  # a loop: a → odom → a
+    assert tree.lookup("world", "a") is None
+    assert tree.frames() == ["a", "odom"]
+
+
+def test_relative_to_parents_inverts_the_composition():
+    rng = np.random.default_rng(4)
+    parents = [-1, 0, 1, 1, 3]
+    poses = [random_pose(rng) for _ in parents]
+    p = np.array([x[0] for x in poses])
+    q = np.array([x[1] for x in poses])
+    p_rel, q_rel = relative_to_parents(p, q, parents)
+    tree = TfTree()
+    for i, j in enumerate(parents):
+        tree.update("world" if j < 0 else f"s{j}", f"s{i}", 2.0, p_rel[i], q_rel[i])
+    for i in range(len(parents)):
+        _, pi, qi = tree.lookup("world", f"s{i}")
+        assert np.allclose(pi, p[i], atol=1e-12)
+        assert np.allclose(quat_to_matrix(qi), quat_to_matrix(q[i]), atol=1e-12)
+    # and by hand for one link: s2 in s1 = (world_T_s1)^-1 world_T_s2
+    rel = np.linalg.inv(homogeneous(p[1], q[1])) @ homogeneous(p[2], q[2])
+    assert np.allclose(p_rel[2], rel[:3, 3]) and np.allclose(
+        quat_to_matrix(q_rel[2]), rel[:3, :3]
+    )
