@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from sracomp.errors import SracompError, TrajectoryError
-from sracomp.motion.trajectory import TorsoTrajectory, check_samples
 from sracomp.io.mvnx import MVN_SEGMENTS
+from sracomp.motion.trajectory import TorsoTrajectory, check_samples
 from sracomp.ros.messages import (
     BRIDGE2_PACKAGE,
     BRIDGE2_PARENT_INDEX,
