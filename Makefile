@@ -3,18 +3,24 @@
 #   make test   creates .venv if needed, installs the test extras and the system packages the
 #               tests need (as root, with apt), runs ruff and the whole test suite — including
 #               the ROS 1 integration tests in .venv-ros, a venv over Debian's /usr/bin/python3
-#               that sees Debian's rospy
+#               that sees Debian's rospy, and the ROS 2 Jazzy integration tests in .venv-ros2, a
+#               venv with ROS 2 Jazzy from PyPI and the message packages built from ros2/msgs
 PYTHON    ?= python3
 VENV      := .venv
 BIN       := $(VENV)/bin
 ROSVENV   := .venv-ros
 ROSBIN    := $(ROSVENV)/bin
+ROS2VENV  := .venv-ros2
+ROS2BIN   := $(ROS2VENV)/bin
+ROS2MSGS  := $(wildcard ros2/msgs/*/msg/*.msg ros2/msgs/*/srv/*.srv ros2/msgs/*/action/*.action \
+                        ros2/msgs/*/CMakeLists.txt ros2/msgs/*.cmake ros2/msgs/build.sh)
 SYSPYTHON := /usr/bin/python3
 
 # Headless OpenGL for MuJoCo's offscreen rendering (Mesa EGL), and ROS 1 from Debian.
 SYSDEPS := libegl1 libegl-mesa0 libgl1-mesa-dri \
            ros-core python3-rospy python3-tf2-ros python3-tf2-msgs python3-geometry-msgs \
-           python3-sensor-msgs python3-std-msgs python3-diagnostic-msgs python3-genpy
+           python3-sensor-msgs python3-std-msgs python3-diagnostic-msgs python3-genpy \
+           tcpdump
 
 .PHONY: demo test lint sysdeps clean
 
@@ -53,13 +59,28 @@ $(ROSVENV)/.installed: pyproject.toml
 	  $(ROSBIN)/python -m pip install --quiet -e '.[test]' && touch $@; \
 	else echo "note: Debian's rospy is not installed: the ROS 1 integration tests skip"; fi
 
+# ROS 2 Jazzy from PyPI in a venv of its own (its wheels put their libraries on the library path
+# of every Python started there); tf2_msgs and xsens_mvn_msgs are not on PyPI and are built from
+# ros2/msgs with the wheels' rosidl generators (cmake and a C compiler). sracomp and its
+# dependencies are not installed twice: a .pth file adds .venv's site-packages (the very
+# versions the rest of the suite tests) after the venv's own.
+$(ROS2VENV)/.installed: $(VENV)/.installed-test ros2/requirements.txt $(ROS2MSGS)
+	$(PYTHON) -m venv $(ROS2VENV)
+	$(ROS2BIN)/python -m pip install --quiet -r ros2/requirements.txt
+	ros2/msgs/build.sh $(ROS2VENV)
+	echo "import site; site.addsitedir('$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')')" \
+	  > "$$($(ROS2BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/sracomp-main-venv.pth"
+	$(ROS2BIN)/python -c "import sracomp.ros2.node, rclpy, tf2_msgs.msg, xsens_mvn_msgs.msg"
+	touch $@
+
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check src tests benchmarks
 
 test: lint sysdeps
-	$(MAKE) --no-print-directory $(ROSVENV)/.installed
-	$(BIN)/python -m pytest -m "not ros"
+	$(MAKE) --no-print-directory $(ROSVENV)/.installed $(ROS2VENV)/.installed
+	$(BIN)/python -m pytest -m "not ros and not ros2"
 	@if [ -f $(ROSVENV)/.installed ]; then $(ROSBIN)/python -m pytest -m ros tests/test_ros_live.py; fi
+	$(ROS2BIN)/python -m pytest -m ros2 tests/test_ros2_live.py
 
 clean:
-	rm -rf $(VENV) $(ROSVENV) runs build src/*.egg-info .pytest_cache
+	rm -rf $(VENV) $(ROSVENV) $(ROS2VENV) runs build src/*.egg-info .pytest_cache

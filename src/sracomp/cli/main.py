@@ -182,6 +182,15 @@ def cmd_ros(args: argparse.Namespace) -> int:
     return int(import_module(f"sracomp.ros.{module}").main(args.rest))
 
 
+def cmd_ros2(args: argparse.Namespace) -> int:
+    """Run one of the ROS 2 programs (sracomp.ros2: node, sim_driver, player, record, sim)."""
+    from importlib import import_module
+
+    module = {"node": "node", "driver": "sim_driver", "play": "player", "record": "record",
+              "sim": "sim"}[args.node]  # fmt: skip
+    return int(import_module(f"sracomp.ros2.{module}").main(args.rest))
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """The control-step latency benchmark (benchmarks/step_latency.py) on this machine."""
     import json
@@ -338,6 +347,21 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("rest", nargs=argparse.REMAINDER, help="options of that node (see --help)")
     p.set_defaults(func=cmd_ros)
+
+    p = sub.add_parser(
+        "ros2",
+        help="ROS 2 Jazzy: the compensation node, a simulated driver, a bridge player, a "
+        "recorder, the whole loop in one command (needs rclpy: make .venv-ros2)",
+        add_help=False,
+    )
+    p.add_argument(
+        "node",
+        choices=("node", "driver", "play", "record", "sim"),
+        help="node: compensation (lifecycle); driver: simulated arm; play: bridge player; "
+        "record: MCAP bag of a session; sim: driver + node + player",
+    )
+    p.add_argument("rest", nargs=argparse.REMAINDER, help="options of that program (see --help)")
+    p.set_defaults(func=cmd_ros2)
 
     p = sub.add_parser("bench", help="time the control step on this machine (see benchmarks/)")
     p.add_argument("--steps", type=int, default=100_000, help="steps per method")

@@ -31,28 +31,21 @@ from sracomp.ros.messages import (
     TORSO_FRAME,
     WORLD_FRAME,
 )
+from sracomp.ros.nodecore import NODE_DEFAULTS, build_node, status_values
 
 DEFAULTS: dict[str, Any] = {
-    "robot": "gen3lite",
-    "base_frame": "",
-    "ee_frame": "",
-    "mount": "right",
-    "method": "rjm",
-    "config": "",
+    **NODE_DEFAULTS,
     "source": "tf",
     "world_frame": WORLD_FRAME,
     "torso_frame": TORSO_FRAME,
     "link_states_topic": LINK_STATES_TOPIC,
     "joint_states_topic": "/joint_states",
     "command_topic": DEFAULT_COMMAND_TOPIC,
-    "rate": 120.0,
-    "still_time": 1.0,
-    "timeout": 0.1,
-    "rehome_after": 2.0,
     "session": "",  # FILE.csv: record a mount-calibration session (torso + /joint_states)
     "session_tracker_frame": "",  # TF frame of a tracked EE marker: adds ee_x, ee_y, ee_z
     "session_tracker_world": "",  # the tracker's world frame (default: world_frame)
 }
+SOURCES = ("tf", "link_states")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -82,6 +75,7 @@ class CommandPublisher:
         self.last = cmd
         if not cmd.is_zero and cmd.t > 0.0:
             self.latencies.append(self.rospy.get_time() - cmd.t)
+            del self.latencies[:-600]
 
     def close(self) -> None:
         """Nothing to release (the final zero command was written by the loop)."""
@@ -89,14 +83,8 @@ class CommandPublisher:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the node until ROS shuts down."""
-    from sracomp.compensation.controller import ControllerConfig
-    from sracomp.errors import SracompError
-    from sracomp.io.configfile import load_toml, table_keys
-    from sracomp.io.posture_cache import working_posture
+    from sracomp.errors import ConfigError, SracompError
     from sracomp.io.session_csv import SessionWriter
-    from sracomp.kinematics.arm import ArmModel
-    from sracomp.kinematics.mount import Mount, MountConfig
-    from sracomp.live.builder import build_live_controller
     from sracomp.live.loop import LiveLoop
     from sracomp.ros.rosio import (
         JointStates,
@@ -112,29 +100,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = start_node(rospy, "sracomp", parser(), DEFAULTS, argv, disable_signals=True)
     stop = stop_on_signals()
     try:
-        arm = ArmModel.load(args.robot, args.base_frame or None, args.ee_frame or None)
-        mount = Mount.preset(args.mount)
-        base, pinned = ControllerConfig(), frozenset[str]()
-        if args.config:
-            tables = load_toml(args.config, {"controller": ControllerConfig, "mount": MountConfig})
-            base = tables.get("controller", base)
-            if "mount" in tables:  # a calibration (sracomp calibrate) replaces the preset
-                mount = tables["mount"].mount()
-            pinned = table_keys(args.config, "controller")
-        controller, live = build_live_controller(
-            arm,
-            mount,
-            args.method,
-            float(args.rate),
-            base,
-            pinned,
-            still_time=float(args.still_time),
-            timeout=float(args.timeout),
-            rehome_after=float(args.rehome_after),
-        )
+        if args.source not in SOURCES:
+            raise ConfigError(f"source must be one of {', '.join(SOURCES)}, not {args.source!r}")
+        setup = build_node(args)
     except SracompError as exc:
         rospy.logfatal(f"sracomp: {exc}")
         return 2
+    arm, controller, live, q0 = setup.arm, setup.controller, setup.live, setup.q0
     clock = time.monotonic
     if args.source == "link_states":
         source = LinkStatesTorsoSource(rospy, args.link_states_topic, args.torso_frame, clock)
@@ -145,8 +117,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                          float(args.timeout))  # fmt: skip
     commands = CommandPublisher(rospy, args.command_topic)
     status_pub = _StatusPublisher(rospy, source, joints, commands)
-    q0 = working_posture(arm, mount).q
-    controller.warm_up(q0)  # the kernels load before the first real step, not during it
     tracked = None
     if args.session_tracker_frame:
         world = args.session_tracker_world or args.world_frame
@@ -223,20 +193,7 @@ class _StatusPublisher:
 
     def publish(self, info: dict[str, object]) -> None:
         array_cls, status_cls, kv = self.classes
-        lat = self.commands.latencies[-60:]
-        values = {
-            "state": info["state"],
-            "samples": info["samples"],
-            "commands": info["commands"],
-            "controller": info["controller"],
-            "latency_stamp_to_command_ms": f"{1000 * float(np.mean(lat)):.3f}" if lat else "",
-            "stale_reaction_ms": (
-                "" if info["stale_reaction_ms"] is None else f"{info['stale_reaction_ms']:.1f}"
-            ),
-            "torso_samples_dropped": self.source.dropped,
-            "joint_states_incomplete": self.joints.incomplete,
-            "joint_states_stale": self.joints.stale,
-        }
+        values = status_values(info, self.source, self.joints, self.commands.latencies)
         state = str(info["state"])
         level = status_cls.OK if state == "RUNNING" else status_cls.WARN
         st = status_cls(

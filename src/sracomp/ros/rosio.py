@@ -7,9 +7,7 @@ Imported only where rospy exists (Debian's python3-rospy; run with ``.venv-ros``
 from __future__ import annotations
 
 import argparse
-import math
 import sys
-import threading
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -19,6 +17,7 @@ import numpy as np
 from sracomp.errors import SracompError
 from sracomp.motion.trajectory import TorsoSample
 from sracomp.ros.messages import LINK_STATE_ARRAY_TYPE, LINK_STATE_TYPE, genpy_full_text
+from sracomp.ros.nodecore import JointStateBuffer, NewestSample, TfTorso, stamp_seconds
 from sracomp.spatial import FloatArray
 
 
@@ -46,7 +45,7 @@ def sample_from_ros(
     x, y, z, w order, here reordered to w, x, y, z) and optionally the twist (m/s, rad/s)."""
     r = orientation
     return TorsoSample(
-        stamp.to_sec(),
+        stamp_seconds(stamp),
         _vec(position),
         np.array([r.w, r.x, r.y, r.z]),
         None if linear is None else _vec(linear),
@@ -63,72 +62,32 @@ def link_state_classes() -> tuple[type, type]:
     return classes[LINK_STATE_ARRAY_TYPE], classes[LINK_STATE_TYPE]
 
 
-class _Newest:
-    """The newest torso sample from a callback thread, handed to the loop's poll()."""
-
-    def __init__(self) -> None:
-        self._cond = threading.Condition()
-        self._sample: TorsoSample | None = None
-        self._last_t = -math.inf
-        self.last_arrival = math.nan
-        self.last_stamp = math.nan  # ROS time (s) of the newest sample
-        self.pending_arrival = math.nan
-        self.received = 0
-        self.dropped = 0
-
-    def offer(self, sample: TorsoSample, arrival: float) -> None:
-        with self._cond:
-            self.received += 1
-            if not sample.t > self._last_t:
-                self.dropped += 1
-                return
-            self._last_t = sample.t
-            self._sample = sample
-            self.last_stamp = sample.t
-            self.pending_arrival = arrival
-            self._cond.notify()
-
-    def poll(self, timeout: float) -> TorsoSample | None:
-        with self._cond:
-            if self._sample is None:
-                self._cond.wait(timeout)
-            sample, self._sample = self._sample, None
-            if sample is not None:
-                self.last_arrival = self.pending_arrival
-            return sample
-
-
-class TfTorsoSource(_Newest):
-    """Torso samples from ``/tf``: the transform ``world_frame`` → ``torso_frame`` (the bridge
-    publishes it directly), time stamp = ``header.stamp``."""
+class TfTorsoSource(TfTorso):
+    """Torso samples from ``/tf`` and ``/tf_static`` (rospy; see
+    :class:`~sracomp.ros.nodecore.TfTorso`)."""
 
     def __init__(
         self, rospy: Any, world_frame: str, torso_frame: str, clock: Callable[[], float]
     ) -> None:
         from tf2_msgs.msg import TFMessage
 
-        super().__init__()
-        self.world, self.torso, self.clock = world_frame, torso_frame, clock
-        self.sub = rospy.Subscriber("/tf", TFMessage, self._on_tf, queue_size=50, tcp_nodelay=True)
-
-    def _on_tf(self, msg: Any) -> None:
-        for tr in msg.transforms:
-            if (
-                tr.header.frame_id.lstrip("/") == self.world
-                and tr.child_frame_id.lstrip("/") == self.torso
-            ):
-                pose = tr.transform
-                self.offer(
-                    sample_from_ros(tr.header.stamp, pose.translation, pose.rotation), self.clock()
-                )
+        super().__init__(world_frame, torso_frame, clock, ros_now=rospy.get_time)
+        self.sub = rospy.Subscriber(
+            "/tf", TFMessage, lambda m: self.on_tf(m.transforms), queue_size=50,
+            tcp_nodelay=True,
+        )  # fmt: skip
+        self.sub_static = rospy.Subscriber(
+            "/tf_static", TFMessage, lambda m: self.on_tf(m.transforms, static=True),
+            queue_size=50,
+        )  # fmt: skip
 
 
-class LinkStatesTorsoSource(_Newest):
+class LinkStatesTorsoSource(NewestSample):
     """Torso samples from ``/xsens/link_states`` (the state named ``torso_link``; its twist is
     the velocity)."""
 
     def __init__(self, rospy: Any, topic: str, torso_link: str, clock: Callable[[], float]) -> None:
-        super().__init__()
+        super().__init__(ros_now=rospy.get_time)
         self.names = {torso_link.lower(), torso_link.lower().removeprefix("skeleton_")}
         self.clock = clock
         self.sub = rospy.Subscriber(
@@ -151,9 +110,9 @@ class LinkStatesTorsoSource(_Newest):
                 return
 
 
-class JointStates:
-    """The newest ``sensor_msgs/JointState``, reordered to the arm's joint order; older than
-    ``max_age`` (s, ``clock``'s) it is not handed out (see :meth:`latest`)."""
+class JointStates(JointStateBuffer):
+    """The newest ``sensor_msgs/JointState`` on ``topic`` (see
+    :class:`~sracomp.ros.nodecore.JointStateBuffer`)."""
 
     def __init__(
         self,
@@ -165,36 +124,11 @@ class JointStates:
     ) -> None:
         from sensor_msgs.msg import JointState
 
-        self.names = list(joint_names)
-        self._q: FloatArray | None = None
-        self._at = -math.inf
-        self._lock = threading.Lock()
-        self.incomplete = 0
-        self.stale = 0  # reads refused because the newest state was older than max_age
-        self.clock = clock
-        self.max_age = max_age
-        self.sub = rospy.Subscriber(topic, JointState, self._on_js, queue_size=10, tcp_nodelay=True)
-
-    def _on_js(self, msg: Any) -> None:
-        index = {n: i for i, n in enumerate(msg.name)}
-        if not all(n in index for n in self.names) or len(msg.position) < len(msg.name):
-            self.incomplete += 1
-            return
-        q = np.array([msg.position[index[n]] for n in self.names], dtype=np.float64)
-        with self._lock:
-            self._q = q
-            self._at = self.clock()
-
-    def latest(self) -> FloatArray | None:
-        """The newest joint positions (rad, URDF order), or None when none arrived within
-        ``max_age`` s (a stale joint state is never controlled from: the loop holds)."""
-        with self._lock:
-            if self._q is None:
-                return None
-            if self.max_age is not None and self.clock() - self._at > self.max_age:
-                self.stale += 1
-                return None
-            return self._q.copy()
+        super().__init__(joint_names, clock, max_age)
+        self.sub = rospy.Subscriber(
+            topic, JointState, lambda m: self.offer(m.name, m.position), queue_size=10,
+            tcp_nodelay=True,
+        )  # fmt: skip
 
 
 def node_options(prog: str, doc: str | None, defaults: dict[str, Any]) -> argparse.ArgumentParser:

@@ -1,0 +1,258 @@
+"""What the ROS 1 and ROS 2 compensation nodes share, without either middleware.
+
+The newest torso sample handed from subscriber callbacks to the live loop (with the checks a
+ROS stamp needs), the newest joint state in the arm's order, the node's controller built from
+its options, and the values of its status message. ``sracomp.ros.rosio`` (rospy) and
+``sracomp.ros2.rclio`` (rclpy) subscribe; everything they receive goes through here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sracomp.motion.trajectory import TorsoSample
+from sracomp.ros.tftree import TfTree
+from sracomp.spatial import FloatArray
+
+#: A torso stamp further than this (s) ahead of the receiving node's ROS clock is refused: the
+#: loop never waits for a stamp from the future (one TF stamped 10⁶ s ahead would otherwise
+#: make every later, true sample look old and be dropped, and the node would never re-home).
+FUTURE_TOLERANCE = 0.5
+
+#: Options every compensation node has (ROS 1: private parameters; ROS 2: parameters).
+NODE_DEFAULTS: dict[str, Any] = {
+    "robot": "gen3lite",
+    "base_frame": "",
+    "ee_frame": "",
+    "mount": "right",
+    "method": "rjm",
+    "config": "",
+    "rate": 120.0,
+    "still_time": 1.0,
+    "timeout": 0.1,
+    "rehome_after": 2.0,
+}
+
+
+class NewestSample:
+    """The newest torso sample from a callback thread, handed to the loop's ``poll()``.
+
+    A sample whose stamp does not advance is dropped (``dropped``); one stamped more than
+    :data:`FUTURE_TOLERANCE` ahead of ``ros_now()`` (the node's ROS clock, s) is refused
+    (``future``) and does not move the newest stamp.
+    """
+
+    def __init__(self, ros_now: Callable[[], float] | None = None) -> None:
+        self._cond = threading.Condition()
+        self._sample: TorsoSample | None = None
+        self._last_t = -math.inf
+        self._ros_now = ros_now
+        self.last_arrival = math.nan
+        self.last_stamp = math.nan  # ROS time (s) of the newest sample
+        self.pending_arrival = math.nan
+        self.received = 0
+        self.dropped = 0
+        self.future = 0
+
+    def offer(self, sample: TorsoSample, arrival: float) -> None:
+        """Hand over one sample received at ``arrival`` (the loop's clock, s)."""
+        with self._cond:
+            self.received += 1
+            if self._ros_now is not None and sample.t > self._ros_now() + FUTURE_TOLERANCE:
+                self.future += 1
+                return
+            if not sample.t > self._last_t:
+                self.dropped += 1
+                return
+            self._last_t = sample.t
+            self._sample = sample
+            self.last_stamp = sample.t
+            self.pending_arrival = arrival
+            self._cond.notify()
+
+    def poll(self, timeout: float) -> TorsoSample | None:
+        """Wait up to ``timeout`` s for a new sample (the live loop's source interface)."""
+        with self._cond:
+            if self._sample is None:
+                self._cond.wait(timeout)
+            sample, self._sample = self._sample, None
+            if sample is not None:
+                self.last_arrival = self.pending_arrival
+            return sample
+
+
+class JointStateBuffer:
+    """The newest joint state reordered to the arm's joint order; older than ``max_age`` (s,
+    ``clock``'s) it is not handed out (see :meth:`latest`)."""
+
+    def __init__(
+        self,
+        joint_names: Sequence[str],
+        clock: Callable[[], float] = time.monotonic,
+        max_age: float | None = None,
+    ) -> None:
+        self.names = list(joint_names)
+        self._q: FloatArray | None = None
+        self._at = -math.inf
+        self._lock = threading.Lock()
+        self.incomplete = 0  # states that lacked one of the arm's joints (or its position)
+        self.stale = 0  # reads refused because the newest state was older than max_age
+        self.clock = clock
+        self.max_age = max_age
+
+    def offer(self, names: Sequence[str], positions: Sequence[float]) -> None:
+        """One ``sensor_msgs/JointState``'s names and positions (rad)."""
+        index = {n: i for i, n in enumerate(names)}
+        if not all(n in index for n in self.names) or len(positions) < len(names):
+            self.incomplete += 1
+            return
+        q = np.array([positions[index[n]] for n in self.names], dtype=np.float64)
+        with self._lock:
+            self._q = q
+            self._at = self.clock()
+
+    def latest(self) -> FloatArray | None:
+        """The newest joint positions (rad, URDF order), or None when none arrived within
+        ``max_age`` s (a stale joint state is never controlled from: the loop holds)."""
+        with self._lock:
+            if self._q is None:
+                return None
+            if self.max_age is not None and self.clock() - self._at > self.max_age:
+                self.stale += 1
+                return None
+            return self._q.copy()
+
+
+def stamp_seconds(stamp: Any) -> float:
+    """A ROS time stamp in s: ROS 1's (secs, nsecs; to_sec) or ROS 2's (sec, nanosec)."""
+    if hasattr(stamp, "nanosec"):
+        return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+    return float(stamp.to_sec())
+
+
+class TfTorso(NewestSample):
+    """Torso samples from TF messages: ``torso``'s pose in ``world``, given directly (the ROS 1
+    bridge, sracomp's players) or as a tree of segments (the ROS 2 bridge; see
+    :class:`~sracomp.ros.tftree.TfTree`); stamp = the chain's ``header.stamp``. The ROS 1 and
+    ROS 2 subscribers hand every ``/tf`` and ``/tf_static`` message to :meth:`on_tf`."""
+
+    def __init__(
+        self,
+        world: str,
+        torso: str,
+        clock: Callable[[], float],
+        ros_now: Callable[[], float] | None = None,
+    ) -> None:
+        super().__init__(ros_now)
+        self.world, self.torso, self.clock = world.lstrip("/"), torso.lstrip("/"), clock
+        self.tree = TfTree()
+
+    def on_tf(self, transforms: Sequence[Any], static: bool = False) -> None:
+        """One TF message's transforms (ROS 1 and ROS 2 have the same fields): recorded; when
+        one of them is on the torso's chain and the chain is complete, the torso's world pose
+        is offered."""
+        children = set()
+        for tr in transforms:
+            t, r = tr.transform.translation, tr.transform.rotation
+            child = tr.child_frame_id.lstrip("/")
+            children.add(child)
+            self.tree.update(tr.header.frame_id, child, stamp_seconds(tr.header.stamp),
+                             (t.x, t.y, t.z), (r.w, r.x, r.y, r.z), static)  # fmt: skip
+        chain = self.tree.chain(self.world, self.torso)
+        if not chain or children.isdisjoint(chain):
+            return
+        found = self.tree.lookup(self.world, self.torso)
+        if found is not None:
+            self.offer(TorsoSample(found[0], found[1], found[2]), self.clock())
+
+
+@dataclass
+class NodeSetup:
+    """A node's arm, mount, controller, live-loop settings and start posture."""
+
+    arm: Any
+    mount: Any
+    controller: Any
+    live: Any
+    q0: FloatArray
+
+
+def build_node(args: argparse.Namespace) -> NodeSetup:
+    """The controller a node runs, from its options (``robot``, ``mount``, ``method``,
+    ``config``, ``rate``, ``still_time``, ``timeout``, ``rehome_after``): the same builder as
+    ``sracomp run``; the kernels are warmed at the start posture. Raises SracompError."""
+    from sracomp.compensation.controller import ControllerConfig
+    from sracomp.errors import ConfigError
+    from sracomp.io.configfile import load_toml, table_keys
+    from sracomp.io.posture_cache import working_posture
+    from sracomp.kinematics.arm import ArmModel
+    from sracomp.kinematics.mount import Mount, MountConfig
+    from sracomp.live.builder import build_live_controller
+
+    for name in ("rate", "still_time", "timeout", "rehome_after"):
+        try:
+            value = float(getattr(args, name))
+        except (TypeError, ValueError):
+            raise ConfigError(f"{name} must be a number, not {getattr(args, name)!r}") from None
+        if not (math.isfinite(value) and value > 0.0):
+            raise ConfigError(f"{name} must be a finite number > 0, not {value!r}")
+    for name in ("robot", "mount", "method", "config", "base_frame", "ee_frame"):
+        if not isinstance(getattr(args, name), str):
+            raise ConfigError(f"{name} must be a string, not {getattr(args, name)!r}")
+    arm = ArmModel.load(args.robot, args.base_frame or None, args.ee_frame or None)
+    mount = Mount.preset(args.mount)
+    base, pinned = ControllerConfig(), frozenset[str]()
+    if args.config:
+        tables = load_toml(args.config, {"controller": ControllerConfig, "mount": MountConfig})
+        base = tables.get("controller", base)
+        if "mount" in tables:  # a calibration (sracomp calibrate) replaces the preset
+            mount = tables["mount"].mount()
+        pinned = table_keys(args.config, "controller")
+    controller, live = build_live_controller(
+        arm,
+        mount,
+        args.method,
+        float(args.rate),
+        base,
+        pinned,
+        still_time=float(args.still_time),
+        timeout=float(args.timeout),
+        rehome_after=float(args.rehome_after),
+    )
+    q0 = working_posture(arm, mount).q
+    controller.warm_up(q0)  # the kernels load before the first real step, not during it
+    return NodeSetup(arm, mount, controller, live, q0)
+
+
+def status_values(
+    info: dict[str, object], source: Any, joints: JointStateBuffer, latencies: Sequence[float]
+) -> dict[str, object]:
+    """The key/values of a node's ``diagnostic_msgs/DiagnosticStatus`` from the live loop's
+    status ``info``, the torso source's and joint states' counters and the latest stamp →
+    command latencies (s)."""
+    lat = list(latencies)[-60:]
+    recent = np.asarray(list(latencies)[-600:]) * 1000.0
+    return {
+        "state": info["state"],
+        "samples": info["samples"],
+        "commands": info["commands"],
+        "controller": info["controller"],
+        "latency_stamp_to_command_ms": f"{1000 * float(np.mean(lat)):.3f}" if lat else "",
+        "latency_p50_ms": f"{np.percentile(recent, 50):.3f}" if recent.size else "",
+        "latency_p99_ms": f"{np.percentile(recent, 99):.3f}" if recent.size else "",
+        "stale_reaction_ms": (
+            "" if info["stale_reaction_ms"] is None else f"{info['stale_reaction_ms']:.1f}"
+        ),
+        "torso_samples_dropped": source.dropped,
+        "torso_samples_from_the_future": source.future,
+        "joint_states_incomplete": joints.incomplete,
+        "joint_states_stale": joints.stale,
+    }

@@ -1,0 +1,303 @@
+"""The compensation node (ROS 2 Jazzy): Xsens' ROS 2 bridge in, ros2_control commands out.
+
+A lifecycle node, as the bridge's are. ``configure`` loads the arm, its posture and the
+controller (kernels warm) and creates the subscriptions and publishers; ``activate`` starts the
+live loop (the same LiveLoop and controller as ``sracomp run`` and the ROS 1 node: homing when
+the wearer stands still, then compensation); ``deactivate`` stops it — its last command is a
+zero — and ``cleanup`` releases everything. With ``autostart`` (the default) the node configures
+and activates itself; ``--no-autostart`` leaves the transitions to a lifecycle manager
+(``ros2 lifecycle set /sracomp configure``).
+
+In: the torso from TF (``source:=tf``: the bridge's tree ``world`` → … → ``skeleton_t8``, or a
+direct transform), from the bridge's ``xsens_mvn_msgs/LinkStateArray`` (``source:=link_states``:
+pose and twist, the suit's velocity channel), or from a ``geometry_msgs/PoseStamped`` topic
+(``source:=pose``); the joints from ``/joint_states``. Out: ``std_msgs/Float64MultiArray`` on the
+forward velocity controller's ``/forward_velocity_controller/commands``, joints in the URDF's
+order (checked against ``controller_joints`` when given: the controller's ``joints`` parameter);
+``diagnostic_msgs/DiagnosticArray`` on ``~/status`` (state, rate, latency, rejected samples).
+
+Every stop path sends a zero command: deactivate, shutdown, SIGINT/TERM/HUP and the other
+signals of :data:`~sracomp.live.stopping.STOP_SIGNALS`, a failure in the loop; no valid torso
+sample for ``timeout`` (0.1 s) holds the arm at once.
+
+Run: ``sracomp ros2 node [options] [--ros-args -p name:=value --params-file FILE.yaml]``; every
+option is also a ROS 2 parameter of the same name; an option given on the command line wins.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from sracomp.compensation.command import JointCommand
+from sracomp.live.stopping import stop_on_signals
+from sracomp.ros.messages import (
+    ROS2_COMMAND_TOPIC,
+    ROS2_LINK_STATES_TOPIC,
+    TORSO_FRAME,
+    WORLD_FRAME,
+)
+from sracomp.ros.nodecore import NODE_DEFAULTS, NodeSetup, build_node, status_values
+
+DEFAULTS: dict[str, Any] = {
+    **NODE_DEFAULTS,
+    "source": "tf",
+    "world_frame": WORLD_FRAME,
+    "torso_frame": TORSO_FRAME,
+    "link_states_topic": ROS2_LINK_STATES_TOPIC,
+    "pose_topic": "/torso_pose",
+    "joint_states_topic": "/joint_states",
+    "command_topic": ROS2_COMMAND_TOPIC,
+    "controller_joints": "",  # comma-separated: the forward controller's joints, to check
+    "autostart": True,
+}
+SOURCES = ("tf", "link_states", "pose")
+
+
+def parser() -> Any:
+    """The node's options (all also ROS 2 parameters of the same name)."""
+    from sracomp.ros2.rclio import node_options
+
+    return node_options("sracomp ros2 node", __doc__, DEFAULTS)
+
+
+class CommandPublisher:
+    """A LiveLoop sink publishing Float64MultiArray commands; measures the latency from the
+    torso sample's stamp to the publish (ROS clock, s)."""
+
+    def __init__(self, node: Any, topic: str) -> None:
+        from std_msgs.msg import Float64MultiArray
+
+        from sracomp.ros2.rclio import ros_time
+
+        self.node, self.msg_cls, self.now = node, Float64MultiArray, lambda: ros_time(node)
+        self.pub = node.create_publisher(Float64MultiArray, topic, 10)
+        self.latencies: list[float] = []
+        self.last: JointCommand | None = None
+
+    def write(self, cmd: JointCommand) -> None:
+        self.pub.publish(self.msg_cls(data=[float(x) for x in cmd.qdot]))
+        self.last = cmd
+        if not cmd.is_zero and cmd.t > 0.0:
+            self.latencies.append(self.now() - cmd.t)
+            del self.latencies[:-600]
+
+    def close(self) -> None:
+        """Nothing to release (the final zero command was written by the loop)."""
+
+
+def check_controller_joints(setup: NodeSetup, listed: str) -> None:
+    """The forward controller's joints (``controller_joints``, comma-separated) must be the
+    URDF's, in its order: the command's i-th value drives the controller's i-th joint."""
+    from sracomp.errors import ConfigError
+
+    if not listed:
+        return
+    names = [n.strip() for n in listed.split(",") if n.strip()]
+    if names != list(setup.arm.joint_names):
+        raise ConfigError(
+            f"controller_joints {names} differ from the URDF's joints "
+            f"{list(setup.arm.joint_names)} (order matters: the command is in the URDF's order)"
+        )
+
+
+def make_node(args: Any, stop: list[bool]) -> Any:
+    """The lifecycle node (its class is built here: rclpy is imported only when running)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+
+    from sracomp.errors import ConfigError, SracompError
+    from sracomp.live.loop import LiveLoop
+    from sracomp.ros2.rclio import (
+        JointStates,
+        LinkStatesSource,
+        PoseSource,
+        TfSource,
+        declare_parameters,
+    )
+
+    class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
+        """See the module docstring."""
+
+        def __init__(self) -> None:
+            super().__init__("sracomp")
+            declare_parameters(self, args, DEFAULTS)
+            self.args = args
+            self.setup: NodeSetup | None = None
+            self.entities: list[Any] = []
+            self.loop_thread: threading.Thread | None = None
+            self.stop_loop = False
+            self.failure: str | None = None  # why configure failed
+            self.loop_failure: str | None = None  # why the loop ended on its own
+            self.loop: LiveLoop | None = None
+
+        # -------------------------------------------------------------- lifecycle
+        def on_configure(self, state: Any) -> Any:
+            a = self.args
+            try:
+                if a.source not in SOURCES:
+                    raise ConfigError(f"source must be one of {', '.join(SOURCES)}, "
+                                      f"not {a.source!r}")  # fmt: skip
+                setup = build_node(a)
+                check_controller_joints(setup, a.controller_joints)
+            except SracompError as exc:
+                self.get_logger().fatal(f"sracomp: {exc}")
+                self.failure = str(exc)
+                return TransitionCallbackReturn.FAILURE
+            clock = time.monotonic
+            if a.source == "link_states":
+                self.source = LinkStatesSource(self, a.link_states_topic, a.torso_frame, clock)
+            elif a.source == "pose":
+                self.source = PoseSource(self, a.pose_topic, clock)
+            else:
+                self.source = TfSource(self, a.world_frame, a.torso_frame, clock)
+            # a joint state older than the input timeout is never controlled from
+            self.joints = JointStates(self, a.joint_states_topic, setup.arm.joint_names, clock,
+                                      float(a.timeout))  # fmt: skip
+            self.commands = CommandPublisher(self, a.command_topic)
+            self.status_pub = self.create_publisher(DiagnosticArray, "~/status", 2)
+            self.entities = [*self.source.subs, *self.joints.subs, self.commands.pub,
+                             self.status_pub]  # fmt: skip
+            self.setup = setup
+            self.get_logger().info(
+                f"sracomp: configured {a.method} on {setup.arm.name} ({setup.arm.n} joints), "
+                f"torso from {a.source}, commands on {a.command_topic}"
+            )
+            return TransitionCallbackReturn.SUCCESS
+
+        def on_activate(self, state: Any) -> Any:
+            assert self.setup is not None
+            s = self.setup
+            self.stop_loop = False
+            self.loop = LiveLoop(
+                self.source,
+                s.controller,
+                s.q0,
+                [self.commands],
+                s.live,
+                clock=time.monotonic,
+                joints=self.joints.latest,
+                on_status=self.publish_status,
+                on_message=lambda text: self.get_logger().info(text),
+            )
+            self.loop_thread = threading.Thread(target=self._run_loop, name="sracomp-loop",
+                                                daemon=True)  # fmt: skip
+            self.loop_thread.start()
+            self.get_logger().info("sracomp: active, waiting for the wearer to stand still")
+            return TransitionCallbackReturn.SUCCESS
+
+        def on_deactivate(self, state: Any) -> Any:
+            self.halt()
+            self.get_logger().info("sracomp: inactive (zero command sent)")
+            return TransitionCallbackReturn.SUCCESS
+
+        def on_cleanup(self, state: Any) -> Any:
+            self.release()
+            return TransitionCallbackReturn.SUCCESS
+
+        def on_shutdown(self, state: Any) -> Any:
+            self.halt()
+            self.release()
+            return TransitionCallbackReturn.SUCCESS
+
+        def on_error(self, state: Any) -> Any:
+            self.halt()
+            self.release()
+            return TransitionCallbackReturn.SUCCESS
+
+        # ----------------------------------------------------------------- loop
+        def _run_loop(self) -> None:
+            assert self.loop is not None
+            try:
+                self.loop.run(should_stop=lambda: self.stop_loop or stop[0])
+            except Exception as exc:  # the loop sent its zero; the process must end
+                self.loop_failure = f"{type(exc).__name__}: {exc}"
+                self.get_logger().fatal(f"sracomp: the loop stopped: {self.loop_failure}")
+                stop[0] = True
+
+        def halt(self) -> None:
+            """Stop the loop (its last command is a zero) and wait for it."""
+            self.stop_loop = True
+            if self.loop_thread is not None:
+                self.loop_thread.join(timeout=5.0)
+                self.loop_thread = None
+
+        def release(self) -> None:
+            for entity in self.entities:
+                if hasattr(entity, "publish"):
+                    self.destroy_publisher(entity)
+                else:
+                    self.destroy_subscription(entity)
+            self.entities = []
+            self.setup = None
+
+        def publish_status(self, info: dict[str, object]) -> None:
+            values = status_values(info, self.source, self.joints, self.commands.latencies)
+            state = str(info["state"])
+            st = DiagnosticStatus(
+                level=DiagnosticStatus.OK if state == "RUNNING" else DiagnosticStatus.WARN,
+                name="sracomp compensation",
+                message=state,
+                hardware_id="sracomp",
+                values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
+            )
+            msg = DiagnosticArray(status=[st])
+            msg.header.stamp = self.get_clock().now().to_msg()
+            self.status_pub.publish(msg)
+
+        def state_label(self) -> str:
+            return str(self._state_machine.current_state[1])
+
+    return CompensationNode()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the node until a stop signal or a failure; 0 after a clean stop."""
+    from sracomp.errors import SracompError
+    from sracomp.ros2.rclio import import_rclpy, make_executor, split_ros_args
+
+    try:
+        rclpy = import_rclpy()
+    except SracompError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    from rclpy.signals import SignalHandlerOptions
+
+    own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
+    args = parser().parse_args(own)
+    # our own signal handling: the loop ends and sends its zero while the publisher is open,
+    # and only then is ROS shut down
+    rclpy.init(args=["sracomp", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
+    stop = stop_on_signals()
+    code = 0
+    node = None
+    try:
+        node = make_node(args, stop)
+        executor = make_executor()
+        executor.add_node(node)
+        if args.autostart:
+            node.trigger_configure()
+            if node.failure is not None:
+                code = 2
+                return code
+            node.trigger_activate()
+        while not stop[0]:
+            executor.spin_once(timeout_sec=0.05)
+        code = 1 if node.loop_failure is not None else 0
+    except SracompError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.halt()  # the zero command, while the publisher is still open
+            time.sleep(0.1)  # let it go out
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

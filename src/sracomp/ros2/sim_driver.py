@@ -1,0 +1,151 @@
+"""A simulated arm driver (ROS 2), shaped like ros2_control with a forward velocity controller.
+
+For tests and demos without hardware: subscribes to ``/forward_velocity_controller/commands``
+(``std_msgs/Float64MultiArray``, joints in the URDF's order, as
+``forward_command_controller/ForwardCommandController`` takes them), integrates the command
+within the arm's speed and position limits — a command older than ``command_timeout`` counts as
+zero, as a real driver's stale-command stop does — and publishes ``/joint_states`` at ``rate``
+(1 kHz by default, a ros2_control update rate) and, on TF, the mount (``skeleton_t8`` → the
+arm's base frame, on ``/tf_static``) and the EE (base frame → EE frame), so that ``world`` → EE
+is the EE in the world. A command of the wrong length or with a non-finite value is ignored and
+counted, never integrated.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from sracomp.ros.messages import ROS2_COMMAND_TOPIC, TORSO_FRAME
+
+DEFAULTS: dict[str, Any] = {
+    "robot": "gen3lite",
+    "base_frame": "",
+    "ee_frame": "",
+    "mount": "right",
+    "torso_frame": TORSO_FRAME,
+    "command_topic": ROS2_COMMAND_TOPIC,
+    "joint_states_topic": "/joint_states",
+    "rate": 1000.0,
+    "tf_rate": 100.0,
+    "command_timeout": 0.2,
+    "q0": "",
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the simulated driver until a stop signal."""
+    from sracomp.errors import ConfigError, SracompError
+    from sracomp.io.posture_cache import working_posture
+    from sracomp.kinematics.arm import ArmModel
+    from sracomp.kinematics.mount import Mount
+    from sracomp.live.stopping import stop_on_signals
+    from sracomp.ros2.rclio import (
+        BackgroundSpin,
+        declare_parameters,
+        import_rclpy,
+        node_options,
+        split_ros_args,
+        transform_msg,
+    )
+    from sracomp.spatial import matrix_to_quat
+
+    try:
+        rclpy = import_rclpy()
+    except SracompError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from rclpy.signals import SignalHandlerOptions
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    from tf2_msgs.msg import TFMessage
+
+    own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
+    args = node_options("sracomp ros2 driver", __doc__, DEFAULTS).parse_args(own)
+    rclpy.init(args=["sracomp_driver", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
+    stop = stop_on_signals()
+    node = rclpy.create_node("sracomp_sim_driver")
+    try:
+        declare_parameters(node, args, DEFAULTS)
+        arm = ArmModel.load(args.robot, args.base_frame or None, args.ee_frame or None)
+        mount = Mount.preset(args.mount)
+        try:
+            q = (np.array([float(x) for x in str(args.q0).split(",")]) if args.q0
+                 else working_posture(arm, mount).q)  # fmt: skip
+        except ValueError:
+            raise ConfigError(f"q0 must be {arm.n} comma-separated numbers") from None
+        if q.shape != (arm.n,):
+            raise ConfigError(f"q0 needs {arm.n} values")
+        for name in ("rate", "tf_rate", "command_timeout"):
+            if not float(getattr(args, name)) > 0.0:
+                raise ConfigError(f"{name} must be > 0")
+    except SracompError as exc:
+        node.get_logger().fatal(f"sracomp driver: {exc}")
+        node.destroy_node()
+        rclpy.try_shutdown()
+        return 2
+    lim = arm.limits
+    lock = threading.Lock()
+    state: dict[str, Any] = {"cmd": np.zeros(arm.n), "at": -1e9, "ignored": 0}
+
+    def on_command(msg: Any) -> None:
+        data = np.asarray(msg.data, dtype=np.float64)
+        if data.shape != (arm.n,) or not np.all(np.isfinite(data)):
+            state["ignored"] += 1
+            node.get_logger().warn(f"ignoring a command of {data.shape[0]} values "
+                                   f"(or not finite)", throttle_duration_sec=5.0)  # fmt: skip
+            return
+        with lock:
+            state["cmd"], state["at"] = data, time.monotonic()
+
+    node.create_subscription(Float64MultiArray, args.command_topic, on_command, 10)
+    js_pub = node.create_publisher(JointState, args.joint_states_topic, 10)
+    tf_pub = node.create_publisher(TFMessage, "/tf", 10)
+    static_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    static_pub = node.create_publisher(TFMessage, "/tf_static", static_qos)
+    stamp = node.get_clock().now().to_msg()
+    static_pub.publish(TFMessage(transforms=[transform_msg(
+        args.torso_frame, arm.base_frame, stamp, mount.p_hb, matrix_to_quat(mount.r_hb))]))
+    ws = arm.workspace()
+    period, tf_every = 1.0 / float(args.rate), max(1, round(float(args.rate) / float(args.tf_rate)))
+    node.get_logger().info(f"sracomp driver: simulated {arm.name} ({arm.n} joints) on "
+                           f"{args.command_topic}, /joint_states at {float(args.rate):g} Hz")
+    spin = BackgroundSpin(node)
+    last = next_at = time.monotonic()
+    k = 0
+    try:
+        while not stop[0] and rclpy.ok():
+            now = time.monotonic()
+            dt, last = max(0.0, now - last), now
+            with lock:
+                fresh = now - state["at"] <= float(args.command_timeout)
+                cmd = state["cmd"] if fresh else np.zeros(arm.n)
+            qdot = np.clip(cmd, -lim.velocity, lim.velocity)
+            q = np.clip(q + qdot * dt, lim.lower, lim.upper)
+            stamp = node.get_clock().now().to_msg()
+            js = JointState(name=list(arm.joint_names), position=q.tolist(),
+                            velocity=qdot.tolist())  # fmt: skip
+            js.header.stamp = stamp
+            js_pub.publish(js)
+            if k % tf_every == 0:
+                arm.update_pose(q, ws)
+                tf_pub.publish(TFMessage(transforms=[transform_msg(
+                    arm.base_frame, arm.ee_frame, stamp, ws.p, matrix_to_quat(ws.rot))]))
+            k += 1
+            next_at += period
+            time.sleep(max(0.0, next_at - time.monotonic()))
+            if time.monotonic() - next_at > 0.5:  # far behind (a loaded machine): catch up
+                next_at = time.monotonic()
+    finally:
+        spin.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,404 @@
+"""ROS 2 Jazzy integration with real rclpy: bridge player → compensation node → simulated driver.
+
+Runs where rclpy and the message packages built from ros2/msgs import (``make test`` runs it in
+.venv-ros2); skipped elsewhere. DDS stays on the loopback interface (rclio.loopback_env).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros2
+rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("tf2_msgs.msg")
+pytest.importorskip("xsens_mvn_msgs.msg")
+
+from sracomp.ros2.rclio import loopback_env  # noqa: E402
+
+ENV = loopback_env()
+os.environ.update(ENV)  # this process's participant too
+TIMEOUT = 0.1
+RATE = 120.0
+#: tf2_msgs/msg/TFMessage's type hash in ROS 2 Jazzy, as the real package's publishers announce
+#: it (e.g. in `ros2 topic info -v /tf` and in the Zenoh bridge's liveliness tokens).
+JAZZY_TFMESSAGE_HASH = "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
+
+
+class Listener:
+    """The test's own node: commands, status, TF (the EE in the world) and joint states."""
+
+    def __init__(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.qos import DurabilityPolicy, QoSProfile
+        from std_msgs.msg import Float64MultiArray
+        from tf2_msgs.msg import TFMessage
+
+        from sracomp.ros2.rclio import BackgroundSpin
+        from sracomp.ros.nodecore import stamp_seconds
+        from sracomp.ros.tftree import TfTree
+
+        rclpy.init()
+        self.node = rclpy.create_node("sracomp_test")
+        self.lock = threading.Lock()
+        self.commands: list[tuple[float, np.ndarray]] = []
+        self.status: dict[str, str] = {}
+        self.states: list[str] = []
+        self.tree = TfTree(tolerance=math.inf)  # the latest of every link, as tf2's Time(0)
+
+        def on_tf(msg, static=False):
+            with self.lock:
+                for tr in msg.transforms:
+                    t, r = tr.transform.translation, tr.transform.rotation
+                    self.tree.update(tr.header.frame_id, tr.child_frame_id,
+                                     stamp_seconds(tr.header.stamp), (t.x, t.y, t.z),
+                                     (r.w, r.x, r.y, r.z), static)  # fmt: skip
+
+        def on_command(msg):
+            with self.lock:
+                self.commands.append((time.monotonic(), np.array(msg.data)))
+
+        def on_status(msg):
+            with self.lock:
+                self.status = {kv.key: kv.value for kv in msg.status[0].values}
+                self.states.append(msg.status[0].message)
+
+        static = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.subs = [
+            self.node.create_subscription(TFMessage, "/tf", on_tf, 200),
+            self.node.create_subscription(TFMessage, "/tf_static", lambda m: on_tf(m, True),
+                                          static),  # fmt: skip
+            self.node.create_subscription(Float64MultiArray,
+                                          "/forward_velocity_controller/commands",
+                                          on_command, 100),  # fmt: skip
+            self.node.create_subscription(DiagnosticArray, "/sracomp/status", on_status, 10),
+        ]
+        self.spin = BackgroundSpin(self.node)
+
+    def lookup(self, frame: str):
+        with self.lock:
+            return self.tree.lookup("world", frame)
+
+    def reset(self) -> None:
+        with self.lock:
+            self.commands.clear()
+            self.status = {}
+            self.states.clear()
+
+
+@pytest.fixture(scope="module")
+def listener():
+    lis = Listener()
+    yield lis
+    lis.spin.close()
+
+
+def wait_until(ready, what: str, timeout: float = 60.0) -> float:
+    """Poll ``ready()`` until true (seconds waited); fail naming ``what`` after ``timeout``."""
+    start = time.monotonic()
+    while not ready():
+        if time.monotonic() - start > timeout:
+            pytest.fail(f"no {what} within {timeout:g} s")
+        time.sleep(0.05)
+    return time.monotonic() - start
+
+
+def sracomp(*args):
+    """A ``sracomp ros2`` process; output to a file (a full pipe would block its logging)."""
+    log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115 - lives as long as the process
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sracomp", "ros2", *args],
+        env=ENV,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    proc.log = log
+    return proc
+
+
+def output(proc) -> str:
+    proc.log.seek(0)
+    return proc.log.read()
+
+
+def stop(*procs, sig=signal.SIGINT) -> None:
+    """Send ``sig``; each must then exit cleanly (status 0, no traceback) within 30 s."""
+    for proc in procs:
+        proc.send_signal(sig)
+    for proc in procs:
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            pytest.fail(f"{proc.args[3:5]} did not stop on {sig!r}:\n{output(proc)[-3000:]}")
+        text = output(proc)
+        assert proc.returncode == 0, text[-3000:]
+        assert "Traceback" not in text, text[-3000:]
+
+
+def test_built_message_types_have_the_real_type_hashes(listener):
+    """tf2_msgs/TFMessage and xsens_mvn_msgs/LinkStateArray as built from ros2/msgs: the hash a
+    live publisher announces equals the one computed (by rosbags, independently of rosidl) from
+    the published definitions, and TFMessage's equals the real Jazzy package's."""
+    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    from tf2_msgs.msg import TFMessage
+    from xsens_mvn_msgs.msg import LinkStateArray
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    root = os.path.join(os.path.dirname(__file__), "..", "ros2", "msgs", "xsens_mvn_msgs", "msg")
+    for name in ("LinkState", "LinkStateArray"):
+        with open(os.path.join(root, f"{name}.msg")) as f:
+            store.register(get_types_from_msg(f.read(), f"xsens_mvn_msgs/msg/{name}"))
+    node = listener.node
+    pubs = {"/hash_tf": node.create_publisher(TFMessage, "/hash_tf", 1),
+            "/hash_ls": node.create_publisher(LinkStateArray, "/hash_ls", 1)}  # fmt: skip
+    try:
+        announced = {}
+        for topic in pubs:
+            (info,) = node.get_publishers_info_by_topic(topic)
+            announced[topic] = str(info.topic_type_hash)
+    finally:
+        for pub in pubs.values():
+            node.destroy_publisher(pub)
+    assert announced["/hash_tf"] == store.hash_rihs01("tf2_msgs/msg/TFMessage")
+    assert announced["/hash_tf"] == JAZZY_TFMESSAGE_HASH
+    assert announced["/hash_ls"] == store.hash_rihs01("xsens_mvn_msgs/msg/LinkStateArray")
+    print(f"\ntype hashes: TFMessage {announced['/hash_tf']}, "
+          f"LinkStateArray {announced['/hash_ls']}")  # fmt: skip
+
+
+def test_player_node_and_driver(listener, tmp_path):
+    """Sway through the bridge-shaped TF tree: the EE held in the world, the zero command one
+    timeout after the stream ends, the session recorded as MCAP and replayed by `replay`."""
+    from sracomp.kinematics.arm import ArmModel
+
+    listener.reset()
+    ee_frame = ArmModel.builtin("gen3lite").ee_frame
+    bag = tmp_path / "session"
+    capture = _capture_off_loopback(tmp_path)
+    recorder = sracomp("record", "--out", str(bag))
+    driver = sracomp("driver")
+    t_start = time.monotonic()
+    node = sracomp("node", "--method", "ours", "--timeout", str(TIMEOUT), "--rate", str(RATE))
+    wait_until(lambda: listener.status, "status from the node")
+    first_status = time.monotonic() - t_start
+    player = sracomp("play", "--preset", "sway", "--duration", "11")
+    ee, torso, running = [], [], []
+    while player.poll() is None:
+        e, b = listener.lookup(ee_frame), listener.lookup("skeleton_t8")
+        if e is None or b is None:
+            time.sleep(0.02)
+            continue
+        ee.append(e[1])
+        torso.append(b[1])
+        running.append(listener.status.get("state") == "RUNNING")
+        time.sleep(0.02)
+    stopped = time.monotonic()
+    time.sleep(1.0)
+    assert player.returncode == 0, output(player)
+    ee, torso, running = np.array(ee), np.array(torso), np.array(running)
+    assert running.any(), f"the node never ran: {listener.status}\n{output(node)[-3000:]}"
+    start = int(np.argmax(running)) + 25  # half a second after homing
+    err = np.linalg.norm(ee[start:] - ee[start], axis=1)
+    none = np.linalg.norm(torso[start:] - torso[start], axis=1)  # the EE would ride the torso
+    rms_err, rms_none = np.sqrt(np.mean(err**2)), np.sqrt(np.mean(none**2))
+    assert rms_none > 0.01
+    assert rms_err < 0.2 * rms_none
+    with listener.lock:
+        commands = list(listener.commands)
+        status = dict(listener.status)
+    moving = [t for t, c in commands if np.any(c)]
+    zeros = [t for t, c in commands if not np.any(c) and t > stopped - 0.5]
+    assert moving and zeros
+    assert all(np.all(np.isfinite(c)) for _, c in commands)
+    last_moving = max(moving)
+    assert any(t > last_moving for t in zeros)
+    node_reaction = float(status["stale_reaction_ms"]) / 1000.0  # measured by the node itself
+    assert TIMEOUT <= node_reaction <= TIMEOUT + 1.0 / RATE + 0.02
+    stop(node, driver)
+    stop(recorder)
+    packets = capture()
+    # the recorded session: replay reads its TF tree by default
+    out = tmp_path / "replayed"
+    replay = subprocess.run(
+        [sys.executable, "-m", "sracomp", "replay", str(bag), "--method", "ours", "--out",
+         str(out), "--no-figure"],
+        env=ENV, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert replay.returncode == 0, replay.stdout[-2000:] + replay.stderr[-2000:]
+    assert "torso from TF world → skeleton_t8" in replay.stdout + replay.stderr
+    rate = len(moving) / (max(moving) - min(moving))
+    print(
+        f"\nROS 2 loop: EE error RMS {1000 * rms_err:.2f} mm on TF vs {1000 * rms_none:.1f} mm "
+        f"riding the body; commands {rate:.0f} Hz while compensating; TF stamp → command "
+        f"p50 {status['latency_p50_ms']} ms, p99 {status['latency_p99_ms']} ms; zero command "
+        f"{1000 * node_reaction:.0f} ms after the last valid sample; node start → first status "
+        f"{first_status:.1f} s; UDP packets not to 127.0.0.1: {packets}"
+    )
+    if packets is not None:
+        assert packets == 0
+
+
+def _capture_off_loopback(tmp_path):
+    """Count UDP packets to any address but 127.0.0.1 on every interface while the test runs
+    (tcpdump, as root); returns a function that stops the capture and gives the count (None
+    where tcpdump cannot run)."""
+    if shutil.which("tcpdump") is None or os.geteuid() != 0:
+        return lambda: None
+    log = tmp_path / "tcpdump.txt"
+    with open(log, "w") as f:
+        proc = subprocess.Popen(["tcpdump", "-i", "any", "-n", "-q", "-l", "udp and not dst host "
+                                 "127.0.0.1"], stdout=f, stderr=subprocess.DEVNULL)  # fmt: skip
+    time.sleep(1.0)
+
+    def finish():
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=10)
+        return sum(1 for line in log.read_text().splitlines() if " IP" in line)
+
+    return finish
+
+
+def _publish_torso(node, samples):
+    """Publish ``samples`` [(stamp offset s, p, q)] on /link_states at 100 Hz, stamped with the
+    ROS clock plus the offset."""
+    from xsens_mvn_msgs.msg import LinkState, LinkStateArray
+
+    from sracomp.ros2.rclio import set_quat, set_vec, stamp_msg
+
+    pub = node.create_publisher(LinkStateArray, "/link_states", 10)
+    try:
+        for offset, p, q in samples:
+            now = node.get_clock().now().nanoseconds * 1e-9
+            s = LinkState()
+            s.header.stamp, s.header.frame_id = stamp_msg(now + offset), "skeleton_t8"
+            set_vec(s.pose.position, p)
+            set_quat(s.pose.orientation, q)
+            msg = LinkStateArray(states=[s])
+            msg.header.stamp, msg.header.frame_id = s.header.stamp, "world"
+            pub.publish(msg)
+            time.sleep(0.01)
+    finally:
+        node.destroy_publisher(pub)
+
+
+def test_link_states_with_a_nan_and_a_future_stamp(listener):
+    """LinkStateArray source: a NaN pose and a sample stamped 10⁶ s ahead are never followed;
+    the samples after them are (the node stays RUNNING and keeps the EE still)."""
+    listener.reset()
+    driver = sracomp("driver")
+    node = sracomp("node", "--source", "link_states", "--method", "rjm")
+    wait_until(lambda: listener.status, "status from the node")
+    p0, q0 = np.array([0.0, 0.0, 1.3]), np.array([1.0, 0.0, 0.0, 0.0])
+    still = [(0.0, p0, q0)] * 200  # 2 s still: homes
+    _publish_torso(listener.node, still)
+    wait_until(lambda: listener.status.get("state") == "RUNNING", "RUNNING", 20)
+    bad = [(0.0, np.array([np.nan, 0.0, 1.3]), q0), (1e6, p0 + [0.3, 0, 0], q0)]
+    # then 2 cm sideways over a second, held
+    moved = [(0.0, p0 + [0.02 * min(k, 100) / 100, 0.0, 0.0], q0) for k in range(150)]
+    _publish_torso(listener.node, [*still[:20], *bad, *moved])
+    time.sleep(0.6)
+    with listener.lock:
+        commands = [c for _, c in listener.commands]
+        status, states = dict(listener.status), list(listener.states)
+    stop(node, driver)
+    assert all(np.all(np.isfinite(c)) for c in commands)
+    assert int(status["torso_samples_from_the_future"]) >= 1
+    assert states[-1] == "RUNNING", states[-10:]
+    assert any(np.any(c) for c in commands)  # the 2 cm move after the bad samples is followed
+
+
+def _lifecycle(node, name: str, transition: str):
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+
+    if transition == "get":
+        client = node.create_client(GetState, f"/{name}/get_state")
+        request = GetState.Request()
+    else:
+        client = node.create_client(ChangeState, f"/{name}/change_state")
+        request = ChangeState.Request()
+        request.transition = Transition(id=getattr(Transition, f"TRANSITION_{transition}"))
+    try:
+        assert client.wait_for_service(timeout_sec=30), f"no /{name} lifecycle service"
+        future = client.call_async(request)
+        deadline = time.monotonic() + 60
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert future.done(), f"{transition} did not answer"
+        result = future.result()
+    finally:
+        node.destroy_client(client)
+    return result.current_state.label if transition == "get" else result.success
+
+
+def test_lifecycle_transitions(listener):
+    """--no-autostart: nothing is commanded until configure + activate; deactivate ends with a
+    zero command and nothing after it; cleanup and shutdown end the node cleanly."""
+    listener.reset()
+    node = sracomp("node", "--no-autostart", "--method", "rjm")
+    n = listener.node
+    assert _lifecycle(n, "sracomp", "get") == "unconfigured"
+    time.sleep(0.5)
+    assert not listener.commands
+    assert _lifecycle(n, "sracomp", "CONFIGURE")
+    assert _lifecycle(n, "sracomp", "get") == "inactive"
+    assert _lifecycle(n, "sracomp", "ACTIVATE")
+    wait_until(lambda: len(listener.commands) > 10, "commands after activate")
+    assert _lifecycle(n, "sracomp", "DEACTIVATE")
+    time.sleep(0.5)
+    with listener.lock:
+        commands = list(listener.commands)
+    assert not np.any(commands[-1][1])  # the last command is a zero
+    count = len(commands)
+    time.sleep(0.5)
+    assert len(listener.commands) == count  # and none after it
+    assert _lifecycle(n, "sracomp", "CLEANUP")
+    assert _lifecycle(n, "sracomp", "get") == "unconfigured"
+    stop(node)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_every_stop_signal_ends_in_a_zero(listener, sig):
+    """While compensating (non-zero commands), a stop signal: the last command is a zero."""
+    listener.reset()
+    driver = sracomp("driver")
+    node = sracomp("node", "--method", "rjm", "--still-time", "0.5")
+    wait_until(lambda: listener.status, "status from the node")
+    player = sracomp("play", "--preset", "lr", "--loop")
+    try:
+        wait_until(lambda: any(np.any(c) for _, c in list(listener.commands)[-5:]),
+                   "compensating commands", 60)  # fmt: skip
+        stop(node, sig=sig)
+        time.sleep(0.3)
+        with listener.lock:
+            last = listener.commands[-1][1]
+        assert not np.any(last), f"last command after {sig!r}: {last}"
+    finally:
+        stop(player, driver)
+
+
+def test_bad_parameters_are_one_line_errors():
+    """A parameter of the wrong type, a source that does not exist, joints that are not the
+    controller's: exit 2, one line naming it, no traceback."""
+    cases = [
+        (["--ros-args", "-p", "rate:=abc"], "rate"),
+        (["--source", "bogus"], "source must be one of"),
+        (["--controller-joints", "a,b,c"], "controller_joints"),
+    ]
+    for args, needle in cases:
+        proc = sracomp("node", *args)
+        assert proc.wait(timeout=120) == 2, output(proc)
+        text = output(proc)
+        assert needle in text and "Traceback" not in text, text[-2000:]
