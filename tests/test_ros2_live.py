@@ -191,8 +191,9 @@ def test_player_node_and_driver(listener, tmp_path):
     driver = sracomp("driver")
     t_start = time.monotonic()
     node = sracomp("node", "--method", "ours", "--timeout", str(TIMEOUT), "--rate", str(RATE))
+    wait_until(lambda: listener.commands, "a first command from the node")
+    first_command = time.monotonic() - t_start
     wait_until(lambda: listener.status, "status from the node")
-    first_status = time.monotonic() - t_start
     player = sracomp("play", "--preset", "sway", "--duration", "11")
     ee, torso, running = [], [], []
     while player.poll() is None:
@@ -243,8 +244,8 @@ def test_player_node_and_driver(listener, tmp_path):
         f"\nROS 2 loop: EE error RMS {1000 * rms_err:.2f} mm on TF vs {1000 * rms_none:.1f} mm "
         f"riding the body; commands {rate:.0f} Hz while compensating; TF stamp → command "
         f"p50 {status['latency_p50_ms']} ms, p99 {status['latency_p99_ms']} ms; zero command "
-        f"{1000 * node_reaction:.0f} ms after the last valid sample; node start → first status "
-        f"{first_status:.1f} s; UDP packets not to 127.0.0.1: {packets}"
+        f"{1000 * node_reaction:.0f} ms after the last valid sample; node start → first command "
+        f"{first_command:.1f} s; UDP packets not to 127.0.0.1: {packets}"
     )
     if packets is not None:
         assert packets == 0

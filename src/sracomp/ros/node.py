@@ -31,7 +31,7 @@ from sracomp.ros.messages import (
     TORSO_FRAME,
     WORLD_FRAME,
 )
-from sracomp.ros.nodecore import NODE_DEFAULTS, build_node, status_values
+from sracomp.ros.nodecore import NODE_DEFAULTS, answers_a_sample, build_node, status_values
 
 DEFAULTS: dict[str, Any] = {
     **NODE_DEFAULTS,
@@ -73,7 +73,7 @@ class CommandPublisher:
             return
         self.pub.publish(self.msg_cls(data=[float(x) for x in cmd.qdot]))
         self.last = cmd
-        if not cmd.is_zero and cmd.t > 0.0:
+        if answers_a_sample(cmd):
             self.latencies.append(self.rospy.get_time() - cmd.t)
             del self.latencies[:-600]
 

@@ -131,6 +131,13 @@ class JointStateBuffer:
             return self._q.copy()
 
 
+def answers_a_sample(cmd: Any) -> bool:
+    """True for a command that is a controller step's answer to the torso sample stamped
+    ``cmd.t`` — the ones whose stamp → publish latency means something — and not one of the
+    loop's own holds, brakes or stops (those carry a reason)."""
+    return not cmd.reason and cmd.t > 0.0
+
+
 def stamp_seconds(stamp: Any) -> float:
     """A ROS time stamp in s: ROS 1's (secs, nsecs; to_sec) or ROS 2's (sec, nanosec)."""
     if hasattr(stamp, "nanosec"):

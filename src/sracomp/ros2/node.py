@@ -40,7 +40,13 @@ from sracomp.ros.messages import (
     TORSO_FRAME,
     WORLD_FRAME,
 )
-from sracomp.ros.nodecore import NODE_DEFAULTS, NodeSetup, build_node, status_values
+from sracomp.ros.nodecore import (
+    NODE_DEFAULTS,
+    NodeSetup,
+    answers_a_sample,
+    build_node,
+    status_values,
+)
 
 DEFAULTS: dict[str, Any] = {
     **NODE_DEFAULTS,
@@ -81,7 +87,7 @@ class CommandPublisher:
     def write(self, cmd: JointCommand) -> None:
         self.pub.publish(self.msg_cls(data=[float(x) for x in cmd.qdot]))
         self.last = cmd
-        if not cmd.is_zero and cmd.t > 0.0:
+        if answers_a_sample(cmd):
             self.latencies.append(self.now() - cmd.t)
             del self.latencies[:-600]
 
@@ -268,6 +274,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     args = parser().parse_args(own)
+    # the loop thread must get the interpreter soon after a sample arrives, while the executor
+    # thread handles the bridge's TF flood: hand it over every 0.5 ms instead of 5 ms
+    sys.setswitchinterval(5e-4)
     # our own signal handling: the loop ends and sends its zero while the publisher is open,
     # and only then is ROS shut down
     rclpy.init(args=["sracomp", *ros_args], signal_handler_options=SignalHandlerOptions.NO)

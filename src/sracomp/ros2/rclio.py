@@ -11,7 +11,6 @@ everything handed to sracomp is w, x, y, z.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -248,8 +247,10 @@ def make_executor() -> Any:
 
 class BackgroundSpin:
     """Spin ``node``'s callbacks on a thread of their own while the caller's loop runs;
-    :meth:`close` stops the executor, waits for the thread, destroys the node and shuts rclpy
-    down (in that order: no callback runs on a destroyed node)."""
+    :meth:`close` ends the thread, destroys the node and shuts rclpy down, in that order (no
+    callback runs on a destroyed node). The thread spins in short ``spin_once`` steps and
+    checks a flag between them: the EventsExecutor's own ``shutdown`` while ``spin`` runs
+    hangs (rclpy 7.1.6, seen here), a flag does not."""
 
     def __init__(self, node: Any) -> None:
         import threading
@@ -257,19 +258,18 @@ class BackgroundSpin:
         self.node = node
         self.executor = make_executor()
         self.executor.add_node(node)
+        self._stop = False
         self.thread = threading.Thread(target=self._spin, name="rclpy-spin", daemon=True)
         self.thread.start()
 
     def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        with contextlib.suppress(ExternalShutdownException):
-            self.executor.spin()
+        while not self._stop:
+            self.executor.spin_once(timeout_sec=0.05)
 
     def close(self) -> None:
         import rclpy
 
-        self.executor.shutdown(timeout_sec=1.0)
-        self.thread.join(timeout=2.0)
+        self._stop = True
+        self.thread.join(timeout=5.0)
         self.node.destroy_node()
         rclpy.try_shutdown()

@@ -43,7 +43,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Record until a stop signal (or ``--duration`` s)."""
     from sracomp.errors import SracompError
     from sracomp.live.stopping import stop_on_signals
-    from sracomp.ros2.rclio import BackgroundSpin, import_rclpy, node_options, split_ros_args
+    from sracomp.ros2.rclio import (
+        BackgroundSpin,
+        declare_parameters,
+        import_rclpy,
+        node_options,
+        split_ros_args,
+    )
 
     try:
         rclpy = import_rclpy()
@@ -58,24 +64,28 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     args = node_options("sracomp ros2 record", __doc__, DEFAULTS).parse_args(own)
-    if not args.out:
-        print("error: --out FOLDER is needed (the bag to write)", file=sys.stderr)
-        return 2
-    out = Path(args.out)
-    partial = out.with_name(out.name + ".partial")
-    for p in (out, partial):
-        if p.exists():
-            print(f"error: {p} exists; choose a new name (bags are never overwritten)",
-                  file=sys.stderr)  # fmt: skip
-            return 2
-    store = typestore(True)
-    writer = Writer(partial, version=9, storage_plugin=StoragePlugin.MCAP)
-    writer.open()
-    lock = threading.Lock()
-    counts = dict.fromkeys(TOPICS, 0)
     rclpy.init(args=["sracomp_record", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
     stop = stop_on_signals()
     node = rclpy.create_node("sracomp_recorder")
+    try:
+        declare_parameters(node, args, DEFAULTS)
+        if not args.out:
+            raise SracompError("--out FOLDER is needed (the bag to write)")
+        out = Path(args.out)
+        partial = out.with_name(out.name + ".partial")
+        for p in (out, partial):
+            if p.exists():
+                raise SracompError(f"{p} exists; choose a new name (bags are never overwritten)")
+        store = typestore(True)
+        writer = Writer(partial, version=9, storage_plugin=StoragePlugin.MCAP)
+        writer.open()
+    except SracompError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        node.destroy_node()
+        rclpy.try_shutdown()
+        return 2
+    lock = threading.Lock()
+    counts = dict.fromkeys(TOPICS, 0)
     for topic, ros_type in TOPICS.items():
         conn = writer.add_connection(topic, ros_type, typestore=store)
 

@@ -26,6 +26,7 @@ def _start(kind: str, options: list[str], env: dict[str, str]) -> subprocess.Pop
 def main(argv: Sequence[str] | None = None) -> int:
     """Run driver + node + player (+ recorder) until the motion ends or Ctrl-C."""
     from sracomp.errors import SracompError
+    from sracomp.live.stopping import stop_on_signals
     from sracomp.ros2.rclio import import_rclpy, loopback_env
 
     p = argparse.ArgumentParser(prog="sracomp ros2 sim", description=__doc__.splitlines()[0])
@@ -55,21 +56,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.duration > 0:
         play += ["--duration", str(args.duration)]
     player = _start("play", play, env)
-    code = 0
+    procs.append(player)
+    stop = stop_on_signals()  # Ctrl-C, kill, …: every child gets SIGINT and sends its zero
     try:
-        code = player.wait()
-    except KeyboardInterrupt:
-        player.send_signal(signal.SIGINT)
-        player.wait()
+        while not stop[0] and player.poll() is None:
+            time.sleep(0.1)
     finally:
-        for proc in reversed(procs):  # node and driver first: the recorder sees their zeros
+        for proc in reversed(procs):  # player, node, driver, then the recorder (sees the zeros)
             if proc.poll() is None:
                 proc.send_signal(signal.SIGINT)
             try:
                 proc.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 os.kill(proc.pid, signal.SIGKILL)
-    return code or max((proc.returncode or 0) for proc in procs)
+    if any(proc.returncode for proc in procs if proc is not player):
+        return 1  # a node failed (its own output says why)
+    return 0 if stop[0] else int(player.returncode or 0)
 
 
 if __name__ == "__main__":
