@@ -403,3 +403,40 @@ def test_bad_parameters_are_one_line_errors():
         assert proc.wait(timeout=120) == 2, output(proc)
         text = output(proc)
         assert needle in text and "Traceback" not in text, text[-2000:]
+
+
+def test_tf_bytes_parser_against_rclpy_serializer():
+    """sracomp.ros2.cdr reads what rclpy's typesupport serializes: frame names of every
+    length (alignment), a leading '/', stamps and poses; ``wanted`` filters; truncated bytes
+    are a CdrError, never a wrong transform."""
+    from geometry_msgs.msg import TransformStamped
+    from rclpy.serialization import serialize_message
+    from tf2_msgs.msg import TFMessage
+
+    from sracomp.ros2.cdr import CdrError, tf_links
+
+    rng = np.random.default_rng(5)
+    msg, expected = TFMessage(), []
+    for i in range(9):
+        tr = TransformStamped()
+        tr.header.stamp.sec, tr.header.stamp.nanosec = int(rng.integers(0, 2**31)), 1000 * i + 7
+        tr.header.frame_id = "/" * (i % 2) + "p" * i
+        tr.child_frame_id = f"child_{'x' * i}_ü"
+        p, q = rng.normal(size=3), rng.normal(size=4)
+        tr.transform.translation.x, tr.transform.translation.y, tr.transform.translation.z = p
+        r = tr.transform.rotation
+        r.x, r.y, r.z, r.w = q
+        msg.transforms.append(tr)
+        expected.append(("p" * i, tr.child_frame_id, tr.header.stamp.sec + 1e-9 * (1000 * i + 7),
+                         tuple(p), (q[3], q[0], q[1], q[2])))  # fmt: skip
+    data = serialize_message(msg)
+    links = tf_links(data)
+    assert [(a, b) for a, b, *_ in links] == [(a, b) for a, b, *_ in expected]
+    for got, want in zip(links, expected, strict=True):
+        assert got[2] == pytest.approx(want[2], abs=1e-9)
+        assert np.array_equal(got[3], want[3]) and np.array_equal(got[4], want[4])
+    assert [b for _, b, *_ in tf_links(data, {expected[3][1]})] == [expected[3][1]]
+    assert tf_links(serialize_message(TFMessage())) == []
+    for cut in (3, 9, len(data) // 2, len(data) - 1):
+        with pytest.raises(CdrError):
+            tf_links(data[:cut])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import signal
 import sys
@@ -183,6 +184,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"(joints held: {1000 * summary.rms_none_error:.2f} mm)"
         )
     console.print(line)
+    console.print(f"sracomp summary: {json.dumps(summary.report())}", highlight=False)
     return 0
 
 

@@ -143,9 +143,36 @@ class LiveSummary:
     out_of_reach: int = 0  # running samples whose torso pose puts the home EE out of reach
     latencies: list[float] = field(default_factory=list)  # s, arrival → command written
     stale_reactions: list[float] = field(default_factory=list)  # s, last valid sample → zero
-    ee_errors: list[float] = field(default_factory=list)  # m, simulated arm, while running
+    # m, while running: the simulated arm's, or with measured joints the arm's as read back
+    # (EE at the sample's torso pose and the joints the step was computed from)
+    ee_errors: list[float] = field(default_factory=list)
     none_errors: list[float] = field(default_factory=list)  # m, joints held at home instead
     messages: list[str] = field(default_factory=list)
+    steps: int = 0  # controller steps answered while running
+    first_step_at: float = math.nan  # loop clock (s) of the first and the last of them
+    last_step_at: float = math.nan
+
+    def report(self) -> dict[str, float | int | None]:
+        """The figures a live benchmark compares (sracomp run, the ROS 1 and ROS 2 nodes print
+        them as ``sracomp summary: {json}`` when they stop): controller steps per second while
+        running, arrival → command latency p50 / p99 (ms, the loop's own clock), the EE error
+        RMS (mm; simulated, or of the arm as read back) and with the joints held."""
+
+        def ms(values: Sequence[float], pct: float) -> float | None:
+            return round(1000 * float(np.percentile(values, pct)), 3) if values else None
+
+        span = self.last_step_at - self.first_step_at
+        return {
+            "steps": self.steps,
+            "steps_per_s": round((self.steps - 1) / span, 1) if span > 0 else None,
+            "latency_p50_ms": ms(self.latencies, 50),
+            "latency_p99_ms": ms(self.latencies, 99),
+            "ee_rms_mm": round(1000 * self.rms_ee_error, 3) if self.ee_errors else None,
+            "held_rms_mm": round(1000 * self.rms_none_error, 3) if self.none_errors else None,
+            "commands": self.commands,
+            "homings": self.homings,
+            "rejected": self.rejected,
+        }
 
     @staticmethod
     def _rms(values: Sequence[float]) -> float:
@@ -404,10 +431,15 @@ class LiveLoop:
             self._say("valid samples again: compensating")
             self._stale_announced = False
         self._emit(sample.t, qdot, status.name or "OK", "", now)
+        self.summary.steps += 1
+        if math.isnan(self.summary.first_step_at):
+            self.summary.first_step_at = now
+        self.summary.last_step_at = now
         if not math.isnan(self.source.last_arrival):
             self.summary.latencies.append(self.clock() - self.source.last_arrival)
-        if self.simulate and self._home_ee is not None and self._q_home is not None:
-            ee = self.arm.ee_world(sample)
+        measured = self._joints is not None  # the arm's joints as read back (ROS, --joints)
+        if (self.simulate or measured) and self._home_ee is not None and self._q_home is not None:
+            ee = self.arm.ee_world(sample, q_meas if measured else None)
             self.summary.ee_errors.append(float(np.linalg.norm(ee - self._home_ee)))
             held = self.arm.ee_world(sample, self._q_home)
             self.summary.none_errors.append(float(np.linalg.norm(held - self._home_ee)))
@@ -502,6 +534,7 @@ class LiveLoop:
                 "skipped": s.skipped,
                 "latency_ms": 1000 * float(np.mean(s.latencies[-60:])) if s.latencies else None,
                 "ee_error_mm": 1000 * s.ee_errors[-1] if s.ee_errors else None,
+                "ee_error_rms_mm": 1000 * s.rms_ee_error if s.ee_errors else None,
                 "stale_reaction_ms": (1000 * s.stale_reactions[-1] if s.stale_reactions else None),
                 "controller": self.controller.status.name,
             }

@@ -31,7 +31,14 @@ from sracomp.ros.messages import (
     TORSO_FRAME,
     WORLD_FRAME,
 )
-from sracomp.ros.nodecore import NODE_DEFAULTS, answers_a_sample, build_node, status_values
+from sracomp.ros.nodecore import (
+    NODE_DEFAULTS,
+    answers_a_sample,
+    build_node,
+    final_report,
+    process_age,
+    status_values,
+)
 
 DEFAULTS: dict[str, Any] = {
     **NODE_DEFAULTS,
@@ -67,15 +74,17 @@ class CommandPublisher:
         self.pub = rospy.Publisher(topic, Float64MultiArray, queue_size=10, tcp_nodelay=True)
         self.latencies: list[float] = []
         self.last: JointCommand | None = None
+        self.first_command_age: float | None = None  # s after the process started
 
     def write(self, cmd: JointCommand) -> None:
         if self.rospy.is_shutdown():
             return
         self.pub.publish(self.msg_cls(data=[float(x) for x in cmd.qdot]))
         self.last = cmd
+        if self.first_command_age is None:
+            self.first_command_age = process_age()
         if answers_a_sample(cmd):
             self.latencies.append(self.rospy.get_time() - cmd.t)
-            del self.latencies[:-600]
 
     def close(self) -> None:
         """Nothing to release (the final zero command was written by the loop)."""
@@ -150,7 +159,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{args.command_topic}"
     )
     try:
-        loop.run(should_stop=lambda: stop[0] or rospy.is_shutdown())
+        summary = loop.run(should_stop=lambda: stop[0] or rospy.is_shutdown())
+        rospy.loginfo(final_report(summary, commands.latencies, commands.first_command_age))
     finally:
         time.sleep(0.1)  # let the last zero command go out
         if session is not None:

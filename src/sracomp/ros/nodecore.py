@@ -108,8 +108,11 @@ class JointStateBuffer:
         self.clock = clock
         self.max_age = max_age
 
-    def offer(self, names: Sequence[str], positions: Sequence[float]) -> None:
-        """One ``sensor_msgs/JointState``'s names and positions (rad)."""
+    def offer(
+        self, names: Sequence[str], positions: Sequence[float], at: float | None = None
+    ) -> None:
+        """One ``sensor_msgs/JointState``'s names and positions (rad), received at ``at``
+        (``clock``'s s; default now)."""
         index = {n: i for i, n in enumerate(names)}
         if not all(n in index for n in self.names) or len(positions) < len(names):
             self.incomplete += 1
@@ -117,7 +120,7 @@ class JointStateBuffer:
         q = np.array([positions[index[n]] for n in self.names], dtype=np.float64)
         with self._lock:
             self._q = q
-            self._at = self.clock()
+            self._at = self.clock() if at is None else at
 
     def latest(self) -> FloatArray | None:
         """The newest joint positions (rad, URDF order), or None when none arrived within
@@ -162,23 +165,37 @@ class TfTorso(NewestSample):
         self.world, self.torso, self.clock = world.lstrip("/"), torso.lstrip("/"), clock
         self.tree = TfTree()
 
-    def on_tf(self, transforms: Sequence[Any], static: bool = False) -> None:
-        """One TF message's transforms (ROS 1 and ROS 2 have the same fields): recorded; when
-        one of them is on the torso's chain and the chain is complete, the torso's world pose
-        is offered."""
-        children = set()
-        for tr in transforms:
-            t, r = tr.transform.translation, tr.transform.rotation
-            child = tr.child_frame_id.lstrip("/")
-            children.add(child)
-            self.tree.update(tr.header.frame_id, child, stamp_seconds(tr.header.stamp),
-                             (t.x, t.y, t.z), (r.w, r.x, r.y, r.z), static)  # fmt: skip
+    def wanted(self) -> set[str] | None:
+        """The child frames worth recording: once the torso's chain is known only its links
+        (the bridge sends 23 transforms per update, 5 of them on T8's chain); until then, and
+        whenever it breaks, every one (None)."""
         chain = self.tree.chain(self.world, self.torso)
-        if not chain or children.isdisjoint(chain):
+        return set(chain) if chain else None
+
+    def on_links(self, links: Sequence[tuple[Any, ...]], static: bool = False) -> None:
+        """Transforms (parent, child, stamp s, position m, quaternion w, x, y, z), recorded;
+        when the torso's chain is complete its world pose is offered."""
+        if not links:
             return
+        for parent, child, stamp, p, q in links:
+            self.tree.update(parent, child, stamp, p, q, static)
         found = self.tree.lookup(self.world, self.torso)
         if found is not None:
             self.offer(TorsoSample(found[0], found[1], found[2]), self.clock())
+
+    def on_tf(self, transforms: Sequence[Any], static: bool = False) -> None:
+        """One TF message's transforms as message objects (ROS 1 and ROS 2 have the same
+        fields), those :meth:`wanted` handed to :meth:`on_links`."""
+        wanted = self.wanted()
+        links = []
+        for tr in transforms:
+            child = tr.child_frame_id.lstrip("/")
+            if wanted is None or child in wanted:
+                t, r = tr.transform.translation, tr.transform.rotation
+                links.append((tr.header.frame_id.lstrip("/"), child,
+                              stamp_seconds(tr.header.stamp), (t.x, t.y, t.z),
+                              (r.w, r.x, r.y, r.z)))  # fmt: skip
+        self.on_links(links, static)
 
 
 @dataclass
@@ -239,6 +256,32 @@ def build_node(args: argparse.Namespace) -> NodeSetup:
     return NodeSetup(arm, mount, controller, live, q0)
 
 
+def process_age() -> float:
+    """Seconds since this process started (Linux: /proc), for start-up → first command."""
+    import os
+
+    with open("/proc/self/stat") as f:
+        start_ticks = float(f.read().rsplit(")", 1)[1].split()[19])
+    with open("/proc/uptime") as f:
+        uptime = float(f.read().split()[0])
+    return uptime - start_ticks / os.sysconf("SC_CLK_TCK")
+
+
+def final_report(
+    summary: Any, stamp_latencies: Sequence[float], first_command_age: float | None
+) -> str:
+    """A node's last line: ``sracomp summary: {json}`` — the loop's report plus the stamp →
+    command latency p50 / p99 (ms, ROS clock) and the process start → first command time (s)."""
+    import json
+
+    out = dict(summary.report())
+    lat = np.asarray(stamp_latencies, dtype=np.float64) * 1000.0
+    out["stamp_to_command_p50_ms"] = round(float(np.percentile(lat, 50)), 3) if lat.size else None
+    out["stamp_to_command_p99_ms"] = round(float(np.percentile(lat, 99)), 3) if lat.size else None
+    out["first_command_s"] = None if first_command_age is None else round(first_command_age, 2)
+    return f"sracomp summary: {json.dumps(out)}"
+
+
 def status_values(
     info: dict[str, object], source: Any, joints: JointStateBuffer, latencies: Sequence[float]
 ) -> dict[str, object]:
@@ -257,6 +300,9 @@ def status_values(
         "latency_p99_ms": f"{np.percentile(recent, 99):.3f}" if recent.size else "",
         "stale_reaction_ms": (
             "" if info["stale_reaction_ms"] is None else f"{info['stale_reaction_ms']:.1f}"
+        ),
+        "ee_error_rms_mm": (
+            "" if info.get("ee_error_rms_mm") is None else f"{info['ee_error_rms_mm']:.3f}"
         ),
         "torso_samples_dropped": source.dropped,
         "torso_samples_from_the_future": source.future,

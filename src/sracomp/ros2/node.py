@@ -45,6 +45,8 @@ from sracomp.ros.nodecore import (
     NodeSetup,
     answers_a_sample,
     build_node,
+    final_report,
+    process_age,
     status_values,
 )
 
@@ -83,13 +85,15 @@ class CommandPublisher:
         self.pub = node.create_publisher(Float64MultiArray, topic, 10)
         self.latencies: list[float] = []
         self.last: JointCommand | None = None
+        self.first_command_age: float | None = None  # s after the process started
 
     def write(self, cmd: JointCommand) -> None:
         self.pub.publish(self.msg_cls(data=[float(x) for x in cmd.qdot]))
         self.last = cmd
+        if self.first_command_age is None:
+            self.first_command_age = process_age()
         if answers_a_sample(cmd):
             self.latencies.append(self.now() - cmd.t)
-            del self.latencies[:-600]
 
     def close(self) -> None:
         """Nothing to release (the final zero command was written by the loop)."""
@@ -218,7 +222,9 @@ def make_node(args: Any, stop: list[bool]) -> Any:
         def _run_loop(self) -> None:
             assert self.loop is not None
             try:
-                self.loop.run(should_stop=lambda: self.stop_loop or stop[0])
+                summary = self.loop.run(should_stop=lambda: self.stop_loop or stop[0])
+                self.get_logger().info(final_report(summary, self.commands.latencies,
+                                                    self.commands.first_command_age))
             except Exception as exc:  # the loop sent its zero; the process must end
                 self.loop_failure = f"{type(exc).__name__}: {exc}"
                 self.get_logger().fatal(f"sracomp: the loop stopped: {self.loop_failure}")
@@ -263,7 +269,7 @@ def make_node(args: Any, stop: list[bool]) -> Any:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the node until a stop signal or a failure; 0 after a clean stop."""
     from sracomp.errors import SracompError
-    from sracomp.ros2.rclio import import_rclpy, make_executor, split_ros_args
+    from sracomp.ros2.rclio import import_rclpy, make_executor, spin_until, split_ros_args
 
     try:
         rclpy = import_rclpy()
@@ -293,8 +299,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 code = 2
                 return code
             node.trigger_activate()
-        while not stop[0]:
-            executor.spin_once(timeout_sec=0.05)
+        spin_until(executor, lambda: stop[0])
         code = 1 if node.loop_failure is not None else 0
     except SracompError as exc:
         print(f"error: {exc}", file=sys.stderr)

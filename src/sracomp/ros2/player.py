@@ -62,8 +62,8 @@ def link_state_array(stamp: Any, frame: Any, world: str) -> Any:
 
 
 def tf_messages(stamp: Any, frame: Any, world: str, shape: str) -> list[Any]:
-    """One frame's TF messages: the bridge's tree (one per transform, torso first, root last:
-    not in tree order, as the bridge's hash map sends them) or one direct message."""
+    """One frame's TF messages: the bridge's tree (one message per transform, root first) or
+    one direct message, all stamped ``stamp``."""
     from tf2_msgs.msg import TFMessage
 
     from sracomp.ros.tftree import relative_to_parents
@@ -74,12 +74,11 @@ def tf_messages(stamp: Any, frame: Any, world: str, shape: str) -> list[Any]:
             transform_msg(world, name, stamp, frame.position[k], frame.orientation[k])
             for k, name in enumerate(BRIDGE_FRAMES)])]  # fmt: skip
     p_rel, q_rel = relative_to_parents(frame.position, frame.orientation, BRIDGE2_PARENT_INDEX)
-    order = sorted(range(len(BRIDGE_FRAMES)), key=lambda k: -k)
     return [
         TFMessage(transforms=[transform_msg(
             world if BRIDGE2_PARENT_INDEX[k] < 0 else BRIDGE_FRAMES[BRIDGE2_PARENT_INDEX[k]],
             BRIDGE_FRAMES[k], stamp, p_rel[k], q_rel[k])])
-        for k in order
+        for k in range(len(BRIDGE_FRAMES))
     ]  # fmt: skip
 
 
@@ -143,8 +142,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 k = 0
             if float(args.duration) > 0 and time.monotonic() - start >= float(args.duration):
                 break
-            stamp = node.get_clock().now().to_msg()
-            for msg in tf_messages(stamp, frames[k], args.world_frame, args.tf_shape):
+            msgs = tf_messages(None, frames[k], args.world_frame, args.tf_shape)
+            stamp = node.get_clock().now().to_msg()  # stamped when built, just before sending
+            for msg in msgs:
+                for tr in msg.transforms:
+                    tr.header.stamp = stamp
                 tf_pub.publish(msg)
             if ls_pub is not None:
                 ls_pub.publish(link_state_array(stamp, frames[k], args.world_frame))

@@ -144,21 +144,33 @@ def sample_from_state(state: Any) -> TorsoSample:
 
 
 class TfSource(TfTorso):
-    """The torso from ``/tf`` and ``/tf_static`` (the bridge's tree, or a direct transform)."""
+    """The torso from ``/tf`` and ``/tf_static`` (the bridge's tree, or a direct transform),
+    read from the serialized messages (:mod:`sracomp.ros2.cdr`: only the torso chain's
+    transforms are unpacked). A message that does not parse is counted (``malformed``)."""
 
     def __init__(self, node: Any, world: str, torso: str, clock: Callable[[], float]) -> None:
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from tf2_msgs.msg import TFMessage
 
         super().__init__(world, torso, clock, ros_now=lambda: ros_time(node))
+        self.malformed = 0
         static_qos = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                                 reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
+        on_static = lambda data: self._on_raw(data, True)  # noqa: E731
         self.subs = [
-            node.create_subscription(TFMessage, "/tf", lambda m: self.on_tf(m.transforms), 100),
-            node.create_subscription(
-                TFMessage, "/tf_static", lambda m: self.on_tf(m.transforms, True), static_qos
-            ),
+            node.create_subscription(TFMessage, "/tf", self._on_raw, 100, raw=True),
+            node.create_subscription(TFMessage, "/tf_static", on_static, static_qos, raw=True),
         ]
+
+    def _on_raw(self, data: bytes, static: bool = False) -> None:
+        from sracomp.ros2.cdr import CdrError, tf_links
+
+        try:
+            links = tf_links(data, self.wanted())
+        except CdrError:
+            self.malformed += 1
+            return
+        self.on_links(links, static)
 
 
 class LinkStatesSource(NewestSample):
@@ -199,7 +211,11 @@ class PoseSource(NewestSample):
 
 
 class JointStates(JointStateBuffer):
-    """The newest ``sensor_msgs/JointState`` on ``topic``, in the arm's joint order."""
+    """The newest ``sensor_msgs/JointState`` on ``topic``, in the arm's joint order.
+
+    A driver may publish at 1 kHz while the loop reads at the torso's rate: each message is
+    kept as its serialized bytes and only the newest is decoded, when the loop asks
+    (:meth:`latest`); its age is counted from its arrival."""
 
     def __init__(
         self,
@@ -209,22 +225,40 @@ class JointStates(JointStateBuffer):
         clock: Callable[[], float],
         max_age: float | None,
     ) -> None:
+        import threading
+
         from sensor_msgs.msg import JointState
 
         super().__init__(joint_names, clock, max_age)
-        self.subs = [
-            node.create_subscription(
-                JointState, topic, lambda m: self.offer(m.name, m.position), 10
-            )
-        ]
+        self._raw: tuple[bytes, float] | None = None
+        self._raw_lock = threading.Lock()
+        self._cls = JointState
+        self.subs = [node.create_subscription(JointState, topic, self._on_raw, 10, raw=True)]
+
+    def _on_raw(self, data: bytes) -> None:
+        with self._raw_lock:
+            self._raw = (data, self.clock())
+
+    def latest(self) -> FloatArray | None:
+        """Decode the newest state (if a new one came), then as JointStateBuffer.latest."""
+        from rclpy.serialization import deserialize_message
+
+        with self._raw_lock:
+            raw, self._raw = self._raw, None
+        if raw is not None:
+            msg = deserialize_message(raw[0], self._cls)
+            self.offer(msg.name, msg.position, at=raw[1])
+        return super().latest()
 
 
 def transform_msg(parent: str, child: str, stamp: Any, p: FloatArray, q: FloatArray) -> Any:
-    """geometry_msgs/TransformStamped of a pose (m; quaternion w, x, y, z)."""
+    """geometry_msgs/TransformStamped of a pose (m; quaternion w, x, y, z); ``stamp`` None
+    leaves it zero, to be set when sent."""
     from geometry_msgs.msg import TransformStamped
 
     msg = TransformStamped()
-    msg.header.stamp = stamp
+    if stamp is not None:
+        msg.header.stamp = stamp
     msg.header.frame_id = parent
     msg.child_frame_id = child
     set_vec(msg.transform.translation, p)
@@ -245,12 +279,24 @@ def make_executor() -> Any:
     return EventsExecutor()
 
 
+def spin_until(executor: Any, done: Callable[[], bool], step: float = 0.05) -> None:
+    """Run ``executor``'s callbacks until ``done()``, checked every ``step`` s. Each step is one
+    ``spin_until_future_complete`` on a future that never completes: the callbacks of a step
+    run without returning to Python between them (with the EventsExecutor, half the CPU of
+    one ``spin_once`` per callback, measured here, and no backlog at the bridge's rates)."""
+    from rclpy.task import Future
+
+    never = Future()
+    while not done():
+        executor.spin_until_future_complete(never, timeout_sec=step)
+
+
 class BackgroundSpin:
     """Spin ``node``'s callbacks on a thread of their own while the caller's loop runs;
     :meth:`close` ends the thread, destroys the node and shuts rclpy down, in that order (no
-    callback runs on a destroyed node). The thread spins in short ``spin_once`` steps and
-    checks a flag between them: the EventsExecutor's own ``shutdown`` while ``spin`` runs
-    hangs (rclpy 7.1.6, seen here), a flag does not."""
+    callback runs on a destroyed node). The thread spins in short steps and checks a flag
+    between them (:func:`spin_until`): the EventsExecutor's own ``shutdown`` while ``spin``
+    runs hangs (rclpy 7.1.6, seen here), a flag does not."""
 
     def __init__(self, node: Any) -> None:
         import threading
@@ -263,8 +309,7 @@ class BackgroundSpin:
         self.thread.start()
 
     def _spin(self) -> None:
-        while not self._stop:
-            self.executor.spin_once(timeout_sec=0.05)
+        spin_until(self.executor, lambda: self._stop)
 
     def close(self) -> None:
         import rclpy

@@ -1,0 +1,151 @@
+"""The same sway through three live pipelines, side by side in one run: `sracomp run` (MVN UDP
+stream), the ROS 1 node (roscore, TF) and the ROS 2 node (Jazzy, the bridge's TF tree).
+
+Usage: .venv-ros2/bin/python benchmarks/ros_live.py [--method ours] [--repeat 2] [--rate 100]
+
+Every pipeline streams the ``sway`` preset at ``--rate`` Hz into the same controller (the same
+LiveLoop) with a simulated arm: ``run --simulate`` integrates its commands itself; the ROS
+nodes drive their simulated drivers and read the joints back from ``/joint_states``. Each
+prints ``sracomp summary: {json}`` when stopped; this script collects it: controller steps per
+second, arrival → command latency p50 / p99 (the loop's clock), for ROS the torso stamp →
+command publish latency p50 / p99, the EE error RMS while running (mm; the arm as simulated or
+read back, against the EE pose at homing) and, for ROS, process start → first command (s).
+ROS 1 runs only where ``.venv-ros`` and ``roscore`` exist. Runs one pipeline at a time
+(2 shared cores); repeats alternate between them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PLAY_S = 14.0
+
+
+def free_port(kind: int = socket.SOCK_STREAM) -> int:
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start(cmd: list[str], env: dict[str, str]) -> subprocess.Popen[str]:
+    log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115 - read after the process ends
+    proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)  # fmt: skip
+    proc.log = log  # type: ignore[attr-defined]
+    return proc
+
+
+def finish(proc: subprocess.Popen[str]) -> str:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    proc.log.seek(0)  # type: ignore[attr-defined]
+    return proc.log.read()  # type: ignore[attr-defined]
+
+
+def summary_of(text: str, what: str) -> dict:
+    for line in reversed(text.splitlines()):
+        if "sracomp summary: " in line:
+            return json.loads(line.split("sracomp summary: ", 1)[1])
+    raise SystemExit(f"{what} printed no summary:\n{text[-3000:]}")
+
+
+def run_udp(py: str, method: str, rate: float) -> dict:
+    port = free_port(socket.SOCK_DGRAM)
+    env = dict(os.environ)
+    node = start([py, "-m", "sracomp", "run", "--simulate", "--method", method, "--rate",
+                  str(rate), "--listen", f"127.0.0.1:{port}", "--stdout"], env)  # fmt: skip
+    time.sleep(4.0)
+    sim = start([py, "-m", "sracomp", "xsens-sim", "--preset", "sway", "--rate", str(rate),
+                 "--to", f"127.0.0.1:{port}", "--duration", str(PLAY_S)], env)  # fmt: skip
+    sim.wait(timeout=PLAY_S + 60)
+    finish(sim)
+    return summary_of(finish(node), "run")
+
+
+def run_ros2(py: str, method: str, rate: float) -> dict:
+    from sracomp.ros2.rclio import loopback_env
+
+    env = loopback_env()
+    driver = start([py, "-m", "sracomp", "ros2", "driver"], env)
+    node = start([py, "-m", "sracomp", "ros2", "node", "--method", method, "--rate", str(rate)],
+                 env)  # fmt: skip
+    time.sleep(4.0)
+    play = start([py, "-m", "sracomp", "ros2", "play", "--preset", "sway", "--rate", str(rate),
+                  "--duration", str(PLAY_S)], env)  # fmt: skip
+    play.wait(timeout=PLAY_S + 60)
+    finish(play)
+    out = summary_of(finish(node), "the ROS 2 node")
+    finish(driver)
+    return out
+
+
+def run_ros1(py: str, method: str, rate: float) -> dict:
+    port = free_port()
+    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_HOSTNAME="127.0.0.1")
+    core = start(["roscore", "-p", str(port)], env)
+    time.sleep(3.0)
+    driver = start([py, "-m", "sracomp", "ros", "driver"], env)
+    node = start([py, "-m", "sracomp", "ros", "node", "--method", method, "--rate", str(rate)],
+                 env)  # fmt: skip
+    time.sleep(4.0)
+    play = start([py, "-m", "sracomp", "ros", "play", "--preset", "sway", "--rate", str(rate),
+                  "--duration", str(PLAY_S)], env)  # fmt: skip
+    play.wait(timeout=PLAY_S + 60)
+    finish(play)
+    out = summary_of(finish(node), "the ROS 1 node")
+    finish(driver)
+    finish(core)
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--method", default="ours")
+    p.add_argument("--repeat", type=int, default=2)
+    p.add_argument("--rate", type=float, default=100.0, help="torso stream and control rate")
+    args = p.parse_args()
+    pipelines = {"run (MVN UDP)": (run_udp, sys.executable)}
+    ros1_py = ROOT / ".venv-ros" / "bin" / "python"
+    if ros1_py.exists() and shutil.which("roscore"):
+        pipelines["ROS 1 node"] = (run_ros1, str(ros1_py))
+    pipelines["ROS 2 node"] = (run_ros2, sys.executable)
+    results: dict[str, list[dict]] = {name: [] for name in pipelines}
+    for rep in range(args.repeat):
+        for name, (fn, py) in pipelines.items():
+            print(f"[{rep + 1}/{args.repeat}] {name} …", flush=True)
+            results[name].append(fn(py, args.method, args.rate))
+    keys = ["steps_per_s", "latency_p50_ms", "latency_p99_ms", "stamp_to_command_p50_ms",
+            "stamp_to_command_p99_ms", "ee_rms_mm", "held_rms_mm", "first_command_s"]  # fmt: skip
+    print(f"\nsway, {args.method}, {args.rate:g} Hz, {args.repeat} run(s) each "
+          "(values of each run, separated by /)")  # fmt: skip
+    print("| pipeline | " + " | ".join(keys) + " |")
+    print("|---" * (len(keys) + 1) + "|")
+    for name, runs in results.items():
+        cells = [" / ".join("–" if r.get(k) is None else f"{r[k]:g}" for r in runs) for k in keys]
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    base = [r["ee_rms_mm"] for r in results["run (MVN UDP)"] if r.get("ee_rms_mm") is not None]
+    for name, runs in results.items():
+        ee = [r["ee_rms_mm"] for r in runs if r.get("ee_rms_mm") is not None]
+        if base and ee and name != "run (MVN UDP)":
+            ratio = (sum(ee) / len(ee)) / (sum(base) / len(base))
+            print(f"{name}: EE RMS {ratio:.2f}× that of run (mean of the runs)")
+
+
+if __name__ == "__main__":
+    main()
