@@ -10,7 +10,8 @@ prints ``sracomp summary: {json}`` when stopped; this script collects it: contro
 second, arrival → command latency p50 / p99 (the loop's clock), for ROS the torso stamp →
 command publish latency p50 / p99, the EE error RMS while running (mm; the arm as simulated or
 read back, against the EE pose at homing) and, for ROS, process start → first command (s).
-ROS 1 runs only where ``.venv-ros`` and ``roscore`` exist. Runs one pipeline at a time
+Both simulated drivers publish their joints at 250 Hz. ROS 1 runs only where ``.venv-ros`` and
+``roscore`` exist. Runs one pipeline at a time
 (2 shared cores); repeats alternate between them.
 """
 
@@ -30,6 +31,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PLAY_S = 14.0
+#: Both simulated drivers publish /joint_states at this rate (the ROS 1 driver's default).
+DRIVER_HZ = 250.0
 
 
 def free_port(kind: int = socket.SOCK_STREAM) -> int:
@@ -82,7 +85,7 @@ def run_ros2(py: str, method: str, rate: float) -> dict:
     from sracomp.ros2.rclio import loopback_env
 
     env = loopback_env()
-    driver = start([py, "-m", "sracomp", "ros2", "driver"], env)
+    driver = start([py, "-m", "sracomp", "ros2", "driver", "--rate", str(DRIVER_HZ)], env)
     node = start([py, "-m", "sracomp", "ros2", "node", "--method", method, "--rate", str(rate)],
                  env)  # fmt: skip
     time.sleep(4.0)
@@ -100,7 +103,7 @@ def run_ros1(py: str, method: str, rate: float) -> dict:
     env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_HOSTNAME="127.0.0.1")
     core = start(["roscore", "-p", str(port)], env)
     time.sleep(3.0)
-    driver = start([py, "-m", "sracomp", "ros", "driver"], env)
+    driver = start([py, "-m", "sracomp", "ros", "driver", "--rate", str(DRIVER_HZ)], env)
     node = start([py, "-m", "sracomp", "ros", "node", "--method", method, "--rate", str(rate)],
                  env)  # fmt: skip
     time.sleep(4.0)

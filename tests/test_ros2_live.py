@@ -44,9 +44,9 @@ class Listener:
         from std_msgs.msg import Float64MultiArray
         from tf2_msgs.msg import TFMessage
 
-        from sracomp.ros2.rclio import BackgroundSpin
-        from sracomp.ros.nodecore import stamp_seconds
         from sracomp.ros.tftree import TfTree
+        from sracomp.ros2.cdr import tf_links
+        from sracomp.ros2.rclio import BackgroundSpin
 
         rclpy.init()
         self.node = rclpy.create_node("sracomp_test")
@@ -56,13 +56,10 @@ class Listener:
         self.states: list[str] = []
         self.tree = TfTree(tolerance=math.inf)  # the latest of every link, as tf2's Time(0)
 
-        def on_tf(msg, static=False):
+        def on_tf(data, static=False):  # raw bytes: this process must keep up with the flood
             with self.lock:
-                for tr in msg.transforms:
-                    t, r = tr.transform.translation, tr.transform.rotation
-                    self.tree.update(tr.header.frame_id, tr.child_frame_id,
-                                     stamp_seconds(tr.header.stamp), (t.x, t.y, t.z),
-                                     (r.w, r.x, r.y, r.z), static)  # fmt: skip
+                for parent, child, stamp, p, q in tf_links(data):
+                    self.tree.update(parent, child, stamp, p, q, static)
 
         def on_command(msg):
             with self.lock:
@@ -75,12 +72,13 @@ class Listener:
 
         static = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.subs = [
-            self.node.create_subscription(TFMessage, "/tf", on_tf, 200),
-            self.node.create_subscription(TFMessage, "/tf_static", lambda m: on_tf(m, True),
-                                          static),  # fmt: skip
-            self.node.create_subscription(Float64MultiArray,
-                                          "/forward_velocity_controller/commands",
-                                          on_command, 100),  # fmt: skip
+            self.node.create_subscription(TFMessage, "/tf", on_tf, 200, raw=True),
+            self.node.create_subscription(
+                TFMessage, "/tf_static", lambda m: on_tf(m, True), static, raw=True
+            ),
+            self.node.create_subscription(
+                Float64MultiArray, "/forward_velocity_controller/commands", on_command, 100
+            ),
             self.node.create_subscription(DiagnosticArray, "/sracomp/status", on_status, 10),
         ]
         self.spin = BackgroundSpin(self.node)
@@ -151,7 +149,7 @@ def test_built_message_types_have_the_real_type_hashes(listener):
     """tf2_msgs/TFMessage and xsens_mvn_msgs/LinkStateArray as built from ros2/msgs: the hash a
     live publisher announces equals the one computed (by rosbags, independently of rosidl) from
     the published definitions, and TFMessage's equals the real Jazzy package's."""
-    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
     from tf2_msgs.msg import TFMessage
     from xsens_mvn_msgs.msg import LinkStateArray
 

@@ -72,6 +72,4 @@ def test_relative_to_parents_inverts_the_composition():
         assert np.allclose(quat_to_matrix(qi), quat_to_matrix(q[i]), atol=1e-12)
     # and by hand for one link: s2 in s1 = (world_T_s1)^-1 world_T_s2
     rel = np.linalg.inv(homogeneous(p[1], q[1])) @ homogeneous(p[2], q[2])
-    assert np.allclose(p_rel[2], rel[:3, 3]) and np.allclose(
-        quat_to_matrix(q_rel[2]), rel[:3, :3]
-    )
+    assert np.allclose(p_rel[2], rel[:3, 3]) and np.allclose(quat_to_matrix(q_rel[2]), rel[:3, :3])

@@ -126,6 +126,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     rate = float(args.rate)
     frames = list(frames_from_trajectory(traj, rate=rate))
+    # every frame's TF messages built before the clock starts, only stamped when sent: the
+    # player's own CPU is not the node's latency (the real bridge, in C++, sends in µs)
+    tf_frames = [tf_messages(None, fr, args.world_frame, args.tf_shape) for fr in frames]
     tf_pub = node.create_publisher(TFMessage, "/tf", 100)
     ls_pub = (node.create_publisher(LinkStateArray, args.link_states_topic, 10)
               if args.link_states else None)  # fmt: skip
@@ -142,9 +145,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 k = 0
             if float(args.duration) > 0 and time.monotonic() - start >= float(args.duration):
                 break
-            msgs = tf_messages(None, frames[k], args.world_frame, args.tf_shape)
-            stamp = node.get_clock().now().to_msg()  # stamped when built, just before sending
-            for msg in msgs:
+            stamp = node.get_clock().now().to_msg()
+            for msg in tf_frames[k]:
                 for tr in msg.transforms:
                     tr.header.stamp = stamp
                 tf_pub.publish(msg)
