@@ -1,0 +1,59 @@
+"""What the ROS 1 and ROS 2 nodes share (sracomp.ros.nodecore), without any ROS."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pytest
+
+from sracomp.errors import ConfigError
+from sracomp.motion.trajectory import TorsoSample
+from sracomp.ros.nodecore import (
+    FUTURE_TOLERANCE,
+    NODE_DEFAULTS,
+    JointStateBuffer,
+    NewestSample,
+    build_node,
+)
+
+
+def sample(t: float) -> TorsoSample:
+    return TorsoSample(t, np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))
+
+
+def test_a_stamp_from_the_future_is_refused_and_does_not_block_later_samples():
+    now = [100.0]
+    src = NewestSample(ros_now=lambda: now[0])
+    src.offer(sample(100.0), 0.0)
+    assert src.poll(0.0).t == 100.0
+    src.offer(sample(100.0 + 1e6), 0.0)  # one TF stamped 10⁶ s ahead
+    src.offer(sample(100.0 + FUTURE_TOLERANCE + 0.01), 0.0)
+    assert src.poll(0.0) is None and src.future == 2
+    now[0] = 100.02
+    src.offer(sample(100.02), 0.0)  # the true samples after it are followed
+    assert src.poll(0.0).t == 100.02
+    src.offer(sample(100.01), 0.0)  # a stamp that goes back is dropped
+    assert src.poll(0.0) is None and src.dropped == 1
+
+
+def test_joint_states_reordered_and_stale_ones_withheld():
+    clock = [0.0]
+    js = JointStateBuffer(["a", "b", "c"], clock=lambda: clock[0], max_age=0.1)
+    js.offer(["c", "a", "b", "gripper"], [3.0, 1.0, 2.0, 9.0])
+    assert np.array_equal(js.latest(), [1.0, 2.0, 3.0])
+    js.offer(["a", "b"], [0.0, 0.0])  # a joint missing: not used
+    assert js.incomplete == 1 and np.array_equal(js.latest(), [1.0, 2.0, 3.0])
+    clock[0] = 0.2
+    assert js.latest() is None and js.stale == 1
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "needle"),
+    [("rate", "abc", "rate must be a number"), ("rate", float("nan"), "rate must be a finite"),
+     ("timeout", -1.0, "timeout must be a finite"), ("robot", 5, "robot must be a string")],
+)  # fmt: skip
+def test_node_parameters_of_the_wrong_type_are_config_errors(name, value, needle):
+    args = argparse.Namespace(**{**NODE_DEFAULTS, name: value})
+    with pytest.raises(ConfigError, match=needle):
+        build_node(args)
