@@ -106,3 +106,49 @@ def wait_for_line(proc, marker: str, timeout: float = 60.0) -> str:
     finally:
         timer.cancel()
     raise AssertionError(f"{marker!r} never printed; stderr: {seen}")
+
+
+def wait_until(ready, what: str, timeout: float = 60.0) -> float:
+    """Poll ``ready()`` until true (seconds waited); fail naming ``what`` after ``timeout``."""
+    import time
+
+    start = time.monotonic()
+    while not ready():
+        if time.monotonic() - start > timeout:
+            pytest.fail(f"no {what} within {timeout:g} s")
+        time.sleep(0.05)
+    return time.monotonic() - start
+
+
+def logged(*args: str, env: dict[str, str] | None = None) -> subprocess.Popen:
+    """``python -m sracomp args`` with its output in a file (a full pipe would block a node's
+    logging); :func:`output` reads it."""
+    import tempfile
+
+    log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115 - lives as long as the process
+    proc = subprocess.Popen([sys.executable, "-m", "sracomp", *args], env=env, stdout=log,
+                            stderr=subprocess.STDOUT, text=True)  # fmt: skip
+    proc.log = log
+    return proc
+
+
+def output(proc: subprocess.Popen) -> str:
+    """All that a :func:`logged` process printed so far."""
+    proc.log.seek(0)
+    return proc.log.read()
+
+
+def stop_cleanly(*procs: subprocess.Popen, sig: int = 2) -> None:
+    """Send ``sig`` (SIGINT); each process must then exit with status 0 and no traceback
+    within 30 s."""
+    for proc in procs:
+        proc.send_signal(sig)
+    for proc in procs:
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            pytest.fail(f"{proc.args[3:5]} did not stop on signal {sig}:\n{output(proc)[-3000:]}")
+        text = output(proc)
+        assert proc.returncode == 0, text[-3000:]
+        assert "Traceback" not in text, text[-3000:]

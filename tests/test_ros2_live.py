@@ -12,7 +12,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 
@@ -24,6 +23,7 @@ rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("tf2_msgs.msg")
 pytest.importorskip("xsens_mvn_msgs.msg")
 
+from conftest import logged, output, stop_cleanly, wait_until  # noqa: E402
 from sracomp.ros2.rclio import loopback_env  # noqa: E402
 
 ENV = loopback_env()
@@ -101,48 +101,13 @@ def listener():
     lis.spin.close()
 
 
-def wait_until(ready, what: str, timeout: float = 60.0) -> float:
-    """Poll ``ready()`` until true (seconds waited); fail naming ``what`` after ``timeout``."""
-    start = time.monotonic()
-    while not ready():
-        if time.monotonic() - start > timeout:
-            pytest.fail(f"no {what} within {timeout:g} s")
-        time.sleep(0.05)
-    return time.monotonic() - start
-
-
 def sracomp(*args):
-    """A ``sracomp ros2`` process; output to a file (a full pipe would block its logging)."""
-    log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115 - lives as long as the process
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "sracomp", "ros2", *args],
-        env=ENV,
-        stdout=log,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    proc.log = log
-    return proc
-
-
-def output(proc) -> str:
-    proc.log.seek(0)
-    return proc.log.read()
+    """A ``sracomp ros2`` process, DDS on loopback, its output in a file."""
+    return logged("ros2", *args, env=ENV)
 
 
 def stop(*procs, sig=signal.SIGINT) -> None:
-    """Send ``sig``; each must then exit cleanly (status 0, no traceback) within 30 s."""
-    for proc in procs:
-        proc.send_signal(sig)
-    for proc in procs:
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            pytest.fail(f"{proc.args[3:5]} did not stop on {sig!r}:\n{output(proc)[-3000:]}")
-        text = output(proc)
-        assert proc.returncode == 0, text[-3000:]
-        assert "Traceback" not in text, text[-3000:]
+    stop_cleanly(*procs, sig=sig)
 
 
 def test_built_message_types_have_the_real_type_hashes(listener):
@@ -186,7 +151,7 @@ def test_player_node_and_driver(listener, tmp_path):
     bag = tmp_path / "session"
     capture = _capture_off_loopback(tmp_path)
     recorder = sracomp("record", "--out", str(bag))
-    driver = sracomp("driver")
+    driver = sracomp("driver", "--rate", "250")  # 1 kHz is its default: the sim test uses it
     t_start = time.monotonic()
     node = sracomp("node", "--method", "ours", "--timeout", str(TIMEOUT), "--rate", str(RATE))
     wait_until(lambda: listener.commands, "a first command from the node")
@@ -438,3 +403,20 @@ def test_tf_bytes_parser_against_rclpy_serializer():
     for cut in (3, 9, len(data) // 2, len(data) - 1):
         with pytest.raises(CdrError):
             tf_links(data[:cut])
+
+
+def test_parameters_from_a_yaml_file_and_the_one_command_sim(listener, tmp_path):
+    """--params-file sets the node's parameters (a flag would still win); `sracomp ros2 sim`
+    brings driver + node + player up with one command, reaches RUNNING and stops cleanly."""
+    params = tmp_path / "sracomp.yaml"
+    params.write_text("sracomp:\n  ros__parameters:\n    method: nbm\n    still_time: 0.5\n")
+    node = sracomp("node", "--ros-args", "--params-file", str(params))
+    wait_until(lambda: "configured nbm" in output(node), "the node configured from the YAML", 60)
+    stop(node)
+    listener.reset()
+    sim = sracomp("sim", "--preset", "lr", "--method", "rjm", "--duration", "8")
+    assert sim.wait(timeout=120) == 0, output(sim)[-3000:]
+    text = output(sim)
+    assert "Traceback" not in text, text[-3000:]
+    assert "RUNNING" in listener.states, text[-3000:]
+    assert "homed after" in text

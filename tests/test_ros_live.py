@@ -16,6 +16,8 @@ import time
 import numpy as np
 import pytest
 
+from conftest import logged, output, stop_cleanly, wait_until
+
 pytestmark = pytest.mark.ros
 rospy = pytest.importorskip("rospy")
 
@@ -57,48 +59,13 @@ def master():
     proc.wait(timeout=20)
 
 
-def wait_until(ready, what: str, timeout: float = 60.0) -> float:
-    """Poll ``ready()`` until true (seconds waited); fail naming ``what`` after ``timeout``."""
-    start = time.monotonic()
-    while not ready():
-        if time.monotonic() - start > timeout:
-            pytest.fail(f"no {what} within {timeout:g} s")
-        time.sleep(0.05)
-    return time.monotonic() - start
-
-
 def sracomp(env, *args):
-    """A ``sracomp ros`` process; output to a file (a full pipe would block its logging)."""
-    log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115 - lives as long as the process
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "sracomp", "ros", *args],
-        env=env,
-        stdout=log,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    proc.log = log
-    return proc
-
-
-def output(proc) -> str:
-    proc.log.seek(0)
-    return proc.log.read()
+    """A ``sracomp ros`` process, its output in a file."""
+    return logged("ros", *args, env=env)
 
 
 def stop(*procs) -> None:
-    """SIGINT, then each must exit cleanly (status 0, no traceback) within 30 s."""
-    for proc in procs:
-        proc.send_signal(signal.SIGINT)
-    for proc in procs:
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            pytest.fail(f"{proc.args[3:5]} did not stop on SIGINT:\n{output(proc)[-3000:]}")
-        text = output(proc)
-        assert proc.returncode == 0, text[-3000:]
-        assert "Traceback" not in text, text[-3000:]
+    stop_cleanly(*procs)
 
 
 def test_tf_player_node_and_driver(master, tmp_path):

@@ -33,7 +33,6 @@ from collections.abc import Sequence
 from typing import Any
 
 from sracomp.compensation.command import JointCommand
-from sracomp.live.stopping import stop_on_signals
 from sracomp.ros.messages import (
     ROS2_COMMAND_TOPIC,
     ROS2_LINK_STATES_TOPIC,
@@ -126,7 +125,6 @@ def make_node(args: Any, stop: list[bool]) -> Any:
         LinkStatesSource,
         PoseSource,
         TfSource,
-        declare_parameters,
     )
 
     class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
@@ -134,8 +132,7 @@ def make_node(args: Any, stop: list[bool]) -> Any:
 
         def __init__(self) -> None:
             super().__init__("sracomp")
-            declare_parameters(self, args, DEFAULTS)
-            self.args = args
+            self.args = args  # its parameters are declared by start_program
             self.setup: NodeSetup | None = None
             self.entities: list[Any] = []
             self.loop_thread: threading.Thread | None = None
@@ -172,6 +169,12 @@ def make_node(args: Any, stop: list[bool]) -> Any:
             self.entities = [*self.source.subs, *self.joints.subs, self.commands.pub,
                              self.status_pub]  # fmt: skip
             self.setup = setup
+            if not a.controller_joints:
+                self.get_logger().warn(
+                    "sracomp: controller_joints not set, so the command's joint order (the "
+                    f"URDF's: {', '.join(setup.arm.joint_names)}) is not checked against the "
+                    "controller's joints parameter"
+                )
             self.get_logger().info(
                 f"sracomp: configured {a.method} on {setup.arm.name} ({setup.arm.n} joints), "
                 f"torso from {a.source}, commands on {a.command_topic}"
@@ -269,28 +272,20 @@ def make_node(args: Any, stop: list[bool]) -> Any:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the node until a stop signal or a failure; 0 after a clean stop."""
     from sracomp.errors import SracompError
-    from sracomp.ros2.rclio import import_rclpy, make_executor, spin_until, split_ros_args
+    from sracomp.ros2.rclio import make_executor, spin_until, start_program
 
-    try:
-        rclpy = import_rclpy()
-    except SracompError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    from rclpy.signals import SignalHandlerOptions
-
-    own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
-    args = parser().parse_args(own)
     # the loop thread must get the interpreter soon after a sample arrives, while the executor
     # thread handles the bridge's TF flood: hand it over every 0.5 ms instead of 5 ms
     sys.setswitchinterval(5e-4)
-    # our own signal handling: the loop ends and sends its zero while the publisher is open,
-    # and only then is ROS shut down
-    rclpy.init(args=["sracomp", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
-    stop = stop_on_signals()
-    code = 0
-    node = None
     try:
-        node = make_node(args, stop)
+        node, args, stop = start_program("sracomp ros2 node", __doc__, DEFAULTS, argv, make_node)
+    except SracompError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    import rclpy
+
+    code = 0
+    try:
         executor = make_executor()
         executor.add_node(node)
         if args.autostart:
@@ -305,10 +300,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         code = 2
     finally:
-        if node is not None:
-            node.halt()  # the zero command, while the publisher is still open
-            time.sleep(0.1)  # let it go out
-            node.destroy_node()
+        node.halt()  # the zero command, while the publisher is still open
+        time.sleep(0.1)  # let it go out
+        node.destroy_node()
         rclpy.try_shutdown()
     return code
 

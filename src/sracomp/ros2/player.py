@@ -87,32 +87,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     from sracomp.errors import ConfigError, SracompError
     from sracomp.io.mvnx import frames_from_trajectory
     from sracomp.io.recordings import load_recording
-    from sracomp.live.stopping import stop_on_signals
     from sracomp.motion.presets import make_trajectory
-    from sracomp.ros2.rclio import (
-        BackgroundSpin,
-        declare_parameters,
-        import_rclpy,
-        node_options,
-        split_ros_args,
-    )
+    from sracomp.ros2.rclio import BackgroundSpin, give_up, plain_node, start_program
 
     try:
-        rclpy = import_rclpy()
+        node, args, stop = start_program("sracomp ros2 play", __doc__, DEFAULTS, argv,
+                                         plain_node("sracomp_bridge_player"))  # fmt: skip
     except SracompError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    from rclpy.signals import SignalHandlerOptions
     from tf2_msgs.msg import TFMessage
     from xsens_mvn_msgs.msg import LinkStateArray
 
-    own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
-    args = node_options("sracomp ros2 play", __doc__, DEFAULTS).parse_args(own)
-    rclpy.init(args=["sracomp_player", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
-    stop = stop_on_signals()
-    node = rclpy.create_node("sracomp_bridge_player")
     try:
-        declare_parameters(node, args, DEFAULTS)
         if args.tf_shape not in ("tree", "direct"):
             raise ConfigError(f"tf_shape must be tree or direct, not {args.tf_shape!r}")
         if not float(args.rate) > 0.0:
@@ -120,10 +107,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         traj = (load_recording(args.recording, "T8")[0] if args.recording
                 else make_trajectory(args.preset))  # fmt: skip
     except SracompError as exc:
-        node.get_logger().fatal(f"sracomp play: {exc}")
-        node.destroy_node()
-        rclpy.try_shutdown()
-        return 2
+        return give_up(node, "sracomp play", exc)
     rate = float(args.rate)
     frames = list(frames_from_trajectory(traj, rate=rate))
     # every frame's TF messages built before the clock starts, only stamped when sent: the

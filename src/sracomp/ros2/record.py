@@ -42,33 +42,21 @@ def _msg_class(ros_type: str) -> Any:
 def main(argv: Sequence[str] | None = None) -> int:
     """Record until a stop signal (or ``--duration`` s)."""
     from sracomp.errors import SracompError
-    from sracomp.live.stopping import stop_on_signals
-    from sracomp.ros2.rclio import (
-        BackgroundSpin,
-        declare_parameters,
-        import_rclpy,
-        node_options,
-        split_ros_args,
-    )
+    from sracomp.ros2.rclio import BackgroundSpin, give_up, plain_node, start_program
 
     try:
-        rclpy = import_rclpy()
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         from sracomp.ros.bags import typestore
+
+        node, args, stop = start_program("sracomp ros2 record", __doc__, DEFAULTS, argv,
+                                         plain_node("sracomp_recorder"))  # fmt: skip
     except (SracompError, ImportError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     from rclpy.qos import DurabilityPolicy, QoSProfile
-    from rclpy.signals import SignalHandlerOptions
 
-    own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
-    args = node_options("sracomp ros2 record", __doc__, DEFAULTS).parse_args(own)
-    rclpy.init(args=["sracomp_record", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
-    stop = stop_on_signals()
-    node = rclpy.create_node("sracomp_recorder")
     try:
-        declare_parameters(node, args, DEFAULTS)
         if not args.out:
             raise SracompError("--out FOLDER is needed (the bag to write)")
         out = Path(args.out)
@@ -80,10 +68,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         writer = Writer(partial, version=9, storage_plugin=StoragePlugin.MCAP)
         writer.open()
     except SracompError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        node.destroy_node()
-        rclpy.try_shutdown()
-        return 2
+        return give_up(node, "sracomp record", exc)
     lock = threading.Lock()
     counts = dict.fromkeys(TOPICS, 0)
     for topic, ros_type in TOPICS.items():

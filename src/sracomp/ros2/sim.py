@@ -50,7 +50,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         procs.append(_start("record", ["--out", args.record], env))
     procs.append(_start("driver", common, env))
     procs.append(_start("node", [*common, "--method", args.method, "--source", args.source], env))
-    time.sleep(3.0)  # the node configures (arm, posture, warm kernels) before the motion starts
+    time.sleep(5.0)  # the node configures (arm, posture, warm kernels) before the motion starts
     play = ["--link-states"] if args.source == "link_states" else []
     play += ["--recording", args.recording] if args.recording else ["--preset", args.preset]
     if args.duration > 0:

@@ -44,35 +44,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     from sracomp.io.posture_cache import working_posture
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount
-    from sracomp.live.stopping import stop_on_signals
     from sracomp.ros2.rclio import (
         BackgroundSpin,
-        declare_parameters,
-        import_rclpy,
-        node_options,
-        split_ros_args,
+        give_up,
+        plain_node,
+        start_program,
         transform_msg,
     )
     from sracomp.spatial import matrix_to_quat
 
     try:
-        rclpy = import_rclpy()
+        node, args, stop = start_program("sracomp ros2 driver", __doc__, DEFAULTS, argv,
+                                         plain_node("sracomp_sim_driver"))  # fmt: skip
     except SracompError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile
-    from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
     from tf2_msgs.msg import TFMessage
 
-    own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
-    args = node_options("sracomp ros2 driver", __doc__, DEFAULTS).parse_args(own)
-    rclpy.init(args=["sracomp_driver", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
-    stop = stop_on_signals()
-    node = rclpy.create_node("sracomp_sim_driver")
     try:
-        declare_parameters(node, args, DEFAULTS)
         arm = ArmModel.load(args.robot, args.base_frame or None, args.ee_frame or None)
         mount = Mount.preset(args.mount)
         try:
@@ -86,10 +79,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not float(getattr(args, name)) > 0.0:
                 raise ConfigError(f"{name} must be > 0")
     except SracompError as exc:
-        node.get_logger().fatal(f"sracomp driver: {exc}")
-        node.destroy_node()
-        rclpy.try_shutdown()
-        return 2
+        return give_up(node, "sracomp driver", exc)
     lim = arm.limits
     lock = threading.Lock()
     state: dict[str, Any] = {"cmd": np.zeros(arm.n), "at": -1e9, "ignored": 0}
