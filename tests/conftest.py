@@ -120,6 +120,25 @@ def wait_until(ready, what: str, timeout: float = 60.0) -> float:
     return time.monotonic() - start
 
 
+#: Processes started by :func:`logged`; whatever a test leaves running (it failed before
+#: stopping them) is stopped after it, so that no node outlives its test.
+_SPAWNED: list[subprocess.Popen] = []
+
+
+@pytest.fixture(autouse=True)
+def _reap_children():
+    yield
+    while _SPAWNED:
+        proc = _SPAWNED.pop()
+        if proc.poll() is None:
+            proc.send_signal(2)  # SIGINT: a node still sends its zero
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
 def logged(*args: str, env: dict[str, str] | None = None) -> subprocess.Popen:
     """``python -m sracomp args`` with its output in a file (a full pipe would block a node's
     logging); :func:`output` reads it."""
@@ -129,6 +148,7 @@ def logged(*args: str, env: dict[str, str] | None = None) -> subprocess.Popen:
     proc = subprocess.Popen([sys.executable, "-m", "sracomp", *args], env=env, stdout=log,
                             stderr=subprocess.STDOUT, text=True)  # fmt: skip
     proc.log = log
+    _SPAWNED.append(proc)
     return proc
 
 
