@@ -120,12 +120,7 @@ def make_node(args: Any, stop: list[bool]) -> Any:
 
     from sracomp.errors import ConfigError, SracompError
     from sracomp.live.loop import LiveLoop
-    from sracomp.ros2.rclio import (
-        JointStates,
-        LinkStatesSource,
-        PoseSource,
-        TfSource,
-    )
+    from sracomp.ros2.rclio import JointStates, LinkStatesSource, PoseSource, TfSource
 
     class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
         """See the module docstring."""
@@ -144,6 +139,7 @@ def make_node(args: Any, stop: list[bool]) -> Any:
         # -------------------------------------------------------------- lifecycle
         def on_configure(self, state: Any) -> Any:
             a = self.args
+            self.failure = None
             try:
                 if a.source not in SOURCES:
                     raise ConfigError(f"source must be one of {', '.join(SOURCES)}, "
@@ -182,7 +178,8 @@ def make_node(args: Any, stop: list[bool]) -> Any:
             return TransitionCallbackReturn.SUCCESS
 
         def on_activate(self, state: Any) -> Any:
-            assert self.setup is not None
+            if self.setup is None:  # the state machine allows this only after configure
+                return TransitionCallbackReturn.FAILURE
             s = self.setup
             self.stop_loop = False
             self.loop = LiveLoop(
@@ -262,9 +259,6 @@ def make_node(args: Any, stop: list[bool]) -> Any:
             msg = DiagnosticArray(status=[st])
             msg.header.stamp = self.get_clock().now().to_msg()
             self.status_pub.publish(msg)
-
-        def state_label(self) -> str:
-            return str(self._state_machine.current_state[1])
 
     return CompensationNode()
 
