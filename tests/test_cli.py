@@ -230,3 +230,11 @@ def test_simulate_reports_a_jump_that_stays(tmp_path, capsys):
     qdot = data[:, [i for i, h in enumerate(header) if h.startswith("qdot")]]
     after = data[:, header.index("t")] > 3.05
     assert np.all(qdot[after] == 0.0)
+
+
+@pytest.mark.parametrize(
+    "command", [["simulate"], ["compare", "--presets", "ud"], ["replay", "x.mvnx"]]
+)
+def test_a_negative_seed_is_a_usage_error(capsys, command):
+    code, _, err = run(capsys, *command, "--seed", "-1")
+    assert code == 2 and "--seed: must be an integer >= 0" in err and "Traceback" not in err

@@ -88,6 +88,17 @@ def announce_if_slow(
         timer.cancel()
 
 
+def seed(text: str) -> int:
+    """An argparse type: a noise seed, an integer ≥ 0 (NumPy refuses negative seeds)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, not {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, not {value}")
+    return value
+
+
 def csv_list(text: str) -> list[str]:
     """``"a,b , c"`` → ``["a", "b", "c"]`` (empty items dropped)."""
     return [item.strip() for item in text.split(",") if item.strip()]

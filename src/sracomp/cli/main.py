@@ -26,6 +26,7 @@ from sracomp.cli.common import (
     physics_options,
     pick_conditions,
 )
+from sracomp.cli.common import seed as seed_type
 from sracomp.cli.runs import run_and_write, stderr_console
 from sracomp.errors import SracompError
 
@@ -300,7 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", default="rjm", help=method_help())
     p.add_argument("--conditions", default="paper", help="paper, datasheet, ideal")
     p.add_argument("--out", default="runs/simulate", help="output folder")
-    p.add_argument("--seed", type=int, default=0, help="sensor noise seed")
+    p.add_argument("--seed", type=seed_type, default=0, help="sensor noise seed")
     p.add_argument("--no-figure", action="store_true", help="skip figure.png")
     add_robot_options(p)
     add_engine_options(p)
@@ -313,7 +314,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--conditions", default="paper", help="comma-separated condition sets")
     p.add_argument("--out", default="runs/compare", help="output folder")
-    p.add_argument("--seed", type=int, default=0, help="sensor noise seed (the first of --seeds)")
+    p.add_argument(
+        "--seed", type=seed_type, default=0, help="sensor noise seed (the first of --seeds)"
+    )
     p.add_argument(
         "--seeds",
         type=int,

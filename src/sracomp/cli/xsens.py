@@ -21,6 +21,7 @@ from sracomp.cli.common import (
     method_help,
     pick_conditions,
 )
+from sracomp.cli.common import seed as seed_type
 from sracomp.errors import SracompError
 from sracomp.live.stopping import stop_on_signals
 
@@ -505,7 +506,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
         "replay homes at the start and warns if the torso moved more than 10 mm there",
     )
     p.add_argument("--out", default="runs/replay", help="output folder")
-    p.add_argument("--seed", type=int, default=0, help="sensor noise seed")
+    p.add_argument("--seed", type=seed_type, default=0, help="sensor noise seed")
     p.add_argument("--no-figure", action="store_true", help="skip figure.png")
     add_robot_options(p)
     add_engine_options(p)
