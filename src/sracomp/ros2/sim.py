@@ -3,9 +3,9 @@
 ``sracomp ros2 sim [--preset sway | --recording FILE] [--method ours] [--record OUT]``: starts
 the simulated ros2_control-like driver, the compensation node and the bridge player (and, with
 ``--record``, the MCAP recorder) as separate processes with DDS kept on the loopback interface
-(:func:`~sracomp.ros2.rclio.loopback_env`), waits for the node to report ``RUNNING``-ready
-(its first status), plays the motion, then stops everything with SIGINT — each node sending its
-zero command — and prints the node's last status.
+(:func:`~sracomp.ros2.rclio.loopback_env`), gives the node 5 s to configure (arm, posture,
+warm kernels), plays the motion, then stops everything with SIGINT — each node sending its zero
+command and printing its summary.
 """
 
 from __future__ import annotations
