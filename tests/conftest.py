@@ -172,3 +172,16 @@ def stop_cleanly(*procs: subprocess.Popen, sig: int = 2) -> None:
         text = output(proc)
         assert proc.returncode == 0, text[-3000:]
         assert "Traceback" not in text, text[-3000:]
+
+
+def held_rms(ee, torso, running) -> tuple[float, float]:
+    """From EE and torso positions sampled in the world while a live loop ran (and whether it
+    was RUNNING at each sample): the EE's RMS drift from where it was half a second (25 samples
+    at 50 Hz) after homing, and the torso's over the same samples — what the EE would have
+    done riding the body (m). Fails when the loop never ran."""
+    ee, torso, running = np.array(ee), np.array(torso), np.array(running)
+    assert running.any(), "the loop never reached RUNNING"
+    start = int(np.argmax(running)) + 25
+    err = np.linalg.norm(ee[start:] - ee[start], axis=1)
+    none = np.linalg.norm(torso[start:] - torso[start], axis=1)
+    return float(np.sqrt(np.mean(err**2))), float(np.sqrt(np.mean(none**2)))

@@ -23,7 +23,7 @@ rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("tf2_msgs.msg")
 pytest.importorskip("xsens_mvn_msgs.msg")
 
-from conftest import logged, output, stop_cleanly, wait_until  # noqa: E402
+from conftest import held_rms, logged, output, stop_cleanly, wait_until  # noqa: E402
 from sracomp.ros2.rclio import loopback_env  # noqa: E402
 
 ENV = loopback_env()
@@ -171,12 +171,8 @@ def test_player_node_and_driver(listener, tmp_path):
     stopped = time.monotonic()
     time.sleep(1.0)
     assert player.returncode == 0, output(player)
-    ee, torso, running = np.array(ee), np.array(torso), np.array(running)
-    assert running.any(), f"the node never ran: {listener.status}\n{output(node)[-3000:]}"
-    start = int(np.argmax(running)) + 25  # half a second after homing
-    err = np.linalg.norm(ee[start:] - ee[start], axis=1)
-    none = np.linalg.norm(torso[start:] - torso[start], axis=1)  # the EE would ride the torso
-    rms_err, rms_none = np.sqrt(np.mean(err**2)), np.sqrt(np.mean(none**2))
+    assert any(running), f"the node never ran: {listener.status}\n{output(node)[-3000:]}"
+    rms_err, rms_none = held_rms(ee, torso, running)
     assert rms_none > 0.01
     assert rms_err < 0.2 * rms_none
     with listener.lock:

@@ -16,7 +16,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import logged, output, stop_cleanly, wait_until
+from conftest import held_rms, logged, output, stop_cleanly, wait_until
 
 pytestmark = pytest.mark.ros
 rospy = pytest.importorskip("rospy")
@@ -114,12 +114,8 @@ def test_tf_player_node_and_driver(master, tmp_path):
     stopped = time.monotonic()
     time.sleep(1.0)
     assert player.returncode == 0, output(player)
-    ee, torso, running = np.array(ee), np.array(torso), np.array(running)
-    assert running.any(), f"the node never ran: {status}"
-    start = int(np.argmax(running)) + 25  # half a second after homing
-    err = np.linalg.norm(ee[start:] - ee[start], axis=1)
-    none = np.linalg.norm(torso[start:] - torso[start], axis=1)  # the EE would ride the torso
-    rms_err, rms_none = np.sqrt(np.mean(err**2)), np.sqrt(np.mean(none**2))
+    assert any(running), f"the node never ran: {status}"
+    rms_err, rms_none = held_rms(ee, torso, running)
     assert rms_none > 0.01
     assert rms_err < 0.2 * rms_none
     # the watchdog: the first zero command after the stream stopped, at most a period late
