@@ -57,3 +57,23 @@ def test_node_parameters_of_the_wrong_type_are_config_errors(name, value, needle
     args = argparse.Namespace(**{**NODE_DEFAULTS, name: value})
     with pytest.raises(ConfigError, match=needle):
         build_node(args)
+
+
+def test_link_state_torso_picks_the_torso_and_reorders_the_quaternion():
+    from types import SimpleNamespace as Ns
+
+    from sracomp.ros.nodecore import LinkStatesTorso
+
+    def state(name, x):
+        return Ns(
+            header=Ns(frame_id=name, stamp=Ns(sec=3, nanosec=500_000_000)),
+            pose=Ns(position=Ns(x=x, y=2.0, z=3.0), orientation=Ns(x=0.1, y=0.2, z=0.3, w=0.9)),
+            twist=Ns(linear=Ns(x=4.0, y=5.0, z=6.0), angular=Ns(x=7.0, y=8.0, z=9.0)),
+        )
+
+    src = LinkStatesTorso("skeleton_t8", clock=lambda: 0.0)
+    src.on_states([state("skeleton_pelvis", 9.0), state("/T8", 1.0)])
+    s = src.poll(0.0)
+    assert s.t == 3.5 and np.array_equal(s.p, [1.0, 2.0, 3.0])
+    assert np.array_equal(s.q, [0.9, 0.1, 0.2, 0.3])  # ROS x, y, z, w → w, x, y, z
+    assert np.array_equal(s.v, [4.0, 5.0, 6.0]) and np.array_equal(s.w, [7.0, 8.0, 9.0])

@@ -198,6 +198,41 @@ class TfTorso(NewestSample):
         self.on_links(links, static)
 
 
+def sample_from_state(state: Any) -> TorsoSample:
+    """A torso sample from one LinkState of either bridge (ROS 1 xsens_mvn_ros_msgs, ROS 2
+    xsens_mvn_msgs: the same fields): its stamp (s), pose (m; ROS's x, y, z, w quaternion
+    reordered to w, x, y, z) and twist (the suit's velocity channel: m/s, rad/s)."""
+    pose, tw = state.pose, state.twist
+    r = pose.orientation
+    return TorsoSample(
+        stamp_seconds(state.header.stamp),
+        np.array([pose.position.x, pose.position.y, pose.position.z]),
+        np.array([r.w, r.x, r.y, r.z]),
+        np.array([tw.linear.x, tw.linear.y, tw.linear.z]),
+        np.array([tw.angular.x, tw.angular.y, tw.angular.z]),
+    )
+
+
+class LinkStatesTorso(NewestSample):
+    """Torso samples from a bridge's LinkStateArray: the state whose ``header.frame_id`` names
+    the torso (``skeleton_t8``, or ``t8``). The ROS 1 and ROS 2 subscribers hand every
+    message's ``states`` to :meth:`on_states`."""
+
+    def __init__(
+        self, torso: str, clock: Callable[[], float], ros_now: Callable[[], float] | None = None
+    ) -> None:
+        super().__init__(ros_now)
+        self.names = {torso.lower(), torso.lower().removeprefix("skeleton_")}
+        self.clock = clock
+
+    def on_states(self, states: Sequence[Any]) -> None:
+        """Offer the torso's state of one message (the first that matches)."""
+        for st in states:
+            if st.header.frame_id.lstrip("/").lower() in self.names:
+                self.offer(sample_from_state(st), self.clock())
+                return
+
+
 @dataclass
 class NodeSetup:
     """A node's arm, mount, controller, live-loop settings and start posture."""

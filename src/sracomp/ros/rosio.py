@@ -12,12 +12,9 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-import numpy as np
-
 from sracomp.errors import SracompError
-from sracomp.motion.trajectory import TorsoSample
 from sracomp.ros.messages import LINK_STATE_ARRAY_TYPE, LINK_STATE_TYPE, genpy_full_text
-from sracomp.ros.nodecore import JointStateBuffer, NewestSample, TfTorso, stamp_seconds
+from sracomp.ros.nodecore import JointStateBuffer, LinkStatesTorso, TfTorso
 from sracomp.spatial import FloatArray
 
 
@@ -32,25 +29,6 @@ def import_rospy() -> Any:
             ".venv-ros/bin/sracomp ros ..."
         ) from None
     return rospy
-
-
-def _vec(v: Any) -> FloatArray:
-    return np.array([v.x, v.y, v.z])
-
-
-def sample_from_ros(
-    stamp: Any, position: Any, orientation: Any, linear: Any = None, angular: Any = None
-) -> TorsoSample:
-    """A torso sample from ROS messages: the stamp (s), a position (m), a quaternion (ROS's
-    x, y, z, w order, here reordered to w, x, y, z) and optionally the twist (m/s, rad/s)."""
-    r = orientation
-    return TorsoSample(
-        stamp_seconds(stamp),
-        _vec(position),
-        np.array([r.w, r.x, r.y, r.z]),
-        None if linear is None else _vec(linear),
-        None if angular is None else _vec(angular),
-    )
 
 
 def link_state_classes() -> tuple[type, type]:
@@ -82,32 +60,16 @@ class TfTorsoSource(TfTorso):
         )  # fmt: skip
 
 
-class LinkStatesTorsoSource(NewestSample):
-    """Torso samples from ``/xsens/link_states`` (the state named ``torso_link``; its twist is
-    the velocity)."""
+class LinkStatesTorsoSource(LinkStatesTorso):
+    """Torso samples from ``/xsens/link_states`` (rospy; see
+    :class:`~sracomp.ros.nodecore.LinkStatesTorso`)."""
 
     def __init__(self, rospy: Any, topic: str, torso_link: str, clock: Callable[[], float]) -> None:
-        super().__init__(ros_now=rospy.get_time)
-        self.names = {torso_link.lower(), torso_link.lower().removeprefix("skeleton_")}
-        self.clock = clock
+        super().__init__(torso_link, clock, ros_now=rospy.get_time)
         self.sub = rospy.Subscriber(
-            topic, link_state_classes()[0], self._on_states, queue_size=50, tcp_nodelay=True
-        )
-
-    def _on_states(self, msg: Any) -> None:
-        for st in msg.states:
-            if st.header.frame_id.lstrip("/").lower() in self.names:
-                self.offer(
-                    sample_from_ros(
-                        st.header.stamp,
-                        st.pose.position,
-                        st.pose.orientation,
-                        st.twist.linear,
-                        st.twist.angular,
-                    ),
-                    self.clock(),
-                )
-                return
+            topic, link_state_classes()[0], lambda m: self.on_states(m.states), queue_size=50,
+            tcp_nodelay=True,
+        )  # fmt: skip
 
 
 class JointStates(JointStateBuffer):

@@ -21,7 +21,13 @@ import numpy as np
 
 from sracomp.errors import ConfigError, SracompError
 from sracomp.motion.trajectory import TorsoSample
-from sracomp.ros.nodecore import JointStateBuffer, NewestSample, TfTorso, stamp_seconds
+from sracomp.ros.nodecore import (
+    JointStateBuffer,
+    LinkStatesTorso,
+    NewestSample,
+    TfTorso,
+    stamp_seconds,
+)
 from sracomp.spatial import FloatArray
 
 #: The environment that keeps DDS on this machine: discovery on localhost only, and a Fast DDS
@@ -187,19 +193,6 @@ def give_up(node: Any, what: str, exc: BaseException) -> int:
 # ----------------------------------------------------------------------------- torso sources
 
 
-def sample_from_state(state: Any) -> TorsoSample:
-    """A torso sample from one xsens_mvn_msgs/LinkState: its stamp, pose and twist (the suit's
-    velocity channel: m/s, rad/s in the reference frame)."""
-    pose, tw = state.pose, state.twist
-    return TorsoSample(
-        stamp_seconds(state.header.stamp),
-        _vec(pose.position),
-        _quat(pose.orientation),
-        _vec(tw.linear),
-        _vec(tw.angular),
-    )
-
-
 class TfSource(TfTorso):
     """The torso from ``/tf`` and ``/tf_static`` (the bridge's tree, or a direct transform),
     read from the serialized messages (:mod:`sracomp.ros2.cdr`: only the torso chain's
@@ -230,23 +223,16 @@ class TfSource(TfTorso):
         self.on_links(links, static)
 
 
-class LinkStatesSource(NewestSample):
-    """The torso from the bridge's ``xsens_mvn_msgs/LinkStateArray``: the state whose frame id
-    names the torso (``skeleton_t8``, or ``t8``), with its twist as the velocity."""
+class LinkStatesSource(LinkStatesTorso):
+    """The torso from the bridge's ``xsens_mvn_msgs/LinkStateArray`` (see
+    :class:`~sracomp.ros.nodecore.LinkStatesTorso`: pose and twist)."""
 
     def __init__(self, node: Any, topic: str, torso: str, clock: Callable[[], float]) -> None:
         from xsens_mvn_msgs.msg import LinkStateArray
 
-        super().__init__(ros_now=lambda: ros_time(node))
-        self.names = {torso.lower(), torso.lower().removeprefix("skeleton_")}
-        self.clock = clock
-        self.subs = [node.create_subscription(LinkStateArray, topic, self._on_states, 50)]
-
-    def _on_states(self, msg: Any) -> None:
-        for st in msg.states:
-            if st.header.frame_id.lstrip("/").lower() in self.names:
-                self.offer(sample_from_state(st), self.clock())
-                return
+        super().__init__(torso, clock, ros_now=lambda: ros_time(node))
+        self.subs = [node.create_subscription(
+            LinkStateArray, topic, lambda m: self.on_states(m.states), 50)]  # fmt: skip
 
 
 class PoseSource(NewestSample):
