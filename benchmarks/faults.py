@@ -34,7 +34,6 @@ Classes (each row: inputs tried / handled / mishandled):
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
 import signal
@@ -51,6 +50,7 @@ import numpy as np
 from sracomp.compensation.controller import CompensationController, ControllerConfig, StepStatus
 from sracomp.evaluation.experiments import Setup
 from sracomp.evaluation.faults import braked, fuzz_controller, fuzz_receiver, yaw_quat
+from sracomp.io.udp_arrival import listen_udp, receive
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.live.builder import build_live_controller
@@ -295,19 +295,21 @@ def run_fuzz(setup: Setup, steps: int, datagrams: int) -> dict:
 
 # ---------------------------------------------------------------------------- live processes
 class Listener:
+    """The driver's side: every command datagram with its kernel receive stamp
+    (SO_TIMESTAMPNS, in time.monotonic's clock), so the gaps are the network's, not this
+    process's scheduling under the flood."""
+
     def __init__(self) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.05)
+        self.sock = listen_udp("127.0.0.1", 0)
         self.port = self.sock.getsockname()[1]
         self.got: list[tuple[float, dict]] = []
 
     def read(self, seconds: float, until=None) -> None:
         end = time.monotonic() + seconds
         while time.monotonic() < end and not (until and until()):
-            with contextlib.suppress(TimeoutError):
-                data = self.sock.recv(65535)
-                self.got.append((time.monotonic(), json.loads(data)))
+            got = receive(self.sock, 0.05, time.monotonic)
+            if got is not None:
+                self.got.append((got[1], json.loads(got[0])))
 
     def moving(self) -> bool:
         return any(c["status"] == "OK" and any(c["qdot"]) for _, c in self.got)
@@ -405,6 +407,26 @@ print("done", time.monotonic(), flush=True)
 GARBAGE = 300_000  # datagrams: ~0.5 s of garbage, longer than the 100 ms timeout
 
 
+def stale_stops(got: list[tuple[float, dict]]) -> list[float]:
+    """Each controlled stop for missing input, as the driver received it: from the last
+    compensating command before its first STALE_INPUT command (the last valid sample's) to its
+    zero (ms); a spell that ends in compensation again before the zero counts too, as the time
+    to that command."""
+    out, last_ok, open_at = [], None, None
+    for t, c in got:
+        if c["status"] == "OK":
+            if open_at is not None:
+                out.append(1000 * (t - open_at))
+                open_at = None
+            last_ok = t
+        elif c["status"] == "STALE_INPUT" and open_at is None and last_ok is not None:
+            open_at, last_ok = last_ok, None
+        if open_at is not None and not any(c["qdot"]):
+            out.append(1000 * (t - open_at))
+            open_at = None
+    return out
+
+
 def run_flood(method: str = "rjm") -> dict:
     """A sender process streams a 60 Hz sway (2.5 s, homing), then the same motion as a burst of
     40 000 datagrams (13 334 buffered samples, stamps 1 ms apart), then GARBAGE garbage
@@ -437,9 +459,10 @@ def run_flood(method: str = "rjm") -> dict:
     gaps = np.diff([t0, *during, t2 + 0.2])
     moving = [t for t, c in lis.got if c["status"] == "OK" and any(c["qdot"])]
     after = [t for t in moving if t > marks["done"] - 1.0]
-    held = [t for t, c in lis.got if t1 < t < t2 + 0.2 and c["status"] == "STALE_INPUT"]
+    zero_ms = stale_stops([(t, c) for t, c in lis.got if t >= t0])
     return {
-        "hold_after_last_valid_ms": 1000 * (held[0] - t1) if held else None,
+        "zero_after_last_valid_ms": max(zero_ms, default=None),
+        "stale_stops": len(zero_ms),
         "burst_datagrams_per_s": 40_000 / (t1 - t0),
         "garbage_datagrams": GARBAGE,
         "garbage_datagrams_per_s": GARBAGE / (t2 - t1),
@@ -613,9 +636,9 @@ def print_report(r: dict) -> None:
             f"({fl['compensating_commands_during_burst']} compensating commands meanwhile), then "
             f"{fl['garbage_datagrams']} garbage at {fl['garbage_datagrams_per_s']:.0f}/s: "
             f"{fl['commands_during_floods']} commands, longest gap "
-            f"{fl['longest_command_gap_ms']:.1f} ms (the last command holds until the "
-            f"{100} ms timeout), held {fl['hold_after_last_valid_ms']:.1f} ms after the last "
-            f"valid datagram; {fl['compensating_after_floods']} compensating commands in the 1 s "
+            f"{fl['longest_command_gap_ms']:.1f} ms (kernel stamps at the driver; target <= 50), "
+            f"zero {fl['zero_after_last_valid_ms']:.1f} ms after the last compensating command "
+            f"(target <= 117); {fl['compensating_after_floods']} compensating commands in the 1 s "
             "of normal stream after"
         )
     if "kill" in r:

@@ -439,8 +439,15 @@ def test_queued_samples_feed_homing_and_are_skipped_while_running(setup):
     assert summary.samples == len(events)  # every queued sample was seen
     assert summary.homings == 1
     # while running, two of every three samples were passed over for the newest
-    running = [c for c in sink.commands if c.status not in ("WAITING_STILL", "HOMED", "STOPPED")]
+    # (a batch comes every 50 ms: between two the command in force is sent again once)
+    loop_own = ("WAITING_STILL", "HOMED", "STOPPED", "REPEATED")
+    running = [c for c in sink.commands if c.status not in loop_own]
     assert len(running) > 50 and summary.skipped >= 2 * (len(running) - 2)
+    repeats = [i for i, c in enumerate(sink.commands) if c.status == "REPEATED"]
+    assert len(repeats) >= len(running) - 2
+    for i in repeats:  # the command in force, 2 periods after it
+        assert np.array_equal(sink.commands[i].qdot, sink.commands[i - 1].qdot)
+        assert sink.times[i] - sink.times[i - 1] == pytest.approx(2 * PERIOD, abs=1e-3)
 
 
 def test_joints_that_do_not_follow_the_commands_stop_the_arm(setup):
@@ -469,3 +476,81 @@ def test_joints_that_do_not_follow_the_commands_stop_the_arm(setup):
     loop2, sink2 = make_loop(setup, stream(0.0, 1.5) + stream(1.5, 5.0, lambda t: 0.05), clock)
     loop2.run(duration=5.0)
     assert all(c.status != "JOINTS_NOT_ANSWERING" for c in sink2.commands)
+
+
+@pytest.mark.parametrize("hz", [240.0, 80.0, 20.0])
+def test_a_stream_at_another_rate_than_the_controllers_is_refused(setup, hz):
+    """Stamps 1/hz apart, the controller set for 60 Hz: faster than 1.25× (the limits are
+    applied per nominal period, so commands would change faster than a·Δt allows) or slower
+    than half is refused at homing, before any motion, with the zero STOPPED last; 1.25×
+    faster (75 Hz) and half as fast (30 Hz) pass."""
+    from sracomp.errors import ConfigError
+    from sracomp.live.safety import check_stream_rate
+
+    clock = FakeClock()
+    events = [(k / hz, sample(k / hz)) for k in range(round(3 * hz))]
+    loop, sink = make_loop(setup, events, clock, still_time=0.5)
+    with pytest.raises(ConfigError, match=f"runs at {hz:.4g} Hz .* set for 60 Hz"):
+        loop.run(duration=3.0)
+    assert all(c.is_zero for c in sink.commands)
+    assert sink.commands[-1].status == "STOPPED" and "HOMED" not in [
+        c.status for c in sink.commands
+    ]
+    check_stream_rate(1 / 75.0, PERIOD)
+    check_stream_rate(1 / 30.0, PERIOD)
+
+
+@pytest.mark.parametrize(("a", "amplitude"), [(3.0, 0.02), (0.8, 0.05)])
+def test_the_stop_for_missing_input_ends_in_a_zero_by_the_timeout(setup, a, amplitude):
+    """Acceleration limits on, the arm moving when the stream stops: the controlled stop
+    starts early enough that its zero command comes within one period of the 100 ms timeout
+    (a = 3 rad/s²), each command within a·Δt of the one before; from a speed the ramp cannot
+    shed in half the timeout (a = 0.8 rad/s²) it starts at half the timeout and the zero comes
+    when the limit allows (speed / a after it, to a period), never by a harder stop."""
+    clock = FakeClock()
+    motion = lambda t: amplitude * math.sin(3.0 * max(0.0, t - 1.2))  # noqa: E731
+    events = stream(0.0, 2.0, motion)
+    cfg = ControllerConfig(dt=PERIOD, solver="bounded", acceleration_limits=True,
+                           max_acceleration=a)  # fmt: skip
+    controller = CompensationController(setup.arm, setup.mount, cfg)
+    sink = ListSink(clock)
+    loop = LiveLoop(FakeSource(clock, events), controller, setup.q0, [sink],
+                    LiveConfig(timeout=0.1, keepalive=PERIOD), clock=clock,
+                    sleep=lambda s: setattr(clock, "now", clock.now + s))  # fmt: skip
+    loop.run(duration=3.0)
+    qdot = np.array([c.qdot for c in sink.commands])
+    assert np.all(np.abs(np.diff(qdot, axis=0)) <= a * PERIOD + 1e-9)
+    last_valid = events[-1][0]
+    i_last = max(i for i, c in enumerate(sink.commands) if sink.times[i] <= last_valid + 1e-9)
+    speed = float(np.max(np.abs(qdot[i_last])))
+    assert speed > 2.5 * a * PERIOD  # moving: the stop needs several periods
+    held = ("OK", "REPEATED")  # the command in force, sent again after two periods
+    first = next(i for i in range(i_last + 1, len(qdot)) if sink.commands[i].status not in held)
+    assert all(np.array_equal(qdot[i], qdot[i_last]) for i in range(i_last, first))
+    assert np.max(np.diff(sink.times[i_last:])) <= 2 * PERIOD + 1e-3  # the driver hears from it
+    zero = next(i for i in range(first, len(qdot)) if not np.any(qdot[i]))
+    assert sink.times[first] - last_valid >= 0.05 - 1e-9  # never before half the timeout
+    reaction = sink.times[zero] - last_valid
+    if a == 3.0:
+        assert speed <= a * (0.05 + PERIOD)  # a ramp that fits in half the timeout
+        assert reaction <= 0.1 + PERIOD + 1e-6
+    else:
+        assert reaction <= 0.05 + speed / a + PERIOD + 1e-6
+    assert loop.summary.stale_reactions[0] == pytest.approx(reaction)
+
+
+def test_stop_periods_counts_the_brakes_commands():
+    """The closed form against the braking kernel iterated until the zero."""
+    from sracomp.compensation.limits import brake, stop_periods
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        lim = np.vstack([-np.ones(4), np.ones(4), np.ones(4), rng.uniform(0.5, 20, 4)])
+        if rng.random() < 0.2:
+            lim[3, rng.integers(4)] = np.inf
+        prev = rng.uniform(-1.6, 1.6, 4) * (rng.random(4) < 0.8)
+        n, v, out = 0, prev.copy(), np.zeros(4)
+        while np.any(v):
+            brake(lim, v, PERIOD, out)
+            v, n = out.copy(), n + 1
+        assert stop_periods(lim, prev, PERIOD) == n

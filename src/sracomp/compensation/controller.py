@@ -36,7 +36,7 @@ from sracomp.compensation.estimation import (
 )
 from sracomp.compensation.filtering import PINV_METHODS, PseudoInverse
 from sracomp.compensation.frames import HomeFrame, set_geometry, set_home
-from sracomp.compensation.limits import CLAMP_MODES, HEADROOM
+from sracomp.compensation.limits import CLAMP_MODES, HEADROOM, stop_periods
 from sracomp.compensation.linalg import PINV_CODES
 from sracomp.compensation.solvers import AXES, SOLVER_CODES, gain3, rjm_rows
 from sracomp.config import option
@@ -495,6 +495,17 @@ class CompensationController:
         watchdog) should send. Returns an internal buffer, valid until the next call."""
         kernels.halt_entry(self._kernel_args[0], self._kernel_args[2], self._lim, self._cmd)
         return self._cmd
+
+    def brake_after(self, timeout: float) -> float:
+        """How long (s) after the last valid sample a watchdog with ``timeout`` (s) starts the
+        controlled stop so that its zero command comes by the timeout: ``timeout − (n − 1) Δt``
+        for the ``n`` braking periods the command in force needs (:func:`~sracomp.compensation.
+        limits.stop_periods`; a slow command: the timeout itself), but never before half the
+        timeout — a late sample or two must not stop the arm. From a speed needing more than
+        that (v > a·(timeout/2 + Δt)), the zero comes ``(n − 1) Δt`` after half the timeout."""
+        dt = self.config.dt
+        n = stop_periods(self._lim, self._state[0].prev, dt)
+        return max(timeout - max(n - 1, 0) * dt, 0.5 * timeout)
 
     def step(self, sample: TorsoSample, q: FloatArray, arrival: float | None = None) -> FloatArray:
         """The joint velocity command (rad/s) for a new torso sample and joints at ``q`` (rad).

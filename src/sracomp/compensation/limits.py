@@ -30,6 +30,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from sracomp.compensation.linalg import njit
 
 CLAMP_MODES = ("recover", "paper")
@@ -85,6 +87,18 @@ def brake(lim, prev, dt, out):
         step = a * dt if math.isfinite(a) else math.inf
         v = prev[k]
         out[k] = 0.0 if abs(v) <= step else v - math.copysign(step, v)
+
+
+def stop_periods(lim: np.ndarray, prev: np.ndarray, dt: float) -> int:
+    """How many commands the controlled stop (:func:`brake`, one per period ``dt``) sends from
+    the command in force ``prev`` (rad/s), the last of them the zero: ``max_i ⌈|θ̇_i| / (a_i
+    Δt)⌉`` (1 for a moving joint without an acceleration limit, 0 when ``prev`` is zero)."""
+    n = 0
+    for k in range(prev.shape[0]):
+        v, a = abs(float(prev[k])), float(lim[3, k])
+        if v > 0.0:
+            n = max(n, math.ceil(v / (a * dt) - 1e-9) if math.isfinite(a) else 1)
+    return n
 
 
 @njit

@@ -29,7 +29,7 @@ from sracomp.compensation.controller import INPUT_TIMEOUT, CompensationControlle
 from sracomp.config import option
 from sracomp.errors import ConfigError, SracompError
 from sracomp.kinematics.reach import ReachShell, ee_targets_in_base
-from sracomp.live.safety import InputState, JointResponse, Watchdog
+from sracomp.live.safety import InputState, JointResponse, Watchdog, check_stream_rate
 from sracomp.live.sinks import CommandSink, sink_error
 from sracomp.motion.stillness import STILL_ROTATION_TOLERANCE, StillnessDetector
 from sracomp.motion.trajectory import TorsoSample
@@ -39,6 +39,10 @@ from sracomp.spatial import FloatArray, quat_to_matrix
 STUCK_SAMPLES = 30
 #: Longest the final controlled stop may take before the zero command (s).
 MAX_STOP_TIME = 1.0
+#: Keepalive periods without a command after which the loop sends the command in force again
+#: (status ``REPEATED``) while it waits for a late sample: the driver hears from the loop at
+#: least every two periods, and a driver's own command timeout never fires while it runs.
+REPEAT_PERIODS = 2.0
 
 
 class SampleSource(Protocol):
@@ -243,7 +247,9 @@ class LiveLoop:
         self._seq = 0
         self._zero = np.zeros(controller.n)
         self._last_hold_at = -math.inf
+        self._last_emit_at = -math.inf
         self._stale_announced = False
+        self._stale_zeroed = False
         self._home_ee: FloatArray | None = None
         self._home_p: FloatArray | None = None
         self._q_home: FloatArray | None = None
@@ -276,6 +282,7 @@ class LiveLoop:
             except (OSError, ValueError) as exc:  # ValueError: a closed stream
                 raise sink_error(sink, exc) from None
         self.summary.commands += 1
+        self._last_emit_at = now
         if cmd.is_zero:
             self.summary.zero_commands += 1
         if hold or cmd.is_zero:
@@ -380,6 +387,7 @@ class LiveLoop:
             if sample.is_valid():
                 self.watchdog.feed(now)
                 if self.still.add(sample):
+                    check_stream_rate(self.still.interval(), self.controller.config.dt)
                     self.controller.reset(self.still.home_sample(), q_meas, arrival, last=sample)
                     self.state = "RUNNING"
                     self.summary.homings += 1
@@ -457,17 +465,33 @@ class LiveLoop:
         )
         self._hold_stale(sample.t, reason, now)
 
+    def _brake_at(self) -> float:
+        """When (loop clock) the controlled stop for missing input begins if nothing valid
+        arrives: early enough that its zero comes by the timeout
+        (:meth:`~sracomp.compensation.controller.CompensationController.brake_after`)."""
+        if self.watchdog.last_valid is None:
+            return -math.inf
+        return self.watchdog.last_valid + self.controller.brake_after(self.config.timeout)
+
+    def _repeat_at(self) -> float:
+        """When (loop clock) the command in force is sent again if no sample comes."""
+        return self._last_emit_at + REPEAT_PERIODS * self.config.keepalive
+
     def _hold_stale(self, t: float, reason: str, now: float) -> None:
         """Hold the arm for stale input: said (and counted) once per stale spell, then the
-        keepalive holds."""
+        keepalive holds; the time from the last valid sample to the zero command is the stale
+        reaction."""
         if not self._stale_announced:
             self._stale_announced = True
+            self._stale_zeroed = False
             self.summary.stale_events += 1
-            self.summary.stale_reactions.append(now - (self.watchdog.last_valid or now))
             self._hold(t, "STALE_INPUT", reason, now)
             self._say(reason)
         else:
             self._hold_keepalive(t, "STALE_INPUT", reason, now)
+        if not self._stale_zeroed and not np.any(self.arm.command):
+            self._stale_zeroed = True
+            self.summary.stale_reactions.append(now - (self.watchdog.last_valid or now))
 
     def _check_reach(self, sample: TorsoSample) -> None:
         """Count (and say once per homing) a torso pose that puts the home EE out of reach."""
@@ -501,13 +525,18 @@ class LiveLoop:
                     f"no valid torso sample for more than {self.config.rehome_after:g} s: "
                     "waiting for the user to stand still to re-home"
                 )
-            elif state is InputState.STALE:
+            elif (state is InputState.STALE or self._stale_announced
+                  or now >= self._brake_at() - 1e-9):  # fmt: skip
                 age = now - (self.watchdog.last_valid or now)
                 reason = (
                     f"no valid torso sample for {1000 * age:.0f} ms "
                     f"(timeout {1000 * self.config.timeout:.0f} ms): holding the arm"
                 )
                 self._hold_stale(t, reason, now)
+            elif now >= self._repeat_at() - 1e-9:
+                self._emit(t, self.arm.command, "REPEATED", "no new torso sample for "
+                           f"{1000 * (now - self._last_emit_at):.0f} ms: the command in force "
+                           "again", now)  # fmt: skip
         else:
             self._hold_keepalive(t, "WAITING_STILL", "waiting for torso samples", now)
 
@@ -515,10 +544,12 @@ class LiveLoop:
         """How long the next poll may block (s)."""
         # the next keepalive zero is due one keepalive period after the last one
         wait = max(0.0, self._last_hold_at + self.config.keepalive - now)
-        if self.state == "RUNNING" and self.watchdog.state(now) is InputState.FRESH:
-            deadline = self.watchdog.deadline()
-            if deadline is not None:
-                wait = max(0.0, deadline - now + 1e-4)
+        if (
+            self.state == "RUNNING"
+            and not self._stale_announced
+            and self.watchdog.state(now) is InputState.FRESH
+        ):
+            wait = max(0.0, min(self._brake_at(), self._repeat_at()) - now + 1e-4)
         return min(wait, self.config.status_period)
 
     def _status(self, now: float) -> None:

@@ -6,6 +6,7 @@ No sockets, no clocks of their own: they are fed times, so they are tested deter
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import Enum
 
@@ -103,3 +104,27 @@ class JointResponse:
         self._t0, self._q0, self._asked = now, np.array(q, dtype=np.float64), np.zeros_like(asked)
         bad = np.flatnonzero(big & ~answered)
         return int(bad[0]) if len(bad) else None
+
+
+#: A stream may run at most this much faster than the controller's rate: each command changes
+#: by at most a·Δt and moves a joint at most its limit distance for the *nominal* Δt, so
+#: commands coming faster than planned would exceed the acceleration limits by the same factor.
+STREAM_FASTER = 1.25
+#: ... and at most this much slower (the prediction and the watchdog assume the nominal rate;
+#: a loop that skips samples under load sees a slower stream, which is safe).
+STREAM_SLOWER = 2.0
+
+
+def check_stream_rate(interval: float, dt: float) -> None:
+    """Refuse a stream whose sample interval ``interval`` (s, the median of its stamps'
+    differences) does not fit the controller's period ``dt`` (s): raises
+    :class:`~sracomp.errors.ConfigError` naming both rates. ``nan`` (not measured) passes."""
+    if math.isnan(interval):
+        return
+    if interval * STREAM_FASTER < dt or interval > STREAM_SLOWER * dt:
+        raise ConfigError(
+            f"the torso stream runs at {1.0 / interval:.4g} Hz but the controller was set for "
+            f"{1.0 / dt:.4g} Hz (its acceleration and position limits are applied per "
+            f"{1000 * dt:.4g} ms period): set the rate to the stream's (--rate / rate "
+            "parameter)"
+        )

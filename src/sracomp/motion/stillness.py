@@ -103,6 +103,13 @@ class StillnessDetector:
         """How long the samples in hand span (s), a progress hint while waiting."""
         return self._samples[-1].t - self._samples[0].t if len(self._samples) > 1 else 0.0
 
+    def interval(self) -> float:
+        """The median time between the window's consecutive samples (s, their stamps: the
+        sender's rate, whatever the network did to the arrivals); nan with fewer than two."""
+        if len(self._samples) < 2:
+            return math.nan
+        return float(np.median(np.diff([s.t for s in self._samples])))
+
     def samples(self) -> list[TorsoSample]:
         """The samples of the current window (oldest first)."""
         return list(self._samples)

@@ -4,8 +4,9 @@ are two plants of this loop; homing, status, the input watchdog and Δp_E loggin
 once.
 
 Samples may arrive irregularly (lost packets, latency jitter: the ``suit`` conditions): the
-command is held from one arrival to the next, as the live loop does, and a gap longer than the
-live watchdog's timeout (:data:`INPUT_TIMEOUT`) gets the controller's controlled stop
+command is held from one arrival to the next, as the live loop does, and a gap that reaches
+the live watchdog's braking point (so that the stop ends by its timeout, :data:`INPUT_TIMEOUT`)
+gets the controller's controlled stop
 (:meth:`~sracomp.compensation.controller.CompensationController.brake`) until the next sample.
 """
 
@@ -124,8 +125,10 @@ def control_loop(
     home_at: float | None = None,
 ) -> LoopLog:
     """Run ``controller`` on ``samples`` (arriving at ``arrivals``, s) against ``plant``; the
-    command of each sample is held until the next one arrives, at most ``timeout`` s — then a
-    controlled stop until the next (the live watchdog's rule).
+    command of each sample is held until the next one arrives, at most until the live
+    watchdog's controlled stop begins (early enough that its zero comes by ``timeout`` s,
+    :meth:`~sracomp.compensation.controller.CompensationController.brake_after`) — then the
+    controlled stop until the next.
 
     Homing: the controller records Σ_H,t0 once the user has stood still (position and
     orientation, :class:`~sracomp.motion.stillness.StillnessDetector`) for ``home_window``
@@ -164,7 +167,7 @@ def control_loop(
             status[k] = int(controller.status)
             dp_e[k] = controller.dp_e
         t_next = float(arrivals[k + 1]) if k + 1 < k_total else math.inf
-        t_out = float(arrivals[k]) + timeout
+        t_out = float(arrivals[k]) + (controller.brake_after(timeout) if homed else timeout)
         if homed and t_next < math.inf and t_next > t_out + 1e-9:
             plant.hold(cmd, t_out)
             t = t_out
