@@ -173,7 +173,12 @@ def test_joint_state_datagrams_are_decoded_by_name_or_position(setup):
         assert rx.decode(json.dumps({"q": q.tolist()}).encode()) == pytest.approx(q)
         for bad in (b"", b"[1, 2]", b'{"q": [1]}', b'{"q": [1, "x"]}',
                     json.dumps({"joints": names[:2], "q": [0, 0]}).encode(),
-                    json.dumps({"q": [float("nan")] * len(names)}).encode()):  # fmt: skip
+                    json.dumps({"q": [float("nan")] * len(names)}).encode(),
+                    b"[" * 100_000 + b"]" * 100_000,  # nesting json gives up on
+                    json.dumps({"joints": [[n] for n in names], "q": q.tolist()}).encode(),
+                    json.dumps({"joints": names, "q": {"a": 1}}).encode(),
+                    b'{"q": ' + b"[" * 5000 + b"]" * 5000 + b"}",
+                    "{\"q\": [\u00e9]}".encode("latin-1")):  # fmt: skip
             assert rx.decode(bad) is None, bad
     finally:
         rx.close()

@@ -55,15 +55,16 @@ class JointStateReceiver:
             msg = json.loads(data.decode("utf-8"))
             q = [float(x) for x in msg["q"]]
             names = msg.get("joints")
-        except (ValueError, KeyError, TypeError, AttributeError):
+            if names is not None:
+                if not isinstance(names, list) or len(names) != len(q):
+                    return None
+                by_name = dict(zip(names, q, strict=True))  # TypeError: a name not a string
+                if not all(n in by_name for n in self.names):
+                    return None
+                q = [by_name[n] for n in self.names]
+        # RecursionError: a deeply nested document (json gives up on nesting, not on size)
+        except (ValueError, KeyError, TypeError, AttributeError, RecursionError):
             return None
-        if names is not None:
-            if not isinstance(names, list) or len(names) != len(q):
-                return None
-            by_name = dict(zip(names, q, strict=True))
-            if not all(n in by_name for n in self.names):
-                return None
-            q = [by_name[n] for n in self.names]
         if len(q) != len(self.names) or not all(math.isfinite(x) for x in q):
             return None
         return np.array(q)
