@@ -36,6 +36,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import signal
 import socket
 import subprocess
@@ -117,55 +118,80 @@ def bad_inputs(tmp: Path) -> dict[str, list[str]]:
     w("cols.csv").write_text("time,x,y,z\n0,0,0,0\n")
     w("bad.mvnx").write_text("<mvnx><subject><frames><frame index='x'/></frames></subject>")
     w("notxml.mvnx").write_bytes(b"\x00\xff garbage")
-    out = ["--out", str(tmp / "o")]
-    port = f"127.0.0.1:{free_port()}"
-    return {
-        "run --rate 0": ["run", "--rate", "0", "--duration", "1", "--listen", port],
-        "run --rate -60": ["run", "--rate", "-60", "--duration", "1", "--listen", port],
-        "run --timeout 0": ["run", "--timeout", "0", "--duration", "1", "--listen", port],
-        "run --log /dev/full": ["run", "--log", "/dev/full", "--duration", "3", "--listen", port],
-        "run --listen bad": ["run", "--listen", "nohost:99999", "--duration", "1"],
-        "1-DoF URDF": ["simulate", "--robot", str(w("one.urdf")), *out],
-        "URDF bad <limit>": ["simulate", "--robot", str(w("limit.urdf")), *out],
-        "URDF not XML": ["simulate", "--robot", str(w("notxml.urdf")), *out],
-        "URDF missing": ["simulate", "--robot", str(w("none.urdf")), *out],
-        "[conditions] rate = 1e7": [
-            "simulate",
-            "--config",
-            str(w("rate.toml")),
-            "--conditions",
-            "fast",
-            *out,
-        ],
-        "rate × duration": [
-            "simulate",
-            "--config",
-            str(w("slow.toml")),
-            "--conditions",
-            "slow",
-            "--trajectory",
-            str(w("long.csv")),
-            *out,
-        ],
-        "config typo": ["simulate", "--config", str(w("typo.toml")), *out],
-        "CSV in ms": ["simulate", "--trajectory", str(w("ms.csv")), *out],
-        "CSV 1e300": ["simulate", "--trajectory", str(w("huge.csv")), *out],
-        "CSV |q| 2e-6": ["simulate", "--trajectory", str(w("tiny_q.csv")), *out],
-        "CSV NaN": ["simulate", "--trajectory", str(w("nan.csv")), *out],
-        "CSV time back": ["simulate", "--trajectory", str(w("back.csv")), *out],
-        "CSV empty": ["replay", str(w("empty.csv")), *out],
-        "CSV columns": ["replay", str(w("cols.csv")), *out],
-        "MVNX bad frame": ["replay", str(w("bad.mvnx")), *out],
-        "MVNX not XML": ["replay", str(w("notxml.mvnx")), *out],
-        "record --out folder": ["record", "--listen", port, "--out", str(tmp)],
-        "record --out read-only": ["record", "--listen", port, "--out", "/proc/x.csv"],
-        "record --out no folder": ["record", "--listen", port, "--out", str(tmp / "n" / "r.csv")],
-        "simulate --out file": ["simulate", "--out", str(w("one.urdf"))],
-        "xsens-sim --rate 0": ["xsens-sim", "--rate", "0", "--duration", "1"],
-        "xsens-sim --rate -5": ["xsens-sim", "--rate", "-5", "--duration", "1"],
-        "unknown method": ["simulate", "--method", "magic", *out],
-        "unknown preset": ["simulate", "--preset", "moonwalk", *out],
+    w("jitter.toml").write_text('[conditions]\nname = "j"\njitter = 1e6\n')
+    w("jumps.toml").write_text('[conditions]\nname = "jj"\njump_rate = 1e6\njump_size = 1e6\n')
+    w("paper.toml").write_text('[conditions]\nname = "paper"\nrate = 30\n')
+    w("imm.toml").write_text("[controller]\nimm_static_walk = inf\n")
+    w("big.toml").write_text("[controller]\n" + "# padding\n" * 2_000_000)
+    w("utf.toml").write_bytes(b"[controller]\nk_p = 1.0 # \xff\xfe\n")
+    w("keep.csv").write_text(head + rows(np.arange(0, 3, 0.01)))
+    w("keep.partial.csv").write_text(head + rows(np.arange(0, 3, 0.01)))
+    w("keep2.partial.csv").write_text(head + rows([0.0, 0.01]))
+
+    def argv(line: str) -> list[str]:
+        """``line`` split at spaces; {out}, {live} and {t}/NAME (a file in tmp) filled in, each
+        {listen} a port of its own (the cases all run at once)."""
+        line = line.replace("{out}", f"--out {tmp / 'o'}").replace("{t}", str(tmp))
+        line = line.replace("{live}", "--duration 1 --listen {listen}")
+        while "{listen}" in line:
+            line = line.replace("{listen}", f"127.0.0.1:{free_port()}", 1)
+        return line.split()
+
+    cases = {
+        # round two (issue 26): options checked against the arm and reality, no hangs
+        "run --velocity-limit 100 (URDF 1.6)": "run --velocity-limit 100 {live}",
+        "run --target 0,0,0 (inside the torso)": "run --target 0,0,0 {live}",
+        "run --duration nan": "run --duration nan --listen {listen}",
+        "record --duration nan": "record --duration nan --listen {listen} --out {t}/nan.csv",
+        "run --send nohost.invalid:9000": "run --send nohost.invalid:9000 {live}",
+        "run --character 300": "run --character 300 {live}",
+        "run --segment 99": "run --segment 99 {live}",
+        "simulate --seed -1": "simulate --seed -1 {out}",
+        "[conditions] jitter = 1e6": "simulate --config {t}/jitter.toml --conditions j {out}",
+        "[conditions] jump_rate = jump_size = 1e6": "simulate --config {t}/jumps.toml --conditions"
+        " jj {out}",
+        "[conditions] name = 'paper' (built-in)": "simulate --config {t}/paper.toml --conditions"
+        " paper {out}",
+        "imm_static_walk = inf": "simulate --config {t}/imm.toml {out}",
+        "config of 20 MB": "simulate --config {t}/big.toml {out}",
+        "config not UTF-8": "simulate --config {t}/utf.toml {out}",
+        "record --out an existing recording": "record --listen {listen} --out {t}/keep.csv"
+        " --duration 1",
+        "record --out beside a partial file": "record --listen {listen} --out {t}/keep2.csv"
+        " --duration 1",
+        # round one
+        "run --rate 0": "run --rate 0 {live}",
+        "run --rate -60": "run --rate -60 {live}",
+        "run --timeout 0": "run --timeout 0 {live}",
+        "run --log /dev/full": "run --log /dev/full --duration 3 --listen {listen}",
+        "run --listen bad": "run --listen nohost:99999 --duration 1",
+        "1-DoF URDF": "simulate --robot {t}/one.urdf {out}",
+        "URDF bad <limit>": "simulate --robot {t}/limit.urdf {out}",
+        "URDF not XML": "simulate --robot {t}/notxml.urdf {out}",
+        "URDF missing": "simulate --robot {t}/none.urdf {out}",
+        "[conditions] rate = 1e7": "simulate --config {t}/rate.toml --conditions fast {out}",
+        "rate × duration": "simulate --config {t}/slow.toml --conditions slow --trajectory"
+        " {t}/long.csv {out}",
+        "config typo": "simulate --config {t}/typo.toml {out}",
+        "CSV in ms": "simulate --trajectory {t}/ms.csv {out}",
+        "CSV 1e300": "simulate --trajectory {t}/huge.csv {out}",
+        "CSV |q| 2e-6": "simulate --trajectory {t}/tiny_q.csv {out}",
+        "CSV NaN": "simulate --trajectory {t}/nan.csv {out}",
+        "CSV time back": "simulate --trajectory {t}/back.csv {out}",
+        "CSV empty": "replay {t}/empty.csv {out}",
+        "CSV columns": "replay {t}/cols.csv {out}",
+        "MVNX bad frame": "replay {t}/bad.mvnx {out}",
+        "MVNX not XML": "replay {t}/notxml.mvnx {out}",
+        "record --out folder": "record --listen {listen} --out {t}",
+        "record --out read-only": "record --listen {listen} --out /proc/x.csv",
+        "record --out no folder": "record --listen {listen} --out {t}/n/r.csv",
+        "simulate --out file": "simulate --out {t}/one.urdf",
+        "xsens-sim --rate 0": "xsens-sim --rate 0 --duration 1",
+        "xsens-sim --rate -5": "xsens-sim --rate -5 --duration 1",
+        "unknown method": "simulate --method magic {out}",
+        "unknown preset": "simulate --preset moonwalk {out}",
     }
+    return {name: argv(line) for name, line in cases.items()}
 
 
 def run_bad_inputs(tmp: Path) -> dict:
@@ -182,9 +208,14 @@ def run_bad_inputs(tmp: Path) -> dict:
         lines = [ln for ln in err.splitlines() if ln.strip()]
         if name.startswith("run --log"):  # the live loop's progress lines come first
             lines = lines[-1:] if "Traceback" not in err else lines
-        ok = proc.returncode == 2 and len(lines) == 1 and lines[0].startswith("sracomp: error:")
+        # "sracomp: error: ..." or argparse's "sracomp run: error: argument ..."
+        one = len(lines) == 1 and re.match(r"sracomp( [\w-]+)?: error: ", lines[0])
+        ok = proc.returncode == 2 and bool(one)
         if not ok:
             failures[name] = f"exit {proc.returncode}: {' | '.join(lines[-3:])[:200]}"
+    for name, lines in (("keep.csv", 301), ("keep.partial.csv", 301), ("keep2.partial.csv", 3)):
+        if len((tmp / name).read_text().splitlines()) != lines:
+            failures[f"{name} kept"] = "an existing recording was changed"
     written = (tmp / "o").exists()
     if written:
         failures["--out untouched"] = "an output folder was written by a failing command"

@@ -116,6 +116,14 @@ def test_config_validation_and_loading(tmp_path):
     path.write_text("[controller\n")
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_toml(path, {"controller": ControllerConfig})
+    path.write_text("[controller]\n" + "# padding\n" * 110_000)  # 1.1 MB of comments
+    with pytest.raises(ConfigError, match="larger than 1 MB"):
+        load_toml(path, {"controller": ControllerConfig})
+    with pytest.raises(ConfigError, match="larger than 1 MB"):  # without reading it all
+        load_toml("/dev/zero", {"controller": ControllerConfig})
+    path.write_bytes(b"[controller]\nk_p = 1.0 # \xff\n")
+    with pytest.raises(ConfigError, match="cannot read config .*utf-8"):
+        load_toml(path, {"controller": ControllerConfig})
 
 
 def test_home_refinement_averages_while_still_and_stops_on_motion(setup):

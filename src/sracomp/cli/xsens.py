@@ -114,6 +114,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         timeout=args.timeout,
         rehome_after=args.rehome_after,
     )
+    # options that can still be wrong (segment, character, --send's host) fail before warm-up
+    receiver = MvnReceiver(host, port, args.segment, character=args.character)
+    sinks = _sinks(args, setup.arm.joint_names)
     console = Console(stderr=True, soft_wrap=True)
     announce_if_slow(
         lambda text: console.print(text, highlight=False),
@@ -121,8 +124,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         lambda: controller.warm_up(setup.q0),
     )
     stop = stop_on_signals()
-    receiver = MvnReceiver(host, port, args.segment, character=args.character)
-    sinks = _sinks(args, setup.arm.joint_names)
     rate = RateMeter()
 
     def status(info: dict[str, object]) -> None:

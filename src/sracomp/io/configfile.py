@@ -20,10 +20,32 @@ from typing import Any
 from sracomp.config import from_mapping
 from sracomp.errors import ConfigError
 
+#: Largest config file read (bytes): a sracomp config is a few kB; a bigger "config" is some
+#: other file (or /dev/zero), refused before it is parsed.
+MAX_CONFIG_BYTES = 1 << 20
+
+
+def read_config_text(p: Path) -> str:
+    """The text of config file ``p`` (UTF-8), at most :data:`MAX_CONFIG_BYTES`; raises
+    :class:`ConfigError` naming the file when it is missing, unreadable, larger or not UTF-8."""
+    try:
+        with p.open("rb") as f:
+            data = f.read(MAX_CONFIG_BYTES + 1)
+        if len(data) > MAX_CONFIG_BYTES:
+            raise ConfigError(
+                f"config {p} is larger than {MAX_CONFIG_BYTES >> 20} MB: not a sracomp config "
+                "(a few kB of TOML)"
+            )
+        return data.decode("utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"config file not found: {p}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read config {p}: {exc}") from None
+
 
 def table_keys(path: str | Path, table: str) -> frozenset[str]:
     """The keys a (valid, already loaded) config file sets in ``[table]``; empty without it."""
-    data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    data = tomllib.loads(read_config_text(Path(path)))
     value = data.get(table, {})
     return frozenset(value) if isinstance(value, dict) else frozenset()
 
@@ -35,12 +57,9 @@ def load_toml(path: str | Path, sections: Mapping[str, type]) -> dict[str, Any]:
     that are not valid TOML, raise :class:`ConfigError` naming the file.
     """
     p = Path(path)
+    text = read_config_text(p)
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"config file not found: {p}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read config {p}: {exc}") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"config {p} is not valid TOML: {exc}") from None
     unknown = sorted(set(data) - set(sections))
