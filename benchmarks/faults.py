@@ -59,6 +59,9 @@ from sracomp.live.loop import LiveLoop
 from sracomp.live.sinks import ListSink
 from sracomp.motion.trajectory import TorsoSample
 
+sys.path.insert(0, str(Path(__file__).parent))  # the round-two classes beside this script
+from faults_inputs import run_calibration, run_homing, run_joints, run_stream
+
 DT = 1 / 60
 LIVE_METHODS = ("rjm", "nbm", "ours", "hqp", "pink")
 
@@ -227,16 +230,31 @@ def _sway(k: int) -> np.ndarray:
     return np.array([0.02 * math.sin(2 * math.pi * 0.5 * k * DT), 0.0, 1.3])
 
 
-FAULTS = {  # name: (p, q -> p, q, v of the faulty sample), frames it lasts
-    "jump 1 m stays": (lambda p, q: (p + [1.0, 0, 0], q, None), 120),
-    "jump 0.2 m stays": (lambda p, q: (p + [0.2, 0, 0], q, None), 120),
-    "jump 0.07 m stays": (lambda p, q: (p + [0.07, 0, 0], q, None), 120),
-    "glitch 1 m, 1 frame": (lambda p, q: (p + [1.0, 0, 0], q, None), 1),
-    "flip 180°, 1 frame": (lambda p, q: (p, yaw_quat(math.pi), None), 1),
-    "flip 180°, 5 frames": (lambda p, q: (p, yaw_quat(math.pi), None), 5),
-    "flip 180°, 60 frames": (lambda p, q: (p, yaw_quat(math.pi), None), 60),
-    "suit velocity 1000 m/s, 5 frames": (lambda p, q: (p, q, np.array([1e3, 0, 0])), 5),
+def _sway_v(k: int) -> np.ndarray:
+    """The sway's true velocity (m/s): what the suit's velocity channel (type 21) carries."""
+    return np.array([0.02 * math.pi * math.cos(2 * math.pi * 0.5 * k * DT), 0.0, 0.0])
+
+
+X = np.array([1.0, 0.0, 0.0])
+FAULTS = {  # name: (p, q, v -> p, q, v of the faulty sample), frames it lasts
+    "jump 1 m stays": (lambda p, q, v: (p + X, q, v), 120),
+    "jump 0.2 m stays": (lambda p, q, v: (p + 0.2 * X, q, v), 120),
+    "jump 0.07 m stays": (lambda p, q, v: (p + 0.07 * X, q, v), 120),
+    "glitch 1 m, 1 frame": (lambda p, q, v: (p + X, q, v), 1),
+    "flip 180°, 1 frame": (lambda p, q, v: (p, yaw_quat(math.pi), v), 1),
+    "flip 180°, 5 frames": (lambda p, q, v: (p, yaw_quat(math.pi), v), 5),
+    "flip 180°, 60 frames": (lambda p, q, v: (p, yaw_quat(math.pi), v), 60),
+    "suit velocity 1000 m/s, 5 frames": (lambda p, q, v: (p, q, 1e3 * X), 5),
+    # round two: a velocity channel that contradicts the poses (issue 26: rjm followed 2.5 m/s
+    # at its speed limit and drove the EE 500 mm)
+    "suit velocity 2.5 m/s against the poses, 2 s": (lambda p, q, v: (p, q, 2.5 * X), 120),
+    "suit velocity 1.0 m/s against the poses, 2 s": (lambda p, q, v: (p, q, 1.0 * X), 120),
+    "suit velocity 0.3 m/s against the poses, 2 s": (lambda p, q, v: (p, q, 0.3 * X), 120),
 }
+#: Faulty samples a fault may have followed: a 0.3 m/s claim differs from one step of the poses
+#: by 5 mm, inside the cross-check's 6 mm noise bound (compensation/step.py); the next differs
+#: by 10 mm and is refused.
+MAY_FOLLOW = {"suit velocity 0.3 m/s against the poses, 2 s": 1}
 
 
 def run_implausible(setup: Setup) -> dict:
@@ -252,7 +270,7 @@ def run_implausible(setup: Setup) -> dict:
                 timeout=0.1,
                 rehome_after=2.0,
             )
-            ctl.reset(TorsoSample(0.0, _sway(0), yaw_quat(0.0)), setup.q0)
+            ctl.reset(TorsoSample(0.0, _sway(0), yaw_quat(0.0), _sway_v(0)), setup.q0)
             acc = None
             if ctl.config.acceleration_limits:  # the default: the stop decelerates at them
                 acc = ctl.limits.acceleration
@@ -260,12 +278,11 @@ def run_implausible(setup: Setup) -> dict:
                     acc = np.full(ctl.n, ctl.config.max_acceleration)
             worst, latched, followed = 0.0, False, 0
             prev = np.zeros(ctl.n)
-            for k in range(1, 180):
-                p, q = _sway(k), yaw_quat(0.0)
+            for k in range(1, 120 + frames):
+                p, q, v = _sway(k), yaw_quat(0.0), _sway_v(k)
                 faulty = 60 <= k < 60 + frames
-                v = None
                 if faulty:
-                    p, q, v = inject(p, q)
+                    p, q, v = inject(p, q, v)
                 cmd = ctl.step(TorsoSample(k * DT, p, q, v), setup.q0).copy()
                 if faulty:  # never followed: the controlled stop from the command in force
                     worst = max(worst, float(np.max(np.abs(cmd))))
@@ -273,7 +290,7 @@ def run_implausible(setup: Setup) -> dict:
                 prev = cmd
                 latched = latched or bool(ctl.status & StepStatus.REHOME_REQUIRED)
             stays = frames > 6  # longer than the 0.1 s plausibility horizon
-            ok = followed == 0 and (latched or not stays)
+            ok = followed <= MAY_FOLLOW.get(name, 0) and (latched or not stays)
             rows.append(
                 {
                     "method": method,
@@ -366,7 +383,9 @@ def _live(*extra: str):
 
 def run_stops() -> dict:
     rows = {}
-    for how in ("SIGINT", "SIGTERM", "SIGHUP", "SIGPIPE", "broken stdout"):
+    from sracomp.live.stopping import STOP_SIGNALS
+
+    for how in (*STOP_SIGNALS, "broken stdout"):
         run, sim, lis, _ = _live(*(["--stdout"] if how == "broken stdout" else []))
         try:
             if how == "broken stdout":
@@ -534,11 +553,19 @@ def run_kills(tmp: Path) -> dict:
         rec.send_signal(getattr(signal, how))
         rec.wait(timeout=30)
         path = out if how != "SIGKILL" else out.with_name(f"{out.stem}.partial.csv")
+        recovered = _read_rows(path)
+        # the documented recovery path: the same command again must not touch what is there
+        again = subprocess.run(
+            [sys.executable, "-m", "sracomp", "record", "--listen", f"127.0.0.1:{free_port()}",
+             "--out", str(out), "--duration", "1"], capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
         rows[how] = {
             "file": path.name,
-            "samples_recovered": _read_rows(path),
+            "samples_recovered": recovered,
             "frames_streamed": sent,
             "exit": rec.returncode,
+            "rerun_exit": again.returncode,
+            "samples_after_rerun": _read_rows(path),
         }
     return rows
 
@@ -600,6 +627,10 @@ def main() -> None:
         steps = [
             ("first step", lambda: run_first_step(setup)),
             ("implausible", lambda: run_implausible(setup)),
+            ("joint states", lambda: run_joints(setup, LIVE_METHODS)),
+            ("homing while turning", lambda: run_homing(setup, LIVE_METHODS)),
+            ("live stream checks", run_stream),
+            ("calibration", lambda: run_calibration(setup)),
             ("fuzz", lambda: run_fuzz(setup, args.steps, args.datagrams)),
         ]
         if not args.quick:
@@ -620,6 +651,33 @@ def main() -> None:
     print_report(report)
 
 
+def _worst(rows: list[dict], key: str, **match: str) -> float:
+    return max(
+        (x[key] if x[key] is not None else math.inf)
+        for x in rows
+        if all(x[k] == v for k, v in match.items())
+    )
+
+
+DETAILS = {
+    "implausible": lambda rows: f"worst |θ̇| while braking {_worst(rows, 'worst_rad_s'):.3g} rad/s",
+    "joint states": lambda rows: (
+        f"frozen: stopped ≤ "
+        f"{_worst(rows, 'stopped_after_s', case='frozen'):.2f} s after the motion began, silent: "
+        f"≤ {_worst(rows, 'stopped_after_s', case='silent'):.3f} s after the last state; travel "
+        f"meanwhile ≤ {_worst(rows, 'travel_rad'):.2f} rad"
+    ),
+    "homing while turning": lambda rows: (
+        f"worst |θ̇| in the 0.5 s after homing {_worst(rows, 'worst_after_homing_rad_s'):.3f} rad/s"
+    ),
+}
+
+
+#: The classes of the summary table, in order.
+CLASSES = ("bad input", "implausible", "joint states", "homing while turning",
+           "live stream checks", "calibration", "stop")  # fmt: skip
+
+
 def print_report(r: dict) -> None:
     from rich.console import Console
     from rich.table import Table
@@ -628,14 +686,15 @@ def print_report(r: dict) -> None:
     t = Table(title="fault classes")
     for col in ("class", "tried", "handled", "mishandled", "detail"):
         t.add_column(col)
-    for name in ("bad input", "implausible", "stop"):
+    for name in CLASSES:
         if name in r:
             c = r[name]
             detail = "; ".join(f"{k}: {v}" for k, v in c.get("failures", {}).items())
-            if name == "implausible":
-                detail = "each a controlled stop; worst |θ̇| while braking: " + (
-                    f"{max(x['worst_rad_s'] for x in c['rows']):.3g} rad/s"
-                )
+            bad = [x for x in (c["rows"].values() if isinstance(c.get("rows"), dict)
+                               else c.get("rows", [])) if not x["handled"]]  # fmt: skip
+            detail += DETAILS[name](c["rows"]) if name in DETAILS else ""
+            if bad:
+                detail += "; mishandled: " + "; ".join(str(x) for x in bad)[:300]
             t.add_row(
                 name,
                 str(c["tried"]),
@@ -676,7 +735,9 @@ def print_report(r: dict) -> None:
         for how, k in r["kill"].items():
             con.print(
                 f"record stopped by {how}: {k['samples_recovered']} samples read back from "
-                f"{k['file']} ({k['frames_streamed']} frames streamed), exit {k['exit']}"
+                f"{k['file']} ({k['frames_streamed']} frames streamed), exit {k['exit']}; the "
+                f"same command again: exit {k['rerun_exit']}, {k['samples_after_rerun']} "
+                "samples kept"
             )
     if "stop" in r:
         for how, s in r["stop"]["rows"].items():

@@ -122,7 +122,7 @@ def test_config_validation_and_loading(tmp_path):
     with pytest.raises(ConfigError, match="larger than 1 MB"):  # without reading it all
         load_toml("/dev/zero", {"controller": ControllerConfig})
     path.write_bytes(b"[controller]\nk_p = 1.0 # \xff\n")
-    with pytest.raises(ConfigError, match="cannot read config .*utf-8"):
+    with pytest.raises(ConfigError, match=r"cannot read config .*utf-8"):
         load_toml(path, {"controller": ControllerConfig})
 
 

@@ -207,7 +207,7 @@ def test_cli_calibrate_refuses_what_it_cannot_know(tmp_path, setup, capsys):
     write_session_csv(session, s.t, s.p_h, still, s.q, setup.arm.joint_names)
     assert main(["calibrate", str(session), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert "unknown" in err[-1] and "x, y, z" in err[-1] and not out.exists()
+    assert len(err) == 1 and "unknown" in err[0] and "x, y, z" in err[0] and not out.exists()
     assert main(["calibrate", str(session), "--out", str(out), "--force"]) == 0
     assert out.exists()
     rng = np.random.default_rng(5)

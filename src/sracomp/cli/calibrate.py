@@ -123,6 +123,14 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
                            "again, or --force)")  # fmt: skip
     ee_b = np.array([arm.fk(q)[0] for q in data.q])
     fit = calibrate_mount(data.t, data.p_h, data.q_h, ee_b, nominal, data.tracked, args.smooth)
+    why = fit.implausible(nominal)
+    if fit.unobservable:
+        why = (
+            f"the session leaves {', '.join(fit.unobservable)} unknown (uncertainty above 10 mm "
+            "/ 2°): record more torso rotation (lean, twist, nod; docs/calibration.md)"
+        )
+    if why is not None and not args.force:
+        raise SracompError(f"not writing {out}: {why} (--force writes it anyway)")
     say = sys.stderr.write
     dp = 1000 * (fit.mount.p_hb - nominal.p_hb)
     say(
@@ -140,14 +148,6 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
             "longer session with more torso rotation (lean, twist, nod), see "
             "docs/calibration.md\n"
         )
-    why = fit.implausible(nominal)
-    if fit.unobservable:
-        why = (
-            f"the session leaves {', '.join(fit.unobservable)} unknown (uncertainty above 10 mm "
-            "/ 2°): record more torso rotation (lean, twist, nod; docs/calibration.md)"
-        )
-    if why is not None and not args.force:
-        raise SracompError(f"not writing {out}: {why} (--force writes it anyway)")
     write_text(out, mount_toml(fit, nominal.side))
     say(f"wrote {out}: pass it with --config to simulate, replay, run or the ROS node\n")
     return 0
