@@ -31,7 +31,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from sracomp.errors import RobotModelError
 from sracomp.kinematics.arm import ArmModel
@@ -182,6 +181,10 @@ class _Problem:
 
     def solve(self, q: FloatArray) -> FloatArray | None:
         """A local optimum from ``q`` that reaches the target, or None."""
+        # imported here: SciPy's optimizer costs 0.6 s of start-up, and a shipped or cached
+        # posture (the live nodes' case) never searches
+        from scipy.optimize import minimize
+
         q = self.reach(q, self.target_b)
         res = minimize(
             self.cost_and_grad,
