@@ -77,3 +77,28 @@ def test_link_state_torso_picks_the_torso_and_reorders_the_quaternion():
     assert s.t == 3.5 and np.array_equal(s.p, [1.0, 2.0, 3.0])
     assert np.array_equal(s.q, [0.9, 0.1, 0.2, 0.3])  # ROS x, y, z, w → w, x, y, z
     assert np.array_equal(s.v, [4.0, 5.0, 6.0]) and np.array_equal(s.w, [7.0, 8.0, 9.0])
+
+
+def test_the_forward_controllers_parameters_are_judged_against_the_arm():
+    """ros2_control's ForwardCommandController parameters: the URDF's joints in order and a
+    velocity interface pass; another order, other joints or a position interface refuse; a
+    controller without them is unchecked."""
+    from sracomp.ros2.node import judge_controller
+    from sracomp.ros2.rclio import controller_node_of
+
+    names = ["j1", "j2", "j3"]
+    assert judge_controller(names, {"joints": names, "interface_name": "velocity"})[0] is True
+    assert judge_controller(names, {"joints": names, "interface_name": None})[0] is True
+    assert (
+        judge_controller(names, {"joints": names[::-1], "interface_name": "velocity"})[0] is False
+    )
+    assert judge_controller(names, {"joints": names[:2], "interface_name": "velocity"})[0] is False
+    verdict, why = judge_controller(names, {"joints": names, "interface_name": "position"})
+    assert verdict is False and "position" in why
+    assert judge_controller(names, {"joints": None, "interface_name": None})[0] is None
+    assert (
+        controller_node_of("/forward_velocity_controller/commands")
+        == "/forward_velocity_controller"
+    )
+    assert controller_node_of("/arm/fvc/commands") == "/arm/fvc"
+    assert controller_node_of("/cmd_vel") is None and controller_node_of("/commands") is None

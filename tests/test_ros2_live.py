@@ -111,13 +111,18 @@ def stop(*procs, sig=signal.SIGINT) -> None:
 
 
 def test_built_message_types_have_the_real_type_hashes(listener):
-    """tf2_msgs/TFMessage and xsens_mvn_msgs/LinkStateArray as built from ros2/msgs: the hash a
-    live publisher announces equals the one computed (by rosbags, independently of rosidl) from
-    the published definitions, and TFMessage's equals the real Jazzy package's."""
+    """tf2_msgs/TFMessage, TF2Error and xsens_mvn_msgs/LinkStateArray as built from ros2/msgs:
+    the hash a live publisher announces equals the one computed (by rosbags, independently of
+    rosidl) from the published definitions — for tf2_msgs rosbags' own copy of the Jazzy
+    package's — and TFMessage's equals the real Jazzy package's; the service and the action
+    of tf2_msgs are there too."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-    from tf2_msgs.msg import TFMessage
+    from tf2_msgs.action import LookupTransform
+    from tf2_msgs.msg import TF2Error, TFMessage
+    from tf2_msgs.srv import FrameGraph
     from xsens_mvn_msgs.msg import LinkStateArray
 
+    assert FrameGraph.Response().frame_yaml == "" and LookupTransform.Goal().advanced is False
     store = get_typestore(Stores.ROS2_JAZZY)
     root = os.path.join(os.path.dirname(__file__), "..", "ros2", "msgs", "xsens_mvn_msgs", "msg")
     for name in ("LinkState", "LinkStateArray"):
@@ -125,6 +130,7 @@ def test_built_message_types_have_the_real_type_hashes(listener):
             store.register(get_types_from_msg(f.read(), f"xsens_mvn_msgs/msg/{name}"))
     node = listener.node
     pubs = {"/hash_tf": node.create_publisher(TFMessage, "/hash_tf", 1),
+            "/hash_err": node.create_publisher(TF2Error, "/hash_err", 1),
             "/hash_ls": node.create_publisher(LinkStateArray, "/hash_ls", 1)}  # fmt: skip
     try:
         announced = {}
@@ -136,9 +142,11 @@ def test_built_message_types_have_the_real_type_hashes(listener):
             node.destroy_publisher(pub)
     assert announced["/hash_tf"] == store.hash_rihs01("tf2_msgs/msg/TFMessage")
     assert announced["/hash_tf"] == JAZZY_TFMESSAGE_HASH
+    # TF2Error: rosbags' Jazzy store carries the real package's definition
+    assert announced["/hash_err"] == store.hash_rihs01("tf2_msgs/msg/TF2Error")
     assert announced["/hash_ls"] == store.hash_rihs01("xsens_mvn_msgs/msg/LinkStateArray")
-    print(f"\ntype hashes: TFMessage {announced['/hash_tf']}, "
-          f"LinkStateArray {announced['/hash_ls']}")  # fmt: skip
+    print(f"\ntype hashes: TFMessage {announced['/hash_tf']}, TF2Error "
+          f"{announced['/hash_err']}, LinkStateArray {announced['/hash_ls']}")  # fmt: skip
 
 
 def test_player_node_and_driver(listener, tmp_path):
@@ -185,8 +193,10 @@ def test_player_node_and_driver(listener, tmp_path):
     last_moving = max(moving)
     assert any(t > last_moving for t in zeros)
     node_reaction = float(status["stale_reaction_ms"]) / 1000.0  # measured by the node itself
-    assert TIMEOUT <= node_reaction <= TIMEOUT + 1.0 / RATE + 0.02
+    # the stop for missing input ends in its zero by the timeout (within the loop's wake-up)
+    assert TIMEOUT - 0.002 <= node_reaction <= TIMEOUT + 1.0 / RATE + 0.02
     stop(node, driver)
+    assert "the controller's joints match the URDF's" in output(node)  # asked the driver's
     stop(recorder)
     packets = capture()
     # the recorded session: replay reads its TF tree by default
@@ -347,6 +357,36 @@ def test_every_stop_signal_ends_in_a_zero(listener, sig):
         assert not np.any(last), f"last command after {sig!r}: {last}"
     finally:
         stop(player, driver)
+
+
+def test_a_controller_with_other_joints_is_never_commanded(listener):
+    """The forward controller (its node, as ros2_control runs it) lists the arm's joints in
+    another order: the node reads its ``joints`` parameter, refuses (exit 2, one line) and never
+    sends a non-zero command, though joint states and torso samples come in."""
+    from rclpy.parameter import Parameter
+
+    from sracomp.kinematics.arm import ArmModel
+
+    listener.reset()
+    names = list(ArmModel.builtin("gen3lite").joint_names)
+    fake = rclpy.create_node("forward_velocity_controller", parameter_overrides=[
+        Parameter("joints", Parameter.Type.STRING_ARRAY, names[::-1]),
+        Parameter("interface_name", Parameter.Type.STRING, "velocity"),
+    ], automatically_declare_parameters_from_overrides=True)  # fmt: skip
+    listener.spin.executor.add_node(fake)
+    driver = sracomp("driver", "--command-topic", "/other/commands")  # joints, no controller
+    node = sracomp("node", "--method", "rjm", "--still-time", "0.3")
+    player = sracomp("play", "--preset", "lr", "--loop")
+    try:
+        assert node.wait(timeout=120) == 2, output(node)
+        text = output(node)
+        assert "differ from the URDF's" in text and "Traceback" not in text, text[-2000:]
+        with listener.lock:
+            assert not any(np.any(c) for _, c in listener.commands)
+    finally:
+        stop(player, driver)
+        listener.spin.executor.remove_node(fake)
+        fake.destroy_node()
 
 
 def test_bad_parameters_are_one_line_errors():

@@ -113,6 +113,28 @@ def check_controller_joints(setup: NodeSetup, listed: str) -> None:
         )
 
 
+#: How long the node waits for the forward controller's parameters before it says they are
+#: not checked and goes on (s); until then the loop holds the arm (no joint state for it).
+CONTROLLER_CHECK_WAIT = 2.0
+
+
+def judge_controller(joint_names: Sequence[str], params: dict[str, Any]) -> tuple[bool | None, str]:
+    """The forward controller's parameters (``joints``, ``interface_name``: None where it has
+    none) against the arm: (True, why) when they match, (False, why) when commanding it would
+    move the wrong joints or through a position interface, (None, why) when it does not say."""
+    joints, interface = params.get("joints"), params.get("interface_name")
+    if interface not in (None, "", "velocity"):
+        return False, (f"the controller's interface_name is {interface!r}: it would take the "
+                       "joint velocities as positions")  # fmt: skip
+    if not joints:
+        return None, "the controller has no joints parameter: the joint order is not checked"
+    if list(joints) != list(joint_names):
+        return False, (f"the controller's joints {list(joints)} differ from the URDF's "
+                       f"{list(joint_names)} (order matters: the command is in the URDF's "
+                       "order)")  # fmt: skip
+    return True, f"the controller's joints match the URDF's ({', '.join(joints)})"
+
+
 def make_node(args: Any, stop: list[bool]) -> Any:
     """The lifecycle node (its class is built here: rclpy is imported only when running)."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -120,7 +142,15 @@ def make_node(args: Any, stop: list[bool]) -> Any:
 
     from sracomp.errors import ConfigError, SracompError
     from sracomp.live.loop import LiveLoop
-    from sracomp.ros2.rclio import JointStates, LinkStatesSource, PoseSource, TfSource
+    from sracomp.ros2.rclio import (
+        CONTROLLER_PARAMETERS,
+        JointStates,
+        LinkStatesSource,
+        PoseSource,
+        TfSource,
+        ask_parameters,
+        controller_node_of,
+    )
 
     class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
         """See the module docstring."""
@@ -135,6 +165,11 @@ def make_node(args: Any, stop: list[bool]) -> Any:
             self.failure: str | None = None  # why configure failed
             self.loop_failure: str | None = None  # why the loop ended on its own
             self.loop: LiveLoop | None = None
+            # the forward controller's parameters: "pending" (asked), "checked", "unchecked"
+            # (no answer, or nothing to check), "refused"
+            self.controller_check = "unchecked"
+            self.check_deadline = 0.0
+            self.stop_asking: Any = None
 
         # -------------------------------------------------------------- lifecycle
         def on_configure(self, state: Any) -> Any:
@@ -165,12 +200,17 @@ def make_node(args: Any, stop: list[bool]) -> Any:
             self.entities = [*self.source.subs, *self.joints.subs, self.commands.pub,
                              self.status_pub]  # fmt: skip
             self.setup = setup
-            if not a.controller_joints:
-                self.get_logger().warn(
-                    "sracomp: controller_joints not set, so the command's joint order (the "
-                    f"URDF's: {', '.join(setup.arm.joint_names)}) is not checked against the "
-                    "controller's joints parameter"
-                )
+            target = controller_node_of(a.command_topic)
+            if a.controller_joints:
+                self.controller_check = "checked"
+            elif target is not None:  # ask the controller itself; hold the arm meanwhile
+                self.controller_check = "pending"
+                self.check_deadline = time.monotonic() + CONTROLLER_CHECK_WAIT
+                self.stop_asking = ask_parameters(self, target, CONTROLLER_PARAMETERS,
+                                                  self.on_controller_parameters)  # fmt: skip
+            else:
+                self.controller_check = "unchecked"
+                self.warn_unchecked(f"{a.command_topic} is not a controller's ~/commands")
             self.get_logger().info(
                 f"sracomp: configured {a.method} on {setup.arm.name} ({setup.arm.n} joints), "
                 f"torso from {a.source}, commands on {a.command_topic}"
@@ -189,7 +229,7 @@ def make_node(args: Any, stop: list[bool]) -> Any:
                 [self.commands],
                 s.live,
                 clock=time.monotonic,
-                joints=self.joints.latest,
+                joints=self.checked_joints,
                 on_status=self.publish_status,
                 on_message=lambda text: self.get_logger().info(text),
             )
@@ -223,12 +263,54 @@ def make_node(args: Any, stop: list[bool]) -> Any:
             assert self.loop is not None
             try:
                 summary = self.loop.run(should_stop=lambda: self.stop_loop or stop[0])
-                self.get_logger().info(final_report(summary, self.commands.latencies,
-                                                    self.commands.first_command_age))
+                self.get_logger().info(
+                    final_report(summary, self.commands.latencies, self.commands.first_command_age)
+                )
             except Exception as exc:  # the loop sent its zero; the process must end
                 self.loop_failure = f"{type(exc).__name__}: {exc}"
                 self.get_logger().fatal(f"sracomp: the loop stopped: {self.loop_failure}")
                 stop[0] = True
+
+        # ------------------------------------------------- the controller's joints
+        def warn_unchecked(self, why: str) -> None:
+            assert self.setup is not None
+            self.get_logger().warn(
+                f"sracomp: {why}, so the command's joint order (the URDF's: "
+                f"{', '.join(self.setup.arm.joint_names)}) is not checked against the "
+                "controller's (set controller_joints to check it)"
+            )
+
+        def on_controller_parameters(self, params: dict[str, Any]) -> None:
+            """The forward controller answered (executor thread)."""
+            if self.setup is None or self.controller_check != "pending":
+                return
+            verdict, why = judge_controller(self.setup.arm.joint_names, params)
+            if verdict is False:
+                self.controller_check = "refused"
+                self.loop_failure = why
+                self.get_logger().fatal(f"sracomp: {why}: not commanding it")
+                stop[0] = True
+            elif verdict is None:
+                self.controller_check = "unchecked"
+                self.warn_unchecked(why)
+            else:
+                self.controller_check = "checked"
+                self.get_logger().info(f"sracomp: {why}")
+
+        def checked_joints(self) -> Any:
+            """The measured joints for the loop — none (the arm held) while the controller's
+            parameters are awaited, or after they were refused."""
+            if self.controller_check == "pending":
+                if time.monotonic() < self.check_deadline:
+                    return None
+                self.controller_check = "unchecked"
+                if self.stop_asking is not None:
+                    self.stop_asking()
+                self.warn_unchecked(f"the controller gave no parameters within "
+                                    f"{CONTROLLER_CHECK_WAIT:g} s")  # fmt: skip
+            if self.controller_check == "refused":
+                return None
+            return self.joints.latest()
 
         def halt(self) -> None:
             """Stop the loop (its last command is a zero) and wait for it."""
@@ -290,6 +372,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             node.trigger_activate()
         spin_until(executor, lambda: stop[0])
         code = 1 if node.loop_failure is not None else 0
+        if node.controller_check == "refused":
+            code = 2  # a configuration error: the controller is not the one to command
     except SracompError as exc:
         print(f"error: {exc}", file=sys.stderr)
         code = 2

@@ -341,12 +341,13 @@ class BackgroundSpin:
     between them (:func:`spin_until`): the EventsExecutor's own ``shutdown`` while ``spin``
     runs hangs (rclpy 7.1.6, seen here), a flag does not."""
 
-    def __init__(self, node: Any) -> None:
+    def __init__(self, node: Any, *more: Any) -> None:
         import threading
 
-        self.node = node
+        self.node, self.more = node, more
         self.executor = make_executor()
-        self.executor.add_node(node)
+        for n in (node, *more):
+            self.executor.add_node(n)
         self._stop = False
         self.thread = threading.Thread(target=self._spin, name="rclpy-spin", daemon=True)
         self.thread.start()
@@ -359,5 +360,61 @@ class BackgroundSpin:
 
         self._stop = True
         self.thread.join(timeout=5.0)
-        self.node.destroy_node()
+        for n in (*self.more, self.node):
+            n.destroy_node()
         rclpy.try_shutdown()
+
+
+def controller_node_of(command_topic: str) -> str | None:
+    """The ros2_control controller a command topic belongs to: ``/NAME/commands`` → ``/NAME``
+    (a ``ForwardCommandController`` subscribes to ``~/commands``); None for another topic."""
+    head, _, tail = command_topic.rstrip("/").rpartition("/")
+    return head if tail == "commands" and head not in ("", "/") else None
+
+
+#: What sracomp reads of a forward command controller's parameters (ros2_control's
+#: ``forward_command_controller``: ``joints``, a string array; ``interface_name``, a string).
+CONTROLLER_PARAMETERS = ("joints", "interface_name")
+
+
+def ask_parameters(
+    node: Any, target: str, names: Sequence[str], reply: Callable[[dict[str, Any]], None]
+) -> Callable[[], None]:
+    """Ask node ``target`` (its full name, e.g. ``/forward_velocity_controller``) for the
+    parameters ``names`` through its ``~/get_parameters`` service, without waiting: ``reply``
+    gets {name: value} (a parameter it does not have: None) from the executor once it answers;
+    the request goes out as soon as discovery finds the service. Returns ``forget()``, which
+    stops asking (to give up waiting)."""
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import GetParameters
+
+    client = node.create_client(GetParameters, f"{target.rstrip('/')}/get_parameters")
+    kinds = {
+        ParameterType.PARAMETER_STRING: "string_value",
+        ParameterType.PARAMETER_STRING_ARRAY: "string_array_value",
+        ParameterType.PARAMETER_DOUBLE: "double_value",
+        ParameterType.PARAMETER_INTEGER: "integer_value",
+        ParameterType.PARAMETER_BOOL: "bool_value",
+    }
+
+    def done(future: Any) -> None:
+        values = getattr(future.result(), "values", None) or []
+        out: dict[str, Any] = dict.fromkeys(names)
+        for name, v in zip(names, values, strict=False):
+            field = kinds.get(v.type)
+            if field is not None:
+                value = getattr(v, field)
+                out[name] = list(value) if field == "string_array_value" else value
+        reply(out)
+
+    def ask() -> None:  # the request goes out once the service is there (discovery)
+        if client.service_is_ready():
+            timer.cancel()
+            client.call_async(GetParameters.Request(names=list(names))).add_done_callback(done)
+
+    timer = node.create_timer(0.05, ask)
+
+    def forget() -> None:  # the idle client stays with the node (destroying it from another
+        timer.cancel()  # thread than the executor's, while it may run its callback, is unsafe)
+
+    return forget

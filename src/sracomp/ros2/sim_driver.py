@@ -8,7 +8,9 @@ zero, as a real driver's stale-command stop does — and publishes ``/joint_stat
 (1 kHz by default, a ros2_control update rate) and, on TF, the mount (``skeleton_t8`` → the
 arm's base frame, on ``/tf_static``) and the EE (base frame → EE frame), so that ``world`` → EE
 is the EE in the world. A command of the wrong length or with a non-finite value is ignored and
-counted, never integrated.
+counted, never integrated. Beside it runs the controller's node (``/forward_velocity_controller``)
+with the parameters a ``ForwardCommandController`` has (``joints``, ``interface_name``), which
+the compensation node reads to check its joint order.
 """
 
 from __future__ import annotations
@@ -36,6 +38,26 @@ DEFAULTS: dict[str, Any] = {
     "command_timeout": 0.2,
     "q0": "",
 }
+
+
+def controller_node(command_topic: str, joint_names: Sequence[str]) -> Any:
+    """The forward velocity controller's node as ros2_control would run it (``/NAME`` for
+    ``/NAME/commands``), holding the parameters a ``ForwardCommandController`` has —
+    ``joints`` (the URDF's, in order) and ``interface_name`` ("velocity") — so the compensation
+    node can check them; None for a topic no controller would have."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from sracomp.ros2.rclio import controller_node_of
+
+    target = controller_node_of(command_topic)
+    if target is None:
+        return None
+    namespace, _, name = target.rpartition("/")
+    return rclpy.create_node(name, namespace=namespace or "/", parameter_overrides=[
+        Parameter("joints", Parameter.Type.STRING_ARRAY, list(joint_names)),
+        Parameter("interface_name", Parameter.Type.STRING, "velocity"),
+    ], automatically_declare_parameters_from_overrides=True)  # fmt: skip
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -100,13 +122,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     static_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     static_pub = node.create_publisher(TFMessage, "/tf_static", static_qos)
     stamp = node.get_clock().now().to_msg()
-    static_pub.publish(TFMessage(transforms=[transform_msg(
-        args.torso_frame, arm.base_frame, stamp, mount.p_hb, matrix_to_quat(mount.r_hb))]))
+    static_pub.publish(
+        TFMessage(
+            transforms=[
+                transform_msg(
+                    args.torso_frame, arm.base_frame, stamp, mount.p_hb, matrix_to_quat(mount.r_hb)
+                )
+            ]
+        )
+    )
     ws = arm.workspace()
     period, tf_every = 1.0 / float(args.rate), max(1, round(float(args.rate) / float(args.tf_rate)))
-    node.get_logger().info(f"sracomp driver: simulated {arm.name} ({arm.n} joints) on "
-                           f"{args.command_topic}, /joint_states at {float(args.rate):g} Hz")
-    spin = BackgroundSpin(node)
+    node.get_logger().info(
+        f"sracomp driver: simulated {arm.name} ({arm.n} joints) on "
+        f"{args.command_topic}, /joint_states at {float(args.rate):g} Hz"
+    )
+    controller = controller_node(args.command_topic, arm.joint_names)
+    spin = BackgroundSpin(node, *([controller] if controller is not None else []))
     last = next_at = time.monotonic()
     k = 0
     try:
@@ -125,8 +157,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             js_pub.publish(js)
             if k % tf_every == 0:
                 arm.update_pose(q, ws)
-                tf_pub.publish(TFMessage(transforms=[transform_msg(
-                    arm.base_frame, arm.ee_frame, stamp, ws.p, matrix_to_quat(ws.rot))]))
+                tf_pub.publish(
+                    TFMessage(
+                        transforms=[
+                            transform_msg(
+                                arm.base_frame, arm.ee_frame, stamp, ws.p, matrix_to_quat(ws.rot)
+                            )
+                        ]
+                    )
+                )
             k += 1
             next_at += period
             time.sleep(max(0.0, next_at - time.monotonic()))
