@@ -2,8 +2,11 @@
 stream), the ROS 1 node (roscore, TF) and the ROS 2 node (Jazzy, the bridge's TF tree).
 
 Usage: .venv-ros2/bin/python benchmarks/ros_live.py [--method ours] [--repeat 2] [--rate 100]
+       [--take ../shared/fixtures/real/dancer_xsens_positions.csv --rate 60]
 
-Every pipeline streams the ``sway`` preset at ``--rate`` Hz into the same controller (the same
+Every pipeline streams the ``sway`` preset (or ``--take``, a recording in any format sracomp
+reads, resampled to ``--rate`` and written as MVNX for all three, played once) at ``--rate``
+Hz into the same controller (the same
 LiveLoop) with a simulated arm: ``run --simulate`` integrates its commands itself; the ROS
 nodes drive their simulated drivers and read the joints back from ``/joint_states``. Each
 prints ``sracomp summary: {json}`` when stopped; this script collects it: controller steps per
@@ -68,20 +71,39 @@ def summary_of(text: str, what: str) -> dict:
     raise SystemExit(f"{what} printed no summary:\n{text[-3000:]}")
 
 
-def run_udp(py: str, method: str, rate: float) -> dict:
+def motion(kind: str, mvnx: str | None) -> list[str]:
+    """The motion options of xsens-sim (``udp``), ``ros play`` (``ros1``), ``ros2 play``."""
+    if mvnx is None:
+        return ["--preset", "sway"]
+    return ["--recording" if kind == "ros2" else "--mvnx", mvnx]
+
+
+def take_as_mvnx(path: str, rate: float, folder: str) -> str:
+    """The torso of recording ``path`` resampled to ``rate`` Hz, as an MVNX file in ``folder``."""
+    from sracomp.io.mvnx import frames_from_trajectory, write_mvnx
+    from sracomp.io.recordings import load_recording
+
+    traj, _ = load_recording(path, "T8")
+    out = os.path.join(folder, Path(path).stem + ".mvnx")
+    with open(out, "w") as f:
+        write_mvnx(f, frames_from_trajectory(traj, rate=rate), frame_rate=rate)
+    return out
+
+
+def run_udp(py: str, method: str, rate: float, mvnx: str | None = None) -> dict:
     port = free_port(socket.SOCK_DGRAM)
     env = dict(os.environ)
     node = start([py, "-m", "sracomp", "run", "--simulate", "--method", method, "--rate",
                   str(rate), "--listen", f"127.0.0.1:{port}", "--stdout"], env)  # fmt: skip
     time.sleep(4.0)
-    sim = start([py, "-m", "sracomp", "xsens-sim", "--preset", "sway", "--rate", str(rate),
+    sim = start([py, "-m", "sracomp", "xsens-sim", *motion("udp", mvnx), "--rate", str(rate),
                  "--to", f"127.0.0.1:{port}", "--duration", str(PLAY_S)], env)  # fmt: skip
     sim.wait(timeout=PLAY_S + 60)
     finish(sim)
     return summary_of(finish(node), "run")
 
 
-def run_ros2(py: str, method: str, rate: float) -> dict:
+def run_ros2(py: str, method: str, rate: float, mvnx: str | None = None) -> dict:
     from sracomp.ros2.rclio import loopback_env
 
     env = loopback_env()
@@ -89,8 +111,8 @@ def run_ros2(py: str, method: str, rate: float) -> dict:
     node = start([py, "-m", "sracomp", "ros2", "node", "--method", method, "--rate", str(rate)],
                  env)  # fmt: skip
     time.sleep(4.0)
-    play = start([py, "-m", "sracomp", "ros2", "play", "--preset", "sway", "--rate", str(rate),
-                  "--duration", str(PLAY_S)], env)  # fmt: skip
+    play = start([py, "-m", "sracomp", "ros2", "play", *motion("ros2", mvnx), "--rate",
+                  str(rate), "--duration", str(PLAY_S)], env)  # fmt: skip
     play.wait(timeout=PLAY_S + 60)
     finish(play)
     out = summary_of(finish(node), "the ROS 2 node")
@@ -98,7 +120,7 @@ def run_ros2(py: str, method: str, rate: float) -> dict:
     return out
 
 
-def run_ros1(py: str, method: str, rate: float) -> dict:
+def run_ros1(py: str, method: str, rate: float, mvnx: str | None = None) -> dict:
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_HOSTNAME="127.0.0.1")
     core = start(["roscore", "-p", str(port)], env)
@@ -107,8 +129,8 @@ def run_ros1(py: str, method: str, rate: float) -> dict:
     node = start([py, "-m", "sracomp", "ros", "node", "--method", method, "--rate", str(rate)],
                  env)  # fmt: skip
     time.sleep(4.0)
-    play = start([py, "-m", "sracomp", "ros", "play", "--preset", "sway", "--rate", str(rate),
-                  "--duration", str(PLAY_S)], env)  # fmt: skip
+    play = start([py, "-m", "sracomp", "ros", "play", *motion("ros1", mvnx), "--rate",
+                  str(rate), "--duration", str(PLAY_S)], env)  # fmt: skip
     play.wait(timeout=PLAY_S + 60)
     finish(play)
     out = summary_of(finish(node), "the ROS 1 node")
@@ -122,6 +144,7 @@ def main() -> None:
     p.add_argument("--method", default="ours")
     p.add_argument("--repeat", type=int, default=2)
     p.add_argument("--rate", type=float, default=100.0, help="torso stream and control rate")
+    p.add_argument("--take", help="a recording to stream (once) instead of the sway")
     args = p.parse_args()
     pipelines = {"run (MVN UDP)": (run_udp, sys.executable)}
     ros1_py = ROOT / ".venv-ros" / "bin" / "python"
@@ -129,13 +152,14 @@ def main() -> None:
         pipelines["ROS 1 node"] = (run_ros1, str(ros1_py))
     pipelines["ROS 2 node"] = (run_ros2, sys.executable)
     results: dict[str, list[dict]] = {name: [] for name in pipelines}
+    mvnx = take_as_mvnx(args.take, args.rate, tempfile.mkdtemp()) if args.take else None
     for rep in range(args.repeat):
         for name, (fn, py) in pipelines.items():
             print(f"[{rep + 1}/{args.repeat}] {name} …", flush=True)
-            results[name].append(fn(py, args.method, args.rate))
+            results[name].append(fn(py, args.method, args.rate, mvnx))
     keys = ["steps_per_s", "latency_p50_ms", "latency_p99_ms", "stamp_to_command_p50_ms",
             "stamp_to_command_p99_ms", "ee_rms_mm", "held_rms_mm", "first_command_s"]  # fmt: skip
-    print(f"\nsway, {args.method}, {args.rate:g} Hz, {args.repeat} run(s) each "
+    print(f"\n{args.take or 'sway'}, {args.method}, {args.rate:g} Hz, {args.repeat} run(s) each "
           "(values of each run, separated by /)")  # fmt: skip
     print("| pipeline | " + " | ".join(keys) + " |")
     print("|---" * (len(keys) + 1) + "|")
