@@ -232,3 +232,13 @@ def test_joint_reading_far_outside_its_limits_is_refused(ctl, setup):
     q[1] = ctl.limits.upper[1] + 0.01  # an overshoot: the step runs (and brings it back)
     ctl.step(sample(2 / 60, [0.002, 0, 1.3]), q)
     assert not ctl.status.halted
+
+
+def test_a_status_prints_its_names():
+    """``print(ctl.status)`` shows the flags (Python 3.11's IntFlag would print the number)."""
+    from sracomp.compensation.controller import StepStatus
+
+    assert str(StepStatus(0)) == "OK"
+    both = StepStatus.NEAR_SINGULARITY | StepStatus.VELOCITY_LIMITED
+    assert set(str(both).split("|")) == {"NEAR_SINGULARITY", "VELOCITY_LIMITED"}
+    assert int(both) == int(StepStatus.NEAR_SINGULARITY) + int(StepStatus.VELOCITY_LIMITED)

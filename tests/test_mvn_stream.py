@@ -83,6 +83,11 @@ def test_text_messages():
     assert msg.text == "name:Alice\ncolor:#ff0000"
     msg, _ = decode_datagram(encode_text(0x25, "12:00:01.250", sample_counter=3, time_code=0))
     assert msg.header.msg_type == 0x25 and msg.text == "12:00:01.250"
+    assert msg.header.body_segments == 23  # the header keeps the body's count on text too
+    raw = encode_text(0x12, "name:Zoë", sample_counter=0, time_code=0)
+    assert raw.endswith(b"name:Zo\xc3\xab")  # UTF-8 on the wire, after its byte count
+    assert struct.unpack(">i", raw[24:28])[0] == len("name:Zoë".encode())
+    assert decode_datagram(raw)[0].text == "name:Zoë"
 
 
 def test_split_messages_reassemble_in_any_order(rng):

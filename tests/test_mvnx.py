@@ -327,3 +327,18 @@ def test_errors_name_line_and_frame(tmp_path):
     want = next(i for i, ln in enumerate(path.read_text().splitlines(), 1) if "bogus" in ln)
     with pytest.raises(MvnxError, match=rf"bad\.mvnx:{want}: frame 9: unknown frame type 'bogus'"):
         read_torso(path)
+
+
+def test_the_stand_in_body_stands_on_the_floor():
+    """A preset's frames: T8 carries the motion exactly, the other segments a body of human
+    size around it (feet at the floor, head below 2 m, right arm on the right: MVN's y left)."""
+    from sracomp.io.mvnx import MVN_SEGMENTS, frames_from_trajectory
+    from sracomp.motion.presets import make_trajectory
+
+    traj = make_trajectory("ud")
+    frame = next(frames_from_trajectory(traj))
+    z = frame.position[:, 2]
+    seg = {name: frame.position[i] for i, name in enumerate(MVN_SEGMENTS)}
+    assert np.allclose(seg["T8"], traj.p[0])
+    assert -0.05 < z.min() < 0.05 and 1.5 < z.max() < 2.0
+    assert seg["RightHand"][1] < seg["T8"][1] < seg["LeftHand"][1]

@@ -159,6 +159,9 @@ def test_gripper_joint_is_locked_and_ambiguous_names_are_one_line(z1_like, capsy
     code = main(["posture", "--robot", str(z1_like), "--ee-frame", "gripperStator"])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "ambiguous" in err
+    main(["posture", "--robot", str(z1_like), "--target", "0.3,-0.2,0.25"])
+    err = capsys.readouterr().err
+    assert "note: z1like.urdf: gripper joint jointGripper locked" in err  # said at load
 
 
 def test_negative_list_values_are_accepted(capsys):

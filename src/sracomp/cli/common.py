@@ -300,6 +300,8 @@ def build_setup(
         values = float_list(args.velocity_limit, None, "--velocity-limit")
         vel = float(values[0]) if values.size == 1 else values
     arm = ArmModel.load(args.robot, args.base_frame, args.ee_frame)
+    for note in arm.notes:  # e.g. the gripper joints it locked
+        say(f"note: {note}")
     if vel is not None:
         urdf = arm.limits.velocity
         limited = arm.with_limits(velocity=vel)  # checks the count and the signs

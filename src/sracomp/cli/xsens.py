@@ -364,6 +364,11 @@ def cmd_xsens_sim(args: argparse.Namespace) -> int:
     if args.rate is not None and not (math.isfinite(args.rate) and 0.0 < args.rate <= 10_000):
         raise SracompError(f"--rate must be a number of Hz > 0 and <= 10000, got {args.rate:g}")
     check_duration_arg(args.duration)
+    if not math.isfinite(args.heading):
+        raise SracompError(f"--heading must be a finite number of degrees, got {args.heading}")
+    if not 0 <= args.character <= 255:
+        raise SracompError(f"--character must be 0-255 (one byte in the header), got "
+                           f"{args.character}")  # fmt: skip
     if args.mvnx:
         reader = MvnxReader(args.mvnx)
         first = next(iter(reader.frames()), None)  # validates the header and the first frame

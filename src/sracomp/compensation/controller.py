@@ -77,6 +77,11 @@ class StepStatus(IntFlag):
             status = _STATUS_CACHE[bits] = cls(bits)
         return status
 
+    def __str__(self) -> str:
+        """The flags' names, ``A|B`` (``OK`` for none): Python 3.11's IntFlag prints the
+        number."""
+        return self.name or "OK"
+
     @property
     def halted(self) -> bool:
         """True when the input was refused: the command is a controlled stop (zero at once

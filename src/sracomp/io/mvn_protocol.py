@@ -31,7 +31,7 @@ Message types used by sracomp (per item):
 * ``22`` angular segment kinematics: i32 id, f32 quaternion(4), angular velocity(3),
   angular acceleration(3);
 * ``25`` time code and ``12`` meta data: a text whose payload is an i32 byte count followed by
-  that many ASCII bytes (``"HH:MM:SS.mmm"``; ``key:value`` lines such as ``name:…``,
+  that many bytes of UTF-8 (ASCII for the time code) (``"HH:MM:SS.mmm"``; ``key:value`` lines such as ``name:…``,
   ``xmid:…``). sracomp 0.1 wrote the text without the count; such payloads are still read.
 
 Other MVN types (01 Euler pose, 03 point positions, 13 scale information, 23 tracker
@@ -186,14 +186,21 @@ def encode_message(
 
 
 def encode_text(
-    msg_type: int, text: str, *, sample_counter: int, time_code: int, character_id: int = 0
+    msg_type: int,
+    text: str,
+    *,
+    sample_counter: int,
+    time_code: int,
+    character_id: int = 0,
+    body_segments: int = 23,
 ) -> bytes:
-    """One datagram of a text message (25 time code, 12 meta data): i32 length, then ASCII."""
-    raw = text.encode("ascii", errors="replace")
+    """One datagram of a text message (25 time code, 12 meta data): i32 length, then the
+    text as UTF-8 (ASCII for time codes; a name in the meta data may be any text). The header
+    keeps the body's segment count (23) as for every other message."""
+    raw = text.encode("utf-8")
     payload = TEXT_LENGTH.pack(len(raw)) + raw
-    h = Header(
-        msg_type, sample_counter, LAST_PIECE, 1, time_code, character_id, 0, 0, 0, len(payload)
-    )
+    h = Header(msg_type, sample_counter, LAST_PIECE, 1, time_code, character_id, body_segments,
+               0, 0, len(payload))  # fmt: skip
     return encode_header(h) + payload
 
 
@@ -204,7 +211,7 @@ def decode_text(payload: bytes) -> str:
         (count,) = TEXT_LENGTH.unpack_from(payload)
         if 0 <= count <= len(payload) - TEXT_LENGTH.size:
             payload = payload[TEXT_LENGTH.size : TEXT_LENGTH.size + count]
-    return payload.decode("ascii", errors="replace").rstrip("\x00")
+    return payload.decode("utf-8", errors="replace").rstrip("\x00")
 
 
 def parse_time_code(text: str) -> float | None:

@@ -511,6 +511,24 @@ def write_mvnx(
     return count
 
 
+#: Where each segment of the stand-in body sits relative to T8 (m; MVN's axes: x forward, y
+#: left, z up): rough proportions of a 1.75 m adult standing, feet on the floor when T8 is at
+#: 1.3 m — a stand-in for the segments a player must send besides the torso, not a body model.
+STAND_IN_BODY: dict[str, np.ndarray] = {name: np.array(xyz, dtype=np.float64) for name, xyz in {
+    "Pelvis": (0.0, 0.0, -0.35), "L5": (0.0, 0.0, -0.25), "L3": (0.0, 0.0, -0.17),
+    "T12": (0.0, 0.0, -0.09), "T8": (0.0, 0.0, 0.0), "Neck": (0.0, 0.0, 0.22),
+    "Head": (0.0, 0.0, 0.32),
+    "RightShoulder": (0.0, -0.07, 0.16), "RightUpperArm": (0.0, -0.18, 0.16),
+    "RightForeArm": (0.0, -0.18, -0.12), "RightHand": (0.0, -0.18, -0.38),
+    "LeftShoulder": (0.0, 0.07, 0.16), "LeftUpperArm": (0.0, 0.18, 0.16),
+    "LeftForeArm": (0.0, 0.18, -0.12), "LeftHand": (0.0, 0.18, -0.38),
+    "RightUpperLeg": (0.0, -0.09, -0.40), "RightLowerLeg": (0.0, -0.09, -0.85),
+    "RightFoot": (0.0, -0.09, -1.25), "RightToe": (0.15, -0.09, -1.30),
+    "LeftUpperLeg": (0.0, 0.09, -0.40), "LeftLowerLeg": (0.0, 0.09, -0.85),
+    "LeftFoot": (0.0, 0.09, -1.25), "LeftToe": (0.15, 0.09, -1.30),
+}.items()}  # fmt: skip
+
+
 def frames_from_trajectory(
     traj: TorsoTrajectory,
     *,
@@ -521,13 +539,14 @@ def frames_from_trajectory(
     """MVNX frames of a body that moves rigidly with ``traj`` (resampled at ``rate`` Hz).
 
     ``segment`` carries the trajectory exactly; every other segment is a stand-in placed at a
-    fixed vertical offset from it with the same orientation and velocities (enough for tests and
-    demos, not a body model).
+    fixed offset from it (:data:`STAND_IN_BODY`) with the same orientation and velocities
+    (enough for tests and demos, not a body model).
     """
     labels = list(segments)
     n = len(labels)
     col = labels.index(segment)
-    offsets = np.array([[0.0, 0.0, 0.1 * (i - col)] for i in range(n)])
+    here = STAND_IN_BODY.get(labels[col], np.zeros(3))
+    offsets = np.array([STAND_IN_BODY.get(name, here) - here for name in labels])
     times = np.arange(0.0, traj.duration + 0.5 / rate, 1.0 / rate)
     p, q, v, w = traj.interpolate(traj.t[0] + times)
     acc = np.gradient(v, times, axis=0) if len(times) > 1 else np.zeros_like(v)
