@@ -31,8 +31,9 @@ Message types used by sracomp (per item):
 * ``22`` angular segment kinematics: i32 id, f32 quaternion(4), angular velocity(3),
   angular acceleration(3);
 * ``25`` time code and ``12`` meta data: a text whose payload is an i32 byte count followed by
-  that many bytes of UTF-8 (ASCII for the time code) (``"HH:MM:SS.mmm"``; ``key:value`` lines such as ``name:…``,
-  ``xmid:…``). sracomp 0.1 wrote the text without the count; such payloads are still read.
+  that many bytes of UTF-8 (the time code ``"HH:MM:SS.mmm"`` in ASCII; meta data as
+  ``key:value`` lines such as ``name:…``, ``xmid:…``). sracomp 0.1 wrote the text without the
+  count; such payloads are still read.
 
 Other MVN types (01 Euler pose, 03 point positions, 13 scale information, 23 tracker
 kinematics, 24 centre of mass, …) are well formed but unused: they are *ignored* (counted
