@@ -462,3 +462,49 @@ def test_a_stray_counter_ahead_does_not_drop_the_real_samples():
     assert got == pytest.approx([0.01 * k for k in (1, 2, 3, 4, 5, 7, 8, 9, 10, 11)])
     assert rx.stats.dropped["counter_jump"] == 1 and rx.stats.dropped["far"] == 1
     assert rx.stats.reordered == 0
+
+
+def test_lost_samples_are_counted_from_the_counter_gaps():
+    """Counters 101-105, then 108-110 (106 and 107 never sent), 111 dropped as NaN, 112: two
+    lost, the NaN one counted as dropped, not lost; a restart (counter back to 1, confirmed by
+    the next) is no loss."""
+    sender = MvnSender("127.0.0.1", 9, types=(0x02,))
+    rx = MvnReceiver(port=None, segment="T8")
+    for k in (101, 102, 103, 104, 105, 108, 109, 110, 111, 112):
+        f = frame(0.001 * k)
+        if k == 111:
+            f.position[4] = np.nan
+        rx.feed(sender.datagrams(f, k, 16 * k)[0], 0.0)
+    rx.flush()
+    assert len(taken(rx)) == 9
+    assert rx.stats.lost == 2 and rx.stats.dropped["nan"] == 1
+    for k in (1, 2, 3, 4):  # the sender restarted
+        rx.feed(sender.datagrams(frame(0.0), k, 16 * k)[0], 0.0)
+    rx.flush()
+    assert rx.stats.restarts == 1 and rx.stats.lost == 2
+    assert "2 samples never received" in rx.stats.summary()
+
+
+def test_the_kernels_drops_are_read_from_the_socket():
+    """A receiver that does not read while 20 000 datagrams of 1 KB arrive (more than its
+    buffer holds): the kernel's own drop count (SO_RXQ_OVFL, which comes with the datagrams
+    queued after a drop) reaches the stats and the summary, as /proc/net/udp counts it."""
+    import socket
+
+    rx = MvnReceiver("127.0.0.1", 0, segment="T8")
+    try:
+        tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        for _ in range(20_000):
+            tx.sendto(b"MXTP02" + bytes(1018), rx.address)
+        port = f":{rx.address[1]:04X} "
+        drops = [int(ln.split()[-1]) for ln in open("/proc/net/udp") if port in ln][0]
+        for _ in range(200):  # what the buffer held
+            rx.poll(0.0)
+        tx.sendto(b"MXTP02" + bytes(1018), rx.address)  # the next one carries the count
+        tx.close()
+        for _ in range(5):
+            rx.poll(0.01)
+        assert drops > 0 and rx.stats.kernel_drops == drops
+        assert f"{rx.stats.kernel_drops} datagrams dropped by the kernel" in rx.stats.summary()
+    finally:
+        rx.close()

@@ -49,7 +49,7 @@ from sracomp.io.mvn_protocol import (
     parse_time_code,
 )
 from sracomp.io.mvnx import MvnxFrame
-from sracomp.io.udp_arrival import listen_udp, receive
+from sracomp.io.udp_arrival import listen_udp, receive_buffer, receive_counted
 from sracomp.motion.trajectory import MAX_POSITION, TorsoSample
 
 #: A sample counter more than this from the newest (either way) is not followed at once: it
@@ -134,6 +134,9 @@ class ReceiverStats:
     unpaired: int = 0  # samples that left without a velocity the stream usually carries
     late_velocity: int = 0  # 21/22 that arrived after their sample had left
     overflow: int = 0  # samples pushed out of a full queue before anyone took them
+    lost: int = 0  # sample counters that never came between accepted poses (network loss)
+    kernel_drops: int = 0  # datagrams the kernel dropped on the socket, its buffer full
+    receive_buffer: int = 0  # the socket's receive buffer (bytes, as the kernel reports it)
 
     @property
     def dropped_total(self) -> int:
@@ -164,6 +167,13 @@ class ReceiverStats:
             parts.append(f"other characters' messages ignored ({others})")
         if self.unpaired or self.late_velocity:
             parts.append(f"{self.unpaired} without their velocity ({self.late_velocity} late)")
+        if self.lost:
+            parts.append(f"{self.lost} samples never received (sample-counter gaps)")
+        if self.kernel_drops:
+            parts.append(
+                f"{self.kernel_drops} datagrams dropped by the kernel (receive buffer of "
+                f"{self.receive_buffer // 1024} KB full: the reader fell behind)"
+            )
         return "; ".join(parts)
 
 
@@ -209,6 +219,7 @@ class MvnReceiver:
         self._reassembler = Reassembler()
         self._newest = -1
         self._candidate: int | None = None  # a far-off sample counter awaiting confirmation
+        self._came: set[int] = set()  # counters of poses dropped since the newest accepted
         self._linear: dict[int, np.ndarray] = {}  # sample counter -> velocity of the segment
         self._angular: dict[int, np.ndarray] = {}
         self._seen: dict[int, float] = {}  # velocity message type -> last arrival
@@ -224,6 +235,7 @@ class MvnReceiver:
         self._sock: socket.socket | None = None
         if port is not None:
             self._sock = listen_udp(host, port)
+            self.stats.receive_buffer = receive_buffer(self._sock)
 
     @property
     def address(self) -> tuple[str, int]:
@@ -292,15 +304,19 @@ class MvnReceiver:
             return
         if self.segment not in message.poses:
             self.stats.missing_segment += 1
+            self._came.add(counter)
             return
         p, q = message.poses[self.segment]
         if not is_finite_pose(p, q):
             self.stats.dropped["nan"] += 1
+            self._came.add(counter)
             return
         if np.any(np.abs(p) > MAX_POSITION):  # a file's check too (check_samples)
             self.stats.dropped["far"] += 1
+            self._came.add(counter)
             return
         jump = counter - self._newest
+        restart = self._newest < 0
         if self._newest >= 0 and (jump > STRAY_GAP or jump < -COUNTER_JUMP):
             cand = self._candidate
             if cand is None or not 0 < counter - cand <= COUNTER_JUMP:
@@ -308,6 +324,7 @@ class MvnReceiver:
                 self.stats.dropped["counter_jump"] += 1
                 return
             if jump < 0 or jump > RESTART_GAP:
+                restart = True
                 self.stats.restarts += 1
                 self._linear.clear()
                 self._angular.clear()
@@ -318,6 +335,10 @@ class MvnReceiver:
             self.stats.reordered += 1
             return
         self._candidate = None
+        if not restart:  # the counters between that never came (not those dropped above)
+            came = sum(self._newest < c < counter for c in self._came)
+            self.stats.lost += jump - 1 - came
+        self._came.clear()
         self._release()  # a newer pose: the held one waited long enough
         self._newest = counter
         q = q / np.linalg.norm(q)
@@ -447,7 +468,12 @@ class MvnReceiver:
         arrival is when the kernel received it (:mod:`sracomp.io.udp_arrival`), in
         :attr:`clock`'s time."""
         assert self._sock is not None, "receiver has no socket"
-        return receive(self._sock, wait, self.clock)
+        got = receive_counted(self._sock, wait, self.clock)
+        if got is None:
+            return None
+        if got[2] is not None:
+            self.stats.kernel_drops = got[2]
+        return got[0], got[1]
 
 
 #: Message types the sender can stream, and its default selection.

@@ -2,7 +2,8 @@
 
 Kernel receive time stamps: SO_TIMESTAMPNS (= its SCM_TIMESTAMPNS control message) is 35 in
 Linux's <asm-generic/socket.h>; the payload is a struct timespec of two native longs. Python's
-socket module does not export it. Elsewhere the arrival is when the datagram is read.
+socket module does not export it. Elsewhere the arrival is when the datagram is read. The
+kernel's drop count of a socket (SO_RXQ_OVFL) comes the same way.
 """
 
 from __future__ import annotations
@@ -17,9 +18,23 @@ from collections.abc import Callable
 
 from sracomp.errors import SracompError
 
-_SO_TIMESTAMPNS = 35 if sys.platform.startswith("linux") else 0
+_LINUX = sys.platform.startswith("linux")
+_SO_TIMESTAMPNS = 35 if _LINUX else 0
+#: SO_RXQ_OVFL (<asm-generic/socket.h>: 40): each datagram then carries, as a u32 control
+#: message, how many datagrams the kernel dropped on this socket (a full buffer) so far.
+_SO_RXQ_OVFL = 40 if _LINUX else 0
+#: SO_RCVBUFFORCE (32): root may set a receive buffer above net.core.rmem_max.
+_SO_RCVBUFFORCE = 33 if _LINUX else 0
 _TIMESPEC = struct.Struct("@ll")
-_ANC_SIZE = socket.CMSG_SPACE(_TIMESPEC.size) if hasattr(socket, "CMSG_SPACE") else 0
+_U32 = struct.Struct("@I")
+_ANC_SIZE = (
+    socket.CMSG_SPACE(_TIMESPEC.size) + socket.CMSG_SPACE(_U32.size)
+    if hasattr(socket, "CMSG_SPACE")
+    else 0
+)
+#: The receive buffer asked for (bytes): about 4 s of a full MVN stream (23 segments, types 02,
+#: 21, 22 at 240 Hz); the default 212 KB overflowed on a loaded machine (issue 25).
+RECEIVE_BUFFER = 4 << 20
 
 
 def listen_udp(host: str, port: int) -> socket.socket:
@@ -32,10 +47,24 @@ def listen_udp(host: str, port: int) -> socket.socket:
         sock.close()
         raise SracompError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
     sock.setblocking(False)
-    if _SO_TIMESTAMPNS:
-        with contextlib.suppress(OSError):
-            sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+    for option in (_SO_TIMESTAMPNS, _SO_RXQ_OVFL):
+        if option:
+            with contextlib.suppress(OSError):
+                sock.setsockopt(socket.SOL_SOCKET, option, 1)
+    for option in (_SO_RCVBUFFORCE, socket.SO_RCVBUF):  # root first; else up to rmem_max
+        if option:
+            try:
+                sock.setsockopt(socket.SOL_SOCKET, option, RECEIVE_BUFFER)
+                break
+            except OSError:
+                continue
     return sock
+
+
+def receive_buffer(sock: socket.socket) -> int:
+    """The socket's receive buffer (bytes, as the kernel reports it: Linux doubles the size
+    asked for, for its bookkeeping)."""
+    return sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
 
 
 def kernel_arrival(ancillary: list, clock: Callable[[], float]) -> float:
@@ -49,11 +78,20 @@ def kernel_arrival(ancillary: list, clock: Callable[[], float]) -> float:
     return now
 
 
-def receive(
+def kernel_drops(ancillary: list) -> int | None:
+    """The kernel's count of datagrams dropped on the socket so far (SO_RXQ_OVFL), or None
+    when the datagram carried none (no drop yet, or not Linux)."""
+    for level, kind, data in ancillary:
+        if level == socket.SOL_SOCKET and kind == _SO_RXQ_OVFL and len(data) >= _U32.size:
+            return int(_U32.unpack_from(data)[0])
+    return None
+
+
+def receive_counted(
     sock: socket.socket, wait: float, clock: Callable[[], float]
-) -> tuple[bytes, float] | None:
-    """The next datagram on ``sock`` and its arrival (s, ``clock``'s time), waiting up to
-    ``wait`` s; None if none came."""
+) -> tuple[bytes, float, int | None] | None:
+    """The next datagram on ``sock``, its arrival (s, ``clock``'s time) and the kernel's drop
+    count so far (:func:`kernel_drops`), waiting up to ``wait`` s; None if none came."""
     ready, _, _ = select.select([sock], [], [], wait)
     if not ready:
         return None
@@ -61,4 +99,13 @@ def receive(
         data, anc, _, _ = sock.recvmsg(65535, _ANC_SIZE)
     except OSError:  # BlockingIOError included: nothing there after all
         return None
-    return data, kernel_arrival(anc, clock)
+    return data, kernel_arrival(anc, clock), kernel_drops(anc)
+
+
+def receive(
+    sock: socket.socket, wait: float, clock: Callable[[], float]
+) -> tuple[bytes, float] | None:
+    """The next datagram on ``sock`` and its arrival (s, ``clock``'s time), waiting up to
+    ``wait`` s; None if none came."""
+    got = receive_counted(sock, wait, clock)
+    return None if got is None else got[:2]
