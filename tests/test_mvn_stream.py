@@ -497,7 +497,8 @@ def test_the_kernels_drops_are_read_from_the_socket():
         for _ in range(20_000):
             tx.sendto(b"MXTP02" + bytes(1018), rx.address)
         port = f":{rx.address[1]:04X} "
-        drops = [int(ln.split()[-1]) for ln in open("/proc/net/udp") if port in ln][0]
+        with open("/proc/net/udp") as f:
+            drops = next(int(ln.split()[-1]) for ln in f if port in ln)
         for _ in range(200):  # what the buffer held
             rx.poll(0.0)
         tx.sendto(b"MXTP02" + bytes(1018), rx.address)  # the next one carries the count
