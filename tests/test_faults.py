@@ -522,3 +522,38 @@ def test_record_a_calibration_session_with_joint_datagrams(tmp_path, setup):
     assert len(data.t) >= 150  # 3 s at 60 Hz, minus at most a few without a fresh state
     steps = np.diff(data.q[:, 0]) / 0.001
     assert np.all(steps >= 0) and np.median(steps) > 1  # the joints as sent, in order
+
+
+def test_a_process_that_ends_before_its_loop_sends_the_zero_at_exit():
+    """A live process that fails (or is interrupted) after opening its outputs but before its
+    loop's own stop: the atexit guard sends every sink a zero STOPPED command; disarmed (the
+    loop stopped), it sends nothing more."""
+    import json
+    import socket
+    import subprocess
+    import sys
+
+    lis = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    lis.bind(("127.0.0.1", 0))
+    lis.settimeout(10.0)
+    port = lis.getsockname()[1]
+    code = (
+        "import numpy as np\n"
+        "from sracomp.live.sinks import UdpSink\n"
+        "from sracomp.live.stopping import ZeroAtExit\n"
+        f"sink = UdpSink('127.0.0.1', {port}, ['a', 'b'])\n"
+        "guard = ZeroAtExit([sink], np.array([0.1, 0.2]))\n"
+        "if {disarm}: guard.disarm()\n"
+        "raise RuntimeError('start-up failed')\n"
+    )
+    for disarm in (False, True):
+        proc = subprocess.run([sys.executable, "-c", code.replace("{disarm}", str(disarm))],
+                              capture_output=True, text=True, timeout=60)  # fmt: skip
+        assert proc.returncode == 1 and "start-up failed" in proc.stderr
+        if disarm:
+            lis.settimeout(0.5)
+            with pytest.raises(TimeoutError):
+                lis.recv(65535)
+        else:
+            msg = json.loads(lis.recv(65535))
+            assert msg["status"] == "STOPPED" and msg["qdot"] == [0.0, 0.0]

@@ -23,7 +23,7 @@ from sracomp.cli.common import (
 )
 from sracomp.cli.common import seed as seed_type
 from sracomp.errors import SracompError
-from sracomp.live.stopping import stop_on_signals
+from sracomp.live.stopping import ZeroAtExit, stop_on_signals
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -117,6 +117,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     # options that can still be wrong (segment, character, --send's host) fail before warm-up
     receiver = MvnReceiver(host, port, args.segment, character=args.character)
     sinks = _sinks(args, setup.arm.joint_names)
+    guard = ZeroAtExit(sinks, setup.q0)  # until the loop's own stop has sent its zero
     console = Console(stderr=True, soft_wrap=True)
     announce_if_slow(
         lambda text: console.print(text, highlight=False),
@@ -170,6 +171,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         summary = loop.run(args.duration, should_stop=lambda: stop[0])
     finally:
+        guard.disarm()  # run() ended in its stop: the zero went out, the sinks are closed
         receiver.close()
         if session is not None:
             console.print(f"» calibration session: {session.rows} samples in {session.close()}")

@@ -8,7 +8,15 @@ for one), the process would leave the arm's driver with its last non-zero comman
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import signal
+from collections.abc import Sequence
+
+import numpy as np
+
+from sracomp.compensation.command import JointCommand
+from sracomp.live.sinks import CommandSink
 
 #: Every signal whose default would end (or suspend) the process and that can be caught:
 #: Ctrl-C, kill, a closed terminal, a closed pipe, Ctrl-\ (SIGQUIT), the user signals, timers
@@ -30,3 +38,27 @@ def stop_on_signals() -> list[bool]:
         if hasattr(signal, name):  # SIGHUP and SIGPIPE are POSIX only
             signal.signal(getattr(signal, name), handler)
     return flag
+
+
+class ZeroAtExit:
+    """The last guard of a live process: registered with :mod:`atexit`, it sends a zero
+    ``STOPPED`` command to every sink if the process ends before the loop's own stop did (an
+    error or Ctrl-C during start-up, an exit from elsewhere). :meth:`disarm` once the loop has
+    stopped (its own zero sent, the sinks closed). A sink that fails is skipped."""
+
+    def __init__(self, sinks: Sequence[CommandSink], q: np.ndarray) -> None:
+        self.sinks, self.q, self.armed = list(sinks), np.array(q, dtype=np.float64), True
+        atexit.register(self.fire)
+
+    def disarm(self) -> None:
+        self.armed = False
+        atexit.unregister(self.fire)
+
+    def fire(self) -> None:
+        if not self.armed:
+            return
+        self.armed = False
+        cmd = JointCommand(0, 0.0, np.zeros_like(self.q), "STOPPED", "process exiting", self.q)
+        for sink in self.sinks:
+            with contextlib.suppress(Exception):  # the others still get theirs
+                sink.write(cmd)
