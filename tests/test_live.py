@@ -478,12 +478,12 @@ def test_joints_that_do_not_follow_the_commands_stop_the_arm(setup):
     assert all(c.status != "JOINTS_NOT_ANSWERING" for c in sink2.commands)
 
 
-@pytest.mark.parametrize("hz", [240.0, 80.0, 20.0])
-def test_a_stream_at_another_rate_than_the_controllers_is_refused(setup, hz):
+@pytest.mark.parametrize("hz", [240.0, 80.0])
+def test_a_stream_faster_than_the_controllers_rate_is_refused(setup, hz):
     """Stamps 1/hz apart, the controller set for 60 Hz: faster than 1.25× (the limits are
-    applied per nominal period, so commands would change faster than a·Δt allows) or slower
-    than half is refused at homing, before any motion, with the zero STOPPED last; 1.25×
-    faster (75 Hz) and half as fast (30 Hz) pass."""
+    applied per nominal period, so commands would change faster than a·Δt allows) is refused
+    at homing, before any motion, with the zero STOPPED last; 1.25× faster (75 Hz) passes, and
+    slower streams (20 Hz; or 60 Hz with two samples in three lost) home and run."""
     from sracomp.errors import ConfigError
     from sracomp.live.safety import check_stream_rate
 
@@ -497,7 +497,11 @@ def test_a_stream_at_another_rate_than_the_controllers_is_refused(setup, hz):
         c.status for c in sink.commands
     ]
     check_stream_rate(1 / 75.0, PERIOD)
-    check_stream_rate(1 / 30.0, PERIOD)
+    for kept in ([(k / 20.0, sample(k / 20.0)) for k in range(60)],
+                 [(k / 60.0, sample(k / 60.0)) for k in range(180) if k % 3 == 0]):  # fmt: skip
+        loop, sink = make_loop(setup, kept, FakeClock(), still_time=0.5)
+        loop.run(duration=3.0)
+        assert "HOMED" in [c.status for c in sink.commands]
 
 
 @pytest.mark.parametrize(("a", "amplitude"), [(3.0, 0.02), (0.8, 0.05)])

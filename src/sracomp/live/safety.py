@@ -109,19 +109,20 @@ class JointResponse:
 #: A stream may run at most this much faster than the controller's rate: each command changes
 #: by at most a·Δt and moves a joint at most its limit distance for the *nominal* Δt, so
 #: commands coming faster than planned would exceed the acceleration limits by the same factor.
+#: A slower stream is accepted: its commands change less often than planned (within the limits),
+#: and lost or skipped samples make any stream look slower — refusing those would stop a loop
+#: for a network that drops datagrams.
 STREAM_FASTER = 1.25
-#: ... and at most this much slower (the prediction and the watchdog assume the nominal rate;
-#: a loop that skips samples under load sees a slower stream, which is safe).
-STREAM_SLOWER = 2.0
 
 
 def check_stream_rate(interval: float, dt: float) -> None:
     """Refuse a stream whose sample interval ``interval`` (s, the median of its stamps'
-    differences) does not fit the controller's period ``dt`` (s): raises
-    :class:`~sracomp.errors.ConfigError` naming both rates. ``nan`` (not measured) passes."""
+    differences: loss only lengthens it) is shorter than the controller's period ``dt`` (s)
+    allows: raises :class:`~sracomp.errors.ConfigError` naming both rates. ``nan`` (not
+    measured) passes."""
     if math.isnan(interval):
         return
-    if interval * STREAM_FASTER < dt or interval > STREAM_SLOWER * dt:
+    if interval * STREAM_FASTER < dt:
         raise ConfigError(
             f"the torso stream runs at {1.0 / interval:.4g} Hz but the controller was set for "
             f"{1.0 / dt:.4g} Hz (its acceleration and position limits are applied per "
