@@ -90,7 +90,7 @@ def test_watchdog_states():
     dog = Watchdog(0.1, 2.0)
     assert dog.state(0.0) is InputState.LOST
     dog.feed(1.0)
-    assert dog.state(1.05) is InputState.FRESH and dog.deadline() == pytest.approx(1.1)
+    assert dog.state(1.05) is InputState.FRESH and dog.state(1.0999) is InputState.FRESH
     assert dog.state(1.2) is InputState.STALE and dog.state(3.5) is InputState.LOST
 
 

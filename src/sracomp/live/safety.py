@@ -57,10 +57,6 @@ class Watchdog:
             return InputState.STALE
         return InputState.FRESH
 
-    def deadline(self) -> float | None:
-        """When the input turns stale if nothing valid arrives (loop clock), or None."""
-        return None if self.last_valid is None else self.last_valid + self.timeout
-
 
 @dataclass
 class JointResponse:
