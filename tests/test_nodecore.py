@@ -46,13 +46,6 @@ def test_joint_states_reordered_and_stale_ones_withheld():
     assert js.incomplete == 1 and np.array_equal(js.latest(), [1.0, 2.0, 3.0])
     clock[0] = 0.2
     assert js.latest() is None and js.stale == 1
-    # with velocities: the positions moved on over the state's age (a constant-speed arm)
-    js.offer(["c", "a", "b"], [3.0, 1.0, 2.0], at=0.2, velocities=[-1.0, 0.5, 2.0])
-    clock[0] = 0.204
-    assert js.latest() == pytest.approx([1.0 + 0.5 * 0.004, 2.0 + 2.0 * 0.004, 3.0 - 0.004])
-    js.offer(["c", "a", "b"], [3.0, 1.0, 2.0], at=0.204, velocities=[float("nan"), 0.5, 2.0])
-    clock[0] = 0.21
-    assert np.array_equal(js.latest(), [1.0, 2.0, 3.0])  # a NaN velocity: positions as sent
 
 
 @pytest.mark.parametrize(

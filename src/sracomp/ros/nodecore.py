@@ -101,7 +101,6 @@ class JointStateBuffer:
     ) -> None:
         self.names = list(joint_names)
         self._q: FloatArray | None = None
-        self._qd: FloatArray | None = None  # the velocities reported with it (rad/s), if any
         self._at = -math.inf
         self._lock = threading.Lock()
         self.incomplete = 0  # states that lacked one of the arm's joints (or its position)
@@ -110,44 +109,29 @@ class JointStateBuffer:
         self.max_age = max_age
 
     def offer(
-        self,
-        names: Sequence[str],
-        positions: Sequence[float],
-        at: float | None = None,
-        velocities: Sequence[float] = (),
+        self, names: Sequence[str], positions: Sequence[float], at: float | None = None
     ) -> None:
-        """One ``sensor_msgs/JointState``'s names, positions (rad) and velocities (rad/s; may
-        be empty), received at ``at`` (``clock``'s s; default now)."""
+        """One ``sensor_msgs/JointState``'s names and positions (rad), received at ``at``
+        (``clock``'s s; default now)."""
         index = {n: i for i, n in enumerate(names)}
         if not all(n in index for n in self.names) or len(positions) < len(names):
             self.incomplete += 1
             return
         q = np.array([positions[index[n]] for n in self.names], dtype=np.float64)
-        qd = None
-        if len(velocities) >= len(names):
-            qd = np.array([velocities[index[n]] for n in self.names], dtype=np.float64)
-            if not np.all(np.isfinite(qd)):
-                qd = None
         with self._lock:
-            self._q, self._qd = q, qd
+            self._q = q
             self._at = self.clock() if at is None else at
 
     def latest(self) -> FloatArray | None:
-        """The newest joint positions (rad, URDF order) as they are now: moved on over the
-        state's age by the velocities the driver reported with them, if it did (the arm kept
-        moving since it was sampled: at 250 Hz and 6 cm/s of EE speed the 4 ms of age are
-        0.24 mm). None when none arrived within ``max_age`` s (a stale joint state is never
-        controlled from: the loop holds)."""
+        """The newest joint positions (rad, URDF order), or None when none arrived within
+        ``max_age`` s (a stale joint state is never controlled from: the loop holds)."""
         with self._lock:
             if self._q is None:
                 return None
-            age = self.clock() - self._at
-            if self.max_age is not None and age > self.max_age:
+            if self.max_age is not None and self.clock() - self._at > self.max_age:
                 self.stale += 1
                 return None
-            if self._qd is None:
-                return self._q.copy()
-            return self._q + self._qd * max(age, 0.0)
+            return self._q.copy()
 
 
 def answers_a_sample(cmd: Any) -> bool:

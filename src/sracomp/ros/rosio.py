@@ -88,8 +88,8 @@ class JointStates(JointStateBuffer):
 
         super().__init__(joint_names, clock, max_age)
         self.sub = rospy.Subscriber(
-            topic, JointState, lambda m: self.offer(m.name, m.position, velocities=m.velocity),
-            queue_size=10, tcp_nodelay=True,
+            topic, JointState, lambda m: self.offer(m.name, m.position), queue_size=10,
+            tcp_nodelay=True,
         )  # fmt: skip
 
 

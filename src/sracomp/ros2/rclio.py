@@ -290,7 +290,7 @@ class JointStates(JointStateBuffer):
             raw, self._raw = self._raw, None
         if raw is not None:
             msg = deserialize_message(raw[0], self._cls)
-            self.offer(msg.name, msg.position, at=raw[1], velocities=msg.velocity)
+            self.offer(msg.name, msg.position, at=raw[1])
         return super().latest()
 
 
