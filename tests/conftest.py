@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -185,3 +186,14 @@ def held_rms(ee, torso, running) -> tuple[float, float]:
     err = np.linalg.norm(ee[start:] - ee[start], axis=1)
     none = np.linalg.norm(torso[start:] - torso[start], axis=1)
     return float(np.sqrt(np.mean(err**2))), float(np.sqrt(np.mean(none**2)))
+
+
+def latest_stop(speed: float, timeout: float, rate: float, accel: float = 5.0) -> float:
+    """The latest a live loop's zero may come after its last valid sample (s), from a command
+    of ``speed`` (rad/s, its fastest joint) braked at ``accel`` (rad/s²; the Gen3 lite's) one
+    period (1/``rate``) at a time: the ramp of n = ⌈speed / (accel / rate)⌉ commands starts
+    early enough to end by ``timeout``, but not before half of it — plus one period for the
+    loop to wake."""
+    n = max(1, math.ceil(speed / (accel / rate) - 1e-9))
+    start = max(timeout - (n - 1) / rate, timeout / 2)
+    return start + (n - 1) / rate + 1 / rate

@@ -23,7 +23,7 @@ rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("tf2_msgs.msg")
 pytest.importorskip("xsens_mvn_msgs.msg")
 
-from conftest import held_rms, logged, output, stop_cleanly, wait_until  # noqa: E402
+from conftest import held_rms, latest_stop, logged, output, stop_cleanly, wait_until  # noqa: E402
 from sracomp.ros2.rclio import loopback_env  # noqa: E402
 
 ENV = loopback_env()
@@ -193,8 +193,13 @@ def test_player_node_and_driver(listener, tmp_path):
     last_moving = max(moving)
     assert any(t > last_moving for t in zeros)
     node_reaction = float(status["stale_reaction_ms"]) / 1000.0  # measured by the node itself
-    # the stop for missing input ends in its zero by the timeout (within the loop's wake-up)
-    assert TIMEOUT - 0.002 <= node_reaction <= TIMEOUT + 1.0 / RATE + 0.02
+    # the stop for missing input ends in its zero by the timeout, or — from a speed its ramp
+    # cannot shed in half of it — as soon as the acceleration limit allows
+    # (the command in force when the stream stopped: the fastest of the ramp's last 0.5 s)
+    speed = max(
+        float(np.max(np.abs(c))) for t, c in commands if last_moving - 0.5 < t <= last_moving
+    )
+    assert TIMEOUT - 0.002 <= node_reaction <= latest_stop(speed, TIMEOUT, RATE) + 0.02
     stop(node, driver)
     assert "the controller's joints match the URDF's" in output(node)  # asked the driver's
     stop(recorder)

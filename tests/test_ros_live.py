@@ -16,7 +16,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import held_rms, logged, output, stop_cleanly, wait_until
+from conftest import held_rms, latest_stop, logged, output, stop_cleanly, wait_until
 
 pytestmark = pytest.mark.ros
 rospy = pytest.importorskip("rospy")
@@ -81,12 +81,12 @@ def test_tf_player_node_and_driver(master, tmp_path):
     )  # fmt: skip
     buffer = tf2_ros.Buffer()
     tf2_ros.TransformListener(buffer)
-    commands: list[tuple[float, bool]] = []
+    commands: list[tuple[float, float]] = []  # arrival, the command's fastest joint (rad/s)
     status: dict[str, str] = {}
     rospy.Subscriber(
         "/joint_group_velocity_controller/command",
         Float64MultiArray,
-        lambda m: commands.append((time.monotonic(), not any(m.data))),
+        lambda m: commands.append((time.monotonic(), max(map(abs, m.data), default=0.0))),
     )
     rospy.Subscriber(
         "/sracomp/status",
@@ -120,15 +120,19 @@ def test_tf_player_node_and_driver(master, tmp_path):
     assert rms_err < 0.2 * rms_none
     # the watchdog: the first zero command after the stream stopped, at most a period late
     assert last_tf is not None
-    zeros = [t for t, zero in commands if zero and t > stopped - 0.5]
-    moving = [t for t, zero in commands if not zero]
+    zeros = [t for t, speed in commands if not speed and t > stopped - 0.5]
+    moving = [t for t, speed in commands if speed]
     assert zeros and moving
     last_moving = max(moving)
     first_zero = min(t for t in zeros if t > last_moving)
     seen = first_zero - last_moving  # as this (busy) process received them
     time.sleep(0.6)  # one more status message
     node_reaction = float(status["stale_reaction_ms"]) / 1000.0  # measured by the node itself
-    assert TIMEOUT <= node_reaction <= TIMEOUT + 1.0 / RATE
+    # the stop for missing input ends in its zero by the timeout, or — from a speed its ramp
+    # cannot shed in half of it — as soon as the acceleration limit allows
+    # (the command in force when the stream stopped: the fastest of the ramp's last 0.5 s)
+    speed = max(v for t, v in commands if last_moving - 0.5 < t <= last_moving)
+    assert TIMEOUT - 0.002 <= node_reaction <= latest_stop(speed, TIMEOUT, RATE)
     assert seen < 1.0
     latency = float(status["latency_stamp_to_command_ms"])
     print(
