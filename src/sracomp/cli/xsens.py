@@ -355,7 +355,7 @@ def cmd_xsens_sim(args: argparse.Namespace) -> int:
     """Stream a preset or an MVNX recording as the MVN network stream (types 21 and 02)."""
     from rich.console import Console
 
-    from sracomp.io.mvn_stream import MvnSender, parse_address, stream_frames
+    from sracomp.io.mvn_stream import MvnSender, check_character, parse_address, stream_frames
     from sracomp.io.mvnx import MvnxReader, frames_from_trajectory
     from sracomp.motion.presets import make_trajectory
     from sracomp.spatial import rpy_to_matrix
@@ -368,9 +368,7 @@ def cmd_xsens_sim(args: argparse.Namespace) -> int:
     check_duration_arg(args.duration)
     if not math.isfinite(args.heading):
         raise SracompError(f"--heading must be a finite number of degrees, got {args.heading}")
-    if not 0 <= args.character <= 255:
-        raise SracompError(f"--character must be 0-255 (one byte in the header), got "
-                           f"{args.character}")  # fmt: skip
+    check_character(args.character)  # before "streaming …" is said (MvnSender checks it too)
     if args.mvnx:
         reader = MvnxReader(args.mvnx)
         first = next(iter(reader.frames()), None)  # validates the header and the first frame

@@ -98,21 +98,6 @@ class CommandPublisher:
         """Nothing to release (the final zero command was written by the loop)."""
 
 
-def check_controller_joints(setup: NodeSetup, listed: str) -> None:
-    """The forward controller's joints (``controller_joints``, comma-separated) must be the
-    URDF's, in its order: the command's i-th value drives the controller's i-th joint."""
-    from sracomp.errors import ConfigError
-
-    if not listed:
-        return
-    names = [n.strip() for n in listed.split(",") if n.strip()]
-    if names != list(setup.arm.joint_names):
-        raise ConfigError(
-            f"controller_joints {names} differ from the URDF's joints "
-            f"{list(setup.arm.joint_names)} (order matters: the command is in the URDF's order)"
-        )
-
-
 #: How long the node waits for the forward controller's parameters before it says they are
 #: not checked and goes on (s); until then the loop holds the arm (no joint state for it).
 CONTROLLER_CHECK_WAIT = 2.0
@@ -133,6 +118,20 @@ def judge_controller(joint_names: Sequence[str], params: dict[str, Any]) -> tupl
                        f"{list(joint_names)} (order matters: the command is in the URDF's "
                        "order)")  # fmt: skip
     return True, f"the controller's joints match the URDF's ({', '.join(joints)})"
+
+
+def check_controller_joints(setup: NodeSetup, listed: str) -> None:
+    """The forward controller's joints as given (``controller_joints``, comma-separated) must
+    be the URDF's, in its order (:func:`judge_controller`): the command's i-th value drives the
+    controller's i-th joint."""
+    from sracomp.errors import ConfigError
+
+    if not listed:
+        return
+    names = [n.strip() for n in listed.split(",") if n.strip()]
+    verdict, why = judge_controller(setup.arm.joint_names, {"joints": names})
+    if verdict is not True:
+        raise ConfigError(f"controller_joints {listed!r}: {why}")
 
 
 def make_node(args: Any, stop: list[bool]) -> Any:
