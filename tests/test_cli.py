@@ -106,6 +106,21 @@ def test_simulate_custom_trajectory_and_config(tmp_path, capsys):
     assert not (out / "figure.png").exists()
 
 
+@pytest.mark.parametrize("command", ["simulate", "compare"])
+def test_config_conditions_table_not_asked_for_is_refused(tmp_path, capsys, command):
+    """A config's [conditions] table that --conditions does not name would change nothing:
+    one line naming both, exit 2, nothing written (a table never changes a built-in set)."""
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[conditions]\nname = "mounted_off"\nmount_error = [0.02, 0, 0, 0, 0, 0]\n')
+    out = tmp_path / "r"
+    code, _, err = run(capsys, command, "--conditions", "datasheet", "--config", str(cfg),
+                       "--out", str(out))  # fmt: skip
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "mounted_off" in lines[0] and "datasheet" in lines[0], err
+    assert not out.exists()
+
+
 def test_velocity_limit_override(tmp_path, capsys):
     out = tmp_path / "v"
     code, _, err = run(
