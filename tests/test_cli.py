@@ -253,3 +253,26 @@ def test_simulate_reports_a_jump_that_stays(tmp_path, capsys):
 def test_a_negative_seed_is_a_usage_error(capsys, command):
     code, _, err = run(capsys, *command, "--seed", "-1")
     assert code == 2 and "--seed: must be an integer >= 0" in err and "Traceback" not in err
+
+
+def test_compare_on_two_processes_gives_the_same_table(tmp_path, capsys):
+    """``--jobs 2`` runs the blocks in a process pool: the rows equal ``--jobs 1``'s to the last
+    digit, in the same order."""
+    rows = {}
+    for jobs in (1, 2):
+        out = tmp_path / f"j{jobs}"
+        code, _, err = run(capsys, "compare", "--presets", "ud,lr", "--methods", "none,rjm,ours",
+                           "--jobs", str(jobs), "--out", str(out), "--no-figure")  # fmt: skip
+        assert code == 0, err
+        data = json.loads((out / "compare.json").read_text())
+        assert data["meta"]["jobs"] == jobs
+        rows[jobs] = data["rows"]
+    assert [(r["preset"], r["method"]) for r in rows[2]] == [
+        (p, m) for p in ("ud", "lr") for m in ("none", "rjm", "ours")
+    ]
+    assert rows[1] == rows[2]
+
+
+def test_jobs_must_be_positive(tmp_path, capsys):
+    code, _, err = run(capsys, "compare", "--jobs", "0", "--out", str(tmp_path / "x"))
+    assert code == 2 and "--jobs must be >= 1" in err and len(err.strip().splitlines()) == 1

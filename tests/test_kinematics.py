@@ -188,3 +188,17 @@ def test_mount_presets():
     p_b, r_b = right.base_in_world(np.array([1.0, 2.0, 3.0]), rpy_to_matrix(0, 0, math.pi / 2))
     assert np.allclose(p_b, [1.0 + 0.18, 2.0 - 0.05, 3.2])
     assert np.allclose(r_b, rpy_to_matrix(0, 0, math.pi / 2))
+
+
+def test_an_arm_pickles_as_its_recipe(rng):
+    """A process pool's worker gets the same arm: same joints, overridden limits and kinematics."""
+    import pickle
+
+    arm = ArmModel.builtin("panda").with_limits(velocity=0.5, acceleration=3.0)
+    copy = pickle.loads(pickle.dumps(arm))
+    assert copy.name == arm.name and copy.joint_names == arm.joint_names
+    assert copy.base_frame == arm.base_frame and copy.ee_frame == arm.ee_frame
+    for field in ("lower", "upper", "velocity", "acceleration"):
+        np.testing.assert_array_equal(getattr(copy.limits, field), getattr(arm.limits, field))
+    q = rng.uniform(arm.limits.lower, arm.limits.upper)
+    np.testing.assert_array_equal(copy.jacobian(q), arm.jacobian(q))

@@ -289,6 +289,26 @@ def load_config(args: argparse.Namespace) -> tuple[ControllerConfig, dict[str, C
     return loaded.get("controller", ControllerConfig()), conditions
 
 
+def add_jobs_option(p: argparse.ArgumentParser) -> None:
+    """``--jobs N``: worker processes for a batch (default: every core this process may use)."""
+    from sracomp.evaluation.pool import default_workers
+
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=default_workers(),
+        metavar="N",
+        help="worker processes on this machine (default: every core; the results do not "
+        "depend on it)",
+    )
+
+
+def check_jobs(jobs: int) -> None:
+    """One-line ConfigError unless ``jobs`` ≥ 1."""
+    if jobs < 1:
+        raise ConfigError(f"--jobs must be >= 1, got {jobs}")
+
+
 def build_setup(
     args: argparse.Namespace, controller: ControllerConfig, say: Callable[[str], None] | None = None
 ) -> Setup:

@@ -3,23 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 
-from sracomp.cli.common import csv_list
+from sracomp.cli.common import add_jobs_option, check_jobs, csv_list
 from sracomp.errors import ConfigError, SracompError
 
 #: What evaluate writes (all or nothing, see sracomp.evaluation.runs.commit_files).
 EVALUATE_FILES = ("evaluate.md", "evaluate.json", "evaluate.png")
-
-
-def default_jobs() -> int:
-    """Worker processes by default: every core this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def add_command(sub: argparse._SubParsersAction) -> None:
@@ -45,12 +36,7 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--segment", default="T8", help="MVNX segment of the torso")
     p.add_argument("--joint", help="BVH joint of the torso (default: chosen by name)")
     p.add_argument("--markers", help="C3D torso markers A,B,C")
-    p.add_argument(
-        "--jobs",
-        type=int,
-        default=default_jobs(),
-        help="worker processes on this machine (default: every core)",
-    )
+    add_jobs_option(p)
     p.add_argument(
         "--cluster",
         metavar="ADDRESS",
@@ -69,8 +55,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from sracomp.evaluation import corpus
     from sracomp.evaluation.runs import commit_files, prepare_dir, write_json, write_text
 
-    if args.jobs < 1:
-        raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")
+    check_jobs(args.jobs)
     if args.cluster is not None:
         corpus.check_cluster(args.cluster)
     methods = csv_list(args.methods)

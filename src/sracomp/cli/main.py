@@ -16,8 +16,10 @@ from sracomp.cli.calibrate import add_calibrate_parser
 from sracomp.cli.common import (
     OneLineParser,
     add_engine_options,
+    add_jobs_option,
     add_robot_options,
     build_setup,
+    check_jobs,
     csv_list,
     engines,
     join_negative_values,
@@ -117,6 +119,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise SracompError("need at least one preset, method and condition set")
     if args.seeds < 1:
         raise SracompError(f"--seeds must be at least 1, got {args.seeds}")
+    check_jobs(args.jobs)
     seeds = list(range(args.seed, args.seed + args.seeds))
     setup = build_setup(args, controller)
     prepare_dir(args.out)
@@ -145,6 +148,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             on_run=on_run,
             engines=engine_names,
             physics=physics_options(args),
+            workers=args.jobs,
         )
     rows = by_seed[seeds[0]]
     meta = {
@@ -157,6 +161,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         "engines": engine_names,
         "seed": args.seed,
         "seeds": seeds,
+        "jobs": args.jobs,
         "wall_time_s": time.perf_counter() - start,
     }
     files = write_compare(
@@ -326,6 +331,7 @@ def build_parser() -> argparse.ArgumentParser:
         "RMS as mean ± its 95 %% interval",
     )
     p.add_argument("--no-figure", action="store_true", help="skip compare.png")
+    add_jobs_option(p)
     add_robot_options(p)
     add_engine_options(p, several=True)
     p.set_defaults(func=cmd_compare)

@@ -23,6 +23,7 @@ from sracomp.evaluation.experiments import (
     run_experiment,
 )
 from sracomp.evaluation.indices import AXIS_NAMES
+from sracomp.evaluation.pool import map_items
 from sracomp.evaluation.stats import mean_interval_text
 from sracomp.motion.presets import PRESETS, get_preset, make_trajectory
 from sracomp.motion.trajectory import TorsoTrajectory
@@ -99,6 +100,49 @@ def validate_grid(presets: Sequence[str], methods: Sequence[str]) -> None:
 Motion = tuple[TorsoTrajectory, int | None]  # trajectory and its main axis (None: 3-D)
 
 
+@dataclass(frozen=True)
+class GridBlock:
+    """One condition set × motion × engine of a grid: ``none`` and the methods on it (picklable,
+    so that a process pool can run it: :func:`run_block`)."""
+
+    setup: Setup
+    name: str
+    motion: Motion
+    methods: tuple[str, ...]
+    conditions: Conditions
+    engine: str
+    seed: int
+    physics: PhysicsOptions | None
+
+
+def run_block(
+    block: GridBlock, on_run: Callable[[str, str, str], None] | None = None
+) -> tuple[list[CompareRow], list[RunRecord]]:
+    """The rows of a block's methods (``× oracle`` filled when ``oracle`` is among them) and its
+    records (``none`` first, whether listed or not: the attenuation reference);
+    ``on_run(conditions, motion, method)`` after each listed run."""
+    traj, axis = block.motion
+    kw = {"seed": block.seed, "main_axis": axis, "engine": block.engine, "physics": block.physics}
+    ref = run_experiment(block.setup, "none", traj, block.conditions, **kw)
+    records = [ref]
+    rows: list[CompareRow] = []
+    for method in block.methods:
+        rec = ref
+        if method != "none":
+            rec = run_experiment(block.setup, method, traj, block.conditions, **kw)
+            records.append(rec)
+        rows.append(row_from_record(rec, ref.run.rms_pos))
+        if on_run:
+            on_run(block.conditions.name, block.name, method)
+    if "oracle" in block.methods:
+        floor = next(r.rms_pos for r in rows if r.method == "oracle")
+        rows = [
+            dataclasses.replace(r, oracle_ratio=r.rms_pos / floor if floor > 0 else float("inf"))
+            for r in rows
+        ]
+    return rows, records
+
+
 def run_grid(
     setup: Setup,
     motions: Mapping[str, Motion],
@@ -109,40 +153,35 @@ def run_grid(
     on_run: Callable[[str, str, str], None] | None = None,
     engines: Sequence[str] = ("kinematic",),
     physics: PhysicsOptions | None = None,
+    workers: int = 1,
 ) -> tuple[list[CompareRow], list[RunRecord]]:
     """Run every method on every motion under every condition set (and engine).
 
     ``none`` is always run (the attenuation reference) even when not listed; it then appears in
     the records but not in the rows. ``× oracle`` is filled when ``oracle`` is among the methods.
-    ``on_run(conditions, motion, method)`` is called after each listed run.
+    ``on_run(conditions, motion, method)`` is called after each listed run (with ``workers``
+    > 1, for a block's methods when the block is done). ``workers`` > 1 runs the blocks (one
+    condition set × motion × engine each) in a process pool: the same rows, in the same order.
     """
     validate_grid([], methods)
-    rows: list[CompareRow] = []
-    records: list[RunRecord] = []
-    for cond, (name, (traj, axis)), engine in itertools.product(
-        conditions, motions.items(), engines
-    ):
-        kw = {"seed": seed, "main_axis": axis, "engine": engine, "physics": physics}
-        ref = run_experiment(setup, "none", traj, cond, **kw)
-        records.append(ref)
-        block: list[CompareRow] = []
-        for method in methods:
-            rec = ref
-            if method != "none":
-                rec = run_experiment(setup, method, traj, cond, **kw)
-                records.append(rec)
-            block.append(row_from_record(rec, ref.run.rms_pos))
-            if on_run:
-                on_run(cond.name, name, method)
-        if "oracle" in methods:
-            floor = next(r.rms_pos for r in block if r.method == "oracle")
-            block = [
-                dataclasses.replace(
-                    r, oracle_ratio=r.rms_pos / floor if floor > 0 else float("inf")
-                )
-                for r in block
-            ]
-        rows += block
+    blocks = [
+        GridBlock(setup, name, motion, tuple(methods), cond, engine, seed, physics)
+        for cond, (name, motion), engine in itertools.product(
+            conditions, motions.items(), engines
+        )
+    ]
+
+    if workers <= 1 or len(blocks) <= 1:
+        outcomes = [run_block(block, on_run) for block in blocks]
+    else:
+
+        def done(_i: int, result: tuple[list[CompareRow], list[RunRecord]]) -> None:
+            for row in result[0] if on_run else ():
+                on_run(row.conditions, row.preset, row.method)  # type: ignore[misc]
+
+        outcomes = map_items(run_block, blocks, workers, done)
+    rows = [row for block_rows, _ in outcomes for row in block_rows]
+    records = [rec for _, block_records in outcomes for rec in block_records]
     return rows, records
 
 
@@ -156,6 +195,7 @@ def run_compare(
     on_run: Callable[[str, str, str], None] | None = None,
     engines: Sequence[str] = ("kinematic",),
     physics: PhysicsOptions | None = None,
+    workers: int = 1,
 ) -> tuple[list[CompareRow], list[RunRecord]]:
     """:func:`run_grid` on named presets."""
     validate_grid(presets, methods)
@@ -169,6 +209,7 @@ def run_compare(
         on_run=on_run,
         engines=engines,
         physics=physics,
+        workers=workers,
     )
 
 
@@ -182,6 +223,7 @@ def run_compare_seeds(
     on_run: Callable[[int, str, str, str], None] | None = None,
     engines: Sequence[str] = ("kinematic",),
     physics: PhysicsOptions | None = None,
+    workers: int = 1,
 ) -> dict[int, list[CompareRow]]:
     """:func:`run_compare` once per sensor-noise seed (the presets built once); the rows of each
     seed by seed. ``on_run(seed, conditions, motion, method)`` is called after each listed run."""
@@ -198,6 +240,7 @@ def run_compare_seeds(
             on_run=None if on_run is None else functools.partial(on_run, seed),
             engines=engines,
             physics=physics,
+            workers=workers,
         )
     return by_seed
 

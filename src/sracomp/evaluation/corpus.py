@@ -162,26 +162,10 @@ def run_jobs(
     it arrives."""
     if cluster is not None:
         return _on_cluster(jobs, cluster, progress)
-    if workers <= 1:
-        outcomes = []
-        for job in jobs:
-            outcomes.append(run_job(job))
-            if progress is not None:
-                progress(outcomes[-1])
-        return outcomes
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from sracomp.evaluation.pool import map_items
 
-    # spawn: a fresh interpreter per worker (numba and Pinocchio are not fork-safe)
-    context = multiprocessing.get_context("spawn")
-    results: dict[int, EvalOutcome] = {}
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
-        for future in as_completed(futures):
-            results[futures[future]] = future.result()
-            if progress is not None:
-                progress(results[futures[future]])
-    return [results[i] for i in range(len(jobs))]
+    report = None if progress is None else (lambda _i, outcome: progress(outcome))
+    return map_items(run_job, jobs, workers, report)
 
 
 def check_cluster(address: str) -> None:

@@ -243,6 +243,13 @@ class ArmModel:
             raise RobotModelError(f"{path}: {exc}") from exc
         self.masses = tuple(float(model.inertias[j].mass) for j in range(1, model.njoints))
 
+    def __reduce__(self) -> tuple[object, tuple[object, ...]]:
+        """Pickled as its recipe — URDF path, frames, name and limits — and rebuilt from the URDF
+        where it is unpickled (a process pool's or a cluster's worker): Pinocchio's model and
+        data are not picklable, and the URDF gives the very same model again."""
+        return (_rebuild_arm, (str(self.urdf_path), self.base_frame, self.ee_frame, self.name,
+                               self.limits))  # fmt: skip
+
     # ------------------------------------------------------------------ construction helpers
     @classmethod
     def builtin(cls, name: str) -> ArmModel:
@@ -557,3 +564,11 @@ def _native_stderr() -> Iterator[Callable[[], list[str]]]:
             os.close(saved)
             tmp.seek(0)
             caught.extend(tmp.read().decode("utf-8", errors="replace").splitlines())
+
+
+def _rebuild_arm(
+    urdf: str, base_frame: str, ee_frame: str, name: str, limits: JointLimits
+) -> ArmModel:
+    """The arm :meth:`ArmModel.__reduce__` describes."""
+    arm = ArmModel(urdf, base_frame, ee_frame, name=name)
+    return arm.with_limits(limits.velocity, limits.lower, limits.upper, limits.acceleration)
