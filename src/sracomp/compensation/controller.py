@@ -483,10 +483,14 @@ class CompensationController:
 
     def _sample_parts(self, sample: TorsoSample) -> tuple:
         v, w = sample.v, sample.w
+
+        def c(x: FloatArray) -> FloatArray:
+            return np.ascontiguousarray(x, dtype=np.float64)
+
         return (
-            float(sample.t), sample.p, sample.q,
-            self._no_v if v is None else v, v is not None,
-            self._no_v if w is None else w, w is not None,
+            float(sample.t), c(sample.p), c(sample.q),
+            self._no_v if v is None else c(v), v is not None,
+            self._no_v if w is None else c(w), w is not None,
         )  # fmt: skip
 
     def _halt(self, why: StepStatus) -> FloatArray:
@@ -527,8 +531,11 @@ class CompensationController:
         """
         if self._home is None:
             return self._halt(StepStatus.NOT_HOMED)
-        q = np.asarray(q, dtype=np.float64)
-        p, qh = np.asarray(sample.p, dtype=np.float64), np.asarray(sample.q, dtype=np.float64)
+        # contiguous float64 (a copy only of a strided view, e.g. a row of a trajectory's
+        # quaternion columns): the kernels are compiled, and cached, for one array layout
+        q = np.ascontiguousarray(q, dtype=np.float64)
+        p = np.ascontiguousarray(sample.p, dtype=np.float64)
+        qh = np.ascontiguousarray(sample.q, dtype=np.float64)
         v, w = sample.v, sample.w
         if p.shape != (3,) or qh.shape != (4,) or q.shape != (self.n,):
             return self._halt(StepStatus.INVALID_INPUT)
@@ -536,8 +543,8 @@ class CompensationController:
             return self._halt(StepStatus.INVALID_INPUT)
         parts = (
             float(sample.t), float(sample.t) if arrival is None else float(arrival), p, qh,
-            self._no_v if v is None else np.asarray(v, dtype=np.float64), v is not None,
-            self._no_v if w is None else np.asarray(w, dtype=np.float64), w is not None,
+            self._no_v if v is None else np.ascontiguousarray(v, dtype=np.float64), v is not None,
+            self._no_v if w is None else np.ascontiguousarray(w, dtype=np.float64), w is not None,
         )  # fmt: skip
         pr, g, cs, st, task, wk = self._kernel_args
         jac, p_raw, rot_raw = self.arm.frame_jacobian_raw(q, self._ws)
