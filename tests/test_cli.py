@@ -276,3 +276,30 @@ def test_compare_on_two_processes_gives_the_same_table(tmp_path, capsys):
 def test_jobs_must_be_positive(tmp_path, capsys):
     code, _, err = run(capsys, "compare", "--jobs", "0", "--out", str(tmp_path / "x"))
     assert code == 2 and "--jobs must be >= 1" in err and len(err.strip().splitlines()) == 1
+
+
+def test_warm_compiles_the_step_then_finds_it_cached(capsys):
+    """``sracomp warm`` leaves the whole step's kernel in numba's cache for the arm's joint
+    count; a second call says so and compiles nothing; ``--force`` runs the stages again (in
+    two processes) and the whole step."""
+    from sracomp.cli.warm import kernels_cached
+    from sracomp.kinematics.arm import ArmModel
+
+    code, _, err = run(capsys, "warm")
+    assert code == 0, err
+    assert kernels_cached(ArmModel.builtin("gen3lite"))
+    code, out, _ = run(capsys, "warm")
+    assert code == 0 and "compiled already" in out and "stage" not in out
+    code, out, _ = run(capsys, "warm", "--force", "--jobs", "2")
+    assert code == 0
+    assert "stage prepare" in out and "stage solve" in out and "whole step" in out
+
+
+def test_warm_up_refuses_an_unknown_stage():
+    from sracomp.compensation.controller import CompensationController
+    from sracomp.kinematics.arm import ArmModel
+    from sracomp.kinematics.mount import Mount
+
+    ctl = CompensationController(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    with pytest.raises(ValueError, match="stage"):
+        ctl.warm_up(np.zeros(6), "both")

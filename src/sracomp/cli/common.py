@@ -310,10 +310,16 @@ def check_jobs(jobs: int) -> None:
 
 
 def build_setup(
-    args: argparse.Namespace, controller: ControllerConfig, say: Callable[[str], None] | None = None
+    args: argparse.Namespace,
+    controller: ControllerConfig,
+    say: Callable[[str], None] | None = None,
+    *,
+    warm: bool = True,
 ) -> Setup:
     """Arm, mount and q0 from the command line; ``say`` (default: stderr) is told of a posture
-    search and of a poorly conditioned posture."""
+    search, of a poorly conditioned posture and of the kernels' compilation (``warm``: compile
+    them for this arm if numba's cache does not hold them, :func:`sracomp.cli.warm.
+    warm_kernels`)."""
     say = say or (lambda text: print(text, file=sys.stderr, flush=True))
     vel = None
     if args.velocity_limit:
@@ -352,6 +358,11 @@ def build_setup(
     warning = setup.posture.warning() if setup.posture is not None else None
     if warning:
         say(warning)
+    if warm:  # the first run after an install compiles the step's kernels: on two cores, said
+        from sracomp.cli.warm import warm_kernels
+        from sracomp.evaluation.pool import default_workers
+
+        warm_kernels(setup.arm, say, min(2, default_workers()))
     return setup
 
 

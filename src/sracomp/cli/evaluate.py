@@ -92,6 +92,17 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         console.print(f"[{done[0]}/{len(jobs)}] {o.recording} {o.arm} {o.method}: {what}",
                       highlight=False)  # fmt: skip
 
+    if args.cluster is None:  # a cluster's machines compile in their own caches
+        from sracomp.cli.warm import warm_kernels
+        from sracomp.kinematics.arm import ArmModel
+
+        say = lambda text: console.print(text, highlight=False)  # noqa: E731
+        compiled: set[int] = set()
+        for spec in arms:
+            arm = ArmModel.load(spec.robot, spec.base_frame, spec.ee_frame)
+            if arm.n not in compiled:
+                compiled.add(arm.n)
+                warm_kernels(arm, say, min(args.jobs, 2))
     start = time.perf_counter()
     outcomes = corpus.run_jobs(jobs, workers=args.jobs, cluster=args.cluster, progress=progress)
     wall = time.perf_counter() - start

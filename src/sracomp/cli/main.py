@@ -338,9 +338,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     from sracomp.cli.evaluate import add_command as add_evaluate
     from sracomp.cli.posture import add_command as add_posture
+    from sracomp.cli.warm import add_command as add_warm
     from sracomp.cli.xsens import add_commands
 
     add_commands(sub)
+    add_warm(sub)
     add_evaluate(sub)
     add_posture(sub)
 

@@ -71,7 +71,9 @@ def cmd_posture(args: argparse.Namespace) -> int:
     console = Console(stderr=True, soft_wrap=True)
     controller, _ = load_config(args)
     start = time.perf_counter()
-    setup = build_setup(args, controller, say=lambda text: console.print(text, highlight=False))
+    setup = build_setup(
+        args, controller, say=lambda text: console.print(text, highlight=False), warm=False
+    )
     elapsed = time.perf_counter() - start
     rep = setup.posture
     assert rep is not None

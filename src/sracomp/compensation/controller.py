@@ -414,16 +414,35 @@ class CompensationController:
         """The solver's output of the last step before the clamp (rad/s; a diagnostic)."""
         return self._state[0].raw
 
-    def warm_up(self, q: FloatArray) -> None:
+    def warm_up(self, q: FloatArray, stage: str = "step") -> None:
         """Run one homing and two steps on a synthetic still torso at joints ``q``, then forget
         them (no home frame): the compiled kernels are loaded (or compiled, once per
         installation) before the first real step, so that step takes no longer than the others.
+
+        ``stage``: ``"step"`` (the whole step), or only its kernels for stages 1–2
+        (``"prepare"``, :func:`~sracomp.compensation.step.prepare_entry`) or 3–4 (``"solve"``,
+        :func:`~sracomp.compensation.step.solve_finish_entry`): compiled in two processes at
+        once, they are cached, and ``"step"`` then links them instead of compiling them.
         """
+        if stage not in ("step", "prepare", "solve"):
+            raise ValueError(f"unknown warm-up stage {stage!r}")
         still = TorsoSample(0.0, np.array([0.0, 0.0, 1.3]), np.array([1.0, 0.0, 0.0, 0.0]))
         q = np.array(q, dtype=np.float64)
         self.reset(still, q)
         for k in (1, 2):
-            self.step(TorsoSample(k * self.config.dt, still.p.copy(), still.q.copy()), q)
+            sample = TorsoSample(k * self.config.dt, still.p.copy(), still.q.copy())
+            if stage == "step":
+                self.step(sample, q)
+                continue
+            args = self.kernel_args(sample, q)
+            assert args is not None  # a still torso at valid joints
+            pr, _, cs, _, task, wk = self._kernel_args
+            if stage == "prepare":
+                kernels.prepare_entry(*args, task, wk)
+            else:  # the built-in solvers' path, and an outside solver's finish
+                kernels.solve_finish_entry(pr, cs, task, self._lim, self._cmd, wk)
+                qdot = np.zeros(self.n)
+                kernels.finish_entry(pr, cs, task, self._lim, qdot, self._cmd, wk)
         self._home = None
         self.status = StepStatus.NOT_HOMED
 
@@ -516,6 +535,38 @@ class CompensationController:
         n = stop_periods(self._lim, self._state[0].prev, dt)
         return max(timeout - max(n - 1, 0) * dt, 0.5 * timeout)
 
+    def kernel_args(
+        self, sample: TorsoSample, q: FloatArray, arrival: float | None = None
+    ) -> tuple | None:
+        """The step kernels' arguments for ``sample`` at joints ``q`` (rad) up to the task
+        record (see :func:`~sracomp.compensation.step.control_step_entry`; the rest are
+        :meth:`kernel_outputs`), or None if the sample's or the joints' shapes are wrong.
+        For :meth:`step` and for tools that ask numba about the kernels (``sracomp warm``)."""
+        # contiguous float64 (a copy only of a strided view, e.g. a row of a trajectory's
+        # quaternion columns): the kernels are compiled, and cached, for one array layout
+        q = np.ascontiguousarray(q, dtype=np.float64)
+        p = np.ascontiguousarray(sample.p, dtype=np.float64)
+        qh = np.ascontiguousarray(sample.q, dtype=np.float64)
+        v, w = sample.v, sample.w
+        if p.shape != (3,) or qh.shape != (4,) or q.shape != (self.n,):
+            return None
+        if (v is not None and np.shape(v) != (3,)) or (w is not None and np.shape(w) != (3,)):
+            return None
+        pr, g, cs, st, _, _ = self._kernel_args
+        jac, p_raw, rot_raw = self.arm.frame_jacobian_raw(q, self._ws)
+        return (
+            pr, g, cs, st, self._lim, jac, p_raw, rot_raw,
+            float(sample.t), float(sample.t) if arrival is None else float(arrival), p, qh,
+            self._no_v if v is None else np.ascontiguousarray(v, dtype=np.float64), v is not None,
+            self._no_v if w is None else np.ascontiguousarray(w, dtype=np.float64), w is not None,
+            q,
+        )  # fmt: skip
+
+    def kernel_outputs(self) -> tuple:
+        """The step kernel's last arguments: the task record, the command buffer and the work
+        record (see :meth:`kernel_args`)."""
+        return self._kernel_args[4], self._cmd, self._kernel_args[5]
+
     def step(self, sample: TorsoSample, q: FloatArray, arrival: float | None = None) -> FloatArray:
         """The joint velocity command (rad/s) for a new torso sample and joints at ``q`` (rad).
 
@@ -531,37 +582,20 @@ class CompensationController:
         """
         if self._home is None:
             return self._halt(StepStatus.NOT_HOMED)
-        # contiguous float64 (a copy only of a strided view, e.g. a row of a trajectory's
-        # quaternion columns): the kernels are compiled, and cached, for one array layout
-        q = np.ascontiguousarray(q, dtype=np.float64)
-        p = np.ascontiguousarray(sample.p, dtype=np.float64)
-        qh = np.ascontiguousarray(sample.q, dtype=np.float64)
-        v, w = sample.v, sample.w
-        if p.shape != (3,) or qh.shape != (4,) or q.shape != (self.n,):
+        args = self.kernel_args(sample, q, arrival)
+        if args is None:
             return self._halt(StepStatus.INVALID_INPUT)
-        if (v is not None and np.shape(v) != (3,)) or (w is not None and np.shape(w) != (3,)):
-            return self._halt(StepStatus.INVALID_INPUT)
-        parts = (
-            float(sample.t), float(sample.t) if arrival is None else float(arrival), p, qh,
-            self._no_v if v is None else np.ascontiguousarray(v, dtype=np.float64), v is not None,
-            self._no_v if w is None else np.ascontiguousarray(w, dtype=np.float64), w is not None,
-        )  # fmt: skip
-        pr, g, cs, st, task, wk = self._kernel_args
-        jac, p_raw, rot_raw = self.arm.frame_jacobian_raw(q, self._ws)
-        lim = self._lim
+        pr, _, cs, _, task, wk = self._kernel_args
         if self.solver is None:
-            bits = kernels.control_step_entry(
-                pr, g, cs, st, lim, jac, p_raw, rot_raw, *parts, q, task, self._cmd, wk
-            )
+            bits = kernels.control_step_entry(*args, task, self._cmd, wk)
         else:
-            bits = kernels.prepare_entry(pr, g, cs, st, lim, jac, p_raw, rot_raw, *parts, q, task,
-                                         wk)  # fmt: skip
+            bits = kernels.prepare_entry(*args, task, wk)
             if bits != 0:
                 return self._halt(StepStatus.of(bits))
             solve = self.solver.solve  # type: ignore[attr-defined]
             qdot = np.asarray(solve(self._task[0]), dtype=np.float64)
             if qdot.shape != (self.n,):
                 return self._halt(StepStatus.INVALID_INPUT)
-            bits = kernels.finish_entry(pr, cs, task, lim, qdot, self._cmd, wk)
+            bits = kernels.finish_entry(pr, cs, task, self._lim, qdot, self._cmd, wk)
         self.status = StepStatus.of(bits)
         return self._cmd

@@ -505,6 +505,15 @@ def prepare_entry(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, h
 
 
 @njit
+def solve_finish_entry(pr, cs, task, lim, out, wk):
+    """Stages 3 and 4 on the record arrays, exactly as :func:`control_step` calls them: compiled
+    on their own (e.g. in a second process, ``sracomp warm``), they are cached, and compiling
+    :func:`control_step_entry` afterwards links their code instead of compiling it again."""
+    solve_builtin(pr[0], cs[0], task[0], wk[0])
+    return finish(pr[0], cs[0], task[0], lim, wk[0].qdot, out, wk[0])
+
+
+@njit
 def finish_entry(pr, cs, task, lim, qdot, out, wk):
     """:func:`finish` on the record arrays."""
     return finish(pr[0], cs[0], task[0], lim, qdot, out, wk[0])
