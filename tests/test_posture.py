@@ -23,6 +23,8 @@ from sracomp.kinematics.posture import (
     default_target,
     find_posture,
     posture_report,
+    search_box,
+    torso_contains,
 )
 
 
@@ -86,8 +88,9 @@ def test_cost_gradient_matches_finite_differences(gen3lite, right_mount):
 def test_worst_case_choice_is_never_worse_than_the_nominal(ur3, panda):
     for arm, side in ((ArmModel(ur3), "right"), (panda, "left")):
         mount = Mount.preset(side)
-        nominal = find_posture(arm, mount, criterion="nominal")
-        chosen = find_posture(arm, mount)
+        target = default_target(mount)  # given: the comparison is at one target
+        nominal = find_posture(arm, mount, target, criterion="nominal")
+        chosen = find_posture(arm, mount, target)
         assert chosen.worst_sigma_position >= nominal.worst_sigma_position - 1e-9
         p, _ = arm.fk(chosen.q)
         target_b = mount.r_hb.T @ (default_target(mount) - mount.p_hb)
@@ -106,11 +109,24 @@ def test_report_worst_case_against_a_displaced_target(gen3lite, right_mount):
 
 def test_ur3_default_target_warns_and_a_closer_target_is_better(ur3, tmp_path, capsys):
     arm = ArmModel(ur3)
-    far = find_posture(arm, Mount.preset("right"))
+    mount = Mount.preset("right")
+    far = find_posture(arm, mount, default_target(mount))  # asked for: kept, with a warning
     assert far.poorly_conditioned and far.worst_sigma_position < POOR_SIGMA
     assert "poorly conditioned" in far.warning() and "--target" in far.warning()
-    near = find_posture(arm, Mount.preset("right"), np.array([0.30, -0.09, 0.10]))
+    assert far.note == ""
+    near = find_posture(arm, mount, np.array([0.30, -0.09, 0.10]))
     assert near.worst_sigma_position > 2 * far.worst_sigma_position
+    # no target given: the default is poor, so the target is searched and the choice said
+    chosen = find_posture(arm, mount)
+    assert not chosen.poorly_conditioned
+    assert chosen.worst_sigma_position > 2 * far.worst_sigma_position
+    assert "poorly conditioned" in chosen.note and "chose target" in chosen.note
+    assert not torso_contains(chosen.target_h)
+    p, _ = arm.fk(chosen.q)  # the posture really puts the EE on the chosen target
+    assert np.allclose(mount.p_hb + mount.r_hb @ p, chosen.target_h, atol=1e-6)
+    assert main(["posture", "--robot", str(ur3)]) == 0
+    err = capsys.readouterr().err
+    assert "note: the default target" in err and "poorly conditioned" not in err.split("note")[0]
     assert main(["posture", "--robot", str(ur3), "--target", "0.30,-0.09,0.10"]) == 0
     out = capsys.readouterr()
     assert "poorly conditioned" not in out.err and "σ_min(J_Mv)" in out.out
@@ -137,7 +153,7 @@ def test_cache_is_used_and_shipped_postures_are_current(gen3lite, tmp_path, monk
     for mount_side in ("right", "left"):
         mount = Mount.preset(mount_side)
         params = {"starts": 6, "seed": 0, "margin": 0.6, "excursion": 0.10}
-        key = posture_key(gen3lite, mount, default_target(mount), params)
+        key = posture_key(gen3lite, mount, default_target(mount), {**params, "target_search": 1})
         assert key in shipped
         fresh = find_posture(gen3lite, mount, **params)
         assert np.allclose(shipped[key]["q0"], fresh.q, atol=1e-6)
@@ -197,3 +213,90 @@ def test_info_shows_every_key_whole(capsys):
             assert re.search(rf"│ {re.escape(key)} +│ {re.escape(default)} ", out), key
     assert "0.0166667" in out and "0.016666666" not in out
     assert "[controller] table" in out and "[conditions] table" in out
+
+
+def _yaw_arm(tmp_path: Path, lower: float, upper: float, first: str = "revolute") -> ArmModel:
+    """A 3-joint arm: a yaw joint about the base's z (limits ``lower``..``upper``), then two
+    pitch joints with 0.3 m links. The yaw that puts the EE on a target (x, y) off the z axis
+    is atan2(y, x) — or that ± π with the arm folded back over the top, which the pitch limits
+    (±1.2 rad) forbid — so the yaw a posture needs is known in closed form."""
+    limit = "" if first == "continuous" else f'<limit lower="{lower}" upper="{upper}" '
+    limit += "" if first == "continuous" else 'velocity="1" effort="1"/>'
+    if first == "continuous":
+        limit = '<limit velocity="1" effort="1"/>'
+    text = f"""<robot name="yaw3">
+  <link name="base"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="tip"/>
+  <joint name="yaw" type="{first}"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>{limit}</joint>
+  <joint name="pitch1" type="revolute"><parent link="l1"/><child link="l2"/>
+    <axis xyz="0 1 0"/><limit lower="-1.2" upper="1.2" velocity="1" effort="1"/></joint>
+  <joint name="pitch2" type="revolute"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="0.2" upper="2.6" velocity="1" effort="1"/></joint>
+  <joint name="flange" type="fixed"><parent link="l3"/><child link="tip"/>
+    <origin xyz="0 0 0.3"/></joint>
+</robot>
+"""
+    path = tmp_path / f"yaw3_{lower}_{upper}_{first}.urdf"
+    path.write_text(text)
+    return ArmModel(path, "base", "tip")
+
+
+def _target_h(mount: Mount, yaw: float) -> np.ndarray:
+    """A target in Σ_H 0.35 m from the yaw axis at angle ``yaw`` in Σ_B, 0.2 m up."""
+    target_b = np.array([0.35 * np.cos(yaw), 0.35 * np.sin(yaw), 0.2])
+    return mount.p_hb + mount.r_hb @ target_b
+
+
+def test_search_box_is_the_joints_real_range(tmp_path):
+    """Continuous: one turn ±π; a finite range beyond ±π (a Jaco's [0.82, 5.46]) as it is;
+    capped at ±2π."""
+    cont = _yaw_arm(tmp_path, 0, 0, first="continuous")
+    assert np.isinf(cont.limits.lower[0])
+    lo, hi = search_box(cont)
+    assert lo[0] == pytest.approx(-np.pi) and hi[0] == pytest.approx(np.pi)
+    lo, hi = search_box(_yaw_arm(tmp_path, 0.82, 5.46))
+    assert (lo[0], hi[0]) == pytest.approx((0.82, 5.46))
+    assert (lo[2], hi[2]) == pytest.approx((0.2, 2.6))
+    lo, hi = search_box(_yaw_arm(tmp_path, -9.0, 9.0))
+    assert (lo[0], hi[0]) == pytest.approx((-2 * np.pi, 2 * np.pi))
+
+
+def test_a_posture_beyond_pi_is_found(tmp_path):
+    """The needed yaw is 4.0 rad (the target's direction −2.28 rad + 2π), inside the joint's
+    [0.5, 5.5]: a box clipped to ±π could never hold it."""
+    arm, mount = _yaw_arm(tmp_path, 0.5, 5.5), Mount.preset("right")
+    rep = find_posture(arm, mount, _target_h(mount, 4.0))
+    assert rep.q[0] == pytest.approx(4.0, abs=1e-6)
+    assert rep.margin_used == 0.6 and rep.note == ""
+
+
+@pytest.mark.parametrize(("upper", "kept"), [(0.2, 0.15), (0.31, 0.3), (0.1, 0.0)])
+def test_the_margin_falls_back_and_says_so(tmp_path, upper, kept):
+    """The target needs yaw = 0, ``upper`` from the joint's upper limit (a margin is at most a
+    tenth of the range, here (3 + upper) / 10 = 0.31–0.33 rad): 0.6 rad cannot be kept, the
+    largest of 0.3, 0.15, 0 that fits is, and the note says so."""
+    arm, mount = _yaw_arm(tmp_path, -3.0, upper), Mount.preset("right")
+    rep = find_posture(arm, mount, _target_h(mount, 0.0))
+    assert rep.q[0] == pytest.approx(0.0, abs=1e-6)
+    assert rep.margin_used == kept
+    assert f"kept {kept:g} rad" in rep.note and "0.6 rad" in rep.note
+    asked = find_posture(arm, mount, _target_h(mount, 0.0), margin=kept)
+    assert asked.margin_used == kept and asked.note == ""
+
+
+def test_a_search_ends_within_its_budget(tmp_path, monkeypatch):
+    """A target no posture reaches within the limits (it needs yaw 0, the joint allows
+    1–2 rad): the search stops after max_solves local solves and says so; a time cap of 0
+    solves nothing."""
+    arm, mount = _yaw_arm(tmp_path, 1.0, 2.0), Mount.preset("right")
+    calls = []
+    original = _Problem.solve
+    monkeypatch.setattr(_Problem, "solve", lambda self, q: calls.append(1) or original(self, q))
+    with pytest.raises(RobotModelError, match="after 5 local solves"):
+        find_posture(arm, mount, _target_h(mount, 0.0), max_solves=5)
+    assert len(calls) == 5
+    calls.clear()
+    with pytest.raises(RobotModelError, match="within its joint limits"):
+        find_posture(arm, mount, _target_h(mount, 1.5), time_cap=0.0)
+    assert calls == []

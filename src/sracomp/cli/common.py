@@ -17,6 +17,7 @@ from sracomp.evaluation.experiments import Setup
 from sracomp.io.configfile import load_toml, table_keys
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount, MountConfig
+from sracomp.kinematics.posture import TORSO_BOX, torso_contains
 from sracomp.sim.conditions import CONDITIONS, Conditions
 
 
@@ -355,6 +356,8 @@ def build_setup(
         )
     pinned = table_keys(args.config, "controller") if args.config else frozenset()
     setup = Setup.create(arm, mount, q0, controller, pinned, target=target, progress=say)
+    if setup.posture is not None and setup.posture.note:  # another target, a smaller margin
+        say(f"note: {setup.posture.note}")
     warning = setup.posture.warning() if setup.posture is not None else None
     if warning:
         say(warning)
@@ -366,15 +369,6 @@ def build_setup(
     return setup
 
 
-#: The wearer's trunk as a box in the T8 frame Σ_H (m: x back–front, y right–left, z down–up
-#: from the T8 origin): an adult chest is about 0.25 m deep and 0.35 m wide, the trunk runs
-#: from the pelvis 0.5 m below T8 to the neck 0.3 m above.
-TORSO_BOX = ((-0.15, 0.12), (-0.18, 0.18), (-0.55, 0.3))
-
-
-def torso_contains(point: np.ndarray) -> bool:
-    """True when ``point`` (m, Σ_H) lies inside :data:`TORSO_BOX`."""
-    return all(lo < float(x) < hi for x, (lo, hi) in zip(point, TORSO_BOX, strict=True))
 
 
 def pick_conditions(name: str, known: dict[str, Conditions]) -> Conditions:

@@ -11,7 +11,7 @@ import numpy as np
 
 from sracomp.cli.common import add_robot_options, build_setup, load_config
 from sracomp.errors import SracompError
-from sracomp.kinematics.posture import suggest_target
+from sracomp.kinematics.posture import MAX_SOLVES, suggest_target
 
 
 def posture_figure(setup: object, path: Path) -> None:
@@ -100,7 +100,11 @@ def cmd_posture(args: argparse.Namespace) -> int:
         highlight=False,
     )
     if rep.poorly_conditioned and not args.target:
-        console.print("looking for a better-conditioned target nearby …", highlight=False)
+        console.print(
+            "looking for a better-conditioned target in front of the chest (at most "
+            f"{MAX_SOLVES} local solves) …",
+            highlight=False,
+        )
         best = suggest_target(setup.arm, setup.mount)
         if best is not None and best[1].worst_sigma_position > rep.worst_sigma_position:
             console.print(

@@ -30,7 +30,7 @@ from sracomp.kinematics.mount import Mount
 from sracomp.kinematics.posture import PostureReport, default_target, find_posture
 from sracomp.spatial import FloatArray
 
-ALGORITHM = "posture-2"
+ALGORITHM = "posture-3"  # 3: real search box, margin fallback, target search, solve budget
 SHIPPED = Path(__file__).resolve().parents[1] / "kinematics" / "robots" / "postures.json"
 
 
@@ -77,6 +77,8 @@ def _report(data: dict[str, object]) -> PostureReport:
         limit_margin=float(data["limit_margin"]),  # type: ignore[arg-type]
         worst_limit_margin=float(data["worst_limit_margin"]),  # type: ignore[arg-type]
         excursion=float(data["excursion"]),  # type: ignore[arg-type]
+        margin_used=float(data.get("margin_used", "nan")),  # type: ignore[arg-type]
+        note=str(data.get("note", "")),
     )
 
 
@@ -102,7 +104,7 @@ def working_posture(
     it is there (``progress`` is told when a search starts)."""
     target = default_target(mount) if target_h is None else np.asarray(target_h, dtype=float)
     params = {"starts": starts, "seed": seed, "margin": margin, "excursion": excursion}
-    key = posture_key(arm, mount, target, params)
+    key = posture_key(arm, mount, target, {**params, "target_search": int(target_h is None)})
     shipped = _shipped().get(key)
     if shipped is not None:
         return _report(shipped)
@@ -113,8 +115,9 @@ def working_posture(
         pass
     if progress is not None:
         progress(f"searching the working posture of {arm.name} (once; cached in {path.parent})")
+    # no target given: the default one, searched further when it is unreachable or poor
     report = find_posture(
-        arm, mount, target, starts=starts, seed=seed, margin=margin, excursion=excursion
+        arm, mount, target_h, starts=starts, seed=seed, margin=margin, excursion=excursion
     )
     _store(path, report.as_dict())
     return report
@@ -144,8 +147,9 @@ def ship_builtin_postures() -> dict[str, dict[str, object]]:
             mount = Mount.preset(side)
             target = default_target(mount)
             params = {"starts": 6, "seed": 0, "margin": 0.6, "excursion": 0.10}
-            report = find_posture(arm, mount, target, **params)  # type: ignore[arg-type]
-            table[posture_key(arm, mount, target, params)] = {
+            report = find_posture(arm, mount, None, **params)  # type: ignore[arg-type]
+            key = posture_key(arm, mount, target, {**params, "target_search": 1})
+            table[key] = {
                 "arm": name, "mount": side, **report.as_dict()
             }  # fmt: skip
     SHIPPED.write_text(json.dumps(table, indent=1) + "\n")

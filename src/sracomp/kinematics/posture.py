@@ -11,12 +11,24 @@ for an inspection task. sracomp's default is the configuration that
   scaled by 0.3 m), so that neither position nor orientation tasks start near a singularity
   (mid-range is no good criterion: the Gen3 lite's wrist is singular at J5 = 0);
 * keeps every joint at least ``margin`` (0.6 rad, or a tenth of its range) from its limits and
-  is pushed further away by a soft barrier; and points the tool forward when it costs nothing;
+  is pushed further away by a soft barrier; and points the tool forward when it costs nothing.
+  When no start reaches the target that far from the limits the search asks for less
+  (:data:`MARGINS`: 0.3, 0.15, then 0 rad) and the report says which margin it used. The
+  search box is the joints' real range: a continuous joint's one turn ±π, a finite range as
+  the URDF gives it, beyond ±π too (capped at ±2π);
 * among the local optima found, is the one whose **worst case over the torso excursion**
   (the torso displaced by ±``excursion`` along each axis of Σ_H, the EE held in the world — what
   the presets and a standing user do) keeps the largest smallest singular value of ``J_Mv`` and
   ``J_MR`` and the largest joint-limit margin: a posture that is good only where it starts is
   not good for compensation.
+
+When the target is the default one and no posture reaches it, or the best is poorly
+conditioned (:data:`POOR_SIGMA`), the **target** is searched too (:func:`search_target`):
+points in front of the chest, outside the trunk (:data:`TORSO_BOX`) and within the arm's reach
+from the mount, ranked cheaply (damped least squares from the box's centre, the worst case over
+the excursion), the best few searched in full; the report's ``note`` says what was chosen. A
+search makes at most ``max_solves`` local solves (deterministic) and stops at ``time_cap``
+seconds whatever happens, so it never runs for minutes.
 
 The local optimisation is SciPy's SLSQP with analytic gradients: the reach constraint's gradient
 is the position Jacobian, a singular value's is ``∂σ/∂q_k = uᵀ (∂J/∂q_k) v`` with ``∂J/∂q_k``
@@ -28,7 +40,7 @@ maths; :mod:`sracomp.io.posture_cache` keeps results on disk and ships the built
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -40,10 +52,25 @@ from sracomp.spatial import FloatArray
 
 #: Below this smallest singular value of J_Mv (m/rad) a posture is called poorly conditioned.
 POOR_SIGMA = 0.08
+#: The joint-limit margins a search falls back to, in order, after the one asked for (rad).
+MARGINS = (0.6, 0.3, 0.15, 0.0)
+#: Most local solves one search makes (over margins, starts and targets), and its wall-clock
+#: cap (s): a search of an arm whose solves are slow ends, found or not, instead of running on.
+MAX_SOLVES = 48
+TIME_CAP = 20.0
+#: The wearer's trunk as a box in the T8 frame Σ_H (m: x back–front, y right–left, z down–up
+#: from the T8 origin): an adult chest is about 0.25 m deep and 0.35 m wide, the trunk runs
+#: from the pelvis 0.5 m below T8 to the neck 0.3 m above.
+TORSO_BOX = ((-0.15, 0.12), (-0.18, 0.18), (-0.55, 0.3))
 #: Rows of J_M kept by the paper's RJM (releases ω_x).
 RJM_ROWS = (0, 1, 2, 4, 5)
 _SCALE6 = np.array([1.0] * 3 + [0.3] * 3)  # angular rows × 0.3 m: comparable units
 _BARRIER = 0.3  # rad, length scale of the joint-limit barrier
+
+
+def torso_contains(point: FloatArray) -> bool:
+    """True when ``point`` (m, Σ_H) lies inside :data:`TORSO_BOX`."""
+    return all(lo < float(x) < hi for x, (lo, hi) in zip(point, TORSO_BOX, strict=True))
 
 
 def default_target(mount: Mount) -> FloatArray:
@@ -64,6 +91,10 @@ class PostureReport:
         limit_margin: smallest distance of a joint from its limits at q (rad).
         worst_limit_margin: the same, worst over the excursion.
         excursion: the torso displacement checked, along each axis of Σ_H (m).
+        margin_used: the joint-limit margin the search asked for and found (rad; NaN: not
+            searched, e.g. a given q0).
+        note: what the search decided beyond the asked-for (a smaller margin, another
+            target), one line for the user; empty when nothing.
     """
 
     q: FloatArray
@@ -75,6 +106,8 @@ class PostureReport:
     limit_margin: float
     worst_limit_margin: float
     excursion: float
+    margin_used: float = math.nan
+    note: str = ""
 
     @property
     def poorly_conditioned(self) -> bool:
@@ -104,7 +137,42 @@ class PostureReport:
             "limit_margin": self.limit_margin,
             "worst_limit_margin": self.worst_limit_margin,
             "excursion": self.excursion,
+            "margin_used": self.margin_used,
+            "note": self.note,
         }
+
+
+def search_box(arm: ArmModel) -> tuple[FloatArray, FloatArray]:
+    """The joints' search ranges (rad or m): a continuous joint (unbounded both ways) one turn,
+    ±π; a joint bounded one way only one turn from its bound; a finite range as it is — beyond
+    ±π too (e.g. a Kinova Jaco's [0.82, 5.46]) — capped at ±2π."""
+    lim = arm.limits
+    lo, hi = lim.lower.astype(float).copy(), lim.upper.astype(float).copy()
+    both = ~np.isfinite(lo) & ~np.isfinite(hi)
+    lo[both], hi[both] = -math.pi, math.pi
+    only_lo = np.isfinite(lo) & ~np.isfinite(hi)
+    hi[only_lo] = lo[only_lo] + 2 * math.pi
+    only_hi = ~np.isfinite(lo) & np.isfinite(hi)
+    lo[only_hi] = hi[only_hi] - 2 * math.pi
+    return np.maximum(lo, -2 * math.pi), np.minimum(hi, 2 * math.pi)
+
+
+class _Budget:
+    """Local solves left and the wall-clock deadline of one search."""
+
+    def __init__(self, solves: int, seconds: float) -> None:
+        import time
+
+        self._clock = time.monotonic
+        self.left = solves
+        self.deadline = self._clock() + seconds
+
+    def spend(self) -> bool:
+        """Take one solve; False when none is left or the time is up."""
+        if self.left <= 0 or self._clock() > self.deadline:
+            return False
+        self.left -= 1
+        return True
 
 
 def _sigma_min(mat: FloatArray) -> tuple[float, FloatArray, FloatArray]:
@@ -120,9 +188,7 @@ class _Problem:
         self.arm = arm
         self.target_b = mount.r_hb.T @ (target_h - mount.p_hb)
         self.forward_b = mount.r_hb.T @ np.array([1.0, 0.0, 0.0])
-        lim = arm.limits
-        lo = np.maximum(lim.lower, -math.pi)
-        hi = np.minimum(lim.upper, math.pi)
+        lo, hi = search_box(arm)
         m = np.minimum(margin, 0.1 * (hi - lo))
         self.lo, self.hi = lo + m, hi - m
         self.ws = arm.workspace()
@@ -158,6 +224,11 @@ class _Problem:
     def reach_error(self, q: FloatArray) -> FloatArray:
         self.arm.update_pose(q, self.ws)
         return self.ws.p - self.target_b
+
+    def reaches_from(self, q: FloatArray) -> bool:
+        """Whether damped least squares from ``q`` within the bounds gets to the target."""
+        q = self.reach(q, self.target_b)
+        return float(np.linalg.norm(self.reach_error(q))) < 1e-4
 
     def reach_jacobian(self, q: FloatArray) -> FloatArray:
         self.arm.update(q, self.ws)
@@ -234,6 +305,59 @@ def posture_report(
     )  # fmt: skip
 
 
+def _score(rep: PostureReport) -> float:
+    """A posture's worth for compensation: the worst case over the excursion of σ(J_Mv), half
+    of σ(J_MR), and a little of the joint-limit margin."""
+    return rep.worst_sigma_position + 0.5 * rep.worst_sigma_rjm + 0.02 * rep.worst_limit_margin
+
+
+def _search_at(
+    arm: ArmModel,
+    mount: Mount,
+    target_h: FloatArray,
+    margins: tuple[float, ...],
+    starts: int,
+    rng: np.random.Generator,
+    initial: FloatArray | None,
+    excursion: float,
+    criterion: str,
+    budget: _Budget,
+) -> PostureReport | None:
+    """The best posture at ``target_h`` at the first of ``margins`` any start reaches it
+    within (``initial`` first, then ``starts`` random ones; three times as many more at the
+    last margin if none reached it), or None."""
+    for i, margin in enumerate(margins):
+        prob = _Problem(arm, mount, target_h, margin)
+        guesses = [] if initial is None else [np.clip(np.asarray(initial, float), *prob.bounds)]
+        guesses += [rng.uniform(prob.lo, prob.hi) for _ in range(starts)]
+        extra = 3 * starts if i == len(margins) - 1 else 0
+        best: PostureReport | None = None
+        best_score = -math.inf
+        found: list[FloatArray] = []
+        k = 0
+        while k < len(guesses) and budget.spend():
+            guess = guesses[k]
+            k += 1
+            if k == len(guesses) and best is None and extra > 0:
+                guesses += [rng.uniform(prob.lo, prob.hi) for _ in range(extra)]
+                extra = 0
+            q = prob.solve(guess)
+            if q is None or any(np.allclose(q, other, atol=1e-3) for other in found):
+                continue
+            found.append(q)
+            rep = posture_report(arm, mount, q, target_h, excursion)
+            score = -prob.cost_and_grad(q)[0] if criterion == "nominal" else _score(rep)
+            if score > best_score:
+                best, best_score = rep, score
+        if best is not None:
+            return replace(best, margin_used=margin)
+    return None
+
+
+def _margins(margin: float) -> tuple[float, ...]:
+    return (margin, *(m for m in MARGINS if m < margin))
+
+
 def find_posture(
     arm: ArmModel,
     mount: Mount,
@@ -245,21 +369,62 @@ def find_posture(
     excursion: float = 0.10,
     initial: FloatArray | None = None,
     criterion: str = "worst_case",
+    max_solves: int = MAX_SOLVES,
+    time_cap: float = TIME_CAP,
 ) -> PostureReport:
     """The working configuration (see the module docstring) and its report.
 
     ``initial`` (e.g. a known good posture) is tried first, then ``starts`` seeded random
     starts; among the solutions the one with the best worst case over the excursion wins
-    (``criterion="nominal"``: the lowest cost at q0 alone, sracomp 0.1's choice).
+    (``criterion="nominal"``: the lowest cost at q0 alone, sracomp 0.1's choice). Joints are
+    kept ``margin`` from their limits if any start can be, else the next of :data:`MARGINS`.
+    With ``target_h`` None (the default target) an unreachable or poorly conditioned default
+    makes the target searched too (:func:`search_target`). At most ``max_solves`` local solves
+    and ``time_cap`` seconds.
 
     Raises:
-        RobotModelError: if no start reaches the target within the joint limits less
-            ``margin``.
+        RobotModelError: if no start reaches the target (nor, for the default target, any
+            target searched) within the joint limits.
     """
-    target_h = default_target(mount) if target_h is None else np.asarray(target_h, dtype=float)
-    prob = _Problem(arm, mount, target_h, margin)
+    default = target_h is None
+    target_h = default_target(mount) if default else np.asarray(target_h, dtype=float)
+    prob = _Problem(arm, mount, target_h, 0.0)
+    budget = _Budget(max_solves, time_cap)
+    # the default target gets half the solves: the other half may search another target
+    first = _Budget(max_solves // 2, time_cap) if default else budget
+    rng = np.random.default_rng(seed)
     shell = ReachShell.of(arm, np.clip(np.zeros(arm.n), prob.lo, prob.hi))
-    if shell.margin(prob.target_b)[0] < 0.0:
+    reachable = shell.margin(prob.target_b)[0] >= 0.0
+    within = reachable
+    if reachable and default:
+        # damped least squares from a few starts first (milliseconds): a default target that
+        # none of them gets to within the limits is left to the target search, not to slow
+        # failing optimisations
+        probe = np.random.default_rng(seed + 1)
+        within = any(prob.reaches_from(probe.uniform(prob.lo, prob.hi)) for _ in range(12))
+    best = None
+    if within:
+        best = _search_at(arm, mount, target_h, _margins(margin), starts, rng, initial,
+                          excursion, criterion, first)  # fmt: skip
+        if default:
+            budget.left -= max_solves // 2 - first.left
+    if default and (best is None or best.poorly_conditioned):
+        other = search_target(arm, mount, margin=margin, excursion=excursion, seed=seed,
+                              budget=budget, shell=shell)  # fmt: skip
+        if other is not None and (best is None or _score(other) > _score(best)):
+            why = (
+                "is out of its reach" if not reachable
+                else "cannot be reached within its joint limits" if best is None
+                else f"is poorly conditioned (worst σ_min(J_Mv) {best.worst_sigma_position:.3f}"
+                " m/rad)"
+            )  # fmt: skip
+            note = (
+                f"the default target {np.round(target_h, 3).tolist()} m {why} for "
+                f"{arm.name}: chose target {np.round(other.target_h, 3).tolist()} m (torso "
+                f"frame; worst σ_min(J_Mv) {other.worst_sigma_position:.3f} m/rad)"
+            )
+            best = replace(other, note=note)
+    if best is None and not reachable:
         dist = float(np.linalg.norm(prob.target_b - shell.centre))
         raise RobotModelError(
             f"arm {arm.name!r} cannot reach {np.round(target_h, 3).tolist()} m in the torso "
@@ -267,54 +432,90 @@ def find_posture(
             f"{shell.r_min:.2f}–{shell.r_max:.2f} m; give a reachable --target x,y,z (torso "
             "frame, m) or move the mount with --mount-offset"
         )
-    rng = np.random.default_rng(seed)
-    guesses = [] if initial is None else [np.clip(np.asarray(initial, dtype=float), *prob.bounds)]
-    guesses += [rng.uniform(prob.lo, prob.hi) for _ in range(starts)]
-    extra = 3 * starts  # more random starts, only if none of the first reached the target
-    best: PostureReport | None = None
-    best_score = -math.inf
-    found: list[FloatArray] = []
-    k = 0
-    while k < len(guesses):
-        guess = guesses[k]
-        k += 1
-        if k == len(guesses) and best is None and extra > 0:
-            guesses += [rng.uniform(prob.lo, prob.hi) for _ in range(extra)]
-            extra = 0
-        q = prob.solve(guess)
-        if q is None or any(np.allclose(q, other, atol=1e-3) for other in found):
-            continue
-        found.append(q)
-        rep = posture_report(arm, mount, q, target_h, excursion)
-        score = rep.worst_sigma_position + 0.5 * rep.worst_sigma_rjm + 0.02 * rep.worst_limit_margin
-        if score > best_score:
-            best, best_score = rep, score
     if best is None:
+        spent = "" if budget.left > 0 else f" (search ended after {max_solves} local solves)"
         raise RobotModelError(
             f"arm {arm.name!r} cannot place its EE at {np.round(target_h, 3).tolist()} m in the "
-            "torso frame within its joint limits: give a reachable --target x,y,z (torso frame, "
-            "m), move the mount with --mount-offset, or give --q0"
+            f"torso frame within its joint limits{spent}: give a reachable --target x,y,z "
+            "(torso frame, m), move the mount with --mount-offset, or give --q0"
+        )
+    if best.margin_used < margin and not best.note:
+        best = replace(
+            best,
+            note=f"no posture of {arm.name} keeps its joints {margin:g} rad from their limits "
+            f"at this target: kept {best.margin_used:g} rad",
         )
     return best
 
 
-def suggest_target(
-    arm: ArmModel, mount: Mount, starts: int = 2
-) -> tuple[FloatArray, PostureReport] | None:
-    """A target in Σ_H (m) near the default whose posture has the best worst-case σ(J_Mv):
-    forward 0.25–0.45 m, height −0.10–0.10 m, half-way to the midline (None: none reached)."""
-    base = default_target(mount)
-    best: tuple[FloatArray, PostureReport] | None = None
-    for x in (0.25, 0.30, 0.35, 0.40, 0.45):
-        for z in (-0.10, 0.0, 0.10):
-            target = np.array([x, base[1], z])
-            try:
-                rep = find_posture(arm, mount, target, starts=starts)
-            except RobotModelError:
-                continue
-            if best is None or rep.worst_sigma_position > best[1].worst_sigma_position:
-                best = (target, rep)
+def target_candidates(mount: Mount, shell: ReachShell | None = None) -> list[FloatArray]:
+    """Targets in Σ_H (m) to search: 0.25–0.48 m in front of T8, half-way to the midline or
+    in front of the shoulder, 0.15 m below to 0.25 m above T8 (an arm whose joints cannot
+    reach down from the shoulder works above it); outside :data:`TORSO_BOX` and, given the
+    arm's reach ``shell`` (in Σ_B), 2 cm inside it."""
+    out = []
+    for x in (0.25, 0.32, 0.40, 0.48):
+        for y in (0.5 * float(mount.p_hb[1]), float(mount.p_hb[1])):
+            for z in (-0.15, -0.05, 0.05, 0.15, 0.25):
+                t = np.array([x, y, z])
+                if torso_contains(t):
+                    continue
+                if shell is not None and shell.margin(mount.r_hb.T @ (t - mount.p_hb))[0] < 0.02:
+                    continue
+                out.append(t)
+    return out
+
+
+def search_target(
+    arm: ArmModel,
+    mount: Mount,
+    *,
+    margin: float = 0.6,
+    excursion: float = 0.10,
+    seed: int = 0,
+    keep: int = 3,
+    starts: int = 3,
+    budget: _Budget | None = None,
+    shell: ReachShell | None = None,
+) -> PostureReport | None:
+    """The target in front of the chest (:func:`target_candidates`) whose posture has the best
+    worst case over the torso excursion, and that posture (None: none reached).
+
+    Each candidate is ranked by the worst case of the posture damped least squares reaches
+    from the middle of the joints' box (cheap: no optimisation); the ``keep`` best are searched
+    in full (:func:`find_posture`'s local solves, ``starts`` each, within ``budget``).
+    """
+    budget = budget or _Budget(MAX_SOLVES, TIME_CAP)
+    prob = _Problem(arm, mount, default_target(mount), 0.0)
+    centre = 0.5 * (prob.lo + prob.hi)
+    shell = shell or ReachShell.of(arm, centre)
+    ranked = []
+    for target in target_candidates(mount, shell):
+        target_b = mount.r_hb.T @ (target - mount.p_hb)
+        for start in (centre, np.clip(np.zeros(arm.n), prob.lo, prob.hi)):
+            q = prob.reach(start, target_b)
+            prob.arm.update_pose(q, prob.ws)
+            if np.linalg.norm(prob.ws.p - target_b) < 1e-4:  # reached
+                rep = posture_report(arm, mount, q, target, excursion)
+                ranked.append((_score(rep), len(ranked), target))
+                break
+    ranked.sort(key=lambda item: (-item[0], item[1]))
+    rng = np.random.default_rng(seed)
+    best: PostureReport | None = None
+    for _, _, target in ranked[:keep]:
+        rep = _search_at(arm, mount, target, _margins(margin), starts, rng, None, excursion,
+                         "worst_case", budget)  # fmt: skip
+        if rep is not None and (best is None or _score(rep) > _score(best)):
+            best = rep
     return best
+
+
+def suggest_target(
+    arm: ArmModel, mount: Mount, starts: int = 3
+) -> tuple[FloatArray, PostureReport] | None:
+    """:func:`search_target`'s target in Σ_H (m) and its posture (None: none reached)."""
+    rep = search_target(arm, mount, starts=starts)
+    return None if rep is None else (rep.target_h, rep)
 
 
 def working_configuration(
