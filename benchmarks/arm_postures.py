@@ -16,37 +16,22 @@ its 95 % interval over the seeds).
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import os
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-#: (label, URDF under robots/, base frame, EE frame); None: a built-in arm.
-ARMS = (
-    ("gen3lite (built in)", None, "gen3lite", None),
-    ("panda (built in)", None, "panda", None),
-    ("ur3", "ur_description/urdf/ur3_robot.urdf", "base_link", "tool0"),
-    ("ur5", "ur_description/urdf/ur5_robot.urdf", "base_link", "tool0"),
-    ("ur10", "ur_description/urdf/ur10_robot.urdf", "base_link", "tool0"),
-    ("z1", "z1_description/urdf/z1.urdf", "link00", "link06"),
-    ("xarm7", "xarm_description/urdf/xarm7.urdf", "link_base", "link7"),
-    ("jaco2", "kinova_description/robots/kinova.urdf", "j2s6s200_link_base",
-     "j2s6s200_end_effector"),
-    ("panda (erd)", "panda_description/urdf/panda.urdf", "panda_link0", "panda_link8"),
-)  # fmt: skip
 
+def arms(robots: Path) -> list[tuple[str, object]]:
+    """(label, ArmModel): the built-in Gen3 lite and Panda, then example-robot-data's."""
+    from sracomp.kinematics.arm import ArmModel
+    from sracomp.kinematics.example_arms import EXAMPLE_ROBOT_DATA_ARMS
 
-def robots_dir(given: str | None) -> Path:
-    """The example-robot-data ``robots`` folder."""
-    if given:
-        return Path(given)
-    spec = importlib.util.find_spec("example_robot_data")
-    if spec is None or not spec.submodule_search_locations:
-        sys.exit("example-robot-data is not installed: pip install example-robot-data, or --robots")
-    site = Path(next(iter(spec.submodule_search_locations))).parent
-    return site / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+    out = [(f"{name} (built in)", ArmModel.builtin(name)) for name in ("gen3lite", "panda")]
+    for name, (path, base, ee) in EXAMPLE_ROBOT_DATA_ARMS.items():
+        out.append((f"{name} (erd)", ArmModel.load(str(robots / path), base, ee)))
+    return out
 
 
 def main() -> int:
@@ -61,23 +46,21 @@ def main() -> int:
     from sracomp.evaluation.experiments import Setup, run_preset
     from sracomp.evaluation.stats import mean_interval_text
     from sracomp.io.posture_cache import working_posture
-    from sracomp.kinematics.arm import ArmModel
+    from sracomp.kinematics.example_arms import robots_dir
     from sracomp.kinematics.mount import Mount
     from sracomp.sim.conditions import CONDITIONS
 
-    robots = robots_dir(args.robots)
+    robots = Path(args.robots) if args.robots else robots_dir()
+    if robots is None:
+        sys.exit("example-robot-data is not installed: pip install example-robot-data, or --robots")
     conditions = CONDITIONS["datasheet"]
     mount = Mount.preset("right")
     only = set(args.only.split(",")) if args.only else None
     print(f"{'arm':22s} {'dof':>3s} {'found':>6s} {'search s':>8s} {'target (m, Σ_H)':>22s} "
           f"{'margin':>6s} {'σ_worst':>7s} {'ours mm':>16s} {'rjm mm':>16s}")  # fmt: skip
-    for label, urdf, base, ee in ARMS:
+    for label, arm in arms(robots):
         if only is not None and label.split()[0] not in only:
             continue
-        if urdf is None:
-            arm = ArmModel.builtin(base)
-        else:
-            arm = ArmModel.load(str(robots / urdf), base, ee)
         notes: list[str] = []
         t0 = time.perf_counter()
         try:

@@ -16,6 +16,7 @@ from sracomp.errors import RobotModelError
 from sracomp.io.posture_cache import SHIPPED, posture_key, working_posture
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.dh import UR3_DH, urdf_from_dh
+from sracomp.kinematics.example_arms import EXAMPLE_ROBOT_DATA_ARMS, robots_dir
 from sracomp.kinematics.mount import Mount
 from sracomp.kinematics.posture import (
     POOR_SIGMA,
@@ -300,3 +301,27 @@ def test_a_search_ends_within_its_budget(tmp_path, monkeypatch):
     with pytest.raises(RobotModelError, match="within its joint limits"):
         find_posture(arm, mount, _target_h(mount, 1.5), time_cap=0.0)
     assert calls == []
+
+
+@pytest.mark.parametrize("name", sorted(EXAMPLE_ROBOT_DATA_ARMS))
+def test_every_example_robot_data_arm_gets_a_good_default_posture(name, tmp_path, monkeypatch):
+    """The arms of example-robot-data (a test extra) with their own frames, on the right
+    shoulder, no target given, an empty posture cache: a posture is found, well conditioned
+    over the excursion, its EE on its target (forward kinematics, in Σ_H) outside the trunk,
+    its joints within their limits by the margin it reports (per joint at most a tenth of its
+    search range)."""
+    robots = robots_dir()
+    assert robots is not None, "example-robot-data is a test extra: pip install -e '.[test]'"
+    monkeypatch.setenv("SRACOMP_CACHE", str(tmp_path))
+    path, base, ee = EXAMPLE_ROBOT_DATA_ARMS[name]
+    arm = ArmModel.load(str(robots / path), base, ee)
+    mount = Mount.preset("right")
+    rep = working_posture(arm, mount)
+    assert not rep.poorly_conditioned, rep
+    p, _ = arm.fk(rep.q)
+    assert np.allclose(mount.p_hb + mount.r_hb @ p, rep.target_h, atol=1e-6)
+    assert not torso_contains(rep.target_h)
+    lo, hi = search_box(arm)
+    m = np.minimum(rep.margin_used, 0.1 * (hi - lo))
+    assert np.all(rep.q >= lo + m - 1e-7) and np.all(rep.q <= hi - m + 1e-7)
+    assert arm.limits.within(rep.q)
