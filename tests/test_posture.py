@@ -24,7 +24,6 @@ from sracomp.kinematics.posture import (
     default_target,
     find_posture,
     posture_report,
-    search_box,
     torso_contains,
 )
 
@@ -254,12 +253,12 @@ def test_search_box_is_the_joints_real_range(tmp_path):
     capped at ±2π."""
     cont = _yaw_arm(tmp_path, 0, 0, first="continuous")
     assert np.isinf(cont.limits.lower[0])
-    lo, hi = search_box(cont)
+    lo, hi = cont.limits.search_box()
     assert lo[0] == pytest.approx(-np.pi) and hi[0] == pytest.approx(np.pi)
-    lo, hi = search_box(_yaw_arm(tmp_path, 0.82, 5.46))
+    lo, hi = _yaw_arm(tmp_path, 0.82, 5.46).limits.search_box()
     assert (lo[0], hi[0]) == pytest.approx((0.82, 5.46))
     assert (lo[2], hi[2]) == pytest.approx((0.2, 2.6))
-    lo, hi = search_box(_yaw_arm(tmp_path, -9.0, 9.0))
+    lo, hi = _yaw_arm(tmp_path, -9.0, 9.0).limits.search_box()
     assert (lo[0], hi[0]) == pytest.approx((-2 * np.pi, 2 * np.pi))
 
 
@@ -321,7 +320,7 @@ def test_every_example_robot_data_arm_gets_a_good_default_posture(name, tmp_path
     p, _ = arm.fk(rep.q)
     assert np.allclose(mount.p_hb + mount.r_hb @ p, rep.target_h, atol=1e-6)
     assert not torso_contains(rep.target_h)
-    lo, hi = search_box(arm)
+    lo, hi = arm.limits.search_box()
     m = np.minimum(rep.margin_used, 0.1 * (hi - lo))
     assert np.all(rep.q >= lo + m - 1e-7) and np.all(rep.q <= hi - m + 1e-7)
     assert arm.limits.within(rep.q)

@@ -362,8 +362,8 @@ def build_setup(
     if warning:
         say(warning)
     if warm:  # the first run after an install compiles the step's kernels: on two cores, said
-        from sracomp.cli.warm import warm_kernels
         from sracomp.evaluation.pool import default_workers
+        from sracomp.warm import warm_kernels
 
         warm_kernels(setup.arm, say, min(2, default_workers()))
     return setup

@@ -93,8 +93,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                       highlight=False)  # fmt: skip
 
     if args.cluster is None:  # a cluster's machines compile in their own caches
-        from sracomp.cli.warm import warm_kernels
         from sracomp.kinematics.arm import ArmModel
+        from sracomp.warm import warm_kernels
 
         say = lambda text: console.print(text, highlight=False)  # noqa: E731
         compiled: set[int] = set()

@@ -5,7 +5,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy import stats
 
 
 def mean_interval_text(values: Sequence[float], fmt: str = ".2f") -> str:
@@ -31,5 +30,9 @@ def mean_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, 
     mean = float(x.mean())
     if x.size == 1:
         return mean, float("nan")
+    # imported here: scipy.stats costs about a second of start-up, which every command that
+    # only imports this module (simulate, replay) would pay
+    from scipy import stats
+
     half = float(stats.t.ppf(0.5 + level / 2.0, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size))
     return mean, half

@@ -88,6 +88,21 @@ class JointLimits:
         """True if every joint of ``q`` lies in ``[lower - tol, upper + tol]``."""
         return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
 
+    def search_box(self) -> tuple[FloatArray, FloatArray]:
+        """Finite ranges to search joint positions in (rad or m): a continuous joint
+        (unbounded both ways) one turn, ±π; a joint bounded one way only one turn from its
+        bound; a finite range as it is — beyond ±π too (e.g. a Kinova Jaco's [0.82, 5.46]) —
+        capped at ±2π. For the posture search's starts and bounds and the reach check's
+        restarts."""
+        lo, hi = self.lower.copy(), self.upper.copy()
+        both = ~np.isfinite(lo) & ~np.isfinite(hi)
+        lo[both], hi[both] = -math.pi, math.pi
+        only_lo = np.isfinite(lo) & ~np.isfinite(hi)
+        hi[only_lo] = lo[only_lo] + 2 * math.pi
+        only_hi = ~np.isfinite(lo) & np.isfinite(hi)
+        lo[only_hi] = hi[only_hi] - 2 * math.pi
+        return np.maximum(lo, -2 * math.pi), np.minimum(hi, 2 * math.pi)
+
 
 @dataclass
 class ArmWorkspace:

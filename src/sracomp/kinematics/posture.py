@@ -142,21 +142,6 @@ class PostureReport:
         }
 
 
-def search_box(arm: ArmModel) -> tuple[FloatArray, FloatArray]:
-    """The joints' search ranges (rad or m): a continuous joint (unbounded both ways) one turn,
-    ±π; a joint bounded one way only one turn from its bound; a finite range as it is — beyond
-    ±π too (e.g. a Kinova Jaco's [0.82, 5.46]) — capped at ±2π."""
-    lim = arm.limits
-    lo, hi = lim.lower.astype(float).copy(), lim.upper.astype(float).copy()
-    both = ~np.isfinite(lo) & ~np.isfinite(hi)
-    lo[both], hi[both] = -math.pi, math.pi
-    only_lo = np.isfinite(lo) & ~np.isfinite(hi)
-    hi[only_lo] = lo[only_lo] + 2 * math.pi
-    only_hi = ~np.isfinite(lo) & np.isfinite(hi)
-    lo[only_hi] = hi[only_hi] - 2 * math.pi
-    return np.maximum(lo, -2 * math.pi), np.minimum(hi, 2 * math.pi)
-
-
 class _Budget:
     """Local solves left and the wall-clock deadline of one search."""
 
@@ -188,7 +173,7 @@ class _Problem:
         self.arm = arm
         self.target_b = mount.r_hb.T @ (target_h - mount.p_hb)
         self.forward_b = mount.r_hb.T @ np.array([1.0, 0.0, 0.0])
-        lo, hi = search_box(arm)
+        lo, hi = arm.limits.search_box()
         m = np.minimum(margin, 0.1 * (hi - lo))
         self.lo, self.hi = lo + m, hi - m
         self.ws = arm.workspace()

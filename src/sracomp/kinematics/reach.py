@@ -67,12 +67,14 @@ def ee_targets_in_base(
     mount: Mount, torso_p: FloatArray, torso_q: FloatArray, ee_home: FloatArray
 ) -> FloatArray:
     """Where the EE must be in Σ_B (N, 3; m) to stay at ``ee_home`` (Σ_I) for each torso pose
-    (positions (N, 3) in Σ_I, quaternions (N, 4) w, x, y, z)."""
-    out = np.empty((len(torso_p), 3))
-    for k, (p, q) in enumerate(zip(torso_p, torso_q, strict=True)):
-        p_b, r_b = mount.base_in_world(p, quat_to_matrix(q))
-        out[k] = r_b.T @ (ee_home - p_b)
-    return out
+    (positions (N, 3) in Σ_I, quaternions (N, 4) w, x, y, z): ``R_B^Iᵀ (p_E − p_B)`` with
+    ``p_B = p_H + R_H^I p_HB`` and ``R_B^I = R_H^I R_HB`` (:meth:`Mount.base_in_world`, for all
+    rows at once)."""
+    torso_p = np.asarray(torso_p, dtype=float).reshape(-1, 3)
+    r_h = np.moveaxis(quat_to_matrix(np.asarray(torso_q, dtype=float).reshape(-1, 4).T), -1, 0)
+    p_b = torso_p + r_h @ mount.p_hb
+    r_b = r_h @ mount.r_hb
+    return np.einsum("nji,nj->ni", r_b, np.asarray(ee_home, dtype=float) - p_b)
 
 
 @dataclass(frozen=True)
@@ -160,7 +162,7 @@ def pose_out_of_reach(
     hi = np.where(np.isfinite(arm.limits.upper), arm.limits.upper, np.inf)
     ws = arm.workspace()
     q = home = np.clip(np.asarray(q_start, dtype=np.float64), lo, hi)
-    lo_s, hi_s = np.maximum(lo, -math.pi), np.minimum(hi, math.pi)
+    lo_s, hi_s = arm.limits.search_box()  # restarts: the joints' real ranges
     rng = np.random.default_rng(0)
     w = np.array([POSITION_WEIGHT] * 3 + [1.0] * 3)
     pos_bad = np.ones(len(idx), dtype=bool)

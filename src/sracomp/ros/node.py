@@ -111,7 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.source not in SOURCES:
             raise ConfigError(f"source must be one of {', '.join(SOURCES)}, not {args.source!r}")
-        setup = build_node(args)
+        setup = build_node(args, rospy.loginfo)
     except SracompError as exc:
         rospy.logfatal(f"sracomp: {exc}")
         return 2

@@ -244,10 +244,12 @@ class NodeSetup:
     q0: FloatArray
 
 
-def build_node(args: argparse.Namespace) -> NodeSetup:
+def build_node(args: argparse.Namespace, say: Callable[[str], None] | None = None) -> NodeSetup:
     """The controller a node runs, from its options (``robot``, ``mount``, ``method``,
     ``config``, ``rate``, ``still_time``, ``timeout``, ``rehome_after``): the same builder as
-    ``sracomp run``; the kernels are warmed at the start posture. Raises SracompError."""
+    ``sracomp run``; the kernels are compiled if numba's cache lacks them (on two cores;
+    ``say``, e.g. the node's logger, is told) and warmed at the start posture. Raises
+    SracompError."""
     from sracomp.compensation.controller import ControllerConfig
     from sracomp.errors import ConfigError
     from sracomp.io.configfile import load_toml, table_keys
@@ -287,6 +289,9 @@ def build_node(args: argparse.Namespace) -> NodeSetup:
         rehome_after=float(args.rehome_after),
     )
     q0 = working_posture(arm, mount).q
+    from sracomp.warm import warm_kernels
+
+    warm_kernels(arm, say or (lambda _text: None), 2)
     controller.warm_up(q0)  # the kernels load before the first real step, not during it
     return NodeSetup(arm, mount, controller, live, q0)
 

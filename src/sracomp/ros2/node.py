@@ -178,7 +178,7 @@ def make_node(args: Any, stop: list[bool]) -> Any:
                 if a.source not in SOURCES:
                     raise ConfigError(f"source must be one of {', '.join(SOURCES)}, "
                                       f"not {a.source!r}")  # fmt: skip
-                setup = build_node(a)
+                setup = build_node(a, self.get_logger().info)
                 check_controller_joints(setup, a.controller_joints)
             except SracompError as exc:
                 self.get_logger().fatal(f"sracomp: {exc}")
