@@ -32,6 +32,7 @@ from sracomp.evaluation.compare import (
 )
 from sracomp.evaluation.experiments import Setup
 from sracomp.evaluation.figures import compare_figure
+from sracomp.evaluation.pool import default_workers
 from sracomp.evaluation.runs import write_json, write_text
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
@@ -190,6 +191,8 @@ def main() -> None:
     parser.add_argument("--conditions", default="paper,datasheet,suit")
     parser.add_argument("--seed", type=int, default=0, help="first sensor-noise seed")
     parser.add_argument("--seeds", type=int, default=10, help="how many seeds (≥ 1)")
+    parser.add_argument("--jobs", type=int, default=default_workers(),
+                        help="worker processes (default: every core; the same rows as 1)")
     args = parser.parse_args()
     if args.seeds < 1:
         parser.error("--seeds must be at least 1")
@@ -217,6 +220,7 @@ def main() -> None:
             on_run=lambda seed, c, p, m: bar.update(
                 task, advance=1, description=f"seed {seed} {c}/{p}/{m}"
             ),
+            workers=max(1, args.jobs),
         )
     rows = by_seed[seeds[0]]
     all_rows = [r for seed in seeds for r in by_seed[seed]]
