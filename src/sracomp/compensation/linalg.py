@@ -9,28 +9,12 @@ them, compiled or (``NUMBA_DISABLE_JIT=1``) as plain Python. Quaternions are (w,
 
 from __future__ import annotations
 
-import hashlib
 import math
-import os
-from pathlib import Path
 
 import numba
 
-if not os.environ.get("NUMBA_CACHE_DIR"):
-    # numba keys a cached function by its own file only, not by the files of the kernels it
-    # calls: a changed solvers.py would leave step.py's cached pipeline stale. One cache
-    # folder per content of these sources makes every change start afresh.
-    _digest = hashlib.sha256()
-    for _src in sorted(Path(__file__).parent.glob("*.py")):
-        _digest.update(_src.read_bytes())
-    _base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    _dir = Path(_base) / "sracomp" / "numba" / _digest.hexdigest()[:16]
-    try:  # a cache folder that cannot be written: numba's own (in-tree) caching instead
-        _dir.mkdir(parents=True, exist_ok=True)
-        if os.access(_dir, os.W_OK):
-            numba.config.CACHE_DIR = str(_dir)
-    except OSError:
-        pass
+# the compiled kernels' cache: keyed by the sources' content (see kernel_cache)
+import sracomp.compensation.kernel_cache  # noqa: F401
 
 njit = numba.njit(cache=True, nogil=True)
 
