@@ -38,7 +38,8 @@ import numpy as np
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from sracomp.compensation.methods import MethodSpec, get_method
-from sracomp.evaluation.experiments import Setup, run_experiment
+from sracomp.evaluation.experiments import Setup, run_many
+from sracomp.evaluation.pool import default_workers
 from sracomp.evaluation.runs import write_json, write_text
 from sracomp.evaluation.stats import mean_interval
 from sracomp.kinematics.arm import ArmModel
@@ -75,6 +76,8 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--presets", default="ud,fb,random3d,lean,twist,random6d")
     parser.add_argument("--conditions", default="paper,datasheet,suit")
+    parser.add_argument("--jobs", type=int, default=default_workers(),
+                        help="worker processes (default: every core; the same numbers as 1)")
     args = parser.parse_args()
     if args.seeds < 1:
         parser.error("--seeds must be at least 1")
@@ -94,17 +97,15 @@ def main() -> None:
     start = time.perf_counter()
     cols = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
             TimeElapsedColumn())  # fmt: skip
+    items = [(setup, spec, traj, c, seed) for c in conds for traj in motions.values()
+             for spec in specs for seed in range(args.seeds)]  # fmt: skip
     with Progress(*cols, transient=True) as bar:
         task = bar.add_task("ablation", total=total)
-        for c in conds:
-            for p, traj in motions.items():
-                for spec in specs:
-                    for seed in range(args.seeds):
-                        run = run_experiment(setup, spec, traj, c, seed=seed).run
-                        results.setdefault((c.name, p, spec.name), []).append(
-                            (run.rms_pos, run.rms_rot_deg)
-                        )
-                        bar.update(task, advance=1, description=f"{c.name}/{p}/{spec.name}")
+        records = run_many(items, max(1, args.jobs), lambda _i: bar.update(task, advance=1))
+    for (_, spec, traj, c, _), rec in zip(items, records, strict=True):
+        results.setdefault((c.name, traj.name, spec.name), []).append(
+            (rec.run.rms_pos, rec.run.rms_rot_deg)
+        )
     elapsed = time.perf_counter() - start
     parts = [
         "# Ablation: from the paper's RJM to ours",

@@ -18,7 +18,8 @@ import argparse
 import dataclasses
 
 from sracomp.compensation.methods import get_method
-from sracomp.evaluation.experiments import Setup, run_experiment
+from sracomp.evaluation.experiments import Setup, run_many
+from sracomp.evaluation.pool import default_workers
 from sracomp.evaluation.runs import write_report
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
@@ -35,6 +36,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/clean")
     parser.add_argument("--presets", default=",".join(PRESETS))
+    parser.add_argument("--jobs", type=int, default=default_workers(),
+                        help="worker processes (default: every core; the same numbers as 1)")
     args = parser.parse_args()
     presets = args.presets.split(",")
     ours = get_method("ours")
@@ -49,15 +52,16 @@ def main() -> None:
         "limits, no noise (`python benchmarks/clean_data.py`).",
         "",
     ]
+    trajs = {p: make_trajectory(p) for p in presets}
+    items = [(setup, m, trajs[p], cond, 0) for cond in CLEAN for m in methods for p in presets]
+    records = iter(run_many(items, max(1, args.jobs)))
     wins = 0
     for cond in CLEAN:
         parts += [f"## {cond.name}", "", "| method | " + " | ".join(presets) + " |",
                   "|---|" + "---|" * len(presets)]  # fmt: skip
         rms = {}
         for m in methods:
-            rms[m.name] = [
-                run_experiment(setup, m, make_trajectory(p), cond).run.rms_pos for p in presets
-            ]
+            rms[m.name] = [next(records).run.rms_pos for _ in presets]  # the items' order
             parts.append(f"| {m.name} | " + " | ".join(f"{1000 * v:.2f}" for v in rms[m.name])
                          + " |")  # fmt: skip
         wins += sum(o <= r for o, r in zip(rms["ours"], rms["rjm"], strict=True))

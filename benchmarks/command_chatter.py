@@ -20,8 +20,9 @@ import argparse
 import numpy as np
 
 from sracomp.compensation.methods import MethodSpec, get_method
-from sracomp.evaluation.experiments import Setup, run_experiment
+from sracomp.evaluation.experiments import Setup, run_many
 from sracomp.evaluation.indices import successive_commands
+from sracomp.evaluation.pool import default_workers
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory
@@ -50,6 +51,8 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=1)
     parser.add_argument("--methods", default="hqp,oracle_rts")
     parser.add_argument("--holds", default="0,0.05,0.1,0.2")
+    parser.add_argument("--jobs", type=int, default=default_workers(),
+                        help="worker processes (default: every core; the same numbers as 1)")
     args = parser.parse_args()
     setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
     paper = get_conditions("paper")
@@ -59,10 +62,14 @@ def main() -> None:
     specs += [get_method(m) for m in args.methods.split(",") if m]
     print(f"paper conditions, seeds 0–{args.seeds - 1}; alternations > {STEP} rad/s")
     print("\n| preset | method | RMS mm | rot ° | alternations |\n|---|---|---|---|---|")
-    for preset in args.presets.split(","):
-        traj = make_trajectory(preset)
+    presets = args.presets.split(",")
+    trajs = {p: make_trajectory(p) for p in presets}
+    items = [(setup, spec, trajs[p], paper, s) for p in presets for spec in specs
+             for s in range(args.seeds)]  # fmt: skip
+    records = iter(run_many(items, max(1, args.jobs)))
+    for preset in presets:
         for spec in specs:
-            runs = [run_experiment(setup, spec, traj, paper, seed=s) for s in range(args.seeds)]
+            runs = [next(records) for _ in range(args.seeds)]  # the items' order
             rms = np.mean([1000.0 * r.run.rms_pos for r in runs])
             rot = np.mean([r.run.rms_rot_deg for r in runs])
             count = sum(alternations(r.result.t, r.result.qdot) for r in runs)

@@ -19,7 +19,8 @@ import sys
 
 import numpy as np
 
-from sracomp.evaluation.experiments import Setup, run_experiment
+from sracomp.evaluation.experiments import Setup, run_many
+from sracomp.evaluation.pool import default_workers
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory
@@ -31,10 +32,10 @@ AXES = ("x", "y", "z")
 METHODS = ("ours", "rjm")
 
 
-def sweep(presets: list[str], seeds: int, conditions: str) -> list[dict]:
+def sweep(presets: list[str], seeds: int, conditions: str, jobs: int = 1) -> list[dict]:
     setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
     base = get_conditions(conditions)
-    rows = []
+    cells, items = [], []
     for preset in presets:
         traj = make_trajectory(preset)
         for kind, sizes in (("shift", SHIFTS_CM), ("rotation", ANGLES_DEG)):
@@ -44,14 +45,15 @@ def sweep(presets: list[str], seeds: int, conditions: str) -> list[dict]:
                     err[a if kind == "shift" else 3 + a] = size / 100 if kind == "shift" else size
                     cond = dataclasses.replace(base, mount_error=tuple(err))
                     for method in METHODS:
-                        rms = [
-                            run_experiment(setup, method, traj, cond, seed=s).run.rms_pos
-                            for s in range(seeds)
-                        ]
-                        rows.append({"preset": preset, "kind": kind, "axis": axis,
-                                     "size": size, "method": method,
-                                     "rms_mm": 1000 * float(np.mean(rms))})  # fmt: skip
-            print(f"… {preset} {kind}", file=sys.stderr)
+                        cells.append({"preset": preset, "kind": kind, "axis": axis,
+                                      "size": size, "method": method})  # fmt: skip
+                        items += [(setup, method, traj, cond, s) for s in range(seeds)]
+    print(f"… {len(items)} runs on {jobs} process(es)", file=sys.stderr)
+    records = run_many(items, jobs)
+    rows = []
+    for k, cell in enumerate(cells):
+        rms = [rec.run.rms_pos for rec in records[k * seeds:(k + 1) * seeds]]
+        rows.append({**cell, "rms_mm": 1000 * float(np.mean(rms))})
     return rows
 
 
@@ -111,8 +113,10 @@ def main() -> None:
     parser.add_argument("--conditions", default="datasheet")
     parser.add_argument("--figure", help="write the figure here (PNG)")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--jobs", type=int, default=default_workers(),
+                        help="worker processes (default: every core; the same numbers as 1)")
     args = parser.parse_args()
-    rows = sweep(args.presets.split(","), args.seeds, args.conditions)
+    rows = sweep(args.presets.split(","), args.seeds, args.conditions, max(1, args.jobs))
     if args.figure:
         figure(rows, args.figure)
     print(json.dumps(rows, indent=1) if args.json else table(rows))

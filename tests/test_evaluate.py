@@ -120,3 +120,20 @@ def test_a_real_takes_indices_recompute_from_its_trajectory_csv(tmp_path, capsys
     assert rms == pytest.approx(metrics["indices"]["rms_pos"], rel=1e-6)
     assert rot == pytest.approx(metrics["indices"]["rms_rot_deg"], rel=1e-5, abs=1e-6)
     assert metrics["reference"]["ee_p"] == pytest.approx(ref.tolist(), abs=1e-8)
+
+
+def test_run_many_on_two_processes_gives_the_records_run_one_by_one(setup):
+    """The benchmarks' batches: run_many's records on two processes equal run_experiment's one
+    after the other (RMS to the last digit), in the items' order."""
+    from sracomp.evaluation.experiments import run_experiment, run_many
+    from sracomp.motion.presets import make_trajectory
+    from sracomp.sim.conditions import get_conditions
+
+    paper = get_conditions("paper")
+    cells = (("ud", "rjm", 0), ("lr", "ours", 1), ("ud", "ours", 2))
+    items = [(setup, method, make_trajectory(p), paper, seed) for p, method, seed in cells]
+    pooled = run_many(items, workers=2)
+    alone = [run_experiment(s, m, t, c, seed=k) for s, m, t, c, k in items]
+    assert [r.method for r in pooled] == ["rjm", "ours", "ours"]
+    assert [r.run.rms_pos for r in pooled] == [r.run.rms_pos for r in alone]
+    assert [r.run.rms_rot_deg for r in pooled] == [r.run.rms_rot_deg for r in alone]

@@ -10,7 +10,7 @@ import dataclasses
 import functools
 import hashlib
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -334,6 +334,27 @@ def preview_reach(setup: Setup, trajectory: TorsoTrajectory) -> ReachReport:
         p0,
         pose=(setup.arm, setup.q0, ee_r),
     )
+
+
+#: One run of :func:`run_many`: setup, method, trajectory, conditions, sensor-noise seed.
+RunItem = tuple[Setup, "str | MethodSpec", TorsoTrajectory, Conditions, int]
+
+
+def _run_item(item: RunItem) -> RunRecord:
+    setup, method, trajectory, conditions, seed = item
+    return run_experiment(setup, method, trajectory, conditions, seed=seed)
+
+
+def run_many(
+    items: Sequence[RunItem], workers: int = 1, progress: Callable[[int], None] | None = None
+) -> list[RunRecord]:
+    """:func:`run_experiment` of each item on ``workers`` processes
+    (:func:`sracomp.evaluation.pool.map_items`): the records one after the other would give,
+    in the items' order; ``progress(index)`` as each is done. For the benchmarks' batches."""
+    from sracomp.evaluation.pool import map_items
+
+    tell = None if progress is None else (lambda i, _rec: progress(i))
+    return map_items(_run_item, list(items), workers, tell)
 
 
 def run_preset(
