@@ -303,3 +303,26 @@ def test_warm_up_refuses_an_unknown_stage():
     ctl = CompensationController(ArmModel.builtin("gen3lite"), Mount.preset("right"))
     with pytest.raises(ValueError, match="stage"):
         ctl.warm_up(np.zeros(6), "both")
+
+
+def test_warm_compiles_here_when_worker_processes_fail(monkeypatch):
+    """A pool that cannot start (BrokenProcessPool, e.g. a script read from stdin, which
+    spawn cannot re-import): the stages compile in this process instead, and it is said."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    import sracomp.evaluation.pool as pool
+    from sracomp.kinematics.arm import ArmModel
+    from sracomp.warm import warm_kernels
+
+    real = pool.map_items
+
+    def no_workers(fn, items, workers=1, progress=None):
+        if workers > 1:
+            raise BrokenProcessPool("a child process terminated abruptly")
+        return real(fn, items, workers, progress)
+
+    monkeypatch.setattr(pool, "map_items", no_workers)
+    said: list[str] = []
+    warm_kernels(ArmModel.builtin("gen3lite"), said.append, 2, force=True)
+    assert any("compiling here" in s for s in said)
+    assert any("stage prepare" in s for s in said) and any("whole step" in s for s in said)

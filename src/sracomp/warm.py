@@ -81,12 +81,14 @@ def warm_kernels(
         f"number of joints; about {'30 s on 2 cores' if workers > 1 else '60 s'}) …"
     )
     stages = ("prepare", "solve")
-    map_items(
-        _warm_stage,
-        [(arm, s) for s in stages],
-        workers,
-        progress=lambda i, dt: say(f"  stage {stages[i]}: {dt:.1f} s"),
-    )
+    items = [(arm, s) for s in stages]
+    told = lambda i, dt: say(f"  stage {stages[i]}: {dt:.1f} s")  # noqa: E731
+    try:
+        map_items(_warm_stage, items, workers, progress=told)
+    except (OSError, RuntimeError) as exc:  # e.g. BrokenProcessPool: a main module spawn
+        # cannot re-import (a script on stdin); the stages compile here instead
+        say(f"  worker processes unavailable ({type(exc).__name__}): compiling here")
+        map_items(_warm_stage, items, 1, progress=told)
     dt = _warm_stage((arm, "step"))
     say(f"  whole step: {dt:.1f} s; compiled in {time.perf_counter() - t0:.0f} s")
     return time.perf_counter() - t0
