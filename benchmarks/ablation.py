@@ -37,9 +37,9 @@ from pathlib import Path
 import numpy as np
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from sracomp.cli.common import add_jobs_option
 from sracomp.compensation.methods import MethodSpec, get_method
 from sracomp.evaluation.experiments import Setup, run_many
-from sracomp.evaluation.pool import default_workers
 from sracomp.evaluation.runs import write_json, write_text
 from sracomp.evaluation.stats import mean_interval
 from sracomp.kinematics.arm import ArmModel
@@ -76,8 +76,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--presets", default="ud,fb,random3d,lean,twist,random6d")
     parser.add_argument("--conditions", default="paper,datasheet,suit")
-    parser.add_argument("--jobs", type=int, default=default_workers(),
-                        help="worker processes (default: every core; the same numbers as 1)")
+    add_jobs_option(parser)  # default: every core; the same results as 1
     args = parser.parse_args()
     if args.seeds < 1:
         parser.error("--seeds must be at least 1")

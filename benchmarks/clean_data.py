@@ -17,9 +17,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
+from sracomp.cli.common import add_jobs_option
 from sracomp.compensation.methods import get_method
 from sracomp.evaluation.experiments import Setup, run_many
-from sracomp.evaluation.pool import default_workers
 from sracomp.evaluation.runs import write_report
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
@@ -36,8 +36,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/clean")
     parser.add_argument("--presets", default=",".join(PRESETS))
-    parser.add_argument("--jobs", type=int, default=default_workers(),
-                        help="worker processes (default: every core; the same numbers as 1)")
+    add_jobs_option(parser)  # default: every core; the same results as 1
     args = parser.parse_args()
     presets = args.presets.split(",")
     ours = get_method("ours")

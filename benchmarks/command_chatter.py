@@ -19,10 +19,10 @@ import argparse
 
 import numpy as np
 
+from sracomp.cli.common import add_jobs_option
 from sracomp.compensation.methods import MethodSpec, get_method
 from sracomp.evaluation.experiments import Setup, run_many
 from sracomp.evaluation.indices import successive_commands
-from sracomp.evaluation.pool import default_workers
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory
@@ -51,8 +51,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=1)
     parser.add_argument("--methods", default="hqp,oracle_rts")
     parser.add_argument("--holds", default="0,0.05,0.1,0.2")
-    parser.add_argument("--jobs", type=int, default=default_workers(),
-                        help="worker processes (default: every core; the same numbers as 1)")
+    add_jobs_option(parser)  # default: every core; the same results as 1
     args = parser.parse_args()
     setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
     paper = get_conditions("paper")

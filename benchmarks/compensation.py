@@ -23,6 +23,7 @@ from pathlib import Path
 
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from sracomp.cli.common import add_jobs_option
 from sracomp.compensation.methods import METHOD_SPECS
 from sracomp.evaluation.compare import (
     CompareRow,
@@ -32,7 +33,6 @@ from sracomp.evaluation.compare import (
 )
 from sracomp.evaluation.experiments import Setup
 from sracomp.evaluation.figures import compare_figure
-from sracomp.evaluation.pool import default_workers
 from sracomp.evaluation.runs import write_json, write_text
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
@@ -191,8 +191,7 @@ def main() -> None:
     parser.add_argument("--conditions", default="paper,datasheet,suit")
     parser.add_argument("--seed", type=int, default=0, help="first sensor-noise seed")
     parser.add_argument("--seeds", type=int, default=10, help="how many seeds (≥ 1)")
-    parser.add_argument("--jobs", type=int, default=default_workers(),
-                        help="worker processes (default: every core; the same rows as 1)")
+    add_jobs_option(parser)  # default: every core; the same results as 1
     args = parser.parse_args()
     if args.seeds < 1:
         parser.error("--seeds must be at least 1")

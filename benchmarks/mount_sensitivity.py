@@ -19,8 +19,8 @@ import sys
 
 import numpy as np
 
+from sracomp.cli.common import add_jobs_option
 from sracomp.evaluation.experiments import Setup, run_many
-from sracomp.evaluation.pool import default_workers
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory
@@ -113,8 +113,7 @@ def main() -> None:
     parser.add_argument("--conditions", default="datasheet")
     parser.add_argument("--figure", help="write the figure here (PNG)")
     parser.add_argument("--json", action="store_true")
-    parser.add_argument("--jobs", type=int, default=default_workers(),
-                        help="worker processes (default: every core; the same numbers as 1)")
+    add_jobs_option(parser)  # default: every core; the same results as 1
     args = parser.parse_args()
     rows = sweep(args.presets.split(","), args.seeds, args.conditions, max(1, args.jobs))
     if args.figure:

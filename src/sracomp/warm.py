@@ -15,7 +15,7 @@ run it; ``simulate``, ``replay``, ``compare``, ``evaluate``, ``run`` and the ROS
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -92,3 +92,16 @@ def warm_kernels(
     dt = _warm_stage((arm, "step"))
     say(f"  whole step: {dt:.1f} s; compiled in {time.perf_counter() - t0:.0f} s")
     return time.perf_counter() - t0
+
+
+def warm_arms(
+    arms: Sequence[ArmModel], say: Callable[[str], None], workers: int = 2, *,
+    force: bool = False,
+) -> dict[int, float]:
+    """:func:`warm_kernels` once per number of joints among ``arms``; the seconds each took
+    (0: cached), by number of joints."""
+    took: dict[int, float] = {}
+    for arm in arms:
+        if arm.n not in took:
+            took[arm.n] = warm_kernels(arm, say, workers, force=force)
+    return took

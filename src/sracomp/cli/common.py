@@ -319,7 +319,7 @@ def build_setup(
 ) -> Setup:
     """Arm, mount and q0 from the command line; ``say`` (default: stderr) is told of a posture
     search, of a poorly conditioned posture and of the kernels' compilation (``warm``: compile
-    them for this arm if numba's cache does not hold them, :func:`sracomp.cli.warm.
+    them for this arm if numba's cache does not hold them, :func:`sracomp.warm.
     warm_kernels`)."""
     say = say or (lambda text: print(text, file=sys.stderr, flush=True))
     vel = None
@@ -367,8 +367,6 @@ def build_setup(
 
         warm_kernels(setup.arm, say, min(2, default_workers()))
     return setup
-
-
 
 
 def pick_conditions(name: str, known: dict[str, Conditions]) -> Conditions:

@@ -94,15 +94,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     if args.cluster is None:  # a cluster's machines compile in their own caches
         from sracomp.kinematics.arm import ArmModel
-        from sracomp.warm import warm_kernels
+        from sracomp.warm import warm_arms
 
-        say = lambda text: console.print(text, highlight=False)  # noqa: E731
-        compiled: set[int] = set()
-        for spec in arms:
-            arm = ArmModel.load(spec.robot, spec.base_frame, spec.ee_frame)
-            if arm.n not in compiled:
-                compiled.add(arm.n)
-                warm_kernels(arm, say, min(args.jobs, 2))
+        models = [ArmModel.load(a.robot, a.base_frame, a.ee_frame) for a in arms]
+        warm_arms(models, lambda text: console.print(text, highlight=False), min(args.jobs, 2))
     start = time.perf_counter()
     outcomes = corpus.run_jobs(jobs, workers=args.jobs, cluster=args.cluster, progress=progress)
     wall = time.perf_counter() - start

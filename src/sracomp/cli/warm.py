@@ -30,16 +30,11 @@ def cmd_warm(args: argparse.Namespace) -> int:
     """Compile the kernels for each arm's number of joints."""
     from sracomp.cli.common import check_jobs, csv_list
     from sracomp.kinematics.arm import ArmModel
-    from sracomp.warm import warm_kernels
+    from sracomp.warm import warm_arms
 
     check_jobs(args.jobs)
-    done: set[int] = set()
-    for name in csv_list(args.arms):
-        arm = ArmModel.load(name)
-        if arm.n in done:
-            continue
-        done.add(arm.n)
-        took = warm_kernels(arm, print, min(args.jobs, 2), force=args.force)
+    arms = [ArmModel.load(name) for name in csv_list(args.arms)]
+    for n, took in warm_arms(arms, print, min(args.jobs, 2), force=args.force).items():
         if took == 0.0:
-            print(f"the control step for {arm.n}-joint arms is compiled already (numba's cache)")
+            print(f"the control step for {n}-joint arms is compiled already (numba's cache)")
     return 0

@@ -143,18 +143,20 @@ class PostureReport:
 
 
 class _Budget:
-    """Local solves left and the wall-clock deadline of one search."""
+    """Local solves left and the wall-clock deadline of one search; ``keep`` solves are held
+    back (for a later part of the search) until it is set to 0 again."""
 
     def __init__(self, solves: int, seconds: float) -> None:
         import time
 
         self._clock = time.monotonic
         self.left = solves
+        self.keep = 0
         self.deadline = self._clock() + seconds
 
     def spend(self) -> bool:
-        """Take one solve; False when none is left or the time is up."""
-        if self.left <= 0 or self._clock() > self.deadline:
+        """Take one solve; False when none is left beyond ``keep`` or the time is up."""
+        if self.left <= self.keep or self._clock() > self.deadline:
             return False
         self.left -= 1
         return True
@@ -210,10 +212,13 @@ class _Problem:
         self.arm.update_pose(q, self.ws)
         return self.ws.p - self.target_b
 
-    def reaches_from(self, q: FloatArray) -> bool:
-        """Whether damped least squares from ``q`` within the bounds gets to the target."""
-        q = self.reach(q, self.target_b)
-        return float(np.linalg.norm(self.reach_error(q))) < 1e-4
+    def reached(self, q: FloatArray, target_b: FloatArray | None = None) -> FloatArray | None:
+        """The posture damped least squares from ``q`` within the bounds gets to put the EE on
+        ``target_b`` (Σ_B, m; default the problem's target) within 0.1 mm, or None."""
+        target_b = self.target_b if target_b is None else target_b
+        q = self.reach(q, target_b)
+        self.arm.update_pose(q, self.ws)
+        return q if float(np.linalg.norm(self.ws.p - target_b)) < 1e-4 else None
 
     def reach_jacobian(self, q: FloatArray) -> FloatArray:
         self.arm.update(q, self.ws)
@@ -375,8 +380,6 @@ def find_posture(
     target_h = default_target(mount) if default else np.asarray(target_h, dtype=float)
     prob = _Problem(arm, mount, target_h, 0.0)
     budget = _Budget(max_solves, time_cap)
-    # the default target gets half the solves: the other half may search another target
-    first = _Budget(max_solves // 2, time_cap) if default else budget
     rng = np.random.default_rng(seed)
     shell = ReachShell.of(arm, np.clip(np.zeros(arm.n), prob.lo, prob.hi))
     reachable = shell.margin(prob.target_b)[0] >= 0.0
@@ -386,13 +389,16 @@ def find_posture(
         # none of them gets to within the limits is left to the target search, not to slow
         # failing optimisations
         probe = np.random.default_rng(seed + 1)
-        within = any(prob.reaches_from(probe.uniform(prob.lo, prob.hi)) for _ in range(12))
+        within = any(
+            prob.reached(probe.uniform(prob.lo, prob.hi)) is not None for _ in range(12)
+        )
     best = None
     if within:
+        if default:  # the default target gets half the solves, the rest may search another
+            budget.keep = max_solves - max_solves // 2
         best = _search_at(arm, mount, target_h, _margins(margin), starts, rng, initial,
-                          excursion, criterion, first)  # fmt: skip
-        if default:
-            budget.left -= max_solves // 2 - first.left
+                          excursion, criterion, budget)  # fmt: skip
+        budget.keep = 0
     if default and (best is None or best.poorly_conditioned):
         other = search_target(arm, mount, margin=margin, excursion=excursion, seed=seed,
                               budget=budget, shell=shell)  # fmt: skip
@@ -478,9 +484,8 @@ def search_target(
     for target in target_candidates(mount, shell):
         target_b = mount.r_hb.T @ (target - mount.p_hb)
         for start in (centre, np.clip(np.zeros(arm.n), prob.lo, prob.hi)):
-            q = prob.reach(start, target_b)
-            prob.arm.update_pose(q, prob.ws)
-            if np.linalg.norm(prob.ws.p - target_b) < 1e-4:  # reached
+            q = prob.reached(start, target_b)
+            if q is not None:
                 rep = posture_report(arm, mount, q, target, excursion)
                 ranked.append((_score(rep), len(ranked), target))
                 break

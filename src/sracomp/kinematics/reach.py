@@ -72,8 +72,7 @@ def ee_targets_in_base(
     rows at once)."""
     torso_p = np.asarray(torso_p, dtype=float).reshape(-1, 3)
     r_h = np.moveaxis(quat_to_matrix(np.asarray(torso_q, dtype=float).reshape(-1, 4).T), -1, 0)
-    p_b = torso_p + r_h @ mount.p_hb
-    r_b = r_h @ mount.r_hb
+    p_b, r_b = mount.base_in_world(torso_p, r_h)  # (N, 3), (N, 3, 3)
     return np.einsum("nji,nj->ni", r_b, np.asarray(ee_home, dtype=float) - p_b)
 
 
