@@ -46,6 +46,7 @@ import numpy as np
 
 from sracomp.errors import RobotModelError
 from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.ik import dls_ik
 from sracomp.kinematics.mount import Mount
 from sracomp.kinematics.reach import ReachShell
 from sracomp.spatial import FloatArray
@@ -226,15 +227,7 @@ class _Problem:
 
     def reach(self, q: FloatArray, target_b: FloatArray, iters: int = 100) -> FloatArray:
         """Damped least squares from ``q`` towards ``target_b``, within the bounds."""
-        ws = self.ws
-        for _ in range(iters):
-            self.arm.update(q, ws)
-            e = target_b - ws.p
-            if float(e @ e) < 1e-18:
-                break
-            jv = ws.jac[:3]
-            q = np.clip(q + jv.T @ np.linalg.solve(jv @ jv.T + 1e-4 * np.eye(3), e), *self.bounds)
-        return q
+        return dls_ik(self.arm, self.ws, q, target_b, self.bounds, iters=iters)
 
     @property
     def bounds(self) -> tuple[FloatArray, FloatArray]:
@@ -389,9 +382,7 @@ def find_posture(
         # none of them gets to within the limits is left to the target search, not to slow
         # failing optimisations
         probe = np.random.default_rng(seed + 1)
-        within = any(
-            prob.reached(probe.uniform(prob.lo, prob.hi)) is not None for _ in range(12)
-        )
+        within = any(prob.reached(probe.uniform(prob.lo, prob.hi)) is not None for _ in range(12))
     best = None
     if within:
         if default:  # the default target gets half the solves, the rest may search another

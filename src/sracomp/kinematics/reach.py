@@ -16,7 +16,8 @@ named for what it is.
 The EE must also keep its *orientation* in Σ_I, which a turning trunk asks of the wrist: a
 take whose trunk turns 80° may keep the EE's position within the shell and still be out of
 reach. :func:`pose_out_of_reach` solves the pose IK (position and orientation, within the joint
-limits: SciPy's bounded least squares, warm-started from the previous check's solution, at most
+limits: damped least squares within the bounds, :func:`sracomp.kinematics.ik.dls_ik`,
+warm-started from the previous check's solution, at most
 :data:`POSE_CHECKS` samples of the take) and marks the samples it cannot meet within 5 mm and
 5°; :func:`reach_report` combines both checks.
 """
@@ -29,8 +30,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.ik import dls_ik
 from sracomp.kinematics.mount import Mount
-from sracomp.spatial import FloatArray, quat_to_matrix
+from sracomp.spatial import FloatArray, quat_to_matrix, rotation_angle_between
 
 
 @dataclass(frozen=True)
@@ -131,6 +133,8 @@ POSE_CHECKS = 80
 POSE_TOL = (0.005, math.radians(5.0))
 POSE_RESTARTS = 4
 POSITION_WEIGHT = 100.0
+#: Damped least-squares iterations per start of the pose check.
+POSE_ITERS = 60
 
 
 def pose_out_of_reach(
@@ -145,14 +149,12 @@ def pose_out_of_reach(
     """Per torso pose (N; positions m, quaternions w, x, y, z, Σ_I): whether joints within the
     limits can put the EE at ``ee_p`` (m, Σ_I) — (position out of reach) — and, where they
     can, also turn it to ``ee_r`` (3×3, Σ_I) — (orientation out of reach), with the tolerances
-    :data:`POSE_TOL`. Position first, as the controller's hierarchy has it: the least squares
-    weighs the position error :data:`POSITION_WEIGHT` times the orientation's. Checked at
+    :data:`POSE_TOL`. Position first, as the controller's hierarchy has it: the damped least
+    squares (:func:`~sracomp.kinematics.ik.dls_ik`, :data:`POSE_ITERS` steps per start) weighs the
+    position error :data:`POSITION_WEIGHT` times the orientation's. Checked at
     :data:`POSE_CHECKS` evenly spaced samples (the others take the nearest check's answer),
     each solved from the previous solution, then from the homing posture and
     :data:`POSE_RESTARTS` seeded random ones."""
-    import pinocchio as pin
-    from scipy.optimize import least_squares
-
     n = len(torso_p)
     if n == 0:
         return np.zeros(0, dtype=bool), np.zeros(0, dtype=bool)
@@ -163,31 +165,27 @@ def pose_out_of_reach(
     q = home = np.clip(np.asarray(q_start, dtype=np.float64), lo, hi)
     lo_s, hi_s = arm.limits.search_box()  # restarts: the joints' real ranges
     rng = np.random.default_rng(0)
-    w = np.array([POSITION_WEIGHT] * 3 + [1.0] * 3)
     pos_bad = np.ones(len(idx), dtype=bool)
     rot_bad = np.ones(len(idx), dtype=bool)
     for k, i in enumerate(idx):
         p_b, r_b = mount.base_in_world(torso_p[i], quat_to_matrix(torso_q[i]))
         want_p, want_r = r_b.T @ (ee_p - p_b), r_b.T @ ee_r
 
-        def residual(x: FloatArray, want_p: FloatArray = want_p,
-                     want_r: FloatArray = want_r) -> FloatArray:  # fmt: skip
+        def meets(x: FloatArray, want_p: FloatArray = want_p,
+                  want_r: FloatArray = want_r) -> tuple[bool, bool]:  # fmt: skip
             arm.update_pose(x, ws)
-            return w * np.concatenate((ws.p - want_p, pin.log3(ws.rot @ want_r.T)))
-
-        def jac(x: FloatArray) -> FloatArray:
-            arm.update(x, ws)
-            return w[:, None] * ws.jac
-
+            p_ok = bool(np.linalg.norm(ws.p - want_p) <= POSE_TOL[0])
+            return p_ok, p_ok and rotation_angle_between(ws.rot, want_r) <= POSE_TOL[1]
         # a local solver: a continuation can end on a joint limit that another posture avoids
         for start in (q, home, *rng.uniform(lo_s, hi_s, size=(POSE_RESTARTS, len(q)))):
-            sol = least_squares(residual, start, jac=jac, bounds=(lo, hi), method="trf",
-                                max_nfev=60, xtol=1e-10, ftol=1e-10)  # fmt: skip
-            err = residual(sol.x) / w
-            p_ok = np.linalg.norm(err[:3]) <= POSE_TOL[0]
-            r_ok = p_ok and np.linalg.norm(err[3:]) <= POSE_TOL[1]
+            sol = dls_ik(arm, ws, start, want_p, (lo, hi), target_r=want_r,
+                         position_weight=POSITION_WEIGHT, iters=POSE_ITERS)  # fmt: skip
+            p_ok, r_ok = meets(sol)
+            if not p_ok and pos_bad[k]:  # the position alone, as the hierarchy asks first
+                sol = dls_ik(arm, ws, sol, want_p, (lo, hi), iters=POSE_ITERS)
+                p_ok, r_ok = meets(sol)
             if p_ok and (pos_bad[k] or r_ok):
-                pos_bad[k], rot_bad[k], q = False, not r_ok, sol.x
+                pos_bad[k], rot_bad[k], q = False, not r_ok, sol
             if r_ok:
                 break
     nearest = np.abs(np.arange(n)[:, None] - idx[None, :]).argmin(axis=1)
