@@ -81,13 +81,22 @@ def main() -> None:
         "run": ([py, "-m", "sracomp", "run", "--listen", "127.0.0.1:{port}", *robot],
                 "listening on"),
     }  # fmt: skip
+    base_env = dict(os.environ)
+    # A default Python caches bytecode (__pycache__), and a user's second run imports it; an
+    # environment that sets PYTHONDONTWRITEBYTECODE (this sandbox does) would make every run
+    # recompile sracomp's own modules (an editable install has no .pyc from pip): ~0.2 s
+    # that no user pays. Each case runs once untimed first, so the bytecode exists.
+    if base_env.pop("PYTHONDONTWRITEBYTECODE", None) is not None:
+        print("(PYTHONDONTWRITEBYTECODE unset for the measured processes)", file=sys.stderr)
+    for cmd, marker in cases.values():
+        time_until([c.replace("{port}", str(free_port())) for c in cmd], marker, base_env)
     results: dict[str, list[float]] = {}
     for rep in range(args.repeat):
         for name, (cmd, marker) in cases.items():
             for cache in ("cold", "warm"):
                 if name == "import pinocchio" and cache == "warm":
                     continue
-                env = dict(os.environ)
+                env = dict(base_env)
                 env["SRACOMP_CACHE"] = tempfile.mkdtemp() if cache == "cold" else warm_cache
                 argv = [c.replace("{port}", str(free_port())) for c in cmd]
                 key = name if name == "import pinocchio" else f"{name} ({cache} cache)"
