@@ -30,8 +30,7 @@ from sracomp.kinematics.mount import Mount
 from sracomp.kinematics.posture import PostureReport, default_target, find_posture
 from sracomp.spatial import FloatArray
 
-ALGORITHM = "posture-4"  # 3: real search box, margin fallback, target search, solve budget;
-# 4: the reach steps are kinematics.ik.dls_ik (adaptive damping, bounds as an active set)
+ALGORITHM = "posture-3"  # 3: real search box, margin fallback, target search, solve budget
 SHIPPED = Path(__file__).resolve().parents[1] / "kinematics" / "robots" / "postures.json"
 
 

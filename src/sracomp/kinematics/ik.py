@@ -15,7 +15,7 @@ error ``log(R* R_E^Bᵀ)`` (rad, Σ_B: the rotation vector that turns the EE ont
 left out of that step (an active set: the others move instead), and the new ``q`` is clipped to
 the bounds. The damping adapts as in Levenberg–Marquardt: a step that lowers ``‖e_w‖²`` is
 taken and λ divided by 3, one that does not is refused and λ multiplied by 4 — so a far start
-does not jump between solution branches.
+does not jump between solution branches (``adaptive=False``: the plain fixed-λ step).
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ def dls_ik(
     position_weight: float = 1.0,
     iters: int = 100,
     tol: float = 1e-9,
+    adaptive: bool = True,
 ) -> FloatArray:
     """Joints (rad) from ``q`` towards the EE at ``target_p`` (m, Σ_B) and, if given, turned to
     ``target_r`` (R_E^B, 3×3), every iterate within ``bounds`` (lower, upper; rad).
@@ -47,7 +48,11 @@ def dls_ik(
     The error is weighed ``position_weight`` for the position (m) against 1 for the
     orientation (rad). Stops after ``iters`` steps, when the weighted error's norm is below
     ``tol``, or when a step moves no joint by more than 1e-12 rad (a bound holds it). Returns
-    the iterate with the least error; ``ws`` holds its pose and Jacobian."""
+    the iterate with the least error; ``ws`` holds its pose and Jacobian.
+
+    ``adaptive=False``: the plain step — λ fixed at :data:`DAMPING`, every step taken and
+    clipped, no active set — about twice as fast per solve; the posture search ranks many
+    candidate targets with it (its shipped postures were searched so)."""
     import pinocchio as pin
 
     lo, hi = bounds
@@ -71,7 +76,7 @@ def dls_ik(
             break
         jac = ws.jac[:rows].copy()
         jac[:3] *= position_weight
-        for _ in range(len(q)):
+        for _ in range(len(q) if adaptive else 1):
             step = jac.T @ np.linalg.solve(jac @ jac.T + lam * eye, e)
             held = ((q <= lo) & (step < 0.0)) | ((q >= hi) & (step > 0.0))
             if not held.any():
@@ -82,7 +87,9 @@ def dls_ik(
             break
         e_new = error(q_new)
         cost_new = float(e_new @ e_new)
-        if cost_new < cost:
+        if not adaptive:
+            q, e, cost = q_new, e_new, cost_new
+        elif cost_new < cost:
             q, e, cost, lam = q_new, e_new, cost_new, max(lam / 3.0, 1e-9)
         else:
             lam *= 4.0

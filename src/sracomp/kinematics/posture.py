@@ -227,7 +227,7 @@ class _Problem:
 
     def reach(self, q: FloatArray, target_b: FloatArray, iters: int = 100) -> FloatArray:
         """Damped least squares from ``q`` towards ``target_b``, within the bounds."""
-        return dls_ik(self.arm, self.ws, q, target_b, self.bounds, iters=iters)
+        return dls_ik(self.arm, self.ws, q, target_b, self.bounds, iters=iters, adaptive=False)
 
     @property
     def bounds(self) -> tuple[FloatArray, FloatArray]:
