@@ -56,7 +56,7 @@ class FakeSource:
         return None
 
 
-def make_loop(setup, events, clock, joints=None, **cfg):
+def make_loop(setup, events, clock, joints=None, joints_at=None, **cfg):
     controller = CompensationController(setup.arm, setup.mount, ControllerConfig(dt=PERIOD))
     sink = ListSink(clock)
     loop = LiveLoop(
@@ -68,6 +68,7 @@ def make_loop(setup, events, clock, joints=None, **cfg):
         clock=clock,
         simulate=joints is None,
         joints=joints,
+        joints_at=joints_at,
     )
     return loop, sink
 
@@ -124,6 +125,68 @@ def test_zero_command_within_one_period_after_timeout(setup):
     assert 0.1 <= reaction <= 0.1 + PERIOD
     assert all(c.is_zero for c in sink.commands[i:])
     assert loop.summary.stale_reactions == [pytest.approx(reaction)]  # what the ROS node reports
+
+
+def test_rebase_advances_a_measurement_by_the_commands_applied_since(setup):
+    """Closed form: commands a (from 0.010 s) and b (from 0.014 s), a state measured at
+    0.012 s, the loop at 0.020 s: q + 2 ms · a + 6 ms · b."""
+    from sracomp.live.loop import IntegratedArm
+
+    controller = CompensationController(setup.arm, setup.mount, ControllerConfig(dt=PERIOD))
+    arm = IntegratedArm(controller, setup.q0)
+    a, b = np.linspace(0.1, 0.6, setup.arm.n), np.linspace(-0.5, 0.2, setup.arm.n)
+    arm.apply(np.zeros(setup.arm.n), 0.0)
+    arm.apply(a, 0.010)
+    arm.apply(b, 0.014)
+    arm.advance(0.020)
+    q = setup.q0 + 0.001
+    arm.rebase(q, 0.012)
+    assert np.allclose(arm.q, q + 0.002 * a + 0.006 * b, atol=1e-15)
+    assert np.allclose(arm.q_at(0.012), q, atol=1e-15)  # and back to the measurement's time
+    assert np.allclose(arm.q_at(0.005), q - 0.002 * a, atol=1e-15)  # a zero before 10 ms
+    arm.rebase(q, 0.020)  # measured just now: nothing to add
+    assert np.array_equal(arm.q, q)
+
+
+def test_joint_states_read_late_are_advanced_to_the_moment_of_the_step(setup):
+    """A driver whose arm follows the commands exactly publishes its state every 4 ms (250 Hz):
+    the state the loop reads is up to 4 ms old. Told when it arrived (``joints_at``), the
+    loop steps from where the arm is at that moment — the truth, integrated here from the
+    commands the sink recorded — and its EE error is the true one; read back as is, the EE
+    error the loop counts differs from the truth by the arm's motion over those ms."""
+    clock = FakeClock()
+    sway = stream(0.0, 1.5) + stream(1.5, 5.0, lambda t: 0.05 * math.sin(4 * (t - 1.5)))
+    period = 0.004
+    loop = sink = None
+    seen: list[tuple[float, np.ndarray]] = []
+
+    def truth(at: float) -> np.ndarray:
+        """Where the arm is at ``at``: q0 + ∫ q̇ of the sink's commands (each held until the
+        next one)."""
+        q = setup.q0.copy()
+        times = [*sink.times, math.inf]
+        for k, cmd in enumerate(sink.commands):
+            q += cmd.qdot * max(0.0, min(times[k + 1], at) - times[k])
+        return q
+
+    def published_at() -> float:
+        return math.floor(clock.now / period + 1e-9) * period
+
+    loop, sink = make_loop(setup, sway, clock, joints=lambda: truth(published_at()),
+                           joints_at=published_at)  # fmt: skip
+    original = loop.controller.step
+    loop.controller.step = lambda smp, q, a=None: (
+        seen.append((clock.now, np.array(q), smp)),
+        original(smp, q, a),
+    )[1]
+    summary = loop.run(duration=5.0)
+    assert len(seen) > 150 and len(summary.ee_errors) == len(seen)
+    assert max(float(np.max(np.abs(q - truth(t)))) for t, q, _ in seen) < 1e-12
+    home = loop._home_ee
+    true = np.array([np.linalg.norm(loop.arm.ee_world(smp, truth(t)) - home) for t, _, smp in seen])
+    assert np.allclose(summary.ee_errors, true, atol=1e-12)
+    lag = np.abs(np.array(summary.read_back_errors) - true)
+    assert np.mean(lag) > 1e-5  # m: what reading the states as they are would have miscounted
 
 
 def test_measured_joints_are_used_and_awaited(setup):

@@ -152,16 +152,20 @@ def test_built_message_types_have_the_real_type_hashes(listener):
 def test_player_node_and_driver(listener, tmp_path):
     """Sway through the bridge-shaped TF tree: the EE held in the world, the zero command one
     timeout after the stream ends, the session recorded as MCAP and replayed by `replay`."""
+    from sracomp.evaluation.driver_truth import driver_truth_errors
     from sracomp.kinematics.arm import ArmModel
+    from sracomp.kinematics.mount import Mount
 
     listener.reset()
     ee_frame = ArmModel.builtin("gen3lite").ee_frame
     bag = tmp_path / "session"
     capture = _capture_off_loopback(tmp_path)
     recorder = sracomp("record", "--out", str(bag))
-    driver = sracomp("driver", "--rate", "250")  # 1 kHz is its default: the sim test uses it
+    joints_log, steps_log = tmp_path / "joints.json", tmp_path / "steps.json"
+    driver = sracomp("driver", "--rate", "250", "--joints-log", str(joints_log))  # default 1 kHz
     t_start = time.monotonic()
-    node = sracomp("node", "--method", "ours", "--timeout", str(TIMEOUT), "--rate", str(RATE))
+    node = sracomp("node", "--method", "ours", "--timeout", str(TIMEOUT), "--rate", str(RATE),
+                   "--steps-log", str(steps_log))  # fmt: skip
     wait_until(lambda: listener.commands, "a first command from the node")
     first_command = time.monotonic() - t_start
     wait_until(lambda: listener.status, "status from the node")
@@ -202,6 +206,12 @@ def test_player_node_and_driver(listener, tmp_path):
     assert TIMEOUT - 0.002 <= node_reaction <= latest_stop(speed, TIMEOUT, RATE) + 0.02
     stop(node, driver)
     assert "the controller's joints match the URDF's" in output(node)  # asked the driver's
+    # the driver's own arm at the torso samples' instants, from its log of every tick
+    truth = driver_truth_errors(str(joints_log), str(steps_log), ArmModel.builtin("gen3lite"),
+                                Mount.preset("right"))  # fmt: skip
+    assert truth.size > 300  # most of the 11 s at 100 Hz
+    truth_rms = float(np.sqrt(np.mean(truth**2)))
+    assert truth_rms < 0.2 * rms_none
     stop(recorder)
     packets = capture()
     # the recorded session: replay reads its TF tree by default
@@ -219,7 +229,8 @@ def test_player_node_and_driver(listener, tmp_path):
         f"riding the body; commands {rate:.0f} Hz while compensating; TF stamp → command "
         f"p50 {status['latency_p50_ms']} ms, p99 {status['latency_p99_ms']} ms; zero command "
         f"{1000 * node_reaction:.0f} ms after the last valid sample; node start → first command "
-        f"{first_command:.1f} s; UDP packets not to 127.0.0.1: {packets}"
+        f"{first_command:.1f} s; UDP packets not to 127.0.0.1: {packets}; the driver's own arm "
+        f"{1000 * truth_rms:.3f} mm RMS at the torso samples' instants"
     )
     if packets is not None:
         assert packets == 0

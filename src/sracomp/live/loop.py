@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -43,6 +44,9 @@ MAX_STOP_TIME = 1.0
 #: (status ``REPEATED``) while it waits for a late sample: the driver hears from the loop at
 #: least every two periods, and a driver's own command timeout never fires while it runs.
 REPEAT_PERIODS = 2.0
+#: Commands the integrated arm remembers for :meth:`IntegratedArm.rebase` (at 100 Hz, 0.32 s:
+#: more than a joint state may be old before the loop refuses it).
+APPLIED_KEPT = 32
 
 
 class SampleSource(Protocol):
@@ -104,6 +108,8 @@ class IntegratedArm:
         self._qdot = np.zeros_like(self.q)
         self._t: float | None = None
         self._ws = controller.arm.workspace()
+        # the commands applied lately: (loop clock s, rad/s), for :meth:`rebase`
+        self._applied: deque[tuple[float, FloatArray]] = deque(maxlen=APPLIED_KEPT)
 
     def advance(self, now: float) -> None:
         """Integrate the command in force up to ``now``."""
@@ -116,6 +122,34 @@ class IntegratedArm:
         """Hold ``qdot`` from ``now`` on."""
         self.advance(now)
         self._qdot = np.array(qdot, dtype=np.float64)
+        self._applied.append((now, self._qdot))
+
+    def _moved(self, since: float) -> FloatArray:
+        """∫ q̇ dt (rad) of the commands applied, from ``since`` up to the time :meth:`advance`
+        last reached (zero-order hold, each from the moment it was applied; before the
+        oldest command kept: nothing)."""
+        end = self._t if self._t is not None else since
+        moved = np.zeros_like(self.q)
+        for t0, qdot in reversed(self._applied):  # newest first: usually one or two
+            if end > max(t0, since):
+                moved += qdot * (end - max(t0, since))
+            if t0 <= since:
+                break
+            end = t0
+        return moved
+
+    def rebase(self, q: FloatArray, at: float) -> None:
+        """The joints were measured at ``q`` (rad) at ``at`` (loop clock, s, at most the time
+        :meth:`advance` last reached): from there, add the motion of the commands applied
+        since — where the arm is now if it follows them, as a velocity-controlled drive does."""
+        lim = self.controller.limits
+        self.q = np.clip(np.asarray(q, dtype=np.float64) + self._moved(at), lim.lower, lim.upper)
+
+    def q_at(self, t: float) -> FloatArray:
+        """The joints (rad) at ``t`` (loop clock, s, at most the time :meth:`advance` last
+        reached): the present ones less the commands' motion since ``t``."""
+        lim = self.controller.limits
+        return np.clip(self.q - self._moved(t), lim.lower, lim.upper)
 
     @property
     def command(self) -> FloatArray:
@@ -147,9 +181,18 @@ class LiveSummary:
     out_of_reach: int = 0  # running samples whose torso pose puts the home EE out of reach
     latencies: list[float] = field(default_factory=list)  # s, arrival → command written
     stale_reactions: list[float] = field(default_factory=list)  # s, last valid sample → zero
-    # m, while running: the simulated arm's, or with measured joints the arm's as read back
-    # (EE at the sample's torso pose and the joints the step was computed from)
+    # m, while running: the EE at the sample's torso pose and the joints at its arrival —
+    # the simulated arm's, or with measured joints the arm's as read back and advanced by the
+    # commands since (IntegratedArm.rebase, IntegratedArm.q_at)
     ee_errors: list[float] = field(default_factory=list)
+    # m, the same from the joints exactly as read back (when they were advanced)
+    read_back_errors: list[float] = field(default_factory=list)
+    # with LiveLoop(log_steps=True), per running step: the loop clock (s) when handled and
+    # when the sample arrived, the sample's stamp (s, the sender's clock) and its torso pose
+    # (p m, q w, x, y, z; Σ_I) — to score the arm from a driver's own record of its joints
+    # (benchmarks/ros_live.py) — and the EE position held (m, Σ_I)
+    step_log: list[list[float]] = field(default_factory=list)
+    home_ee: list[float] | None = None
     none_errors: list[float] = field(default_factory=list)  # m, joints held at home instead
     messages: list[str] = field(default_factory=list)
     steps: int = 0  # controller steps answered while running
@@ -165,14 +208,18 @@ class LiveSummary:
         def ms(values: Sequence[float], pct: float) -> float | None:
             return round(1000 * float(np.percentile(values, pct)), 3) if values else None
 
+        def ms_rms(values: Sequence[float]) -> float | None:
+            return round(1000 * self._rms(values), 3) if values else None
+
         span = self.last_step_at - self.first_step_at
         return {
             "steps": self.steps,
             "steps_per_s": round((self.steps - 1) / span, 1) if span > 0 else None,
             "latency_p50_ms": ms(self.latencies, 50),
             "latency_p99_ms": ms(self.latencies, 99),
-            "ee_rms_mm": round(1000 * self.rms_ee_error, 3) if self.ee_errors else None,
-            "held_rms_mm": round(1000 * self.rms_none_error, 3) if self.none_errors else None,
+            "ee_rms_mm": ms_rms(self.ee_errors),
+            "held_rms_mm": ms_rms(self.none_errors),
+            "read_back_rms_mm": ms_rms(self.read_back_errors),
             "commands": self.commands,
             "homings": self.homings,
             "rejected": self.rejected,
@@ -199,6 +246,13 @@ class LiveLoop:
     ``on_sample(sample, q, arrival)``, if given, is called with every valid sample, the joint
     positions it was handled with (rad) and its arrival (s): a calibration session recorder
     (:class:`~sracomp.io.session_csv.SessionWriter`).
+
+    ``joints`` gives the measured joint positions (rad, the arm's order; None: none yet or
+    too old), ``joints_at`` when (this loop's clock, s) the state it gave last arrived: the
+    loop then steps from that state advanced by the commands applied since
+    (:meth:`IntegratedArm.rebase`); the check that the joints follow the commands and a
+    calibration row use the state as read. ``log_steps`` keeps each running step's time and
+    torso sample in the summary (:attr:`LiveSummary.step_log`).
     """
 
     def __init__(
@@ -215,8 +269,10 @@ class LiveLoop:
         on_message: Callable[[str], None] | None = None,
         restarts: Callable[[], int] = lambda: 0,
         joints: Callable[[], FloatArray | None] | None = None,
+        joints_at: Callable[[], float] | None = None,
         sleep: Callable[[float], None] = time.sleep,
         on_sample: Callable[[TorsoSample, FloatArray, float], None] | None = None,
+        log_steps: bool = False,
     ) -> None:
         self.source = source
         self.controller = controller
@@ -229,8 +285,11 @@ class LiveLoop:
         self._restarts = restarts
         self._restart_count = restarts()
         self._joints = joints
+        self._joints_at = joints_at
+        self._q_read: FloatArray | None = None  # the joints as read back, before rebase
         self._sleep = sleep
         self._on_sample = on_sample
+        self._log_steps = log_steps
         self.arm = IntegratedArm(controller, q0)
         self.reach = ReachShell.of(controller.arm, np.asarray(q0, dtype=np.float64))
         self._reach_warned = False
@@ -332,13 +391,22 @@ class LiveLoop:
         return False
 
     def _measured_q(self) -> FloatArray | None:
-        """The joint positions to control from: measured if a source is given, else integrated."""
+        """The joint positions to control from: integrated, or measured if a source is given
+        — and when the source says when its state arrived (``joints_at``), that state
+        advanced by the commands applied since (:meth:`IntegratedArm.rebase`): a driver's
+        ``/joint_states`` at 250 Hz is up to 4 ms old when a torso sample is handled."""
         if self._joints is None:
             return self.arm.q
         q = self._joints()
-        if q is not None:
-            self.arm.q = np.array(q, dtype=np.float64)
-        return q
+        if q is None:
+            self._q_read = None
+            return None
+        self._q_read = np.array(q, dtype=np.float64)
+        if self._joints_at is None:
+            self.arm.q = self._q_read.copy()
+        else:
+            self.arm.rebase(self._q_read, self._joints_at())
+        return self.arm.q.copy()
 
     def newest_of(self, sample: TorsoSample) -> TorsoSample:
         """Drain what the source has queued after ``sample`` (at most ``max_batch``); return
@@ -374,7 +442,8 @@ class LiveLoop:
         self.arm.advance(now)
         q_meas = self._measured_q()
         if q_meas is not None and self._on_sample is not None and sample.is_valid():
-            self._on_sample(sample, q_meas, arrival)  # e.g. a calibration session's row
+            q_row = q_meas if self._q_read is None else self._q_read  # as measured
+            self._on_sample(sample, q_row, arrival)  # e.g. a calibration session's row
         if q_meas is None:
             self._hold(sample.t, "WAITING_JOINTS", "no joint state received yet", now)
             return
@@ -394,6 +463,7 @@ class LiveLoop:
                     self._stale_announced = False
                     self._q_home = self.arm.q.copy()
                     self._home_ee = self.arm.ee_world(sample)
+                    self.summary.home_ee = self._home_ee.tolist()
                     self._home_p = sample.p.copy()
                     self._reach_warned = False
                     self._say(f"homed after {self.config.still_time:g} s standing still")
@@ -413,7 +483,11 @@ class LiveLoop:
                     self._say(reason)
             self._hold(sample.t, "WAITING_STILL", reason, now)
             return
-        if self._joints is not None and not self._joints_answer(sample.t, q_meas, now):
+        if (
+            self._joints is not None
+            and self._q_read is not None
+            and not self._joints_answer(sample.t, self._q_read, now)
+        ):
             return
         qdot = self.controller.step(sample, q_meas, arrival)
         status = self.controller.status
@@ -445,10 +519,18 @@ class LiveLoop:
         self.summary.last_step_at = now
         if not math.isnan(self.source.last_arrival):
             self.summary.latencies.append(self.clock() - self.source.last_arrival)
+        if self._log_steps:
+            self.summary.step_log.append(
+                [now, arrival, sample.t, *sample.p.tolist(), *sample.q.tolist()]
+            )
         measured = self._joints is not None  # the arm's joints as read back (ROS, --joints)
         if (self.simulate or measured) and self._home_ee is not None and self._q_home is not None:
-            ee = self.arm.ee_world(sample, q_meas if measured else None)
+            # the EE when the torso was where the sample says: the arm at the sample's arrival
+            ee = self.arm.ee_world(sample, self.arm.q_at(arrival))
             self.summary.ee_errors.append(float(np.linalg.norm(ee - self._home_ee)))
+            if measured and self._joints_at is not None and self._q_read is not None:
+                read = self.arm.ee_world(sample, self._q_read)
+                self.summary.read_back_errors.append(float(np.linalg.norm(read - self._home_ee)))
             held = self.arm.ee_world(sample, self._q_home)
             self.summary.none_errors.append(float(np.linalg.norm(held - self._home_ee)))
 

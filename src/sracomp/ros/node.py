@@ -38,6 +38,7 @@ from sracomp.ros.nodecore import (
     final_report,
     process_age,
     status_values,
+    write_steps_log,
 )
 
 DEFAULTS: dict[str, Any] = {
@@ -147,6 +148,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         live,
         clock=clock,
         joints=joints.latest,
+        joints_at=joints.arrived_at,
+        log_steps=bool(args.steps_log),
         on_status=status_pub.publish,
         on_message=rospy.loginfo,
         on_sample=None
@@ -160,6 +163,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     try:
         summary = loop.run(should_stop=lambda: stop[0] or rospy.is_shutdown())
+        if args.steps_log:
+            write_steps_log(args.steps_log, summary)
         rospy.loginfo(final_report(summary, commands.latencies, commands.first_command_age))
     finally:
         time.sleep(0.1)  # let the last zero command go out

@@ -39,6 +39,7 @@ NODE_DEFAULTS: dict[str, Any] = {
     "still_time": 1.0,
     "timeout": 0.1,
     "rehome_after": 2.0,
+    "steps_log": "",  # a JSON file: each step's times and torso sample, the EE held (benchmarks)
 }
 
 
@@ -107,6 +108,7 @@ class JointStateBuffer:
         self.stale = 0  # reads refused because the newest state was older than max_age
         self.clock = clock
         self.max_age = max_age
+        self.handed_at = -math.inf  # arrival (clock's s) of the state latest() last handed out
 
     def offer(
         self, names: Sequence[str], positions: Sequence[float], at: float | None = None
@@ -131,7 +133,14 @@ class JointStateBuffer:
             if self.max_age is not None and self.clock() - self._at > self.max_age:
                 self.stale += 1
                 return None
+            self.handed_at = self._at
             return self._q.copy()
+
+    def arrived_at(self) -> float:
+        """When (``clock``'s s) the state :meth:`latest` last handed out arrived: the live
+        loop advances it from there by the commands sent since
+        (:meth:`~sracomp.live.loop.IntegratedArm.rebase`)."""
+        return self.handed_at
 
 
 def answers_a_sample(cmd: Any) -> bool:
@@ -305,6 +314,24 @@ def process_age() -> float:
     with open("/proc/uptime") as f:
         uptime = float(f.read().split()[0])
     return uptime - start_ticks / os.sysconf("SC_CLK_TCK")
+
+
+def write_json(path: str, data: object) -> None:
+    """``data`` as JSON in ``path``, written beside it first and renamed into place (a reader
+    never sees half a file)."""
+    import json
+    import os
+
+    tmp = f"{path}.part"
+    with open(tmp, "w") as f:
+        json.dump(data, f)
+    os.replace(tmp, path)
+
+
+def write_steps_log(path: str, summary: Any) -> None:
+    """A node's ``steps_log``: the EE position held and each running step's times and torso
+    sample (:attr:`~sracomp.live.loop.LiveSummary.step_log`), as JSON."""
+    write_json(path, {"home_ee": summary.home_ee, "steps": summary.step_log})
 
 
 def final_report(

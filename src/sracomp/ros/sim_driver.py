@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import sys
 import threading
+import time
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from sracomp.ros.messages import DEFAULT_COMMAND_TOPIC, TORSO_FRAME
+from sracomp.ros.nodecore import write_json
 
 DEFAULTS: dict[str, Any] = {
     "robot": "gen3lite",
@@ -30,6 +32,7 @@ DEFAULTS: dict[str, Any] = {
     "rate": 250.0,
     "command_timeout": 0.2,
     "q0": "",
+    "joints_log": "",  # a JSON file: the joints at every tick (time.monotonic s, rad)
 }
 
 
@@ -95,6 +98,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rate = rospy.Rate(float(args.rate))
     last = rospy.get_time()
     rospy.loginfo(f"sracomp driver: simulated {arm.name} ({arm.n} joints) on {args.command_topic}")
+    log: list[list[float]] | None = [] if args.joints_log else None
     while not rospy.is_shutdown():
         now = rospy.get_time()
         dt = max(0.0, now - last)
@@ -104,6 +108,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             cmd = state["cmd"] if fresh else np.zeros(arm.n)
         qdot = np.clip(cmd, -lim.velocity, lim.velocity)
         q = np.clip(q + qdot * dt, lim.lower, lim.upper)
+        if log is not None:
+            log.append([time.monotonic(), *q.tolist()])
         stamp = rospy.Time.now()
         js = JointState(name=list(arm.joint_names), position=q.tolist(), velocity=qdot.tolist())
         js.header.stamp = stamp
@@ -116,6 +122,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             rate.sleep()
         except rospy.ROSInterruptException:
             break
+    if log is not None:
+        write_json(args.joints_log, {"joint_names": list(arm.joint_names), "ticks": log})
     return 0
 
 

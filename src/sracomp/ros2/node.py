@@ -15,6 +15,9 @@ pose and twist, the suit's velocity channel), or from a ``geometry_msgs/PoseStam
 forward velocity controller's ``/forward_velocity_controller/commands``, joints in the URDF's
 order (checked against ``controller_joints`` when given: the controller's ``joints`` parameter);
 ``diagnostic_msgs/DiagnosticArray`` on ``~/status`` (state, rate, latency, rejected samples).
+``steps_log``: a JSON file written when the loop stops — each running step's time
+(``time.monotonic``, s) and torso sample, and the EE position held — which, with the simulated
+driver's ``joints_log``, scores the arm from the driver's own joints (benchmarks/ros_live.py).
 
 Every stop path sends a zero command: deactivate, shutdown, SIGINT/TERM/HUP and the other
 signals of :data:`~sracomp.live.stopping.STOP_SIGNALS`, a failure in the loop; no valid torso
@@ -47,6 +50,7 @@ from sracomp.ros.nodecore import (
     final_report,
     process_age,
     status_values,
+    write_steps_log,
 )
 
 DEFAULTS: dict[str, Any] = {
@@ -229,8 +233,10 @@ def make_node(args: Any, stop: list[bool]) -> Any:
                 s.live,
                 clock=time.monotonic,
                 joints=self.checked_joints,
+                joints_at=self.joints.arrived_at,
                 on_status=self.publish_status,
                 on_message=lambda text: self.get_logger().info(text),
+                log_steps=bool(self.args.steps_log),
             )
             self.loop_thread = threading.Thread(target=self._run_loop, name="sracomp-loop",
                                                 daemon=True)  # fmt: skip
@@ -262,6 +268,8 @@ def make_node(args: Any, stop: list[bool]) -> Any:
             assert self.loop is not None
             try:
                 summary = self.loop.run(should_stop=lambda: self.stop_loop or stop[0])
+                if self.args.steps_log:
+                    write_steps_log(self.args.steps_log, summary)
                 self.get_logger().info(
                     final_report(summary, self.commands.latencies, self.commands.first_command_age)
                 )

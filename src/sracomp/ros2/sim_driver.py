@@ -10,7 +10,9 @@ arm's base frame, on ``/tf_static``) and the EE (base frame → EE frame), so th
 is the EE in the world. A command of the wrong length or with a non-finite value is ignored and
 counted, never integrated. Beside it runs the controller's node (``/forward_velocity_controller``)
 with the parameters a ``ForwardCommandController`` has (``joints``, ``interface_name``), which
-the compensation node reads to check its joint order.
+the compensation node reads to check its joint order. ``joints_log``: a JSON file written at
+exit with the joints at every tick (``time.monotonic`` s, rad) — the arm's ground truth for
+the compensation node's ``steps_log``.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from sracomp.ros.messages import ROS2_COMMAND_TOPIC, TORSO_FRAME
+from sracomp.ros.nodecore import write_json
 
 DEFAULTS: dict[str, Any] = {
     "robot": "gen3lite",
@@ -37,6 +40,7 @@ DEFAULTS: dict[str, Any] = {
     "tf_rate": 100.0,
     "command_timeout": 0.2,
     "q0": "",
+    "joints_log": "",  # a JSON file: the joints at every tick (time.monotonic s, rad)
 }
 
 
@@ -141,6 +145,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     spin = BackgroundSpin(node, *([controller] if controller is not None else []))
     last = next_at = time.monotonic()
     k = 0
+    log: list[list[float]] | None = [] if args.joints_log else None
     try:
         while not stop[0] and rclpy.ok():
             now = time.monotonic()
@@ -150,6 +155,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 cmd = state["cmd"] if fresh else np.zeros(arm.n)
             qdot = np.clip(cmd, -lim.velocity, lim.velocity)
             q = np.clip(q + qdot * dt, lim.lower, lim.upper)
+            if log is not None:
+                log.append([now, *q.tolist()])
             stamp = node.get_clock().now().to_msg()
             js = JointState(name=list(arm.joint_names), position=q.tolist(),
                             velocity=qdot.tolist())  # fmt: skip
@@ -173,6 +180,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 next_at = time.monotonic()
     finally:
         spin.close()
+        if log is not None:
+            write_json(args.joints_log, {"joint_names": list(arm.joint_names), "ticks": log})
     return 0
 
 
