@@ -169,7 +169,12 @@ def test_tf_player_node_and_driver(master, tmp_path):
     )
     assert {"x", "y", "z"} <= set(fit.poorly_observed)
     assert np.all(np.abs(fit.mount.p_hb - truth.p_hb) <= 4 * fit.std[:3])
-    assert angle <= 4 * fit.std[3:].max()
+    # the fit's σ is statistical; the rows' streams are a few ms apart — the joints at the
+    # torso sample's arrival (1–2 ms after its stamp), the stand-in tracker at TF's latest
+    # common time (up to one 10 ms torso period before) — which on the sway biases the rotation
+    # by about a tenth of a degree (measured 0.12–0.14° ± 0.035°; 0.18–0.25° when the rows took
+    # the joints as read, up to 4 ms old): allowed as a fixed 0.1° beyond 4σ
+    assert angle <= 4 * fit.std[3:].max() + np.radians(0.1)
 
 
 def test_launch_file_runs_the_whole_loop(master):

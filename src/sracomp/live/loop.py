@@ -244,14 +244,14 @@ class LiveLoop:
     """Runs the controller on a live sample source and writes commands to sinks.
 
     ``on_sample(sample, q, arrival)``, if given, is called with every valid sample, the joint
-    positions it was handled with (rad) and its arrival (s): a calibration session recorder
-    (:class:`~sracomp.io.session_csv.SessionWriter`).
+    positions at its arrival (rad; :meth:`IntegratedArm.q_at`) and its arrival (s): a
+    calibration session recorder (:class:`~sracomp.io.session_csv.SessionWriter`).
 
     ``joints`` gives the measured joint positions (rad, the arm's order; None: none yet or
     too old), ``joints_at`` when (this loop's clock, s) the state it gave last arrived: the
     loop then steps from that state advanced by the commands applied since
-    (:meth:`IntegratedArm.rebase`); the check that the joints follow the commands and a
-    calibration row use the state as read. ``log_steps`` keeps each running step's time and
+    (:meth:`IntegratedArm.rebase`); the check that the joints follow the commands uses the
+    state as read. ``log_steps`` keeps each running step's time and
     torso sample in the summary (:attr:`LiveSummary.step_log`).
     """
 
@@ -442,8 +442,8 @@ class LiveLoop:
         self.arm.advance(now)
         q_meas = self._measured_q()
         if q_meas is not None and self._on_sample is not None and sample.is_valid():
-            q_row = q_meas if self._q_read is None else self._q_read  # as measured
-            self._on_sample(sample, q_row, arrival)  # e.g. a calibration session's row
+            # the joints when the torso was where the sample says (its arrival)
+            self._on_sample(sample, self.arm.q_at(arrival), arrival)
         if q_meas is None:
             self._hold(sample.t, "WAITING_JOINTS", "no joint state received yet", now)
             return
