@@ -47,3 +47,13 @@ def test_a_missing_or_broken_log_is_one_error(setup, tmp_path):
     with pytest.raises(SracompError, match="cannot read"):
         driver_truth_errors(str(tmp_path / "none.json"), str(tmp_path / "s.json"), setup.arm,
                             setup.mount)  # fmt: skip
+
+
+def test_logs_are_written_whole_or_not_at_all(tmp_path):
+    from sracomp.ros.nodecore import write_joints_log
+
+    path = tmp_path / "j.json"
+    assert write_joints_log(str(path), ["a", "b"], [[1.0, 0.1, 0.2]]) is None
+    assert json.loads(path.read_text()) == {"joint_names": ["a", "b"], "ticks": [[1.0, 0.1, 0.2]]}
+    failed = write_joints_log(str(tmp_path / "no" / "j.json"), ["a"], [])
+    assert failed is not None and failed.startswith("cannot write") and "\n" not in failed

@@ -163,8 +163,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     try:
         summary = loop.run(should_stop=lambda: stop[0] or rospy.is_shutdown())
-        if args.steps_log:
-            write_steps_log(args.steps_log, summary)
+        if args.steps_log and (failed := write_steps_log(args.steps_log, summary)):
+            rospy.logerr(f"sracomp: {failed}")
         rospy.loginfo(final_report(summary, commands.latencies, commands.first_command_age))
     finally:
         time.sleep(0.1)  # let the last zero command go out

@@ -316,22 +316,34 @@ def process_age() -> float:
     return uptime - start_ticks / os.sysconf("SC_CLK_TCK")
 
 
-def write_json(path: str, data: object) -> None:
+def write_json(path: str, data: object) -> str | None:
     """``data`` as JSON in ``path``, written beside it first and renamed into place (a reader
-    never sees half a file)."""
+    never sees half a file); None, or the one-line reason it could not be written (called as
+    a process stops: it never raises)."""
     import json
     import os
 
     tmp = f"{path}.part"
-    with open(tmp, "w") as f:
-        json.dump(data, f)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w") as f:
+            json.dump(data, f)
+        os.replace(tmp, path)
+    except OSError as exc:
+        return f"cannot write {path}: {exc.strerror or exc}"
+    return None
 
 
-def write_steps_log(path: str, summary: Any) -> None:
+def write_joints_log(path: str, joint_names: Sequence[str], ticks: list[list[float]]) -> str | None:
+    """A simulated driver's ``joints_log``: its joints at every tick, rows of
+    ``time.monotonic`` (s) and the positions (rad) in ``joint_names``' order, as JSON (see
+    :func:`write_json`)."""
+    return write_json(path, {"joint_names": list(joint_names), "ticks": ticks})
+
+
+def write_steps_log(path: str, summary: Any) -> str | None:
     """A node's ``steps_log``: the EE position held and each running step's times and torso
-    sample (:attr:`~sracomp.live.loop.LiveSummary.step_log`), as JSON."""
-    write_json(path, {"home_ee": summary.home_ee, "steps": summary.step_log})
+    sample (:attr:`~sracomp.live.loop.LiveSummary.step_log`), as JSON (see :func:`write_json`)."""
+    return write_json(path, {"home_ee": summary.home_ee, "steps": summary.step_log})
 
 
 def final_report(

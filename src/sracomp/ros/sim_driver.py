@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from sracomp.ros.messages import DEFAULT_COMMAND_TOPIC, TORSO_FRAME
-from sracomp.ros.nodecore import write_json
+from sracomp.ros.nodecore import write_joints_log
 
 DEFAULTS: dict[str, Any] = {
     "robot": "gen3lite",
@@ -122,8 +122,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             rate.sleep()
         except rospy.ROSInterruptException:
             break
-    if log is not None:
-        write_json(args.joints_log, {"joint_names": list(arm.joint_names), "ticks": log})
+    if log is not None and (failed := write_joints_log(args.joints_log, arm.joint_names, log)):
+        rospy.logerr(f"sracomp driver: {failed}")
     return 0
 
 

@@ -268,8 +268,9 @@ def make_node(args: Any, stop: list[bool]) -> Any:
             assert self.loop is not None
             try:
                 summary = self.loop.run(should_stop=lambda: self.stop_loop or stop[0])
-                if self.args.steps_log:
-                    write_steps_log(self.args.steps_log, summary)
+                if self.args.steps_log and (failed := write_steps_log(self.args.steps_log,
+                                                                      summary)):  # fmt: skip
+                    self.get_logger().error(f"sracomp: {failed}")
                 self.get_logger().info(
                     final_report(summary, self.commands.latencies, self.commands.first_command_age)
                 )

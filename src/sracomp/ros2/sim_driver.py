@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from sracomp.ros.messages import ROS2_COMMAND_TOPIC, TORSO_FRAME
-from sracomp.ros.nodecore import write_json
+from sracomp.ros.nodecore import write_joints_log
 
 DEFAULTS: dict[str, Any] = {
     "robot": "gen3lite",
@@ -180,8 +180,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 next_at = time.monotonic()
     finally:
         spin.close()
-        if log is not None:
-            write_json(args.joints_log, {"joint_names": list(arm.joint_names), "ticks": log})
+        if log is not None and (failed := write_joints_log(args.joints_log, arm.joint_names,
+                                                            log)):  # fmt: skip
+            print(f"sracomp driver: {failed}", file=sys.stderr)
     return 0
 
 
