@@ -48,7 +48,8 @@ def dls_ik(
     The error is weighed ``position_weight`` for the position (m) against 1 for the
     orientation (rad). Stops after ``iters`` steps, when the weighted error's norm is below
     ``tol``, or when a step moves no joint by more than 1e-12 rad (a bound holds it). Returns
-    the iterate with the least error; ``ws`` holds its pose and Jacobian.
+    the iterate with the least error (plain step: the last); ``ws`` holds its pose and
+    Jacobian.
 
     ``adaptive=False``: the plain step — λ fixed at :data:`DAMPING`, every step taken and
     clipped, no active set — about twice as fast per solve; the posture search ranks many
@@ -76,12 +77,13 @@ def dls_ik(
             break
         jac = ws.jac[:rows].copy()
         jac[:3] *= position_weight
-        for _ in range(len(q) if adaptive else 1):
-            step = jac.T @ np.linalg.solve(jac @ jac.T + lam * eye, e)
+        step = jac.T @ np.linalg.solve(jac @ jac.T + lam * eye, e)
+        while adaptive:  # each pass holds at least one more joint: at most n passes
             held = ((q <= lo) & (step < 0.0)) | ((q >= hi) & (step > 0.0))
             if not held.any():
                 break
             jac[:, held] = 0.0
+            step = jac.T @ np.linalg.solve(jac @ jac.T + lam * eye, e)
         q_new = np.clip(q + step, lo, hi)
         if float(np.max(np.abs(q_new - q))) < 1e-12:
             break
