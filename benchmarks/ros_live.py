@@ -153,6 +153,7 @@ def driver_truth_rms(joints_log: str, steps_log: str) -> float | None:
         return None
     return round(1000 * float(np.sqrt(np.mean(np.square(errs)))), 3) if errs.size else None
 
+
 def run_ros1(
     py: str, method: str, rate: float, mvnx: str | None = None, driver_hz: float = DRIVER_HZ
 ) -> dict:
@@ -214,13 +215,14 @@ def main() -> None:
     for name, runs in results.items():
         cells = [" / ".join("–" if r.get(k) is None else f"{r[k]:g}" for r in runs) for k in keys]
         print(f"| {name} | " + " | ".join(cells) + " |")
+    base = [r["ee_rms_mm"] for r in results.get("run (MVN UDP)", [])
+            if r.get("ee_rms_mm") is not None]  # fmt: skip
     for key, what in (("driver_truth_rms_mm", "the driver's own arm"),
                       ("ee_rms_mm", "the node's estimate")):  # fmt: skip
         for name, runs in results.items():
             if name == "run (MVN UDP)":
                 continue
             ee = [r[key] for r in runs if r.get(key) is not None]
-            base = [r["ee_rms_mm"] for r in results.get("run (MVN UDP)", [])]
             if base and ee:
                 ratio = (sum(ee) / len(ee)) / (sum(base) / len(base))
                 print(f"{name}: EE RMS ({what}) {ratio:.2f}× that of run (mean of the runs)")
