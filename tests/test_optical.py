@@ -335,6 +335,25 @@ def test_bvh_rest_pose_first_frame_and_torso_joint_by_name(tmp_path):
     assert torso.trajectory.p[0] == pytest.approx(p_bvh[1] * 0.01 @ M.T, abs=1e-6)
 
 
+def test_bvh_root_offset_repeated_in_the_channels_is_not_counted_twice(tmp_path):
+    """The root's rest offset is the hip height (95 cm). One file follows the Biovision sum
+    (channels = displacement from the offset), the other writes the absolute position in the
+    channels as some exporters do: both describe the same motion — Spine2 where the hand-composed
+    chain from the true root positions puts it — and only the second is said to be absolute."""
+    root, angles = bvh_motion(60)  # the true root positions: hips at 95 ± 5 cm
+    offset = np.array([5.0, 95.0, -3.0])
+    joints = [("Hips", -1, offset), *SKELETON[1:]]
+    p_bvh, _ = expected_spine2(root, angles)  # SKELETON's root offset is zero
+    want = p_bvh * 0.01 @ M.T
+    for name, channels, absolute in (("sum", root - offset, False), ("abs", root, True)):
+        path = tmp_path / f"{name}.bvh"
+        write_bvh(path, joints, channels, angles, 1 / 60)
+        torso = read_bvh_torso(path, "Spine2")
+        assert torso.root_absolute is absolute
+        assert ("root positions read as absolute" in torso.report) is absolute
+        assert np.max(np.linalg.norm(torso.trajectory.p - want, axis=1)) < 1e-6
+
+
 def test_bvh_bad_rotation_channels_are_one_line_errors(tmp_path):
     path = tmp_path / "a.bvh"
     write_bvh(path, SKELETON, *bvh_motion(10), 1 / 60)

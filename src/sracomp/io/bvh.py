@@ -4,7 +4,8 @@ OptiTrack Motive, Rokoko, Blender, the CMU database, …).
 A BVH file is a joint hierarchy (``ROOT``/``JOINT`` with an ``OFFSET`` from the parent and
 ``CHANNELS``) followed by ``MOTION``: ``Frames: N``, ``Frame Time: dt`` and one row of channel
 values per frame. Each joint's pose in its parent is the translation ``OFFSET`` (+ its position
-channels, where it has them, as the Biovision format defines) followed by its rotation channels
+channels, where it has them, as the Biovision format defines; a root whose channels repeat its
+offset is read as absolute, see :func:`root_position_absolute`) followed by its rotation channels
 composed in the order listed (``Zrotation Xrotation Yrotation`` means ``R = Rz · Rx · Ry``,
 degrees). The torso is one joint's global pose (``Spine2``, ``Chest``, ``T8`` … as the file
 names it).
@@ -205,9 +206,12 @@ def _motion_header(path: Path, lines: list[str], k: int) -> tuple[int, float, in
     return frames, frame_time, k
 
 
-def global_pose(motion: BvhMotion, index: int) -> tuple[FloatArray, FloatArray]:
+def global_pose(
+    motion: BvhMotion, index: int, root_absolute: bool = False
+) -> tuple[FloatArray, FloatArray]:
     """Positions (N, 3, file units) and rotation matrices (N, 3, 3) of joint ``index`` in the
-    BVH world, composing the chain from the root."""
+    BVH world, composing the chain from the root. ``root_absolute``: the root's position
+    channels are its position, not added to its ``OFFSET`` (see :func:`root_position_absolute`)."""
     chain = []
     j = index
     while j >= 0:
@@ -218,11 +222,15 @@ def global_pose(motion: BvhMotion, index: int) -> tuple[FloatArray, FloatArray]:
     rot = Rotation.identity(n)
     for joint in reversed(chain):  # root first: x_parent = R_local x_child + t_local
         t_local = np.tile(joint.offset, (n, 1))
+        replace = root_absolute and joint.parent < 0
         order, angles = "", []
         for c, name in enumerate(joint.channels):
             col = motion.values[:, joint.first_channel + c]
             if name in _AXES:
-                t_local[:, _AXES[name]] += col
+                if replace:
+                    t_local[:, _AXES[name]] = col
+                else:
+                    t_local[:, _AXES[name]] += col
             else:
                 order += name[0].upper()
                 angles.append(col)
@@ -240,6 +248,35 @@ def rest_height(motion: BvhMotion, axis: int = 1) -> float:
     for i, joint in enumerate(motion.joints):  # parents come before their children
         heights[i] = joint.offset[axis] + (heights[joint.parent] if joint.parent >= 0 else 0.0)
     return float(np.ptp(heights))
+
+
+#: The root's position channels read as its position when, along the up axis, their median is
+#: within this fraction of its OFFSET (see :func:`root_position_absolute`).
+ROOT_ABSOLUTE_TOL = 0.1
+
+
+def root_position_absolute(motion: BvhMotion, axis: int) -> bool:
+    """Whether the file's root position channels hold the root's position rather than a
+    displacement from its ``OFFSET``.
+
+    The Biovision format adds the root's channels to its offset (Meredith & Maddock, *Motion
+    capture file formats explained*, 2001: "for the root object, the translation data will be
+    the sum of the offset data and the translation data from the motion section"), and most
+    files have a zero root offset, where both readings agree. Some exporters write the rest
+    pose's hip height as the offset *and* the absolute position in the channels: the sum would
+    put the hips at twice their height (a walking take's pelvis at 1.8 m, feet in the air).
+    Along the up axis ``axis``, a root offset of at least a quarter of the skeleton's rest
+    height whose channels' median is within :data:`ROOT_ABSOLUTE_TOL` of it is read as
+    absolute channels — the reading that keeps the hips at their rest height."""
+    root = motion.joints[0]
+    name = "XYZ"[axis] + "position"
+    if name not in root.channels:
+        return False
+    off = float(root.offset[axis])
+    if abs(off) < 0.25 * rest_height(motion, axis):
+        return False
+    col = motion.values[:, root.first_channel + root.channels.index(name)]
+    return abs(float(np.median(col)) - off) <= ROOT_ABSOLUTE_TOL * abs(off)
 
 
 def guess_units(height: float) -> str | None:
@@ -263,6 +300,7 @@ class BvhTorso:
     up: str
     up_detected: bool = False
     skipped_rest: bool = False
+    root_absolute: bool = False
 
     @property
     def report(self) -> str:
@@ -270,9 +308,11 @@ class BvhTorso:
         how = "from the skeleton's height" if self.units_guessed else "as given"
         up_how = " (detected)" if self.up_detected else ""
         rest = "; the rest-pose first frame skipped" if self.skipped_rest else ""
+        root = ("; root positions read as absolute (the file repeats the root's rest offset "
+                "in them)" if self.root_absolute else "")  # fmt: skip
         return (
             f"BVH, {self.rate:g} Hz, {self.frames} frames, units {self.units} ({how}), "
-            f"{self.up} up{up_how}; torso = joint {self.joint}{rest}"
+            f"{self.up} up{up_how}; torso = joint {self.joint}{rest}{root}"
         )
 
 
@@ -360,7 +400,8 @@ def read_bvh_torso(
             raise BvhError(
                 path, f"cannot tell the units (rest-pose height {height:g}): give --units"
             )
-    p, r = global_pose(motion, index)
+    root_absolute = root_position_absolute(motion, 1 if up == "y" else 2)
+    p, r = global_pose(motion, index, root_absolute)
     p = p * UNIT_SCALE[units]
     if up == "y":
         m = Y_UP_TO_Z_UP
@@ -378,7 +419,7 @@ def read_bvh_torso(
         recorded=True,
     )
     return BvhTorso(traj, joint, len(p), 1.0 / motion.frame_time, units, guessed, up,
-                    up_detected, skipped_rest)  # fmt: skip
+                    up_detected, skipped_rest, root_absolute)  # fmt: skip
 
 
 def write_bvh(
