@@ -6,6 +6,9 @@ Usage: python benchmarks/startup.py [--repeat 3] [--robot gen3lite] [--json]
 Each case is a fresh ``python`` process (so every import and cache counts as a user sees it):
 
 * ``import pinocchio``: the floor every sracomp process pays;
+* ``numba floor``: ``import pinocchio, numba`` and numba's CPU target made ready (what loading
+  any cached kernel does first: numba imports its NumPy support, and SciPy's BLAS with it) —
+  what every process that runs a numba kernel pays before any of sracomp's own work;
 * ``simulate``: ``sracomp simulate --preset ud`` until its controller has taken its first step
   (the process is told to print the time when that first call returns, and stops there);
 * ``run``: ``sracomp run`` until it prints its "listening" line (set-up done, ready for the
@@ -40,10 +43,22 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
+NUMBA_FLOOR = """
+import sys
+import numba, pinocchio
+from numba.core.registry import cpu_target
+cpu_target.target_context.refresh()
+sys.stderr.write("DONE\\n")
+"""
+
+
 def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+FLOORS = ("import pinocchio", "numba floor")
 
 
 def time_until(cmd: list[str], marker: str, env: dict[str, str]) -> float:
@@ -76,6 +91,7 @@ def main() -> None:
     cases = {
         "import pinocchio": ([py, "-c", "import pinocchio, sys; sys.stderr.write('DONE\\n')"],
                              "DONE"),
+        "numba floor": ([py, "-c", NUMBA_FLOOR], "DONE"),
         "simulate": ([py, "-c", FIRST_STEP, "simulate", "--preset", "ud", "--out",
                       tempfile.mkdtemp(), "--no-figure", *robot], "FIRST_STEP"),
         "run": ([py, "-m", "sracomp", "run", "--listen", "127.0.0.1:{port}", *robot],
@@ -94,12 +110,12 @@ def main() -> None:
     for rep in range(args.repeat):
         for name, (cmd, marker) in cases.items():
             for cache in ("cold", "warm"):
-                if name == "import pinocchio" and cache == "warm":
+                if name in FLOORS and cache == "warm":
                     continue
                 env = dict(base_env)
                 env["SRACOMP_CACHE"] = tempfile.mkdtemp() if cache == "cold" else warm_cache
                 argv = [c.replace("{port}", str(free_port())) for c in cmd]
-                key = name if name == "import pinocchio" else f"{name} ({cache} cache)"
+                key = name if name in FLOORS else f"{name} ({cache} cache)"
                 if cache == "warm" and rep == 0:
                     time_until(argv, marker, env)  # fill the cache once
                 results.setdefault(key, []).append(time_until(argv, marker, env))
