@@ -1,6 +1,6 @@
 # Two commands do all set-up on a fresh machine (see README):
-#   make demo   creates .venv, installs sracomp, runs the comparison on built-in defaults (its
-#               first run compiles the control step's kernels, on two cores: sracomp warm)
+#   make demo   creates .venv, installs sracomp (compiling the control step's kernels, on two
+#               cores: sracomp warm), runs the comparison on built-in defaults
 #   make test   creates .venv if needed, installs the test extras and the system packages the
 #               tests need (as root, with apt), runs ruff and the whole test suite — including
 #               the ROS 1 integration tests (the kernels compiled first for 6- and 7-joint
@@ -29,8 +29,12 @@ SYSDEPS := libegl1 libegl-mesa0 libgl1-mesa-dri \
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 
+# Installing compiles the control step's kernels for the default arm's 6 joints (sracomp warm:
+# two halves on two cores, about 30 s once per installation; nothing when numba's cache has
+# them), so that no first run after an install compiles for minutes.
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e .
+	$(BIN)/sracomp warm --arms gen3lite
 	touch $@
 
 $(VENV)/.installed-test: pyproject.toml $(VENV)/.installed
