@@ -17,6 +17,8 @@ import numba
 import sracomp.compensation.kernel_cache  # noqa: F401
 
 njit = numba.njit(cache=True, nogil=True)
+#: For a kernel with one caller whose own compile would repeat its callees' (see step.py).
+njit_inline = numba.njit(cache=True, nogil=True, inline="always")
 
 #: Moore–Penrose cut-off: singular values below RCOND·σ_max are dropped.
 RCOND = 1e-10

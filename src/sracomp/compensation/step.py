@@ -35,7 +35,14 @@ from sracomp.compensation.limits import (
     clamp,
     velocity_bounds,
 )
-from sracomp.compensation.linalg import njit, qmul_conj, quat_log, quat_to_matrix, svd_rows
+from sracomp.compensation.linalg import (
+    njit,
+    njit_inline,
+    qmul_conj,
+    quat_log,
+    quat_to_matrix,
+    svd_rows,
+)
 from sracomp.compensation.solvers import bounded_solve, choose_release, nbm_solve, rjm_solve
 
 # Status bits (the values of controller.StepStatus).
@@ -470,7 +477,11 @@ def halt_entry(pr, cs, lim, out):
     halt(pr[0], cs[0], lim, out)
 
 
-@njit
+# Inlined into its one caller (numba's IR, not LLVM's): numba links every kernel a kernel calls
+# into its own module and optimises and compiles that module whole, so this wrapper of the
+# four stages as a kernel of its own cost one more compile of the entire step (5–6 s on an
+# empty cache, benchmarks/kernel_compile.py); inlined, control_step_entry is that one compile.
+@njit_inline
 def control_step(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, has_v, w, has_w,
                  q, task, out, wk):  # fmt: skip
     """Stages 1–4 for the built-in solvers; the command into ``out`` (a controlled stop,
