@@ -317,17 +317,15 @@ def process_age() -> float:
 
 
 def write_json(path: str, data: object) -> str | None:
-    """``data`` as JSON in ``path``, written beside it first and renamed into place (a reader
-    never sees half a file); None, or the one-line reason it could not be written (called as
-    a process stops: it never raises)."""
-    import json
-    import os
+    """``data`` as JSON in ``path``, atomically (:func:`sracomp.evaluation.runs.write_json`: a
+    reader never sees half a file); None, or the one-line reason it could not be written
+    (called as a process stops: it never raises)."""
+    from pathlib import Path
 
-    tmp = f"{path}.part"
+    from sracomp.evaluation.runs import write_json as write_atomically
+
     try:
-        with open(tmp, "w") as f:
-            json.dump(data, f)
-        os.replace(tmp, path)
+        write_atomically(Path(path), data)
     except OSError as exc:
         return f"cannot write {path}: {exc.strerror or exc}"
     return None
