@@ -8,7 +8,7 @@ import pytest
 
 from conftest import random_q
 from sracomp.compensation import state
-from sracomp.compensation.linalg import PINV_CODES
+from sracomp.compensation.codes import PINV_CODES
 from sracomp.compensation.solvers import nbm_solve, rjm_rows, rjm_solve
 
 KP = np.full(3, 5.0)

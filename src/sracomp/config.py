@@ -9,6 +9,7 @@ with a :class:`~sracomp.errors.ConfigError` that names the key.
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from collections.abc import Mapping
@@ -19,9 +20,77 @@ from sracomp.errors import ConfigError
 T = TypeVar("T")
 
 
-def option(default: Any, unit: str, help: str) -> Any:
-    """A dataclass field with documentation metadata."""
-    return dataclasses.field(default=default, metadata={"unit": unit, "help": help})
+def option(
+    default: Any,
+    unit: str,
+    help: str,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    above: bool = False,
+    below: bool = False,
+    finite: bool = True,
+    choices: tuple[str, ...] | None = None,
+    kernel: str | None = None,
+    encode: Any = None,
+) -> Any:
+    """A dataclass field with its documentation and its checks, declared once.
+
+    Args:
+        default, unit, help: the default, its unit, one line of help (``sracomp config``).
+        low, high: the valid range of a number (or of each of a tuple's numbers): ``>= low``
+            (``> low`` with ``above``) and ``<= high`` (``< high`` with ``below``);
+            :func:`check_options` enforces it.
+        finite: refuse inf and NaN (NaN is refused by any range).
+        choices: the valid values of a string option.
+        kernel: the field of the control step's parameter record that holds this option
+            (:mod:`sracomp.compensation.state`); None when the kernels do not read it.
+        encode: ``encode(value, config)`` → the kernel value, when it is not the value itself
+            (a bool as 0/1 and a choice as its position in ``choices`` are the defaults).
+    """
+    metadata = {"unit": unit, "help": help, "low": low, "high": high, "above": above,
+                "below": below, "finite": finite, "choices": choices, "kernel": kernel,
+                "encode": encode}  # fmt: skip
+    return dataclasses.field(default=default, metadata=metadata)
+
+
+def _range_text(meta: Mapping[str, Any]) -> str:
+    parts = []
+    if meta.get("low") is not None:
+        parts.append(f"{'>' if meta.get('above') else '>='} {meta['low']:g}")
+    if meta.get("high") is not None:
+        parts.append(f"{'<' if meta.get('below') else '<='} {meta['high']:g}")
+    finite = "a finite number" if meta.get("finite", True) else "a number"
+    return f"{finite} {' and '.join(parts)}".strip()
+
+
+def check_value(cls: type, name: str, value: Any) -> None:
+    """Check ``value`` against option ``name`` of dataclass ``cls`` (its ``choices``, or its
+    range for a number or each number of a tuple); ConfigError naming the option."""
+    meta = next(f.metadata for f in dataclasses.fields(cls) if f.name == name)
+    choices = meta.get("choices")
+    if choices is not None:
+        if value not in choices:
+            raise ConfigError(f"{name} must be one of {', '.join(choices)}, not {value!r}")
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float, tuple)):
+        return
+    low, high = meta.get("low"), meta.get("high")
+    above, below = meta.get("above"), meta.get("below")
+    for x in value if isinstance(value, tuple) else (value,):
+        ok = isinstance(x, (int, float)) and not (meta.get("finite", True) and not math.isfinite(x))
+        ok = ok and not math.isnan(x)
+        ok = ok and (low is None or (x > low if above else x >= low))
+        ok = ok and (high is None or (x < high if below else x <= high))
+        if not ok:
+            raise ConfigError(f"{name} must be {_range_text(meta)}, got {format_value(value)}")
+
+
+def check_options(obj: Any) -> None:
+    """:func:`check_value` on every field of dataclass instance ``obj`` (its
+    ``__post_init__`` calls this: a bad option fails at construction, by name)."""
+    for f in dataclasses.fields(obj):
+        check_value(type(obj), f.name, getattr(obj, f.name))
 
 
 def _coerce(key: str, value: Any, hint: Any) -> Any:

@@ -18,249 +18,25 @@ in :attr:`CompensationController.status`.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-from enum import IntFlag
-from typing import ClassVar
-
 import numpy as np
 
 from sracomp.compensation import state
 from sracomp.compensation import step as kernels
-from sracomp.compensation.estimation import (
-    ESTIMATOR_CODES,
-    ESTIMATORS,
-    KalmanTuning,
-    estimator_reset,
-    set_tuning,
-)
-from sracomp.compensation.filtering import PINV_METHODS, PseudoInverse
+from sracomp.compensation.codes import REFUSED_INPUT, SOLVERS, StepStatus
+from sracomp.compensation.estimation import estimator_reset
 from sracomp.compensation.frames import HomeFrame, set_geometry, set_home
-from sracomp.compensation.limits import CLAMP_MODES, HEADROOM, stop_periods
-from sracomp.compensation.linalg import PINV_CODES
-from sracomp.compensation.solvers import AXES, SOLVER_CODES, gain3, rjm_rows
-from sracomp.config import option
-from sracomp.errors import ConfigError, TrajectoryError
+from sracomp.compensation.limits import stop_periods
+from sracomp.compensation.options import INPUT_TIMEOUT, ControllerConfig, Gain
+from sracomp.compensation.solvers import rjm_rows
+from sracomp.errors import TrajectoryError
 from sracomp.kinematics.arm import ArmModel, JointLimits
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.trajectory import TorsoSample
 from sracomp.spatial import FloatArray
 
-SOLVERS = ("none", "nbm", "rjm", "bounded", "hqp", "pink")
-#: The input watchdog's default timeout (s): after this long without a valid sample the
-#: command is a controlled stop — live (:class:`~sracomp.live.safety.Watchdog`) and in the
-#: simulation loop alike; the position bounds hold at least this long (``limit_hold``).
-INPUT_TIMEOUT = 0.1
-Gain = float | tuple[float, float, float]
-
-
-class StepStatus(IntFlag):
-    """What shaped the last command (several may hold at once; ``OK`` when none)."""
-
-    OK = 0
-    NEAR_SINGULARITY = 1
-    VELOCITY_LIMITED = 2
-    AT_JOINT_LIMIT = 4
-    JOINT_FROZEN = 8
-    INVALID_INPUT = 16
-    REJECTED_JUMP = 32
-    NOT_HOMED = 64
-    ACCELERATION_LIMITED = 128
-    REHOME_REQUIRED = 256
-    VELOCITY_CONTRADICTED = 512  # with REJECTED_JUMP: the suit's velocity contradicts its poses
-
-    @classmethod
-    def of(cls, bits: int) -> StepStatus:
-        """The status with these bits (cached: the hot path calls it every step)."""
-        status = _STATUS_CACHE.get(bits)
-        if status is None:
-            status = _STATUS_CACHE[bits] = cls(bits)
-        return status
-
-    def __str__(self) -> str:
-        """The flags' names, ``A|B`` (``OK`` for none): Python 3.11's IntFlag prints the
-        number."""
-        return self.name or "OK"
-
-    @property
-    def halted(self) -> bool:
-        """True when the input was refused: the command is a controlled stop (zero at once
-        without acceleration limits), not compensation."""
-        forced = (
-            StepStatus.INVALID_INPUT
-            | StepStatus.REJECTED_JUMP
-            | StepStatus.NOT_HOMED
-            | StepStatus.REHOME_REQUIRED
-        )
-        return bool(self & forced)
-
-
-#: The statuses of a sample the step refused (its command is a controlled stop).
-REFUSED_INPUT = StepStatus.INVALID_INPUT | StepStatus.REJECTED_JUMP | StepStatus.REHOME_REQUIRED
-_STATUS_CACHE: dict[int, StepStatus] = {}
-
-
-@dataclass(frozen=True)
-class ControllerConfig:
-    """Every parameter of the compensation controller, with its unit and valid range."""
-
-    #: Keys of earlier releases, for a one-line error that names the new one.
-    RENAMED_KEYS: ClassVar[dict[str, str]] = {"method": "solver"}
-
-    solver: str = option("rjm", "", "solver: none | nbm | rjm | bounded | hqp | pink")
-    dt: float = option(1.0 / 60.0, "s", "control period (the command is held this long), > 0")
-    k_p: Gain = option(5.0, "1/s", "EE position feedback gain K_P (scalar or 3 values), >= 0")
-    k_o: Gain = option(2.0, "1/s", "EE orientation feedback gain K_O (scalar or 3 values), >= 0")
-    k_p_saturated: float = option(
-        math.inf,
-        "1/s",
-        "bounded solver: K_P while the torso moves faster than the joints can follow "
-        "(at most k_p; inf: k_p), >= 0",
-    )
-    k_p_saturated_hold: float = option(
-        0.0,
-        "s",
-        "bounded solver: keep k_p_saturated this long (counted in periods of dt) after the "
-        "last step that needed it, so the gain does not alternate from step to step, >= 0",
-    )
-    position_feedback: bool = option(
-        False, "", "NBM only: add K_P Δp_E to the primary task (the paper's NBM has none)"
-    )
-    rjm_release: str = option(
-        "x", "", "RJM: orientation axis released (x | y | z | auto; the paper: x)"
-    )
-    pinv: str = option("svf", "", "pseudo-inverse: svf | dls | mp")
-    sigma0: float = option(0.005, "m/rad", "SVF minimum singular value σ0, > 0")
-    nu: float = option(10.0, "", "SVF shape factor υ, σ0 <= υ <= 2/σ0")
-    damping: float = option(0.01, "m/rad", "DLS damping factor λ, > 0")
-    clamp: str = option("recover", "", "joint clamping: recover (default) | paper (freeze)")
-    estimator: str = option(
-        "fd", "", "torso motion estimate: fd | sample | suit (its velocity channel) | kalman | imm"
-    )
-    rotation: bool = option(
-        False, "", "compensate torso rotation (full floating-base model); false assumes P1"
-    )
-    predict: bool = option(
-        False, "", "predict the torso past the sensor latency and over the control period"
-    )
-    latency: float = option(0.0, "s", "sensor latency to predict past (with predict), >= 0")
-    kf_process_pos: float = option(0.1, "m²/s⁵", "Kalman white-jerk PSD of the position, > 0")
-    kf_meas_pos: float = option(0.001, "m", "Kalman position measurement noise, > 0")
-    kf_process_rot: float = option(0.03, "rad²/s⁵", "Kalman white-jerk PSD of the rotation, > 0")
-    kf_meas_rot: float = option(0.0035, "rad", "Kalman orientation measurement noise, > 0")
-    imm_static_walk: float = option(1e-9, "m²/s", "IMM: random walk of the static model, > 0")
-    imm_stay: float = option(0.99, "", "IMM: probability of staying in a mode per sample")
-    kf_fuse_velocity: bool = option(
-        False, "", "Kalman/IMM: fuse the suit's velocity channel where samples carry it"
-    )
-    kf_meas_vel: float = option(0.01, "m/s", "Kalman/IMM: noise of the suit's velocity, > 0")
-    kf_meas_angvel: float = option(
-        0.002, "rad/s", "Kalman/IMM: noise of the suit's angular velocity, > 0"
-    )
-    kf_adaptive: bool = option(
-        False, "", "Kalman/IMM: estimate the position/orientation noise online (kf_meas_* first)"
-    )
-    posture_gain: float = option(1.0, "1/s", "HQP: gain of the posture level, >= 0")
-    pink_position_cost: float = option(1.0, "1/m", "Pink FrameTask position cost, > 0")
-    pink_orientation_cost: float = option(0.1, "1/rad", "Pink FrameTask orientation cost, >= 0")
-    pink_posture_cost: float = option(1e-3, "1/rad", "Pink PostureTask cost, >= 0")
-    pink_solver: str = option("daqp", "", "QP backend of Pink (a qpsolvers name)")
-    home_refine: bool = option(
-        False, "", "keep averaging the home pose while the user still stands still after homing"
-    )
-    home_refine_tolerance: float = option(
-        0.004, "m", "home refinement ends at a sample this far from the running mean, > 0"
-    )
-    home_refine_tolerance_deg: float = option(
-        1.0, "deg", "... or turned this far from the running mean orientation, > 0"
-    )
-    acceleration_limits: bool = option(
-        True, "", "limit joint accelerations (the arm's own, or max_acceleration); off: the paper"
-    )
-    max_acceleration: float = option(
-        0.0, "rad/s²", "with acceleration_limits: this limit on every joint; 0: the arm's own"
-    )
-    max_torso_speed: float = option(
-        3.0, "m/s", "plausibility envelope: samples implying a faster torso are rejected, > 0"
-    )
-    max_torso_rate: float = option(
-        10.0, "rad/s", "plausibility envelope: ... or a faster torso rotation, > 0"
-    )
-    limit_hold: float = option(
-        INPUT_TIMEOUT,
-        "s",
-        "position limits hold while a command stays in force this long (the watchdog "
-        "timeout: a late sample), >= 0",
-    )
-    plausibility_horizon: float = option(
-        0.1, "s", "envelope's longest time span; a rejection run this long requires re-homing"
-    )
-    singularity_threshold: float = option(
-        0.02, "m/rad", "report NEAR_SINGULARITY below this smallest position singular value"
-    )
-
-    def __post_init__(self) -> None:
-        choices = {
-            "solver": SOLVERS,
-            "rjm_release": (*AXES, "auto"),
-            "pinv": PINV_METHODS,
-            "clamp": CLAMP_MODES,
-            "estimator": ESTIMATORS,
-        }
-        for key, allowed in choices.items():
-            if getattr(self, key) not in allowed:
-                raise ConfigError(
-                    f"{key} must be one of {', '.join(allowed)}, not {getattr(self, key)!r}"
-                )
-        for key in (
-            "dt",
-            "max_torso_speed",
-            "max_torso_rate",
-            "plausibility_horizon",
-            "home_refine_tolerance",
-            "home_refine_tolerance_deg",
-        ):
-            value = getattr(self, key)
-            if not (value > 0.0 and math.isfinite(value)):
-                raise ConfigError(f"{key} must be a finite number > 0, got {value}")
-        for key in (
-            "singularity_threshold",
-            "limit_hold",
-            "max_acceleration",
-            "k_p_saturated_hold",
-            "latency",
-            "posture_gain",
-            "pink_orientation_cost",
-            "pink_posture_cost",
-        ):
-            if not (getattr(self, key) >= 0.0 and math.isfinite(getattr(self, key))):
-                raise ConfigError(f"{key} must be a finite number >= 0")
-        if not self.k_p_saturated >= 0.0:  # inf allowed: no change under saturation
-            raise ConfigError(f"k_p_saturated must be >= 0, got {self.k_p_saturated}")
-        if not self.pink_position_cost > 0.0:
-            raise ConfigError("pink_position_cost must be > 0")
-        self.pseudo_inverse()  # validates σ0, υ, λ
-        self.kalman_tuning()
-
-    def pseudo_inverse(self) -> PseudoInverse:
-        """The configured pseudo-inverse."""
-        return PseudoInverse(self.pinv, self.sigma0, self.nu, self.damping)
-
-    def kalman_tuning(self) -> KalmanTuning:
-        """The configured Kalman/IMM filter noise parameters."""
-        return KalmanTuning(
-            self.kf_process_pos,
-            self.kf_meas_pos,
-            self.kf_process_rot,
-            self.kf_meas_rot,
-            self.imm_static_walk,
-            self.imm_stay,
-            self.kf_meas_vel,
-            self.kf_meas_angvel,
-            self.kf_fuse_velocity,
-            self.kf_adaptive,
-        )
-
+# the public names of the controller's interface, declared in codes and options
+__all__ = ["INPUT_TIMEOUT", "REFUSED_INPUT", "SOLVERS", "CompensationController",
+           "ControllerConfig", "Gain", "StepStatus", "make_solver"]  # fmt: skip
 
 def make_solver(config: ControllerConfig, arm: ArmModel, limits: JointLimits) -> object | None:
     """The Python solver of ``config.solver`` when it is solved outside the kernels (HQP,
@@ -281,37 +57,6 @@ def make_solver(config: ControllerConfig, arm: ArmModel, limits: JointLimits) ->
             config.pink_solver,
         )
     return None
-
-
-def make_params(config: ControllerConfig, base_is_root: bool, needs_target: bool) -> np.recarray:
-    """The kernels' parameter record (:func:`sracomp.compensation.state.params`) of a config."""
-    c = config
-    arr = state.params()
-    r = arr[0]
-    r.solver = SOLVER_CODES[c.solver]
-    r.pinv = PINV_CODES[c.pinv]
-    r.feedback = int(c.position_feedback)
-    r.clamp = 1 if c.clamp == "paper" else 0
-    r.estimator = ESTIMATOR_CODES[c.estimator]
-    r.base_is_root = int(base_is_root)
-    r.auto_release = int(c.rjm_release == "auto")
-    r.rotation = int(c.rotation)
-    r.predict = int(c.predict)
-    r.refine = int(c.home_refine)
-    r.needs_target = int(needs_target)
-    r.sigma0, r.nu, r.damping = c.sigma0, c.nu, c.damping
-    r.dt, r.headroom, r.limit_hold = c.dt, HEADROOM, c.limit_hold
-    r.max_speed, r.singular = c.max_torso_speed, c.singularity_threshold
-    r.max_rate, r.horizon = c.max_torso_rate, c.plausibility_horizon
-    r.latency = c.latency
-    r.ref_tol, r.ref_rot = c.home_refine_tolerance, math.radians(c.home_refine_tolerance_deg)
-    r.switch_margin = 1.2
-    r.k_p[:] = gain3(c.k_p, "k_p")
-    r.k_p_sat[:] = np.minimum(r.k_p, c.k_p_saturated)
-    r.sat_hold = c.k_p_saturated_hold
-    r.k_o[:] = gain3(c.k_o, "k_o")
-    set_tuning(r, c.kalman_tuning())
-    return arr
 
 
 class CompensationController:
@@ -338,7 +83,7 @@ class CompensationController:
         n = arm.n
         self.solver = make_solver(self.config, arm, self.limits)
         needs_target = bool(getattr(self.solver, "needs_target", False))
-        self._params = make_params(self.config, arm.base_is_root, needs_target)
+        self._params = state.params_of(self.config, arm.base_is_root, needs_target)
         release = "x" if self.config.rjm_release == "auto" else self.config.rjm_release
         self._rows = rjm_rows(release)
         self._geometry = state.geometry()

@@ -45,11 +45,20 @@ hot path.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
 from sracomp.compensation import state
+from sracomp.compensation.codes import (
+    EST_FD,
+    EST_KALMAN,
+    EST_SAMPLE,
+    EST_SUIT,
+    ESTIMATOR_CODES,
+    ESTIMATORS,
+)
 from sracomp.compensation.linalg import (
     left_jacobian_apply,
     left_jacobian_inverse_apply,
@@ -58,13 +67,14 @@ from sracomp.compensation.linalg import (
     quat_log,
     rotate_by,
 )
+from sracomp.compensation.options import ControllerConfig
+from sracomp.config import check_value, field_default
 from sracomp.errors import ConfigError
 from sracomp.motion.trajectory import TorsoSample
 from sracomp.spatial import FloatArray
 
-ESTIMATORS = ("fd", "sample", "suit", "kalman", "imm")
-ESTIMATOR_CODES = {name: i for i, name in enumerate(ESTIMATORS)}
-_SAMPLE, _SUIT, _KALMAN = 1, 2, 3  # codes 0–2 take the samples directly; 4 is the IMM
+# codes up to EST_SUIT take the samples directly; EST_KALMAN filters; EST_IMM mixes two filters
+_FD, _SAMPLE, _SUIT, _KALMAN = EST_FD, EST_SAMPLE, EST_SUIT, EST_KALMAN
 
 #: Online noise estimation: averaging time constant (s), samples before it is used, floors
 #: of the estimated standard deviations (m, rad) — a perfect recording still gets a filter.
@@ -92,6 +102,11 @@ class TorsoState:
     w: FloatArray = field(default_factory=lambda: np.zeros(3))
 
 
+def _tuning_field(name: str) -> Any:
+    """A tuning field whose default and checks are controller option ``name``'s."""
+    return field(default=field_default(ControllerConfig, name), metadata={"option": name})
+
+
 @dataclass(frozen=True)
 class KalmanTuning:
     """Noise parameters of the constant-acceleration Kalman filters (and the IMM's static
@@ -111,26 +126,29 @@ class KalmanTuning:
             docstring); ``meas_pos`` / ``meas_rot`` until it has enough samples.
     """
 
-    process_pos: float = 0.1
-    meas_pos: float = 0.001
-    process_rot: float = 0.03
-    meas_rot: float = 0.0035
-    static_walk: float = 1e-9
-    stay: float = 0.99
-    meas_vel: float = 0.01
-    meas_angvel: float = 0.002
-    fuse_velocity: bool = False
-    adaptive: bool = False
+    process_pos: float = _tuning_field("kf_process_pos")
+    meas_pos: float = _tuning_field("kf_meas_pos")
+    process_rot: float = _tuning_field("kf_process_rot")
+    meas_rot: float = _tuning_field("kf_meas_rot")
+    static_walk: float = _tuning_field("imm_static_walk")
+    stay: float = _tuning_field("imm_stay")
+    meas_vel: float = _tuning_field("kf_meas_vel")
+    meas_angvel: float = _tuning_field("kf_meas_angvel")
+    fuse_velocity: bool = _tuning_field("kf_fuse_velocity")
+    adaptive: bool = _tuning_field("kf_adaptive")
 
     def __post_init__(self) -> None:
-        for name in ("process_pos", "meas_pos", "process_rot", "meas_rot", "meas_vel",
-                     "meas_angvel"):  # fmt: skip
-            if not (getattr(self, name) > 0.0 and math.isfinite(getattr(self, name))):
-                raise ConfigError(f"Kalman {name} must be a finite number > 0")
-        if not (0.0 < self.static_walk <= 1.0 and 0.5 < self.stay < 1.0):
-            # a walk of inf (or any larger than 1 m²/s) makes the static model follow every
-            # sample: the estimator stops filtering without a word
-            raise ConfigError("IMM needs 0 < static_walk <= 1 and 0.5 < stay < 1")
+        for f in fields(self):  # the controller options' own checks, by their names
+            check_value(ControllerConfig, f.metadata["option"], getattr(self, f.name))
+
+    @classmethod
+    def of(cls, config: ControllerConfig) -> KalmanTuning:
+        """The Kalman/IMM tuning of a controller config."""
+        return cls(**{f.name: getattr(config, f.metadata["option"]) for f in fields(cls)})
+
+    def options(self) -> dict[str, object]:
+        """The controller options (:class:`ControllerConfig` keys) of this tuning."""
+        return {f.metadata["option"]: getattr(self, f.name) for f in fields(self)}
 
 
 #: The IMM's parameters are the Kalman filter's plus the static model's (one class since 0.2).
@@ -466,10 +484,10 @@ def estimator_update(code, tu, st, t, p, qh, v, has_v, w, has_w, wk):
         for i in range(4):
             st.q[i] = qh[i]
         st.t = t
-        if code != 0 and has_v:
+        if code != _FD and has_v:
             for i in range(3):
                 st.v[i] = v[i]
-        if code != 0 and has_w:
+        if code != _FD and has_w:
             for i in range(3):
                 st.w[i] = w[i]
         return True
@@ -569,15 +587,6 @@ def estimator_predict(code, st, h, out_p, out_q, out_v, out_w, wk):
 _NO_VELOCITY = np.zeros(3)
 
 
-def set_tuning(rec: np.record, t: KalmanTuning) -> None:
-    """Write the Kalman/IMM noise parameters into a parameter record."""
-    rec.q_pos, rec.r_pos = t.process_pos, t.meas_pos
-    rec.q_rot, rec.r_rot = t.process_rot, t.meas_rot
-    rec.walk, rec.stay = t.static_walk, t.stay
-    rec.r_vel, rec.r_angvel = t.meas_vel, t.meas_angvel
-    rec.fuse_vel, rec.adaptive = int(t.fuse_velocity), int(t.adaptive)
-
-
 class Estimator:
     """The estimator ``name`` (see the module docstring) on its own, for replays, analyses and
     tests; the controller runs the same kernels inside its step."""
@@ -590,8 +599,7 @@ class Estimator:
         self.name = name
         self.tuning = tuning or KalmanTuning()
         self._code = ESTIMATOR_CODES[name]
-        self._params = state.params()
-        set_tuning(self._params[0], self.tuning)
+        self._params = state.params_of(ControllerConfig(estimator=name, **self.tuning.options()))
         self.state = state.estimator_state()
         self._work = state.work(6)
 

@@ -20,11 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sracomp.compensation.linalg import PINV_CODES, pinv_gain, svd_rows, svf_gain
-from sracomp.errors import ConfigError
+from sracomp.compensation.codes import PINV_CODES
+from sracomp.compensation.linalg import pinv_gain, svd_rows, svf_gain
+from sracomp.compensation.options import ControllerConfig, check_svf_shape
+from sracomp.config import check_value, field_default
 from sracomp.spatial import FloatArray
-
-PINV_METHODS = tuple(PINV_CODES)
 
 
 def svf(sigma: FloatArray | float, sigma0: float, nu: float) -> FloatArray:
@@ -34,9 +34,12 @@ def svf(sigma: FloatArray | float, sigma0: float, nu: float) -> FloatArray:
 
 
 def pseudo_inverse_matrix(
-    jac: FloatArray, method: str = "svf", sigma0: float = 0.005, nu: float = 10.0,
-    damping: float = 0.01,
-) -> FloatArray:  # fmt: skip
+    jac: FloatArray,
+    method: str = field_default(ControllerConfig, "pinv"),
+    sigma0: float = field_default(ControllerConfig, "sigma0"),
+    nu: float = field_default(ControllerConfig, "nu"),
+    damping: float = field_default(ControllerConfig, "damping"),
+) -> FloatArray:
     """``J†`` (n×m) of the m×n ``jac`` (m ≤ n) by ``method`` (svf, dls, mp), from the step's
     own SVD and gain kernels: ``Σ g(σ_i) v_i u_iᵀ``."""
     a = np.ascontiguousarray(jac, dtype=np.float64)
@@ -82,23 +85,17 @@ class PseudoInverse:
         damping: DLS damping factor λ (> 0).
     """
 
-    method: str = "svf"
-    sigma0: float = 0.005
-    nu: float = 10.0
-    damping: float = 0.01
+    method: str = field_default(ControllerConfig, "pinv")
+    sigma0: float = field_default(ControllerConfig, "sigma0")
+    nu: float = field_default(ControllerConfig, "nu")
+    damping: float = field_default(ControllerConfig, "damping")
 
     def __post_init__(self) -> None:
-        if self.method not in PINV_METHODS:
-            raise ConfigError(f"pinv must be one of {', '.join(PINV_METHODS)}, not {self.method!r}")
-        if not self.sigma0 > 0.0:
-            raise ConfigError(f"sigma0 must be > 0, got {self.sigma0}")
-        if not (self.nu >= self.sigma0 and self.sigma0 * self.nu <= 2.0):
-            raise ConfigError(
-                f"SVF shape factor nu={self.nu} must satisfy sigma0 <= nu <= 2/sigma0 "
-                "(otherwise f(sigma) dips below sigma0)"
-            )
-        if not self.damping > 0.0:
-            raise ConfigError(f"damping must be > 0, got {self.damping}")
+        # the controller's declarations of pinv, sigma0, nu and damping (one set of checks)
+        check_value(ControllerConfig, "pinv", self.method)
+        for name in ("sigma0", "nu", "damping"):
+            check_value(ControllerConfig, name, getattr(self, name))
+        check_svf_shape(self.sigma0, self.nu)
 
     def __call__(self, jac: FloatArray) -> FloatArray:
         """The pseudo-inverse of ``jac`` (n×m)."""

@@ -32,10 +32,12 @@ import math
 
 import numpy as np
 
+from sracomp.compensation.codes import CLAMP_CODES
 from sracomp.compensation.linalg import njit
 
-CLAMP_MODES = ("recover", "paper")
-HEADROOM = 1.0 - 1e-12
+CLAMP_PAPER = CLAMP_CODES["paper"]
+
+
 #: Which limit shaped a command (bits returned by :func:`clamp`).
 VELOCITY_CLIPPED, POSITION_CLIPPED, FROZEN, ACCELERATION_CLIPPED = 1, 2, 4, 8
 
@@ -119,7 +121,7 @@ def clamp(mode, lim, q, qdot, lo_pv, hi_pv, lo, hi, activation, out):
         ok = min(max(safe, lo[k]), hi[k])
         if ok != safe:
             bits |= ACCELERATION_CLIPPED
-        if mode == 1:
+        if mode == CLAMP_PAPER:
             if q[k] <= lim[0, k] or q[k] >= lim[1, k]:
                 activation[k] = 0.0
             ok = ok * activation[k]

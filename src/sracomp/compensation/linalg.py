@@ -15,6 +15,7 @@ import numba
 
 # the compiled kernels' cache: keyed by the sources' content (see kernel_cache)
 import sracomp.compensation.kernel_cache  # noqa: F401
+from sracomp.compensation.codes import PINV_DLS, PINV_SVF
 
 njit = numba.njit(cache=True, nogil=True)
 #: For a kernel with one caller whose own compile would repeat its callees' (see step.py).
@@ -22,7 +23,6 @@ njit_inline = numba.njit(cache=True, nogil=True, inline="always")
 
 #: Moore–Penrose cut-off: singular values below RCOND·σ_max are dropped.
 RCOND = 1e-10
-PINV_CODES = {"svf": 0, "dls": 1, "mp": 2}
 
 
 @njit
@@ -36,9 +36,9 @@ def svf_gain(s, sigma0, nu):
 def pinv_gain(kind, s, smax, sigma0, nu, damping):
     """The gain of singular value ``s`` in the pseudo-inverse ``kind`` (0 SVF, 1 DLS
     σ/(σ²+λ²), 2 Moore–Penrose 1/σ above RCOND·σ_max)."""
-    if kind == 0:
+    if kind == PINV_SVF:
         return svf_gain(s, sigma0, nu)
-    if kind == 1:
+    if kind == PINV_DLS:
         return s / (s * s + damping * damping)
     return 1.0 / s if s > RCOND * smax else 0.0
 

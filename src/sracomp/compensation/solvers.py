@@ -13,17 +13,17 @@ import math
 
 import numpy as np
 
+from sracomp.compensation import options
+from sracomp.compensation.codes import AXES
 from sracomp.compensation.linalg import njit, pinv_apply, svd_rows
 from sracomp.errors import ConfigError
 from sracomp.spatial import FloatArray
 
-AXES = ("x", "y", "z")
-SOLVER_CODES = {"none": 0, "nbm": 1, "rjm": 2, "hqp": 3, "pink": 3, "bounded": 4}
-
 
 def gain3(value: float | tuple[float, float, float], label: str) -> FloatArray:
-    """A feedback gain as 3 values (one per axis), finite and >= 0."""
-    g = np.broadcast_to(np.asarray(value, dtype=np.float64), (3,)).copy()
+    """A feedback gain as 3 values (one per axis), finite and >= 0 (checked here for the
+    solvers built outside a ControllerConfig, which checks its own gains)."""
+    g = options.gain3(value)
     if not np.all(np.isfinite(g)) or np.any(g < 0.0):
         raise ConfigError(f"{label} must be finite and >= 0, got {value}")
     return g

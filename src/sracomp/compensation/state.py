@@ -7,7 +7,8 @@ numba kernel as one pointer (about 0.3 µs), where a tuple of arrays would be un
 array (about 0.25 µs each, 20 µs for the step's hundred arrays): that is why records and not
 namedtuples.
 
-* :func:`params` — the configuration (scalars and gains), read-only in the kernels;
+* :func:`params` / :func:`params_of` — the configuration (scalars and gains), read-only in the
+  kernels, its layout generated from the options' declarations;
 * :func:`geometry` — the home frame and the fixed transforms;
 * :func:`ctrl_state` — what the step remembers between calls;
 * :func:`estimator_state` — the torso estimator's filters;
@@ -17,9 +18,12 @@ namedtuples.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
+
+from sracomp.compensation.options import ControllerConfig
 
 F8, I8 = np.float64, np.int64
 #: Entries of the velocity cross-check's ring (the last accepted samples).
@@ -53,52 +57,70 @@ def kernel_view(arr: np.recarray) -> np.ndarray:
     return arr.view(dtype=base, type=np.ndarray)
 
 
+def _kernel_value(f: dataclasses.Field, config: ControllerConfig) -> object:
+    """Option ``f``'s value as its kernel field holds it (its ``encode``; a bool as 0/1, a
+    choice as its code: its position among the choices)."""
+    value = getattr(config, f.name)
+    encode, choices = f.metadata.get("encode"), f.metadata.get("choices")
+    if encode is not None:
+        return encode(value, config)
+    if choices is not None:
+        return choices.index(value)
+    return int(value) if isinstance(value, bool) else value
+
+
+#: The options the kernels read: ``(option field, kernel field name)`` in declaration order.
+KERNEL_OPTIONS = tuple(
+    (f, f.metadata["kernel"])
+    for f in dataclasses.fields(ControllerConfig)
+    if f.metadata.get("kernel")
+)
+
+
+def _kernel_dtype(value: object) -> tuple:
+    if isinstance(value, np.ndarray):
+        return (F8, value.shape)
+    return (I8,) if isinstance(value, (int, np.integer)) else (F8,)
+
+
+#: Kernel parameters that are facts of the controller rather than options (see
+#: :func:`params_of`): the EE target is filled (pose-tracking solvers), the base frame is the
+#: URDF root, the position bounds' headroom factor and RJM's auto-release hysteresis.
+DERIVED_PARAMS = (("base_is_root", I8), ("needs_target", I8), ("headroom", F8),
+                  ("switch_margin", F8))  # fmt: skip
+#: The position-bound headroom factor (the bounds shrink by 1e-12 relative, so rounding never
+#: puts θ + θ̇T past a limit; see :mod:`sracomp.compensation.limits`).
+HEADROOM = 1.0 - 1e-12
+#: RJM's automatic release switches axis when another is this many times better.
+SWITCH_MARGIN = 1.2
+
+#: The parameter record's layout, generated from :class:`ControllerConfig`'s declarations.
 PARAM_FIELDS = [
-    ("solver", I8),  # 0 none, 1 NBM, 2 RJM, 3 solved outside (HQP, Pink)
-    ("pinv", I8),  # 0 SVF, 1 DLS, 2 Moore–Penrose
-    ("feedback", I8),  # NBM's position feedback
-    ("clamp", I8),  # 0 recover, 1 the paper's freezing activation
-    ("estimator", I8),  # 0 fd, 1 sample, 2 suit, 3 kalman, 4 imm
-    ("base_is_root", I8),
-    ("auto_release", I8),  # RJM chooses its released axis
-    ("rotation", I8),  # full floating-base model (0: the paper's P1)
-    ("predict", I8),
-    ("refine", I8),  # home refinement
-    ("needs_target", I8),  # fill the task's EE target (pose-tracking solvers)
-    ("sigma0", F8),  # m/rad, SVF
-    ("nu", F8),  # SVF shape factor
-    ("damping", F8),  # m/rad, DLS λ
-    ("dt", F8),  # s, control period
-    ("headroom", F8),  # position-bound headroom factor (1 − 1e-12)
-    ("limit_hold", F8),  # s, longest a command may stay in force (position bounds' horizon)
-    ("max_speed", F8),  # m/s, plausibility envelope: torso speed
-    ("max_rate", F8),  # rad/s, plausibility envelope: torso angular rate
-    ("horizon", F8),  # s, envelope's longest time; longest rejection run before re-homing
-    ("singular", F8),  # m/rad, NEAR_SINGULARITY threshold
-    ("latency", F8),  # s, predicted past
-    ("ref_tol", F8),  # m, home refinement
-    ("ref_rot", F8),  # rad, home refinement
-    ("switch_margin", F8),  # RJM auto release hysteresis
-    ("k_p", F8, (3,)),  # 1/s
-    ("k_p_sat", F8, (3,)),  # 1/s, bounded solver: K_P while the motion saturates the joints
-    ("sat_hold", F8),  # s, ... and for this long after the last such step
-    ("k_o", F8, (3,)),  # 1/s
-    ("q_pos", F8),  # m²/s⁵, Kalman white-jerk PSD of the position
-    ("r_pos", F8),  # m, position measurement noise
-    ("q_rot", F8),  # rad²/s⁵
-    ("r_rot", F8),  # rad
-    ("walk", F8),  # IMM static model random walk
-    ("stay", F8),  # IMM mode persistence
-    ("r_vel", F8),  # m/s, noise of the suit's linear velocity channel
-    ("r_angvel", F8),  # rad/s, of its angular velocity channel
-    ("fuse_vel", I8),  # Kalman/IMM fuse the samples' velocities
-    ("adaptive", I8),  # Kalman/IMM estimate the measurement noise online
-]
+    (name, *_kernel_dtype(_kernel_value(f, ControllerConfig()))) for f, name in KERNEL_OPTIONS
+] + list(DERIVED_PARAMS)
 
 
 def params() -> np.ndarray:
-    """A zeroed parameter record (fill it from a ControllerConfig)."""
+    """A zeroed parameter record (fill it with :func:`params_of`)."""
     return _record(PARAM_FIELDS)
+
+
+def params_of(
+    config: ControllerConfig, base_is_root: bool = False, needs_target: bool = False
+) -> np.ndarray:
+    """The kernels' parameter record of ``config`` (every option with a ``kernel`` field,
+    written as declared) and the controller's facts (:data:`DERIVED_PARAMS`)."""
+    arr = params()
+    rec = arr[0]
+    for f, name in KERNEL_OPTIONS:
+        value = _kernel_value(f, config)
+        if isinstance(value, np.ndarray):
+            getattr(rec, name)[:] = value
+        else:
+            setattr(rec, name, value)
+    rec.base_is_root, rec.needs_target = int(base_is_root), int(needs_target)
+    rec.headroom, rec.switch_margin = HEADROOM, SWITCH_MARGIN
+    return arr
 
 
 def geometry() -> np.ndarray:

@@ -20,6 +20,12 @@ from __future__ import annotations
 
 import math
 
+from sracomp.compensation.codes import (
+    SOLVER_BOUNDED,
+    SOLVER_NBM,
+    SOLVER_RJM,
+    STATUS_BITS,
+)
 from sracomp.compensation.estimation import (
     estimator_predict,
     estimator_update,
@@ -45,10 +51,16 @@ from sracomp.compensation.linalg import (
 )
 from sracomp.compensation.solvers import bounded_solve, choose_release, nbm_solve, rjm_solve
 
-# Status bits (the values of controller.StepStatus).
-NEAR_SINGULARITY, VELOCITY_LIMITED, AT_JOINT_LIMIT, JOINT_FROZEN = 1, 2, 4, 8
-INVALID_INPUT, REJECTED_JUMP = 16, 32
-ACCELERATION_LIMITED, REHOME_REQUIRED = 128, 256
+# Status bits: StepStatus's, as the integers numba compiles in (declared once, in codes).
+NEAR_SINGULARITY = STATUS_BITS["NEAR_SINGULARITY"]
+VELOCITY_LIMITED = STATUS_BITS["VELOCITY_LIMITED"]
+AT_JOINT_LIMIT = STATUS_BITS["AT_JOINT_LIMIT"]
+JOINT_FROZEN = STATUS_BITS["JOINT_FROZEN"]
+INVALID_INPUT = STATUS_BITS["INVALID_INPUT"]
+REJECTED_JUMP = STATUS_BITS["REJECTED_JUMP"]
+ACCELERATION_LIMITED = STATUS_BITS["ACCELERATION_LIMITED"]
+REHOME_REQUIRED = STATUS_BITS["REHOME_REQUIRED"]
+VELOCITY_CONTRADICTED = STATUS_BITS["VELOCITY_CONTRADICTED"]
 
 # The plausibility envelope's fixed allowance for sensor noise between two samples: 10 mm and
 # 0.05 rad (2.9°), ≥ 5 σ of the difference of two samples of a 1 mm / 0.2° suit, so a suit at
@@ -58,7 +70,6 @@ GATE_SLACK_Q = 0.05  # rad
 # A measured joint position this far outside its limits is a faulty reading, not an overshoot
 # (rad or m): the step refuses it rather than command from it.
 JOINT_TOLERANCE = 0.1
-VELOCITY_CONTRADICTED = 512
 # Home refinement ends at a sample this many estimated noise σ from the running mean (3-D:
 # a still torso's 1 mm noise leaves 5 σ with probability ~1e-5 per sample).
 REFINE_SIGMAS = 5.0
@@ -398,13 +409,13 @@ def solve_builtin(pr, cs, task, wk):
     out = wk.qdot
     for k in range(out.shape[0]):
         out[k] = 0.0
-    if pr.solver == 2:
+    if pr.solver == SOLVER_RJM:
         if pr.auto_release == 1:
             choose_release(task.jac, cs.rows, cs.chosen == 1, pr.switch_margin, wk)
             cs.chosen = 1
         rjm_solve(task, cs.rows, pr.pinv, pr.sigma0, pr.nu, pr.damping, pr.k_p, pr.k_o, out,
                   wk)  # fmt: skip
-    elif pr.solver == 4:
+    elif pr.solver == SOLVER_BOUNDED:
         # K_P,sat also within sat_hold s of the last saturated step (1 ns: the rounding of
         # the subtractions, so that sat_hold = 6 Δt holds six steps, not seven)
         held = cs.sat_left > 1e-9
@@ -412,7 +423,7 @@ def solve_builtin(pr, cs, task, wk):
             cs.sat_left = pr.sat_hold
         else:
             cs.sat_left = max(cs.sat_left - pr.dt, 0.0)
-    elif pr.solver == 1:
+    elif pr.solver == SOLVER_NBM:
         nbm_solve(task, pr.pinv, pr.sigma0, pr.nu, pr.damping, pr.k_p, pr.k_o, pr.feedback,
                   out, wk)  # fmt: skip
 

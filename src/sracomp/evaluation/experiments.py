@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from sracomp.compensation.controller import CompensationController, ControllerConfig
+from sracomp.compensation.estimation import KalmanTuning
 from sracomp.compensation.methods import MethodSpec, get_method, method_config
 from sracomp.errors import ConfigError, RobotModelError, TrajectoryError, UnknownNameError
 from sracomp.evaluation.indices import (
@@ -191,7 +192,7 @@ def run_experiment(
     if spec.sensing == "truth":
         sensor = conditions.ideal_sensor()
     elif spec.sensing == "smoothed":
-        sensor = SmoothedSensor(conditions.sensor(seed=seed), config.kalman_tuning())
+        sensor = SmoothedSensor(conditions.sensor(seed=seed), KalmanTuning.of(config))
     else:
         sensor = conditions.sensor(seed=seed)
     meta = {
