@@ -37,11 +37,12 @@ from pathlib import Path
 import numpy as np
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from sracomp.app.setup import Setup
 from sracomp.cli.common import add_jobs_option
 from sracomp.compensation.methods import MethodSpec, get_method
-from sracomp.evaluation.experiments import Setup, run_many
-from sracomp.evaluation.runs import write_json, write_text
+from sracomp.evaluation.experiments import run_many
 from sracomp.evaluation.stats import mean_interval
+from sracomp.io.atomic import write_json, write_text
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import PRESETS, make_trajectory

@@ -42,8 +42,9 @@ def main() -> int:
     args = ap.parse_args()
     os.environ["SRACOMP_CACHE"] = tempfile.mkdtemp(prefix="sracomp-postures-")  # cold search
 
+    from sracomp.app.setup import Setup
     from sracomp.errors import SracompError
-    from sracomp.evaluation.experiments import Setup, run_preset
+    from sracomp.evaluation.experiments import run_preset
     from sracomp.evaluation.stats import mean_interval_text
     from sracomp.io.posture_cache import working_posture
     from sracomp.kinematics.example_arms import robots_dir

@@ -21,8 +21,9 @@ import time
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from sracomp.app.setup import Setup
 from sracomp.evaluation.calibration_sessions import simulate_session
-from sracomp.evaluation.experiments import Setup, run_experiment
+from sracomp.evaluation.experiments import run_experiment
 from sracomp.evaluation.stats import mean_interval
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount

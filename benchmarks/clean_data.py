@@ -17,9 +17,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
+from sracomp.app.setup import Setup
 from sracomp.cli.common import add_jobs_option
 from sracomp.compensation.methods import get_method
-from sracomp.evaluation.experiments import Setup, run_many
+from sracomp.evaluation.experiments import run_many
 from sracomp.evaluation.runs import write_report
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount

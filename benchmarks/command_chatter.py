@@ -19,9 +19,10 @@ import argparse
 
 import numpy as np
 
+from sracomp.app.setup import Setup
 from sracomp.cli.common import add_jobs_option
 from sracomp.compensation.methods import MethodSpec, get_method
-from sracomp.evaluation.experiments import Setup, run_many
+from sracomp.evaluation.experiments import run_many
 from sracomp.evaluation.indices import successive_commands
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from sracomp.app.setup import Setup
 from sracomp.cli.common import add_jobs_option
 from sracomp.compensation.methods import METHOD_SPECS
 from sracomp.evaluation.compare import (
@@ -31,9 +32,8 @@ from sracomp.evaluation.compare import (
     rows_to_matrix,
     run_compare_seeds,
 )
-from sracomp.evaluation.experiments import Setup
 from sracomp.evaluation.figures import compare_figure
-from sracomp.evaluation.runs import write_json, write_text
+from sracomp.io.atomic import write_json, write_text
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import PRESETS

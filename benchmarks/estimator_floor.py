@@ -26,9 +26,10 @@ import itertools
 
 import numpy as np
 
+from sracomp.app.setup import Setup
 from sracomp.compensation.estimation import Estimator, KalmanTuning, TorsoState
 from sracomp.compensation.methods import get_method
-from sracomp.evaluation.experiments import Setup, run_experiment
+from sracomp.evaluation.experiments import run_experiment
 from sracomp.evaluation.runs import write_report
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount

@@ -48,15 +48,15 @@ from pathlib import Path
 
 import numpy as np
 
+from sracomp.app.builder import build_live_controller
+from sracomp.app.loop import LiveLoop
+from sracomp.app.setup import Setup
+from sracomp.app.sinks import ListSink
 from sracomp.compensation.controller import CompensationController, ControllerConfig, StepStatus
-from sracomp.evaluation.experiments import Setup
 from sracomp.evaluation.faults import braked, fuzz_controller, fuzz_receiver, yaw_quat
 from sracomp.io.udp_arrival import listen_udp, receive
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
-from sracomp.live.builder import build_live_controller
-from sracomp.live.loop import LiveLoop
-from sracomp.live.sinks import ListSink
 from sracomp.motion.trajectory import TorsoSample
 
 sys.path.insert(0, str(Path(__file__).parent))  # the round-two classes beside this script
@@ -383,7 +383,7 @@ def _live(*extra: str):
 
 def run_stops() -> dict:
     rows = {}
-    from sracomp.live.stopping import STOP_SIGNALS
+    from sracomp.app.stopping import STOP_SIGNALS
 
     for how in (*STOP_SIGNALS, "broken stdout"):
         run, sim, lis, _ = _live(*(["--stdout"] if how == "broken stdout" else []))

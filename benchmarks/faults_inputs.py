@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from sracomp.evaluation.experiments import Setup
+from sracomp.app.builder import build_live_controller
+from sracomp.app.loop import LiveLoop
+from sracomp.app.setup import Setup
+from sracomp.app.sinks import ListSink
 from sracomp.evaluation.faults import braked, yaw_quat
-from sracomp.live.builder import build_live_controller
-from sracomp.live.loop import LiveLoop
-from sracomp.live.sinks import ListSink
 from sracomp.motion.trajectory import TorsoSample
 
 DT = 1 / 60
@@ -92,7 +92,7 @@ def run_joints(setup: Setup, methods: tuple[str, ...]) -> dict:
     reader, at the 0.1 s timeout) — handled when the arm is held within the timeout + one
     period. Reported: when it stopped (s after the motion began) and the joint travel a real
     arm would have made meanwhile (rad, the largest joint's ∫|θ̇| dt)."""
-    from sracomp.ros.nodecore import JointStateBuffer
+    from sracomp.app.nodecore import JointStateBuffer
 
     rows = []
     for method in methods:
@@ -170,9 +170,9 @@ def run_stream() -> dict:
     sender that restarts its counter (adopted after it is confirmed), and for the ROS nodes one
     TF stamped 10⁶ s ahead (refused, later samples kept). Handled: exactly the real samples
     come out."""
+    from sracomp.app.nodecore import NewestSample
     from sracomp.io.mvn_stream import MvnReceiver, MvnSender
     from sracomp.io.mvnx import MvnxFrame
-    from sracomp.ros.nodecore import NewestSample
 
     quat = np.tile([1.0, 0.0, 0.0, 0.0], (23, 1))
 

@@ -31,8 +31,8 @@ def child(stage: str, robot: str) -> None:
     """Compile ``stage`` here and print its compile events' per-kernel times as JSON."""
     from numba.core import event
 
+    from sracomp.app.warm import _warm_stage
     from sracomp.kinematics.arm import ArmModel
-    from sracomp.warm import _warm_stage
 
     arm = ArmModel.load(robot)
     with event.install_recorder("numba:compile") as rec:

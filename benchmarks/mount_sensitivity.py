@@ -19,8 +19,9 @@ import sys
 
 import numpy as np
 
+from sracomp.app.setup import Setup
 from sracomp.cli.common import add_jobs_option
-from sracomp.evaluation.experiments import Setup, run_many
+from sracomp.evaluation.experiments import run_many
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory

@@ -24,7 +24,8 @@ import time
 
 import numpy as np
 
-from sracomp.evaluation.experiments import PhysicsOptions, Setup, run_experiment
+from sracomp.app.setup import Setup
+from sracomp.evaluation.experiments import PhysicsOptions, run_experiment
 from sracomp.evaluation.runs import write_report
 from sracomp.evaluation.stats import mean_interval_text
 from sracomp.kinematics.arm import ArmModel

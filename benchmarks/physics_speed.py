@@ -12,7 +12,8 @@ import argparse
 import json
 import time
 
-from sracomp.evaluation.experiments import PhysicsOptions, Setup, run_preset
+from sracomp.app.setup import Setup
+from sracomp.evaluation.experiments import PhysicsOptions, run_preset
 from sracomp.evaluation.latency import cpu_model
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount

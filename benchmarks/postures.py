@@ -23,7 +23,8 @@ from pathlib import Path
 
 from scipy import stats
 
-from sracomp.evaluation.experiments import Setup, run_preset
+from sracomp.app.setup import Setup
+from sracomp.evaluation.experiments import run_preset
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.dh import UR3_DH, urdf_from_dh
 from sracomp.kinematics.mount import Mount

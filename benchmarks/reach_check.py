@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sracomp.evaluation.experiments import Setup, preview_reach
+from sracomp.app.setup import Setup
+from sracomp.evaluation.experiments import preview_reach
 from sracomp.io.recordings import load_recording
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount

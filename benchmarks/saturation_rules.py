@@ -31,9 +31,10 @@ from collections.abc import Callable
 
 import numpy as np
 
+from sracomp.app.setup import Setup
 from sracomp.compensation import controller as controller_module
 from sracomp.compensation.hqp import HQP
-from sracomp.evaluation.experiments import Setup, run_preset
+from sracomp.evaluation.experiments import run_preset
 from sracomp.evaluation.runs import write_report
 from sracomp.evaluation.stats import mean_interval
 from sracomp.kinematics.arm import ArmModel

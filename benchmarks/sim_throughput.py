@@ -13,7 +13,8 @@ import json
 import platform
 import time
 
-from sracomp.evaluation.experiments import Setup, run_preset
+from sracomp.app.setup import Setup
+from sracomp.evaluation.experiments import run_preset
 from sracomp.evaluation.latency import cpu_model
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sracomp.evaluation.experiments import Setup
+from sracomp.app.setup import Setup
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 

@@ -15,7 +15,7 @@ from sracomp.motion.presets import make_trajectory
 from sracomp.sim.conditions import Conditions
 
 pytest.importorskip("rosbags")
-from sracomp.ros.bags import BagError, read_bag_torso, write_bridge_bag
+from sracomp.io.bags import BagError, read_bag_torso, write_bridge_bag
 
 BAGS = [
     ("s.bag", "tf", "mcap"),
@@ -101,7 +101,7 @@ def test_write_bag_of_a_replay(tmp_path, capsys):
         assert code == 0, capsys.readouterr().err
         from rosbags.highlevel import AnyReader
 
-        from sracomp.ros.bags import typestore
+        from sracomp.io.bags import typestore
 
         with AnyReader(
             [tmp_path / target], default_typestore=typestore(target != "out.bag")

@@ -13,7 +13,6 @@ from conftest import random_q
 from sracomp.compensation import state
 from sracomp.compensation.estimation import Estimator, KalmanTuning, TorsoState
 from sracomp.compensation.hqp import HQP
-from sracomp.compensation.linalg import left_jacobian_apply
 from sracomp.compensation.solvers import choose_release
 from sracomp.evaluation.compare import rows_to_markdown, rows_to_matrix, run_grid
 from sracomp.evaluation.experiments import run_preset
@@ -22,6 +21,7 @@ from sracomp.motion.sensor import SensorModel
 from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
 from sracomp.sim.conditions import get_conditions
 from sracomp.spatial import quat_from_rotvec, quat_to_matrix
+from sracomp.spatial.kernels import left_jacobian_apply
 
 HORIZON = 0.030 + 1 / 120  # latency + half the hold: where the command takes effect on average
 

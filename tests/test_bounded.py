@@ -11,9 +11,9 @@ from scipy.optimize import lsq_linear
 
 from conftest import random_q
 from sracomp.compensation import state
-from sracomp.compensation.linalg import njit
 from sracomp.compensation.solvers import bounded_solve, box_qp
 from sracomp.compensation.step import solve_builtin
+from sracomp.spatial.kernels import njit
 
 K = np.full(3, 1.0)
 

@@ -282,8 +282,8 @@ def test_warm_compiles_the_step_then_finds_it_cached(capsys):
     """``sracomp warm`` leaves the whole step's kernel in numba's cache for the arm's joint
     count; a second call says so and compiles nothing; ``--force`` runs the stages again (in
     two processes) and the whole step."""
+    from sracomp.app.warm import kernels_cached
     from sracomp.kinematics.arm import ArmModel
-    from sracomp.warm import kernels_cached
 
     code, _, err = run(capsys, "warm")
     assert code == 0, err
@@ -310,9 +310,9 @@ def test_warm_compiles_here_when_worker_processes_fail(monkeypatch):
     spawn cannot re-import): the stages compile in this process instead, and it is said."""
     from concurrent.futures.process import BrokenProcessPool
 
-    import sracomp.evaluation.pool as pool
+    import sracomp.app.pool as pool
+    from sracomp.app.warm import warm_kernels
     from sracomp.kinematics.arm import ArmModel
-    from sracomp.warm import warm_kernels
 
     real = pool.map_items
 

@@ -79,7 +79,7 @@ def test_paper_conditions_respect_the_paper_speed_limit(setup):
 
 
 def test_redundant_arm_compensates(panda):
-    from sracomp.evaluation.experiments import Setup
+    from sracomp.app.setup import Setup
     from sracomp.kinematics.mount import Mount
 
     setup7 = Setup.create(panda, Mount.preset("left"))

@@ -23,11 +23,11 @@ import numpy as np
 import pytest
 
 from conftest import free_port, sracomp, wait_for_line
+from sracomp.app.loop import LiveConfig, LiveLoop
+from sracomp.app.sinks import ListSink
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.io.mvn_stream import MvnReceiver, MvnSender
 from sracomp.io.mvnx import MvnxFrame
-from sracomp.live.loop import LiveConfig, LiveLoop
-from sracomp.live.sinks import ListSink
 
 COST = 30e-6  # s of work per datagram (the receiver decodes ~30 000 datagrams/s here)
 PERIOD = 1 / 60
@@ -448,7 +448,8 @@ def test_run_folder_is_written_all_or_nothing(tmp_path):
     """An older run's folder: a new run that fails half-way (its figure cannot be drawn)
     leaves it exactly as it was; one that succeeds replaces the whole run, its figure
     included when it draws none; files of other names are left alone."""
-    from sracomp.evaluation.runs import RUN_FILES, commit_files
+    from sracomp.evaluation.runs import RUN_FILES
+    from sracomp.io.atomic import commit_files
 
     out = tmp_path / "run"
     old = {name: f"old {name}" for name in RUN_FILES}
@@ -539,8 +540,8 @@ def test_a_process_that_ends_before_its_loop_sends_the_zero_at_exit():
     port = lis.getsockname()[1]
     code = (
         "import numpy as np\n"
-        "from sracomp.live.sinks import UdpSink\n"
-        "from sracomp.live.stopping import ZeroAtExit\n"
+        "from sracomp.app.sinks import UdpSink\n"
+        "from sracomp.app.stopping import ZeroAtExit\n"
         f"sink = UdpSink('127.0.0.1', {port}, ['a', 'b'])\n"
         "guard = ZeroAtExit([sink], np.array([0.1, 0.2]))\n"
         "if {disarm}: guard.disarm()\n"

@@ -20,10 +20,10 @@ from scipy.spatial.transform import Rotation
 
 from sracomp.compensation import state
 from sracomp.compensation.controller import CompensationController, ControllerConfig
-from sracomp.compensation.linalg import quat_log, rotate_by
 from sracomp.compensation.solvers import choose_release
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.trajectory import TorsoSample
+from sracomp.spatial.kernels import quat_log, rotate_by
 
 
 def wxyz(rot: Rotation) -> np.ndarray:

@@ -11,11 +11,11 @@ import sys
 from pathlib import Path
 
 import sracomp
+from sracomp.app.warm import warm_kernels
 from sracomp.kinematics.arm import ArmModel
-from sracomp.warm import warm_kernels
 
 ASK = (
-    "from sracomp.warm import kernels_cached\n"
+    "from sracomp.app.warm import kernels_cached\n"
     "from sracomp.kinematics.arm import ArmModel\n"
     "import sracomp\n"
     "print(sracomp.__file__, kernels_cached(ArmModel.builtin('gen3lite')))\n"

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 from conftest import free_port, sracomp, wait_for_line
+from sracomp.app.loop import LiveConfig, LiveLoop
+from sracomp.app.safety import InputState, Watchdog
+from sracomp.app.sinks import CsvSink, JsonLinesSink, ListSink, command_json
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.io.mvn_stream import MvnReceiver, MvnSender, stream_frames
 from sracomp.io.mvnx import frames_from_trajectory
-from sracomp.live.loop import LiveConfig, LiveLoop
-from sracomp.live.safety import InputState, Watchdog
-from sracomp.live.sinks import CsvSink, JsonLinesSink, ListSink, command_json
 from sracomp.motion.stillness import StillnessDetector
 from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
 
@@ -130,7 +130,7 @@ def test_zero_command_within_one_period_after_timeout(setup):
 def test_rebase_advances_a_measurement_by_the_commands_applied_since(setup):
     """Closed form: commands a (from 0.010 s) and b (from 0.014 s), a state measured at
     0.012 s, the loop at 0.020 s: q + 2 ms · a + 6 ms · b."""
-    from sracomp.live.loop import IntegratedArm
+    from sracomp.app.loop import IntegratedArm
 
     controller = CompensationController(setup.arm, setup.mount, ControllerConfig(dt=PERIOD))
     arm = IntegratedArm(controller, setup.q0)
@@ -547,8 +547,8 @@ def test_a_stream_faster_than_the_controllers_rate_is_refused(setup, hz):
     applied per nominal period, so commands would change faster than a·Δt allows) is refused
     at homing, before any motion, with the zero STOPPED last; 1.25× faster (75 Hz) passes, and
     slower streams (20 Hz; or 60 Hz with two samples in three lost) home and run."""
+    from sracomp.app.safety import check_stream_rate
     from sracomp.errors import ConfigError
-    from sracomp.live.safety import check_stream_rate
 
     clock = FakeClock()
     events = [(k / hz, sample(k / hz)) for k in range(round(3 * hz))]

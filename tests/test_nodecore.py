@@ -1,4 +1,4 @@
-"""What the ROS 1 and ROS 2 nodes share (sracomp.ros.nodecore), without any ROS."""
+"""What the ROS 1 and ROS 2 nodes share (sracomp.app.nodecore), without any ROS."""
 
 from __future__ import annotations
 
@@ -7,15 +7,15 @@ import argparse
 import numpy as np
 import pytest
 
-from sracomp.errors import ConfigError
-from sracomp.motion.trajectory import TorsoSample
-from sracomp.ros.nodecore import (
+from sracomp.app.nodecore import (
     FUTURE_TOLERANCE,
     NODE_DEFAULTS,
     JointStateBuffer,
     NewestSample,
     build_node,
 )
+from sracomp.errors import ConfigError
+from sracomp.motion.trajectory import TorsoSample
 
 
 def sample(t: float) -> TorsoSample:
@@ -62,7 +62,7 @@ def test_node_parameters_of_the_wrong_type_are_config_errors(name, value, needle
 def test_link_state_torso_picks_the_torso_and_reorders_the_quaternion():
     from types import SimpleNamespace as Ns
 
-    from sracomp.ros.nodecore import LinkStatesTorso
+    from sracomp.app.nodecore import LinkStatesTorso
 
     def state(name, x):
         return Ns(

@@ -201,9 +201,9 @@ def test_posture_figure(tmp_path, capsys):
 
 
 def test_info_shows_every_key_whole(capsys):
+    from sracomp.app.loop import LiveConfig
     from sracomp.compensation.controller import ControllerConfig
     from sracomp.config import describe
-    from sracomp.live.loop import LiveConfig
     from sracomp.sim.conditions import Conditions
 
     assert main(["info"]) == 0

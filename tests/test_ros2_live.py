@@ -44,7 +44,7 @@ class Listener:
         from std_msgs.msg import Float64MultiArray
         from tf2_msgs.msg import TFMessage
 
-        from sracomp.ros.tftree import TfTree
+        from sracomp.io.tftree import TfTree
         from sracomp.ros2.cdr import tf_links
         from sracomp.ros2.rclio import BackgroundSpin
 

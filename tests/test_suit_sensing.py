@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from sracomp.compensation.estimation import KalmanTuning, TorsoState, make_estimator
-from sracomp.compensation.linalg import left_jacobian_apply, left_jacobian_inverse_apply
 from sracomp.compensation.methods import get_method
 from sracomp.evaluation.experiments import run_experiment, run_preset
 from sracomp.evaluation.smoothing import SmoothedSensor, rts_smooth
@@ -19,6 +18,7 @@ from sracomp.motion.presets import make_trajectory
 from sracomp.motion.sensor import SensorModel
 from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
 from sracomp.sim.conditions import Conditions, get_conditions
+from sracomp.spatial.kernels import left_jacobian_apply, left_jacobian_inverse_apply
 
 
 def test_velocity_channel_is_the_lagged_truth_plus_its_noise():

@@ -1,10 +1,10 @@
-"""The TF tree (sracomp.ros.tftree) against poses composed by hand with homogeneous matrices."""
+"""The TF tree (sracomp.io.tftree) against poses composed by hand with homogeneous matrices."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from sracomp.ros.tftree import TfTree, relative_to_parents
+from sracomp.io.tftree import TfTree, relative_to_parents
 from sracomp.spatial import quat_to_matrix
 
 

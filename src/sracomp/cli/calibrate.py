@@ -98,7 +98,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     """Read the session, fit, print the estimate and its uncertainty, write ``--out``."""
     import sys
 
-    from sracomp.evaluation.runs import write_text
+    from sracomp.io.atomic import write_text
     from sracomp.io.session_csv import merge_tracker, read_session_csv, read_tracker_csv
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount_fit import calibrate_mount

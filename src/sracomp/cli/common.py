@@ -9,11 +9,11 @@ from typing import NoReturn
 
 import numpy as np
 
+from sracomp.app.setup import Setup
 from sracomp.compensation.controller import ControllerConfig
 from sracomp.compensation.methods import METHOD_SPECS
 from sracomp.config import format_value
 from sracomp.errors import ConfigError, UnknownNameError
-from sracomp.evaluation.experiments import Setup
 from sracomp.io.configfile import load_toml, table_keys
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount, MountConfig
@@ -292,7 +292,7 @@ def load_config(args: argparse.Namespace) -> tuple[ControllerConfig, dict[str, C
 
 def add_jobs_option(p: argparse.ArgumentParser) -> None:
     """``--jobs N``: worker processes for a batch (default: every core this process may use)."""
-    from sracomp.evaluation.pool import default_workers
+    from sracomp.app.pool import default_workers
 
     p.add_argument(
         "--jobs",
@@ -319,7 +319,7 @@ def build_setup(
 ) -> Setup:
     """Arm, mount and q0 from the command line; ``say`` (default: stderr) is told of a posture
     search, of a poorly conditioned posture and of the kernels' compilation (``warm``: compile
-    them for this arm if numba's cache does not hold them, :func:`sracomp.warm.
+    them for this arm if numba's cache does not hold them, :func:`sracomp.app.warm.
     warm_kernels`)."""
     say = say or (lambda text: print(text, file=sys.stderr, flush=True))
     vel = None
@@ -362,8 +362,8 @@ def build_setup(
     if warning:
         say(warning)
     if warm:  # the first run after an install compiles the step's kernels: on two cores, said
-        from sracomp.evaluation.pool import default_workers
-        from sracomp.warm import warm_kernels
+        from sracomp.app.pool import default_workers
+        from sracomp.app.warm import warm_kernels
 
         warm_kernels(setup.arm, say, min(2, default_workers()))
     return setup

@@ -53,7 +53,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     from sracomp.compensation.methods import get_method
     from sracomp.evaluation import corpus
-    from sracomp.evaluation.runs import commit_files, prepare_dir, write_json, write_text
+    from sracomp.io.atomic import commit_files, prepare_dir, write_json, write_text
 
     check_jobs(args.jobs)
     if args.cluster is not None:
@@ -93,8 +93,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                       highlight=False)  # fmt: skip
 
     if args.cluster is None:  # a cluster's machines compile in their own caches
+        from sracomp.app.warm import warm_arms
         from sracomp.kinematics.arm import ArmModel
-        from sracomp.warm import warm_arms
 
         models = [ArmModel.load(a.robot, a.base_frame, a.ee_frame) for a in arms]
         warm_arms(models, lambda text: console.print(text, highlight=False), min(args.jobs, 2))

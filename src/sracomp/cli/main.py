@@ -107,7 +107,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     from sracomp.compensation.methods import METHOD_SPECS
     from sracomp.evaluation.compare import run_compare_seeds, validate_grid
-    from sracomp.evaluation.runs import prepare_dir, seeds_markdown, write_compare
+    from sracomp.evaluation.runs import seeds_markdown, write_compare
+    from sracomp.io.atomic import prepare_dir
     from sracomp.motion.presets import PRESETS
 
     controller, known = load_config(args)
@@ -181,11 +182,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_ros(args: argparse.Namespace) -> int:
-    """Run one of the ROS 1 nodes (sracomp.ros.node, sim_driver, tf_player)."""
+    """Run one of the ROS 1 nodes (sracomp.ros1.node, sim_driver, tf_player)."""
     from importlib import import_module
 
     module = {"node": "node", "driver": "sim_driver", "play": "tf_player"}[args.node]
-    return int(import_module(f"sracomp.ros.{module}").main(args.rest))
+    return int(import_module(f"sracomp.ros1.{module}").main(args.rest))
 
 
 def cmd_ros2(args: argparse.Namespace) -> int:
@@ -229,11 +230,11 @@ def cmd_info(args: argparse.Namespace) -> int:
     from rich.markup import escape
     from rich.table import Table
 
+    from sracomp.app.loop import LiveConfig
     from sracomp.compensation.controller import ControllerConfig
     from sracomp.compensation.methods import METHOD_SPECS
     from sracomp.config import describe, format_value
     from sracomp.kinematics.arm import BUILTIN_ARMS
-    from sracomp.live.loop import LiveConfig
     from sracomp.motion.presets import PRESETS
     from sracomp.sim.conditions import CONDITIONS, Conditions
 

@@ -14,7 +14,8 @@ from sracomp.errors import SracompError
 if TYPE_CHECKING:
     from rich.console import Console
 
-    from sracomp.evaluation.experiments import RunRecord, Setup
+    from sracomp.app.setup import Setup
+    from sracomp.evaluation.experiments import RunRecord
     from sracomp.motion.trajectory import TorsoTrajectory
     from sracomp.sim.conditions import Conditions
 
@@ -40,7 +41,8 @@ def run_and_write(
     from rich.progress import Progress
 
     from sracomp.evaluation.experiments import check_duration, preview_reach, run_experiment
-    from sracomp.evaluation.runs import input_faults_of, prepare_dir, write_run
+    from sracomp.evaluation.runs import input_faults_of, write_run
+    from sracomp.io.atomic import prepare_dir
 
     check_duration(traj, rate=cond.rate)
     names = engines(args)

@@ -1,4 +1,4 @@
-"""``sracomp warm``: compile the control step's kernels now (:mod:`sracomp.warm`)."""
+"""``sracomp warm``: compile the control step's kernels now (:mod:`sracomp.app.warm`)."""
 
 from __future__ import annotations
 
@@ -28,9 +28,9 @@ def add_command(sub: argparse._SubParsersAction) -> None:
 
 def cmd_warm(args: argparse.Namespace) -> int:
     """Compile the kernels for each arm's number of joints."""
+    from sracomp.app.warm import warm_arms
     from sracomp.cli.common import check_jobs, csv_list
     from sracomp.kinematics.arm import ArmModel
-    from sracomp.warm import warm_arms
 
     check_jobs(args.jobs)
     arms = [ArmModel.load(name) for name in csv_list(args.arms)]

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from sracomp.app.stopping import ZeroAtExit, stop_on_signals
 from sracomp.cli.common import (
     add_engine_options,
     add_robot_options,
@@ -23,7 +24,6 @@ from sracomp.cli.common import (
 )
 from sracomp.cli.common import seed as seed_type
 from sracomp.errors import SracompError
-from sracomp.live.stopping import ZeroAtExit, stop_on_signals
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -63,7 +63,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     setup = build_setup(args, controller)
     rec = run_and_write(args, setup, traj, cond, None, header=report, home_at=plan.home_at)
     if args.write_bag:
-        from sracomp.ros.bags import write_run_bag
+        from sracomp.io.bags import write_run_bag
 
         out = write_run_bag(
             args.write_bag, rec.result, world_frame=args.world_frame, torso_frame=args.torso_frame
@@ -73,8 +73,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _sinks(args: argparse.Namespace, joints: tuple[str, ...]) -> list[object]:
+    from sracomp.app.sinks import CsvSink, JsonLinesSink, UdpSink
     from sracomp.io.mvn_stream import parse_address
-    from sracomp.live.sinks import CsvSink, JsonLinesSink, UdpSink
 
     sinks: list[object] = []
     if args.log:
@@ -92,10 +92,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     from rich.console import Console
 
+    from sracomp.app.builder import build_live_controller
+    from sracomp.app.loop import LiveLoop
     from sracomp.io.mvn_stream import MvnReceiver, parse_address
     from sracomp.io.session_csv import SessionWriter
-    from sracomp.live.builder import build_live_controller
-    from sracomp.live.loop import LiveLoop
 
     check_duration_arg(args.duration)
     if not (math.isfinite(args.rate) and 1.0 <= args.rate <= 10_000.0):
@@ -434,9 +434,9 @@ def _message_types(text: str) -> tuple[int, ...]:
 
 def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Register replay, run, record and xsens-sim."""
+    from sracomp.app.loop import LiveConfig
     from sracomp.config import field_default
     from sracomp.io.mvn_protocol import DEFAULT_PORT
-    from sracomp.live.loop import LiveConfig
 
     p = sub.add_parser("replay", help="run the compensation on a recording (MVNX, CSV, bag)")
     p.add_argument(

@@ -59,7 +59,12 @@ from sracomp.compensation.codes import (
     ESTIMATOR_CODES,
     ESTIMATORS,
 )
-from sracomp.compensation.linalg import (
+from sracomp.compensation.options import ControllerConfig
+from sracomp.config import check_value, field_default
+from sracomp.errors import ConfigError
+from sracomp.motion.trajectory import TorsoSample
+from sracomp.spatial import FloatArray
+from sracomp.spatial.kernels import (
     left_jacobian_apply,
     left_jacobian_inverse_apply,
     njit,
@@ -67,11 +72,6 @@ from sracomp.compensation.linalg import (
     quat_log,
     rotate_by,
 )
-from sracomp.compensation.options import ControllerConfig
-from sracomp.config import check_value, field_default
-from sracomp.errors import ConfigError
-from sracomp.motion.trajectory import TorsoSample
-from sracomp.spatial import FloatArray
 
 # codes up to EST_SUIT take the samples directly; EST_KALMAN filters; EST_IMM mixes two filters
 _FD, _SAMPLE, _SUIT, _KALMAN = EST_FD, EST_SAMPLE, EST_SUIT, EST_KALMAN

@@ -23,10 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sracomp.compensation.linalg import matrix_to_quat, njit, qmul, qmul_conj, quat_to_matrix
 from sracomp.spatial import FloatArray, quat_normalize
 from sracomp.spatial import matrix_to_quat as matrix_to_quat_np
 from sracomp.spatial import quat_to_matrix as quat_to_matrix_np
+from sracomp.spatial.kernels import matrix_to_quat, njit, qmul, qmul_conj, quat_to_matrix
 
 
 @dataclass(frozen=True)

@@ -33,9 +33,12 @@ import math
 import numpy as np
 
 from sracomp.compensation.codes import CLAMP_CODES
-from sracomp.compensation.linalg import njit
+from sracomp.spatial.kernels import njit
 
 CLAMP_PAPER = CLAMP_CODES["paper"]
+#: The position bounds' headroom factor: shrunk by 1e-12 relative, so rounding never puts
+#: θ + θ̇T past a limit.
+HEADROOM = 1.0 - 1e-12
 
 
 #: Which limit shaped a command (bits returned by :func:`clamp`).

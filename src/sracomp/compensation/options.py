@@ -29,7 +29,7 @@ from sracomp.config import check_options, option
 from sracomp.errors import ConfigError
 
 #: The input watchdog's default timeout (s): after this long without a valid sample the
-#: command is a controlled stop — live (:class:`~sracomp.live.safety.Watchdog`) and in the
+#: command is a controlled stop — live (:class:`~sracomp.app.safety.Watchdog`) and in the
 #: simulation loop alike; the position bounds hold at least this long (``limit_hold``).
 INPUT_TIMEOUT = 0.1
 Gain = float | tuple[float, float, float]

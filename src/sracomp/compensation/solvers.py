@@ -15,9 +15,10 @@ import numpy as np
 
 from sracomp.compensation import options
 from sracomp.compensation.codes import AXES
-from sracomp.compensation.linalg import njit, pinv_apply, svd_rows
+from sracomp.compensation.linalg import pinv_apply, svd_rows
 from sracomp.errors import ConfigError
 from sracomp.spatial import FloatArray
+from sracomp.spatial.kernels import njit
 
 
 def gain3(value: float | tuple[float, float, float], label: str) -> FloatArray:

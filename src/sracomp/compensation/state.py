@@ -23,6 +23,7 @@ import functools
 
 import numpy as np
 
+from sracomp.compensation.limits import HEADROOM
 from sracomp.compensation.options import ControllerConfig
 
 F8, I8 = np.float64, np.int64
@@ -88,9 +89,6 @@ def _kernel_dtype(value: object) -> tuple:
 #: URDF root, the position bounds' headroom factor and RJM's auto-release hysteresis.
 DERIVED_PARAMS = (("base_is_root", I8), ("needs_target", I8), ("headroom", F8),
                   ("switch_margin", F8))  # fmt: skip
-#: The position-bound headroom factor (the bounds shrink by 1e-12 relative, so rounding never
-#: puts θ + θ̇T past a limit; see :mod:`sracomp.compensation.limits`).
-HEADROOM = 1.0 - 1e-12
 #: RJM's automatic release switches axis when another is this many times better.
 SWITCH_MARGIN = 1.2
 

@@ -41,15 +41,9 @@ from sracomp.compensation.limits import (
     clamp,
     velocity_bounds,
 )
-from sracomp.compensation.linalg import (
-    njit,
-    njit_inline,
-    qmul_conj,
-    quat_log,
-    quat_to_matrix,
-    svd_rows,
-)
+from sracomp.compensation.linalg import svd_rows
 from sracomp.compensation.solvers import bounded_solve, choose_release, nbm_solve, rjm_solve
+from sracomp.spatial.kernels import njit, njit_inline, qmul_conj, quat_log, quat_to_matrix
 
 # Status bits: StepStatus's, as the integers numba compiles in (declared once, in codes).
 NEAR_SINGULARITY = STATUS_BITS["NEAR_SINGULARITY"]

@@ -15,6 +15,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from sracomp.app.pool import map_items
 from sracomp.compensation.methods import get_method
 from sracomp.evaluation.experiments import (
     PhysicsOptions,
@@ -23,7 +24,6 @@ from sracomp.evaluation.experiments import (
     run_experiment,
 )
 from sracomp.evaluation.indices import AXIS_NAMES
-from sracomp.evaluation.pool import map_items
 from sracomp.evaluation.stats import mean_interval_text
 from sracomp.motion.presets import PRESETS, get_preset, make_trajectory
 from sracomp.motion.trajectory import TorsoTrajectory

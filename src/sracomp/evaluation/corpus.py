@@ -110,7 +110,8 @@ def run_job(job: EvalJob) -> EvalOutcome:
     """Run one job (in this process; the pool's and the cluster's workers call this too)."""
     import argparse
 
-    from sracomp.evaluation.experiments import Setup, run_experiment
+    from sracomp.app.setup import Setup
+    from sracomp.evaluation.experiments import run_experiment
     from sracomp.io.recordings import load_recording, recorded_conditions
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount
@@ -162,7 +163,7 @@ def run_jobs(
     it arrives."""
     if cluster is not None:
         return _on_cluster(jobs, cluster, progress)
-    from sracomp.evaluation.pool import map_items
+    from sracomp.app.pool import map_items
 
     report = None if progress is None else (lambda _i, outcome: progress(outcome))
     return map_items(run_job, jobs, workers, report)

@@ -7,7 +7,6 @@ are named in :mod:`sracomp.compensation.methods`.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import hashlib
 import math
 from collections.abc import Callable, Sequence
@@ -16,10 +15,11 @@ from typing import Any
 
 import numpy as np
 
+from sracomp.app.setup import Setup
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.compensation.estimation import KalmanTuning
 from sracomp.compensation.methods import MethodSpec, get_method, method_config
-from sracomp.errors import ConfigError, RobotModelError, TrajectoryError, UnknownNameError
+from sracomp.errors import ConfigError, TrajectoryError, UnknownNameError
 from sracomp.evaluation.indices import (
     INITIAL_WINDOW,
     PaperIndices,
@@ -28,17 +28,13 @@ from sracomp.evaluation.indices import (
     run_indices,
 )
 from sracomp.evaluation.smoothing import SmoothedSensor
-from sracomp.io.posture_cache import working_posture
-from sracomp.kinematics.arm import ArmModel
-from sracomp.kinematics.mount import Mount
-from sracomp.kinematics.posture import PostureReport, posture_report
-from sracomp.kinematics.reach import ReachReport, ReachShell, reach_report
+from sracomp.kinematics.reach import ReachReport, reach_report
 from sracomp.motion.presets import PRESETS, make_trajectory
 from sracomp.motion.stillness import STILL_ROTATION_TOLERANCE, STILL_TOLERANCE
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.conditions import Conditions
 from sracomp.sim.kinematic import SimulationResult, simulate
-from sracomp.spatial import FloatArray, quat_to_matrix
+from sracomp.spatial import quat_to_matrix
 
 
 @dataclass
@@ -50,63 +46,6 @@ class PhysicsOptions:
     servo: Any = "realistic"  # str | sracomp.sim.mujoco_sim.Servo
     video: Any = None  # sracomp.sim.mujoco_sim.VideoOptions
     view: bool = False
-
-
-@dataclass(frozen=True)
-class Setup:
-    """What stays the same across runs: the arm, its mount, q0 and the base controller config.
-
-    ``pinned``: the controller options the user set explicitly (a config file's keys); they
-    win over a method's defaults.
-    """
-
-    arm: ArmModel
-    mount: Mount
-    q0: FloatArray
-    controller: ControllerConfig = ControllerConfig()
-    pinned: frozenset[str] = frozenset()
-    posture: PostureReport | None = None  # how well q0 suits compensation
-
-    @classmethod
-    def create(
-        cls,
-        arm: ArmModel,
-        mount: Mount,
-        q0: FloatArray | None = None,
-        controller: ControllerConfig | None = None,
-        pinned: frozenset[str] = frozenset(),
-        *,
-        target: FloatArray | None = None,
-        progress: Callable[[str], None] | None = None,
-    ) -> Setup:
-        """Setup with q0 from the (cached) working-posture search for ``target`` (m, Σ_H;
-        default in front of the chest) unless given.
-
-        Raises:
-            RobotModelError: an arm with fewer than 3 joints (the EE position has 3 DoF).
-        """
-        if arm.n < 3:
-            raise RobotModelError(
-                f"arm {arm.name!r} has {arm.n} movable joint(s) between its base and EE "
-                "frames; holding the EE position still needs at least 3"
-            )
-        if q0 is None:
-            posture = working_posture(arm, mount, target, progress=progress)
-            q0 = posture.q
-        else:
-            posture = posture_report(arm, mount, q0, target)
-        return cls(arm, mount, q0, controller or ControllerConfig(), pinned, posture)
-
-    @functools.cached_property
-    def reach_shell(self) -> ReachShell:
-        """The arm's workspace shell around its shoulder at q0 (computed once)."""
-        return ReachShell.of(self.arm, self.q0)
-
-    @functools.cached_property
-    def reach_memo(self) -> dict[tuple, ReachReport]:
-        """Reach reports by motion and homing instant: every method run on one motion homes
-        at the same instant on the same true pose, so the pose IK runs once for all of them."""
-        return {}
 
 
 @dataclass
@@ -350,9 +289,9 @@ def run_many(
     items: Sequence[RunItem], workers: int = 1, progress: Callable[[int], None] | None = None
 ) -> list[RunRecord]:
     """:func:`run_experiment` of each item on ``workers`` processes
-    (:func:`sracomp.evaluation.pool.map_items`): the records one after the other would give,
+    (:func:`sracomp.app.pool.map_items`): the records one after the other would give,
     in the items' order; ``progress(index)`` as each is done. For the benchmarks' batches."""
-    from sracomp.evaluation.pool import map_items
+    from sracomp.app.pool import map_items
 
     tell = None if progress is None else (lambda i, _rec: progress(i))
     return map_items(_run_item, list(items), workers, tell)

@@ -30,10 +30,10 @@ from sracomp.compensation.estimation import (
     propagate_cov,
     shared_update,
 )
-from sracomp.compensation.linalg import left_jacobian_inverse_apply, qmul_conj, quat_log, rotate_by
 from sracomp.motion.sensor import SensorModel
 from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
 from sracomp.spatial import FloatArray
+from sracomp.spatial.kernels import left_jacobian_inverse_apply, qmul_conj, quat_log, rotate_by
 
 
 def rts_smooth(

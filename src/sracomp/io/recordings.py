@@ -44,7 +44,7 @@ def _read_recording(path: str, segment: str, args: argparse.Namespace | None) ->
 
     suffix = Path(path).suffix.lower()
     if suffix in (".bag", ".db3", ".mcap") or Path(path).is_dir():
-        from sracomp.ros.bags import read_bag_torso
+        from sracomp.io.bags import read_bag_torso
 
         bag = read_bag_torso(
             path,

@@ -32,10 +32,10 @@ from typing import Protocol
 
 import numpy as np
 
-from sracomp.compensation.linalg import quat_log
 from sracomp.errors import ConfigError
 from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
 from sracomp.spatial import FloatArray, quat_multiply
+from sracomp.spatial.kernels import quat_log
 
 #: Least spacing of two arrivals (s): a receiver reads datagrams one after the other.
 RECEIVE_GAP = 1e-4

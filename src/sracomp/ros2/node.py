@@ -20,7 +20,7 @@ order (checked against ``controller_joints`` when given: the controller's ``join
 driver's ``joints_log``, scores the arm from the driver's own joints (benchmarks/ros_live.py).
 
 Every stop path sends a zero command: deactivate, shutdown, SIGINT/TERM/HUP and the other
-signals of :data:`~sracomp.live.stopping.STOP_SIGNALS`, a failure in the loop; no valid torso
+signals of :data:`~sracomp.app.stopping.STOP_SIGNALS`, a failure in the loop; no valid torso
 sample for ``timeout`` (0.1 s) holds the arm at once.
 
 Run: ``sracomp ros2 node [options] [--ros-args -p name:=value --params-file FILE.yaml]``; every
@@ -35,14 +35,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from sracomp.compensation.command import JointCommand
-from sracomp.ros.messages import (
-    ROS2_COMMAND_TOPIC,
-    ROS2_LINK_STATES_TOPIC,
-    TORSO_FRAME,
-    WORLD_FRAME,
-)
-from sracomp.ros.nodecore import (
+from sracomp.app.nodecore import (
     NODE_DEFAULTS,
     NodeSetup,
     answers_a_sample,
@@ -51,6 +44,13 @@ from sracomp.ros.nodecore import (
     process_age,
     status_values,
     write_steps_log,
+)
+from sracomp.compensation.command import JointCommand
+from sracomp.io.ros_messages import (
+    ROS2_COMMAND_TOPIC,
+    ROS2_LINK_STATES_TOPIC,
+    TORSO_FRAME,
+    WORLD_FRAME,
 )
 
 DEFAULTS: dict[str, Any] = {
@@ -143,8 +143,8 @@ def make_node(args: Any, stop: list[bool]) -> Any:
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
+    from sracomp.app.loop import LiveLoop
     from sracomp.errors import ConfigError, SracompError
-    from sracomp.live.loop import LiveLoop
     from sracomp.ros2.rclio import (
         CONTROLLER_PARAMETERS,
         JointStates,

@@ -17,7 +17,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from sracomp.ros.messages import (
+from sracomp.io.ros_messages import (
     BRIDGE2_PARENT_INDEX,
     BRIDGE_FRAMES,
     ROS2_LINK_STATES_TOPIC,
@@ -66,7 +66,7 @@ def tf_messages(stamp: Any, frame: Any, world: str, shape: str) -> list[Any]:
     one direct message, all stamped ``stamp``."""
     from tf2_msgs.msg import TFMessage
 
-    from sracomp.ros.tftree import relative_to_parents
+    from sracomp.io.tftree import relative_to_parents
     from sracomp.ros2.rclio import transform_msg
 
     if shape == "direct":

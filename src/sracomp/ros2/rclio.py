@@ -19,15 +19,15 @@ from typing import Any
 
 import numpy as np
 
-from sracomp.errors import ConfigError, SracompError
-from sracomp.motion.trajectory import TorsoSample
-from sracomp.ros.nodecore import (
+from sracomp.app.nodecore import (
     JointStateBuffer,
     LinkStatesTorso,
     NewestSample,
     TfTorso,
     stamp_seconds,
 )
+from sracomp.errors import ConfigError, SracompError
+from sracomp.motion.trajectory import TorsoSample
 from sracomp.spatial import FloatArray
 
 #: The environment that keeps DDS on this machine: discovery on localhost only, and a Fast DDS
@@ -158,7 +158,7 @@ def start_program(
     ends its loop and sends its zero before ROS shuts down), the node made by
     ``make_node(args, stop)`` and its parameters declared (:func:`declare_parameters`).
     Returns (node, options, stop flag). Raises SracompError, after shutting rclpy down."""
-    from sracomp.live.stopping import stop_on_signals
+    from sracomp.app.stopping import stop_on_signals
 
     rclpy = import_rclpy()
     from rclpy.signals import SignalHandlerOptions
@@ -225,7 +225,7 @@ class TfSource(TfTorso):
 
 class LinkStatesSource(LinkStatesTorso):
     """The torso from the bridge's ``xsens_mvn_msgs/LinkStateArray`` (see
-    :class:`~sracomp.ros.nodecore.LinkStatesTorso`: pose and twist)."""
+    :class:`~sracomp.app.nodecore.LinkStatesTorso`: pose and twist)."""
 
     def __init__(self, node: Any, topic: str, torso: str, clock: Callable[[], float]) -> None:
         from xsens_mvn_msgs.msg import LinkStateArray

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from sracomp.ros.messages import BRIDGE2_PACKAGE, ROS2_COMMAND_TOPIC, ROS2_LINK_STATES_TOPIC
+from sracomp.io.ros_messages import BRIDGE2_PACKAGE, ROS2_COMMAND_TOPIC, ROS2_LINK_STATES_TOPIC
 
 #: Topic → ROS 2 type recorded by default.
 TOPICS: dict[str, str] = {
@@ -47,7 +47,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         from rosbags.rosbag2 import StoragePlugin, Writer
 
-        from sracomp.ros.bags import typestore
+        from sracomp.io.bags import typestore
 
         node, args, stop = start_program("sracomp ros2 record", __doc__, DEFAULTS, argv,
                                          plain_node("sracomp_recorder"))  # fmt: skip

@@ -25,8 +25,8 @@ def _start(kind: str, options: list[str], env: dict[str, str]) -> subprocess.Pop
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run driver + node + player (+ recorder) until the motion ends or Ctrl-C."""
+    from sracomp.app.stopping import stop_on_signals
     from sracomp.errors import SracompError
-    from sracomp.live.stopping import stop_on_signals
     from sracomp.ros2.rclio import import_rclpy, loopback_env
 
     p = argparse.ArgumentParser(prog="sracomp ros2 sim", description=__doc__.splitlines()[0])

@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from sracomp.ros.messages import ROS2_COMMAND_TOPIC, TORSO_FRAME
-from sracomp.ros.nodecore import write_joints_log
+from sracomp.app.nodecore import write_joints_log
+from sracomp.io.ros_messages import ROS2_COMMAND_TOPIC, TORSO_FRAME
 
 DEFAULTS: dict[str, Any] = {
     "robot": "gen3lite",

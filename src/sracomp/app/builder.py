@@ -6,12 +6,12 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from sracomp.app.loop import LiveConfig
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.compensation.methods import get_method, method_config
 from sracomp.errors import ConfigError
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
-from sracomp.live.loop import LiveConfig
 
 
 def build_live_controller(

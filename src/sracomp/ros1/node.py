@@ -8,7 +8,7 @@ URDF's order. Homing when the user stands still, a watchdog (no valid torso samp
 (``diagnostic_msgs/DiagnosticArray`` on ``~status``). The same LiveLoop and controller as
 ``sracomp run``.
 
-Run: ``sracomp ros node [options]`` or ``python -m sracomp.ros.node``; every option can also be
+Run: ``sracomp ros node [options]`` or ``python -m sracomp.ros1.node``; every option can also be
 set as a private ROS parameter (``_method:=ours`` on the command line, or ``<param>`` in a
 launch file); an option given on the command line wins.
 """
@@ -23,15 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from sracomp.compensation.command import JointCommand
-from sracomp.live.stopping import stop_on_signals
-from sracomp.ros.messages import (
-    DEFAULT_COMMAND_TOPIC,
-    LINK_STATES_TOPIC,
-    TORSO_FRAME,
-    WORLD_FRAME,
-)
-from sracomp.ros.nodecore import (
+from sracomp.app.nodecore import (
     NODE_DEFAULTS,
     answers_a_sample,
     build_node,
@@ -39,6 +31,14 @@ from sracomp.ros.nodecore import (
     process_age,
     status_values,
     write_steps_log,
+)
+from sracomp.app.stopping import stop_on_signals
+from sracomp.compensation.command import JointCommand
+from sracomp.io.ros_messages import (
+    DEFAULT_COMMAND_TOPIC,
+    LINK_STATES_TOPIC,
+    TORSO_FRAME,
+    WORLD_FRAME,
 )
 
 DEFAULTS: dict[str, Any] = {
@@ -58,7 +58,7 @@ SOURCES = ("tf", "link_states")
 
 def parser() -> argparse.ArgumentParser:
     """The node's options (all also private ROS parameters of the same name)."""
-    from sracomp.ros.rosio import node_options
+    from sracomp.ros1.rosio import node_options
 
     return node_options("sracomp ros node", __doc__, DEFAULTS)
 
@@ -93,10 +93,10 @@ class CommandPublisher:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the node until ROS shuts down."""
+    from sracomp.app.loop import LiveLoop
     from sracomp.errors import ConfigError, SracompError
     from sracomp.io.session_csv import SessionWriter
-    from sracomp.live.loop import LiveLoop
-    from sracomp.ros.rosio import (
+    from sracomp.ros1.rosio import (
         JointStates,
         LinkStatesTorsoSource,
         TfTorsoSource,

@@ -73,7 +73,7 @@ def warm_kernels(
     it took (0 when they were cached)."""
     if not force and kernels_cached(arm):
         return 0.0
-    from sracomp.evaluation.pool import map_items
+    from sracomp.app.pool import map_items
 
     t0 = time.perf_counter()
     say(

@@ -1,4 +1,5 @@
-"""Where numba keeps the compiled kernels of :mod:`sracomp.compensation`: by content, not by path.
+"""Where numba keeps the compiled kernels of :mod:`sracomp.spatial` and
+:mod:`sracomp.compensation`: by content, not by path.
 
 numba's own cache keys a kernel by its source file's path and modification time, and by that
 file only: every new checkout or copy of the same sources compiled again (minutes on two
@@ -6,8 +7,8 @@ cores), and a changed ``solvers.py`` left ``step.py``'s cached pipeline, which c
 stale. Here, unless ``NUMBA_CACHE_DIR`` is set:
 
 * the cache folder is ``$XDG_CACHE_HOME/sracomp/numba/<digest>`` (default ``~/.cache``), the
-  digest a SHA-256 of every ``compensation/*.py`` source: any change starts afresh, any copy of
-  the same sources finds what another compiled;
+  digest a SHA-256 of every ``spatial/*.py`` and ``compensation/*.py`` source: any change
+  starts afresh, any copy of the same sources finds what another compiled;
 * :class:`SourceContentLocator` (given to numba through its ``CACHE_LOCATOR_CLASSES`` setting,
   unless ``NUMBA_CACHE_LOCATOR_CLASSES`` is set) puts this package's kernels in that folder
   under a name free of the checkout's path, and stamps their index with the file's SHA-256
@@ -27,7 +28,9 @@ from pathlib import Path
 import numba
 from numba.core.caching import UserProvidedCacheLocator
 
+#: The folders whose modules hold kernels (this package's and the control step's).
 _HERE = Path(__file__).resolve().parent
+KERNEL_FOLDERS = (_HERE, _HERE.parent / "compensation")
 
 
 class SourceContentLocator(UserProvidedCacheLocator):
@@ -36,7 +39,7 @@ class SourceContentLocator(UserProvidedCacheLocator):
 
     @classmethod
     def from_function(cls, py_func: object, py_file: str) -> SourceContentLocator | None:
-        if Path(py_file).resolve().parent != _HERE:
+        if Path(py_file).resolve().parent not in KERNEL_FOLDERS:
             return None
         return super().from_function(py_func, py_file)
 
@@ -52,8 +55,9 @@ def _configure() -> None:
     if os.environ.get("NUMBA_CACHE_DIR"):
         return
     digest = hashlib.sha256()
-    for src in sorted(_HERE.glob("*.py")):
-        digest.update(src.read_bytes())
+    for folder in KERNEL_FOLDERS:
+        for src in sorted(folder.glob("*.py")):
+            digest.update(src.read_bytes())
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     folder = Path(base) / "sracomp" / "numba" / digest.hexdigest()[:16]
     try:

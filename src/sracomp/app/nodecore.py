@@ -2,7 +2,7 @@
 
 The newest torso sample handed from subscriber callbacks to the live loop (with the checks a
 ROS stamp needs), the newest joint state in the arm's order, the node's controller built from
-its options, and the values of its status message. ``sracomp.ros.rosio`` (rospy) and
+its options, and the values of its status message. ``sracomp.ros1.rosio`` (rospy) and
 ``sracomp.ros2.rclio`` (rclpy) subscribe; everything they receive goes through here.
 """
 
@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from sracomp.io.tftree import TfTree
 from sracomp.motion.trajectory import TorsoSample
-from sracomp.ros.tftree import TfTree
 from sracomp.spatial import FloatArray
 
 #: A torso stamp further than this (s) ahead of the receiving node's ROS clock is refused: the
@@ -139,7 +139,7 @@ class JointStateBuffer:
     def arrived_at(self) -> float:
         """When (``clock``'s s) the state :meth:`latest` last handed out arrived: the live
         loop advances it from there by the commands sent since
-        (:meth:`~sracomp.live.loop.IntegratedArm.rebase`)."""
+        (:meth:`~sracomp.app.loop.IntegratedArm.rebase`)."""
         return self.handed_at
 
 
@@ -160,7 +160,7 @@ def stamp_seconds(stamp: Any) -> float:
 class TfTorso(NewestSample):
     """Torso samples from TF messages: ``torso``'s pose in ``world``, given directly (the ROS 1
     bridge, sracomp's players) or as a tree of segments (the ROS 2 bridge; see
-    :class:`~sracomp.ros.tftree.TfTree`); stamp = the chain's ``header.stamp``. The ROS 1 and
+    :class:`~sracomp.io.tftree.TfTree`); stamp = the chain's ``header.stamp``. The ROS 1 and
     ROS 2 subscribers hand every ``/tf`` and ``/tf_static`` message to :meth:`on_tf`."""
 
     def __init__(
@@ -259,13 +259,13 @@ def build_node(args: argparse.Namespace, say: Callable[[str], None] | None = Non
     ``sracomp run``; the kernels are compiled if numba's cache lacks them (on two cores;
     ``say``, e.g. the node's logger, is told) and warmed at the start posture. Raises
     SracompError."""
+    from sracomp.app.builder import build_live_controller
     from sracomp.compensation.controller import ControllerConfig
     from sracomp.errors import ConfigError
     from sracomp.io.configfile import load_toml, table_keys
     from sracomp.io.posture_cache import working_posture
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount, MountConfig
-    from sracomp.live.builder import build_live_controller
 
     for name in ("rate", "still_time", "timeout", "rehome_after"):
         try:
@@ -298,7 +298,7 @@ def build_node(args: argparse.Namespace, say: Callable[[str], None] | None = Non
         rehome_after=float(args.rehome_after),
     )
     q0 = working_posture(arm, mount).q
-    from sracomp.warm import warm_kernels
+    from sracomp.app.warm import warm_kernels
 
     warm_kernels(arm, say or (lambda _text: None), 2)
     controller.warm_up(q0)  # the kernels load before the first real step, not during it
@@ -322,7 +322,7 @@ def write_json(path: str, data: object) -> str | None:
     (called as a process stops: it never raises)."""
     from pathlib import Path
 
-    from sracomp.evaluation.runs import write_json as write_atomically
+    from sracomp.io.atomic import write_json as write_atomically
 
     try:
         write_atomically(Path(path), data)
@@ -340,7 +340,7 @@ def write_joints_log(path: str, joint_names: Sequence[str], ticks: list[list[flo
 
 def write_steps_log(path: str, summary: Any) -> str | None:
     """A node's ``steps_log``: the EE position held and each running step's times and torso
-    sample (:attr:`~sracomp.live.loop.LiveSummary.step_log`), as JSON (see :func:`write_json`)."""
+    sample (:attr:`~sracomp.app.loop.LiveSummary.step_log`), as JSON (see :func:`write_json`)."""
     return write_json(path, {"home_ee": summary.home_ee, "steps": summary.step_log})
 
 

@@ -2,7 +2,7 @@
 
 A handler only sets a flag; the loop polls it at least every control period, ends, and sends
 its zero ``STOPPED`` command to every output before closing them
-(:meth:`sracomp.live.loop.LiveLoop.stop`). Killed by a signal without this (SIGHUP's default,
+(:meth:`sracomp.app.loop.LiveLoop.stop`). Killed by a signal without this (SIGHUP's default,
 for one), the process would leave the arm's driver with its last non-zero command.
 """
 
@@ -15,8 +15,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from sracomp.app.sinks import CommandSink
 from sracomp.compensation.command import JointCommand
-from sracomp.live.sinks import CommandSink
 
 #: Every signal whose default would end (or suspend) the process and that can be caught:
 #: Ctrl-C, kill, a closed terminal, a closed pipe, Ctrl-\ (SIGQUIT), the user signals, timers

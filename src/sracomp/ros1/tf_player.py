@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from sracomp.ros.messages import BRIDGE_FRAMES, LINK_STATES_TOPIC, TORSO_FRAME, WORLD_FRAME
+from sracomp.io.ros_messages import BRIDGE_FRAMES, LINK_STATES_TOPIC, TORSO_FRAME, WORLD_FRAME
 
 DEFAULTS: dict[str, Any] = {
     "preset": "ud",
@@ -33,7 +33,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from sracomp.errors import SracompError
     from sracomp.io.mvnx import MVN_SEGMENTS, frames_from_trajectory, read_torso
     from sracomp.motion.presets import make_trajectory
-    from sracomp.ros.rosio import (
+    from sracomp.ros1.rosio import (
         import_rospy,
         link_state_classes,
         node_options,

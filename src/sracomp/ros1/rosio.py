@@ -12,9 +12,9 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from sracomp.app.nodecore import JointStateBuffer, LinkStatesTorso, TfTorso
 from sracomp.errors import SracompError
-from sracomp.ros.messages import LINK_STATE_ARRAY_TYPE, LINK_STATE_TYPE, genpy_full_text
-from sracomp.ros.nodecore import JointStateBuffer, LinkStatesTorso, TfTorso
+from sracomp.io.ros_messages import LINK_STATE_ARRAY_TYPE, LINK_STATE_TYPE, genpy_full_text
 from sracomp.spatial import FloatArray
 
 
@@ -42,7 +42,7 @@ def link_state_classes() -> tuple[type, type]:
 
 class TfTorsoSource(TfTorso):
     """Torso samples from ``/tf`` and ``/tf_static`` (rospy; see
-    :class:`~sracomp.ros.nodecore.TfTorso`)."""
+    :class:`~sracomp.app.nodecore.TfTorso`)."""
 
     def __init__(
         self, rospy: Any, world_frame: str, torso_frame: str, clock: Callable[[], float]
@@ -62,7 +62,7 @@ class TfTorsoSource(TfTorso):
 
 class LinkStatesTorsoSource(LinkStatesTorso):
     """Torso samples from ``/xsens/link_states`` (rospy; see
-    :class:`~sracomp.ros.nodecore.LinkStatesTorso`)."""
+    :class:`~sracomp.app.nodecore.LinkStatesTorso`)."""
 
     def __init__(self, rospy: Any, topic: str, torso_link: str, clock: Callable[[], float]) -> None:
         super().__init__(torso_link, clock, ros_now=rospy.get_time)
@@ -74,7 +74,7 @@ class LinkStatesTorsoSource(LinkStatesTorso):
 
 class JointStates(JointStateBuffer):
     """The newest ``sensor_msgs/JointState`` on ``topic`` (see
-    :class:`~sracomp.ros.nodecore.JointStateBuffer`)."""
+    :class:`~sracomp.app.nodecore.JointStateBuffer`)."""
 
     def __init__(
         self,

@@ -25,13 +25,13 @@ from typing import Protocol
 
 import numpy as np
 
+from sracomp.app.safety import InputState, JointResponse, Watchdog, check_stream_rate
+from sracomp.app.sinks import CommandSink, sink_error
 from sracomp.compensation.command import JointCommand
 from sracomp.compensation.controller import INPUT_TIMEOUT, CompensationController, StepStatus
 from sracomp.config import option
 from sracomp.errors import ConfigError, SracompError
 from sracomp.kinematics.reach import ReachShell, ee_targets_in_base
-from sracomp.live.safety import InputState, JointResponse, Watchdog, check_stream_rate
-from sracomp.live.sinks import CommandSink, sink_error
 from sracomp.motion.stillness import STILL_ROTATION_TOLERANCE, StillnessDetector
 from sracomp.motion.trajectory import TorsoSample
 from sracomp.spatial import FloatArray, quat_to_matrix
@@ -366,7 +366,7 @@ class LiveLoop:
 
     def _joints_answer(self, t: float, q_meas: FloatArray, now: float) -> bool:
         """With measured joints: False (and the arm held) while they do not follow the
-        commands (:class:`~sracomp.live.safety.JointResponse`), until the readings move again;
+        commands (:class:`~sracomp.app.safety.JointResponse`), until the readings move again;
         then the loop re-homes."""
         if self._frozen_q is not None:
             if np.any(np.abs(q_meas - self._frozen_q) > 1e-6):

@@ -20,8 +20,7 @@ import numpy as np
 
 from sracomp.errors import SracompError, TrajectoryError
 from sracomp.io.mvnx import MVN_SEGMENTS
-from sracomp.motion.trajectory import TorsoTrajectory, check_samples
-from sracomp.ros.messages import (
+from sracomp.io.ros_messages import (
     BRIDGE2_PACKAGE,
     BRIDGE2_PARENT_INDEX,
     BRIDGE_LINKS,
@@ -34,7 +33,8 @@ from sracomp.ros.messages import (
     TORSO_FRAME,
     WORLD_FRAME,
 )
-from sracomp.ros.tftree import TfTree, relative_to_parents
+from sracomp.io.tftree import TfTree, relative_to_parents
+from sracomp.motion.trajectory import TorsoTrajectory, check_samples
 from sracomp.sim.kinematic import SimulationResult
 
 BAG_SUFFIXES = (".bag", ".db3", ".mcap")
@@ -138,7 +138,7 @@ def read_bag_torso(
     ``source`` is ``tf``, ``link_states`` or ``auto`` (TF when the bag's tree connects
     ``world_frame`` to ``torso_frame``, else link states). TF may hold the transform directly
     (the ROS 1 bridge) or as a tree of segments relative to their parents (the ROS 2 bridge):
-    the chain is composed (:class:`~sracomp.ros.tftree.TfTree`). Link states come from
+    the chain is composed (:class:`~sracomp.io.tftree.TfTree`). Link states come from
     ``link_states_topic`` or, when the bag lacks it, from every LinkStateArray topic it has;
     ``torso_frame`` names the link state's frame id (``skeleton_t8`` matches a link state
     called ``skeleton_t8`` or ``t8``). An error lists the topics and frames the bag holds.

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from sracomp.ros.messages import DEFAULT_COMMAND_TOPIC, TORSO_FRAME
-from sracomp.ros.nodecore import write_joints_log
+from sracomp.app.nodecore import write_joints_log
+from sracomp.io.ros_messages import DEFAULT_COMMAND_TOPIC, TORSO_FRAME
 
 DEFAULTS: dict[str, Any] = {
     "robot": "gen3lite",
@@ -45,7 +45,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from sracomp.io.posture_cache import working_posture
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount
-    from sracomp.ros.rosio import import_rospy, node_options, start_node, transform_msg
+    from sracomp.ros1.rosio import import_rospy, node_options, start_node, transform_msg
     from sracomp.spatial import matrix_to_quat
 
     rospy = import_rospy()
