@@ -102,3 +102,65 @@ def test_the_forward_controllers_parameters_are_judged_against_the_arm():
     )
     assert controller_node_of("/arm/fvc/commands") == "/arm/fvc"
     assert controller_node_of("/cmd_vel") is None and controller_node_of("/commands") is None
+
+
+def _node_args(**given: object) -> argparse.Namespace:
+    return argparse.Namespace(**{**NODE_DEFAULTS, **given})
+
+
+def test_a_node_takes_every_robot_option_run_takes(tmp_path):
+    """--velocity-limit, --q0, --target, --mount-offset and --config's [mount] reach the node's
+    arm, mount and posture, as they reach run's (the one builder)."""
+    from sracomp.app.options import RobotOptions
+    from sracomp.app.setup import build_setup, mount_of
+    from sracomp.kinematics.mount import Mount
+
+    config = tmp_path / "mount.toml"
+    config.write_text("[mount]\nside = \"right\"\np_hb = [0.02, -0.20, 0.30]\n"
+                      "q_hb = [0.7071067811865476, 0.0, 0.0, 0.7071067811865476]\n")  # fmt: skip
+    q0 = "0.1,0.5,2.0,0.2,0.3,0.1"
+    node = build_node(_node_args(velocity_limit="0.5", q0=q0, config=str(config),
+                                 mount_offset="0.01,0,0"))  # fmt: skip
+    assert np.allclose(node.arm.limits.velocity, 0.5)
+    assert np.allclose(node.q0, [float(x) for x in q0.split(",")])
+    assert np.allclose(node.mount.p_hb, [0.03, -0.20, 0.30])  # the file's, shifted
+    assert not np.allclose(node.mount.r_hb, Mount.preset("right").r_hb)
+    options = RobotOptions(config=str(config), mount_offset="0.01,0,0")
+    assert np.allclose(mount_of(options).p_hb, node.mount.p_hb)
+    with pytest.raises(ConfigError, match="exceeds the URDF's limit"):
+        build_node(_node_args(velocity_limit="99"))
+    with pytest.raises(ConfigError, match="inside the wearer's torso"):
+        build_node(_node_args(target="0,0,0"))
+    target = build_setup(RobotOptions(target="0.35,-0.1,0.1"), warm=False)
+    assert target.posture is not None
+
+
+def test_a_simulated_driver_builds_the_nodes_mount_and_posture(tmp_path):
+    from sracomp.app.nodecore import driver_setup
+
+    config = tmp_path / "mount.toml"
+    config.write_text("[mount]\nside = \"right\"\np_hb = [0.02, -0.20, 0.30]\n"
+                      "q_hb = [0.7071067811865476, 0.0, 0.0, 0.7071067811865476]\n")  # fmt: skip
+    given = {"config": str(config), "mount_offset": "0,0.01,0"}
+    node = build_node(_node_args(**given))
+    driver = driver_setup(_node_args(**given, command_timeout=0.2), lambda _text: None)
+    assert np.array_equal(driver.mount.p_hb, node.mount.p_hb)
+    assert np.array_equal(driver.mount.r_hb, node.mount.r_hb)
+    assert np.array_equal(driver.q0, node.q0)
+    with pytest.raises(ConfigError, match="command_timeout must be a finite number > 0"):
+        driver_setup(_node_args(command_timeout=0.0), lambda _text: None)
+
+
+def test_every_option_of_every_ros_program_has_a_help_line():
+    import importlib
+
+    from sracomp.app.nodecore import OPTION_HELP, option_parser
+
+    programs = ["ros1.node", "ros1.sim_driver", "ros1.tf_player", "ros2.node",
+                "ros2.sim_driver", "ros2.player", "ros2.record"]  # fmt: skip
+    for name in programs:
+        module = importlib.import_module(f"sracomp.{name}")
+        missing = [k for k in module.DEFAULTS if not OPTION_HELP.get(k)]
+        assert not missing, f"{name}: no help for {missing}"
+        text = option_parser(name, module.__doc__, module.DEFAULTS).format_help()
+        assert "(default:" in text

@@ -27,6 +27,7 @@ import numpy as np
 
 from sracomp.app.safety import InputState, JointResponse, Watchdog, check_stream_rate
 from sracomp.app.sinks import CommandSink, sink_error
+from sracomp.app.states import LoopState
 from sracomp.compensation.command import JointCommand
 from sracomp.compensation.controller import INPUT_TIMEOUT, CompensationController, StepStatus
 from sracomp.config import option
@@ -302,7 +303,7 @@ class LiveLoop:
         self.response = JointResponse()
         self._frozen_q: FloatArray | None = None  # joints that did not answer, until they move
         self.summary = LiveSummary()
-        self.state = "WAITING_STILL"
+        self.state = LoopState.WAITING_STILL
         self._seq = 0
         self._zero = np.zeros(controller.n)
         self._last_hold_at = -math.inf
@@ -358,7 +359,7 @@ class LiveLoop:
 
     # ------------------------------------------------------------------ events
     def _start_waiting(self, why: str) -> None:
-        self.state = "WAITING_STILL"
+        self.state = LoopState.WAITING_STILL
         self.controller.home = None
         self.still.reset()
         self.response.reset()
@@ -373,7 +374,7 @@ class LiveLoop:
                 self._frozen_q = None
                 self._start_waiting("the joint readings move again: waiting to re-home")
                 return False
-            self._hold_keepalive(t, "JOINTS_NOT_ANSWERING", "the joints do not follow the "
+            self._hold_keepalive(t, LoopState.JOINTS_NOT_ANSWERING, "the joints do not follow the "
                                  "commands: holding", now)  # fmt: skip
             return False
         bad = self.response.check(now, q_meas, self.arm.command)
@@ -386,7 +387,7 @@ class LiveLoop:
             f"{self.response.window:g} s (a frozen joint state, or a driver not listening): "
             "stopping until the readings move"
         )
-        self._hold(t, "JOINTS_NOT_ANSWERING", reason, now)
+        self._hold(t, LoopState.JOINTS_NOT_ANSWERING, reason, now)
         self._say(reason)
         return False
 
@@ -419,7 +420,7 @@ class LiveLoop:
             if newer is None:
                 break
             self.summary.samples += 1
-            if self.state == "WAITING_STILL":
+            if self.state == LoopState.WAITING_STILL:
                 if sample.is_valid():
                     self.still.add(sample)
             else:
@@ -445,20 +446,20 @@ class LiveLoop:
             # the joints when the torso was where the sample says (its arrival)
             self._on_sample(sample, self.arm.q_at(arrival), arrival)
         if q_meas is None:
-            self._hold(sample.t, "WAITING_JOINTS", "no joint state received yet", now)
+            self._hold(sample.t, LoopState.WAITING_JOINTS, "no joint state received yet", now)
             return
         restarts = self._restarts()
         if restarts != self._restart_count:
             self._restart_count = restarts
-            if self.state == "RUNNING":
+            if self.state == LoopState.RUNNING:
                 self._start_waiting("the sender restarted: waiting to re-home")
-        if self.state == "WAITING_STILL":
+        if self.state == LoopState.WAITING_STILL:
             if sample.is_valid():
                 self.watchdog.feed(now)
                 if self.still.add(sample):
                     check_stream_rate(self.still.interval(), self.controller.config.dt)
                     self.controller.reset(self.still.home_sample(), q_meas, arrival, last=sample)
-                    self.state = "RUNNING"
+                    self.state = LoopState.RUNNING
                     self.summary.homings += 1
                     self._stale_announced = False
                     self._q_home = self.arm.q.copy()
@@ -467,7 +468,7 @@ class LiveLoop:
                     self._home_p = sample.p.copy()
                     self._reach_warned = False
                     self._say(f"homed after {self.config.still_time:g} s standing still")
-                    self._emit(sample.t, self._zero, "HOMED", "", now)
+                    self._emit(sample.t, self._zero, LoopState.HOMED, "", now)
                     return
             reason = (
                 f"waiting for the user to stand still ({self.still.still_for():.1f} of "
@@ -481,7 +482,7 @@ class LiveLoop:
                 )
                 if self.still.stuck == STUCK_SAMPLES:
                     self._say(reason)
-            self._hold(sample.t, "WAITING_STILL", reason, now)
+            self._hold(sample.t, LoopState.WAITING_STILL, reason, now)
             return
         if (
             self._joints is not None
@@ -494,7 +495,7 @@ class LiveLoop:
         if status & StepStatus.REHOME_REQUIRED:
             self.summary.rejected += 1
             self.summary.rehomes_required += 1
-            self._emit(sample.t, qdot, "REHOMING", "implausible torso jump persisted", now,
+            self._emit(sample.t, qdot, LoopState.REHOMING, "implausible torso jump persisted", now,
                        hold=True)  # fmt: skip
             self._start_waiting(
                 "the torso sample stayed implausibly far from the last accepted one for "
@@ -505,7 +506,7 @@ class LiveLoop:
         if status.halted:
             self.summary.rejected += 1
             reason = f"sample rejected ({status.name})"
-            self._emit(sample.t, qdot, status.name or "HALTED", reason, now, hold=True)
+            self._emit(sample.t, qdot, status.name or LoopState.HALTED, reason, now, hold=True)
             return
         self.watchdog.feed(now)
         self._check_reach(sample)
@@ -538,8 +539,8 @@ class LiveLoop:
         """A sample that arrived ``age`` s ago, more than the timeout: the loop is behind its
         input (a flood, a stall), so the command in force is as old: hold the arm at once."""
         self.arm.advance(now)
-        if self.state != "RUNNING":
-            self._hold_keepalive(sample.t, "WAITING_STILL", "stale torso samples", now)
+        if self.state != LoopState.RUNNING:
+            self._hold_keepalive(sample.t, LoopState.WAITING_STILL, "stale torso samples", now)
             return
         reason = (
             f"torso sample arrived {1000 * age:.0f} ms ago "
@@ -567,10 +568,10 @@ class LiveLoop:
             self._stale_announced = True
             self._stale_zeroed = False
             self.summary.stale_events += 1
-            self._hold(t, "STALE_INPUT", reason, now)
+            self._hold(t, LoopState.STALE_INPUT, reason, now)
             self._say(reason)
         else:
-            self._hold_keepalive(t, "STALE_INPUT", reason, now)
+            self._hold_keepalive(t, LoopState.STALE_INPUT, reason, now)
         if not self._stale_zeroed and not np.any(self.arm.command):
             self._stale_zeroed = True
             self.summary.stale_reactions.append(now - (self.watchdog.last_valid or now))
@@ -599,10 +600,10 @@ class LiveLoop:
         self.arm.advance(now)
         state = self.watchdog.state(now)
         t = self.controller.home.t0 if self.controller.home is not None else 0.0
-        if self.state == "RUNNING":
+        if self.state == LoopState.RUNNING:
             if state is InputState.LOST:
                 self.summary.stale_events += not self._stale_announced
-                self._hold(t, "REHOMING", "input lost: re-homing required", now)
+                self._hold(t, LoopState.REHOMING, "input lost: re-homing required", now)
                 self._start_waiting(
                     f"no valid torso sample for more than {self.config.rehome_after:g} s: "
                     "waiting for the user to stand still to re-home"
@@ -616,18 +617,18 @@ class LiveLoop:
                 )
                 self._hold_stale(t, reason, now)
             elif now >= self._repeat_at() - 1e-9:
-                self._emit(t, self.arm.command, "REPEATED", "no new torso sample for "
+                self._emit(t, self.arm.command, LoopState.REPEATED, "no new torso sample for "
                            f"{1000 * (now - self._last_emit_at):.0f} ms: the command in force "
                            "again", now)  # fmt: skip
         else:
-            self._hold_keepalive(t, "WAITING_STILL", "waiting for torso samples", now)
+            self._hold_keepalive(t, LoopState.WAITING_STILL, "waiting for torso samples", now)
 
     def next_wait(self, now: float) -> float:
         """How long the next poll may block (s)."""
         # the next keepalive zero is due one keepalive period after the last one
         wait = max(0.0, self._last_hold_at + self.config.keepalive - now)
         if (
-            self.state == "RUNNING"
+            self.state == LoopState.RUNNING
             and not self._stale_announced
             and self.watchdog.state(now) is InputState.FRESH
         ):
@@ -713,9 +714,9 @@ class LiveLoop:
             qdot = self.controller.brake()
             if not np.any(qdot):
                 break
-            send(qdot, "STOPPING", "loop stopping: decelerating at the acceleration limits")
+            send(qdot, LoopState.STOPPING, "loop stopping: decelerating at the acceleration limits")
             self._sleep(self.config.keepalive)
-        send(self._zero, "STOPPED", "loop stopped")
+        send(self._zero, LoopState.STOPPED, "loop stopped")
         for sink in self.sinks:
             try:
                 sink.close()

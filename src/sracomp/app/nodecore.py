@@ -18,6 +18,9 @@ from typing import Any
 
 import numpy as np
 
+from sracomp.app.loop import LiveConfig
+from sracomp.app.options import RobotOptions, option_help, robot_defaults
+from sracomp.config import field_default
 from sracomp.io.tftree import TfTree
 from sracomp.motion.trajectory import TorsoSample
 from sracomp.spatial import FloatArray
@@ -27,19 +30,52 @@ from sracomp.spatial import FloatArray
 #: make every later, true sample look old and be dropped, and the node would never re-home).
 FUTURE_TOLERANCE = 0.5
 
-#: Options every compensation node has (ROS 1: private parameters; ROS 2: parameters).
+#: Options every compensation node has (ROS 1: private parameters; ROS 2: parameters): the
+#: robot options of ``sracomp run`` (:class:`~sracomp.app.options.RobotOptions`), the method,
+#: the stream's rate and the live loop's times (their defaults :class:`LiveConfig`'s).
 NODE_DEFAULTS: dict[str, Any] = {
-    "robot": "gen3lite",
-    "base_frame": "",
-    "ee_frame": "",
-    "mount": "right",
+    **robot_defaults(),
     "method": "rjm",
-    "config": "",
     "rate": 120.0,
-    "still_time": 1.0,
-    "timeout": 0.1,
-    "rehome_after": 2.0,
-    "steps_log": "",  # a JSON file: each step's times and torso sample, the EE held (benchmarks)
+    "still_time": field_default(LiveConfig, "still_time"),
+    "timeout": field_default(LiveConfig, "timeout"),
+    "rehome_after": field_default(LiveConfig, "rehome_after"),
+    "steps_log": "",
+}
+
+#: One help line per option name of every ROS program (node, driver, player, recorder), for
+#: their ``--help``; the robot options' and the live loop's come from their declarations.
+OPTION_HELP: dict[str, str] = {
+    **option_help(RobotOptions),
+    **{k: v for k, v in option_help(LiveConfig).items() if k in NODE_DEFAULTS},
+    "method": "compensation method (sracomp info describes them; not the oracle)",
+    "rate": "Hz: the node's torso stream (one control period per sample), the driver's "
+    "joint-state ticks, the player's messages",
+    "steps_log": "a JSON file: each step's times and torso sample, the EE held (benchmarks)",
+    "source": "where the torso pose comes from: tf | link_states (| pose, ROS 2)",
+    "world_frame": "TF frame the torso pose is measured in",
+    "torso_frame": "TF frame of the torso (T8) the arm is mounted on",
+    "link_states_topic": "the MVN bridge's LinkStateArray topic",
+    "pose_topic": "a geometry_msgs/PoseStamped topic of the torso (source pose)",
+    "joint_states_topic": "the arm's sensor_msgs/JointState topic",
+    "command_topic": "the velocity controller's Float64MultiArray command topic",
+    "controller_joints": "the forward controller's joints, comma-separated (checked against "
+    "the arm's; default: asked of the controller)",
+    "autostart": "start compensating without waiting for the start service",
+    "session": "FILE.csv: record a mount-calibration session (torso + joint states)",
+    "session_tracker_frame": "TF frame of a tracked EE marker: adds ee_x, ee_y, ee_z",
+    "session_tracker_world": "the tracker's world frame (default: world_frame)",
+    "tf_rate": "how often the driver broadcasts the EE on TF (Hz)",
+    "command_timeout": "a command older than this (s) counts as zero, as ros_control's do",
+    "joints_log": "a JSON file: the driver's joints at every tick (time.monotonic s, rad)",
+    "out": "the MCAP bag to write",
+    "duration": "stop after this long (s; 0: until stopped, or the motion's own length)",
+    "preset": "the torso motion to play (a preset name) when no recording is given",
+    "recording": "a recording to play (MVNX, CSV, BVH, C3D or bag: what sracomp replay reads)",
+    "mvnx": "an MVNX recording to play instead of the preset",
+    "tf_shape": "tree (the bridge's segment tree) or flat (world → torso directly)",
+    "link_states": "also publish the bridge's LinkStateArray",
+    "loop": "play the motion again and again",
 }
 
 
@@ -253,56 +289,78 @@ class NodeSetup:
     q0: FloatArray
 
 
-def build_node(args: argparse.Namespace, say: Callable[[str], None] | None = None) -> NodeSetup:
-    """The controller a node runs, from its options (``robot``, ``mount``, ``method``,
-    ``config``, ``rate``, ``still_time``, ``timeout``, ``rehome_after``): the same builder as
-    ``sracomp run``; the kernels are compiled if numba's cache lacks them (on two cores;
-    ``say``, e.g. the node's logger, is told) and warmed at the start posture. Raises
-    SracompError."""
-    from sracomp.app.builder import build_live_controller
-    from sracomp.compensation.controller import ControllerConfig
-    from sracomp.errors import ConfigError
-    from sracomp.io.configfile import load_toml, table_keys
-    from sracomp.io.posture_cache import working_posture
-    from sracomp.kinematics.arm import ArmModel
-    from sracomp.kinematics.mount import Mount, MountConfig
+def option_parser(prog: str, doc: str | None, defaults: dict[str, Any]) -> argparse.ArgumentParser:
+    """The command line of a ROS program (ROS 1 or ROS 2): one option per parameter, with its
+    help line (:data:`OPTION_HELP`) and default; a bool is ``--name`` / ``--no-name``. Every
+    option is left unset (None) so that a ROS parameter can fill it (see the front ends'
+    ``start_node`` / ``start_program``), then its default."""
+    from sracomp.config import format_value
 
-    for name in ("rate", "still_time", "timeout", "rehome_after"):
+    p = argparse.ArgumentParser(prog=prog, description=(doc or "").splitlines()[0])
+    for name, default in defaults.items():
+        flag = f"--{name.replace('_', '-')}"
+        shown = format_value(default) if default != "" else "unset"
+        text = f"{OPTION_HELP.get(name, '')} (default: {shown})".strip().replace("%", "%%")
+        if isinstance(default, bool):
+            p.add_argument(flag, dest=name, action=argparse.BooleanOptionalAction, default=None,
+                           help=text)  # fmt: skip
+        else:
+            p.add_argument(flag, dest=name, default=None, type=type(default), help=text)
+    return p
+
+
+def check_positive(args: argparse.Namespace, names: Sequence[str]) -> None:
+    """Each option of ``names`` must be a finite number > 0 (a node's or driver's rates and
+    times); a ConfigError naming the first that is not."""
+    from sracomp.errors import ConfigError
+
+    for name in names:
         try:
             value = float(getattr(args, name))
         except (TypeError, ValueError):
             raise ConfigError(f"{name} must be a number, not {getattr(args, name)!r}") from None
         if not (math.isfinite(value) and value > 0.0):
             raise ConfigError(f"{name} must be a finite number > 0, not {value!r}")
-    for name in ("robot", "mount", "method", "config", "base_frame", "ee_frame"):
-        if not isinstance(getattr(args, name), str):
-            raise ConfigError(f"{name} must be a string, not {getattr(args, name)!r}")
-    arm = ArmModel.load(args.robot, args.base_frame or None, args.ee_frame or None)
-    mount = Mount.preset(args.mount)
-    base, pinned = ControllerConfig(), frozenset[str]()
-    if args.config:
-        tables = load_toml(args.config, {"controller": ControllerConfig, "mount": MountConfig})
-        base = tables.get("controller", base)
-        if "mount" in tables:  # a calibration (sracomp calibrate) replaces the preset
-            mount = tables["mount"].mount()
-        pinned = table_keys(args.config, "controller")
+
+
+def driver_setup(args: argparse.Namespace, say: Callable[[str], None]) -> Any:
+    """A simulated driver's arm, mount and start posture from the node's robot options (the
+    one builder: the same mount and posture as the node given the same options; no kernels
+    compiled) after checking its ``rate`` and ``command_timeout``. Raises SracompError."""
+    from sracomp.app.setup import build_setup
+
+    rates = ("rate", "command_timeout", "tf_rate")
+    check_positive(args, [name for name in rates if hasattr(args, name)])
+    return build_setup(RobotOptions.from_namespace(args), None, say, warm=False)
+
+
+def build_node(args: argparse.Namespace, say: Callable[[str], None] | None = None) -> NodeSetup:
+    """The controller a node runs, from its options (the robot options of ``sracomp run``,
+    ``method``, ``rate``, ``still_time``, ``timeout``, ``rehome_after``): the one builder,
+    :func:`sracomp.app.setup.build_setup`, and the live controller of ``sracomp run``; the
+    kernels are compiled if numba's cache lacks them (on two cores; ``say``, e.g. the node's
+    logger, is told) and warmed at the start posture. Raises SracompError."""
+    from sracomp.app.builder import build_live_controller
+    from sracomp.app.setup import build_setup
+    from sracomp.errors import ConfigError
+
+    check_positive(args, ("rate", "still_time", "timeout", "rehome_after"))
+    if not isinstance(args.method, str):
+        raise ConfigError(f"method must be a string, not {args.method!r}")
+    setup = build_setup(RobotOptions.from_namespace(args), None, say or (lambda _text: None))
     controller, live = build_live_controller(
-        arm,
-        mount,
+        setup.arm,
+        setup.mount,
         args.method,
         float(args.rate),
-        base,
-        pinned,
+        setup.controller,
+        setup.pinned,
         still_time=float(args.still_time),
         timeout=float(args.timeout),
         rehome_after=float(args.rehome_after),
     )
-    q0 = working_posture(arm, mount).q
-    from sracomp.app.warm import warm_kernels
-
-    warm_kernels(arm, say or (lambda _text: None), 2)
-    controller.warm_up(q0)  # the kernels load before the first real step, not during it
-    return NodeSetup(arm, mount, controller, live, q0)
+    controller.warm_up(setup.q0)  # the kernels load before the first real step, not during it
+    return NodeSetup(setup.arm, setup.mount, controller, live, setup.q0)
 
 
 def process_age() -> float:

@@ -4,16 +4,22 @@ base controller config (:class:`Setup`), the one record every front end builds."
 from __future__ import annotations
 
 import functools
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
+from sracomp.app.options import RobotOptions, float_list
 from sracomp.compensation.controller import ControllerConfig
-from sracomp.errors import RobotModelError
+from sracomp.errors import ConfigError, RobotModelError
+from sracomp.io.configfile import load_toml, table_keys
 from sracomp.io.posture_cache import working_posture
 from sracomp.kinematics.arm import ArmModel
-from sracomp.kinematics.mount import Mount
-from sracomp.kinematics.posture import PostureReport, posture_report
+from sracomp.kinematics.mount import Mount, MountConfig
+from sracomp.kinematics.posture import TORSO_BOX, PostureReport, posture_report, torso_contains
 from sracomp.kinematics.reach import ReachReport, ReachShell
+from sracomp.sim.conditions import Conditions
 from sracomp.spatial import FloatArray
 
 
@@ -72,3 +78,107 @@ class Setup:
         """Reach reports by motion and homing instant: every method run on one motion homes
         at the same instant on the same true pose, so the pose IK runs once for all of them."""
         return {}
+
+
+#: The tables a ``--config`` file may hold (the builder reads ``[controller]`` and ``[mount]``;
+#: the simulation commands also ``[conditions]``).
+CONFIG_TABLES = {"controller": ControllerConfig, "conditions": Conditions, "mount": MountConfig}
+
+
+def config_mount(path: str, default: Mount) -> Mount:
+    """The ``[mount]`` of config file ``path`` (a calibration), else ``default``."""
+    if not path:
+        return default
+    table = load_toml(path, CONFIG_TABLES).get("mount")
+    return default if table is None else table.mount()
+
+
+def mount_of(options: RobotOptions) -> Mount:
+    """The mount of ``options``: the shoulder preset, replaced by the config file's
+    ``[mount]`` table, shifted by ``mount_offset`` (m, in Σ_H)."""
+    offset = float_list(options.mount_offset, 3, "--mount-offset") if options.mount_offset else 0
+    mount = config_mount(options.config, Mount.preset(options.mount))
+    return Mount(mount.p_hb + np.asarray(offset, dtype=np.float64), mount.r_hb, mount.side)
+
+
+def controller_of(options: RobotOptions) -> tuple[ControllerConfig, frozenset[str]]:
+    """The config file's ``[controller]`` (else the defaults) and the keys it sets (they win
+    over a method's own settings)."""
+    if not options.config:
+        return ControllerConfig(), frozenset()
+    table = load_toml(options.config, CONFIG_TABLES).get("controller", ControllerConfig())
+    return table, table_keys(options.config, "controller")
+
+
+def arm_of(options: RobotOptions, say: Callable[[str], None]) -> ArmModel:
+    """The arm of ``options`` with its ``velocity_limit`` (never above the URDF's unless
+    ``allow_above_urdf``); ``say`` is told the loader's notes."""
+    arm = ArmModel.load(options.robot, options.base_frame or None, options.ee_frame or None)
+    for note in arm.notes:  # e.g. the gripper joints it locked
+        say(f"note: {note}")
+    if not options.velocity_limit:
+        return arm
+    values = float_list(options.velocity_limit, None, "--velocity-limit")
+    urdf = arm.limits.velocity
+    limited = arm.with_limits(velocity=float(values[0]) if values.size == 1 else values)
+    above = limited.limits.velocity > urdf + 1e-12
+    if np.any(above) and not options.allow_above_urdf:
+        j = int(np.argmax(above))
+        raise ConfigError(
+            f"--velocity-limit {options.velocity_limit} exceeds the URDF's limit of joint "
+            f"{arm.joint_names[j]} ({urdf[j]:g} rad/s); the arm's own limits are the most "
+            "it may be commanded (--allow-above-urdf if you know the drive allows more)"
+        )
+    return limited
+
+
+def target_of(options: RobotOptions) -> FloatArray | None:
+    """The EE working target (m, Σ_H), refused inside the wearer's torso; None: the default."""
+    if not options.target:
+        return None
+    target = float_list(options.target, 3, "--target")
+    if torso_contains(target):
+        raise ConfigError(
+            f"--target {options.target} lies inside the wearer's torso (x {TORSO_BOX[0]}, y "
+            f"{TORSO_BOX[1]}, z {TORSO_BOX[2]} m in the T8 frame): the EE would be held in "
+            "the body; give a point in front of the chest"
+        )
+    return target
+
+
+def build_setup(
+    options: RobotOptions,
+    controller: ControllerConfig | None = None,
+    say: Callable[[str], None] | None = None,
+    *,
+    warm: bool = True,
+) -> Setup:
+    """The one builder of every front end: arm, mount, working posture and base controller
+    config from ``options`` (``controller``: already loaded, e.g. with the CLI's condition
+    sets; default: the config file's ``[controller]``). ``say`` (default: stderr) is told of a
+    posture search, a poorly conditioned posture and the kernels' compilation (``warm``:
+    compile them for this arm if numba's cache does not hold them,
+    :func:`sracomp.app.warm.warm_kernels`). Raises SracompError (one line, naming the option).
+    """
+    say = say or (lambda text: print(text, file=sys.stderr, flush=True))
+    arm = arm_of(options, say)
+    mount = mount_of(options)
+    q0 = None
+    if options.q0:
+        q0 = float_list(options.q0, arm.n, "--q0")
+        if not arm.limits.within(q0):
+            raise ConfigError("--q0 lies outside the arm's joint limits")
+    base, pinned = controller_of(options)
+    setup = Setup.create(arm, mount, q0, controller or base, pinned, target=target_of(options),
+                         progress=say)  # fmt: skip
+    if setup.posture is not None and setup.posture.note:  # another target, a smaller margin
+        say(f"note: {setup.posture.note}")
+    warning = setup.posture.warning() if setup.posture is not None else None
+    if warning:
+        say(warning)
+    if warm:  # the first run after an install compiles the step's kernels: on two cores, said
+        from sracomp.app.pool import default_workers
+        from sracomp.app.warm import warm_kernels
+
+        warm_kernels(setup.arm, say, min(2, default_workers()))
+    return setup

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from sracomp.app.sinks import CommandSink
+from sracomp.app.states import LoopState
 from sracomp.compensation.command import JointCommand
 
 #: Every signal whose default would end (or suspend) the process and that can be caught:
@@ -58,7 +59,8 @@ class ZeroAtExit:
         if not self.armed:
             return
         self.armed = False
-        cmd = JointCommand(0, 0.0, np.zeros_like(self.q), "STOPPED", "process exiting", self.q)
+        cmd = JointCommand(0, 0.0, np.zeros_like(self.q), LoopState.STOPPED, "process exiting",
+                           self.q)  # fmt: skip
         for sink in self.sinks:
             with contextlib.suppress(Exception):  # the others still get theirs
                 sink.write(cmd)

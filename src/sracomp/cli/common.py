@@ -7,17 +7,15 @@ import sys
 from collections.abc import Callable
 from typing import NoReturn
 
-import numpy as np
-
-from sracomp.app.setup import Setup
+from sracomp.app import setup as app_setup
+from sracomp.app.options import RobotOptions, add_robot_arguments, csv_list
+from sracomp.app.setup import CONFIG_TABLES, Setup, mount_of
 from sracomp.compensation.controller import ControllerConfig
 from sracomp.compensation.methods import METHOD_SPECS
 from sracomp.config import format_value
 from sracomp.errors import ConfigError, UnknownNameError
-from sracomp.io.configfile import load_toml, table_keys
-from sracomp.kinematics.arm import ArmModel
-from sracomp.kinematics.mount import Mount, MountConfig
-from sracomp.kinematics.posture import TORSO_BOX, torso_contains
+from sracomp.io.configfile import load_toml
+from sracomp.kinematics.mount import Mount
 from sracomp.sim.conditions import CONDITIONS, Conditions
 
 
@@ -100,73 +98,11 @@ def seed(text: str) -> int:
     return value
 
 
-def csv_list(text: str) -> list[str]:
-    """``"a,b , c"`` → ``["a", "b", "c"]`` (empty items dropped)."""
-    return [item.strip() for item in text.split(",") if item.strip()]
-
-
-def float_list(text: str, n: int | None = None, label: str = "value") -> np.ndarray:
-    """Comma-separated floats, optionally exactly ``n`` of them."""
-    try:
-        values = np.array([float(x) for x in csv_list(text)])
-    except ValueError:
-        raise ConfigError(f"{label} must be comma-separated numbers, got {text!r}") from None
-    if n is not None and values.shape != (n,):
-        raise ConfigError(f"{label} needs {n} comma-separated numbers, got {text!r}")
-    if not np.all(np.isfinite(values)):
-        raise ConfigError(f"{label} must be finite, got {text!r}")
-    return values
-
-
 def add_robot_options(p: argparse.ArgumentParser) -> None:
-    """--robot, --base-frame, --ee-frame, --mount, --mount-offset, --velocity-limit, --q0,
-    --config."""
-    g = p.add_argument_group("arm and mount")
-    g.add_argument(
-        "--robot",
-        default="gen3lite",
-        help="built-in arm (gen3lite, panda) or a URDF path",
-    )
-    g.add_argument("--base-frame", help="URDF link used as the arm base frame Σ_B")
-    g.add_argument("--ee-frame", help="URDF link used as the end-effector frame Σ_E")
-    g.add_argument(
-        "--mount",
-        choices=("right", "left"),
-        default="right",
-        help="shoulder the arm is worn on",
-    )
-    g.add_argument(
-        "--mount-offset",
-        metavar="DX,DY,DZ",
-        help="shift of the arm base from the shoulder preset, in the torso frame (m)",
-    )
-    g.add_argument(
-        "--velocity-limit",
-        metavar="V[,V...]",
-        help="joint speed limit(s) in rad/s replacing the URDF's (one for all, or one per joint)",
-    )
-    g.add_argument(
-        "--allow-above-urdf",
-        action="store_true",
-        help="let --velocity-limit exceed the URDF's joint speed limits (refused otherwise)",
-    )
-    g.add_argument(
-        "--target",
-        metavar="X,Y,Z",
-        help="EE working target in the torso frame (m; default: 0.40 m in front of the chest, "
-        "half-way to the midline)",
-    )
-    g.add_argument(
-        "--q0",
-        metavar="Q1,Q2,...",
-        help="working configuration (rad) (default: searched for the arm, mount and target)",
-    )
-    g.add_argument(
-        "--config",
-        metavar="FILE.toml",
-        help="TOML file with [controller], [conditions] and/or [mount] tables (sracomp "
-        "calibrate writes [mount]: it replaces --mount)",
-    )
+    """--robot, --base-frame, --ee-frame, --mount, --mount-offset, --velocity-limit,
+    --allow-above-urdf, --target, --q0, --config (:class:`~sracomp.app.options.RobotOptions`:
+    the same options every ROS node and driver takes)."""
+    add_robot_arguments(p)
 
 
 def add_engine_options(p: argparse.ArgumentParser, *, several: bool = False) -> None:
@@ -246,24 +182,9 @@ def method_help(live: bool = False) -> str:
     return f"{', '.join(names)} (sracomp info describes them)"
 
 
-#: The tables a ``--config`` file may hold.
-CONFIG_TABLES = {"controller": ControllerConfig, "conditions": Conditions, "mount": MountConfig}
-
-
-def config_mount(path: str | None, default: Mount) -> Mount:
-    """The ``[mount]`` of config file ``path`` (a calibration), else ``default``."""
-    if not path:
-        return default
-    table = load_toml(path, CONFIG_TABLES).get("mount")
-    return default if table is None else table.mount()
-
-
 def mount_from_args(args: argparse.Namespace) -> Mount:
-    """The mount of --mount, replaced by a --config file's [mount] table, shifted by
-    --mount-offset (m, in Σ_H)."""
-    offset = float_list(args.mount_offset, 3, "--mount-offset") if args.mount_offset else (0, 0, 0)
-    mount = config_mount(args.config, Mount.preset(args.mount))
-    return Mount(mount.p_hb + np.asarray(offset, dtype=np.float64), mount.r_hb, mount.side)
+    """The mount of the command line's robot options (:func:`sracomp.app.setup.mount_of`)."""
+    return mount_of(RobotOptions.from_namespace(args))
 
 
 def load_config(args: argparse.Namespace) -> tuple[ControllerConfig, dict[str, Conditions]]:
@@ -317,56 +238,9 @@ def build_setup(
     *,
     warm: bool = True,
 ) -> Setup:
-    """Arm, mount and q0 from the command line; ``say`` (default: stderr) is told of a posture
-    search, of a poorly conditioned posture and of the kernels' compilation (``warm``: compile
-    them for this arm if numba's cache does not hold them, :func:`sracomp.app.warm.
-    warm_kernels`)."""
-    say = say or (lambda text: print(text, file=sys.stderr, flush=True))
-    vel = None
-    if args.velocity_limit:
-        values = float_list(args.velocity_limit, None, "--velocity-limit")
-        vel = float(values[0]) if values.size == 1 else values
-    arm = ArmModel.load(args.robot, args.base_frame, args.ee_frame)
-    for note in arm.notes:  # e.g. the gripper joints it locked
-        say(f"note: {note}")
-    if vel is not None:
-        urdf = arm.limits.velocity
-        limited = arm.with_limits(velocity=vel)  # checks the count and the signs
-        above = limited.limits.velocity > urdf + 1e-12
-        if np.any(above) and not getattr(args, "allow_above_urdf", False):
-            j = int(np.argmax(above))
-            raise ConfigError(
-                f"--velocity-limit {args.velocity_limit} exceeds the URDF's limit of joint "
-                f"{arm.joint_names[j]} ({urdf[j]:g} rad/s); the arm's own limits are the most "
-                "it may be commanded (--allow-above-urdf if you know the drive allows more)"
-            )
-        arm = limited
-    mount = mount_from_args(args)
-    q0 = None
-    if args.q0:
-        q0 = float_list(args.q0, arm.n, "--q0")
-        if not arm.limits.within(q0):
-            raise ConfigError("--q0 lies outside the arm's joint limits")
-    target = float_list(args.target, 3, "--target") if getattr(args, "target", None) else None
-    if target is not None and torso_contains(target):
-        raise ConfigError(
-            f"--target {args.target} lies inside the wearer's torso (x {TORSO_BOX[0]}, y "
-            f"{TORSO_BOX[1]}, z {TORSO_BOX[2]} m in the T8 frame): the EE would be held in "
-            "the body; give a point in front of the chest"
-        )
-    pinned = table_keys(args.config, "controller") if args.config else frozenset()
-    setup = Setup.create(arm, mount, q0, controller, pinned, target=target, progress=say)
-    if setup.posture is not None and setup.posture.note:  # another target, a smaller margin
-        say(f"note: {setup.posture.note}")
-    warning = setup.posture.warning() if setup.posture is not None else None
-    if warning:
-        say(warning)
-    if warm:  # the first run after an install compiles the step's kernels: on two cores, said
-        from sracomp.app.pool import default_workers
-        from sracomp.app.warm import warm_kernels
-
-        warm_kernels(setup.arm, say, min(2, default_workers()))
-    return setup
+    """The command line's arm, mount and posture: :func:`sracomp.app.setup.build_setup` of its
+    robot options."""
+    return app_setup.build_setup(RobotOptions.from_namespace(args), controller, say, warm=warm)
 
 
 def pick_conditions(name: str, known: dict[str, Conditions]) -> Conditions:

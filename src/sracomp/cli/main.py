@@ -350,7 +350,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "ros",
         help="ROS 1 nodes: the compensation node, a simulated driver, a TF player (needs rospy)",
-        add_help=False,
+        description="Run a ROS 1 program; `sracomp ros PROGRAM --help` lists its options "
+        "(each also a private ROS parameter of the same name).",
     )
     p.add_argument(
         "node",
@@ -364,7 +365,8 @@ def build_parser() -> argparse.ArgumentParser:
         "ros2",
         help="ROS 2 Jazzy: the compensation node, a simulated driver, a bridge player, a "
         "recorder, the whole loop in one command (needs rclpy: make .venv-ros2)",
-        add_help=False,
+        description="Run a ROS 2 program; `sracomp ros2 PROGRAM --help` lists its options "
+        "(each also a ROS 2 parameter of the same name).",
     )
     p.add_argument(
         "node",

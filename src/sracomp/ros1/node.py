@@ -32,6 +32,7 @@ from sracomp.app.nodecore import (
     status_values,
     write_steps_log,
 )
+from sracomp.app.states import LoopState
 from sracomp.app.stopping import stop_on_signals
 from sracomp.compensation.command import JointCommand
 from sracomp.io.ros_messages import (
@@ -58,9 +59,9 @@ SOURCES = ("tf", "link_states")
 
 def parser() -> argparse.ArgumentParser:
     """The node's options (all also private ROS parameters of the same name)."""
-    from sracomp.ros1.rosio import node_options
+    from sracomp.app.nodecore import option_parser
 
-    return node_options("sracomp ros node", __doc__, DEFAULTS)
+    return option_parser("sracomp ros node", __doc__, DEFAULTS)
 
 
 class CommandPublisher:
@@ -210,7 +211,7 @@ class _StatusPublisher:
         array_cls, status_cls, kv = self.classes
         values = status_values(info, self.source, self.joints, self.commands.latencies)
         state = str(info["state"])
-        level = status_cls.OK if state == "RUNNING" else status_cls.WARN
+        level = status_cls.OK if state == LoopState.RUNNING else status_cls.WARN
         st = status_cls(
             level=level,
             name="sracomp compensation",

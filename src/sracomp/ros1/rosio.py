@@ -93,18 +93,6 @@ class JointStates(JointStateBuffer):
         )  # fmt: skip
 
 
-def node_options(prog: str, doc: str | None, defaults: dict[str, Any]) -> argparse.ArgumentParser:
-    """The command-line options of a node: one per default (a bool becomes a flag)."""
-    p = argparse.ArgumentParser(prog=prog, description=(doc or "").splitlines()[0])
-    for name, default in defaults.items():
-        flag = f"--{name.replace('_', '-')}"
-        if isinstance(default, bool):
-            p.add_argument(flag, dest=name, action="store_true")
-        else:
-            p.add_argument(flag, dest=name, default=default, type=type(default))
-    return p
-
-
 def start_node(
     rospy: Any,
     name: str,
@@ -123,10 +111,11 @@ def start_node(
 
 
 def ros_params(rospy: Any, args: argparse.Namespace, defaults: dict[str, Any]) -> None:
-    """Fill every option left at its default from the node's private ROS parameters (~name)."""
+    """Fill every option not given on the command line from the node's private ROS parameter
+    of the same name (~name), else its default."""
     for name, default in defaults.items():
-        if getattr(args, name) == default and rospy.has_param(f"~{name}"):
-            setattr(args, name, rospy.get_param(f"~{name}"))
+        if getattr(args, name) is None:
+            setattr(args, name, rospy.get_param(f"~{name}", default))
 
 
 def transform_msg(parent: str, child: str, stamp: Any, p: FloatArray, q: FloatArray) -> Any:

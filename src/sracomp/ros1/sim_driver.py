@@ -18,20 +18,19 @@ from typing import Any
 
 import numpy as np
 
-from sracomp.app.nodecore import write_joints_log
+from sracomp.app.nodecore import driver_setup, write_joints_log
+from sracomp.app.options import robot_defaults
 from sracomp.io.ros_messages import DEFAULT_COMMAND_TOPIC, TORSO_FRAME
 
+#: The node's robot options (the same arm, mount and posture as the node from the same
+#: options: a calibrated ``[mount]`` in ``config`` is broadcast too) and the driver's own.
 DEFAULTS: dict[str, Any] = {
-    "robot": "gen3lite",
-    "base_frame": "",
-    "ee_frame": "",
-    "mount": "right",
+    **robot_defaults(),
     "torso_frame": TORSO_FRAME,
     "command_topic": DEFAULT_COMMAND_TOPIC,
     "joint_states_topic": "/joint_states",
     "rate": 250.0,
     "command_timeout": 0.2,
-    "q0": "",
     "joints_log": "",  # a JSON file: the joints at every tick (time.monotonic s, rad)
 }
 
@@ -41,31 +40,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
+    from sracomp.app.nodecore import option_parser
     from sracomp.errors import SracompError
-    from sracomp.io.posture_cache import working_posture
-    from sracomp.kinematics.arm import ArmModel
-    from sracomp.kinematics.mount import Mount
-    from sracomp.ros1.rosio import import_rospy, node_options, start_node, transform_msg
+    from sracomp.ros1.rosio import import_rospy, start_node, transform_msg
     from sracomp.spatial import matrix_to_quat
 
     rospy = import_rospy()
     import tf2_ros
 
-    options = node_options("sracomp ros driver", __doc__, DEFAULTS)
+    options = option_parser("sracomp ros driver", __doc__, DEFAULTS)
     args = start_node(rospy, "sracomp_sim_driver", options, DEFAULTS, argv)
     try:
-        arm = ArmModel.load(args.robot, args.base_frame or None, args.ee_frame or None)
-        mount = Mount.preset(args.mount)
-        q = (
-            np.array([float(x) for x in str(args.q0).split(",")])
-            if args.q0
-            else working_posture(arm, mount).q
-        )
-        if q.shape != (arm.n,):
-            raise SracompError(f"q0 needs {arm.n} values")
-    except (SracompError, ValueError) as exc:
+        setup = driver_setup(args, rospy.loginfo)
+    except SracompError as exc:
         rospy.logfatal(f"sracomp driver: {exc}")
         return 2
+    arm, mount, q = setup.arm, setup.mount, setup.q0.copy()
     lim = arm.limits
     lock = threading.Lock()
     state = {"cmd": np.zeros(arm.n), "stamp": -1e9}

@@ -30,19 +30,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Play until the motion ends (or forever with --loop) or ROS shuts down."""
     from tf2_msgs.msg import TFMessage
 
+    from sracomp.app.nodecore import option_parser
     from sracomp.errors import SracompError
     from sracomp.io.mvnx import MVN_SEGMENTS, frames_from_trajectory, read_torso
     from sracomp.motion.presets import make_trajectory
     from sracomp.ros1.rosio import (
         import_rospy,
         link_state_classes,
-        node_options,
         start_node,
         transform_msg,
     )
 
     rospy = import_rospy()
-    options = node_options("sracomp ros play", __doc__, DEFAULTS)
+    options = option_parser("sracomp ros play", __doc__, DEFAULTS)
     args = start_node(rospy, "sracomp_tf_player", options, DEFAULTS, argv)
     try:
         traj = read_torso(args.mvnx).trajectory if args.mvnx else make_trajectory(args.preset)

@@ -45,6 +45,7 @@ from sracomp.app.nodecore import (
     status_values,
     write_steps_log,
 )
+from sracomp.app.states import LoopState
 from sracomp.compensation.command import JointCommand
 from sracomp.io.ros_messages import (
     ROS2_COMMAND_TOPIC,
@@ -70,9 +71,9 @@ SOURCES = ("tf", "link_states", "pose")
 
 def parser() -> Any:
     """The node's options (all also ROS 2 parameters of the same name)."""
-    from sracomp.ros2.rclio import node_options
+    from sracomp.app.nodecore import option_parser
 
-    return node_options("sracomp ros2 node", __doc__, DEFAULTS)
+    return option_parser("sracomp ros2 node", __doc__, DEFAULTS)
 
 
 class CommandPublisher:
@@ -340,7 +341,7 @@ def make_node(args: Any, stop: list[bool]) -> Any:
             values = status_values(info, self.source, self.joints, self.commands.latencies)
             state = str(info["state"])
             st = DiagnosticStatus(
-                level=DiagnosticStatus.OK if state == "RUNNING" else DiagnosticStatus.WARN,
+                level=DiagnosticStatus.OK if state == LoopState.RUNNING else DiagnosticStatus.WARN,
                 name="sracomp compensation",
                 message=state,
                 hardware_id="sracomp",

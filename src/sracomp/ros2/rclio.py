@@ -24,6 +24,7 @@ from sracomp.app.nodecore import (
     LinkStatesTorso,
     NewestSample,
     TfTorso,
+    option_parser,
     stamp_seconds,
 )
 from sracomp.errors import ConfigError, SracompError
@@ -95,19 +96,6 @@ def set_quat(r: Any, q: Sequence[float]) -> None:
 # ------------------------------------------------------------------------------ parameters
 
 
-def node_options(prog: str, doc: str | None, defaults: dict[str, Any]) -> argparse.ArgumentParser:
-    """Command-line options, one per parameter (a bool becomes ``--name`` / ``--no-name``);
-    left unset (None) so that a ROS parameter can fill them."""
-    p = argparse.ArgumentParser(prog=prog, description=(doc or "").splitlines()[0])
-    for name, default in defaults.items():
-        flag = f"--{name.replace('_', '-')}"
-        if isinstance(default, bool):
-            p.add_argument(flag, dest=name, action=argparse.BooleanOptionalAction, default=None)
-        else:
-            p.add_argument(flag, dest=name, default=None, type=type(default))
-    return p
-
-
 def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
     """sracomp's options and the ``--ros-args …`` part (``-p name:=value``, ``--params-file``,
     remappings), which rclpy reads."""
@@ -160,11 +148,11 @@ def start_program(
     Returns (node, options, stop flag). Raises SracompError, after shutting rclpy down."""
     from sracomp.app.stopping import stop_on_signals
 
+    own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
+    args = option_parser(prog, doc, defaults).parse_args(own)  # --help works without rclpy
     rclpy = import_rclpy()
     from rclpy.signals import SignalHandlerOptions
 
-    own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
-    args = node_options(prog, doc, defaults).parse_args(own)
     rclpy.init(args=[prog.replace(" ", "_"), *ros_args],
                signal_handler_options=SignalHandlerOptions.NO)  # fmt: skip
     stop = stop_on_signals()

@@ -25,21 +25,20 @@ from typing import Any
 
 import numpy as np
 
-from sracomp.app.nodecore import write_joints_log
+from sracomp.app.nodecore import driver_setup, write_joints_log
+from sracomp.app.options import robot_defaults
 from sracomp.io.ros_messages import ROS2_COMMAND_TOPIC, TORSO_FRAME
 
+#: The node's robot options (the same arm, mount and posture as the node from the same
+#: options: a calibrated ``[mount]`` in ``config`` is broadcast too) and the driver's own.
 DEFAULTS: dict[str, Any] = {
-    "robot": "gen3lite",
-    "base_frame": "",
-    "ee_frame": "",
-    "mount": "right",
+    **robot_defaults(),
     "torso_frame": TORSO_FRAME,
     "command_topic": ROS2_COMMAND_TOPIC,
     "joint_states_topic": "/joint_states",
     "rate": 1000.0,
     "tf_rate": 100.0,
     "command_timeout": 0.2,
-    "q0": "",
     "joints_log": "",  # a JSON file: the joints at every tick (time.monotonic s, rad)
 }
 
@@ -66,10 +65,7 @@ def controller_node(command_topic: str, joint_names: Sequence[str]) -> Any:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the simulated driver until a stop signal."""
-    from sracomp.errors import ConfigError, SracompError
-    from sracomp.io.posture_cache import working_posture
-    from sracomp.kinematics.arm import ArmModel
-    from sracomp.kinematics.mount import Mount
+    from sracomp.errors import SracompError
     from sracomp.ros2.rclio import (
         BackgroundSpin,
         give_up,
@@ -92,20 +88,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     from tf2_msgs.msg import TFMessage
 
     try:
-        arm = ArmModel.load(args.robot, args.base_frame or None, args.ee_frame or None)
-        mount = Mount.preset(args.mount)
-        try:
-            q = (np.array([float(x) for x in str(args.q0).split(",")]) if args.q0
-                 else working_posture(arm, mount).q)  # fmt: skip
-        except ValueError:
-            raise ConfigError(f"q0 must be {arm.n} comma-separated numbers") from None
-        if q.shape != (arm.n,):
-            raise ConfigError(f"q0 needs {arm.n} values")
-        for name in ("rate", "tf_rate", "command_timeout"):
-            if not float(getattr(args, name)) > 0.0:
-                raise ConfigError(f"{name} must be > 0")
+        setup = driver_setup(args, node.get_logger().info)
     except SracompError as exc:
         return give_up(node, "sracomp driver", exc)
+    arm, mount, q = setup.arm, setup.mount, setup.q0.copy()
     lim = arm.limits
     lock = threading.Lock()
     state: dict[str, Any] = {"cmd": np.zeros(arm.n), "at": -1e9, "ignored": 0}
