@@ -337,12 +337,13 @@ def build_parser() -> argparse.ArgumentParser:
     add_engine_options(p, several=True)
     p.set_defaults(func=cmd_compare)
 
+    from sracomp.cli import record, replay, run, xsens_sim
     from sracomp.cli.evaluate import add_command as add_evaluate
     from sracomp.cli.posture import add_command as add_posture
     from sracomp.cli.warm import add_command as add_warm
-    from sracomp.cli.xsens import add_commands
 
-    add_commands(sub)
+    for command in (replay, run, record, xsens_sim):  # the help lists them in this order
+        command.add_command(sub)
     add_warm(sub)
     add_evaluate(sub)
     add_posture(sub)
