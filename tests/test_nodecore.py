@@ -83,7 +83,7 @@ def test_the_forward_controllers_parameters_are_judged_against_the_arm():
     """ros2_control's ForwardCommandController parameters: the URDF's joints in order and a
     velocity interface pass; another order, other joints or a position interface refuse; a
     controller without them is unchecked."""
-    from sracomp.ros2.node import judge_controller
+    from sracomp.app.nodecore import judge_controller
     from sracomp.ros2.rclio import controller_node_of
 
     names = ["j1", "j2", "j3"]

@@ -12,7 +12,7 @@ import argparse
 import math
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,6 +20,7 @@ import numpy as np
 
 from sracomp.app.loop import LiveConfig
 from sracomp.app.options import RobotOptions, option_help, robot_defaults
+from sracomp.app.states import LoopState
 from sracomp.config import field_default
 from sracomp.io.tftree import TfTree
 from sracomp.motion.trajectory import TorsoSample
@@ -42,6 +43,41 @@ NODE_DEFAULTS: dict[str, Any] = {
     "rehome_after": field_default(LiveConfig, "rehome_after"),
     "steps_log": "",
 }
+
+def node_defaults(link_states_topic: str, command_topic: str) -> dict[str, Any]:
+    """The options of a compensation node, ROS 1 and ROS 2 alike (:data:`NODE_DEFAULTS`, the
+    torso's source and frames, the joint states' topic), with the middleware's own defaults
+    of the bridge's link-state topic and the velocity controller's command topic."""
+    from sracomp.io.ros_messages import TORSO_FRAME, WORLD_FRAME
+
+    return {
+        **NODE_DEFAULTS,
+        "source": "tf",
+        "world_frame": WORLD_FRAME,
+        "torso_frame": TORSO_FRAME,
+        "link_states_topic": link_states_topic,
+        "joint_states_topic": "/joint_states",
+        "command_topic": command_topic,
+    }
+
+
+def playback(frames: int, loop: bool, duration: float, clock: Callable[[], float],
+             stopped: Callable[[], bool]) -> Iterator[int]:  # fmt: skip
+    """The frame indices a player sends, ROS 1 and ROS 2 alike: 0 … ``frames`` − 1, again and
+    again with ``loop``, until ``duration`` s of ``clock`` have passed (0: no limit) or
+    ``stopped()``."""
+    start = clock()
+    k = 0
+    while not stopped():
+        if k >= frames:
+            if not loop:
+                return
+            k = 0
+        if duration > 0 and clock() - start >= duration:
+            return
+        yield k
+        k += 1
+
 
 #: One help line per option name of every ROS program (node, driver, player, recorder), for
 #: their ``--help``; the robot options' and the live loop's come from their declarations.
@@ -361,6 +397,135 @@ def build_node(args: argparse.Namespace, say: Callable[[str], None] | None = Non
     )
     controller.warm_up(setup.q0)  # the kernels load before the first real step, not during it
     return NodeSetup(setup.arm, setup.mount, controller, live, setup.q0)
+
+
+class CommandRecord:
+    """What a node's command publisher remembers (ROS 1 and ROS 2 alike): the last command,
+    the stamp → publish latencies (s, the ROS clock ``ros_now``) of the commands that answer a
+    sample, the process age at the first command (s)."""
+
+    def __init__(self, ros_now: Callable[[], float]) -> None:
+        self.ros_now = ros_now
+        self.latencies: list[float] = []
+        self.last: Any = None
+        self.first_command_age: float | None = None
+
+    def sent(self, cmd: Any) -> None:
+        """Note one published command."""
+        self.last = cmd
+        if self.first_command_age is None:
+            self.first_command_age = process_age()
+        if answers_a_sample(cmd):
+            self.latencies.append(self.ros_now() - cmd.t)
+
+
+def diagnostic_array(classes: Sequence[type], info: dict[str, object],
+                     values: dict[str, object]) -> Any:  # fmt: skip
+    """The node's ``diagnostic_msgs/DiagnosticArray`` (ROS 1 or ROS 2: ``classes`` are that
+    middleware's DiagnosticArray, DiagnosticStatus and KeyValue, which take the same fields):
+    OK while the loop runs, WARN otherwise, the loop's state as message, ``values`` as
+    key/values (:func:`status_values`). The caller stamps and publishes it."""
+    array_cls, status_cls, kv_cls = classes
+    state = str(info["state"])
+    level = status_cls.OK if state == LoopState.RUNNING else status_cls.WARN
+    status = status_cls(
+        level=level,
+        name="sracomp compensation",
+        message=state,
+        hardware_id="sracomp",
+        values=[kv_cls(key=k, value=str(v)) for k, v in values.items()],
+    )
+    return array_cls(status=[status])
+
+
+def judge_controller(joint_names: Sequence[str], params: dict[str, Any]) -> tuple[bool | None, str]:
+    """The velocity controller's parameters (``joints``, ``interface_name``: None where it has
+    none) against the arm: (True, why) when they match, (False, why) when commanding it would
+    move the wrong joints or through a position interface, (None, why) when it does not say."""
+    joints, interface = params.get("joints"), params.get("interface_name")
+    if interface not in (None, "", "velocity"):
+        return False, (f"the controller's interface_name is {interface!r}: it would take the "
+                       "joint velocities as positions")  # fmt: skip
+    if not joints:
+        return None, "the controller has no joints parameter: the joint order is not checked"
+    if list(joints) != list(joint_names):
+        return False, (f"the controller's joints {list(joints)} differ from the URDF's "
+                       f"{list(joint_names)} (order matters: the command is in the URDF's "
+                       "order)")  # fmt: skip
+    return True, f"the controller's joints match the URDF's ({', '.join(joints)})"
+
+
+def check_controller_joints(joint_names: Sequence[str], listed: str) -> None:
+    """The controller's joints as given (``controller_joints``, comma-separated) must be the
+    URDF's, in its order (:func:`judge_controller`): the command's i-th value drives the
+    controller's i-th joint. ConfigError otherwise."""
+    from sracomp.errors import ConfigError
+
+    if not listed:
+        return
+    names = [n.strip() for n in listed.split(",") if n.strip()]
+    verdict, why = judge_controller(joint_names, {"joints": names})
+    if verdict is not True:
+        raise ConfigError(f"controller_joints {listed!r}: {why}")
+
+
+def unchecked_warning(joint_names: Sequence[str], why: str) -> str:
+    """The warning a node logs when the controller's joint order cannot be checked."""
+    return (f"sracomp: {why}, so the command's joint order (the URDF's: "
+            f"{', '.join(joint_names)}) is not checked against the controller's (set "
+            "controller_joints to check it)")  # fmt: skip
+
+
+def check_source(name: object, sources: Sequence[str]) -> None:
+    """``source`` must be one of the node's ``sources``; ConfigError otherwise."""
+    from sracomp.errors import ConfigError
+
+    if name not in sources:
+        raise ConfigError(f"source must be one of {', '.join(sources)}, not {name!r}")
+
+
+class SimulatedJoints:
+    """A simulated driver's arm: the newest valid velocity command (rad/s, URDF order)
+    integrated within the arm's speed and position limits; a command older than ``timeout``
+    (s of ``clock``) counts as zero, as ros_control's velocity controllers stop on a stale
+    one. ROS 1 and ROS 2 drivers feed :meth:`offer` from their subscriber and call
+    :meth:`tick` at their rate."""
+
+    def __init__(self, arm: Any, q0: FloatArray, timeout: float, clock: Callable[[], float],
+                 log: bool = False) -> None:  # fmt: skip
+        self.arm, self.timeout, self.clock = arm, float(timeout), clock
+        self.q = np.array(q0, dtype=np.float64)
+        self._cmd = np.zeros(arm.n)
+        self._at = -math.inf
+        self._last: float | None = None
+        self._lock = threading.Lock()
+        self.ignored = 0
+        self.log: list[list[float]] | None = [] if log else None
+
+    def offer(self, data: Sequence[float]) -> bool:
+        """One command message's values; False (counted in ``ignored``) when it does not have
+        one finite value per joint."""
+        values = np.asarray(data, dtype=np.float64)
+        if values.shape != (self.arm.n,) or not np.all(np.isfinite(values)):
+            self.ignored += 1
+            return False
+        with self._lock:
+            self._cmd, self._at = values, self.clock()
+        return True
+
+    def tick(self, now: float) -> FloatArray:
+        """Integrate from the last tick to ``now`` (s of ``clock``); the joint velocity applied
+        (rad/s). ``q`` is then the joints' new positions (rad)."""
+        lim = self.arm.limits
+        dt = 0.0 if self._last is None else max(0.0, now - self._last)
+        self._last = now
+        with self._lock:
+            cmd = self._cmd if now - self._at <= self.timeout else np.zeros(self.arm.n)
+        qdot = np.clip(cmd, -lim.velocity, lim.velocity)
+        self.q = np.clip(self.q + qdot * dt, lim.lower, lim.upper)
+        if self.log is not None:
+            self.log.append([time.monotonic(), *self.q.tolist()])
+        return qdot
 
 
 def process_age() -> float:

@@ -24,32 +24,24 @@ from typing import Any
 import numpy as np
 
 from sracomp.app.nodecore import (
-    NODE_DEFAULTS,
-    answers_a_sample,
+    CommandRecord,
     build_node,
+    check_source,
+    diagnostic_array,
     final_report,
-    process_age,
+    node_defaults,
     status_values,
     write_steps_log,
 )
-from sracomp.app.states import LoopState
 from sracomp.app.stopping import stop_on_signals
 from sracomp.compensation.command import JointCommand
 from sracomp.io.ros_messages import (
     DEFAULT_COMMAND_TOPIC,
     LINK_STATES_TOPIC,
-    TORSO_FRAME,
-    WORLD_FRAME,
 )
 
 DEFAULTS: dict[str, Any] = {
-    **NODE_DEFAULTS,
-    "source": "tf",
-    "world_frame": WORLD_FRAME,
-    "torso_frame": TORSO_FRAME,
-    "link_states_topic": LINK_STATES_TOPIC,
-    "joint_states_topic": "/joint_states",
-    "command_topic": DEFAULT_COMMAND_TOPIC,
+    **node_defaults(LINK_STATES_TOPIC, DEFAULT_COMMAND_TOPIC),
     "session": "",  # FILE.csv: record a mount-calibration session (torso + /joint_states)
     "session_tracker_frame": "",  # TF frame of a tracked EE marker: adds ee_x, ee_y, ee_z
     "session_tracker_world": "",  # the tracker's world frame (default: world_frame)
@@ -64,29 +56,23 @@ def parser() -> argparse.ArgumentParser:
     return option_parser("sracomp ros node", __doc__, DEFAULTS)
 
 
-class CommandPublisher:
-    """A LiveLoop sink publishing Float64MultiArray commands and measuring the latency from the
-    torso sample's stamp to the publish."""
+class CommandPublisher(CommandRecord):
+    """A LiveLoop sink publishing Float64MultiArray commands; records the latency from the
+    torso sample's stamp to the publish (ROS clock, s)."""
 
     def __init__(self, rospy: Any, topic: str) -> None:
         from std_msgs.msg import Float64MultiArray
 
+        super().__init__(rospy.get_time)
         self.rospy = rospy
         self.msg_cls = Float64MultiArray
         self.pub = rospy.Publisher(topic, Float64MultiArray, queue_size=10, tcp_nodelay=True)
-        self.latencies: list[float] = []
-        self.last: JointCommand | None = None
-        self.first_command_age: float | None = None  # s after the process started
 
     def write(self, cmd: JointCommand) -> None:
         if self.rospy.is_shutdown():
             return
         self.pub.publish(self.msg_cls(data=[float(x) for x in cmd.qdot]))
-        self.last = cmd
-        if self.first_command_age is None:
-            self.first_command_age = process_age()
-        if answers_a_sample(cmd):
-            self.latencies.append(self.rospy.get_time() - cmd.t)
+        self.sent(cmd)
 
     def close(self) -> None:
         """Nothing to release (the final zero command was written by the loop)."""
@@ -95,7 +81,7 @@ class CommandPublisher:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the node until ROS shuts down."""
     from sracomp.app.loop import LiveLoop
-    from sracomp.errors import ConfigError, SracompError
+    from sracomp.errors import SracompError
     from sracomp.io.session_csv import SessionWriter
     from sracomp.ros1.rosio import (
         JointStates,
@@ -111,8 +97,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = start_node(rospy, "sracomp", parser(), DEFAULTS, argv, disable_signals=True)
     stop = stop_on_signals()
     try:
-        if args.source not in SOURCES:
-            raise ConfigError(f"source must be one of {', '.join(SOURCES)}, not {args.source!r}")
+        check_source(args.source, SOURCES)
         setup = build_node(args, rospy.loginfo)
     except SracompError as exc:
         rospy.logfatal(f"sracomp: {exc}")
@@ -208,18 +193,8 @@ class _StatusPublisher:
         self.pub = rospy.Publisher("~status", DiagnosticArray, queue_size=2)
 
     def publish(self, info: dict[str, object]) -> None:
-        array_cls, status_cls, kv = self.classes
         values = status_values(info, self.source, self.joints, self.commands.latencies)
-        state = str(info["state"])
-        level = status_cls.OK if state == LoopState.RUNNING else status_cls.WARN
-        st = status_cls(
-            level=level,
-            name="sracomp compensation",
-            message=state,
-            hardware_id="sracomp",
-            values=[kv(key=k, value=str(v)) for k, v in values.items()],
-        )
-        msg = array_cls(status=[st])
+        msg = diagnostic_array(self.classes, info, values)
         msg.header.stamp = self.rospy.Time.now()
         self.pub.publish(msg)
 

@@ -11,14 +11,10 @@ static) and the EE (base frame → EE frame), so ``world`` → EE is the EE in t
 from __future__ import annotations
 
 import sys
-import threading
-import time
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
-
-from sracomp.app.nodecore import driver_setup, write_joints_log
+from sracomp.app.nodecore import SimulatedJoints, driver_setup, write_joints_log
 from sracomp.app.options import robot_defaults
 from sracomp.io.ros_messages import DEFAULT_COMMAND_TOPIC, TORSO_FRAME
 
@@ -56,18 +52,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         rospy.logfatal(f"sracomp driver: {exc}")
         return 2
     arm, mount, q = setup.arm, setup.mount, setup.q0.copy()
-    lim = arm.limits
-    lock = threading.Lock()
-    state = {"cmd": np.zeros(arm.n), "stamp": -1e9}
+    joints = SimulatedJoints(arm, q, float(args.command_timeout), rospy.get_time,
+                             log=bool(args.joints_log))  # fmt: skip
 
     def on_command(msg: Any) -> None:
-        data = np.asarray(msg.data, dtype=np.float64)
-        if data.shape != (arm.n,) or not np.all(np.isfinite(data)):
-            rospy.logwarn_throttle(5.0, f"ignoring a command of {data.shape[0]} values")
-            return
-        with lock:
-            state["cmd"] = data
-            state["stamp"] = rospy.get_time()
+        if not joints.offer(msg.data):
+            rospy.logwarn_throttle(5.0, f"ignoring a command of {len(msg.data)} values "
+                                   "(or not finite)")  # fmt: skip
 
     rospy.Subscriber(
         args.command_topic, Float64MultiArray, on_command, queue_size=10, tcp_nodelay=True
@@ -86,25 +77,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     ws = arm.workspace()
     rate = rospy.Rate(float(args.rate))
-    last = rospy.get_time()
     rospy.loginfo(f"sracomp driver: simulated {arm.name} ({arm.n} joints) on {args.command_topic}")
-    log: list[list[float]] | None = [] if args.joints_log else None
+    joints.tick(rospy.get_time())
     while not rospy.is_shutdown():
-        now = rospy.get_time()
-        dt = max(0.0, now - last)
-        last = now
-        with lock:
-            fresh = now - state["stamp"] <= float(args.command_timeout)
-            cmd = state["cmd"] if fresh else np.zeros(arm.n)
-        qdot = np.clip(cmd, -lim.velocity, lim.velocity)
-        q = np.clip(q + qdot * dt, lim.lower, lim.upper)
-        if log is not None:
-            log.append([time.monotonic(), *q.tolist()])
+        qdot = joints.tick(rospy.get_time())
         stamp = rospy.Time.now()
-        js = JointState(name=list(arm.joint_names), position=q.tolist(), velocity=qdot.tolist())
+        js = JointState(name=list(arm.joint_names), position=joints.q.tolist(),
+                        velocity=qdot.tolist())  # fmt: skip
         js.header.stamp = stamp
         js_pub.publish(js)
-        arm.update_pose(q, ws)
+        arm.update_pose(joints.q, ws)
         broadcaster.sendTransform(
             transform_msg(arm.base_frame, arm.ee_frame, stamp, ws.p, matrix_to_quat(ws.rot))
         )
@@ -112,6 +94,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             rate.sleep()
         except rospy.ROSInterruptException:
             break
+    log = joints.log
     if log is not None and (failed := write_joints_log(args.joints_log, arm.joint_names, log)):
         rospy.logerr(f"sracomp driver: {failed}")
     return 0

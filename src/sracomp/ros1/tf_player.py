@@ -30,7 +30,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Play until the motion ends (or forever with --loop) or ROS shuts down."""
     from tf2_msgs.msg import TFMessage
 
-    from sracomp.app.nodecore import option_parser
+    from sracomp.app.nodecore import option_parser, playback
     from sracomp.errors import SracompError
     from sracomp.io.mvnx import MVN_SEGMENTS, frames_from_trajectory, read_torso
     from sracomp.motion.presets import make_trajectory
@@ -58,16 +58,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         ls_classes = link_state_classes()
         ls_pub = rospy.Publisher(LINK_STATES_TOPIC, ls_classes[0], queue_size=100, tcp_nodelay=True)
     rate = rospy.Rate(rate_hz)
-    start = rospy.get_time()
     rospy.loginfo(f"sracomp play: {traj.name} ({traj.duration:.1f} s) at {rate_hz:g} Hz on /tf")
-    k = 0
-    while not rospy.is_shutdown():
-        if k >= len(frames):
-            if not args.loop:
-                break
-            k = 0
-        if float(args.duration) > 0 and rospy.get_time() - start >= float(args.duration):
-            break
+    for k in playback(len(frames), args.loop, float(args.duration), rospy.get_time,
+                      rospy.is_shutdown):  # fmt: skip
         fr = frames[k]
         stamp = rospy.Time.now()
         msg = TFMessage(
@@ -79,7 +72,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         pub.publish(msg)
         if ls_pub is not None and ls_classes is not None:
             _publish_link_state(ls_pub, ls_classes, stamp, fr, t8)
-        k += 1
         try:
             rate.sleep()
         except rospy.ROSInterruptException:

@@ -84,6 +84,7 @@ def tf_messages(stamp: Any, frame: Any, world: str, shape: str) -> list[Any]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Play until the motion ends (or forever with --loop) or a stop signal."""
+    from sracomp.app.nodecore import playback
     from sracomp.errors import ConfigError, SracompError
     from sracomp.io.mvnx import frames_from_trajectory
     from sracomp.io.recordings import load_recording
@@ -119,16 +120,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     spin = BackgroundSpin(node)
     node.get_logger().info(f"sracomp play: {traj.name} ({traj.duration:.1f} s) at {rate:g} Hz, "
                            f"TF as a {args.tf_shape}")  # fmt: skip
-    start = next_at = time.monotonic()
-    k = 0
+    next_at = time.monotonic()
     try:
-        while not stop[0]:
-            if k >= len(frames):
-                if not args.loop:
-                    break
-                k = 0
-            if float(args.duration) > 0 and time.monotonic() - start >= float(args.duration):
-                break
+        for k in playback(len(frames), args.loop, float(args.duration), time.monotonic,
+                          lambda: stop[0]):  # fmt: skip
             stamp = node.get_clock().now().to_msg()
             for msg in tf_frames[k]:
                 for tr in msg.transforms:
@@ -136,7 +131,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                 tf_pub.publish(msg)
             if ls_pub is not None:
                 ls_pub.publish(link_state_array(stamp, frames[k], args.world_frame))
-            k += 1
             next_at += 1.0 / rate
             time.sleep(max(0.0, next_at - time.monotonic()))
     finally:

@@ -18,14 +18,11 @@ the compensation node's ``steps_log``.
 from __future__ import annotations
 
 import sys
-import threading
 import time
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
-
-from sracomp.app.nodecore import driver_setup, write_joints_log
+from sracomp.app.nodecore import SimulatedJoints, driver_setup, write_joints_log
 from sracomp.app.options import robot_defaults
 from sracomp.io.ros_messages import ROS2_COMMAND_TOPIC, TORSO_FRAME
 
@@ -92,19 +89,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SracompError as exc:
         return give_up(node, "sracomp driver", exc)
     arm, mount, q = setup.arm, setup.mount, setup.q0.copy()
-    lim = arm.limits
-    lock = threading.Lock()
-    state: dict[str, Any] = {"cmd": np.zeros(arm.n), "at": -1e9, "ignored": 0}
+    joints = SimulatedJoints(arm, q, float(args.command_timeout), time.monotonic,
+                             log=bool(args.joints_log))  # fmt: skip
 
     def on_command(msg: Any) -> None:
-        data = np.asarray(msg.data, dtype=np.float64)
-        if data.shape != (arm.n,) or not np.all(np.isfinite(data)):
-            state["ignored"] += 1
-            node.get_logger().warn(f"ignoring a command of {data.shape[0]} values "
+        if not joints.offer(msg.data):
+            node.get_logger().warn(f"ignoring a command of {len(msg.data)} values "
                                    f"(or not finite)", throttle_duration_sec=5.0)  # fmt: skip
-            return
-        with lock:
-            state["cmd"], state["at"] = data, time.monotonic()
 
     node.create_subscription(Float64MultiArray, args.command_topic, on_command, 10)
     js_pub = node.create_publisher(JointState, args.joint_states_topic, 10)
@@ -129,27 +120,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     controller = controller_node(args.command_topic, arm.joint_names)
     spin = BackgroundSpin(node, *([controller] if controller is not None else []))
-    last = next_at = time.monotonic()
+    next_at = time.monotonic()
+    joints.tick(next_at)
     k = 0
-    log: list[list[float]] | None = [] if args.joints_log else None
     try:
         while not stop[0] and rclpy.ok():
-            now = time.monotonic()
-            dt, last = max(0.0, now - last), now
-            with lock:
-                fresh = now - state["at"] <= float(args.command_timeout)
-                cmd = state["cmd"] if fresh else np.zeros(arm.n)
-            qdot = np.clip(cmd, -lim.velocity, lim.velocity)
-            q = np.clip(q + qdot * dt, lim.lower, lim.upper)
-            if log is not None:
-                log.append([now, *q.tolist()])
+            qdot = joints.tick(time.monotonic())
             stamp = node.get_clock().now().to_msg()
-            js = JointState(name=list(arm.joint_names), position=q.tolist(),
+            js = JointState(name=list(arm.joint_names), position=joints.q.tolist(),
                             velocity=qdot.tolist())  # fmt: skip
             js.header.stamp = stamp
             js_pub.publish(js)
             if k % tf_every == 0:
-                arm.update_pose(q, ws)
+                arm.update_pose(joints.q, ws)
                 tf_pub.publish(
                     TFMessage(
                         transforms=[
@@ -166,6 +149,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 next_at = time.monotonic()
     finally:
         spin.close()
+        log = joints.log
         if log is not None and (failed := write_joints_log(args.joints_log, arm.joint_names,
                                                             log)):  # fmt: skip
             print(f"sracomp driver: {failed}", file=sys.stderr)

@@ -1,0 +1,245 @@
+"""The ROS 2 compensation node's lifecycle node (see :mod:`sracomp.ros2.node`): imported only
+when the node runs, since it subclasses rclpy's LifecycleNode."""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+
+from sracomp.app.loop import LiveLoop
+from sracomp.app.nodecore import (
+    CommandRecord,
+    NodeSetup,
+    build_node,
+    check_controller_joints,
+    check_source,
+    diagnostic_array,
+    final_report,
+    judge_controller,
+    status_values,
+    unchecked_warning,
+    write_steps_log,
+)
+from sracomp.compensation.command import JointCommand
+from sracomp.errors import SracompError
+from sracomp.ros2.rclio import (
+    CONTROLLER_PARAMETERS,
+    JointStates,
+    LinkStatesSource,
+    PoseSource,
+    TfSource,
+    ask_parameters,
+    controller_node_of,
+    ros_time,
+)
+
+SOURCES = ("tf", "link_states", "pose")
+#: How long the node waits for the forward controller's parameters before it says they are
+#: not checked and goes on (s); until then the loop holds the arm (no joint state for it).
+CONTROLLER_CHECK_WAIT = 2.0
+
+
+class CommandPublisher(CommandRecord):
+    """A LiveLoop sink publishing Float64MultiArray commands; records the latency from the
+    torso sample's stamp to the publish (ROS clock, s)."""
+
+    def __init__(self, node: Any, topic: str) -> None:
+        from std_msgs.msg import Float64MultiArray
+
+        super().__init__(lambda: ros_time(node))
+        self.msg_cls = Float64MultiArray
+        self.pub = node.create_publisher(Float64MultiArray, topic, 10)
+
+    def write(self, cmd: JointCommand) -> None:
+        self.pub.publish(self.msg_cls(data=[float(x) for x in cmd.qdot]))
+        self.sent(cmd)
+
+    def close(self) -> None:
+        """Nothing to release (the final zero command was written by the loop)."""
+
+
+class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
+    """See the module docstring."""
+
+    def __init__(self, args: Any, stop: list[bool]) -> None:
+        super().__init__("sracomp")
+        self.args = args  # its parameters are declared by start_program
+        self.stop = stop  # the process's stop flag (set by a stop signal, or a failure here)
+        self.setup: NodeSetup | None = None
+        self.entities: list[Any] = []
+        self.loop_thread: threading.Thread | None = None
+        self.stop_loop = False
+        self.failure: str | None = None  # why configure failed
+        self.loop_failure: str | None = None  # why the loop ended on its own
+        self.loop: LiveLoop | None = None
+        # the forward controller's parameters: "pending" (asked), "checked", "unchecked"
+        # (no answer, or nothing to check), "refused"
+        self.controller_check = "unchecked"
+        self.check_deadline = 0.0
+        self.stop_asking: Any = None
+
+    # -------------------------------------------------------------- lifecycle
+    def on_configure(self, state: Any) -> Any:
+        a = self.args
+        self.failure = None
+        try:
+            check_source(a.source, SOURCES)
+            setup = build_node(a, self.get_logger().info)
+            check_controller_joints(setup.arm.joint_names, a.controller_joints)
+        except SracompError as exc:
+            self.get_logger().fatal(f"sracomp: {exc}")
+            self.failure = str(exc)
+            return TransitionCallbackReturn.FAILURE
+        clock = time.monotonic
+        if a.source == "link_states":
+            self.source = LinkStatesSource(self, a.link_states_topic, a.torso_frame, clock)
+        elif a.source == "pose":
+            self.source = PoseSource(self, a.pose_topic, clock)
+        else:
+            self.source = TfSource(self, a.world_frame, a.torso_frame, clock)
+        # a joint state older than the input timeout is never controlled from
+        self.joints = JointStates(self, a.joint_states_topic, setup.arm.joint_names, clock,
+                                  float(a.timeout))  # fmt: skip
+        self.commands = CommandPublisher(self, a.command_topic)
+        self.status_pub = self.create_publisher(DiagnosticArray, "~/status", 2)
+        self.entities = [*self.source.subs, *self.joints.subs, self.commands.pub,
+                         self.status_pub]  # fmt: skip
+        self.setup = setup
+        target = controller_node_of(a.command_topic)
+        if a.controller_joints:
+            self.controller_check = "checked"
+        elif target is not None:  # ask the controller itself; hold the arm meanwhile
+            self.controller_check = "pending"
+            self.check_deadline = time.monotonic() + CONTROLLER_CHECK_WAIT
+            self.stop_asking = ask_parameters(self, target, CONTROLLER_PARAMETERS,
+                                              self.on_controller_parameters)  # fmt: skip
+        else:
+            self.controller_check = "unchecked"
+            self.warn_unchecked(f"{a.command_topic} is not a controller's ~/commands")
+        self.get_logger().info(
+            f"sracomp: configured {a.method} on {setup.arm.name} ({setup.arm.n} joints), "
+            f"torso from {a.source}, commands on {a.command_topic}"
+        )
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: Any) -> Any:
+        if self.setup is None:  # the state machine allows this only after configure
+            return TransitionCallbackReturn.FAILURE
+        s = self.setup
+        self.stop_loop = False
+        self.loop = LiveLoop(
+            self.source,
+            s.controller,
+            s.q0,
+            [self.commands],
+            s.live,
+            clock=time.monotonic,
+            joints=self.checked_joints,
+            joints_at=self.joints.arrived_at,
+            on_status=self.publish_status,
+            on_message=lambda text: self.get_logger().info(text),
+            log_steps=bool(self.args.steps_log),
+        )
+        self.loop_thread = threading.Thread(target=self._run_loop, name="sracomp-loop",
+                                            daemon=True)  # fmt: skip
+        self.loop_thread.start()
+        self.get_logger().info("sracomp: active, waiting for the wearer to stand still")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: Any) -> Any:
+        self.halt()
+        self.get_logger().info("sracomp: inactive (zero command sent)")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: Any) -> Any:
+        self.release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: Any) -> Any:
+        self.halt()
+        self.release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: Any) -> Any:
+        self.halt()
+        self.release()
+        return TransitionCallbackReturn.SUCCESS
+
+    # ----------------------------------------------------------------- loop
+    def _run_loop(self) -> None:
+        assert self.loop is not None
+        try:
+            summary = self.loop.run(should_stop=lambda: self.stop_loop or self.stop[0])
+            if self.args.steps_log and (failed := write_steps_log(self.args.steps_log,
+                                                                  summary)):  # fmt: skip
+                self.get_logger().error(f"sracomp: {failed}")
+            self.get_logger().info(
+                final_report(summary, self.commands.latencies, self.commands.first_command_age)
+            )
+        except Exception as exc:  # the loop sent its zero; the process must end
+            self.loop_failure = f"{type(exc).__name__}: {exc}"
+            self.get_logger().fatal(f"sracomp: the loop stopped: {self.loop_failure}")
+            self.stop[0] = True
+
+    # ------------------------------------------------- the controller's joints
+    def warn_unchecked(self, why: str) -> None:
+        assert self.setup is not None
+        self.get_logger().warn(unchecked_warning(self.setup.arm.joint_names, why))
+
+    def on_controller_parameters(self, params: dict[str, Any]) -> None:
+        """The forward controller answered (executor thread)."""
+        if self.setup is None or self.controller_check != "pending":
+            return
+        verdict, why = judge_controller(self.setup.arm.joint_names, params)
+        if verdict is False:
+            self.controller_check = "refused"
+            self.loop_failure = why
+            self.get_logger().fatal(f"sracomp: {why}: not commanding it")
+            self.stop[0] = True
+        elif verdict is None:
+            self.controller_check = "unchecked"
+            self.warn_unchecked(why)
+        else:
+            self.controller_check = "checked"
+            self.get_logger().info(f"sracomp: {why}")
+
+    def checked_joints(self) -> Any:
+        """The measured joints for the loop — none (the arm held) while the controller's
+        parameters are awaited, or after they were refused."""
+        if self.controller_check == "pending":
+            if time.monotonic() < self.check_deadline:
+                return None
+            self.controller_check = "unchecked"
+            if self.stop_asking is not None:
+                self.stop_asking()
+            self.warn_unchecked(f"the controller gave no parameters within "
+                                f"{CONTROLLER_CHECK_WAIT:g} s")  # fmt: skip
+        if self.controller_check == "refused":
+            return None
+        return self.joints.latest()
+
+    def halt(self) -> None:
+        """Stop the loop (its last command is a zero) and wait for it."""
+        self.stop_loop = True
+        if self.loop_thread is not None:
+            self.loop_thread.join(timeout=5.0)
+            self.loop_thread = None
+
+    def release(self) -> None:
+        for entity in self.entities:
+            if hasattr(entity, "publish"):
+                self.destroy_publisher(entity)
+            else:
+                self.destroy_subscription(entity)
+        self.entities = []
+        self.setup = None
+
+    def publish_status(self, info: dict[str, object]) -> None:
+        values = status_values(info, self.source, self.joints, self.commands.latencies)
+        msg = diagnostic_array((DiagnosticArray, DiagnosticStatus, KeyValue), info, values)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.status_pub.publish(msg)
