@@ -83,8 +83,10 @@ def test_the_forward_controllers_parameters_are_judged_against_the_arm():
     """ros2_control's ForwardCommandController parameters: the URDF's joints in order and a
     velocity interface pass; another order, other joints or a position interface refuse; a
     controller without them is unchecked."""
-    from sracomp.app.nodecore import judge_controller
-    from sracomp.ros2.rclio import controller_node_of
+    from sracomp.app.nodecore import controller_namespace, judge_controller
+
+    def controller_node_of(topic: str) -> str | None:  # ROS 2's ~/commands
+        return controller_namespace(topic, "/commands")
 
     names = ["j1", "j2", "j3"]
     assert judge_controller(names, {"joints": names, "interface_name": "velocity"})[0] is True
@@ -102,6 +104,10 @@ def test_the_forward_controllers_parameters_are_judged_against_the_arm():
     )
     assert controller_node_of("/arm/fvc/commands") == "/arm/fvc"
     assert controller_node_of("/cmd_vel") is None and controller_node_of("/commands") is None
+    # ROS 1's ros_control group controllers take ~command
+    assert controller_namespace("/joint_group_velocity_controller/command", "/command") == (
+        "/joint_group_velocity_controller")  # fmt: skip
+    assert controller_namespace("/joint_group_velocity_controller/commands", "/command") is None
 
 
 def _node_args(**given: object) -> argparse.Namespace:

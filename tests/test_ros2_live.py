@@ -27,6 +27,9 @@ from conftest import held_rms, latest_stop, logged, output, stop_cleanly, wait_u
 from sracomp.ros2.rclio import loopback_env  # noqa: E402
 
 ENV = loopback_env()
+# a DDS domain of this run's own: another ROS 2 system on the machine (domain 0, or another
+# test run) can neither see these nodes nor be seen by them
+ENV.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 os.environ.update(ENV)  # this process's participant too
 TIMEOUT = 0.1
 RATE = 120.0
@@ -164,8 +167,10 @@ def test_player_node_and_driver(listener, tmp_path):
     joints_log, steps_log = tmp_path / "joints.json", tmp_path / "steps.json"
     driver = sracomp("driver", "--rate", "250", "--joints-log", str(joints_log))  # default 1 kHz
     t_start = time.monotonic()
+    session = tmp_path / "session.csv"
     node = sracomp("node", "--method", "ours", "--timeout", str(TIMEOUT), "--rate", str(RATE),
-                   "--steps-log", str(steps_log))  # fmt: skip
+                   "--steps-log", str(steps_log), "--session", str(session),
+                   "--session-tracker-frame", ee_frame)  # fmt: skip
     wait_until(lambda: listener.commands, "a first command from the node")
     first_command = time.monotonic() - t_start
     wait_until(lambda: listener.status, "status from the node")
@@ -206,6 +211,13 @@ def test_player_node_and_driver(listener, tmp_path):
     assert TIMEOUT - 0.002 <= node_reaction <= latest_stop(speed, TIMEOUT, RATE) + 0.02
     stop(node, driver)
     assert "the controller's joints match the URDF's" in output(node)  # asked the driver's
+    # the calibration session it recorded, as the ROS 1 node does: torso from TF, the joints
+    # at each sample's arrival, the EE's TF standing in for a tracker
+    from sracomp.io.session_csv import read_session_csv
+
+    data = read_session_csv(session, ArmModel.builtin("gen3lite").joint_names)
+    assert len(data.t) > 500 and np.ptp(data.q, axis=0).max() > 0.01  # the arm moved
+    assert data.tracked is not None and np.all(np.isfinite(data.tracked[-100:]))
     # the driver's own arm at the torso samples' instants, from its log of every tick
     truth = driver_truth_errors(str(joints_log), str(steps_log), ArmModel.builtin("gen3lite"),
                                 Mount.preset("right"))  # fmt: skip

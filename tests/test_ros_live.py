@@ -246,3 +246,45 @@ def test_link_states_source(master):
     sub.unregister()
     stop(node, driver)
     assert "RUNNING" in states
+
+
+def test_pose_source_and_the_controllers_joints(master):
+    """The torso from a geometry_msgs/PoseStamped topic (as in ROS 2); a ros_control controller
+    whose joints differ from the URDF's (on the parameter server) is never commanded."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+    from std_msgs.msg import Float64MultiArray
+
+    topic = "/pose_test_controller/command"
+    driver = sracomp(master, "driver", "--command-topic", topic)
+    node = sracomp(master, "node", "--source", "pose", "--pose-topic", "/pose_test/torso",
+                   "--command-topic", topic, "--method", "rjm")  # fmt: skip
+    states: list[str] = []
+    sub = rospy.Subscriber(
+        "/sracomp/status", DiagnosticArray, lambda m: states.append(m.status[0].message)
+    )
+    pub = rospy.Publisher("/pose_test/torso", PoseStamped, queue_size=10)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 40.0 and "RUNNING" not in states:
+        msg = PoseStamped()
+        msg.header.stamp = rospy.Time.now()
+        msg.header.frame_id = "world"
+        msg.pose.position.z = 1.3  # a wearer standing still: homed, then compensating
+        msg.pose.orientation.w = 1.0
+        pub.publish(msg)
+        time.sleep(1 / 60)
+    sub.unregister()
+    stop(node, driver)
+    assert "RUNNING" in states, output(node)
+    assert "the controller's joints match the URDF's" in output(node)
+
+    names = rospy.get_param(f"{topic.rsplit('/', 1)[0]}/joints")
+    rospy.set_param("/wrong_controller/joints", names[::-1])
+    rospy.set_param("/wrong_controller/type", "velocity_controllers/JointGroupVelocityController")
+    commands: list[float] = []
+    rospy.Subscriber("/wrong_controller/command", Float64MultiArray,
+                     lambda m: commands.append(max(map(abs, m.data), default=0.0)))  # fmt: skip
+    wrong = sracomp(master, "node", "--command-topic", "/wrong_controller/command")
+    assert wrong.wait(timeout=60) == 2, output(wrong)
+    assert "differ from the URDF's" in output(wrong)
+    assert not any(commands)

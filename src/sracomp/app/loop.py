@@ -27,9 +27,9 @@ import numpy as np
 
 from sracomp.app.safety import InputState, JointResponse, Watchdog, check_stream_rate
 from sracomp.app.sinks import CommandSink, sink_error
-from sracomp.app.states import LoopState
 from sracomp.compensation.command import JointCommand
 from sracomp.compensation.controller import INPUT_TIMEOUT, CompensationController, StepStatus
+from sracomp.compensation.supervision import LoopState, Supervisor
 from sracomp.config import option
 from sracomp.errors import ConfigError, SracompError
 from sracomp.kinematics.reach import ReachShell, ee_targets_in_base
@@ -299,11 +299,11 @@ class LiveLoop:
             self.config.still_tolerance,
             math.radians(self.config.still_rotation_tolerance),
         )
+        self.supervisor = Supervisor(controller, self.still)
         self.watchdog = Watchdog(self.config.timeout, self.config.rehome_after)
         self.response = JointResponse()
         self._frozen_q: FloatArray | None = None  # joints that did not answer, until they move
         self.summary = LiveSummary()
-        self.state = LoopState.WAITING_STILL
         self._seq = 0
         self._zero = np.zeros(controller.n)
         self._last_hold_at = -math.inf
@@ -314,6 +314,11 @@ class LiveLoop:
         self._home_p: FloatArray | None = None
         self._q_home: FloatArray | None = None
         self._last_status = -math.inf
+
+    @property
+    def state(self) -> LoopState:
+        """Where the loop is: ``WAITING_STILL`` or ``RUNNING`` (:class:`Supervisor`)."""
+        return self.supervisor.state
 
     # ------------------------------------------------------------------ output
     def _say(self, text: str) -> None:
@@ -359,9 +364,7 @@ class LiveLoop:
 
     # ------------------------------------------------------------------ events
     def _start_waiting(self, why: str) -> None:
-        self.state = LoopState.WAITING_STILL
-        self.controller.home = None
-        self.still.reset()
+        self.supervisor.wait()
         self.response.reset()
         self._say(why)
 
@@ -454,35 +457,7 @@ class LiveLoop:
             if self.state == LoopState.RUNNING:
                 self._start_waiting("the sender restarted: waiting to re-home")
         if self.state == LoopState.WAITING_STILL:
-            if sample.is_valid():
-                self.watchdog.feed(now)
-                if self.still.add(sample):
-                    check_stream_rate(self.still.interval(), self.controller.config.dt)
-                    self.controller.reset(self.still.home_sample(), q_meas, arrival, last=sample)
-                    self.state = LoopState.RUNNING
-                    self.summary.homings += 1
-                    self._stale_announced = False
-                    self._q_home = self.arm.q.copy()
-                    self._home_ee = self.arm.ee_world(sample)
-                    self.summary.home_ee = self._home_ee.tolist()
-                    self._home_p = sample.p.copy()
-                    self._reach_warned = False
-                    self._say(f"homed after {self.config.still_time:g} s standing still")
-                    self._emit(sample.t, self._zero, LoopState.HOMED, "", now)
-                    return
-            reason = (
-                f"waiting for the user to stand still ({self.still.still_for():.1f} of "
-                f"{self.config.still_time:g} s)"
-            )
-            if self.still.stuck >= STUCK_SAMPLES:
-                reason = (
-                    f"the torso samples' time stamps do not advance ({self.still.stuck} in a "
-                    f"row, now {sample.t:g} s): the sender's time code is stuck or running "
-                    "backwards; cannot home"
-                )
-                if self.still.stuck == STUCK_SAMPLES:
-                    self._say(reason)
-            self._hold(sample.t, LoopState.WAITING_STILL, reason, now)
+            self._waiting_sample(sample, q_meas, arrival, now)
             return
         if (
             self._joints is not None
@@ -490,14 +465,56 @@ class LiveLoop:
             and not self._joints_answer(sample.t, self._q_read, now)
         ):
             return
-        qdot = self.controller.step(sample, q_meas, arrival)
+        self._running_sample(sample, q_meas, arrival, now)
+
+    def _waiting_sample(
+        self, sample: TorsoSample, q_meas: FloatArray, arrival: float, now: float
+    ) -> None:
+        """A sample while waiting for the wearer to stand still: homes once they have (the
+        zero ``HOMED`` command), else holds the arm and says why it waits."""
+        if sample.is_valid():
+            self.watchdog.feed(now)
+            if self.supervisor.still_enough(sample):
+                check_stream_rate(self.still.interval(), self.controller.config.dt)
+                self.supervisor.home(q_meas, arrival, last=sample)
+                self.summary.homings += 1
+                self._stale_announced = False
+                self._q_home = self.arm.q.copy()
+                self._home_ee = self.arm.ee_world(sample)
+                self.summary.home_ee = self._home_ee.tolist()
+                self._home_p = sample.p.copy()
+                self._reach_warned = False
+                self._say(f"homed after {self.config.still_time:g} s standing still")
+                self._emit(sample.t, self._zero, LoopState.HOMED, "", now)
+                return
+        reason = (
+            f"waiting for the user to stand still ({self.still.still_for():.1f} of "
+            f"{self.config.still_time:g} s)"
+        )
+        if self.still.stuck >= STUCK_SAMPLES:
+            reason = (
+                f"the torso samples' time stamps do not advance ({self.still.stuck} in a "
+                f"row, now {sample.t:g} s): the sender's time code is stuck or running "
+                "backwards; cannot home"
+            )
+            if self.still.stuck == STUCK_SAMPLES:
+                self._say(reason)
+        self._hold(sample.t, LoopState.WAITING_STILL, reason, now)
+
+    def _running_sample(
+        self, sample: TorsoSample, q_meas: FloatArray, arrival: float, now: float
+    ) -> None:
+        """A sample while running: the controller's step, sent — or, for a refused sample,
+        its controlled stop; a refusal that lasted waits to re-home (:class:`Supervisor`)."""
+        qdot = self.supervisor.step(sample, q_meas, arrival)
         status = self.controller.status
         if status & StepStatus.REHOME_REQUIRED:
             self.summary.rejected += 1
             self.summary.rehomes_required += 1
             self._emit(sample.t, qdot, LoopState.REHOMING, "implausible torso jump persisted", now,
                        hold=True)  # fmt: skip
-            self._start_waiting(
+            self.response.reset()
+            self._say(
                 "the torso sample stayed implausibly far from the last accepted one for "
                 f"{1000 * self.controller.config.plausibility_horizon:.0f} ms: never following "
                 "it; waiting for the user to stand still to re-home"
@@ -514,6 +531,11 @@ class LiveLoop:
             self._say("valid samples again: compensating")
             self._stale_announced = False
         self._emit(sample.t, qdot, status.name or "OK", "", now)
+        self._count_step(sample, arrival, now)
+
+    def _count_step(self, sample: TorsoSample, arrival: float, now: float) -> None:
+        """The summary's counts, latencies and (simulated or measured joints) EE errors of one
+        compensating step, the EE taken when the torso was where the sample says."""
         self.summary.steps += 1
         if math.isnan(self.summary.first_step_at):
             self.summary.first_step_at = now
@@ -526,7 +548,6 @@ class LiveLoop:
             )
         measured = self._joints is not None  # the arm's joints as read back (ROS, --joints)
         if (self.simulate or measured) and self._home_ee is not None and self._q_home is not None:
-            # the EE when the torso was where the sample says: the arm at the sample's arrival
             ee = self.arm.ee_world(sample, self.arm.q_at(arrival))
             self.summary.ee_errors.append(float(np.linalg.norm(ee - self._home_ee)))
             if measured and self._joints_at is not None and self._q_read is not None:

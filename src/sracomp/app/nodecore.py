@@ -20,7 +20,7 @@ import numpy as np
 
 from sracomp.app.loop import LiveConfig
 from sracomp.app.options import RobotOptions, option_help, robot_defaults
-from sracomp.app.states import LoopState
+from sracomp.compensation.supervision import LoopState
 from sracomp.config import field_default
 from sracomp.io.tftree import TfTree
 from sracomp.motion.trajectory import TorsoSample
@@ -56,8 +56,13 @@ def node_defaults(link_states_topic: str, command_topic: str) -> dict[str, Any]:
         "world_frame": WORLD_FRAME,
         "torso_frame": TORSO_FRAME,
         "link_states_topic": link_states_topic,
+        "pose_topic": "/torso_pose",
         "joint_states_topic": "/joint_states",
         "command_topic": command_topic,
+        "controller_joints": "",
+        "session": "",
+        "session_tracker_frame": "",
+        "session_tracker_world": "",
     }
 
 
@@ -294,6 +299,38 @@ def sample_from_state(state: Any) -> TorsoSample:
     )
 
 
+def sample_from_pose(msg: Any) -> TorsoSample:
+    """A torso sample from a ``geometry_msgs/PoseStamped`` (ROS 1 and ROS 2: the same fields):
+    its stamp (s) and pose (m; ROS's x, y, z, w quaternion reordered to w, x, y, z)."""
+    p, r = msg.pose.position, msg.pose.orientation
+    return TorsoSample(stamp_seconds(msg.header.stamp), np.array([p.x, p.y, p.z]),
+                       np.array([r.w, r.x, r.y, r.z]))  # fmt: skip
+
+
+class PoseTorso(NewestSample):
+    """Torso samples from a ``geometry_msgs/PoseStamped`` topic (any tracker's pose; no
+    velocity channel). The ROS 1 and ROS 2 subscribers hand every message to :meth:`on_pose`."""
+
+    def __init__(
+        self, clock: Callable[[], float], ros_now: Callable[[], float] | None = None
+    ) -> None:
+        super().__init__(ros_now)
+        self.clock = clock
+
+    def on_pose(self, msg: Any) -> None:
+        """Offer one pose message's sample."""
+        self.offer(sample_from_pose(msg), self.clock())
+
+
+def controller_namespace(command_topic: str, suffix: str) -> str | None:
+    """The controller whose command topic ``command_topic`` is (``/ns/NAME`` + ``suffix``, e.g.
+    ROS 1's ``/command``, ROS 2's ``/commands``): ``/ns/NAME``; None for another topic."""
+    topic = "/" + command_topic.strip("/")
+    if not topic.endswith(suffix) or topic == suffix:
+        return None
+    return topic[: -len(suffix)]
+
+
 class LinkStatesTorso(NewestSample):
     """Torso samples from a bridge's LinkStateArray: the state whose ``header.frame_id`` names
     the torso (``skeleton_t8``, or ``t8``). The ROS 1 and ROS 2 subscribers hand every
@@ -476,6 +513,11 @@ def unchecked_warning(joint_names: Sequence[str], why: str) -> str:
             "controller_joints to check it)")  # fmt: skip
 
 
+#: How long a node waits for the velocity controller's parameters before it says they are not
+#: checked and goes on (s); until then it commands nothing.
+CONTROLLER_CHECK_WAIT = 2.0
+
+
 def check_source(name: object, sources: Sequence[str]) -> None:
     """``source`` must be one of the node's ``sources``; ConfigError otherwise."""
     from sracomp.errors import ConfigError
@@ -526,6 +568,31 @@ class SimulatedJoints:
         if self.log is not None:
             self.log.append([time.monotonic(), *self.q.tolist()])
         return qdot
+
+
+class SessionRecorder:
+    """A node's mount-calibration session (``session``: FILE.csv, the format ``sracomp
+    calibrate`` reads): each valid torso sample with the joints at its arrival and, with a
+    ``tracked`` EE marker (a function giving its latest position in m, or None while there is
+    none), the tracker's columns. The live loop calls :meth:`on_sample`. ROS 1 and ROS 2
+    alike; the writer's errors are one-line SracompErrors."""
+
+    def __init__(self, path: str, joint_names: Sequence[str],
+                 tracked: Callable[[], FloatArray | None] | None = None) -> None:  # fmt: skip
+        from sracomp.io.session_csv import SessionWriter
+
+        self.tracked = tracked
+        self.writer = SessionWriter(path, joint_names, tracker=tracked is not None)
+
+    def on_sample(self, sample: TorsoSample, q: FloatArray, arrival: float) -> None:
+        """One torso sample, the joints at its arrival (rad), its arrival (s)."""
+        marker = self.tracked() if self.tracked is not None else None
+        self.writer.write(arrival, sample.p, sample.q, q, marker)
+
+    def close(self) -> str:
+        """Finish the file; the line a node logs."""
+        rows = self.writer.rows
+        return f"sracomp: calibration session, {rows} samples in {self.writer.close()}"
 
 
 def process_age() -> float:

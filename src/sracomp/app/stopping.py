@@ -16,8 +16,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from sracomp.app.sinks import CommandSink
-from sracomp.app.states import LoopState
 from sracomp.compensation.command import JointCommand
+from sracomp.compensation.supervision import LoopState
 
 #: Every signal whose default would end (or suspend) the process and that can be caught:
 #: Ctrl-C, kill, a closed terminal, a closed pipe, Ctrl-\ (SIGQUIT), the user signals, timers

@@ -24,13 +24,18 @@ from typing import Any
 import numpy as np
 
 from sracomp.app.nodecore import (
+    CONTROLLER_CHECK_WAIT,
     CommandRecord,
+    SessionRecorder,
     build_node,
+    check_controller_joints,
     check_source,
     diagnostic_array,
     final_report,
+    judge_controller,
     node_defaults,
     status_values,
+    unchecked_warning,
     write_steps_log,
 )
 from sracomp.app.stopping import stop_on_signals
@@ -42,11 +47,8 @@ from sracomp.io.ros_messages import (
 
 DEFAULTS: dict[str, Any] = {
     **node_defaults(LINK_STATES_TOPIC, DEFAULT_COMMAND_TOPIC),
-    "session": "",  # FILE.csv: record a mount-calibration session (torso + /joint_states)
-    "session_tracker_frame": "",  # TF frame of a tracked EE marker: adds ee_x, ee_y, ee_z
-    "session_tracker_world": "",  # the tracker's world frame (default: world_frame)
 }
-SOURCES = ("tf", "link_states")
+SOURCES = ("tf", "link_states", "pose")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -82,10 +84,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the node until ROS shuts down."""
     from sracomp.app.loop import LiveLoop
     from sracomp.errors import SracompError
-    from sracomp.io.session_csv import SessionWriter
     from sracomp.ros1.rosio import (
         JointStates,
         LinkStatesTorsoSource,
+        PoseTorsoSource,
         TfTorsoSource,
         import_rospy,
         start_node,
@@ -99,6 +101,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         check_source(args.source, SOURCES)
         setup = build_node(args, rospy.loginfo)
+        check_controller_joints(setup.arm.joint_names, args.controller_joints)
+        if not args.controller_joints:
+            _check_the_controller(rospy, args.command_topic, setup.arm.joint_names, stop)
     except SracompError as exc:
         rospy.logfatal(f"sracomp: {exc}")
         return 2
@@ -106,6 +111,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     clock = time.monotonic
     if args.source == "link_states":
         source = LinkStatesTorsoSource(rospy, args.link_states_topic, args.torso_frame, clock)
+    elif args.source == "pose":
+        source = PoseTorsoSource(rospy, args.pose_topic, clock)
     else:
         source = TfTorsoSource(rospy, args.world_frame, args.torso_frame, clock)
     # a joint state older than the input timeout is never controlled from (the loop holds)
@@ -118,11 +125,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         world = args.session_tracker_world or args.world_frame
         tracked = _tf_point(rospy, world, args.session_tracker_frame)
     try:
-        session = (
-            SessionWriter(args.session, arm.joint_names, tracker=tracked is not None)
-            if args.session
-            else None
-        )
+        session = SessionRecorder(args.session, arm.joint_names, tracked) if args.session else None
     except SracompError as exc:
         rospy.logfatal(f"sracomp: {exc}")
         return 2
@@ -138,9 +141,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         log_steps=bool(args.steps_log),
         on_status=status_pub.publish,
         on_message=rospy.loginfo,
-        on_sample=None
-        if session is None
-        else lambda s, q, a: session.write(a, s.p, s.q, q, tracked() if tracked else None),
+        on_sample=None if session is None else session.on_sample,
     )
     rospy.loginfo(
         f"sracomp: {args.method} on {arm.name} ({arm.n} joints), torso from "
@@ -155,10 +156,37 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         time.sleep(0.1)  # let the last zero command go out
         if session is not None:
-            rospy.loginfo(f"sracomp: calibration session, {session.rows} samples in "
-                          f"{session.close()}")  # fmt: skip
+            rospy.loginfo(session.close())
         rospy.signal_shutdown("sracomp node stopped")
     return 0
+
+
+def _check_the_controller(rospy: Any, command_topic: str, joint_names: Sequence[str],
+                          stop: list[bool]) -> None:  # fmt: skip
+    """Before any command: the ros_control controller's parameters on the parameter server
+    (its ``joints`` and type) against the arm, asked until they appear, at most
+    :data:`CONTROLLER_CHECK_WAIT` s; a controller that would move other joints, or through
+    a position interface, is never commanded (ConfigError); none found: a warning."""
+    from sracomp.errors import ConfigError
+    from sracomp.ros1.rosio import controller_parameters
+
+    deadline = time.monotonic() + CONTROLLER_CHECK_WAIT
+    while True:
+        params = controller_parameters(rospy, command_topic)
+        if params is not None or time.monotonic() >= deadline or stop[0]:
+            break
+        time.sleep(0.1)
+    if params is None:
+        rospy.logwarn(unchecked_warning(joint_names, f"no controller's parameters for "
+                                        f"{command_topic} on the parameter server"))  # fmt: skip
+        return
+    verdict, why = judge_controller(joint_names, params)
+    if verdict is False:
+        raise ConfigError(f"{why}: not commanding it")
+    if verdict is None:
+        rospy.logwarn(unchecked_warning(joint_names, why))
+    else:
+        rospy.loginfo(f"sracomp: {why}")
 
 
 def _tf_point(rospy: Any, parent: str, child: str) -> Callable[[], np.ndarray | None]:

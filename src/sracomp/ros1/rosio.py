@@ -12,7 +12,13 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from sracomp.app.nodecore import JointStateBuffer, LinkStatesTorso, TfTorso
+from sracomp.app.nodecore import (
+    JointStateBuffer,
+    LinkStatesTorso,
+    PoseTorso,
+    TfTorso,
+    controller_namespace,
+)
 from sracomp.errors import SracompError
 from sracomp.io.ros_messages import LINK_STATE_ARRAY_TYPE, LINK_STATE_TYPE, genpy_full_text
 from sracomp.spatial import FloatArray
@@ -70,6 +76,31 @@ class LinkStatesTorsoSource(LinkStatesTorso):
             topic, link_state_classes()[0], lambda m: self.on_states(m.states), queue_size=50,
             tcp_nodelay=True,
         )  # fmt: skip
+
+
+class PoseTorsoSource(PoseTorso):
+    """Torso samples from a ``geometry_msgs/PoseStamped`` topic (rospy; see
+    :class:`~sracomp.app.nodecore.PoseTorso`)."""
+
+    def __init__(self, rospy: Any, topic: str, clock: Callable[[], float]) -> None:
+        from geometry_msgs.msg import PoseStamped
+
+        super().__init__(clock, ros_now=rospy.get_time)
+        self.sub = rospy.Subscriber(topic, PoseStamped, self.on_pose, queue_size=50,
+                                    tcp_nodelay=True)  # fmt: skip
+
+
+def controller_parameters(rospy: Any, command_topic: str) -> dict[str, Any] | None:
+    """The ros_control controller's parameters on the parameter server for a command topic
+    ``/NAME/command``: ``joints`` and the interface its ``type`` names
+    (``velocity_controllers/…`` → velocity); None when the topic is not a controller's or the
+    server has no parameters for it (not loaded yet, or another driver)."""
+    ns = controller_namespace(command_topic, "/command")
+    if ns is None or not rospy.has_param(ns):
+        return None
+    kind = str(rospy.get_param(f"{ns}/type", ""))
+    interface = kind.split("_controllers/")[0] if "_controllers/" in kind else None
+    return {"joints": rospy.get_param(f"{ns}/joints", None), "interface_name": interface}
 
 
 class JointStates(JointStateBuffer):

@@ -14,7 +14,12 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from sracomp.app.nodecore import SimulatedJoints, driver_setup, write_joints_log
+from sracomp.app.nodecore import (
+    SimulatedJoints,
+    controller_namespace,
+    driver_setup,
+    write_joints_log,
+)
 from sracomp.app.options import robot_defaults
 from sracomp.io.ros_messages import DEFAULT_COMMAND_TOPIC, TORSO_FRAME
 
@@ -63,6 +68,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     rospy.Subscriber(
         args.command_topic, Float64MultiArray, on_command, queue_size=10, tcp_nodelay=True
     )
+    # as ros_control's group velocity controller would: its joints and type on the parameter
+    # server, under the controller's name (the node checks them before it commands)
+    ns = controller_namespace(args.command_topic, "/command")
+    if ns is not None:
+        rospy.set_param(f"{ns}/joints", list(arm.joint_names))
+        rospy.set_param(f"{ns}/type", "velocity_controllers/JointGroupVelocityController")
     js_pub = rospy.Publisher(args.joint_states_topic, JointState, queue_size=10)
     broadcaster = tf2_ros.TransformBroadcaster()
     static = tf2_ros.StaticTransformBroadcaster()

@@ -12,8 +12,10 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
 from sracomp.app.loop import LiveLoop
 from sracomp.app.nodecore import (
+    CONTROLLER_CHECK_WAIT,
     CommandRecord,
     NodeSetup,
+    SessionRecorder,
     build_node,
     check_controller_joints,
     check_source,
@@ -38,9 +40,6 @@ from sracomp.ros2.rclio import (
 )
 
 SOURCES = ("tf", "link_states", "pose")
-#: How long the node waits for the forward controller's parameters before it says they are
-#: not checked and goes on (s); until then the loop holds the arm (no joint state for it).
-CONTROLLER_CHECK_WAIT = 2.0
 
 
 class CommandPublisher(CommandRecord):
@@ -81,6 +80,7 @@ class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
         self.controller_check = "unchecked"
         self.check_deadline = 0.0
         self.stop_asking: Any = None
+        self.session: SessionRecorder | None = None
 
     # -------------------------------------------------------------- lifecycle
     def on_configure(self, state: Any) -> Any:
@@ -90,6 +90,8 @@ class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
             check_source(a.source, SOURCES)
             setup = build_node(a, self.get_logger().info)
             check_controller_joints(setup.arm.joint_names, a.controller_joints)
+            self.entities = []
+            self.session = self.make_session(setup)  # before anything subscribes or publishes
         except SracompError as exc:
             self.get_logger().fatal(f"sracomp: {exc}")
             self.failure = str(exc)
@@ -106,8 +108,8 @@ class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
                                   float(a.timeout))  # fmt: skip
         self.commands = CommandPublisher(self, a.command_topic)
         self.status_pub = self.create_publisher(DiagnosticArray, "~/status", 2)
-        self.entities = [*self.source.subs, *self.joints.subs, self.commands.pub,
-                         self.status_pub]  # fmt: skip
+        self.entities += [*self.source.subs, *self.joints.subs, self.commands.pub,
+                          self.status_pub]  # fmt: skip
         self.setup = setup
         target = controller_node_of(a.command_topic)
         if a.controller_joints:
@@ -143,6 +145,7 @@ class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
             on_status=self.publish_status,
             on_message=lambda text: self.get_logger().info(text),
             log_steps=bool(self.args.steps_log),
+            on_sample=None if self.session is None else self.session.on_sample,
         )
         self.loop_thread = threading.Thread(target=self._run_loop, name="sracomp-loop",
                                             daemon=True)  # fmt: skip
@@ -222,14 +225,43 @@ class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
             return None
         return self.joints.latest()
 
+    def make_session(self, setup: NodeSetup) -> SessionRecorder | None:
+        """The calibration session of ``session`` (with the EE marker of
+        ``session_tracker_frame`` on TF, in ``session_tracker_world``), or None. The file is
+        checked before the marker's subscriptions are made."""
+        a = self.args
+        if not a.session:
+            return None
+        markers: list[TfSource] = []
+
+        def tracked() -> Any:
+            found = markers[0].tree.lookup(markers[0].world, markers[0].torso)
+            return None if found is None else found[1]
+
+        recorder = SessionRecorder(a.session, setup.arm.joint_names,
+                                   tracked if a.session_tracker_frame else None)  # fmt: skip
+        if a.session_tracker_frame:
+            world = a.session_tracker_world or a.world_frame
+            markers.append(TfSource(self, world, a.session_tracker_frame, time.monotonic))
+            self.entities += markers[0].subs
+        return recorder
+
     def halt(self) -> None:
-        """Stop the loop (its last command is a zero) and wait for it."""
+        """Stop the loop (its last command is a zero) and wait for it; finish the calibration
+        session (a later activation records none until the node is configured again)."""
         self.stop_loop = True
         if self.loop_thread is not None:
             self.loop_thread.join(timeout=5.0)
             self.loop_thread = None
+        self.close_session()
+
+    def close_session(self) -> None:
+        if self.session is not None:
+            self.get_logger().info(self.session.close())
+            self.session = None
 
     def release(self) -> None:
+        self.close_session()
         for entity in self.entities:
             if hasattr(entity, "publish"):
                 self.destroy_publisher(entity)

@@ -44,8 +44,6 @@ from sracomp.io.ros_messages import (
 
 DEFAULTS: dict[str, Any] = {
     **node_defaults(ROS2_LINK_STATES_TOPIC, ROS2_COMMAND_TOPIC),
-    "pose_topic": "/torso_pose",
-    "controller_joints": "",  # comma-separated: the forward controller's joints, to check
     "autostart": True,
 }
 

@@ -22,13 +22,12 @@ import numpy as np
 from sracomp.app.nodecore import (
     JointStateBuffer,
     LinkStatesTorso,
-    NewestSample,
+    PoseTorso,
     TfTorso,
+    controller_namespace,
     option_parser,
-    stamp_seconds,
 )
 from sracomp.errors import ConfigError, SracompError
-from sracomp.motion.trajectory import TorsoSample
 from sracomp.spatial import FloatArray
 
 #: The environment that keeps DDS on this machine: discovery on localhost only, and a Fast DDS
@@ -223,22 +222,15 @@ class LinkStatesSource(LinkStatesTorso):
             LinkStateArray, topic, lambda m: self.on_states(m.states), 50)]  # fmt: skip
 
 
-class PoseSource(NewestSample):
-    """The torso from a ``geometry_msgs/PoseStamped`` topic (any tracker's pose)."""
+class PoseSource(PoseTorso):
+    """The torso from a ``geometry_msgs/PoseStamped`` topic (see
+    :class:`~sracomp.app.nodecore.PoseTorso`)."""
 
     def __init__(self, node: Any, topic: str, clock: Callable[[], float]) -> None:
         from geometry_msgs.msg import PoseStamped
 
-        super().__init__(ros_now=lambda: ros_time(node))
-        self.clock = clock
-        self.subs = [node.create_subscription(PoseStamped, topic, self._on_pose, 50)]
-
-    def _on_pose(self, msg: Any) -> None:
-        p = msg.pose
-        sample = TorsoSample(
-            stamp_seconds(msg.header.stamp), _vec(p.position), _quat(p.orientation)
-        )
-        self.offer(sample, self.clock())
+        super().__init__(clock, ros_now=lambda: ros_time(node))
+        self.subs = [node.create_subscription(PoseStamped, topic, self.on_pose, 50)]
 
 
 class JointStates(JointStateBuffer):
@@ -356,8 +348,7 @@ class BackgroundSpin:
 def controller_node_of(command_topic: str) -> str | None:
     """The ros2_control controller a command topic belongs to: ``/NAME/commands`` → ``/NAME``
     (a ``ForwardCommandController`` subscribes to ``~/commands``); None for another topic."""
-    head, _, tail = command_topic.rstrip("/").rpartition("/")
-    return head if tail == "commands" and head not in ("", "/") else None
+    return controller_namespace(command_topic, "/commands")
 
 
 #: What sracomp reads of a forward command controller's parameters (ros2_control's

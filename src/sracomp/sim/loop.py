@@ -20,6 +20,7 @@ from typing import Protocol
 import numpy as np
 
 from sracomp.compensation.controller import INPUT_TIMEOUT, CompensationController, StepStatus
+from sracomp.compensation.supervision import Supervisor
 from sracomp.kinematics.arm import JointLimits
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.sensor import Sampler
@@ -130,44 +131,49 @@ def control_loop(
     :meth:`~sracomp.compensation.controller.CompensationController.brake_after`) — then the
     controlled stop until the next.
 
-    Homing: the controller records Σ_H,t0 once the user has stood still (position and
+    Homing (:class:`~sracomp.compensation.supervision.Supervisor`, as the live loop homes):
+    the controller records Σ_H,t0 once the user has stood still (position and
     orientation, :class:`~sracomp.motion.stillness.StillnessDetector`) for ``home_window``
     seconds, from the mean of that still window — the first one, wherever the take puts it (a
     take that starts moving is homed when it first stops); the gate then judges the next
     sample against the newest one received. Until then the arm holds still. ``home_at`` (s,
     the arrivals' clock): home at the first sample arriving then or later, from the last
     ``home_window`` s of samples, still or not (a take that is never still: see
-    :func:`~sracomp.motion.stillness.homing_plan`). ``true_mount``: the plant's mount when it
-    differs from the controller's (for the held-pose diagnostic).
+    :func:`~sracomp.motion.stillness.homing_plan`). A sample refused for the plausibility
+    horizon (``REHOME_REQUIRED``) sends the loop back to waiting, as live: the arm brakes, and
+    homes again once the user stands still (never forced; every error is still measured from
+    the first homing's EE pose). ``true_mount``: the plant's mount when it differs from the
+    controller's (for the held-pose diagnostic).
     """
     k_total = len(samples)
     n = controller.n
     status = np.zeros(k_total, dtype=np.int64)
     dp_e = np.zeros((k_total, 3))
     zero = np.zeros(n)
-    homed, t_home = False, 0.0
+    homed, t_home = False, 0.0  # homed at least once: the reference is its EE pose
     ref_p, ref_q = np.full(3, np.nan), np.full(4, np.nan)
-    still = StillnessDetector(home_window)
+    sup = Supervisor(controller, StillnessDetector(home_window))
     period = controller.config.dt
     if k_total:
         plant.hold(zero, float(arrivals[0]))  # nothing has arrived yet
     for k in range(k_total):
-        sample = samples[k]
-        if not homed:
-            cmd = zero
-            forced = home_at is not None and arrivals[k] >= home_at - 1e-9
-            if sample.is_valid() and (still.add(sample) or (forced and still.still_for() > 0)):
-                controller.reset(still.home_sample(), plant.measured_q(), float(arrivals[k]),
-                                 last=sample)  # fmt: skip
-                homed, t_home = True, float(arrivals[k])
-                ref_p, ref_q = plant.ee_world()  # where the EE really is as the home is taken
+        sample, arrival = samples[k], float(arrivals[k])
+        if not sup.running:
+            # before the first homing the arm is at rest; waiting to re-home, it brakes
+            cmd = np.array(controller.brake()) if homed else zero
+            forced = not homed and home_at is not None and arrival >= home_at - 1e-9
+            if sup.still_enough(sample, forced):
+                sup.home(plant.measured_q(), arrival, last=sample)
+                if not homed:  # the one reference every error is measured from
+                    homed, t_home = True, arrival
+                    ref_p, ref_q = plant.ee_world()  # where the EE really is at homing
             status[k] = int(StepStatus.NOT_HOMED)
         else:
-            cmd = np.array(controller.step(sample, plant.measured_q(), float(arrivals[k])))
+            cmd = np.array(sup.step(sample, plant.measured_q(), arrival))
             status[k] = int(controller.status)
             dp_e[k] = controller.dp_e
         t_next = float(arrivals[k + 1]) if k + 1 < k_total else math.inf
-        t_out = float(arrivals[k]) + (controller.brake_after(timeout) if homed else timeout)
+        t_out = arrival + (controller.brake_after(timeout) if homed else timeout)
         if homed and t_next < math.inf and t_next > t_out + 1e-9:
             plant.hold(cmd, t_out)
             t = t_out
