@@ -191,7 +191,7 @@ class LiveSummary:
     # with LiveLoop(log_steps=True), per running step: the loop clock (s) when handled and
     # when the sample arrived, the sample's stamp (s, the sender's clock) and its torso pose
     # (p m, q w, x, y, z; Σ_I) — to score the arm from a driver's own record of its joints
-    # (benchmarks/ros_live.py) — and the EE position held (m, Σ_I)
+    # (benchmarks/integration/ros_live.py) — and the EE position held (m, Σ_I)
     step_log: list[list[float]] = field(default_factory=list)
     home_ee: list[float] | None = None
     none_errors: list[float] = field(default_factory=list)  # m, joints held at home instead

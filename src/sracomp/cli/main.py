@@ -199,7 +199,7 @@ def cmd_ros2(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    """The control-step latency benchmark (benchmarks/step_latency.py) on this machine."""
+    """The control-step latency benchmark (benchmarks/timing/step_latency.py) on this machine."""
     import json
 
     from sracomp.evaluation.latency import DEFAULT_METHODS, format_table, method_config, run

@@ -80,11 +80,11 @@ class MethodSpec:
 # unfiltered), and a stiffer position feedback (K_P = 10 /s) than the paper-method default,
 # softened to 2 /s at the steps where the torso moves faster than the joints' speed and
 # position bounds let them follow and for 0.1 s after (``k_p_saturated``,
-# ``k_p_saturated_hold``; benchmarks/saturation_rules.py). The home pose is refined while the
-# wearer still stands still, until a sample leaves 5 σ of the measured noise (or the
-# configured 4 mm / 1°): on a real take the wearer drifts while "still", and refining up to
-# 4 mm lagged the true home by 2.2 mm on the dancer; on a noisy suit it halves the homing
-# window's own error.
+# ``k_p_saturated_hold``; benchmarks/experiments/saturation_rules.py). The home pose is
+# refined while the wearer still stands still, until a sample leaves 5 σ of the measured
+# noise (or the configured 4 mm / 1°): on a real take the wearer drifts while "still", and
+# refining up to 4 mm lagged the true home by 2.2 mm on the dancer; on a noisy suit it halves
+# the homing window's own error.
 _OURS = (("rotation", True), ("estimator", "imm"), ("kf_fuse_velocity", True),
          ("kf_adaptive", True), ("home_refine", True), ("k_p", 10.0), ("k_p_saturated", 2.0),
          ("k_p_saturated_hold", 0.1))  # fmt: skip

@@ -485,7 +485,8 @@ def halt_entry(pr, cs, lim, out):
 # Inlined into its one caller (numba's IR, not LLVM's): numba links every kernel a kernel calls
 # into its own module and optimises and compiles that module whole, so this wrapper of the
 # four stages as a kernel of its own cost one more compile of the entire step (about 4 s on an
-# empty cache, benchmarks/kernel_compile.py); inlined, control_step_entry is that one compile.
+# empty cache, benchmarks/timing/kernel_compile.py); inlined, control_step_entry is that one
+# compile.
 @njit_inline
 def control_step(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, has_v, w, has_w,
                  q, task, out, wk):  # fmt: skip

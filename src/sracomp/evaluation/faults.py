@@ -1,5 +1,5 @@
 """Fault injection: drive the controller and the MVN receiver with bad input and count what
-they did with it (used by the fuzz tests and ``benchmarks/faults.py``).
+they did with it (used by the fuzz tests and ``benchmarks/robustness/faults.py``).
 
 :func:`fuzz_controller` feeds a controller a plausible random torso walk — its ground truth —
 with faults injected at random: non-finite values, 1–3 m position jumps, heading flips of

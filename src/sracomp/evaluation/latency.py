@@ -1,8 +1,8 @@
 """Control-step latency: ``controller.step`` per method against Pinocchio's floor and Pink's IK.
 
-Used by ``benchmarks/step_latency.py`` and ``sracomp bench``. Every timing is taken in the same
-process, interleaved, along a real trajectory (the ``random3d`` preset sampled at 60 Hz, joints
-integrated from the commands, so q changes every step), after a warm-up:
+Used by ``benchmarks/timing/step_latency.py`` and ``sracomp bench``. Every timing is taken in
+the same process, interleaved, along a real trajectory (the ``random3d`` preset sampled at
+60 Hz, joints integrated from the commands, so q changes every step), after a warm-up:
 
 * **floor** — ``pin.computeFrameJacobian`` (forward kinematics and the EE frame Jacobian) alone:
   what anything that needs the Jacobian pays;

@@ -1,6 +1,6 @@
 """Arms of the ``example-robot-data`` package (PyPI; URDFs and meshes, data only) with their
-base and EE frames, for trying sracomp on other people's arms (``benchmarks/arm_postures.py``,
-``tests/test_posture.py``)::
+base and EE frames, for trying sracomp on other people's arms
+(``benchmarks/experiments/arm_postures.py``, ``tests/test_posture.py``)::
 
     pip install example-robot-data
     URDF=$(python -c "from sracomp.kinematics.example_arms import urdf; print(urdf('ur5'))")

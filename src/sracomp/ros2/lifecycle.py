@@ -3,6 +3,7 @@ when the node runs, since it subclasses rclpy's LifecycleNode."""
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from typing import Any
@@ -243,6 +244,9 @@ class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
         if a.session_tracker_frame:
             world = a.session_tracker_world or a.world_frame
             markers.append(TfSource(self, world, a.session_tracker_frame, time.monotonic))
+            # the marker's chain joins the bridge's TF and the tracker's, stamped by different
+            # clocks: its newest pose from each link's newest transform, as tf2's latest is
+            markers[0].tree.tolerance = math.inf
             self.entities += markers[0].subs
         return recorder
 

@@ -17,7 +17,8 @@ order (checked against ``controller_joints`` when given: the controller's ``join
 ``diagnostic_msgs/DiagnosticArray`` on ``~/status`` (state, rate, latency, rejected samples).
 ``steps_log``: a JSON file written when the loop stops — each running step's time
 (``time.monotonic``, s) and torso sample, and the EE position held — which, with the simulated
-driver's ``joints_log``, scores the arm from the driver's own joints (benchmarks/ros_live.py).
+driver's ``joints_log``, scores the arm from the driver's own joints
+(benchmarks/integration/ros_live.py).
 
 Every stop path sends a zero command: deactivate, shutdown, SIGINT/TERM/HUP and the other
 signals of :data:`~sracomp.app.stopping.STOP_SIGNALS`, a failure in the loop; no valid torso

@@ -141,8 +141,8 @@ CONDITIONS: dict[str, Conditions] = {
         loss=0.01,
         jitter=0.003,
     ),
-    # The white noise of real, fused MVN T8 output (benchmarks/real_noise.py on the dancer at
-    # 240 Hz and the MVN 2019 v4 take at 60 Hz: at most 0.011 mm and 0.002° from third
+    # The white noise of real, fused MVN T8 output (benchmarks/experiments/real_noise.py on the
+    # dancer at 240 Hz and the MVN 2019 v4 take at 60 Hz: at most 0.011 mm and 0.002° from third
     # differences, 0.027 mm / 0.003° from a cubic fit's residual), rounded up: a hundred times
     # below the simulated suit's 1 mm / 0.2°. Latency and velocity lag as the others; drift
     # cannot be measured without a reference and is left out.

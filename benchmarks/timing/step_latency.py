@@ -1,6 +1,6 @@
 """Control-step latency: every method's controller.step against the Pinocchio floor and Pink.
 
-Usage: python benchmarks/step_latency.py [--steps 100000] [--arms gen3lite,panda] [--json]
+Usage: python -m benchmarks.timing.step_latency [--steps 100000] [--arms gen3lite,panda] [--json]
 
 See sracomp.evaluation.latency for what is timed and how; `sracomp bench` runs the same.
 """

@@ -1,6 +1,6 @@
 """Kinematic simulator throughput: control steps per second, per method, side by side.
 
-Usage: python benchmarks/sim_throughput.py [--preset random3d] [--repeat 3] [--json]
+Usage: python -m benchmarks.timing.sim_throughput [--preset random3d] [--repeat 3] [--json]
 
 Each method runs the same preset under the same conditions; the best of ``--repeat`` runs is
 reported (the machine is shared and noisy, so only the ratios measured in one run mean much).
@@ -8,29 +8,24 @@ reported (the machine is shared and noisy, so only the ratios measured in one ru
 
 from __future__ import annotations
 
-import argparse
 import json
 import platform
 import time
 
-from sracomp.app.setup import Setup
+from benchmarks import common
 from sracomp.evaluation.experiments import run_preset
 from sracomp.evaluation.latency import cpu_model
-from sracomp.kinematics.arm import ArmModel
-from sracomp.kinematics.mount import Mount
 from sracomp.sim.conditions import get_conditions
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.parser(__doc__, conditions="datasheet", methods="none,nbm,rjm,oracle")
     parser.add_argument("--preset", default="random3d")
-    parser.add_argument("--conditions", default="datasheet")
-    parser.add_argument("--methods", default="none,nbm,rjm,oracle")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     args = parser.parse_args()
 
-    setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    setup = common.default_setup()
     cond = get_conditions(args.conditions)
     rows = []
     for method in args.methods.split(","):

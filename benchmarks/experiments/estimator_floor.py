@@ -1,7 +1,7 @@
 """How close can a causal estimate of these samples get? The torso estimator alone, and where
 the controller's millimetre goes.
 
-Usage: python benchmarks/estimator_floor.py [--out runs/estimator] [--seeds 2]
+Usage: python -m benchmarks.experiments.estimator_floor [--out runs/estimator] [--seeds 2]
        [--presets ud,fb,random3d] [--conditions datasheet]
 
 1. *The estimator alone*: the IMM of ``ours`` (fusing the suit's velocity channel, noise
@@ -21,18 +21,16 @@ Writes ``estimator.md``; prints it.
 
 from __future__ import annotations
 
-import argparse
 import itertools
 
 import numpy as np
 
+from benchmarks import common
 from sracomp.app.setup import Setup
 from sracomp.compensation.estimation import Estimator, KalmanTuning, TorsoState
 from sracomp.compensation.methods import get_method
 from sracomp.evaluation.experiments import run_experiment
 from sracomp.evaluation.runs import write_report
-from sracomp.kinematics.arm import ArmModel
-from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory
 from sracomp.sim.conditions import Conditions, get_conditions
 
@@ -79,11 +77,9 @@ def error_budget(setup: Setup, preset: str, cond: Conditions) -> tuple[float, fl
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="runs/estimator")
-    parser.add_argument("--seeds", type=int, default=2)
-    parser.add_argument("--presets", default="ud,fb,random3d")
-    parser.add_argument("--conditions", default="datasheet")
+    parser = common.parser(
+        __doc__, out="runs/estimator", seeds=2, presets="ud,fb,random3d", conditions="datasheet"
+    )
     args = parser.parse_args()
     presets = args.presets.split(",")
     cond = get_conditions(args.conditions)
@@ -93,7 +89,8 @@ def main() -> None:
     parts = [
         f"# The estimator alone, {cond.name} conditions",
         "",
-        f"`python benchmarks/estimator_floor.py` (seeds 0–{args.seeds - 1}): 3-D RMS (mm) of the "
+        f"`python -m benchmarks.experiments.estimator_floor` (seeds 0–{args.seeds - 1}): "
+        "3-D RMS (mm) of the "
         f"IMM's torso position predicted {1000 * cond.latency:.0f} ms past each sample; the "
         "default tuning is process 0.1, velocity weight 0.01.",
         "",
@@ -114,7 +111,7 @@ def main() -> None:
     parts += ["", "Best cell per preset: " + "; ".join(
         f"{p} {r:.3f} mm (process {qm[0]:g}, velocity {qm[1]:g})" for p, (r, qm) in best.items()
     ) + ".", ""]  # fmt: skip
-    setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    setup = common.default_setup()
     true_rms, believed, estimate = error_budget(setup, presets[0], cond)
     parts += [
         f"## Where the error of ours goes ({presets[0]}, seed 0)",

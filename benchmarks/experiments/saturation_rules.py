@@ -1,6 +1,6 @@
 """What the position level should aim at when the joints cannot follow: rules compared.
 
-Usage: python benchmarks/saturation_rules.py [--seeds 3] [--presets all]
+Usage: python -m benchmarks.experiments.saturation_rules [--seeds 3] [--presets all]
        [--out runs/saturation]
 
 Under the paper's 0.1 rad/s limit the arm is saturated much of the time on fb, random3d,
@@ -25,20 +25,17 @@ over the seeds, mean ± 95 % interval.
 
 from __future__ import annotations
 
-import argparse
 import time
 from collections.abc import Callable
 
 import numpy as np
 
-from sracomp.app.setup import Setup
+from benchmarks import common
 from sracomp.compensation import controller as controller_module
 from sracomp.compensation.hqp import HQP
 from sracomp.evaluation.experiments import run_preset
 from sracomp.evaluation.runs import write_report
 from sracomp.evaluation.stats import mean_interval
-from sracomp.kinematics.arm import ArmModel
-from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import PRESETS
 from sracomp.sim.conditions import get_conditions
 
@@ -92,18 +89,16 @@ def with_solver(cls: type[HQP] | None) -> Callable[..., object | None]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="runs/saturation")
-    parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--presets", default="all")
+    parser = common.parser(__doc__, out="runs/saturation", seeds=3, presets="all")
     args = parser.parse_args()
     presets = list(PRESETS) if args.presets == "all" else args.presets.split(",")
-    setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    setup = common.default_setup()
     paper = get_conditions("paper")
     parts = [
         "# Position targets under saturation, paper conditions (0.1 rad/s)",
         "",
-        f"`python benchmarks/saturation_rules.py` (seeds 0–{args.seeds - 1}, mean ± 95 % "
+        f"`python -m benchmarks.experiments.saturation_rules` (seeds 0–{args.seeds - 1}, "
+        "mean ± 95 % "
         "interval): RMS EE position error (mm) / RMS orientation error (°).",
         "",
         "| preset | " + " | ".join(RULES) + " |",

@@ -1,6 +1,7 @@
 """ROS node start-up: from launching ``sracomp ros node`` to its first /sracomp/status message.
 
-Usage: .venv-ros/bin/python benchmarks/ros_startup.py [--repeat 3]   (needs Debian's rospy and
+Usage: .venv-ros/bin/python -m benchmarks.timing.ros_startup [--repeat 3]   (needs Debian's rospy
+    and
 roscore; ``make test`` installs them as root)
 
 Starts a private roscore on a free port, then launches the compensation node ``--repeat`` times,

@@ -1,6 +1,7 @@
 """What noise do real MVN torso samples carry? The suit's error model against real T8 data.
 
-Usage: python benchmarks/real_noise.py [FIXTURES_DIR]   (default ../shared/fixtures/real)
+Usage: python -m benchmarks.experiments.real_noise [FIXTURES_DIR]   (default
+    ../shared/fixtures/real)
 
 For each real take with a T8 trajectory (the emokine dancer's segment positions at 240 Hz, the
 MVN 2019 v4 upper-body export at 60 Hz) it prints, per take:

@@ -1,6 +1,7 @@
 """Every method × every preset × conditions paper, datasheet and suit, from the simulated truth.
 
-Usage: python benchmarks/compensation.py [--out runs/benchmark] [--methods ...] [--presets ...]
+Usage: python -m benchmarks.experiments.compensation [--out runs/benchmark] [--methods ...]
+    [--presets ...]
                                          [--seed S] [--seeds N]
 
 Writes ``compensation.md`` (the full table — RMS and max EE position error in mm, RMS orientation
@@ -15,7 +16,6 @@ all --methods all --conditions paper,datasheet`` runs the same set for one seed.
 
 from __future__ import annotations
 
-import argparse
 import time
 from collections.abc import Sequence
 from dataclasses import asdict
@@ -23,8 +23,7 @@ from pathlib import Path
 
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from sracomp.app.setup import Setup
-from sracomp.cli.common import add_jobs_option
+from benchmarks import common
 from sracomp.compensation.methods import METHOD_SPECS
 from sracomp.evaluation.compare import (
     CompareRow,
@@ -34,8 +33,6 @@ from sracomp.evaluation.compare import (
 )
 from sracomp.evaluation.figures import compare_figure
 from sracomp.io.atomic import write_json, write_text
-from sracomp.kinematics.arm import ArmModel
-from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import PRESETS
 from sracomp.sim.conditions import get_conditions
 
@@ -184,22 +181,19 @@ def smoothness(rows: Sequence[CompareRow]) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="runs/benchmark")
+    parser = common.parser(
+        __doc__, out="runs/benchmark", conditions="paper,datasheet,suit", jobs=True
+    )
     parser.add_argument("--methods", default=",".join(METHOD_SPECS))
     parser.add_argument("--presets", default=",".join(PRESETS))
-    parser.add_argument("--conditions", default="paper,datasheet,suit")
     parser.add_argument("--seed", type=int, default=0, help="first sensor-noise seed")
     parser.add_argument("--seeds", type=int, default=10, help="how many seeds (≥ 1)")
-    add_jobs_option(parser)  # default: every core; the same results as 1
     args = parser.parse_args()
-    if args.seeds < 1:
-        parser.error("--seeds must be at least 1")
     seeds = list(range(args.seed, args.seed + args.seeds))
     methods = args.methods.split(",")
     presets = args.presets.split(",")
     conds = [get_conditions(c) for c in args.conditions.split(",")]
-    setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    setup = common.default_setup()
     total = len(methods) * len(presets) * len(conds) * len(seeds)
     start = time.perf_counter()
     columns = (

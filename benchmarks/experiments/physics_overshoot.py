@@ -1,6 +1,6 @@
 """Actual joint speed in MuJoCo under the paper's 0.1 rad/s limit: how far the joints overshoot.
 
-Usage: python benchmarks/physics_overshoot.py [--out runs/overshoot] [--seeds 10]
+Usage: python -m benchmarks.experiments.physics_overshoot [--out runs/overshoot] [--seeds 10]
        [--methods rjm,ours,hqp] [--presets random3d,fb]
 
 Every command respects the limit; the simulated joints follow it through their servo. This
@@ -17,19 +17,16 @@ the ``model`` servo). Writes
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import time
 
 import numpy as np
 
-from sracomp.app.setup import Setup
+from benchmarks import common
 from sracomp.evaluation.experiments import PhysicsOptions, run_experiment
 from sracomp.evaluation.runs import write_report
 from sracomp.evaluation.stats import mean_interval_text
-from sracomp.kinematics.arm import ArmModel
-from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory
 from sracomp.sim import mujoco_sim
 from sracomp.sim.conditions import get_conditions
@@ -45,18 +42,17 @@ DRIVES = {
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="runs/overshoot")
-    parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--methods", default="rjm,ours,hqp")
-    parser.add_argument("--presets", default="random3d,fb")
+    parser = common.parser(
+        __doc__, out="runs/overshoot", seeds=10, methods="rjm,ours,hqp", presets="random3d,fb"
+    )
     args = parser.parse_args()
-    setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    setup = common.default_setup()
     paper = get_conditions("paper")
     parts = [
         "# Actual joint speed in MuJoCo, paper conditions (0.1 rad/s)",
         "",
-        f"`python benchmarks/physics_overshoot.py` (seeds 0–{args.seeds - 1}, mean ± 95 % "
+        f"`python -m benchmarks.experiments.physics_overshoot` (seeds 0–{args.seeds - 1}, "
+        "mean ± 95 % "
         "interval): peak |actual speed| / limit, logged rows above 1.05× (of ~6 000–9 000), "
         "RMS EE position error (mm).",
         "",

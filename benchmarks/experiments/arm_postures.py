@@ -8,7 +8,7 @@ an empty posture cache (the search's time, wall), then ``ours`` and ``rjm`` run 
 its 95 % interval over the seeds).
 
     .venv/bin/pip install example-robot-data    # data only (URDFs and meshes)
-    .venv/bin/python benchmarks/arm_postures.py [--robots DIR] [--seeds 3]
+    .venv/bin/python -m benchmarks.experiments.arm_postures [--robots DIR] [--seeds 3]
 
 ``--robots``: the package's ``robots`` folder (default: the installed package's).
 """

@@ -1,6 +1,6 @@
 """MVN network stream: what the receiver makes of each stream variant, and how fast it parses.
 
-Usage: python benchmarks/mvn_stream_parse.py [--frames 10000] [--repeat 3] [--json]
+Usage: python -m benchmarks.timing.mvn_stream_parse [--frames 10000] [--repeat 3] [--json]
 
 Builds full-body frames (23 segments) and feeds them to sracomp's receiver (no socket) as each
 variant of the stream a lab meets sends them:

@@ -1,6 +1,6 @@
 """Clean data: does ``ours`` lose to the paper's RJM when the samples carry no noise?
 
-Usage: python benchmarks/clean_data.py [--out runs/clean] [--presets ...]
+Usage: python -m benchmarks.experiments.clean_data [--out runs/clean] [--presets ...]
 
 A clean recording (a 240 Hz optical take, a good MVN export) has far less than the simulated
 1 mm / 0.2° of noise; a filter tuned for that noise lags on it. Two clean condition sets, both
@@ -14,16 +14,12 @@ random here). Writes ``clean.md``; prints it.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 
-from sracomp.app.setup import Setup
-from sracomp.cli.common import add_jobs_option
+from benchmarks import common
 from sracomp.compensation.methods import get_method
 from sracomp.evaluation.experiments import run_many
 from sracomp.evaluation.runs import write_report
-from sracomp.kinematics.arm import ArmModel
-from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import PRESETS, make_trajectory
 from sracomp.sim.conditions import Conditions
 
@@ -34,22 +30,20 @@ CLEAN = (
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="runs/clean")
+    parser = common.parser(__doc__, out="runs/clean", jobs=True)
     parser.add_argument("--presets", default=",".join(PRESETS))
-    add_jobs_option(parser)  # default: every core; the same results as 1
     args = parser.parse_args()
     presets = args.presets.split(",")
     ours = get_method("ours")
     fixed = dataclasses.replace(ours, name="ours (fixed noise)",
                                 overrides=(*ours.overrides, ("kf_adaptive", False)))  # fmt: skip
     methods = (get_method("rjm"), ours, fixed)
-    setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    setup = common.default_setup()
     parts = [
         "# Clean data: ours against the paper's RJM",
         "",
         "RMS EE position error (mm) from the homing target; 30 ms latency, datasheet speed "
-        "limits, no noise (`python benchmarks/clean_data.py`).",
+        "limits, no noise (`python -m benchmarks.experiments.clean_data`).",
         "",
     ]
     trajs = {p: make_trajectory(p) for p in presets}

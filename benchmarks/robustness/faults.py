@@ -1,6 +1,7 @@
 """Fault-injection campaign: what sracomp does with bad input, floods, signals and kills.
 
-Usage: python benchmarks/faults.py [--steps 100000] [--datagrams 100000] [--quick] [--json]
+Usage: python -m benchmarks.robustness.faults [--steps 100000] [--datagrams 100000] [--quick]
+    [--json]
 
 Classes (each row: inputs tried / handled / mishandled):
 
@@ -48,6 +49,12 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.robustness.faults_inputs import (
+    run_calibration,
+    run_homing,
+    run_joints,
+    run_stream,
+)
 from sracomp.app.builder import build_live_controller
 from sracomp.app.loop import LiveLoop
 from sracomp.app.setup import Setup
@@ -58,9 +65,6 @@ from sracomp.io.udp_arrival import listen_udp, receive
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.trajectory import TorsoSample
-
-sys.path.insert(0, str(Path(__file__).parent))  # the round-two classes beside this script
-from faults_inputs import run_calibration, run_homing, run_joints, run_stream
 
 DT = 1 / 60
 LIVE_METHODS = ("rjm", "nbm", "ours", "hqp", "pink")

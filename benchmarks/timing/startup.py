@@ -1,7 +1,7 @@
 """Start-up time: from launching a command to its first control step, as a ratio to importing
 Pinocchio, measured side by side in one run.
 
-Usage: python benchmarks/startup.py [--repeat 3] [--robot gen3lite] [--json]
+Usage: python -m benchmarks.timing.startup [--repeat 3] [--robot gen3lite] [--json]
 
 Each case is a fresh ``python`` process (so every import and cache counts as a user sees it):
 

@@ -1,6 +1,6 @@
 """Optical motion capture inputs: C3D and BVH read speed (MB/s) and round-trip error.
 
-Usage: python benchmarks/mocap_read.py [--minutes 2] [--json]
+Usage: python -m benchmarks.timing.mocap_read [--minutes 2] [--json]
 
 Writes, from one known torso motion (sway, squat and turn), a C3D file of a marker set (4 torso
 markers + 36 others, 100 Hz, mm, float32 as Vicon writes it) and a BVH file of a 23-joint

@@ -1,7 +1,7 @@
 """Command chatter under saturation: how often the joint command swings back and forth.
 
-Usage: python benchmarks/command_chatter.py [--presets fb,random3d,sway,lean] [--seeds 1]
-       [--methods hqp,oracle_rts] [--holds 0,0.05,0.1,0.2]
+Usage: python -m benchmarks.experiments.command_chatter [--presets fb,random3d,sway,lean]
+       [--seeds 1] [--methods hqp,oracle_rts] [--holds 0,0.05,0.1,0.2]
 
 Counts, per run, the *alternations* of the joint command: two consecutive changes of one
 joint's command (from one control period to the next) of opposite sign, each larger than
@@ -15,17 +15,12 @@ error beside the count, summed over the seeds. Prints a Markdown table.
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 
-from sracomp.app.setup import Setup
-from sracomp.cli.common import add_jobs_option
+from benchmarks import common
 from sracomp.compensation.methods import MethodSpec, get_method
 from sracomp.evaluation.experiments import run_many
 from sracomp.evaluation.indices import successive_commands
-from sracomp.kinematics.arm import ArmModel
-from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory
 from sracomp.sim.conditions import get_conditions
 
@@ -47,14 +42,12 @@ def with_hold(ours: MethodSpec, hold: float) -> MethodSpec:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--presets", default="fb,random3d,sway,lean")
-    parser.add_argument("--seeds", type=int, default=1)
-    parser.add_argument("--methods", default="hqp,oracle_rts")
+    parser = common.parser(
+        __doc__, presets="fb,random3d,sway,lean", seeds=1, methods="hqp,oracle_rts", jobs=True
+    )
     parser.add_argument("--holds", default="0,0.05,0.1,0.2")
-    add_jobs_option(parser)  # default: every core; the same results as 1
     args = parser.parse_args()
-    setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    setup = common.default_setup()
     paper = get_conditions("paper")
     ours = get_method("ours")
     holds = [float(h) for h in args.holds.split(",")]

@@ -1,6 +1,6 @@
 """What a wrong mount costs: RMS EE position error against a mount error on each axis.
 
-Usage: python benchmarks/mount_sensitivity.py [--presets random6d,sway] [--seeds 3]
+Usage: python -m benchmarks.experiments.mount_sensitivity [--presets random6d,sway] [--seeds 3]
        [--conditions datasheet] [--figure docs/images/mount_sensitivity.png] [--json]
 
 The simulated arm sits on a *true* mount that differs from the one the controller is
@@ -12,18 +12,14 @@ rjm, so a lab can read off how accurately it must know the mount.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import sys
 
 import numpy as np
 
-from sracomp.app.setup import Setup
-from sracomp.cli.common import add_jobs_option
+from benchmarks import common
 from sracomp.evaluation.experiments import run_many
-from sracomp.kinematics.arm import ArmModel
-from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory
 from sracomp.sim.conditions import get_conditions
 
@@ -34,7 +30,7 @@ METHODS = ("ours", "rjm")
 
 
 def sweep(presets: list[str], seeds: int, conditions: str, jobs: int = 1) -> list[dict]:
-    setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    setup = common.default_setup()
     base = get_conditions(conditions)
     cells, items = [], []
     for preset in presets:
@@ -108,13 +104,11 @@ def figure(rows: list[dict], path: str) -> None:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--presets", default="random6d,sway")
-    parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--conditions", default="datasheet")
+    parser = common.parser(
+        __doc__, presets="random6d,sway", seeds=3, conditions="datasheet", jobs=True
+    )
     parser.add_argument("--figure", help="write the figure here (PNG)")
     parser.add_argument("--json", action="store_true")
-    add_jobs_option(parser)  # default: every core; the same results as 1
     args = parser.parse_args()
     rows = sweep(args.presets.split(","), args.seeds, args.conditions, max(1, args.jobs))
     if args.figure:

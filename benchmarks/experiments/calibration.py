@@ -1,6 +1,6 @@
 """Mount calibration with a known mount error: recovery, run time, and the EE error it saves.
 
-Usage: python benchmarks/calibration.py [--seeds 5] [--duration 60] [--json]
+Usage: python -m benchmarks.experiments.calibration [--seeds 5] [--duration 60] [--json]
 
 The true mount is the right-shoulder preset moved by 1 cm along and 3° about each Σ_H axis
 (``sracomp.evaluation.calibration_sessions``: the wearer moves in six DoF for ``--duration`` s;
@@ -12,7 +12,6 @@ with the nominal mount (the error uncorrected) and with the calibrated one.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import math
@@ -21,6 +20,7 @@ import time
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from benchmarks import common
 from sracomp.app.setup import Setup
 from sracomp.evaluation.calibration_sessions import simulate_session
 from sracomp.evaluation.experiments import run_experiment
@@ -44,8 +44,7 @@ def remaining_error(true: Mount, configured: Mount) -> tuple[float, ...]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=5)
+    parser = common.parser(__doc__, seeds=5)
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()

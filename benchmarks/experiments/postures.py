@@ -2,7 +2,7 @@
 error they give, the previous choice (nominal cost at q0) beside the new one (worst case over
 the torso excursion), under datasheet and paper conditions.
 
-Usage: python benchmarks/postures.py [--seeds 3] [--presets random3d,fb] [--json]
+Usage: python -m benchmarks.experiments.postures [--seeds 3] [--presets random3d,fb] [--json]
 
 Arms: the built-in Gen3 lite and Panda, and a UR3 written here from Universal Robots' published
 DH parameters (``sracomp.kinematics.dh.UR3_DH``). For an arm whose default-target posture is
@@ -13,7 +13,6 @@ error (mm) after the initial 3 s window, mean ± 95 % interval (Student t) over 
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import statistics
@@ -23,6 +22,7 @@ from pathlib import Path
 
 from scipy import stats
 
+from benchmarks import common
 from sracomp.app.setup import Setup
 from sracomp.evaluation.experiments import run_preset
 from sracomp.kinematics.arm import ArmModel
@@ -41,10 +41,7 @@ def interval(values: list[float]) -> tuple[float, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--presets", default="random3d,fb")
-    parser.add_argument("--methods", default="rjm,ours")
+    parser = common.parser(__doc__, seeds=3, presets="random3d,fb", methods="rjm,ours")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     folder = Path(tempfile.mkdtemp())

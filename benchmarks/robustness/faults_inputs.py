@@ -1,4 +1,5 @@
-"""Round-two fault classes of ``benchmarks/faults.py`` that run in this process (issue 26):
+"""Round-two fault classes of ``benchmarks/robustness/faults.py`` that run in this process (issue
+26):
 joint states that lie or stop, homing while the wearer turns, the live stream's checks, and
 calibration sessions it cannot know from. Each returns ``{"tried", "mishandled", "rows"}``.
 

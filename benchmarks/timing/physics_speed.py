@@ -1,6 +1,6 @@
 """Simulation speed (simulated seconds per wall second): kinematic vs MuJoCo, side by side.
 
-Usage: python benchmarks/physics_speed.py [--preset random3d] [--methods rjm,ours] [--json]
+Usage: python -m benchmarks.timing.physics_speed [--preset random3d] [--methods rjm,ours] [--json]
 
 Every method runs the same preset under datasheet conditions on both engines (MuJoCo with both
 servo models, physics at 1 kHz); best of ``--repeat`` runs.
@@ -8,26 +8,22 @@ servo models, physics at 1 kHz); best of ``--repeat`` runs.
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 
-from sracomp.app.setup import Setup
+from benchmarks import common
 from sracomp.evaluation.experiments import PhysicsOptions, run_preset
 from sracomp.evaluation.latency import cpu_model
-from sracomp.kinematics.arm import ArmModel
-from sracomp.kinematics.mount import Mount
 from sracomp.sim.conditions import get_conditions
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.parser(__doc__, methods="none,rjm,ours")
     parser.add_argument("--preset", default="random3d")
-    parser.add_argument("--methods", default="none,rjm,ours")
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    setup = common.default_setup()
     cond = get_conditions("datasheet")
     rows = []
     for method in args.methods.split(","):

@@ -1,6 +1,6 @@
 """What each kernel of the control step costs to compile, on an empty kernel cache.
 
-Usage: python benchmarks/kernel_compile.py [--robot gen3lite] [--top 25] [--json]
+Usage: python -m benchmarks.timing.kernel_compile [--robot gen3lite] [--top 25] [--json]
 
 Runs ``sracomp warm``'s three stages as it does — the halves ``prepare`` and ``solve``, then the
 whole ``step`` linking them — one after the other in fresh processes sharing one empty

@@ -1,6 +1,6 @@
 """Ablation: what each ingredient of ``ours`` adds, from the paper's RJM up.
 
-Usage: python benchmarks/ablation.py [--out runs/ablation] [--seeds 10] [--presets ...]
+Usage: python -m benchmarks.experiments.ablation [--out runs/ablation] [--seeds 10] [--presets ...]
                                      [--conditions paper,datasheet,suit]
 
 Each step adds one ingredient to the one before (the controller options in brackets):
@@ -30,21 +30,17 @@ error (mm) ± the 95 % Student-t interval over the seeds, with the mean RMS orie
 
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
 import numpy as np
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from sracomp.app.setup import Setup
-from sracomp.cli.common import add_jobs_option
+from benchmarks import common
 from sracomp.compensation.methods import MethodSpec, get_method
 from sracomp.evaluation.experiments import run_many
 from sracomp.evaluation.stats import mean_interval
 from sracomp.io.atomic import write_json, write_text
-from sracomp.kinematics.arm import ArmModel
-from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import PRESETS, make_trajectory
 from sracomp.sim.conditions import get_conditions
 
@@ -72,15 +68,11 @@ def ablation_specs() -> list[MethodSpec]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="runs/ablation")
-    parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--presets", default="ud,fb,random3d,lean,twist,random6d")
-    parser.add_argument("--conditions", default="paper,datasheet,suit")
-    add_jobs_option(parser)  # default: every core; the same results as 1
+    parser = common.parser(
+        __doc__, out="runs/ablation", seeds=10, presets="ud,fb,random3d,lean,twist,random6d",
+        conditions="paper,datasheet,suit", jobs=True,
+    )
     args = parser.parse_args()
-    if args.seeds < 1:
-        parser.error("--seeds must be at least 1")
     presets = args.presets.split(",")
     for p in presets:
         if p not in PRESETS:
@@ -90,7 +82,7 @@ def main() -> None:
     ours = dict(get_method("ours").overrides)
     last = dict(specs[-1].overrides)
     assert all(last[k] == v for k, v in ours.items()), "the chain must end at ours"
-    setup = Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+    setup = common.default_setup()
     motions = {p: make_trajectory(p) for p in presets}
     total = len(conds) * len(presets) * len(specs) * args.seeds
     results: dict[tuple[str, str, str], list[tuple[float, float]]] = {}
@@ -111,7 +103,8 @@ def main() -> None:
         "# Ablation: from the paper's RJM to ours",
         "",
         f"Gen3 lite, right shoulder; {args.seeds} seeds per cell; {total} runs in {elapsed:.0f} s "
-        "(`python benchmarks/ablation.py`). Each row adds one ingredient to the row above "
+        "(`python -m benchmarks.experiments.ablation`). Each row adds one ingredient to the row "
+        "above "
         "(see the script's docstring); RMS EE position error in mm, mean ± 95 % interval over "
         "the seeds, then the mean RMS orientation error in degrees.",
         "",

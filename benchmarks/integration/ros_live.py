@@ -1,8 +1,8 @@
 """The same sway through three live pipelines, side by side in one run: `sracomp run` (MVN UDP
 stream), the ROS 1 node (roscore, TF) and the ROS 2 node (Jazzy, the bridge's TF tree).
 
-Usage: .venv-ros2/bin/python benchmarks/ros_live.py [--method ours] [--repeat 2] [--rate 100]
-       [--take ../shared/fixtures/real/dancer_xsens_positions.csv --rate 60]
+Usage: .venv-ros2/bin/python -m benchmarks.integration.ros_live [--method ours] [--repeat 2]
+       [--rate 100] [--take ../shared/fixtures/real/dancer_xsens_positions.csv --rate 60]
 
 Every pipeline streams the ``sway`` preset (or ``--take``, a recording in any format sracomp
 reads, resampled to ``--rate`` and written as MVNX for all three, played once) at ``--rate``
@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PLAY_S = 14.0
 #: Both simulated drivers publish /joint_states at this rate by default (the ROS 1 driver's).
 DRIVER_HZ = 250.0

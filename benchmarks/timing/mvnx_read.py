@@ -1,6 +1,6 @@
 """MVNX reading speed (MB/s) and peak memory on generated files of two lengths.
 
-Usage: python benchmarks/mvnx_read.py [--minutes 1,5] [--keep DIR] [--json]
+Usage: python -m benchmarks.timing.mvnx_read [--minutes 1,5] [--keep DIR] [--json]
 
 Writes full-body MVNX v4 files (23 segments, 60 Hz, orientation/position/velocity/
 acceleration/angularVelocity per frame) of each length, then reads the torso trajectory of

@@ -1,7 +1,7 @@
 """The reach check (distance and pose IK) on the presets, the real takes and rolled trunks:
 the fraction of samples out of reach (position, orientation) and the time it took.
 
-Usage: python benchmarks/reach_check.py [--robots gen3lite,panda] [--json OUT.json]
+Usage: python -m benchmarks.timing.reach_check [--robots gen3lite,panda] [--json OUT.json]
 
 Run it on two checkouts to compare two versions of the check: the same fractions (or fewer
 samples out: a found posture is verified by forward kinematics) and the total time. Each case
@@ -30,7 +30,7 @@ from sracomp.kinematics.reach import pose_out_of_reach
 from sracomp.motion.presets import PRESETS, make_trajectory
 from sracomp.spatial import matrix_to_quat, rpy_to_matrix
 
-REAL = Path(__file__).resolve().parents[2] / "shared" / "fixtures" / "real"
+REAL = Path(__file__).resolve().parents[3] / "shared" / "fixtures" / "real"
 TAKES = ("dancer_xsens_positions.csv", "upper_body_mvn2019.mvnx", "walk.bvh")
 
 

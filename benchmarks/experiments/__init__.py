@@ -1,0 +1,2 @@
+"""Batches of runs whose numbers the docs cite: compensation, ablation, estimators, postures,
+calibration, real noise."""

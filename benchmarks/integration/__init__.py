@@ -1,0 +1,1 @@
+"""Whole ROS loops measured end to end."""

@@ -1,0 +1,1 @@
+"""The fault-injection campaign: bad input, implausible samples, fuzzing, floods, signals, kills."""

@@ -1,0 +1,2 @@
+"""Speeds, measured side by side in one run: the control step, start-up, compiling, reading files,
+the simulators."""
