@@ -296,7 +296,31 @@ def build_parser() -> argparse.ArgumentParser:
         description="Human motion compensation for a supernumerary robotic arm.",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
+    _add_simulate(sub)
+    _add_compare(sub)
+    from sracomp.cli import record, replay, run, xsens_sim
+    from sracomp.cli.evaluate import add_command as add_evaluate
+    from sracomp.cli.posture import add_command as add_posture
+    from sracomp.cli.warm import add_command as add_warm
 
+    for command in (replay, run, record, xsens_sim):  # the help lists them in this order
+        command.add_command(sub)
+    add_warm(sub)
+    add_evaluate(sub)
+    add_posture(sub)
+
+    _add_ros(sub)
+    _add_bench(sub)
+    add_calibrate_parser(sub)
+
+    p = sub.add_parser("info", help="list arms, presets, methods, condition sets and options")
+    p.set_defaults(func=cmd_info)
+    return parser
+
+
+
+
+def _add_simulate(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("simulate", help="simulate one method on one torso motion preset")
     p.add_argument("--preset", default="ud", help="torso motion preset")
     p.add_argument(
@@ -313,6 +337,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_engine_options(p)
     p.set_defaults(func=cmd_simulate)
 
+
+def _add_compare(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("compare", help="compare methods on presets under condition sets")
     p.add_argument("--presets", default="ud,lr,fb,random3d", help="comma-separated presets, or all")
     p.add_argument(
@@ -337,17 +363,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_engine_options(p, several=True)
     p.set_defaults(func=cmd_compare)
 
-    from sracomp.cli import record, replay, run, xsens_sim
-    from sracomp.cli.evaluate import add_command as add_evaluate
-    from sracomp.cli.posture import add_command as add_posture
-    from sracomp.cli.warm import add_command as add_warm
 
-    for command in (replay, run, record, xsens_sim):  # the help lists them in this order
-        command.add_command(sub)
-    add_warm(sub)
-    add_evaluate(sub)
-    add_posture(sub)
-
+def _add_ros(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """``sracomp ros`` and ``sracomp ros2``: a ROS program by name (not imported here)."""
     p = sub.add_parser(
         "ros",
         help="ROS 1 nodes: the compensation node, a simulated driver, a TF player (needs rospy)",
@@ -378,6 +396,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("rest", nargs=argparse.REMAINDER, help="options of that program (see --help)")
     p.set_defaults(func=cmd_ros2)
 
+
+def _add_bench(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("bench", help="time the control step on this machine (see benchmarks/)")
     p.add_argument("--steps", type=int, default=100_000, help="steps per method")
     p.add_argument("--arms", default="gen3lite,panda", help="comma-separated built-in arms")
@@ -387,12 +407,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=cmd_bench)
-
-    add_calibrate_parser(sub)
-
-    p = sub.add_parser("info", help="list arms, presets, methods, condition sets and options")
-    p.set_defaults(func=cmd_info)
-    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -73,6 +73,24 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
         help="recorded (the file's rate, no added delay or noise), paper, datasheet, ideal",
     )
     p.add_argument("--segment", default="T8", help="MVNX segment used as the torso")
+    _add_format_options(p)
+    p.add_argument(
+        "--home-at",
+        type=float,
+        metavar="T",
+        help="start the replay (and its 0.5 s homing) T s into the recording; without it, "
+        "replay homes at the start and warns if the torso moved more than 10 mm there",
+    )
+    p.add_argument("--out", default="runs/replay", help="output folder")
+    p.add_argument("--seed", type=seed_type, default=0, help="sensor noise seed")
+    p.add_argument("--no-figure", action="store_true", help="skip figure.png")
+    add_robot_options(p)
+    add_engine_options(p)
+    p.set_defaults(func=cmd_replay)
+
+
+def _add_format_options(p: argparse.ArgumentParser) -> None:
+    """What the optical formats (C3D, BVH) and the bags need to find the torso."""
     g = p.add_argument_group("optical motion capture (C3D markers, BVH)")
     g.add_argument(
         "--markers",
@@ -126,16 +144,3 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
         help="also write the commanded joint states, EE pose and torso TF as a bag "
         "(ROS 1 for .bag, else a ROS 2 MCAP bag folder)",
     )
-    p.add_argument(
-        "--home-at",
-        type=float,
-        metavar="T",
-        help="start the replay (and its 0.5 s homing) T s into the recording; without it, "
-        "replay homes at the start and warns if the torso moved more than 10 mm there",
-    )
-    p.add_argument("--out", default="runs/replay", help="output folder")
-    p.add_argument("--seed", type=seed_type, default=0, help="sensor noise seed")
-    p.add_argument("--no-figure", action="store_true", help="skip figure.png")
-    add_robot_options(p)
-    add_engine_options(p)
-    p.set_defaults(func=cmd_replay)

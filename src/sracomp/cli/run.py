@@ -6,6 +6,8 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from sracomp.app.stopping import ZeroAtExit, stop_on_signals
 from sracomp.cli.common import (
@@ -23,6 +25,12 @@ from sracomp.cli.stream import (
     check_duration_arg,
 )
 from sracomp.errors import SracompError
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from sracomp.app.loop import LiveSummary
+    from sracomp.io.mvn_stream import MvnReceiver
 
 
 def _sinks(args: argparse.Namespace, joints: tuple[str, ...]) -> list[object]:
@@ -78,28 +86,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         lambda: controller.warm_up(setup.q0),
     )
     stop = stop_on_signals()
-    rate = RateMeter()
-
-    def status(info: dict[str, object]) -> None:
-        st = receiver.stats
-        _notices(console, receiver)
-        err = info["ee_error_mm"]
-        lat = info["latency_ms"]
-        console.print(
-            f"[{info['state']}] samples {info['samples']}  rate "
-            f"{rate(st.samples):.1f} Hz  latency {'–' if lat is None else f'{lat:.2f} ms'}  "
-            + (f"EE error {'–' if err is None else f'{err:.1f} mm'}  " if args.simulate else "")
-            + f"dropped {st.dropped_total}  "
-            + (f"skipped {info['skipped']}  " if info.get("skipped") else "")
-            + (
-                f"other characters {sum(st.other_characters.values())}  "
-                if st.other_characters
-                else ""
-            )
-            + f"controller {info['controller']}",
-            highlight=False,
-        )
-
+    status = _status_printer(console, receiver, args.simulate)
     console.print(
         f"listening on {host}:{port} for MVN segment {args.segment} "
         f"({args.method}, {setup.arm.name}); Ctrl-C stops"
@@ -128,6 +115,42 @@ def cmd_run(args: argparse.Namespace) -> int:
         receiver.close()
         if session is not None:
             console.print(f"» calibration session: {session.rows} samples in {session.close()}")
+    console.print(_summary_line(summary, receiver, args.simulate))
+    console.print(f"sracomp summary: {json.dumps(summary.report())}", highlight=False)
+    return 0
+
+
+def _status_printer(
+    console: Console, receiver: MvnReceiver, simulate: bool
+) -> Callable[[dict[str, object]], None]:
+    """The live loop's status callback: one line on the console per status period."""
+    rate = RateMeter()
+
+    def status(info: dict[str, object]) -> None:
+        st = receiver.stats
+        _notices(console, receiver)
+        err = info["ee_error_mm"]
+        lat = info["latency_ms"]
+        console.print(
+            f"[{info['state']}] samples {info['samples']}  rate "
+            f"{rate(st.samples):.1f} Hz  latency {'–' if lat is None else f'{lat:.2f} ms'}  "
+            + (f"EE error {'–' if err is None else f'{err:.1f} mm'}  " if simulate else "")
+            + f"dropped {st.dropped_total}  "
+            + (f"skipped {info['skipped']}  " if info.get("skipped") else "")
+            + (
+                f"other characters {sum(st.other_characters.values())}  "
+                if st.other_characters
+                else ""
+            )
+            + f"controller {info['controller']}",
+            highlight=False,
+        )
+
+    return status
+
+
+def _summary_line(summary: LiveSummary, receiver: MvnReceiver, simulate: bool) -> str:
+    """What the run did, in one line, when it stops."""
     line = (
         f"stopped: {summary.samples} samples, {summary.commands} commands "
         f"({summary.zero_commands} zero), {summary.homings} homing(s), "
@@ -135,14 +158,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"{summary.out_of_reach} out of the arm's reach; "
         f"stream: {receiver.stats.summary()}"
     )
-    if args.simulate and summary.ee_errors:
+    if simulate and summary.ee_errors:
         line += (
             f"; simulated EE error RMS {1000 * summary.rms_ee_error:.2f} mm "
             f"(joints held: {1000 * summary.rms_none_error:.2f} mm)"
         )
-    console.print(line)
-    console.print(f"sracomp summary: {json.dumps(summary.report())}", highlight=False)
-    return 0
+    return line
 
 
 def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]

@@ -68,9 +68,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         give_up,
         plain_node,
         start_program,
-        transform_msg,
     )
-    from sracomp.spatial import matrix_to_quat
 
     try:
         node, args, stop = start_program("sracomp ros2 driver", __doc__, DEFAULTS, argv,
@@ -78,11 +76,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SracompError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    import rclpy
-    from rclpy.qos import DurabilityPolicy, QoSProfile
-    from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
-    from tf2_msgs.msg import TFMessage
 
     try:
         setup = driver_setup(args, node.get_logger().info)
@@ -98,63 +92,75 @@ def main(argv: Sequence[str] | None = None) -> int:
                                    f"(or not finite)", throttle_duration_sec=5.0)  # fmt: skip
 
     node.create_subscription(Float64MultiArray, args.command_topic, on_command, 10)
-    js_pub = node.create_publisher(JointState, args.joint_states_topic, 10)
-    tf_pub = node.create_publisher(TFMessage, "/tf", 10)
-    static_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    static_pub = node.create_publisher(TFMessage, "/tf_static", static_qos)
-    stamp = node.get_clock().now().to_msg()
-    static_pub.publish(
-        TFMessage(
-            transforms=[
-                transform_msg(
-                    args.torso_frame, arm.base_frame, stamp, mount.p_hb, matrix_to_quat(mount.r_hb)
-                )
-            ]
-        )
-    )
-    ws = arm.workspace()
-    period, tf_every = 1.0 / float(args.rate), max(1, round(float(args.rate) / float(args.tf_rate)))
+    static_pub = _publish_mount(node, args.torso_frame, arm.base_frame, mount)  # kept: latched
     node.get_logger().info(
         f"sracomp driver: simulated {arm.name} ({arm.n} joints) on "
         f"{args.command_topic}, /joint_states at {float(args.rate):g} Hz"
     )
     controller = controller_node(args.command_topic, arm.joint_names)
     spin = BackgroundSpin(node, *([controller] if controller is not None else []))
-    next_at = time.monotonic()
-    joints.tick(next_at)
-    k = 0
     try:
-        while not stop[0] and rclpy.ok():
-            qdot = joints.tick(time.monotonic())
-            stamp = node.get_clock().now().to_msg()
-            js = JointState(name=list(arm.joint_names), position=joints.q.tolist(),
-                            velocity=qdot.tolist())  # fmt: skip
-            js.header.stamp = stamp
-            js_pub.publish(js)
-            if k % tf_every == 0:
-                arm.update_pose(joints.q, ws)
-                tf_pub.publish(
-                    TFMessage(
-                        transforms=[
-                            transform_msg(
-                                arm.base_frame, arm.ee_frame, stamp, ws.p, matrix_to_quat(ws.rot)
-                            )
-                        ]
-                    )
-                )
-            k += 1
-            next_at += period
-            time.sleep(max(0.0, next_at - time.monotonic()))
-            if time.monotonic() - next_at > 0.5:  # far behind (a loaded machine): catch up
-                next_at = time.monotonic()
+        _drive(node, args, arm, joints, stop)
     finally:
         spin.close()
+        del static_pub
         log = joints.log
         if log is not None and (failed := write_joints_log(args.joints_log, arm.joint_names,
                                                             log)):  # fmt: skip
             print(f"sracomp driver: {failed}", file=sys.stderr)
     return 0
 
+
+def _publish_mount(node: Any, torso_frame: str, base_frame: str, mount: Any) -> Any:
+    """The mount (torso → the arm's base) once on ``/tf_static`` (latched: the publisher,
+    returned, must live as long as the driver)."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from tf2_msgs.msg import TFMessage
+
+    from sracomp.ros2.rclio import transform_msg
+    from sracomp.spatial import matrix_to_quat
+
+    static_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    static_pub = node.create_publisher(TFMessage, "/tf_static", static_qos)
+    stamp = node.get_clock().now().to_msg()
+    link = transform_msg(torso_frame, base_frame, stamp, mount.p_hb, matrix_to_quat(mount.r_hb))
+    static_pub.publish(TFMessage(transforms=[link]))
+    return static_pub
+
+
+def _drive(node: Any, args: Any, arm: Any, joints: SimulatedJoints, stop: list[bool]) -> None:
+    """Tick at ``rate`` until a stop signal: integrate the command, publish ``/joint_states``
+    and, every ``rate / tf_rate`` ticks, the EE on ``/tf``."""
+    import rclpy
+    from sensor_msgs.msg import JointState
+    from tf2_msgs.msg import TFMessage
+
+    from sracomp.ros2.rclio import transform_msg
+    from sracomp.spatial import matrix_to_quat
+
+    js_pub = node.create_publisher(JointState, args.joint_states_topic, 10)
+    tf_pub = node.create_publisher(TFMessage, "/tf", 10)
+    ws = arm.workspace()
+    period, tf_every = 1.0 / float(args.rate), max(1, round(float(args.rate) / float(args.tf_rate)))
+    next_at = time.monotonic()
+    joints.tick(next_at)
+    k = 0
+    while not stop[0] and rclpy.ok():
+        qdot = joints.tick(time.monotonic())
+        stamp = node.get_clock().now().to_msg()
+        js = JointState(name=list(arm.joint_names), position=joints.q.tolist(),
+                        velocity=qdot.tolist())  # fmt: skip
+        js.header.stamp = stamp
+        js_pub.publish(js)
+        if k % tf_every == 0:
+            arm.update_pose(joints.q, ws)
+            ee = transform_msg(arm.base_frame, arm.ee_frame, stamp, ws.p, matrix_to_quat(ws.rot))
+            tf_pub.publish(TFMessage(transforms=[ee]))
+        k += 1
+        next_at += period
+        time.sleep(max(0.0, next_at - time.monotonic()))
+        if time.monotonic() - next_at > 0.5:  # far behind (a loaded machine): catch up
+            next_at = time.monotonic()
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -112,6 +112,25 @@ def sense(
     return samples, arrivals, sensor.arrival_times(trajectory.duration), period
 
 
+def _hold_until(plant: Plant, controller: CompensationController, cmd: FloatArray,
+                arrival: float, t_next: float, timeout: float | None) -> None:  # fmt: skip
+    """Hold ``cmd`` from ``arrival`` until the next sample arrives (``t_next``, s) — with the
+    live watchdog (``timeout`` s; None before homing: nothing to stop) at most until its
+    controlled stop begins, then that stop one period at a time until the next sample."""
+    if timeout is None or t_next == math.inf:
+        plant.hold(cmd, t_next)
+        return
+    t_out = arrival + controller.brake_after(timeout)
+    if t_next <= t_out + 1e-9:
+        plant.hold(cmd, t_next)
+        return
+    plant.hold(cmd, t_out)
+    t, period = t_out, controller.config.dt
+    while t < t_next:  # the watchdog: a controlled stop until the next sample
+        plant.hold(np.array(controller.brake()), min(t + period, t_next))
+        t += period
+
+
 def control_loop(
     controller: CompensationController,
     samples: Sequence[TorsoSample],
@@ -153,7 +172,6 @@ def control_loop(
     homed, t_home = False, 0.0  # homed at least once: the reference is its EE pose
     ref_p, ref_q = np.full(3, np.nan), np.full(4, np.nan)
     sup = Supervisor(controller, StillnessDetector(home_window))
-    period = controller.config.dt
     if k_total:
         plant.hold(zero, float(arrivals[0]))  # nothing has arrived yet
     for k in range(k_total):
@@ -173,15 +191,7 @@ def control_loop(
             status[k] = int(controller.status)
             dp_e[k] = controller.dp_e
         t_next = float(arrivals[k + 1]) if k + 1 < k_total else math.inf
-        t_out = arrival + (controller.brake_after(timeout) if homed else timeout)
-        if homed and t_next < math.inf and t_next > t_out + 1e-9:
-            plant.hold(cmd, t_out)
-            t = t_out
-            while t < t_next:  # the watchdog: a controlled stop until the next sample
-                plant.hold(np.array(controller.brake()), min(t + period, t_next))
-                t += period
-        else:
-            plant.hold(cmd, t_next)
+        _hold_until(plant, controller, cmd, arrival, t_next, timeout if homed else None)
         if progress is not None and k % progress_every == 0:
             progress(k / k_total)
     if progress is not None:
