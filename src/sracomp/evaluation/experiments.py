@@ -123,30 +123,12 @@ def run_experiment(
     :mod:`sracomp.sim.mujoco_sim`, configured by ``physics``).
     """
     spec = method if isinstance(method, MethodSpec) else get_method(method)
-    method = spec.name
     check_duration(trajectory, home_window, conditions.rate, substeps)
     config = controller_config(setup, spec, conditions)
     limits = conditions.joint_limits(setup.arm.limits)
     controller = CompensationController(setup.arm, setup.mount, config, limits)
-    if spec.sensing == "truth":
-        sensor = conditions.ideal_sensor()
-    elif spec.sensing == "smoothed":
-        sensor = SmoothedSensor(conditions.sensor(seed=seed), KalmanTuning.of(config))
-    else:
-        sensor = conditions.sensor(seed=seed)
-    meta = {
-        "method": method,
-        "method_description": spec.description,
-        "motion": trajectory.name,
-        "motion_source": trajectory.source,
-        "conditions": dataclasses.asdict(conditions),
-        "controller": dataclasses.asdict(config),
-        "arm": setup.arm.name,
-        "mount": setup.mount.side,
-        "mount_p_hb": setup.mount.p_hb.tolist(),
-        "q0": [float(x) for x in setup.q0],
-        "seed": seed,
-    }
+    sensor = _sensor(spec, conditions, config, seed)
+    meta = _run_meta(setup, spec, trajectory, conditions, config, seed)
     error = conditions.mount_error_si()
     true_mount = setup.mount.perturbed(error) if np.any(error != 0.0) else None
     if true_mount is not None:
@@ -172,21 +154,55 @@ def run_experiment(
             home_at=home_at,
         )
     elif engine == "kinematic":
-        result = simulate(
-            controller,
-            trajectory,
-            sensor,
-            setup.q0,
-            substeps=substeps,
-            home_window=home_window,
-            meta=meta,
-            progress=progress,
-            true_mount=true_mount,
-            home_at=home_at,
-        )
+        result = simulate(controller, trajectory, sensor, setup.q0, substeps=substeps,
+                          home_window=home_window, meta=meta, progress=progress,
+                          true_mount=true_mount, home_at=home_at)  # fmt: skip
         result.meta["engine"] = "kinematic"
     else:
         raise UnknownNameError("engine", engine, ["kinematic", "mujoco"])
+    return _evaluate(setup, spec.name, trajectory, conditions, result, main_axis, engine,
+                     home_window)  # fmt: skip
+
+
+def _sensor(spec: MethodSpec, conditions: Conditions, config: ControllerConfig,
+            seed: int) -> Any:  # fmt: skip
+    """What the method senses: the truth (the oracles), the suit smoothed offline (the RTS
+    oracle), or the conditions' suit."""
+    if spec.sensing == "truth":
+        return conditions.ideal_sensor()
+    if spec.sensing == "smoothed":
+        return SmoothedSensor(conditions.sensor(seed=seed), KalmanTuning.of(config))
+    return conditions.sensor(seed=seed)
+
+
+def _run_meta(
+    setup: Setup,
+    spec: MethodSpec,
+    trajectory: TorsoTrajectory,
+    conditions: Conditions,
+    config: ControllerConfig,
+    seed: int,
+) -> dict[str, Any]:
+    """What a run's metrics.json says it ran."""
+    return {
+        "method": spec.name,
+        "method_description": spec.description,
+        "motion": trajectory.name,
+        "motion_source": trajectory.source,
+        "conditions": dataclasses.asdict(conditions),
+        "controller": dataclasses.asdict(config),
+        "arm": setup.arm.name,
+        "mount": setup.mount.side,
+        "mount_p_hb": setup.mount.p_hb.tolist(),
+        "q0": [float(x) for x in setup.q0],
+        "seed": seed,
+    }
+
+
+def _evaluate(setup: Setup, method: str, trajectory: TorsoTrajectory, conditions: Conditions,
+              result: SimulationResult, main_axis: int | None, engine: str,
+              home_window: float) -> RunRecord:  # fmt: skip
+    """Every index of a simulated run, from the reference (the EE's true pose at homing)."""
     if not np.all(np.isfinite(result.home_ee_p)):
         raise TrajectoryError(
             f"{trajectory.name}: the torso never stood still for {home_window:g} s (within "
@@ -207,6 +223,24 @@ def run_experiment(
     if result.qvel_actual is not None:
         ratio = float(np.max(np.abs(result.qvel_actual) / result.limits.velocity))
         run = dataclasses.replace(run, actual_peak_speed_ratio=ratio)
+    reach = _reach(setup, result)
+    # the RMS over the evaluated rows the arm could reach (a walk leaves the workspace)
+    after = result.t >= result.t_home
+    reachable = np.zeros(len(result.t), dtype=bool)
+    reachable[after] = reach.in_reach
+    keep = reachable & (result.t > t_eval)
+    err = np.linalg.norm(result.ee_p[keep] - result.home_ee_p, axis=1)
+    run = dataclasses.replace(
+        run, rms_pos_in_reach=float(np.sqrt(np.mean(err**2))) if len(err) else math.nan
+    )
+    return RunRecord(method=method, motion=trajectory.name, conditions=conditions.name,
+                     main_axis=main_axis, result=result, paper=paper, run=run, engine=engine,
+                     reach=reach)  # fmt: skip
+
+
+def _reach(setup: Setup, result: SimulationResult) -> ReachReport:
+    """Could the arm reach where the motion asked after homing (computed once per motion and
+    homing: every method run on it shares the memo)."""
     after = result.t >= result.t_home
     home = int(np.argmax(after))
     key = (
@@ -226,25 +260,7 @@ def run_experiment(
             result.torso_p[home],
             pose=(setup.arm, result.q[home], quat_to_matrix(result.home_ee_q)),
         )
-    # the RMS over the evaluated rows the arm could reach (a walk leaves the workspace)
-    reachable = np.zeros(len(result.t), dtype=bool)
-    reachable[after] = reach.in_reach
-    keep = reachable & (result.t > t_eval)
-    err = np.linalg.norm(result.ee_p[keep] - result.home_ee_p, axis=1)
-    run = dataclasses.replace(
-        run, rms_pos_in_reach=float(np.sqrt(np.mean(err**2))) if len(err) else math.nan
-    )
-    return RunRecord(
-        method=method,
-        motion=trajectory.name,
-        conditions=conditions.name,
-        main_axis=main_axis,
-        result=result,
-        paper=paper,
-        run=run,
-        engine=engine,
-        reach=reach,
-    )
+    return reach
 
 
 def evaluation_start(result: SimulationResult, recorded: bool = False) -> float:

@@ -146,72 +146,16 @@ class ArmModel:
 
         self._pin = pin
         path = Path(urdf)
-        if not path.is_file():
-            raise RobotModelError(f"URDF not found: {path}")
-        try:
-            xml_text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise RobotModelError(f"cannot read URDF {path}: {exc}") from exc
-        xml_text, continuous, root_link, leaves, trimmed = _prepare_urdf(xml_text, path)
-        with _native_stderr() as parser_said:
-            try:
-                full = pin.buildModelFromXML(xml_text)
-            except (RuntimeError, ValueError) as exc:
-                failure: Exception | None = exc
-            else:
-                failure = None
-        if failure is not None:
-            # urdfdom prints its reasons (on several lines each) to the C stderr; the first one
-            # names the element at fault, so it goes into the one-line error
-            first = next(
-                (ln.split("Error:", 1)[1].strip() for ln in parser_said() if "Error:" in ln), ""
-            )
-            why = f"{first} ({failure})" if first else str(failure)
-            raise RobotModelError(f"Pinocchio cannot load URDF {path}: {why}") from failure
-
         #: Things a user should be told about how the URDF was read (no I/O here).
         self.notes: list[str] = []
+        full, continuous, root_link, leaves, trimmed = _load_full_model(pin, path)
         base_id = _frame_id(full, base_frame, path, "base") if base_frame else None
         if base_id is None:
             base_id = _frame_id(full, f"link:{root_link}", path, "base")
-        if ee_frame is None:
-            ends = sorted({end for end, _ in trimmed.values()})
-            if len(ends) != 1:
-                raise RobotModelError(
-                    f"URDF {path} has several leaf links ({', '.join(leaves)}); "
-                    "choose one with --ee-frame"
-                )
-            grippers = sorted(j for _, joints in trimmed.values() for j in joints)
-            if grippers:
-                self.notes.append(
-                    f"{path.name}: gripper joint{'s' if len(grippers) > 1 else ''} "
-                    f"{', '.join(grippers)} locked; the EE is link {ends[0]!r} (choose another "
-                    "with --ee-frame)"
-                )
-            ee_id = _frame_id(full, f"link:{ends[0]}", path, "EE")
-        else:
-            ee_id = _frame_id(full, ee_frame, path, "EE")
+        ee_id = self._ee_frame_id(full, ee_frame, path, leaves, trimmed)
         base_frame = full.frames[base_id].name
         ee_frame = full.frames[ee_id].name
-
-        base_joint = _frame_parent_joint(full, base_id)
-        ee_joint = _frame_parent_joint(full, ee_id)
-        ee_support = set(full.supports[ee_joint].tolist()) - {0}
-        base_support = set(full.supports[base_joint].tolist()) - {0}
-        if not base_support <= ee_support:
-            raise RobotModelError(
-                f"EE frame {ee_frame!r} is not on a chain below base frame {base_frame!r}"
-            )
-        chain = sorted(ee_support - base_support)
-        if not chain:
-            raise RobotModelError(f"no joint moves {ee_frame!r} relative to {base_frame!r}")
-        for j in chain:
-            jm = full.joints[j]
-            if jm.nq != 1 or jm.nv != 1:
-                raise RobotModelError(
-                    f"joint {full.names[j]!r} ({jm.shortname()}) is not a 1-DoF joint; "
-                    "only revolute, continuous and prismatic joints can be controlled"
-                )
+        chain = _controlled_chain(full, base_id, ee_id, base_frame, ee_frame)
         lock = [j for j in range(1, full.njoints) if j not in chain]
         model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
 
@@ -234,7 +178,35 @@ class ArmModel:
         self._base_is_root = bool(
             np.allclose(self._r_root_b, np.eye(3)) and np.allclose(self._p_root_b, 0.0)
         )
+        self.limits = self._urdf_limits(model, continuous, velocity_limit, name, path)
+        self.masses = tuple(float(model.inertias[j].mass) for j in range(1, model.njoints))
 
+    def _ee_frame_id(self, full: object, ee_frame: str | None, path: Path, leaves: list[str],
+                     trimmed: dict) -> int:  # fmt: skip
+        """The EE frame asked for, or the one leaf link left once gripper joints are locked
+        (said in :attr:`notes`)."""
+        if ee_frame is not None:
+            return _frame_id(full, ee_frame, path, "EE")
+        ends = sorted({end for end, _ in trimmed.values()})
+        if len(ends) != 1:
+            raise RobotModelError(
+                f"URDF {path} has several leaf links ({', '.join(leaves)}); "
+                "choose one with --ee-frame"
+            )
+        grippers = sorted(j for _, joints in trimmed.values() for j in joints)
+        if grippers:
+            self.notes.append(
+                f"{path.name}: gripper joint{'s' if len(grippers) > 1 else ''} "
+                f"{', '.join(grippers)} locked; the EE is link {ends[0]!r} (choose another "
+                "with --ee-frame)"
+            )
+        return _frame_id(full, f"link:{ends[0]}", path, "EE")
+
+    def _urdf_limits(self, model: object, continuous: set[str],
+                     velocity_limit: float | FloatArray | None, name: str | None,
+                     path: Path) -> JointLimits:  # fmt: skip
+        """The controlled joints' limits: the URDF's positions (continuous joints unbounded)
+        and speeds (or ``velocity_limit``), the built-in arm's accelerations or the default."""
         lower = np.array(model.lowerPositionLimit, dtype=np.float64)
         upper = np.array(model.upperPositionLimit, dtype=np.float64)
         for i, jname in enumerate(self.joint_names):
@@ -253,10 +225,9 @@ class ArmModel:
         if name in BUILTIN_ACCELERATION and len(BUILTIN_ACCELERATION[name]) == self.n:
             acc = np.array(BUILTIN_ACCELERATION[name])
         try:
-            self.limits = JointLimits(lower, upper, vel, acc)
+            return JointLimits(lower, upper, vel, acc)
         except RobotModelError as exc:
             raise RobotModelError(f"{path}: {exc}") from exc
-        self.masses = tuple(float(model.inertias[j].mass) for j in range(1, model.njoints))
 
     def __reduce__(self) -> tuple[object, tuple[object, ...]]:
         """Pickled as its recipe — URDF path, frames, name and limits — and rebuilt from the URDF
@@ -587,3 +558,56 @@ def _rebuild_arm(
     """The arm :meth:`ArmModel.__reduce__` describes."""
     arm = ArmModel(urdf, base_frame, ee_frame, name=name)
     return arm.with_limits(limits.velocity, limits.lower, limits.upper, limits.acceleration)
+
+
+def _load_full_model(pin: object, path: Path) -> tuple:
+    """The URDF's whole Pinocchio model and what :func:`_prepare_urdf` learnt of it
+    (continuous joints, root link, leaf links, gripper joints trimmed); one-line
+    RobotModelErrors naming the element urdfdom complains about."""
+    if not path.is_file():
+        raise RobotModelError(f"URDF not found: {path}")
+    try:
+        xml_text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RobotModelError(f"cannot read URDF {path}: {exc}") from exc
+    xml_text, continuous, root_link, leaves, trimmed = _prepare_urdf(xml_text, path)
+    with _native_stderr() as parser_said:
+        try:
+            full = pin.buildModelFromXML(xml_text)
+        except (RuntimeError, ValueError) as exc:
+            failure: Exception | None = exc
+        else:
+            failure = None
+    if failure is not None:
+        # urdfdom prints its reasons (on several lines each) to the C stderr; the first one
+        # names the element at fault, so it goes into the one-line error
+        first = next(
+            (ln.split("Error:", 1)[1].strip() for ln in parser_said() if "Error:" in ln), ""
+        )
+        why = f"{first} ({failure})" if first else str(failure)
+        raise RobotModelError(f"Pinocchio cannot load URDF {path}: {why}") from failure
+    return full, continuous, root_link, leaves, trimmed
+
+
+def _controlled_chain(full: object, base_id: int, ee_id: int, base_frame: str,
+                      ee_frame: str) -> list[int]:  # fmt: skip
+    """The joints between the base and EE frames (all 1-DoF), the ones the arm controls."""
+    base_joint = _frame_parent_joint(full, base_id)
+    ee_joint = _frame_parent_joint(full, ee_id)
+    ee_support = set(full.supports[ee_joint].tolist()) - {0}
+    base_support = set(full.supports[base_joint].tolist()) - {0}
+    if not base_support <= ee_support:
+        raise RobotModelError(
+            f"EE frame {ee_frame!r} is not on a chain below base frame {base_frame!r}"
+        )
+    chain = sorted(ee_support - base_support)
+    if not chain:
+        raise RobotModelError(f"no joint moves {ee_frame!r} relative to {base_frame!r}")
+    for j in chain:
+        jm = full.joints[j]
+        if jm.nq != 1 or jm.nv != 1:
+            raise RobotModelError(
+                f"joint {full.names[j]!r} ({jm.shortname()}) is not a 1-DoF joint; "
+                "only revolute, continuous and prismatic joints can be controlled"
+            )
+    return chain
