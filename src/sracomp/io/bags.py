@@ -12,7 +12,7 @@ Time stamps are ``header.stamp`` (ns), converted to seconds from the first sampl
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -125,88 +125,54 @@ def _holdings(topics: dict[str, Any], tree: TfTree) -> str:
     return f"topics: {listed}; TF frames: {shown or 'none'}"
 
 
-def read_bag_torso(
-    path: str | Path,
-    *,
-    source: str = "auto",
-    world_frame: str = WORLD_FRAME,
-    torso_frame: str = TORSO_FRAME,
-    link_states_topic: str = LINK_STATES_TOPIC,
-) -> BagTorso:
-    """The torso trajectory in a bag (see the module docstring).
+@dataclass
+class _Samples:
+    """The torso samples read from a bag: stamps (s), poses (x, y, z, qw, qx, qy, qz) and, from
+    link states, twists (vx, vy, vz, wx, wy, wz)."""
 
-    ``source`` is ``tf``, ``link_states`` or ``auto`` (TF when the bag's tree connects
-    ``world_frame`` to ``torso_frame``, else link states). TF may hold the transform directly
-    (the ROS 1 bridge) or as a tree of segments relative to their parents (the ROS 2 bridge):
-    the chain is composed (:class:`~sracomp.io.tftree.TfTree`). Link states come from
-    ``link_states_topic`` or, when the bag lacks it, from every LinkStateArray topic it has;
-    ``torso_frame`` names the link state's frame id (``skeleton_t8`` matches a link state
-    called ``skeleton_t8`` or ``t8``). An error lists the topics and frames the bag holds.
-    """
-    if source not in ("auto", "tf", "link_states"):
-        raise BagError(f"bag source must be auto, tf or link_states, not {source!r}")
-    rb = _rosbags()
-    open_path, ros2 = bag_path(path)
-    store = typestore(ros2)
-    short = torso_frame.removeprefix("skeleton_").lower()
-    stamps: list[float] = []
-    poses: list[tuple[float, ...]] = []
-    twists: list[tuple[float, ...]] = []
-    used = ""
-    tree = TfTree()
-    topics: dict[str, Any] = {}
-    try:
-        with rb.highlevel.AnyReader([open_path], default_typestore=store) as reader:
-            topics = {c.topic: c for c in reader.connections}
-            order = ["tf", "link_states"] if source == "auto" else [source]
-            for kind in order:
-                if kind == "tf":
-                    conns = [c for c in reader.connections if c.topic in ("/tf", "/tf_static")]
-                    last = -math.inf
-                    for conn, _, raw in reader.messages(connections=conns) if conns else ():
-                        msg = reader.deserialize(raw, conn.msgtype)
-                        static = conn.topic == "/tf_static"
-                        for tr in msg.transforms:
-                            t, r = tr.transform.translation, tr.transform.rotation
-                            tree.update(tr.header.frame_id, tr.child_frame_id, _stamp(tr.header),
-                                        (t.x, t.y, t.z), (r.w, r.x, r.y, r.z), static)  # fmt: skip
-                        found = tree.lookup(world_frame, torso_frame)
-                        if found is not None and found[0] > last:
-                            last = found[0]
-                            stamps.append(found[0])
-                            poses.append((*found[1], *found[2]))
-                elif kind == "link_states":
-                    names = _link_states_topics(topics, link_states_topic)
-                    conns = [c for c in reader.connections if c.topic in names]
-                    for conn, _, raw in reader.messages(connections=conns) if conns else ():
-                        msg = reader.deserialize(raw, conn.msgtype)
-                        for st in msg.states:
-                            name = st.header.frame_id.lstrip("/").lower()
-                            if name in (torso_frame.lower(), short):
-                                p, r = st.pose.position, st.pose.orientation
-                                v, w = st.twist.linear, st.twist.angular
-                                stamps.append(_stamp(st.header))
-                                poses.append((p.x, p.y, p.z, r.w, r.x, r.y, r.z))
-                                twists.append((v.x, v.y, v.z, w.x, w.y, w.z))
-                    if stamps and len(names) == 1 and names[0] != link_states_topic:
-                        link_states_topic = names[0]
-                if stamps:
-                    used = kind
-                    break
-    except SracompError:
-        raise
-    except Exception as exc:
-        raise BagError(f"cannot read bag {path}: {type(exc).__name__}: {exc}") from None
-    if not stamps:
-        what = {
-            "tf": f"TF {world_frame} → {torso_frame}",
-            "link_states": f"link states named {torso_frame}",
-            "auto": f"TF {world_frame} → {torso_frame}, nor link states named {torso_frame}",
-        }[source]
-        raise BagError(
-            f"{path}: no torso samples ({what}) in the bag; it holds {_holdings(topics, tree)} "
-            "(choose with --world-frame/--torso-frame or --bag-source/--link-states-topic)"
-        )
+    stamps: list[float] = field(default_factory=list)
+    poses: list[tuple[float, ...]] = field(default_factory=list)
+    twists: list[tuple[float, ...]] = field(default_factory=list)
+
+
+def _tf_samples(reader: Any, tree: TfTree, world: str, torso: str, out: _Samples) -> None:
+    """The torso's pose in ``world`` after each TF message that completes (or advances) it."""
+    conns = [c for c in reader.connections if c.topic in ("/tf", "/tf_static")]
+    last = -math.inf
+    for conn, _, raw in reader.messages(connections=conns) if conns else ():
+        msg = reader.deserialize(raw, conn.msgtype)
+        static = conn.topic == "/tf_static"
+        for tr in msg.transforms:
+            t, r = tr.transform.translation, tr.transform.rotation
+            tree.update(tr.header.frame_id, tr.child_frame_id, _stamp(tr.header),
+                        (t.x, t.y, t.z), (r.w, r.x, r.y, r.z), static)  # fmt: skip
+        found = tree.lookup(world, torso)
+        if found is not None and found[0] > last:
+            last = found[0]
+            out.stamps.append(found[0])
+            out.poses.append((*found[1], *found[2]))
+
+
+def _link_state_samples(reader: Any, topics: list[str], torso: str, out: _Samples) -> None:
+    """The torso's link state (pose and twist) in every LinkStateArray on ``topics``."""
+    short = torso.removeprefix("skeleton_").lower()
+    conns = [c for c in reader.connections if c.topic in topics]
+    for conn, _, raw in reader.messages(connections=conns) if conns else ():
+        msg = reader.deserialize(raw, conn.msgtype)
+        for st in msg.states:
+            if st.header.frame_id.lstrip("/").lower() in (torso.lower(), short):
+                p, r = st.pose.position, st.pose.orientation
+                v, w = st.twist.linear, st.twist.angular
+                out.stamps.append(_stamp(st.header))
+                out.poses.append((p.x, p.y, p.z, r.w, r.x, r.y, r.z))
+                out.twists.append((v.x, v.y, v.z, w.x, w.y, w.z))
+
+
+def _bag_trajectory(path: str | Path, stamps: list[float], poses: list[tuple[float, ...]],
+                    twists: list[tuple[float, ...]],
+                    source_name: str) -> tuple[TorsoTrajectory, np.ndarray, int]:  # fmt: skip
+    """The torso trajectory of a bag's samples, in stamp order, repeated stamps dropped (the
+    first kept): the trajectory, its stamps (s, the bag's clock) and how many were dropped."""
     order_idx = np.argsort(np.array(stamps), kind="stable")
     t = np.array(stamps)[order_idx]
     pose = np.array(poses)[order_idx]
@@ -231,11 +197,72 @@ def read_bag_torso(
             v,
             w,
             name=Path(path).stem,
-            source=f"{path} ({used if used == 'tf' else link_states_topic})",
+            source=f"{path} ({source_name})",
             recorded=True,
         )
     except TrajectoryError as exc:
         raise BagError(f"{path}: {exc}") from None
+    return traj, t, duplicates
+
+
+def read_bag_torso(
+    path: str | Path,
+    *,
+    source: str = "auto",
+    world_frame: str = WORLD_FRAME,
+    torso_frame: str = TORSO_FRAME,
+    link_states_topic: str = LINK_STATES_TOPIC,
+) -> BagTorso:
+    """The torso trajectory in a bag (see the module docstring).
+
+    ``source`` is ``tf``, ``link_states`` or ``auto`` (TF when the bag's tree connects
+    ``world_frame`` to ``torso_frame``, else link states). TF may hold the transform directly
+    (the ROS 1 bridge) or as a tree of segments relative to their parents (the ROS 2 bridge):
+    the chain is composed (:class:`~sracomp.io.tftree.TfTree`). Link states come from
+    ``link_states_topic`` or, when the bag lacks it, from every LinkStateArray topic it has;
+    ``torso_frame`` names the link state's frame id (``skeleton_t8`` matches a link state
+    called ``skeleton_t8`` or ``t8``). An error lists the topics and frames the bag holds.
+    """
+    if source not in ("auto", "tf", "link_states"):
+        raise BagError(f"bag source must be auto, tf or link_states, not {source!r}")
+    rb = _rosbags()
+    open_path, ros2 = bag_path(path)
+    store = typestore(ros2)
+    samples = _Samples()
+    used = ""
+    tree = TfTree()
+    topics: dict[str, Any] = {}
+    try:
+        with rb.highlevel.AnyReader([open_path], default_typestore=store) as reader:
+            topics = {c.topic: c for c in reader.connections}
+            for kind in ["tf", "link_states"] if source == "auto" else [source]:
+                if kind == "tf":
+                    _tf_samples(reader, tree, world_frame, torso_frame, samples)
+                else:
+                    names = _link_states_topics(topics, link_states_topic)
+                    _link_state_samples(reader, names, torso_frame, samples)
+                    if samples.stamps and len(names) == 1 and names[0] != link_states_topic:
+                        link_states_topic = names[0]
+                if samples.stamps:
+                    used = kind
+                    break
+    except SracompError:
+        raise
+    except Exception as exc:
+        raise BagError(f"cannot read bag {path}: {type(exc).__name__}: {exc}") from None
+    stamps, poses, twists = samples.stamps, samples.poses, samples.twists
+    if not stamps:
+        what = {
+            "tf": f"TF {world_frame} → {torso_frame}",
+            "link_states": f"link states named {torso_frame}",
+            "auto": f"TF {world_frame} → {torso_frame}, nor link states named {torso_frame}",
+        }[source]
+        raise BagError(
+            f"{path}: no torso samples ({what}) in the bag; it holds {_holdings(topics, tree)} "
+            "(choose with --world-frame/--torso-frame or --bag-source/--link-states-topic)"
+        )
+    source_name = used if used == "tf" else link_states_topic
+    traj, t, duplicates = _bag_trajectory(path, stamps, poses, twists, source_name)
     rate = (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 and t[-1] > t[0] else math.nan
     report = (
         f"{path}: ROS {'2' if ros2 else '1'} bag, torso from "
@@ -267,6 +294,60 @@ def _writer(out: Path, ros2: bool, storage: str, store: Any) -> tuple[Any, Any]:
     return Writer1(out), store.serialize_ros1
 
 
+class _Messages:
+    """Builds the std, geometry and tf2 messages of one bag's typestore (ROS 1 headers carry a
+    ``seq``, ROS 2's do not; quaternions given as w, x, y, z, written as ROS's x, y, z, w)."""
+
+    def __init__(self, store: Any, ros2: bool) -> None:
+        self.store, self.ros2, self.T = store, ros2, store.types
+
+    def header(self, i: int, stamp: float, frame: str) -> Any:
+        """A header stamped ``stamp`` s in ``frame`` (sequence number ``i`` in ROS 1)."""
+        cls = self.T["std_msgs/msg/Header"]
+        if self.ros2:
+            return cls(stamp=_time(self.store, stamp), frame_id=frame)
+        return cls(seq=i, stamp=_time(self.store, stamp), frame_id=frame)
+
+    def vec(self, x: Any) -> Any:
+        return self.T["geometry_msgs/msg/Vector3"](x=x[0], y=x[1], z=x[2])
+
+    def quat(self, q: Any) -> Any:
+        return self.T["geometry_msgs/msg/Quaternion"](x=q[1], y=q[2], z=q[3], w=q[0])
+
+    def pose(self, p: Any, q: Any) -> Any:
+        """geometry_msgs/Pose of a position (m) and a quaternion (w, x, y, z)."""
+        return self.T["geometry_msgs/msg/Pose"](
+            position=self.T["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=p[2]),
+            orientation=self.quat(q),
+        )
+
+    def transform(self, i: int, stamp: float, parent: str, child: str, p: Any, q: Any) -> Any:
+        """geometry_msgs/TransformStamped of ``child`` in ``parent``."""
+        return self.T["geometry_msgs/msg/TransformStamped"](
+            header=self.header(i, stamp, parent),
+            child_frame_id=child,
+            transform=self.T["geometry_msgs/msg/Transform"](
+                translation=self.vec(p), rotation=self.quat(q)
+            ),
+        )
+
+    def tf(self, *transforms: Any) -> Any:
+        """tf2_msgs/TFMessage of ``transforms``."""
+        return self.T["tf2_msgs/msg/TFMessage"](transforms=list(transforms))
+
+
+def _write_messages(out: Path, ros2: bool, storage: str, store: Any,
+                    msgs: Any) -> None:  # fmt: skip
+    """Write ``(topic, msgtype, ns, message)`` rows (an iterable) to a new bag at ``out``."""
+    writer, serialize = _writer(out, ros2, storage, store)
+    with writer:
+        conns: dict[str, Any] = {}
+        for topic, msgtype, ns, msg in msgs:
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
+            writer.write(conns[topic], ns, serialize(msg, msgtype))
+
+
 def write_run_bag(
     out: str | Path,
     result: SimulationResult,
@@ -288,65 +369,29 @@ def write_run_bag(
         raise BagError(f"{out} exists; choose a new name (bags are never overwritten)")
     ros2 = out.suffix != ".bag"
     store = typestore(ros2)
-    T = store.types
-    header_cls, time_ns = T["std_msgs/msg/Header"], []
+    m = _Messages(store, ros2)
     msgs: list[tuple[str, str, int, Any]] = []
     names = list(result.joint_names)
     for i, t in enumerate(result.t):
-        stamp = _time(store, start + float(t))
-        ns = round((start + float(t)) * 1e9)
-        time_ns.append(ns)
-        header = (
-            header_cls(seq=i, stamp=stamp, frame_id="")
-            if not ros2
-            else header_cls(stamp=stamp, frame_id="")
-        )
-        js = T["sensor_msgs/msg/JointState"](
-            header=header,
+        stamp = start + float(t)
+        ns = round(stamp * 1e9)
+        js = m.T["sensor_msgs/msg/JointState"](
+            header=m.header(i, stamp, ""),
             name=names,
             position=np.asarray(result.q[i], dtype=np.float64),
             velocity=np.asarray(result.qdot[i], dtype=np.float64),
             effort=np.zeros(0, dtype=np.float64),
         )
         msgs.append(("/joint_states", "sensor_msgs/msg/JointState", ns, js))
-        p, q = result.ee_p[i], result.ee_q[i]
-        hdr_w = (
-            header_cls(seq=i, stamp=stamp, frame_id=world_frame)
-            if not ros2
-            else header_cls(stamp=stamp, frame_id=world_frame)
+        ee = m.T["geometry_msgs/msg/PoseStamped"](
+            header=m.header(i, stamp, world_frame), pose=m.pose(result.ee_p[i], result.ee_q[i])
         )
-        pose = T["geometry_msgs/msg/Pose"](
-            position=T["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=p[2]),
-            orientation=T["geometry_msgs/msg/Quaternion"](x=q[1], y=q[2], z=q[3], w=q[0]),
-        )
-        msgs.append(
-            (
-                "/sracomp/ee_pose",
-                "geometry_msgs/msg/PoseStamped",
-                ns,
-                T["geometry_msgs/msg/PoseStamped"](header=hdr_w, pose=pose),
-            )
-        )
-        tp, tq = result.torso_p[i], result.torso_q[i]
-        tf = T["geometry_msgs/msg/TransformStamped"](
-            header=hdr_w,
-            child_frame_id=torso_frame,
-            transform=T["geometry_msgs/msg/Transform"](
-                translation=T["geometry_msgs/msg/Vector3"](x=tp[0], y=tp[1], z=tp[2]),
-                rotation=T["geometry_msgs/msg/Quaternion"](x=tq[1], y=tq[2], z=tq[3], w=tq[0]),
-            ),
-        )
-        msgs.append(
-            ("/tf", "tf2_msgs/msg/TFMessage", ns, T["tf2_msgs/msg/TFMessage"](transforms=[tf]))
-        )
+        msgs.append(("/sracomp/ee_pose", "geometry_msgs/msg/PoseStamped", ns, ee))
+        torso = m.transform(i, stamp, world_frame, torso_frame, result.torso_p[i],
+                            result.torso_q[i])  # fmt: skip
+        msgs.append(("/tf", "tf2_msgs/msg/TFMessage", ns, m.tf(torso)))
     try:
-        writer, serialize = _writer(out, ros2, storage, store)
-        with writer:
-            conns: dict[str, Any] = {}
-            for topic, msgtype, ns, msg in msgs:
-                if topic not in conns:
-                    conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
-                writer.write(conns[topic], ns, serialize(msg, msgtype))
+        _write_messages(out, ros2, storage, store, msgs)
     except Exception as exc:
         raise BagError(f"cannot write bag {out}: {type(exc).__name__}: {exc}") from None
     return out
@@ -385,78 +430,64 @@ def write_bridge_bag(
     out = Path(out)
     ros2 = out.suffix != ".bag"
     store = typestore(ros2)
-    T = store.types
-    package = BRIDGE2_PACKAGE if bridge == "ros2" else PACKAGE
     link = torso_frame.removeprefix("skeleton_").lower()
     t8 = BRIDGE_LINKS.index(link) if link in BRIDGE_LINKS else BRIDGE_LINKS.index("t8")
     frames = list(frames_from_trajectory(trajectory, rate=rate, segment=MVN_SEGMENTS[t8]))
-    header_cls = T["std_msgs/msg/Header"]
-    vec, quat = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"]
     names = [torso_frame if i == t8 else f"skeleton_{n}" for i, n in enumerate(BRIDGE_LINKS)]
-
-    def header(i: int, stamp: float, frame: str) -> Any:
-        if ros2:
-            return header_cls(stamp=_time(store, stamp), frame_id=frame)
-        return header_cls(seq=i, stamp=_time(store, stamp), frame_id=frame)
-
-    def transform(i: int, stamp: float, parent: str, child: str, p: Any, q: Any) -> Any:
-        return T["geometry_msgs/msg/TransformStamped"](
-            header=header(i, stamp, parent),
-            child_frame_id=child,
-            transform=T["geometry_msgs/msg/Transform"](
-                translation=vec(x=p[0], y=p[1], z=p[2]),
-                rotation=quat(x=q[1], y=q[2], z=q[3], w=q[0]),
-            ),
-        )
-
-    def state(i: int, stamp: float, name: str, fr: Any, k: int) -> Any:
-        p, q = fr.position[k], fr.orientation[k]
-        v, w, a = fr.velocity[k], fr.angular_velocity[k], fr.acceleration[k]
-        return T[f"{package}/msg/LinkState"](
-            header=header(i, stamp, name),
-            pose=T["geometry_msgs/msg/Pose"](
-                position=T["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=p[2]),
-                orientation=quat(x=q[1], y=q[2], z=q[3], w=q[0]),
-            ),
-            twist=T["geometry_msgs/msg/Twist"](
-                linear=vec(x=v[0], y=v[1], z=v[2]), angular=vec(x=w[0], y=w[1], z=w[2])
-            ),
-            accel=T["geometry_msgs/msg/Accel"](
-                linear=vec(x=a[0], y=a[1], z=a[2]), angular=vec(x=0.0, y=0.0, z=0.0)
-            ),
-        )
-
-    if kind == "tf":
-        topic, msgtype = "/tf", "tf2_msgs/msg/TFMessage"
-    else:
-        topic = ROS2_LINK_STATES_TOPIC if bridge == "ros2" else LINK_STATES_TOPIC
-        msgtype = f"{package}/msg/LinkStateArray"
-    # the ROS 2 bridge sends its transforms in hash-map order: here the torso first, the root last
-    tree_order = sorted(range(len(BRIDGE_LINKS)), key=lambda k: (k != t8, -k))
-    writer, serialize = _writer(out, ros2, storage, store)
-    with writer:
-        conn = writer.add_connection(topic, msgtype, typestore=store)
-        for i, fr in enumerate(frames):
-            stamp = start + i / rate  # the frames are sampled at i / rate exactly
-            ns = round(stamp * 1e9)
-            if kind == "tf" and bridge == "ros1":
-                msgs = [T["tf2_msgs/msg/TFMessage"](transforms=[transform(
-                    i, stamp, world_frame, torso_frame, fr.position[t8], fr.orientation[t8])])]
-            elif kind == "tf":
-                p_rel, q_rel = relative_to_parents(fr.position, fr.orientation,
-                                                   BRIDGE2_PARENT_INDEX)  # fmt: skip
-                msgs = [
-                    T["tf2_msgs/msg/TFMessage"](transforms=[transform(
-                        i, stamp,
-                        world_frame if BRIDGE2_PARENT_INDEX[k] < 0
-                        else names[BRIDGE2_PARENT_INDEX[k]],
-                        names[k], p_rel[k], q_rel[k])])
-                    for k in tree_order
-                ]  # fmt: skip
-            else:
-                ks = range(len(BRIDGE_LINKS)) if bridge == "ros2" else [t8]
-                msgs = [T[msgtype](header=header(i, stamp, world_frame),
-                                   states=[state(i, stamp, names[k], fr, k) for k in ks])]
-            for msg in msgs:
-                writer.write(conn, ns, serialize(msg, msgtype))
+    bridge_msgs = _BridgeMessages(_Messages(store, ros2), bridge, world_frame, names, t8)
+    topic, msgtype = bridge_msgs.topic(kind)
+    rows = (
+        (topic, msgtype, round((start + i / rate) * 1e9), msg)  # frames sampled at i / rate
+        for i, fr in enumerate(frames)
+        for msg in bridge_msgs.of_frame(kind, i, start + i / rate, fr)
+    )
+    _write_messages(out, ros2, storage, store, rows)
     return out
+
+
+class _BridgeMessages:
+    """The messages an Xsens bridge sends for one frame of the 23 segments (see
+    :func:`write_bridge_bag`)."""
+
+    def __init__(self, m: _Messages, bridge: str, world: str, names: list[str], t8: int) -> None:
+        self.m, self.bridge, self.world, self.names, self.t8 = m, bridge, world, names, t8
+        self.package = BRIDGE2_PACKAGE if bridge == "ros2" else PACKAGE
+        # the ROS 2 bridge sends its transforms in hash-map order: the torso first, the root last
+        self.tree_order = sorted(range(len(BRIDGE_LINKS)), key=lambda k: (k != t8, -k))
+
+    def topic(self, kind: str) -> tuple[str, str]:
+        """The topic and message type of ``kind`` (tf, link_states)."""
+        if kind == "tf":
+            return "/tf", "tf2_msgs/msg/TFMessage"
+        topic = ROS2_LINK_STATES_TOPIC if self.bridge == "ros2" else LINK_STATES_TOPIC
+        return topic, f"{self.package}/msg/LinkStateArray"
+
+    def of_frame(self, kind: str, i: int, stamp: float, fr: Any) -> list[Any]:
+        """Frame ``fr``'s messages, stamped ``stamp`` s."""
+        m, t8 = self.m, self.t8
+        if kind == "tf" and self.bridge == "ros1":
+            return [m.tf(m.transform(i, stamp, self.world, self.names[t8], fr.position[t8],
+                                     fr.orientation[t8]))]  # fmt: skip
+        if kind == "tf":
+            p_rel, q_rel = relative_to_parents(fr.position, fr.orientation, BRIDGE2_PARENT_INDEX)
+            return [
+                m.tf(m.transform(i, stamp,
+                                 self.world if BRIDGE2_PARENT_INDEX[k] < 0
+                                 else self.names[BRIDGE2_PARENT_INDEX[k]],
+                                 self.names[k], p_rel[k], q_rel[k]))
+                for k in self.tree_order
+            ]  # fmt: skip
+        ks = range(len(BRIDGE_LINKS)) if self.bridge == "ros2" else [t8]
+        states = [self.state(i, stamp, self.names[k], fr, k) for k in ks]
+        return [m.T[self.topic(kind)[1]](header=m.header(i, stamp, self.world), states=states)]
+
+    def state(self, i: int, stamp: float, name: str, fr: Any, k: int) -> Any:
+        """Segment ``k``'s LinkState: pose, twist and linear acceleration."""
+        m = self.m
+        v, w, a = fr.velocity[k], fr.angular_velocity[k], fr.acceleration[k]
+        return m.T[f"{self.package}/msg/LinkState"](
+            header=m.header(i, stamp, name),
+            pose=m.pose(fr.position[k], fr.orientation[k]),
+            twist=m.T["geometry_msgs/msg/Twist"](linear=m.vec(v), angular=m.vec(w)),
+            accel=m.T["geometry_msgs/msg/Accel"](linear=m.vec(a), angular=m.vec((0.0, 0.0, 0.0))),
+        )
