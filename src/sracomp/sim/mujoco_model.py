@@ -94,21 +94,10 @@ def _link_capsule(offset: FloatArray, radius: float, rgba: str) -> str:
     return f'<geom type="capsule" fromto="0 0 0 {_fmt(offset)}" size="{radius:.4g}" rgba="{rgba}"/>'
 
 
-def build_mjcf(
-    arm: ArmModel,
-    mount: Mount,
-    home_p: FloatArray,
-    home_q: FloatArray,
-    *,
-    timestep: float = 0.001,
-    joint_dynamics: JointDynamics | None = None,
-) -> str:
-    """The MJCF XML of the wearer and the worn arm (see the module docstring).
-
-    ``home_p`` (m) and ``home_q`` (w, x, y, z) place the torso; the legs are laid out for that
-    home pose.
-    """
-    dyn = joint_dynamics or JointDynamics()
+def _arm_chain_xml(arm: ArmModel, dyn: JointDynamics) -> str:
+    """The arm's bodies below its root, one per controlled joint, nested as the URDF's
+    kinematic tree (inertials, joints with their ranges, capsules drawing the links, the EE
+    marker)."""
     model = arm.model
     n = model.njoints
     limits = arm.limits
@@ -150,13 +139,54 @@ def build_mjcf(
         xml.append(f"{pad}</body>")
         return "\n".join(xml)
 
+    return "\n".join(body(i, 5) for i in children[0])
+
+
+def _wearer_xml(home_p: FloatArray, home_q: FloatArray, mount: Mount, side: float) -> str:
+    """The wearer's legs and torso (a free body at the home pose, its pelvis, trunk, head,
+    other arm and the arm's support): the torso body is left open for the arm's bodies."""
+    hip = np.asarray(home_p) + np.array([0.0, 0.0, -0.35])
+    skin = "0.85 0.7 0.6 1"
+    cloth = "0.25 0.35 0.55 1"
+    return f"""    <geom name="left_leg" type="capsule" size="0.07"
+          fromto="{_fmt(hip + [0, 0.1, 0])} {_fmt([hip[0], hip[1] + 0.1, 0.07])}" rgba="{cloth}"/>
+    <geom name="right_leg" type="capsule" size="0.07"
+          fromto="{_fmt(hip + [0, -0.1, 0])} {_fmt([hip[0], hip[1] - 0.1, 0.07])}" rgba="{cloth}"/>
+    <body name="torso" pos="{_fmt(home_p)}" quat="{_fmt(home_q)}" gravcomp="1">
+      <joint name="torso_free" type="free" armature="{TORSO_ARMATURE:g}" damping="0"/>
+      <geom name="pelvis" type="capsule" size="0.12" fromto="0 -0.1 -0.33 0 0.1 -0.33"
+            rgba="{cloth}"/>
+      <geom name="trunk" type="capsule" size="0.15" fromto="0 0 -0.3 0 0 0.15"
+            rgba="{cloth}"/>
+      <geom name="head" type="sphere" size="0.1" pos="0 0 0.42" rgba="{skin}"/>
+      <geom name="other_arm" type="capsule" size="0.045"
+            fromto="0 {-side * 0.2:.3f} 0.17 0.05 {-side * 0.22:.3f} -0.35" rgba="{skin}"/>
+      <geom name="support" type="box" size="0.08 0.06 0.02"
+            pos="{_fmt(mount.p_hb + [0, 0, -0.02])}" rgba="0.2 0.2 0.2 1"/>"""
+
+
+def build_mjcf(
+    arm: ArmModel,
+    mount: Mount,
+    home_p: FloatArray,
+    home_q: FloatArray,
+    *,
+    timestep: float = 0.001,
+    joint_dynamics: JointDynamics | None = None,
+) -> str:
+    """The MJCF XML of the wearer and the worn arm (see the module docstring).
+
+    ``home_p`` (m) and ``home_q`` (w, x, y, z) place the torso; the legs are laid out for that
+    home pose.
+    """
+    model = arm.model
     # Σ_B in the torso frame (the mount), then the URDF root in Σ_B.
     r_root_b = arm.base_rotation_in_root()
     p_root_b = arm.base_position_in_root()
     r_b_root = r_root_b.T
     p_b_root = -r_b_root @ p_root_b
     side = -1.0 if mount.p_hb[1] < 0 else 1.0  # the arm's side; the human arm hangs opposite
-    chain = "\n".join(body(i, 5) for i in children[0])
+    chain = _arm_chain_xml(arm, joint_dynamics or JointDynamics())
     # Servo actuators: force = ctrl + b1 q + b2 q̇ (the gains b1 = −K_p, b2 = −K_d are set by
     # the simulator), clamped to the effort limit; MuJoCo's implicit integrator then treats the
     # −K_d q̇ term implicitly, which keeps a stiff joint loop stable at a 1 kHz step.
@@ -164,11 +194,8 @@ def build_mjcf(
         f'    <general name="{model.names[i]}_motor" joint="{model.names[i]}" gainprm="1" '
         f'biastype="affine" biasprm="0 0 0" '
         f'forcerange="{-_effort(arm, i):.6g} {_effort(arm, i):.6g}"/>'
-        for i in range(1, n)
+        for i in range(1, model.njoints)
     )
-    hip = np.asarray(home_p) + np.array([0.0, 0.0, -0.35])
-    skin = "0.85 0.7 0.6 1"
-    cloth = "0.25 0.35 0.55 1"
     return f"""<mujoco model="sracomp wearer with {arm.name}">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{timestep:g}" gravity="0 0 -9.81" integrator="implicitfast">
@@ -193,21 +220,7 @@ def build_mjcf(
             xyaxes="1 0 0 0 0.05 1" fovy="45"/>
     <camera name="front" pos="{_fmt(np.asarray(home_p) + [1.8, 0.0, 0.15])}"
             xyaxes="0 1 0 -0.05 0 1" fovy="45"/>
-    <geom name="left_leg" type="capsule" size="0.07"
-          fromto="{_fmt(hip + [0, 0.1, 0])} {_fmt([hip[0], hip[1] + 0.1, 0.07])}" rgba="{cloth}"/>
-    <geom name="right_leg" type="capsule" size="0.07"
-          fromto="{_fmt(hip + [0, -0.1, 0])} {_fmt([hip[0], hip[1] - 0.1, 0.07])}" rgba="{cloth}"/>
-    <body name="torso" pos="{_fmt(home_p)}" quat="{_fmt(home_q)}" gravcomp="1">
-      <joint name="torso_free" type="free" armature="{TORSO_ARMATURE:g}" damping="0"/>
-      <geom name="pelvis" type="capsule" size="0.12" fromto="0 -0.1 -0.33 0 0.1 -0.33"
-            rgba="{cloth}"/>
-      <geom name="trunk" type="capsule" size="0.15" fromto="0 0 -0.3 0 0 0.15"
-            rgba="{cloth}"/>
-      <geom name="head" type="sphere" size="0.1" pos="0 0 0.42" rgba="{skin}"/>
-      <geom name="other_arm" type="capsule" size="0.045"
-            fromto="0 {-side * 0.2:.3f} 0.17 0.05 {-side * 0.22:.3f} -0.35" rgba="{skin}"/>
-      <geom name="support" type="box" size="0.08 0.06 0.02"
-            pos="{_fmt(mount.p_hb + [0, 0, -0.02])}" rgba="0.2 0.2 0.2 1"/>
+{_wearer_xml(home_p, home_q, mount, side)}
       <body name="arm_base" pos="{_fmt(mount.p_hb)}" quat="{_fmt(matrix_to_quat(mount.r_hb))}">
         <body name="arm_root" pos="{_fmt(p_b_root)}" quat="{_fmt(matrix_to_quat(r_b_root))}">
           <geom type="cylinder" size="0.045 0.03" pos="0 0 0.03" rgba="0.3 0.3 0.35 1"/>

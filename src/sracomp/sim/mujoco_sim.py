@@ -263,6 +263,55 @@ class VideoOptions:
     messages: list[str] = field(default_factory=list)
 
 
+def _log_arrays(rows: int, n: int) -> dict[str, FloatArray]:
+    """The logged rows' arrays: joints (rad), commands and actual speeds (rad/s), the EE in
+    Σ_I and Σ_B (m; w, x, y, z)."""
+    return {
+        "q": np.empty((rows, n)),
+        "qdot": np.zeros((rows, n)),
+        "qvel": np.empty((rows, n)),
+        "ee_p": np.empty((rows, 3)),
+        "ee_q": np.empty((rows, 4)),
+        "ee_p_b": np.empty((rows, 3)),
+        "ee_q_b": np.empty((rows, 4)),
+    }
+
+
+def _torso_path(trajectory: TorsoTrajectory, t_phys: FloatArray, dt: float) -> tuple:
+    """The torso's true path on the physics grid ``t_phys`` (s): position, orientation,
+    velocity, angular velocity, and the accelerations over each physics step (so that the
+    velocity at the step's end is the path's; zero after the last)."""
+    torso_p, torso_q, torso_v, torso_w = trajectory.interpolate(trajectory.t[0] + t_phys)
+    torso_a = np.zeros_like(torso_v)
+    torso_alpha = np.zeros_like(torso_w)
+    torso_a[:-1] = np.diff(torso_v, axis=0) / dt
+    torso_alpha[:-1] = np.diff(torso_w, axis=0) / dt
+    return torso_p, torso_q, torso_v, torso_w, torso_a, torso_alpha
+
+
+def _renderer(world: MujocoWorld, video: VideoOptions | None) -> _VideoRenderer | None:
+    """The offscreen renderer of ``video``, or None (none asked, or no OpenGL backend: then
+    ``video.messages`` says why and the run goes on without video)."""
+    if video is None:
+        return None
+    try:
+        return _VideoRenderer(world, video)
+    except VideoUnavailableError as exc:
+        video.messages.append(f"no video: {exc}")
+        return None
+
+
+def _viewer(world: MujocoWorld) -> Any:
+    """MuJoCo's interactive viewer on ``world`` (needs a display: a one-line error without)."""
+    import os
+
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        raise SracompError("--view needs a display (DISPLAY is not set); use --video instead")
+    import mujoco.viewer
+
+    return mujoco.viewer.launch_passive(world.model, world.data)
+
+
 def simulate_mujoco(
     controller: CompensationController,
     trajectory: TorsoTrajectory,
@@ -291,43 +340,16 @@ def simulate_mujoco(
     dt = period / sub
     k_total = nominal.shape[0]
     t_phys = (nominal[:, None] + (np.arange(sub) * dt)[None, :]).reshape(-1)
-    torso_p, torso_q, torso_v, torso_w = trajectory.interpolate(trajectory.t[0] + t_phys)
-    # the accelerations over each physics step, so that the torso's velocity at the step's end
-    # is the path's (zero after the last)
-    torso_a = np.zeros_like(torso_v)
-    torso_alpha = np.zeros_like(torso_w)
-    torso_a[:-1] = np.diff(torso_v, axis=0) / dt
-    torso_alpha[:-1] = np.diff(torso_w, axis=0) / dt
+    path = _torso_path(trajectory, t_phys, dt)
+    torso_p, torso_q = path[0], path[1]
     world = MujocoWorld(controller, torso_p[0], torso_q[0], q0, timestep=dt, servo=servo)
     arm = controller.arm
     n = arm.n
     rows = np.arange(0, k_total * sub, log_every)
     m_total = rows.shape[0]
-    log = {
-        "q": np.empty((m_total, n)),
-        "qdot": np.zeros((m_total, n)),
-        "qvel": np.empty((m_total, n)),
-        "ee_p": np.empty((m_total, 3)),
-        "ee_q": np.empty((m_total, 4)),
-        "ee_p_b": np.empty((m_total, 3)),
-        "ee_q_b": np.empty((m_total, 4)),
-    }
-    renderer = None
-    if video is not None:
-        try:
-            renderer = _VideoRenderer(world, video)
-        except VideoUnavailableError as exc:
-            video.messages.append(f"no video: {exc}")
-    viewer = None
-    if view:
-        import os
-
-        if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-            raise SracompError("--view needs a display (DISPLAY is not set); use --video instead")
-        import mujoco.viewer
-
-        viewer = mujoco.viewer.launch_passive(world.model, world.data)
-    path = (torso_p, torso_q, torso_v, torso_w, torso_a, torso_alpha)
+    log = _log_arrays(m_total, n)
+    renderer = _renderer(world, video)
+    viewer = _viewer(world) if view else None
     plant = _MujocoPlant(world, controller, path, t_phys, rows, log, renderer, viewer)
     try:
         loop = control_loop(
