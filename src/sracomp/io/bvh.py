@@ -79,16 +79,9 @@ class BvhMotion:
         raise BvhError(path, f"no joint {name!r}; joints: {', '.join(j.name for j in self.joints)}")
 
 
-def parse_bvh(path: str | Path) -> BvhMotion:
-    """Read the hierarchy and motion of a BVH file (end sites are skipped)."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig", errors="replace")
-    except FileNotFoundError:
-        raise BvhError(path, "file not found") from None
-    except OSError as exc:
-        raise BvhError(path, f"cannot read: {exc.strerror or exc}") from None
-    lines = text.splitlines()
+def _hierarchy(path: Path, lines: list[str]) -> tuple[list[BvhJoint], int, int]:
+    """The HIERARCHY section: its joints (end sites skipped), the motion rows' column count,
+    and the index of the line after ``MOTION``."""
     joints: list[BvhJoint] = []
     stack: list[int] = []
     column = 0
@@ -131,32 +124,53 @@ def parse_bvh(path: str | Path) -> BvhMotion:
                 raise BvhError(path, "OFFSET needs three numbers inside a joint", k)
             joints[stack[-1]].offset = _numbers(path, words[1:], k)
         elif key == "CHANNELS" and not in_end:
-            try:
-                count = int(words[1])
-            except (IndexError, ValueError):
-                raise BvhError(path, "CHANNELS needs a count", k) from None
-            names = words[2:]
-            if len(names) != count or not stack:
-                raise BvhError(path, f"CHANNELS {count} lists {len(names)} channels", k)
-            bad = [c for c in names if c not in _AXES and not (c[1:] == "rotation"
-                                                               and c[0] in "XYZ")]  # fmt: skip
-            if bad:
-                raise BvhError(path, f"unknown channel {bad[0]!r} (expected X/Y/Z position "
-                               "or rotation)", k)  # fmt: skip
-            axes = "".join(c[0] for c in names if c not in _AXES)
-            if len(axes) > 3 or any(a == b for a, b in itertools.pairwise(axes)):
-                listed = " ".join(n for n in names if n not in _AXES)
-                raise BvhError(path, f"rotation channels {listed}: expected up to three, no "
-                               "axis twice in a row", k)  # fmt: skip
-            joint = joints[stack[-1]]
-            joint.channels, joint.first_channel = names, column
-            column += count
+            if not stack:
+                raise BvhError(path, "CHANNELS outside a joint", k)
+            column += _channels(path, words, k, joints[stack[-1]], column)
         elif key == "MOTION":
             break
     else:
         raise BvhError(path, "no MOTION section")
     if not joints or stack:
         raise BvhError(path, "the hierarchy is empty or not closed", k)
+    return joints, column, k
+
+
+def _channels(path: Path, words: list[str], k: int, joint: BvhJoint, column: int) -> int:
+    """A CHANNELS line (``words``, line ``k``) of ``joint``, whose first channel is motion
+    column ``column``: checked and recorded; the channel count."""
+    try:
+        count = int(words[1])
+    except (IndexError, ValueError):
+        raise BvhError(path, "CHANNELS needs a count", k) from None
+    names = words[2:]
+    if len(names) != count:
+        raise BvhError(path, f"CHANNELS {count} lists {len(names)} channels", k)
+    bad = [c for c in names if c not in _AXES and not (c[1:] == "rotation"
+                                                       and c[0] in "XYZ")]  # fmt: skip
+    if bad:
+        raise BvhError(path, f"unknown channel {bad[0]!r} (expected X/Y/Z position "
+                       "or rotation)", k)  # fmt: skip
+    axes = "".join(c[0] for c in names if c not in _AXES)
+    if len(axes) > 3 or any(a == b for a, b in itertools.pairwise(axes)):
+        listed = " ".join(n for n in names if n not in _AXES)
+        raise BvhError(path, f"rotation channels {listed}: expected up to three, no "
+                       "axis twice in a row", k)  # fmt: skip
+    joint.channels, joint.first_channel = names, column
+    return count
+
+
+def parse_bvh(path: str | Path) -> BvhMotion:
+    """Read the hierarchy and motion of a BVH file (end sites are skipped)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig", errors="replace")
+    except FileNotFoundError:
+        raise BvhError(path, "file not found") from None
+    except OSError as exc:
+        raise BvhError(path, f"cannot read: {exc.strerror or exc}") from None
+    lines = text.splitlines()
+    joints, column, k = _hierarchy(path, lines)
     frames, frame_time, k = _motion_header(path, lines, k)
     rows = [(i, ln) for i, ln in enumerate(lines[k:], k + 1) if ln.strip()][:frames]
     if len(rows) < frames:
