@@ -108,7 +108,6 @@ def find_recordings(folder: str | Path) -> list[Path]:
 
 def run_job(job: EvalJob) -> EvalOutcome:
     """Run one job (in this process; the pool's and the cluster's workers call this too)."""
-    import argparse
 
     from sracomp.app.setup import Setup
     from sracomp.evaluation.experiments import run_experiment
@@ -121,8 +120,7 @@ def run_job(job: EvalJob) -> EvalOutcome:
     out = EvalOutcome(Path(job.recording).name, job.arm.label, job.method)
     start = time.perf_counter()
     try:
-        fmt = argparse.Namespace(**dict(job.formats))
-        traj, _ = load_recording(job.recording, job.segment, fmt)
+        traj, _ = load_recording(job.recording, job.segment, dict(job.formats))
         arm = ArmModel.load(job.arm.robot, job.arm.base_frame, job.arm.ee_frame)
         setup = Setup.create(arm, Mount.preset(job.mount))
         if job.conditions == "recorded":

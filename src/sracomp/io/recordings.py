@@ -2,34 +2,69 @@
 ROS bags, C3D markers, BVH. An adapter: each format's optional dependency is imported by its
 reader only.
 
-``args``: the command line's format options (``bag_source``, ``world_frame``, ``torso_frame``,
-``link_states_topic``, ``markers``, ``units``, ``up``, ``joint``), any of which may be absent.
+:class:`RecordingOptions`: what a format needs besides the file (typed; the command line's
+options of the same names make one).
 """
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import math
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from sracomp.errors import SracompError
+from sracomp.io.ros_messages import LINK_STATES_TOPIC, TORSO_FRAME, WORLD_FRAME
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.conditions import Conditions
 
 RECORDING_SUFFIXES = (".mvnx", ".csv", ".c3d", ".bvh", ".bag", ".db3", ".mcap")
 
 
+@dataclass(frozen=True)
+class RecordingOptions:
+    """What a format needs besides the file to find the torso (replay's and evaluate's options
+    of the same names; None or the defaults: the format's own choice)."""
+
+    bag_source: str = "auto"  # bags: auto | tf | link_states
+    world_frame: str = WORLD_FRAME  # bags: TF parent frame
+    torso_frame: str = TORSO_FRAME  # bags: TF child frame / link state name of the torso
+    link_states_topic: str = LINK_STATES_TOPIC  # bags: the LinkStateArray topic
+    markers: str | None = None  # C3D: comma-separated torso markers
+    heading: float | None = None  # C3D: the subject's forward direction (deg about up)
+    joint: str | None = None  # BVH: the joint used as the torso
+    units: str | None = None  # C3D/BVH: m | cm | mm | in
+    up: str | None = None  # C3D/BVH: y | z
+
+    def __post_init__(self) -> None:
+        if self.heading is not None and not math.isfinite(self.heading):
+            raise SracompError(f"--heading must be a finite angle in degrees, got {self.heading}")
+
+    @classmethod
+    def of(cls, given: Any) -> RecordingOptions:
+        """The options of an object with attributes of these names (parsed arguments), or of
+        a mapping; missing or None ones keep their defaults."""
+        if isinstance(given, RecordingOptions):
+            return given
+        get = given.get if isinstance(given, dict) else (lambda k: getattr(given, k, None))
+        names = [f.name for f in dataclasses.fields(cls)]
+        return cls(**{k: get(k) for k in names if get(k) is not None})
+
+
 def load_recording(
-    path: str, segment: str, args: argparse.Namespace | None = None
+    path: str, segment: str, options: RecordingOptions | Any = None
 ) -> tuple[TorsoTrajectory, str]:
     """A torso trajectory from an MVNX, CSV, bag, C3D or BVH recording, and a one-line report.
     Whatever the format, an implausible sample (a position beyond 1 km, time steps that look
-    like milliseconds, see ``check_samples``) is refused naming its index and time."""
+    like milliseconds, see ``check_samples``) is refused naming its index and time.
+    ``options``: :class:`RecordingOptions`, or parsed arguments that have them."""
     from sracomp.motion.trajectory import check_samples
 
-    traj, report = _read_recording(path, segment, args)
+    opts = RecordingOptions() if options is None else RecordingOptions.of(options)
+    traj, report = _read_recording(path, segment, opts)
     problem = check_samples(traj.t, traj.p, traj.q)
     if problem is not None:
         i, why = problem
@@ -37,7 +72,7 @@ def load_recording(
     return traj, report
 
 
-def _read_recording(path: str, segment: str, args: argparse.Namespace | None) -> tuple[object, str]:
+def _read_recording(path: str, segment: str, args: RecordingOptions) -> tuple[object, str]:
     """The reader of ``path``'s format (see :func:`load_recording`)."""
     from sracomp.io.mvnx import read_torso
     from sracomp.io.torso_csv import read_torso_csv
@@ -46,13 +81,9 @@ def _read_recording(path: str, segment: str, args: argparse.Namespace | None) ->
     if suffix in (".bag", ".db3", ".mcap") or Path(path).is_dir():
         from sracomp.io.bags import read_bag_torso
 
-        bag = read_bag_torso(
-            path,
-            source=getattr(args, "bag_source", "auto"),
-            world_frame=getattr(args, "world_frame", "world"),
-            torso_frame=getattr(args, "torso_frame", "skeleton_t8"),
-            link_states_topic=getattr(args, "link_states_topic", "/xsens/link_states"),
-        )
+        bag = read_bag_torso(path, source=args.bag_source, world_frame=args.world_frame,
+                             torso_frame=args.torso_frame,
+                             link_states_topic=args.link_states_topic)  # fmt: skip
         return bag.trajectory, bag.report
     if suffix == ".mvnx":
         torso = read_torso(path, segment)
@@ -71,32 +102,25 @@ def _read_recording(path: str, segment: str, args: argparse.Namespace | None) ->
     if suffix == ".c3d":
         from sracomp.io.c3d_markers import read_c3d_torso
 
-        markers = getattr(args, "markers", None)
+        markers = args.markers
         if not markers:
             raise SracompError(
                 f"{path}: a C3D file holds markers: give --markers A,B,C (three or more on "
                 "the torso) to fit the torso pose to"
             )
-        heading = getattr(args, "heading", None)
-        if heading is not None and not math.isfinite(heading):
-            raise SracompError(f"--heading must be a finite angle in degrees, got {heading}")
+        heading = args.heading
         mocap = read_c3d_torso(
             path,
             [m.strip() for m in markers.split(",") if m.strip()],
-            units=getattr(args, "units", None),
-            up=getattr(args, "up", None),
+            units=args.units,
+            up=args.up,
             heading=None if heading is None else math.radians(heading),
         )
         return mocap.trajectory, f"{path}: {mocap.report}"
     if suffix == ".bvh":
         from sracomp.io.bvh import read_bvh_torso
 
-        bvh = read_bvh_torso(
-            path,
-            getattr(args, "joint", None),
-            units=getattr(args, "units", None),
-            up=getattr(args, "up", None),
-        )
+        bvh = read_bvh_torso(path, args.joint, units=args.units, up=args.up)
         return bvh.trajectory, f"{path}: {bvh.report}"
     raise SracompError(
         f"cannot replay {path}: expected a .mvnx, .csv, .c3d or .bvh file, a ROS 1 .bag or a "
