@@ -106,7 +106,7 @@ MUTATIONS: dict[str, tuple[str, list[tuple[str, str, str]]]] = {
         SUIT,
         [
             (
-                f"{COMP}/linalg.py",
+                "src/sracomp/spatial/kernels.py",
                 "out[0] = x[0] - 0.5 * kx0 + c * kk0",
                 "out[0] = x[0] + 0.5 * kx0 + c * kk0",
             ),
