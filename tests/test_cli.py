@@ -224,8 +224,10 @@ def test_config_file_options_win_over_a_methods_defaults(tmp_path, capsys):
 
 
 def test_simulate_reports_a_jump_that_stays(tmp_path, capsys):
-    """A 1 m torso jump at 3 s that stays: the run says the controller refused it, required
-    re-homing, and metrics.json marks the span as not compensated; the arm never followed."""
+    """A 1 m torso jump at 3 s that stays: the run says the controller refused it and required
+    re-homing, then — the wearer standing still at the new place, as a live loop would —
+    re-homed; metrics.json marks the span until then as not compensated; the arm never
+    followed the jump."""
     traj = tmp_path / "jump.csv"
     t = np.arange(0, 6, 0.005)
     x = np.where(t >= 3.0, 1.0, 0.0)
@@ -236,15 +238,22 @@ def test_simulate_reports_a_jump_that_stays(tmp_path, capsys):
         capsys, "simulate", "--trajectory", str(traj), "--out", str(out), "--no-figure"
     )
     assert code == 0, err
-    assert "refused" in err and "re-homing" in err
+    assert "refused" in err and "re-homing" in err and "re-homed at" in err
     faults = json.loads((out / "metrics.json").read_text())["input_faults"]
     assert faults["rejected"] >= 6 and 3.0 <= faults["rehome_required_at"] <= 3.2
-    assert faults["spans"][0][0] >= 3.0 and faults["spans"][-1][1] >= 5.9
+    # one still window (0.5 s) after the refusal lasted the horizon, the loop homed again
+    assert 0.5 <= faults["rehomed_at"] - faults["rehome_required_at"] <= 0.6
+    assert faults["spans"][0][0] >= 3.0 and faults["spans"][-1][1] == faults["rehomed_at"]
     data = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1, ndmin=2)
     header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    time = data[:, header.index("t")]
     qdot = data[:, [i for i, h in enumerate(header) if h.startswith("qdot")]]
-    after = data[:, header.index("t")] > 3.05
-    assert np.all(qdot[after] == 0.0)
+    q = data[:, [i for i, h in enumerate(header) if h.startswith("q_")]]
+    held = (time > 3.05) & (time < faults["rehomed_at"])
+    assert held.any() and np.all(qdot[held] == 0.0)  # refused, then waiting: the arm held
+    # from the new home it holds the EE still again (the paper's suit noise only): it never
+    # chased the torso's metre
+    assert np.max(np.abs(q[time > 3.0] - q[np.searchsorted(time, 3.0)])) < 0.1
 
 
 @pytest.mark.parametrize(

@@ -170,14 +170,16 @@ class InputFaults:
     """Where the controller refused its input (the arm held still instead of compensating):
     ``rejected`` steps outside the plausibility envelope, ``invalid`` malformed steps,
     ``rehome_required_at`` the time (s) a rejection run lasted long enough to require
-    re-homing (no compensation after it; None if never), and the ``spans`` [t0, t1] (s) of
-    consecutive halted steps after homing. The EE errors over these spans are those of an arm
-    that was not compensating."""
+    re-homing (None if never), ``rehomed_at`` when the loop homed again after it, the wearer
+    standing still (None: never, no compensation after it), and the ``spans`` [t0, t1] (s) of
+    consecutive steps after the first homing that did not compensate (refused, or waiting to
+    re-home). The EE errors over these spans are those of an arm that was not compensating."""
 
     rejected: int
     invalid: int
     rehome_required_at: float | None
     spans: tuple[tuple[float, float], ...]
+    rehomed_at: float | None = None
 
     @property
     def any(self) -> bool:
@@ -195,10 +197,11 @@ class InputFaults:
             f"{self.spans[0][0]:.2f} s); the arm held still there, not compensating"
         )
         if self.rehome_required_at is not None:
+            text += f"; a jump that stayed required re-homing at {self.rehome_required_at:.2f} s"
             text += (
-                f"; a jump that stayed required re-homing at {self.rehome_required_at:.2f} s: "
-                "no compensation after it"
-            )
+                ": no compensation after it" if self.rehomed_at is None
+                else f", re-homed at {self.rehomed_at:.2f} s once the wearer stood still"
+            )  # fmt: skip
         return text
 
 
@@ -206,8 +209,15 @@ def input_faults(t: FloatArray, status: np.ndarray, dt: float) -> InputFaults:
     """The :class:`InputFaults` of a run logged at control times ``t`` (s) with StepStatus
     bits ``status``; ``dt`` (s) the control period, the length each halted step counts."""
     st = np.asarray(status, dtype=np.int64)
-    halted = (st & int(REFUSED_INPUT)) != 0
+    waiting = (st & int(StepStatus.NOT_HOMED)) != 0
+    homed = np.flatnonzero(~waiting)
+    after_first = np.arange(st.size) > (homed[0] if homed.size else st.size)
+    halted = ((st & int(REFUSED_INPUT)) != 0) | (waiting & after_first)
     rehome = np.flatnonzero(st & int(StepStatus.REHOME_REQUIRED))
+    rehomed = None
+    if len(rehome):
+        again = np.flatnonzero(~halted & (np.arange(st.size) > rehome[0]) & ~waiting)
+        rehomed = float(t[again[0]]) if again.size else None
     spans: list[tuple[float, float]] = []
     edges = np.flatnonzero(np.diff(np.concatenate(([0], halted.astype(np.int8), [0]))))
     for i0, i1 in zip(edges[::2], edges[1::2], strict=True):
@@ -217,6 +227,7 @@ def input_faults(t: FloatArray, status: np.ndarray, dt: float) -> InputFaults:
         invalid=int(np.count_nonzero(st & int(StepStatus.INVALID_INPUT))),
         rehome_required_at=float(t[rehome[0]]) if len(rehome) else None,
         spans=tuple(spans),
+        rehomed_at=rehomed,
     )
 
 
