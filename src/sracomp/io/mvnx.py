@@ -159,6 +159,23 @@ class MvnxStats:
     skipped: dict[str, int] = field(default_factory=dict)
 
 
+@dataclass
+class _ParseState:
+    """What :meth:`MvnxReader._parse` has read so far of the header."""
+
+    root_seen: bool = False
+    finished: bool = False
+    version: str = ""
+    frame_rate: float = math.nan
+    seg_count: int = -1
+    segments: list[tuple[int, str]] = field(default_factory=list)
+    comment: str = ""
+    configuration: str = ""
+    user_scenario: str = ""
+    frames_parent: ET.Element | None = None
+    frame_line: int = 0
+
+
 class MvnxReader:
     """Streams the frames of an MVNX file.
 
@@ -207,88 +224,87 @@ class MvnxReader:
         yield from parser.read_events()
 
     def _parse(self, stream: IO[bytes]) -> Iterator[MvnxFrame]:
-        root_seen = False
-        version = ""
-        frame_rate = math.nan
-        seg_count = -1
-        segments: list[tuple[int, str]] = []
-        comment = ""
-        configuration = user_scenario = ""
-        frames_parent: ET.Element | None = None
-        finished = False
-        frame_line = 0
+        st = _ParseState()
         for event, elem in self._events(stream):
-            tag = elem.tag
             if event == "start":
-                if not root_seen:
-                    root_seen = True
-                    if tag != _NS + "mvnx":
-                        raise MvnxError(
-                            self.path,
-                            f"root element is {tag!r}, expected <mvnx> in namespace {NAMESPACE}",
-                            line=self._line,
-                        )
-                    version = elem.get("version", "")
-                    if version not in ("3", "4"):
-                        raise MvnxError(
-                            self.path,
-                            f"unsupported MVNX version {version!r} (3, 4)",
-                            line=self._line,
-                        )
-                elif tag == _NS + "frame":
-                    frame_line = self._line
-                elif tag == _NS + "subject":
-                    frame_rate = _float_attr(self.path, elem, "frameRate", self._line)
-                    seg_count = int(_float_attr(self.path, elem, "segmentCount", self._line))
-                    configuration = elem.get("configuration", "")
-                    user_scenario = elem.get("userScenario", "")
-                elif tag == _NS + "frames":
-                    frames_parent = elem
-                    if seg_count <= 0:
-                        raise MvnxError(
-                            self.path,
-                            "no <subject segmentCount=...> before frames",
-                            line=self._line,
-                        )
-                    if len(segments) != seg_count:
-                        raise MvnxError(
-                            self.path,
-                            f"{len(segments)} <segment> entries but segmentCount={seg_count}",
-                            line=self._line,
-                        )
-                    self.header = MvnxHeader(
-                        str(self.path), version, frame_rate, seg_count, segments, comment,
-                        configuration, user_scenario,
-                    )  # fmt: skip
+                self._on_start(elem, st)
                 continue
-            # end events
-            if tag == _NS + "segment":
-                label = elem.get("label")
-                try:
-                    seg_id = int(elem.get("id", ""))
-                except ValueError:
-                    raise MvnxError(
-                        self.path, f"segment {label!r} has no integer id", line=self._line
-                    ) from None
-                segments.append((seg_id, label or f"segment{seg_id}"))
-                elem.clear()
-            elif tag == _NS + "comment" and not comment:
-                comment = (elem.text or "").strip()
-            elif tag == _NS + "frame":
-                frame = self._frame(elem, seg_count, frame_line)
-                if frames_parent is not None:
-                    del frames_parent[:]  # keep memory flat
-                if frame is not None:
-                    self.stats.normal += 1
-                    yield frame
-            elif tag == _NS + "mvnx":
-                finished = True
-        if not root_seen:
+            frame = self._on_end(elem, st)
+            if frame is not None:
+                self.stats.normal += 1
+                yield frame
+        if not st.root_seen:
             raise MvnxError(self.path, "empty file")
-        if not finished:
+        if not st.finished:
             raise MvnxError(self.path, "truncated file")
         if self.header is None:
             raise MvnxError(self.path, "no <frames> element")
+
+    def _on_start(self, elem: ET.Element, st: _ParseState) -> None:
+        """An element starts: the root's version, the subject's rate and segment count, the
+        frames' header (once every segment is known), a frame's first line."""
+        tag = elem.tag
+        if not st.root_seen:
+            st.root_seen = True
+            if tag != _NS + "mvnx":
+                raise MvnxError(
+                    self.path,
+                    f"root element is {tag!r}, expected <mvnx> in namespace {NAMESPACE}",
+                    line=self._line,
+                )
+            st.version = elem.get("version", "")
+            if st.version not in ("3", "4"):
+                raise MvnxError(
+                    self.path, f"unsupported MVNX version {st.version!r} (3, 4)", line=self._line
+                )
+        elif tag == _NS + "frame":
+            st.frame_line = self._line
+        elif tag == _NS + "subject":
+            st.frame_rate = _float_attr(self.path, elem, "frameRate", self._line)
+            st.seg_count = int(_float_attr(self.path, elem, "segmentCount", self._line))
+            st.configuration = elem.get("configuration", "")
+            st.user_scenario = elem.get("userScenario", "")
+        elif tag == _NS + "frames":
+            st.frames_parent = elem
+            if st.seg_count <= 0:
+                raise MvnxError(
+                    self.path, "no <subject segmentCount=...> before frames", line=self._line
+                )
+            if len(st.segments) != st.seg_count:
+                raise MvnxError(
+                    self.path,
+                    f"{len(st.segments)} <segment> entries but segmentCount={st.seg_count}",
+                    line=self._line,
+                )
+            self.header = MvnxHeader(
+                str(self.path), st.version, st.frame_rate, st.seg_count, st.segments,
+                st.comment, st.configuration, st.user_scenario,
+            )  # fmt: skip
+
+    def _on_end(self, elem: ET.Element, st: _ParseState) -> MvnxFrame | None:
+        """An element ends: a segment's id and label, the comment, a frame (returned when
+        normal; the frames read are cleared, to keep memory flat), the root."""
+        tag = elem.tag
+        if tag == _NS + "segment":
+            label = elem.get("label")
+            try:
+                seg_id = int(elem.get("id", ""))
+            except ValueError:
+                raise MvnxError(
+                    self.path, f"segment {label!r} has no integer id", line=self._line
+                ) from None
+            st.segments.append((seg_id, label or f"segment{seg_id}"))
+            elem.clear()
+        elif tag == _NS + "comment" and not st.comment:
+            st.comment = (elem.text or "").strip()
+        elif tag == _NS + "frame":
+            frame = self._frame(elem, st.seg_count, st.frame_line)
+            if st.frames_parent is not None:
+                del st.frames_parent[:]  # keep memory flat
+            return frame
+        elif tag == _NS + "mvnx":
+            st.finished = True
+        return None
 
     def _frame(self, elem: ET.Element, seg_count: int, line: int) -> MvnxFrame | None:
         """One ``<frame>`` that started on ``line``; None for a calibration frame.

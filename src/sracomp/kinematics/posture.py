@@ -394,33 +394,9 @@ def find_posture(
         other = search_target(arm, mount, margin=margin, excursion=excursion, seed=seed,
                               budget=budget, shell=shell)  # fmt: skip
         if other is not None and (best is None or _score(other) > _score(best)):
-            why = (
-                "is out of its reach" if not reachable
-                else "cannot be reached within its joint limits" if best is None
-                else f"is poorly conditioned (worst σ_min(J_Mv) {best.worst_sigma_position:.3f}"
-                " m/rad)"
-            )  # fmt: skip
-            note = (
-                f"the default target {np.round(target_h, 3).tolist()} m {why} for "
-                f"{arm.name}: chose target {np.round(other.target_h, 3).tolist()} m (torso "
-                f"frame; worst σ_min(J_Mv) {other.worst_sigma_position:.3f} m/rad)"
-            )
-            best = replace(other, note=note)
-    if best is None and not reachable:
-        dist = float(np.linalg.norm(prob.target_b - shell.centre))
-        raise RobotModelError(
-            f"arm {arm.name!r} cannot reach {np.round(target_h, 3).tolist()} m in the torso "
-            f"frame: it is {dist:.2f} m from the arm's shoulder, which reaches "
-            f"{shell.r_min:.2f}–{shell.r_max:.2f} m; give a reachable --target x,y,z (torso "
-            "frame, m) or move the mount with --mount-offset"
-        )
+            best = replace(other, note=_moved_target_note(arm, target_h, best, other, reachable))
     if best is None:
-        spent = "" if budget.left > 0 else f" (search ended after {max_solves} local solves)"
-        raise RobotModelError(
-            f"arm {arm.name!r} cannot place its EE at {np.round(target_h, 3).tolist()} m in the "
-            f"torso frame within its joint limits{spent}: give a reachable --target x,y,z "
-            "(torso frame, m), move the mount with --mount-offset, or give --q0"
-        )
+        raise _unreachable(arm, target_h, prob, shell, reachable, budget.left > 0, max_solves)
     if best.margin_used < margin and not best.note:
         best = replace(
             best,
@@ -428,6 +404,49 @@ def find_posture(
             f"at this target: kept {best.margin_used:g} rad",
         )
     return best
+
+
+def _moved_target_note(arm: ArmModel, target_h: FloatArray, best: PostureReport | None,
+                       other: PostureReport, reachable: bool) -> str:  # fmt: skip
+    """Why the default target was moved, and where to."""
+    why = (
+        "is out of its reach" if not reachable
+        else "cannot be reached within its joint limits" if best is None
+        else f"is poorly conditioned (worst σ_min(J_Mv) {best.worst_sigma_position:.3f} m/rad)"
+    )  # fmt: skip
+    return (
+        f"the default target {np.round(target_h, 3).tolist()} m {why} for "
+        f"{arm.name}: chose target {np.round(other.target_h, 3).tolist()} m (torso "
+        f"frame; worst σ_min(J_Mv) {other.worst_sigma_position:.3f} m/rad)"
+    )
+
+
+def _unreachable(
+    arm: ArmModel,
+    target_h: FloatArray,
+    prob: _Problem,
+    shell: ReachShell,
+    reachable: bool,
+    budget_left: bool,
+    max_solves: int,
+) -> RobotModelError:
+    """The one-line error of a target no posture reaches: out of reach, or within reach but
+    not within the joint limits (the search's budget said, if it ran out)."""
+    target = np.round(target_h, 3).tolist()
+    if not reachable:
+        dist = float(np.linalg.norm(prob.target_b - shell.centre))
+        return RobotModelError(
+            f"arm {arm.name!r} cannot reach {target} m in the torso "
+            f"frame: it is {dist:.2f} m from the arm's shoulder, which reaches "
+            f"{shell.r_min:.2f}–{shell.r_max:.2f} m; give a reachable --target x,y,z (torso "
+            "frame, m) or move the mount with --mount-offset"
+        )
+    spent = "" if budget_left else f" (search ended after {max_solves} local solves)"
+    return RobotModelError(
+        f"arm {arm.name!r} cannot place its EE at {target} m in the "
+        f"torso frame within its joint limits{spent}: give a reachable --target x,y,z "
+        "(torso frame, m), move the mount with --mount-offset, or give --q0"
+    )
 
 
 def target_candidates(mount: Mount, shell: ReachShell | None = None) -> list[FloatArray]:
