@@ -50,7 +50,7 @@ def test_a_missing_or_broken_log_is_one_error(setup, tmp_path):
 
 
 def test_logs_are_written_whole_or_not_at_all(tmp_path):
-    from sracomp.app.nodecore import write_joints_log
+    from sracomp.app.node.driver import write_joints_log
 
     path = tmp_path / "j.json"
     assert write_joints_log(str(path), ["a", "b"], [[1.0, 0.1, 0.2]]) is None

@@ -1,4 +1,4 @@
-"""What the ROS 1 and ROS 2 nodes share (sracomp.app.nodecore), without any ROS."""
+"""What the ROS 1 and ROS 2 nodes share (sracomp.app.node), without any ROS."""
 
 from __future__ import annotations
 
@@ -7,13 +7,9 @@ import argparse
 import numpy as np
 import pytest
 
-from sracomp.app.nodecore import (
-    FUTURE_TOLERANCE,
-    NODE_DEFAULTS,
-    JointStateBuffer,
-    NewestSample,
-    build_node,
-)
+from sracomp.app.node.build import build_node
+from sracomp.app.node.options import NODE_DEFAULTS
+from sracomp.app.node.sources import FUTURE_TOLERANCE, JointStateBuffer, NewestSample
 from sracomp.errors import ConfigError
 from sracomp.motion.trajectory import TorsoSample
 
@@ -62,7 +58,7 @@ def test_node_parameters_of_the_wrong_type_are_config_errors(name, value, needle
 def test_link_state_torso_picks_the_torso_and_reorders_the_quaternion():
     from types import SimpleNamespace as Ns
 
-    from sracomp.app.nodecore import LinkStatesTorso
+    from sracomp.app.node.sources import LinkStatesTorso
 
     def state(name, x):
         return Ns(
@@ -83,7 +79,7 @@ def test_the_forward_controllers_parameters_are_judged_against_the_arm():
     """ros2_control's ForwardCommandController parameters: the URDF's joints in order and a
     velocity interface pass; another order, other joints or a position interface refuse; a
     controller without them is unchecked."""
-    from sracomp.app.nodecore import controller_namespace, judge_controller
+    from sracomp.app.node.controller_check import controller_namespace, judge_controller
 
     def controller_node_of(topic: str) -> str | None:  # ROS 2's ~/commands
         return controller_namespace(topic, "/commands")
@@ -142,7 +138,7 @@ def test_a_node_takes_every_robot_option_run_takes(tmp_path):
 
 
 def test_a_simulated_driver_builds_the_nodes_mount_and_posture(tmp_path):
-    from sracomp.app.nodecore import driver_setup
+    from sracomp.app.node.driver import driver_setup
 
     config = tmp_path / "mount.toml"
     config.write_text("[mount]\nside = \"right\"\np_hb = [0.02, -0.20, 0.30]\n"
@@ -160,7 +156,7 @@ def test_a_simulated_driver_builds_the_nodes_mount_and_posture(tmp_path):
 def test_every_option_of_every_ros_program_has_a_help_line():
     import importlib
 
-    from sracomp.app.nodecore import OPTION_HELP, option_parser
+    from sracomp.app.node.options import OPTION_HELP, option_parser
 
     programs = ["ros1.node", "ros1.sim_driver", "ros1.tf_player", "ros2.node",
                 "ros2.sim_driver", "ros2.player", "ros2.record"]  # fmt: skip

@@ -93,7 +93,7 @@ def run_joints(setup: Setup, methods: tuple[str, ...]) -> dict:
     reader, at the 0.1 s timeout) — handled when the arm is held within the timeout + one
     period. Reported: when it stopped (s after the motion began) and the joint travel a real
     arm would have made meanwhile (rad, the largest joint's ∫|θ̇| dt)."""
-    from sracomp.app.nodecore import JointStateBuffer
+    from sracomp.app.node.sources import JointStateBuffer
 
     rows = []
     for method in methods:
@@ -171,7 +171,7 @@ def run_stream() -> dict:
     sender that restarts its counter (adopted after it is confirmed), and for the ROS nodes one
     TF stamped 10⁶ s ahead (refused, later samples kept). Handled: exactly the real samples
     come out."""
-    from sracomp.app.nodecore import NewestSample
+    from sracomp.app.node.sources import NewestSample
     from sracomp.io.mvn_stream import MvnReceiver, MvnSender
     from sracomp.io.mvnx import MvnxFrame
 

@@ -23,19 +23,20 @@ from typing import Any
 
 import numpy as np
 
-from sracomp.app.nodecore import (
+from sracomp.app.node.build import build_node, check_source
+from sracomp.app.node.controller_check import (
     CONTROLLER_CHECK_WAIT,
+    check_controller_joints,
+    judge_controller,
+    unchecked_warning,
+)
+from sracomp.app.node.options import node_defaults
+from sracomp.app.node.reports import (
     CommandRecord,
     SessionRecorder,
-    build_node,
-    check_controller_joints,
-    check_source,
     diagnostic_array,
     final_report,
-    judge_controller,
-    node_defaults,
     status_values,
-    unchecked_warning,
     write_steps_log,
 )
 from sracomp.app.stopping import stop_on_signals
@@ -53,7 +54,7 @@ SOURCES = ("tf", "link_states", "pose")
 
 def parser() -> argparse.ArgumentParser:
     """The node's options (all also private ROS parameters of the same name)."""
-    from sracomp.app.nodecore import option_parser
+    from sracomp.app.node.options import option_parser
 
     return option_parser("sracomp ros node", __doc__, DEFAULTS)
 

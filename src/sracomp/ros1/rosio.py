@@ -12,13 +12,8 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from sracomp.app.nodecore import (
-    JointStateBuffer,
-    LinkStatesTorso,
-    PoseTorso,
-    TfTorso,
-    controller_namespace,
-)
+from sracomp.app.node.controller_check import controller_namespace
+from sracomp.app.node.sources import JointStateBuffer, LinkStatesTorso, PoseTorso, TfTorso
 from sracomp.errors import SracompError
 from sracomp.io.ros_messages import LINK_STATE_ARRAY_TYPE, LINK_STATE_TYPE, genpy_full_text
 from sracomp.spatial import FloatArray
@@ -48,7 +43,7 @@ def link_state_classes() -> tuple[type, type]:
 
 class TfTorsoSource(TfTorso):
     """Torso samples from ``/tf`` and ``/tf_static`` (rospy; see
-    :class:`~sracomp.app.nodecore.TfTorso`)."""
+    :class:`~sracomp.app.node.sources.TfTorso`)."""
 
     def __init__(
         self, rospy: Any, world_frame: str, torso_frame: str, clock: Callable[[], float]
@@ -68,7 +63,7 @@ class TfTorsoSource(TfTorso):
 
 class LinkStatesTorsoSource(LinkStatesTorso):
     """Torso samples from ``/xsens/link_states`` (rospy; see
-    :class:`~sracomp.app.nodecore.LinkStatesTorso`)."""
+    :class:`~sracomp.app.node.sources.LinkStatesTorso`)."""
 
     def __init__(self, rospy: Any, topic: str, torso_link: str, clock: Callable[[], float]) -> None:
         super().__init__(torso_link, clock, ros_now=rospy.get_time)
@@ -80,7 +75,7 @@ class LinkStatesTorsoSource(LinkStatesTorso):
 
 class PoseTorsoSource(PoseTorso):
     """Torso samples from a ``geometry_msgs/PoseStamped`` topic (rospy; see
-    :class:`~sracomp.app.nodecore.PoseTorso`)."""
+    :class:`~sracomp.app.node.sources.PoseTorso`)."""
 
     def __init__(self, rospy: Any, topic: str, clock: Callable[[], float]) -> None:
         from geometry_msgs.msg import PoseStamped
@@ -105,7 +100,7 @@ def controller_parameters(rospy: Any, command_topic: str) -> dict[str, Any] | No
 
 class JointStates(JointStateBuffer):
     """The newest ``sensor_msgs/JointState`` on ``topic`` (see
-    :class:`~sracomp.app.nodecore.JointStateBuffer`)."""
+    :class:`~sracomp.app.node.sources.JointStateBuffer`)."""
 
     def __init__(
         self,

@@ -14,12 +14,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from sracomp.app.nodecore import (
-    SimulatedJoints,
-    controller_namespace,
-    driver_setup,
-    write_joints_log,
-)
+from sracomp.app.node.controller_check import controller_namespace
+from sracomp.app.node.driver import SimulatedJoints, driver_setup, write_joints_log
 from sracomp.app.options import robot_defaults
 from sracomp.io.ros_messages import DEFAULT_COMMAND_TOPIC, TORSO_FRAME
 
@@ -41,7 +37,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from sracomp.app.nodecore import option_parser
+    from sracomp.app.node.options import option_parser
     from sracomp.errors import SracompError
     from sracomp.ros1.rosio import import_rospy, start_node, transform_msg
     from sracomp.spatial import matrix_to_quat

@@ -30,7 +30,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Play until the motion ends (or forever with --loop) or ROS shuts down."""
     from tf2_msgs.msg import TFMessage
 
-    from sracomp.app.nodecore import option_parser, playback
+    from sracomp.app.node.driver import playback
+    from sracomp.app.node.options import option_parser
     from sracomp.errors import SracompError
     from sracomp.io.mvnx import MVN_SEGMENTS, frames_from_trajectory, read_torso
     from sracomp.motion.presets import make_trajectory

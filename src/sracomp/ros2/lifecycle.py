@@ -12,19 +12,19 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
 from sracomp.app.loop import LiveLoop
-from sracomp.app.nodecore import (
+from sracomp.app.node.build import NodeSetup, build_node, check_source
+from sracomp.app.node.controller_check import (
     CONTROLLER_CHECK_WAIT,
-    CommandRecord,
-    NodeSetup,
-    SessionRecorder,
-    build_node,
     check_controller_joints,
-    check_source,
+    judge_controller,
+    unchecked_warning,
+)
+from sracomp.app.node.reports import (
+    CommandRecord,
+    SessionRecorder,
     diagnostic_array,
     final_report,
-    judge_controller,
     status_values,
-    unchecked_warning,
     write_steps_log,
 )
 from sracomp.compensation.command import JointCommand

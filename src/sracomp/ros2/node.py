@@ -35,9 +35,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from sracomp.app.nodecore import (
-    node_defaults,
-)
+from sracomp.app.node.options import node_defaults
 from sracomp.io.ros_messages import (
     ROS2_COMMAND_TOPIC,
     ROS2_LINK_STATES_TOPIC,
@@ -51,7 +49,7 @@ DEFAULTS: dict[str, Any] = {
 
 def parser() -> Any:
     """The node's options (all also ROS 2 parameters of the same name)."""
-    from sracomp.app.nodecore import option_parser
+    from sracomp.app.node.options import option_parser
 
     return option_parser("sracomp ros2 node", __doc__, DEFAULTS)
 

@@ -84,7 +84,7 @@ def tf_messages(stamp: Any, frame: Any, world: str, shape: str) -> list[Any]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Play until the motion ends (or forever with --loop) or a stop signal."""
-    from sracomp.app.nodecore import playback
+    from sracomp.app.node.driver import playback
     from sracomp.errors import ConfigError, SracompError
     from sracomp.io.mvnx import frames_from_trajectory
     from sracomp.io.recordings import load_recording

@@ -19,14 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from sracomp.app.nodecore import (
-    JointStateBuffer,
-    LinkStatesTorso,
-    PoseTorso,
-    TfTorso,
-    controller_namespace,
-    option_parser,
-)
+from sracomp.app.node.controller_check import controller_namespace
+from sracomp.app.node.options import option_parser
+from sracomp.app.node.sources import JointStateBuffer, LinkStatesTorso, PoseTorso, TfTorso
 from sracomp.errors import ConfigError, SracompError
 from sracomp.spatial import FloatArray
 
@@ -212,7 +207,7 @@ class TfSource(TfTorso):
 
 class LinkStatesSource(LinkStatesTorso):
     """The torso from the bridge's ``xsens_mvn_msgs/LinkStateArray`` (see
-    :class:`~sracomp.app.nodecore.LinkStatesTorso`: pose and twist)."""
+    :class:`~sracomp.app.node.sources.LinkStatesTorso`: pose and twist)."""
 
     def __init__(self, node: Any, topic: str, torso: str, clock: Callable[[], float]) -> None:
         from xsens_mvn_msgs.msg import LinkStateArray
@@ -224,7 +219,7 @@ class LinkStatesSource(LinkStatesTorso):
 
 class PoseSource(PoseTorso):
     """The torso from a ``geometry_msgs/PoseStamped`` topic (see
-    :class:`~sracomp.app.nodecore.PoseTorso`)."""
+    :class:`~sracomp.app.node.sources.PoseTorso`)."""
 
     def __init__(self, node: Any, topic: str, clock: Callable[[], float]) -> None:
         from geometry_msgs.msg import PoseStamped

@@ -22,7 +22,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from sracomp.app.nodecore import SimulatedJoints, driver_setup, write_joints_log
+from sracomp.app.node.driver import SimulatedJoints, driver_setup, write_joints_log
 from sracomp.app.options import robot_defaults
 from sracomp.io.ros_messages import ROS2_COMMAND_TOPIC, TORSO_FRAME
 
