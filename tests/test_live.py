@@ -130,7 +130,7 @@ def test_zero_command_within_one_period_after_timeout(setup):
 def test_rebase_advances_a_measurement_by_the_commands_applied_since(setup):
     """Closed form: commands a (from 0.010 s) and b (from 0.014 s), a state measured at
     0.012 s, the loop at 0.020 s: q + 2 ms · a + 6 ms · b."""
-    from sracomp.app.loop import IntegratedArm
+    from sracomp.app.integrated_arm import IntegratedArm
 
     controller = CompensationController(setup.arm, setup.mount, ControllerConfig(dt=PERIOD))
     arm = IntegratedArm(controller, setup.q0)

@@ -18,15 +18,16 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
+from sracomp.app.integrated_arm import IntegratedArm
 from sracomp.app.safety import InputState, JointResponse, Watchdog, check_stream_rate
 from sracomp.app.sinks import CommandSink, sink_error
+from sracomp.app.summary import LiveSummary
 from sracomp.compensation.command import JointCommand
 from sracomp.compensation.controller import INPUT_TIMEOUT, CompensationController, StepStatus
 from sracomp.compensation.supervision import LoopState, Supervisor
@@ -35,7 +36,7 @@ from sracomp.errors import ConfigError, SracompError
 from sracomp.kinematics.reach import ReachShell, ee_targets_in_base
 from sracomp.motion.stillness import STILL_ROTATION_TOLERANCE, StillnessDetector
 from sracomp.motion.trajectory import TorsoSample
-from sracomp.spatial import FloatArray, quat_to_matrix
+from sracomp.spatial import FloatArray
 
 #: Samples in a row without an advancing time stamp before the loop names the broken clock.
 STUCK_SAMPLES = 30
@@ -45,9 +46,6 @@ MAX_STOP_TIME = 1.0
 #: (status ``REPEATED``) while it waits for a late sample: the driver hears from the loop at
 #: least every two periods, and a driver's own command timeout never fires while it runs.
 REPEAT_PERIODS = 2.0
-#: Commands the integrated arm remembers for :meth:`IntegratedArm.rebase` (at 100 Hz, 0.32 s:
-#: more than a joint state may be old before the loop refuses it).
-APPLIED_KEPT = 32
 
 
 class SampleSource(Protocol):
@@ -92,153 +90,6 @@ class LiveConfig:
             raise ConfigError("max_batch must be >= 1")
         if self.rehome_after < self.timeout:
             raise ConfigError("rehome_after must be >= timeout")
-
-
-class IntegratedArm:
-    """Joint positions obtained by integrating the commands (the simulated arm).
-
-    A command is held from the moment it is applied until the next one (zero-order hold), in
-    the loop's clock. Positions never leave the limits: the controller's clamp bounds each
-    command for its nominal period, and the integration is clipped to the limits in case a
-    period runs long.
-    """
-
-    def __init__(self, controller: CompensationController, q0: FloatArray) -> None:
-        self.controller = controller
-        self.q = np.array(q0, dtype=np.float64)
-        self._qdot = np.zeros_like(self.q)
-        self._t: float | None = None
-        self._ws = controller.arm.workspace()
-        # the commands applied lately: (loop clock s, rad/s), for :meth:`rebase`
-        self._applied: deque[tuple[float, FloatArray]] = deque(maxlen=APPLIED_KEPT)
-
-    def advance(self, now: float) -> None:
-        """Integrate the command in force up to ``now``."""
-        if self._t is not None and now > self._t:
-            lim = self.controller.limits
-            self.q = np.clip(self.q + self._qdot * (now - self._t), lim.lower, lim.upper)
-        self._t = now
-
-    def apply(self, qdot: FloatArray, now: float) -> None:
-        """Hold ``qdot`` from ``now`` on."""
-        self.advance(now)
-        self._qdot = np.array(qdot, dtype=np.float64)
-        self._applied.append((now, self._qdot))
-
-    def _moved(self, since: float) -> FloatArray:
-        """∫ q̇ dt (rad) of the commands applied, from ``since`` up to the time :meth:`advance`
-        last reached (zero-order hold, each from the moment it was applied; before the
-        oldest command kept: nothing)."""
-        end = self._t if self._t is not None else since
-        moved = np.zeros_like(self.q)
-        for t0, qdot in reversed(self._applied):  # newest first: usually one or two
-            if end > max(t0, since):
-                moved += qdot * (end - max(t0, since))
-            if t0 <= since:
-                break
-            end = t0
-        return moved
-
-    def rebase(self, q: FloatArray, at: float) -> None:
-        """The joints were measured at ``q`` (rad) at ``at`` (loop clock, s, at most the time
-        :meth:`advance` last reached): from there, add the motion of the commands applied
-        since — where the arm is now if it follows them, as a velocity-controlled drive does."""
-        lim = self.controller.limits
-        self.q = np.clip(np.asarray(q, dtype=np.float64) + self._moved(at), lim.lower, lim.upper)
-
-    def q_at(self, t: float) -> FloatArray:
-        """The joints (rad) at ``t`` (loop clock, s, at most the time :meth:`advance` last
-        reached): the present ones less the commands' motion since ``t``."""
-        lim = self.controller.limits
-        return np.clip(self.q - self._moved(t), lim.lower, lim.upper)
-
-    @property
-    def command(self) -> FloatArray:
-        """The command in force (rad/s)."""
-        return self._qdot
-
-    def ee_world(self, sample: TorsoSample, q: FloatArray | None = None) -> FloatArray:
-        """EE position in Σ_I for the torso pose of ``sample`` and joints ``q`` (default: now)."""
-        arm, mount = self.controller.arm, self.controller.mount
-        arm.update_pose(self.q if q is None else q, self._ws)
-        p, _ = mount.ee_in_world(sample.p, quat_to_matrix(sample.q), self._ws.p, self._ws.rot)
-        return p
-
-
-@dataclass
-class LiveSummary:
-    """What a live run did."""
-
-    samples: int = 0
-    commands: int = 0
-    zero_commands: int = 0
-    homings: int = 0
-    stale_events: int = 0
-    rejected: int = 0
-    rehomes_required: int = 0  # rejection runs that lasted the plausibility horizon
-    joint_faults: int = 0  # measured joints that did not follow the commands (stopped)
-    stale_samples: int = 0  # samples that arrived older than the timeout (not followed)
-    skipped: int = 0  # queued samples passed over for a newer one while running
-    out_of_reach: int = 0  # running samples whose torso pose puts the home EE out of reach
-    latencies: list[float] = field(default_factory=list)  # s, arrival → command written
-    stale_reactions: list[float] = field(default_factory=list)  # s, last valid sample → zero
-    # m, while running: the EE at the sample's torso pose and the joints at its arrival —
-    # the simulated arm's, or with measured joints the arm's as read back and advanced by the
-    # commands since (IntegratedArm.rebase, IntegratedArm.q_at)
-    ee_errors: list[float] = field(default_factory=list)
-    # m, the same from the joints exactly as read back (when they were advanced)
-    read_back_errors: list[float] = field(default_factory=list)
-    # with LiveLoop(log_steps=True), per running step: the loop clock (s) when handled and
-    # when the sample arrived, the sample's stamp (s, the sender's clock) and its torso pose
-    # (p m, q w, x, y, z; Σ_I) — to score the arm from a driver's own record of its joints
-    # (benchmarks/integration/ros_live.py) — and the EE position held (m, Σ_I)
-    step_log: list[list[float]] = field(default_factory=list)
-    home_ee: list[float] | None = None
-    none_errors: list[float] = field(default_factory=list)  # m, joints held at home instead
-    messages: list[str] = field(default_factory=list)
-    steps: int = 0  # controller steps answered while running
-    first_step_at: float = math.nan  # loop clock (s) of the first and the last of them
-    last_step_at: float = math.nan
-
-    def report(self) -> dict[str, float | int | None]:
-        """The figures a live benchmark compares (sracomp run, the ROS 1 and ROS 2 nodes print
-        them as ``sracomp summary: {json}`` when they stop): controller steps per second while
-        running, arrival → command latency p50 / p99 (ms, the loop's own clock), the EE error
-        RMS (mm; simulated, or of the arm as read back) and with the joints held."""
-
-        def ms(values: Sequence[float], pct: float) -> float | None:
-            return round(1000 * float(np.percentile(values, pct)), 3) if values else None
-
-        def ms_rms(values: Sequence[float]) -> float | None:
-            return round(1000 * self._rms(values), 3) if values else None
-
-        span = self.last_step_at - self.first_step_at
-        return {
-            "steps": self.steps,
-            "steps_per_s": round((self.steps - 1) / span, 1) if span > 0 else None,
-            "latency_p50_ms": ms(self.latencies, 50),
-            "latency_p99_ms": ms(self.latencies, 99),
-            "ee_rms_mm": ms_rms(self.ee_errors),
-            "held_rms_mm": ms_rms(self.none_errors),
-            "read_back_rms_mm": ms_rms(self.read_back_errors),
-            "commands": self.commands,
-            "homings": self.homings,
-            "rejected": self.rejected,
-        }
-
-    @staticmethod
-    def _rms(values: Sequence[float]) -> float:
-        return math.sqrt(float(np.mean(np.square(values)))) if values else math.nan
-
-    @property
-    def rms_ee_error(self) -> float:
-        """RMS EE position error of the simulated arm while running (m)."""
-        return self._rms(self.ee_errors)
-
-    @property
-    def rms_none_error(self) -> float:
-        """RMS EE error the arm would have with its joints held (m)."""
-        return self._rms(self.none_errors)
 
 
 class LiveLoop:

@@ -29,7 +29,7 @@ from sracomp.errors import SracompError
 if TYPE_CHECKING:
     from rich.console import Console
 
-    from sracomp.app.loop import LiveSummary
+    from sracomp.app.summary import LiveSummary
     from sracomp.io.mvn_stream import MvnReceiver
 
 

@@ -107,7 +107,7 @@ def write_json(path: str, data: object) -> str | None:
 
 def write_steps_log(path: str, summary: Any) -> str | None:
     """A node's ``steps_log``: the EE position held and each running step's times and torso
-    sample (:attr:`~sracomp.app.loop.LiveSummary.step_log`), as JSON (see :func:`write_json`)."""
+    sample (:attr:`~sracomp.app.summary.LiveSummary.step_log`), as JSON (see :func:`write_json`)."""
     return write_json(path, {"home_ee": summary.home_ee, "steps": summary.step_log})
 
 

@@ -120,7 +120,7 @@ class JointStateBuffer:
     def arrived_at(self) -> float:
         """When (``clock``'s s) the state :meth:`latest` last handed out arrived: the live
         loop advances it from there by the commands sent since
-        (:meth:`~sracomp.app.loop.IntegratedArm.rebase`)."""
+        (:meth:`~sracomp.app.integrated_arm.IntegratedArm.rebase`)."""
         return self.handed_at
 
 
