@@ -20,6 +20,7 @@ from sracomp.cli.common import (
 )
 from sracomp.errors import SracompError
 
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command."""
     parser = OneLineParser(
