@@ -18,6 +18,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("spatial",),
     ("kinematics",),
     ("motion",),
+    ("body",),
     ("compensation",),
     ("sim",),
     ("io",),

@@ -1,0 +1,56 @@
+"""The arm's links as capsules along its joint origins (Σ_B, metres).
+
+Link ``k`` runs from the origin of joint ``k`` to that of joint ``k + 1`` (the first from the
+base frame's origin, the last to the EE), swept by ``radius`` (a per-arm option: 4 cm by
+default, a lightweight arm's link). A link whose ends no joint moves relative to the base —
+the base itself, and a link along the first joint's axis — is placed by the mount alone: its
+clearance from the body is the mount's, not the controller's (:attr:`ArmLink.mount_placed`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sracomp.kinematics.arm import ArmModel
+from sracomp.spatial import FloatArray
+
+#: The default link radius (m).
+LINK_RADIUS = 0.04
+
+
+@dataclass(frozen=True)
+class ArmLink:
+    """Link ``name`` between joint origins ``start`` and ``end`` (indices into the points of
+    :func:`arm_points`: 0 the base's origin, ``k`` joint ``k``'s, n + 1 the EE)."""
+
+    name: str
+    start: int
+    end: int
+    mount_placed: bool
+
+
+def arm_points(arm: ArmModel, q: FloatArray) -> FloatArray:
+    """The base's origin, every joint's origin and the EE in Σ_B at ``q`` ((n + 2, 3), m)."""
+    ee = arm.fk(np.asarray(q, dtype=np.float64))[0]
+    return np.vstack((np.zeros(3), arm.joint_origins(q), ee))
+
+
+def arm_links(arm: ArmModel, samples: int = 8, seed: int = 0) -> list[ArmLink]:
+    """The arm's links, each marked mount-placed when its ends stay put (within 0.1 mm) over
+    ``samples`` random configurations within the joint limits. Links of zero length (two
+    joint origins at one point) are left out."""
+    rng = np.random.default_rng(seed)
+    lo = np.where(np.isfinite(arm.limits.lower), arm.limits.lower, -np.pi)
+    hi = np.where(np.isfinite(arm.limits.upper), arm.limits.upper, np.pi)
+    pts = np.array([arm_points(arm, rng.uniform(lo, hi)) for _ in range(samples)])
+    spread = np.max(np.linalg.norm(pts - pts[0], axis=2), axis=0)  # per point, m
+    names = ["base", *arm.joint_names, "ee"]
+    links = []
+    for k in range(len(names) - 1):
+        if np.linalg.norm(pts[0, k + 1] - pts[0, k]) < 1e-6:
+            continue
+        fixed = bool(spread[k] < 1e-4 and spread[k + 1] < 1e-4)
+        links.append(ArmLink(f"{names[k]}→{names[k + 1]}", k, k + 1, fixed))
+    return links

@@ -1,0 +1,153 @@
+"""The wearer's body as capsules and the clearance to the arm: the closed-form capsule distance
+against coal (Pinocchio's collision library) and a brute-force search, the standard body's
+proportions, the body carried by the torso's pose, the arm's links."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from sracomp.body.arm_shape import arm_links, arm_points
+from sracomp.body.clearance import clearances, link_capsules
+from sracomp.body.model import Capsule, head_sweep, in_world, standard_body
+from sracomp.errors import ConfigError
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.mount import Mount
+from sracomp.spatial.segments import capsule_distance, segment_params
+
+coal = pytest.importorskip("coal")
+
+point = st.tuples(*[st.floats(-0.5, 0.5) for _ in range(3)]).map(np.array)
+radius = st.floats(0.0, 0.1)
+
+
+def _coal_shape(a: np.ndarray, b: np.ndarray, r: float):
+    """The capsule as coal's (a capsule along z, centred; a sphere when a = b) and its pose."""
+    d = b - a
+    length = float(np.linalg.norm(d))
+    centre = (a + b) / 2.0
+    if length < 1e-9:
+        return coal.Sphere(r), coal.Transform3s(np.eye(3), centre)
+    z = d / length
+    rot, _ = Rotation.align_vectors([z], [[0.0, 0.0, 1.0]])
+    return coal.Capsule(r, length), coal.Transform3s(rot.as_matrix(), centre)
+
+
+def _brute_segment_distance(a0, a1, b0, b1, n=201) -> float:
+    s = np.linspace(0.0, 1.0, n)
+    pa = a0 + s[:, None] * (a1 - a0)
+    pb = b0 + s[:, None] * (b1 - b0)
+    return float(np.min(np.linalg.norm(pa[:, None, :] - pb[None, :, :], axis=2)))
+
+
+@settings(max_examples=300, deadline=None)
+@given(point, point, radius, point, point, radius)
+def test_capsule_distance_against_coal_where_they_are_apart(a0, a1, ra, b0, b1, rb):
+    wa, wb = np.zeros(3), np.zeros(3)
+    d = capsule_distance(a0, a1, ra, b0, b1, rb, wa, wb)
+    if d < 1e-3:
+        return  # overlapping or touching: the brute-force test below covers them
+    sa, ta = _coal_shape(a0, a1, ra)
+    sb, tb = _coal_shape(b0, b1, rb)
+    res = coal.DistanceResult()
+    expected = coal.distance(sa, ta, sb, tb, coal.DistanceRequest(), res)
+    assert d == pytest.approx(expected, abs=1e-7)
+    # the witnesses: on each surface, and as far apart as the distance
+    assert np.linalg.norm(wb - wa) == pytest.approx(d, abs=1e-9)
+    s, t = segment_params(a0, a1, b0, b1)
+    assert np.linalg.norm(wa - (a0 + s * (a1 - a0))) == pytest.approx(ra, abs=1e-9)
+    assert np.linalg.norm(wb - (b0 + t * (b1 - b0))) == pytest.approx(rb, abs=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(point, point, radius, point, point, radius)
+def test_capsule_distance_against_a_brute_force_search_overlaps_included(a0, a1, ra, b0, b1, rb):
+    wa, wb = np.zeros(3), np.zeros(3)
+    d = capsule_distance(a0, a1, ra, b0, b1, rb, wa, wb)
+    brute = _brute_segment_distance(a0, a1, b0, b1) - ra - rb
+    # the grid's points are at most half a step from the true closest ones
+    step = (np.linalg.norm(a1 - a0) + np.linalg.norm(b1 - b0)) / 200.0
+    assert brute - step - 1e-12 <= d <= brute + 1e-12
+
+
+def test_parallel_and_point_segments():
+    wa, wb = np.zeros(3), np.zeros(3)
+    a0, a1 = np.array([0.0, 0, 0]), np.array([1.0, 0, 0])
+    b0, b1 = np.array([0.5, 0.3, 0]), np.array([1.5, 0.3, 0])  # parallel, overlapping in x
+    assert capsule_distance(a0, a1, 0.05, b0, b1, 0.05, wa, wb) == pytest.approx(0.2)
+    p = np.array([2.0, 0.0, 0.0])  # a sphere beyond the end
+    assert capsule_distance(a0, a1, 0.0, p, p, 0.1, wa, wb) == pytest.approx(0.9)
+    assert capsule_distance(p, p, 0.1, p + [0, 0, 0.5], p + [0, 0, 0.5], 0.1, wa, wb) == (
+        pytest.approx(0.3))  # fmt: skip
+
+
+def test_the_standard_body_has_winters_proportions_and_scales_with_height():
+    for height in (1.55, 1.75, 1.95):
+        body = {c.name: c for c in standard_body(height)}
+        # the upright head: its top H − 0.70 H above T8 (within 2.5 cm), the shoulders at
+        # 0.118 H, 0.259 H apart, the arms' segments Winter's lengths
+        head = body["head yaw +0 pitch +0"]
+        assert head.a[2] + head.radius == pytest.approx(0.30 * height, abs=0.025)
+        left, right = body["left upper arm"], body["right upper arm"]
+        assert left.a[2] == pytest.approx(0.118 * height) and left.a[1] == -right.a[1] > 0
+        assert left.a[1] - right.a[1] == pytest.approx(0.259 * height)
+        assert np.linalg.norm(left.b - left.a) == pytest.approx(0.186 * height)
+        assert np.linalg.norm(body["right forearm"].b - body["right forearm"].a) == (
+            pytest.approx(0.146 * height))  # fmt: skip
+        assert body["pelvis"].a[2] == pytest.approx(-0.17 * height)
+    with pytest.raises(ConfigError, match="wearer-height"):
+        standard_body(0.5)
+
+
+def test_the_head_sweep_covers_its_range_about_c1():
+    c1 = np.array([0.0, 0.0, 0.3])
+    spheres = head_sweep(c1, 0.095, np.array([0.02, 0.0, 0.08]))
+    assert len(spheres) == 15
+    for s in spheres:  # every centre the offset's length from C1
+        assert np.linalg.norm(s.a - c1) == pytest.approx(math.hypot(0.02, 0.08))
+    nose_down = [s for s in spheres if s.name.endswith("pitch +30") and "yaw +0" in s.name][0]
+    assert nose_down.a[0] > 0.05  # pitched forward: the centre moves in front of C1
+    turned = [s for s in spheres if s.name.startswith("head yaw +70 pitch +0")][0]
+    assert turned.a[1] > 0.015  # yawed left: the 2 cm forward offset points left
+
+
+def test_the_body_moves_with_the_torso_frame_and_not_its_transpose():
+    body = standard_body(1.75)
+    rot = Rotation.from_euler("xyz", [0.2, -0.5, 0.9])
+    p = np.array([0.3, -0.2, 1.2])
+    moved = in_world(body, p, rot.as_matrix())
+    for before, after in zip(body, moved, strict=True):
+        assert np.allclose(after.a, p + rot.apply(before.a))  # SciPy's rotation, not ours
+    head = next(c for c in moved if c.name == "head yaw +0 pitch +0")
+    flipped = p + rot.inv().apply(body[[c.name for c in body].index(head.name)].a)
+    assert not np.allclose(head.a, flipped)  # a transposed torso rotation would be caught
+
+
+def test_the_arms_links_and_which_the_mount_alone_places():
+    arm = ArmModel.builtin("gen3lite")
+    links = arm_links(arm)
+    assert links[0].name == "base→joint_1" and links[0].mount_placed
+    assert not any(k.mount_placed for k in links[1:])  # joint_2 sits 3 cm off joint_1's axis
+    q = np.zeros(arm.n)
+    pts = arm_points(arm, q)
+    assert np.allclose(pts[-1], arm.fk(q)[0]) and np.allclose(pts[1:-1], arm.joint_origins(q))
+
+
+def test_clearances_name_the_closest_pair_per_part():
+    arm = ArmModel.builtin("gen3lite")
+    mount = Mount.preset("right")
+    q = np.zeros(arm.n)
+    links = arm_links(arm)
+    caps = link_capsules(arm, mount, q, links, radius=0.04)
+    # a sphere 10 cm beyond the EE link's end, along the link: 10 cm − its radius − 4 cm
+    end = caps[-1]
+    away = end.b + 0.10 * (end.b - end.a) / np.linalg.norm(end.b - end.a)
+    body = [Capsule("probe", "probe", away, away, 0.02)]
+    found = clearances(caps, links, body)
+    assert found[("probe", False)].distance == pytest.approx(0.10 - 0.02 - 0.04, abs=1e-9)
+    assert found[("probe", False)].link == links[-1].name
