@@ -110,9 +110,9 @@ def test_the_head_sweep_covers_its_range_about_c1():
     assert len(spheres) == 15
     for s in spheres:  # every centre the offset's length from C1
         assert np.linalg.norm(s.a - c1) == pytest.approx(math.hypot(0.02, 0.08))
-    nose_down = [s for s in spheres if s.name.endswith("pitch +30") and "yaw +0" in s.name][0]
+    nose_down = next(s for s in spheres if s.name.endswith("pitch +30") and "yaw +0" in s.name)
     assert nose_down.a[0] > 0.05  # pitched forward: the centre moves in front of C1
-    turned = [s for s in spheres if s.name.startswith("head yaw +70 pitch +0")][0]
+    turned = next(s for s in spheres if s.name.startswith("head yaw +70 pitch +0"))
     assert turned.a[1] > 0.015  # yawed left: the 2 cm forward offset points left
 
 
