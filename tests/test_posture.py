@@ -200,6 +200,25 @@ def test_posture_figure(tmp_path, capsys):
     assert out.stat().st_size > 10_000 and out.read_bytes()[:4] == b"\x89PNG"
 
 
+def test_posture_prints_the_clearance_of_every_body_part(capsys):
+    """The default posture's clearance from the standard body, links the joints move and the
+    links the mount alone places apart; the head over its sweep; a taller wearer's head is
+    higher, so nearer the arm's upper links."""
+    import re
+
+    def head_mm(height: str) -> float:
+        assert main(["posture", "--wearer-height", height]) == 0
+        out = capsys.readouterr().out
+        assert "clearance from the wearer" in out and "head yaw" in out
+        for part in ("trunk", "neck", "arms", "pelvis"):
+            assert re.search(rf"│ {part}\s+│ joints", out), part
+        return float(re.search(r"│ head\s+│ joints\s+│\s+(-?\d+)", out).group(1))
+
+    assert head_mm("1.95") < head_mm("1.55")
+    assert main(["posture", "--wearer-height", "0.3"]) == 2
+    assert "wearer-height" in capsys.readouterr().err
+
+
 def test_info_shows_every_key_whole(capsys):
     from sracomp.app.loop import LiveConfig
     from sracomp.compensation.controller import ControllerConfig

@@ -14,8 +14,21 @@ from sracomp.errors import SracompError
 from sracomp.kinematics.posture import MAX_SOLVES, suggest_target
 
 
-def posture_figure(setup: object, path: Path) -> None:
-    """Side and top views of the arm at q0 on the torso (Σ_H: x forward, y left, z up)."""
+def _draw_capsule(ax: object, a: np.ndarray, b: np.ndarray, r: float, color: str) -> None:
+    """A capsule's outline in a view: the segment ``a``–``b`` (2-D, m) thickened by ``r``."""
+    import matplotlib.pyplot as plt
+
+    d = b - a
+    n = np.array([-d[1], d[0]])
+    n = r * n / np.linalg.norm(n) if np.linalg.norm(n) > 1e-12 else np.zeros(2)
+    ax.add_patch(plt.Polygon([a + n, b + n, b - n, a - n], color=color, lw=0, zorder=0))  # type: ignore[attr-defined]
+    for c in (a, b):
+        ax.add_patch(plt.Circle(c, r, color=color, lw=0, zorder=0))  # type: ignore[attr-defined]
+
+
+def posture_figure(setup: object, path: Path, body: list | None = None) -> None:
+    """Side and top views of the arm at q0 on the wearer (Σ_H: x forward, y left, z up): the
+    body's capsules (the head's sweep lighter) when given, else a stand-in torso box."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -36,10 +49,14 @@ def posture_figure(setup: object, path: Path) -> None:
         strict=True,
     ):
         lo = (box_x, box_y, box_z)
-        ax.add_patch(
-            plt.Rectangle((lo[i][0], lo[j][0]), lo[i][1] - lo[i][0], lo[j][1] - lo[j][0],
-                          color="0.85", zorder=0, label="torso")
-        )  # fmt: skip
+        if body is None:
+            ax.add_patch(
+                plt.Rectangle((lo[i][0], lo[j][0]), lo[i][1] - lo[i][0], lo[j][1] - lo[j][0],
+                              color="0.85", zorder=0, label="torso")
+            )  # fmt: skip
+        for cap in body or ():
+            shade = "0.92" if cap.part == "head" else "0.8"
+            _draw_capsule(ax, cap.a[[i, j]], cap.b[[i, j]], cap.radius, shade)
         ax.plot(chain_h[:, i], chain_h[:, j], "-o", color="tab:blue", lw=3, ms=5, label="arm")
         ax.plot(chain_h[-1, i], chain_h[-1, j], "s", color="tab:red", ms=9, label="EE")
         ax.plot(target[i], target[j], "x", color="k", ms=10, mew=2, label="target")
@@ -47,6 +64,12 @@ def posture_figure(setup: object, path: Path) -> None:
         ax.set_xlabel(names[0])
         ax.set_ylabel(names[1])
         ax.set_aspect("equal")
+        if body:  # patches do not move the limits: frame the body, the arm and the target
+            pts = np.vstack([chain_h, target[None, :]] + [
+                np.vstack((c.a - c.radius, c.a + c.radius, c.b - c.radius, c.b + c.radius))
+                for c in body])  # fmt: skip
+            ax.set_xlim(pts[:, i].min() - 0.05, pts[:, i].max() + 0.05)
+            ax.set_ylim(pts[:, j].min() - 0.05, pts[:, j].max() + 0.05)
         ax.grid(alpha=0.3)
     axes[0].set_title("side view")
     axes[1].set_title("top view")
@@ -112,15 +135,42 @@ def cmd_posture(args: argparse.Namespace) -> int:
                 f"(worst σ_min(J_Mv) {best[1].worst_sigma_position:.3f} m/rad)",
                 highlight=False,
             )
+    body = _print_clearances(out, setup, args.wearer_height)
     if args.out:
         path = Path(args.out)
         if path.suffix.lower() != ".png":
             raise SracompError("--out must name a .png file")
         if not path.parent.exists():
             raise SracompError(f"folder {path.parent} does not exist")
-        posture_figure(setup, path)
+        posture_figure(setup, path, body)
         console.print(f"wrote {path}", highlight=False)
     return 0
+
+
+def _print_clearances(out: object, setup: object, height: float) -> list:
+    """The clearance of every body part from the arm at q0 (the standard body of a wearer
+    ``height`` m tall, the head over its sweep), links the joints move and links the mount
+    alone places apart; returns the body's capsules."""
+    from rich.table import Table
+
+    from sracomp.body.arm_shape import arm_links
+    from sracomp.body.clearance import clearances, link_capsules
+    from sracomp.body.model import standard_body
+
+    arm, mount, q0 = setup.arm, setup.mount, setup.q0  # type: ignore[attr-defined]
+    body = standard_body(height, arm_side=mount.side, mount_p_hb=mount.p_hb)
+    links = arm_links(arm)
+    found = clearances(link_capsules(arm, mount, q0, links), links, body)
+    t = Table(title=f"clearance from the wearer ({height:g} m; the head over its sweep)")
+    for col in ("body part", "links", "clearance (mm)", "closest link", "closest part"):
+        t.add_column(col, justify="right" if col == "clearance (mm)" else "left")
+    for (part, fixed), c in sorted(found.items(), key=lambda kv: kv[1].distance):
+        if part == "support" and fixed:
+            continue  # the base sits on its own support
+        t.add_row(part, "mount" if fixed else "joints", f"{1000 * c.distance:.0f}", c.link,
+                  c.body)  # fmt: skip
+    out.print(t)  # type: ignore[attr-defined]
+    return body
 
 
 def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -128,6 +178,10 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
     p = sub.add_parser(
         "posture", help="the working posture: q0, its conditioning and margins, a figure"
     )
-    p.add_argument("--out", metavar="FIGURE.png", help="draw the arm on the torso at q0")
+    p.add_argument("--out", metavar="FIGURE.png", help="draw the arm on the wearer at q0")
+    p.add_argument(
+        "--wearer-height", type=float, default=1.75, metavar="M",
+        help="the standard body's height, for the clearances and the figure (m)",
+    )  # fmt: skip
     add_robot_options(p)
     p.set_defaults(func=cmd_posture)
