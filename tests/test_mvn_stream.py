@@ -509,3 +509,86 @@ def test_the_kernels_drops_are_read_from_the_socket():
         assert f"{rx.stats.kernel_drops} datagrams dropped by the kernel" in rx.stats.summary()
     finally:
         rx.close()
+
+
+def _wait_for(rx: MvnReceiver, n: int) -> list:
+    got = []
+    for _ in range(100):
+        s = rx.poll(0.02)
+        if s is not None:
+            got.append(s)
+        if len(got) >= n:
+            break
+    return got
+
+
+def test_only_the_first_sender_is_followed_on_loopback():
+    """Two MVN senders on the network (loopback here: two ports of 127.0.0.1, and 127.0.0.2):
+    the receiver follows the first, drops and counts the others' datagrams before decoding
+    them — their sample counters neither move the torso nor look like a restart — and names
+    each once."""
+    with MvnReceiver("0.0.0.0", 0) as rx:
+        port = rx.address[1]
+        wearer, intruder = MvnSender("127.0.0.1", port), MvnSender("127.0.0.1", port)
+        far = MvnSender("127.0.0.1", port, bind=("127.0.0.2", 0))
+        wearer.send_frame(frame(0.01), 1, 16)
+        assert [s.p[0] for s in _wait_for(rx, 1)] == pytest.approx([0.01])
+        for k in range(2, 12):  # same counters, a 1 m offset, sent first: a hijack
+            intruder.send_frame(frame(1.0), k, 16 * k)
+            far.send_frame(frame(2.0), k + 500, 16 * k)
+            wearer.send_frame(frame(0.01 + 0.001 * k), k, 16 * k)
+        got = _wait_for(rx, 10)
+        assert [round(float(s.p[0]), 6) for s in got] == pytest.approx(
+            [0.01 + 0.001 * k for k in range(2, 12)])  # fmt: skip
+        assert rx.stats.restarts == 0 and rx.stats.duplicates == 0
+        assert rx.sender == ("127.0.0.1", wearer.address[1])
+        others = rx.stats.other_senders
+        assert others[f"127.0.0.1:{intruder.address[1]}"] == 10 * 3  # its 02, 20, 21
+        assert others[f"127.0.0.2:{far.address[1]}"] == 10 * 3
+        assert sum("warning: ignoring MVN datagrams from" in n for n in rx.notices) == 2
+        assert "other senders' datagrams dropped" in rx.stats.summary()
+        for tx in (wearer, intruder, far):
+            tx.close()
+
+
+def test_the_sender_asked_for_is_followed_and_a_silent_one_replaced():
+    clock = [0.0]
+    rx = MvnReceiver(port=None, clock=lambda: clock[0], source=("10.0.0.5", None))
+    tx = MvnSender("127.0.0.1", 9)
+    wearer, other, restarted = ("10.0.0.5", 5000), ("10.0.0.9", 5000), ("10.0.0.5", 6000)
+    for d in tx.datagrams(frame(1.0), 1, 16):  # another host, first: not the one asked for
+        rx.feed(d, 0.0, other)
+    for d in tx.datagrams(frame(0.2), 1, 16):
+        rx.feed(d, 0.01, wearer)
+    rx.flush()
+    assert [s.p[0] for s in taken(rx)] == pytest.approx([0.2]) and rx.sender == wearer
+    # the wearer's PC restarts on another port: adopted only after 2 s of silence
+    for d in tx.datagrams(frame(0.3), 900, 16):
+        rx.feed(d, 1.0, restarted)
+    rx.flush()
+    assert not taken(rx) and rx.stats.other_senders["10.0.0.5:6000"] == 3
+    for t, k in ((2.5, 901), (2.6, 902)):
+        for d in tx.datagrams(frame(0.3), k, 16):
+            rx.feed(d, t, restarted)
+    rx.flush()
+    assert rx.sender == restarted and rx.stats.relocks == 1 and rx.stats.restarts == 1
+    assert any("silent for 2.5 s: now following 10.0.0.5:6000" in n for n in rx.notices)
+    assert [s.p[0] for s in taken(rx)] == pytest.approx([0.3, 0.3])
+    # another host is never adopted, however long the asked-for one is silent
+    for d in tx.datagrams(frame(1.0), 903, 16):
+        rx.feed(d, 100.0, other)
+    rx.flush()
+    assert not taken(rx) and rx.sender == restarted
+    tx.close()
+
+
+def test_from_parses_a_host_and_an_optional_port():
+    from sracomp.errors import SracompError
+    from sracomp.io.mvn_stream import parse_source
+
+    assert parse_source("127.0.0.1") == ("127.0.0.1", None)
+    assert parse_source("127.0.0.1:9763") == ("127.0.0.1", 9763)
+    assert parse_source("localhost:1") == ("127.0.0.1", 1)
+    assert parse_source(None) is None
+    with pytest.raises(SracompError, match="--from"):
+        parse_source("no-such-host.invalid")

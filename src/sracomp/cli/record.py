@@ -43,7 +43,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     check_duration_arg(args.duration)
-    from sracomp.io.mvn_stream import MvnReceiver, parse_address
+    from sracomp.io.mvn_stream import MvnReceiver, parse_address, parse_source
     from sracomp.io.partial_csv import PartialCsv, check_csv_out
 
     host, port = parse_address(args.listen)
@@ -55,7 +55,8 @@ def cmd_record(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     if args.joints:
         return _record_session(args, host, port, out, console, stop)
-    with MvnReceiver(host, port, args.segment, character=args.character) as receiver:
+    with MvnReceiver(host, port, args.segment, character=args.character,
+                     source=parse_source(args.source)) as receiver:
         writer = PartialCsv(out, RECORD_COLUMNS, force=args.force)
         console.print(
             f"recording MVN segment {args.segment} from {host}:{port} to {out} (rows kept in "
@@ -114,14 +115,15 @@ def _record_session(
     joint state that arrived at most 50 ms before it (samples without one are counted, not
     written), in the session format ``sracomp calibrate`` reads."""
     from sracomp.io.joint_stream import JointStateReceiver
-    from sracomp.io.mvn_stream import MvnReceiver, parse_address
+    from sracomp.io.mvn_stream import MvnReceiver, parse_address, parse_source
     from sracomp.io.session_csv import SessionWriter
     from sracomp.kinematics.arm import ArmModel
 
     arm = ArmModel.load(args.robot, args.base_frame, args.ee_frame)
     jhost, jport = parse_address(args.joints)
     skipped = [0]
-    with MvnReceiver(host, port, args.segment, character=args.character) as receiver:
+    with MvnReceiver(host, port, args.segment, character=args.character,
+                     source=parse_source(args.source)) as receiver:
         joints = JointStateReceiver(jhost, jport, arm.joint_names)
         writer = SessionWriter(out, arm.joint_names, option="--out", force=args.force)
         console.print(

@@ -55,7 +55,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     from sracomp.app.builder import build_live_controller
     from sracomp.app.loop import LiveLoop
-    from sracomp.io.mvn_stream import MvnReceiver, parse_address
+    from sracomp.io.mvn_stream import MvnReceiver, parse_address, parse_source
     from sracomp.io.session_csv import SessionWriter
 
     check_duration_arg(args.duration)
@@ -76,7 +76,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         rehome_after=args.rehome_after,
     )
     # options that can still be wrong (segment, character, --send's host) fail before warm-up
-    receiver = MvnReceiver(host, port, args.segment, character=args.character)
+    receiver = MvnReceiver(host, port, args.segment, character=args.character,
+                           source=parse_source(args.source))
     sinks = _sinks(args, setup.arm.joint_names)
     guard = ZeroAtExit(sinks, setup.q0)  # until the loop's own stop has sent its zero
     console = Console(stderr=True, soft_wrap=True)
@@ -141,6 +142,9 @@ def _status_printer(
                 f"other characters {sum(st.other_characters.values())}  "
                 if st.other_characters
                 else ""
+            )
+            + (
+                f"other senders {sum(st.other_senders.values())}  " if st.other_senders else ""
             )
             + f"controller {info['controller']}",
             highlight=False,

@@ -27,6 +27,13 @@ def add_stream_options(p: argparse.ArgumentParser, segment_help: str) -> None:
         type=int,
         help="MVN character id to follow (default: the first one seen)",
     )
+    p.add_argument(
+        "--from",
+        dest="source",
+        metavar="HOST[:PORT]",
+        help="follow only the MVN sender at this address (and port); datagrams from any other "
+        "are dropped and counted (default: the first sender heard)",
+    )
 
 
 def add_live_loop_options(p: argparse.ArgumentParser) -> None:

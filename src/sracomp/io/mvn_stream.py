@@ -5,6 +5,13 @@ angles), 25 (time code) and 12 (meta data) (see :mod:`sracomp.io.mvn_protocol`),
 messages and never raises on a bad datagram: truncated ones, a wrong magic, sizes that do not add
 up, NaN values and unknown types are dropped and counted in :class:`ReceiverStats`.
 
+* **One sender.** The receiver follows one source — address and port — of datagrams: the one
+  given (``source``, ``--from HOST[:PORT]``) or the first that sends; datagrams from any other
+  are dropped before they are decoded, counted by source (``other_senders``) and named once in
+  :attr:`MvnReceiver.notices`, so a second MVN sender on the network (another suit, a replay,
+  an attacker) never moves the arm, nor is its sample counter taken for a restart. Only when
+  the followed sender has been silent for :data:`RELOCK_AFTER` s does another one matching
+  ``source`` take its place, said in a notice.
 * **One character.** MVN streams one character (suit) per stream, all on the same port with the
   same sample counters. The receiver follows ``character`` (default: the first one it sees, named
   in :attr:`MvnReceiver.notices`) and counts the messages of the others apart.
@@ -52,6 +59,9 @@ from sracomp.io.mvnx import MvnxFrame
 from sracomp.io.udp_arrival import listen_udp, receive_buffer, receive_counted
 from sracomp.motion.trajectory import MAX_POSITION, TorsoSample
 
+#: A followed sender silent this long (s) may be replaced by another matching the ``source``
+#: asked for (a suit's PC restarted with a new port, say); until then any other is dropped.
+RELOCK_AFTER = 2.0
 #: A sample counter more than this from the newest (either way) is not followed at once: it
 #: is held as a candidate, and adopted only when the next pose continues from it (a new or
 #: restarted sender, or the stream after an outage); a lone stray counter is dropped
@@ -93,6 +103,26 @@ def parse_address(text: str, default_host: str = "0.0.0.0") -> tuple[str, int]:
 MAX_SEGMENT_ID = 27
 
 
+def parse_source(text: str | None) -> tuple[str, int | None] | None:
+    """``--from``'s ``"host"`` or ``"host:port"`` → ``(host, port or None)`` (the host as an
+    IPv4 address: datagrams carry their sender's); None for None. SracompError if malformed."""
+    if text is None:
+        return None
+    host, sep, port = text.rpartition(":")
+    if not sep:
+        host, port = text, ""
+    try:
+        host = socket.gethostbyname(host.strip())
+    except (OSError, UnicodeError):
+        raise SracompError(
+            f"--from {text!r}: unknown host (give an address, e.g. 10.0.0.5)"
+        ) from None
+    if not port:
+        return host, None
+    number = parse_address(f"{host}:{port}")[1]
+    return host, number
+
+
 def check_character(character: int | None) -> int | None:
     """A character id as the header's one byte carries it (0–255), or None (any)."""
     if character is not None and not 0 <= int(character) <= 255:
@@ -130,6 +160,8 @@ class ReceiverStats:
     incomplete: int = 0
     ignored: Counter[int] = field(default_factory=Counter)  # well-formed, unused MVN types
     other_characters: Counter[int] = field(default_factory=Counter)  # messages, by character id
+    other_senders: Counter[str] = field(default_factory=Counter)  # datagrams, by "host:port"
+    relocks: int = 0  # times another sender took the place of a silent one
     paired: int = 0  # samples that left with the velocity of their own sample counter
     unpaired: int = 0  # samples that left without a velocity the stream usually carries
     late_velocity: int = 0  # 21/22 that arrived after their sample had left
@@ -165,6 +197,9 @@ class ReceiverStats:
         if self.other_characters:
             others = ", ".join(f"{c}: {n}" for c, n in sorted(self.other_characters.items()))
             parts.append(f"other characters' messages ignored ({others})")
+        if self.other_senders:
+            others = ", ".join(f"{c}: {n}" for c, n in sorted(self.other_senders.items()))
+            parts.append(f"other senders' datagrams dropped ({others})")
         if self.unpaired or self.late_velocity:
             parts.append(f"{self.unpaired} without their velocity ({self.late_velocity} late)")
         if self.lost:
@@ -191,7 +226,12 @@ class MvnReceiver:
         budget: most datagrams one :meth:`poll` reads from the socket (bounds its work).
         read_time: most time one :meth:`poll` spends reading them (s).
         datagrams: where :meth:`poll` gets datagrams instead of the socket (a capture, a
-            test): called with the longest wait (s), returns ``(data, arrival)`` or None.
+            test): called with the longest wait (s), returns ``(data, arrival)`` (or
+            ``(data, arrival, sender)``) or None.
+        source: the sender to follow, ``(host, port)`` (port None: any port of that host);
+            None: the first that sends (see the module docstring).
+        relock_after: how long (s) the followed sender must be silent before another
+            matching ``source`` may take its place.
     """
 
     def __init__(
@@ -206,7 +246,9 @@ class MvnReceiver:
         pair_window: float = 0.01,
         budget: int = 512,
         read_time: float = 0.004,
-        datagrams: Callable[[float], tuple[bytes, float] | None] | None = None,
+        datagrams: Callable[[float], tuple | None] | None = None,
+        source: tuple[str, int | None] | None = None,
+        relock_after: float = RELOCK_AFTER,
     ) -> None:
         self.segment = segment_id(segment)
         self.character = check_character(character)
@@ -232,6 +274,10 @@ class MvnReceiver:
         self.time_code = ""
         self.time_code_s: float | None = None
         self.notices: list[str] = []  # things a user should be told once (character chosen)
+        self.source = source
+        self.relock_after = relock_after
+        self.sender: tuple[str, int] | None = None  # the sender followed
+        self._sender_at = -math.inf  # arrival of its newest datagram
         self._sock: socket.socket | None = None
         if port is not None:
             self._sock = listen_udp(host, port)
@@ -261,11 +307,58 @@ class MvnReceiver:
         return len(self._queue)
 
     # ------------------------------------------------------------------ decoding
-    def feed(self, data: bytes, arrival: float | None = None) -> int:
-        """Decode one datagram; returns how many samples it completed (now queued)."""
+    def _from_followed(self, sender: tuple[str, int], now: float) -> bool:
+        """True when ``sender`` is the one followed (locking onto it if none is yet, or if the
+        followed one has been silent for :attr:`relock_after` s and it matches
+        :attr:`source`); else the datagram is counted against its sender and dropped."""
+        if sender == self.sender:
+            self._sender_at = now
+            return True
+        wanted = self.source is None or (
+            sender[0] == self.source[0] and self.source[1] in (None, sender[1])
+        )
+        name = f"{sender[0]}:{sender[1]}"
+        if wanted and (self.sender is None or now - self._sender_at >= self.relock_after):
+            if self.sender is None:
+                self.notices.append(f"following the MVN sender {name}")
+            else:
+                old = f"{self.sender[0]}:{self.sender[1]}"
+                self.stats.relocks += 1
+                self.stats.restarts += 1  # a new sender: the live loop re-homes
+                silent = now - self._sender_at
+                self.notices.append(
+                    f"the MVN sender {old} has been silent for {silent:.1f} s: now following {name}"
+                )
+                self._forget_sender()
+            self.sender, self._sender_at = sender, now
+            return True
+        if name not in self.stats.other_senders:
+            followed = "none yet" if self.sender is None else f"{self.sender[0]}:{self.sender[1]}"
+            self.notices.append(f"warning: ignoring MVN datagrams from {name} (following "
+                                f"{followed}; --from chooses the sender)")  # fmt: skip
+        self.stats.other_senders[name] += 1
+        return False
+
+    def _forget_sender(self) -> None:
+        """A new sender: its sample counters and half-reassembled messages owe nothing to the
+        old one's."""
+        self._reassembler = Reassembler()
+        self._newest = -1
+        self._candidate = None
+        self._came.clear()
+        self._linear.clear()
+        self._angular.clear()
+        self._held = None
+
+    def feed(self, data: bytes, arrival: float | None = None,
+             sender: tuple[str, int] | None = None) -> int:  # fmt: skip
+        """Decode one datagram from ``sender`` (``(host, port)``; None: not known, as from a
+        capture); returns how many samples it completed (now queued)."""
         now = self.clock() if arrival is None else arrival
         before = self.stats.samples
         self.stats.datagrams += 1
+        if sender is not None and not self._from_followed(sender, now):
+            return 0
         self._release_if_late(now)
         message, reason = decode_datagram(data, self._reassembler)
         self.stats.incomplete = self._reassembler.incomplete
@@ -473,7 +566,7 @@ class MvnReceiver:
             return None
         if got[2] is not None:
             self.stats.kernel_drops = got[2]
-        return got[0], got[1]
+        return got[0], got[1], got[3]
 
 
 #: Message types the sender can stream, and its default selection.
@@ -489,7 +582,8 @@ class MvnSender:
     ``256 × segment`` for the child), 21 (linear kinematics, if the frame has velocities), 22
     (angular kinematics, if it has angular velocities), 25 (time code ``HH:MM:SS.mmm``).
     ``character`` sets the header's character id; ``legacy`` writes older MVN versions' header
-    (payload size 0, see :mod:`sracomp.io.mvn_protocol`).
+    (payload size 0, see :mod:`sracomp.io.mvn_protocol`); ``bind``: the address and port it
+    sends from (default: any address, a free port; :attr:`address`).
     """
 
     def __init__(
@@ -501,6 +595,7 @@ class MvnSender:
         types: Iterable[int] = DEFAULT_SENDER_TYPES,
         character: int = 0,
         legacy: bool = False,
+        bind: tuple[str, int] = ("0.0.0.0", 0),
     ) -> None:
         self.target = (host, port)
         self.max_payload = max_payload
@@ -516,6 +611,16 @@ class MvnSender:
         self.legacy = legacy
         self.sent = 0
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self._sock.bind(bind)
+        except OSError as exc:
+            self._sock.close()
+            raise SracompError(f"cannot send from {bind[0]}:{bind[1]}: {exc.strerror}") from None
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """The ``(host, port)`` it sends from."""
+        return self._sock.getsockname()
 
     def close(self) -> None:
         """Close the socket."""

@@ -89,17 +89,18 @@ def kernel_drops(ancillary: list) -> int | None:
 
 def receive_counted(
     sock: socket.socket, wait: float, clock: Callable[[], float]
-) -> tuple[bytes, float, int | None] | None:
-    """The next datagram on ``sock``, its arrival (s, ``clock``'s time) and the kernel's drop
-    count so far (:func:`kernel_drops`), waiting up to ``wait`` s; None if none came."""
+) -> tuple[bytes, float, int | None, tuple[str, int]] | None:
+    """The next datagram on ``sock``, its arrival (s, ``clock``'s time), the kernel's drop
+    count so far (:func:`kernel_drops`) and its sender ``(host, port)``, waiting up to
+    ``wait`` s; None if none came."""
     ready, _, _ = select.select([sock], [], [], wait)
     if not ready:
         return None
     try:
-        data, anc, _, _ = sock.recvmsg(65535, _ANC_SIZE)
+        data, anc, _, sender = sock.recvmsg(65535, _ANC_SIZE)
     except OSError:  # BlockingIOError included: nothing there after all
         return None
-    return data, kernel_arrival(anc, clock), kernel_drops(anc)
+    return data, kernel_arrival(anc, clock), kernel_drops(anc), (sender[0], int(sender[1]))
 
 
 def receive(
