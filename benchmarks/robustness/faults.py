@@ -25,6 +25,11 @@ Classes (each row: inputs tried / handled / mishandled):
   compensation went on during the burst and after.
 * ``stop``: ``sracomp run --send`` stopped by SIGINT, SIGTERM, SIGHUP, SIGPIPE and a broken
   stdout pipe while moving; handled = the last datagram is a zero with status STOPPED.
+* ``hijack``: ``sracomp run --simulate`` with a still wearer streaming at 60 Hz and, from 2 s,
+  a second MVN sender (another port) streaming a torso drifting 1 cm/s — with the wearer's own
+  sample counters sent 1 ms earlier, with counters +3, and with far counters at twice the rate;
+  handled = the EE (FK of the commanded joints, the wearer still) moves ≤ 5 mm, one homing,
+  the intruder named in a warning.
 * ``kill``: ``sracomp record`` stopped by SIGINT, SIGTERM, SIGHUP and SIGKILL 0.8 s after a
   2.5 s, 60 Hz stream ended; reported: the samples replay reads back (FILE.csv, or
   FILE.partial.csv after SIGKILL) against the frames streamed.
@@ -460,6 +465,67 @@ print("done", time.monotonic(), flush=True)
 
 GARBAGE = 300_000  # datagrams: ~0.5 s of garbage, longer than the 100 ms timeout
 
+HIJACKER = """
+import math, sys, time
+import numpy as np
+from sracomp.io.mvn_stream import MvnSender
+from sracomp.io.mvnx import MvnxFrame
+
+port, case, seconds = int(sys.argv[1]), sys.argv[2], float(sys.argv[3])
+wearer, intruder = MvnSender("127.0.0.1", port), MvnSender("127.0.0.1", port)
+quat = np.tile([1.0, 0.0, 0.0, 0.0], (23, 1))
+
+def send(tx, x, k, t):
+    frame = MvnxFrame(k, 0, 0, quat, np.tile([x, 0.0, 1.3], (23, 1)), velocity=np.zeros((23, 3)))
+    for d in tx.datagrams(frame, k, round(1000 * t)):
+        tx.send_raw(d)
+
+start = time.monotonic()
+for k in range(round(60 * seconds)):
+    time.sleep(max(0.0, start + k / 60 - time.monotonic()))
+    t = k / 60
+    if t >= 2.0:  # the wearer homed (0.3 s still): the intruder starts, drifting 1 cm/s
+        drift = 0.01 * (t - 2.0)
+        if case == "same counters":
+            send(intruder, drift, k, t)
+        elif case == "counters +3":
+            send(intruder, drift, k + 3, t)
+        else:  # far counters at twice the rate
+            send(intruder, drift, 100_000 + 2 * k, t)
+            send(intruder, drift, 100_000 + 2 * k + 1, t + 1 / 120)
+        time.sleep(0.001)  # the intruder's datagrams arrive 1 ms before the wearer's
+    send(wearer, 0.0, k, t)  # the wearer stands still
+"""
+
+
+def run_hijack(case: str, seconds: float = 10.0) -> dict:
+    """A still wearer streams at 60 Hz; from 2 s on a second sender on the network (another
+    port) streams a torso drifting 1 cm/s — ``case``: with the wearer's own sample counters
+    sent 1 ms earlier, with counters +3, or with far counters at twice the rate. The arm's EE
+    (forward kinematics of the commanded joints, the torso still) must stay within 5 mm."""
+    port = free_port()
+    lis = Listener()
+    run = _run_process(port, lis.port)
+    lis.read(3.0)
+    tx = subprocess.Popen([sys.executable, "-c", HIJACKER, str(port), case, str(seconds)])
+    while tx.poll() is None:
+        lis.read(0.05)
+    lis.read(0.3)
+    run.send_signal(signal.SIGINT)
+    _, err = run.communicate(timeout=30)
+    arm = ArmModel.builtin("gen3lite")
+    homed = [c["q"] for _, c in lis.got if c["status"] == "HOMED"]
+    qs = [c["q"] for _, c in lis.got if c["q"] is not None]
+    moved = 0.0
+    if homed:
+        home = arm.fk(np.array(homed[0]))[0]
+        moved = max(float(np.linalg.norm(arm.fk(np.array(q))[0] - home)) for q in qs)
+    compensating = sum(c["status"] == "OK" and any(c["qdot"]) for _, c in lis.got)
+    warned = "ignoring MVN datagrams from 127.0.0.1:" in err
+    handled = len(homed) == 1 and 1000 * moved <= 5.0 and warned
+    return {"ee_moved_mm": 1000 * moved, "homings": len(homed), "moving_commands": compensating,
+            "warned": warned, "exit": run.returncode, "handled": handled}  # fmt: skip
+
 
 def stale_stops(got: list[tuple[float, dict]]) -> list[float]:
     """Each controlled stop for missing input, as the driver received it: from the last
@@ -642,6 +708,7 @@ def main() -> None:
                 ("bad input", lambda: run_bad_inputs(tmp)),
                 ("stop", run_stops),
                 ("flood", lambda: {m: run_flood(m) for m in ("rjm", "hqp")}),
+                ("hijack", lambda: _rows({c: run_hijack(c) for c in HIJACK_CASES})),
                 ("kill", lambda: run_kills(tmp)),
             ]
         for name, fn in steps:
@@ -653,6 +720,14 @@ def main() -> None:
         print(json.dumps(report, indent=2, default=float))
         return
     print_report(report)
+
+
+HIJACK_CASES = ("same counters", "counters +3", "far counters at 2x rate")
+
+
+def _rows(rows: dict[str, dict]) -> dict:
+    return {"tried": len(rows), "mishandled": sum(not r["handled"] for r in rows.values()),
+            "rows": rows}  # fmt: skip
 
 
 def _worst(rows: list[dict], key: str, **match: str) -> float:
@@ -674,12 +749,16 @@ DETAILS = {
     "homing while turning": lambda rows: (
         f"worst |θ̇| in the 0.5 s after homing {_worst(rows, 'worst_after_homing_rad_s'):.3f} rad/s"
     ),
+    "hijack": lambda rows: (
+        "the EE moved ≤ " + f"{max(r['ee_moved_mm'] for r in rows.values()):.2f} mm while a second "
+        "sender drifted 1 cm/s (its datagrams dropped, named in a warning)"
+    ),
 }
 
 
 #: The classes of the summary table, in order.
 CLASSES = ("bad input", "implausible", "joint states", "homing while turning",
-           "live stream checks", "calibration", "stop")  # fmt: skip
+           "live stream checks", "calibration", "stop", "hijack")  # fmt: skip
 
 
 def print_report(r: dict) -> None:
