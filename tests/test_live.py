@@ -124,7 +124,7 @@ def test_zero_command_within_one_period_after_timeout(setup):
     reaction = sink.times[i] - last_valid
     assert 0.1 <= reaction <= 0.1 + PERIOD
     assert all(c.is_zero for c in sink.commands[i:])
-    assert loop.summary.stale_reactions == [pytest.approx(reaction)]  # what the ROS node reports
+    assert list(loop.summary.stale_reactions.newest()) == [pytest.approx(reaction)]  # as ROS
 
 
 def test_rebase_advances_a_measurement_by_the_commands_applied_since(setup):
@@ -184,8 +184,9 @@ def test_joint_states_read_late_are_advanced_to_the_moment_of_the_step(setup):
     assert max(float(np.max(np.abs(q - truth(t)))) for t, q, _ in seen) < 1e-12
     home = loop._home_ee
     true = np.array([np.linalg.norm(loop.arm.ee_world(smp, truth(t)) - home) for t, _, smp in seen])
-    assert np.allclose(summary.ee_errors, true, atol=1e-12)
-    lag = np.abs(np.array(summary.read_back_errors) - true)
+    assert np.allclose(summary.ee_errors.newest(), true, atol=1e-12)
+    assert summary.rms_ee_error == pytest.approx(float(np.sqrt(np.mean(true**2))), rel=1e-9)
+    lag = np.abs(summary.read_back_errors.newest() - true)
     assert np.mean(lag) > 1e-5  # m: what reading the states as they are would have miscounted
 
 
@@ -246,7 +247,7 @@ def test_implausible_jump_is_not_followed(setup):
     summary = loop.run(duration=3.0)
     jumped = [c for c in sink.commands if c.status == "REJECTED_JUMP"]
     assert len(jumped) == 1 and jumped[0].is_zero and summary.rejected == 1
-    assert summary.ee_errors and max(summary.ee_errors) < 1e-6  # never moved towards it
+    assert summary.ee_errors and max(summary.ee_errors.newest()) < 1e-6  # never moved to it
 
 
 def test_jump_that_stays_is_never_followed_and_rehomes(setup):
@@ -265,7 +266,7 @@ def test_jump_that_stays_is_never_followed_and_rehomes(setup):
     assert sink.times[rehome] - 2.0 <= 0.1 + 2 * PERIOD  # the horizon, not the watchdog's 2 s
     assert summary.rehomes_required == 1 and summary.homings == 2
     assert sink.times[second] >= 2.0 + 0.1 + 1.0 - PERIOD  # re-homed once still for 1 s
-    assert max(summary.ee_errors[: len(summary.ee_errors)]) < 1e-6  # never moved towards it
+    assert max(summary.ee_errors.newest()) < 1e-6  # never moved towards it
 
 
 def test_a_stuck_time_code_is_named(setup):
@@ -603,7 +604,7 @@ def test_the_stop_for_missing_input_ends_in_a_zero_by_the_timeout(setup, a, ampl
         assert reaction <= 0.1 + PERIOD + 1e-6
     else:
         assert reaction <= 0.05 + speed / a + PERIOD + 1e-6
-    assert loop.summary.stale_reactions[0] == pytest.approx(reaction)
+    assert loop.summary.stale_reactions.newest()[0] == pytest.approx(reaction)
 
 
 def test_stop_periods_counts_the_brakes_commands():
@@ -621,3 +622,22 @@ def test_stop_periods_counts_the_brakes_commands():
             brake(lim, v, PERIOD, out)
             v, n = out.copy(), n + 1
         assert stop_periods(lim, prev, PERIOD) == n
+
+
+def test_a_series_keeps_constant_memory_and_the_rms_of_every_value():
+    """Hours cost what seconds do: the live summary's series keep a fixed ring of the newest
+    values (for percentiles and the status line) and the RMS of all of them."""
+    from sracomp.app.summary import Series
+
+    rng = np.random.default_rng(3)
+    values = rng.normal(size=10_000)
+    s = Series(capacity=1024)
+    for v in values:
+        s.append(float(v))
+    assert len(s) == 10_000 and s.newest().size == 1024
+    assert np.array_equal(s.newest(), values[-1024:])  # oldest first
+    assert np.array_equal(s.newest(60), values[-60:]) and s.last == values[-1]
+    assert s.rms == pytest.approx(float(np.sqrt(np.mean(values**2))), rel=1e-12)
+    empty = Series()
+    assert not empty and math.isnan(empty.rms) and math.isnan(empty.last)
+    assert empty.newest().size == 0

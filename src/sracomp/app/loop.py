@@ -518,10 +518,12 @@ class LiveLoop:
                 "samples": s.samples,
                 "commands": s.commands,
                 "skipped": s.skipped,
-                "latency_ms": 1000 * float(np.mean(s.latencies[-60:])) if s.latencies else None,
-                "ee_error_mm": 1000 * s.ee_errors[-1] if s.ee_errors else None,
+                "latency_ms": (
+                    1000 * float(np.mean(s.latencies.newest(60))) if s.latencies else None
+                ),
+                "ee_error_mm": 1000 * s.ee_errors.last if s.ee_errors else None,
                 "ee_error_rms_mm": 1000 * s.rms_ee_error if s.ee_errors else None,
-                "stale_reaction_ms": (1000 * s.stale_reactions[-1] if s.stale_reactions else None),
+                "stale_reaction_ms": 1000 * s.stale_reactions.last if s.stale_reactions else None,
                 "controller": self.controller.status.name,
             }
         )

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from sracomp.app.node.sources import JointStateBuffer, answers_a_sample
+from sracomp.app.summary import Series
 from sracomp.compensation.supervision import LoopState
 from sracomp.motion.trajectory import TorsoSample
 from sracomp.spatial import FloatArray
@@ -22,7 +23,7 @@ class CommandRecord:
 
     def __init__(self, ros_now: Callable[[], float]) -> None:
         self.ros_now = ros_now
-        self.latencies: list[float] = []
+        self.latencies = Series()  # s; constant memory over hours
         self.last: Any = None
         self.first_command_age: float | None = None
 
@@ -112,14 +113,14 @@ def write_steps_log(path: str, summary: Any) -> str | None:
 
 
 def final_report(
-    summary: Any, stamp_latencies: Sequence[float], first_command_age: float | None
+    summary: Any, stamp_latencies: Series, first_command_age: float | None
 ) -> str:
     """A node's last line: ``sracomp summary: {json}`` — the loop's report plus the stamp →
     command latency p50 / p99 (ms, ROS clock) and the process start → first command time (s)."""
     import json
 
     out = dict(summary.report())
-    lat = np.asarray(stamp_latencies, dtype=np.float64) * 1000.0
+    lat = stamp_latencies.newest() * 1000.0  # the newest WINDOW of them
     out["stamp_to_command_p50_ms"] = round(float(np.percentile(lat, 50)), 3) if lat.size else None
     out["stamp_to_command_p99_ms"] = round(float(np.percentile(lat, 99)), 3) if lat.size else None
     out["first_command_s"] = None if first_command_age is None else round(first_command_age, 2)
@@ -127,19 +128,19 @@ def final_report(
 
 
 def status_values(
-    info: dict[str, object], source: Any, joints: JointStateBuffer, latencies: Sequence[float]
+    info: dict[str, object], source: Any, joints: JointStateBuffer, latencies: Series
 ) -> dict[str, object]:
     """The key/values of a node's ``diagnostic_msgs/DiagnosticStatus`` from the live loop's
     status ``info``, the torso source's and joint states' counters and the latest stamp →
     command latencies (s)."""
-    lat = list(latencies)[-60:]
-    recent = np.asarray(list(latencies)[-600:]) * 1000.0
+    lat = latencies.newest(60)  # constant work per status, however long the run
+    recent = latencies.newest(600) * 1000.0
     return {
         "state": info["state"],
         "samples": info["samples"],
         "commands": info["commands"],
         "controller": info["controller"],
-        "latency_stamp_to_command_ms": f"{1000 * float(np.mean(lat)):.3f}" if lat else "",
+        "latency_stamp_to_command_ms": f"{1000 * float(np.mean(lat)):.3f}" if lat.size else "",
         "latency_p50_ms": f"{np.percentile(recent, 50):.3f}" if recent.size else "",
         "latency_p99_ms": f"{np.percentile(recent, 99):.3f}" if recent.size else "",
         "stale_reaction_ms": (
