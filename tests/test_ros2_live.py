@@ -315,6 +315,29 @@ def test_link_states_with_a_nan_and_a_future_stamp(listener):
     assert int(status["torso_samples_from_the_future"]) >= 1
     assert states[-1] == "RUNNING", states[-10:]
     assert any(np.any(c) for c in commands)  # the 2 cm move after the bad samples is followed
+    assert "publishers on the torso topic" not in output(node)  # one at a time here
+
+
+def test_a_second_publisher_of_the_torso_topic_is_warned_of(listener):
+    """DDS knows every publisher of the torso topic: a second one is named in a warning and in
+    the status (only the wearer's suit should move the arm)."""
+    from xsens_mvn_msgs.msg import LinkStateArray
+
+    listener.reset()
+    node = sracomp("node", "--source", "link_states", "--method", "rjm")
+    wait_until(lambda: listener.status, "status from the node")
+    first = listener.node.create_publisher(LinkStateArray, "/link_states", 10)
+    other = rclpy.create_node("another_suit")
+    second = other.create_publisher(LinkStateArray, "/link_states", 10)
+    try:
+        wait_until(lambda: listener.status.get("torso_publishers") == "2", "two publishers", 20)
+        time.sleep(0.3)
+        assert "2 publishers on the torso topic /link_states" in output(node)
+    finally:
+        stop(node)
+        listener.node.destroy_publisher(first)
+        other.destroy_publisher(second)
+        other.destroy_node()
 
 
 def _lifecycle(node, name: str, transition: str):
@@ -387,24 +410,32 @@ def test_every_stop_signal_ends_in_a_zero(listener, sig):
         stop(player, driver)
 
 
-def test_a_controller_with_other_joints_is_never_commanded(listener):
+@pytest.mark.parametrize("late", [0.0, 4.0])
+def test_a_controller_with_other_joints_is_never_commanded(listener, late):
     """The forward controller (its node, as ros2_control runs it) lists the arm's joints in
-    another order: the node reads its ``joints`` parameter, refuses (exit 2, one line) and never
-    sends a non-zero command, though joint states and torso samples come in."""
+    another order — up from the start, or coming up ``late`` s after the node, joint states
+    and torso samples flowing meanwhile: the node keeps asking, commands nothing meanwhile,
+    then reads its ``joints`` parameter, refuses (exit 2, one line) and never sends a non-zero
+    command."""
     from rclpy.parameter import Parameter
 
     from sracomp.kinematics.arm import ArmModel
 
     listener.reset()
     names = list(ArmModel.builtin("gen3lite").joint_names)
+    driver = sracomp("driver", "--command-topic", "/other/commands")  # joints, no controller
+    node = sracomp("node", "--method", "rjm", "--still-time", "0.3")
+    player = sracomp("play", "--preset", "lr", "--loop")
+    if late:
+        time.sleep(late)
+        with listener.lock:
+            assert not any(np.any(c) for _, c in listener.commands)  # waited, not commanded
+        assert node.poll() is None, output(node)
     fake = rclpy.create_node("forward_velocity_controller", parameter_overrides=[
         Parameter("joints", Parameter.Type.STRING_ARRAY, names[::-1]),
         Parameter("interface_name", Parameter.Type.STRING, "velocity"),
     ], automatically_declare_parameters_from_overrides=True)  # fmt: skip
     listener.spin.executor.add_node(fake)
-    driver = sracomp("driver", "--command-topic", "/other/commands")  # joints, no controller
-    node = sracomp("node", "--method", "rjm", "--still-time", "0.3")
-    player = sracomp("play", "--preset", "lr", "--loop")
     try:
         assert node.wait(timeout=120) == 2, output(node)
         text = output(node)
@@ -424,6 +455,7 @@ def test_bad_parameters_are_one_line_errors():
         (["--ros-args", "-p", "rate:=abc"], "rate"),
         (["--source", "bogus"], "source must be one of"),
         (["--controller-joints", "a,b,c"], "controller_joints"),
+        (["--command-topic", "/cmd_vel"], "is not a controller's ~/commands"),
     ]
     for args, needle in cases:
         proc = sracomp("node", *args)

@@ -278,13 +278,20 @@ def test_pose_source_and_the_controllers_joints(master):
     assert "RUNNING" in states, output(node)
     assert "the controller's joints match the URDF's" in output(node)
 
+    # a controller with the joints in another order, its parameters set 4 s after the node
+    # started: the node waits (commanding nothing), then refuses
     names = rospy.get_param(f"{topic.rsplit('/', 1)[0]}/joints")
-    rospy.set_param("/wrong_controller/joints", names[::-1])
-    rospy.set_param("/wrong_controller/type", "velocity_controllers/JointGroupVelocityController")
     commands: list[float] = []
     rospy.Subscriber("/wrong_controller/command", Float64MultiArray,
                      lambda m: commands.append(max(map(abs, m.data), default=0.0)))  # fmt: skip
     wrong = sracomp(master, "node", "--command-topic", "/wrong_controller/command")
+    time.sleep(4.0)
+    assert wrong.poll() is None and not commands, output(wrong)
+    rospy.set_param("/wrong_controller/joints", names[::-1])  # the joints first: judged on them
+    rospy.set_param("/wrong_controller/type", "velocity_controllers/JointGroupVelocityController")
     assert wrong.wait(timeout=60) == 2, output(wrong)
     assert "differ from the URDF's" in output(wrong)
     assert not any(commands)
+    # a topic that is no controller's, and no controller_joints: refused at once
+    nowhere = sracomp(master, "node", "--command-topic", "/cmd_vel")
+    assert nowhere.wait(timeout=60) == 2 and "is not a controller's /command" in output(nowhere)

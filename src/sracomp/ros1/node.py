@@ -27,8 +27,9 @@ from sracomp.app.node.build import build_node, check_source
 from sracomp.app.node.controller_check import (
     CONTROLLER_CHECK_WAIT,
     check_controller_joints,
+    controller_namespace,
     judge_controller,
-    unchecked_warning,
+    unaskable,
 )
 from sracomp.app.node.options import node_defaults
 from sracomp.app.node.reports import (
@@ -103,8 +104,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_source(args.source, SOURCES)
         setup = build_node(args, rospy.loginfo)
         check_controller_joints(setup.arm.joint_names, args.controller_joints)
-        if not args.controller_joints:
-            _check_the_controller(rospy, args.command_topic, setup.arm.joint_names, stop)
+        if not args.controller_joints and not _check_the_controller(
+            rospy, args.command_topic, setup.arm.joint_names, stop
+        ):
+            rospy.loginfo("sracomp: stopped before the controller answered; nothing commanded")
+            return 0
     except SracompError as exc:
         rospy.logfatal(f"sracomp: {exc}")
         return 2
@@ -163,31 +167,34 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _check_the_controller(rospy: Any, command_topic: str, joint_names: Sequence[str],
-                          stop: list[bool]) -> None:  # fmt: skip
+                          stop: list[bool]) -> bool:  # fmt: skip
     """Before any command: the ros_control controller's parameters on the parameter server
-    (its ``joints`` and type) against the arm, asked until they appear, at most
-    :data:`CONTROLLER_CHECK_WAIT` s; a controller that would move other joints, or through
-    a position interface, is never commanded (ConfigError); none found: a warning."""
+    (its ``joints`` and type) against the arm, asked until they appear (said every
+    :data:`CONTROLLER_CHECK_WAIT` s) or a stop signal; a controller that would move other
+    joints, through a position interface, or that does not say which, is never commanded
+    (ConfigError), nor is a topic that is no controller's ``/command``. False: a stop signal
+    came first (nothing was commanded)."""
     from sracomp.errors import ConfigError
     from sracomp.ros1.rosio import controller_parameters
 
-    deadline = time.monotonic() + CONTROLLER_CHECK_WAIT
-    while True:
-        params = controller_parameters(rospy, command_topic)
-        if params is not None or time.monotonic() >= deadline or stop[0]:
-            break
+    if controller_namespace(command_topic, "/command") is None:
+        raise ConfigError(unaskable(command_topic, "/command"))
+    said = time.monotonic()
+    while (params := controller_parameters(rospy, command_topic)) is None:
+        if stop[0] or rospy.is_shutdown():
+            return False
+        if time.monotonic() - said >= CONTROLLER_CHECK_WAIT:
+            said = time.monotonic()
+            rospy.logwarn(f"sracomp: waiting for the controller of {command_topic} (its joints "
+                          "and type on the parameter server): commanding nothing until they "
+                          "appear (controller_joints names them instead)")  # fmt: skip
         time.sleep(0.1)
-    if params is None:
-        rospy.logwarn(unchecked_warning(joint_names, f"no controller's parameters for "
-                                        f"{command_topic} on the parameter server"))  # fmt: skip
-        return
     verdict, why = judge_controller(joint_names, params)
-    if verdict is False:
-        raise ConfigError(f"{why}: not commanding it")
-    if verdict is None:
-        rospy.logwarn(unchecked_warning(joint_names, why))
-    else:
-        rospy.loginfo(f"sracomp: {why}")
+    if verdict is not True:
+        raise ConfigError(f"{why}: not commanding it (controller_joints names the joints of a "
+                          "controller that does not say)")  # fmt: skip
+    rospy.loginfo(f"sracomp: {why}")
+    return True
 
 
 def _tf_point(rospy: Any, parent: str, child: str) -> Callable[[], np.ndarray | None]:

@@ -17,7 +17,7 @@ from sracomp.app.node.controller_check import (
     CONTROLLER_CHECK_WAIT,
     check_controller_joints,
     judge_controller,
-    unchecked_warning,
+    unaskable,
 )
 from sracomp.app.node.reports import (
     CommandRecord,
@@ -28,7 +28,7 @@ from sracomp.app.node.reports import (
     write_steps_log,
 )
 from sracomp.compensation.command import JointCommand
-from sracomp.errors import SracompError
+from sracomp.errors import ConfigError, SracompError
 from sracomp.ros2.rclio import (
     CONTROLLER_PARAMETERS,
     JointStates,
@@ -81,7 +81,9 @@ class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
         self.controller_check = "unchecked"
         self.check_deadline = 0.0
         self.stop_asking: Any = None
+        self.check_target = ""
         self.session: SessionRecorder | None = None
+        self.torso_publishers_warned = 1  # the count a warning was last given for
 
     # -------------------------------------------------------------- lifecycle
     def on_configure(self, state: Any) -> Any:
@@ -89,6 +91,8 @@ class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
         self.failure = None
         try:
             check_source(a.source, SOURCES)
+            if not a.controller_joints and controller_node_of(a.command_topic) is None:
+                raise ConfigError(unaskable(a.command_topic, "~/commands"))
             setup = build_node(a, self.get_logger().info)
             check_controller_joints(setup.arm.joint_names, a.controller_joints)
             self.entities = []
@@ -115,14 +119,12 @@ class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
         target = controller_node_of(a.command_topic)
         if a.controller_joints:
             self.controller_check = "checked"
-        elif target is not None:  # ask the controller itself; hold the arm meanwhile
+        else:  # ask the controller itself until it answers; hold the arm meanwhile
             self.controller_check = "pending"
+            self.check_target = target
             self.check_deadline = time.monotonic() + CONTROLLER_CHECK_WAIT
             self.stop_asking = ask_parameters(self, target, CONTROLLER_PARAMETERS,
                                               self.on_controller_parameters)  # fmt: skip
-        else:
-            self.controller_check = "unchecked"
-            self.warn_unchecked(f"{a.command_topic} is not a controller's ~/commands")
         self.get_logger().info(
             f"sracomp: configured {a.method} on {setup.arm.name} ({setup.arm.n} joints), "
             f"torso from {a.source}, commands on {a.command_topic}"
@@ -190,23 +192,19 @@ class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
             self.stop[0] = True
 
     # ------------------------------------------------- the controller's joints
-    def warn_unchecked(self, why: str) -> None:
-        assert self.setup is not None
-        self.get_logger().warn(unchecked_warning(self.setup.arm.joint_names, why))
-
     def on_controller_parameters(self, params: dict[str, Any]) -> None:
         """The forward controller answered (executor thread)."""
         if self.setup is None or self.controller_check != "pending":
             return
         verdict, why = judge_controller(self.setup.arm.joint_names, params)
-        if verdict is False:
+        if verdict is not True:  # other joints, a position interface, or nothing to check
             self.controller_check = "refused"
             self.loop_failure = why
-            self.get_logger().fatal(f"sracomp: {why}: not commanding it")
+            self.get_logger().fatal(
+                f"sracomp: {why}: not commanding it (controller_joints names the joints of a "
+                "controller that does not say)"
+            )
             self.stop[0] = True
-        elif verdict is None:
-            self.controller_check = "unchecked"
-            self.warn_unchecked(why)
         else:
             self.controller_check = "checked"
             self.get_logger().info(f"sracomp: {why}")
@@ -215,13 +213,15 @@ class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
         """The measured joints for the loop — none (the arm held) while the controller's
         parameters are awaited, or after they were refused."""
         if self.controller_check == "pending":
-            if time.monotonic() < self.check_deadline:
-                return None
-            self.controller_check = "unchecked"
-            if self.stop_asking is not None:
-                self.stop_asking()
-            self.warn_unchecked(f"the controller gave no parameters within "
-                                f"{CONTROLLER_CHECK_WAIT:g} s")  # fmt: skip
+            now = time.monotonic()
+            if now >= self.check_deadline:  # said every few seconds, asked until it answers
+                self.check_deadline = now + CONTROLLER_CHECK_WAIT
+                self.get_logger().warn(
+                    f"sracomp: waiting for the controller {self.check_target}'s joints "
+                    "(its parameters): commanding nothing until it answers (controller_joints "
+                    "names them instead)"
+                )
+            return None
         if self.controller_check == "refused":
             return None
         return self.joints.latest()
@@ -274,8 +274,27 @@ class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
         self.entities = []
         self.setup = None
 
+    def torso_publishers(self) -> int:
+        """How many publishers the torso topic has (link states or pose: DDS knows each; TF
+        has many by design, so 0 there), warned of once each time it grows past one — a
+        second publisher is a second source of the arm's motion (only the wearer's suit may
+        move it)."""
+        a = self.args
+        topic = {"link_states": a.link_states_topic, "pose": a.pose_topic}.get(a.source)
+        if topic is None:
+            return 0
+        count = self.count_publishers(topic)
+        if count > 1 and count > self.torso_publishers_warned:
+            self.torso_publishers_warned = count
+            self.get_logger().warn(
+                f"sracomp: {count} publishers on the torso topic {topic}: only the wearer's "
+                "suit should publish it (another one moves the arm)"
+            )
+        return count
+
     def publish_status(self, info: dict[str, object]) -> None:
         values = status_values(info, self.source, self.joints, self.commands.latencies)
+        values["torso_publishers"] = self.torso_publishers()
         msg = diagnostic_array((DiagnosticArray, DiagnosticStatus, KeyValue), info, values)
         msg.header.stamp = self.get_clock().now().to_msg()
         self.status_pub.publish(msg)

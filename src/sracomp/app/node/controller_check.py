@@ -49,13 +49,14 @@ def check_controller_joints(joint_names: Sequence[str], listed: str) -> None:
         raise ConfigError(f"controller_joints {listed!r}: {why}")
 
 
-def unchecked_warning(joint_names: Sequence[str], why: str) -> str:
-    """The warning a node logs when the controller's joint order cannot be checked."""
-    return (f"sracomp: {why}, so the command's joint order (the URDF's: "
-            f"{', '.join(joint_names)}) is not checked against the controller's (set "
-            "controller_joints to check it)")  # fmt: skip
+def unaskable(command_topic: str, suffix: str) -> str:
+    """The one-line error of a command topic whose controller cannot be asked for its joints
+    (``suffix``: ROS 1's ``/command``, ROS 2's ``~/commands``) and no ``controller_joints``."""
+    return (f"command_topic {command_topic} is not a controller's {suffix}: its joints cannot "
+            "be asked, and the arm is never commanded unchecked; give controller_joints (the "
+            "controller's joints, comma-separated, in the order it takes them)")  # fmt: skip
 
 
-#: How long a node waits for the velocity controller's parameters before it says they are not
-#: checked and goes on (s); until then it commands nothing.
+#: How often (s) a node that waits for the velocity controller's parameters says so; it
+#: commands nothing until they come.
 CONTROLLER_CHECK_WAIT = 2.0
