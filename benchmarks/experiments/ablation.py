@@ -34,9 +34,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from benchmarks import common
+from sracomp.cli.runs import batch_progress
 from sracomp.compensation.methods import MethodSpec, get_method
 from sracomp.evaluation.experiments import run_many
 from sracomp.evaluation.stats import mean_interval
@@ -87,11 +87,9 @@ def main() -> None:
     total = len(conds) * len(presets) * len(specs) * args.seeds
     results: dict[tuple[str, str, str], list[tuple[float, float]]] = {}
     start = time.perf_counter()
-    cols = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-            TimeElapsedColumn())  # fmt: skip
     items = [(setup, spec, traj, c, seed) for c in conds for traj in motions.values()
              for spec in specs for seed in range(args.seeds)]  # fmt: skip
-    with Progress(*cols, transient=True) as bar:
+    with batch_progress() as bar:
         task = bar.add_task("ablation", total=total)
         records = run_many(items, max(1, args.jobs), lambda _i: bar.update(task, advance=1))
     for (_, spec, traj, c, _), rec in zip(items, records, strict=True):

@@ -21,9 +21,8 @@ from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
 
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
 from benchmarks import common
+from sracomp.cli.runs import batch_progress
 from sracomp.compensation.methods import METHOD_SPECS
 from sracomp.evaluation.compare import (
     CompareRow,
@@ -196,13 +195,7 @@ def main() -> None:
     setup = common.default_setup()
     total = len(methods) * len(presets) * len(conds) * len(seeds)
     start = time.perf_counter()
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-    )
-    with Progress(*columns, transient=True) as bar:
+    with batch_progress() as bar:
         task = bar.add_task("benchmark", total=total)
         by_seed = run_compare_seeds(
             setup,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from sracomp.cli.common import engines, physics_options
 from sracomp.errors import SracompError
@@ -18,6 +18,15 @@ if TYPE_CHECKING:
     from sracomp.evaluation.experiments import RunRecord
     from sracomp.motion.trajectory import TorsoTrajectory
     from sracomp.sim.conditions import Conditions
+
+
+def batch_progress(console: Console | None = None) -> Any:
+    """The progress bar of a batch of runs (rich): what runs now, a bar, done of total, time."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TimeElapsedColumn())  # fmt: skip
+    return Progress(*columns, console=console, transient=True)
 
 
 def stderr_console() -> Console:

@@ -22,7 +22,7 @@ from sracomp.cli.common import (
     pick_conditions,
 )
 from sracomp.cli.common import seed as seed_type
-from sracomp.cli.runs import run_and_write, stderr_console
+from sracomp.cli.runs import batch_progress, run_and_write, stderr_console
 from sracomp.errors import SracompError
 
 if TYPE_CHECKING:
@@ -96,8 +96,6 @@ def print_compare_table(rows: Sequence[CompareRow], console: Console) -> None:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """Every preset × method × condition set; writes compare.md, compare.json, compare.png."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     from sracomp.compensation.methods import METHOD_SPECS
     from sracomp.evaluation.compare import run_compare_seeds, validate_grid
     from sracomp.evaluation.runs import seeds_markdown, write_compare
@@ -121,13 +119,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     engine_names = engines(args)
     total = len(presets) * len(methods) * len(conds) * len(engine_names) * len(seeds)
     start = time.perf_counter()
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-    )
-    with Progress(*columns, console=console, transient=True) as bar:
+    with batch_progress(console) as bar:
         task = bar.add_task("comparing", total=total)
 
         def on_run(seed: int, cond: str, preset: str, method: str) -> None:
