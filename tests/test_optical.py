@@ -80,6 +80,21 @@ def test_c3d_round_trip_recovers_the_rigid_motion(tmp_path, units):
     assert traj.t == pytest.approx(np.arange(300) / 100.0)
 
 
+def test_c3d_strings_padded_with_nuls_are_read(tmp_path):
+    """OptiTrack Motive pads C3D strings with NUL bytes (POINT:UNITS 'm\\x00\\x00\\x00'), Vicon
+    with spaces: both are the unit m."""
+    from sracomp.io.c3d_markers import bare, c3d_text
+
+    path = tmp_path / "motive.c3d"
+    _t, p, r = write_markers(path, units="m", padding="\x00")
+    torso = read_c3d_torso(path, LABELS[:4])
+    assert torso.units == "m"
+    want_p, _ = expected_torso(p, r)
+    assert np.max(np.linalg.norm(torso.trajectory.p - want_p, axis=1)) < 2e-6
+    assert c3d_text("m\x00\x00\x00") == "m" and c3d_text("  mm ") == "mm"
+    assert bare("Subject01:C7\x00\x00") == "C7"
+
+
 def test_c3d_occluded_markers_and_noise(tmp_path):
     n = 200
     _t, p, r = body_motion(n, 100.0)

@@ -89,9 +89,18 @@ FRONT = ("CLAV", "STRN", "STER", "XIPH", "STERNUM", "CHEST")
 BACK = ("C7", "T10", "T8", "BACK", "RBAK", "LBAK", "T12")
 
 
+#: What pads a C3D string: spaces (Vicon) or NUL bytes (OptiTrack Motive, others).
+C3D_PADDING = " \x00\t\r\n"
+
+
+def c3d_text(text: str) -> str:
+    """A C3D string parameter or label without its padding (spaces or NULs, at either end)."""
+    return str(text).strip(C3D_PADDING)
+
+
 def bare(label: str) -> str:
-    """A marker label without its ``Subject:`` prefix."""
-    return label.split(":")[-1].strip()
+    """A marker label without its ``Subject:`` prefix (and the padding)."""
+    return c3d_text(c3d_text(label).split(":")[-1])
 
 
 def resolve_markers(path: Path, asked: list[str], labels: list[str]) -> list[int]:
@@ -163,7 +172,7 @@ def _param_str(reader: Any, group: str, name: str) -> str:
     if param is None:
         return ""
     try:
-        return param.string_value.strip()
+        return c3d_text(param.string_value)
     except (AttributeError, ValueError, UnicodeDecodeError):
         return ""
 
@@ -196,7 +205,7 @@ def read_c3d_torso(
         with path.open("rb") as handle, warnings.catch_warnings():
             warnings.simplefilter("ignore")  # "No analog data found": markers are all we read
             reader = c3d.Reader(handle)
-            labels = [str(lab).strip() for lab in reader.point_labels]
+            labels = [c3d_text(lab) for lab in reader.point_labels]
             cols = resolve_markers(path, markers, labels)
             header_frames = int(reader.last_frame) - int(reader.first_frame) + 1
             rate = float(reader.point_rate)
@@ -321,14 +330,16 @@ def write_c3d_markers(
     *,
     units: str = "mm",
     missing: np.ndarray | None = None,
+    padding: str = " ",
 ) -> None:
     """Write marker positions (N, M, 3) in metres as a C3D file in ``units`` (tests, demos).
 
-    ``missing`` (N, M) marks occluded samples (written with residual -1, as C3D does).
+    ``missing`` (N, M) marks occluded samples (written with residual -1, as C3D does);
+    ``padding`` pads POINT:UNITS to 4 characters (a space, as Vicon writes; NUL as OptiTrack).
     """
     c3d = _import_c3d()
     scale = 1.0 / UNIT_SCALE[units]
-    writer = c3d.Writer(point_rate=float(rate), point_units=f"{units:<4s}")
+    writer = c3d.Writer(point_rate=float(rate), point_units=units.ljust(4, padding))
     writer.set_point_labels(labels)
     for k, frame in enumerate(np.asarray(positions, dtype=np.float64)):
         pts = np.zeros((len(labels), 5), dtype=np.float32)
