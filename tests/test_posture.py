@@ -232,6 +232,12 @@ def test_info_shows_every_key_whole(capsys):
             assert re.search(rf"│ {re.escape(key)} +│ {re.escape(default)} ", out), key
     assert "0.0166667" in out and "0.016666666" not in out
     assert "[controller] table" in out and "[conditions] table" in out
+    # the mount presets' numbers, as a lab building the bracket needs them
+    from sracomp.kinematics.mount import SHOULDER_PRESETS
+
+    for side, p in SHOULDER_PRESETS.items():
+        shown = "[" + ", ".join(f"{x:g}" for x in p) + "]"
+        assert re.search(rf"│ {side} +│ {re.escape(shown)} +│ 1 0 0; 0 1 0; 0 0 1 ", out), side
 
 
 def _yaw_arm(tmp_path: Path, lower: float, upper: float, first: str = "revolute") -> ArmModel:

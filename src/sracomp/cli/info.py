@@ -7,6 +7,8 @@ import argparse
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from sracomp.cli.common import (
     csv_list,
 )
@@ -55,8 +57,10 @@ def cmd_info(args: argparse.Namespace) -> int:
     from sracomp.compensation.methods import METHOD_SPECS
     from sracomp.config import describe, format_value
     from sracomp.kinematics.arm import BUILTIN_ARMS
+    from sracomp.kinematics.mount import SHOULDER_PRESETS, Mount
     from sracomp.motion.presets import PRESETS
     from sracomp.sim.conditions import CONDITIONS, Conditions
+    from sracomp.spatial import matrix_to_quat
 
     # Wide enough that no key a user must type is ever cut: keys never wrap, text folds.
     console = Console(width=max(120, Console().width), soft_wrap=False)
@@ -74,6 +78,17 @@ def cmd_info(args: argparse.Namespace) -> int:
     for name in BUILTIN_ARMS:
         t.add_row(name, "built-in")
     t.add_row("PATH.urdf", "any serial arm's URDF (--base-frame, --ee-frame)")
+    console.print(t)
+    t = table(
+        "mount presets (--mount): the arm's base frame Σ_B in the torso frame Σ_H (T8: x forward, "
+        "y left, z up), what a bracket must realise",
+        ("name", "p_HB (m)", "R_HB (rows)", "q_HB (w, x, y, z)"),
+    )
+    for side in SHOULDER_PRESETS:
+        m = Mount.preset(side)
+        rows = "; ".join(" ".join(f"{x:g}" for x in row) for row in np.round(m.r_hb, 6) + 0.0)
+        q = tuple(float(x) for x in np.round(matrix_to_quat(m.r_hb), 6))
+        t.add_row(side, format_value(tuple(float(x) for x in m.p_hb)), rows, format_value(q))
     console.print(t)
     t = table("presets (--preset)", ("name", "motion"))
     for p in PRESETS.values():
