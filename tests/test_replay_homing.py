@@ -117,6 +117,23 @@ def test_every_method_is_scored_against_the_same_reference(tmp_path, capsys):
         assert refs[method]["t_home"] == refs["none"]["t_home"]
 
 
+@pytest.mark.parametrize("rate", [60.0, 100.0, 120.0, 240.0])
+def test_a_take_still_from_its_start_is_not_said_to_move(rate):
+    """No "the torso moves at the start" for a take still from t = 0, whatever its rate (the
+    first still window ends a sample or two after 0.5 s, later with a recorder's jittered
+    stamps); said for one that starts moving."""
+    rng = np.random.default_rng(int(rate))
+    t = np.arange(0.0, 3.0, 1.0 / rate) + rng.uniform(-0.2, 0.2, int(round(3.0 * rate))) / rate
+    t[0] = 0.0
+    still = TorsoTrajectory(t, np.tile([0.0, 0.0, 1.3], (t.size, 1)), np.tile(ID, (t.size, 1)))
+    plan = homing_plan(still, 0.5)
+    assert plan.first_still is not None and plan.note(0.5) is None
+    x = np.where(t < 1.0, 0.05 * t, 0.05)  # 5 cm/s for a second, then still
+    moving = TorsoTrajectory(t, np.column_stack((x, 0 * t, 1.3 + 0 * t)), np.tile(ID, (t.size, 1)))
+    note = homing_plan(moving, 0.5).note(0.5)
+    assert note is not None and "moves at the start" in note
+
+
 def test_a_take_never_still_homes_in_motion_at_its_stillest_window(tmp_path, capsys):
     t = np.arange(0.0, 5.0, 1.0 / RATE)
     speed = 0.3 + 0.25 * np.cos(2 * np.pi * t / 5.0)  # slowest (0.05 m/s) at 2.5 s

@@ -178,6 +178,7 @@ class HomingPlan:
     first_still: float | None
     stillest: float
     stillest_motion: tuple[float, float]
+    period: float = 0.0  # s, the take's median sample period
 
     @property
     def home_at(self) -> float | None:
@@ -188,7 +189,9 @@ class HomingPlan:
     def note(self, window: float) -> str | None:
         """One line for the user when the take does not start still (None when it does)."""
         if self.first_still is not None:
-            if self.first_still <= window + 1e-6:
+            # still from the start: the first window ends once it is covered, a sample or two
+            # after ``window`` (the detector counts whole samples)
+            if self.first_still <= window + 2.0 * self.period + 1e-6:
                 return None
             return (
                 f"the torso moves at the start: homing at its first still {window:g} s window, "
@@ -222,4 +225,5 @@ def homing_plan(traj: TorsoTrajectory, window: float) -> HomingPlan:
         score = max(dist / det.tolerance, angle / det.rotation_tolerance)
         if score < best_score:
             best, best_score, best_motion = float(traj.t[i]) - t0, score, (dist, angle)
-    return HomingPlan(first, best, best_motion)
+    period = float(np.median(np.diff(traj.t))) if len(traj.t) > 1 else 0.0
+    return HomingPlan(first, best, best_motion, period)
