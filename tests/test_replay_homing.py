@@ -123,7 +123,7 @@ def test_a_take_still_from_its_start_is_not_said_to_move(rate):
     first still window ends a sample or two after 0.5 s, later with a recorder's jittered
     stamps); said for one that starts moving."""
     rng = np.random.default_rng(int(rate))
-    t = np.arange(0.0, 3.0, 1.0 / rate) + rng.uniform(-0.2, 0.2, int(round(3.0 * rate))) / rate
+    t = np.arange(0.0, 3.0, 1.0 / rate) + rng.uniform(-0.2, 0.2, round(3.0 * rate)) / rate
     t[0] = 0.0
     still = TorsoTrajectory(t, np.tile([0.0, 0.0, 1.3], (t.size, 1)), np.tile(ID, (t.size, 1)))
     plan = homing_plan(still, 0.5)
