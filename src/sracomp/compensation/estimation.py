@@ -74,7 +74,6 @@ from sracomp.spatial.kernels import (
 )
 
 # codes up to EST_SUIT take the samples directly; EST_KALMAN filters; EST_IMM mixes two filters
-_FD, _SAMPLE, _SUIT, _KALMAN = EST_FD, EST_SAMPLE, EST_SUIT, EST_KALMAN
 
 #: Online noise estimation: averaging time constant (s), samples before it is used, floors
 #: of the estimated standard deviations (m, rad) — a perfect recording still gets a filter.
@@ -387,7 +386,7 @@ def estimator_reset(code, tu, st, t, p, qh, v, has_v, w, has_w):
     st.t = t
     n = math.sqrt(qh[0] * qh[0] + qh[1] * qh[1] + qh[2] * qh[2] + qh[3] * qh[3])
     sign = -1.0 if qh[0] < 0.0 else 1.0
-    direct = _SAMPLE <= code <= _SUIT
+    direct = EST_SAMPLE <= code <= EST_SUIT
     for i in range(3):
         st.p[i] = p[i]
         st.p_raw[i] = p[i]
@@ -472,8 +471,8 @@ def estimator_update(code, tu, st, t, p, qh, v, has_v, w, has_w, wk):
     if not dt > 0.0:
         return False
     tmp4, phi = wk.tmp4, wk.phi
-    if code <= _SUIT:  # fd / sample / suit
-        if code == _SAMPLE and not has_v:
+    if code <= EST_SUIT:  # fd / sample / suit
+        if code == EST_SAMPLE and not has_v:
             return False
         qmul_conj(qh, st.q, tmp4)
         quat_log(tmp4, phi)
@@ -484,10 +483,10 @@ def estimator_update(code, tu, st, t, p, qh, v, has_v, w, has_w, wk):
         for i in range(4):
             st.q[i] = qh[i]
         st.t = t
-        if code != _FD and has_v:
+        if code != EST_FD and has_v:
             for i in range(3):
                 st.v[i] = v[i]
-        if code != _FD and has_w:
+        if code != EST_FD and has_w:
             for i in range(3):
                 st.w[i] = w[i]
         return True
@@ -501,7 +500,7 @@ def estimator_update(code, tu, st, t, p, qh, v, has_v, w, has_w, wk):
     if fuse_w:  # the rotation vector's rate: φ̇ = J_l(φ)⁻¹ ω
         left_jacobian_inverse_apply(phi, w, wk.omega)
     track = tu.adaptive == 1
-    if code == _KALMAN:
+    if code == EST_KALMAN:
         kalman_step(st.kx[0], st.kp[0], tu.q_pos, r_pos**2, p, dt, wk.qm, v, fuse_v,
                     tu.r_vel**2, st.vi[0], track)  # fmt: skip
         kalman_step(st.kx[1], st.kp[1], tu.q_rot, r_rot**2, phi, dt, wk.qm, wk.omega, fuse_w,
@@ -550,7 +549,7 @@ def estimator_predict(code, st, h, out_p, out_q, out_v, out_w, wk):
     """The estimate ``h`` s past the newest sample: constant velocity (fd / sample) or the
     constant-acceleration model (Kalman / IMM, mode-weighted)."""
     tmp4 = wk.tmp4
-    if code <= _SUIT:
+    if code <= EST_SUIT:
         for i in range(3):
             out_p[i] = st.v[i] * h + st.p[i]
             out_v[i] = st.v[i]
@@ -565,7 +564,7 @@ def estimator_predict(code, st, h, out_p, out_q, out_v, out_w, wk):
         return
     xs, phi, phidot = wk.xs, wk.phi, wk.rate
     for f in range(2):
-        if code == _KALMAN:
+        if code == EST_KALMAN:
             for a in range(3):
                 for s_ in range(3):
                     xs[a, s_] = st.kx[f, s_, a]

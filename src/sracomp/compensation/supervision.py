@@ -57,7 +57,6 @@ class Supervisor:
         self.controller = controller
         self.still = still
         self.state = LoopState.WAITING_STILL
-        self.homings = 0
 
     @property
     def running(self) -> bool:
@@ -77,7 +76,6 @@ class Supervisor:
         s; ``last``: the newest sample, which the plausibility gate judges the next against)."""
         self.controller.reset(self.still.home_sample(), q, arrival, last=last)
         self.state = LoopState.RUNNING
-        self.homings += 1
 
     def step(self, sample: TorsoSample, q: FloatArray, arrival: float) -> FloatArray:
         """The controller's command for ``sample`` (rad/s); after a rejection that lasted the
