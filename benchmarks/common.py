@@ -4,6 +4,7 @@ and the default arm on its default mount."""
 from __future__ import annotations
 
 import argparse
+import socket
 from pathlib import Path
 
 #: The repository's root (the scripts run from it: ``python -m benchmarks.GROUP.NAME``).
@@ -50,3 +51,10 @@ def default_setup() -> object:
     from sracomp.kinematics.mount import Mount
 
     return Setup.create(ArmModel.builtin("gen3lite"), Mount.preset("right"))
+
+
+def free_port(kind: int = socket.SOCK_DGRAM) -> int:
+    """A port free on 127.0.0.1 now (UDP by default; ``socket.SOCK_STREAM`` for TCP)."""
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]

@@ -35,16 +35,12 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.common import free_port
+
 ROOT = Path(__file__).resolve().parents[2]
 PLAY_S = 14.0
 #: Both simulated drivers publish /joint_states at this rate by default (the ROS 1 driver's).
 DRIVER_HZ = 250.0
-
-
-def free_port(kind: int = socket.SOCK_STREAM) -> int:
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def start(cmd: list[str], env: dict[str, str]) -> subprocess.Popen[str]:
@@ -96,7 +92,7 @@ def take_as_mvnx(path: str, rate: float, folder: str) -> str:
 def run_udp(
     py: str, method: str, rate: float, mvnx: str | None = None, driver_hz: float = DRIVER_HZ
 ) -> dict:
-    port = free_port(socket.SOCK_DGRAM)
+    port = free_port()
     env = dict(os.environ)
     node = start([py, "-m", "sracomp", "run", "--simulate", "--method", method, "--rate",
                   str(rate), "--listen", f"127.0.0.1:{port}", "--stdout"], env)  # fmt: skip
@@ -157,7 +153,7 @@ def driver_truth_rms(joints_log: str, steps_log: str) -> float | None:
 def run_ros1(
     py: str, method: str, rate: float, mvnx: str | None = None, driver_hz: float = DRIVER_HZ
 ) -> dict:
-    port = free_port()
+    port = free_port(socket.SOCK_STREAM)
     env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_HOSTNAME="127.0.0.1")
     core = start(["roscore", "-p", str(port)], env)
     time.sleep(3.0)

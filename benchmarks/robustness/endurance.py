@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import ROOT
+from benchmarks.common import ROOT, free_port
 
 
 def _rss_mb(pid: int) -> float:
@@ -35,18 +35,10 @@ def _rss_mb(pid: int) -> float:
     return float("nan")
 
 
-def _free_port() -> int:
-    import socket
-
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def endurance(src: Path, minutes: float, rate: float, every: float) -> dict:
     """One run (``src``: the sources it imports) and what was sampled."""
     env = dict(os.environ, PYTHONPATH=str(src))
-    port = _free_port()
+    port = free_port()
     log = Path(tempfile.mkdtemp(prefix="sracomp-endurance-")) / "commands.csv"
     err = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115 - read at the end
     run = subprocess.Popen(

@@ -44,7 +44,6 @@ import json
 import math
 import re
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -54,6 +53,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.common import free_port
 from benchmarks.robustness.faults_inputs import (
     run_calibration,
     run_homing,
@@ -83,12 +83,6 @@ def sracomp(*args: str, **kw: object) -> subprocess.Popen:
         text=True,
         **kw,
     )
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 # ---------------------------------------------------------------------------- bad input

@@ -30,6 +30,7 @@ from sracomp.app.node.controller_check import (
     controller_namespace,
     judge_controller,
     unaskable,
+    waiting_for,
 )
 from sracomp.app.node.options import node_defaults
 from sracomp.app.node.reports import (
@@ -185,9 +186,8 @@ def _check_the_controller(rospy: Any, command_topic: str, joint_names: Sequence[
             return False
         if time.monotonic() - said >= CONTROLLER_CHECK_WAIT:
             said = time.monotonic()
-            rospy.logwarn(f"sracomp: waiting for the controller of {command_topic} (its joints "
-                          "and type on the parameter server): commanding nothing until they "
-                          "appear (controller_joints names them instead)")  # fmt: skip
+            rospy.logwarn(waiting_for(f"the joints and type of {command_topic}'s controller "
+                                      "on the parameter server"))  # fmt: skip
         time.sleep(0.1)
     verdict, why = judge_controller(joint_names, params)
     if verdict is not True:

@@ -18,6 +18,7 @@ from sracomp.app.node.controller_check import (
     check_controller_joints,
     judge_controller,
     unaskable,
+    waiting_for,
 )
 from sracomp.app.node.reports import (
     CommandRecord,
@@ -216,11 +217,8 @@ class CompensationNode(LifecycleNode):  # type: ignore[misc, valid-type]
             now = time.monotonic()
             if now >= self.check_deadline:  # said every few seconds, asked until it answers
                 self.check_deadline = now + CONTROLLER_CHECK_WAIT
-                self.get_logger().warn(
-                    f"sracomp: waiting for the controller {self.check_target}'s joints "
-                    "(its parameters): commanding nothing until it answers (controller_joints "
-                    "names them instead)"
-                )
+                self.get_logger().warn(waiting_for(f"the joints of {self.check_target} (its "
+                                                   "parameters)"))  # fmt: skip
             return None
         if self.controller_check == "refused":
             return None

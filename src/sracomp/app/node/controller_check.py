@@ -49,6 +49,13 @@ def check_controller_joints(joint_names: Sequence[str], listed: str) -> None:
         raise ConfigError(f"controller_joints {listed!r}: {why}")
 
 
+def waiting_for(which: str) -> str:
+    """The warning a node repeats while the controller's joints have not come (``which``:
+    where it asks for them)."""
+    return (f"sracomp: waiting for {which}: commanding nothing until they come "
+            "(controller_joints names them instead)")  # fmt: skip
+
+
 def unaskable(command_topic: str, suffix: str) -> str:
     """The one-line error of a command topic whose controller cannot be asked for its joints
     (``suffix``: ROS 1's ``/command``, ROS 2's ``~/commands``) and no ``controller_joints``."""
