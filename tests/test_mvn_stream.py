@@ -527,7 +527,7 @@ def test_only_the_first_sender_is_followed_on_loopback():
     the receiver follows the first, drops and counts the others' datagrams before decoding
     them — their sample counters neither move the torso nor look like a restart — and names
     each once."""
-    with MvnReceiver("0.0.0.0", 0) as rx:
+    with MvnReceiver("127.0.0.1", 0) as rx:  # loopback only: 127.0.0.2's datagrams reach it
         port = rx.address[1]
         wearer, intruder = MvnSender("127.0.0.1", port), MvnSender("127.0.0.1", port)
         far = MvnSender("127.0.0.1", port, bind=("127.0.0.2", 0))
