@@ -514,12 +514,12 @@ def test_queued_samples_feed_homing_and_are_skipped_while_running(setup):
         assert sink.times[i] - sink.times[i - 1] == pytest.approx(2 * PERIOD, abs=1e-3)
 
 
-def test_joints_that_do_not_follow_the_commands_stop_the_arm(setup):
-    """/joint_states frozen at q0 while the torso is displaced 5 cm (the issue's case: a
-    constant 0.68 rad/s for 5 s): within two 0.3 s response windows the loop says
-    JOINTS_NOT_ANSWERING and from then on only brakes to zero; readings that move again make
-    it re-home. A joint source that follows the commands (the integrated arm) is never
-    refused."""
+def test_frozen_joint_states_stop_the_arm_within_150_ms(setup):
+    """/joint_states frozen at q0 (the same reading again and again) while the torso is
+    displaced 5 cm (the issue's case: a constant 0.68 rad/s for 5 s; then zero after 560 ms):
+    the loop says JOINTS_NOT_ANSWERING, named a joint fault, and the zero comes within 150 ms
+    of the torso's first motion, the commands never growing past 0.35 rad/s (four periods at
+    5 rad/s²) meanwhile; from then on it only brakes."""
     clock = FakeClock()
     events = stream(0.0, 1.5) + stream(1.5, 5.0, lambda t: 0.05)
     frozen = setup.q0.copy()
@@ -528,13 +528,36 @@ def test_joints_that_do_not_follow_the_commands_stop_the_arm(setup):
     statuses = [c.status for c in sink.commands]
     assert "HOMED" in statuses and "JOINTS_NOT_ANSWERING" in statuses
     first = statuses.index("JOINTS_NOT_ANSWERING")
-    moving = [k for k, s in enumerate(statuses)
-              if s == "OK" and np.max(np.abs(sink.commands[k].qdot)) > 0.1]  # fmt: skip
-    # the window that sees it ends at most two windows after the arm was asked to move
-    assert moving and sink.times[first] - sink.times[moving[0]] <= 2 * 0.3 + 2 * PERIOD
+    zero = next(k for k in range(first, len(statuses)) if sink.commands[k].is_zero)
+    assert sink.times[zero] - 1.5 <= 0.150  # from the torso's first motion
+    assert max(float(np.max(np.abs(c.qdot))) for c in sink.commands) <= 0.35
     speeds = [float(np.max(np.abs(c.qdot))) for c in sink.commands[first:]]
     assert all(b <= a + 1e-12 for a, b in itertools.pairwise(speeds))  # braking
     assert speeds[-1] == 0.0 and loop.summary.joint_faults == 1
+    assert any(m.startswith("joint fault: joint") and "frozen joint state" in m
+               for m in loop.summary.messages)  # fmt: skip
+    assert not any("no valid torso sample" in m for m in loop.summary.messages)
+
+
+def test_joints_that_do_not_follow_the_commands_stop_the_arm(setup):
+    """Readings that change (encoder noise, 0.1 µrad) but do not follow the commands — a
+    driver not listening: within two 0.3 s response windows the loop says
+    JOINTS_NOT_ANSWERING and only brakes to zero. A joint source that follows the commands
+    (the integrated arm) is never refused."""
+    clock = FakeClock()
+    events = stream(0.0, 1.5) + stream(1.5, 5.0, lambda t: 0.05)
+    rng = np.random.default_rng(0)
+    loop, sink = make_loop(setup, events, clock,
+                           joints=lambda: setup.q0 + 1e-7 * rng.standard_normal(6))  # fmt: skip
+    loop.run(duration=5.0)
+    statuses = [c.status for c in sink.commands]
+    assert "HOMED" in statuses and "JOINTS_NOT_ANSWERING" in statuses
+    first = statuses.index("JOINTS_NOT_ANSWERING")
+    assert sink.times[first] - 1.5 <= 2 * 0.3 + 2 * PERIOD  # from the torso's first motion
+    assert "did not follow the commands" in sink.commands[first].reason
+    speeds = [float(np.max(np.abs(c.qdot))) for c in sink.commands[first:]]
+    assert all(b <= a + 1e-12 for a, b in itertools.pairwise(speeds))  # braking
+    assert speeds[-1] == 0.0 and loop.summary.joint_faults >= 1
     # the same motion with joints that answer: never stopped for them
     clock = FakeClock()
     loop2, sink2 = make_loop(setup, stream(0.0, 1.5) + stream(1.5, 5.0, lambda t: 0.05), clock)
@@ -641,3 +664,60 @@ def test_a_series_keeps_constant_memory_and_the_rms_of_every_value():
     empty = Series()
     assert not empty and math.isnan(empty.rms) and math.isnan(empty.last)
     assert empty.newest().size == 0
+
+
+def _peak(sink, t0: float, t1: float) -> float:
+    return max((float(np.max(np.abs(c.qdot))) for c, t in zip(sink.commands, sink.times,
+                strict=True) if t0 <= t < t1), default=0.0)  # fmt: skip
+
+
+def _sway(t: float) -> float:
+    return 0.05 * math.sin(2 * math.pi * 0.5 * max(t - 1.5, 0.0))
+
+
+def test_the_rejoin_after_a_gap_keeps_the_speed_before_it(setup):
+    """A 5 cm, 0.5 Hz sway with no samples for 1 s (shorter than the re-home time): the EE has
+    to rejoin the home the torso left meanwhile — at no more than 1.2× the peak speed of the
+    second before the gap (the issue: 0.90 rad/s after, 0.37 before), and without re-homing."""
+    clock = FakeClock()
+    events = stream(0.0, 4.0, _sway) + stream(5.0, 8.0, _sway)
+    loop, sink = make_loop(setup, events, clock)
+    loop.run(duration=8.0)
+    before, after = _peak(sink, 3.0, 4.0), _peak(sink, 5.0, 6.0)
+    assert before > 0.2 and after <= 1.2 * before
+    assert loop.summary.homings == 1
+    # ... and the EE did rejoin: compensating commands again, the last second's error small
+    assert any(c.status == "OK" for c, t in zip(sink.commands, sink.times, strict=True)
+               if t > 7.0)  # fmt: skip
+    assert loop.summary.ee_errors.last < 0.005
+
+
+def _quality(setup, q) -> tuple[float, float]:
+    lim = setup.arm.limits
+    margin = float(np.min(np.minimum(q - lim.lower, lim.upper - q)))
+    return margin, float(np.linalg.svd(setup.arm.jacobian(q)[:3], compute_uv=False)[-1])
+
+
+def test_a_rehome_from_a_poor_posture_returns_to_the_working_one_first(setup):
+    """The wearer steps 20 cm back (the arm, compensating, ends with σ_min 0.05 against the
+    working posture's 0.17), the input is lost 2.5 s, the wearer stands still: the loop returns
+    the arm to the working posture (RETURNING, at most 0.3 rad/s) and re-homes there — joint
+    margin and σ_min within 80 % of the first homing's (computed here from the limits and the
+    Jacobian) — and the sway after drives no joint past 1.0 rad/s (the issue: 1.6)."""
+    def walk(t: float) -> float:
+        s = min(max(t - 1.5, 0.0) / 1.5, 1.0)
+        return -0.2 * (3 * s**2 - 2 * s**3) + 0.05 * math.sin(2 * math.pi * 0.5 * max(t - 16, 0))
+
+    clock = FakeClock()
+    events = stream(0.0, 3.5, walk) + stream(6.0, 19.0, walk)
+    loop, sink = make_loop(setup, events, clock)
+    loop.run(duration=19.0)
+    homed = [k for k, c in enumerate(sink.commands) if c.status == "HOMED"]
+    returning = [c for c in sink.commands if c.status == "RETURNING"]
+    assert len(homed) == 2 and returning and loop.summary.returns == 1
+    assert max(float(np.max(np.abs(c.qdot))) for c in returning) <= 0.3 + 1e-12
+    m0, s0 = _quality(setup, sink.commands[homed[0]].q)
+    m1, s1 = _quality(setup, sink.commands[homed[1]].q)
+    assert m1 >= 0.8 * m0 and s1 >= 0.8 * s0
+    assert _peak(sink, sink.times[homed[1]], 19.0) <= 1.0
+    assert any("returning to it" in m for m in loop.summary.messages)

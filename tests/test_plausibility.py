@@ -116,7 +116,7 @@ def test_envelope_counts_in_arrival_time(setup):
     c = homed(setup)
     c.step(TorsoSample(DT, HOME.copy(), ID.copy()), setup.q0, arrival=DT)
     out = c.step(TorsoSample(10.0, HOME + [1.0, 0, 0], ID.copy()), setup.q0, arrival=2 * DT)
-    assert np.all(out == 0) and c.status & StepStatus.REJECTED_JUMP
+    assert np.all(out == 0) and c.status & (StepStatus.REJECTED_JUMP | StepStatus.INVALID_INPUT)
     # the same leap without an arrival time: the time stamp is all there is, capped by the
     # horizon (3 m/s × 0.1 s = 0.3 m): still rejected
     c = homed(setup)
@@ -191,3 +191,24 @@ def test_a_velocity_channel_that_agrees_is_followed_with_noise_and_lag(setup):
         samples.append((p, ID.copy(), v + rng.normal(0, 0.01, 3)))
     _, sts = run_v(c, setup, samples)
     assert not any(s.halted for s in sts)
+
+
+def test_time_stamp_faults_are_refused_and_named(setup):
+    """A stamp that advanced more than max_clock_step (0.25 s) beyond its arrival's advance
+    (the sender's clock stepped), the same stamp twice and a stamp going back: each refused
+    (a zero command, INVALID_INPUT) and named; a stamp 0.2 s ahead (a late burst) passes."""
+    from sracomp.compensation.supervision import rejection_reason
+
+    cases = [(10.0, "the sender's clock stepped"), (0.3, "the sender's clock stepped"),
+             (DT, "the same time stamp"), (DT / 2, "before the last accepted one")]  # fmt: skip
+    for t, words in cases:
+        c = homed(setup)
+        c.step(TorsoSample(DT, HOME.copy(), ID.copy()), setup.q0, arrival=DT)
+        sample = TorsoSample(t, HOME.copy(), ID.copy())
+        out = c.step(sample, setup.q0, arrival=2 * DT)
+        assert np.all(out == 0) and c.status & StepStatus.INVALID_INPUT, t
+        assert words in rejection_reason(c, sample, 2 * DT), t
+    c = homed(setup)
+    c.step(TorsoSample(DT, HOME.copy(), ID.copy()), setup.q0, arrival=DT)
+    c.step(TorsoSample(DT + 0.2, HOME.copy(), ID.copy()), setup.q0, arrival=2 * DT)
+    assert not c.status.halted

@@ -30,7 +30,7 @@ from sracomp.app.sinks import CommandSink, sink_error
 from sracomp.app.summary import LiveSummary
 from sracomp.compensation.command import JointCommand
 from sracomp.compensation.controller import INPUT_TIMEOUT, CompensationController, StepStatus
-from sracomp.compensation.supervision import LoopState, Supervisor
+from sracomp.compensation.supervision import LoopState, Supervisor, rejection_reason
 from sracomp.config import option
 from sracomp.errors import ConfigError, SracompError
 from sracomp.kinematics.reach import ReachShell, ee_targets_in_base
@@ -42,6 +42,10 @@ from sracomp.spatial import FloatArray
 STUCK_SAMPLES = 30
 #: Longest the final controlled stop may take before the zero command (s).
 MAX_STOP_TIME = 1.0
+#: A sender whose time stamps run faster or slower than this against the arrivals (over a
+#: still window) is refused at homing: its clock is off, and every velocity, prediction and
+#: homing wait computed from its stamps would be off by as much.
+CLOCK_RATIO = 1.25
 #: Keepalive periods without a command after which the loop sends the command in force again
 #: (status ``REPEATED``) while it waits for a late sample: the driver hears from the loop at
 #: least every two periods, and a driver's own command timeout never fires while it runs.
@@ -165,6 +169,9 @@ class LiveLoop:
         self._home_p: FloatArray | None = None
         self._q_home: FloatArray | None = None
         self._last_status = -math.inf
+        self._last_hold: tuple[str, str] | None = None  # the last command's, if a hold
+        self._return_said = False
+        self._last_rejection = ""
 
     @property
     def state(self) -> LoopState:
@@ -199,6 +206,7 @@ class LiveLoop:
                 raise sink_error(sink, exc) from None
         self.summary.commands += 1
         self._last_emit_at = now
+        self._last_hold = (status, reason) if hold else None
         if cmd.is_zero:
             self.summary.zero_commands += 1
         if hold or cmd.is_zero:
@@ -231,14 +239,14 @@ class LiveLoop:
             self._hold_keepalive(t, LoopState.JOINTS_NOT_ANSWERING, "the joints do not follow the "
                                  "commands: holding", now)  # fmt: skip
             return False
-        bad = self.response.check(now, q_meas, self.arm.command)
+        read_at = self._joints_at() if self._joints_at is not None else None
+        bad = self.response.check(now, q_meas, self.arm.command, read_at)
         if bad is None:
             return True
         self.summary.joint_faults += 1
         self._frozen_q = np.array(q_meas, dtype=np.float64)
         reason = (
-            f"joint {self.controller.arm.joint_names[bad]} did not follow the commands over "
-            f"{self.response.window:g} s (a frozen joint state, or a driver not listening): "
+            f"joint fault: joint {self.controller.arm.joint_names[bad]} {self.response.why}: "
             "stopping until the readings move"
         )
         self._hold(t, LoopState.JOINTS_NOT_ANSWERING, reason, now)
@@ -270,13 +278,14 @@ class LiveLoop:
         if take is None:
             return sample
         for _ in range(self.config.max_batch):
+            arrival = self.source.last_arrival  # ``sample``'s, before take() moves it on
             newer = take()
             if newer is None:
                 break
             self.summary.samples += 1
             if self.state == LoopState.WAITING_STILL:
                 if sample.is_valid():
-                    self.still.add(sample)
+                    self.still.add(sample, arrival if math.isfinite(arrival) else self.clock())
             else:
                 self.summary.skipped += 1
             sample = newer
@@ -300,7 +309,11 @@ class LiveLoop:
             # the joints when the torso was where the sample says (its arrival)
             self._on_sample(sample, self.arm.q_at(arrival), arrival)
         if q_meas is None:
-            self._hold(sample.t, LoopState.WAITING_JOINTS, "no joint state received yet", now)
+            if sample.is_valid() and self.state == LoopState.RUNNING:
+                self.watchdog.feed(now)  # the hold is the joints', not the torso's
+                self.supervisor.fault(now)  # and the rejoin after it is capped
+            self._hold(sample.t, LoopState.WAITING_JOINTS, "joint fault: no joint state "
+                       "received yet, or the last is too old", now)  # fmt: skip
             return
         restarts = self._restarts()
         if restarts != self._restart_count:
@@ -315,6 +328,8 @@ class LiveLoop:
             and self._q_read is not None
             and not self._joints_answer(sample.t, self._q_read, now)
         ):
+            if sample.is_valid():  # the torso input is fine: the hold is the joints'
+                self.watchdog.feed(now)
             return
         self._running_sample(sample, q_meas, arrival, now)
 
@@ -325,7 +340,12 @@ class LiveLoop:
         zero ``HOMED`` command), else holds the arm and says why it waits."""
         if sample.is_valid():
             self.watchdog.feed(now)
-            if self.supervisor.still_enough(sample):
+            still = self.supervisor.still_enough(sample, arrival=arrival)
+            self._check_clock()
+            if (still or self.supervisor.returning) and self.supervisor.needs_return(q_meas):
+                self._return(sample.t, q_meas, now)
+                return
+            if still:
                 check_stream_rate(self.still.interval(), self.controller.config.dt)
                 self.supervisor.home(q_meas, arrival, last=sample)
                 self.summary.homings += 1
@@ -335,13 +355,11 @@ class LiveLoop:
                 self.summary.home_ee = self._home_ee.tolist()
                 self._home_p = sample.p.copy()
                 self._reach_warned = False
+                self._return_said = False
                 self._say(f"homed after {self.config.still_time:g} s standing still")
                 self._emit(sample.t, self._zero, LoopState.HOMED, "", now)
                 return
-        reason = (
-            f"waiting for the user to stand still ({self.still.still_for():.1f} of "
-            f"{self.config.still_time:g} s)"
-        )
+        reason = self._waiting_reason()
         if self.still.stuck >= STUCK_SAMPLES:
             reason = (
                 f"the torso samples' time stamps do not advance ({self.still.stuck} in a "
@@ -351,6 +369,49 @@ class LiveLoop:
             if self.still.stuck == STUCK_SAMPLES:
                 self._say(reason)
         self._hold(sample.t, LoopState.WAITING_STILL, reason, now)
+
+    def _waiting_reason(self) -> str:
+        """Why the loop waits: the still time so far, or how much the wearer moves."""
+        window = self.config.still_time
+        if self.still.still_for() >= window:  # a covered window, not still: say how far
+            dist, angle = self.still.motion()
+            return (
+                f"waiting for the user to stand still (moving: {1000 * dist:.0f} mm, "
+                f"{math.degrees(angle):.1f}° from the mean of the last {window:g} s; tolerance "
+                f"{1000 * self.config.still_tolerance:.0f} mm, "
+                f"{self.config.still_rotation_tolerance:g}°)"
+            )
+        return f"waiting for the user to stand still ({self.still.still_for():.1f} of {window:g} s)"
+
+    def _check_clock(self) -> None:
+        """Refuse a sender whose time stamps run off the arrivals by more than CLOCK_RATIO
+        over a still window's worth of arrivals (raises :class:`ConfigError`, one line)."""
+        ratio = self.still.clock_ratio()
+        if math.isnan(ratio) or 1.0 / CLOCK_RATIO <= ratio <= CLOCK_RATIO:
+            return
+        raise ConfigError(
+            f"the torso samples' time stamps run {ratio:.3g}x the loop's clock over "
+            f"{self.still.arrival_span():.2g} s of arrivals (allowed {1 / CLOCK_RATIO:g}-"
+            f"{CLOCK_RATIO:g}x): the sender's clock is off; refusing to home on it"
+        )
+
+    def _return(self, t: float, q: FloatArray, now: float) -> None:
+        """One command of the return to the working posture before a re-home (said once)."""
+        if not self._return_said:
+            self._return_said = True
+            margin, sigma = self.controller.posture_quality(q)
+            assert self.supervisor.work is not None
+            _, w_margin, w_sigma = self.supervisor.work
+            self.summary.returns += 1
+            self._say(
+                f"re-homing from a posture worse than the working one (joint margin "
+                f"{margin:.2f} rad, σ_min {sigma:.3f} m/rad; working {w_margin:.2f} rad, "
+                f"{w_sigma:.3f} m/rad): returning to it at "
+                f"{self.supervisor.recovery.return_speed:g} rad/s first"
+            )
+        qdot = self.supervisor.return_command(q)
+        self._emit(t, qdot, LoopState.RETURNING, "returning to the working posture before "
+                   "re-homing", now, hold=True)  # fmt: skip
 
     def _running_sample(
         self, sample: TorsoSample, q_meas: FloatArray, arrival: float, now: float
@@ -373,9 +434,13 @@ class LiveLoop:
             return
         if status.halted:
             self.summary.rejected += 1
-            reason = f"sample rejected ({status.name})"
+            reason = rejection_reason(self.controller, sample, arrival)
+            if reason != self._last_rejection:
+                self._last_rejection = reason
+                self._say(reason)
             self._emit(sample.t, qdot, status.name or LoopState.HALTED, reason, now, hold=True)
             return
+        self._last_rejection = ""
         self.watchdog.feed(now)
         self._check_reach(sample)
         if self._stale_announced:
@@ -439,6 +504,7 @@ class LiveLoop:
         if not self._stale_announced:
             self._stale_announced = True
             self._stale_zeroed = False
+            self.supervisor.fault(now)
             self.summary.stale_events += 1
             self._hold(t, LoopState.STALE_INPUT, reason, now)
             self._say(reason)
@@ -488,10 +554,15 @@ class LiveLoop:
                     f"(timeout {1000 * self.config.timeout:.0f} ms): holding the arm"
                 )
                 self._hold_stale(t, reason, now)
+            elif self._last_hold is not None:  # a stop in progress goes on, not repeated
+                self._hold_keepalive(t, *self._last_hold, now)
             elif now >= self._repeat_at() - 1e-9:
                 self._emit(t, self.arm.command, LoopState.REPEATED, "no new torso sample for "
                            f"{1000 * (now - self._last_emit_at):.0f} ms: the command in force "
                            "again", now)  # fmt: skip
+        elif self.supervisor.returning:
+            if now - self._last_hold_at >= self.config.keepalive - 1e-9:
+                self._return(t, self.arm.q, now)
         else:
             self._hold_keepalive(t, LoopState.WAITING_STILL, "waiting for torso samples", now)
 

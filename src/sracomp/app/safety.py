@@ -60,46 +60,102 @@ class Watchdog:
 
 @dataclass
 class JointResponse:
-    """Do the measured joints follow the commands? Over each ``window`` (s, the loop's clock):
-    the displacement the commands in force asked of each joint, ∫ q̇ dt (rad, signed), against
-    the displacement measured. A joint asked to move at least ``min_motion`` that moved less
-    than ``fraction`` of it, or the other way, does not answer: a frozen ``/joint_states``, a
-    driver that stopped listening, a joint in its brake. A real drive's tracking lag (tens of
-    ms) costs well under half of a 0.3 s window's motion."""
+    """Do the measured joints follow the commands? Two checks on the readings (the loop's
+    clock, s):
+
+    * **frozen**: new readings that repeat the same positions to the last bit for
+      ``frozen_time`` while the commands in force asked some joint to move ``frozen_motion``
+      meanwhile — a ``/joint_states`` publisher repeating a stale message, a driver whose
+      feedback stopped. A moving joint's encoder changes within one reading; 50 ms and 2 mrad
+      let a stop begin well inside 150 ms of the freeze.
+    * **not following**: over each ``window``, the displacement the commands asked of each
+      joint, ∫ q̇ dt (rad, signed), against the displacement measured. A joint asked to move at
+      least ``min_motion`` that moved less than ``fraction`` of it, or the other way, does not
+      answer: a driver that stopped listening, a joint in its brake. A real drive's tracking
+      lag (tens of ms) costs well under half of a 0.3 s window's motion.
+
+    ``read_at`` (:meth:`check`): when the reading arrived; with it, only readings that are new
+    count for the frozen check (a joint-state stream slower than the torso's repeats none)."""
 
     window: float = 0.3
     min_motion: float = 0.03
     fraction: float = 0.3
+    frozen_time: float = 0.05
+    frozen_motion: float = 0.002
     _t0: float | None = None
     _t: float = 0.0
     _q0: np.ndarray | None = None
     _asked: np.ndarray | None = None
     _qdot: np.ndarray | None = None
+    _same_q: np.ndarray | None = None  # the readings that repeat, since _same_t
+    _same_t: float = 0.0
+    _same_asked: np.ndarray | None = None  # |∫ q̇ dt| asked since the readings last changed
+    _read_at: float | None = None
+    _same_reads: int = 0
+    #: Why the last joint reported did not answer (words).
+    why: str = ""
 
     def reset(self) -> None:
         """Start over (homing, a stop)."""
         self._t0 = None
+        self._same_q = None
 
-    def check(self, now: float, q: np.ndarray, qdot: np.ndarray) -> int | None:
-        """Feed the joints measured at ``now`` and the command in force from now on; the index
-        of a joint that did not answer over the window just ended, or None."""
+    def _frozen(self, now: float, q: np.ndarray, read_at: float | None, dt: float) -> int | None:
+        new = read_at is None or read_at != self._read_at
+        self._read_at = read_at
+        if self._same_q is None or np.any(q != self._same_q):
+            self._same_q, self._same_t, self._same_reads = q.copy(), now, 0
+            self._same_asked = np.zeros_like(q)
+            return None
+        assert self._same_asked is not None and self._qdot is not None
+        self._same_asked += np.abs(self._qdot) * dt
+        self._same_reads += new
+        if self._same_reads < 2 or now - self._same_t < self.frozen_time - 1e-9:
+            return None
+        k = int(np.argmax(self._same_asked))
+        return k if self._same_asked[k] >= self.frozen_motion else None
+
+    def check(
+        self, now: float, q: np.ndarray, qdot: np.ndarray, read_at: float | None = None
+    ) -> int | None:
+        """Feed the joints measured at ``now`` (arrived at ``read_at``, if known) and the
+        command in force from now on; the index of a joint that did not answer, or None."""
+        q = np.asarray(q, dtype=np.float64)
         if self._t0 is None:
-            self._t0, self._t, self._q0 = now, now, np.array(q, dtype=np.float64)
+            self._t0, self._t, self._q0 = now, now, q.copy()
             self._asked = np.zeros_like(self._q0)
             self._qdot = np.array(qdot, dtype=np.float64)
+            self._same_q = None
+            self._frozen(now, q, read_at, 0.0)
             return None
-        self._asked += self._qdot * max(now - self._t, 0.0)
+        dt = max(now - self._t, 0.0)
+        frozen = self._frozen(now, q, read_at, dt)
+        self._asked += self._qdot * dt
         self._t = now
         self._qdot = np.array(qdot, dtype=np.float64)
+        if frozen is not None:
+            self.why = (
+                f"repeated the same reading for {1000 * (now - self._same_t):.0f} ms while the "
+                f"commands asked it to move {1000 * self._same_asked[frozen]:.1f} mrad (a frozen "
+                "joint state)"
+            )
+            return frozen
         if now - self._t0 < self.window:
             return None
-        moved = np.asarray(q, dtype=np.float64) - self._q0
+        moved = q - self._q0
         asked = self._asked
         big = np.abs(asked) >= self.min_motion
         answered = moved * np.sign(asked) >= self.fraction * np.abs(asked)
-        self._t0, self._q0, self._asked = now, np.array(q, dtype=np.float64), np.zeros_like(asked)
+        self._t0, self._q0, self._asked = now, q.copy(), np.zeros_like(asked)
         bad = np.flatnonzero(big & ~answered)
-        return int(bad[0]) if len(bad) else None
+        if not len(bad):
+            return None
+        self.why = (
+            f"did not follow the commands over {self.window:g} s (moved "
+            f"{1000 * moved[bad[0]]:.0f} of {1000 * asked[bad[0]]:.0f} mrad: a driver not "
+            "listening, a joint in its brake)"
+        )
+        return int(bad[0])
 
 
 #: A stream may run at most this much faster than the controller's rate: each command changes

@@ -69,6 +69,7 @@ class LiveSummary:
     rejected: int = 0
     rehomes_required: int = 0  # rejection runs that lasted the plausibility horizon
     joint_faults: int = 0  # measured joints that did not follow the commands (stopped)
+    returns: int = 0  # returns to the working posture before a re-home
     stale_samples: int = 0  # samples that arrived older than the timeout (not followed)
     skipped: int = 0  # queued samples passed over for a newer one while running
     out_of_reach: int = 0  # running samples whose torso pose puts the home EE out of reach

@@ -4,7 +4,7 @@ presets, methods, condition sets, options)."""
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -16,8 +16,7 @@ from sracomp.cli.runs import stderr_console
 from sracomp.errors import SracompError
 
 if TYPE_CHECKING:
-
-    pass
+    from rich.table import Table
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -90,6 +89,7 @@ def cmd_info(args: argparse.Namespace) -> int:
         q = tuple(float(x) for x in np.round(matrix_to_quat(m.r_hb), 6))
         t.add_row(side, format_value(tuple(float(x) for x in m.p_hb)), rows, format_value(q))
     console.print(t)
+    console.print(stop_table(table))
     t = table("presets (--preset)", ("name", "motion"))
     for p in PRESETS.values():
         t.add_row(p.name, p.description)
@@ -122,6 +122,35 @@ def cmd_info(args: argparse.Namespace) -> int:
             t.add_row(*row)
         console.print(t)
     return 0
+
+
+#: Joint speeds (rad/s) the stop-time table is given for (and each arm's top speed).
+STOP_SPEEDS = (0.1, 0.33, 0.5, 1.0)
+
+
+def stop_table(table: Callable[[str, Sequence[str]], Table]) -> Table:
+    """How long each built-in arm takes to stop (``sracomp.compensation.limits.zero_after``):
+    from the last valid sample to the zero command, at the live defaults (60 Hz, 100 ms
+    timeout), braking at the arm's slowest joint's acceleration limit."""
+    from sracomp.app.loop import LiveConfig
+    from sracomp.compensation.limits import zero_after
+    from sracomp.kinematics.arm import BUILTIN_ARMS, ArmModel
+
+    live, dt = LiveConfig(), 1.0 / 60.0
+    t = table(
+        "stop times (live, 60 Hz, --timeout 100 ms): the zero command this long after the last "
+        "valid sample, braking at the acceleration limit — max(timeout, timeout/2 + (⌈v/(a·Δt)⌉ "
+        "− 1)·Δt), plus up to one period of the loop's scheduling; a refused sample or the "
+        "loop's own stop brakes from at once, ⌈v/(a·Δt)⌉ periods",
+        ("arm", "a (rad/s²)", *(f"{v:g} rad/s" for v in STOP_SPEEDS), "at its top speed"),
+    )
+    for name in BUILTIN_ARMS:
+        limits = ArmModel.builtin(name).limits
+        a, top = float(np.min(limits.acceleration)), float(np.max(limits.velocity))
+        times = [zero_after(v, a, dt, live.timeout) for v in (*STOP_SPEEDS, top)]
+        t.add_row(name, f"{a:g}", *(f"{1000 * x:.0f} ms" for x in times[:-1]),
+                  f"{1000 * times[-1]:.0f} ms ({top:g} rad/s)")  # fmt: skip
+    return t
 
 
 def add_bench(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]

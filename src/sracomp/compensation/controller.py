@@ -25,7 +25,7 @@ from sracomp.compensation import step as kernels
 from sracomp.compensation.codes import REFUSED_INPUT, SOLVERS, StepStatus
 from sracomp.compensation.estimation import estimator_reset
 from sracomp.compensation.frames import HomeFrame, set_geometry, set_home
-from sracomp.compensation.limits import stop_periods
+from sracomp.compensation.limits import joint_margin, stop_periods, watchdog_stop_start
 from sracomp.compensation.options import INPUT_TIMEOUT, ControllerConfig, Gain
 from sracomp.compensation.solvers import rjm_rows
 from sracomp.errors import TrajectoryError
@@ -57,6 +57,12 @@ def make_solver(config: ControllerConfig, arm: ArmModel, limits: JointLimits) ->
             config.pink_solver,
         )
     return None
+
+
+#: Gain of the return's joint-space law θ̇ = k_r (θ* − θ) (1/s, :meth:`CompensationController.
+#: move_toward`): at 0.3 rad/s it slows within 0.15 rad of the working posture, decelerating
+#: at k_r·θ̇ = 0.6 rad/s² at most.
+RETURN_GAIN = 2.0
 
 
 class CompensationController:
@@ -269,6 +275,57 @@ class CompensationController:
         kernels.halt_entry(self._kernel_args[0], self._kernel_args[2], self._lim, self._cmd)
         return self._cmd
 
+    def cap_speed(self, cap: float | None) -> None:
+        """Cap every joint's speed at ``cap`` (rad/s) on top of its own limit (None: the arm's
+        own limits again): the rejoin after a fault (:class:`~sracomp.compensation.recovery.
+        Recovery`). The clamp (step 1 of :mod:`~sracomp.compensation.limits`) applies it."""
+        v = self.limits.velocity
+        self._lim[2] = v if cap is None else np.minimum(v, max(float(cap), 0.0))
+
+    @property
+    def last_accepted(self) -> tuple[float, float]:
+        """The last accepted sample's time stamp and arrival (s): what the step judges the
+        next sample's against."""
+        cs = self._state[0]
+        return float(cs.t_last), float(cs.a_last)
+
+    @property
+    def command_in_force(self) -> FloatArray:
+        """The last command sent (rad/s): what the acceleration bound and a stop start from."""
+        return self._state[0].prev
+
+    @property
+    def speed_limits(self) -> FloatArray:
+        """The joint speed limits in force (rad/s): the arm's own, or capped."""
+        return self._lim[2]
+
+    def posture_quality(self, q: FloatArray) -> tuple[float, float]:
+        """The smallest joint margin (rad, to the limits in force) and σ_min(J_v) (m/rad) of
+        the arm at ``q`` — what :func:`~sracomp.compensation.recovery.posture_worse` compares
+        with the working posture's."""
+        q = np.asarray(q, dtype=np.float64)
+        margin = joint_margin(q, self.limits.lower, self.limits.upper)
+        sigma = float(np.linalg.svd(self.arm.jacobian(q)[:3], compute_uv=False)[-1])
+        return margin, sigma
+
+    def move_toward(self, q: FloatArray, target: FloatArray, speed: float) -> FloatArray:
+        """One period of a slow joint move from ``q`` to ``target`` (rad): θ̇ = clip(k_r (θ* −
+        θ), ±min(speed, θ̇_max)) with k_r = RETURN_GAIN (1/s), kept within θ̇_prev ± aΔt of
+        the command in force and within the position limits; it becomes the command in force
+        (a stop from it brakes as from any command). The return to the working posture before
+        a re-home (:mod:`~sracomp.compensation.recovery`). Returns an internal buffer."""
+        dt, prev = self.config.dt, self._state[0].prev
+        cap = np.minimum(self._lim[2], speed)
+        v = np.clip(RETURN_GAIN * (np.asarray(target) - np.asarray(q)), -cap, cap)
+        step = np.where(np.isfinite(self._lim[3]), self._lim[3] * dt, np.inf)
+        v = np.clip(v, prev - step, prev + step)
+        v = np.clip(v, (self.limits.lower - q) / dt, (self.limits.upper - q) / dt)
+        if not np.all(np.isfinite(v)):
+            return self.brake()
+        prev[:] = v
+        self._cmd[:] = v
+        return self._cmd
+
     def brake_after(self, timeout: float) -> float:
         """How long (s) after the last valid sample a watchdog with ``timeout`` (s) starts the
         controlled stop so that its zero command comes by the timeout: ``timeout − (n − 1) Δt``
@@ -277,8 +334,7 @@ class CompensationController:
         timeout — a late sample or two must not stop the arm. From a speed needing more than
         that (v > a·(timeout/2 + Δt)), the zero comes ``(n − 1) Δt`` after half the timeout."""
         dt = self.config.dt
-        n = stop_periods(self._lim, self._state[0].prev, dt)
-        return max(timeout - max(n - 1, 0) * dt, 0.5 * timeout)
+        return watchdog_stop_start(stop_periods(self._lim, self._state[0].prev, dt), dt, timeout)
 
     def kernel_args(
         self, sample: TorsoSample, q: FloatArray, arrival: float | None = None

@@ -106,6 +106,29 @@ def stop_periods(lim: np.ndarray, prev: np.ndarray, dt: float) -> int:
     return n
 
 
+def joint_margin(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    """The smallest distance of any joint from either of its limits (rad)."""
+    return float(np.min(np.minimum(q - lower, upper - q)))
+
+
+def watchdog_stop_start(n: int, dt: float, timeout: float) -> float:
+    """When (s after the last valid sample) a watchdog with ``timeout`` (s) begins the
+    controlled stop of ``n`` braking periods ``dt`` (s) so that its zero comes by the timeout:
+    ``timeout − (n − 1) Δt``, never before half the timeout (a late sample or two must not
+    stop the arm)."""
+    return max(timeout - max(n - 1, 0) * dt, 0.5 * timeout)
+
+
+def zero_after(speed: float, accel: float, dt: float, timeout: float) -> float:
+    """When (s after the last valid sample) the watchdog's zero command comes for a joint at
+    ``speed`` (rad/s) braking at ``accel`` (rad/s²), one command per ``dt`` (s):
+    ``max(timeout, timeout/2 + (n − 1) Δt)`` with ``n = ⌈v / (a Δt)⌉`` — the stop time the
+    docs and ``sracomp info`` state (the loop's own scheduling adds up to one period)."""
+    lim = np.array([[0.0], [0.0], [np.inf], [accel]])
+    n = stop_periods(lim, np.array([speed]), dt)
+    return watchdog_stop_start(n, dt, timeout) + max(n - 1, 0) * dt
+
+
 @njit
 def clamp(mode, lim, q, qdot, lo_pv, hi_pv, lo, hi, activation, out):
     """The limited command ``H θ̇`` into ``out`` (steps 1–3 above; ``mode`` 1 is the paper's

@@ -188,6 +188,11 @@ class ControllerConfig:
         0.1, "s", "envelope's longest time span; a rejection run this long requires re-homing",
         low=0.0, above=True, kernel="horizon",
     )  # fmt: skip
+    max_clock_step: float = option(
+        0.25, "s", "a sample whose time stamp advanced this much more than its arrival did is "
+        "refused (the sender's clock stepped), > 0",
+        low=0.0, above=True, kernel="clock_step",
+    )  # fmt: skip
     singularity_threshold: float = option(
         0.02, "m/rad", "report NEAR_SINGULARITY below this smallest position singular value",
         low=0.0, kernel="singular",

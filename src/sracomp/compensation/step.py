@@ -269,7 +269,9 @@ def gate_and_estimate(pr, g, cs, st, lim, t, a, p, qh, v, has_v, w, has_w, q, wk
     Returns 0, INVALID_INPUT, REJECTED_JUMP (see :func:`_plausible`), with REHOME_REQUIRED
     once latched: a non-finite or malformed sample or joint vector, a joint reading more than
     JOINT_TOLERANCE outside its limits (``lim`` rows: lower, upper, …), a quaternion norm off
-    by > 1 %, a time stamp or arrival that does not advance, a sample outside the
+    by > 1 %, a time stamp or arrival that does not advance, a time stamp that advanced more
+    than ``clock_step`` beyond its arrival's advance (the sender's clock stepped), a sample
+    outside the
     plausibility envelope or whose velocity channel contradicts its poses, or one the estimator
     refuses."""
     if cs.need_home == 1.0:
@@ -294,6 +296,8 @@ def gate_and_estimate(pr, g, cs, st, lim, t, a, p, qh, v, has_v, w, has_w, q, wk
     if not ok:
         return INVALID_INPUT
     if not (t - cs.t_last > 0.0 and a - cs.a_last > 0.0):
+        return INVALID_INPUT
+    if t - cs.t_last > a - cs.a_last + pr.clock_step:  # the sender's clock stepped ahead
         return INVALID_INPUT
     bits = _plausible(pr, cs, t, a, p, qh, v, has_v, w, has_w, wk)
     if bits != 0:

@@ -33,6 +33,9 @@ from sracomp.spatial import (
 #: window by ±5°.
 STILL_TOLERANCE = 0.01
 STILL_ROTATION_TOLERANCE = math.radians(2.0)
+#: The window keeps at most this many windows of arrivals (a sender's clock running slow
+#: would otherwise keep every sample; :meth:`StillnessDetector.clock_ratio` names it).
+MAX_SPAN = 4.0
 #: Offline (simulation, replays): how long the torso must have been still to home (s).
 HOME_WINDOW = 0.5
 
@@ -60,24 +63,40 @@ class StillnessDetector:
         self.tolerance = float(tolerance)
         self.rotation_tolerance = float(rotation_tolerance)
         self._samples: deque[TorsoSample] = deque()
+        self._arrivals: deque[float] = deque()  # s, the loop's clock (the stamps offline)
         #: Consecutive samples whose time stamp did not advance (a stuck or backwards clock).
         self.stuck = 0
 
     def reset(self) -> None:
         """Forget every sample."""
         self._samples.clear()
+        self._arrivals.clear()
         self.stuck = 0
 
-    def add(self, sample: TorsoSample) -> bool:
-        """Add a (valid) sample; True if the user has now stood still for the whole window."""
+    def add(self, sample: TorsoSample, arrival: float | None = None) -> bool:
+        """Add a (valid) sample that arrived at ``arrival`` (s, the loop's clock; default its
+        stamp); True if the user has now stood still for the whole window — in stamp time
+        *and* in arrival time, so a sender's clock that runs fast cannot shorten the wait
+        (the window holds at most MAX_SPAN windows of arrivals: a slow clock's)."""
+        a = sample.t if arrival is None else float(arrival)
+        if self._samples and sample.t == self._samples[-1].t:
+            self.stuck += 1  # the same stamp again: not a new instant, left out
+            return self.is_still()
         if self._samples and not sample.t > self._samples[-1].t:
             self._samples.clear()  # time went backwards: the source restarted
+            self._arrivals.clear()
             self.stuck += 1
         else:
             self.stuck = 0
         self._samples.append(sample)
-        while len(self._samples) > 1 and sample.t - self._samples[1].t >= self.window:
-            self._samples.popleft()
+        self._arrivals.append(a)
+        s, arr = self._samples, self._arrivals
+        while len(s) > 1 and (
+            (sample.t - s[1].t >= self.window and a - arr[1] >= self.window)
+            or a - arr[1] >= MAX_SPAN * self.window
+        ):
+            s.popleft()
+            arr.popleft()
         return self.is_still()
 
     def motion(self) -> tuple[float, float]:
@@ -94,14 +113,30 @@ class StillnessDetector:
 
     def is_still(self) -> bool:
         """Window covered and every sample within both tolerances of the window's mean."""
-        if len(self._samples) < 2 or self._samples[-1].t - self._samples[0].t < self.window:
+        if len(self._samples) < 2 or self.still_for() < self.window:
             return False
         dist, angle = self.motion()
         return dist <= self.tolerance and angle <= self.rotation_tolerance
 
     def still_for(self) -> float:
-        """How long the samples in hand span (s), a progress hint while waiting."""
-        return self._samples[-1].t - self._samples[0].t if len(self._samples) > 1 else 0.0
+        """How long the samples in hand span (s; the shorter of stamp and arrival time), a
+        progress hint while waiting."""
+        if len(self._samples) < 2:
+            return 0.0
+        stamps = self._samples[-1].t - self._samples[0].t
+        return min(stamps, self._arrivals[-1] - self._arrivals[0])
+
+    def arrival_span(self) -> float:
+        """How long the window's arrivals span (s)."""
+        return self._arrivals[-1] - self._arrivals[0] if len(self._arrivals) > 1 else 0.0
+
+    def clock_ratio(self) -> float:
+        """The window's stamp span over its arrival span: how fast the sender's clock runs
+        against the loop's (1 for a true clock); nan until the arrivals span half a window."""
+        if len(self._samples) < 2 or self._arrivals[-1] - self._arrivals[0] < 0.5 * self.window:
+            return math.nan
+        stamps = self._samples[-1].t - self._samples[0].t
+        return stamps / (self._arrivals[-1] - self._arrivals[0])
 
     def interval(self) -> float:
         """The median time between the window's consecutive samples (s, their stamps: the

@@ -112,11 +112,13 @@ def sense(
     return samples, arrivals, sensor.arrival_times(trajectory.duration), period
 
 
-def _hold_until(plant: Plant, controller: CompensationController, cmd: FloatArray,
+def _hold_until(plant: Plant, sup: Supervisor, cmd: FloatArray,
                 arrival: float, t_next: float, timeout: float | None) -> None:  # fmt: skip
     """Hold ``cmd`` from ``arrival`` until the next sample arrives (``t_next``, s) — with the
     live watchdog (``timeout`` s; None before homing: nothing to stop) at most until its
-    controlled stop begins, then that stop one period at a time until the next sample."""
+    controlled stop begins, then that stop one period at a time until the next sample (a
+    fault: the rejoin after it is capped, :meth:`Supervisor.fault`)."""
+    controller = sup.controller
     if timeout is None or t_next == math.inf:
         plant.hold(cmd, t_next)
         return
@@ -125,6 +127,8 @@ def _hold_until(plant: Plant, controller: CompensationController, cmd: FloatArra
         plant.hold(cmd, t_next)
         return
     plant.hold(cmd, t_out)
+    if sup.running:
+        sup.fault(t_out)
     t, period = t_out, controller.config.dt
     while t < t_next:  # the watchdog: a controlled stop until the next sample
         plant.hold(np.array(controller.brake()), min(t + period, t_next))
@@ -161,8 +165,11 @@ def control_loop(
     :func:`~sracomp.motion.stillness.homing_plan`). A sample refused for the plausibility
     horizon (``REHOME_REQUIRED``) sends the loop back to waiting, as live: the arm brakes, and
     homes again once the user stands still (never forced; every error is still measured from
-    the first homing's EE pose). ``true_mount``: the plant's mount when it differs from the
-    controller's (for the held-pose diagnostic).
+    the first homing's EE pose) — from the working posture: an arm whose posture is worse
+    first returns there slowly (:meth:`Supervisor.needs_return`). After a refused sample or
+    the watchdog's stop the rejoin is capped at the speed before it
+    (:class:`~sracomp.compensation.recovery.Recovery`). ``true_mount``: the plant's mount
+    when it differs from the controller's (for the held-pose diagnostic).
     """
     k_total = len(samples)
     n = controller.n
@@ -180,7 +187,10 @@ def control_loop(
             # before the first homing the arm is at rest; waiting to re-home, it brakes
             cmd = np.array(controller.brake()) if homed else zero
             forced = not homed and home_at is not None and arrival >= home_at - 1e-9
-            if sup.still_enough(sample, forced):
+            still = sup.still_enough(sample, forced)
+            if (still or sup.returning) and sup.needs_return(plant.measured_q()):
+                cmd = np.array(sup.return_command(plant.measured_q()))
+            elif still:
                 sup.home(plant.measured_q(), arrival, last=sample)
                 if not homed:  # the one reference every error is measured from
                     homed, t_home = True, arrival
@@ -191,7 +201,7 @@ def control_loop(
             status[k] = int(controller.status)
             dp_e[k] = controller.dp_e
         t_next = float(arrivals[k + 1]) if k + 1 < k_total else math.inf
-        _hold_until(plant, controller, cmd, arrival, t_next, timeout if homed else None)
+        _hold_until(plant, sup, cmd, arrival, t_next, timeout if homed else None)
         if progress is not None and k % progress_every == 0:
             progress(k / k_total)
     if progress is not None:
