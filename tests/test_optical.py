@@ -385,3 +385,24 @@ def test_bvh_bad_rotation_channels_are_one_line_errors(tmp_path):
     (tmp_path / "c.bvh").write_text(four)
     with pytest.raises(BvhError, match=r"up to three|values"):
         read_bvh_torso(tmp_path / "c.bvh", "Spine2")
+
+
+def test_c3d_header_frame_count_beyond_the_data_reads_no_padding(tmp_path):
+    """A header whose last frame says 65 535 (a saturated 16-bit count) over a 301-frame file:
+    the c3d reader then reads the last block's zero padding as frames at the origin (the
+    issue: RMS 57.18 mm instead of 0.13) — they are left out, the note says so, and the torso
+    is the one written."""
+    import struct
+
+    path = tmp_path / "long.c3d"
+    _, p, r = write_markers(path, n=301)
+    raw = bytearray(path.read_bytes())
+    raw[8:10] = struct.pack("<H", 65535)  # header word 5: the last frame
+    raw += bytes(512)  # one more block of zeros, as a writer pads
+    path.write_bytes(bytes(raw))
+    torso = read_c3d_torso(path, LABELS[:4])
+    assert len(torso.trajectory.t) == 301
+    assert any("padding frames" in n for n in torso.notes)
+    want, _ = expected_torso(p, r)
+    got = torso.trajectory.p - torso.trajectory.p[0] + want[0]
+    assert np.max(np.linalg.norm(got - want, axis=1)) < 1e-3

@@ -521,6 +521,30 @@ def run_hijack(case: str, seconds: float = 10.0) -> dict:
             "warned": warned, "exit": run.returncode, "handled": handled}  # fmt: skip
 
 
+def run_record_hijack(case: str, tmp: Path, seconds: float = 6.0) -> dict:
+    """``sracomp record`` with the same still wearer and intruder as :func:`run_hijack`: the
+    recording must hold no intruder row (the wearer stands at x = 0; the intruder drifts from
+    it) and the intruder must be named in a warning (the issue: 239 of 360 rows, no word)."""
+    import csv
+
+    port = free_port()
+    out = tmp / f"hijack-{case.replace(' ', '_')}.csv"
+    rec = sracomp("record", "--listen", f"127.0.0.1:{port}", "--out", str(out))
+    time.sleep(2.0)  # listening
+    tx = subprocess.Popen([sys.executable, "-c", HIJACKER, str(port), case, str(seconds)])
+    tx.wait(timeout=seconds + 30)
+    time.sleep(0.8)
+    rec.send_signal(signal.SIGINT)
+    _, err = rec.communicate(timeout=30)
+    with out.open() as fh:
+        rows = list(csv.DictReader(fh))
+    intruder = sum(abs(float(r["px"])) > 1e-9 for r in rows)
+    warned = "ignoring MVN datagrams from 127.0.0.1:" in err
+    ok = intruder == 0 and warned and len(rows) > 0
+    return {"rows": len(rows), "intruder_rows": intruder, "warned": warned,
+            "exit": rec.returncode, "handled": ok}  # fmt: skip
+
+
 def stale_stops(got: list[tuple[float, dict]]) -> list[float]:
     """Each controlled stop for missing input, as the driver received it: from the last
     compensating command before its first STALE_INPUT command (the last valid sample's) to its
@@ -702,7 +726,9 @@ def main() -> None:
                 ("bad input", lambda: run_bad_inputs(tmp)),
                 ("stop", run_stops),
                 ("flood", lambda: {m: run_flood(m) for m in ("rjm", "hqp")}),
-                ("hijack", lambda: _rows({c: run_hijack(c) for c in HIJACK_CASES})),
+                ("hijack", lambda: _rows({**{c: run_hijack(c) for c in HIJACK_CASES},
+                                          **{f"record, {c}": run_record_hijack(c, tmp)
+                                             for c in HIJACK_CASES}})),
                 ("kill", lambda: run_kills(tmp)),
             ]
         for name, fn in steps:
@@ -744,8 +770,9 @@ DETAILS = {
         f"worst |θ̇| in the 0.5 s after homing {_worst(rows, 'worst_after_homing_rad_s'):.3f} rad/s"
     ),
     "hijack": lambda rows: (
-        "the EE moved ≤ " + f"{max(r['ee_moved_mm'] for r in rows.values()):.2f} mm while a second "
-        "sender drifted 1 cm/s (its datagrams dropped, named in a warning)"
+        "the EE moved ≤ " + f"{max(r.get('ee_moved_mm', 0.0) for r in rows.values()):.2f} mm "
+        "while a second sender drifted 1 cm/s (its datagrams dropped, named in a warning); "
+        f"record kept {sum(r.get('intruder_rows', 0) for r in rows.values())} intruder rows"
     ),
 }
 

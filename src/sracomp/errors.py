@@ -7,6 +7,18 @@ Anything else escaping is a bug in sracomp.
 
 from __future__ import annotations
 
+#: The longest error line printed or stored (characters): a message built from a hostile file
+#: (a BVH with 10⁶ joints named in it) is cut there, saying how much was left out.
+MAX_ERROR_CHARS = 600
+
+
+def one_line(message: object, limit: int = MAX_ERROR_CHARS) -> str:
+    """``message`` as one line (whitespace runs joined) of at most ``limit`` characters."""
+    text = " ".join(str(message).split())
+    if len(text) <= limit:
+        return text
+    return f"{text[: limit - 40].rstrip()} … ({len(text) - limit + 40} more characters)"
+
 
 class SracompError(Exception):
     """Base class of every error sracomp raises on bad input."""

@@ -46,6 +46,8 @@ MAX_STOP_TIME = 1.0
 #: still window) is refused at homing: its clock is off, and every velocity, prediction and
 #: homing wait computed from its stamps would be off by as much.
 CLOCK_RATIO = 1.25
+#: While homing waits, the loop says why this often (s): on the console and a node's log.
+SAY_WAITING_EVERY = 5.0
 #: Keepalive periods without a command after which the loop sends the command in force again
 #: (status ``REPEATED``) while it waits for a late sample: the driver hears from the loop at
 #: least every two periods, and a driver's own command timeout never fires while it runs.
@@ -172,6 +174,8 @@ class LiveLoop:
         self._last_hold: tuple[str, str] | None = None  # the last command's, if a hold
         self._return_said = False
         self._last_rejection = ""
+        self._waiting_said_at = -math.inf  # set when waiting starts
+        self._last_reason = ""  # of the last command sent
 
     @property
     def state(self) -> LoopState:
@@ -207,6 +211,7 @@ class LiveLoop:
         self.summary.commands += 1
         self._last_emit_at = now
         self._last_hold = (status, reason) if hold else None
+        self._last_reason = reason
         if cmd.is_zero:
             self.summary.zero_commands += 1
         if hold or cmd.is_zero:
@@ -356,10 +361,16 @@ class LiveLoop:
                 self._home_p = sample.p.copy()
                 self._reach_warned = False
                 self._return_said = False
+                self._waiting_said_at = -math.inf
                 self._say(f"homed after {self.config.still_time:g} s standing still")
                 self._emit(sample.t, self._zero, LoopState.HOMED, "", now)
                 return
         reason = self._waiting_reason()
+        if not math.isfinite(self._waiting_said_at):
+            self._waiting_said_at = now
+        elif now - self._waiting_said_at >= SAY_WAITING_EVERY:
+            self._waiting_said_at = now
+            self._say(reason)
         if self.still.stuck >= STUCK_SAMPLES:
             reason = (
                 f"the torso samples' time stamps do not advance ({self.still.stuck} in a "
@@ -596,6 +607,7 @@ class LiveLoop:
                 "ee_error_rms_mm": 1000 * s.rms_ee_error if s.ee_errors else None,
                 "stale_reaction_ms": 1000 * s.stale_reactions.last if s.stale_reactions else None,
                 "controller": self.controller.status.name,
+                "reason": self._last_reason,
             }
         )
 

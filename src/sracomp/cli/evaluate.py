@@ -66,7 +66,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if not methods or not arms:
         raise ConfigError("--methods and --arms need at least one name each")
     prepare_dir(args.out)
-    recordings = corpus.find_recordings(args.folder)
+    recordings, skipped = corpus.find_recordings(args.folder)
+    for path, why in skipped:
+        sys.stderr.write(f"skipped {path}: {why}\n")
     if not recordings:
         raise SracompError(f"no recordings (MVNX, CSV, C3D, BVH, bags) in {args.folder}")
     formats = tuple((k, getattr(args, k)) for k in ("joint", "markers") if getattr(args, k))

@@ -18,7 +18,7 @@ from sracomp.cli.common import (
     OneLineParser,
     join_negative_values,
 )
-from sracomp.errors import SracompError
+from sracomp.errors import SracompError, one_line
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -68,7 +68,7 @@ def _main(argv: Sequence[str] | None) -> int:
     try:
         return int(args.func(args))
     except SracompError as exc:
-        message = " ".join(str(exc).split())  # always one line
+        message = one_line(exc)  # always one line, of a readable length
         sys.stderr.write(f"sracomp: error: {message}\n")
         return 2
     except KeyboardInterrupt:
@@ -80,7 +80,7 @@ def _main(argv: Sequence[str] | None) -> int:
         return 2
     except OSError as exc:
         where = f" ({exc.filename})" if exc.filename else ""
-        sys.stderr.write(f"sracomp: error: {exc.strerror or exc}{where}\n")
+        sys.stderr.write(f"sracomp: error: {one_line(f'{exc.strerror or exc}{where}')}\n")
         return 2
 
 

@@ -67,7 +67,7 @@ def cmd_record(args: argparse.Namespace) -> int:
         if writer.rows == 0:
             raise SracompError(f"no samples received on {host}:{port}; nothing written")
         console.print(
-            f"wrote {writer.rows} samples to {writer.path}; stream: {receiver.stats.summary()}"
+            f"wrote {writer.on_disk} samples to {writer.path}; stream: {receiver.stats.summary()}"
         )
     return 0
 
@@ -150,8 +150,8 @@ def _record_session(
             "written"
         )
     console.print(
-        f"wrote {writer.rows} samples to {writer.path}; {skipped[0]} torso samples had no joint "
-        f"state within 50 ms; joint states: {joints.received} received, {joints.dropped} "
+        f"wrote {writer.on_disk} samples to {writer.path}; {skipped[0]} torso samples had no "
+        f"joint state within 50 ms; joint states: {joints.received} received, {joints.dropped} "
         f"malformed; stream: {receiver.stats.summary()}"
     )
     return 0

@@ -115,7 +115,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         guard.disarm()  # run() ended in its stop: the zero went out, the sinks are closed
         receiver.close()
         if session is not None:
-            console.print(f"» calibration session: {session.rows} samples in {session.close()}")
+            where = session.close()
+            console.print(f"» calibration session: {session.on_disk} samples in {where}")
     console.print(_summary_line(summary, receiver, args.simulate))
     console.print(f"sracomp summary: {json.dumps(summary.report())}", highlight=False)
     return 0

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from sracomp.errors import ConfigError, SracompError
+from sracomp.errors import ConfigError, SracompError, one_line
 from sracomp.evaluation.stats import mean_interval_text
 
 #: How many points of each take's error-against-time curve a job returns (for the figure).
@@ -90,20 +90,37 @@ class EvalOutcome:
     curve_mm: list[float] = field(default_factory=list)
 
 
-def find_recordings(folder: str | Path) -> list[Path]:
-    """The recordings in ``folder`` and its sub-folders, sorted: files of a replayable
-    format, and ROS 2 bag folders (a ``metadata.yaml`` beside the data)."""
+#: Files beside recordings that are not data (licence notes, READMEs): skipped without a word.
+NOTES = (".md", ".txt", ".rst", ".license", ".json", ".yaml", ".yml", ".png", ".pdf")
+
+
+def find_recordings(folder: str | Path) -> tuple[list[Path], list[tuple[Path, str]]]:
+    """The recordings in ``folder`` and its sub-folders, sorted — files of a replayable
+    format, and ROS 2 bag folders (a ``metadata.yaml`` beside the data) — and every file or
+    folder skipped with why (a ROS 2 bag folder without its data file, a format sracomp does
+    not read; notes such as READMEs and licences are not listed)."""
     from sracomp.io.recordings import RECORDING_SUFFIXES
 
     root = Path(folder)
     if not root.is_dir():
         raise SracompError(f"{root} is not a folder")
     found: set[Path] = set()
-    for path in root.rglob("*"):
-        if path.is_file() and path.suffix.lower() in RECORDING_SUFFIXES:
+    skipped: list[tuple[Path, str]] = []
+    for path in sorted(root.rglob("*")):
+        if path.is_dir():
+            if (path / "metadata.yaml").exists() and not any(
+                f.suffix.lower() in (".db3", ".mcap") for f in path.iterdir()
+            ):
+                skipped.append((path, "a ROS 2 bag folder without its data file (.mcap, .db3)"))
+            continue
+        suffix = path.suffix.lower()
+        if suffix in RECORDING_SUFFIXES:
             bag_dir = path.parent if (path.parent / "metadata.yaml").exists() else None
             found.add(bag_dir if bag_dir is not None else path)
-    return sorted(found)
+        elif suffix not in NOTES and path.name != "metadata.yaml" and path.name[:1] != ".":
+            why = f"not a recording format sracomp reads ({suffix or 'no suffix'})"
+            skipped.append((path, why))
+    return sorted(found), skipped
 
 
 def run_job(job: EvalJob) -> EvalOutcome:
@@ -130,7 +147,7 @@ def run_job(job: EvalJob) -> EvalOutcome:
         plan = homing_plan(traj, HOME_WINDOW)
         rec = run_experiment(setup, job.method, traj, cond, seed=job.seed, home_at=plan.home_at)
     except SracompError as exc:
-        out.failed = str(exc).splitlines()[0]
+        out.failed = one_line(exc)
         out.seconds = time.perf_counter() - start
         return out
     res, run = rec.result, rec.run

@@ -34,47 +34,53 @@ def write_report(directory: str | Path, filename: str, lines: list[str]) -> str:
     return text
 
 
-def trajectory_columns(result: SimulationResult) -> tuple[list[str], np.ndarray]:
-    """Column names and the (M, C) array of a run's trajectory: time, true torso pose, joints
-    and commands, the EE in Σ_I and Σ_B, the reference every error is measured from
-    (``ref_*``: the EE's true pose in Σ_I at homing, the same on every row) and ``evaluated``
-    (1 on the rows the indices count: ``rms_pos`` is the RMS of ‖ee_p − ref_p‖ over them)."""
+def trajectory_columns(
+    result: SimulationResult, rows: slice = slice(None)
+) -> tuple[list[str], np.ndarray]:
+    """Column names and the (M, C) array of a run's trajectory (``rows`` of it): time, true
+    torso pose, joints and commands, the EE in Σ_I and Σ_B, the reference every error is
+    measured from (``ref_*``: the EE's true pose in Σ_I at homing, the same on every row) and
+    ``evaluated`` (1 on the rows the indices count: ``rms_pos`` is the RMS of ‖ee_p − ref_p‖
+    over them)."""
     names = ["t"]
     names += [f"torso_p{a}" for a in "xyz"] + [f"torso_q{a}" for a in "wxyz"]
     names += [f"q_{j}" for j in result.joint_names] + [f"qdot_{j}" for j in result.joint_names]
     names += [f"ee_p{a}" for a in "xyz"] + [f"ee_q{a}" for a in "wxyz"]
     names += [f"ee_b_p{a}" for a in "xyz"] + [f"ee_b_q{a}" for a in "wxyz"]
     names += [f"ref_p{a}" for a in "xyz"] + [f"ref_q{a}" for a in "wxyz"] + ["evaluated"]
-    m = len(result.t)
+    t = result.t[rows]
+    m = len(t)
     t_eval = result.meta.get("evaluation_from_s", result.t_home)
     data = np.column_stack(
         (
-            result.t,
-            result.torso_p,
-            result.torso_q,
-            result.q,
-            result.qdot,
-            result.ee_p,
-            result.ee_q,
-            result.ee_p_b,
-            result.ee_q_b,
+            t,
+            *(a[rows] for a in (result.torso_p, result.torso_q, result.q, result.qdot,
+                                result.ee_p, result.ee_q, result.ee_p_b, result.ee_q_b)),
             np.tile(result.home_ee_p, (m, 1)),
             np.tile(result.home_ee_q, (m, 1)),
-            (result.t > t_eval).astype(np.float64),
+            (t > t_eval).astype(np.float64),
         )
-    )
+    )  # fmt: skip
     return names, data
 
 
+#: Rows of trajectory.csv formatted at a time: a long run's file costs this many rows of
+#: memory, not its whole table.
+CSV_CHUNK = 20_000
+
+
 def write_trajectory_csv(path: Path, result: SimulationResult) -> None:
-    """The run's trajectory as CSV with a header row (SI units, quaternions w, x, y, z)."""
-    names, data = trajectory_columns(result)
-    atomic_write(
-        path,
-        lambda tmp: np.savetxt(
-            tmp, data, delimiter=",", header=",".join(names), comments="", fmt="%.9g"
-        ),
-    )
+    """The run's trajectory as CSV with a header row (SI units, quaternions w, x, y, z),
+    written :data:`CSV_CHUNK` rows at a time."""
+
+    def write(tmp: Path) -> None:
+        with tmp.open("w", encoding="utf-8") as fh:
+            for start in range(0, max(len(result.t), 1), CSV_CHUNK):
+                names, data = trajectory_columns(result, slice(start, start + CSV_CHUNK))
+                np.savetxt(fh, data, delimiter=",", fmt="%.9g",
+                           header=",".join(names) if start == 0 else "", comments="")  # fmt: skip
+
+    atomic_write(path, write)
 
 
 def input_faults_of(result: SimulationResult) -> InputFaults:

@@ -31,6 +31,7 @@ import itertools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -76,7 +77,10 @@ class BvhMotion:
         for i, j in enumerate(self.joints):
             if j.name == name:
                 return i
-        raise BvhError(path, f"no joint {name!r}; joints: {', '.join(j.name for j in self.joints)}")
+        names = [j.name for j in self.joints[:LIST_JOINTS]]
+        more = len(self.joints) - len(names)
+        listed = ", ".join(names) + (f", … ({more} more)" if more else "")
+        raise BvhError(path, f"no joint {name!r}; joints: {listed}")
 
 
 def _hierarchy(path: Path, lines: list[str]) -> tuple[list[BvhJoint], int, int]:
@@ -160,35 +164,84 @@ def _channels(path: Path, words: list[str], k: int, joint: BvhJoint, column: int
     return count
 
 
+#: Joints named in an error about a missing one (a hostile file may have millions).
+LIST_JOINTS = 40
+#: The frame times a BVH may give (s): 0.1 ms to 10 s (10 kHz to 0.1 Hz).
+FRAME_TIME_RANGE = (1e-4, 10.0)
+
+
 def parse_bvh(path: str | Path) -> BvhMotion:
-    """Read the hierarchy and motion of a BVH file (end sites are skipped)."""
+    """Read the hierarchy and motion of a BVH file (end sites are skipped). The motion rows
+    are streamed into one float array, sized from ``Frames:`` once the file is known to hold
+    that many rows (at least two characters per value): a large take costs its values, not
+    its text."""
     path = Path(path)
+    if path.is_dir():
+        raise BvhError(path, "is a folder, not a BVH file")
     try:
-        text = path.read_text(encoding="utf-8-sig", errors="replace")
+        size = path.stat().st_size
+        with path.open(encoding="utf-8-sig", errors="replace") as fh:
+            head = _head_lines(fh)
+            joints, column, k = _hierarchy(path, head)
+            frames, frame_time, k = _motion_header(path, head, k)
+            room = size - sum(len(ln) for ln in head)
+            if frames > room // max(2 * column, 1) + 1:
+                raise BvhError(
+                    path, f"Frames: {frames} but the file's {room} bytes of motion hold at most "
+                    f"{room // max(2 * column, 1) + 1} rows of {column} values"
+                )  # fmt: skip
+            values = _motion_rows(path, fh, frames, column, k)
     except FileNotFoundError:
         raise BvhError(path, "file not found") from None
     except OSError as exc:
         raise BvhError(path, f"cannot read: {exc.strerror or exc}") from None
-    lines = text.splitlines()
-    joints, column, k = _hierarchy(path, lines)
-    frames, frame_time, k = _motion_header(path, lines, k)
-    rows = [(i, ln) for i, ln in enumerate(lines[k:], k + 1) if ln.strip()][:frames]
-    if len(rows) < frames:
-        raise BvhError(path, f"Frames: {frames} but only {len(rows)} rows of motion")
-    words = [ln.split() for _, ln in rows]
-    for (line, _), row in zip(rows, words, strict=True):
-        if len(row) != column:
-            raise BvhError(
-                path, f"a motion row has {len(row)} values, the channels say {column}", line
-            )
-    try:
-        values = np.array(words, dtype=np.float64).reshape(frames, column)
-    except ValueError as exc:
-        raise BvhError(path, f"motion data is not numbers ({exc})") from None
     if not np.all(np.isfinite(values)):
         row = int(np.argmax(~np.all(np.isfinite(values), axis=1)))
-        raise BvhError(path, f"non-finite value in motion frame {row}", rows[row][0])
+        raise BvhError(path, f"non-finite value in motion frame {row}")
     return BvhMotion(joints, frame_time, values)
+
+
+def _head_lines(fh: TextIO) -> list[str]:
+    """The lines up to the motion rows: the hierarchy, ``MOTION`` and the two lines after it
+    (``Frames:``, ``Frame Time:``); the whole file when it has no ``MOTION``."""
+    head: list[str] = []
+    after = -1  # non-empty lines seen after MOTION
+    for line in iter(fh.readline, ""):
+        head.append(line)
+        text = line.strip()
+        if after < 0:
+            after = 0 if text == "MOTION" else -1
+        elif text:
+            after += 1
+            if after == 2:
+                break
+    return head
+
+
+def _motion_rows(path: Path, fh: TextIO, frames: int, column: int, k: int) -> FloatArray:
+    """``frames`` rows of ``column`` numbers from ``fh`` (blank lines skipped; ``k``: the
+    lines read before them, for the line numbers of errors)."""
+    values = np.empty((frames, column))
+    i, line = 0, k
+    for raw in fh:
+        line += 1
+        if i == frames:
+            break
+        words = raw.split()
+        if not words:
+            continue
+        if len(words) != column:
+            raise BvhError(
+                path, f"a motion row has {len(words)} values, the channels say {column}", line
+            )
+        try:
+            values[i] = [float(w) for w in words]
+        except ValueError as exc:
+            raise BvhError(path, f"motion data is not numbers ({exc})", line) from None
+        i += 1
+    if i < frames:
+        raise BvhError(path, f"Frames: {frames} but only {i} rows of motion")
+    return values
 
 
 def _numbers(path: Path, words: list[str], line: int) -> FloatArray:
@@ -215,8 +268,14 @@ def _motion_header(path: Path, lines: list[str], k: int) -> tuple[int, float, in
         frame_time = float(found.get("Frame Time", ""))
     except ValueError:
         raise BvhError(path, "'Frames:' or 'Frame Time:' is not a number", k) from None
-    if frames < 2 or not (math.isfinite(frame_time) and frame_time > 0):
-        raise BvhError(path, f"needs >= 2 frames and a frame time > 0 (got {frames}, {frame_time})")
+    if frames < 2:
+        raise BvhError(path, f"needs >= 2 frames (got {frames})")
+    lo, hi = FRAME_TIME_RANGE
+    if not (math.isfinite(frame_time) and lo <= frame_time <= hi):
+        raise BvhError(
+            path, f"Frame Time: {frame_time:.6g} s is not a frame time ({lo:g}-{hi:g} s, "
+            f"{1 / hi:g} Hz to {1 / lo:g} Hz)", k,
+        )  # fmt: skip
     return frames, frame_time, k
 
 

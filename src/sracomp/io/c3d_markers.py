@@ -228,6 +228,9 @@ def read_c3d_torso(
         raise C3dError(f"{path}: POINT:UNITS is {file_units!r}; give --units (mm, cm, m, in)")
     up = up or ("y" if y_screen == "+Y" else "z")
     data = np.array(frames)  # (N, M, 4): x, y, z, residual
+    padding = 0
+    if data.ndim == 3 and header_frames != len(data):
+        data, padding = _without_padding(data)
     if data.ndim != 3 or len(data) < 2:
         raise C3dError(f"{path}: needs at least 2 frames, has {len(data)}")
     xyz = data[:, :, :3] * UNIT_SCALE[units]
@@ -236,11 +239,23 @@ def read_c3d_torso(
     seen = (data[:, :, 3] >= 0.0) & np.all(np.isfinite(xyz), axis=2)
     torso = _fit(path, xyz, seen, [labels[c] for c in cols], rate, units, up, heading)
     if header_frames != len(data):
+        cut = f" ({padding} all-zero padding frames at its end left out)" if padding else ""
         torso.notes += (
-            f"note: the header says {header_frames} frames, the file holds {len(data)}: "
+            f"note: the header says {header_frames} frames, the file holds {len(data)}{cut}: "
             "replaying the frames it holds",
         )
     return torso
+
+
+def _without_padding(data: FloatArray) -> tuple[FloatArray, int]:
+    """``data`` (N, M, 4) without its trailing frames whose every value is exactly zero — the
+    zero bytes that pad a C3D's last 512-byte block, read as frames when the header's frame
+    count (e.g. a saturated 65 535) is more than the file holds — and how many there were."""
+    zero = np.all(data == 0.0, axis=(1, 2))
+    n = len(data)
+    while n > 0 and zero[n - 1]:
+        n -= 1
+    return data[:n], len(data) - n
 
 
 def _fit_frames(

@@ -176,6 +176,11 @@ class _ParseState:
     frame_line: int = 0
 
 
+#: The longest line an MVNX file may have (bytes): a frame's element is a few kB on a line;
+#: a file of one huge line is refused before it is held in memory.
+MAX_LINE_BYTES = 16 << 20
+
+
 class MvnxReader:
     """Streams the frames of an MVNX file.
 
@@ -215,11 +220,22 @@ class MvnxReader:
                 ) from None
 
     def _events(self, stream: IO[bytes]) -> Iterator[tuple[str, ET.Element]]:
-        """Parser events, fed line by line so that :attr:`_line` is the line being read."""
+        """Parser events, fed line by line (in pieces of at most 1 MB) so that :attr:`_line`
+        is the line being read; a line longer than MAX_LINE_BYTES is refused as it is read,
+        before it costs its size in memory (an MVNX line is a frame's one element: kB)."""
         parser = ET.XMLPullParser(events=("start", "end"))
-        for self._line, line in enumerate(stream, 1):
-            parser.feed(line)
+        self._line, length = 1, 0
+        for piece in iter(lambda: stream.readline(1 << 20), b""):
+            length += len(piece)
+            if length > MAX_LINE_BYTES:
+                raise MvnxError(
+                    self.path, f"line {self._line} is longer than {MAX_LINE_BYTES >> 20} MB: "
+                    "not an MVNX file (its lines are one element of a frame each)"
+                )  # fmt: skip
+            parser.feed(piece)
             yield from parser.read_events()
+            if piece.endswith(b"\n"):
+                self._line, length = self._line + 1, 0
         parser.close()
         yield from parser.read_events()
 

@@ -3,13 +3,16 @@
 Rows go to ``NAME.partial.csv`` beside the final ``NAME.csv``, flushed to disk (and fsynced)
 every :data:`FLUSH_EVERY` s, so a reader can parse the file up to its last complete row even
 after SIGKILL. :meth:`PartialCsv.finish` renames it to the final name — unless a write failed:
-then the partial file stays where it is, with every complete row written before the failure.
+then the partial file stays where it is, with every row flushed before the failure (and the
+error says how many: :attr:`PartialCsv.on_disk`); with none flushed it is removed, and a
+partial file without a data row never blocks the same ``--out``.
 ``sracomp record`` (torso samples or calibration sessions), ``run --session`` and the ROS node's
 session recorder all write through it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from collections.abc import Sequence
@@ -32,7 +35,7 @@ def check_csv_out(path: str | Path, option: str = "--out", force: bool = False) 
     if out.is_dir():
         raise SracompError(f"{option} {out} is a folder: give a file name, FILE.csv")
     partial = out.with_name(f"{out.stem}.partial.csv")
-    if not force and partial.exists():
+    if not force and partial.exists() and _has_rows(partial):
         raise SracompError(
             f"{option}: {partial} holds the rows of an earlier recording that did not finish; "
             "rename or move it (or give --force to replace it)"
@@ -49,6 +52,18 @@ def check_csv_out(path: str | Path, option: str = "--out", force: bool = False) 
     return partial
 
 
+def _has_rows(path: Path) -> bool:
+    """True when the CSV at ``path`` holds a data row after its header (a partial file with
+    none — a disk full before the first flush, a kill before the first row — rescues nothing
+    and does not block the same ``--out``)."""
+    try:
+        with path.open("rb") as fh:
+            fh.readline()
+            return bool(fh.readline().strip())
+    except OSError:
+        return True  # unreadable: keep it, and say so at the check
+
+
 class PartialCsv:
     """A CSV of ``columns`` being recorded to ``path`` (see the module docstring)."""
 
@@ -58,6 +73,8 @@ class PartialCsv:
         self.path = Path(path)
         self.partial = check_csv_out(self.path, option, force)
         self.rows = 0
+        #: Rows known to be on disk (at the last successful flush, or all of them once done).
+        self.on_disk = 0
         self.failed = False
         try:
             self._fh = self.partial.open("w", encoding="utf-8")
@@ -90,17 +107,33 @@ class PartialCsv:
             self.failed = True
             raise self._kept(exc) from None
         self._flushed = now
+        self.on_disk = self.rows
 
     def _kept(self, exc: OSError) -> SracompError:
+        """The error of a failed write, saying truly what is kept: the rows flushed before it
+        — or, when none reached the disk, nothing (the empty partial file is removed)."""
+        if self.on_disk == 0:
+            self._discard()
+            return SracompError(
+                f"cannot write {self.partial}: {exc.strerror}; no row had reached the disk, "
+                "nothing is kept (the empty file is removed)"
+            )
         return SracompError(
-            f"cannot write {self.partial}: {exc.strerror}; the rows recorded so far are kept "
-            "there (complete rows)"
+            f"cannot write {self.partial}: {exc.strerror}; the {self.on_disk} rows flushed "
+            "before it are kept there"
         )
+
+    def _discard(self) -> None:
+        with contextlib.suppress(OSError):  # the disk is full: the buffered rows are lost
+            self._fh.close()
+        self.partial.unlink(missing_ok=True)
 
     def finish(self) -> Path:
         """Close the file; rename it to :attr:`path` and return that — or, after a write error,
         keep and return the partial file (a failure to close is such an error, raised); with
         no rows, remove it and return :attr:`path` (which then does not exist)."""
+        if self._fh.closed:  # discarded after a failure with nothing on disk
+            return self.path
         try:
             self._fh.close()
         except OSError as exc:
@@ -113,6 +146,7 @@ class PartialCsv:
             return self.path
         try:
             self.partial.replace(self.path)
+            self.on_disk = self.rows
         except OSError as exc:
             raise SracompError(
                 f"cannot move {self.partial} to {self.path}: {exc.strerror}; the {self.rows} "

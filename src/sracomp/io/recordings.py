@@ -78,6 +78,8 @@ def _read_recording(path: str, segment: str, args: RecordingOptions) -> tuple[ob
     from sracomp.io.torso_csv import read_torso_csv
 
     suffix = Path(path).suffix.lower()
+    if Path(path).is_dir() and suffix in (".mvnx", ".csv", ".c3d", ".bvh"):
+        raise SracompError(f"{path} is a folder, not a {suffix} file")
     if suffix in (".bag", ".db3", ".mcap") or Path(path).is_dir():
         from sracomp.io.bags import read_bag_torso
 

@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import csv
 import math
+from array import array
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -64,30 +66,57 @@ def _segment_positions(header: list[str], segment: str) -> tuple[dict[str, int],
 
 def read_torso_csv(path: str | Path, segment: str = "T8") -> TorsoTrajectory:
     """Read a torso trajectory CSV (see the module docstring; ``segment``: the column prefix
-    of a segment-positions table).
+    of a segment-positions table). The rows are streamed: only the columns used are kept, as
+    float arrays (a 100 MB, 71-column table costs its torso columns, not its text).
 
     Raises:
         TrajectoryError: naming the file, the row and the problem (missing column, a value
             that is not a number, NaN, time not increasing, ...).
     """
     p = Path(path)
+    if p.is_dir():
+        raise TrajectoryError(f"{p} is a folder, not a trajectory CSV file")
     try:
+        unterminated = _ends_unterminated(p)
         with p.open(newline="", encoding="utf-8-sig") as fh:
-            text = fh.read()
-        reader = csv.reader(text.splitlines(keepends=True))
-        header = [h.strip() for h in next(reader, [])]
-        rows = list(reader)
-        if rows and text and not text.endswith(("\n", "\r")):
-            rows.pop()  # cut off while being written
+            reader = csv.reader(fh)
+            header = [h.strip() for h in next(reader, [])]
+            positions = None if "px" in header or "torso_px" in header else _segment_positions(
+                header, segment
+            )
+            if positions is not None:
+                index, in_ms = positions
+                data, _ = _numbers(p, reader, index, ("t", "px", "py", "pz"), (), unterminated)
+                return _positions_trajectory(p, data, in_ms, segment)
+            index = _columns(p, header)
+            velocity = ("vx", "vy", "vz") if all(k in index for k in ("vx", "vy", "vz")) else ()
+            data, has_v = _numbers(p, reader, index, _REQUIRED, velocity, unterminated)
     except FileNotFoundError:
         raise TrajectoryError(f"trajectory file not found: {p}") from None
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise TrajectoryError(f"cannot read trajectory {p}: {exc}") from None
-    positions = None if "px" in header or "torso_px" in header else _segment_positions(
-        header, segment
+    problem = check_samples(data[:, 0], data[:, 1:4], data[:, 4:8])
+    if problem is not None:
+        row, why = problem
+        raise TrajectoryError(f"{p}: line {row + 2}: {why}")
+    v = data[:, 8:11] if has_v else None
+    return TorsoTrajectory(
+        data[:, 0], data[:, 1:4], data[:, 4:8], v, name=p.stem, source=str(p), recorded=True
     )
-    if positions is not None:
-        return _read_positions_table(p, rows, *positions, segment)
+
+
+def _ends_unterminated(p: Path) -> bool:
+    """True when the file's last byte is not a line end (a row cut off while being written)."""
+    with p.open("rb") as fb:
+        fb.seek(0, 2)
+        if fb.tell() == 0:
+            return False
+        fb.seek(-1, 2)
+        return fb.read(1) not in (b"\n", b"\r")
+
+
+def _columns(p: Path, header: list[str]) -> dict[str, int]:
+    """The column index of each required (and velocity) column of a torso table."""
     index: dict[str, int] = {}
     for name in (*_REQUIRED, "vx", "vy", "vz"):
         for candidate in (name, _ALIASES.get(name, "")):
@@ -100,26 +129,13 @@ def read_torso_csv(path: str | Path, segment: str = "T8") -> TorsoTrajectory:
             f"{p}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
             f"(header: {', '.join(header) or 'empty'})"
         )
-    has_v = all(k in index for k in ("vx", "vy", "vz")) and all(
-        len(row) > index[k] and row[index[k]].strip() for row in rows for k in ("vx", "vy", "vz")
-    )
-    cols = list(_REQUIRED) + (["vx", "vy", "vz"] if has_v else [])
-    data = _numbers(p, rows, index, cols)
-    problem = check_samples(data[:, 0], data[:, 1:4], data[:, 4:8])
-    if problem is not None:
-        row, why = problem
-        raise TrajectoryError(f"{p}: line {row + 2}: {why}")
-    v = data[:, 8:11] if has_v else None
-    return TorsoTrajectory(
-        data[:, 0], data[:, 1:4], data[:, 4:8], v, name=p.stem, source=str(p), recorded=True
-    )
+    return index
 
 
-def _read_positions_table(
-    p: Path, rows: list[list[str]], index: dict[str, int], in_ms: bool, segment: str
+def _positions_trajectory(
+    p: Path, data: np.ndarray, in_ms: bool, segment: str
 ) -> TorsoTrajectory:
     """A segment-positions table's ``segment`` as a torso trajectory (orientation: identity)."""
-    data = _numbers(p, rows, index, ["t", "px", "py", "pz"])
     t = data[:, 0] - data[0, 0]
     if in_ms:
         t = t / 1000.0
@@ -135,19 +151,49 @@ def _read_positions_table(
     )  # fmt: skip
 
 
-def _numbers(p: Path, rows: list[list[str]], index: dict[str, int], cols: list[str]) -> np.ndarray:
-    """The columns ``cols`` of ``rows`` as finite floats (one-line errors naming the line)."""
-    data = np.empty((len(rows), len(cols)))
-    for r, row in enumerate(rows):
-        line = r + 2  # 1-based, after the header
+def _value(p: Path, row: list[str], column: int, name: str, line: int) -> float:
+    try:
+        value = float(row[column])
+    except (IndexError, ValueError):
+        raise TrajectoryError(f"{p}: line {line}: column {name} is not a number") from None
+    if not math.isfinite(value):
+        raise TrajectoryError(f"{p}: line {line}: column {name} is not finite ({value})")
+    return value
+
+
+def _numbers(
+    p: Path,
+    rows: Iterable[list[str]],
+    index: dict[str, int],
+    cols: Sequence[str],
+    optional: Sequence[str],
+    drop_last: bool,
+) -> tuple[np.ndarray, bool]:
+    """The columns ``cols`` of ``rows`` as finite floats (one-line errors naming the line),
+    and ``optional``'s after them when every row has them (the bool says so). ``drop_last``:
+    the last row was cut off mid-write and is left out."""
+    out = [array("d") for _ in (*cols, *optional)]
+    has_opt = bool(optional)
+    pending: tuple[int, list[str]] | None = None  # parsed once the next row comes
+
+    def take(line: int, row: list[str]) -> None:
+        nonlocal has_opt
         for c, name in enumerate(cols):
-            try:
-                value = float(row[index[name]])
-            except (IndexError, ValueError):
-                raise TrajectoryError(f"{p}: line {line}: column {name} is not a number") from None
-            if not math.isfinite(value):
-                raise TrajectoryError(f"{p}: line {line}: column {name} is not finite ({value})")
-            data[r, c] = value
-    if len(rows) < 2:
-        raise TrajectoryError(f"{p}: need at least 2 samples, found {len(rows)}")
-    return data
+            out[c].append(_value(p, row, index[name], name, line))
+        if has_opt:
+            if not all(len(row) > index[k] and row[index[k]].strip() for k in optional):
+                has_opt = False  # a row without them: the optional columns are ignored
+                return
+            for c, name in enumerate(optional, len(cols)):
+                out[c].append(_value(p, row, index[name], name, line))
+
+    for line, row in enumerate(rows, 2):  # 1-based, after the header
+        if pending is not None:
+            take(*pending)
+        pending = (line, row)
+    if pending is not None and not drop_last:
+        take(*pending)
+    if len(out[0]) < 2:
+        raise TrajectoryError(f"{p}: need at least 2 samples, found {len(out[0])}")
+    used = out if has_opt else out[: len(cols)]
+    return np.column_stack([np.frombuffer(a, dtype=np.float64) for a in used]), has_opt

@@ -564,6 +564,8 @@ def _load_full_model(pin: object, path: Path) -> tuple:
     """The URDF's whole Pinocchio model and what :func:`_prepare_urdf` learnt of it
     (continuous joints, root link, leaf links, gripper joints trimmed); one-line
     RobotModelErrors naming the element urdfdom complains about."""
+    if path.is_dir():
+        raise RobotModelError(f"{path} is a folder, not a URDF file")
     if not path.is_file():
         raise RobotModelError(f"URDF not found: {path}")
     try:

@@ -208,7 +208,8 @@ class HomingPlan:
     ``first_still``: the end of its first still window (where the simulation loop homes on
     its own), None if it has none; ``stillest``: the end of its least-moving window and that
     window's motion (m, rad) — where to home a take that is never still (a walk), by
-    ``home_at``, with a warning that the home is taken in motion."""
+    ``home_at``, with a warning that the home is taken in motion. With a still window the
+    scan stops there, and ``stillest`` is the least-moving window up to it."""
 
     first_still: float | None
     stillest: float
@@ -244,7 +245,9 @@ class HomingPlan:
 def homing_plan(traj: TorsoTrajectory, window: float) -> HomingPlan:
     """Scan ``traj`` with a :class:`StillnessDetector` of ``window`` s (default tolerances):
     its first still window and its stillest one (the smallest position motion relative to the
-    tolerance, or rotation's, whichever is larger)."""
+    tolerance, or rotation's, whichever is larger). The scan ends at the first still window
+    (only a take without one homes at its stillest): a long take with a still start costs a
+    second's scan, not the whole take's."""
     det = StillnessDetector(window)
     first: float | None = None
     best, best_score, best_motion = float(traj.t[-1]), math.inf, (math.inf, math.inf)
@@ -254,11 +257,12 @@ def homing_plan(traj: TorsoTrajectory, window: float) -> HomingPlan:
         still = det.add(sample)
         if det.still_for() < window - 1e-9:
             continue
-        if still and first is None:
-            first = float(traj.t[i]) - t0
         dist, angle = det.motion()
         score = max(dist / det.tolerance, angle / det.rotation_tolerance)
         if score < best_score:
             best, best_score, best_motion = float(traj.t[i]) - t0, score, (dist, angle)
+        if still:
+            first = float(traj.t[i]) - t0
+            break
     period = float(np.median(np.diff(traj.t))) if len(traj.t) > 1 else 0.0
     return HomingPlan(first, best, best_motion, period)

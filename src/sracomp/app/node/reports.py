@@ -40,7 +40,8 @@ def diagnostic_array(classes: Sequence[type], info: dict[str, object],
                      values: dict[str, object]) -> Any:  # fmt: skip
     """The node's ``diagnostic_msgs/DiagnosticArray`` (ROS 1 or ROS 2: ``classes`` are that
     middleware's DiagnosticArray, DiagnosticStatus and KeyValue, which take the same fields):
-    OK while the loop runs, WARN otherwise, the loop's state as message, ``values`` as
+    OK while the loop runs, WARN otherwise, the loop's state as message (its ``reason`` value
+    says why: what homing waits for, why the arm is held), ``values`` as
     key/values (:func:`status_values`). The caller stamps and publishes it."""
     array_cls, status_cls, kv_cls = classes
     state = str(info["state"])
@@ -137,6 +138,7 @@ def status_values(
     recent = latencies.newest(600) * 1000.0
     return {
         "state": info["state"],
+        "reason": info.get("reason", ""),
         "samples": info["samples"],
         "commands": info["commands"],
         "controller": info["controller"],

@@ -1,0 +1,110 @@
+"""Big and broken files fail fast, in one readable line (issue 35)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sracomp.errors import MAX_ERROR_CHARS, SracompError, one_line
+from sracomp.evaluation.corpus import find_recordings
+from sracomp.io.bvh import BvhError, parse_bvh, read_bvh_torso
+from sracomp.io.mvnx import MAX_LINE_BYTES, MvnxError, read_torso
+from sracomp.io.recordings import load_recording
+
+HEAD = "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 3 Xposition Yposition Zposition\n"
+TAIL = "  End Site\n  {\n    OFFSET 0 10 0\n  }\n}\n"
+
+
+def bvh(frames: int, frame_time: str, rows: int | None = None) -> str:
+    rows = frames if rows is None else rows
+    motion = "".join(f"{k} 100 0\n" for k in range(rows))
+    return f"{HEAD}{TAIL}MOTION\nFrames: {frames}\nFrame Time: {frame_time}\n{motion}"
+
+
+@pytest.mark.parametrize("frame_time", ["1e-300", "0.00001", "100", "1e300", "nan"])
+def test_bvh_frame_times_off_any_real_rate_are_one_line_errors(tmp_path, frame_time):
+    path = tmp_path / "t.bvh"
+    path.write_text(bvh(10, frame_time))
+    with pytest.raises(BvhError, match="is not a frame time") as err:
+        parse_bvh(path)
+    assert len(str(err.value)) < 200 and "\n" not in str(err.value)
+
+
+def test_bvh_frames_beyond_what_the_file_holds_fail_before_allocating(tmp_path):
+    """``Frames: 10⁹`` over 10 rows: refused from the file's size (no 24 GB array)."""
+    path = tmp_path / "t.bvh"
+    path.write_text(bvh(10**9, "0.01", rows=10))
+    with pytest.raises(BvhError, match="hold at most"):
+        parse_bvh(path)
+    path.write_text(bvh(12, "0.01", rows=10))  # a few missing: the count is told
+    with pytest.raises(BvhError, match="Frames: 12 but only 10 rows"):
+        parse_bvh(path)
+
+
+def test_bvh_with_a_million_joints_names_a_few_in_its_error(tmp_path):
+    joints = "".join(f"  JOINT j{k}\n  {{\n    OFFSET 0 1 0\n    CHANNELS 0\n  }}\n"
+                     for k in range(20_000))  # fmt: skip
+    path = tmp_path / "many.bvh"
+    path.write_text(f"{HEAD}{joints}{TAIL}MOTION\nFrames: 2\nFrame Time: 0.01\n0 100 0\n1 100 0\n")
+    with pytest.raises(BvhError) as err:
+        read_bvh_torso(path, "Chest")
+    assert "(19961 more)" in str(err.value) and len(str(err.value)) < 1000
+
+
+def test_an_mvnx_of_one_huge_line_is_refused_as_it_is_read(tmp_path):
+    """A real header, then a frame whose one line never ends (the issue: 2.3 GB before the
+    error): refused once the line passes MAX_LINE_BYTES, naming the line."""
+    path = tmp_path / "one.mvnx"
+    with path.open("w") as fh:
+        fh.write('<?xml version="1.0"?>\n<mvnx xmlns="http://www.xsens.com/mvn/mvnx" '
+                 'version="4">\n<subject label="s" frameRate="60" segmentCount="1">\n'
+                 '<segments><segment label="T8" id="1"/></segments>\n'
+                 '<frames segmentCount="1">\n<frame index="0" ms="0" type="normal">'
+                 '<position>')  # fmt: skip
+        fh.write("1 " * (MAX_LINE_BYTES // 2 + 10))
+    with pytest.raises(MvnxError, match="line 6 is longer than 16 MB"):
+        read_torso(path)
+
+
+def test_error_lines_are_capped():
+    text = one_line("x " * 10_000_000)
+    assert len(text) <= MAX_ERROR_CHARS and "more characters" in text and "\n" not in text
+    assert one_line("a\n b") == "a b"
+
+
+def test_a_folder_given_as_a_file_is_named_a_folder(tmp_path):
+    for name in ("take.mvnx", "take.csv", "take.bvh", "take.c3d"):
+        (tmp_path / name).mkdir()
+        with pytest.raises(SracompError, match="is a folder"):
+            load_recording(str(tmp_path / name), "T8")
+
+
+def test_evaluate_names_every_file_it_skips(tmp_path):
+    (tmp_path / "a.csv").write_text("t,px,py,pz,qw,qx,qy,qz\n0,0,0,1,1,0,0,0\n0.1,0,0,1,1,0,0,0\n")
+    bag = tmp_path / "ros2_take"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
+    (tmp_path / "notes.txt").write_text("licence")
+    (tmp_path / "take.trc").write_text("markers")
+    found, skipped = find_recordings(tmp_path)
+    assert found == [tmp_path / "a.csv"]
+    reasons = {p.name: why for p, why in skipped}
+    assert set(reasons) == {"ros2_take", "take.trc"}
+    assert "without its data file" in reasons["ros2_take"]
+    assert "not a recording format" in reasons["take.trc"]
+
+
+def test_a_streamed_csv_keeps_the_columns_not_the_text(tmp_path):
+    """A segment-positions table of 71 columns is read to the same torso as before, and a
+    row cut off mid-write (no line end) is left out."""
+    header = ["frame_idx", "ms"] + [f"S{k}_{a}" for k in range(22) for a in "xyz"]
+    header[2:5] = ["T8_x", "T8_y", "T8_z"]
+    rng = np.random.default_rng(0)
+    rows = rng.normal(size=(300, len(header)))
+    rows[:, 1] = np.arange(300) * 10.0
+    text = ",".join(header) + "\n" + "".join(",".join(f"{x:.6f}" for x in r) + "\n" for r in rows)
+    path = tmp_path / "pos.csv"
+    path.write_text(text + "300,3000,1.0,2.0")  # cut off
+    traj, _ = load_recording(str(path), "T8")
+    assert len(traj.t) == 300
+    assert np.allclose(traj.p, np.round(rows[:, 2:5], 6)) and traj.t[-1] == pytest.approx(2.99)
