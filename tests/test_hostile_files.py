@@ -41,14 +41,23 @@ def test_bvh_frames_beyond_what_the_file_holds_fail_before_allocating(tmp_path):
         parse_bvh(path)
 
 
-def test_bvh_with_a_million_joints_names_a_few_in_its_error(tmp_path):
+def _many_joints(path, n: int) -> None:
     joints = "".join(f"  JOINT j{k}\n  {{\n    OFFSET 0 1 0\n    CHANNELS 0\n  }}\n"
-                     for k in range(20_000))  # fmt: skip
-    path = tmp_path / "many.bvh"
+                     for k in range(n))  # fmt: skip
     path.write_text(f"{HEAD}{joints}{TAIL}MOTION\nFrames: 2\nFrame Time: 0.01\n0 100 0\n1 100 0\n")
+
+
+def test_bvh_with_thousands_of_joints_names_a_few_in_its_error(tmp_path):
+    """5 000 joints (the issue's file had 10⁶, and an 8.9 MB error line): the missing-joint
+    error names 40 of them; more than 10 000 is refused as the hierarchy is read."""
+    path = tmp_path / "many.bvh"
+    _many_joints(path, 5_000)
     with pytest.raises(BvhError) as err:
         read_bvh_torso(path, "Chest")
-    assert "(19961 more)" in str(err.value) and len(str(err.value)) < 1000
+    assert "(4961 more)" in str(err.value) and len(str(err.value)) < 1000
+    _many_joints(path, 10_001)
+    with pytest.raises(BvhError, match="more than 10000 joints"):
+        parse_bvh(path)
 
 
 def test_an_mvnx_of_one_huge_line_is_refused_as_it_is_read(tmp_path):
@@ -108,3 +117,21 @@ def test_a_streamed_csv_keeps_the_columns_not_the_text(tmp_path):
     traj, _ = load_recording(str(path), "T8")
     assert len(traj.t) == 300
     assert np.allclose(traj.p, np.round(rows[:, 2:5], 6)) and traj.t[-1] == pytest.approx(2.99)
+
+
+def test_a_long_runs_figure_keeps_every_peak():
+    """The run figure's envelope of a 600 000-row line: every bucket's extreme kept (the
+    global ones among them), in time order; a short line unchanged."""
+    from sracomp.evaluation.figures import envelope
+
+    rng = np.random.default_rng(0)
+    t = np.arange(600_000) / 1000.0
+    y = rng.standard_normal(600_000)
+    y[123_457], y[400_001] = 9.0, -9.0
+    te, ye = envelope(t, y, 2000)
+    assert len(te) == 4000 and np.all(np.diff(te) >= 0)
+    assert ye.max() == 9.0 and ye.min() == -9.0
+    assert 123.457 in te and 400.001 in te
+    short_t, short_y = envelope(t[:3000], y[:3000], 2000)
+    assert np.array_equal(short_t, t[:3000])
+    assert np.array_equal(short_y, y[:3000])

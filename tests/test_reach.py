@@ -160,3 +160,18 @@ def test_a_turning_trunk_is_out_of_reach_even_where_the_position_is_not(setup):
     still_q = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
     pos_bad, rot_bad = pose_out_of_reach(arm, mount, q0, sway, still_q, ee_p, ee_r)
     assert not np.any(pos_bad | rot_bad)
+
+
+def test_nearest_index_is_the_nearest_check_lower_on_ties():
+    """The reach check's nearest-sample map against the full distance table's argmin (what it
+    replaced: an n × m table, 160 MB for a 10-minute take)."""
+    from sracomp.kinematics.reach import nearest_index
+
+    rng = np.random.default_rng(1)
+    for trial in range(200):
+        n = int(rng.integers(1, 400))
+        m = int(rng.integers(1, min(n, 60) + 1))
+        idx = np.unique(rng.integers(0, n, m) if trial % 2 else
+                        np.linspace(0, n - 1, m).round().astype(int))  # fmt: skip
+        table = np.abs(np.arange(n)[:, None] - idx[None, :]).argmin(axis=1)
+        assert np.array_equal(nearest_index(idx, n), table)

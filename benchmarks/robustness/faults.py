@@ -30,6 +30,17 @@ Classes (each row: inputs tried / handled / mishandled):
   sample counters sent 1 ms earlier, with counters +3, and with far counters at twice the rate;
   handled = the EE (FK of the commanded joints, the wearer still) moves ≤ 5 mm, one homing,
   the intruder named in a warning.
+* ``rejoin``, ``re-home``, ``clock`` (``faults_recovery``): the rejoin after a 1 s gap (≤ 1.2×
+  the speed before it), the sway after a re-home from where a walk left the arm (≤ 1.0 rad/s
+  on Gen3 lite), a sender clock 2×/10× fast or 2× slow (never homes before 1 s of arrivals,
+  refused in one line), equal stamp pairs and a clock step (each rejection named).
+* ``files`` (``faults_files``): 100 MB CSV and BVH takes, a 100 MB one-line MVNX, a BVH with 10⁶
+  joints, absurd BVH frame times, a C3D whose header claims 65 535 frames, a ROS 2 bag folder
+  without its data, a folder named like a file: each answered within 30 s, ≤ 2× its size in
+  RSS above the baseline, a refusal in one line.
+* ``controller`` (``faults_ros2``, with rclpy): the ROS 2 node and a velocity controller of
+  another joint order (up at start, 2 s late), the right one 2 s late, none for 6 s: no
+  non-zero command before the controller answered, none to a wrong one.
 * ``kill``: ``sracomp record`` stopped by SIGINT, SIGTERM, SIGHUP and SIGKILL 0.8 s after a
   2.5 s, 60 Hz stream ended; reported: the samples replay reads back (FILE.csv, or
   FILE.partial.csv after SIGKILL) against the frames streamed.
@@ -54,12 +65,15 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.common import free_port
+from benchmarks.robustness.faults_files import run_files
 from benchmarks.robustness.faults_inputs import (
     run_calibration,
     run_homing,
     run_joints,
     run_stream,
 )
+from benchmarks.robustness.faults_recovery import run_clock, run_rehome, run_rejoin
+from benchmarks.robustness.faults_ros2 import run_controller
 from sracomp.app.builder import build_live_controller
 from sracomp.app.loop import LiveLoop
 from sracomp.app.setup import Setup
@@ -719,6 +733,9 @@ def main() -> None:
             ("homing while turning", lambda: run_homing(setup, LIVE_METHODS)),
             ("live stream checks", run_stream),
             ("calibration", lambda: run_calibration(setup)),
+            ("rejoin", lambda: run_rejoin(setup, LIVE_METHODS)),
+            ("re-home", lambda: run_rehome(setup, LIVE_METHODS)),
+            ("clock", lambda: run_clock(setup)),
             ("fuzz", lambda: run_fuzz(setup, args.steps, args.datagrams)),
         ]
         if not args.quick:
@@ -730,6 +747,8 @@ def main() -> None:
                                           **{f"record, {c}": run_record_hijack(c, tmp)
                                              for c in HIJACK_CASES}})),
                 ("kill", lambda: run_kills(tmp)),
+                ("files", lambda: run_files(tmp)),
+                ("controller", run_controller),
             ]
         for name, fn in steps:
             print(f"… {name}", file=sys.stderr)
@@ -769,6 +788,18 @@ DETAILS = {
     "homing while turning": lambda rows: (
         f"worst |θ̇| in the 0.5 s after homing {_worst(rows, 'worst_after_homing_rad_s'):.3f} rad/s"
     ),
+    "rejoin": lambda rows: "peak after the gap / before ≤ " + "{:.2f}".format(
+        max(r["peak_after_rad_s"] / r["peak_before_rad_s"] for r in rows)),
+    "re-home": lambda rows: "the sway after the re-home ≤ {:.2f} rad/s; {} returns".format(
+        max(r["peak_after_rehome_rad_s"] for r in rows), sum(r["returns"] for r in rows)),
+    "clock": lambda rows: "; ".join(
+        f"{r['case']}: " + ("homed" if r.get("homed_at_s") else "refused or named")
+        for r in rows),
+    "files": lambda rows: "; ".join(
+        f"{k}: exit {r['exit']}, {r['seconds']} s, +{r['rss_above_baseline_mb']} MB"
+        for k, r in rows.items()),
+    "controller": lambda rows: "non-zero commands before the controller answered: {}".format(
+        sum(r["nonzero_before_answer"] for r in rows.values())),
     "hijack": lambda rows: (
         "the EE moved ≤ " + f"{max(r.get('ee_moved_mm', 0.0) for r in rows.values()):.2f} mm "
         "while a second sender drifted 1 cm/s (its datagrams dropped, named in a warning); "
@@ -779,7 +810,8 @@ DETAILS = {
 
 #: The classes of the summary table, in order.
 CLASSES = ("bad input", "implausible", "joint states", "homing while turning",
-           "live stream checks", "calibration", "stop", "hijack")  # fmt: skip
+           "live stream checks", "calibration", "rejoin", "re-home", "clock", "stop", "hijack",
+           "files", "controller")  # fmt: skip
 
 
 def print_report(r: dict) -> None:
@@ -791,7 +823,9 @@ def print_report(r: dict) -> None:
     for col in ("class", "tried", "handled", "mishandled", "detail"):
         t.add_column(col)
     for name in CLASSES:
-        if name in r:
+        if name in r and "skipped" in r[name]:
+            t.add_row(name, "0", "-", "-", r[name]["skipped"])
+        elif name in r:
             c = r[name]
             detail = "; ".join(f"{k}: {v}" for k, v in c.get("failures", {}).items())
             bad = [x for x in (c["rows"].values() if isinstance(c.get("rows"), dict)

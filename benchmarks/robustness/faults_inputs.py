@@ -88,7 +88,8 @@ def _displaced(t: float) -> TorsoSample:
 def run_joints(setup: Setup, methods: tuple[str, ...]) -> dict:
     """Joint states that lie or stop, the torso displaced 5 cm after homing (the issue's case:
     a frozen /joint_states got a constant 0.68 rad/s for 5 s). ``frozen``: published but
-    always q0 — handled when the loop says JOINTS_NOT_ANSWERING and only brakes from then on;
+    always q0 — handled when the loop says JOINTS_NOT_ANSWERING within 150 ms of the motion's
+    start and only brakes from then on;
     ``silent``: no joint state after 2.0 s (``JointStateBuffer``'s age check, the ROS nodes'
     reader, at the 0.1 s timeout) — handled when the arm is held within the timeout + one
     period. Reported: when it stopped (s after the motion began) and the joint travel a real
@@ -127,7 +128,7 @@ def run_joints(setup: Setup, methods: tuple[str, ...]) -> dict:
                     moved += np.abs(sink.commands[i].qdot) * (times[i + 1] - times[i])
             travel = float(np.max(moved))
             stopped_at = None if i0 is None else times[i0] - t0
-            bound = 0.7 if case == "frozen" else 0.1 + DT + 1e-6
+            bound = 0.15 if case == "frozen" else 0.1 + DT + 1e-6
             ok = i0 is not None and stopped_at <= bound and _only_braking(sink, i0, _acc(loop))
             rows.append({"method": method, "case": case, "stopped_after_s": stopped_at,
                          "travel_rad": travel, "handled": ok})  # fmt: skip

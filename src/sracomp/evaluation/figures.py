@@ -5,8 +5,10 @@ An adapter: matplotlib is imported here only, when a figure is drawn.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -32,13 +34,38 @@ def relative_rotvec_deg(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     return np.degrees(relative_rotvec(q, q_ref))
 
 
+#: A line of the run figure is drawn from at most this many buckets' minimum and maximum (a
+#: panel is ~500 pixels wide): a long take's figure costs kB, not its 600 000 rows, and
+#: keeps every peak.
+PLOT_BUCKETS = 2000
+
+
+def envelope(t: np.ndarray, y: np.ndarray, buckets: int = PLOT_BUCKETS) -> tuple:
+    """``(t, y)`` (N,) thinned to each of ``buckets`` equal runs' minimum and maximum, in
+    time order (unchanged when N ≤ 2 × buckets): what a plot of all N points shows."""
+    n = len(t)
+    if n <= 2 * buckets:
+        return t, y
+    edges = np.linspace(0, n, buckets + 1).astype(int)
+    runs = list(itertools.pairwise(edges))
+    lo = np.array([a + int(np.argmin(y[a:b])) for a, b in runs])
+    hi = np.array([a + int(np.argmax(y[a:b])) for a, b in runs])
+    idx = np.sort(np.concatenate((lo, hi)))
+    return t[idx], y[idx]
+
+
+def _line(ax: Any, t: np.ndarray, y: np.ndarray, **kw: Any) -> None:
+    ax.plot(*envelope(t, y), **kw)
+
+
 def run_figure(result: SimulationResult, path: str | Path, title: str = "") -> None:
     """Six panels as in the paper's Figs. 8–9, saved as PNG at ``path``.
 
     (a) human motion w.r.t. Σ_H,t0, (b) joint velocity, (c) joint position, (d) EE motion w.r.t.
     Σ_B,t0, (e) EE orientation w.r.t. Σ_B,t0, (f) EE position in Σ_I (the optical tracker)
     minus the reference the indices use (the EE's true pose at homing). Every panel marks the
-    homing instant (dashed) and shades the evaluation window.
+    homing instant (dashed) and shades the evaluation window. A long run's lines are drawn
+    from their min/max envelope (:func:`envelope`).
     """
     plt = _pyplot()
     t = result.t
@@ -62,14 +89,14 @@ def run_figure(result: SimulationResult, path: str | Path, title: str = "") -> N
                     va="top", fontsize=8, color="0.3")  # fmt: skip
     for ax, data, label in panels:
         for i, name in enumerate("xyz"):
-            ax.plot(t, data[:, i], color=_AXIS_COLOURS[i], label=name, lw=1.0)
+            _line(ax, t, data[:, i], color=_AXIS_COLOURS[i], label=name, lw=1.0)
         ax.set_title(label, fontsize=10)
         ax.legend(loc="upper right", fontsize=8)
         ax.grid(alpha=0.3)
     vel_lim = result.limits.velocity
     for j, name in enumerate(result.joint_names):
-        axes[0, 1].plot(t, result.qdot[:, j], lw=1.0, label=name)
-        axes[1, 0].plot(t, result.q[:, j], lw=1.0, label=name)
+        _line(axes[0, 1], t, result.qdot[:, j], lw=1.0, label=name)
+        _line(axes[1, 0], t, result.q[:, j], lw=1.0, label=name)
     if np.allclose(vel_lim, vel_lim[0]):
         for sign in (-1, 1):
             axes[0, 1].axhline(sign * vel_lim[0], color="k", ls="--", lw=0.8)

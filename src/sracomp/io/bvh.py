@@ -113,6 +113,8 @@ def _hierarchy(path: Path, lines: list[str]) -> tuple[list[BvhJoint], int, int]:
             if pending == "End" or in_end:
                 in_end += 1
             else:
+                if len(joints) == MAX_JOINTS:
+                    raise BvhError(path, f"more than {MAX_JOINTS} joints: not a body's skeleton", k)
                 joints.append(BvhJoint(pending, stack[-1] if stack else -1, np.zeros(3)))
                 stack.append(len(joints) - 1)
             pending = None
@@ -164,6 +166,11 @@ def _channels(path: Path, words: list[str], k: int, joint: BvhJoint, column: int
     return count
 
 
+#: The most joints a BVH skeleton may have (motion-capture bodies have tens to a few hundred,
+#: fingers and faces included): a file with more is refused as its hierarchy is read.
+MAX_JOINTS = 10_000
+#: The most lines read before the motion rows (a joint's block is about five lines).
+MAX_HEAD_LINES = 8 * MAX_JOINTS
 #: Joints named in an error about a missing one (a hostile file may have millions).
 LIST_JOINTS = 40
 #: The frame times a BVH may give (s): 0.1 ms to 10 s (10 kHz to 0.1 Hz).
@@ -208,6 +215,8 @@ def _head_lines(fh: TextIO) -> list[str]:
     after = -1  # non-empty lines seen after MOTION
     for line in iter(fh.readline, ""):
         head.append(line)
+        if len(head) > MAX_HEAD_LINES:  # a hierarchy of more joints than MAX_JOINTS
+            break
         text = line.strip()
         if after < 0:
             after = 0 if text == "MOTION" else -1

@@ -71,11 +71,22 @@ def ee_targets_in_base(
     """Where the EE must be in Σ_B (N, 3; m) to stay at ``ee_home`` (Σ_I) for each torso pose
     (positions (N, 3) in Σ_I, quaternions (N, 4) w, x, y, z): ``R_B^Iᵀ (p_E − p_B)`` with
     ``p_B = p_H + R_H^I p_HB`` and ``R_B^I = R_H^I R_HB`` (:meth:`Mount.base_in_world`, for all
-    rows at once)."""
+    rows at once, :data:`TARGET_CHUNK` rows at a time: a long take's rotation matrices are not
+    all held at once)."""
     torso_p = np.asarray(torso_p, dtype=float).reshape(-1, 3)
-    r_h = np.moveaxis(quat_to_matrix(np.asarray(torso_q, dtype=float).reshape(-1, 4).T), -1, 0)
-    p_b, r_b = mount.base_in_world(torso_p, r_h)  # (N, 3), (N, 3, 3)
-    return np.einsum("nji,nj->ni", r_b, np.asarray(ee_home, dtype=float) - p_b)
+    torso_q = np.asarray(torso_q, dtype=float).reshape(-1, 4)
+    ee_home = np.asarray(ee_home, dtype=float)
+    out = np.empty_like(torso_p)
+    for k in range(0, len(torso_p), TARGET_CHUNK):
+        rows = slice(k, k + TARGET_CHUNK)
+        r_h = np.moveaxis(quat_to_matrix(torso_q[rows].T), -1, 0)
+        p_b, r_b = mount.base_in_world(torso_p[rows], r_h)  # (n, 3), (n, 3, 3)
+        out[rows] = np.einsum("nji,nj->ni", r_b, ee_home - p_b)
+    return out
+
+
+#: Torso poses per chunk of :func:`ee_targets_in_base`.
+TARGET_CHUNK = 16_384
 
 
 @dataclass(frozen=True)
@@ -188,8 +199,17 @@ def pose_out_of_reach(
                 pos_bad[k], rot_bad[k], q = False, not r_ok, sol
             if r_ok:
                 break
-    nearest = np.abs(np.arange(n)[:, None] - idx[None, :]).argmin(axis=1)
+    nearest = nearest_index(idx, n)
     return pos_bad[nearest], rot_bad[nearest]
+
+
+def nearest_index(idx: np.ndarray, n: int) -> np.ndarray:
+    """For each of ``0 … n−1`` the position in the sorted ``idx`` of its nearest entry (the
+    lower one on a tie), in O(n log m) memory-light steps (not an n × m table)."""
+    rows = np.arange(n)
+    above = np.clip(np.searchsorted(idx, rows), 0, len(idx) - 1)
+    below = np.clip(above - 1, 0, len(idx) - 1)
+    return np.where(np.abs(idx[above] - rows) < np.abs(rows - idx[below]), above, below)
 
 
 def reach_report(

@@ -19,7 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from sracomp.errors import ConfigError
-from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory, mean_sample
+from sracomp.motion.trajectory import (
+    TorsoSample,
+    TorsoTrajectory,
+    mean_quaternion,
+    mean_sample,
+)
 from sracomp.spatial import (
     FloatArray,
     quat_from_rotvec,
@@ -64,6 +69,8 @@ class StillnessDetector:
         self.rotation_tolerance = float(rotation_tolerance)
         self._samples: deque[TorsoSample] = deque()
         self._arrivals: deque[float] = deque()  # s, the loop's clock (the stamps offline)
+        self._p = _Rows(3)  # the window's positions and quaternions as arrays, for motion()
+        self._q = _Rows(4)
         #: Consecutive samples whose time stamp did not advance (a stuck or backwards clock).
         self.stuck = 0
 
@@ -71,6 +78,8 @@ class StillnessDetector:
         """Forget every sample."""
         self._samples.clear()
         self._arrivals.clear()
+        self._p.clear()
+        self._q.clear()
         self.stuck = 0
 
     def add(self, sample: TorsoSample, arrival: float | None = None) -> bool:
@@ -85,11 +94,15 @@ class StillnessDetector:
         if self._samples and not sample.t > self._samples[-1].t:
             self._samples.clear()  # time went backwards: the source restarted
             self._arrivals.clear()
+            self._p.clear()
+            self._q.clear()
             self.stuck += 1
         else:
             self.stuck = 0
         self._samples.append(sample)
         self._arrivals.append(a)
+        self._p.append(sample.p)
+        self._q.append(sample.q)
         s, arr = self._samples, self._arrivals
         while len(s) > 1 and (
             (sample.t - s[1].t >= self.window and a - arr[1] >= self.window)
@@ -97,26 +110,39 @@ class StillnessDetector:
         ):
             s.popleft()
             arr.popleft()
+            self._p.popleft()
+            self._q.popleft()
         return self.is_still()
 
     def motion(self) -> tuple[float, float]:
         """The window's largest distance from its mean position (m) and largest angle from
         its mean orientation (rad); (inf, inf) with fewer than two samples."""
+        return self.position_motion(), self.rotation_motion()
+
+    def position_motion(self) -> float:
+        """The window's largest distance from its mean position (m); inf with fewer than two
+        samples."""
         if len(self._samples) < 2:
-            return math.inf, math.inf
-        p = np.array([s.p for s in self._samples])
-        dist = float(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1)))
-        q_mean = mean_sample(list(self._samples)).q
-        q = np.array([s.q for s in self._samples])
-        cos_half = np.clip(np.abs(q @ q_mean), 0.0, 1.0)
-        return dist, float(np.max(2.0 * np.arccos(cos_half)))
+            return math.inf
+        p = self._p.view()
+        return float(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1)))
+
+    def rotation_motion(self) -> float:
+        """The window's largest angle from its mean orientation (rad); inf with fewer than
+        two samples."""
+        if len(self._samples) < 2:
+            return math.inf
+        q = self._q.view()
+        cos_half = np.clip(np.abs(q @ mean_quaternion(q)), 0.0, 1.0)
+        return float(np.max(2.0 * np.arccos(cos_half)))
 
     def is_still(self) -> bool:
-        """Window covered and every sample within both tolerances of the window's mean."""
+        """Window covered and every sample within both tolerances of the window's mean (the
+        orientation looked at only when the position is within its tolerance)."""
         if len(self._samples) < 2 or self.still_for() < self.window:
             return False
-        dist, angle = self.motion()
-        return dist <= self.tolerance and angle <= self.rotation_tolerance
+        return (self.position_motion() <= self.tolerance
+                and self.rotation_motion() <= self.rotation_tolerance)  # fmt: skip
 
     def still_for(self) -> float:
         """How long the samples in hand span (s; the shorter of stamp and arrival time), a
@@ -154,6 +180,34 @@ class StillnessDetector:
         window's mean, moved along the window's trend where the trend is real
         (:func:`pose_at_end`). Time stamp and velocities of the newest sample."""
         return pose_at_end(list(self._samples))
+
+
+class _Rows:
+    """Rows of ``width`` floats appended at the end and dropped from the front, viewed as one
+    (n, width) array without copying (a window's samples for :meth:`StillnessDetector.
+    motion`, which runs once per sample: building arrays from the samples cost 0.1 ms)."""
+
+    def __init__(self, width: int, capacity: int = 256) -> None:
+        self._a = np.empty((capacity, width))
+        self._lo = self._hi = 0
+
+    def append(self, row: FloatArray) -> None:
+        if self._hi == len(self._a):  # full at the end: slide to the front, or grow
+            n = self._hi - self._lo
+            a = self._a if 2 * n <= len(self._a) else np.empty((2 * len(self._a), self._a.shape[1]))
+            a[:n] = self._a[self._lo : self._hi].copy()
+            self._a, self._lo, self._hi = a, 0, n
+        self._a[self._hi] = row
+        self._hi += 1
+
+    def popleft(self) -> None:
+        self._lo += 1
+
+    def clear(self) -> None:
+        self._lo = self._hi = 0
+
+    def view(self) -> FloatArray:
+        return self._a[self._lo : self._hi]
 
 
 #: A window's trend (the top coefficient of a least-squares polynomial in time) counts only
@@ -257,7 +311,10 @@ def homing_plan(traj: TorsoTrajectory, window: float) -> HomingPlan:
         still = det.add(sample)
         if det.still_for() < window - 1e-9:
             continue
-        dist, angle = det.motion()
+        dist = det.position_motion()
+        if dist / det.tolerance >= best_score and not still:
+            continue  # moves more than the stillest window so far: its rotation cannot help
+        angle = det.rotation_motion()
         score = max(dist / det.tolerance, angle / det.rotation_tolerance)
         if score < best_score:
             best, best_score, best_motion = float(traj.t[i]) - t0, score, (dist, angle)

@@ -91,10 +91,16 @@ def mean_sample(samples: list[TorsoSample]) -> TorsoSample:
     well below the noise.
     """
     p = np.mean([s.p for s in samples], axis=0)
-    ref = samples[-1].q
-    qs = np.array([s.q if float(s.q @ ref) >= 0.0 else -s.q for s in samples])
     last = samples[-1]
-    return TorsoSample(last.t, p, quat_normalize(qs.mean(axis=0)), last.v, last.w)
+    return TorsoSample(last.t, p, mean_quaternion(np.array([s.q for s in samples])), last.v,
+                       last.w)  # fmt: skip
+
+
+def mean_quaternion(q: FloatArray) -> FloatArray:
+    """The normalised mean of quaternions ``q`` (N, 4; w, x, y, z), each sign-aligned with the
+    last first (q and −q are one rotation)."""
+    aligned = np.where((q @ q[-1] >= 0.0)[:, None], q, -q)
+    return quat_normalize(aligned.mean(axis=0))
 
 
 def _unit_quats(q: FloatArray) -> FloatArray:
