@@ -85,7 +85,7 @@ lint: $(VENV)/.installed-test
 test: lint sysdeps
 	$(MAKE) --no-print-directory $(ROSVENV)/.installed $(ROS2VENV)/.installed
 	$(BIN)/sracomp warm --arms gen3lite,panda
-	$(BIN)/python -m pytest -m "not ros and not ros2"
+	$(BIN)/python -m pytest -m "not ros and not ros2" -n auto
 	@if [ -f $(ROSVENV)/.installed ]; then $(ROSBIN)/python -m pytest -m ros tests/test_ros_live.py; fi
 	$(ROS2BIN)/python -m pytest -m ros2 tests/test_ros2_live.py
 

@@ -137,3 +137,40 @@ def test_run_many_on_two_processes_gives_the_records_run_one_by_one(setup):
     assert [r.method for r in pooled] == ["rjm", "ours", "ours"]
     assert [r.run.rms_pos for r in pooled] == [r.run.rms_pos for r in alone]
     assert [r.run.rms_rot_deg for r in pooled] == [r.run.rms_rot_deg for r in alone]
+
+
+def test_paths_are_absolute_before_dispatch(tmp_path, monkeypatch):
+    """A cluster's workers open files in their own working directories: recordings and URDF
+    arms are absolute before the jobs leave (the issue: 'file not found' for every run)."""
+    from sracomp.evaluation.corpus import ArmSpec, find_recordings
+
+    (tmp_path / "takes").mkdir()
+    (tmp_path / "takes" / "a.csv").write_text("t,px\n")
+    (tmp_path / "arm.urdf").write_text("<robot/>")
+    monkeypatch.chdir(tmp_path)
+    found, _ = find_recordings("takes")
+    assert found == [tmp_path / "takes" / "a.csv"] and found[0].is_absolute()
+    assert ArmSpec.parse("arm.urdf").robot == str(tmp_path / "arm.urdf")
+    assert ArmSpec.parse("arm.urdf:base:tool").robot == str(tmp_path / "arm.urdf")
+    assert ArmSpec.parse("gen3lite").robot == "gen3lite"
+
+
+def test_takes_mostly_out_of_reach_are_summarised_apart():
+    """A take out of reach 92 % of the time (the issue: 1086 ± 4634 mm mixed with the rest)
+    gets its own summary row; the others' row shows their in-reach RMS and reach."""
+    from sracomp.evaluation.corpus import EvalOutcome, markdown, summary_rows
+
+    def take(name, rms, out):
+        o = EvalOutcome(name, "gen3lite", "ours")
+        o.rms_pos, o.rms_pos_in_reach, o.fraction_out_of_reach = rms, rms / 2, out
+        o.max_pos, o.rms_rot_deg, o.t_home = rms, 1.0, 0.5
+        return o
+
+    outcomes = [take("a", 0.001, 0.0), take("b", 0.002, 0.1), take("walk", 4.0, 0.92)]
+    rows = {r["reach"]: r for r in summary_rows(outcomes)}
+    assert rows["in reach"]["recordings"] == 2 and rows["mostly out of reach"]["recordings"] == 1
+    assert rows["in reach"]["rms_mm_mean"] == pytest.approx(1.5)
+    assert rows["in reach"]["out_of_reach"] == pytest.approx(0.05)
+    text = markdown(outcomes)
+    assert "| gen3lite | ours | mostly out of reach | 1 |" in text
+    assert "RMS mm in reach" in text.splitlines()[2]

@@ -198,8 +198,54 @@ def test_replay_c3d_cli(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 0, err
     assert "torso fitted to RBAK, LBAK, T10, C7" in err and (out / "metrics.json").exists()
-    assert main(["replay", str(path), "--out", str(out)]) == 2
-    assert "give --markers" in capsys.readouterr().err
+    other = tmp_path / "other.c3d"  # names of no standard set
+    _, p, r = body_motion(300, 60.0)
+    write_c3d_markers(other, p[:, None, :] + np.einsum("nij,mj->nmi", r, BACK),
+                      ["M1", "M2", "BackPlate", "M4"], 60.0)  # fmt: skip
+    assert main(["replay", str(other), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "give --markers" in err and "look like trunk markers: BackPlate" in err
+
+
+# one rigid torso, the four trunk markers of each standard set on it (back, back, front, top)
+SETS = {
+    "Plug-in Gait": ["Sub01:RBAK", "Sub01:T10", "Sub01:CLAV", "Sub01:C7"],
+    "ISB": ["T8", "C7", "IJ", "PX"],
+    "Qualisys": ["TV8", "CV7", "SJN", "SXS"],
+    "OptiTrack": ["Skeleton1:BackRight", "Skeleton1:BackLeft", "Skeleton1:Chest",
+                  "Skeleton1:BackTop"],
+}  # fmt: skip
+EXTRA = {  # head and arm markers each set names, off the torso
+    "Plug-in Gait": ["Sub01:LFHD", "Sub01:RFHD", "Sub01:LSHO", "Sub01:RELB", "Sub01:RWRA"],
+    "ISB": ["RAC", "REL", "RRS"],
+    "Qualisys": ["HeadL", "HeadTop", "R_SAE", "R_HLE"],
+    "OptiTrack": ["Skeleton1:HeadTop", "Skeleton1:RShoulderTop", "Skeleton1:RElbowOut"],
+}
+
+
+@pytest.mark.parametrize("name", list(SETS))
+def test_c3d_trunk_found_from_each_standard_marker_set(tmp_path, name):
+    """Without --markers, each standard set's trunk markers (subject prefix or not) are found
+    by name, the choice said, the head and arm markers told apart, and the fit recovers the
+    torso's motion as with the markers given by hand."""
+    from sracomp.io.marker_sets import detect_marker_set
+
+    _, p, r = body_motion(300, 100.0)
+    torso = p[:, None, :] + np.einsum("nij,mj->nmi", r, BACK)
+    extra = np.tile(np.array([[1.0, 2.0, 1.8]]), (300, len(EXTRA[name]), 1))
+    path = tmp_path / "take.c3d"
+    write_c3d_markers(path, np.concatenate((torso, extra), axis=1), SETS[name] + EXTRA[name],
+                      100.0)  # fmt: skip
+    found = detect_marker_set(SETS[name] + EXTRA[name])
+    assert found is not None and found.set_name == name and set(found.trunk) == set(SETS[name])
+    assert set(found.head) | {m for ms in found.arms.values() for m in ms} == set(EXTRA[name])
+    auto = read_c3d_torso(path, None)
+    given = read_c3d_torso(path, SETS[name])
+    assert any(f"trunk markers of the {name} set" in n for n in auto.notes)
+    assert np.allclose(auto.trajectory.p, given.trajectory.p, atol=1e-9)
+    want, _ = expected_torso(p, r)
+    assert np.max(np.linalg.norm(auto.trajectory.p - auto.trajectory.p[0] + want[0] - want,
+                                 axis=1)) < 1e-3  # fmt: skip
 
 
 # ------------------------------------------------------------------------------ BVH

@@ -69,12 +69,48 @@ def big_bvh(tmp: Path) -> Path:
     return out
 
 
+def big_mvnx(tmp: Path) -> Path:
+    """A full-body MVNX v4 (23 segments, 60 Hz, every kinematic field) of about 100 MB."""
+    from benchmarks.timing.mvnx_read import long_motion
+    from sracomp.io.mvnx import frames_from_trajectory, write_mvnx
+
+    out = tmp / "big.mvnx"
+
+    def write(minutes: float) -> int:
+        with out.open("w", encoding="utf-8") as fh:
+            write_mvnx(fh, frames_from_trajectory(long_motion(minutes), rate=60.0),
+                       frame_rate=60.0)  # fmt: skip
+        return out.stat().st_size
+
+    per_minute = write(0.2) / 0.2  # a short one for the size per minute, then the real one
+    write(BIG / per_minute)
+    return out
+
+
+def big_bag(tmp: Path, csv: Path) -> Path:
+    """A ROS 1 bag of about 100 MB (the bridge's TF, joint states and EE pose of a replay of
+    the first 46 000 rows of ``csv``: ``replay --write-bag``)."""
+    part = tmp / "part.csv"
+    with csv.open() as src, part.open("w") as dst:
+        for _, line in zip(range(46_001), src, strict=False):
+            dst.write(line)
+    out = tmp / "big.bag"
+    subprocess.run([sys.executable, "-m", "sracomp", "replay", str(part), "--write-bag",
+                    str(out), "--out", str(tmp / "bag_run"), "--no-figure"], check=True,
+                   capture_output=True)  # fmt: skip
+    return out
+
+
 def hostile(tmp: Path) -> dict[str, tuple[list[str], Path | None]]:
     """name → (sracomp argv, the file whose size is judged or None)."""
     cases: dict[str, tuple[list[str], Path | None]] = {}
-    csv, bvh = big_csv(tmp), big_bvh(tmp)
+    csv, bvh, mvnx = big_csv(tmp), big_bvh(tmp), big_mvnx(tmp)
+    bag = big_bag(tmp, csv)
     cases["CSV 100 MB (10 min at 250 Hz)"] = (["replay", str(csv)], csv)
     cases["BVH 100 MB (24 min at 120 Hz)"] = (["replay", str(bvh)], bvh)
+    cases[f"MVNX {mvnx.stat().st_size / 1e6:.0f} MB (full body v4)"] = (["replay", str(mvnx)],
+                                                                       mvnx)  # fmt: skip
+    cases[f"ROS 1 bag {bag.stat().st_size / 1e6:.0f} MB (TF)"] = (["replay", str(bag)], bag)
     line = tmp / "line.mvnx"
     with line.open("w") as fh:
         fh.write('<?xml version="1.0"?>\n<mvnx xmlns="http://www.xsens.com/mvn/mvnx" '
@@ -101,9 +137,9 @@ def hostile(tmp: Path) -> dict[str, tuple[list[str], Path | None]]:
         cases[f"BVH frame time {ft}"] = (["replay", str(p)], None)
     cases["C3D header 65 535 frames"] = (["replay", str(_c3d_65535(tmp)), "--markers",
                                           "A,B,C,D"], None)  # fmt: skip
-    bag = tmp / "corpus" / "ros2_take"
-    bag.mkdir(parents=True)
-    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
+    empty = tmp / "corpus" / "ros2_take"
+    empty.mkdir(parents=True)
+    (empty / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
     shutil.copy(REAL / "walk.bvh", tmp / "corpus" / "walk.bvh")
     cases["evaluate: a ROS 2 bag folder without its .mcap"] = (
         ["evaluate", str(tmp / "corpus"), "--arms", "gen3lite", "--methods", "rjm"], None)
@@ -155,7 +191,7 @@ def run_files(tmp: Path) -> dict:
         extra = rss - base
         ok = seconds <= TIME_LIMIT and "Traceback" not in err
         ok = ok and (not refused or (code == 2 and bool(one) and len(lines[-1]) <= 620))
-        if size >= BIG:
+        if size >= 0.95 * BIG:
             ok = ok and extra * 1e6 <= 2 * size
         note = lines[-1][:160] if lines else ""
         if "65 535" in name:

@@ -32,7 +32,7 @@ def _env() -> dict[str, str]:
     from sracomp.ros2.rclio import loopback_env
 
     env = loopback_env()
-    env.setdefault("ROS_DOMAIN_ID", str(101 + os.getpid() % 100))
+    env.setdefault("ROS_DOMAIN_ID", str(1 + (os.getpid() + 50) % 100))  # 1-100: Linux DDS ports
     return env
 
 
@@ -129,8 +129,6 @@ def run_controller() -> dict:
             rows[case] = {"nonzero_before_answer": before, "nonzero_after": after,
                           "exit": sracomp.returncode, "handled": bool(ok)}  # fmt: skip
     finally:
-        spin.close()
-        node.destroy_node()
-        rclpy.shutdown()
+        spin.close()  # destroys the node and shuts rclpy down
     return {"tried": len(rows), "mishandled": sum(not r["handled"] for r in rows.values()),
             "rows": rows}  # fmt: skip

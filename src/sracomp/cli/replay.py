@@ -95,7 +95,8 @@ def _add_format_options(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--markers",
         metavar="A,B,C",
-        help="C3D: three or more torso markers the torso pose is fitted to",
+        help="C3D: three or more torso markers the torso pose is fitted to (default: the trunk "
+        "markers of the Plug-in Gait, ISB, Qualisys or OptiTrack set the file names)",
     )
     g.add_argument(
         "--heading",

@@ -8,7 +8,8 @@ as ``replay`` does (:func:`~sracomp.motion.stillness.homing_plan`) and is scored
 reference every method shares on that take and arm: the EE's true pose at the homing instant.
 
 Aggregates (:func:`summary_rows`): per arm and method, the mean ± 95 % Student-t interval of
-the RMS errors across recordings, and every recording's own figures.
+the RMS errors across recordings — the in-reach RMS and the fraction out of reach beside them,
+takes mostly out of the arm's reach apart — and every recording's own figures.
 """
 
 from __future__ import annotations
@@ -39,8 +40,11 @@ class ArmSpec:
 
     @classmethod
     def parse(cls, text: str) -> ArmSpec:
-        """``gen3lite`` | ``arm.urdf`` | ``arm.urdf:BASE:EE``."""
+        """``gen3lite`` | ``arm.urdf`` | ``arm.urdf:BASE:EE`` (a URDF path made absolute)."""
         parts = text.split(":")
+        if len(parts) in (1, 3) and all(parts) and parts[0].endswith(".urdf"):
+            # an absolute path: a cluster's workers open it in their own working directories
+            parts[0] = str(Path(parts[0]).resolve())
         if len(parts) == 1:
             return cls(parts[0])
         if len(parts) == 3 and all(parts):
@@ -95,7 +99,8 @@ NOTES = (".md", ".txt", ".rst", ".license", ".json", ".yaml", ".yml", ".png", ".
 
 
 def find_recordings(folder: str | Path) -> tuple[list[Path], list[tuple[Path, str]]]:
-    """The recordings in ``folder`` and its sub-folders, sorted — files of a replayable
+    """The recordings in ``folder`` and its sub-folders, sorted, as absolute paths (a
+    cluster's workers open them in their own working directories) — files of a replayable
     format, and ROS 2 bag folders (a ``metadata.yaml`` beside the data) — and every file or
     folder skipped with why (a ROS 2 bag folder without its data file, a format sracomp does
     not read; notes such as READMEs and licences are not listed)."""
@@ -120,7 +125,7 @@ def find_recordings(folder: str | Path) -> tuple[list[Path], list[tuple[Path, st
         elif suffix not in NOTES and path.name != "metadata.yaml" and path.name[:1] != ".":
             why = f"not a recording format sracomp reads ({suffix or 'no suffix'})"
             skipped.append((path, why))
-    return sorted(found), skipped
+    return sorted(p.resolve() for p in found), skipped
 
 
 def run_job(job: EvalJob) -> EvalOutcome:
@@ -229,45 +234,67 @@ def _on_cluster(
     return [results[i] for i in range(len(jobs))]
 
 
+#: A take out of the arm's reach more than this fraction of its evaluated time is summarised
+#: apart: no controller can hold the EE there, and its errors (metres) would drown the others.
+MOSTLY_OUT = 0.5
+
+
+def reach_group(o: EvalOutcome) -> str:
+    """``"in reach"``, or ``"mostly out of reach"`` for a take out of reach more than
+    :data:`MOSTLY_OUT` of the time."""
+    frac = o.fraction_out_of_reach
+    return "mostly out of reach" if np.isfinite(frac) and frac > MOSTLY_OUT else "in reach"
+
+
 def summary_rows(outcomes: Iterable[EvalOutcome]) -> list[dict[str, Any]]:
-    """Per arm and method: the recordings that ran, and the mean ± 95 % interval of their
-    RMS position (mm) and orientation (deg) errors."""
-    groups: dict[tuple[str, str], list[EvalOutcome]] = {}
+    """Per arm, method and reach group (:func:`reach_group`): the recordings that ran, the mean
+    ± 95 % interval of their RMS position (mm), in-reach RMS position (mm: over the rows the arm
+    could reach) and orientation (deg) errors, and their mean fraction out of reach."""
+    groups: dict[tuple[str, str, str], list[EvalOutcome]] = {}
     for o in outcomes:
-        groups.setdefault((o.arm, o.method), []).append(o)
+        key = (o.arm, o.method, "in reach" if o.failed is not None else reach_group(o))
+        groups.setdefault(key, []).append(o)
     rows = []
-    for (arm, method), group in groups.items():
+    for (arm, method, reach), group in groups.items():
         ok = [o for o in group if o.failed is None]
         pos = [1000.0 * o.rms_pos for o in ok]
+        inside = [1000.0 * o.rms_pos_in_reach for o in ok if np.isfinite(o.rms_pos_in_reach)]
         rot = [o.rms_rot_deg for o in ok]
+        out = [o.fraction_out_of_reach for o in ok if np.isfinite(o.fraction_out_of_reach)]
         rows.append(
             {
                 "arm": arm,
                 "method": method,
+                "reach": reach,
                 "recordings": len(ok),
                 "failed": len(group) - len(ok),
                 "rms_mm": mean_interval_text(pos) if pos else "–",
+                "rms_in_reach_mm": mean_interval_text(inside) if inside else "–",
                 "rms_deg": mean_interval_text(rot) if rot else "–",
+                "out_of_reach": float(np.mean(out)) if out else None,
                 "rms_mm_mean": float(np.mean(pos)) if pos else None,
             }
         )
-    return rows
+    return sorted(rows, key=lambda r: r["reach"] != "in reach")  # in reach first
 
 
 def markdown(outcomes: Sequence[EvalOutcome]) -> str:
-    """The summary table, then one row per recording (RMS mm / deg, homing, reach)."""
+    """The summary table (takes mostly out of reach apart), then one row per recording (RMS
+    mm / deg, homing, reach)."""
     lines = [
         "RMS EE error from the reference (the EE's true pose at homing), mean ± 95 % interval "
-        "across recordings",
+        "across recordings; 'in reach': over the rows the arm could reach; takes out of reach "
+        f"more than {100 * MOSTLY_OUT:.0f} % of the time summarised apart",
         "",
-        "| arm | method | recordings | RMS mm | RMS ° |",
-        "|---|---|---|---|---|",
+        "| arm | method | takes | recordings | RMS mm | RMS mm in reach | out of reach | RMS ° |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in summary_rows(outcomes):
         failed = f" ({r['failed']} failed)" if r["failed"] else ""
+        out = "–" if r["out_of_reach"] is None else f"{100 * r['out_of_reach']:.0f} %"
         lines.append(
-            f"| {r['arm']} | {r['method']} | {r['recordings']}{failed} | {r['rms_mm']} | "
-            f"{r['rms_deg']} |"
+            f"| {r['arm']} | {r['method']} | {r['reach']} | {r['recordings']}{failed} | "
+            f"{r['rms_mm']} | {r['rms_in_reach_mm']} | {out} | {r['rms_deg']} |"
         )
     lines += [
         "",

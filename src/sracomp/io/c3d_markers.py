@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from sracomp.errors import SracompError
+from sracomp.io.marker_sets import trunk_markers
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.spatial import FloatArray
 
@@ -179,13 +180,15 @@ def _param_str(reader: Any, group: str, name: str) -> str:
 
 def read_c3d_torso(
     path: str | Path,
-    markers: list[str],
+    markers: list[str] | None,
     *,
     units: str | None = None,
     up: str | None = None,
     heading: float | None = None,
 ) -> MarkerTorso:
-    """The torso trajectory of a C3D file, fitted to ``markers`` (≥ 3 labels); ``heading``
+    """The torso trajectory of a C3D file, fitted to ``markers`` (≥ 3 labels; None: the trunk
+    markers of the standard set the file's labels match, :mod:`sracomp.io.marker_sets`, the
+    choice said in the notes); ``heading``
     (rad about z) the torso's forward axis in the lab, default from the marker names (see the
     module docstring).
 
@@ -195,7 +198,7 @@ def read_c3d_torso(
     """
     c3d = _import_c3d()
     path = Path(path)
-    if len(markers) < 3 or len(set(markers)) != len(markers):
+    if markers is not None and (len(markers) < 3 or len(set(markers)) != len(markers)):
         raise C3dError("--markers needs three or more different marker labels")
     if units is not None and units not in UNIT_SCALE:
         raise C3dError(f"--units {units!r}: expected one of {', '.join(UNIT_SCALE)}")
@@ -206,6 +209,10 @@ def read_c3d_torso(
             warnings.simplefilter("ignore")  # "No analog data found": markers are all we read
             reader = c3d.Reader(handle)
             labels = [c3d_text(lab) for lab in reader.point_labels]
+            detected = None
+            if markers is None:
+                detected = trunk_markers(labels, str(path))
+                markers = detected.trunk
             cols = resolve_markers(path, markers, labels)
             header_frames = int(reader.last_frame) - int(reader.first_frame) + 1
             rate = float(reader.point_rate)
@@ -215,7 +222,7 @@ def read_c3d_torso(
                 points[cols, :4].astype(np.float64)
                 for _, points, _ in reader.read_frames(copy=False, check_nan=True)
             ]
-    except C3dError:
+    except SracompError:
         raise
     except FileNotFoundError:
         raise C3dError(f"{path}: file not found") from None
@@ -238,6 +245,8 @@ def read_c3d_torso(
         xyz = xyz @ Y_UP_TO_Z_UP.T
     seen = (data[:, :, 3] >= 0.0) & np.all(np.isfinite(xyz), axis=2)
     torso = _fit(path, xyz, seen, [labels[c] for c in cols], rate, units, up, heading)
+    if detected is not None:
+        torso.notes += (detected.note(),)
     if header_frames != len(data):
         cut = f" ({padding} all-zero padding frames at its end left out)" if padding else ""
         torso.notes += (

@@ -105,15 +105,10 @@ def _read_recording(path: str, segment: str, args: RecordingOptions) -> tuple[ob
         from sracomp.io.c3d_markers import read_c3d_torso
 
         markers = args.markers
-        if not markers:
-            raise SracompError(
-                f"{path}: a C3D file holds markers: give --markers A,B,C (three or more on "
-                "the torso) to fit the torso pose to"
-            )
         heading = args.heading
         mocap = read_c3d_torso(
             path,
-            [m.strip() for m in markers.split(",") if m.strip()],
+            [m.strip() for m in markers.split(",") if m.strip()] if markers else None,
             units=args.units,
             up=args.up,
             heading=None if heading is None else math.radians(heading),
