@@ -519,7 +519,7 @@ def test_frozen_joint_states_stop_the_arm_within_150_ms(setup):
     displaced 5 cm (the issue's case: a constant 0.68 rad/s for 5 s; then zero after 560 ms):
     the loop says JOINTS_NOT_ANSWERING, named a joint fault, and the zero comes within 150 ms
     of the torso's first motion, the commands never growing past 0.35 rad/s (four periods at
-    5 rad/s²) meanwhile; from then on it only brakes."""
+    5 rad/s²) meanwhile; three retries once the arm stands, each caught again, then held."""
     clock = FakeClock()
     events = stream(0.0, 1.5) + stream(1.5, 5.0, lambda t: 0.05)
     frozen = setup.q0.copy()
@@ -531,9 +531,15 @@ def test_frozen_joint_states_stop_the_arm_within_150_ms(setup):
     zero = next(k for k in range(first, len(statuses)) if sink.commands[k].is_zero)
     assert sink.times[zero] - 1.5 <= 0.150  # from the torso's first motion
     assert max(float(np.max(np.abs(c.qdot))) for c in sink.commands) <= 0.35
-    speeds = [float(np.max(np.abs(c.qdot))) for c in sink.commands[first:]]
+    # with the arm at rest and fresh (frozen) readings it tries again 3 times, each caught
+    # again, then holds for good: braking only after the last fault
+    faults = [k for k, c in enumerate(sink.commands) if c.status == "JOINTS_NOT_ANSWERING"
+              and c.reason.startswith("joint fault")]  # fmt: skip
+    assert loop.summary.joint_faults == 4 == len(faults)
+    speeds = [float(np.max(np.abs(c.qdot))) for c in sink.commands[faults[-1]:]]
     assert all(b <= a + 1e-12 for a, b in itertools.pairwise(speeds))  # braking
-    assert speeds[-1] == 0.0 and loop.summary.joint_faults == 1
+    assert speeds[-1] == 0.0
+    assert sum("trying again" in m for m in loop.summary.messages) == 3
     assert any(m.startswith("joint fault: joint") and "frozen joint state" in m
                for m in loop.summary.messages)  # fmt: skip
     assert not any("no valid torso sample" in m for m in loop.summary.messages)
@@ -555,9 +561,11 @@ def test_joints_that_do_not_follow_the_commands_stop_the_arm(setup):
     first = statuses.index("JOINTS_NOT_ANSWERING")
     assert sink.times[first] - 1.5 <= 2 * 0.3 + 2 * PERIOD  # from the torso's first motion
     assert "did not follow the commands" in sink.commands[first].reason
-    speeds = [float(np.max(np.abs(c.qdot))) for c in sink.commands[first:]]
-    assert all(b <= a + 1e-12 for a, b in itertools.pairwise(speeds))  # braking
-    assert speeds[-1] == 0.0 and loop.summary.joint_faults >= 1
+    last = max(k for k, c in enumerate(sink.commands) if c.status == "JOINTS_NOT_ANSWERING"
+               and c.reason.startswith("joint fault"))  # fmt: skip
+    speeds = [float(np.max(np.abs(c.qdot))) for c in sink.commands[last:]]
+    assert all(b <= a + 1e-12 for a, b in itertools.pairwise(speeds))  # braking, for good
+    assert speeds[-1] == 0.0 and 1 <= loop.summary.joint_faults <= 4
     # the same motion with joints that answer: never stopped for them
     clock = FakeClock()
     loop2, sink2 = make_loop(setup, stream(0.0, 1.5) + stream(1.5, 5.0, lambda t: 0.05), clock)
@@ -721,3 +729,28 @@ def test_a_rehome_from_a_poor_posture_returns_to_the_working_one_first(setup):
     assert m1 >= 0.8 * m0 and s1 >= 0.8 * s0
     assert _peak(sink, sink.times[homed[1]], 19.0) <= 1.0
     assert any("returning to it" in m for m in loop.summary.messages)
+
+
+def test_a_driver_that_stalls_for_a_moment_is_resumed_without_rehoming(setup):
+    """Joint readings that freeze for 150 ms while the wearer sways (a driver stalled under
+    load): the loop stops for the joint fault, and once the arm stands with fresh readings
+    tries again and compensates on — no re-home (the sway never stands still again)."""
+    clock = FakeClock()
+    events = stream(0.0, 6.0, _sway)
+    holder: dict = {}
+
+    def read():
+        loop = holder["loop"]
+        if 2.5 <= clock.now < 2.65:  # the driver's feedback stalls; the arm stood meanwhile
+            holder.setdefault("stalled", loop.arm.q.copy())
+            return holder["stalled"].copy()
+        return loop.arm.q.copy()
+
+    loop, sink = make_loop(setup, events, clock, joints=read)
+    holder["loop"] = loop
+    loop.run(duration=6.0)
+    assert loop.summary.joint_faults == 1 and loop.summary.homings == 1
+    assert any("trying again (1 of 3" in m for m in loop.summary.messages)
+    late = [c for c, t in zip(sink.commands, sink.times, strict=True) if t > 4.0]
+    assert sum(c.status not in ("JOINTS_NOT_ANSWERING", "WAITING_STILL") and not c.is_zero
+               for c in late) > 60  # fmt: skip

@@ -46,6 +46,12 @@ MAX_STOP_TIME = 1.0
 #: still window) is refused at homing: its clock is off, and every velocity, prediction and
 #: homing wait computed from its stamps would be off by as much.
 CLOCK_RATIO = 1.25
+#: After a joint fault, once the arm stands and fresh readings come, the loop tries again this
+#: long after the fault (s), at most JOINT_RETRIES times per homing (the rejoin capped): a
+#: driver that stalled for a moment under load is not a reason to stop for good; one whose
+#: readings stay frozen is caught again within 50 ms each time, and then held.
+JOINT_RETRY_AFTER = 0.5
+JOINT_RETRIES = 3
 #: While homing waits, the loop says why this often (s): on the console and a node's log.
 SAY_WAITING_EVERY = 5.0
 #: Keepalive periods without a command after which the loop sends the command in force again
@@ -160,6 +166,8 @@ class LiveLoop:
         self.watchdog = Watchdog(self.config.timeout, self.config.rehome_after)
         self.response = JointResponse()
         self._frozen_q: FloatArray | None = None  # joints that did not answer, until they move
+        self._joint_fault_at = -math.inf  # loop clock (s) of the last joint fault
+        self._joint_retries = 0  # since the last homing
         self.summary = LiveSummary()
         self._seq = 0
         self._zero = np.zeros(controller.n)
@@ -234,13 +242,20 @@ class LiveLoop:
 
     def _joints_answer(self, t: float, q_meas: FloatArray, now: float) -> bool:
         """With measured joints: False (and the arm held) while they do not follow the
-        commands (:class:`~sracomp.app.safety.JointResponse`), until the readings move again;
-        then the loop re-homes."""
+        commands (:class:`~sracomp.app.safety.JointResponse`). Readings that move once the
+        arm is held at rest make the loop re-home; once the arm stands with fresh readings, it tries
+        again after JOINT_RETRY_AFTER (at most JOINT_RETRIES times per homing, within the
+        re-home time), the rejoin capped."""
         if self._frozen_q is not None:
-            if np.any(np.abs(q_meas - self._frozen_q) > 1e-6):
+            if np.any(self.arm.command):  # still braking: the readings may follow that
+                self._frozen_q = np.array(q_meas, dtype=np.float64)
+            elif np.any(np.abs(q_meas - self._frozen_q) > 1e-6):  # moved while held
                 self._frozen_q = None
-                self._start_waiting("the joint readings move again: waiting to re-home")
+                self._start_waiting("the joint readings move while the arm is held: waiting "
+                                    "to re-home")  # fmt: skip
                 return False
+            if self._may_retry_joints(now):
+                return True
             self._hold_keepalive(t, LoopState.JOINTS_NOT_ANSWERING, "the joints do not follow the "
                                  "commands: holding", now)  # fmt: skip
             return False
@@ -250,6 +265,7 @@ class LiveLoop:
             return True
         self.summary.joint_faults += 1
         self._frozen_q = np.array(q_meas, dtype=np.float64)
+        self._joint_fault_at = now
         reason = (
             f"joint fault: joint {self.controller.arm.joint_names[bad]} {self.response.why}: "
             "stopping until the readings move"
@@ -257,6 +273,24 @@ class LiveLoop:
         self._hold(t, LoopState.JOINTS_NOT_ANSWERING, reason, now)
         self._say(reason)
         return False
+
+    def _may_retry_joints(self, now: float) -> bool:
+        """After a joint fault, with the arm at rest and fresh readings: resume (True) when
+        the retry is due and allowed, the rejoin capped; said in one line."""
+        since = now - self._joint_fault_at
+        if (np.any(self.arm.command) or since < JOINT_RETRY_AFTER - 1e-9
+                or self._joint_retries >= JOINT_RETRIES
+                or since >= self.config.rehome_after):  # fmt: skip
+            return False
+        self._joint_retries += 1
+        self._frozen_q = None
+        self.response.reset()
+        self.supervisor.fault(now)
+        self._say(
+            f"joint fault: the arm stands and fresh joint readings come: trying again "
+            f"({self._joint_retries} of {JOINT_RETRIES} since homing), the rejoin capped"
+        )
+        return True
 
     def _measured_q(self) -> FloatArray | None:
         """The joint positions to control from: integrated, or measured if a source is given
@@ -361,6 +395,7 @@ class LiveLoop:
                 self._home_p = sample.p.copy()
                 self._reach_warned = False
                 self._return_said = False
+                self._joint_retries = 0
                 self._waiting_said_at = -math.inf
                 self._say(f"homed after {self.config.still_time:g} s standing still")
                 self._emit(sample.t, self._zero, LoopState.HOMED, "", now)
