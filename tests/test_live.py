@@ -519,7 +519,7 @@ def test_frozen_joint_states_stop_the_arm_within_150_ms(setup):
     displaced 5 cm (the issue's case: a constant 0.68 rad/s for 5 s; then zero after 560 ms):
     the loop says JOINTS_NOT_ANSWERING, named a joint fault, and the zero comes within 150 ms
     of the torso's first motion, the commands never growing past 0.35 rad/s (four periods at
-    5 rad/s²) meanwhile; three retries once the arm stands, each caught again, then held."""
+    5 rad/s²) meanwhile; two retries once the arm stands, each caught again, then held."""
     clock = FakeClock()
     events = stream(0.0, 1.5) + stream(1.5, 5.0, lambda t: 0.05)
     frozen = setup.q0.copy()
@@ -531,15 +531,15 @@ def test_frozen_joint_states_stop_the_arm_within_150_ms(setup):
     zero = next(k for k in range(first, len(statuses)) if sink.commands[k].is_zero)
     assert sink.times[zero] - 1.5 <= 0.150  # from the torso's first motion
     assert max(float(np.max(np.abs(c.qdot))) for c in sink.commands) <= 0.35
-    # with the arm at rest and fresh (frozen) readings it tries again 3 times, each caught
+    # with the arm at rest and fresh (frozen) readings it tries again twice, each caught
     # again, then holds for good: braking only after the last fault
     faults = [k for k, c in enumerate(sink.commands) if c.status == "JOINTS_NOT_ANSWERING"
               and c.reason.startswith("joint fault")]  # fmt: skip
-    assert loop.summary.joint_faults == 4 == len(faults)
+    assert loop.summary.joint_faults == 3 == len(faults)
     speeds = [float(np.max(np.abs(c.qdot))) for c in sink.commands[faults[-1]:]]
     assert all(b <= a + 1e-12 for a, b in itertools.pairwise(speeds))  # braking
     assert speeds[-1] == 0.0
-    assert sum("trying again" in m for m in loop.summary.messages) == 3
+    assert sum("trying again" in m for m in loop.summary.messages) == 2
     assert any(m.startswith("joint fault: joint") and "frozen joint state" in m
                for m in loop.summary.messages)  # fmt: skip
     assert not any("no valid torso sample" in m for m in loop.summary.messages)
@@ -565,7 +565,7 @@ def test_joints_that_do_not_follow_the_commands_stop_the_arm(setup):
                and c.reason.startswith("joint fault"))  # fmt: skip
     speeds = [float(np.max(np.abs(c.qdot))) for c in sink.commands[last:]]
     assert all(b <= a + 1e-12 for a, b in itertools.pairwise(speeds))  # braking, for good
-    assert speeds[-1] == 0.0 and 1 <= loop.summary.joint_faults <= 4
+    assert speeds[-1] == 0.0 and 1 <= loop.summary.joint_faults <= 3
     # the same motion with joints that answer: never stopped for them
     clock = FakeClock()
     loop2, sink2 = make_loop(setup, stream(0.0, 1.5) + stream(1.5, 5.0, lambda t: 0.05), clock)
@@ -750,7 +750,7 @@ def test_a_driver_that_stalls_for_a_moment_is_resumed_without_rehoming(setup):
     holder["loop"] = loop
     loop.run(duration=6.0)
     assert loop.summary.joint_faults == 1 and loop.summary.homings == 1
-    assert any("trying again (1 of 3" in m for m in loop.summary.messages)
+    assert any("trying again (1 of 2" in m for m in loop.summary.messages)
     late = [c for c, t in zip(sink.commands, sink.times, strict=True) if t > 4.0]
     assert sum(c.status not in ("JOINTS_NOT_ANSWERING", "WAITING_STILL") and not c.is_zero
                for c in late) > 60  # fmt: skip

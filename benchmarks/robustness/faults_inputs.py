@@ -70,13 +70,26 @@ def _acc(loop: LiveLoop) -> np.ndarray | None:
     return c.limits.acceleration
 
 
-def _only_braking(sink: ListSink, i0: int, acc: np.ndarray | None) -> bool:
-    """Every command from index ``i0`` on is the controlled stop from the one before it."""
+def _only_braking(
+    sink: ListSink, i0: int, acc: np.ndarray | None, until: int | None = None
+) -> bool:
+    """Every command from index ``i0`` on (to ``until``) is the controlled stop from the one
+    before it."""
     cmds = sink.commands
     return all(
         np.allclose(cmds[i].qdot, braked(cmds[i - 1].qdot, acc, DT), atol=1e-12)
-        for i in range(max(i0, 1), len(cmds))
+        for i in range(max(i0, 1), len(cmds) if until is None else until)
     )
+
+
+def _resumed(sink: ListSink, i0: int | None) -> int | None:
+    """The index of the first command after ``i0`` the loop sent when it tried again after a
+    joint fault (its status is no longer the stop's), or None."""
+    if i0 is None:
+        return None
+    stop = sink.commands[i0].status
+    return next((i for i in range(i0, len(sink.commands)) if sink.commands[i].status != stop),
+                None)  # fmt: skip
 
 
 def _displaced(t: float) -> TorsoSample:
@@ -89,7 +102,8 @@ def run_joints(setup: Setup, methods: tuple[str, ...]) -> dict:
     """Joint states that lie or stop, the torso displaced 5 cm after homing (the issue's case:
     a frozen /joint_states got a constant 0.68 rad/s for 5 s). ``frozen``: published but
     always q0 — handled when the loop says JOINTS_NOT_ANSWERING within 150 ms of the motion's
-    start and only brakes from then on;
+    start, only brakes until it tries again once the arm stands (at most twice), the joint
+    travel asked from the stop on ≤ 0.05 rad, and ends at zero;
     ``silent``: no joint state after 2.0 s (``JointStateBuffer``'s age check, the ROS nodes'
     reader, at the 0.1 s timeout) — handled when the arm is held within the timeout + one
     period. Reported: when it stopped (s after the motion began) and the joint travel a real
@@ -129,7 +143,13 @@ def run_joints(setup: Setup, methods: tuple[str, ...]) -> dict:
             travel = float(np.max(moved))
             stopped_at = None if i0 is None else times[i0] - t0
             bound = 0.15 if case == "frozen" else 0.1 + DT + 1e-6
-            ok = i0 is not None and stopped_at <= bound and _only_braking(sink, i0, _acc(loop))
+            # the stop brakes; the retries once the arm stands (at most 2) ask little
+            after = np.zeros(loop.controller.n)  # each joint's ∫|θ̇| dt from the stop on
+            for i in range(i0 or 0, len(times) - 1):
+                after += np.abs(sink.commands[i].qdot) * (times[i + 1] - times[i])
+            ok = i0 is not None and stopped_at <= bound and loop.summary.joint_faults <= 3
+            ok = ok and float(np.max(after)) <= 0.05 and sink.commands[-1].is_zero
+            ok = ok and _only_braking(sink, i0, _acc(loop), until=_resumed(sink, i0))
             rows.append({"method": method, "case": case, "stopped_after_s": stopped_at,
                          "travel_rad": travel, "handled": ok})  # fmt: skip
     return {"tried": len(rows), "mishandled": sum(not r["handled"] for r in rows), "rows": rows}

@@ -41,8 +41,8 @@ def _peak(sink, t0: float, t1: float) -> float:
 def run_rejoin(setup: Setup, methods: tuple[str, ...]) -> dict:
     """A 5 cm, 0.5 Hz sway with a gap in the input — NaN samples for 1 s (the issue: 0.90
     rad/s after it, 0.37 before, the EE pulled 47 mm in 0.5 s) or no samples for 1 s — from
-    4 s on: handled when the commands of the 1 s after the gap peak at most 1.2× the peak of
-    the 1 s before it, and the loop never re-homed."""
+    4 s on: handled when the commands of the 2 s after the gap (the rejoin, before its cap
+    may rise) peak at most 1.2× the peak of the 1 s before it, and the loop never re-homed."""
     rows = []
     for method in methods:
         for case in ("NaN samples 1 s", "no samples 1 s"):
@@ -57,7 +57,7 @@ def run_rejoin(setup: Setup, methods: tuple[str, ...]) -> dict:
                 src = _Gap(src, 4.0, 5.0)
             loop, sink = _loop(setup, method, src)
             loop.run(duration=8.0)
-            before, after = _peak(sink, 3.0, 4.0), _peak(sink, 5.0, 6.0)
+            before, after = _peak(sink, 3.0, 4.0), _peak(sink, 5.0, 7.0)
             ok = after <= REJOIN_RATIO * before + 1e-9 and loop.summary.homings == 1
             rows.append({"method": method, "case": case, "peak_before_rad_s": before,
                          "peak_after_rad_s": after, "homings": loop.summary.homings,
@@ -137,7 +137,7 @@ def run_rehome(setup: Setup, methods: tuple[str, ...]) -> dict:
             margin, sigma = _quality(setup, sink.commands[k[1]].q) if len(k) > 1 else (
                 math.nan, math.nan)
             peak = _peak(sink, homed[1], 20.0) if len(homed) > 1 else math.nan
-            ok = len(homed) == 2 and peak <= REHOME_SPEED
+            ok = len(homed) == 2 and peak <= REHOME_SPEED + 1e-9
             rows.append({"method": method, "case": case, "rehomed_at_s": homed[1:2],
                          "returns": getattr(loop.summary, "returns", 0),
                          "margin_at_rehome_rad": margin, "sigma_at_rehome": sigma,

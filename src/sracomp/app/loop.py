@@ -17,6 +17,7 @@ latest measured positions, e.g. from ``/joint_states``) or, without one, from an
 from __future__ import annotations
 
 import math
+import re
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -42,6 +43,9 @@ from sracomp.spatial import FloatArray
 STUCK_SAMPLES = 30
 #: Longest the final controlled stop may take before the zero command (s).
 MAX_STOP_TIME = 1.0
+#: The numbers of a message (masked to tell its kind: a rejection is said once per kind in a
+#: row, not once per sample of a flood).
+_NUMBERS = re.compile(r"[-+]?\d[\d.e+-]*")
 #: A sender whose time stamps run faster or slower than this against the arrivals (over a
 #: still window) is refused at homing: its clock is off, and every velocity, prediction and
 #: homing wait computed from its stamps would be off by as much.
@@ -51,7 +55,7 @@ CLOCK_RATIO = 1.25
 #: driver that stalled for a moment under load is not a reason to stop for good; one whose
 #: readings stay frozen is caught again within 50 ms each time, and then held.
 JOINT_RETRY_AFTER = 0.5
-JOINT_RETRIES = 3
+JOINT_RETRIES = 2
 #: While homing waits, the loop says why this often (s): on the console and a node's log.
 SAY_WAITING_EVERY = 5.0
 #: Keepalive periods without a command after which the loop sends the command in force again
@@ -481,8 +485,9 @@ class LiveLoop:
         if status.halted:
             self.summary.rejected += 1
             reason = rejection_reason(self.controller, sample, arrival)
-            if reason != self._last_rejection:
-                self._last_rejection = reason
+            kind = _NUMBERS.sub("#", reason)  # said once per kind of rejection in a row
+            if kind != self._last_rejection:
+                self._last_rejection = kind
                 self._say(reason)
             self._emit(sample.t, qdot, status.name or LoopState.HALTED, reason, now, hold=True)
             return

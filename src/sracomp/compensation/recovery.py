@@ -7,8 +7,11 @@ stood: the EE error is the whole way the torso went meanwhile, and the controlle
 close it at the joints' limits (1.6 rad/s on the Gen3 lite) — a jerk of the arm the wearer did
 not make. :class:`Recovery` caps every joint's speed at the speed in force before the fault
 (the peak ‖θ̇‖∞ of the ``window`` s of commands before it) or ``min_speed``, whichever is
-higher, until the EE has rejoined (‖Δp_E‖ ≤ ``tolerance``); if it has not after
-``release_after`` s the cap rises linearly to the arm's own limits over ``release_time`` s.
+higher, until the EE has rejoined — ‖Δp_E‖ ≤ ``tolerance`` and its orientation error within
+``rotation_tolerance`` (the position closes first, and a rejoin at capped speed leaves the
+orientation behind: 10° after a 1 s gap in a 5 cm sway, whose catch-up at full speed would
+exceed the speed before the fault) — or for ``release_after`` s into the rejoin; then the cap
+rises linearly to the arm's own limits over ``release_time`` s.
 The command still ramps from zero at the acceleration limits (the controller's clamp).
 
 **Return.** A re-home records the home frame wherever the arm stands; after a long gap or a
@@ -40,6 +43,7 @@ RECOVERY_SPEED = 0.2
 RETURN_SPEED = 0.3
 RECOVERY_WINDOW = 1.0
 REJOIN_TOLERANCE = 0.005
+REJOIN_ROTATION_TOLERANCE = 0.02  # rad (1.1°): the orientation, second in the hierarchy, too
 RELEASE_AFTER = 2.0
 RELEASE_TIME = 2.0
 #: A posture is worse than the working one when its smallest joint margin (rad) is below
@@ -57,19 +61,23 @@ class Recovery:
         min_speed: the lowest cap (rad/s): a wearer still before the fault still rejoins.
         return_speed: the return to the working posture's speed cap (rad/s).
         window: the speed before the fault is the peak ‖θ̇‖∞ over this long (s).
-        tolerance: rejoined once ‖Δp_E‖ is at most this (m).
-        release_after: not rejoined after this long (s), the cap rises …
-        release_time: … linearly to the arm's own limits over this long (s).
+        tolerance: rejoined once ‖Δp_E‖ is at most this (m) …
+        rotation_tolerance: … and the EE orientation error 2‖Δε‖ at most this (rad).
+        release_after: not rejoined this long (s) into the rejoin, the cap rises anyway: …
+        release_time: … linearly to the arm's own limits over this long (s), from the
+            rejoin (or that time) on.
     """
 
     min_speed: float = RECOVERY_SPEED
     return_speed: float = RETURN_SPEED
     window: float = RECOVERY_WINDOW
     tolerance: float = REJOIN_TOLERANCE
+    rotation_tolerance: float = REJOIN_ROTATION_TOLERANCE
     release_after: float = RELEASE_AFTER
     release_time: float = RELEASE_TIME
     cap: float | None = None  # rad/s while engaged, else None
-    engaged_at: float = 0.0
+    rejoin_from: float | None = None  # the first capped step's time (s)
+    ramp_from: float | None = None  # when the cap began to rise (s)
     #: Faults that engaged the cap, and the highest cap used (rad/s), for reports.
     engagements: int = 0
     _recent: deque[tuple[float, float]] = field(default_factory=deque)
@@ -87,7 +95,7 @@ class Recovery:
         on keeps the cap it started with)."""
         if self.cap is None:
             self.cap = max(self.speed_before(), self.min_speed)
-            self.engaged_at = t
+            self.rejoin_from = self.ramp_from = None
             self.engagements += 1
             controller.cap_speed(self.cap)
 
@@ -105,17 +113,21 @@ class Recovery:
             while self._recent and self._recent[0][0] < t - self.window:
                 self._recent.popleft()
             return
-        if float(np.linalg.norm(controller.dp_e)) <= self.tolerance:
-            self.release(controller)
-            return
-        late = t - self.engaged_at - self.release_after
-        if late <= 0.0:
-            return
-        if late >= self.release_time:
+        if self.rejoin_from is None:
+            self.rejoin_from = t  # the rejoin starts with the first step after the fault
+        if self.ramp_from is None:
+            rejoined = (float(np.linalg.norm(controller.dp_e)) <= self.tolerance
+                        and 2.0 * float(np.linalg.norm(controller.d_eps))
+                        <= self.rotation_tolerance)  # fmt: skip
+            if not rejoined and t - self.rejoin_from < self.release_after:
+                return
+            self.ramp_from = t
+        rise = (t - self.ramp_from) / self.release_time
+        if rise >= 1.0:
             self.release(controller)
             return
         top = float(np.max(controller.limits.velocity))
-        controller.cap_speed(self.cap + (top - self.cap) * late / self.release_time)
+        controller.cap_speed(self.cap + (top - self.cap) * rise)
 
 
 def posture_worse(
