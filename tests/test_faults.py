@@ -196,7 +196,10 @@ def live_run(*extra: str, **popen):
     )  # fmt: skip
     sim = sracomp("xsens-sim", "--to", f"127.0.0.1:{port}", "--preset", "sway", "--loop")
     listener.read_until(listener.moving, 90.0)
-    assert listener.moving(), "the live loop never compensated"
+    if not listener.moving():  # no process outlives a failed test
+        for proc in (run, sim):
+            proc.kill()
+        pytest.fail("the live loop never compensated")
     return run, sim, listener
 
 
