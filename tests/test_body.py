@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -66,6 +66,7 @@ def test_capsule_distance_against_coal_where_they_are_apart(a0, a1, ra, b0, b1, 
 
 @settings(max_examples=200, deadline=None)
 @given(point, point, radius, point, point, radius)
+@example(np.zeros(3), np.zeros(3), 0.0, np.array([0.0, 0.0, 1e-9]), np.zeros(3), 0.0)  # 1 nm
 def test_capsule_distance_against_a_brute_force_search_overlaps_included(a0, a1, ra, b0, b1, rb):
     wa, wb = np.zeros(3), np.zeros(3)
     d = capsule_distance(a0, a1, ra, b0, b1, rb, wa, wb)

@@ -19,8 +19,9 @@ import math
 
 from sracomp.spatial.kernels import njit
 
-#: Below this squared length (m²) a segment is a point.
-POINT_EPS = 1e-18
+#: Below this squared length (m²) a segment is a point: 1e-12 m, so treating it as its first
+#: end errs by at most that much (1e-18, a nanometre, erred by 1e-9 m: a test caught it).
+POINT_EPS = 1e-24
 
 
 @njit
