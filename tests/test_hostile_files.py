@@ -75,6 +75,15 @@ def test_an_mvnx_of_one_huge_line_is_refused_as_it_is_read(tmp_path):
         read_torso(path)
 
 
+def test_name_lists_are_capped():
+    from sracomp.errors import name_list
+
+    assert name_list(["a", "b"]) == "a, b"
+    names = [f"m{k}" for k in range(45)]
+    assert name_list(names) == ", ".join(names[:40]) + ", … (5 more)"
+    assert name_list(names[:40]) == ", ".join(names[:40])
+
+
 def test_error_lines_are_capped():
     text = one_line("x " * 10_000_000)
     assert len(text) <= MAX_ERROR_CHARS and "more characters" in text and "\n" not in text

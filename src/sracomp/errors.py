@@ -7,9 +7,21 @@ Anything else escaping is a bug in sracomp.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 #: The longest error line printed or stored (characters): a message built from a hostile file
 #: (a BVH with 10⁶ joints named in it) is cut there, saying how much was left out.
 MAX_ERROR_CHARS = 600
+
+
+#: The most names an error lists (a file's markers, joints, frames): the rest are counted.
+MAX_LISTED = 40
+
+
+def name_list(names: Sequence[str], limit: int = MAX_LISTED) -> str:
+    """``names`` joined with commas, at most ``limit`` of them and then how many more."""
+    shown = ", ".join(names[:limit])
+    return shown + (f", … ({len(names) - limit} more)" if len(names) > limit else "")
 
 
 def one_line(message: object, limit: int = MAX_ERROR_CHARS) -> str:

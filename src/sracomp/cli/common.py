@@ -105,6 +105,16 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
     add_robot_arguments(p)
 
 
+def add_single_run_options(p: argparse.ArgumentParser, out: str) -> None:
+    """What a single run writes and how (``simulate``, ``replay``): --out (default ``out``),
+    --seed, --no-figure, then the robot and engine options."""
+    p.add_argument("--out", default=out, help="output folder")
+    p.add_argument("--seed", type=seed, default=0, help="sensor noise seed")
+    p.add_argument("--no-figure", action="store_true", help="skip figure.png")
+    add_robot_options(p)
+    add_engine_options(p)
+
+
 def add_engine_options(p: argparse.ArgumentParser, *, several: bool = False) -> None:
     """--engine, --physics-rate, --servo (and, for single runs, --video, --view)."""
     g = p.add_argument_group("physics (--engine mujoco)")

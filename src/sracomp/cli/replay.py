@@ -8,14 +8,12 @@ import sys
 from pathlib import Path
 
 from sracomp.cli.common import (
-    add_engine_options,
-    add_robot_options,
+    add_single_run_options,
     build_setup,
     load_config,
     method_help,
     pick_conditions,
 )
-from sracomp.cli.common import seed as seed_type
 from sracomp.errors import SracompError
 
 
@@ -81,11 +79,7 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
         help="start the replay (and its 0.5 s homing) T s into the recording; without it, "
         "replay homes at the start and warns if the torso moved more than 10 mm there",
     )
-    p.add_argument("--out", default="runs/replay", help="output folder")
-    p.add_argument("--seed", type=seed_type, default=0, help="sensor noise seed")
-    p.add_argument("--no-figure", action="store_true", help="skip figure.png")
-    add_robot_options(p)
-    add_engine_options(p)
+    add_single_run_options(p, "runs/replay")
     p.set_defaults(func=cmd_replay)
 
 

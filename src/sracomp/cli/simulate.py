@@ -12,6 +12,7 @@ from sracomp.cli.common import (
     add_engine_options,
     add_jobs_option,
     add_robot_options,
+    add_single_run_options,
     build_setup,
     check_jobs,
     csv_list,
@@ -176,11 +177,7 @@ def add_simulate(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     )
     p.add_argument("--method", default="rjm", help=method_help())
     p.add_argument("--conditions", default="paper", help="paper, datasheet, ideal")
-    p.add_argument("--out", default="runs/simulate", help="output folder")
-    p.add_argument("--seed", type=seed_type, default=0, help="sensor noise seed")
-    p.add_argument("--no-figure", action="store_true", help="skip figure.png")
-    add_robot_options(p)
-    add_engine_options(p)
+    add_single_run_options(p, "runs/simulate")
     p.set_defaults(func=cmd_simulate)
 
 

@@ -116,15 +116,19 @@ class Supervisor:
             margin, sigma = self.controller.posture_quality(q)
             self.returning = posture_worse(margin, sigma, self.work[1], self.work[2])
             return self.returning
-        far = float(np.max(np.abs(np.asarray(q) - self.work[0]))) > RETURN_TOLERANCE
-        self.returning = far or bool(np.any(self.controller.command_in_force))
+        self.returning = not self._at_work(q) or bool(np.any(self.controller.command_in_force))
         return self.returning
+
+    def _at_work(self, q: FloatArray) -> bool:
+        """Every joint within RETURN_TOLERANCE of the working posture (rad)."""
+        assert self.work is not None
+        return float(np.max(np.abs(np.asarray(q) - self.work[0]))) <= RETURN_TOLERANCE
 
     def return_command(self, q: FloatArray) -> FloatArray:
         """The return's next command (rad/s) at joints ``q``: towards the working posture at
         the recovery speed, and, once there, the controlled stop to rest."""
         assert self.work is not None
-        if float(np.max(np.abs(np.asarray(q) - self.work[0]))) <= RETURN_TOLERANCE:
+        if self._at_work(q):
             return self.controller.brake()
         return self.controller.move_toward(q, self.work[0], self.recovery.return_speed)
 

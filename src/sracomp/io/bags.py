@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from sracomp.errors import SracompError, TrajectoryError
+from sracomp.errors import SracompError, TrajectoryError, name_list
 from sracomp.io.mvnx import MVN_SEGMENTS
 from sracomp.io.ros_messages import (
     BRIDGE2_PACKAGE,
@@ -121,7 +121,7 @@ def _holdings(topics: dict[str, Any], tree: TfTree) -> str:
     """What a bag holds, for an error: its topics with their types and the TF frames seen."""
     listed = ", ".join(f"{t} ({c.msgtype})" for t, c in sorted(topics.items())) or "none"
     frames = tree.frames()
-    shown = ", ".join(frames[:40]) + (f" … ({len(frames)} in all)" if len(frames) > 40 else "")
+    shown = name_list(frames)
     return f"topics: {listed}; TF frames: {shown or 'none'}"
 
 

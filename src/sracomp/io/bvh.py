@@ -36,7 +36,7 @@ from typing import TextIO
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from sracomp.errors import SracompError
+from sracomp.errors import SracompError, name_list
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.spatial import FloatArray
 
@@ -77,9 +77,7 @@ class BvhMotion:
         for i, j in enumerate(self.joints):
             if j.name == name:
                 return i
-        names = [j.name for j in self.joints[:LIST_JOINTS]]
-        more = len(self.joints) - len(names)
-        listed = ", ".join(names) + (f", … ({more} more)" if more else "")
+        listed = name_list([j.name for j in self.joints])
         raise BvhError(path, f"no joint {name!r}; joints: {listed}")
 
 
@@ -171,8 +169,6 @@ def _channels(path: Path, words: list[str], k: int, joint: BvhJoint, column: int
 MAX_JOINTS = 10_000
 #: The most lines read before the motion rows (a joint's block is about five lines).
 MAX_HEAD_LINES = 8 * MAX_JOINTS
-#: Joints named in an error about a missing one (a hostile file may have millions).
-LIST_JOINTS = 40
 #: The frame times a BVH may give (s): 0.1 ms to 10 s (10 kHz to 0.1 Hz).
 FRAME_TIME_RANGE = (1e-4, 10.0)
 

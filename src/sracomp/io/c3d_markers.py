@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from sracomp.errors import SracompError
+from sracomp.errors import SracompError, name_list
 from sracomp.io.marker_sets import trunk_markers
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.spatial import FloatArray
@@ -115,7 +115,7 @@ def resolve_markers(path: Path, asked: list[str], labels: list[str]) -> list[int
         hits = [i for i, lab in enumerate(labels) if bare(lab) == bare(name)]
         if len(hits) != 1:
             why = "no marker" if not hits else "several markers match"
-            raise C3dError(f"{path}: {why} {name!r}; markers: " + ", ".join(labels))
+            raise C3dError(f"{path}: {why} {name!r}; markers: " + name_list(labels))
         cols.append(hits[0])
     return cols
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from sracomp.errors import SracompError
+from sracomp.errors import SracompError, name_list
 
 
 @dataclass(frozen=True)
@@ -115,7 +115,7 @@ def trunk_markers(labels: list[str], where: str) -> Detected:
         return found
     hinted = [lab for lab in labels if any(h in bare_name(lab) for h in TRUNK_HINTS)]
     listed = hinted or labels
-    shown = ", ".join(listed[:40]) + (f", … ({len(listed) - 40} more)" if len(listed) > 40 else "")
+    shown = name_list(listed)
     what = "markers that look like trunk markers" if hinted else "its markers"
     raise SracompError(
         f"{where}: no standard marker set (Plug-in Gait, ISB, Qualisys, OptiTrack) has three "
