@@ -144,3 +144,42 @@ def test_a_long_runs_figure_keeps_every_peak():
     short_t, short_y = envelope(t[:3000], y[:3000], 2000)
     assert np.array_equal(short_t, t[:3000])
     assert np.array_equal(short_y, y[:3000])
+
+
+def test_a_long_take_logs_fewer_rows_per_step_within_the_budget():
+    """Ground-truth rows per control step: 4 for a short take, fewer for a long one, so that
+    steps × substeps stays within the budget (down to 1 at the control instants)."""
+    from sracomp.evaluation.experiments import LOG_ROWS_BUDGET, log_substeps
+    from sracomp.motion.trajectory import TorsoTrajectory
+
+    def take(seconds: float) -> TorsoTrajectory:
+        t = np.array([0.0, seconds])
+        return TorsoTrajectory(t, np.zeros((2, 3)), np.tile([1.0, 0, 0, 0], (2, 1)))
+
+    assert log_substeps(take(60.0), 60.0) == 4
+    assert log_substeps(take(631.18), 250.0) == 1  # the issue's 100 MB CSV
+    for seconds in (100.0, 1000.0, 1300.0, 1500.0, 2000.0, 5000.0, 10_000.0):
+        k = log_substeps(take(seconds), 60.0)
+        steps = seconds * 60.0
+        assert 1 <= k <= 4 and (k == 1 or steps * k <= LOG_ROWS_BUDGET)
+        assert k == 4 or steps * (k + 1) > LOG_ROWS_BUDGET  # no fewer rows than the budget allows
+
+
+def test_a_run_past_the_log_budget_logs_and_says_fewer_rows(setup, monkeypatch):
+    """The budget lowered to 1 500 rows: a 12 s take at 60 Hz (720 steps) logs 2 rows per
+    control step, says so in its meta, and its indices are still computed from them."""
+    from sracomp.evaluation import experiments
+    from sracomp.motion.trajectory import TorsoTrajectory
+    from sracomp.sim.conditions import get_conditions
+
+    monkeypatch.setattr(experiments, "LOG_ROWS_BUDGET", 1500)
+    t = np.linspace(0.0, 12.0, 721)
+    p = np.zeros((t.size, 3))
+    p[:, 1] = 0.03 * np.sin(2 * np.pi * 0.5 * np.maximum(t - 2.0, 0.0))
+    take = TorsoTrajectory(t, p, np.tile([1.0, 0.0, 0.0, 0.0], (t.size, 1)), name="sway")
+    rec = experiments.run_experiment(setup, "rjm", take, get_conditions("ideal"))
+    steps = len(rec.result.control_t)
+    assert rec.result.meta["log_substeps"] == 2
+    assert len(rec.result.t) == 2 * steps
+    assert np.allclose(np.diff(rec.result.t), 0.5 / 60.0)
+    assert 0.0 < rec.run.rms_pos < 0.01

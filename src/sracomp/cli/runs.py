@@ -49,7 +49,12 @@ def run_and_write(
     (``home_at``: see :func:`~sracomp.evaluation.experiments.run_experiment`)."""
     from rich.progress import Progress
 
-    from sracomp.evaluation.experiments import check_duration, preview_reach, run_experiment
+    from sracomp.evaluation.experiments import (
+        LOG_ROWS_BUDGET,
+        check_duration,
+        preview_reach,
+        run_experiment,
+    )
     from sracomp.evaluation.runs import input_faults_of, write_run
     from sracomp.io.atomic import prepare_dir
 
@@ -105,6 +110,11 @@ def run_and_write(
         f"commanded limit violations {r.position_violations + r.velocity_violations}{actual}",
         highlight=False,
     )
+    per_step = rec.result.meta.get("log_substeps", 4)
+    if per_step < 4:
+        console.print(f"a long take: the ground truth is logged {per_step}× per control step "
+                      f"(4× for takes of up to {LOG_ROWS_BUDGET // 4:,} steps), to keep memory "
+                      "in bounds", highlight=False)  # fmt: skip
     faults = input_faults_of(rec.result).summary()
     if faults:
         console.print(faults + " (input_faults in metrics.json)", highlight=False)

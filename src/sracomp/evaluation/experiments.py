@@ -74,16 +74,29 @@ def controller_config(setup: Setup, method: MethodSpec, conditions: Conditions) 
     )
 
 
-#: Most logged rows a run may allocate (≈ 200 bytes each: ~0.4 GB); duration × sensor rate ×
-#: substeps beyond it is refused before anything is allocated.
+#: Most logged rows a run may allocate (≈ 270 bytes each: ~0.5 GB); duration × sensor rate
+#: beyond it is refused before anything is allocated.
 MAX_LOG_ROWS = 2_000_000
+#: A long take logs fewer ground-truth rows per control step (down to one, at the control
+#: instants) so that its log stays within this many rows (≈ 80 MB): a 10-min take at 250 Hz
+#: (157 795 steps) would otherwise log 631 180 rows, 170 MB, for a file of 100 MB (issue 35:
+#: at most twice a file's size in memory). Shorter takes (20 min at 60 Hz, 5 min at 250 Hz)
+#: keep every substep.
+LOG_ROWS_BUDGET = 300_000
+
+
+def log_substeps(trajectory: TorsoTrajectory, rate: float, substeps: int = 4) -> int:
+    """The ground-truth rows per control step (1 … ``substeps``) a run of ``trajectory`` at
+    ``rate`` Hz logs: ``substeps``, or fewer when that would pass :data:`LOG_ROWS_BUDGET`."""
+    steps = max(trajectory.duration * rate, 1.0)
+    return int(min(substeps, max(1, LOG_ROWS_BUDGET // steps)))
 
 
 def check_duration(
     trajectory: TorsoTrajectory,
     home_window: float = 0.5,
     rate: float | None = None,
-    substeps: int = 4,
+    substeps: int = 1,
 ) -> None:
     """Raise TrajectoryError if the motion is too short to home and then compensate, or (with
     the sensor ``rate``, Hz) too long to log at ``substeps`` rows per control step."""
@@ -117,12 +130,15 @@ def run_experiment(
 ) -> RunRecord:
     """Simulate ``method`` (a name, or a :class:`MethodSpec` of your own, e.g. an ablation
     step) on ``trajectory`` under ``conditions`` and compute every index. ``home_at`` (s from
-    the start): home then, still or not (default: at the first still window).
+    the start): home then, still or not (default: at the first still window). The kinematic
+    engine logs ``substeps`` ground-truth rows per control step, fewer for a long take
+    (:func:`log_substeps`; ``meta["log_substeps"]`` says how many).
 
     ``engine`` is ``kinematic`` (the arm does what it is told) or ``mujoco`` (the physics of
     :mod:`sracomp.sim.mujoco_sim`, configured by ``physics``).
     """
     spec = method if isinstance(method, MethodSpec) else get_method(method)
+    substeps = log_substeps(trajectory, conditions.rate, substeps)
     check_duration(trajectory, home_window, conditions.rate, substeps)
     config = controller_config(setup, spec, conditions)
     limits = conditions.joint_limits(setup.arm.limits)
@@ -158,6 +174,7 @@ def run_experiment(
                           home_window=home_window, meta=meta, progress=progress,
                           true_mount=true_mount, home_at=home_at)  # fmt: skip
         result.meta["engine"] = "kinematic"
+        result.meta["log_substeps"] = substeps
     else:
         raise UnknownNameError("engine", engine, ["kinematic", "mujoco"])
     return _evaluate(setup, spec.name, trajectory, conditions, result, main_axis, engine,
