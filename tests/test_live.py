@@ -16,6 +16,7 @@ from sracomp.app.loop import LiveConfig, LiveLoop
 from sracomp.app.safety import InputState, Watchdog
 from sracomp.app.sinks import CsvSink, JsonLinesSink, ListSink, command_json
 from sracomp.compensation.controller import CompensationController, ControllerConfig
+from sracomp.compensation.methods import get_method, method_config
 from sracomp.io.mvn_stream import MvnReceiver, MvnSender, stream_frames
 from sracomp.io.mvnx import frames_from_trajectory
 from sracomp.motion.stillness import StillnessDetector
@@ -56,8 +57,13 @@ class FakeSource:
         return None
 
 
-def make_loop(setup, events, clock, joints=None, joints_at=None, **cfg):
-    controller = CompensationController(setup.arm, setup.mount, ControllerConfig(dt=PERIOD))
+def make_loop(setup, events, clock, joints=None, joints_at=None, method=None, **cfg):
+    """The live loop on ``events``; ``method``: a method's whole config (prediction, the
+    acceleration limits, …), else RJM's bare defaults."""
+    config = ControllerConfig(dt=PERIOD)
+    if method is not None:
+        config = method_config(config, get_method(method), dt=PERIOD)
+    controller = CompensationController(setup.arm, setup.mount, config)
     sink = ListSink(clock)
     loop = LiveLoop(
         FakeSource(clock, events),
@@ -683,20 +689,27 @@ def _sway(t: float) -> float:
     return 0.05 * math.sin(2 * math.pi * 0.5 * max(t - 1.5, 0.0))
 
 
-def test_the_rejoin_after_a_gap_keeps_the_speed_before_it(setup):
+@pytest.mark.parametrize("method", [None, "ours", "pink"])
+def test_the_rejoin_after_a_gap_keeps_the_speed_before_it(setup, method):
     """A 5 cm, 0.5 Hz sway with no samples for 1 s (shorter than the re-home time): the EE has
     to rejoin the home the torso left meanwhile — at no more than 1.2× the peak speed of the
-    second before the gap (the issue: 0.90 rad/s after, 0.37 before), and without re-homing."""
+    second before the gap (the issue: 0.90 rad/s after, 0.37 before), and without re-homing.
+    Pink too, whose QP must be given the cap (clamped after it, its dead-beat answer was cut
+    joint by joint and what it left closed at 1.6× the speed before once the cap rose)."""
+    if method == "pink":
+        pytest.importorskip("pink")
     clock = FakeClock()
-    events = stream(0.0, 4.0, _sway) + stream(5.0, 8.0, _sway)
-    loop, sink = make_loop(setup, events, clock)
+    sideways = [(t, TorsoSample(t, np.array([0.0, s.p[0], 1.3]), ID.copy()))
+                for t, s in stream(0.0, 4.0, _sway) + stream(5.0, 8.0, _sway)]  # fmt: skip
+    loop, sink = make_loop(setup, sideways, clock, method=method)
     loop.run(duration=8.0)
-    before, after = _peak(sink, 3.0, 4.0), _peak(sink, 5.0, 6.0)
+    before, after = _peak(sink, 3.0, 4.0), _peak(sink, 5.0, 7.0)
     assert before > 0.2 and after <= 1.2 * before
     assert loop.summary.homings == 1
-    # ... and the EE did rejoin: compensating commands again, the last second's error small
-    assert any(c.status == "OK" for c, t in zip(sink.commands, sink.times, strict=True)
-               if t > 7.0)  # fmt: skip
+    # ... and the EE did rejoin: compensating commands again (Pink's on its acceleration
+    # bound), the last second's error small
+    assert any(c.status in ("OK", "ACCELERATION_LIMITED") and np.any(c.qdot != 0.0)
+               for c, t in zip(sink.commands, sink.times, strict=True) if t > 7.0)  # fmt: skip
     assert loop.summary.ee_errors.last < 0.005
 
 

@@ -55,6 +55,7 @@ def make_solver(config: ControllerConfig, arm: ArmModel, limits: JointLimits) ->
             config.pink_orientation_cost,
             config.pink_posture_cost,
             config.pink_solver,
+            config.pink_gain,
         )
     return None
 
@@ -106,6 +107,8 @@ class CompensationController:
             if self.config.max_acceleration > 0.0:
                 acc = np.full(n, self.config.max_acceleration)
         self._lim = np.vstack((self.limits.lower, self.limits.upper, self.limits.velocity, acc))
+        if hasattr(self.solver, "follow_speed_limits"):  # a QP solver of its own limits
+            self.solver.follow_speed_limits(self._lim[2])
         self._task = state.task(n, self.config.dt)
         self._work = state.work(n)
         # the kernels take plain ndarray views of the records (see state.kernel_view)

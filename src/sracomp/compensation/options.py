@@ -149,6 +149,9 @@ class ControllerConfig:
     pink_orientation_cost: float = option(0.1, "1/rad", "Pink FrameTask orientation cost, >= 0",
                                           low=0.0)  # fmt: skip
     pink_posture_cost: float = option(1e-3, "1/rad", "Pink PostureTask cost, >= 0", low=0.0)
+    pink_gain: float = option(1.0, "", "Pink FrameTask gain in (0, 1]: 1 closes the whole error "
+                              "each step (Pink's default)", low=0.0, above=True,
+                              high=1.0)  # fmt: skip
     pink_solver: str = option("daqp", "", "QP backend of Pink (a qpsolvers name)")
     home_refine: bool = option(
         False, "", "keep averaging the home pose while the user still stands still after homing",

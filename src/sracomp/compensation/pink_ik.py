@@ -29,6 +29,10 @@ class PinkSolver:
         orientation_cost: FrameTask orientation cost ([cost] / [rad]).
         posture_cost: PostureTask cost ([cost] / [rad]).
         solver: QP backend name for qpsolvers (``daqp`` by default, ``proxqp``, ``quadprog``...).
+        gain: the FrameTask's gain α ∈ (0, 1]: the share of the EE error closed in one step
+            (1, Pink's default, closes it all: dead-beat; with acceleration limits it then
+            catches up at the end of each acceleration-limited ramp — 1.00–1.08 rad/s on the
+            Gen3 lite at a step-start 5 cm sway, 0.92 at α = 0.5).
     """
 
     needs_target = True
@@ -42,6 +46,7 @@ class PinkSolver:
         orientation_cost: float = 0.1,
         posture_cost: float = 1e-3,
         solver: str = "daqp",
+        gain: float = 1.0,
     ) -> None:
         try:
             import pinocchio as pin
@@ -72,14 +77,26 @@ class PinkSolver:
         self.model = model
         self.data = model.createData()
         self.frame_task = FrameTask(
-            arm.ee_frame, position_cost=position_cost, orientation_cost=orientation_cost
+            arm.ee_frame, position_cost=position_cost, orientation_cost=orientation_cost,
+            gain=gain,
         )
         self.posture_task = PostureTask(cost=posture_cost)
-        self.limits = [ConfigurationLimit(model), VelocityLimit(model)]
+        self._velocity = VelocityLimit(model)
+        self.limits = [ConfigurationLimit(model), self._velocity]
         self._r_root_b = arm.base_rotation_in_root()
         self._p_root_b = arm.base_position_in_root()
         self._posture_set = False
         self.name = "pink"
+
+    def follow_speed_limits(self, speed: FloatArray) -> None:
+        """Bound Pink's ``VelocityLimit`` by ``speed`` (rad/s per joint; a view of the
+        controller's speed limits in force, read at every solve): a capped rejoin's cap
+        (:meth:`~sracomp.compensation.controller.CompensationController.cap_speed`) is then a
+        constraint of Pink's QP. Clamped afterwards instead, Pink's answer — which closes the
+        whole error in one step — is cut joint by joint, its direction turned (an orientation
+        error of 0.22 rad in a 1 s gap's rejoin), and what it left was closed at speed once
+        the cap rose."""
+        self._velocity.velocity_limit = speed
 
     def reset(self) -> None:
         """The posture target is taken again at the next step."""
