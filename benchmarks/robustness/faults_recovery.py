@@ -123,9 +123,16 @@ def run_rehome(setup: Setup, methods: tuple[str, ...]) -> dict:
     wearer stands still and then sways: handled when the sway after the re-home drives no
     joint faster than 1.0 rad/s (the issue: 1.6 rad/s, joint 2 at −2.74 of −2.76, σ_min
     0.026). Reported: the loop's return to the working posture, the joint margin and σ_min at
-    the re-home."""
+    the re-home, and the method's peak on the same sway at the working posture with no fault
+    (what the method itself needs there)."""
     rows = []
     for method in methods:
+        # the same sway at the working posture with no fault at all: what the method itself
+        # needs, beside which the re-home's figure is read
+        src = Scripted(lambda t: _walk_then_sway(t, np.zeros(3)), 20.0)
+        loop, sink = _loop(setup, method, src)
+        loop.run(duration=20.0)
+        unfaulted = _peak(sink, 16.0, 20.0)
         for case, walk in WALKS.items():
             w = np.array(walk)
             src = _Gap(Scripted(lambda t, w=w: _walk_then_sway(t, w), 20.0), 3.5, 6.0)
@@ -141,7 +148,8 @@ def run_rehome(setup: Setup, methods: tuple[str, ...]) -> dict:
             rows.append({"method": method, "case": case, "rehomed_at_s": homed[1:2],
                          "returns": getattr(loop.summary, "returns", 0),
                          "margin_at_rehome_rad": margin, "sigma_at_rehome": sigma,
-                         "peak_after_rehome_rad_s": peak, "handled": ok})  # fmt: skip
+                         "peak_after_rehome_rad_s": peak,
+                         "peak_same_sway_no_fault_rad_s": unfaulted, "handled": ok})  # fmt: skip
     return {"tried": len(rows), "mishandled": sum(not r["handled"] for r in rows), "rows": rows}
 
 
