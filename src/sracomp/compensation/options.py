@@ -187,6 +187,11 @@ class ControllerConfig:
         "timeout: a late sample), >= 0",
         low=0.0, kernel="limit_hold",
     )  # fmt: skip
+    command_smoothing: float = option(
+        0.0, "s", "time constant of the command's first-order shaping before the limits "
+        "(0: off), >= 0",
+        low=0.0, kernel="smooth_tau",
+    )  # fmt: skip
     plausibility_horizon: float = option(
         0.1, "s", "envelope's longest time span; a rejection run this long requires re-homing",
         low=0.0, above=True, kernel="horizon",

@@ -232,6 +232,6 @@ def work(n: int) -> np.ndarray:
             ("nxt_p", F8, z3), ("nxt_q", F8, z4), ("nxt_v", F8, z3), ("st_tmp4", F8, z4),
             ("p_e", F8, z3), ("rot", F8, z33), ("r_b0", F8, z33), ("r_t", F8, z33),
             ("dp_t", F8, z3), ("de_t", F8, z3), ("qdot", F8, (n,)), ("lo_pv", F8, (n,)),
-            ("hi_pv", F8, (n,)),
+            ("hi_pv", F8, (n,)), ("shaped", F8, (n,)),
         ]
     )  # fmt: skip

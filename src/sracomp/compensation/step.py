@@ -8,7 +8,8 @@
 3. :func:`solve_builtin` — none, NBM, RJM or the bounded two-level least squares (HQP and Pink
    are solved outside, from the same
    :class:`~sracomp.compensation.solvers.Task`);
-4. :func:`finish` — the clamp and activation matrix of Section IV-D and the status bits.
+4. :func:`finish` — the command's shaping (``command_smoothing``, off by default; beyond the
+   paper), the clamp and activation matrix of Section IV-D and the status bits.
 
 :func:`control_step` runs 1–4. Every stage is a numba kernel (``cache=True``: a second process
 loads it from disk); with ``NUMBA_DISABLE_JIT=1`` the same code runs as plain Python. The
@@ -429,8 +430,19 @@ def solve_builtin(pr, cs, task, wk):
 @njit
 def finish(pr, cs, task, lim, qdot, out, wk):
     """Stage 4: the limited command into ``out`` and the status bits (INVALID_INPUT, with a
-    zero command, if the solver's output is not finite)."""
+    zero command, if the solver's output is not finite).
+
+    With ``command_smoothing`` τ > 0 (s) the solver's command u_k is first shaped by a
+    first-order lag from the command in force, θ̇_k = θ̇_{k−1} + α (u_k − θ̇_{k−1}) with
+    α = Δt / (τ + Δt) (backward Euler of τ θ̈ + θ̇ = u), so that the sensor noise the solver
+    passes on is not sent to the motors at every step; the limits then apply to the shaped
+    command as to any other (they stay hard). A step whose command sits on a joint's position
+    or speed bound is not shaped: there the solver has moved the motion to other joints, and
+    a mix with the last command — another solution — misses the task (on ``lean``, 2Δt:
+    9.5× the EE error). ``cs.raw`` keeps the solver's own command."""
     n = out.shape[0]
+    shaped = wk.shaped
+    shape = pr.smooth_tau > 0.0
     for k in range(n):
         cs.raw[k] = qdot[k]
         if not math.isfinite(qdot[k]):
@@ -438,18 +450,26 @@ def finish(pr, cs, task, lim, qdot, out, wk):
                 out[j] = 0.0
                 cs.prev[j] = 0.0
             return INVALID_INPUT
+        if qdot[k] <= wk.lo_pv[k] + 1e-9 or qdot[k] >= wk.hi_pv[k] - 1e-9:
+            shape = False
+    gain = pr.dt / (pr.smooth_tau + pr.dt) if shape else 1.0
+    for k in range(n):
+        if shape:
+            shaped[k] = cs.prev[k] + gain * (qdot[k] - cs.prev[k])
+        else:
+            shaped[k] = qdot[k]
     speed_bound = False
     position_bound = False
     accel_bound = False
     for k in range(n):  # a solver that enforced the bounds itself sits on them
-        a_lo = qdot[k] <= task.lower[k] + 1e-9
-        a_hi = qdot[k] >= task.upper[k] - 1e-9
+        a_lo = shaped[k] <= task.lower[k] + 1e-9
+        a_hi = shaped[k] >= task.upper[k] - 1e-9
         by_acc = (a_lo and task.lower[k] > wk.lo_pv[k]) or (a_hi and task.upper[k] < wk.hi_pv[k])
         sb = (a_lo and task.lower[k] <= -lim[2, k]) or (a_hi and task.upper[k] >= lim[2, k])
         accel_bound = accel_bound or by_acc
         speed_bound = speed_bound or (sb and not by_acc)
         position_bound = position_bound or ((a_lo or a_hi) and not sb and not by_acc)
-    bits = clamp(pr.clamp, lim, task.q, qdot, wk.lo_pv, wk.hi_pv, task.lower, task.upper,
+    bits = clamp(pr.clamp, lim, task.q, shaped, wk.lo_pv, wk.hi_pv, task.lower, task.upper,
                  cs.activation, out)  # fmt: skip
     for k in range(n):
         cs.prev[k] = out[k]
