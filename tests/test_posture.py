@@ -240,11 +240,13 @@ def test_info_shows_every_key_whole(capsys):
         assert re.search(rf"│ {side} +│ {re.escape(shown)} +│ 1 0 0; 0 1 0; 0 0 1 ", out), side
 
 
-def _yaw_arm(tmp_path: Path, lower: float, upper: float, first: str = "revolute") -> ArmModel:
+def _yaw_arm(tmp_path: Path, lower: float, upper: float, first: str = "revolute",
+             link: float = 0.3, pitch: float = 1.2) -> ArmModel:  # fmt: skip
     """A 3-joint arm: a yaw joint about the base's z (limits ``lower``..``upper``), then two
-    pitch joints with 0.3 m links. The yaw that puts the EE on a target (x, y) off the z axis
-    is atan2(y, x) — or that ± π with the arm folded back over the top, which the pitch limits
-    (±1.2 rad) forbid — so the yaw a posture needs is known in closed form."""
+    pitch joints (the first within ±``pitch``, 1.2 rad) with ``link`` m links (0.3). The yaw
+    that puts the EE on a target (x, y) off the z axis is atan2(y, x) — or that ± π with the
+    arm folded back over the top, which the pitch limits forbid — so the yaw a posture needs
+    is known in closed form."""
     limit = "" if first == "continuous" else f'<limit lower="{lower}" upper="{upper}" '
     limit += "" if first == "continuous" else 'velocity="1" effort="1"/>'
     if first == "continuous":
@@ -254,15 +256,15 @@ def _yaw_arm(tmp_path: Path, lower: float, upper: float, first: str = "revolute"
   <joint name="yaw" type="{first}"><parent link="base"/><child link="l1"/>
     <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>{limit}</joint>
   <joint name="pitch1" type="revolute"><parent link="l1"/><child link="l2"/>
-    <axis xyz="0 1 0"/><limit lower="-1.2" upper="1.2" velocity="1" effort="1"/></joint>
+    <axis xyz="0 1 0"/><limit lower="{-pitch}" upper="{pitch}" velocity="1" effort="1"/></joint>
   <joint name="pitch2" type="revolute"><parent link="l2"/><child link="l3"/>
-    <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <origin xyz="0 0 {link}"/><axis xyz="0 1 0"/>
     <limit lower="0.2" upper="2.6" velocity="1" effort="1"/></joint>
   <joint name="flange" type="fixed"><parent link="l3"/><child link="tip"/>
-    <origin xyz="0 0 0.3"/></joint>
+    <origin xyz="0 0 {link}"/></joint>
 </robot>
 """
-    path = tmp_path / f"yaw3_{lower}_{upper}_{first}.urdf"
+    path = tmp_path / f"yaw3_{lower}_{upper}_{first}_{link}_{pitch}.urdf"
     path.write_text(text)
     return ArmModel(path, "base", "tip")
 
@@ -349,3 +351,22 @@ def test_every_example_robot_data_arm_gets_a_good_default_posture(name, tmp_path
     m = np.minimum(rep.margin_used, 0.1 * (hi - lo))
     assert np.all(rep.q >= lo + m - 1e-7) and np.all(rep.q <= hi - m + 1e-7)
     assert arm.limits.within(rep.q)
+
+
+def test_a_default_target_reached_only_at_a_joint_limit_is_moved(tmp_path):
+    """The yaw joint's upper limit 0.05 rad past the yaw the default target needs: there no
+    margin can be kept (the issue's FR3: "kept 0 rad", 5.5 mm on random3d); the default
+    search moves the target to one the joints reach off their limits (by score alone it chose
+    one 0.009 rad from the yaw limit), and says so. The margin is checked here from the
+    URDF's limits and the posture's joints."""
+    mount = Mount.preset("right")
+    b = mount.r_hb.T @ (default_target(mount) - mount.p_hb)
+    yaw = float(np.arctan2(b[1], b[0]))
+    arm = _yaw_arm(tmp_path, yaw - 2.5, yaw + 0.05, link=0.4, pitch=2.0)
+    assert find_posture(arm, mount, default_target(mount)).margin_used == 0.0
+    rep = find_posture(arm, mount)
+    assert rep.margin_used > 0.0
+    assert f"joints {rep.margin_used:g} rad from their limits" in rep.note
+    assert np.linalg.norm(rep.target_h - default_target(mount)) > 0.01
+    lim = arm.limits
+    assert np.min(np.minimum(rep.q - lim.lower, lim.upper - rep.q)) >= rep.margin_used - 1e-9

@@ -55,6 +55,8 @@ from sracomp.spatial import FloatArray
 POOR_SIGMA = 0.08
 #: The joint-limit margins a search falls back to, in order, after the one asked for (rad).
 MARGINS = (0.6, 0.3, 0.15, 0.0)
+#: The smallest margin a search asks for before none (rad).
+LEAST_MARGIN = min(m for m in MARGINS if m > 0.0)
 #: Most local solves one search makes (over margins, starts and targets), and its wall-clock
 #: cap (s): a search of an arm whose solves are slow ends, found or not, instead of running on.
 MAX_SOLVES = 48
@@ -294,6 +296,16 @@ def _score(rep: PostureReport) -> float:
     return rep.worst_sigma_position + 0.5 * rep.worst_sigma_rjm + 0.02 * rep.worst_limit_margin
 
 
+def _better(other: PostureReport, best: PostureReport) -> bool:
+    """True when ``other`` (at a searched target) is a better working posture than ``best``
+    (at the default one): it keeps its joints off their limits where ``best`` keeps them on
+    them (and is not poorly conditioned) — a joint at its limit at homing saturates at the
+    first sway (5.5 mm on FR3's random3d, issue 36) — or it scores higher."""
+    if best.margin_used <= 0.0 < other.margin_used and not other.poorly_conditioned:
+        return True
+    return _score(other) > _score(best)
+
+
 def _search_at(
     arm: ArmModel,
     mount: Mount,
@@ -390,10 +402,11 @@ def find_posture(
         best = _search_at(arm, mount, target_h, _margins(margin), starts, rng, initial,
                           excursion, criterion, budget)  # fmt: skip
         budget.keep = 0
-    if default and (best is None or best.poorly_conditioned):
+    at_limit = best is None or best.margin_used <= 0.0
+    if default and (best is None or best.poorly_conditioned or at_limit):
         other = search_target(arm, mount, margin=margin, excursion=excursion, seed=seed,
-                              budget=budget, shell=shell)  # fmt: skip
-        if other is not None and (best is None or _score(other) > _score(best)):
+                              budget=budget, shell=shell, off_limits=at_limit)  # fmt: skip
+        if other is not None and (best is None or _better(other, best)):
             best = replace(other, note=_moved_target_note(arm, target_h, best, other, reachable))
     if best is None:
         raise _unreachable(arm, target_h, prob, shell, reachable, budget.left > 0, max_solves)
@@ -413,11 +426,14 @@ def _moved_target_note(arm: ArmModel, target_h: FloatArray, best: PostureReport 
         "is out of its reach" if not reachable
         else "cannot be reached within its joint limits" if best is None
         else f"is poorly conditioned (worst σ_min(J_Mv) {best.worst_sigma_position:.3f} m/rad)"
+        if best.poorly_conditioned
+        else "is reached only with a joint at its limit"
     )  # fmt: skip
     return (
         f"the default target {np.round(target_h, 3).tolist()} m {why} for "
         f"{arm.name}: chose target {np.round(other.target_h, 3).tolist()} m (torso "
-        f"frame; worst σ_min(J_Mv) {other.worst_sigma_position:.3f} m/rad)"
+        f"frame; joints {other.margin_used:g} rad from their limits, worst σ_min(J_Mv) "
+        f"{other.worst_sigma_position:.3f} m/rad)"
     )
 
 
@@ -478,6 +494,7 @@ def search_target(
     starts: int = 3,
     budget: _Budget | None = None,
     shell: ReachShell | None = None,
+    off_limits: bool = False,
 ) -> PostureReport | None:
     """The target in front of the chest (:func:`target_candidates`) whose posture has the best
     worst case over the torso excursion, and that posture (None: none reached).
@@ -485,6 +502,10 @@ def search_target(
     Each candidate is ranked by the worst case of the posture damped least squares reaches
     from the middle of the joints' box (cheap: no optimisation); the ``keep`` best are searched
     in full (:func:`find_posture`'s local solves, ``starts`` each, within ``budget``).
+    ``off_limits``: the default target was reached only with a joint at its limit, so
+    candidates whose joints stay off their limits come first: in the ranking, those whose
+    damped-least-squares posture keeps :data:`LEAST_MARGIN`; in the choice, those whose
+    search kept a margin.
     """
     budget = budget or _Budget(MAX_SOLVES, TIME_CAP)
     prob = _Problem(arm, mount, default_target(mount), 0.0)
@@ -497,17 +518,24 @@ def search_target(
             q = prob.reached(start, target_b)
             if q is not None:
                 rep = posture_report(arm, mount, q, target, excursion)
-                ranked.append((_score(rep), len(ranked), target))
+                first = off_limits and rep.limit_margin >= LEAST_MARGIN
+                ranked.append((first, _score(rep), len(ranked), target))
                 break
-    ranked.sort(key=lambda item: (-item[0], item[1]))
+    ranked.sort(key=lambda item: (not item[0], -item[1], item[2]))
     rng = np.random.default_rng(seed)
     best: PostureReport | None = None
-    for _, _, target in ranked[:keep]:
+    for *_, target in ranked[:keep]:
         rep = _search_at(arm, mount, target, _margins(margin), starts, rng, None, excursion,
                          "worst_case", budget)  # fmt: skip
-        if rep is not None and (best is None or _score(rep) > _score(best)):
+        if rep is not None and (best is None or _rank(rep, off_limits) > _rank(best, off_limits)):
             best = rep
     return best
+
+
+def _rank(rep: PostureReport, off_limits: bool) -> tuple[bool, float]:
+    """:func:`search_target`'s choice: a posture off the joints' limits first (when asked),
+    then the higher score."""
+    return (off_limits and rep.margin_used > 0.0, _score(rep))
 
 
 def suggest_target(
