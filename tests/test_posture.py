@@ -368,5 +368,6 @@ def test_a_default_target_reached_only_at_a_joint_limit_is_moved(tmp_path):
     assert rep.margin_used > 0.0
     assert f"joints {rep.margin_used:g} rad from their limits" in rep.note
     assert np.linalg.norm(rep.target_h - default_target(mount)) > 0.01
-    lim = arm.limits
-    assert np.min(np.minimum(rep.q - lim.lower, lim.upper - rep.q)) >= rep.margin_used - 1e-9
+    lim = arm.limits  # each joint's margin: the one asked, at most a tenth of its range
+    asked = np.minimum(rep.margin_used, 0.1 * (lim.upper - lim.lower))
+    assert np.all(np.minimum(rep.q - lim.lower, lim.upper - rep.q) >= asked - 1e-9)
