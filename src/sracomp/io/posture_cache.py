@@ -30,7 +30,8 @@ from sracomp.kinematics.mount import Mount
 from sracomp.kinematics.posture import PostureReport, default_target, find_posture
 from sracomp.spatial import FloatArray
 
-ALGORITHM = "posture-3"  # 3: real search box, margin fallback, target search, solve budget
+ALGORITHM = "posture-4"  # 3: real search box, margin fallback, target search, solve budget;
+#: 4: a default target reached only at a joint limit searches targets off the limits
 SHIPPED = Path(__file__).resolve().parents[1] / "kinematics" / "robots" / "postures.json"
 
 
