@@ -12,7 +12,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from sracomp.body.arm_shape import arm_links, arm_points
+from sracomp.body.arm_shape import MOUNT_SWING, arm_links, arm_points
 from sracomp.body.clearance import clearances, link_capsules
 from sracomp.body.model import Capsule, head_sweep, in_world, standard_body
 from sracomp.errors import ConfigError
@@ -133,7 +133,14 @@ def test_the_arms_links_and_which_the_mount_alone_places():
     arm = ArmModel.builtin("gen3lite")
     links = arm_links(arm)
     assert links[0].name == "base→joint_1" and links[0].mount_placed
-    assert not any(k.mount_placed for k in links[1:])  # joint_2 sits 3 cm off joint_1's axis
+    # joint_2 sits 3 cm off joint_1's axis: its link swings less than MOUNT_SWING, the mount's
+    assert links[1].name == "joint_1→joint_2" and links[1].mount_placed
+    assert not any(k.mount_placed for k in links[2:])
+    # the swing measured here: joint_2's origin over joint_1's range, at most 2 × 3 cm
+    lo, hi = arm.limits.search_box()
+    swing = [arm.joint_origins(np.r_[a, np.zeros(arm.n - 1)])[1]
+             for a in np.linspace(lo[0], hi[0], 9)]  # fmt: skip
+    assert np.max(np.linalg.norm(np.array(swing) - swing[0], axis=1)) < MOUNT_SWING
     q = np.zeros(arm.n)
     pts = arm_points(arm, q)
     assert np.allclose(pts[-1], arm.fk(q)[0]) and np.allclose(pts[1:-1], arm.joint_origins(q))

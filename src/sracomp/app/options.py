@@ -51,6 +51,11 @@ class RobotOptions:
         "", "Q1,Q2,...",
         "working configuration (rad) (default: searched for the arm, mount and target)",
     )  # fmt: skip
+    clearance: str = option(
+        "", "M",
+        "search the working posture with the links the joints move this far from a 1.75 m "
+        "standard wearer's head sweep, neck, trunk and shoulder support (m; default: none)",
+    )  # fmt: skip
     config: str = option(
         "", "FILE.toml",
         "TOML file with [controller], [conditions] and/or [mount] tables (sracomp calibrate "

@@ -49,9 +49,11 @@ class Setup:
         *,
         target: FloatArray | None = None,
         progress: Callable[[str], None] | None = None,
+        clearance: float = 0.0,
     ) -> Setup:
         """Setup with q0 from the (cached) working-posture search for ``target`` (m, Σ_H;
-        default in front of the chest) unless given.
+        default in front of the chest) unless given; ``clearance`` (m) > 0: the search keeps
+        the arm that far from the wearer (:func:`~sracomp.io.posture_cache.working_posture`).
 
         Raises:
             RobotModelError: an arm with fewer than 3 joints (the EE position has 3 DoF).
@@ -62,7 +64,8 @@ class Setup:
                 "frames; holding the EE position still needs at least 3"
             )
         if q0 is None:
-            posture = working_posture(arm, mount, target, progress=progress)
+            posture = working_posture(arm, mount, target, progress=progress,
+                                      clearance=clearance)  # fmt: skip
             q0 = posture.q
         else:
             posture = posture_report(arm, mount, q0, target)
@@ -132,6 +135,16 @@ def arm_of(options: RobotOptions, say: Callable[[str], None]) -> ArmModel:
     return limited
 
 
+def clearance_of(options: RobotOptions) -> float:
+    """The working posture's clearance from the wearer (m; 0: none searched)."""
+    if not options.clearance:
+        return 0.0
+    value = float_list(options.clearance, 1, "--clearance")[0]
+    if not 0.0 <= value <= 0.3:
+        raise ConfigError(f"--clearance must be between 0 and 0.3 m, got {value:g}")
+    return float(value)
+
+
 def target_of(options: RobotOptions) -> FloatArray | None:
     """The EE working target (m, Σ_H), refused inside the wearer's torso; None: the default."""
     if not options.target:
@@ -170,7 +183,7 @@ def build_setup(
             raise ConfigError("--q0 lies outside the arm's joint limits")
     base, pinned = controller_of(options)
     setup = Setup.create(arm, mount, q0, controller or base, pinned, target=target_of(options),
-                         progress=say)  # fmt: skip
+                         progress=say, clearance=clearance_of(options))  # fmt: skip
     if setup.posture is not None and setup.posture.note:  # another target, a smaller margin
         say(f"note: {setup.posture.note}")
     warning = setup.posture.warning() if setup.posture is not None else None

@@ -2,9 +2,10 @@
 
 Link ``k`` runs from the origin of joint ``k`` to that of joint ``k + 1`` (the first from the
 base frame's origin, the last to the EE), swept by ``radius`` (a per-arm option: 4 cm by
-default, a lightweight arm's link). A link whose ends no joint moves relative to the base —
-the base itself, and a link along the first joint's axis — is placed by the mount alone: its
-clearance from the body is the mount's, not the controller's (:attr:`ArmLink.mount_placed`).
+default, a lightweight arm's link). A link whose ends the joints barely move relative to the base
+(less than :data:`MOUNT_SWING`) — the base itself, a link along the first joint's axis or a few
+centimetres off it — is placed by the mount: its clearance from the body is the mount's, not
+the posture's or the controller's (:attr:`ArmLink.mount_placed`).
 """
 
 from __future__ import annotations
@@ -18,6 +19,11 @@ from sracomp.spatial import FloatArray
 
 #: The default link radius (m).
 LINK_RADIUS = 0.04
+#: A link whose ends move less than this (m) over the joints' range is placed by the mount:
+#: on the Gen3 lite the base → joint_2 links (joint_2 swings on a 3 cm circle about joint_1's
+#: axis: at most 6 cm), which no posture takes farther from the head — the mount's clearance
+#: (issue 37), not the posture's; the next link's far end moves by tens of centimetres.
+MOUNT_SWING = 0.08
 
 
 @dataclass(frozen=True)
@@ -37,9 +43,9 @@ def arm_points(arm: ArmModel, q: FloatArray) -> FloatArray:
     return np.vstack((np.zeros(3), arm.joint_origins(q), ee))
 
 
-def arm_links(arm: ArmModel, samples: int = 8, seed: int = 0) -> list[ArmLink]:
-    """The arm's links, each marked mount-placed when its ends stay put (within 0.1 mm) over
-    ``samples`` random configurations within the joint limits. Links of zero length (two
+def arm_links(arm: ArmModel, samples: int = 16, seed: int = 0) -> list[ArmLink]:
+    """The arm's links, each marked mount-placed when its ends stay within :data:`MOUNT_SWING`
+    over ``samples`` random configurations within the joint limits. Links of zero length (two
     joint origins at one point) are left out."""
     rng = np.random.default_rng(seed)
     lo = np.where(np.isfinite(arm.limits.lower), arm.limits.lower, -np.pi)
@@ -51,6 +57,6 @@ def arm_links(arm: ArmModel, samples: int = 8, seed: int = 0) -> list[ArmLink]:
     for k in range(len(names) - 1):
         if np.linalg.norm(pts[0, k + 1] - pts[0, k]) < 1e-6:
             continue
-        fixed = bool(spread[k] < 1e-4 and spread[k + 1] < 1e-4)
+        fixed = bool(spread[k] < MOUNT_SWING and spread[k + 1] < MOUNT_SWING)
         links.append(ArmLink(f"{names[k]}→{names[k + 1]}", k, k + 1, fixed))
     return links

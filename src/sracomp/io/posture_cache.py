@@ -80,6 +80,7 @@ def _report(data: dict[str, object]) -> PostureReport:
         excursion=float(data["excursion"]),  # type: ignore[arg-type]
         margin_used=float(data.get("margin_used", "nan")),  # type: ignore[arg-type]
         note=str(data.get("note", "")),
+        clearance=float(data.get("clearance", "nan")),  # type: ignore[arg-type]
     )
 
 
@@ -100,11 +101,23 @@ def working_posture(
     margin: float = 0.6,
     excursion: float = 0.10,
     progress: Callable[[str], None] | None = None,
+    clearance: float = 0.0,
+    wearer_height: float = 1.75,
 ) -> PostureReport:
     """The working posture of :func:`find_posture`, from the shipped table or the cache when
-    it is there (``progress`` is told when a search starts)."""
+    it is there (``progress`` is told when a search starts). ``clearance`` (m) > 0: the links
+    the joints move keep that far from the standard body's head sweep, neck, trunk and shoulder
+    support of a wearer ``wearer_height`` m tall (:class:`~sracomp.body.keep_clear.KeepClear`;
+    issue 37)."""
     target = default_target(mount) if target_h is None else np.asarray(target_h, dtype=float)
-    params = {"starts": starts, "seed": seed, "margin": margin, "excursion": excursion}
+    params: dict[str, float | int] = {"starts": starts, "seed": seed, "margin": margin,
+                                      "excursion": excursion}  # fmt: skip
+    keep = None
+    if clearance > 0.0:
+        from sracomp.body.keep_clear import KeepClear
+
+        keep = KeepClear.standard(arm, mount, clearance, wearer_height)
+        params |= {"clearance": clearance, "wearer_height": wearer_height}
     key = posture_key(arm, mount, target, {**params, "target_search": int(target_h is None)})
     shipped = _shipped().get(key)
     if shipped is not None:
@@ -118,7 +131,8 @@ def working_posture(
         progress(f"searching the working posture of {arm.name} (once; cached in {path.parent})")
     # no target given: the default one, searched further when it is unreachable or poor
     report = find_posture(
-        arm, mount, target_h, starts=starts, seed=seed, margin=margin, excursion=excursion
+        arm, mount, target_h, starts=starts, seed=seed, margin=margin, excursion=excursion,
+        keep=keep,
     )
     _store(path, report.as_dict())
     return report

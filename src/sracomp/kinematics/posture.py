@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Protocol
 
 import numpy as np
 
@@ -55,6 +56,8 @@ from sracomp.spatial import FloatArray
 POOR_SIGMA = 0.08
 #: The joint-limit margins a search falls back to, in order, after the one asked for (rad).
 MARGINS = (0.6, 0.3, 0.15, 0.0)
+#: The clearances tried, as fractions of the one asked, when it cannot be kept.
+CLEARANCES = (1.0, 0.75, 0.5, 0.25)
 #: The smallest margin a search asks for before none (rad).
 LEAST_MARGIN = min(m for m in MARGINS if m > 0.0)
 #: Most local solves one search makes (over margins, starts and targets), and its wall-clock
@@ -98,6 +101,9 @@ class PostureReport:
             searched, e.g. a given q0).
         note: what the search decided beyond the asked-for (a smaller margin, another
             target), one line for the user; empty when nothing.
+        clearance: the smallest surface distance (m) of the links the joints move from the
+            wearer's head, neck, trunk and shoulder support, when the search kept one (NaN:
+            not searched with a clearance).
     """
 
     q: FloatArray
@@ -111,6 +117,7 @@ class PostureReport:
     excursion: float
     margin_used: float = math.nan
     note: str = ""
+    clearance: float = math.nan
 
     @property
     def poorly_conditioned(self) -> bool:
@@ -141,6 +148,7 @@ class PostureReport:
             "worst_limit_margin": self.worst_limit_margin,
             "excursion": self.excursion,
             "margin_used": self.margin_used,
+            **({} if math.isnan(self.clearance) else {"clearance": self.clearance}),
             "note": self.note,
         }
 
@@ -171,11 +179,28 @@ def _sigma_min(mat: FloatArray) -> tuple[float, FloatArray, FloatArray]:
     return float(s[-1]), u[:, -1], vt[-1]
 
 
+class Constraint(Protocol):
+    """An inequality the posture must meet, ``values(q) ≥ 0`` (e.g. the wearer's clearance,
+    :class:`sracomp.body.keep_clear.KeepClear`: it lives above this layer)."""
+
+    clearance: float
+
+    def with_clearance(self, clearance: float) -> Constraint: ...
+
+    def values(self, q: FloatArray) -> FloatArray: ...
+
+    def jacobian(self, q: FloatArray) -> FloatArray: ...
+
+    def smallest(self, q: FloatArray) -> float: ...
+
+
 class _Problem:
     """Cost, constraint and their gradients for one arm, mount and target (see module)."""
 
-    def __init__(self, arm: ArmModel, mount: Mount, target_h: FloatArray, margin: float) -> None:
+    def __init__(self, arm: ArmModel, mount: Mount, target_h: FloatArray, margin: float,
+                 keep: Constraint | None = None) -> None:  # fmt: skip
         self.arm = arm
+        self.keep = keep
         self.target_b = mount.r_hb.T @ (target_h - mount.p_hb)
         self.forward_b = mount.r_hb.T @ np.array([1.0, 0.0, 0.0])
         lo, hi = arm.limits.search_box()
@@ -242,17 +267,25 @@ class _Problem:
         from scipy.optimize import minimize
 
         q = self.reach(q, self.target_b)
+        constraints = [{"type": "eq", "fun": self.reach_error, "jac": self.reach_jacobian}]
+        if self.keep is not None:
+            constraints.append({"type": "ineq", "fun": self.keep.values,
+                                "jac": self.keep.jacobian})  # fmt: skip
         res = minimize(
             self.cost_and_grad,
             q,
             jac=True,
             method="SLSQP",
             bounds=list(zip(self.lo, self.hi, strict=True)),
-            constraints=[{"type": "eq", "fun": self.reach_error, "jac": self.reach_jacobian}],
-            options={"maxiter": 40, "ftol": 1e-6},
+            constraints=constraints,
+            options={"maxiter": 40 if self.keep is None else 80, "ftol": 1e-6},
         )
         x = np.clip(res.x, self.lo, self.hi)
-        return x if np.linalg.norm(self.reach_error(x)) < 1e-6 else None
+        if np.linalg.norm(self.reach_error(x)) >= 1e-6:
+            return None
+        if self.keep is not None and float(np.min(self.keep.values(x))) < -1e-4:
+            return None  # 0.1 mm: SLSQP's own tolerance
+        return x
 
 
 def posture_report(
@@ -317,12 +350,13 @@ def _search_at(
     excursion: float,
     criterion: str,
     budget: _Budget,
+    keep: Constraint | None = None,
 ) -> PostureReport | None:
     """The best posture at ``target_h`` at the first of ``margins`` any start reaches it
     within (``initial`` first, then ``starts`` random ones; three times as many more at the
-    last margin if none reached it), or None."""
+    last margin if none reached it), meeting ``keep`` if given, or None."""
     for i, margin in enumerate(margins):
-        prob = _Problem(arm, mount, target_h, margin)
+        prob = _Problem(arm, mount, target_h, margin, keep)
         guesses = [] if initial is None else [np.clip(np.asarray(initial, float), *prob.bounds)]
         guesses += [rng.uniform(prob.lo, prob.hi) for _ in range(starts)]
         extra = 3 * starts if i == len(margins) - 1 else 0
@@ -345,7 +379,8 @@ def _search_at(
             if score > best_score:
                 best, best_score = rep, score
         if best is not None:
-            return replace(best, margin_used=margin)
+            clear = math.nan if keep is None else keep.smallest(best.q)
+            return replace(best, margin_used=margin, clearance=clear)
     return None
 
 
@@ -366,6 +401,7 @@ def find_posture(
     criterion: str = "worst_case",
     max_solves: int = MAX_SOLVES,
     time_cap: float = TIME_CAP,
+    keep: Constraint | None = None,
 ) -> PostureReport:
     """The working configuration (see the module docstring) and its report.
 
@@ -375,12 +411,63 @@ def find_posture(
     kept ``margin`` from their limits if any start can be, else the next of :data:`MARGINS`.
     With ``target_h`` None (the default target) an unreachable or poorly conditioned default
     makes the target searched too (:func:`search_target`). At most ``max_solves`` local solves
-    and ``time_cap`` seconds.
+    and ``time_cap`` seconds. ``keep``: a constraint every posture must meet (the wearer's
+    clearance, :class:`sracomp.body.keep_clear.KeepClear`), at the default target and every
+    target searched.
+
+    With ``keep``, a clearance no posture keeps gives way to the next of :data:`CLEARANCES`
+    (fractions of it), and the note says what was kept.
 
     Raises:
         RobotModelError: if no start reaches the target (nor, for the default target, any
-            target searched) within the joint limits.
+            target searched) within the joint limits, or none keeps even the smallest
+            clearance tried.
     """
+    search = dict(starts=starts, seed=seed, margin=margin, excursion=excursion,
+                  initial=initial, criterion=criterion, max_solves=max_solves,
+                  time_cap=time_cap)  # fmt: skip
+    if keep is None:
+        return _find_posture(arm, mount, target_h, keep=None, **search)  # type: ignore[arg-type]
+    asked = keep.clearance
+    for fraction in CLEARANCES:
+        try:
+            rep = _find_posture(arm, mount, target_h, keep=keep.with_clearance(asked * fraction),
+                                **search)  # type: ignore[arg-type]  # fmt: skip
+        except _NotClearError:
+            continue
+        if fraction < 1.0:
+            kept = (f"no posture of {arm.name} keeps the links its joints move {asked:g} m from "
+                    f"the wearer's head, neck, trunk and shoulder support: kept "
+                    f"{asked * fraction:g} m")  # fmt: skip
+            rep = replace(rep, note="; ".join(x for x in (kept, rep.note) if x))
+        return rep
+    raise RobotModelError(
+        f"no posture of {arm.name} keeps the links its joints move even "
+        f"{asked * CLEARANCES[-1]:g} m from the wearer's head, neck, trunk and shoulder support"
+        f" ({asked:g} m asked): lower --clearance, give --target or move the mount"
+    )
+
+
+class _NotClearError(RobotModelError):
+    """No posture kept the clearance (the ladder of :func:`find_posture` tries the next)."""
+
+
+def _find_posture(
+    arm: ArmModel,
+    mount: Mount,
+    target_h: FloatArray | None,
+    *,
+    starts: int,
+    seed: int,
+    margin: float,
+    excursion: float,
+    initial: FloatArray | None,
+    criterion: str,
+    max_solves: int,
+    time_cap: float,
+    keep: Constraint | None,
+) -> PostureReport:
+    """:func:`find_posture` for one clearance (``keep``'s, or none)."""
     default = target_h is None
     target_h = default_target(mount) if default else np.asarray(target_h, dtype=float)
     prob = _Problem(arm, mount, target_h, 0.0)
@@ -400,14 +487,17 @@ def find_posture(
         if default:  # the default target gets half the solves, the rest may search another
             budget.keep = max_solves - max_solves // 2
         best = _search_at(arm, mount, target_h, _margins(margin), starts, rng, initial,
-                          excursion, criterion, budget)  # fmt: skip
+                          excursion, criterion, budget, keep)  # fmt: skip
         budget.keep = 0
     at_limit = best is None or best.margin_used <= 0.0
     if default and (best is None or best.poorly_conditioned or at_limit):
         other = search_target(arm, mount, margin=margin, excursion=excursion, seed=seed,
-                              budget=budget, shell=shell, off_limits=at_limit)  # fmt: skip
+                              budget=budget, shell=shell, off_limits=at_limit,
+                              constraint=keep)  # fmt: skip
         if other is not None and (best is None or _better(other, best)):
             best = replace(other, note=_moved_target_note(arm, target_h, best, other, reachable))
+    if best is None and keep is not None and reachable:
+        raise _NotClearError(f"no posture keeps {keep.clearance:g} m")
     if best is None:
         raise _unreachable(arm, target_h, prob, shell, reachable, budget.left > 0, max_solves)
     if best.margin_used < margin and not best.note:
@@ -495,6 +585,7 @@ def search_target(
     budget: _Budget | None = None,
     shell: ReachShell | None = None,
     off_limits: bool = False,
+    constraint: Constraint | None = None,
 ) -> PostureReport | None:
     """The target in front of the chest (:func:`target_candidates`) whose posture has the best
     worst case over the torso excursion, and that posture (None: none reached).
@@ -502,6 +593,7 @@ def search_target(
     Each candidate is ranked by the worst case of the posture damped least squares reaches
     from the middle of the joints' box (cheap: no optimisation); the ``keep`` best are searched
     in full (:func:`find_posture`'s local solves, ``starts`` each, within ``budget``).
+    ``constraint``: one every posture must meet (``keep`` of :func:`find_posture`).
     ``off_limits``: the default target was reached only with a joint at its limit, so
     candidates whose joints stay off their limits come first: in the ranking, those whose
     damped-least-squares posture keeps :data:`LEAST_MARGIN`; in the choice, those whose
@@ -526,7 +618,7 @@ def search_target(
     best: PostureReport | None = None
     for *_, target in ranked[:keep]:
         rep = _search_at(arm, mount, target, _margins(margin), starts, rng, None, excursion,
-                         "worst_case", budget)  # fmt: skip
+                         "worst_case", budget, constraint)  # fmt: skip
         if rep is not None and (best is None or _rank(rep, off_limits) > _rank(best, off_limits)):
             best = rep
     return best

@@ -1,0 +1,99 @@
+"""The working posture's clearance from the wearer as a constraint of the posture search
+(issue 37): every link the joints move at least ``clearance`` from the body parts an arm on a
+shoulder can reach — the head's sweep, the neck, the trunk and the shoulder support — surface
+to surface (m).
+
+:class:`KeepClear` gives the posture search (:func:`sracomp.kinematics.posture.find_posture`,
+which cannot import this layer) the constraint's values ``g(q) = d(q) − clearance ≥ 0`` per
+link × body capsule and their Jacobian. The Jacobian is a forward difference in q: the arm
+has at most a few joints, the distances are closed-form kernels (tens of nanoseconds a pair),
+and an analytic gradient would need every joint origin's Jacobian for a search that runs once
+per arm (the result is cached).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sracomp.body.arm_shape import LINK_RADIUS, ArmLink, arm_links, arm_points
+from sracomp.body.model import REFERENCE_HEIGHT, Capsule, standard_body
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.mount import Mount
+from sracomp.spatial import FloatArray
+from sracomp.spatial.segments import capsule_distance
+
+#: The body parts the working posture keeps clear of (the wearer's own arms move and are
+#: left to the controller).
+KEPT_CLEAR = ("head", "neck", "trunk", "support")
+#: Forward-difference step of the Jacobian (rad).
+STEP = 1e-6
+
+
+@dataclass
+class KeepClear:
+    """Links the joints move ≥ ``clearance`` (m) from ``body`` (capsules in Σ_H).
+
+    Attributes:
+        arm, mount: the arm and where it is worn.
+        clearance: the distance to keep (m, surface to surface).
+        body: the capsules kept clear of (Σ_H, m).
+        links: the arm's links the joints move (mount-placed ones are the mount's clearance).
+        radius: the links' radius (m).
+    """
+
+    arm: ArmModel
+    mount: Mount
+    clearance: float
+    body: list[Capsule]
+    links: list[ArmLink]
+    radius: float = LINK_RADIUS
+    _wa: FloatArray = field(default_factory=lambda: np.zeros(3), repr=False)
+    _wb: FloatArray = field(default_factory=lambda: np.zeros(3), repr=False)
+
+    @classmethod
+    def standard(cls, arm: ArmModel, mount: Mount, clearance: float,
+                 height: float = REFERENCE_HEIGHT) -> KeepClear:  # fmt: skip
+        """The standard body of a wearer ``height`` m tall (its :data:`KEPT_CLEAR` parts)."""
+        body = [c for c in standard_body(height, arm_side=mount.side, mount_p_hb=mount.p_hb)
+                if c.part in KEPT_CLEAR]  # fmt: skip
+        links = [k for k in arm_links(arm) if not k.mount_placed]
+        return cls(arm, mount, float(clearance), body, links)
+
+    def with_clearance(self, clearance: float) -> KeepClear:
+        """The same body and links, another clearance (m)."""
+        return KeepClear(self.arm, self.mount, float(clearance), self.body, self.links,
+                         self.radius)  # fmt: skip
+
+    def distances(self, q: FloatArray) -> FloatArray:
+        """Surface distances (m) of every moved link × body capsule at ``q``, link-major."""
+        pts = self.mount.p_hb + arm_points(self.arm, q) @ self.mount.r_hb.T
+        out = np.empty(len(self.links) * len(self.body))
+        i = 0
+        for link in self.links:
+            a, b = pts[link.start], pts[link.end]
+            for cap in self.body:
+                out[i] = capsule_distance(a, b, self.radius, cap.a, cap.b, cap.radius,
+                                          self._wa, self._wb)  # fmt: skip
+                i += 1
+        return out
+
+    def values(self, q: FloatArray) -> FloatArray:
+        """``d(q) − clearance`` (m): all ≥ 0 when the posture keeps clear."""
+        return self.distances(q) - self.clearance
+
+    def jacobian(self, q: FloatArray) -> FloatArray:
+        """∂ values / ∂q (forward differences, ``STEP`` rad)."""
+        q = np.asarray(q, dtype=np.float64)
+        base = self.distances(q)
+        jac = np.empty((base.size, q.size))
+        for k in range(q.size):
+            dq = q.copy()
+            dq[k] += STEP
+            jac[:, k] = (self.distances(dq) - base) / STEP
+        return jac
+
+    def smallest(self, q: FloatArray) -> float:
+        """The smallest surface distance (m) of the moved links from the body at ``q``."""
+        return float(np.min(self.distances(q)))

@@ -1,0 +1,70 @@
+"""The working posture keeps clear of the wearer (issue 37): the posture search's clearance
+constraint (``body.keep_clear``), checked with the clearance table computed apart."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from sracomp.body.arm_shape import arm_links
+from sracomp.body.clearance import clearances, link_capsules
+from sracomp.body.keep_clear import KEPT_CLEAR, KeepClear
+from sracomp.body.model import standard_body
+from sracomp.cli.main import main
+from sracomp.kinematics.posture import find_posture
+
+
+def moved_clearance(arm, mount, q) -> dict[str, float]:
+    """Per body part, the smallest surface distance (m) of the links the joints move, from
+    ``body.clearance`` (pairwise, not the constraint's code)."""
+    links = arm_links(arm)
+    body = standard_body(arm_side=mount.side, mount_p_hb=mount.p_hb)
+    found = clearances(link_capsules(arm, mount, q, links), links, body)
+    return {part: c.distance for (part, mounted), c in found.items() if not mounted}
+
+
+def test_the_constraints_jacobian_matches_central_differences(gen3lite, right_mount):
+    keep = KeepClear.standard(gen3lite, right_mount, 0.08)
+    rng = np.random.default_rng(3)
+    lo, hi = gen3lite.limits.search_box()
+    for _ in range(3):
+        q = rng.uniform(lo, hi)
+        jac = keep.jacobian(q)
+        for k in range(gen3lite.n):
+            dq = np.zeros(gen3lite.n)
+            dq[k] = 1e-5
+            central = (keep.values(q + dq) - keep.values(q - dq)) / 2e-5
+            assert np.allclose(jac[:, k], central, atol=1e-3)
+
+
+def test_the_posture_keeps_its_links_clear_of_the_wearer(gen3lite, right_mount):
+    """The default posture's moved links overlap the head's sweep; searched with an 8 cm
+    clearance — more than the right-shoulder mount allows the Gen3 lite's upper arm, which
+    starts at head height — the search keeps the next it can (a fraction of 8 cm), says so, and
+    every moved link keeps it (−0.1 mm, SLSQP's tolerance) from the head, neck, trunk and
+    shoulder support, still on its target and within the joint limits."""
+    plain = find_posture(gen3lite, right_mount)
+    assert moved_clearance(gen3lite, right_mount, plain.q)["head"] < 0.0
+    keep = KeepClear.standard(gen3lite, right_mount, 0.08)
+    rep = find_posture(gen3lite, right_mount, keep=keep)
+    kept = float(re.search(r"kept (\d\.\d+) m", rep.note).group(1))
+    assert 0.0 < kept < 0.08 and "0.08 m from the wearer's head" in rep.note
+    found = moved_clearance(gen3lite, right_mount, rep.q)
+    for part in KEPT_CLEAR:
+        assert found[part] >= kept - 1e-4, (part, found[part])
+    assert rep.clearance == pytest.approx(min(found[p] for p in KEPT_CLEAR), abs=1e-9)
+    p_b = gen3lite.fk(rep.q)[0]
+    p_h = right_mount.p_hb + right_mount.r_hb @ p_b
+    assert np.allclose(p_h, rep.target_h, atol=1e-5)
+    assert gen3lite.limits.within(rep.q)
+
+
+def test_posture_clearance_option_and_its_errors(capsys):
+    assert main(["posture", "--clearance", "0.04"]) == 0
+    captured = capsys.readouterr()
+    head = float(re.search(r"│ head\s+│ joints\s+│\s+(-?\d+)", captured.out).group(1))
+    assert head >= 39.9
+    assert main(["posture", "--clearance", "0.5"]) == 2
+    assert "--clearance must be between 0 and 0.3 m" in capsys.readouterr().err
