@@ -495,7 +495,8 @@ def _find_posture(
                               budget=budget, shell=shell, off_limits=at_limit,
                               constraint=keep)  # fmt: skip
         if other is not None and (best is None or _better(other, best)):
-            best = replace(other, note=_moved_target_note(arm, target_h, best, other, reachable))
+            best = replace(other, note=_moved_target_note(arm, target_h, best, other, reachable,
+                                                          keep))  # fmt: skip
     if best is None and keep is not None and reachable:
         raise _NotClearError(f"no posture keeps {keep.clearance:g} m")
     if best is None:
@@ -510,10 +511,13 @@ def _find_posture(
 
 
 def _moved_target_note(arm: ArmModel, target_h: FloatArray, best: PostureReport | None,
-                       other: PostureReport, reachable: bool) -> str:  # fmt: skip
+                       other: PostureReport, reachable: bool,
+                       keep: Constraint | None = None) -> str:  # fmt: skip
     """Why the default target was moved, and where to."""
     why = (
         "is out of its reach" if not reachable
+        else f"is not reached with the links {keep.clearance:g} m from the wearer"
+        if best is None and keep is not None
         else "cannot be reached within its joint limits" if best is None
         else f"is poorly conditioned (worst σ_min(J_Mv) {best.worst_sigma_position:.3f} m/rad)"
         if best.poorly_conditioned

@@ -1,0 +1,86 @@
+"""The wearer's clearance over whole runs, at the default posture and at a clearance posture.
+
+Usage: python -m benchmarks.experiments.clearance [--clearance 0.08] [--method ours]
+       [--presets random3d,random6d,lean,twist] [--conditions datasheet,paper] [--seed 0]
+
+Issue 37: the Gen3 lite on the right shoulder, its working posture searched as today and with
+``--clearance`` (``sracomp.io.posture_cache.working_posture(…, clearance=…)``), each run on the
+presets under the conditions and on the real takes of ``../shared/fixtures/real`` that carry
+the torso (the dancer, the MVN v4 take; the walk is out of reach). The arm and the standard
+body both ride on T8, so the clearance of the links the joints move from the head's sweep, the
+neck, the trunk and the shoulder support is a function of the joints alone: it is read off
+every 8th logged row (``KeepClear.distances``, the smallest per body part, mm). Prints a
+Markdown table with the EE position RMS beside it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from benchmarks import common
+from sracomp.app.setup import Setup
+from sracomp.body.keep_clear import KeepClear
+from sracomp.evaluation.experiments import run_experiment
+from sracomp.io.posture_cache import working_posture
+from sracomp.io.recordings import load_recording, recorded_conditions
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.mount import Mount
+from sracomp.motion.presets import make_trajectory
+from sracomp.motion.stillness import HOME_WINDOW, homing_plan
+from sracomp.sim.conditions import get_conditions
+
+REAL = ("dancer_xsens_positions.csv", "upper_body_mvn2019.mvnx")
+EVERY = 8
+
+
+def smallest(keep: KeepClear, qs: np.ndarray) -> dict[str, float]:
+    """Per body part, the smallest distance (m) of the moved links over the rows ``qs``."""
+    parts = [c.part for c in keep.body]
+    out = dict.fromkeys(parts, np.inf)
+    for q in qs:
+        d = keep.distances(q).reshape(len(keep.links), len(keep.body)).min(axis=0)
+        for part, value in zip(parts, d, strict=True):
+            out[part] = min(out[part], float(value))
+    return out
+
+
+def main() -> None:
+    parser = common.parser(__doc__, presets="random3d,random6d,lean,twist",
+                           conditions="datasheet,paper")  # fmt: skip
+    parser.add_argument("--clearance", type=float, default=0.08, help="asked clearance (m)")
+    parser.add_argument("--method", default="ours")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    arm, mount = ArmModel.builtin("gen3lite"), Mount.preset("right")
+    keep = KeepClear.standard(arm, mount, 0.0)
+    parts = ["head", "neck", "trunk", "support"]
+    print(f"{args.method}, seed {args.seed}; clearance of the moved links (mm; head: its sweep)")
+    for label, clearance in (("default posture", 0.0), (f"--clearance {args.clearance:g}",
+                                                         args.clearance)):  # fmt: skip
+        posture = working_posture(arm, mount, clearance=clearance)
+        setup = Setup.create(arm, mount, posture.q)
+        at_q0 = smallest(keep, posture.q[None])
+        print(f"\n### {label}: target {np.round(posture.target_h, 3).tolist()} m, at q0 "
+              + ", ".join(f"{p} {1000 * at_q0[p]:.0f}" for p in parts)
+              + (f"\n\n{posture.note}" if posture.note else ""))  # fmt: skip
+        print("\n| run | EE RMS mm | " + " | ".join(f"{p} mm" for p in parts) + " |")
+        print("|---|---|" + "---|" * len(parts))
+        runs = []
+        for preset in args.presets.split(","):
+            for cname in args.conditions.split(","):
+                rec = run_experiment(setup, args.method, make_trajectory(preset),
+                                     get_conditions(cname), seed=args.seed)  # fmt: skip
+                runs.append((f"{preset}, {cname}", rec))
+        for name in REAL:
+            traj, _ = load_recording(str(common.REAL_TAKES / name), "T8", {})
+            rec = run_experiment(setup, args.method, traj, recorded_conditions(traj),
+                                 home_at=homing_plan(traj, HOME_WINDOW).home_at)  # fmt: skip
+            runs.append((name, rec))
+        for name, rec in runs:
+            m = smallest(keep, rec.result.q[::EVERY])
+            print(f"| {name} | {1000 * rec.run.rms_pos:.2f} | "
+                  + " | ".join(f"{1000 * m[p]:.0f}" for p in parts) + " |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
