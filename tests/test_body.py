@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from sracomp.body.arm_shape import MOUNT_SWING, arm_links, arm_points
-from sracomp.body.clearance import clearances, link_capsules
+from sracomp.body.clearance import clearances, link_capsules, run_clearance
 from sracomp.body.model import Capsule, head_sweep, in_world, standard_body
 from sracomp.errors import ConfigError
 from sracomp.kinematics.arm import ArmModel
@@ -144,6 +144,8 @@ def test_the_arms_links_and_which_the_mount_alone_places():
     q = np.zeros(arm.n)
     pts = arm_points(arm, q)
     assert np.allclose(pts[-1], arm.fk(q)[0]) and np.allclose(pts[1:-1], arm.joint_origins(q))
+    rows = np.random.default_rng(2).uniform(lo, hi, size=(4, arm.n))  # many rows at once
+    assert np.allclose(arm.points_of(rows), [arm_points(arm, r) for r in rows], atol=1e-12)
 
 
 def test_clearances_name_the_closest_pair_per_part():
@@ -159,3 +161,30 @@ def test_clearances_name_the_closest_pair_per_part():
     found = clearances(caps, links, body)
     assert found[("probe", False)].distance == pytest.approx(0.10 - 0.02 - 0.04, abs=1e-9)
     assert found[("probe", False)].link == links[-1].name
+
+
+def test_a_runs_clearance_is_the_smallest_over_its_rows_with_the_time_it_was_near():
+    """A probe sphere 10 cm beyond the EE link's end: with the joints still for 2 s the run's
+    clearance is 0.10 − 0.02 − 0.04 m (closed form) on the EE link, near (< 5 cm) the whole
+    span; and over random rows, per body part, the smallest of the pairwise table's."""
+    arm, mount = ArmModel.builtin("gen3lite"), Mount.preset("right")
+    links = arm_links(arm)
+    q = np.zeros(arm.n)
+    end = link_capsules(arm, mount, q, links, radius=0.04)[-1]
+    away = end.b + 0.10 * (end.b - end.a) / np.linalg.norm(end.b - end.a)
+    probe = [Capsule("probe", "probe", away, away, 0.02)]
+    t = np.linspace(0.0, 2.0, 121)
+    (got,) = [c for c in run_clearance(arm, mount, t, np.tile(q, (t.size, 1)), probe, links)
+              if not c.mount_placed]  # fmt: skip
+    assert got.distance == pytest.approx(0.04, abs=1e-9) and got.link == links[-1].name
+    assert got.near_s == pytest.approx(2.0)
+    rng = np.random.default_rng(5)
+    lo, hi = arm.limits.search_box()
+    rows = rng.uniform(lo, hi, size=(12, arm.n))
+    body = standard_body(arm_side="right", mount_p_hb=mount.p_hb)
+    summary = run_clearance(arm, mount, np.arange(12) / 60.0, rows, body, links)
+    for c in summary:
+        per_row = [clearances(link_capsules(arm, mount, r, links), links, body)[(c.part,
+                   c.mount_placed)].distance for r in rows]  # fmt: skip
+        assert c.distance == pytest.approx(min(per_row), abs=1e-12), c.part
+        assert c.at == pytest.approx(int(np.argmin(per_row)) / 60.0)

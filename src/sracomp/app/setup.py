@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sracomp.app.options import RobotOptions, float_list
+from sracomp.body.arm_shape import ArmLink, arm_links
 from sracomp.compensation.controller import ControllerConfig
 from sracomp.errors import ConfigError, RobotModelError
 from sracomp.io.configfile import load_toml, table_keys
@@ -70,6 +71,11 @@ class Setup:
         else:
             posture = posture_report(arm, mount, q0, target)
         return cls(arm, mount, q0, controller or ControllerConfig(), pinned, posture)
+
+    @functools.cached_property
+    def arm_links(self) -> list[ArmLink]:
+        """The arm's links as capsules' segments, marked mount-placed (computed once)."""
+        return arm_links(self.arm)
 
     @functools.cached_property
     def reach_shell(self) -> ReachShell:

@@ -110,6 +110,12 @@ def run_and_write(
         f"commanded limit violations {r.position_violations + r.velocity_violations}{actual}",
         highlight=False,
     )
+    moved = [c for c in rec.clearance or [] if not c.mount_placed]
+    if moved:
+        console.print("clearance of the links the joints move from a standard wearer (the head "
+                      "over its sweep): " + ", ".join(
+                          f"{c.part} {1000 * c.distance:.0f} mm" for c in moved[:4])
+                      + " (clearance in metrics.json; docs/body.md)", highlight=False)  # fmt: skip
     per_step = rec.result.meta.get("log_substeps", 4)
     if per_step < 4:
         console.print(f"a long take: the ground truth is logged {per_step}× per control step "

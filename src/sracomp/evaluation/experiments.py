@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 
 from sracomp.app.setup import Setup
+from sracomp.body.clearance import PartClearance, run_clearance
+from sracomp.body.model import standard_body
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.compensation.estimation import KalmanTuning
 from sracomp.compensation.methods import MethodSpec, get_method, method_config
@@ -61,6 +63,8 @@ class RunRecord:
     run: RunIndices
     engine: str = "kinematic"
     reach: ReachReport | None = None  # could the arm reach where the motion asked (after home)
+    #: the arm's clearance from the standard wearer over the run (issue 37), per body part
+    clearance: list[PartClearance] | None = None
 
 
 def controller_config(setup: Setup, method: MethodSpec, conditions: Conditions) -> ControllerConfig:
@@ -252,7 +256,22 @@ def _evaluate(setup: Setup, method: str, trajectory: TorsoTrajectory, conditions
     )
     return RunRecord(method=method, motion=trajectory.name, conditions=conditions.name,
                      main_axis=main_axis, result=result, paper=paper, run=run, engine=engine,
-                     reach=reach)  # fmt: skip
+                     reach=reach, clearance=_clearance(setup, result))  # fmt: skip
+
+
+#: The clearance is read off the logged joints at most this often (Hz): 60 Hz rows of a run
+#: whose log is denser (substeps, physics) — the arm moves a few mm between them.
+CLEARANCE_RATE = 60.0
+
+
+def _clearance(setup: Setup, result: SimulationResult) -> list[PartClearance]:
+    """The run's clearance from the standard body (1.75 m, the head over its sweep; the
+    links as 4 cm capsules): :func:`sracomp.body.clearance.run_clearance` on the log's rows
+    at :data:`CLEARANCE_RATE` at most."""
+    stride = 1 if len(result.t) < 2 else max(1, round(1.0 / (CLEARANCE_RATE * result.dt_log)))
+    body = standard_body(arm_side=setup.mount.side, mount_p_hb=setup.mount.p_hb)
+    return run_clearance(setup.arm, setup.mount, result.t[::stride], result.q[::stride], body,
+                         setup.arm_links)  # fmt: skip
 
 
 def _reach(setup: Setup, result: SimulationResult) -> ReachReport:

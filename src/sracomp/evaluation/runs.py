@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from sracomp.body.clearance import NEAR
 from sracomp.evaluation.compare import CompareRow, rows_to_json, rows_to_markdown, rows_to_matrix
 from sracomp.evaluation.experiments import RunRecord
 from sracomp.evaluation.indices import InputFaults, input_faults
@@ -104,6 +105,12 @@ def run_metrics(record: RunRecord) -> dict[str, Any]:
         "reference": reference_of(record.result),
         "input_faults": asdict(input_faults_of(record.result)),
         "reach": None if record.reach is None else record.reach.as_dict(),
+        "clearance": None if record.clearance is None else {
+            "body": "standard wearer 1.75 m (Winter's proportions), the head over its sweep "
+                    "(yaw ±70°, pitch ±30°); the arm's links as 4 cm capsules",
+            "near_m": NEAR,
+            "parts": [c.as_dict() for c in record.clearance],
+        },
         "meta": record.result.meta,
     }
 

@@ -404,6 +404,23 @@ class ArmModel:
         root = np.array([data.oMi[j].translation for j in range(1, self.model.njoints)])
         return (root - self._p_root_b) @ self._r_root_b
 
+    def points_of(self, qs: FloatArray) -> FloatArray:
+        """The base's origin, every joint's origin and the EE in Σ_B (m) at each row of ``qs``
+        ((rows, n + 2, 3)): :meth:`joint_origins` and :meth:`fk` for many rows at once, one
+        Pinocchio data for all (the clearance of a whole run, issue 37)."""
+        pin = self._pin
+        data = self.model.createData()
+        qs = np.asarray(qs, dtype=np.float64)
+        out = np.zeros((len(qs), self.n + 2, 3))
+        for i, q in enumerate(qs):
+            pin.forwardKinematics(self.model, data, q)
+            for j in range(1, self.model.njoints):
+                out[i, j] = data.oMi[j].translation
+            out[i, -1] = pin.updateFramePlacement(self.model, data, self._ee_id).translation
+        root = out[:, 1:]
+        out[:, 1:] = (root - self._p_root_b) @ self._r_root_b
+        return out
+
     def fk(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """EE position ``p_E^B`` (m) and orientation ``R_E^B`` at ``q`` (allocates)."""
         ws = self.workspace()
