@@ -8,9 +8,10 @@ Issue 37: the Gen3 lite on the right shoulder, its working posture searched as t
 presets under the conditions and on the real takes of ``../shared/fixtures/real`` that carry
 the torso (the dancer, the MVN v4 take; the walk is out of reach). The arm and the standard
 body both ride on T8, so the clearance of the links the joints move from the head's sweep, the
-neck, the trunk and the shoulder support is a function of the joints alone: it is read off
-every 8th logged row (``KeepClear.distances``, the smallest per body part, mm). Prints a
-Markdown table with the EE position RMS beside it.
+neck, the trunk and the shoulder support is a function of the joints alone: each run's own
+index (``RunRecord.clearance``, :func:`sracomp.body.clearance.run_clearance` on its rows at
+60 Hz; the smallest per body part, mm). Prints a Markdown table with the EE position RMS
+beside it.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 from benchmarks import common
 from sracomp.app.setup import Setup
 from sracomp.body.keep_clear import KeepClear
-from sracomp.evaluation.experiments import run_experiment
+from sracomp.evaluation.experiments import RunRecord, run_experiment
 from sracomp.io.posture_cache import working_posture
 from sracomp.io.recordings import load_recording, recorded_conditions
 from sracomp.kinematics.arm import ArmModel
@@ -30,18 +31,11 @@ from sracomp.motion.stillness import HOME_WINDOW, homing_plan
 from sracomp.sim.conditions import get_conditions
 
 REAL = ("dancer_xsens_positions.csv", "upper_body_mvn2019.mvnx")
-EVERY = 8
 
 
-def smallest(keep: KeepClear, qs: np.ndarray) -> dict[str, float]:
-    """Per body part, the smallest distance (m) of the moved links over the rows ``qs``."""
-    parts = [c.part for c in keep.body]
-    out = dict.fromkeys(parts, np.inf)
-    for q in qs:
-        d = keep.distances(q).reshape(len(keep.links), len(keep.body)).min(axis=0)
-        for part, value in zip(parts, d, strict=True):
-            out[part] = min(out[part], float(value))
-    return out
+def moved(rec: RunRecord) -> dict[str, float]:
+    """The run's smallest distance (m) per body part of the links the joints move."""
+    return {c.part: c.distance for c in rec.clearance or [] if not c.mount_placed}
 
 
 def main() -> None:
@@ -52,16 +46,15 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     arm, mount = ArmModel.builtin("gen3lite"), Mount.preset("right")
-    keep = KeepClear.standard(arm, mount, 0.0)
+    keep = KeepClear.standard(arm, mount, 0.0)  # the posture's own clearance, at q0
     parts = ["head", "neck", "trunk", "support"]
     print(f"{args.method}, seed {args.seed}; clearance of the moved links (mm; head: its sweep)")
     for label, clearance in (("default posture", 0.0), (f"--clearance {args.clearance:g}",
                                                          args.clearance)):  # fmt: skip
         posture = working_posture(arm, mount, clearance=clearance)
         setup = Setup.create(arm, mount, posture.q)
-        at_q0 = smallest(keep, posture.q[None])
         print(f"\n### {label}: target {np.round(posture.target_h, 3).tolist()} m, at q0 "
-              + ", ".join(f"{p} {1000 * at_q0[p]:.0f}" for p in parts)
+              f"{1000 * keep.smallest(posture.q):.0f} mm from the nearest kept-clear part"
               + (f"\n\n{posture.note}" if posture.note else ""))  # fmt: skip
         print("\n| run | EE RMS mm | " + " | ".join(f"{p} mm" for p in parts) + " |")
         print("|---|---|" + "---|" * len(parts))
@@ -77,7 +70,7 @@ def main() -> None:
                                  home_at=homing_plan(traj, HOME_WINDOW).home_at)  # fmt: skip
             runs.append((name, rec))
         for name, rec in runs:
-            m = smallest(keep, rec.result.q[::EVERY])
+            m = moved(rec)
             print(f"| {name} | {1000 * rec.run.rms_pos:.2f} | "
                   + " | ".join(f"{1000 * m[p]:.0f}" for p in parts) + " |", flush=True)
 
