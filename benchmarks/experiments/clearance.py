@@ -2,8 +2,10 @@
 
 Usage: python -m benchmarks.experiments.clearance [--clearance 0.08] [--method ours]
        [--presets random3d,random6d,lean,twist] [--conditions datasheet,paper] [--seed 0]
+       [--arms gen3lite,PATH.urdf:BASE:EE,…] [--example-arms]
 
-Issue 37: the Gen3 lite on the right shoulder, its working posture searched as today and with
+Issue 37: each arm (default the Gen3 lite; ``--example-arms`` adds Panda, UR5 and xArm7 from
+example-robot-data) on the right shoulder, its working posture searched as today and with
 ``--clearance`` (``sracomp.io.posture_cache.working_posture(…, clearance=…)``), each run on the
 presets under the conditions and on the real takes of ``../shared/fixtures/real`` that carry
 the torso (the dancer, the MVN v4 take; the walk is out of reach). The arm and the standard
@@ -21,6 +23,8 @@ import numpy as np
 from benchmarks import common
 from sracomp.app.setup import Setup
 from sracomp.body.keep_clear import KeepClear
+from sracomp.errors import SracompError
+from sracomp.evaluation.corpus import ArmSpec
 from sracomp.evaluation.experiments import RunRecord, run_experiment
 from sracomp.io.posture_cache import working_posture
 from sracomp.io.recordings import load_recording, recorded_conditions
@@ -44,17 +48,44 @@ def main() -> None:
     parser.add_argument("--clearance", type=float, default=0.08, help="asked clearance (m)")
     parser.add_argument("--method", default="ours")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--arms", default="gen3lite", help="built-in names or PATH.urdf:BASE:EE")
+    parser.add_argument("--example-arms", action="store_true",
+                        help="also Panda, UR5 and xArm7 from example-robot-data")  # fmt: skip
     args = parser.parse_args()
-    arm, mount = ArmModel.builtin("gen3lite"), Mount.preset("right")
+    specs = [ArmSpec.parse(a) for a in args.arms.split(",")]
+    if args.example_arms:
+        from sracomp.kinematics.example_arms import robots_dir
+
+        root = robots_dir()
+        specs += [ArmSpec(str(root / path), base, ee) for path, base, ee in EXAMPLE_ARMS]
+    print(f"{args.method}, seed {args.seed}; clearance of the moved links (mm; head: its sweep)")
+    for spec in specs:
+        arm = (ArmModel.builtin(spec.robot) if spec.base_frame is None
+               else ArmModel.load(spec.robot, spec.base_frame, spec.ee_frame))  # fmt: skip
+        print(f"\n## {spec.label}")
+        one_arm(args, arm, Mount.preset("right"))
+
+
+#: The example-robot-data arms of docs/beyond-paper.md's evaluate (URDF under robots_dir()).
+EXAMPLE_ARMS = (("panda_description/urdf/panda.urdf", "panda_link0", "panda_link8"),
+                ("ur_description/urdf/ur5_robot.urdf", "base_link", "tool0"),
+                ("xarm_description/urdf/xarm7.urdf", "link_base", "link7"))
+
+
+def one_arm(args, arm: ArmModel, mount: Mount) -> None:
+    """The two postures' tables of one arm."""
     keep = KeepClear.standard(arm, mount, 0.0)  # the posture's own clearance, at q0
     parts = ["head", "neck", "trunk", "support"]
-    print(f"{args.method}, seed {args.seed}; clearance of the moved links (mm; head: its sweep)")
     for label, clearance in (("default posture", 0.0), (f"--clearance {args.clearance:g}",
                                                          args.clearance)):  # fmt: skip
-        posture = working_posture(arm, mount, clearance=clearance)
+        try:
+            posture = working_posture(arm, mount, clearance=clearance)
+        except SracompError as exc:
+            print(f"\n### {arm.name}, {label}: {exc}")
+            continue
         setup = Setup.create(arm, mount, posture.q)
-        print(f"\n### {label}: target {np.round(posture.target_h, 3).tolist()} m, at q0 "
-              f"{1000 * keep.smallest(posture.q):.0f} mm from the nearest kept-clear part"
+        print(f"\n### {arm.name}, {label}: target {np.round(posture.target_h, 3).tolist()} m, "
+              f"at q0 {1000 * keep.smallest(posture.q):.0f} mm from the nearest kept-clear part"
               + (f"\n\n{posture.note}" if posture.note else ""))  # fmt: skip
         print("\n| run | EE RMS mm | " + " | ".join(f"{p} mm" for p in parts) + " |")
         print("|---|---|" + "---|" * len(parts))
@@ -72,7 +103,8 @@ def main() -> None:
         for name, rec in runs:
             m = moved(rec)
             print(f"| {name} | {1000 * rec.run.rms_pos:.2f} | "
-                  + " | ".join(f"{1000 * m[p]:.0f}" for p in parts) + " |", flush=True)
+                  + " | ".join(f"{1000 * m[p]:.0f}" if p in m else "–" for p in parts) + " |",
+                  flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":
