@@ -25,13 +25,12 @@ from sracomp.app.setup import Setup
 from sracomp.body.keep_clear import KeepClear
 from sracomp.errors import SracompError
 from sracomp.evaluation.corpus import ArmSpec
-from sracomp.evaluation.experiments import RunRecord, run_experiment
+from sracomp.evaluation.experiments import RunRecord, run_experiment, run_take
 from sracomp.io.posture_cache import working_posture
-from sracomp.io.recordings import load_recording, recorded_conditions
+from sracomp.io.recordings import load_recording
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory
-from sracomp.motion.stillness import HOME_WINDOW, homing_plan
 from sracomp.sim.conditions import get_conditions
 
 REAL = ("dancer_xsens_positions.csv", "upper_body_mvn2019.mvnx")
@@ -54,10 +53,10 @@ def main() -> None:
     args = parser.parse_args()
     specs = [ArmSpec.parse(a) for a in args.arms.split(",")]
     if args.example_arms:
-        from sracomp.kinematics.example_arms import robots_dir
+        from sracomp.kinematics.example_arms import EXAMPLE_ROBOT_DATA_ARMS, urdf
 
-        root = robots_dir()
-        specs += [ArmSpec(str(root / path), base, ee) for path, base, ee in EXAMPLE_ARMS]
+        specs += [ArmSpec(str(urdf(name)), *EXAMPLE_ROBOT_DATA_ARMS[name][1:])
+                  for name in EXAMPLE_ARMS]  # fmt: skip
     print(f"{args.method}, seed {args.seed}; clearance of the moved links (mm; head: its sweep)")
     for spec in specs:
         arm = (ArmModel.builtin(spec.robot) if spec.base_frame is None
@@ -66,10 +65,8 @@ def main() -> None:
         one_arm(args, arm, Mount.preset("right"))
 
 
-#: The example-robot-data arms of docs/beyond-paper.md's evaluate (URDF under robots_dir()).
-EXAMPLE_ARMS = (("panda_description/urdf/panda.urdf", "panda_link0", "panda_link8"),
-                ("ur_description/urdf/ur5_robot.urdf", "base_link", "tool0"),
-                ("xarm_description/urdf/xarm7.urdf", "link_base", "link7"))
+#: The example-robot-data arms of docs/beyond-paper.md's evaluate.
+EXAMPLE_ARMS = ("panda", "ur5", "xarm7")
 
 
 def one_arm(args, arm: ArmModel, mount: Mount) -> None:
@@ -97,8 +94,7 @@ def one_arm(args, arm: ArmModel, mount: Mount) -> None:
                 runs.append((f"{preset}, {cname}", rec))
         for name in REAL:
             traj, _ = load_recording(str(common.REAL_TAKES / name), "T8", {})
-            rec = run_experiment(setup, args.method, traj, recorded_conditions(traj),
-                                 home_at=homing_plan(traj, HOME_WINDOW).home_at)  # fmt: skip
+            rec = run_take(setup, args.method, traj)
             runs.append((name, rec))
         for name, rec in runs:
             m = moved(rec)

@@ -27,7 +27,7 @@ import numpy as np
 
 from benchmarks import common
 from sracomp.compensation.methods import MethodSpec, get_method
-from sracomp.evaluation.experiments import RunRecord, run_experiment, run_many
+from sracomp.evaluation.experiments import RunRecord, run_many, run_take
 from sracomp.evaluation.stats import mean_interval
 from sracomp.motion.presets import make_trajectory
 from sracomp.sim.conditions import get_conditions
@@ -71,14 +71,11 @@ def row_of(records: list[RunRecord]) -> Row:
 
 def real_take(item: tuple) -> RunRecord:
     """One real take (path, method spec) on the default arm, homed as ``evaluate`` does."""
-    from sracomp.io.recordings import load_recording, recorded_conditions
-    from sracomp.motion.stillness import HOME_WINDOW, homing_plan
+    from sracomp.io.recordings import load_recording
 
     path, spec = item
     traj, _ = load_recording(str(path), "T8", {})
-    plan = homing_plan(traj, HOME_WINDOW)
-    return run_experiment(common.default_setup(), spec, traj, recorded_conditions(traj),
-                          home_at=plan.home_at)  # fmt: skip
+    return run_take(common.default_setup(), spec, traj)
 
 
 def table(title: str, rows: dict[str, dict[str, Row]], floor: str, base: str) -> dict:

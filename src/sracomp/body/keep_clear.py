@@ -13,7 +13,7 @@ per arm (the result is cached).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -63,8 +63,7 @@ class KeepClear:
 
     def with_clearance(self, clearance: float) -> KeepClear:
         """The same body and links, another clearance (m)."""
-        return KeepClear(self.arm, self.mount, float(clearance), self.body, self.links,
-                         self.radius)  # fmt: skip
+        return replace(self, clearance=float(clearance))
 
     def distances(self, q: FloatArray) -> FloatArray:
         """Surface distances (m) of every moved link × body capsule at ``q``, link-major."""

@@ -51,6 +51,7 @@ def run_and_write(
 
     from sracomp.evaluation.experiments import (
         LOG_ROWS_BUDGET,
+        SUBSTEPS,
         check_duration,
         preview_reach,
         run_experiment,
@@ -116,11 +117,11 @@ def run_and_write(
                       "over its sweep): " + ", ".join(
                           f"{c.part} {1000 * c.distance:.0f} mm" for c in moved[:4])
                       + " (clearance in metrics.json; docs/body.md)", highlight=False)  # fmt: skip
-    per_step = rec.result.meta.get("log_substeps", 4)
-    if per_step < 4:
+    per_step = rec.result.meta.get("log_substeps", SUBSTEPS)
+    if per_step < SUBSTEPS:
         console.print(f"a long take: the ground truth is logged {per_step}× per control step "
-                      f"(4× for takes of up to {LOG_ROWS_BUDGET // 4:,} steps), to keep memory "
-                      "in bounds", highlight=False)  # fmt: skip
+                      f"({SUBSTEPS}× for takes of up to {LOG_ROWS_BUDGET // SUBSTEPS:,} steps), "
+                      "to keep memory in bounds", highlight=False)  # fmt: skip
     faults = input_faults_of(rec.result).summary()
     if faults:
         console.print(faults + " (input_faults in metrics.json)", highlight=False)

@@ -450,7 +450,7 @@ def finish(pr, cs, task, lim, qdot, out, wk):
                 out[j] = 0.0
                 cs.prev[j] = 0.0
             return INVALID_INPUT
-        if qdot[k] <= wk.lo_pv[k] + 1e-9 or qdot[k] >= wk.hi_pv[k] - 1e-9:
+        if shape and (qdot[k] <= wk.lo_pv[k] + 1e-9 or qdot[k] >= wk.hi_pv[k] - 1e-9):
             shape = False
     gain = pr.dt / (pr.smooth_tau + pr.dt) if shape else 1.0
     for k in range(n):

@@ -132,8 +132,8 @@ def run_job(job: EvalJob) -> EvalOutcome:
     """Run one job (in this process; the pool's and the cluster's workers call this too)."""
 
     from sracomp.app.setup import Setup
-    from sracomp.evaluation.experiments import run_experiment
-    from sracomp.io.recordings import load_recording, recorded_conditions
+    from sracomp.evaluation.experiments import run_take
+    from sracomp.io.recordings import load_recording
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount
     from sracomp.motion.stillness import HOME_WINDOW, homing_plan
@@ -145,12 +145,9 @@ def run_job(job: EvalJob) -> EvalOutcome:
         traj, _ = load_recording(job.recording, job.segment, dict(job.formats))
         arm = ArmModel.load(job.arm.robot, job.arm.base_frame, job.arm.ee_frame)
         setup = Setup.create(arm, Mount.preset(job.mount))
-        if job.conditions == "recorded":
-            cond = recorded_conditions(traj)
-        else:
-            cond = get_conditions(job.conditions)
+        cond = None if job.conditions == "recorded" else get_conditions(job.conditions)
         plan = homing_plan(traj, HOME_WINDOW)
-        rec = run_experiment(setup, job.method, traj, cond, seed=job.seed, home_at=plan.home_at)
+        rec = run_take(setup, job.method, traj, cond, seed=job.seed, plan=plan)
     except SracompError as exc:
         out.failed = one_line(exc)
         out.seconds = time.perf_counter() - start

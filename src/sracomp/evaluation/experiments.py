@@ -32,7 +32,13 @@ from sracomp.evaluation.indices import (
 from sracomp.evaluation.smoothing import SmoothedSensor
 from sracomp.kinematics.reach import ReachReport, reach_report
 from sracomp.motion.presets import PRESETS, make_trajectory
-from sracomp.motion.stillness import STILL_ROTATION_TOLERANCE, STILL_TOLERANCE
+from sracomp.motion.stillness import (
+    HOME_WINDOW,
+    STILL_ROTATION_TOLERANCE,
+    STILL_TOLERANCE,
+    HomingPlan,
+    homing_plan,
+)
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.conditions import Conditions
 from sracomp.sim.kinematic import SimulationResult, simulate
@@ -87,9 +93,11 @@ MAX_LOG_ROWS = 2_000_000
 #: at most twice a file's size in memory). Shorter takes (20 min at 60 Hz, 5 min at 250 Hz)
 #: keep every substep.
 LOG_ROWS_BUDGET = 300_000
+#: Ground-truth rows per control step a run logs (unless its take is long).
+SUBSTEPS = 4
 
 
-def log_substeps(trajectory: TorsoTrajectory, rate: float, substeps: int = 4) -> int:
+def log_substeps(trajectory: TorsoTrajectory, rate: float, substeps: int = SUBSTEPS) -> int:
     """The ground-truth rows per control step (1 … ``substeps``) a run of ``trajectory`` at
     ``rate`` Hz logs: ``substeps``, or fewer when that would pass :data:`LOG_ROWS_BUDGET`."""
     steps = max(trajectory.duration * rate, 1.0)
@@ -125,7 +133,7 @@ def run_experiment(
     *,
     seed: int = 0,
     main_axis: int | None = None,
-    substeps: int = 4,
+    substeps: int = SUBSTEPS,
     home_window: float = 0.5,
     progress: Callable[[float], None] | None = None,
     engine: str = "kinematic",
@@ -347,6 +355,25 @@ def run_many(
 
     tell = None if progress is None else (lambda i, _rec: progress(i))
     return map_items(_run_item, list(items), workers, tell)
+
+
+def run_take(
+    setup: Setup,
+    method: str | MethodSpec,
+    trajectory: TorsoTrajectory,
+    conditions: Conditions | None = None,
+    *,
+    seed: int = 0,
+    plan: HomingPlan | None = None,
+) -> RunRecord:
+    """:func:`run_experiment` on a recorded take as ``evaluate`` runs it: its own samples
+    (``recorded`` conditions unless given), homed at its first still window (``plan``: the
+    take's :func:`~sracomp.motion.stillness.homing_plan`, if already made)."""
+    from sracomp.io.recordings import recorded_conditions
+
+    cond = recorded_conditions(trajectory) if conditions is None else conditions
+    plan = homing_plan(trajectory, HOME_WINDOW) if plan is None else plan
+    return run_experiment(setup, method, trajectory, cond, seed=seed, home_at=plan.home_at)
 
 
 def run_preset(

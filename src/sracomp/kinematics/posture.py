@@ -490,7 +490,7 @@ def _find_posture(
                           excursion, criterion, budget, keep)  # fmt: skip
         budget.keep = 0
     at_limit = best is None or best.margin_used <= 0.0
-    if default and (best is None or best.poorly_conditioned or at_limit):
+    if default and (at_limit or best.poorly_conditioned):
         other = search_target(arm, mount, margin=margin, excursion=excursion, seed=seed,
                               budget=budget, shell=shell, off_limits=at_limit,
                               constraint=keep)  # fmt: skip
