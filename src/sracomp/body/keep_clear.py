@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from sracomp.body.arm_shape import LINK_RADIUS, ArmLink, arm_links, arm_points
+from sracomp.body.arm_shape import LINK_RADIUS, ArmLink, arm_links, arm_points, link_segment
 from sracomp.body.model import REFERENCE_HEIGHT, Capsule, standard_body
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
@@ -71,7 +71,7 @@ class KeepClear:
         out = np.empty(len(self.links) * len(self.body))
         i = 0
         for link in self.links:
-            a, b = pts[link.start], pts[link.end]
+            a, b = link_segment(pts[link.start], pts[link.end], link, self.radius)
             for cap in self.body:
                 out[i] = capsule_distance(a, b, self.radius, cap.a, cap.b, cap.radius,
                                           self._wa, self._wb)  # fmt: skip

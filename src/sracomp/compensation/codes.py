@@ -61,6 +61,8 @@ class StepStatus(IntFlag):
     ACCELERATION_LIMITED = 128
     REHOME_REQUIRED = 256
     VELOCITY_CONTRADICTED = 512  # with REJECTED_JUMP: the suit's velocity contradicts its poses
+    CLEARANCE_HELD = 1024  # the wearer's clearance changed the command (keep_clear)
+    BODY_NEAR = 2048  # a link the joints move is closer to the wearer than body_safety_distance
 
     @classmethod
     def of(cls, bits: int) -> StepStatus:

@@ -20,11 +20,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from sracomp.body.keep_clear import KeepClear
 from sracomp.compensation import state
 from sracomp.compensation import step as kernels
 from sracomp.compensation.codes import REFUSED_INPUT, SOLVERS, StepStatus
 from sracomp.compensation.estimation import estimator_reset
 from sracomp.compensation.frames import HomeFrame, set_geometry, set_home
+from sracomp.compensation.keep_clear import STRICT_SOLVERS, set_guard
 from sracomp.compensation.limits import joint_margin, stop_periods, watchdog_stop_start
 from sracomp.compensation.options import INPUT_TIMEOUT, ControllerConfig, Gain
 from sracomp.compensation.solvers import rjm_rows
@@ -74,6 +76,9 @@ class CompensationController:
         mount: torso → base transform (P2).
         config: controller parameters.
         limits: joint limits to enforce (default: the arm's own).
+        body: with ``config.keep_clear``, the wearer's body capsules and the arm's links to
+            keep clear of it (default: the standard 1.75 m wearer's head sweep, neck, trunk
+            and shoulder support, :meth:`~sracomp.body.keep_clear.KeepClear.standard`).
     """
 
     def __init__(
@@ -82,6 +87,7 @@ class CompensationController:
         mount: Mount,
         config: ControllerConfig | None = None,
         limits: JointLimits | None = None,
+        body: KeepClear | None = None,
     ) -> None:
         self.arm = arm
         self.mount = mount
@@ -111,11 +117,18 @@ class CompensationController:
             self.solver.follow_speed_limits(self._lim[2])
         self._task = state.task(n, self.config.dt)
         self._work = state.work(n)
+        self._guard = state.guard(n)
+        #: The body and links the controller keeps clear of (None without keep_clear).
+        self.body = None
+        if self.config.keep_clear:
+            self.body = body or KeepClear.standard(arm, mount, self.config.body_safety_distance)
+            set_guard(self._guard[0], arm, mount, self.body,
+                      strict=self.config.solver in STRICT_SOLVERS)  # fmt: skip
         # the kernels take plain ndarray views of the records (see state.kernel_view)
         self._kernel_args = tuple(
             state.kernel_view(a)
             for a in (self._params, self._geometry, self._state, self._estimator, self._task,
-                      self._work)
+                      self._work, self._guard)
         )  # fmt: skip
         self._ws = arm.workspace()
         self._cmd = np.zeros(n)
@@ -164,6 +177,16 @@ class CompensationController:
         return float(self._state[0].sigma_min)
 
     @property
+    def clearance(self) -> tuple[float, str, str] | None:
+        """With ``keep_clear``: the last step's smallest distance (m) of a moved link from the
+        body, that link's name and the body capsule's; None without it (or before a step)."""
+        gd = self._guard[0]
+        if self.body is None or not np.isfinite(gd.d_min):
+            return None
+        return (float(gd.d_min), self.body.links[int(gd.link_min)].name,
+                self.body.body[int(gd.body_min)].name)  # fmt: skip
+
+    @property
     def raw_command(self) -> FloatArray:
         """The solver's output of the last step before the clamp (rad/s; a diagnostic)."""
         return self._state[0].raw
@@ -190,13 +213,13 @@ class CompensationController:
                 continue
             args = self.kernel_args(sample, q)
             assert args is not None  # a still torso at valid joints
-            pr, _, cs, _, task, wk = self._kernel_args
+            pr, _, cs, _, task, wk, gd = self._kernel_args
             if stage == "prepare":
                 kernels.prepare_entry(*args, task, wk)
             else:  # the built-in solvers' path, and an outside solver's finish
-                kernels.solve_finish_entry(pr, cs, task, self._lim, self._cmd, wk)
+                kernels.solve_finish_entry(pr, cs, gd, task, self._lim, self._cmd, wk)
                 qdot = np.zeros(self.n)
-                kernels.finish_entry(pr, cs, task, self._lim, qdot, self._cmd, wk)
+                kernels.finish_entry(pr, cs, gd, task, self._lim, qdot, self._cmd, wk)
         self._home = None
         self.status = StepStatus.NOT_HOMED
 
@@ -356,10 +379,10 @@ class CompensationController:
             return None
         if (v is not None and np.shape(v) != (3,)) or (w is not None and np.shape(w) != (3,)):
             return None
-        pr, g, cs, st, _, _ = self._kernel_args
+        pr, g, cs, st, _, _, gd = self._kernel_args
         jac, p_raw, rot_raw = self.arm.frame_jacobian_raw(q, self._ws)
         return (
-            pr, g, cs, st, self._lim, jac, p_raw, rot_raw,
+            pr, g, cs, st, gd, self._lim, jac, p_raw, rot_raw,
             float(sample.t), float(sample.t) if arrival is None else float(arrival), p, qh,
             self._no_v if v is None else np.ascontiguousarray(v, dtype=np.float64), v is not None,
             self._no_v if w is None else np.ascontiguousarray(w, dtype=np.float64), w is not None,
@@ -389,7 +412,7 @@ class CompensationController:
         args = self.kernel_args(sample, q, arrival)
         if args is None:
             return self._halt(StepStatus.INVALID_INPUT)
-        pr, _, cs, _, task, wk = self._kernel_args
+        pr, _, cs, _, task, wk, gd = self._kernel_args
         if self.solver is None:
             bits = kernels.control_step_entry(*args, task, self._cmd, wk)
         else:
@@ -400,6 +423,6 @@ class CompensationController:
             qdot = np.asarray(solve(self._task[0]), dtype=np.float64)
             if qdot.shape != (self.n,):
                 return self._halt(StepStatus.INVALID_INPUT)
-            bits = kernels.finish_entry(pr, cs, task, self._lim, qdot, self._cmd, wk)
+            bits = kernels.finish_entry(pr, cs, gd, task, self._lim, qdot, self._cmd, wk)
         self.status = StepStatus.of(bits)
         return self._cmd

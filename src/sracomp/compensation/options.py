@@ -192,6 +192,23 @@ class ControllerConfig:
         "(0: off), >= 0",
         low=0.0, kernel="smooth_tau",
     )  # fmt: skip
+    keep_clear: bool = option(
+        False, "", "keep the links the joints move clear of the wearer (velocity dampers above "
+        "the EE task; the standard body unless the front end gives one)", kernel="keep_clear",
+    )  # fmt: skip
+    body_interaction_distance: float = option(
+        0.15, "m", "keep_clear: a link nearer the wearer than this may approach only slower "
+        "and slower (d_i), > body_safety_distance",
+        low=0.0, above=True, kernel="d_i",
+    )  # fmt: skip
+    body_safety_distance: float = option(
+        0.05, "m", "keep_clear: a link nearer than this must move away (d_s), >= 0",
+        low=0.0, kernel="d_s",
+    )  # fmt: skip
+    body_damper_speed: float = option(
+        0.3, "m/s", "keep_clear: the approach speed allowed at body_interaction_distance (ξ), > 0",
+        low=0.0, above=True, kernel="xi",
+    )  # fmt: skip
     plausibility_horizon: float = option(
         0.1, "s", "envelope's longest time span; a rejection run this long requires re-homing",
         low=0.0, above=True, kernel="horizon",
@@ -209,4 +226,9 @@ class ControllerConfig:
     def __post_init__(self) -> None:
         check_options(self)
         check_svf_shape(self.sigma0, self.nu)
+        if not self.body_interaction_distance > self.body_safety_distance:
+            raise ConfigError(
+                f"body_interaction_distance ({self.body_interaction_distance:g} m) must exceed "
+                f"body_safety_distance ({self.body_safety_distance:g} m)"
+            )
 

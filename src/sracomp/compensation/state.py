@@ -23,6 +23,7 @@ import functools
 
 import numpy as np
 
+from sracomp.compensation.keep_clear import MAX_BODY, MAX_LINKS, MAX_ROWS
 from sracomp.compensation.limits import HEADROOM
 from sracomp.compensation.options import ControllerConfig
 
@@ -205,6 +206,42 @@ def task(n: int, dt: float = 1.0 / 60.0) -> np.ndarray:
     r["target_rot"] = np.eye(3)
     r["dt"] = dt
     return t
+
+
+def guard(n: int) -> np.ndarray:
+    """The wearer's clearance (:mod:`sracomp.compensation.keep_clear`), all in the URDF root
+    frame (m): the chain's constant placements ``c_rot``, ``c_p`` (joint j's in its parent's
+    frame; entry n the EE's in the last joint's), the joints' ``c_axis`` (their own frames) and
+    ``c_pris`` (1: prismatic), ``origin`` Σ_B's origin; the body capsules ``b_a``, ``b_b``,
+    ``b_r`` (``n_body`` of them) and the moved links ``l_start``, ``l_end`` (indices into
+    ``pts``: 0 the base, j + 1 joint j, n + 1 the EE; ``n_links``) of radius ``l_r``, begun
+    ``l_trim`` along them;
+    ``metric`` 1: the strict solvers' EE metric, 0: the joints'. The last step's: ``pts``,
+    ``zw`` (joint axes), ``d_min`` with ``link_min`` and ``body_min``, the damper rows
+    ``n_rows`` (``row_*``), and the scratch of the filter and its QP."""
+    rows = MAX_ROWS + 2 * n
+    z3, z33 = (3,), (3, 3)
+    gd = _record(
+        [("c_rot", F8, (n + 1, 3, 3)), ("c_p", F8, (n + 1, 3)), ("c_axis", F8, (n, 3)),
+         ("c_pris", I8, (n,)), ("origin", F8, z3),
+         ("n_body", I8), ("b_a", F8, (MAX_BODY, 3)), ("b_b", F8, (MAX_BODY, 3)),
+         ("b_r", F8, (MAX_BODY,)), ("n_links", I8), ("l_start", I8, (MAX_LINKS,)),
+         ("l_end", I8, (MAX_LINKS,)), ("l_trim", F8, (MAX_LINKS,)), ("l_r", F8),
+         ("metric", I8), ("ta", F8, z3),
+         ("pts", F8, (n + 2, 3)), ("zw", F8, (n, 3)), ("fr", F8, z33), ("fr2", F8, z33),
+         ("fr3", F8, z33), ("fo", F8, z3), ("wa", F8, z3), ("wb", F8, z3), ("nv", F8, z3),
+         ("d_min", F8), ("link_min", I8), ("body_min", I8), ("n_rows", I8),
+         ("row_d", F8, (MAX_ROWS,)), ("row_link", I8, (MAX_ROWS,)),
+         ("row_body", I8, (MAX_ROWS,)),
+         ("qc", F8, (rows, n)), ("qb", F8, (rows,)), ("qh", F8, (n, n)), ("qg", F8, (n,)),
+         ("qx", F8, (n,)), ("qp_l", F8, (n, n)), ("qp_j", F8, (n, n)), ("qp_r", F8, (n, n)),
+         ("qp_act", I8, (n,)), ("qp_u", F8, (n + 1,)), ("qp_d", F8, (n,)), ("qp_z", F8, (n,)),
+         ("qp_rr", F8, (n,))]
+    )  # fmt: skip
+    r = gd[0]
+    r["c_rot"][:] = np.eye(3)
+    r["d_min"] = np.inf
+    return gd
 
 
 def work(n: int) -> np.ndarray:

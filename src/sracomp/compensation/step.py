@@ -33,6 +33,7 @@ from sracomp.compensation.estimation import (
     measurement_noise,
 )
 from sracomp.compensation.frames import base_twist, correction
+from sracomp.compensation.keep_clear import keep_clear
 from sracomp.compensation.limits import (
     ACCELERATION_CLIPPED,
     FROZEN,
@@ -428,7 +429,7 @@ def solve_builtin(pr, cs, task, wk):
 
 
 @njit
-def finish(pr, cs, task, lim, qdot, out, wk):
+def finish(pr, cs, gd, task, lim, qdot, out, wk):
     """Stage 4: the limited command into ``out`` and the status bits (INVALID_INPUT, with a
     zero command, if the solver's output is not finite).
 
@@ -439,7 +440,10 @@ def finish(pr, cs, task, lim, qdot, out, wk):
     command as to any other (they stay hard). A step whose command sits on a joint's position
     or speed bound is not shaped: there the solver has moved the motion to other joints, and
     a mix with the last command — another solution — misses the task (on ``lean``, 2Δt:
-    9.5× the EE error). ``cs.raw`` keeps the solver's own command."""
+    9.5× the EE error). ``cs.raw`` keeps the solver's own command.
+
+    With ``keep_clear`` the wearer's clearance (:func:`~sracomp.compensation.keep_clear.
+    keep_clear`, the record ``gd``) then has the last word within the step's bounds."""
     n = out.shape[0]
     shaped = wk.shaped
     shape = pr.smooth_tau > 0.0
@@ -458,6 +462,7 @@ def finish(pr, cs, task, lim, qdot, out, wk):
             shaped[k] = cs.prev[k] + gain * (qdot[k] - cs.prev[k])
         else:
             shaped[k] = qdot[k]
+    clear_bits = keep_clear(pr, gd, task, lim, cs.prev, pr.dt, shaped)
     speed_bound = False
     position_bound = False
     accel_bound = False
@@ -473,7 +478,7 @@ def finish(pr, cs, task, lim, qdot, out, wk):
                  cs.activation, out)  # fmt: skip
     for k in range(n):
         cs.prev[k] = out[k]
-    status = 0
+    status = clear_bits
     svd_rows(task.jac, 3, n, wk.u, wk.s, wk.v)
     smin = min(wk.s[0], min(wk.s[1], wk.s[2]))
     cs.sigma_min = smin
@@ -512,8 +517,8 @@ def halt_entry(pr, cs, lim, out):
 # empty cache, benchmarks/timing/kernel_compile.py); inlined, control_step_entry is that one
 # compile.
 @njit_inline
-def control_step(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, has_v, w, has_w,
-                 q, task, out, wk):  # fmt: skip
+def control_step(pr, g, cs, st, gd, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, has_v, w,
+                 has_w, q, task, out, wk):  # fmt: skip
     """Stages 1–4 for the built-in solvers; the command into ``out`` (a controlled stop,
     :func:`halt`, when the input is refused), returns the status bits."""
     bits = gate_and_estimate(pr, g, cs, st, lim, t, a, p, qh, v, has_v, w, has_w, q, wk)
@@ -522,19 +527,19 @@ def control_step(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, ha
         return bits
     frames_task(pr, g, cs, jac_raw, p_raw, rot_raw, q, lim, task, wk)
     solve_builtin(pr, cs, task, wk)
-    return finish(pr, cs, task, lim, wk.qdot, out, wk)
+    return finish(pr, cs, gd, task, lim, wk.qdot, out, wk)
 
 
 @njit
-def control_step_entry(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, has_v, w,
-                       has_w, q, task, out, wk):  # fmt: skip
+def control_step_entry(pr, g, cs, st, gd, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, has_v,
+                       w, has_w, q, task, out, wk):  # fmt: skip
     """:func:`control_step` on the one-element record arrays."""
-    return control_step(pr[0], g[0], cs[0], st[0], lim, jac_raw, p_raw, rot_raw, t, a, p, qh,
-                        v, has_v, w, has_w, q, task[0], out, wk[0])  # fmt: skip
+    return control_step(pr[0], g[0], cs[0], st[0], gd[0], lim, jac_raw, p_raw, rot_raw, t, a, p,
+                        qh, v, has_v, w, has_w, q, task[0], out, wk[0])  # fmt: skip
 
 
 @njit
-def prepare_entry(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, has_v, w,
+def prepare_entry(pr, g, cs, st, gd, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, has_v, w,
                   has_w, q, task, wk):  # fmt: skip
     """Stages 1 and 2 on the record arrays, for a solver outside the kernels; the status bits
     of stage 1 (non-zero: refused, the task not filled; the caller then calls :func:`halt`)."""
@@ -546,15 +551,15 @@ def prepare_entry(pr, g, cs, st, lim, jac_raw, p_raw, rot_raw, t, a, p, qh, v, h
 
 
 @njit
-def solve_finish_entry(pr, cs, task, lim, out, wk):
+def solve_finish_entry(pr, cs, gd, task, lim, out, wk):
     """Stages 3 and 4 on the record arrays, exactly as :func:`control_step` calls them: compiled
     on their own (e.g. in a second process, ``sracomp warm``), they are cached, and compiling
     :func:`control_step_entry` afterwards links their code instead of compiling it again."""
     solve_builtin(pr[0], cs[0], task[0], wk[0])
-    return finish(pr[0], cs[0], task[0], lim, wk[0].qdot, out, wk[0])
+    return finish(pr[0], cs[0], gd[0], task[0], lim, wk[0].qdot, out, wk[0])
 
 
 @njit
-def finish_entry(pr, cs, task, lim, qdot, out, wk):
+def finish_entry(pr, cs, gd, task, lim, qdot, out, wk):
     """:func:`finish` on the record arrays."""
-    return finish(pr[0], cs[0], task[0], lim, qdot, out, wk[0])
+    return finish(pr[0], cs[0], gd[0], task[0], lim, qdot, out, wk[0])

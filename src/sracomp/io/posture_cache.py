@@ -117,7 +117,8 @@ def working_posture(
         from sracomp.body.keep_clear import KeepClear
 
         keep = KeepClear.standard(arm, mount, clearance, wearer_height)
-        params |= {"clearance": clearance, "wearer_height": wearer_height}
+        # "links" 2: the links begin one radius past a joint origin the mount places
+        params |= {"clearance": clearance, "wearer_height": wearer_height, "links": 2}
     key = posture_key(arm, mount, target, {**params, "target_search": int(target_h is None)})
     shipped = _shipped().get(key)
     if shipped is not None:

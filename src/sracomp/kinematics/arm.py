@@ -104,6 +104,19 @@ class JointLimits:
         return np.maximum(lo, -2 * math.pi), np.minimum(hi, 2 * math.pi)
 
 
+@dataclass(frozen=True)
+class ChainGeometry:
+    """A serial chain's constant geometry (see :meth:`ArmModel.chain_geometry`): ``rot``,
+    ``trans`` (n + 1, the placements of the joints and, last, the EE frame in their parent
+    joint's frame; m), ``axis`` (n, unit, in the joint's own frame) and ``prismatic`` (n, 1
+    for a prismatic joint)."""
+
+    rot: FloatArray
+    trans: FloatArray
+    axis: FloatArray
+    prismatic: FloatArray
+
+
 @dataclass
 class ArmWorkspace:
     """Per-step buffers of one :class:`ArmModel` (not shared between threads).
@@ -395,6 +408,42 @@ class ArmModel:
                 out[k, :3] = rt @ dj[:3]
                 out[k, 3:] = rt @ dj[3:]
         return out
+
+    def chain_geometry(self) -> ChainGeometry:
+        """The controlled chain's constant geometry in Pinocchio's convention (frame j =
+        frame j−1 · placement j · motion of joint j, the root's frame before joint 1): what a
+        kernel needs to place the joints' origins and axes without Pinocchio
+        (:func:`sracomp.compensation.keep_clear.chain_points`).
+
+        Raises:
+            RobotModelError: a joint that is not a single revolute or prismatic axis.
+        """
+        pin, model = self._pin, self.model
+        data = model.createData()
+        q = pin.neutral(model)
+        pin.computeJointJacobians(model, data, q)
+        rot = np.zeros((self.n + 1, 3, 3))
+        trans = np.zeros((self.n + 1, 3))
+        axis = np.zeros((self.n, 3))
+        prismatic = np.zeros(self.n, dtype=np.int64)
+        for j in range(1, model.njoints):
+            if model.joints[j].nv != 1 or model.parents[j] != j - 1:
+                raise RobotModelError(
+                    f"joint {model.names[j]} of {self.name} is not one axis of a serial chain: "
+                    "the wearer's clearance (keep_clear) needs revolute or prismatic joints"
+                )
+            placement = model.jointPlacements[j]
+            rot[j - 1], trans[j - 1] = placement.rotation, placement.translation
+            motion = data.oMi[j].actInv(pin.Motion(data.J[:, model.joints[j].idx_v]))
+            w, v = np.array(motion.angular), np.array(motion.linear)
+            revolute = np.linalg.norm(w) > 0.5
+            axis[j - 1] = w / np.linalg.norm(w) if revolute else v / np.linalg.norm(v)
+            prismatic[j - 1] = 0 if revolute else 1
+        frame = model.frames[self._ee_id]
+        if _frame_parent_joint(model, self._ee_id) != self.n:
+            raise RobotModelError(f"the EE frame of {self.name} is not on its last joint")
+        rot[self.n], trans[self.n] = frame.placement.rotation, frame.placement.translation
+        return ChainGeometry(rot, trans, axis, prismatic)
 
     def joint_origins(self, q: FloatArray) -> FloatArray:
         """Origins of the controlled joints in Σ_B (n, 3; m) at ``q`` (allocates)."""

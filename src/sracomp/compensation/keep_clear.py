@@ -1,0 +1,351 @@
+"""The wearer's clearance in the control step: velocity dampers on the arm–body distances,
+above the EE task (issue 37; beyond the paper).
+
+For every link the joints move and every body capsule (both given in the URDF root frame; the
+standard body rides on T8 with the arm's base, so it is still in that frame) the surface
+distance d and its witness points come from the closed-form capsule distance
+(:func:`sracomp.spatial.segments.capsule_distance`). A pair closer than the interaction
+distance d_i is a constraint on the command (the velocity damper of B. Faverjon and P.
+Tournassoud, ICRA 1987, as in mc_rtc's collision constraints):
+
+    ḋ = nᵀ J_p(q) θ̇ ≥ −ξ (d − d_s) / (d_i − d_s)
+
+with n the unit normal from the body's witness point to the link's, J_p the Jacobian of the
+link's witness point p (revolute joint i: z_i × (p − o_i); prismatic: z_i; only the joints
+before the link) and ξ (m/s) the approach speed allowed at d_i. Below the safety distance
+d_s the bound is positive: the link must move away. At most :data:`MAX_ROWS` pairs, the
+closest, are constraints.
+
+The filter (:func:`keep_clear`) leaves the command alone when the command the joint bounds
+allow already meets every row — with no body part within d_i the command is exactly the
+solver's. Otherwise it is the closest command, within the joint bounds of the step, that
+meets them (:func:`sracomp.compensation.qp.dual_qp`): closest in the EE's own metric for the
+strict solvers (``ours``, ``hqp`` and the oracles: ``J_vᵀJ_v + w_O J_ωᵀJ_ω + εI``, so the
+clearance comes first, the EE position second and its orientation third — level 1 of the
+strict solve again with the dampers on top, when the solver's command met its task), in the
+joint space for the paper's methods and Pink (a safety filter after their own solve). Where no
+command within the bounds meets them (a body part closing faster than the arm can retreat),
+the pairs are asked only to come no nearer, and where not even that is within the bounds the
+arm brakes. The joint limits stay hard: every command is within the step's bounds.
+
+The joints' frames come from the arm's constant joint placements (:meth:`~sracomp.kinematics.
+arm.ArmModel.chain_geometry`), forward kinematics written here because the hot path needs
+it: reading Pinocchio's joint placements back into Python costs 9–12 µs a step, the whole
+chain here about 0.3 µs (the tests check it against Pinocchio's).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sracomp.body.keep_clear import KeepClear
+from sracomp.compensation.codes import STATUS_BITS
+from sracomp.compensation.qp import QP_OPTIMAL, TOL, dual_qp
+from sracomp.errors import ConfigError
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.mount import Mount
+from sracomp.spatial.kernels import njit
+from sracomp.spatial.segments import capsule_distance
+
+#: Room in the guard record: body capsules, links, damper rows.
+MAX_BODY, MAX_LINKS, MAX_ROWS = 48, 16, 8
+#: Weights of the strict solvers' metric: the EE orientation's (m²: 1 rad/s weighs as
+#: 0.1 m/s) and the joints' own (m²/rad², a regulariser).
+W_ORIENTATION, W_JOINTS = 0.01, 1e-4
+CLEARANCE_HELD = STATUS_BITS["CLEARANCE_HELD"]
+BODY_NEAR = STATUS_BITS["BODY_NEAR"]
+#: A pair whose witness point the joints move less than this (m/rad, ‖∂d/∂θ‖) is placed by
+#: the mount, not the controller (on the Gen3 lite: the upper arm's end at joint_2, 4 mm/rad
+#: from joint_1's axis): it is no constraint — no command could meet it — and it is reported
+#: with the mount's links (``d_min`` counts every pair).
+MIN_LEVER = 0.02
+#: BODY_NEAR is said this far (m) inside d_s: from inside, the damper takes the link out to
+#: d_s exponentially (ḋ ∝ d_s − d), and would never quite get there.
+NEAR_SLACK = 1e-3
+#: The solvers whose filter keeps to the EE's metric (the strict hierarchy's order).
+STRICT_SOLVERS = ("bounded", "hqp")
+
+
+def set_guard(gd: np.ndarray, arm: ArmModel, mount: Mount, body: KeepClear, *,
+              strict: bool) -> None:  # fmt: skip
+    """Fill the guard record ``gd`` (:func:`sracomp.compensation.state.guard`) with the arm's
+    chain and ``body``'s capsules and moved links, all in the URDF root frame (the body is
+    given in Σ_H; Σ_B is at ``mount.p_hb`` turned by ``mount.r_hb``). ``strict``: the filter
+    keeps to the EE's metric (see the module docstring).
+
+    Raises:
+        ConfigError: more body capsules or links than the record holds.
+    """
+    if len(body.body) > MAX_BODY or len(body.links) > MAX_LINKS:
+        raise ConfigError(
+            f"keep_clear holds at most {MAX_BODY} body capsules and {MAX_LINKS} links, got "
+            f"{len(body.body)} and {len(body.links)}"
+        )
+    chain = arm.chain_geometry()
+    gd.c_rot[:], gd.c_p[:] = chain.rot, chain.trans
+    gd.c_axis[:], gd.c_pris[:] = chain.axis, chain.prismatic
+    r_root, p_root = arm.base_rotation_in_root(), arm.base_position_in_root()
+    gd.origin[:] = p_root
+
+    def to_root(p_h: np.ndarray) -> np.ndarray:  # Σ_H → Σ_B → the URDF root
+        return p_root + r_root @ (mount.r_hb.T @ (np.asarray(p_h) - mount.p_hb))
+
+    for i, cap in enumerate(body.body):
+        gd.b_a[i], gd.b_b[i], gd.b_r[i] = to_root(cap.a), to_root(cap.b), cap.radius
+    for i, link in enumerate(body.links):
+        gd.l_start[i], gd.l_end[i] = link.start, link.end
+        gd.l_trim[i] = body.radius if link.from_mount else 0.0
+    gd.n_body, gd.n_links, gd.l_r = len(body.body), len(body.links), body.radius
+    gd.metric = 1 if strict else 0
+
+
+@njit
+def _axis_rotation(axis, angle, out):
+    """Rodrigues: the rotation by ``angle`` (rad) about the unit ``axis`` into ``out``."""
+    c, s = math.cos(angle), math.sin(angle)
+    x, y, z = axis[0], axis[1], axis[2]
+    k = 1.0 - c
+    out[0, 0], out[0, 1], out[0, 2] = c + k * x * x, k * x * y - s * z, k * x * z + s * y
+    out[1, 0], out[1, 1], out[1, 2] = k * x * y + s * z, c + k * y * y, k * y * z - s * x
+    out[2, 0], out[2, 1], out[2, 2] = k * x * z - s * y, k * y * z + s * x, c + k * z * z
+
+
+@njit
+def chain_points(gd, q):
+    """The base's origin, every joint's origin and the EE (``gd.pts``, m) and every joint's
+    axis (``gd.zw``) in the URDF root frame at joints ``q`` (rad, or m for a prismatic joint):
+    frame j = frame j−1 · placement j · motion of joint j (Pinocchio's convention)."""
+    n = q.shape[0]
+    rot, tmp, step = gd.fr, gd.fr2, gd.fr3
+    o = gd.fo
+    for i in range(3):
+        o[i] = 0.0
+        for k in range(3):
+            rot[i, k] = 1.0 if i == k else 0.0
+        gd.pts[0, i] = gd.origin[i]
+    for j in range(n + 1):
+        for i in range(3):  # placement j in the parent's frame
+            acc = 0.0
+            for k in range(3):
+                acc += rot[i, k] * gd.c_p[j, k]
+            o[i] += acc
+        for i in range(3):
+            for k in range(3):
+                acc = 0.0
+                for m in range(3):
+                    acc += rot[i, m] * gd.c_rot[j, m, k]
+                tmp[i, k] = acc
+        for i in range(3):
+            for k in range(3):
+                rot[i, k] = tmp[i, k]
+        if j == n:  # the EE frame
+            for i in range(3):
+                gd.pts[n + 1, i] = o[i]
+            break
+        for i in range(3):
+            acc = 0.0
+            for k in range(3):
+                acc += rot[i, k] * gd.c_axis[j, k]
+            gd.zw[j, i] = acc
+        if gd.c_pris[j] == 1:
+            for i in range(3):
+                o[i] += gd.zw[j, i] * q[j]
+        else:
+            _axis_rotation(gd.c_axis[j], q[j], step)
+            for i in range(3):
+                for k in range(3):
+                    acc = 0.0
+                    for m in range(3):
+                        acc += rot[i, m] * step[m, k]
+                    tmp[i, k] = acc
+            for i in range(3):
+                for k in range(3):
+                    rot[i, k] = tmp[i, k]
+        for i in range(3):
+            gd.pts[j + 1, i] = o[i]
+
+
+@njit
+def _link_start(gd, lk):
+    """Link ``lk``'s segment start into ``gd.ta`` (m): its start joint's origin, or one link
+    radius along it where the mount places that origin (``l_trim``,
+    :func:`sracomp.body.arm_shape.link_segment`)."""
+    a, b = gd.pts[gd.l_start[lk]], gd.pts[gd.l_end[lk]]
+    length = math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2 + (b[2] - a[2]) ** 2)
+    f = min(gd.l_trim[lk] / length, 1.0) if length > 0.0 else 0.0
+    for i in range(3):
+        gd.ta[i] = a[i] + f * (b[i] - a[i])
+    return gd.ta
+
+
+@njit
+def _closest_pairs(pr, gd):
+    """Every moved link × body capsule: the smallest distance (``gd.d_min``, m, its link
+    ``gd.link_min`` and body capsule ``gd.body_min``) and, sorted nearest first, the (at most
+    MAX_ROWS) pairs closer than d_i (``gd.row_d``, ``gd.row_link``, ``gd.row_body``).
+    Returns their number."""
+    nr = 0
+    gd.d_min = math.inf
+    for lk in range(gd.n_links):
+        a = _link_start(gd, lk)
+        b = gd.pts[gd.l_end[lk]]
+        for k in range(gd.n_body):
+            dist = capsule_distance(a, b, gd.l_r, gd.b_a[k], gd.b_b[k], gd.b_r[k], gd.wa,
+                                    gd.wb)  # fmt: skip
+            if dist < gd.d_min:
+                gd.d_min, gd.link_min, gd.body_min = dist, lk, k
+            if dist >= pr.d_i or (nr == MAX_ROWS and dist >= gd.row_d[nr - 1]):
+                continue
+            i = min(nr, MAX_ROWS - 1)  # insertion, nearest first
+            while i > 0 and gd.row_d[i - 1] > dist:
+                gd.row_d[i] = gd.row_d[i - 1]
+                gd.row_link[i] = gd.row_link[i - 1]
+                gd.row_body[i] = gd.row_body[i - 1]
+                i -= 1
+            gd.row_d[i], gd.row_link[i], gd.row_body[i] = dist, lk, k
+            nr = min(nr + 1, MAX_ROWS)
+    return nr
+
+
+@njit
+def _pair_gradient(gd, lk, k, r, n):
+    """The distance (m) of link ``lk`` from body capsule ``k`` and its gradient ∂d/∂θ into row
+    ``r`` of ``gd.qc`` (m/rad; see the module docstring; zero where the normal is undefined,
+    the two segments crossing)."""
+    start = gd.l_start[lk]
+    dist = capsule_distance(_link_start(gd, lk), gd.pts[gd.l_end[lk]], gd.l_r, gd.b_a[k],
+                            gd.b_b[k], gd.b_r[k], gd.wa, gd.wb)  # fmt: skip
+    nrm = 0.0
+    for i in range(3):
+        gd.nv[i] = gd.wa[i] - gd.wb[i]
+        nrm += gd.nv[i] * gd.nv[i]
+    nrm = math.sqrt(nrm)
+    for i in range(3):
+        gd.nv[i] = gd.nv[i] / nrm if nrm >= 1e-9 else 0.0
+    p = gd.wa
+    for j in range(n):
+        if j >= start:  # joint j moves the links from its own origin's on (start > j)
+            gd.qc[r, j] = 0.0
+            continue
+        z = gd.zw[j]
+        if gd.c_pris[j] == 1:
+            gd.qc[r, j] = z[0] * gd.nv[0] + z[1] * gd.nv[1] + z[2] * gd.nv[2]
+            continue
+        o = gd.pts[j + 1]
+        lx, ly, lz = p[0] - o[0], p[1] - o[1], p[2] - o[2]
+        vx = z[1] * lz - z[2] * ly  # z × (p − o)
+        vy = z[2] * lx - z[0] * lz
+        vz = z[0] * ly - z[1] * lx
+        gd.qc[r, j] = vx * gd.nv[0] + vy * gd.nv[1] + vz * gd.nv[2]
+    return dist
+
+
+@njit
+def _lever(gd, r, n):
+    """‖row r of gd.qc‖ (m/rad)."""
+    acc = 0.0
+    for j in range(n):
+        acc += gd.qc[r, j] * gd.qc[r, j]
+    return math.sqrt(acc)
+
+
+@njit
+def _damper_row(pr, gd, pair, r, n):
+    """The damper of pair ``pair`` (of :func:`_closest_pairs`) as row ``r``: ``gd.qc[r] θ̇ ≥
+    gd.qb[r]`` (see the module docstring). False if its normal is undefined (the two
+    segments cross) or the joints hardly move its witness point (:data:`MIN_LEVER`)."""
+    dist = _pair_gradient(gd, gd.row_link[pair], gd.row_body[pair], r, n)
+    gd.qb[r] = -pr.xi * (dist - pr.d_s) / (pr.d_i - pr.d_s)
+    return _lever(gd, r, n) >= MIN_LEVER
+
+
+@njit
+def pair_clearances(gd, qs, dist, lever):
+    """For every row of joints ``qs`` (rad) and every link × body capsule of ``gd``: the
+    surface distance into ``dist[row, link, capsule]`` (m) and how fast the joints move it,
+    ‖∂d/∂θ‖, into ``lever`` (m/rad; below :data:`MIN_LEVER`: placed by the mount)."""
+    n = qs.shape[1]
+    for row in range(qs.shape[0]):
+        chain_points(gd, qs[row])
+        for lk in range(gd.n_links):
+            for k in range(gd.n_body):
+                dist[row, lk, k] = _pair_gradient(gd, lk, k, 0, n)
+                lever[row, lk, k] = _lever(gd, 0, n)
+
+
+@njit
+def _metric(pr, gd, task, n):
+    """The filter's metric into ``gd.qh`` (see the module docstring)."""
+    jac = task.jac
+    for i in range(n):
+        for k in range(n):
+            acc = 0.0
+            if gd.metric == 1:
+                for r in range(3):
+                    acc += jac[r, i] * jac[r, k] + W_ORIENTATION * jac[3 + r, i] * jac[3 + r, k]
+                acc += W_JOINTS if i == k else 0.0
+            else:
+                acc = 1.0 if i == k else 0.0
+            gd.qh[i, k] = acc
+
+
+@njit
+def keep_clear(pr, gd, task, lim, prev, dt, cmd):
+    """The clearance filter on the command ``cmd`` (rad/s, in place; see the module
+    docstring), within ``task.lower``–``task.upper``; ``prev`` the command in force (rad/s),
+    ``lim`` the limits' rows (lower, upper, speed, acceleration), ``dt`` the period (s).
+    Returns CLEARANCE_HELD when it changed the command, BODY_NEAR when a pair it constrains is
+    closer than d_s (m, less :data:`NEAR_SLACK`). Where no command within the bounds makes the nearest pairs retreat
+    as the dampers ask, they are asked only to come no nearer; where not even that is within
+    the bounds, the command brakes (as :func:`~sracomp.compensation.limits.brake`)."""
+    n = cmd.shape[0]
+    if pr.keep_clear == 0 or gd.n_links == 0 or gd.n_body == 0:
+        return 0
+    chain_points(gd, task.q)
+    pairs = _closest_pairs(pr, gd)
+    bits = 0
+    nr = 0
+    for r in range(pairs):
+        if _damper_row(pr, gd, r, nr, n):
+            if gd.row_d[r] < pr.d_s - NEAR_SLACK:
+                bits = BODY_NEAR
+            gd.row_d[nr] = gd.row_d[r]
+            gd.row_link[nr], gd.row_body[nr] = gd.row_link[r], gd.row_body[r]
+            nr += 1
+    gd.n_rows = nr
+    met = True
+    for r in range(nr):  # does the command the bounds allow meet every row?
+        acc = -gd.qb[r]
+        for k in range(n):
+            acc += gd.qc[r, k] * min(max(cmd[k], task.lower[k]), task.upper[k])
+        met = met and acc >= -TOL
+    if met:
+        return bits
+    _metric(pr, gd, task, n)
+    m = nr
+    for k in range(n):  # the step's bounds as rows: θ̇_k ≥ lower_k, −θ̇_k ≥ −upper_k
+        for sign in (1.0, -1.0):
+            for i in range(n):
+                gd.qc[m, i] = sign if i == k else 0.0
+            gd.qb[m] = task.lower[k] if sign > 0.0 else -task.upper[k]
+            m += 1
+    for i in range(n):
+        acc = 0.0
+        for k in range(n):
+            acc -= gd.qh[i, k] * cmd[k]
+        gd.qg[i] = acc
+    solved = dual_qp(gd.qh, gd.qg, gd.qc, gd.qb, m, gd.qx, gd) == QP_OPTIMAL
+    if not solved:  # no retreat that fast within the bounds: at least come no nearer
+        for r in range(nr):
+            gd.qb[r] = min(gd.qb[r], 0.0)
+        solved = dual_qp(gd.qh, gd.qg, gd.qc, gd.qb, m, gd.qx, gd) == QP_OPTIMAL
+    for k in range(n):
+        if solved:
+            x = gd.qx[k]
+        else:  # not even that (the bounds of acceleration): brake
+            v, a = prev[k], lim[3, k] * dt
+            x = 0.0 if abs(v) <= a else v - math.copysign(a, v)
+        cmd[k] = min(max(x, task.lower[k]), task.upper[k])
+    return bits | CLEARANCE_HELD

@@ -1,0 +1,258 @@
+"""The wearer's clearance in the control step (``keep_clear``, issue 37): the dual QP against
+SciPy, the chain's forward kinematics against Pinocchio, the dampers' distance gradient
+against finite differences, the body carried into the URDF root by the mount, and the filter
+in closed loop — a link driven at a body part stops short of it within the joint limits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from sracomp.body.arm_shape import arm_links, arm_points
+from sracomp.body.keep_clear import KeepClear
+from sracomp.body.model import Capsule
+from sracomp.compensation import state
+from sracomp.compensation.controller import CompensationController, ControllerConfig
+from sracomp.compensation.keep_clear import (
+    MAX_BODY,
+    chain_points,
+    pair_clearances,
+    set_guard,
+)
+from sracomp.compensation.qp import QP_INFEASIBLE, QP_OPTIMAL, dual_qp
+from sracomp.errors import ConfigError
+from sracomp.motion.trajectory import TorsoSample
+
+DT = 1.0 / 60.0
+ID = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def _guard_qp(h, g, c, b):
+    """:func:`dual_qp` with the guard record's scratch."""
+    ws = state.kernel_view(state.guard(h.shape[0]))[0]
+    x = np.zeros(h.shape[0])
+    code = dual_qp(h, g, np.ascontiguousarray(c), np.ascontiguousarray(b), len(b), x, ws)
+    return code, x
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_dual_qp_finds_scipys_optimum(seed):
+    """Random strictly convex QPs (n = 6, 4–14 random rows, a box): the same optimum as
+    SciPy's SLSQP from an independent start, every row met."""
+    rng = np.random.default_rng(seed)
+    n = 6
+    a = rng.normal(size=(n, n))
+    h = a @ a.T + 0.1 * np.eye(n)
+    g = rng.normal(size=n)
+    m = int(rng.integers(4, 15))
+    c = rng.normal(size=(m, n))
+    inside = rng.uniform(-0.5, 0.5, size=n)  # a point meeting every row: a feasible problem
+    b = c @ inside - rng.uniform(0.0, 0.5, size=m)
+    box = np.vstack((np.eye(n), -np.eye(n)))
+    c_all, b_all = np.vstack((c, box)), np.concatenate((b, -np.ones(2 * n)))  # |x_k| ≤ 1
+    code, x = _guard_qp(h, g, c_all, b_all)
+    ref = minimize(lambda y: 0.5 * y @ h @ y + g @ y, np.zeros(n), jac=lambda y: h @ y + g,
+                   constraints=[{"type": "ineq", "fun": lambda y: c_all @ y - b_all,
+                                 "jac": lambda y: c_all}],
+                   method="SLSQP", options={"ftol": 1e-12, "maxiter": 500})  # fmt: skip
+    assert ref.success
+    assert code == QP_OPTIMAL
+    assert np.all(c_all @ x - b_all >= -1e-9)
+    assert np.allclose(x, ref.x, atol=1e-5)
+
+
+def test_the_dual_qp_says_when_no_point_meets_the_rows():
+    h, g = np.eye(2), np.zeros(2)
+    c = np.array([[1.0, 0.0], [-1.0, 0.0]])  # x0 ≥ 1 and x0 ≤ 0
+    code, _ = _guard_qp(h, g, c, np.array([1.0, 0.0]))
+    assert code == QP_INFEASIBLE
+
+
+def _filled_guard(arm, mount, body, radius=0.04):
+    """The guard record for ``body`` and the arm's moved links: (the kernels' view, the record
+    with attribute access, the links)."""
+    gd = state.guard(arm.n)
+    links = [k for k in arm_links(arm) if not k.mount_placed]
+    set_guard(gd[0], arm, mount, KeepClear(arm, mount, 0.05, body, links, radius), strict=True)
+    return state.kernel_view(gd)[0], gd[0], links
+
+
+@pytest.mark.parametrize("name", ["gen3lite", "panda"])
+def test_the_chain_places_joints_and_axes_as_pinocchio(name, gen3lite, panda, right_mount, rng):
+    """The kernel's joint origins and EE against Pinocchio's FK, its joint axes against the
+    angular rows of Pinocchio's EE Jacobian, over random joints."""
+    arm = gen3lite if name == "gen3lite" else panda
+    gd, rec, _ = _filled_guard(arm, right_mount, [])
+    lo, hi = arm.limits.search_box()
+    for _ in range(5):
+        q = rng.uniform(lo, hi)
+        chain_points(gd, q)
+        assert np.allclose(rec.pts, arm_points(arm, q), atol=1e-12)
+        assert np.allclose(rec.zw.T, arm.jacobian(q)[3:], atol=1e-12)
+
+
+def test_the_dampers_gradient_is_the_distances_finite_difference(setup, rng):
+    """∂d/∂θ of every link × probe pair (the rows' coefficients) against central differences
+    of the distance, the arm placed by Pinocchio: a sign flip of the normal or the lever arm
+    fails it."""
+    arm, mount = setup.arm, setup.mount
+    q = setup.q0
+    pts_h = mount.p_hb + arm_points(arm, q) @ mount.r_hb.T
+    probes = [Capsule(f"p{i}", "probe", c, c + rng.normal(scale=0.05, size=3), 0.03)
+              for i, c in enumerate(pts_h[2:] + rng.normal(scale=0.08, size=(len(pts_h) - 2, 3)))]
+    gd, rec, links = _filled_guard(arm, mount, probes)
+    keep = KeepClear(arm, mount, 0.0, probes, links)
+    n = arm.n
+    dist = np.empty((1, len(links), len(probes)))
+    lever = np.empty_like(dist)
+    pair_clearances(gd, q[None, :], dist, lever)
+    assert np.allclose(dist[0].ravel(), keep.distances(q), atol=1e-12)
+    h = 1e-6
+    fd = np.empty((len(links) * len(probes), n))
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = h
+        fd[:, k] = (keep.distances(q + e) - keep.distances(q - e)) / (2 * h)
+    from sracomp.compensation.keep_clear import _pair_gradient
+
+    chain_points(gd, q)
+    for i in range(len(links)):
+        for j in range(len(probes)):
+            _pair_gradient(gd, i, j, 0, n)
+            assert np.allclose(rec.qc[0], fd[i * len(probes) + j], atol=1e-6), (i, j)
+
+
+@pytest.mark.parametrize("tilted", [False, True])
+def test_the_body_reaches_the_root_frame_through_the_mount(setup, tilted):
+    """A sphere at the EE, placed in Σ_H by the mount (p_hb + R_hb p_E): the EE link's
+    distance is −(sphere + link radius), the segment through its centre — on the shoulder
+    preset and on a mount tilted 30° about x and 20° about z (a flipped R_hb puts it
+    elsewhere)."""
+    from scipy.spatial.transform import Rotation
+
+    from sracomp.kinematics.mount import Mount
+
+    arm, mount = setup.arm, setup.mount
+    if tilted:
+        tilt = Rotation.from_euler("xz", [30.0, 20.0], degrees=True).as_matrix()
+        mount = Mount(mount.p_hb, tilt, "custom")
+    ee_h = mount.p_hb + mount.r_hb @ arm.fk(setup.q0)[0]
+    gd, _, links = _filled_guard(arm, mount, [Capsule("probe", "probe", ee_h, ee_h, 0.02)])
+    dist = np.empty((1, len(links), 1))
+    pair_clearances(gd, setup.q0[None, :], dist, np.empty_like(dist))
+    assert dist[0, -1, 0] == pytest.approx(-0.06, abs=1e-12)
+
+
+def test_more_body_than_the_record_holds_is_refused(setup):
+    body = [Capsule(str(i), "x", np.zeros(3), np.zeros(3), 0.01) for i in range(MAX_BODY + 1)]
+    with pytest.raises(ConfigError, match="at most"):
+        _filled_guard(setup.arm, setup.mount, body)
+
+
+class Constant:
+    """A solver that asks for the same command at every step."""
+
+    def __init__(self, u: np.ndarray) -> None:
+        self.u = np.asarray(u, dtype=float)
+
+    def reset(self) -> None:
+        pass
+
+    def solve(self, task) -> np.ndarray:
+        return self.u.copy()
+
+
+def still(t: float) -> TorsoSample:
+    return TorsoSample(t, np.array([0.0, 0.0, 1.3]), ID.copy())
+
+
+def pushed(setup, u, body, *, keep_clear=True, seconds=4.0, **options):
+    """Joints integrated under a Constant(u) solver behind the clearance filter, from q0;
+    returns (commands, statuses, q rows, the controller)."""
+    config = ControllerConfig(solver="hqp", dt=DT, keep_clear=keep_clear, **options)
+    keep = KeepClear(setup.arm, setup.mount, 0.05, body,
+                     [k for k in arm_links(setup.arm) if not k.mount_placed])  # fmt: skip
+    c = CompensationController(setup.arm, setup.mount, config, body=keep)
+    c.solver = Constant(u)
+    q = setup.q0.copy()
+    c.reset(still(0.0), q)
+    cmds, statuses, qs = [], [], [q.copy()]
+    for k in range(1, int(seconds / DT)):
+        out = c.step(still(k * DT), q).copy()
+        cmds.append(out)
+        statuses.append(c.status)
+        q = q + out * DT
+        qs.append(q.copy())
+    return np.array(cmds), statuses, np.array(qs), c
+
+
+def probe_ahead(setup, u, gap):
+    """A 3 cm sphere ``gap`` m (surface to surface) ahead of the EE along its velocity
+    J_v u, and the EE link's index."""
+    arm, mount = setup.arm, setup.mount
+    v_h = mount.r_hb @ (arm.jacobian(setup.q0)[:3] @ u)
+    ee_h = mount.p_hb + mount.r_hb @ arm.fk(setup.q0)[0]
+    centre = ee_h + (gap + 0.03 + 0.04) * v_h / np.linalg.norm(v_h)
+    return [Capsule("probe", "probe", centre, centre, 0.03)]
+
+
+U = np.array([0.0, 0.3, -0.3, 0.0, 0.2, 0.0])  # rad/s
+
+
+def _distances(setup, body, qs):
+    gd, _, links = _filled_guard(setup.arm, setup.mount, body)
+    dist = np.empty((len(qs), len(links), len(body)))
+    pair_clearances(gd, np.ascontiguousarray(qs), dist, np.empty_like(dist))
+    return dist.min(axis=(1, 2))
+
+
+def test_a_link_driven_at_a_body_part_stops_short_of_it_within_the_limits(setup):
+    """The EE driven at a probe 12 cm ahead for 4 s: without keep_clear it goes through
+    (distance < 0); with it the distance never falls below d_s − 1 cm, the commands stay
+    within the speed and acceleration limits, and the status says CLEARANCE_HELD."""
+    body = probe_ahead(setup, U, 0.12)
+    _, _, qs_off, _ = pushed(setup, U, body, keep_clear=False)
+    assert _distances(setup, body, qs_off).min() < 0.0
+    cmds, statuses, qs, c = pushed(setup, U, body)
+    d = _distances(setup, body, qs)
+    assert d.min() >= c.config.body_safety_distance - 0.01
+    assert any(s & s.CLEARANCE_HELD for s in statuses)
+    lim = c.limits
+    assert np.all(np.abs(cmds) <= lim.velocity + 1e-12)
+    acc = np.abs(np.diff(np.vstack((np.zeros(setup.arm.n), cmds)), axis=0)) / DT
+    assert np.all(acc <= lim.acceleration + 1e-6)
+    assert np.all((qs >= lim.lower) & (qs <= lim.upper))
+
+
+def test_a_link_inside_the_safety_distance_moves_away(setup):
+    """Homed 2 cm from the probe (inside d_s = 5 cm), asked to stand still: the arm moves
+    the link out to d_s and says BODY_NEAR until it is there."""
+    body = probe_ahead(setup, U, 0.02)
+    _, statuses, qs, c = pushed(setup, np.zeros(setup.arm.n), body, seconds=3.0)
+    d = _distances(setup, body, qs)
+    assert d[0] == pytest.approx(0.02, abs=1e-3)
+    assert statuses[0] & statuses[0].BODY_NEAR
+    assert d[-1] >= c.config.body_safety_distance - 2e-3
+    assert not statuses[-1] & statuses[-1].BODY_NEAR
+
+
+def test_with_no_body_part_near_the_commands_are_todays(setup):
+    """A probe 2 m away: the commands with keep_clear are the ones without, to the bit."""
+    far = [Capsule("far", "probe", np.array([2.0, 0.0, 0.0]), np.array([2.0, 0.0, 0.0]), 0.1)]
+    on, _, _, _ = pushed(setup, U, far, seconds=1.0)
+    off, _, _, _ = pushed(setup, U, far, keep_clear=False, seconds=1.0)
+    assert np.array_equal(on, off)
+
+
+def test_a_link_arriving_too_fast_to_stop_in_time_brakes_at_the_acceleration_limit(setup):
+    """Fast at the probe with a low acceleration limit (2 rad/s²): the dampers cannot be met
+    within the bounds; the arm brakes, every change within aΔt, and never presses on
+    through: the distance stays positive."""
+    u = 3.0 * U
+    body = probe_ahead(setup, u, 0.20)
+    cmds, statuses, qs, _ = pushed(setup, u, body, max_acceleration=2.0, seconds=3.0)
+    acc = np.abs(np.diff(np.vstack((np.zeros(setup.arm.n), cmds)), axis=0)) / DT
+    assert np.all(acc <= 2.0 + 1e-6)
+    assert any(s & s.CLEARANCE_HELD for s in statuses)
+    assert _distances(setup, body, qs).min() > 0.0
