@@ -13,8 +13,9 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from sracomp.body.arm_shape import MOUNT_SWING, arm_links, arm_points
-from sracomp.body.clearance import clearances, link_capsules, run_clearance
+from sracomp.body.clearance import clearances, link_capsules
 from sracomp.body.model import Capsule, head_sweep, in_world, standard_body
+from sracomp.compensation.clearance import run_clearance
 from sracomp.errors import ConfigError
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
@@ -188,3 +189,21 @@ def test_a_runs_clearance_is_the_smallest_over_its_rows_with_the_time_it_was_nea
                    c.mount_placed)].distance for r in rows]  # fmt: skip
         assert c.distance == pytest.approx(min(per_row), abs=1e-12), c.part
         assert c.at == pytest.approx(int(np.argmin(per_row)) / 60.0)
+
+
+def test_a_link_whose_start_the_mount_places_begins_one_radius_along_it():
+    """On the Gen3 lite the upper arm (joint_2 → joint_3) starts where the mount places
+    joint_2: its capsule begins 4 cm along it (the sphere about joint_2 is the mount link's
+    end cap); the links further out start at their joints."""
+    from sracomp.body.arm_shape import link_segment
+
+    arm = ArmModel.builtin("gen3lite")
+    links = {k.name: k for k in arm_links(arm)}
+    upper = links["joint_2→joint_3"]
+    assert upper.from_mount and not upper.mount_placed
+    assert not links["joint_3→joint_4"].from_mount
+    pts = arm_points(arm, np.zeros(arm.n))
+    a, b = pts[upper.start], pts[upper.end]
+    start, end = link_segment(a, b, upper, 0.04)
+    assert np.linalg.norm(start - a) == pytest.approx(0.04) and np.array_equal(end, b)
+    assert np.allclose(np.cross(start - a, b - a), 0.0, atol=1e-12)

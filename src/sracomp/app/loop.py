@@ -504,6 +504,10 @@ class LiveLoop:
         """The summary's counts, latencies and (simulated or measured joints) EE errors of one
         compensating step, the EE taken when the torso was where the sample says."""
         self.summary.steps += 1
+        clear = self.controller.clearance
+        if clear is not None and clear[0] < self.summary.min_clearance:
+            self.summary.min_clearance = clear[0]
+            self.summary.min_clearance_pair = f"{clear[1]} ~ {clear[2]}"
         if math.isnan(self.summary.first_step_at):
             self.summary.first_step_at = now
         self.summary.last_step_at = now
@@ -634,6 +638,7 @@ class LiveLoop:
             return
         self._last_status = now
         s = self.summary
+        clear = self.controller.clearance  # keep_clear: the last step's nearest link and part
         self.on_status(
             {
                 "state": self.state,
@@ -648,6 +653,8 @@ class LiveLoop:
                 "stale_reaction_ms": 1000 * s.stale_reactions.last if s.stale_reactions else None,
                 "controller": self.controller.status.name,
                 "reason": self._last_reason,
+                "clearance_mm": None if clear is None else 1000 * clear[0],
+                "clearance_pair": "" if clear is None else f"{clear[1]} ~ {clear[2]}",
             }
         )
 

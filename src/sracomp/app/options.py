@@ -54,7 +54,8 @@ class RobotOptions:
     clearance: str = option(
         "", "M",
         "search the working posture with the links the joints move this far from a 1.75 m "
-        "standard wearer's head sweep, neck, trunk and shoulder support (m; default: none)",
+        "standard wearer's head sweep, neck, trunk and shoulder support, and keep them clear "
+        "while compensating (keep_clear; m; default: none)",
     )  # fmt: skip
     config: str = option(
         "", "FILE.toml",

@@ -3,6 +3,7 @@ base controller config (:class:`Setup`), the one record every front end builds."
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import sys
 from collections.abc import Callable
@@ -188,8 +189,12 @@ def build_setup(
         if not arm.limits.within(q0):
             raise ConfigError("--q0 lies outside the arm's joint limits")
     base, pinned = controller_of(options)
-    setup = Setup.create(arm, mount, q0, controller or base, pinned, target=target_of(options),
-                         progress=say, clearance=clearance_of(options))  # fmt: skip
+    config = controller or base
+    clearance = clearance_of(options)
+    if clearance > 0.0 and "keep_clear" not in pinned:  # the controller keeps clear too
+        config = dataclasses.replace(config, keep_clear=True)
+    setup = Setup.create(arm, mount, q0, config, pinned, target=target_of(options),
+                         progress=say, clearance=clearance)  # fmt: skip
     if setup.posture is not None and setup.posture.note:  # another target, a smaller margin
         say(f"note: {setup.posture.note}")
     warning = setup.posture.warning() if setup.posture is not None else None

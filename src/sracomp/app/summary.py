@@ -89,6 +89,10 @@ class LiveSummary:
     home_ee: list[float] | None = None
     none_errors: Series = field(default_factory=Series)  # m, joints held at home instead
     messages: list[str] = field(default_factory=list)
+    # keep_clear: the smallest distance (m) of a moved link from the wearer while running,
+    # and the link and body capsule (names, "link ~ body")
+    min_clearance: float = math.inf
+    min_clearance_pair: str = ""
     steps: int = 0  # controller steps answered while running
     first_step_at: float = math.nan  # loop clock (s) of the first and the last of them
     last_step_at: float = math.nan
@@ -119,6 +123,9 @@ class LiveSummary:
             "commands": self.commands,
             "homings": self.homings,
             "rejected": self.rejected,
+            "min_clearance_mm": (round(1000 * self.min_clearance, 1)
+                                 if math.isfinite(self.min_clearance) else None),  # fmt: skip
+            "min_clearance_pair": self.min_clearance_pair or None,
         }
 
     @property

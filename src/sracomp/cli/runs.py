@@ -117,6 +117,13 @@ def run_and_write(
                       "over its sweep): " + ", ".join(
                           f"{c.part} {1000 * c.distance:.0f} mm" for c in moved[:4])
                       + " (clearance in metrics.json; docs/body.md)", highlight=False)  # fmt: skip
+    damper = rec.damper
+    if damper is not None and damper.held_s > 0.0:
+        console.print(f"the wearer's clearance shaped the command for {damper.held_s:.2f} s "
+                      f"(EE RMS {1000 * damper.rms_pos_held:.2f} mm then, "
+                      f"{1000 * damper.rms_pos_free:.2f} mm otherwise); a link was nearer than "
+                      f"the safety distance for {damper.near_s:.2f} s",
+                      highlight=False)  # fmt: skip
     per_step = rec.result.meta.get("log_substeps", SUBSTEPS)
     if per_step < SUBSTEPS:
         console.print(f"a long take: the ground truth is logged {per_step}× per control step "

@@ -16,16 +16,19 @@ from typing import Any
 import numpy as np
 
 from sracomp.app.setup import Setup
-from sracomp.body.clearance import PartClearance, run_clearance
+from sracomp.body.clearance import PartClearance
 from sracomp.body.model import standard_body
+from sracomp.compensation.clearance import run_clearance
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.compensation.estimation import KalmanTuning
 from sracomp.compensation.methods import MethodSpec, get_method, method_config
 from sracomp.errors import ConfigError, TrajectoryError, UnknownNameError
 from sracomp.evaluation.indices import (
     INITIAL_WINDOW,
+    DamperActivity,
     PaperIndices,
     RunIndices,
+    damper_activity,
     paper_indices,
     run_indices,
 )
@@ -71,6 +74,8 @@ class RunRecord:
     reach: ReachReport | None = None  # could the arm reach where the motion asked (after home)
     #: the arm's clearance from the standard wearer over the run (issue 37), per body part
     clearance: list[PartClearance] | None = None
+    #: how the controller's clearance (keep_clear) shaped the run; None when it was off
+    damper: DamperActivity | None = None
 
 
 def controller_config(setup: Setup, method: MethodSpec, conditions: Conditions) -> ControllerConfig:
@@ -262,9 +267,13 @@ def _evaluate(setup: Setup, method: str, trajectory: TorsoTrajectory, conditions
     run = dataclasses.replace(
         run, rms_pos_in_reach=float(np.sqrt(np.mean(err**2))) if len(err) else math.nan
     )
+    damper = None
+    if result.meta.get("controller", {}).get("keep_clear"):
+        damper = damper_activity(result.t, result.ee_p, result.home_ee_p, result.control_t,
+                                 result.status, t_eval)  # fmt: skip
     return RunRecord(method=method, motion=trajectory.name, conditions=conditions.name,
                      main_axis=main_axis, result=result, paper=paper, run=run, engine=engine,
-                     reach=reach, clearance=_clearance(setup, result))  # fmt: skip
+                     reach=reach, clearance=_clearance(setup, result), damper=damper)  # fmt: skip
 
 
 #: The clearance is read off the logged joints at most this often (Hz): 60 Hz rows of a run
@@ -274,8 +283,8 @@ CLEARANCE_RATE = 60.0
 
 def _clearance(setup: Setup, result: SimulationResult) -> list[PartClearance]:
     """The run's clearance from the standard body (1.75 m, the head over its sweep; the
-    links as 4 cm capsules): :func:`sracomp.body.clearance.run_clearance` on the log's rows
-    at :data:`CLEARANCE_RATE` at most."""
+    links as 4 cm capsules): :func:`sracomp.compensation.clearance.run_clearance` on the
+    log's rows at :data:`CLEARANCE_RATE` at most."""
     stride = 1 if len(result.t) < 2 else max(1, round(1.0 / (CLEARANCE_RATE * result.dt_log)))
     body = standard_body(arm_side=setup.mount.side, mount_p_hb=setup.mount.p_hb)
     return run_clearance(setup.arm, setup.mount, result.t[::stride], result.q[::stride], body,

@@ -166,6 +166,46 @@ def command_smoothness(t: FloatArray, qdot: FloatArray, t_init: float) -> tuple[
 
 
 @dataclass(frozen=True)
+class DamperActivity:
+    """How the wearer's clearance shaped a run (``keep_clear``; issue 37), after the
+    evaluation start: ``held_s`` seconds whose command the clearance changed
+    (``CLEARANCE_HELD``), ``near_s`` seconds with a constrained link nearer than the safety
+    distance (``BODY_NEAR``), and the EE position error RMS (m) over the rows whose command in
+    force was held and over the others (nan where there are none)."""
+
+    held_s: float
+    near_s: float
+    rms_pos_held: float
+    rms_pos_free: float
+
+
+def damper_activity(t: FloatArray, ee_p: FloatArray, ref_p: FloatArray, control_t: FloatArray,
+                    status: np.ndarray, t_eval: float) -> DamperActivity:  # fmt: skip
+    """:class:`DamperActivity` of a run logged at ``t`` (s) with the true EE ``ee_p`` (m) and
+    its reference ``ref_p``, the control steps at ``control_t`` (s) with their ``status``
+    bits; each step counts until the next (the last: the median period)."""
+    st = np.asarray(status, dtype=np.int64)
+    ct = np.asarray(control_t, dtype=np.float64)
+    if len(ct) == 0:
+        return DamperActivity(0.0, 0.0, math.nan, math.nan)
+    period = float(np.median(np.diff(ct))) if len(ct) > 1 else 0.0
+    span = np.diff(ct, append=ct[-1] + period)
+    after = ct >= t_eval
+    held = (st & int(StepStatus.CLEARANCE_HELD)) != 0
+    near = (st & int(StepStatus.BODY_NEAR)) != 0
+    step = np.searchsorted(ct, t, side="right") - 1  # the command in force at each row
+    row_held = np.where(step >= 0, held[np.maximum(step, 0)], False)
+    win = t > t_eval
+    err = np.linalg.norm(ee_p - ref_p, axis=1)
+
+    def rms(mask: np.ndarray) -> float:
+        return float(np.sqrt(np.mean(err[mask] ** 2))) if np.any(mask) else math.nan
+
+    return DamperActivity(float(np.sum(span[held & after])), float(np.sum(span[near & after])),
+                          rms(win & row_held), rms(win & ~row_held))  # fmt: skip
+
+
+@dataclass(frozen=True)
 class InputFaults:
     """Where the controller refused its input (the arm held still instead of compensating):
     ``rejected`` steps outside the plausibility envelope, ``invalid`` malformed steps,

@@ -40,14 +40,24 @@ DEFAULT_METHODS = ("rjm", "nbm", "ours", "hqp", "none")
 LATENCY = 0.03  # s, what the predicting methods predict past (the datasheet conditions)
 
 
+#: A method name ending with this (``ours+clear``) times the method with ``keep_clear`` on:
+#: the standard wearer's head sweep, neck, trunk and shoulder support, 19 capsules against
+#: the Gen3 lite's 5 moved links (95 pairs).
+KEEP_CLEAR_SUFFIX = "+clear"
+
+
 def method_config(name: str) -> ControllerConfig:
-    """The controller configuration of a method named as in ``sracomp compare``."""
-    spec = get_method(name)
+    """The controller configuration of a method named as in ``sracomp compare`` (with
+    :data:`KEEP_CLEAR_SUFFIX`: and the wearer's clearance)."""
+    base, clear = name.removesuffix(KEEP_CLEAR_SUFFIX), name.endswith(KEEP_CLEAR_SUFFIX)
+    spec = get_method(base)
     if spec.oracle:
         raise SracompError(f"{name} needs the true torso motion: it has no step to time")
     changes = dict(spec.overrides)
     if spec.predicts:
         changes["latency"] = LATENCY
+    if clear:
+        changes["keep_clear"] = True
     return dataclasses.replace(ControllerConfig(), **changes)
 
 

@@ -110,6 +110,8 @@ def run_metrics(record: RunRecord) -> dict[str, Any]:
                     "(yaw ±70°, pitch ±30°); the arm's links as 4 cm capsules",
             "near_m": NEAR,
             "parts": [c.as_dict() for c in record.clearance],
+            # the controller's dampers (keep_clear): None when off
+            "damper": None if record.damper is None else asdict(record.damper),
         },
         "meta": record.result.meta,
     }

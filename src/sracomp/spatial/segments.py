@@ -80,24 +80,3 @@ def capsule_distance(a0, a1, ra, b0, b1, rb, wa, wb):
         wb[1] -= k_b * dy
         wb[2] -= k_b * dz
     return dist - ra - rb
-
-
-@njit
-def nearest_links(pts, starts, ends, r_link, body_a, body_b, body_r, dist, which):
-    """For every body capsule j (ends ``body_a[j]``, ``body_b[j]``, radius ``body_r[j]``; m),
-    the smallest surface distance to the arm's links (link k from ``pts[starts[k]]`` to
-    ``pts[ends[k]]``, radius ``r_link``) into ``dist[j]`` (m) and that link's index into
-    ``which[j]`` (−1 with no links)."""
-    wa = pts[0].copy()
-    wb = pts[0].copy()
-    for j in range(body_a.shape[0]):
-        best = math.inf
-        k_best = -1
-        for k in range(starts.shape[0]):
-            d = capsule_distance(pts[starts[k]], pts[ends[k]], r_link, body_a[j], body_b[j],
-                                 body_r[j], wa, wb)  # fmt: skip
-            if d < best:
-                best = d
-                k_best = k
-        dist[j] = best
-        which[j] = k_best

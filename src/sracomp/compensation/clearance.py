@@ -1,0 +1,67 @@
+"""The clearance index of a run: the arm's distance from the wearer over the rows of its log,
+per body part, with the controller's own kernels (:mod:`sracomp.compensation.keep_clear`).
+
+The links the mount alone places (the base to ``joint_2`` on the Gen3 lite, with the end cap
+about ``joint_2``'s origin, :mod:`sracomp.body.arm_shape`) are the mount's clearance, the
+others the joints' — what the controller's dampers act on. Both are reported, apart.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sracomp.body.arm_shape import LINK_RADIUS, ArmLink
+from sracomp.body.clearance import NEAR, PartClearance
+from sracomp.body.keep_clear import KeepClear
+from sracomp.body.model import Capsule
+from sracomp.compensation import state
+from sracomp.compensation.keep_clear import pair_clearances, set_guard
+from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.mount import Mount
+from sracomp.spatial import FloatArray
+
+#: Rows evaluated at once (bounds the pair table's memory: rows × links × capsules × 16 B).
+CHUNK = 1024
+
+
+def run_clearance(arm: ArmModel, mount: Mount, t: FloatArray, q: FloatArray,
+                  body: list[Capsule], links: list[ArmLink], radius: float = LINK_RADIUS,
+                  near: float = NEAR) -> list[PartClearance]:  # fmt: skip
+    """Per body part and kind of link (the joints', the mount's: ``mount_placed``), the
+    clearance over the rows ``q`` (joints, rad) at times ``t`` (s) of a run, the body given in
+    Σ_H (it rides on T8 with the arm: the clearance is a function of the joints alone),
+    nearest first. Time below ``near`` (m) counts each row's span to the next."""
+    gd = state.guard(arm.n)
+    set_guard(gd[0], arm, mount, KeepClear(arm, mount, 0.0, body, links, radius), strict=False)
+    view = state.kernel_view(gd)[0]
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    rows, n_links, n_body = len(q), len(links), len(body)
+    joints = np.full((rows, n_body), np.inf)
+    placed = np.full((rows, n_body), np.inf)
+    which = np.zeros((2, rows, n_body), dtype=np.int64)
+    mount_placed = np.array([k.mount_placed for k in links], dtype=bool)
+    for lo in range(0, rows, CHUNK):
+        chunk = q[lo:lo + CHUNK]
+        dist = np.empty((len(chunk), n_links, n_body))
+        lever = np.empty_like(dist)
+        pair_clearances(view, chunk, dist, lever)
+        for kind, table in ((0, joints), (1, placed)):
+            d = np.where((mount_placed if kind else ~mount_placed)[None, :, None], dist, np.inf)
+            which[kind, lo:lo + len(chunk)] = np.argmin(d, axis=1)
+            table[lo:lo + len(chunk)] = np.min(d, axis=1)
+    dt = np.diff(t, append=t[-1]) if len(t) else t
+    out: list[PartClearance] = []
+    for kind, table in ((0, joints), (1, placed)):
+        for part in dict.fromkeys(c.part for c in body):
+            if kind == 1 and part == "support":  # the mount's links sit on the support
+                continue
+            cols = [j for j, c in enumerate(body) if c.part == part]
+            per_row = table[:, cols].min(axis=1)
+            if not rows or not np.isfinite(per_row).any():
+                continue
+            i = int(np.argmin(per_row))
+            j = cols[int(np.argmin(table[i, cols]))]
+            out.append(PartClearance(part, kind == 1, float(per_row[i]),
+                                     links[which[kind, i, j]].name, float(t[i]),
+                                     float(np.sum(dt[per_row < near]))))  # fmt: skip
+    return sorted(out, key=lambda c: c.distance)
