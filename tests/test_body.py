@@ -207,3 +207,16 @@ def test_a_link_whose_start_the_mount_places_begins_one_radius_along_it():
     start, end = link_segment(a, b, upper, 0.04)
     assert np.linalg.norm(start - a) == pytest.approx(0.04) and np.array_equal(end, b)
     assert np.allclose(np.cross(start - a, b - a), 0.0, atol=1e-12)
+
+
+def test_the_compare_table_shows_each_runs_nearest_moved_link(setup):
+    """compare's row carries the run's smallest clearance of the moved links and its body
+    part, the clearance index's own (here the default posture's head sweep overlap)."""
+    from sracomp.evaluation.compare import rows_to_markdown, run_compare
+    from sracomp.sim.conditions import get_conditions
+
+    rows, records = run_compare(setup, ["ud"], ["rjm"], [get_conditions("paper")])
+    (rec,) = [r for r in records if r.method == "rjm"]
+    nearest = min((c for c in rec.clearance if not c.mount_placed), key=lambda c: c.distance)
+    assert rows[0].clearance == nearest.distance and rows[0].clearance_part == nearest.part
+    assert f"| {1000 * nearest.distance:.0f} {nearest.part} |" in rows_to_markdown(rows)

@@ -74,7 +74,7 @@ def _filled_guard(arm, mount, body, radius=0.04):
     with attribute access, the links)."""
     gd = state.guard(arm.n)
     links = [k for k in arm_links(arm) if not k.mount_placed]
-    set_guard(gd[0], arm, mount, KeepClear(arm, mount, 0.05, body, links, radius), strict=True)
+    set_guard(gd[0], arm, mount, KeepClear(arm, mount, 0.05, body, links, radius))
     return state.kernel_view(gd)[0], gd[0], links
 
 

@@ -11,7 +11,7 @@ import pytest
 
 from conftest import random_q
 from sracomp.compensation.controller import CompensationController
-from sracomp.evaluation.experiments import run_experiment
+from sracomp.evaluation.experiments import PhysicsOptions, run_experiment
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory
 from sracomp.motion.trajectory import TorsoTrajectory
@@ -38,7 +38,9 @@ def world_for(
     q0 = np.zeros(arm.n) if q0 is None else q0
     servo = servo or SERVOS["realistic"]
     home_q = quat_from_rotvec(np.array(home_rv))
-    return ctl, MujocoWorld(ctl, np.array(home_p), home_q, q0, servo=servo)
+    # the dynamics alone: the default posture's upper arm touches the head at rest (contacts
+    # are tested on their own below)
+    return ctl, MujocoWorld(ctl, np.array(home_p), home_q, q0, servo=servo, contacts=False)
 
 
 @pytest.mark.parametrize("arm_name", ["gen3lite", "panda"])
@@ -107,7 +109,8 @@ def test_the_arm_feels_the_acceleration_of_the_torso(arm_name, request, rng):
     home_q = quat_from_rotvec(home_rv)
     ctl = CompensationController(arm, mount)
     dyn = JointDynamics(damping=0.0, armature=0.1)
-    world = MujocoWorld(ctl, home_p, home_q, np.zeros(arm.n), joint_dynamics=dyn)
+    world = MujocoWorld(ctl, home_p, home_q, np.zeros(arm.n), joint_dynamics=dyn,
+                        contacts=False)  # fmt: skip
     world.data.ctrl[:] = 0.0
     world.model.actuator_biasprm[world.actuators, :] = 0.0  # drive off; gravity compensated
     model = arm.model.copy()
@@ -145,15 +148,13 @@ def test_the_arm_feels_the_acceleration_of_the_torso(arm_name, request, rng):
 
 
 def run(setup, method, traj, cond="ideal", servo="realistic", engine="mujoco"):
-    from sracomp.evaluation.experiments import PhysicsOptions
-
     return run_experiment(
         setup,
         method,
         traj,
         get_conditions(cond),
         engine=engine,
-        physics=PhysicsOptions(servo=servo),
+        physics=PhysicsOptions(servo=servo, contacts=False),  # the dynamics alone (see world_for)
     )
 
 
@@ -325,7 +326,8 @@ def test_irregular_arrivals_drive_the_physics_too(setup):
     crossed."""
     traj = make_trajectory("ud")
     suit = get_conditions("suit")
-    phys = run_experiment(setup, "ours", traj, suit, seed=1, engine="mujoco")
+    phys = run_experiment(setup, "ours", traj, suit, seed=1, engine="mujoco",
+                          physics=PhysicsOptions(contacts=False))  # fmt: skip
     kin = run_experiment(setup, "ours", traj, suit, seed=1)
     assert len(phys.result.control_t) < 0.995 * (traj.duration * 60)  # samples were lost
     assert abs(phys.run.rms_pos - kin.run.rms_pos) < 0.001
@@ -351,3 +353,25 @@ def test_feedforward_drive_keeps_one_joints_ramp_from_pushing_the_others(gen3lit
         assert world.qdot[1] > 0.09  # the ramped joint itself moves as commanded
     assert pushed[False] > 1e-4
     assert pushed[True] < 0.1 * pushed[False]
+
+
+def test_the_arm_touches_the_wearer_in_mujoco_where_its_posture_crosses_the_head(setup):
+    """Contacts on (the default): at the default posture the upper arm overlaps the head at
+    rest (−2 mm with 4 cm links): MuJoCo counts contact steps from the start, the head pushing
+    the link; with --clearance's posture and keep_clear, none on the same motion."""
+    from sracomp.app.setup import Setup
+    from sracomp.io.posture_cache import working_posture
+
+    traj = make_trajectory("ud")
+    touched = run_experiment(setup, "ours", traj, get_conditions("datasheet"), engine="mujoco")
+    contacts = touched.result.meta["contacts"]
+    assert contacts["steps"] > 0 and contacts["first_at_s"] < 0.1
+    assert "wearer_head" in contacts["first_pair"] and contacts["peak_normal_force_n"] > 1.0
+    clear = working_posture(setup.arm, setup.mount, clearance=0.08)
+    config = dataclasses.replace(setup.controller, keep_clear=True)
+    kept = Setup.create(setup.arm, setup.mount, clear.q, config)
+    free = run_experiment(kept, "ours", traj, get_conditions("datasheet"), engine="mujoco")
+    assert free.result.meta["contacts"]["steps"] == 0
+    off = run_experiment(setup, "ours", traj, get_conditions("datasheet"), engine="mujoco",
+                         physics=PhysicsOptions(contacts=False))  # fmt: skip
+    assert off.result.meta["contacts"] is None

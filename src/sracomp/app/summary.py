@@ -123,8 +123,9 @@ class LiveSummary:
             "commands": self.commands,
             "homings": self.homings,
             "rejected": self.rejected,
-            "min_clearance_mm": (round(1000 * self.min_clearance, 1)
-                                 if math.isfinite(self.min_clearance) else None),  # fmt: skip
+            "min_clearance_mm": (
+                round(1000 * self.min_clearance, 1) if math.isfinite(self.min_clearance) else None
+            ),
             "min_clearance_pair": self.min_clearance_pair or None,
         }
 

@@ -136,6 +136,13 @@ def add_engine_options(p: argparse.ArgumentParser, *, several: bool = False) -> 
         help="joint drive of the velocity mode: realistic (8/40 Hz loops, decentralised), "
         "model (the same with the set-point's inertia feed-forward), stiff (40/200 Hz)",
     )
+    g.add_argument(
+        "--contacts",
+        choices=("on", "off"),
+        default="on",
+        help="contacts between the arm's links and the wearer (on: they touch and push, and "
+        "metrics.json counts them; off: the arm passes through, as before issue 37)",
+    )
     if not several:
         g.add_argument(
             "--video",
@@ -168,7 +175,8 @@ def physics_options(args: argparse.Namespace) -> object:
         if not args.video.lower().endswith((".mp4", ".gif")):
             raise ConfigError("--video must name a .mp4 or .gif file")
         video = VideoOptions(args.video, still_at=getattr(args, "video_still", None))
-    return PhysicsOptions(args.physics_rate, args.servo, video, getattr(args, "view", False))
+    return PhysicsOptions(args.physics_rate, args.servo, video, getattr(args, "view", False),
+                          args.contacts == "on")  # fmt: skip
 
 
 def engines(args: argparse.Namespace) -> list[str]:

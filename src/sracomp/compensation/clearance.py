@@ -32,7 +32,7 @@ def run_clearance(arm: ArmModel, mount: Mount, t: FloatArray, q: FloatArray,
     Σ_H (it rides on T8 with the arm: the clearance is a function of the joints alone),
     nearest first. Time below ``near`` (m) counts each row's span to the next."""
     gd = state.guard(arm.n)
-    set_guard(gd[0], arm, mount, KeepClear(arm, mount, 0.0, body, links, radius), strict=False)
+    set_guard(gd[0], arm, mount, KeepClear(arm, mount, 0.0, body, links, radius))
     view = state.kernel_view(gd)[0]
     q = np.ascontiguousarray(q, dtype=np.float64)
     rows, n_links, n_body = len(q), len(links), len(body)

@@ -26,7 +26,7 @@ from sracomp.compensation import step as kernels
 from sracomp.compensation.codes import REFUSED_INPUT, SOLVERS, StepStatus
 from sracomp.compensation.estimation import estimator_reset
 from sracomp.compensation.frames import HomeFrame, set_geometry, set_home
-from sracomp.compensation.keep_clear import STRICT_SOLVERS, set_guard
+from sracomp.compensation.keep_clear import set_guard
 from sracomp.compensation.limits import joint_margin, stop_periods, watchdog_stop_start
 from sracomp.compensation.options import INPUT_TIMEOUT, ControllerConfig, Gain
 from sracomp.compensation.solvers import rjm_rows
@@ -122,8 +122,7 @@ class CompensationController:
         self.body = None
         if self.config.keep_clear:
             self.body = body or KeepClear.standard(arm, mount, self.config.body_safety_distance)
-            set_guard(self._guard[0], arm, mount, self.body,
-                      strict=self.config.solver in STRICT_SOLVERS)  # fmt: skip
+            set_guard(self._guard[0], arm, mount, self.body)
         # the kernels take plain ndarray views of the records (see state.kernel_view)
         self._kernel_args = tuple(
             state.kernel_view(a)

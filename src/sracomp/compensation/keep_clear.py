@@ -19,11 +19,12 @@ closest, are constraints.
 The filter (:func:`keep_clear`) leaves the command alone when the command the joint bounds
 allow already meets every row — with no body part within d_i the command is exactly the
 solver's. Otherwise it is the closest command, within the joint bounds of the step, that
-meets them (:func:`sracomp.compensation.qp.dual_qp`): closest in the EE's own metric for the
-strict solvers (``ours``, ``hqp`` and the oracles: ``J_vᵀJ_v + w_O J_ωᵀJ_ω + εI``, so the
-clearance comes first, the EE position second and its orientation third — level 1 of the
-strict solve again with the dampers on top, when the solver's command met its task), in the
-joint space for the paper's methods and Pink (a safety filter after their own solve). Where no
+meets them (:func:`sracomp.compensation.qp.dual_qp`), closest in the EE's own metric
+``J_vᵀJ_v + w_O J_ωᵀJ_ω + εI``: the clearance comes first, the EE position second and its
+orientation third. For the strict solvers (``ours``, ``hqp``, the oracles) that is level 1 of
+their solve again with the dampers on top, when the solver's command met its task; for the
+paper's methods and Pink it is the same constraint as a safety filter after their own solve
+(in the joints' own metric instead, RJM drifted along the dampers on ``lr``: 313 mm). Where no
 command within the bounds meets them (a body part closing faster than the arm can retreat),
 the pairs are asked only to come no nearer, and where not even that is within the bounds the
 arm brakes. The joint limits stay hard: every command is within the step's bounds.
@@ -51,7 +52,7 @@ from sracomp.spatial.segments import capsule_distance
 
 #: Room in the guard record: body capsules, links, damper rows.
 MAX_BODY, MAX_LINKS, MAX_ROWS = 48, 16, 8
-#: Weights of the strict solvers' metric: the EE orientation's (m²: 1 rad/s weighs as
+#: Weights of the filter's metric: the EE orientation's (m²: 1 rad/s weighs as
 #: 0.1 m/s) and the joints' own (m²/rad², a regulariser).
 W_ORIENTATION, W_JOINTS = 0.01, 1e-4
 CLEARANCE_HELD = STATUS_BITS["CLEARANCE_HELD"]
@@ -64,16 +65,12 @@ MIN_LEVER = 0.02
 #: BODY_NEAR is said this far (m) inside d_s: from inside, the damper takes the link out to
 #: d_s exponentially (ḋ ∝ d_s − d), and would never quite get there.
 NEAR_SLACK = 1e-3
-#: The solvers whose filter keeps to the EE's metric (the strict hierarchy's order).
-STRICT_SOLVERS = ("bounded", "hqp")
 
 
-def set_guard(gd: np.ndarray, arm: ArmModel, mount: Mount, body: KeepClear, *,
-              strict: bool) -> None:  # fmt: skip
+def set_guard(gd: np.ndarray, arm: ArmModel, mount: Mount, body: KeepClear) -> None:
     """Fill the guard record ``gd`` (:func:`sracomp.compensation.state.guard`) with the arm's
     chain and ``body``'s capsules and moved links, all in the URDF root frame (the body is
-    given in Σ_H; Σ_B is at ``mount.p_hb`` turned by ``mount.r_hb``). ``strict``: the filter
-    keeps to the EE's metric (see the module docstring).
+    given in Σ_H; Σ_B is at ``mount.p_hb`` turned by ``mount.r_hb``).
 
     Raises:
         ConfigError: more body capsules or links than the record holds.
@@ -98,7 +95,6 @@ def set_guard(gd: np.ndarray, arm: ArmModel, mount: Mount, body: KeepClear, *,
         gd.l_start[i], gd.l_end[i] = link.start, link.end
         gd.l_trim[i] = body.radius if link.from_mount else 0.0
     gd.n_body, gd.n_links, gd.l_r = len(body.body), len(body.links), body.radius
-    gd.metric = 1 if strict else 0
 
 
 @njit
@@ -276,18 +272,15 @@ def pair_clearances(gd, qs, dist, lever):
 
 
 @njit
-def _metric(pr, gd, task, n):
-    """The filter's metric into ``gd.qh`` (see the module docstring)."""
+def _metric(gd, task, n):
+    """The filter's metric into ``gd.qh``: ``J_vᵀJ_v + w_O J_ωᵀJ_ω + εI`` (see the module
+    docstring)."""
     jac = task.jac
     for i in range(n):
         for k in range(n):
-            acc = 0.0
-            if gd.metric == 1:
-                for r in range(3):
-                    acc += jac[r, i] * jac[r, k] + W_ORIENTATION * jac[3 + r, i] * jac[3 + r, k]
-                acc += W_JOINTS if i == k else 0.0
-            else:
-                acc = 1.0 if i == k else 0.0
+            acc = W_JOINTS if i == k else 0.0
+            for r in range(3):
+                acc += jac[r, i] * jac[r, k] + W_ORIENTATION * jac[3 + r, i] * jac[3 + r, k]
             gd.qh[i, k] = acc
 
 
@@ -297,9 +290,10 @@ def keep_clear(pr, gd, task, lim, prev, dt, cmd):
     docstring), within ``task.lower``–``task.upper``; ``prev`` the command in force (rad/s),
     ``lim`` the limits' rows (lower, upper, speed, acceleration), ``dt`` the period (s).
     Returns CLEARANCE_HELD when it changed the command, BODY_NEAR when a pair it constrains is
-    closer than d_s (m, less :data:`NEAR_SLACK`). Where no command within the bounds makes the nearest pairs retreat
-    as the dampers ask, they are asked only to come no nearer; where not even that is within
-    the bounds, the command brakes (as :func:`~sracomp.compensation.limits.brake`)."""
+    closer than d_s (m, less :data:`NEAR_SLACK`). Where no command within the bounds makes the
+    nearest pairs retreat as the dampers ask, they are asked only to come no nearer; where not
+    even that is within the bounds, the command brakes (as
+    :func:`~sracomp.compensation.limits.brake`)."""
     n = cmd.shape[0]
     if pr.keep_clear == 0 or gd.n_links == 0 or gd.n_body == 0:
         return 0
@@ -323,7 +317,7 @@ def keep_clear(pr, gd, task, lim, prev, dt, cmd):
         met = met and acc >= -TOL
     if met:
         return bits
-    _metric(pr, gd, task, n)
+    _metric(gd, task, n)
     m = nr
     for k in range(n):  # the step's bounds as rows: θ̇_k ≥ lower_k, −θ̇_k ≥ −upper_k
         for sign in (1.0, -1.0):

@@ -215,10 +215,9 @@ def guard(n: int) -> np.ndarray:
     ``c_pris`` (1: prismatic), ``origin`` Σ_B's origin; the body capsules ``b_a``, ``b_b``,
     ``b_r`` (``n_body`` of them) and the moved links ``l_start``, ``l_end`` (indices into
     ``pts``: 0 the base, j + 1 joint j, n + 1 the EE; ``n_links``) of radius ``l_r``, begun
-    ``l_trim`` along them;
-    ``metric`` 1: the strict solvers' EE metric, 0: the joints'. The last step's: ``pts``,
-    ``zw`` (joint axes), ``d_min`` with ``link_min`` and ``body_min``, the damper rows
-    ``n_rows`` (``row_*``), and the scratch of the filter and its QP."""
+    ``l_trim`` along them. The last step's: ``pts``, ``zw`` (joint axes), ``d_min`` with
+    ``link_min`` and ``body_min``, the damper rows ``n_rows`` (``row_*``), and the scratch of
+    the filter and its QP."""
     rows = MAX_ROWS + 2 * n
     z3, z33 = (3,), (3, 3)
     gd = _record(
@@ -227,7 +226,7 @@ def guard(n: int) -> np.ndarray:
          ("n_body", I8), ("b_a", F8, (MAX_BODY, 3)), ("b_b", F8, (MAX_BODY, 3)),
          ("b_r", F8, (MAX_BODY,)), ("n_links", I8), ("l_start", I8, (MAX_LINKS,)),
          ("l_end", I8, (MAX_LINKS,)), ("l_trim", F8, (MAX_LINKS,)), ("l_r", F8),
-         ("metric", I8), ("ta", F8, z3),
+         ("ta", F8, z3),
          ("pts", F8, (n + 2, 3)), ("zw", F8, (n, 3)), ("fr", F8, z33), ("fr2", F8, z33),
          ("fr3", F8, z33), ("fo", F8, z3), ("wa", F8, z3), ("wb", F8, z3), ("nv", F8, z3),
          ("d_min", F8), ("link_min", I8), ("body_min", I8), ("n_rows", I8),

@@ -54,6 +54,20 @@ class CompareRow:
     actual_peak_speed_ratio: float = float("nan")  # physics: measured joint speed / limit
     rms_command_accel: float = 0.0  # rad/s²
     sign_reversals_per_s: float = 0.0
+    #: m, the smallest clearance of the links the joints move from the standard wearer (the
+    #: head over its sweep) over the run, and the body part
+    clearance: float = float("nan")
+    clearance_part: str = ""
+
+
+def moved_clearance(rec: RunRecord) -> tuple[float, str]:
+    """The smallest clearance (m) of the links the joints move over a run, and its body part
+    (nan, "" without a clearance index)."""
+    moved = [c for c in rec.clearance or [] if not c.mount_placed]
+    if not moved:
+        return float("nan"), ""
+    nearest = min(moved, key=lambda c: c.distance)
+    return nearest.distance, nearest.part
 
 
 def row_from_record(rec: RunRecord, none_rms: float) -> CompareRow:
@@ -86,6 +100,8 @@ def row_from_record(rec: RunRecord, none_rms: float) -> CompareRow:
         ),
         rms_command_accel=rec.run.rms_command_accel,
         sign_reversals_per_s=rec.run.sign_reversals_per_s,
+        clearance=moved_clearance(rec)[0],
+        clearance_part=moved_clearance(rec)[1],
     )
 
 
@@ -250,9 +266,9 @@ def rows_to_markdown(rows: Sequence[CompareRow]) -> str:
     head = (
         "| conditions | engine | preset | method | axis | ρ̄_EI (m) | ρ̄_E (m) | s (m) | e (m) | D_E "
         "| RMS (mm) | max (mm) | rot RMS (°) | attenuation | × oracle | peak speed / limit "
-        "| violations |"
+        "| violations | clearance (mm) |"
     )
-    sep = "|" + "---|" * 17
+    sep = "|" + "---|" * 18
     lines = [head, sep]
     for r in rows:
 
@@ -265,9 +281,16 @@ def rows_to_markdown(rows: Sequence[CompareRow]) -> str:
             f"| {m(r.rho_mean)} | {m(r.s)} | {m(r.e)} | {r.d_e:.4f} | {1000 * r.rms_pos:.2f} "
             f"| {1000 * r.max_pos:.2f} | {r.rms_rot_deg:.2f} | {r.attenuation:.1f}× "
             f"| {'–' if r.oracle_ratio != r.oracle_ratio else f'{r.oracle_ratio:.2f}'} "
-            f"| {r.peak_speed_ratio:.2f} | {r.violations} |"
+            f"| {r.peak_speed_ratio:.2f} | {r.violations} | {clearance_text(r)} |"
         )
     return "\n".join(lines) + "\n"
+
+
+def clearance_text(row: CompareRow) -> str:
+    """``−88 head``: the row's smallest clearance of the moved links (mm) and its body part."""
+    if row.clearance != row.clearance:
+        return "–"
+    return f"{1000 * row.clearance:.0f} {row.clearance_part}"
 
 
 def rows_to_matrix(rows: Sequence[CompareRow], conditions: str, engine: str = "kinematic") -> str:

@@ -88,6 +88,10 @@ class EvalOutcome:
     evaluation_from_s: float = float("nan")
     fraction_out_of_reach: float = float("nan")
     homing: str | None = None
+    #: m, the smallest clearance of the links the joints move from the standard wearer (the
+    #: head over its sweep), and its body part
+    clearance: float = float("nan")
+    clearance_part: str = ""
     failed: str | None = None
     seconds: float = 0.0
     curve_t: list[float] = field(default_factory=list)
@@ -132,6 +136,7 @@ def run_job(job: EvalJob) -> EvalOutcome:
     """Run one job (in this process; the pool's and the cluster's workers call this too)."""
 
     from sracomp.app.setup import Setup
+    from sracomp.evaluation.compare import moved_clearance
     from sracomp.evaluation.experiments import run_take
     from sracomp.io.recordings import load_recording
     from sracomp.kinematics.arm import ArmModel
@@ -159,6 +164,7 @@ def run_job(job: EvalJob) -> EvalOutcome:
     out.evaluation_from_s = float(res.meta["evaluation_from_s"])
     out.fraction_out_of_reach = rec.reach.fraction_out if rec.reach else float("nan")
     out.homing = plan.note(HOME_WINDOW)
+    out.clearance, out.clearance_part = moved_clearance(rec)
     err = np.linalg.norm(res.ee_p - res.home_ee_p, axis=1) * 1000.0
     step = max(1, len(res.t) // CURVE_POINTS)
     out.curve_t = res.t[::step].tolist()
@@ -258,6 +264,8 @@ def summary_rows(outcomes: Iterable[EvalOutcome]) -> list[dict[str, Any]]:
         inside = [1000.0 * o.rms_pos_in_reach for o in ok if np.isfinite(o.rms_pos_in_reach)]
         rot = [o.rms_rot_deg for o in ok]
         out = [o.fraction_out_of_reach for o in ok if np.isfinite(o.fraction_out_of_reach)]
+        clear = [o for o in ok if np.isfinite(o.clearance)]
+        nearest = min(clear, key=lambda o: o.clearance) if clear else None
         rows.append(
             {
                 "arm": arm,
@@ -269,6 +277,8 @@ def summary_rows(outcomes: Iterable[EvalOutcome]) -> list[dict[str, Any]]:
                 "rms_in_reach_mm": mean_interval_text(inside) if inside else "–",
                 "rms_deg": mean_interval_text(rot) if rot else "–",
                 "out_of_reach": float(np.mean(out)) if out else None,
+                "min_clearance_m": None if nearest is None else nearest.clearance,
+                "min_clearance_part": "" if nearest is None else nearest.clearance_part,
                 "rms_mm_mean": float(np.mean(pos)) if pos else None,
             }
         )
@@ -281,32 +291,38 @@ def markdown(outcomes: Sequence[EvalOutcome]) -> str:
     lines = [
         "RMS EE error from the reference (the EE's true pose at homing), mean ± 95 % interval "
         "across recordings; 'in reach': over the rows the arm could reach; takes out of reach "
-        f"more than {100 * MOSTLY_OUT:.0f} % of the time summarised apart",
+        f"more than {100 * MOSTLY_OUT:.0f} % of the time summarised apart; clearance: the "
+        "smallest of the links the joints move from a standard wearer (the head over its "
+        "sweep), and the body part",
         "",
-        "| arm | method | takes | recordings | RMS mm | RMS mm in reach | out of reach | RMS ° |",
-        "|---|---|---|---|---|---|---|---|",
+        "| arm | method | takes | recordings | RMS mm | RMS mm in reach | out of reach | RMS ° "
+        "| clearance mm |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in summary_rows(outcomes):
         failed = f" ({r['failed']} failed)" if r["failed"] else ""
         out = "–" if r["out_of_reach"] is None else f"{100 * r['out_of_reach']:.0f} %"
+        clear = ("–" if r["min_clearance_m"] is None
+                 else f"{1000 * r['min_clearance_m']:.0f} {r['min_clearance_part']}")  # fmt: skip
         lines.append(
             f"| {r['arm']} | {r['method']} | {r['reach']} | {r['recordings']}{failed} | "
-            f"{r['rms_mm']} | {r['rms_in_reach_mm']} | {out} | {r['rms_deg']} |"
+            f"{r['rms_mm']} | {r['rms_in_reach_mm']} | {out} | {r['rms_deg']} | {clear} |"
         )
     lines += [
         "",
         "| recording | arm | method | RMS mm | max mm | RMS ° | homed at s | out of reach | "
-        "RMS mm in reach |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "RMS mm in reach | clearance mm |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for o in outcomes:
         if o.failed is not None:
-            lines.append(f"| {o.recording} | {o.arm} | {o.method} | failed: {o.failed} |||||||")
+            lines.append(f"| {o.recording} | {o.arm} | {o.method} | failed: {o.failed} ||||||||")
             continue
         lines.append(
             f"| {o.recording} | {o.arm} | {o.method} | {1000 * o.rms_pos:.2f} | "
             f"{1000 * o.max_pos:.2f} | {o.rms_rot_deg:.2f} | {o.t_home:.2f} | "
-            f"{100 * o.fraction_out_of_reach:.0f} % | {1000 * o.rms_pos_in_reach:.2f} |"
+            f"{100 * o.fraction_out_of_reach:.0f} % | {1000 * o.rms_pos_in_reach:.2f} | "
+            f"{1000 * o.clearance:.0f} {o.clearance_part} |"
         )
     notes = sorted({(o.recording, o.homing) for o in outcomes if o.homing})
     if notes:

@@ -51,12 +51,14 @@ from sracomp.spatial import quat_to_matrix
 @dataclass
 class PhysicsOptions:
     """Settings of the MuJoCo engine: physics rate (Hz), servo (a name of
-    :data:`sracomp.sim.mujoco_sim.SERVOS` or a ``Servo`` of your own), video, live viewer."""
+    :data:`sracomp.sim.mujoco_sim.SERVOS` or a ``Servo`` of your own), video, live viewer,
+    contacts between the arm and the wearer."""
 
     rate: float = 1000.0
     servo: Any = "realistic"  # str | sracomp.sim.mujoco_sim.Servo
     video: Any = None  # sracomp.sim.mujoco_sim.VideoOptions
     view: bool = False
+    contacts: bool = True
 
 
 @dataclass
@@ -185,6 +187,7 @@ def run_experiment(
             view=opts.view,
             progress=progress,
             home_at=home_at,
+            contacts=opts.contacts,
         )
     elif engine == "kinematic":
         result = simulate(controller, trajectory, sensor, setup.q0, substeps=substeps,
@@ -374,15 +377,18 @@ def run_take(
     *,
     seed: int = 0,
     plan: HomingPlan | None = None,
+    engine: str = "kinematic",
+    physics: PhysicsOptions | None = None,
 ) -> RunRecord:
     """:func:`run_experiment` on a recorded take as ``evaluate`` runs it: its own samples
     (``recorded`` conditions unless given), homed at its first still window (``plan``: the
-    take's :func:`~sracomp.motion.stillness.homing_plan`, if already made)."""
+    take's :func:`~sracomp.motion.stillness.homing_plan`, if already made), on ``engine``."""
     from sracomp.io.recordings import recorded_conditions
 
     cond = recorded_conditions(trajectory) if conditions is None else conditions
     plan = homing_plan(trajectory, HOME_WINDOW) if plan is None else plan
-    return run_experiment(setup, method, trajectory, cond, seed=seed, home_at=plan.home_at)
+    return run_experiment(setup, method, trajectory, cond, seed=seed, home_at=plan.home_at,
+                          engine=engine, physics=physics)  # fmt: skip
 
 
 def run_preset(

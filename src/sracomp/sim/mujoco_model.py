@@ -12,8 +12,13 @@ The scene (Z up, metres):
 * a floor, two cameras (``side`` from the user's right, ``front``), lights;
 * the wearer: legs as static capsules standing at the home position, and the **torso** as a
   free body whose motion the simulator prescribes (:data:`TORSO_ARMATURE`), carrying the
-  pelvis, trunk, head, the other arm and the shoulder support (capsules and boxes, no
-  collisions);
+  standard body of :func:`sracomp.body.model.standard_body` (1.75 m: pelvis, lumbar, thorax,
+  neck, the head at rest — its pose is not measured —, both arms hanging, the shoulder
+  support);
+* contacts between the arm's links and the wearer only (:data:`WEARER_CONTYPE`): the links
+  the joints move, as the capsules of :mod:`sracomp.body.arm_shape` (4 cm; the first begun
+  one radius past a joint the mount places); the links the mount places collide with nothing
+  (their clearance is the mount's);
 * the arm's base body welded to the torso at the mount (a child of the torso body with no
   joint), then one body per controlled joint with the URDF's joint placements, axes, limits,
   masses, centres of mass and inertia tensors, joint damping and rotor armature;
@@ -29,6 +34,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sracomp.body.arm_shape import LINK_RADIUS, arm_links
+from sracomp.body.model import (
+    C1_HEIGHT,
+    HEAD_OFFSET,
+    RADII,
+    REFERENCE_HEIGHT,
+    T8_HEIGHT,
+    Capsule,
+    standard_body,
+)
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.spatial import FloatArray, matrix_to_quat
@@ -88,10 +103,17 @@ def _joint_axis(joint: object) -> tuple[str, np.ndarray]:
     return kind, np.asarray(joint.axis, dtype=float)  # type: ignore[attr-defined]
 
 
-def _link_capsule(offset: FloatArray, radius: float, rgba: str) -> str:
-    if float(np.linalg.norm(offset)) < 1e-6:
-        return f'<geom type="sphere" size="{radius * 1.2:.4g}" rgba="{rgba}"/>'
-    return f'<geom type="capsule" fromto="0 0 0 {_fmt(offset)}" size="{radius:.4g}" rgba="{rgba}"/>'
+def _link_capsule(name: str, offset: FloatArray, radius: float, rgba: str, *, collides: bool,
+                  trim: float = 0.0) -> str:  # fmt: skip
+    """Link geom ``name`` from its body's origin to ``offset`` (m), begun ``trim`` along it;
+    ``collides``: with the wearer (:data:`ARM_CONAFFINITY`)."""
+    bits = f'name="{name}" contype="0" conaffinity="{ARM_CONAFFINITY if collides else 0}"'
+    length = float(np.linalg.norm(offset))
+    if length < 1e-6:
+        return f'<geom type="sphere" size="{radius * 1.2:.4g}" rgba="{rgba}" {bits}/>'
+    start = min(trim / length, 1.0) * np.asarray(offset)
+    return (f'<geom type="capsule" fromto="{_fmt(start)} {_fmt(offset)}" size="{radius:.4g}" '
+            f'rgba="{rgba}" {bits}/>')  # fmt: skip
 
 
 def _arm_chain_xml(arm: ArmModel, dyn: JointDynamics) -> str:
@@ -101,6 +123,8 @@ def _arm_chain_xml(arm: ArmModel, dyn: JointDynamics) -> str:
     model = arm.model
     n = model.njoints
     limits = arm.limits
+    links = {k.start: k for k in arm_links(arm)}  # the link from joint k's origin (k ≥ 1)
+    first_moved = min((k.start for k in links.values() if not k.mount_placed), default=n)
     # Children of each joint, the EE frame, and the offsets to draw the links.
     children: dict[int, list[int]] = {i: [] for i in range(n)}
     for i in range(1, n):
@@ -132,8 +156,13 @@ def _arm_chain_xml(arm: ArmModel, dyn: JointDynamics) -> str:
                 f'{pad}  <site name="ee_marker" pos="{_fmt(ee_pos)}" '
                 f'quat="{_fmt(ee_quat)}" size="0.033" rgba="0.9 0.1 0.1 1"/>'
             )
-        for off in offsets or [np.zeros(3)]:
-            xml.append(f"{pad}  {_link_capsule(off, 0.03, '0.55 0.6 0.7 1')}")
+        link = links.get(i)
+        moved = i >= first_moved and not (link is not None and link.mount_placed)
+        trim = LINK_RADIUS if link is not None and link.from_mount else 0.0
+        for j, off in enumerate(offsets or [np.zeros(3)]):
+            name = f"link_{model.names[i]}" + (f"_{j}" if j else "")
+            xml.append(f"{pad}  " + _link_capsule(name, off, LINK_RADIUS, "0.55 0.6 0.7 1",
+                                                  collides=moved, trim=trim))  # fmt: skip
         for c in children[i]:
             xml.append(body(c, depth + 1))
         xml.append(f"{pad}</body>")
@@ -142,27 +171,49 @@ def _arm_chain_xml(arm: ArmModel, dyn: JointDynamics) -> str:
     return "\n".join(body(i, 5) for i in children[0])
 
 
-def _wearer_xml(home_p: FloatArray, home_q: FloatArray, mount: Mount, side: float) -> str:
-    """The wearer's legs and torso (a free body at the home pose, its pelvis, trunk, head,
-    other arm and the arm's support): the torso body is left open for the arm's bodies."""
+#: Contact bits: a wearer geom (contype) meets an arm link (conaffinity), nothing else
+#: meets either (MuJoCo: geoms touch when contype₁ & conaffinity₂ or contype₂ & conaffinity₁).
+WEARER_CONTYPE, ARM_CONAFFINITY = 2, 2
+
+
+def _capsule_geom(cap: Capsule, rgba: str) -> str:
+    """A wearer's capsule (Σ_H, m) as a geom that the arm's links touch."""
+    kind = (f'type="sphere" size="{cap.radius:.4g}" pos="{_fmt(cap.a)}"'
+            if np.allclose(cap.a, cap.b) else
+            f'type="capsule" size="{cap.radius:.4g}" fromto="{_fmt(cap.a)} {_fmt(cap.b)}"')
+    name = cap.name.replace(" ", "_")
+    return (f'      <geom name="wearer_{name}" {kind} rgba="{rgba}" '
+            f'contype="{WEARER_CONTYPE}" conaffinity="0"/>')  # fmt: skip
+
+
+def wearer_capsules(mount: Mount, height: float = REFERENCE_HEIGHT) -> list[Capsule]:
+    """The wearer MuJoCo simulates, in Σ_H: the standard body of ``height`` with its head at
+    rest (yaw and pitch 0: the head's pose is not measured) instead of the head's sweep."""
+    body = [c for c in standard_body(height, arm_side=mount.side, mount_p_hb=mount.p_hb)
+            if c.part != "head"]  # fmt: skip
+    c1 = np.array([0.0, 0.0, (C1_HEIGHT - T8_HEIGHT) * height])
+    head = c1 + height / REFERENCE_HEIGHT * np.asarray(HEAD_OFFSET)
+    radius = RADII["head"] * height / REFERENCE_HEIGHT
+    return [*body, Capsule("head", "head", head, head, radius)]
+
+
+def _wearer_xml(home_p: FloatArray, home_q: FloatArray, mount: Mount) -> str:
+    """The wearer's legs and torso (a free body at the home pose carrying
+    :func:`wearer_capsules`): the torso body is left open for the arm's bodies."""
     hip = np.asarray(home_p) + np.array([0.0, 0.0, -0.35])
     skin = "0.85 0.7 0.6 1"
     cloth = "0.25 0.35 0.55 1"
+    colour = {"head": skin, "neck": skin, "arms": skin, "support": "0.2 0.2 0.2 1"}
+    parts = "\n".join(_capsule_geom(c, colour.get(c.part, cloth)) for c in wearer_capsules(mount))
     return f"""    <geom name="left_leg" type="capsule" size="0.07"
-          fromto="{_fmt(hip + [0, 0.1, 0])} {_fmt([hip[0], hip[1] + 0.1, 0.07])}" rgba="{cloth}"/>
+          fromto="{_fmt(hip + [0, 0.1, 0])} {_fmt([hip[0], hip[1] + 0.1, 0.07])}" rgba="{cloth}"
+          contype="{WEARER_CONTYPE}" conaffinity="0"/>
     <geom name="right_leg" type="capsule" size="0.07"
-          fromto="{_fmt(hip + [0, -0.1, 0])} {_fmt([hip[0], hip[1] - 0.1, 0.07])}" rgba="{cloth}"/>
+          fromto="{_fmt(hip + [0, -0.1, 0])} {_fmt([hip[0], hip[1] - 0.1, 0.07])}" rgba="{cloth}"
+          contype="{WEARER_CONTYPE}" conaffinity="0"/>
     <body name="torso" pos="{_fmt(home_p)}" quat="{_fmt(home_q)}" gravcomp="1">
       <joint name="torso_free" type="free" armature="{TORSO_ARMATURE:g}" damping="0"/>
-      <geom name="pelvis" type="capsule" size="0.12" fromto="0 -0.1 -0.33 0 0.1 -0.33"
-            rgba="{cloth}"/>
-      <geom name="trunk" type="capsule" size="0.15" fromto="0 0 -0.3 0 0 0.15"
-            rgba="{cloth}"/>
-      <geom name="head" type="sphere" size="0.1" pos="0 0 0.42" rgba="{skin}"/>
-      <geom name="other_arm" type="capsule" size="0.045"
-            fromto="0 {-side * 0.2:.3f} 0.17 0.05 {-side * 0.22:.3f} -0.35" rgba="{skin}"/>
-      <geom name="support" type="box" size="0.08 0.06 0.02"
-            pos="{_fmt(mount.p_hb + [0, 0, -0.02])}" rgba="0.2 0.2 0.2 1"/>"""
+{parts}"""
 
 
 def build_mjcf(
@@ -173,19 +224,20 @@ def build_mjcf(
     *,
     timestep: float = 0.001,
     joint_dynamics: JointDynamics | None = None,
+    contacts: bool = True,
 ) -> str:
     """The MJCF XML of the wearer and the worn arm (see the module docstring).
 
     ``home_p`` (m) and ``home_q`` (w, x, y, z) place the torso; the legs are laid out for that
-    home pose.
+    home pose. ``contacts`` off: no geom touches another (MuJoCo's contact flag disabled).
     """
+    flag = "" if contacts else '\n    <flag contact="disable"/>\n  '
     model = arm.model
     # Σ_B in the torso frame (the mount), then the URDF root in Σ_B.
     r_root_b = arm.base_rotation_in_root()
     p_root_b = arm.base_position_in_root()
     r_b_root = r_root_b.T
     p_b_root = -r_b_root @ p_root_b
-    side = -1.0 if mount.p_hb[1] < 0 else 1.0  # the arm's side; the human arm hangs opposite
     chain = _arm_chain_xml(arm, joint_dynamics or JointDynamics())
     # Servo actuators: force = ctrl + b1 q + b2 q̇ (the gains b1 = −K_p, b2 = −K_d are set by
     # the simulator), clamped to the effort limit; MuJoCo's implicit integrator then treats the
@@ -198,9 +250,7 @@ def build_mjcf(
     )
     return f"""<mujoco model="sracomp wearer with {arm.name}">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{timestep:g}" gravity="0 0 -9.81" integrator="implicitfast">
-    <flag contact="disable"/>
-  </option>
+  <option timestep="{timestep:g}" gravity="0 0 -9.81" integrator="implicitfast">{flag}</option>
   <visual>
     <global offwidth="1280" offheight="960"/>
     <quality shadowsize="0"/>
@@ -220,10 +270,11 @@ def build_mjcf(
             xyaxes="1 0 0 0 0.05 1" fovy="45"/>
     <camera name="front" pos="{_fmt(np.asarray(home_p) + [1.8, 0.0, 0.15])}"
             xyaxes="0 1 0 -0.05 0 1" fovy="45"/>
-{_wearer_xml(home_p, home_q, mount, side)}
+{_wearer_xml(home_p, home_q, mount)}
       <body name="arm_base" pos="{_fmt(mount.p_hb)}" quat="{_fmt(matrix_to_quat(mount.r_hb))}">
         <body name="arm_root" pos="{_fmt(p_b_root)}" quat="{_fmt(matrix_to_quat(r_b_root))}">
-          <geom type="cylinder" size="0.045 0.03" pos="0 0 0.03" rgba="0.3 0.3 0.35 1"/>
+          <geom type="cylinder" size="0.045 0.03" pos="0 0 0.03" rgba="0.3 0.3 0.35 1"
+                contype="0" conaffinity="0"/>
 {chain}
         </body>
       </body>

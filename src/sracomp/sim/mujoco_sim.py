@@ -138,13 +138,13 @@ class MujocoWorld:
         timestep: float = 0.001,
         servo: Servo = SERVOS["realistic"],
         joint_dynamics: JointDynamics | None = None,
+        contacts: bool = True,
     ) -> None:
         mujoco = import_mujoco()
         self.mj = mujoco
         arm = controller.arm
-        self.xml = build_mjcf(
-            arm, controller.mount, home_p, home_q, timestep=timestep, joint_dynamics=joint_dynamics
-        )
+        self.xml = build_mjcf(arm, controller.mount, home_p, home_q, timestep=timestep,
+                              joint_dynamics=joint_dynamics, contacts=contacts)  # fmt: skip
         try:
             self.model = mujoco.MjModel.from_xml_string(self.xml)
         except ValueError as exc:
@@ -327,9 +327,12 @@ def simulate_mujoco(
     view: bool = False,
     progress: Callable[[float], None] | None = None,
     home_at: float | None = None,
+    contacts: bool = True,
 ) -> SimulationResult:
     """Run ``controller`` on ``trajectory`` in MuJoCo; the result is logged every
     ``log_every`` physics steps, in the kinematic simulator's format (plus actual joint speeds).
+    ``contacts``: the arm's links and the wearer touch (``meta["contacts"]`` counts the steps
+    and the peak force); off, they pass through each other.
 
     ``video`` renders the run offscreen; where no OpenGL backend works, the run completes
     without video and ``video.messages`` says why. ``view`` opens MuJoCo's interactive viewer
@@ -342,7 +345,8 @@ def simulate_mujoco(
     t_phys = (nominal[:, None] + (np.arange(sub) * dt)[None, :]).reshape(-1)
     path = _torso_path(trajectory, t_phys, dt)
     torso_p, torso_q = path[0], path[1]
-    world = MujocoWorld(controller, torso_p[0], torso_q[0], q0, timestep=dt, servo=servo)
+    world = MujocoWorld(controller, torso_p[0], torso_q[0], q0, timestep=dt, servo=servo,
+                        contacts=contacts)  # fmt: skip
     arm = controller.arm
     n = arm.n
     rows = np.arange(0, k_total * sub, log_every)
@@ -370,6 +374,7 @@ def simulate_mujoco(
             viewer.close()
     meta = dict(meta or {})
     meta.update(
+        contacts=plant.contacts.as_dict(dt) if contacts else None,
         engine="mujoco",
         physics_dt=dt,
         servo=vars(servo),
@@ -390,6 +395,38 @@ def simulate_mujoco(
         meta=meta,
         qvel_actual=log["qvel"],
     )
+
+
+@dataclass
+class ContactLog:
+    """The arm's contacts with the wearer over a run (the model lets only those touch,
+    :data:`~sracomp.sim.mujoco_model.WEARER_CONTYPE`): physics steps with any, the peak
+    normal force (N, one contact's), when the first came (s) and which geoms touched first."""
+
+    steps: int = 0
+    peak_force: float = 0.0
+    first_at: float | None = None
+    first_pair: str = ""
+    _force: FloatArray = field(default_factory=lambda: np.zeros(6), repr=False)
+
+    def add(self, world: MujocoWorld, t: float) -> None:
+        """Count the contacts of ``world``'s step ending at ``t`` (s)."""
+        model, data, mj = world.model, world.data, world.mj
+        self.steps += 1
+        for j in range(data.ncon):
+            mj.mj_contactForce(model, data, j, self._force)
+            self.peak_force = max(self.peak_force, abs(float(self._force[0])))
+        if self.first_at is None:
+            c = data.contact[0]
+            names = [mj.mj_id2name(model, mj.mjtObj.mjOBJ_GEOM, g) or f"geom {g}"
+                     for g in (c.geom1, c.geom2)]  # fmt: skip
+            self.first_at, self.first_pair = float(t), " ~ ".join(names)
+
+    def as_dict(self, dt: float) -> dict[str, object]:
+        """metrics.json's ``meta.contacts`` (physics step ``dt``, s)."""
+        return {"steps": self.steps, "seconds": self.steps * dt,
+                "peak_normal_force_n": self.peak_force, "first_at_s": self.first_at,
+                "first_pair": self.first_pair}  # fmt: skip
 
 
 class _MujocoPlant:
@@ -416,6 +453,7 @@ class _MujocoPlant:
         self.r, self.i = 0, 0
         self.ws = controller.arm.workspace()
         self.sync_every = max(1, round(1 / (60 * world.model.opt.timestep)))
+        self.contacts = ContactLog()
 
     def measured_q(self) -> FloatArray:
         return self.world.q
@@ -430,6 +468,8 @@ class _MujocoPlant:
             self.i += 1
             world.set_torso(*(x[i] for x in self.path))
             world.step(qdot)
+            if world.data.ncon:
+                self.contacts.add(world, t_phys[i])
             if self.r < len(rows) and rows[self.r] == i:
                 r, q = self.r, world.q
                 log["q"][r] = q

@@ -151,8 +151,9 @@ def status_values(
         "ee_error_rms_mm": (
             "" if info.get("ee_error_rms_mm") is None else f"{info['ee_error_rms_mm']:.3f}"
         ),
-        "clearance_mm": ("" if info.get("clearance_mm") is None
-                         else f"{info['clearance_mm']:.1f}"),  # fmt: skip
+        "clearance_mm": (
+            "" if info.get("clearance_mm") is None else f"{info['clearance_mm']:.1f}"
+        ),
         "clearance_pair": info.get("clearance_pair", ""),
         "torso_samples_dropped": source.dropped,
         "torso_samples_from_the_future": source.future,
