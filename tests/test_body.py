@@ -220,3 +220,28 @@ def test_the_compare_table_shows_each_runs_nearest_moved_link(setup):
     nearest = min((c for c in rec.clearance if not c.mount_placed), key=lambda c: c.distance)
     assert rows[0].clearance == nearest.distance and rows[0].clearance_part == nearest.part
     assert f"| {1000 * nearest.distance:.0f} {nearest.part} |" in rows_to_markdown(rows)
+
+
+def test_a_mount_that_puts_its_own_links_inside_the_clearance_is_said(setup):
+    """The links the mount places cannot be moved by any posture: their distance from the head
+    sweep and neck (the clearance table's own figure for them) is said when it is inside
+    --clearance, with the controller's keep_clear turned on by the option."""
+    from sracomp.app.options import RobotOptions
+    from sracomp.app.setup import build_setup
+    from sracomp.body.keep_clear import mount_clearance
+
+    arm, mount = setup.arm, setup.mount
+    placed, _, _ = mount_clearance(arm, mount, setup.q0)
+    body = [c for c in standard_body(arm_side=mount.side, mount_p_hb=mount.p_hb)
+            if c.part in ("head", "neck")]  # fmt: skip
+    links = arm_links(arm)
+    table = clearances(link_capsules(arm, mount, setup.q0, links), links, body)
+    assert placed == pytest.approx(min(c.distance for (_, kind), c in table.items() if kind))
+    said: list[str] = []
+    built = build_setup(RobotOptions(clearance="0.08"), say=said.append, warm=False)
+    assert built.controller.keep_clear
+    assert any("the mount itself puts link" in s and "inside --clearance 0.08" in s
+               for s in said), said  # fmt: skip
+    quiet: list[str] = []
+    assert not build_setup(RobotOptions(), say=quiet.append, warm=False).controller.keep_clear
+    assert not any("the mount itself" in s for s in quiet)

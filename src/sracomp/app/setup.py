@@ -13,6 +13,7 @@ import numpy as np
 
 from sracomp.app.options import RobotOptions, float_list
 from sracomp.body.arm_shape import ArmLink, arm_links
+from sracomp.body.keep_clear import mount_clearance
 from sracomp.compensation.controller import ControllerConfig
 from sracomp.errors import ConfigError, RobotModelError
 from sracomp.io.configfile import load_toml, table_keys
@@ -200,6 +201,12 @@ def build_setup(
     warning = setup.posture.warning() if setup.posture is not None else None
     if warning:
         say(warning)
+    if clearance > 0.0:
+        placed, link, part = mount_clearance(arm, mount, setup.q0)
+        if placed < clearance:
+            say(f"warning: the mount itself puts link {link} {1000 * placed:.0f} mm from the "
+                f"wearer's {part}, inside --clearance {clearance:g} m: no posture or command "
+                "moves it (docs/body.md); move the mount away from the head if you can")
     if warm:  # the first run after an install compiles the step's kernels: on two cores, said
         from sracomp.app.pool import default_workers
         from sracomp.app.warm import warm_kernels

@@ -96,3 +96,22 @@ class KeepClear:
     def smallest(self, q: FloatArray) -> float:
         """The smallest surface distance (m) of the moved links from the body at ``q``."""
         return float(np.min(self.distances(q)))
+
+
+def mount_clearance(arm: ArmModel, mount: Mount, q: FloatArray,
+                    height: float = REFERENCE_HEIGHT) -> tuple[float, str, str]:  # fmt: skip
+    """The smallest surface distance (m) of the links the mount places (:data:`~sracomp.body.
+    arm_shape.MOUNT_SWING`) from the standard body's head sweep and neck at joints ``q``, with
+    that link's and body capsule's names: no posture changes it, so a mount that puts them
+    nearer than the clearance asked is the mount's problem, said when the arm is built. The
+    trunk and the support are left out: the mount sits on them."""
+    body = [c for c in standard_body(height, arm_side=mount.side, mount_p_hb=mount.p_hb)
+            if c.part in ("head", "neck")]  # fmt: skip
+    links = [k for k in arm_links(arm) if k.mount_placed]
+    if not links:
+        return float("inf"), "", ""
+    keep = KeepClear(arm, mount, 0.0, body, links)
+    d = keep.distances(q).reshape(len(links), len(body))
+    i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+    return float(d[i, j]), links[i].name, body[j].name
+

@@ -109,17 +109,8 @@ def working_posture(
     the joints move keep that far from the standard body's head sweep, neck, trunk and shoulder
     support of a wearer ``wearer_height`` m tall (:class:`~sracomp.body.keep_clear.KeepClear`;
     issue 37)."""
-    target = default_target(mount) if target_h is None else np.asarray(target_h, dtype=float)
-    params: dict[str, float | int] = {"starts": starts, "seed": seed, "margin": margin,
-                                      "excursion": excursion}  # fmt: skip
-    keep = None
-    if clearance > 0.0:
-        from sracomp.body.keep_clear import KeepClear
-
-        keep = KeepClear.standard(arm, mount, clearance, wearer_height)
-        # "links" 2: the links begin one radius past a joint origin the mount places
-        params |= {"clearance": clearance, "wearer_height": wearer_height, "links": 2}
-    key = posture_key(arm, mount, target, {**params, "target_search": int(target_h is None)})
+    key, keep, search = _search_of(arm, mount, target_h, starts, seed, margin, excursion,
+                                   clearance, wearer_height)  # fmt: skip
     shipped = _shipped().get(key)
     if shipped is not None:
         return _report(shipped)
@@ -131,12 +122,29 @@ def working_posture(
     if progress is not None:
         progress(f"searching the working posture of {arm.name} (once; cached in {path.parent})")
     # no target given: the default one, searched further when it is unreachable or poor
-    report = find_posture(
-        arm, mount, target_h, starts=starts, seed=seed, margin=margin, excursion=excursion,
-        keep=keep,
-    )
+    report = find_posture(arm, mount, target_h, keep=keep, **search)
     _store(path, report.as_dict())
     return report
+
+
+def _search_of(arm: ArmModel, mount: Mount, target_h: FloatArray | None, starts: int, seed: int,
+               margin: float, excursion: float, clearance: float,
+               wearer_height: float) -> tuple[str, object, dict[str, float | int]]:  # fmt: skip
+    """The cache key of a posture search, its clearance constraint (None without one) and the
+    search's own parameters."""
+    target = default_target(mount) if target_h is None else np.asarray(target_h, dtype=float)
+    search: dict[str, float | int] = {"starts": starts, "seed": seed, "margin": margin,
+                                      "excursion": excursion}  # fmt: skip
+    params = dict(search)
+    keep = None
+    if clearance > 0.0:
+        from sracomp.body.keep_clear import KeepClear
+
+        keep = KeepClear.standard(arm, mount, clearance, wearer_height)
+        # "links" 2: the links begin one radius past a joint origin the mount places
+        params |= {"clearance": clearance, "wearer_height": wearer_height, "links": 2}
+    key = posture_key(arm, mount, target, {**params, "target_search": int(target_h is None)})
+    return key, keep, search
 
 
 def _store(path: Path, data: dict[str, object]) -> None:
@@ -151,9 +159,15 @@ def _store(path: Path, data: dict[str, object]) -> None:
         return
 
 
+#: The clearances whose postures ship too (m; docs/body.md's ``--clearance 0.08``), so that
+#: the documented commands start at once.
+SHIPPED_CLEARANCES = (0.0, 0.08)
+
+
 def ship_builtin_postures() -> dict[str, dict[str, object]]:
-    """Search the built-in arms' postures (both shoulders, default target) and write them to
-    :data:`SHIPPED` (a maintainer's step, after the search or a built-in URDF changes)."""
+    """Search the built-in arms' postures (both shoulders, default target, each of
+    :data:`SHIPPED_CLEARANCES`) and write them to :data:`SHIPPED` (a maintainer's step, after
+    the search or a built-in URDF changes)."""
     from sracomp.kinematics.arm import BUILTIN_ARMS
 
     table: dict[str, dict[str, object]] = {}
@@ -161,13 +175,11 @@ def ship_builtin_postures() -> dict[str, dict[str, object]]:
         arm = ArmModel.builtin(name)
         for side in ("right", "left"):
             mount = Mount.preset(side)
-            target = default_target(mount)
-            params = {"starts": 6, "seed": 0, "margin": 0.6, "excursion": 0.10}
-            report = find_posture(arm, mount, None, **params)  # type: ignore[arg-type]
-            key = posture_key(arm, mount, target, {**params, "target_search": 1})
-            table[key] = {
-                "arm": name, "mount": side, **report.as_dict()
-            }  # fmt: skip
+            for clearance in SHIPPED_CLEARANCES:
+                key, keep, search = _search_of(arm, mount, None, 6, 0, 0.6, 0.10, clearance,
+                                               1.75)  # fmt: skip
+                report = find_posture(arm, mount, None, keep=keep, **search)
+                table[key] = {"arm": name, "mount": side, **report.as_dict()}
     SHIPPED.write_text(json.dumps(table, indent=1) + "\n")
     return table
 
