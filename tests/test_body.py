@@ -12,6 +12,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
+from conftest import SHARED
 from sracomp.body.arm_shape import MOUNT_SWING, arm_links, arm_points
 from sracomp.body.clearance import clearances, link_capsules
 from sracomp.body.model import Capsule, head_sweep, in_world, standard_body
@@ -245,3 +246,96 @@ def test_a_mount_that_puts_its_own_links_inside_the_clearance_is_said(setup):
     quiet: list[str] = []
     assert not build_setup(RobotOptions(), say=quiet.append, warm=False).controller.keep_clear
     assert not any("the mount itself" in s for s in quiet)
+
+
+def _segments_at_rest(height: float = 1.75) -> np.ndarray:
+    """BODY_SEGMENTS' origins in Σ_H for the standard body (C7, C1, both shoulders, elbows,
+    wrists): what a suit measures of a wearer standing as the standard body does."""
+    from sracomp.body.model import (
+        C1_HEIGHT,
+        C7_HEIGHT,
+        FOREARM,
+        SHOULDER_HEIGHT,
+        SHOULDER_WIDTH,
+        T8_HEIGHT,
+        UPPER_ARM,
+    )  # fmt: skip
+
+    def z(f: float) -> float:
+        return (f - T8_HEIGHT) * height
+
+    out = [[0.0, 0.0, z(C7_HEIGHT)], [0.0, 0.0, z(C1_HEIGHT)]]
+    for sign in (-1.0, 1.0):  # right first (BODY_SEGMENTS' order)
+        shoulder = np.array([0.0, sign * SHOULDER_WIDTH * height / 2.0, z(SHOULDER_HEIGHT)])
+        elbow = shoulder - [0.0, 0.0, UPPER_ARM * height]
+        out += [shoulder, elbow, elbow - [0.0, 0.0, FOREARM * height]]
+    return np.array(out)
+
+
+def test_measured_parts_are_the_standard_bodys_when_the_wearer_stands_as_it_does():
+    """Segments placed as the standard body's joints, the torso yawed 40° and moved: the
+    measured head sphere, neck and arms in Σ_H are the standard body's own capsules (the head:
+    its sweep's centre sphere); a head pitched 30° turns the head's offset with it. A torso
+    rotation applied the wrong way round moves every part."""
+    from scipy.spatial.transform import Rotation
+
+    from sracomp.body.measured import MEASURED_PARTS, measured_capsules
+    from sracomp.spatial import matrix_to_quat
+
+    r = Rotation.from_euler("z", 40.0, degrees=True).as_matrix()
+    p = np.array([0.3, -0.2, 1.2])
+    local = _segments_at_rest()
+    caps = measured_capsules(p, matrix_to_quat(r), p + local @ r.T)
+    std = {c.name: c for c in standard_body()}
+    expect = {"measured head": std["head yaw +0 pitch +0"], "measured neck": std["neck"]}
+    for side in ("right", "left"):
+        for part in ("upper arm", "forearm", "hand"):
+            expect[f"measured {side} {part}"] = std[f"{side} {part}"]
+    for row, (name, _, _) in zip(caps, MEASURED_PARTS, strict=True):
+        want = expect[name]
+        assert np.allclose(row[:3], want.a, atol=1e-12), name
+        assert np.allclose(row[3:6], want.b, atol=1e-12), name
+        assert row[6] == pytest.approx(want.radius), name
+    pitched = Rotation.from_euler("y", 30.0, degrees=True).as_matrix()
+    head = measured_capsules(p, matrix_to_quat(r), p + local @ r.T, matrix_to_quat(r @ pitched))[0]
+    sweep = std["head yaw +0 pitch +30"]
+    assert np.allclose(head[:3], sweep.a, atol=1e-12)
+    wrong = measured_capsules(p, matrix_to_quat(r.T), p + local @ r.T)
+    assert not np.allclose(wrong[2, :6], caps[2, :6], atol=1e-3)
+
+
+def test_a_part_whose_segments_are_missing_stays_the_standard_bodys():
+    from sracomp.body.measured import measured_capsules
+    from sracomp.motion.trajectory import BODY_SEGMENTS
+
+    segments = _segments_at_rest()
+    segments[BODY_SEGMENTS.index("RightHand")] = np.nan  # no right wrist: forearm and hand
+    caps = measured_capsules(np.zeros(3), np.array([1.0, 0, 0, 0]), segments)
+    assert np.isnan(caps[3:5]).all() and np.isfinite(caps[[0, 1, 2, 5, 6, 7]]).all()
+
+
+@pytest.mark.skipif(not (SHARED / "fixtures" / "real").is_dir(),
+                    reason="../shared/fixtures/real is not beside the checkout")  # fmt: skip
+def test_the_real_takes_carry_the_wearers_segments_and_the_sensor_passes_them_on():
+    """The dancer's segment-positions CSV and the MVN v4 MVNX carry every segment of
+    BODY_SEGMENTS (the MVNX also the head's orientation); their samples pass them on with the
+    torso's position error (its drift moves the whole body), so the parts in Σ_H are the
+    true ones."""
+    from sracomp.body.measured import measured_capsules
+    from sracomp.io.recordings import load_recording
+    from sracomp.motion.sensor import SensorModel
+
+    real = SHARED / "fixtures" / "real"
+    dancer, _ = load_recording(str(real / "dancer_xsens_positions.csv"), "T8", {})
+    mvnx, _ = load_recording(str(real / "upper_body_mvn2019.mvnx"), "T8", {})
+    assert dancer.segments.shape == (len(dancer.t), 8, 3) and dancer.head_q is None
+    assert np.isfinite(mvnx.segments).all() and mvnx.head_q.shape == (len(mvnx.t), 4)
+    sensor = SensorModel(rate=60.0, latency=0.0, noise_pos=0.0, noise_rot=0.0, drift=0.01,
+                         seed=3)  # fmt: skip
+    samples = sensor.measure(mvnx, np.arange(0.0, 1.0, 1 / 60.0))
+    late = samples[-1]
+    truth = mvnx.sample(late.t)
+    assert not np.allclose(late.p, truth.p, atol=1e-6)  # the drift moved the torso
+    assert np.allclose(measured_capsules(late.p, late.q, late.segments, late.head_q),
+                       measured_capsules(truth.p, truth.q, truth.segments, truth.head_q),
+                       atol=1e-9)  # fmt: skip

@@ -256,3 +256,51 @@ def test_a_link_arriving_too_fast_to_stop_in_time_brakes_at_the_acceleration_lim
     assert np.all(acc <= 2.0 + 1e-6)
     assert any(s & s.CLEARANCE_HELD for s in statuses)
     assert _distances(setup, body, qs).min() > 0.0
+
+
+def measured_sample(t: float, head: np.ndarray) -> TorsoSample:
+    """A still torso at (0, 0, 1.3) m, identity, whose suit measures only the head, its C1 at
+    ``head`` (Σ_I, m)."""
+    from sracomp.motion.trajectory import BODY_SEGMENTS
+
+    segments = np.full((len(BODY_SEGMENTS), 3), np.nan)
+    segments[BODY_SEGMENTS.index("Head")] = head
+    return TorsoSample(t, np.array([0.0, 0.0, 1.3]), ID.copy(), segments=segments)
+
+
+def test_a_measured_head_moving_into_the_arm_is_kept_out_by_its_own_velocity(setup):
+    """The wearer's measured head (its sphere about C1 + the head's offset) driven at the EE
+    link at 0.3 m/s for 2 s, the solver asking the arm to stand still: the dampers take the
+    head's velocity into account (ḋ = nᵀ(J_p θ̇ − v_head)) and the link moves away, never
+    nearer than d_s − 1 cm; within the speed and acceleration limits. The arm with the head's
+    velocity ignored would let the head in (d_s − 0.1 × 0.3 / ξ = −5 cm at equilibrium)."""
+    from sracomp.body.model import HEAD_OFFSET
+
+    arm, mount = setup.arm, setup.mount
+    ee_h = mount.p_hb + mount.r_hb @ arm.fk(setup.q0)[0]
+    outward = np.array([0.0, -0.6, 0.8])  # the head comes from above and the left
+    outward /= np.linalg.norm(outward)
+    start = ee_h + (0.14 + 0.095 + 0.04) * outward  # surface distance 14 cm
+    torso = np.array([0.0, 0.0, 1.3])
+    config = ControllerConfig(solver="hqp", dt=DT, keep_clear=True)
+    links = [k for k in arm_links(arm) if not k.mount_placed]
+    c = CompensationController(arm, mount, config, body=KeepClear(arm, mount, 0.05, [], links))
+    c.solver = Constant(np.zeros(arm.n))
+    q = setup.q0.copy()
+    c.reset(measured_sample(0.0, torso + start - np.asarray(HEAD_OFFSET)), q)
+    gd, _, _ = _filled_guard(arm, mount, [])
+    worst, prev = np.inf, np.zeros(arm.n)
+    for k in range(1, int(2.0 / DT)):
+        centre = start - 0.3 * k * DT * outward
+        out = c.step(measured_sample(k * DT, torso + centre - np.asarray(HEAD_OFFSET)), q).copy()
+        assert not c.status.halted
+        assert np.all(np.abs(out) <= c.limits.velocity + 1e-12)
+        assert np.all(np.abs(out - prev) <= c.limits.acceleration * DT + 1e-9)
+        prev = out
+        q = q + out * DT
+        dist = np.empty((1, len(links), 1))
+        head = Capsule("head", "head", centre, centre, 0.095)
+        gd, _, _ = _filled_guard(arm, mount, [head])
+        pair_clearances(gd, q[None, :], dist, np.empty_like(dist))
+        worst = min(worst, float(dist.min()))
+    assert worst >= c.config.body_safety_distance - 0.01

@@ -11,10 +11,9 @@ as today (no body), the posture searched with ``--clearance`` but the controller
 the body, and ``--clearance`` as the option now does it — that posture *and* the controller's
 velocity dampers (``keep_clear``, ``compensation/keep_clear.py``). Each method runs on the
 presets under the conditions over the seeds, and on the real takes of ``../shared/fixtures/
-real`` that carry the torso (the dancer, the MVN v4 take). The arm and the standard body
-both ride on T8, so the clearance of the links the joints move from the head's sweep, the
-neck, the trunk and the shoulder support is a function of the joints alone: each run's own
-index (``RunRecord.clearance``; the smallest per body part over the seeds, mm). Prints a
+real`` that carry the torso (the dancer, the MVN v4 take), whose measured head, neck and arms
+replace the standard body's there (in the index and in the controller). Each run's own
+clearance index (``RunRecord.clearance``; the smallest per body part over the seeds, mm). Prints a
 Markdown table per arm and method: EE position RMS (mean ± 95 % interval over the seeds) and
 the clearances, and for the dampers the share of the evaluated time they shaped the command.
 """
@@ -64,7 +63,8 @@ def main() -> None:
         specs += [ArmSpec(str(urdf(name)), *EXAMPLE_ROBOT_DATA_ARMS[name][1:])
                   for name in EXAMPLE_ARMS]  # fmt: skip
     print(f"seeds 0–{args.seeds - 1}; clearance of the moved links (mm, the smallest over the "
-          "seeds; head: its sweep)")
+          "seeds; on the presets the standard body, the head over its sweep; on the real takes "
+          "the wearer's own head, neck and arms as measured)")
     for spec in specs:
         arm = (ArmModel.builtin(spec.robot) if spec.base_frame is None
                else ArmModel.load(spec.robot, spec.base_frame, spec.ee_frame))  # fmt: skip
@@ -75,7 +75,7 @@ def main() -> None:
 #: The example-robot-data arms of docs/beyond-paper.md's evaluate.
 EXAMPLE_ARMS = ("panda", "ur5", "xarm7")
 #: The body parts tabled.
-PARTS = ("head", "neck", "trunk", "support")
+PARTS = ("head", "neck", "trunk", "support", "arms")
 
 
 def set_ups(args, arm: ArmModel, mount: Mount) -> list[tuple[str, Setup]]:

@@ -3,7 +3,9 @@ per body part, with the controller's own kernels (:mod:`sracomp.compensation.kee
 
 The links the mount alone places (the base to ``joint_2`` on the Gen3 lite, with the end cap
 about ``joint_2``'s origin, :mod:`sracomp.body.arm_shape`) are the mount's clearance, the
-others the joints' — what the controller's dampers act on. Both are reported, apart.
+others the joints' — what the controller's dampers act on. Both are reported, apart. Where the
+input measured the wearer's segments, their parts (:mod:`sracomp.body.measured`) replace the
+standard body's guesses row by row.
 """
 
 from __future__ import annotations
@@ -13,9 +15,10 @@ import numpy as np
 from sracomp.body.arm_shape import LINK_RADIUS, ArmLink
 from sracomp.body.clearance import NEAR, PartClearance
 from sracomp.body.keep_clear import KeepClear
+from sracomp.body.measured import MEASURED_PARTS
 from sracomp.body.model import Capsule
 from sracomp.compensation import state
-from sracomp.compensation.keep_clear import pair_clearances, set_guard
+from sracomp.compensation.keep_clear import measured_slots, pair_clearances, root_points, set_guard
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.spatial import FloatArray
@@ -26,25 +29,39 @@ CHUNK = 1024
 
 def run_clearance(arm: ArmModel, mount: Mount, t: FloatArray, q: FloatArray,
                   body: list[Capsule], links: list[ArmLink], radius: float = LINK_RADIUS,
-                  near: float = NEAR) -> list[PartClearance]:  # fmt: skip
+                  near: float = NEAR, measured: FloatArray | None = None,
+                  ) -> list[PartClearance]:  # fmt: skip
     """Per body part and kind of link (the joints', the mount's: ``mount_placed``), the
     clearance over the rows ``q`` (joints, rad) at times ``t`` (s) of a run, the body given in
-    Σ_H (it rides on T8 with the arm: the clearance is a function of the joints alone),
-    nearest first. Time below ``near`` (m) counts each row's span to the next."""
+    Σ_H (it rides on T8 with the arm), nearest first; ``measured`` ((rows, 8, 7), Σ_H, NaN
+    where absent: :func:`~sracomp.body.measured.measured_capsules` per row): the parts the
+    input measured, in place of the standard body's. Time below ``near`` (m) counts each row's
+    span to the next."""
+    keep = KeepClear(arm, mount, 0.0, body, links, radius)
     gd = state.guard(arm.n)
-    set_guard(gd[0], arm, mount, KeepClear(arm, mount, 0.0, body, links, radius))
+    set_guard(gd[0], arm, mount, keep)
     view = state.kernel_view(gd)[0]
     q = np.ascontiguousarray(q, dtype=np.float64)
-    rows, n_links, n_body = len(q), len(links), len(body)
+    named = [*body, *(Capsule(n, part, np.zeros(3), np.zeros(3), 0.0)
+                      for n, part, _ in MEASURED_PARTS)]  # fmt: skip
+    rows, n_links, n_body = len(q), len(links), len(named)
     joints = np.full((rows, n_body), np.inf)
     placed = np.full((rows, n_body), np.inf)
     which = np.zeros((2, rows, n_body), dtype=np.int64)
     mount_placed = np.array([k.mount_placed for k in links], dtype=bool)
+    still = np.zeros((len(MEASURED_PARTS), 6))
     for lo in range(0, rows, CHUNK):
         chunk = q[lo:lo + CHUNK]
         dist = np.empty((len(chunk), n_links, n_body))
         lever = np.empty_like(dist)
-        pair_clearances(view, chunk, dist, lever)
+        if measured is None:
+            pair_clearances(view, chunk, dist, lever)
+        else:
+            for i in range(len(chunk)):  # the measured parts move: one row at a time
+                caps = measured[lo + i]
+                ends = root_points(arm, mount, caps[:, :6].reshape(-1, 3)).reshape(-1, 6)
+                measured_slots(gd[0], keep, np.hstack((ends, caps[:, 6:])), still)
+                pair_clearances(view, chunk[i:i + 1], dist[i:i + 1], lever[i:i + 1])
         for kind, table in ((0, joints), (1, placed)):
             d = np.where((mount_placed if kind else ~mount_placed)[None, :, None], dist, np.inf)
             which[kind, lo:lo + len(chunk)] = np.argmin(d, axis=1)
@@ -52,10 +69,10 @@ def run_clearance(arm: ArmModel, mount: Mount, t: FloatArray, q: FloatArray,
     dt = np.diff(t, append=t[-1]) if len(t) else t
     out: list[PartClearance] = []
     for kind, table in ((0, joints), (1, placed)):
-        for part in dict.fromkeys(c.part for c in body):
+        for part in dict.fromkeys(c.part for c in named):
             if kind == 1 and part == "support":  # the mount's links sit on the support
                 continue
-            cols = [j for j, c in enumerate(body) if c.part == part]
+            cols = [j for j, c in enumerate(named) if c.part == part]
             per_row = table[:, cols].min(axis=1)
             if not rows or not np.isfinite(per_row).any():
                 continue

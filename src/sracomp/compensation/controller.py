@@ -21,12 +21,13 @@ from __future__ import annotations
 import numpy as np
 
 from sracomp.body.keep_clear import KeepClear
+from sracomp.body.measured import MEASURED_PARTS, measured_capsules
 from sracomp.compensation import state
 from sracomp.compensation import step as kernels
 from sracomp.compensation.codes import REFUSED_INPUT, SOLVERS, StepStatus
 from sracomp.compensation.estimation import estimator_reset
 from sracomp.compensation.frames import HomeFrame, set_geometry, set_home
-from sracomp.compensation.keep_clear import set_guard
+from sracomp.compensation.keep_clear import measured_slots, root_points, set_guard
 from sracomp.compensation.limits import joint_margin, stop_periods, watchdog_stop_start
 from sracomp.compensation.options import INPUT_TIMEOUT, ControllerConfig, Gain
 from sracomp.compensation.solvers import rjm_rows
@@ -123,6 +124,7 @@ class CompensationController:
         if self.config.keep_clear:
             self.body = body or KeepClear.standard(arm, mount, self.config.body_safety_distance)
             set_guard(self._guard[0], arm, mount, self.body)
+        self._body_prev: tuple[float, FloatArray] | None = None  # last measured parts (root)
         # the kernels take plain ndarray views of the records (see state.kernel_view)
         self._kernel_args = tuple(
             state.kernel_view(a)
@@ -182,8 +184,25 @@ class CompensationController:
         gd = self._guard[0]
         if self.body is None or not np.isfinite(gd.d_min):
             return None
-        return (float(gd.d_min), self.body.links[int(gd.link_min)].name,
-                self.body.body[int(gd.body_min)].name)  # fmt: skip
+        k = int(gd.body_min)
+        name = (self.body.body[k].name if k < len(self.body.body)
+                else MEASURED_PARTS[k - len(self.body.body)][0])  # fmt: skip
+        return float(gd.d_min), self.body.links[int(gd.link_min)].name, name
+
+    def _measure_body(self, sample: TorsoSample) -> None:
+        """keep_clear with a sample that measures the wearer's segments: their parts
+        (:func:`~sracomp.body.measured.measured_capsules`, from the sample's own torso pose)
+        into the guard in the URDF root frame, with their ends' velocities since the last such
+        sample (zero for the first), in place of the standard body's guesses."""
+        caps = measured_capsules(sample.p, sample.q, sample.segments, sample.head_q)
+        ends = root_points(self.arm, self.mount, caps[:, :6].reshape(-1, 3)).reshape(-1, 6)
+        now = np.hstack((ends, caps[:, 6:]))
+        velocity = np.zeros((len(caps), 6))
+        prev = self._body_prev
+        if prev is not None and sample.t > prev[0]:
+            velocity = np.nan_to_num((ends - prev[1][:, :6]) / (sample.t - prev[0]))
+        self._body_prev = (float(sample.t), now)
+        measured_slots(self._guard[0], self.body, now, velocity)
 
     @property
     def raw_command(self) -> FloatArray:
@@ -272,6 +291,7 @@ class CompensationController:
         self.home = home
         estimator_reset(pr.estimator, pr, self._estimator[0], *self._sample_parts(sample))
         self._task[0].q_ref[:] = q
+        self._body_prev = None
         if self.solver is not None:
             self.solver.reset()
         self.status = StepStatus.OK
@@ -408,6 +428,8 @@ class CompensationController:
         """
         if self._home is None:
             return self._halt(StepStatus.NOT_HOMED)
+        if self.body is not None and sample.segments is not None:
+            self._measure_body(sample)
         args = self.kernel_args(sample, q, arrival)
         if args is None:
             return self._halt(StepStatus.INVALID_INPUT)

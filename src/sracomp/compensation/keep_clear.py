@@ -26,8 +26,9 @@ their solve again with the dampers on top, when the solver's command met its tas
 paper's methods and Pink it is the same constraint as a safety filter after their own solve
 (in the joints' own metric instead, RJM drifted along the dampers on ``lr``: 313 mm). Where no
 command within the bounds meets them (a body part closing faster than the arm can retreat),
-the pairs are asked only to come no nearer, and where not even that is within the bounds the
-arm brakes. The joint limits stay hard: every command is within the step's bounds.
+each pair is asked for the most its row alone can get within the bounds — the arm yields as
+fast as its limits allow — and where even that fails the arm brakes. The joint limits stay
+hard: every command is within the step's bounds.
 
 The joints' frames come from the arm's constant joint placements (:meth:`~sracomp.kinematics.
 arm.ArmModel.chain_geometry`), forward kinematics written here because the hot path needs
@@ -42,6 +43,7 @@ import math
 import numpy as np
 
 from sracomp.body.keep_clear import KeepClear
+from sracomp.body.measured import MEASURED_PARTS, REPLACES
 from sracomp.compensation.codes import STATUS_BITS
 from sracomp.compensation.qp import QP_OPTIMAL, TOL, dual_qp
 from sracomp.errors import ConfigError
@@ -62,6 +64,9 @@ BODY_NEAR = STATUS_BITS["BODY_NEAR"]
 #: from joint_1's axis): it is no constraint — no command could meet it — and it is reported
 #: with the mount's links (``d_min`` counts every pair).
 MIN_LEVER = 0.02
+#: Where the dampers cannot be met within the step's bounds, each pair is asked for this
+#: much less than the most its row alone could get (the rows together must stay feasible).
+YIELD_SLACK = 0.1
 #: BODY_NEAR is said this far (m) inside d_s: from inside, the damper takes the link out to
 #: d_s exponentially (ḋ ∝ d_s − d), and would never quite get there.
 NEAR_SLACK = 1e-3
@@ -75,26 +80,53 @@ def set_guard(gd: np.ndarray, arm: ArmModel, mount: Mount, body: KeepClear) -> N
     Raises:
         ConfigError: more body capsules or links than the record holds.
     """
-    if len(body.body) > MAX_BODY or len(body.links) > MAX_LINKS:
+    slots = len(body.body) + len(MEASURED_PARTS)
+    if slots > MAX_BODY or len(body.links) > MAX_LINKS:
         raise ConfigError(
-            f"keep_clear holds at most {MAX_BODY} body capsules and {MAX_LINKS} links, got "
-            f"{len(body.body)} and {len(body.links)}"
+            f"keep_clear holds at most {MAX_BODY - len(MEASURED_PARTS)} body capsules and "
+            f"{MAX_LINKS} links, got {len(body.body)} and {len(body.links)}"
         )
     chain = arm.chain_geometry()
     gd.c_rot[:], gd.c_p[:] = chain.rot, chain.trans
     gd.c_axis[:], gd.c_pris[:] = chain.axis, chain.prismatic
-    r_root, p_root = arm.base_rotation_in_root(), arm.base_position_in_root()
-    gd.origin[:] = p_root
-
-    def to_root(p_h: np.ndarray) -> np.ndarray:  # Σ_H → Σ_B → the URDF root
-        return p_root + r_root @ (mount.r_hb.T @ (np.asarray(p_h) - mount.p_hb))
-
+    gd.origin[:] = arm.base_position_in_root()
     for i, cap in enumerate(body.body):
-        gd.b_a[i], gd.b_b[i], gd.b_r[i] = to_root(cap.a), to_root(cap.b), cap.radius
+        gd.b_a[i], gd.b_b[i] = root_points(arm, mount, cap.a), root_points(arm, mount, cap.b)
+        gd.b_r[i] = cap.radius
+    gd.b_on[:slots] = 0
+    gd.b_on[: len(body.body)] = 1
+    gd.b_va[:], gd.b_vb[:] = 0.0, 0.0
     for i, link in enumerate(body.links):
         gd.l_start[i], gd.l_end[i] = link.start, link.end
         gd.l_trim[i] = body.radius if link.from_mount else 0.0
-    gd.n_body, gd.n_links, gd.l_r = len(body.body), len(body.links), body.radius
+    gd.n_body, gd.n_links, gd.l_r = slots, len(body.links), body.radius
+    gd.n_static = len(body.body)
+
+
+def root_points(arm: ArmModel, mount: Mount, p_h: np.ndarray) -> np.ndarray:
+    """Points ``p_h`` (…, 3; m) in Σ_H in the URDF root frame: Σ_B at ``mount.p_hb`` turned by
+    ``mount.r_hb``, then the root's placement of Σ_B."""
+    r_root, p_root = arm.base_rotation_in_root(), arm.base_position_in_root()
+    return p_root + (np.asarray(p_h) - mount.p_hb) @ mount.r_hb @ r_root.T
+
+
+def measured_slots(gd: np.ndarray, body: KeepClear, caps_root: np.ndarray,
+                   velocity: np.ndarray) -> None:  # fmt: skip
+    """Put the measured parts into the guard (``caps_root``: (8, 7) rows ``[a, b, radius]`` in
+    the URDF root frame, NaN where not measured; ``velocity``: (8, 6) their ends' velocities,
+    m/s): each measured part on, and the standard body's guess of the same part
+    (:data:`~sracomp.body.measured.REPLACES`: the head's sweep, the neck) off."""
+    first = int(gd.n_static)
+    have = np.all(np.isfinite(caps_root), axis=1)
+    for i, ok in enumerate(have):
+        gd.b_on[first + i] = int(ok)
+        if ok:
+            gd.b_a[first + i], gd.b_b[first + i] = caps_root[i, :3], caps_root[i, 3:6]
+            gd.b_r[first + i] = caps_root[i, 6]
+            gd.b_va[first + i], gd.b_vb[first + i] = velocity[i, :3], velocity[i, 3:]
+    measured = {MEASURED_PARTS[i][1] for i in np.flatnonzero(have)}
+    for j, cap in enumerate(body.body):
+        gd.b_on[j] = 0 if REPLACES.get(cap.part) in measured else 1
 
 
 @njit
@@ -188,6 +220,8 @@ def _closest_pairs(pr, gd):
         a = _link_start(gd, lk)
         b = gd.pts[gd.l_end[lk]]
         for k in range(gd.n_body):
+            if gd.b_on[k] == 0:
+                continue
             dist = capsule_distance(a, b, gd.l_r, gd.b_a[k], gd.b_b[k], gd.b_r[k], gd.wa,
                                     gd.wb)  # fmt: skip
             if dist < gd.d_min:
@@ -252,21 +286,40 @@ def _damper_row(pr, gd, pair, r, n):
     """The damper of pair ``pair`` (of :func:`_closest_pairs`) as row ``r``: ``gd.qc[r] θ̇ ≥
     gd.qb[r]`` (see the module docstring). False if its normal is undefined (the two
     segments cross) or the joints hardly move its witness point (:data:`MIN_LEVER`)."""
-    dist = _pair_gradient(gd, gd.row_link[pair], gd.row_body[pair], r, n)
-    gd.qb[r] = -pr.xi * (dist - pr.d_s) / (pr.d_i - pr.d_s)
+    k = gd.row_body[pair]
+    dist = _pair_gradient(gd, gd.row_link[pair], k, r, n)
+    # a moving body part (measured): ḋ = nᵀ (J_p θ̇ − v_w), v_w its witness point's velocity
+    a, b = gd.b_a[k], gd.b_b[k]
+    ab2 = (b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2 + (b[2] - a[2]) ** 2
+    t = 0.0
+    if ab2 > 1e-18:
+        t = ((gd.wb[0] - a[0]) * (b[0] - a[0]) + (gd.wb[1] - a[1]) * (b[1] - a[1])
+             + (gd.wb[2] - a[2]) * (b[2] - a[2])) / ab2  # fmt: skip
+        t = min(max(t, 0.0), 1.0)
+    toward = 0.0
+    for i in range(3):
+        toward += gd.nv[i] * ((1.0 - t) * gd.b_va[k, i] + t * gd.b_vb[k, i])
+    gd.qb[r] = -pr.xi * (dist - pr.d_s) / (pr.d_i - pr.d_s) + toward
     return _lever(gd, r, n) >= MIN_LEVER
 
 
 @njit
 def pair_clearances(gd, qs, dist, lever):
-    """For every row of joints ``qs`` (rad) and every link × body capsule of ``gd``: the
-    surface distance into ``dist[row, link, capsule]`` (m) and how fast the joints move it,
-    ‖∂d/∂θ‖, into ``lever`` (m/rad; below :data:`MIN_LEVER`: placed by the mount)."""
+    """For every row of joints ``qs`` (rad) and every link × body capsule of ``gd`` (the first
+    ``dist.shape[2]`` capsules: the given ones, then the measured slots): the surface distance
+    into ``dist[row, link, capsule]`` (m; inf for a capsule that is off) and how fast the
+    joints move it, ‖∂d/∂θ‖, into ``lever`` (m/rad; below :data:`MIN_LEVER`: placed by the
+    mount)."""
     n = qs.shape[1]
+    capsules = min(gd.n_body, dist.shape[2])
     for row in range(qs.shape[0]):
         chain_points(gd, qs[row])
         for lk in range(gd.n_links):
-            for k in range(gd.n_body):
+            for k in range(capsules):
+                if gd.b_on[k] == 0:
+                    dist[row, lk, k] = math.inf
+                    lever[row, lk, k] = 0.0
+                    continue
                 dist[row, lk, k] = _pair_gradient(gd, lk, k, 0, n)
                 lever[row, lk, k] = _lever(gd, 0, n)
 
@@ -291,9 +344,9 @@ def keep_clear(pr, gd, task, lim, prev, dt, cmd):
     ``lim`` the limits' rows (lower, upper, speed, acceleration), ``dt`` the period (s).
     Returns CLEARANCE_HELD when it changed the command, BODY_NEAR when a pair it constrains is
     closer than d_s (m, less :data:`NEAR_SLACK`). Where no command within the bounds makes the
-    nearest pairs retreat as the dampers ask, they are asked only to come no nearer; where not
-    even that is within the bounds, the command brakes (as
-    :func:`~sracomp.compensation.limits.brake`)."""
+    pairs retreat as the dampers ask, each is asked for as much as the bounds allow it alone
+    (less :data:`YIELD_SLACK`): the arm yields within its limits; where even that fails, the
+    command brakes (as :func:`~sracomp.compensation.limits.brake`)."""
     n = cmd.shape[0]
     if pr.keep_clear == 0 or gd.n_links == 0 or gd.n_body == 0:
         return 0
@@ -331,9 +384,13 @@ def keep_clear(pr, gd, task, lim, prev, dt, cmd):
             acc -= gd.qh[i, k] * cmd[k]
         gd.qg[i] = acc
     solved = dual_qp(gd.qh, gd.qg, gd.qc, gd.qb, m, gd.qx, gd) == QP_OPTIMAL
-    if not solved:  # no retreat that fast within the bounds: at least come no nearer
+    if not solved:  # not that fast within the bounds: each pair as fast as they allow
         for r in range(nr):
-            gd.qb[r] = min(gd.qb[r], 0.0)
+            best = 0.0  # the most ḋ the step's box allows this row alone
+            for k in range(n):
+                c = gd.qc[r, k]
+                best += max(c * task.lower[k], c * task.upper[k])
+            gd.qb[r] = min(gd.qb[r], best - YIELD_SLACK * abs(best) - 1e-9)
         solved = dual_qp(gd.qh, gd.qg, gd.qc, gd.qb, m, gd.qx, gd) == QP_OPTIMAL
     for k in range(n):
         if solved:

@@ -17,6 +17,7 @@ import numpy as np
 
 from sracomp.app.setup import Setup
 from sracomp.body.clearance import PartClearance
+from sracomp.body.measured import measured_capsules
 from sracomp.body.model import standard_body
 from sracomp.compensation.clearance import run_clearance
 from sracomp.compensation.controller import CompensationController, ControllerConfig
@@ -276,7 +277,8 @@ def _evaluate(setup: Setup, method: str, trajectory: TorsoTrajectory, conditions
                                  result.status, t_eval)  # fmt: skip
     return RunRecord(method=method, motion=trajectory.name, conditions=conditions.name,
                      main_axis=main_axis, result=result, paper=paper, run=run, engine=engine,
-                     reach=reach, clearance=_clearance(setup, result), damper=damper)  # fmt: skip
+                     reach=reach, clearance=_clearance(setup, result, trajectory),
+                     damper=damper)  # fmt: skip
 
 
 #: The clearance is read off the logged joints at most this often (Hz): 60 Hz rows of a run
@@ -284,14 +286,25 @@ def _evaluate(setup: Setup, method: str, trajectory: TorsoTrajectory, conditions
 CLEARANCE_RATE = 60.0
 
 
-def _clearance(setup: Setup, result: SimulationResult) -> list[PartClearance]:
+def _clearance(setup: Setup, result: SimulationResult,
+               trajectory: TorsoTrajectory) -> list[PartClearance]:  # fmt: skip
     """The run's clearance from the standard body (1.75 m, the head over its sweep; the
-    links as 4 cm capsules): :func:`sracomp.compensation.clearance.run_clearance` on the
-    log's rows at :data:`CLEARANCE_RATE` at most."""
+    links as 4 cm capsules) or, where the take measured them, the wearer's own head, neck and
+    arms (:mod:`sracomp.body.measured`, at the true torso pose of each row):
+    :func:`sracomp.compensation.clearance.run_clearance` on the log's rows at
+    :data:`CLEARANCE_RATE` at most."""
     stride = 1 if len(result.t) < 2 else max(1, round(1.0 / (CLEARANCE_RATE * result.dt_log)))
     body = standard_body(arm_side=setup.mount.side, mount_p_hb=setup.mount.p_hb)
-    return run_clearance(setup.arm, setup.mount, result.t[::stride], result.q[::stride], body,
-                         setup.arm_links)  # fmt: skip
+    t = result.t[::stride]
+    measured = None
+    segments, head_q = trajectory.body_at(trajectory.t[0] + t)
+    if segments is not None:
+        p_h, q_h = result.torso_p[::stride], result.torso_q[::stride]
+        measured = np.array([measured_capsules(p_h[i], q_h[i], segments[i],
+                                               None if head_q is None else head_q[i])
+                             for i in range(len(t))])  # fmt: skip
+    return run_clearance(setup.arm, setup.mount, t, result.q[::stride], body, setup.arm_links,
+                         measured=measured)  # fmt: skip
 
 
 def _reach(setup: Setup, result: SimulationResult) -> ReachReport:

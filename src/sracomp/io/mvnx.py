@@ -54,7 +54,7 @@ from typing import IO
 import numpy as np
 
 from sracomp.errors import SracompError
-from sracomp.motion.trajectory import TorsoTrajectory, check_samples
+from sracomp.motion.trajectory import BODY_SEGMENTS, TorsoTrajectory, check_samples
 from sracomp.spatial import FloatArray
 
 NAMESPACE = "http://www.xsens.com/mvn/mvnx"
@@ -425,17 +425,26 @@ def read_torso(path: str | Path, segment: str = "T8") -> MvnxTorso:
     reader = MvnxReader(path)
     # Flat arrays of doubles: rows of the selected segment only, so nothing else of a frame is
     # kept alive (a numpy row view would keep the whole frame's arrays).
-    chunks = {name: array("d") for name in ("p", "q", "v", "w")}
+    chunks = {name: array("d") for name in ("p", "q", "v", "w", "body", "head_q")}
     indices = array("q")
     col = -1
+    body_cols: list[int] = []  # the wearer's other segments (BODY_SEGMENTS), where present
+    head = -1
     has_v = has_w = True
     for frame in reader.frames():
         if col < 0:
             assert reader.header is not None
             col = reader.header.segment_index(segment)
+            labels = [lab for _, lab in reader.header.segments]
+            body_cols = [labels.index(n) if n in labels else -1 for n in BODY_SEGMENTS]
+            head = labels.index("Head") if "Head" in labels else -1
         indices.append(frame.index)
         chunks["p"].extend(frame.position[col])
         chunks["q"].extend(frame.orientation[col])
+        for c in body_cols:
+            chunks["body"].extend(frame.position[c] if c >= 0 else _NAN3)
+        if head >= 0:
+            chunks["head_q"].extend(frame.orientation[head])
         has_v = has_v and frame.velocity is not None
         has_w = has_w and frame.angular_velocity is not None
         if has_v:
@@ -476,7 +485,13 @@ def read_torso(path: str | Path, segment: str = "T8") -> MvnxTorso:
         source=f"{path} (segment {segment}, {header.frame_rate:g} Hz, MVNX v{header.version})",
         recorded=True,
     )
+    if any(c >= 0 for c in body_cols):
+        segments = rows("body", 3).reshape(len(t), len(BODY_SEGMENTS), 3)
+        traj.with_body(segments, rows("head_q", 4) if head >= 0 else None)
     return MvnxTorso(traj, header, reader.stats, segment)
+
+
+_NAN3 = (math.nan, math.nan, math.nan)
 
 
 # ---------------------------------------------------------------------------------- writing

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from sracomp.errors import TrajectoryError
-from sracomp.motion.trajectory import TorsoTrajectory, check_samples
+from sracomp.motion.trajectory import BODY_SEGMENTS, TorsoTrajectory, check_samples
 
 _ALIASES = {
     "px": "torso_px",
@@ -86,8 +86,11 @@ def read_torso_csv(path: str | Path, segment: str = "T8") -> TorsoTrajectory:
             )
             if positions is not None:
                 index, in_ms = positions
-                data, _ = _numbers(p, reader, index, ("t", "px", "py", "pz"), (), unterminated)
-                return _positions_trajectory(p, data, in_ms, segment)
+                body = _body_columns(header)  # the wearer's other segments, where present
+                index.update(body)
+                cols = ("t", "px", "py", "pz", *body)
+                data, _ = _numbers(p, reader, index, cols, (), unterminated)
+                return _positions_trajectory(p, data, in_ms, segment, list(body))
             index = _columns(p, header)
             velocity = ("vx", "vy", "vz") if all(k in index for k in ("vx", "vy", "vz")) else ()
             data, has_v = _numbers(p, reader, index, _REQUIRED, velocity, unterminated)
@@ -132,10 +135,22 @@ def _columns(p: Path, header: list[str]) -> dict[str, int]:
     return index
 
 
+def _body_columns(header: list[str]) -> dict[str, int]:
+    """The columns of the wearer's segments (:data:`~sracomp.motion.trajectory.BODY_SEGMENTS`)
+    a segment-positions table has, all three axes of each: ``{"Head_x": index, …}``."""
+    found: dict[str, int] = {}
+    for name in BODY_SEGMENTS:
+        cols = [f"{name}_{a}" for a in "xyz"]
+        if all(c in header for c in cols):
+            found.update({c: header.index(c) for c in cols})
+    return found
+
+
 def _positions_trajectory(
-    p: Path, data: np.ndarray, in_ms: bool, segment: str
+    p: Path, data: np.ndarray, in_ms: bool, segment: str, body: list[str] | None = None
 ) -> TorsoTrajectory:
-    """A segment-positions table's ``segment`` as a torso trajectory (orientation: identity)."""
+    """A segment-positions table's ``segment`` as a torso trajectory (orientation: identity),
+    carrying the wearer's segments of the columns ``body`` (after the first four of ``data``)."""
     t = data[:, 0] - data[0, 0]
     if in_ms:
         t = t / 1000.0
@@ -144,11 +159,18 @@ def _positions_trajectory(
     if problem is not None:
         row, why = problem
         raise TrajectoryError(f"{p}: line {row + 2}: {why}")
-    return TorsoTrajectory(
+    traj = TorsoTrajectory(
         t, data[:, 1:4], q, name=p.stem,
         source=f"{p} (segment {segment} positions; no orientation: held at the identity)",
         recorded=True,
     )  # fmt: skip
+    if body:
+        segments = np.full((len(t), len(BODY_SEGMENTS), 3), np.nan)
+        for c, name in enumerate(body, 4):
+            seg, axis = name.rsplit("_", 1)
+            segments[:, BODY_SEGMENTS.index(seg), "xyz".index(axis)] = data[:, c]
+        traj.with_body(segments)
+    return traj
 
 
 def _value(p: Path, row: list[str], column: int, name: str, line: int) -> float:

@@ -179,14 +179,26 @@ class SensorModel:
             v = v + extra.normal(0.0, self.noise_vel, size=(n, 3)) if self.noise_vel else v
             w = w + extra.normal(0.0, self.noise_angvel, size=(n, 3)) if self.noise_angvel else w
         p = p + self._position_error(arrivals, extra)
+        # the wearer's other segments, where the trajectory carries them: the suit measures
+        # them with the torso, so they share its position error (its drift moves them all)
+        seg, head_q = traj.body_at(t_meas)
+        if seg is not None:
+            p_true = traj.interpolate(t_meas)[0]
+            seg = seg + (p - p_true)[:, None, :]
+
+        def body(k: int) -> tuple[FloatArray | None, FloatArray | None]:
+            return (None if seg is None else seg[k], None if head_q is None else head_q[k])
+
         if self.true_velocity:
-            return [TorsoSample(float(t_meas[k]), p[k], q[k], v[k], w[k]) for k in range(n)]
+            return [TorsoSample(float(t_meas[k]), p[k], q[k], v[k], w[k], *body(k))
+                    for k in range(n)]  # fmt: skip
         # the suit's channel carries what was measured: a recording's own velocities only
         keep_v = self.velocity and traj.has_v
         keep_w = self.velocity and traj.has_w
         return [
             TorsoSample(
-                float(t_meas[k]), p[k], q[k], v[k] if keep_v else None, w[k] if keep_w else None
+                float(t_meas[k]), p[k], q[k], v[k] if keep_v else None, w[k] if keep_w else None,
+                *body(k),
             )
             for k in range(n)
         ]

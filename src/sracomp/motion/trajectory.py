@@ -3,7 +3,9 @@
 A :class:`TorsoSample` is what a pose source (sensor model, MVNX file, MVN stream, ROS) hands to
 the controller; a :class:`TorsoTrajectory` is a whole recorded or generated motion. Positions of
 the torso frame Σ_H in the world Σ_I (m, Z up), orientations as quaternions ``(w, x, y, z)``,
-velocities in Σ_I (m/s, rad/s), time in s.
+velocities in Σ_I (m/s, rad/s), time in s. Where the source measures them, both also carry the
+wearer's other segments the arm must keep clear of (:data:`BODY_SEGMENTS`: their origins in
+Σ_I, m, and the head's orientation), which the controller turns into the wearer's body.
 """
 
 from __future__ import annotations
@@ -14,6 +16,12 @@ import numpy as np
 
 from sracomp.errors import TrajectoryError
 from sracomp.spatial import FloatArray, matrix_to_quat, quat_multiply, quat_normalize
+
+#: The wearer's segments a sample may carry besides the torso, in this order (Xsens MVN's
+#: names; a segment's origin is its proximal joint: the neck's at C7, the head's at C1, an
+#: upper arm's at the shoulder, a forearm's at the elbow, a hand's at the wrist).
+BODY_SEGMENTS = ("Neck", "Head", "RightUpperArm", "RightForeArm", "RightHand", "LeftUpperArm",
+                 "LeftForeArm", "LeftHand")  # fmt: skip
 
 
 @dataclass(slots=True)
@@ -26,6 +34,9 @@ class TorsoSample:
         q: torso orientation ``(w, x, y, z)``, Σ_H in Σ_I.
         v: torso linear velocity in Σ_I (m/s), when the source provides it.
         w: torso angular velocity in Σ_I (rad/s), when the source provides it.
+        segments: the origins of :data:`BODY_SEGMENTS` in Σ_I ((8, 3), m; a row of NaN for a
+            segment not measured), when the source measures the body.
+        head_q: the head segment's orientation ``(w, x, y, z)`` in Σ_I, when measured.
     """
 
     t: float
@@ -33,6 +44,8 @@ class TorsoSample:
     q: FloatArray
     v: FloatArray | None = None
     w: FloatArray | None = None
+    segments: FloatArray | None = None
+    head_q: FloatArray | None = None
 
     def is_valid(self) -> bool:
         """Finite time and pose, a quaternion of norm within 1 % of one, finite velocities."""
@@ -180,6 +193,51 @@ class TorsoTrajectory:
         self.has_w = not recorded or w is not None
         #: A recording (a file, a stream), not a generated motion (a preset).
         self.recorded = recorded
+        #: The wearer's other segments (:data:`BODY_SEGMENTS`; (N, 8, 3) origins in Σ_I, m,
+        #: NaN where not measured) and the head's orientation ((N, 4), w, x, y, z), when the
+        #: source measured them (:meth:`with_body`).
+        self.segments: FloatArray | None = None
+        self.head_q: FloatArray | None = None
+
+    def with_body(self, segments: FloatArray, head_q: FloatArray | None = None) -> TorsoTrajectory:
+        """This trajectory carrying the wearer's segments (see :attr:`segments`); returns self.
+
+        Raises:
+            TrajectoryError: wrong shapes, or a measured segment that is not finite throughout.
+        """
+        n, k = len(self.t), len(BODY_SEGMENTS)
+        seg = np.asarray(segments, dtype=np.float64)
+        if seg.shape != (n, k, 3):
+            raise TrajectoryError(f"{self.name}: body segments must be ({n}, {k}, 3)")
+        measured = np.any(np.isfinite(seg), axis=(0, 2))
+        partial = measured & ~np.all(np.isfinite(seg), axis=(0, 2))
+        if np.any(partial):
+            name = BODY_SEGMENTS[int(np.argmax(partial))]
+            raise TrajectoryError(f"{self.name}: segment {name} is not finite in every sample")
+        self.segments = seg
+        if head_q is not None:
+            hq = np.asarray(head_q, dtype=np.float64)
+            if hq.shape != (n, 4) or not np.all(np.isfinite(hq)):
+                raise TrajectoryError(f"{self.name}: the head's orientation must be ({n}, 4)")
+            self.head_q = _unit_quats(hq)
+        return self
+
+    def body_at(self, times: FloatArray) -> tuple[FloatArray | None, FloatArray | None]:
+        """The segments' origins ((M, 8, 3), m, Σ_I) and the head's orientation ((M, 4)) at
+        ``times`` (linear and normalised linear interpolation, clamped to the ends), or None
+        for what the trajectory does not carry."""
+        if self.segments is None:
+            return None, None
+        times = np.atleast_1d(np.asarray(times, dtype=np.float64))
+        tc = np.clip(times, self.t[0], self.t[-1])
+        idx = np.clip(np.searchsorted(self.t, tc, side="right") - 1, 0, len(self.t) - 2)
+        a = (tc - self.t[idx]) / (self.t[idx + 1] - self.t[idx])
+        seg = (self.segments[idx] * (1.0 - a)[:, None, None]
+               + self.segments[idx + 1] * a[:, None, None])  # fmt: skip
+        if self.head_q is None:
+            return seg, None
+        hq = self.head_q[idx] * (1.0 - a)[:, None] + self.head_q[idx + 1] * a[:, None]
+        return seg, hq / np.linalg.norm(hq, axis=1, keepdims=True)
 
     @property
     def duration(self) -> float:
@@ -226,9 +284,12 @@ class TorsoTrajectory:
         return lerp(self.p), q, v, w
 
     def sample(self, t: float) -> TorsoSample:
-        """The true torso pose and velocity at time ``t`` as a :class:`TorsoSample`."""
+        """The true torso pose and velocity (and body, where carried) at time ``t`` as a
+        :class:`TorsoSample`."""
         p, q, v, w = self.interpolate(np.array([t]))
-        return TorsoSample(float(t), p[0], q[0], v[0], w[0])
+        seg, hq = self.body_at(np.array([t]))
+        return TorsoSample(float(t), p[0], q[0], v[0], w[0], None if seg is None else seg[0],
+                           None if hq is None else hq[0])  # fmt: skip
 
     def in_world(
         self, rot: FloatArray, offset: FloatArray | None = None, *, name: str | None = None
@@ -240,8 +301,9 @@ class TorsoTrajectory:
         """
         rot = np.asarray(rot, dtype=np.float64)
         o = np.zeros(3) if offset is None else np.asarray(offset, dtype=np.float64)
-        q = quat_multiply(matrix_to_quat(rot), self.q.T).T
-        return TorsoTrajectory(
+        q_rot = matrix_to_quat(rot)
+        q = quat_multiply(q_rot, self.q.T).T
+        out = TorsoTrajectory(
             self.t.copy(),
             self.p @ rot.T + o,
             q,
@@ -250,6 +312,10 @@ class TorsoTrajectory:
             name=self.name if name is None else name,
             source=self.source,
         )._measured_as(self)
+        if self.segments is not None:
+            hq = None if self.head_q is None else quat_multiply(q_rot, self.head_q.T).T
+            out.with_body(self.segments @ rot.T + o, hq)
+        return out
 
     def from_time(self, t0: float) -> TorsoTrajectory:
         """The samples at ``t ≥ t0`` (s, on this trajectory's clock), re-timed to start at 0.
@@ -263,7 +329,7 @@ class TorsoTrajectory:
                 f"{self.name}: nothing to replay from t = {t0:g} s "
                 f"(the recording ends at {self.t[-1]:g} s)"
             )
-        return TorsoTrajectory(
+        out = TorsoTrajectory(
             self.t[keep] - self.t[keep][0],
             self.p[keep],
             self.q[keep],
@@ -272,6 +338,9 @@ class TorsoTrajectory:
             name=self.name,
             source=self.source,
         )._measured_as(self)
+        if self.segments is not None:
+            out.with_body(self.segments[keep], None if self.head_q is None else self.head_q[keep])
+        return out
 
     def _measured_as(self, other: TorsoTrajectory) -> TorsoTrajectory:
         """This trajectory with ``other``'s record of which velocities were measured (and

@@ -1,0 +1,82 @@
+"""The wearer's body from the segments the input measures (issue 37): the head, the neck and
+both arms as capsules in the torso frame Σ_H, in place of the standard body's guesses.
+
+The input gives the origins of the Xsens segments of :data:`sracomp.motion.trajectory.
+BODY_SEGMENTS` in Σ_I (each segment's origin is its proximal joint) and, where measured, the
+head segment's orientation. From them, in Σ_H (``R_Hᵀ (x − p_H)`` with the torso's own pose of
+the same sample):
+
+* **head** — a sphere of the standard radius about C1 + R_head · (2 cm forward, 8 cm up)
+  (:data:`sracomp.body.model.HEAD_OFFSET`, scaled with the wearer's height); R_head the head's
+  measured orientation, else the torso's (positions only: the head's position is measured, its
+  turn is not);
+* **neck** — C7 (the Neck segment's origin) → C1 (the Head's);
+* **upper arm, forearm, hand** per side — shoulder → elbow → wrist, and the hand from the wrist
+  one hand length on along the forearm (Winter's 0.108 H less its radius).
+
+Each part needs its segments; a part the input lacks is NaN and the standard body's guess stays.
+Pure maths: no I/O.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sracomp.body.model import HAND, HEAD_OFFSET, RADII, REFERENCE_HEIGHT
+from sracomp.motion.trajectory import BODY_SEGMENTS
+from sracomp.spatial import FloatArray, quat_to_matrix
+
+#: The measured parts in their slot order: (name, body part, radius key).
+MEASURED_PARTS = (
+    ("measured head", "head", "head"),
+    ("measured neck", "neck", "neck"),
+    ("measured right upper arm", "arms", "upper_arm"),
+    ("measured right forearm", "arms", "forearm"),
+    ("measured right hand", "arms", "hand"),
+    ("measured left upper arm", "arms", "upper_arm"),
+    ("measured left forearm", "arms", "forearm"),
+    ("measured left hand", "arms", "hand"),
+)
+#: The standard body's parts a measured part replaces (the head's sweep by the measured head).
+REPLACES = {"head": "head", "neck": "neck", "arms": "arms"}
+_SEG = {name: i for i, name in enumerate(BODY_SEGMENTS)}
+#: Each slot's segments: (from, to) origins, or the head's (C1, None); the hand (wrist, the
+#: forearm's origin: the direction it continues in).
+_ENDS = (("Head", None), ("Neck", "Head"), ("RightUpperArm", "RightForeArm"),
+         ("RightForeArm", "RightHand"), ("RightHand", "RightForeArm"),
+         ("LeftUpperArm", "LeftForeArm"), ("LeftForeArm", "LeftHand"),
+         ("LeftHand", "LeftForeArm"))  # fmt: skip
+
+
+def measured_capsules(p_h: FloatArray, q_h: FloatArray, segments: FloatArray,
+                      head_q: FloatArray | None = None,
+                      height: float = REFERENCE_HEIGHT) -> FloatArray:  # fmt: skip
+    """The measured parts (:data:`MEASURED_PARTS`) in Σ_H as rows ``[a (3), b (3), radius]``
+    ((8, 7); m), NaN rows for parts whose segments are not measured. ``p_h`` (m, Σ_I) and
+    ``q_h`` (w, x, y, z) the torso's pose, ``segments`` (8, 3) the origins of
+    :data:`~sracomp.motion.trajectory.BODY_SEGMENTS` in Σ_I, ``head_q`` the head's orientation
+    (w, x, y, z; None: the torso's), ``height`` the wearer's (m)."""
+    k = height / REFERENCE_HEIGHT
+    r_h = quat_to_matrix(np.asarray(q_h, dtype=np.float64))
+    local = (np.asarray(segments, dtype=np.float64) - p_h) @ r_h  # Rᵀ (x − p), row-wise
+    r_head = r_h.T @ quat_to_matrix(np.asarray(head_q, dtype=np.float64)) if head_q is not None \
+        else np.eye(3)  # fmt: skip
+    out = np.full((len(MEASURED_PARTS), 7), np.nan)
+    for slot, ((_, _, radius), (first, second)) in enumerate(zip(MEASURED_PARTS, _ENDS,
+                                                                 strict=True)):  # fmt: skip
+        a = local[_SEG[first]]
+        r = RADII[radius] * k
+        if second is None:  # the head: a sphere about C1 + the head's offset
+            b = a + r_head @ (k * np.asarray(HEAD_OFFSET))
+            a = b
+        elif radius == "hand":  # on from the wrist, away from the elbow
+            along = a - local[_SEG[second]]
+            length = float(np.linalg.norm(along))
+            if not np.isfinite(length) or length < 1e-6:
+                continue
+            b = a + along / length * max(HAND * height - r, 0.0)
+        else:
+            b = local[_SEG[second]]
+        if np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
+            out[slot] = [*a, *b, r]
+    return out
