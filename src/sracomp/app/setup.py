@@ -13,7 +13,7 @@ import numpy as np
 
 from sracomp.app.options import RobotOptions, float_list
 from sracomp.body.arm_shape import ArmLink, arm_links
-from sracomp.body.keep_clear import mount_clearance
+from sracomp.body.keep_clear import KeepClear, mount_clearance
 from sracomp.compensation.controller import ControllerConfig
 from sracomp.errors import ConfigError, RobotModelError
 from sracomp.io.configfile import load_toml, table_keys
@@ -40,6 +40,9 @@ class Setup:
     controller: ControllerConfig = ControllerConfig()
     pinned: frozenset[str] = frozenset()
     posture: PostureReport | None = None  # how well q0 suits compensation
+    #: with keep_clear: the body and links the controller keeps clear of (None: the standard
+    #: wearer's, :meth:`~sracomp.body.keep_clear.KeepClear.standard`)
+    body: KeepClear | None = None
 
     @classmethod
     def create(

@@ -18,6 +18,8 @@ in :attr:`CompensationController.status`.
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from sracomp.body.keep_clear import KeepClear
@@ -62,6 +64,11 @@ def make_solver(config: ControllerConfig, arm: ArmModel, limits: JointLimits) ->
         )
     return None
 
+
+#: The measured body parts' velocities are taken over this long (s; at most BODY_HISTORY
+#: samples back): the suit's 0.2° rotation noise at half a metre gives 0.02 m/s over 0.1 s.
+BODY_VELOCITY_WINDOW = 0.1
+BODY_HISTORY = 64
 
 #: Gain of the return's joint-space law θ̇ = k_r (θ* − θ) (1/s, :meth:`CompensationController.
 #: move_toward`): at 0.3 rad/s it slows within 0.15 rad of the working posture, decelerating
@@ -124,7 +131,8 @@ class CompensationController:
         if self.config.keep_clear:
             self.body = body or KeepClear.standard(arm, mount, self.config.body_safety_distance)
             set_guard(self._guard[0], arm, mount, self.body)
-        self._body_prev: tuple[float, FloatArray] | None = None  # last measured parts (root)
+        # the measured parts' last samples (time, ends in the root frame): their velocities
+        self._body_seen: deque[tuple[float, FloatArray]] = deque(maxlen=BODY_HISTORY)
         # the kernels take plain ndarray views of the records (see state.kernel_view)
         self._kernel_args = tuple(
             state.kernel_view(a)
@@ -192,17 +200,25 @@ class CompensationController:
     def _measure_body(self, sample: TorsoSample) -> None:
         """keep_clear with a sample that measures the wearer's segments: their parts
         (:func:`~sracomp.body.measured.measured_capsules`, from the sample's own torso pose)
-        into the guard in the URDF root frame, with their ends' velocities since the last such
-        sample (zero for the first), in place of the standard body's guesses."""
+        into the guard in the URDF root frame, in place of the standard body's guesses, with
+        their ends' velocities over the last :data:`BODY_VELOCITY_WINDOW` s of such samples
+        (zero for the first): a difference of two samples would pass the suit's rotation noise
+        on (0.2° at half a metre: 1.7 mm a sample, 0.14 m/s at 60 Hz)."""
         caps = measured_capsules(sample.p, sample.q, sample.segments, sample.head_q)
         ends = root_points(self.arm, self.mount, caps[:, :6].reshape(-1, 3)).reshape(-1, 6)
-        now = np.hstack((ends, caps[:, 6:]))
+        t = float(sample.t)
+        while self._body_seen and (self._body_seen[-1][0] >= t
+                                   or t - self._body_seen[0][0] > BODY_VELOCITY_WINDOW):
+            if self._body_seen[-1][0] >= t:  # a stamp that does not advance: start over
+                self._body_seen.clear()
+            else:
+                self._body_seen.popleft()
         velocity = np.zeros((len(caps), 6))
-        prev = self._body_prev
-        if prev is not None and sample.t > prev[0]:
-            velocity = np.nan_to_num((ends - prev[1][:, :6]) / (sample.t - prev[0]))
-        self._body_prev = (float(sample.t), now)
-        measured_slots(self._guard[0], self.body, now, velocity)
+        if self._body_seen:
+            t0, old = self._body_seen[0]
+            velocity = np.nan_to_num((ends - old) / (t - t0))
+        self._body_seen.append((t, ends))
+        measured_slots(self._guard[0], self.body, np.hstack((ends, caps[:, 6:])), velocity)
 
     @property
     def raw_command(self) -> FloatArray:
@@ -291,7 +307,7 @@ class CompensationController:
         self.home = home
         estimator_reset(pr.estimator, pr, self._estimator[0], *self._sample_parts(sample))
         self._task[0].q_ref[:] = q
-        self._body_prev = None
+        self._body_seen.clear()
         if self.solver is not None:
             self.solver.reset()
         self.status = StepStatus.OK

@@ -27,7 +27,8 @@ paper's methods and Pink it is the same constraint as a safety filter after thei
 (in the joints' own metric instead, RJM drifted along the dampers on ``lr``: 313 mm). Where no
 command within the bounds meets them (a body part closing faster than the arm can retreat),
 each pair is asked for the most its row alone can get within the bounds — the arm yields as
-fast as its limits allow — and where even that fails the arm brakes. The joint limits stay
+fast as its limits allow — and where even that fails, or a body part inside d_s is still
+closing in (the wearer's hand), the arm brakes to a stop. The joint limits stay
 hard: every command is within the step's bounds.
 
 The joints' frames come from the arm's constant joint placements (:meth:`~sracomp.kinematics.
@@ -67,6 +68,10 @@ MIN_LEVER = 0.02
 #: Where the dampers cannot be met within the step's bounds, each pair is asked for this
 #: much less than the most its row alone could get (the rows together must stay feasible).
 YIELD_SLACK = 0.1
+#: A body part inside d_s moving at the arm faster than this (m/s) is closing in: where the
+#: dampers cannot be met, the arm brakes to a stop rather than chase away from it (above the
+#: measured parts' velocity noise, ~0.02 m/s; a hand reaching through: 0.5 m/s).
+CLOSING_SPEED = 0.1
 #: BODY_NEAR is said this far (m) inside d_s: from inside, the damper takes the link out to
 #: d_s exponentially (ḋ ∝ d_s − d), and would never quite get there.
 NEAR_SLACK = 1e-3
@@ -300,6 +305,7 @@ def _damper_row(pr, gd, pair, r, n):
     for i in range(3):
         toward += gd.nv[i] * ((1.0 - t) * gd.b_va[k, i] + t * gd.b_vb[k, i])
     gd.qb[r] = -pr.xi * (dist - pr.d_s) / (pr.d_i - pr.d_s) + toward
+    gd.row_v[r] = toward
     return _lever(gd, r, n) >= MIN_LEVER
 
 
@@ -345,8 +351,9 @@ def keep_clear(pr, gd, task, lim, prev, dt, cmd):
     Returns CLEARANCE_HELD when it changed the command, BODY_NEAR when a pair it constrains is
     closer than d_s (m, less :data:`NEAR_SLACK`). Where no command within the bounds makes the
     pairs retreat as the dampers ask, each is asked for as much as the bounds allow it alone
-    (less :data:`YIELD_SLACK`): the arm yields within its limits; where even that fails, the
-    command brakes (as :func:`~sracomp.compensation.limits.brake`)."""
+    (less :data:`YIELD_SLACK`): the arm yields within its limits; where even that fails, or a
+    body part inside d_s is still closing in (:data:`CLOSING_SPEED`), the command brakes to a
+    stop (as :func:`~sracomp.compensation.limits.brake`): never pressing on, never chasing."""
     n = cmd.shape[0]
     if pr.keep_clear == 0 or gd.n_links == 0 or gd.n_body == 0:
         return 0
@@ -384,7 +391,10 @@ def keep_clear(pr, gd, task, lim, prev, dt, cmd):
             acc -= gd.qh[i, k] * cmd[k]
         gd.qg[i] = acc
     solved = dual_qp(gd.qh, gd.qg, gd.qc, gd.qb, m, gd.qx, gd) == QP_OPTIMAL
-    if not solved:  # not that fast within the bounds: each pair as fast as they allow
+    closing = False  # a body part inside d_s still closing in: stop, do not chase it
+    for r in range(nr):
+        closing = closing or (gd.row_d[r] < pr.d_s and gd.row_v[r] > CLOSING_SPEED)
+    if not solved and not closing:  # not that fast within the bounds: as fast as they allow
         for r in range(nr):
             best = 0.0  # the most ḋ the step's box allows this row alone
             for k in range(n):

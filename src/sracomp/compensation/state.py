@@ -233,7 +233,7 @@ def guard(n: int) -> np.ndarray:
          ("pts", F8, (n + 2, 3)), ("zw", F8, (n, 3)), ("fr", F8, z33), ("fr2", F8, z33),
          ("fr3", F8, z33), ("fo", F8, z3), ("wa", F8, z3), ("wb", F8, z3), ("nv", F8, z3),
          ("d_min", F8), ("link_min", I8), ("body_min", I8), ("n_rows", I8),
-         ("row_d", F8, (MAX_ROWS,)), ("row_link", I8, (MAX_ROWS,)),
+         ("row_d", F8, (MAX_ROWS,)), ("row_v", F8, (MAX_ROWS,)), ("row_link", I8, (MAX_ROWS,)),
          ("row_body", I8, (MAX_ROWS,)),
          ("qc", F8, (rows, n)), ("qb", F8, (rows,)), ("qh", F8, (n, n)), ("qg", F8, (n,)),
          ("qx", F8, (n,)), ("qp_l", F8, (n, n)), ("qp_j", F8, (n, n)), ("qp_r", F8, (n, n)),

@@ -162,7 +162,7 @@ def run_experiment(
     check_duration(trajectory, home_window, conditions.rate, substeps)
     config = controller_config(setup, spec, conditions)
     limits = conditions.joint_limits(setup.arm.limits)
-    controller = CompensationController(setup.arm, setup.mount, config, limits)
+    controller = CompensationController(setup.arm, setup.mount, config, limits, setup.body)
     sensor = _sensor(spec, conditions, config, seed)
     meta = _run_meta(setup, spec, trajectory, conditions, config, seed)
     error = conditions.mount_error_si()
