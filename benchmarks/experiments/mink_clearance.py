@@ -2,11 +2,12 @@
 same samples.
 
 Usage: python -m benchmarks.experiments.mink_clearance [--takes random3d,upper_body_mvn2019.mvnx]
-       [--clearance 0.08] [--conditions datasheet]
+       [--clearance 0.08,0] [--conditions datasheet]
 
 Needs ``pip install mink`` (mink 1.3, Kevin Zakka's differential IK on MuJoCo; not a
-dependency of sracomp). Issue 37: the Gen3 lite at its ``--clearance`` posture on the right
-shoulder, the wearer the standard 1.75 m body with the head at rest (MuJoCo's wearer,
+dependency of sracomp). Issue 37: the Gen3 lite at its ``--clearance`` posture and at its
+default posture (whose upper arm overlaps the head at rest by 2 mm) on the right shoulder,
+the wearer the standard 1.75 m body with the head at rest (MuJoCo's wearer,
 :func:`sracomp.sim.mujoco_model.wearer_capsules`: head, neck, trunk, support), and
 
 * ``ours`` with ``keep_clear`` on that same body (the velocity dampers d_i 0.15 m, d_s 0.05 m);
@@ -129,23 +130,32 @@ def ee_rms(arm: ArmModel, mount: Mount, traj, t: np.ndarray, q: np.ndarray,
 def main() -> None:
     parser = common.parser(__doc__, conditions="datasheet")
     parser.add_argument("--takes", default="random3d,upper_body_mvn2019.mvnx")
-    parser.add_argument("--clearance", type=float, default=0.08)
+    parser.add_argument("--clearance", default="0.08,0",
+                        help="the postures' clearances (m; 0: the default posture)")
     args = parser.parse_args()
     try:
         import mink  # noqa: F401
     except ImportError:
         raise SystemExit("this benchmark needs mink: pip install mink") from None
     arm, mount = ArmModel.builtin("gen3lite"), Mount.preset("right")
-    q0 = working_posture(arm, mount, clearance=args.clearance).q
+    for clearance in (float(c) for c in args.clearance.split(",")):
+        one_posture(args, arm, mount, clearance)
+
+
+def one_posture(args, arm: ArmModel, mount: Mount, clearance: float) -> None:
+    """The table of one posture (its --clearance; 0: the default posture)."""
+    q0 = working_posture(arm, mount, clearance=clearance).q
     body = [c for c in wearer_capsules(mount) if c.part in KEPT_CLEAR]
     moved_links = [k for k in arm_links(arm) if not k.mount_placed]
     keep = KeepClear(arm, mount, 0.05, body, moved_links)
     config = dataclasses.replace(ControllerConfig(), keep_clear=True)
-    setup = Setup.create(arm, mount, q0, config, body=keep)
-    print(f"Gen3 lite, right shoulder, --clearance {args.clearance:g} posture; the standard "
-          "wearer with the head at rest (mm)\n")
-    print("| take | method | EE RMS mm | head | neck | trunk | support | solve p50 µs |")
-    print("|---|---|---|---|---|---|---|---|")
+    setup = dataclasses.replace(Setup.create(arm, mount, q0, config), body=keep)
+    label = f"the --clearance {clearance:g} posture" if clearance else "the default posture"
+    print(f"\nGen3 lite, right shoulder, {label}; the standard wearer with the head at rest "
+          "(clearance of the moved links, mm; the time the head was nearer than 5 cm, s)\n")
+    print("| take | method | EE RMS mm | head | head < 5 cm s | neck | trunk | support | "
+          "solve p50 µs |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for name in args.takes.split(","):
         traj, real = take_of(name)
         cond = recorded_conditions(traj) if real else get_conditions(args.conditions)
@@ -164,15 +174,18 @@ def main() -> None:
         mink_ee = ee_rms(arm, mount, traj, ts, qs, home_ee, t_from)
         for method, ee, clear, solve in (("ours + keep_clear", ours_ee, ours_clear, None),
                                           ("mink", mink_ee, mink_clear, np.median(us))):
-            cells = " | ".join(f"{1000 * clear.get(p, np.nan):.0f}"
-                               for p in ("head", "neck", "trunk", "support"))  # fmt: skip
-            print(f"| {name} | {method} | {1000 * ee:.2f} | {cells} | "
-                  f"{'–' if solve is None else f'{solve:.0f}'} |", flush=True)
+            near = clear["head"][1]
+            cells = " | ".join(f"{1000 * clear[p][0]:.0f}" if p in clear else "–"
+                               for p in ("neck", "trunk", "support"))  # fmt: skip
+            print(f"| {name} | {method} | {1000 * ee:.2f} | {1000 * clear['head'][0]:.0f} | "
+                  f"{near:.2f} | {cells} | {'–' if solve is None else f'{solve:.0f}'} |",
+                  flush=True)  # fmt: skip
 
 
-def parts(clearance) -> dict[str, float]:
-    """The smallest clearance (m) per body part of the links the joints move."""
-    return {c.part: c.distance for c in clearance if not c.mount_placed}
+def parts(clearance) -> dict[str, tuple[float, float]]:
+    """Per body part, the smallest clearance (m) of the links the joints move and how long
+    (s) they were nearer than 5 cm."""
+    return {c.part: (c.distance, c.near_s) for c in clearance if not c.mount_placed}
 
 
 if __name__ == "__main__":
