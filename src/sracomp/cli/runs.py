@@ -113,8 +113,10 @@ def run_and_write(
     )
     moved = [c for c in rec.clearance or [] if not c.mount_placed]
     if moved:
-        console.print("clearance of the links the joints move from a standard wearer (the head "
-                      "over its sweep): " + ", ".join(
+        source = ("the wearer (the take's own head, neck and arms)"
+                  if "own head" in rec.result.meta.get("clearance_body", "")
+                  else "a standard wearer (the head over its sweep)")  # fmt: skip
+        console.print(f"clearance of the links the joints move from {source}: " + ", ".join(
                           f"{c.part} {1000 * c.distance:.0f} mm" for c in moved[:4])
                       + " (clearance in metrics.json; docs/body.md)", highlight=False)  # fmt: skip
     touched = rec.result.meta.get("contacts") or {}

@@ -281,6 +281,13 @@ def _evaluate(setup: Setup, method: str, trajectory: TorsoTrajectory, conditions
                      damper=damper)  # fmt: skip
 
 
+#: What a run's clearance index measured from (metrics.json ``meta.clearance_body``).
+CLEARANCE_BODY = {
+    "standard": "a standard wearer 1.75 m (Winter's proportions), the head over its sweep "
+                "(yaw ±70°, pitch ±30°); the arm's links as 4 cm capsules",
+    "measured": "the wearer's own head, neck and arms as the take measured them, on the "
+                "standard 1.75 m trunk and support; the arm's links as 4 cm capsules",
+}  # fmt: skip
 #: The clearance is read off the logged joints at most this often (Hz): 60 Hz rows of a run
 #: whose log is denser (substeps, physics) — the arm moves a few mm between them.
 CLEARANCE_RATE = 60.0
@@ -298,6 +305,7 @@ def _clearance(setup: Setup, result: SimulationResult,
     t = result.t[::stride]
     measured = None
     segments, head_q = trajectory.body_at(trajectory.t[0] + t)
+    result.meta["clearance_body"] = CLEARANCE_BODY["standard" if segments is None else "measured"]
     if segments is not None:
         p_h, q_h = result.torso_p[::stride], result.torso_q[::stride]
         measured = np.array([measured_capsules(p_h[i], q_h[i], segments[i],

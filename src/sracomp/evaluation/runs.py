@@ -106,8 +106,7 @@ def run_metrics(record: RunRecord) -> dict[str, Any]:
         "input_faults": asdict(input_faults_of(record.result)),
         "reach": None if record.reach is None else record.reach.as_dict(),
         "clearance": None if record.clearance is None else {
-            "body": "standard wearer 1.75 m (Winter's proportions), the head over its sweep "
-                    "(yaw ±70°, pitch ±30°); the arm's links as 4 cm capsules",
+            "body": record.result.meta.get("clearance_body", ""),
             "near_m": NEAR,
             "parts": [c.as_dict() for c in record.clearance],
             # the controller's dampers (keep_clear): None when off
