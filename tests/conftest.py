@@ -15,6 +15,7 @@ import pytest
 from sracomp.app.setup import Setup
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
+from sracomp.motion.trajectory import TorsoSample
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
 
@@ -197,3 +198,22 @@ def latest_stop(speed: float, timeout: float, rate: float, accel: float = 5.0) -
     n = max(1, math.ceil(speed / (accel / rate) - 1e-9))
     start = max(timeout - (n - 1) / rate, timeout / 2)
     return start + (n - 1) / rate + 1 / rate
+
+
+class Constant:
+    """A solver that asks for the same command at every step (set as a controller's
+    ``solver``: the step's shaping, clearance and limits then act on a known command)."""
+
+    def __init__(self, u: np.ndarray) -> None:
+        self.u = np.asarray(u, dtype=float)
+
+    def reset(self) -> None:
+        pass
+
+    def solve(self, task) -> np.ndarray:
+        return self.u.copy()
+
+
+def still(t: float) -> TorsoSample:
+    """A torso standing still at (0, 0, 1.3) m, identity orientation, at time ``t`` (s)."""
+    return TorsoSample(t, np.array([0.0, 0.0, 1.3]), np.array([1.0, 0.0, 0.0, 0.0]))

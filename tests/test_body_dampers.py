@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
+from conftest import Constant, still
 from sracomp.body.arm_shape import arm_links, arm_points
 from sracomp.body.keep_clear import KeepClear
 from sracomp.body.model import Capsule
@@ -148,23 +149,6 @@ def test_more_body_than_the_record_holds_is_refused(setup):
     body = [Capsule(str(i), "x", np.zeros(3), np.zeros(3), 0.01) for i in range(MAX_BODY + 1)]
     with pytest.raises(ConfigError, match="at most"):
         _filled_guard(setup.arm, setup.mount, body)
-
-
-class Constant:
-    """A solver that asks for the same command at every step."""
-
-    def __init__(self, u: np.ndarray) -> None:
-        self.u = np.asarray(u, dtype=float)
-
-    def reset(self) -> None:
-        pass
-
-    def solve(self, task) -> np.ndarray:
-        return self.u.copy()
-
-
-def still(t: float) -> TorsoSample:
-    return TorsoSample(t, np.array([0.0, 0.0, 1.3]), ID.copy())
 
 
 def pushed(setup, u, body, *, keep_clear=True, seconds=4.0, **options):

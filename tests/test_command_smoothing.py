@@ -6,33 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import Constant, still
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.compensation.methods import MethodSpec, get_method
 from sracomp.evaluation.experiments import run_experiment
 from sracomp.motion.presets import make_trajectory
-from sracomp.motion.trajectory import TorsoSample
 from sracomp.sim.conditions import get_conditions
 
 DT = 1.0 / 60.0
 ID = np.array([1.0, 0.0, 0.0, 0.0])
 U = np.array([0.1, -0.05, 0.02, 0.0, 0.03, -0.1])  # rad/s, well inside every bound
-
-
-class Constant:
-    """A solver that asks for the same command at every step."""
-
-    def __init__(self, u: np.ndarray) -> None:
-        self.u = np.asarray(u, dtype=float)
-
-    def reset(self) -> None:
-        pass
-
-    def solve(self, task) -> np.ndarray:
-        return self.u.copy()
-
-
-def still(t: float) -> TorsoSample:
-    return TorsoSample(t, np.array([0.0, 0.0, 1.3]), ID.copy())
 
 
 def shaped_controller(setup, tau: float, u: np.ndarray) -> CompensationController:
