@@ -288,3 +288,27 @@ def test_a_measured_head_moving_into_the_arm_is_kept_out_by_its_own_velocity(set
         pair_clearances(gd, q[None, :], dist, np.empty_like(dist))
         worst = min(worst, float(dist.min()))
     assert worst >= c.config.body_safety_distance - 0.01
+
+
+def test_a_source_that_stops_measuring_the_head_leaves_no_stale_head_and_bad_segments_stop(setup):
+    """keep_clear with a measured head, then samples without segments: the standard body's
+    guesses are back (no stale measured head in the guard); segments of the wrong shape are
+    refused like any malformed sample (a controlled stop, INVALID_INPUT)."""
+    arm, mount = setup.arm, setup.mount
+    links = [k for k in arm_links(arm) if not k.mount_placed]
+    probe = Capsule("probe", "probe", np.array([2.0, 0.0, 0.0]), np.array([2.0, 0.0, 0.0]), 0.1)
+    config = ControllerConfig(solver="hqp", dt=DT, keep_clear=True)
+    c = CompensationController(arm, mount, config, body=KeepClear(arm, mount, 0.05, [probe], links))
+    c.solver = Constant(np.zeros(arm.n))
+    q = setup.q0.copy()
+    head = np.array([0.0, 0.0, 1.3]) + np.array([0.3, -0.2, 0.4])
+    c.reset(measured_sample(0.0, head), q)
+    c.step(measured_sample(DT, head), q)
+    gd = c._guard[0]
+    assert gd.b_on[1] == 1  # the measured head's slot (after the one given capsule)
+    c.step(still(2 * DT), q)
+    assert gd.b_on[1] == 0 and gd.b_on[0] == 1
+    bad = measured_sample(3 * DT, head)
+    bad.segments = bad.segments[:5]
+    c.step(bad, q)
+    assert c.status & c.status.INVALID_INPUT and c.status.halted

@@ -14,7 +14,6 @@ from sracomp.motion.presets import make_trajectory
 from sracomp.sim.conditions import get_conditions
 
 DT = 1.0 / 60.0
-ID = np.array([1.0, 0.0, 0.0, 0.0])
 U = np.array([0.1, -0.05, 0.02, 0.0, 0.03, -0.1])  # rad/s, well inside every bound
 
 

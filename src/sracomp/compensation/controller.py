@@ -36,7 +36,7 @@ from sracomp.compensation.solvers import rjm_rows
 from sracomp.errors import TrajectoryError
 from sracomp.kinematics.arm import ArmModel, JointLimits
 from sracomp.kinematics.mount import Mount
-from sracomp.motion.trajectory import TorsoSample
+from sracomp.motion.trajectory import BODY_SEGMENTS, TorsoSample
 from sracomp.spatial import FloatArray
 
 # the public names of the controller's interface, declared in codes and options
@@ -196,6 +196,24 @@ class CompensationController:
         name = (self.body.body[k].name if k < len(self.body.body)
                 else MEASURED_PARTS[k - len(self.body.body)][0])  # fmt: skip
         return float(gd.d_min), self.body.links[int(gd.link_min)].name, name
+
+    def _follow_body(self, sample: TorsoSample) -> bool:
+        """keep_clear: the sample's measured body parts into the guard (:meth:`_measure_body`),
+        or, for a sample without them after samples with them, the standard body's guesses
+        back (a source that stops measuring a part leaves no stale part behind). False for
+        segments of the wrong shape (the step refuses the sample)."""
+        seg, head_q = sample.segments, sample.head_q
+        if seg is None:
+            if self._body_seen:
+                self._body_seen.clear()
+                nothing = np.full((len(MEASURED_PARTS), 7), np.nan)
+                measured_slots(self._guard[0], self.body, nothing, np.zeros((len(nothing), 6)))
+            return True
+        if np.shape(seg) != (len(BODY_SEGMENTS), 3) or (head_q is not None
+                                                        and np.shape(head_q) != (4,)):
+            return False
+        self._measure_body(sample)
+        return True
 
     def _measure_body(self, sample: TorsoSample) -> None:
         """keep_clear with a sample that measures the wearer's segments: their parts
@@ -444,8 +462,8 @@ class CompensationController:
         """
         if self._home is None:
             return self._halt(StepStatus.NOT_HOMED)
-        if self.body is not None and sample.segments is not None:
-            self._measure_body(sample)
+        if self.body is not None and not self._follow_body(sample):
+            return self._halt(StepStatus.INVALID_INPUT)
         args = self.kernel_args(sample, q, arrival)
         if args is None:
             return self._halt(StepStatus.INVALID_INPUT)
