@@ -516,3 +516,77 @@ def test_parameters_from_a_yaml_file_and_the_one_command_sim(listener, tmp_path)
     assert "Traceback" not in text, text[-3000:]
     assert "RUNNING" in listener.states, text[-3000:]
     assert "homed after" in text
+
+
+def test_a_parameter_request_whose_answer_is_lost_is_sent_again(monkeypatch):
+    """ask_parameters with a service whose first answer never comes (a lost response, as
+    rclpy's 'failed to send response (timeout)' under load): the request goes out again after
+    PARAMETERS_RETRY, the second answer is taken, and asking stops; a late first answer after
+    that is ignored."""
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+
+    from sracomp.ros2 import rclio
+
+    now = [100.0]
+    monkeypatch.setattr(rclio.time, "monotonic", lambda: now[0])
+
+    class Future:
+        def __init__(self) -> None:
+            self.callbacks, self.value = [], None
+
+        def add_done_callback(self, cb) -> None:
+            self.callbacks.append(cb)
+
+        def result(self):
+            return self.value
+
+        def finish(self, value) -> None:
+            self.value = value
+            for cb in self.callbacks:
+                cb(self)
+
+    class Client:
+        def __init__(self) -> None:
+            self.calls: list[Future] = []
+
+        def service_is_ready(self) -> bool:
+            return True
+
+        def call_async(self, request) -> Future:
+            self.calls.append(Future())
+            return self.calls[-1]
+
+    class Timer:
+        def __init__(self, cb) -> None:
+            self.cb, self.cancelled = cb, False
+
+        def cancel(self) -> None:
+            self.cancelled = True
+
+    class Node:
+        def create_client(self, kind, name):
+            self.client = Client()
+            return self.client
+
+        def create_timer(self, period, cb):
+            self.timer = Timer(cb)
+            return self.timer
+
+    class Answer:
+        def __init__(self, joints: list[str]) -> None:
+            self.values = [ParameterValue(type=ParameterType.PARAMETER_STRING_ARRAY,
+                                          string_array_value=joints)]  # fmt: skip
+
+    node, got = Node(), []
+    rclio.ask_parameters(node, "/ctrl", ["joints"], got.append)
+    node.timer.cb()
+    assert len(node.client.calls) == 1
+    node.timer.cb()  # within the retry interval: no second request yet
+    assert len(node.client.calls) == 1
+    now[0] += rclio.PARAMETERS_RETRY + 0.01
+    node.timer.cb()  # the first answer was lost: asked again
+    assert len(node.client.calls) == 2
+    node.client.calls[1].finish(Answer(["a", "b"]))
+    assert got == [{"joints": ["a", "b"]}] and node.timer.cancelled
+    node.client.calls[0].finish(Answer(["late"]))  # the lost one after all: ignored
+    assert got == [{"joints": ["a", "b"]}]

@@ -14,6 +14,7 @@ import argparse
 import math
 import os
 import sys
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -351,14 +352,20 @@ def controller_node_of(command_topic: str) -> str | None:
 CONTROLLER_PARAMETERS = ("joints", "interface_name")
 
 
+#: A node's parameter request unanswered this long (s) is sent again.
+PARAMETERS_RETRY = 1.0
+
+
 def ask_parameters(
     node: Any, target: str, names: Sequence[str], reply: Callable[[dict[str, Any]], None]
 ) -> Callable[[], None]:
     """Ask node ``target`` (its full name, e.g. ``/forward_velocity_controller``) for the
     parameters ``names`` through its ``~/get_parameters`` service, without waiting: ``reply``
     gets {name: value} (a parameter it does not have: None) from the executor once it answers;
-    the request goes out as soon as discovery finds the service. Returns ``forget()``, which
-    stops asking (to give up waiting)."""
+    the request goes out as soon as discovery finds the service, and again every
+    :data:`PARAMETERS_RETRY` s until an answer comes (a lost response — rclpy's "failed to send
+    response (timeout)" on a loaded machine — left a node waiting for good). Returns
+    ``forget()``, which stops asking (to give up waiting)."""
     from rcl_interfaces.msg import ParameterType
     from rcl_interfaces.srv import GetParameters
 
@@ -371,7 +378,13 @@ def ask_parameters(
         ParameterType.PARAMETER_BOOL: "bool_value",
     }
 
+    asked = [-math.inf, False]  # when the last request went out; answered
+
     def done(future: Any) -> None:
+        if asked[1]:  # an earlier request's answer came already
+            return
+        asked[1] = True
+        timer.cancel()
         values = getattr(future.result(), "values", None) or []
         out: dict[str, Any] = dict.fromkeys(names)
         for name, v in zip(names, values, strict=False):
@@ -381,10 +394,12 @@ def ask_parameters(
                 out[name] = list(value) if field == "string_array_value" else value
         reply(out)
 
-    def ask() -> None:  # the request goes out once the service is there (discovery)
-        if client.service_is_ready():
-            timer.cancel()
-            client.call_async(GetParameters.Request(names=list(names))).add_done_callback(done)
+    def ask() -> None:  # once the service is there (discovery), and again until answered
+        now = time.monotonic()
+        if asked[1] or now - asked[0] < PARAMETERS_RETRY or not client.service_is_ready():
+            return
+        asked[0] = now
+        client.call_async(GetParameters.Request(names=list(names))).add_done_callback(done)
 
     timer = node.create_timer(0.05, ask)
 
