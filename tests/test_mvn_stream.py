@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import struct
 import time
 
@@ -12,6 +13,7 @@ from hypothesis import strategies as st
 
 from sracomp.io.mvn_protocol import (
     HEADER,
+    SEGMENT_IDS,
     Header,
     Message,
     Reassembler,
@@ -592,3 +594,30 @@ def test_from_parses_a_host_and_an_optional_port():
     assert parse_source(None) is None
     with pytest.raises(SracompError, match="--from"):
         parse_source("no-such-host.invalid")
+
+
+def test_a_pose_datagram_with_the_wearers_segments_carries_them_into_the_sample():
+    """A type-02 message with T8, the Head (turned 90° about z) and the right hand but no other
+    segment: the sample carries the head's and hand's origins (the others NaN) and the head's
+    orientation; a message with T8 alone carries no body."""
+    from sracomp.motion.trajectory import BODY_SEGMENTS
+
+    head_q = (math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4))
+    items = [(SEGMENT_IDS["T8"], 0.1, 0.0, 1.3, 1.0, 0.0, 0.0, 0.0),
+             (SEGMENT_IDS["Head"], 0.12, 0.0, 1.55, *head_q),
+             (SEGMENT_IDS["RightHand"], 0.5, -0.2, 1.1, 1.0, 0.0, 0.0, 0.0)]  # fmt: skip
+    rx = MvnReceiver(port=None, segment="T8")
+    for d in encode_message(2, items, sample_counter=1, time_code=16):
+        rx.feed(d, 0.0)
+    rx.flush()
+    (sample,) = taken(rx)
+    rows = {name: sample.segments[i] for i, name in enumerate(BODY_SEGMENTS)}
+    assert rows["Head"] == pytest.approx([0.12, 0.0, 1.55], abs=1e-6)
+    assert rows["RightHand"] == pytest.approx([0.5, -0.2, 1.1], abs=1e-6)
+    assert np.isnan(rows["Neck"]).all() and np.isnan(rows["LeftHand"]).all()
+    assert sample.head_q == pytest.approx(head_q, abs=1e-6)
+    for d in encode_message(2, items[:1], sample_counter=2, time_code=32):
+        rx.feed(d, 0.0)
+    rx.flush()
+    (alone,) = taken(rx)
+    assert alone.segments is None and alone.head_q is None

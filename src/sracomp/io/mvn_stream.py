@@ -57,7 +57,7 @@ from sracomp.io.mvn_protocol import (
 )
 from sracomp.io.mvnx import MvnxFrame
 from sracomp.io.udp_arrival import listen_udp, receive_buffer, receive_counted
-from sracomp.motion.trajectory import MAX_POSITION, TorsoSample
+from sracomp.motion.trajectory import BODY_SEGMENTS, MAX_POSITION, TorsoSample
 
 #: A followed sender silent this long (s) may be replaced by another matching the ``source``
 #: asked for (a suit's PC restarted with a new port, say); until then any other is dropped.
@@ -128,6 +128,27 @@ def check_character(character: int | None) -> int | None:
     if character is not None and not 0 <= int(character) <= 255:
         raise SracompError(f"character id must be 0-255 (one byte in the header), got {character}")
     return character
+
+
+#: The protocol ids of the wearer's segments a sample carries besides the torso.
+_BODY_IDS = tuple(SEGMENT_IDS[name] for name in BODY_SEGMENTS)
+
+
+def body_of(message: Message) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The origins of :data:`~sracomp.motion.trajectory.BODY_SEGMENTS` ((8, 3), m; NaN rows
+    for segments the pose datagram lacks or gives as non-finite) and the head's orientation
+    (w, x, y, z, or None) of a type-02 message; (None, None) when it carries none of them."""
+    if not any(i in message.poses for i in _BODY_IDS):
+        return None, None
+    out = np.full((len(_BODY_IDS), 3), np.nan)
+    for row, i in enumerate(_BODY_IDS):
+        if i in message.poses and is_finite_pose(*message.poses[i]):
+            out[row] = message.poses[i][0]
+    head = message.poses.get(SEGMENT_IDS["Head"])
+    head_q = None
+    if head is not None and is_finite_pose(*head):
+        head_q = head[1] / np.linalg.norm(head[1])
+    return out, head_q
 
 
 def segment_id(segment: str | int) -> int:
@@ -437,12 +458,15 @@ class MvnReceiver:
         q = q / np.linalg.norm(q)
         if q[0] < 0:
             q = -q
+        segments, head_q = body_of(message)
         sample = TorsoSample(
             h.time_code / 1000.0,
             p.copy(),
             q,
             self._linear.pop(counter, None),
             self._angular.pop(counter, None),
+            segments,
+            head_q,
         )
         self._trim(counter)
         self._held = (counter, arrival, sample)
