@@ -452,3 +452,38 @@ def test_c3d_header_frame_count_beyond_the_data_reads_no_padding(tmp_path):
     want, _ = expected_torso(p, r)
     got = torso.trajectory.p - torso.trajectory.p[0] + want[0]
     assert np.max(np.linalg.norm(got - want, axis=1)) < 1e-3
+
+
+def test_c3d_head_and_arm_markers_of_a_standard_set_become_the_wearers_segments(tmp_path):
+    """Plug-in Gait trunk markers with the head band (LFHD, RFHD, LBHD, RBHD), the right
+    shoulder, elbow and both wrist markers, the shoulder occluded for a stretch: the trajectory
+    carries the head's C1 (the band's centroid less the head's offset, turned with the torso),
+    C7 as the neck, the right arm's joints (the gap filled linearly), and no left arm."""
+    from sracomp.body.model import HEAD_OFFSET
+    from sracomp.motion.trajectory import BODY_SEGMENTS
+    from sracomp.spatial import quat_to_matrix
+
+    _, p, r = body_motion(300, 100.0)
+    torso = p[:, None, :] + np.einsum("nij,mj->nmi", r, BACK)
+    band = np.array([[0.08, 0.05, 0.45], [0.08, -0.05, 0.45], [-0.08, 0.05, 0.45],
+                     [-0.08, -0.05, 0.45]])  # fmt: skip
+    arm = np.array([[0.0, -0.2, 0.2], [0.0, -0.22, -0.1], [0.02, -0.22, -0.35],
+                    [-0.02, -0.22, -0.35]])  # fmt: skip
+    extra = p[:, None, :] + np.einsum("nij,mj->nmi", r, np.vstack((band, arm)))
+    labels = SETS["Plug-in Gait"] + ["Sub01:LFHD", "Sub01:RFHD", "Sub01:LBHD", "Sub01:RBHD",
+                                     "Sub01:RSHO", "Sub01:RELB", "Sub01:RWRA", "Sub01:RWRB"]
+    missing = np.zeros((300, len(labels)), dtype=bool)
+    missing[100:130, labels.index("Sub01:RSHO")] = True
+    path = tmp_path / "take.c3d"
+    write_c3d_markers(path, np.concatenate((torso, extra), axis=1), labels, 100.0,
+                      missing=missing)  # fmt: skip
+    traj = read_c3d_torso(path, None).trajectory
+    seg = {name: traj.segments[:, i] for i, name in enumerate(BODY_SEGMENTS)}
+    rot = np.array([quat_to_matrix(q) for q in traj.q])
+    centre = extra[:, :4].mean(axis=1)
+    assert np.allclose(seg["Head"] + rot @ np.asarray(HEAD_OFFSET), centre, atol=2e-3)
+    assert np.allclose(seg["Neck"], torso[:, SETS["Plug-in Gait"].index("Sub01:C7")], atol=1e-3)
+    assert np.allclose(seg["RightUpperArm"], extra[:, 4], atol=2e-3)  # the gap interpolated
+    assert np.allclose(seg["RightForeArm"], extra[:, 5], atol=1e-3)
+    assert np.allclose(seg["RightHand"], extra[:, 6:8].mean(axis=1), atol=1e-3)
+    assert np.isnan(seg["LeftHand"]).all()

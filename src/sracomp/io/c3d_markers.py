@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from sracomp.errors import SracompError, name_list
-from sracomp.io.marker_sets import trunk_markers
+from sracomp.io.marker_sets import Detected, trunk_markers
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.spatial import FloatArray
 
@@ -214,6 +214,9 @@ def read_c3d_torso(
                 detected = trunk_markers(labels, str(path))
                 markers = detected.trunk
             cols = resolve_markers(path, markers, labels)
+            body = body_columns(detected, labels) if detected is not None else {}
+            cols = cols + [c for c in dict.fromkeys(i for ids in body.values() for i in ids)
+                           if c not in cols]  # fmt: skip
             header_frames = int(reader.last_frame) - int(reader.first_frame) + 1
             rate = float(reader.point_rate)
             file_units = _param_str(reader, "POINT", "UNITS").lower() or "mm"
@@ -244,7 +247,17 @@ def read_c3d_torso(
     if up == "y":
         xyz = xyz @ Y_UP_TO_Z_UP.T
     seen = (data[:, :, 3] >= 0.0) & np.all(np.isfinite(xyz), axis=2)
-    torso = _fit(path, xyz, seen, [labels[c] for c in cols], rate, units, up, heading)
+    n_trunk = len(markers)
+    torso = _fit(path, xyz[:, :n_trunk], seen[:, :n_trunk], [labels[c] for c in cols[:n_trunk]],
+                 rate, units, up, heading)  # fmt: skip
+    if body:
+        where = {c: k for k, c in enumerate(cols)}
+        usable = seen[:, :n_trunk].sum(axis=1) >= 3
+        segments = body_segments({name: [where[c] for c in ids] for name, ids in body.items()},
+                                 xyz[usable], seen[usable], torso.trajectory)  # fmt: skip
+        if segments is not None:
+            torso.trajectory.with_body(segments)
+            torso.notes += (f"the wearer's segments from the markers: {', '.join(body)}",)
     if detected is not None:
         torso.notes += (detected.note(),)
     if header_frames != len(data):
@@ -254,6 +267,60 @@ def read_c3d_torso(
             "replaying the frames it holds",
         )
     return torso
+
+
+def body_columns(detected: Detected, labels: list[str]) -> dict[str, list[int]]:
+    """The marker columns of the wearer's segments (:data:`~sracomp.motion.trajectory.
+    BODY_SEGMENTS`) in a file whose standard set was detected: the head markers (their
+    centroid: the head's centre), C7 (the neck's origin), and per side the shoulder (the upper
+    arm's origin), elbow (the forearm's) and wrist (the hand's) markers — sides by the names'
+    L / R prefix."""
+    index = {lab: i for i, lab in enumerate(labels)}
+    out: dict[str, list[int]] = {}
+    if detected.head:
+        out["Head"] = [index[lab] for lab in detected.head]
+    neck = [lab for lab in detected.trunk if bare(lab) in ("C7", "CV7")]
+    if neck:
+        out["Neck"] = [index[neck[0]]]
+    for part, segment in (("shoulder", "UpperArm"), ("elbow", "ForeArm"), ("wrist", "Hand")):
+        for side, word in (("L", "Left"), ("R", "Right")):
+            ids = [index[lab] for lab in detected.arms.get(part, [])
+                   if bare(lab).startswith(side)]  # fmt: skip
+            if ids:
+                out[word + segment] = ids
+    return out
+
+
+def body_segments(columns: dict[str, list[int]], xyz: FloatArray, seen: np.ndarray,
+                  torso: TorsoTrajectory) -> FloatArray | None:  # fmt: skip
+    """The segments' origins ((N, 8, 3), m) of ``columns`` (segment → marker columns of
+    ``xyz``, (N, M, 3), rows of the torso's samples): each the mean of its markers seen in a
+    frame, gaps filled linearly in time (a segment never seen stays NaN); the head's origin
+    (C1) the markers' centroid less the head's offset turned with the torso, so the head's
+    sphere is centred on them."""
+    from sracomp.body.model import HEAD_OFFSET
+    from sracomp.motion.trajectory import BODY_SEGMENTS
+    from sracomp.spatial import quat_to_matrix
+
+    n = len(torso.t)
+    out = np.full((n, len(BODY_SEGMENTS), 3), np.nan)
+    frames = np.arange(n)
+    any_seen = False
+    for name, ids in columns.items():
+        vis = seen[:, ids]
+        pts = np.where(vis[:, :, None], xyz[:, ids], 0.0)
+        count = vis.sum(axis=1)
+        ok = count > 0
+        if ok.sum() < 2:
+            continue
+        mean = pts.sum(axis=1)[ok] / count[ok][:, None]
+        row = np.column_stack([np.interp(frames, frames[ok], mean[:, k]) for k in range(3)])
+        if name == "Head":
+            rot = np.array([quat_to_matrix(q) for q in torso.q])
+            row = row - rot @ np.asarray(HEAD_OFFSET)
+        out[:, BODY_SEGMENTS.index(name)] = row
+        any_seen = True
+    return out if any_seen else None
 
 
 def _without_padding(data: FloatArray) -> tuple[FloatArray, int]:
