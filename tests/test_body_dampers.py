@@ -106,8 +106,7 @@ def test_the_dampers_gradient_is_the_distances_finite_difference(setup, rng):
     keep = KeepClear(arm, mount, 0.0, probes, links)
     n = arm.n
     dist = np.empty((1, len(links), len(probes)))
-    lever = np.empty_like(dist)
-    pair_clearances(gd, q[None, :], dist, lever)
+    pair_clearances(gd, q[None, :], dist)
     assert np.allclose(dist[0].ravel(), keep.distances(q), atol=1e-12)
     h = 1e-6
     fd = np.empty((len(links) * len(probes), n))
@@ -141,7 +140,7 @@ def test_the_body_reaches_the_root_frame_through_the_mount(setup, tilted):
     ee_h = mount.p_hb + mount.r_hb @ arm.fk(setup.q0)[0]
     gd, _, links = _filled_guard(arm, mount, [Capsule("probe", "probe", ee_h, ee_h, 0.02)])
     dist = np.empty((1, len(links), 1))
-    pair_clearances(gd, setup.q0[None, :], dist, np.empty_like(dist))
+    pair_clearances(gd, setup.q0[None, :], dist)
     assert dist[0, -1, 0] == pytest.approx(-0.06, abs=1e-12)
 
 
@@ -187,7 +186,7 @@ U = np.array([0.0, 0.3, -0.3, 0.0, 0.2, 0.0])  # rad/s
 def _distances(setup, body, qs):
     gd, _, links = _filled_guard(setup.arm, setup.mount, body)
     dist = np.empty((len(qs), len(links), len(body)))
-    pair_clearances(gd, np.ascontiguousarray(qs), dist, np.empty_like(dist))
+    pair_clearances(gd, np.ascontiguousarray(qs), dist)
     return dist.min(axis=(1, 2))
 
 
@@ -285,7 +284,7 @@ def test_a_measured_head_moving_into_the_arm_is_kept_out_by_its_own_velocity(set
         dist = np.empty((1, len(links), 1))
         head = Capsule("head", "head", centre, centre, 0.095)
         gd, _, _ = _filled_guard(arm, mount, [head])
-        pair_clearances(gd, q[None, :], dist, np.empty_like(dist))
+        pair_clearances(gd, q[None, :], dist)
         worst = min(worst, float(dist.min()))
     assert worst >= c.config.body_safety_distance - 0.01
 

@@ -17,7 +17,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from sracomp.body.arm_shape import LINK_RADIUS, ArmLink, arm_links, arm_points, link_segment
+from sracomp.body.arm_shape import LINK_RADIUS, ArmLink, arm_links
+from sracomp.body.clearance import link_capsules
 from sracomp.body.model import REFERENCE_HEIGHT, Capsule, standard_body
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
@@ -67,13 +68,12 @@ class KeepClear:
 
     def distances(self, q: FloatArray) -> FloatArray:
         """Surface distances (m) of every moved link × body capsule at ``q``, link-major."""
-        pts = self.mount.p_hb + arm_points(self.arm, q) @ self.mount.r_hb.T
+        caps = link_capsules(self.arm, self.mount, q, self.links, self.radius)
         out = np.empty(len(self.links) * len(self.body))
         i = 0
-        for link in self.links:
-            a, b = link_segment(pts[link.start], pts[link.end], link, self.radius)
+        for link in caps:
             for cap in self.body:
-                out[i] = capsule_distance(a, b, self.radius, cap.a, cap.b, cap.radius,
+                out[i] = capsule_distance(link.a, link.b, self.radius, cap.a, cap.b, cap.radius,
                                           self._wa, self._wb)  # fmt: skip
                 i += 1
         return out

@@ -37,8 +37,6 @@ MEASURED_PARTS = (
     ("measured left forearm", "arms", "forearm"),
     ("measured left hand", "arms", "hand"),
 )
-#: The standard body's parts a measured part replaces (the head's sweep by the measured head).
-REPLACES = {"head": "head", "neck": "neck", "arms": "arms"}
 _SEG = {name: i for i, name in enumerate(BODY_SEGMENTS)}
 #: Each slot's segments: (from, to) origins, or the head's (C1, None); the hand (wrist, the
 #: forearm's origin: the direction it continues in).

@@ -87,6 +87,20 @@ def head_sweep(
     return spheres
 
 
+def head_pivot(height: float = REFERENCE_HEIGHT) -> tuple[FloatArray, float, FloatArray]:
+    """The standard head of a wearer ``height`` m tall: C1 in Σ_H (m), the head's radius (m)
+    and its centre's offset from C1 in the head's frame (m), all scaled with the height."""
+    k = height / REFERENCE_HEIGHT
+    return _vec(0, 0, (C1_HEIGHT - T8_HEIGHT) * height), RADII["head"] * k, \
+        k * np.asarray(HEAD_OFFSET)  # fmt: skip
+
+
+def head_at_rest(height: float = REFERENCE_HEIGHT) -> Capsule:
+    """The standard head turned neither way (yaw and pitch 0): one sphere, Σ_H."""
+    c1, radius, offset = head_pivot(height)
+    return Capsule("head", "head", c1 + offset, c1 + offset, radius)
+
+
 def standard_body(height: float = REFERENCE_HEIGHT, *, arm_side: str | None = None,
                   mount_p_hb: FloatArray | None = None) -> list[Capsule]:  # fmt: skip
     """The standard body of a wearer ``height`` m tall, in Σ_H (T8 at the origin): pelvis,
@@ -109,8 +123,7 @@ def standard_body(height: float = REFERENCE_HEIGHT, *, arm_side: str | None = No
         Capsule("thorax", "trunk", _vec(0, 0, -0.06 * k), _vec(0, 0, z(C7_HEIGHT)), r["thorax"]),
         Capsule("neck", "neck", _vec(0, 0, z(C7_HEIGHT)), _vec(0, 0, z(C1_HEIGHT)), r["neck"]),
     ]  # fmt: skip
-    c1 = _vec(0, 0, z(C1_HEIGHT))
-    body += head_sweep(c1, r["head"], k * np.asarray(HEAD_OFFSET))
+    body += head_sweep(*head_pivot(height))
     for side, sign in (("left", 1.0), ("right", -1.0)):
         shoulder = _vec(0, sign * SHOULDER_WIDTH * height / 2.0, z(SHOULDER_HEIGHT))
         elbow = shoulder - _vec(0, 0, UPPER_ARM * height)

@@ -18,7 +18,12 @@ from sracomp.body.keep_clear import KeepClear
 from sracomp.body.measured import MEASURED_PARTS
 from sracomp.body.model import Capsule
 from sracomp.compensation import state
-from sracomp.compensation.keep_clear import measured_slots, pair_clearances, root_points, set_guard
+from sracomp.compensation.keep_clear import (
+    capsules_in_root,
+    measured_slots,
+    pair_clearances,
+    set_guard,
+)
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.spatial import FloatArray
@@ -53,15 +58,13 @@ def run_clearance(arm: ArmModel, mount: Mount, t: FloatArray, q: FloatArray,
     for lo in range(0, rows, CHUNK):
         chunk = q[lo:lo + CHUNK]
         dist = np.empty((len(chunk), n_links, n_body))
-        lever = np.empty_like(dist)
         if measured is None:
-            pair_clearances(view, chunk, dist, lever)
+            pair_clearances(view, chunk, dist)
         else:
+            caps = capsules_in_root(arm, mount, measured[lo:lo + len(chunk)])
             for i in range(len(chunk)):  # the measured parts move: one row at a time
-                caps = measured[lo + i]
-                ends = root_points(arm, mount, caps[:, :6].reshape(-1, 3)).reshape(-1, 6)
-                measured_slots(gd[0], keep, np.hstack((ends, caps[:, 6:])), still)
-                pair_clearances(view, chunk[i:i + 1], dist[i:i + 1], lever[i:i + 1])
+                measured_slots(gd[0], keep, caps[i], still)
+                pair_clearances(view, chunk[i:i + 1], dist[i:i + 1])
         for kind, table in ((0, joints), (1, placed)):
             d = np.where((mount_placed if kind else ~mount_placed)[None, :, None], dist, np.inf)
             which[kind, lo:lo + len(chunk)] = np.argmin(d, axis=1)

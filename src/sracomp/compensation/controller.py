@@ -29,7 +29,7 @@ from sracomp.compensation import step as kernels
 from sracomp.compensation.codes import REFUSED_INPUT, SOLVERS, StepStatus
 from sracomp.compensation.estimation import estimator_reset
 from sracomp.compensation.frames import HomeFrame, set_geometry, set_home
-from sracomp.compensation.keep_clear import measured_slots, root_points, set_guard
+from sracomp.compensation.keep_clear import capsules_in_root, measured_slots, set_guard
 from sracomp.compensation.limits import joint_margin, stop_periods, watchdog_stop_start
 from sracomp.compensation.options import INPUT_TIMEOUT, ControllerConfig, Gain
 from sracomp.compensation.solvers import rjm_rows
@@ -222,8 +222,10 @@ class CompensationController:
         their ends' velocities over the last :data:`BODY_VELOCITY_WINDOW` s of such samples
         (zero for the first): a difference of two samples would pass the suit's rotation noise
         on (0.2° at half a metre: 1.7 mm a sample, 0.14 m/s at 60 Hz)."""
-        caps = measured_capsules(sample.p, sample.q, sample.segments, sample.head_q)
-        ends = root_points(self.arm, self.mount, caps[:, :6].reshape(-1, 3)).reshape(-1, 6)
+        caps = capsules_in_root(self.arm, self.mount,
+                                measured_capsules(sample.p, sample.q, sample.segments,
+                                                  sample.head_q))  # fmt: skip
+        ends = caps[:, :6]
         t = float(sample.t)
         while self._body_seen and (self._body_seen[-1][0] >= t
                                    or t - self._body_seen[0][0] > BODY_VELOCITY_WINDOW):
@@ -236,7 +238,7 @@ class CompensationController:
             t0, old = self._body_seen[0]
             velocity = np.nan_to_num((ends - old) / (t - t0))
         self._body_seen.append((t, ends))
-        measured_slots(self._guard[0], self.body, np.hstack((ends, caps[:, 6:])), velocity)
+        measured_slots(self._guard[0], self.body, caps, velocity)
 
     @property
     def raw_command(self) -> FloatArray:

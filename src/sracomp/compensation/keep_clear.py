@@ -44,7 +44,7 @@ import math
 import numpy as np
 
 from sracomp.body.keep_clear import KeepClear
-from sracomp.body.measured import MEASURED_PARTS, REPLACES
+from sracomp.body.measured import MEASURED_PARTS
 from sracomp.compensation.codes import STATUS_BITS
 from sracomp.compensation.qp import QP_OPTIMAL, TOL, dual_qp
 from sracomp.errors import ConfigError
@@ -61,9 +61,8 @@ W_ORIENTATION, W_JOINTS = 0.01, 1e-4
 CLEARANCE_HELD = STATUS_BITS["CLEARANCE_HELD"]
 BODY_NEAR = STATUS_BITS["BODY_NEAR"]
 #: A pair whose witness point the joints move less than this (m/rad, ‖∂d/∂θ‖) is placed by
-#: the mount, not the controller (on the Gen3 lite: the upper arm's end at joint_2, 4 mm/rad
-#: from joint_1's axis): it is no constraint — no command could meet it — and it is reported
-#: with the mount's links (``d_min`` counts every pair).
+#: the mount, not the controller (a point a few centimetres from a joint's axis): it is no
+#: constraint — no command could meet it (``d_min`` still counts every pair).
 MIN_LEVER = 0.02
 #: Where the dampers cannot be met within the step's bounds, each pair is asked for this
 #: much less than the most its row alone could get (the rows together must stay feasible).
@@ -115,12 +114,19 @@ def root_points(arm: ArmModel, mount: Mount, p_h: np.ndarray) -> np.ndarray:
     return p_root + (np.asarray(p_h) - mount.p_hb) @ mount.r_hb @ r_root.T
 
 
+def capsules_in_root(arm: ArmModel, mount: Mount, caps: np.ndarray) -> np.ndarray:
+    """Capsule rows ``[a, b, radius]`` (…, 7; Σ_H, m) with their ends in the URDF root frame
+    (:func:`root_points`)."""
+    ends = root_points(arm, mount, caps[..., :6].reshape(-1, 3)).reshape(*caps.shape[:-1], 6)
+    return np.concatenate((ends, caps[..., 6:]), axis=-1)
+
+
 def measured_slots(gd: np.ndarray, body: KeepClear, caps_root: np.ndarray,
                    velocity: np.ndarray) -> None:  # fmt: skip
     """Put the measured parts into the guard (``caps_root``: (8, 7) rows ``[a, b, radius]`` in
     the URDF root frame, NaN where not measured; ``velocity``: (8, 6) their ends' velocities,
-    m/s): each measured part on, and the standard body's guess of the same part
-    (:data:`~sracomp.body.measured.REPLACES`: the head's sweep, the neck) off."""
+    m/s): each measured part on, and the standard body's guess of the same part (its capsules
+    of that body part: the head's sweep, the neck, the arms) off."""
     first = int(gd.n_static)
     have = np.all(np.isfinite(caps_root), axis=1)
     for i, ok in enumerate(have):
@@ -131,7 +137,7 @@ def measured_slots(gd: np.ndarray, body: KeepClear, caps_root: np.ndarray,
             gd.b_va[first + i], gd.b_vb[first + i] = velocity[i, :3], velocity[i, 3:]
     measured = {MEASURED_PARTS[i][1] for i in np.flatnonzero(have)}
     for j, cap in enumerate(body.body):
-        gd.b_on[j] = 0 if REPLACES.get(cap.part) in measured else 1
+        gd.b_on[j] = 0 if cap.part in measured else 1
 
 
 @njit
@@ -310,12 +316,10 @@ def _damper_row(pr, gd, pair, r, n):
 
 
 @njit
-def pair_clearances(gd, qs, dist, lever):
+def pair_clearances(gd, qs, dist):
     """For every row of joints ``qs`` (rad) and every link × body capsule of ``gd`` (the first
     ``dist.shape[2]`` capsules: the given ones, then the measured slots): the surface distance
-    into ``dist[row, link, capsule]`` (m; inf for a capsule that is off) and how fast the
-    joints move it, ‖∂d/∂θ‖, into ``lever`` (m/rad; below :data:`MIN_LEVER`: placed by the
-    mount)."""
+    into ``dist[row, link, capsule]`` (m; inf for a capsule that is off)."""
     n = qs.shape[1]
     capsules = min(gd.n_body, dist.shape[2])
     for row in range(qs.shape[0]):
@@ -324,10 +328,8 @@ def pair_clearances(gd, qs, dist, lever):
             for k in range(capsules):
                 if gd.b_on[k] == 0:
                     dist[row, lk, k] = math.inf
-                    lever[row, lk, k] = 0.0
                     continue
                 dist[row, lk, k] = _pair_gradient(gd, lk, k, 0, n)
-                lever[row, lk, k] = _lever(gd, 0, n)
 
 
 @njit

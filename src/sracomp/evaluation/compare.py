@@ -76,6 +76,7 @@ def row_from_record(rec: RunRecord, none_rms: float) -> CompareRow:
     pick = (lambda v: v[ax]) if ax is not None else (lambda v: float("nan"))
     if rec.paper is None:
         raise ValueError(f"{rec.motion} is too short for the paper's indices")
+    clearance, clearance_part = moved_clearance(rec)
     return CompareRow(
         conditions=rec.conditions,
         preset=rec.motion,
@@ -100,8 +101,8 @@ def row_from_record(rec: RunRecord, none_rms: float) -> CompareRow:
         ),
         rms_command_accel=rec.run.rms_command_accel,
         sign_reversals_per_s=rec.run.sign_reversals_per_s,
-        clearance=moved_clearance(rec)[0],
-        clearance_part=moved_clearance(rec)[1],
+        clearance=clearance,
+        clearance_part=clearance_part,
     )
 
 

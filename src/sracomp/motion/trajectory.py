@@ -228,10 +228,7 @@ class TorsoTrajectory:
         for what the trajectory does not carry."""
         if self.segments is None:
             return None, None
-        times = np.atleast_1d(np.asarray(times, dtype=np.float64))
-        tc = np.clip(times, self.t[0], self.t[-1])
-        idx = np.clip(np.searchsorted(self.t, tc, side="right") - 1, 0, len(self.t) - 2)
-        a = (tc - self.t[idx]) / (self.t[idx + 1] - self.t[idx])
+        idx, a = self._bracket(np.atleast_1d(np.asarray(times, dtype=np.float64)))
         seg = (self.segments[idx] * (1.0 - a)[:, None, None]
                + self.segments[idx + 1] * a[:, None, None])  # fmt: skip
         if self.head_q is None:
@@ -266,10 +263,8 @@ class TorsoTrajectory:
         a few degrees apart. Returns ``(p, q, v, w)`` with shapes (M, 3), (M, 4), (M, 3), (M, 3).
         """
         times = np.atleast_1d(np.asarray(times, dtype=np.float64))
-        tc = np.clip(times, self.t[0], self.t[-1])
-        idx = np.clip(np.searchsorted(self.t, tc, side="right") - 1, 0, len(self.t) - 2)
-        t0, t1 = self.t[idx], self.t[idx + 1]
-        a = ((tc - t0) / (t1 - t0))[:, None]
+        idx, frac = self._bracket(times)
+        a = frac[:, None]
 
         def lerp(arr: FloatArray) -> FloatArray:
             return arr[idx] * (1.0 - a) + arr[idx + 1] * a
@@ -282,6 +277,13 @@ class TorsoTrajectory:
         v[outside] = 0.0
         w[outside] = 0.0
         return lerp(self.p), q, v, w
+
+    def _bracket(self, times: FloatArray) -> tuple[np.ndarray, FloatArray]:
+        """For each of ``times`` (s; clamped to the ends) the sample it follows and how far
+        towards the next one it lies (0–1): the linear interpolation's weights."""
+        tc = np.clip(times, self.t[0], self.t[-1])
+        idx = np.clip(np.searchsorted(self.t, tc, side="right") - 1, 0, len(self.t) - 2)
+        return idx, (tc - self.t[idx]) / (self.t[idx + 1] - self.t[idx])
 
     def sample(self, t: float) -> TorsoSample:
         """The true torso pose and velocity (and body, where carried) at time ``t`` as a

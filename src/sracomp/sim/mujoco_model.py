@@ -35,15 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sracomp.body.arm_shape import LINK_RADIUS, arm_links
-from sracomp.body.model import (
-    C1_HEIGHT,
-    HEAD_OFFSET,
-    RADII,
-    REFERENCE_HEIGHT,
-    T8_HEIGHT,
-    Capsule,
-    standard_body,
-)
+from sracomp.body.model import REFERENCE_HEIGHT, Capsule, head_at_rest, standard_body
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.spatial import FloatArray, matrix_to_quat
@@ -191,10 +183,7 @@ def wearer_capsules(mount: Mount, height: float = REFERENCE_HEIGHT) -> list[Caps
     rest (yaw and pitch 0: the head's pose is not measured) instead of the head's sweep."""
     body = [c for c in standard_body(height, arm_side=mount.side, mount_p_hb=mount.p_hb)
             if c.part != "head"]  # fmt: skip
-    c1 = np.array([0.0, 0.0, (C1_HEIGHT - T8_HEIGHT) * height])
-    head = c1 + height / REFERENCE_HEIGHT * np.asarray(HEAD_OFFSET)
-    radius = RADII["head"] * height / REFERENCE_HEIGHT
-    return [*body, Capsule("head", "head", head, head, radius)]
+    return [*body, head_at_rest(height)]
 
 
 def _wearer_xml(home_p: FloatArray, home_q: FloatArray, mount: Mount) -> str:
