@@ -487,3 +487,76 @@ def test_c3d_head_and_arm_markers_of_a_standard_set_become_the_wearers_segments(
     assert np.allclose(seg["RightForeArm"], extra[:, 5], atol=1e-3)
     assert np.allclose(seg["RightHand"], extra[:, 6:8].mean(axis=1), atol=1e-3)
     assert np.isnan(seg["LeftHand"]).all()
+
+
+def _ry(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def _rx(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+#: An MVN-Studio-named BVH skeleton (cm, Y up, facing +Z: the wearer's right is −X).
+MVN_SKELETON = [
+    ("Hips", -1, np.zeros(3)), ("Chest", 0, np.array([0.0, 30.0, 0.0])),
+    ("Neck", 1, np.array([0.0, 20.0, 0.0])), ("Head", 2, np.array([0.0, 10.0, 0.0])),
+    ("RightCollar", 1, np.array([-5.0, 15.0, 0.0])),
+    ("RightShoulder", 4, np.array([-15.0, 0.0, 0.0])),
+    ("RightElbow", 5, np.array([-30.0, 0.0, 0.0])), ("RightWrist", 6, np.array([-25.0, 0, 0])),
+]  # fmt: skip
+
+
+def test_bvh_joints_become_the_wearers_segments(tmp_path):
+    """Closed form: the hips turned θ about the vertical, the head nodded φ: each segment's
+    origin is the hips plus R_y(θ) times its rest offset from them (Y up → Σ_I), the head's
+    orientation R_y(θ) R_x(φ); the right arm is on the wearer's right (Σ_I −y when facing
+    +x); a skeleton without a left arm or with Mixamo names reads what it has."""
+    from sracomp.io.bvh import body_joint
+    from sracomp.motion.trajectory import BODY_SEGMENTS
+
+    n, theta, phi = 40, np.linspace(0.0, 0.6, 40), np.linspace(0.0, -0.3, 40)
+    root = np.column_stack((np.zeros(n), 100.0 + np.zeros(n), np.arange(n, dtype=float)))
+    angles = np.zeros((n, len(MVN_SKELETON), 3))  # Z, X, Y rotation per joint (deg)
+    angles[:, 0, 2], angles[:, 3, 1] = np.degrees(theta), np.degrees(phi)
+    path = tmp_path / "mvn.bvh"
+    write_bvh(path, MVN_SKELETON, root, angles, 1 / 60)
+    torso = read_bvh_torso(path, "Chest", units="cm")
+    traj = torso.trajectory
+    seg = {name: traj.segments[:, i] for i, name in enumerate(BODY_SEGMENTS)}
+    rest = {"Neck": [0, 50, 0], "Head": [0, 60, 0], "RightUpperArm": [-20, 45, 0],
+            "RightForeArm": [-50, 45, 0], "RightHand": [-75, 45, 0]}  # fmt: skip
+    for name, offset in rest.items():
+        want = np.array([M @ (0.01 * (root[k] + _ry(theta[k]) @ offset)) for k in range(n)])
+        assert np.allclose(seg[name], want, atol=1e-9), name
+    assert seg["RightUpperArm"][0, 1] < -0.15  # the right arm on the right
+    assert all(np.isnan(seg[s]).all() for s in ("LeftUpperArm", "LeftForeArm", "LeftHand"))
+    want_r = np.array([M @ _ry(theta[k]) @ _rx(phi[k]) @ M.T for k in range(n)])
+    got_r = np.array([quat_to_matrix(q) for q in traj.head_q])
+    assert np.allclose(got_r, want_r, atol=1e-9)
+    assert "RightUpperArm" in torso.report
+    mixamo = ["mixamorig:Hips", "mixamorig:RightShoulder", "mixamorig:RightArm",
+              "mixamorig:RightForeArm", "mixamorig:RightHand"]  # fmt: skip
+    assert body_joint(mixamo, "RightUpperArm") == "mixamorig:RightArm"  # not the clavicle
+    assert body_joint(["Hips", "RightShoulder"], "RightUpperArm") is None  # a clavicle, maybe
+    assert body_joint(mixamo, "RightHand") == "mixamorig:RightHand"
+
+
+def test_the_real_walk_bvh_carries_the_head_and_both_arms():
+    """../shared/fixtures/real/walk.bvh (Spine, Head, {side}Shoulder → {side}Arm → …, no
+    neck): in the torso frame the head is above the shoulders, the right arm on the right."""
+    from conftest import SHARED
+
+    from sracomp.body.measured import measured_capsules
+
+    path = SHARED / "fixtures" / "real" / "walk.bvh"
+    if not path.exists():
+        pytest.skip("../shared/fixtures/real/walk.bvh is not here")
+    traj = read_bvh_torso(path).trajectory
+    caps = measured_capsules(traj.p[0], traj.q[0], traj.segments[0], traj.head_q[0])
+    head, neck, r_upper, l_upper = caps[0], caps[1], caps[2], caps[5]
+    assert np.isnan(neck).all()  # no Neck joint: the standard neck stays
+    assert r_upper[1] < -0.1 < 0.1 < l_upper[1]
+    assert head[2] > r_upper[2] + 0.1 and head[2] > l_upper[2] + 0.1

@@ -37,7 +37,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from sracomp.errors import SracompError, name_list
-from sracomp.motion.trajectory import TorsoTrajectory
+from sracomp.motion.trajectory import BODY_SEGMENTS, TorsoTrajectory
 from sracomp.spatial import FloatArray
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
@@ -379,6 +379,7 @@ class BvhTorso:
     up_detected: bool = False
     skipped_rest: bool = False
     root_absolute: bool = False
+    body: list[str] = field(default_factory=list)  # the wearer's segments found (BODY_SEGMENTS)
 
     @property
     def report(self) -> str:
@@ -388,9 +389,10 @@ class BvhTorso:
         rest = "; the rest-pose first frame skipped" if self.skipped_rest else ""
         root = ("; root positions read as absolute (the file repeats the root's rest offset "
                 "in them)" if self.root_absolute else "")  # fmt: skip
+        body = f"; the wearer's {', '.join(self.body)} from their joints" if self.body else ""
         return (
             f"BVH, {self.rate:g} Hz, {self.frames} frames, units {self.units} ({how}), "
-            f"{self.up} up{up_how}; torso = joint {self.joint}{rest}{root}"
+            f"{self.up} up{up_how}; torso = joint {self.joint}{rest}{root}{body}"
         )
 
 
@@ -479,14 +481,7 @@ def read_bvh_torso(
                 path, f"cannot tell the units (rest-pose height {height:g}): give --units"
             )
     root_absolute = root_position_absolute(motion, 1 if up == "y" else 2)
-    p, r = global_pose(motion, index, root_absolute)
-    p = p * UNIT_SCALE[units]
-    if up == "y":
-        m = Y_UP_TO_Z_UP
-        p = p @ m.T
-        r = m @ r @ m.T  # world and joint axes both re-expressed in Σ_I
-    quat_xyzw = Rotation.from_matrix(r).as_quat()
-    q = np.column_stack((quat_xyzw[:, 3], quat_xyzw[:, :3]))
+    p, q = _in_sigma_i(motion, index, root_absolute, UNIT_SCALE[units], up)
     t = np.arange(len(p)) * motion.frame_time
     traj = TorsoTrajectory(
         t,
@@ -496,8 +491,77 @@ def read_bvh_torso(
         source=f"{path} (joint {joint}, units {units}, {up} up)",
         recorded=True,
     )
+    segments, head_q, found = body_segments(motion, root_absolute, UNIT_SCALE[units], up)
+    if found:
+        traj.with_body(segments, head_q)
     return BvhTorso(traj, joint, len(p), 1.0 / motion.frame_time, units, guessed, up,
-                    up_detected, skipped_rest, root_absolute)  # fmt: skip
+                    up_detected, skipped_rest, root_absolute, found)  # fmt: skip
+
+
+def _in_sigma_i(motion: BvhMotion, index: int, root_absolute: bool, scale: float,
+                up: str) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """Joint ``index``'s positions (N, 3; m) and orientations (N, 4; w, x, y, z) in Σ_I (Z up):
+    the file's units scaled, a Y-up file's world and joint axes re-expressed."""
+    p, r = global_pose(motion, index, root_absolute)
+    p = p * scale
+    if up == "y":
+        m = Y_UP_TO_Z_UP
+        p = p @ m.T
+        r = m @ r @ m.T  # world and joint axes both re-expressed in Σ_I
+    quat_xyzw = Rotation.from_matrix(r).as_quat()
+    return p, np.column_stack((quat_xyzw[:, 3], quat_xyzw[:, :3]))
+
+
+#: The joints standing for each of :data:`~sracomp.motion.trajectory.BODY_SEGMENTS` (whose
+#: origin is its proximal joint), best first, compared like :data:`TORSO_JOINTS` with
+#: ``Right``/``Left`` for ``{side}``: Mixamo, Rokoko and the CMU files name the upper arm
+#: ``{side}Arm`` (their ``{side}Shoulder`` is the clavicle), MVN Studio's BVH export names the
+#: shoulder joint ``{side}Shoulder`` after a ``{side}Collar`` (the clavicle), its elbow
+#: ``{side}Elbow`` and wrist ``{side}Wrist``; Biovision's own ``{side}UpArm``/``{side}LowArm``.
+BODY_JOINTS = {
+    "Neck": ("Neck",),
+    "Head": ("Head",),
+    "UpperArm": ("{side}UpperArm", "{side}Arm", "{side}UpArm", "{side}Shoulder"),
+    "ForeArm": ("{side}ForeArm", "{side}Forearm", "{side}LowArm", "{side}Elbow"),
+    "Hand": ("{side}Hand", "{side}Wrist"),
+}
+
+
+def body_joint(names: list[str], segment: str) -> str | None:
+    """The joint of ``names`` standing for ``segment`` (one of BODY_SEGMENTS), or None;
+    ``{side}Shoulder`` only where a ``{side}Collar`` shows it is the shoulder joint itself."""
+    bare = {n.split(":")[-1].lower(): n for n in reversed(names)}
+    side = next((s for s in ("Right", "Left") if segment.startswith(s)), "")
+    for want in BODY_JOINTS[segment[len(side):]]:
+        name = want.format(side=side)
+        if name.endswith("Shoulder") and f"{side}collar".lower() not in bare:
+            continue
+        if name.lower() in bare:
+            return bare[name.lower()]
+    return None
+
+
+def body_segments(motion: BvhMotion, root_absolute: bool, scale: float,
+                  up: str) -> tuple[FloatArray, FloatArray | None, list[str]]:  # fmt: skip
+    """The wearer's segment origins ((N, 8, 3) m in Σ_I, NaN rows where the file has no joint
+    for one; :func:`body_joint`), the head joint's orientation ((N, 4) w, x, y, z, or None) and
+    the segments found. In the rest pose every BVH joint's axes are the file's, as the Xsens
+    segments' are the torso's in N-pose, so the head's turn relative to the torso carries over;
+    its forward is the file's forward (+Z in Y-up files)."""
+    names = [j.name for j in motion.joints]
+    n = len(motion.values)
+    segments = np.full((n, len(BODY_SEGMENTS), 3), np.nan)
+    head_q, found = None, []
+    for k, segment in enumerate(BODY_SEGMENTS):
+        joint = body_joint(names, segment)
+        if joint is None:
+            continue
+        p, q = _in_sigma_i(motion, names.index(joint), root_absolute, scale, up)
+        segments[:, k] = p
+        found.append(segment)
+        if segment == "Head":
+            head_q = q
+    return segments, head_q, found
 
 
 def write_bvh(
