@@ -375,3 +375,61 @@ def test_the_arm_touches_the_wearer_in_mujoco_where_its_posture_crosses_the_head
     off = run_experiment(setup, "ours", traj, get_conditions("datasheet"), engine="mujoco",
                          physics=PhysicsOptions(contacts=False))  # fmt: skip
     assert off.result.meta["contacts"] is None
+
+
+def _measured_take(head_shift, seconds=2.0, yaw=0.4):
+    """A still, yawed torso whose suit measures the standard body's segments (test_body's
+    rest pose), the head (C1) moved ``head_shift`` (m, Σ_H)."""
+    from test_body import _segments_at_rest
+
+    t = np.linspace(0.0, seconds, int(60 * seconds) + 1)
+    p, q = np.array([0.1, 0.2, 1.3]), quat_from_rotvec(np.array([0.0, 0.0, yaw]))
+    local = _segments_at_rest()
+    local[1] += head_shift
+    seg = p + local @ quat_to_matrix(q).T
+    traj = TorsoTrajectory(t, np.tile(p, (t.size, 1)), np.tile(q, (t.size, 1)), name="still")
+    return traj.with_body(np.tile(seg, (t.size, 1, 1)))
+
+
+def test_measured_parts_are_mocap_geoms_where_the_take_puts_them(setup):
+    """MuJoCo's geometry of each measured part (its geom's centre ± half-length along its z
+    axis) is the capsule of body.measured in Σ_I; the standard head, neck and arms are gone
+    from the torso, the trunk and support stay."""
+    from sracomp.body.measured import MEASURED_PARTS, measured_capsules
+    from sracomp.sim.mujoco_sim import MujocoWorld, measured_body
+
+    traj = _measured_take(np.array([0.0, 0.05, -0.02]))
+    t_phys = np.arange(0.0, 0.5, 0.001)
+    body = measured_body(traj, t_phys)
+    c = CompensationController(setup.arm, setup.mount, setup.controller)
+    world = MujocoWorld(c, traj.p[0], traj.q[0], setup.q0, body=body)
+    world.set_body(100)
+    mujoco.mj_forward(world.model, world.data)
+    names = {world.model.geom(g).name for g in range(world.model.ngeom)}
+    assert {"wearer_head", "wearer_neck", "wearer_right_forearm"}.isdisjoint(names)
+    assert {"wearer_thorax", "wearer_shoulder_support"} <= names
+    want = measured_capsules(traj.p[0], traj.q[0], traj.segments[0])
+    rot = quat_to_matrix(traj.q[0])
+    for (name, _, _), cap in zip(MEASURED_PARTS, want, strict=True):
+        g = world.model.geom(f"wearer_{name.replace(' ', '_')}")
+        centre = world.data.geom_xpos[g.id]
+        axis = world.data.geom_xmat[g.id].reshape(3, 3)[:, 2]
+        half = g.size[1] if g.type[0] == mujoco.mjtGeom.mjGEOM_CAPSULE else 0.0
+        a, b = traj.p[0] + rot @ cap[:3], traj.p[0] + rot @ cap[3:6]
+        assert g.size[0] == pytest.approx(cap[6])
+        ends = sorted([centre - half * axis, centre + half * axis], key=lambda e: e @ (b - a))
+        assert np.allclose(ends, [a, b], atol=1e-8), name
+
+
+def test_the_wearers_measured_head_is_what_the_arm_touches_in_mujoco(setup):
+    """At the default posture the upper arm meets the standard head at rest at once (the test
+    above). A measured head tilted 15 cm to the wearer's left leaves the arm untouched; one
+    moved 5 cm towards the arm touches it, and the pair names the measured head."""
+    ideal = get_conditions("ideal")
+    away = run_experiment(setup, "none", _measured_take(np.array([0.0, 0.15, 0.0])), ideal,
+                          engine="mujoco")  # fmt: skip
+    assert away.result.meta["contacts"]["steps"] == 0
+    into = run_experiment(setup, "none", _measured_take(np.array([0.0, -0.05, 0.0])), ideal,
+                          engine="mujoco")  # fmt: skip
+    contacts = into.result.meta["contacts"]
+    assert contacts["steps"] > 0 and "wearer_measured_head" in contacts["first_pair"]

@@ -548,7 +548,6 @@ def test_the_real_walk_bvh_carries_the_head_and_both_arms():
     """../shared/fixtures/real/walk.bvh (Spine, Head, {side}Shoulder → {side}Arm → …, no
     neck): in the torso frame the head is above the shoulders, the right arm on the right."""
     from conftest import SHARED
-
     from sracomp.body.measured import measured_capsules
 
     path = SHARED / "fixtures" / "real" / "walk.bvh"

@@ -53,7 +53,7 @@ def main() -> None:
             print(f"\n### {method}, {label}\n")
             print("| run | EE RMS mm | contact steps | contact s | peak N | first |")
             print("|---|---|---|---|---|---|")
-            for preset in args.presets.split(","):
+            for preset in filter(None, args.presets.split(",")):  # --presets "": the takes only
                 for cname in args.conditions.split(","):
                     rec = run_experiment(setup, method, make_trajectory(preset),
                                          get_conditions(cname), engine="mujoco")  # fmt: skip

@@ -46,6 +46,13 @@ _ENDS = (("Head", None), ("Neck", "Head"), ("RightUpperArm", "RightForeArm"),
          ("LeftHand", "LeftForeArm"))  # fmt: skip
 
 
+def replaced_parts(measured: np.ndarray) -> set[str]:
+    """The standard body's parts (``Capsule.part``: head, neck, arms) the measured slots
+    ``measured`` ((8,) bool, :data:`MEASURED_PARTS` order) stand in for: a part measured at all
+    replaces the standard body's every capsule of it (the head's sweep, both hanging arms)."""
+    return {MEASURED_PARTS[i][1] for i in np.flatnonzero(measured)}
+
+
 def measured_capsules(p_h: FloatArray, q_h: FloatArray, segments: FloatArray,
                       head_q: FloatArray | None = None,
                       height: float = REFERENCE_HEIGHT) -> FloatArray:  # fmt: skip

@@ -44,7 +44,7 @@ import math
 import numpy as np
 
 from sracomp.body.keep_clear import KeepClear
-from sracomp.body.measured import MEASURED_PARTS
+from sracomp.body.measured import MEASURED_PARTS, replaced_parts
 from sracomp.compensation.codes import STATUS_BITS
 from sracomp.compensation.qp import QP_OPTIMAL, TOL, dual_qp
 from sracomp.errors import ConfigError
@@ -135,7 +135,7 @@ def measured_slots(gd: np.ndarray, body: KeepClear, caps_root: np.ndarray,
             gd.b_a[first + i], gd.b_b[first + i] = caps_root[i, :3], caps_root[i, 3:6]
             gd.b_r[first + i] = caps_root[i, 6]
             gd.b_va[first + i], gd.b_vb[first + i] = velocity[i, :3], velocity[i, 3:]
-    measured = {MEASURED_PARTS[i][1] for i in np.flatnonzero(have)}
+    measured = replaced_parts(have)
     for j, cap in enumerate(body.body):
         gd.b_on[j] = 0 if cap.part in measured else 1
 

@@ -14,7 +14,10 @@ The scene (Z up, metres):
   free body whose motion the simulator prescribes (:data:`TORSO_ARMATURE`), carrying the
   standard body of :func:`sracomp.body.model.standard_body` (1.75 m: pelvis, lumbar, thorax,
   neck, the head at rest — its pose is not measured —, both arms hanging, the shoulder
-  support);
+  support); where the take measures the wearer's head, neck or arms
+  (:mod:`sracomp.body.measured`), those parts are instead **mocap bodies** the simulator moves
+  along the take each physics step (:class:`MeasuredGeom`; a mocap body has no velocity in the
+  dynamics, so it pushes the arm by penetration alone — what a contact count needs);
 * contacts between the arm's links and the wearer only (:data:`WEARER_CONTYPE`): the links
   the joints move, as the capsules of :mod:`sracomp.body.arm_shape` (4 cm; the first begun
   one radius past a joint the mount places); the links the mount places collide with nothing
@@ -178,22 +181,53 @@ def _capsule_geom(cap: Capsule, rgba: str) -> str:
             f'contype="{WEARER_CONTYPE}" conaffinity="0"/>')  # fmt: skip
 
 
-def wearer_capsules(mount: Mount, height: float = REFERENCE_HEIGHT) -> list[Capsule]:
-    """The wearer MuJoCo simulates, in Σ_H: the standard body of ``height`` with its head at
-    rest (yaw and pitch 0: the head's pose is not measured) instead of the head's sweep."""
+def wearer_capsules(mount: Mount, height: float = REFERENCE_HEIGHT,
+                    replaced: frozenset[str] = frozenset()) -> list[Capsule]:  # fmt: skip
+    """The wearer MuJoCo simulates on the torso, in Σ_H: the standard body of ``height`` with
+    its head at rest (yaw and pitch 0: the head's pose is not measured) instead of the head's
+    sweep, without the parts ``replaced`` by measured ones
+    (:func:`sracomp.body.measured.replaced_parts`)."""
     body = [c for c in standard_body(height, arm_side=mount.side, mount_p_hb=mount.p_hb)
             if c.part != "head"]  # fmt: skip
-    return [*body, head_at_rest(height)]
+    return [c for c in [*body, head_at_rest(height)] if c.part not in replaced]
 
 
-def _wearer_xml(home_p: FloatArray, home_q: FloatArray, mount: Mount) -> str:
+@dataclass(frozen=True)
+class MeasuredGeom:
+    """A measured body part as a mocap body of the scene: ``name`` (the geom is
+    ``wearer_<name>``, the body ``measured_<name>``), its radius and half-length (m; 0: a
+    sphere); the capsule runs along the body's z axis, centred on its origin."""
+
+    name: str
+    radius: float
+    half_length: float
+
+
+SKIN, CLOTH = "0.85 0.7 0.6 1", "0.25 0.35 0.55 1"
+
+
+def _measured_xml(parts: list[MeasuredGeom]) -> str:
+    """The mocap bodies of the measured parts (placed by the simulator before the first step)."""
+    out = []
+    for g in parts:
+        name = g.name.replace(" ", "_")
+        size = f"{g.radius:.9g}" if g.half_length <= 0.0 else f"{g.radius:.9g} {g.half_length:.9g}"
+        kind = "sphere" if g.half_length <= 0.0 else "capsule"
+        out.append(f'    <body name="measured_{name}" mocap="true">\n'
+                   f'      <geom name="wearer_{name}" type="{kind}" size="{size}" rgba="{SKIN}" '
+                   f'contype="{WEARER_CONTYPE}" conaffinity="0"/>\n    </body>')  # fmt: skip
+    return "\n".join(out)
+
+
+def _wearer_xml(home_p: FloatArray, home_q: FloatArray, mount: Mount,
+                replaced: frozenset[str]) -> str:  # fmt: skip
     """The wearer's legs and torso (a free body at the home pose carrying
     :func:`wearer_capsules`): the torso body is left open for the arm's bodies."""
     hip = np.asarray(home_p) + np.array([0.0, 0.0, -0.35])
-    skin = "0.85 0.7 0.6 1"
-    cloth = "0.25 0.35 0.55 1"
+    skin, cloth = SKIN, CLOTH
     colour = {"head": skin, "neck": skin, "arms": skin, "support": "0.2 0.2 0.2 1"}
-    parts = "\n".join(_capsule_geom(c, colour.get(c.part, cloth)) for c in wearer_capsules(mount))
+    parts = "\n".join(_capsule_geom(c, colour.get(c.part, cloth))
+                      for c in wearer_capsules(mount, replaced=replaced))  # fmt: skip
     return f"""    <geom name="left_leg" type="capsule" size="0.07"
           fromto="{_fmt(hip + [0, 0.1, 0])} {_fmt([hip[0], hip[1] + 0.1, 0.07])}" rgba="{cloth}"
           contype="{WEARER_CONTYPE}" conaffinity="0"/>
@@ -214,11 +248,15 @@ def build_mjcf(
     timestep: float = 0.001,
     joint_dynamics: JointDynamics | None = None,
     contacts: bool = True,
+    measured: list[MeasuredGeom] | None = None,
+    replaced: frozenset[str] = frozenset(),
 ) -> str:
     """The MJCF XML of the wearer and the worn arm (see the module docstring).
 
     ``home_p`` (m) and ``home_q`` (w, x, y, z) place the torso; the legs are laid out for that
     home pose. ``contacts`` off: no geom touches another (MuJoCo's contact flag disabled).
+    ``measured``: the take's measured parts as mocap bodies, ``replaced``: the standard parts
+    they stand in for (left off the torso).
     """
     flag = "" if contacts else '\n    <flag contact="disable"/>\n  '
     model = arm.model
@@ -259,7 +297,8 @@ def build_mjcf(
             xyaxes="1 0 0 0 0.05 1" fovy="45"/>
     <camera name="front" pos="{_fmt(np.asarray(home_p) + [1.8, 0.0, 0.15])}"
             xyaxes="0 1 0 -0.05 0 1" fovy="45"/>
-{_wearer_xml(home_p, home_q, mount)}
+{_measured_xml(measured or [])}
+{_wearer_xml(home_p, home_q, mount, replaced)}
       <body name="arm_base" pos="{_fmt(mount.p_hb)}" quat="{_fmt(matrix_to_quat(mount.r_hb))}">
         <body name="arm_root" pos="{_fmt(p_b_root)}" quat="{_fmt(matrix_to_quat(r_b_root))}">
           <geom type="cylinder" size="0.045 0.03" pos="0 0 0.03" rgba="0.3 0.3 0.35 1"

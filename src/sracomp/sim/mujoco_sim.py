@@ -41,13 +41,14 @@ from typing import Any
 
 import numpy as np
 
+from sracomp.body.measured import MEASURED_PARTS, measured_capsules, replaced_parts
 from sracomp.compensation.controller import CompensationController
 from sracomp.errors import SracompError
 from sracomp.motion.sensor import Sampler
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.sim.kinematic import SimulationResult
 from sracomp.sim.loop import control_loop, sense
-from sracomp.sim.mujoco_model import JointDynamics, build_mjcf
+from sracomp.sim.mujoco_model import JointDynamics, MeasuredGeom, build_mjcf
 from sracomp.spatial import FloatArray, matrix_to_quat, quat_to_matrix
 
 
@@ -139,12 +140,15 @@ class MujocoWorld:
         servo: Servo = SERVOS["realistic"],
         joint_dynamics: JointDynamics | None = None,
         contacts: bool = True,
+        body: MeasuredBody | None = None,
     ) -> None:
         mujoco = import_mujoco()
         self.mj = mujoco
         arm = controller.arm
         self.xml = build_mjcf(arm, controller.mount, home_p, home_q, timestep=timestep,
-                              joint_dynamics=joint_dynamics, contacts=contacts)  # fmt: skip
+                              joint_dynamics=joint_dynamics, contacts=contacts,
+                              measured=body.geoms if body else None,
+                              replaced=body.replaced if body else frozenset())  # fmt: skip
         try:
             self.model = mujoco.MjModel.from_xml_string(self.xml)
         except ValueError as exc:
@@ -160,6 +164,10 @@ class MujocoWorld:
         self.torso_dof = int(torso.dofadr[0])
         self.torso_armature = self.model.dof_armature[self.torso_dof : self.torso_dof + 6].copy()
         self.actuators = np.array([self.model.actuator(f"{j}_motor").id for j in names])
+        self.body = body
+        geoms = body.geoms if body else []
+        self.mocap = np.array([self.model.body(f"measured_{g.name.replace(' ', '_')}").mocapid[0]
+                               for g in geoms], dtype=int)  # fmt: skip
         self.dt = float(self.model.opt.timestep)
         self.reset(q0)
         self._mass = np.zeros((self.model.nv, self.model.nv))  # M(q), refilled by feed-forward
@@ -181,8 +189,10 @@ class MujocoWorld:
         )
 
     def reset(self, q0: FloatArray) -> None:
-        """Joints at ``q0`` at rest, set-point ``q0``."""
+        """Joints at ``q0`` at rest, set-point ``q0`` (the measured parts where they start)."""
         d = self.data
+        if self.body is not None:
+            self.set_body(0)
         d.qpos[self.qpos_adr] = q0
         d.qvel[:] = 0.0
         self.q_ref = np.array(q0, dtype=np.float64)
@@ -217,6 +227,13 @@ class MujocoWorld:
         d.qfrc_applied[k + 3 : k + 6] = self.torso_armature[3:] * (
             zero if ang_acc is None else r_t @ ang_acc
         )
+
+    def set_body(self, i: int) -> None:
+        """The measured parts where the take has them at physics step ``i``."""
+        body = self.body
+        if body is not None:
+            self.data.mocap_pos[self.mocap] = body.pos[i]
+            self.data.mocap_quat[self.mocap] = body.quat[i]
 
     @property
     def q(self) -> FloatArray:
@@ -289,6 +306,54 @@ def _torso_path(trajectory: TorsoTrajectory, t_phys: FloatArray, dt: float) -> t
     return torso_p, torso_q, torso_v, torso_w, torso_a, torso_alpha
 
 
+@dataclass
+class MeasuredBody:
+    """The take's measured body parts on the physics grid: their mocap geoms, the standard
+    parts they replace, and each step's pose (``pos`` (K, m, 3), m, and ``quat`` (K, m, 4),
+    w, x, y, z, in Σ_I; a capsule's z axis along its segment)."""
+
+    geoms: list[MeasuredGeom]
+    replaced: frozenset[str]
+    pos: FloatArray
+    quat: FloatArray
+
+
+def measured_body(trajectory: TorsoTrajectory, t_phys: FloatArray) -> MeasuredBody | None:
+    """The parts the take measures (:func:`sracomp.body.measured.measured_capsules`, at each
+    of its samples with its own torso pose, the ends carried to Σ_I and interpolated linearly
+    onto ``t_phys``, s from the take's start), or None when it measures none."""
+    if trajectory.segments is None:
+        return None
+    hq = trajectory.head_q
+    local = np.array([measured_capsules(trajectory.p[k], trajectory.q[k], trajectory.segments[k],
+                                        None if hq is None else hq[k])
+                      for k in range(len(trajectory.t))])  # fmt: skip
+    have = np.all(np.isfinite(local), axis=(0, 2))
+    if not have.any():
+        return None
+    rot = np.array([quat_to_matrix(q) for q in trajectory.q])
+    caps = local[:, have]
+    ends = trajectory.p[:, None, None, :] + np.einsum(
+        "kij,kmej->kmei", rot, caps[:, :, :6].reshape(len(rot), -1, 2, 3))
+    t = trajectory.t[0] + t_phys
+    flat = ends.reshape(len(rot), -1)
+    at = np.column_stack([np.interp(t, trajectory.t, flat[:, c]) for c in range(flat.shape[1])])
+    a, b = at.reshape(len(t), -1, 2, 3)[:, :, 0], at.reshape(len(t), -1, 2, 3)[:, :, 1]
+    axis = b - a
+    length = np.linalg.norm(axis, axis=2)
+    u = axis / np.maximum(length, 1e-12)[..., None]
+    quat = np.zeros((*u.shape[:2], 4))  # the rotation taking z onto u: (1 + u_z, −u_y, u_x, 0)
+    quat[..., 0], quat[..., 1], quat[..., 2] = 1.0 + u[..., 2], -u[..., 1], u[..., 0]
+    flip = quat[..., 0] < 1e-9  # u = −z (or a sphere, u = 0 ⇒ z): half a turn about x
+    quat[flip] = [0.0, 1.0, 0.0, 0.0]
+    quat /= np.linalg.norm(quat, axis=2, keepdims=True)
+    quat[length < 1e-9] = [1.0, 0.0, 0.0, 0.0]
+    names = [MEASURED_PARTS[i][0] for i in np.flatnonzero(have)]
+    geoms = [MeasuredGeom(name, float(caps[0, j, 6]), float(np.median(length[:, j])) / 2.0)
+             for j, name in enumerate(names)]  # fmt: skip
+    return MeasuredBody(geoms, frozenset(replaced_parts(have)), 0.5 * (a + b), quat)
+
+
 def _renderer(world: MujocoWorld, video: VideoOptions | None) -> _VideoRenderer | None:
     """The offscreen renderer of ``video``, or None (none asked, or no OpenGL backend: then
     ``video.messages`` says why and the run goes on without video)."""
@@ -346,7 +411,7 @@ def simulate_mujoco(
     path = _torso_path(trajectory, t_phys, dt)
     torso_p, torso_q = path[0], path[1]
     world = MujocoWorld(controller, torso_p[0], torso_q[0], q0, timestep=dt, servo=servo,
-                        contacts=contacts)  # fmt: skip
+                        contacts=contacts, body=measured_body(trajectory, t_phys))  # fmt: skip
     arm = controller.arm
     n = arm.n
     rows = np.arange(0, k_total * sub, log_every)
@@ -467,6 +532,7 @@ class _MujocoPlant:
             i = self.i
             self.i += 1
             world.set_torso(*(x[i] for x in self.path))
+            world.set_body(i)
             world.step(qdot)
             if world.data.ncon:
                 self.contacts.add(world, t_phys[i])
