@@ -35,13 +35,15 @@ CHUNK = 1024
 def run_clearance(arm: ArmModel, mount: Mount, t: FloatArray, q: FloatArray,
                   body: list[Capsule], links: list[ArmLink], radius: float = LINK_RADIUS,
                   near: float = NEAR, measured: FloatArray | None = None,
+                  series: dict[str, FloatArray] | None = None,
                   ) -> list[PartClearance]:  # fmt: skip
     """Per body part and kind of link (the joints', the mount's: ``mount_placed``), the
     clearance over the rows ``q`` (joints, rad) at times ``t`` (s) of a run, the body given in
     Σ_H (it rides on T8 with the arm), nearest first; ``measured`` ((rows, 8, 7), Σ_H, NaN
     where absent: :func:`~sracomp.body.measured.measured_capsules` per row): the parts the
     input measured, in place of the standard body's. Time below ``near`` (m) counts each row's
-    span to the next."""
+    span to the next. ``series``: filled with each part's clearance of the joints' links per
+    row (m)."""
     keep = KeepClear(arm, mount, 0.0, body, links, radius)
     gd = state.guard(arm.n)
     set_guard(gd[0], arm, mount, keep)
@@ -79,6 +81,8 @@ def run_clearance(arm: ArmModel, mount: Mount, t: FloatArray, q: FloatArray,
             per_row = table[:, cols].min(axis=1)
             if not rows or not np.isfinite(per_row).any():
                 continue
+            if series is not None and kind == 0:
+                series[part] = per_row
             i = int(np.argmin(per_row))
             j = cols[int(np.argmin(table[i, cols]))]
             out.append(PartClearance(part, kind == 1, float(per_row[i]),

@@ -299,7 +299,7 @@ def _clearance(setup: Setup, result: SimulationResult,
     links as 4 cm capsules) or, where the take measured them, the wearer's own head, neck and
     arms (:mod:`sracomp.body.measured`, at the true torso pose of each row):
     :func:`sracomp.compensation.clearance.run_clearance` on the log's rows at
-    :data:`CLEARANCE_RATE` at most."""
+    :data:`CLEARANCE_RATE` at most (each part's series kept on ``result`` for the figure)."""
     stride = 1 if len(result.t) < 2 else max(1, round(1.0 / (CLEARANCE_RATE * result.dt_log)))
     body = standard_body(arm_side=setup.mount.side, mount_p_hb=setup.mount.p_hb)
     t = result.t[::stride]
@@ -311,8 +311,9 @@ def _clearance(setup: Setup, result: SimulationResult,
         measured = np.array([measured_capsules(p_h[i], q_h[i], segments[i],
                                                None if head_q is None else head_q[i])
                              for i in range(len(t))])  # fmt: skip
+    result.clearance_t, result.clearance = t, {}
     return run_clearance(setup.arm, setup.mount, t, result.q[::stride], body, setup.arm_links,
-                         measured=measured)  # fmt: skip
+                         measured=measured, series=result.clearance)  # fmt: skip
 
 
 def _reach(setup: Setup, result: SimulationResult) -> ReachReport:

@@ -58,18 +58,45 @@ def _line(ax: Any, t: np.ndarray, y: np.ndarray, **kw: Any) -> None:
     ax.plot(*envelope(t, y), **kw)
 
 
+#: The clearance panel's reference line: keep_clear's default safety distance d_s (m).
+SAFETY_LINE = 0.05
+
+
+def _clearance_panel(fig: Any, row: Any, result: SimulationResult, t_eval: float) -> None:
+    """Panel (g), spanning the last row: each body part's clearance over the run (mm)."""
+    for ax in row:
+        ax.remove()
+    ax = fig.add_subplot(row[0].get_gridspec()[-1, :])
+    t = result.clearance_t
+    ax.axvspan(t_eval, float(result.t[-1]), color="0.9", zorder=0)
+    for part, d in (result.clearance or {}).items():
+        _line(ax, t, 1000.0 * d, lw=1.0, label=part)
+    ax.axhline(1000.0 * SAFETY_LINE, color="k", ls="--", lw=0.8, label="d_s (keep_clear)")
+    ax.axhline(0.0, color="r", lw=0.8)
+    ax.axvline(result.t_home, color="0.3", ls="--", lw=0.8)
+    ax.set_title("(g) clearance of the links the joints move from the wearer, per part "
+                 "(mm; < 0: overlap)", fontsize=10)  # fmt: skip
+    ax.legend(loc="upper right", fontsize=7, ncol=3)
+    ax.grid(alpha=0.3)
+    ax.set_xlabel("time (s)")
+
+
 def run_figure(result: SimulationResult, path: str | Path, title: str = "") -> None:
     """Six panels as in the paper's Figs. 8–9, saved as PNG at ``path``.
 
     (a) human motion w.r.t. Σ_H,t0, (b) joint velocity, (c) joint position, (d) EE motion w.r.t.
     Σ_B,t0, (e) EE orientation w.r.t. Σ_B,t0, (f) EE position in Σ_I (the optical tracker)
-    minus the reference the indices use (the EE's true pose at homing). Every panel marks the
-    homing instant (dashed) and shades the evaluation window. A long run's lines are drawn
-    from their min/max envelope (:func:`envelope`).
+    minus the reference the indices use (the EE's true pose at homing); where the run's
+    clearance index was evaluated, (g) the clearance of the links the joints move from each
+    body part (mm), with the dampers' safety distance. Every panel marks the homing instant
+    (dashed) and shades the evaluation window. A long run's lines are drawn from their
+    min/max envelope (:func:`envelope`).
     """
     plt = _pyplot()
     t = result.t
-    fig, axes = plt.subplots(3, 2, figsize=(12, 10), sharex=True)
+    clear = bool(result.clearance) and result.clearance_t is not None
+    fig, axes = plt.subplots(4 if clear else 3, 2, figsize=(12, 13 if clear else 10),
+                             sharex=True, squeeze=False)  # fmt: skip
     home = int(np.argmax(t >= result.t_home))
     human = (result.torso_p - result.torso_p[home]) @ result.home_r.T * 1000.0
     ee_b = (result.ee_p_b - result.ee_p_b[home]) * 1000.0
@@ -105,7 +132,9 @@ def run_figure(result: SimulationResult, path: str | Path, title: str = "") -> N
     for ax in (axes[0, 1], axes[1, 0]):
         ax.legend(loc="upper right", fontsize=7, ncol=2)
         ax.grid(alpha=0.3)
-    for ax in axes[2]:
+    if clear:
+        _clearance_panel(fig, axes[3], result, t_eval)
+    for ax in axes[-1]:
         ax.set_xlabel("time (s)")
     fig.suptitle(title or str(result.meta.get("method", "")), fontsize=12)
     fig.tight_layout()

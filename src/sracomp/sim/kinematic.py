@@ -52,6 +52,8 @@ class SimulationResult:
         meta: free-form description (method, preset, conditions, engine, ...).
         qvel_actual: (M, n) joint velocities the physics produced (rad/s), where there is
             physics; ``qdot`` is always the command.
+        clearance_t, clearance: the clearance index's rows (s) and, per body part, the
+            nearest link the joints move at each (m, surface to surface), once evaluated.
     """
 
     t: FloatArray
@@ -77,6 +79,8 @@ class SimulationResult:
     limits: JointLimits
     meta: dict[str, Any] = field(default_factory=dict)
     qvel_actual: FloatArray | None = None  # physics engines: measured joint velocities (rad/s)
+    clearance_t: FloatArray | None = None
+    clearance: dict[str, FloatArray] | None = None
 
     @property
     def dt_log(self) -> float:
