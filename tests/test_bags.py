@@ -169,3 +169,22 @@ def test_bag_errors_list_what_the_bag_holds(tmp_path):
     text = str(err.value)
     assert "/tf (tf2_msgs/msg/TFMessage)" in text
     assert "skeleton_t12" in text and "skeleton_t8" in text and "world" in text
+
+
+@pytest.mark.parametrize(("kind", "storage"), [("tf", "mcap"), ("link_states", "sqlite3")])
+def test_a_ros2_bridge_bag_carries_the_wearers_segments(tmp_path, kind, storage):
+    """Every segment the ROS 2 bridge sends (a TF tree composed up to the world, or link states
+    in the world): the wearer's neck, head and arm links are the frames that were written, the
+    head's orientation with them; the ROS 1 bridge's bag (T8 alone) carries none."""
+    from sracomp.io.mvnx import MVN_SEGMENTS, frames_from_trajectory
+    from sracomp.motion.trajectory import BODY_SEGMENTS
+
+    traj = make_trajectory("random6d")
+    out = write_bridge_bag(tmp_path / "b", traj, kind=kind, bridge="ros2", storage=storage)
+    got = read_bag_torso(out).trajectory
+    frames = list(frames_from_trajectory(traj, rate=120.0))
+    want = np.array([[fr.position[MVN_SEGMENTS.index(s)] for s in BODY_SEGMENTS] for fr in frames])
+    head = np.array([fr.orientation[MVN_SEGMENTS.index("Head")] for fr in frames])
+    assert got.segments.shape == want.shape and np.abs(got.segments - want).max() < 1e-9
+    assert np.abs(np.abs(np.sum(got.head_q * head, axis=1)) - 1.0).max() < 1e-12
+    assert read_bag_torso(write_bridge_bag(tmp_path / "r1.bag", traj)).trajectory.segments is None

@@ -166,3 +166,61 @@ def test_every_option_of_every_ros_program_has_a_help_line():
         assert not missing, f"{name}: no help for {missing}"
         text = option_parser(name, module.__doc__, module.DEFAULTS).format_help()
         assert "(default:" in text
+
+
+def _bridge_update(stamp, head_stamp=None):
+    """One update of the ROS 2 bridge's TF tree (23 transforms relative to their parents, the
+    world poses of a rigid stand-in body) as the sources receive them, the head's transform
+    stamped ``head_stamp`` when given; and the world positions and orientations."""
+    from sracomp.io.mvnx import MVN_SEGMENTS, frames_from_trajectory
+    from sracomp.io.ros_messages import BRIDGE2_PARENT_INDEX, BRIDGE_FRAMES
+    from sracomp.io.tftree import relative_to_parents
+    from sracomp.motion.presets import make_trajectory
+
+    fr = next(iter(frames_from_trajectory(make_trajectory("random6d"), rate=60.0)))
+    p_rel, q_rel = relative_to_parents(fr.position, fr.orientation, BRIDGE2_PARENT_INDEX)
+    links = []
+    for k, child in enumerate(BRIDGE_FRAMES):
+        parent = "world" if BRIDGE2_PARENT_INDEX[k] < 0 else BRIDGE_FRAMES[BRIDGE2_PARENT_INDEX[k]]
+        at = head_stamp if (child == "skeleton_head" and head_stamp is not None) else stamp
+        links.append((parent, child, at, p_rel[k], q_rel[k]))
+    assert MVN_SEGMENTS[6] == "Head"
+    return links, fr.position, fr.orientation
+
+
+def test_tf_and_link_states_sources_carry_the_wearers_segments():
+    """Live, from the ROS 2 bridge's TF tree: the sample carries the neck, head and arm links'
+    world positions and the head's orientation; a head transform of an older update is not
+    followed (NaN: the standard head stands in). From link states: the same segments."""
+    from types import SimpleNamespace as Ns
+
+    from sracomp.app.node.sources import LinkStatesTorso, TfTorso
+    from sracomp.io.mvnx import MVN_SEGMENTS
+    from sracomp.motion.trajectory import BODY_SEGMENTS
+
+    cols = [MVN_SEGMENTS.index(s) for s in BODY_SEGMENTS]
+    links, pos, ori = _bridge_update(5.0)
+    src = TfTorso("world", "skeleton_t8", clock=lambda: 0.0)
+    src.on_links(links)
+    s = src.poll(0.0)
+    assert np.abs(s.segments - pos[cols]).max() < 1e-12
+    assert np.abs(abs(float(s.head_q @ ori[MVN_SEGMENTS.index("Head")])) - 1.0) < 1e-12
+    assert {"skeleton_head", "skeleton_right_shoulder"} <= src.wanted()
+    src.on_links(_bridge_update(5.1, head_stamp=5.0)[0])
+    s = src.poll(0.0)
+    head = BODY_SEGMENTS.index("Head")
+    assert np.isnan(s.segments[head]).all() and s.head_q is None
+    assert np.isfinite(np.delete(s.segments, head, axis=0)).all()
+
+    def state(name, k):
+        p, q = pos[k], ori[k]
+        return Ns(header=Ns(frame_id=name, stamp=Ns(sec=5, nanosec=0)),
+                  pose=Ns(position=Ns(x=p[0], y=p[1], z=p[2]),
+                          orientation=Ns(w=q[0], x=q[1], y=q[2], z=q[3])),
+                  twist=Ns(linear=Ns(x=0, y=0, z=0), angular=Ns(x=0, y=0, z=0)))  # fmt: skip
+
+    from sracomp.io.ros_messages import BRIDGE_FRAMES
+
+    states = LinkStatesTorso("skeleton_t8", clock=lambda: 0.0)
+    states.on_states([state(f, k) for k, f in enumerate(BRIDGE_FRAMES)])
+    assert np.abs(states.poll(0.0).segments - pos[cols]).max() < 1e-12

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from sracomp.errors import SracompError, TrajectoryError, name_list
+from sracomp.io.bridge_body import body_frames, body_from_states, body_from_tree
 from sracomp.io.mvnx import MVN_SEGMENTS
 from sracomp.io.ros_messages import (
     BRIDGE2_PACKAGE,
@@ -34,7 +35,7 @@ from sracomp.io.ros_messages import (
     WORLD_FRAME,
 )
 from sracomp.io.tftree import TfTree, relative_to_parents
-from sracomp.motion.trajectory import TorsoTrajectory, check_samples
+from sracomp.motion.trajectory import BODY_SEGMENTS, TorsoTrajectory, check_samples
 from sracomp.sim.kinematic import SimulationResult
 
 BAG_SUFFIXES = (".bag", ".db3", ".mcap")
@@ -133,11 +134,14 @@ class _Samples:
     stamps: list[float] = field(default_factory=list)
     poses: list[tuple[float, ...]] = field(default_factory=list)
     twists: list[tuple[float, ...]] = field(default_factory=list)
+    #: per sample, the wearer's segments and head orientation (:mod:`sracomp.io.bridge_body`)
+    body: list[tuple[np.ndarray | None, np.ndarray | None]] = field(default_factory=list)
 
 
 def _tf_samples(reader: Any, tree: TfTree, world: str, torso: str, out: _Samples) -> None:
     """The torso's pose in ``world`` after each TF message that completes (or advances) it."""
     conns = [c for c in reader.connections if c.topic in ("/tf", "/tf_static")]
+    frames = body_frames(torso)
     last = -math.inf
     for conn, _, raw in reader.messages(connections=conns) if conns else ():
         msg = reader.deserialize(raw, conn.msgtype)
@@ -151,6 +155,7 @@ def _tf_samples(reader: Any, tree: TfTree, world: str, torso: str, out: _Samples
             last = found[0]
             out.stamps.append(found[0])
             out.poses.append((*found[1], *found[2]))
+            out.body.append(body_from_tree(tree, world, frames, found[0]))
 
 
 def _link_state_samples(reader: Any, topics: list[str], torso: str, out: _Samples) -> None:
@@ -159,20 +164,45 @@ def _link_state_samples(reader: Any, topics: list[str], torso: str, out: _Sample
     conns = [c for c in reader.connections if c.topic in topics]
     for conn, _, raw in reader.messages(connections=conns) if conns else ():
         msg = reader.deserialize(raw, conn.msgtype)
-        for st in msg.states:
-            if st.header.frame_id.lstrip("/").lower() in (torso.lower(), short):
-                p, r = st.pose.position, st.pose.orientation
-                v, w = st.twist.linear, st.twist.angular
-                out.stamps.append(_stamp(st.header))
-                out.poses.append((p.x, p.y, p.z, r.w, r.x, r.y, r.z))
-                out.twists.append((v.x, v.y, v.z, w.x, w.y, w.z))
+        st = next((s for s in msg.states
+                   if s.header.frame_id.lstrip("/").lower() in (torso.lower(), short)), None)
+        if st is not None:
+            p, r = st.pose.position, st.pose.orientation
+            v, w = st.twist.linear, st.twist.angular
+            out.stamps.append(_stamp(st.header))
+            out.poses.append((p.x, p.y, p.z, r.w, r.x, r.y, r.z))
+            out.twists.append((v.x, v.y, v.z, w.x, w.y, w.z))
+            out.body.append(body_from_states(msg.states))
+
+
+def _with_body(traj: TorsoTrajectory, body: list[tuple[np.ndarray | None, np.ndarray | None]],
+               rows: np.ndarray) -> None:
+    """``traj`` carrying the wearer's segments of its samples (``body[rows]``): each segment
+    present in every sample, and the head's orientation with the head (a segment the bag
+    lacks at times is left to the standard body)."""
+    seg = np.full((len(rows), len(BODY_SEGMENTS), 3), np.nan)
+    head_q = np.full((len(rows), 4), np.nan)
+    for i, r in enumerate(rows):
+        s, hq = body[r]
+        if s is not None:
+            seg[i] = s
+        if hq is not None:
+            head_q[i] = hq
+    whole = np.all(np.isfinite(seg), axis=(0, 2))
+    if not whole.any():
+        return
+    seg[:, ~whole] = np.nan
+    head = whole[BODY_SEGMENTS.index("Head")] and np.all(np.isfinite(head_q))
+    traj.with_body(seg, head_q if head else None)
 
 
 def _bag_trajectory(path: str | Path, stamps: list[float], poses: list[tuple[float, ...]],
-                    twists: list[tuple[float, ...]],
-                    source_name: str) -> tuple[TorsoTrajectory, np.ndarray, int]:  # fmt: skip
+                    twists: list[tuple[float, ...]], source_name: str,
+                    body: list | None = None,
+                    ) -> tuple[TorsoTrajectory, np.ndarray, int]:  # fmt: skip
     """The torso trajectory of a bag's samples, in stamp order, repeated stamps dropped (the
-    first kept): the trajectory, its stamps (s, the bag's clock) and how many were dropped."""
+    first kept), with the wearer's segments where the bag has them: the trajectory, its stamps
+    (s, the bag's clock) and how many were dropped."""
     order_idx = np.argsort(np.array(stamps), kind="stable")
     t = np.array(stamps)[order_idx]
     pose = np.array(poses)[order_idx]
@@ -202,6 +232,8 @@ def _bag_trajectory(path: str | Path, stamps: list[float], poses: list[tuple[flo
         )
     except TrajectoryError as exc:
         raise BagError(f"{path}: {exc}") from None
+    if body:
+        _with_body(traj, body, order_idx[keep])
     return traj, t, duplicates
 
 
@@ -262,7 +294,8 @@ def read_bag_torso(
             "(choose with --world-frame/--torso-frame or --bag-source/--link-states-topic)"
         )
     source_name = used if used == "tf" else link_states_topic
-    traj, t, duplicates = _bag_trajectory(path, stamps, poses, twists, source_name)
+    traj, t, duplicates = _bag_trajectory(path, stamps, poses, twists, source_name,
+                                          samples.body)  # fmt: skip
     rate = (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 and t[-1] > t[0] else math.nan
     report = (
         f"{path}: ROS {'2' if ros2 else '1'} bag, torso from "

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from sracomp.io.bridge_body import body_frames, body_from_states, body_from_tree
 from sracomp.io.tftree import TfTree
 from sracomp.motion.trajectory import TorsoSample
 from sracomp.spatial import FloatArray
@@ -154,13 +155,20 @@ class TfTorso(NewestSample):
         super().__init__(ros_now)
         self.world, self.torso, self.clock = world.lstrip("/"), torso.lstrip("/"), clock
         self.tree = TfTree()
+        self.body = body_frames(self.torso)  # the wearer's segments' frames (bridge names)
 
     def wanted(self) -> set[str] | None:
-        """The child frames worth recording: once the torso's chain is known only its links
-        (the bridge sends 23 transforms per update, 5 of them on T8's chain); until then, and
-        whenever it breaks, every one (None)."""
+        """The child frames worth recording: once the torso's chain is known its links, the
+        wearer's segments' frames and their chains as far as known (the ROS 2 bridge sends 23
+        transforms per update, 5 of them on T8's chain); until then, and whenever it breaks,
+        every one (None)."""
         chain = self.tree.chain(self.world, self.torso)
-        return set(chain) if chain else None
+        if not chain:
+            return None
+        out = set(chain) | set(self.body)
+        for frame in self.body:
+            out.update(self.tree.chain(self.world, frame) or ())
+        return out
 
     def on_links(self, links: Sequence[tuple[Any, ...]], static: bool = False) -> None:
         """Transforms (parent, child, stamp s, position m, quaternion w, x, y, z), recorded;
@@ -171,7 +179,9 @@ class TfTorso(NewestSample):
             self.tree.update(parent, child, stamp, p, q, static)
         found = self.tree.lookup(self.world, self.torso)
         if found is not None:
-            self.offer(TorsoSample(found[0], found[1], found[2]), self.clock())
+            segments, head_q = body_from_tree(self.tree, self.world, self.body, found[0])
+            self.offer(TorsoSample(found[0], found[1], found[2], segments=segments,
+                                   head_q=head_q), self.clock())  # fmt: skip
 
     def on_tf(self, transforms: Sequence[Any], static: bool = False) -> None:
         """One TF message's transforms as message objects (ROS 1 and ROS 2 have the same
@@ -239,8 +249,12 @@ class LinkStatesTorso(NewestSample):
         self.clock = clock
 
     def on_states(self, states: Sequence[Any]) -> None:
-        """Offer the torso's state of one message (the first that matches)."""
-        for st in states:
-            if st.header.frame_id.lstrip("/").lower() in self.names:
-                self.offer(sample_from_state(st), self.clock())
-                return
+        """Offer the torso's state of one message (the first that matches), with the wearer's
+        segments the message carries (:mod:`sracomp.io.bridge_body`)."""
+        torso = next((st for st in states if st.header.frame_id.lstrip("/").lower()
+                      in self.names), None)  # fmt: skip
+        if torso is None:
+            return
+        sample = sample_from_state(torso)
+        sample.segments, sample.head_q = body_from_states(states)
+        self.offer(sample, self.clock())
