@@ -383,3 +383,52 @@ def test_a_default_target_reached_only_at_a_joint_limit_is_moved(tmp_path):
     lim = arm.limits  # each joint's margin: the one asked, at most a tenth of its range
     asked = np.minimum(rep.margin_used, 0.1 * (lim.upper - lim.lower))
     assert np.all(np.minimum(rep.q - lim.lower, lim.upper - rep.q) >= asked - 1e-9)
+
+
+def test_the_turned_torsos_postures_hold_the_ees_pose_in_the_world(gen3lite, right_mount):
+    """Independent frames: with the torso turned by R_d (through T8, the world = the home
+    Σ_H), each posture of the rotation excursion puts the EE — through the mount and R_d — at
+    the world pose it had at q0, position and orientation; R_dᵀ for R_d would not."""
+    from sracomp.kinematics.posture import _turned_postures
+    from sracomp.spatial import quat_from_rotvec, quat_to_matrix
+
+    q0 = working_posture(gen3lite, right_mount).q
+    m = right_mount
+    p0, r0 = gen3lite.fk(q0)
+    world_p, world_r = m.p_hb + m.r_hb @ p0, m.r_hb @ r0
+    prob = _Problem(gen3lite, m, default_target(m), 0.0)
+    turned = _turned_postures(prob, q0, np.radians(10.0))
+    assert len(turned) == 6
+    for k, qd in enumerate(turned):
+        turn = np.zeros(3)
+        turn[k // 2] = (-1.0, 1.0)[k % 2] * np.radians(10.0)
+        r_d = quat_to_matrix(quat_from_rotvec(turn))
+        p, r = gen3lite.fk(qd)
+        assert np.linalg.norm(r_d @ (m.p_hb + m.r_hb @ p) - world_p) < 1e-6
+        assert np.allclose(r_d @ m.r_hb @ r, world_r, atol=1e-6)
+        assert np.linalg.norm(r_d.T @ (m.p_hb + m.r_hb @ p) - world_p) > 1e-3  # the sign shows
+
+
+def test_a_rotation_excursion_finds_a_posture_that_keeps_the_orientation(gen3lite, right_mount,
+                                                                          tmp_path, monkeypatch):
+    """Today's Gen3 lite posture is orientation-poor when the torso turns (σ_min of the whole
+    Jacobian over ±15°, 0.03 m/rad): random6d loses the EE's orientation with every method.
+    The search with the rotation excursion scores that σ and finds a posture where it is
+    several times larger, and ``ours`` then keeps random6d's orientation (datasheet)."""
+    from sracomp.app.setup import Setup
+    from sracomp.evaluation.experiments import run_experiment
+    from sracomp.motion.presets import make_trajectory
+    from sracomp.sim.conditions import get_conditions
+
+    monkeypatch.setenv("SRACOMP_CACHE", str(tmp_path))
+    turn = np.radians(15.0)
+    today = working_posture(gen3lite, right_mount)
+    turned = working_posture(gen3lite, right_mount, rotation=turn)
+    assert turned.rotation == turn and turned.worst_sigma_full > 0.0
+    before = posture_report(gen3lite, right_mount, today.q, rotation=turn).worst_sigma_full
+    assert turned.worst_sigma_full > 2.0 * before
+    runs = [run_experiment(Setup.create(gen3lite, right_mount, q), "ours",
+                           make_trajectory("random6d"), get_conditions("datasheet")).run
+            for q in (today.q, turned.q)]  # fmt: skip
+    assert runs[1].rms_rot_deg < 0.25 * runs[0].rms_rot_deg
+    assert runs[1].rms_pos < 1.1 * runs[0].rms_pos

@@ -57,6 +57,12 @@ class RobotOptions:
         "standard wearer's head sweep, neck, trunk and shoulder support, and keep them clear "
         "while compensating (keep_clear; m; default: none)",
     )  # fmt: skip
+    posture_rotation: str = option(
+        "", "DEG",
+        "search the working posture for the torso turning this much about each axis too, the "
+        "EE's whole pose held (its orientation's conditioning scored as the position's; deg; "
+        "default: translations only)",
+    )  # fmt: skip
     config: str = option(
         "", "FILE.toml",
         "TOML file with [controller], [conditions] and/or [mount] tables (sracomp calibrate "

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -56,10 +57,12 @@ class Setup:
         target: FloatArray | None = None,
         progress: Callable[[str], None] | None = None,
         clearance: float = 0.0,
+        rotation: float = 0.0,
     ) -> Setup:
         """Setup with q0 from the (cached) working-posture search for ``target`` (m, Σ_H;
         default in front of the chest) unless given; ``clearance`` (m) > 0: the search keeps
-        the arm that far from the wearer (:func:`~sracomp.io.posture_cache.working_posture`).
+        the arm that far from the wearer (:func:`~sracomp.io.posture_cache.working_posture`);
+        ``rotation`` (rad) > 0: it covers the torso turning that much too.
 
         Raises:
             RobotModelError: an arm with fewer than 3 joints (the EE position has 3 DoF).
@@ -71,7 +74,7 @@ class Setup:
             )
         if q0 is None:
             posture = working_posture(arm, mount, target, progress=progress,
-                                      clearance=clearance)  # fmt: skip
+                                      clearance=clearance, rotation=rotation)  # fmt: skip
             q0 = posture.q
         else:
             posture = posture_report(arm, mount, q0, target)
@@ -156,6 +159,16 @@ def clearance_of(options: RobotOptions) -> float:
     return float(value)
 
 
+def rotation_of(options: RobotOptions) -> float:
+    """The working posture's rotation excursion (rad; 0: translations only)."""
+    if not options.posture_rotation:
+        return 0.0
+    value = float_list(options.posture_rotation, 1, "--posture-rotation")[0]
+    if not 0.0 <= value <= 45.0:
+        raise ConfigError(f"--posture-rotation must be between 0 and 45 deg, got {value:g}")
+    return math.radians(value)
+
+
 def target_of(options: RobotOptions) -> FloatArray | None:
     """The EE working target (m, Σ_H), refused inside the wearer's torso; None: the default."""
     if not options.target:
@@ -198,7 +211,8 @@ def build_setup(
     if clearance > 0.0 and "keep_clear" not in pinned:  # the controller keeps clear too
         config = dataclasses.replace(config, keep_clear=True)
     setup = Setup.create(arm, mount, q0, config, pinned, target=target_of(options),
-                         progress=say, clearance=clearance)  # fmt: skip
+                         progress=say, clearance=clearance,
+                         rotation=rotation_of(options))  # fmt: skip
     if setup.posture is not None and setup.posture.note:  # another target, a smaller margin
         say(f"note: {setup.posture.note}")
     warning = setup.posture.warning() if setup.posture is not None else None

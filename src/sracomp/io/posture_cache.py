@@ -81,6 +81,8 @@ def _report(data: dict[str, object]) -> PostureReport:
         margin_used=float(data.get("margin_used", "nan")),  # type: ignore[arg-type]
         note=str(data.get("note", "")),
         clearance=float(data.get("clearance", "nan")),  # type: ignore[arg-type]
+        rotation=float(data.get("rotation", 0.0)),  # type: ignore[arg-type]
+        worst_sigma_full=float(data.get("worst_sigma_full", "nan")),  # type: ignore[arg-type]
     )
 
 
@@ -103,14 +105,16 @@ def working_posture(
     progress: Callable[[str], None] | None = None,
     clearance: float = 0.0,
     wearer_height: float = 1.75,
+    rotation: float = 0.0,
 ) -> PostureReport:
     """The working posture of :func:`find_posture`, from the shipped table or the cache when
     it is there (``progress`` is told when a search starts). ``clearance`` (m) > 0: the links
     the joints move keep that far from the standard body's head sweep, neck, trunk and shoulder
     support of a wearer ``wearer_height`` m tall (:class:`~sracomp.body.keep_clear.KeepClear`;
-    issue 37)."""
+    issue 37). ``rotation`` (rad) > 0: the search covers the torso turning that much too
+    (:func:`~sracomp.kinematics.posture.posture_report`)."""
     key, keep, search = _search_of(arm, mount, target_h, starts, seed, margin, excursion,
-                                   clearance, wearer_height)  # fmt: skip
+                                   clearance, wearer_height, rotation)  # fmt: skip
     shipped = _shipped().get(key)
     if shipped is not None:
         return _report(shipped)
@@ -128,13 +132,16 @@ def working_posture(
 
 
 def _search_of(arm: ArmModel, mount: Mount, target_h: FloatArray | None, starts: int, seed: int,
-               margin: float, excursion: float, clearance: float,
-               wearer_height: float) -> tuple[str, object, dict[str, float | int]]:  # fmt: skip
+               margin: float, excursion: float, clearance: float, wearer_height: float,
+               rotation: float = 0.0) -> tuple[str, object, dict[str, float | int]]:  # fmt: skip
     """The cache key of a posture search, its clearance constraint (None without one) and the
-    search's own parameters."""
+    search's own parameters (a rotation excursion only when asked: the keys of searches
+    without one are those of sracomp before it)."""
     target = default_target(mount) if target_h is None else np.asarray(target_h, dtype=float)
     search: dict[str, float | int] = {"starts": starts, "seed": seed, "margin": margin,
                                       "excursion": excursion}  # fmt: skip
+    if rotation > 0.0:
+        search["rotation"] = rotation
     params = dict(search)
     keep = None
     if clearance > 0.0:

@@ -50,7 +50,7 @@ from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.ik import dls_ik
 from sracomp.kinematics.mount import Mount
 from sracomp.kinematics.reach import ReachShell
-from sracomp.spatial import FloatArray
+from sracomp.spatial import FloatArray, quat_from_rotvec, quat_to_matrix
 
 #: Below this smallest singular value of J_Mv (m/rad) a posture is called poorly conditioned.
 POOR_SIGMA = 0.08
@@ -104,6 +104,10 @@ class PostureReport:
         clearance: the smallest surface distance (m) of the links the joints move from the
             wearer's head, neck, trunk and shoulder support, when the search kept one (NaN:
             not searched with a clearance).
+        rotation: the torso rotation also checked, about each axis of Σ_H through T8 (rad; 0:
+            translations only), the EE's pose (position and orientation) held in the world.
+        worst_sigma_full: the smallest singular value of the whole Jacobian (position and
+            orientation rows) over the rotations (NaN when ``rotation`` is 0).
     """
 
     q: FloatArray
@@ -118,6 +122,8 @@ class PostureReport:
     margin_used: float = math.nan
     note: str = ""
     clearance: float = math.nan
+    rotation: float = 0.0
+    worst_sigma_full: float = math.nan
 
     @property
     def poorly_conditioned(self) -> bool:
@@ -149,6 +155,8 @@ class PostureReport:
             "excursion": self.excursion,
             "margin_used": self.margin_used,
             **({} if math.isnan(self.clearance) else {"clearance": self.clearance}),
+            **({} if not self.rotation else {"rotation": self.rotation,
+                                             "worst_sigma_full": self.worst_sigma_full}),
             "note": self.note,
         }
 
@@ -199,7 +207,7 @@ class _Problem:
 
     def __init__(self, arm: ArmModel, mount: Mount, target_h: FloatArray, margin: float,
                  keep: Constraint | None = None) -> None:  # fmt: skip
-        self.arm = arm
+        self.arm, self.mount = arm, mount
         self.keep = keep
         self.target_b = mount.r_hb.T @ (target_h - mount.p_hb)
         self.forward_b = mount.r_hb.T @ np.array([1.0, 0.0, 0.0])
@@ -294,10 +302,14 @@ def posture_report(
     q: FloatArray,
     target_h: FloatArray | None = None,
     excursion: float = 0.10,
+    rotation: float = 0.0,
 ) -> PostureReport:
     """How well ``q`` suits compensation: conditioning and joint margins at q and over the
     torso excursion (the EE held in the world while the torso moves ±``excursion`` along each
-    axis of Σ_H; the postures there are found by damped least squares from q)."""
+    axis of Σ_H; the postures there are found by damped least squares from q) and, with
+    ``rotation`` (rad) > 0, the torso turned ±``rotation`` about each axis of Σ_H through T8
+    with the EE's whole pose held (damped least squares on position and orientation): there
+    the smallest singular value of the whole Jacobian too (``worst_sigma_full``)."""
     target_h = default_target(mount) if target_h is None else np.asarray(target_h, dtype=float)
     prob = _Problem(arm, mount, target_h, margin=0.0)
     lim = arm.limits
@@ -317,16 +329,47 @@ def posture_report(
             target_b = mount.r_hb.T @ (target_h - d - mount.p_hb)
             qd = prob.reach(np.asarray(q, dtype=float), target_b, iters=30)
             worst = [min(a, b) for a, b in zip(worst, measure(qd), strict=True)]
+    full = math.nan
+    if rotation > 0.0:
+        full = math.inf
+        for qd in _turned_postures(prob, np.asarray(q, dtype=float), rotation):
+            worst = [min(a, b) for a, b in zip(worst, measure(qd), strict=True)]
+            full = min(full, float(np.linalg.svd(arm.jacobian(qd), compute_uv=False)[-1]))
     return PostureReport(
         np.array(q, dtype=float), target_h, s3, s5, worst[0], worst[1], margin, worst[2],
-        excursion,
+        excursion, rotation=rotation, worst_sigma_full=full,
     )  # fmt: skip
+
+
+def _turned_postures(prob: _Problem, q: FloatArray, rotation: float) -> list[FloatArray]:
+    """The postures holding the EE's pose at ``q`` in the world while the torso turns
+    ±``rotation`` (rad) about each axis of Σ_H through its origin: the EE's pose in the turned
+    Σ_H is R_dᵀ (p, R) of its pose in Σ_H (Σ_B at the mount), reached by damped least squares
+    on position and orientation from ``q``, within the joints' box."""
+    arm, mount, ws = prob.arm, prob.mount, prob.ws
+    arm.update(q, ws)
+    p_h = mount.p_hb + mount.r_hb @ ws.p
+    r_h = mount.r_hb @ ws.rot
+    out = []
+    for axis in range(3):
+        for sign in (-1.0, 1.0):
+            turn = np.zeros(3)
+            turn[axis] = sign * rotation
+            r_d = quat_to_matrix(quat_from_rotvec(turn))
+            p_b = mount.r_hb.T @ (r_d.T @ p_h - mount.p_hb)
+            r_b = mount.r_hb.T @ r_d.T @ r_h
+            out.append(dls_ik(arm, ws, q, p_b, prob.bounds, target_r=r_b, iters=60))
+    return out
 
 
 def _score(rep: PostureReport) -> float:
     """A posture's worth for compensation: the worst case over the excursion of σ(J_Mv), half
-    of σ(J_MR), and a little of the joint-limit margin."""
-    return rep.worst_sigma_position + 0.5 * rep.worst_sigma_rjm + 0.02 * rep.worst_limit_margin
+    of σ(J_MR), and a little of the joint-limit margin; with a rotation excursion, also the
+    whole Jacobian's σ over it (m/rad: the orientation's conditioning counts as the
+    position's)."""
+    full = 0.0 if math.isnan(rep.worst_sigma_full) else rep.worst_sigma_full
+    return (rep.worst_sigma_position + 0.5 * rep.worst_sigma_rjm + 0.02 * rep.worst_limit_margin
+            + full)  # fmt: skip
 
 
 def _better(other: PostureReport, best: PostureReport) -> bool:
@@ -351,10 +394,12 @@ def _search_at(
     criterion: str,
     budget: _Budget,
     keep: Constraint | None = None,
+    rotation: float = 0.0,
 ) -> PostureReport | None:
     """The best posture at ``target_h`` at the first of ``margins`` any start reaches it
     within (``initial`` first, then ``starts`` random ones; three times as many more at the
-    last margin if none reached it), meeting ``keep`` if given, or None."""
+    last margin if none reached it), meeting ``keep`` if given, or None; ``rotation``: the
+    torso's rotation excursion (rad) of :func:`posture_report`."""
     for i, margin in enumerate(margins):
         prob = _Problem(arm, mount, target_h, margin, keep)
         guesses = [] if initial is None else [np.clip(np.asarray(initial, float), *prob.bounds)]
@@ -374,7 +419,7 @@ def _search_at(
             if q is None or any(np.allclose(q, other, atol=1e-3) for other in found):
                 continue
             found.append(q)
-            rep = posture_report(arm, mount, q, target_h, excursion)
+            rep = posture_report(arm, mount, q, target_h, excursion, rotation)
             score = -prob.cost_and_grad(q)[0] if criterion == "nominal" else _score(rep)
             if score > best_score:
                 best, best_score = rep, score
@@ -397,6 +442,7 @@ def find_posture(
     seed: int = 0,
     margin: float = 0.6,
     excursion: float = 0.10,
+    rotation: float = 0.0,
     initial: FloatArray | None = None,
     criterion: str = "worst_case",
     max_solves: int = MAX_SOLVES,
@@ -424,8 +470,8 @@ def find_posture(
             clearance tried.
     """
     search = dict(starts=starts, seed=seed, margin=margin, excursion=excursion,
-                  initial=initial, criterion=criterion, max_solves=max_solves,
-                  time_cap=time_cap)  # fmt: skip
+                  rotation=rotation, initial=initial, criterion=criterion,
+                  max_solves=max_solves, time_cap=time_cap)  # fmt: skip
     if keep is None:
         return _find_posture(arm, mount, target_h, keep=None, **search)  # type: ignore[arg-type]
     asked = keep.clearance
@@ -461,6 +507,7 @@ def _find_posture(
     seed: int,
     margin: float,
     excursion: float,
+    rotation: float,
     initial: FloatArray | None,
     criterion: str,
     max_solves: int,
@@ -487,13 +534,13 @@ def _find_posture(
         if default:  # the default target gets half the solves, the rest may search another
             budget.keep = max_solves - max_solves // 2
         best = _search_at(arm, mount, target_h, _margins(margin), starts, rng, initial,
-                          excursion, criterion, budget, keep)  # fmt: skip
+                          excursion, criterion, budget, keep, rotation)  # fmt: skip
         budget.keep = 0
     at_limit = best is None or best.margin_used <= 0.0
     if default and (at_limit or best.poorly_conditioned):
         other = search_target(arm, mount, margin=margin, excursion=excursion, seed=seed,
                               budget=budget, shell=shell, off_limits=at_limit,
-                              constraint=keep)  # fmt: skip
+                              constraint=keep, rotation=rotation)  # fmt: skip
         if other is not None and (best is None or _better(other, best)):
             best = replace(other, note=_moved_target_note(arm, target_h, best, other, reachable,
                                                           keep))  # fmt: skip
@@ -590,6 +637,7 @@ def search_target(
     shell: ReachShell | None = None,
     off_limits: bool = False,
     constraint: Constraint | None = None,
+    rotation: float = 0.0,
 ) -> PostureReport | None:
     """The target in front of the chest (:func:`target_candidates`) whose posture has the best
     worst case over the torso excursion, and that posture (None: none reached).
@@ -613,7 +661,7 @@ def search_target(
         for start in (centre, np.clip(np.zeros(arm.n), prob.lo, prob.hi)):
             q = prob.reached(start, target_b)
             if q is not None:
-                rep = posture_report(arm, mount, q, target, excursion)
+                rep = posture_report(arm, mount, q, target, excursion, rotation)
                 first = off_limits and rep.limit_margin >= LEAST_MARGIN
                 ranked.append((first, _score(rep), len(ranked), target))
                 break
@@ -622,7 +670,7 @@ def search_target(
     best: PostureReport | None = None
     for *_, target in ranked[:keep]:
         rep = _search_at(arm, mount, target, _margins(margin), starts, rng, None, excursion,
-                         "worst_case", budget, constraint)  # fmt: skip
+                         "worst_case", budget, constraint, rotation)  # fmt: skip
         if rep is not None and (best is None or _rank(rep, off_limits) > _rank(best, off_limits)):
             best = rep
     return best
