@@ -66,8 +66,7 @@ def main() -> None:
           "seeds; on the presets the standard body, the head over its sweep; on the real takes "
           "the wearer's own head, neck and arms as measured)")
     for spec in specs:
-        arm = (ArmModel.builtin(spec.robot) if spec.base_frame is None
-               else ArmModel.load(spec.robot, spec.base_frame, spec.ee_frame))  # fmt: skip
+        arm = spec.load()
         print(f"\n## {spec.label}")
         one_arm(args, arm, Mount.preset("right"))
 

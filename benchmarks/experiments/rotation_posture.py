@@ -29,7 +29,6 @@ from sracomp.evaluation.experiments import RunRecord, run_experiment, run_take
 from sracomp.evaluation.stats import mean_interval_text
 from sracomp.io.posture_cache import working_posture
 from sracomp.io.recordings import load_recording
-from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
 from sracomp.kinematics.posture import posture_report
 from sracomp.motion.presets import make_trajectory
@@ -63,8 +62,7 @@ def main() -> None:
     rotation = math.radians(args.rotation)
     takes = [(n, load_recording(str(common.REAL_TAKES / n), "T8", {})[0]) for n in REAL]
     for spec in (ArmSpec.parse(a) for a in args.arms.split(",")):
-        arm = (ArmModel.builtin(spec.robot) if spec.base_frame is None
-               else ArmModel.load(spec.robot, spec.base_frame, spec.ee_frame))  # fmt: skip
+        arm = spec.load()
         today = working_posture(arm, mount)
         turned = working_posture(arm, mount, rotation=rotation)
         print(f"\n## {spec.label}, right shoulder\n")

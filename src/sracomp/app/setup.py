@@ -149,24 +149,24 @@ def arm_of(options: RobotOptions, say: Callable[[str], None]) -> ArmModel:
     return limited
 
 
+def _one_value(text: str, flag: str, high: float, unit: str) -> float:
+    """The single number of option ``flag`` as typed (0 when unset), within 0–``high``."""
+    if not text:
+        return 0.0
+    value = float(float_list(text, 1, flag)[0])
+    if not 0.0 <= value <= high:
+        raise ConfigError(f"{flag} must be between 0 and {high:g} {unit}, got {value:g}")
+    return value
+
+
 def clearance_of(options: RobotOptions) -> float:
     """The working posture's clearance from the wearer (m; 0: none searched)."""
-    if not options.clearance:
-        return 0.0
-    value = float_list(options.clearance, 1, "--clearance")[0]
-    if not 0.0 <= value <= 0.3:
-        raise ConfigError(f"--clearance must be between 0 and 0.3 m, got {value:g}")
-    return float(value)
+    return _one_value(options.clearance, "--clearance", 0.3, "m")
 
 
 def rotation_of(options: RobotOptions) -> float:
     """The working posture's rotation excursion (rad; 0: translations only)."""
-    if not options.posture_rotation:
-        return 0.0
-    value = float_list(options.posture_rotation, 1, "--posture-rotation")[0]
-    if not 0.0 <= value <= 45.0:
-        raise ConfigError(f"--posture-rotation must be between 0 and 45 deg, got {value:g}")
-    return math.radians(value)
+    return math.radians(_one_value(options.posture_rotation, "--posture-rotation", 45.0, "deg"))
 
 
 def target_of(options: RobotOptions) -> FloatArray | None:

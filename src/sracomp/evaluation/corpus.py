@@ -18,12 +18,15 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from sracomp.errors import ConfigError, SracompError, one_line
 from sracomp.evaluation.stats import mean_interval_text
+
+if TYPE_CHECKING:
+    from sracomp.kinematics.arm import ArmModel
 
 #: How many points of each take's error-against-time curve a job returns (for the figure).
 CURVE_POINTS = 600
@@ -52,6 +55,12 @@ class ArmSpec:
         raise ConfigError(
             f"arm {text!r}: expected a built-in name, a URDF path, or PATH.urdf:BASE:EE"
         )
+
+    def load(self) -> ArmModel:
+        """The arm (a built-in one by name, else the URDF between the frames)."""
+        from sracomp.kinematics.arm import ArmModel
+
+        return ArmModel.load(self.robot, self.base_frame, self.ee_frame)
 
     @property
     def label(self) -> str:
@@ -139,7 +148,6 @@ def run_job(job: EvalJob) -> EvalOutcome:
     from sracomp.evaluation.compare import moved_clearance
     from sracomp.evaluation.experiments import run_take
     from sracomp.io.recordings import load_recording
-    from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount
     from sracomp.motion.stillness import HOME_WINDOW, homing_plan
     from sracomp.sim.conditions import get_conditions
@@ -148,7 +156,7 @@ def run_job(job: EvalJob) -> EvalOutcome:
     start = time.perf_counter()
     try:
         traj, _ = load_recording(job.recording, job.segment, dict(job.formats))
-        arm = ArmModel.load(job.arm.robot, job.arm.base_frame, job.arm.ee_frame)
+        arm = job.arm.load()
         setup = Setup.create(arm, Mount.preset(job.mount))
         cond = None if job.conditions == "recorded" else get_conditions(job.conditions)
         plan = homing_plan(traj, HOME_WINDOW)
