@@ -39,22 +39,23 @@ def main() -> None:
     args = parser.parse_args()
     cond = get_conditions("datasheet")
     setup = common.default_setup()
-    print("| preset | τ ms | lead | EE mm | EE / τ=0 | accel rad/s² | / floor | flips /s | / floor |")
+    print("| preset | τ ms | lead | EE mm | EE / τ=0 | accel rad/s² | / floor | flips /s "
+          "| / floor |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for preset in args.presets.split(","):
-        def means(method: object) -> tuple[float, float, float]:
-            """EE RMS (mm), acceleration RMS and sign changes, each the seeds' mean."""
-            runs = [run_experiment(setup, method, make_trajectory(preset), cond, seed=s).run
-                    for s in range(args.seeds)]  # fmt: skip
-            return (1000 * float(np.mean([r.rms_pos for r in runs])),
-                    float(np.mean([r.rms_command_accel for r in runs])),
-                    float(np.mean([r.sign_reversals_per_s for r in runs])))  # fmt: skip
+    def means(method: object, preset: str) -> tuple[float, float, float]:
+        """EE RMS (mm), acceleration RMS and sign changes, each the seeds' mean."""
+        runs = [run_experiment(setup, method, make_trajectory(preset), cond, seed=s).run
+                for s in range(args.seeds)]  # fmt: skip
+        return (1000 * float(np.mean([r.rms_pos for r in runs])),
+                float(np.mean([r.rms_command_accel for r in runs])),
+                float(np.mean([r.sign_reversals_per_s for r in runs])))  # fmt: skip
 
-        _, floor_a, floor_f = means("oracle_rts")
+    for preset in args.presets.split(","):
+        _, floor_a, floor_f = means("oracle_rts", preset)
         base = None
         for tau in (float(x) for x in args.taus.split(",")):
             for lead in (False, True) if tau > 0 else (False,):
-                ee, acc, flips = means(spec(tau, lead, cond.latency))
+                ee, acc, flips = means(spec(tau, lead, cond.latency), preset)
                 base = ee if base is None else base
                 print(f"| {preset} | {1000 * tau:.1f} | {'yes' if lead else 'no'} | {ee:.2f} | "
                       f"{ee / base:.2f} | {acc:.2f} | {acc / floor_a:.1f} | {flips:.1f} | "
