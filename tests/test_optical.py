@@ -487,6 +487,10 @@ def test_c3d_head_and_arm_markers_of_a_standard_set_become_the_wearers_segments(
     assert np.allclose(seg["RightForeArm"], extra[:, 5], atol=1e-3)
     assert np.allclose(seg["RightHand"], extra[:, 6:8].mean(axis=1), atol=1e-3)
     assert np.isnan(seg["LeftHand"]).all()
+    # the trunk given by hand (--markers): the set's head and arm markers are still read
+    given = read_c3d_torso(path, SETS["Plug-in Gait"][:4]).trajectory
+    assert np.allclose(given.segments[:, BODY_SEGMENTS.index("RightForeArm")], extra[:, 5],
+                       atol=1e-3)  # fmt: skip
 
 
 def _ry(a: float) -> np.ndarray:

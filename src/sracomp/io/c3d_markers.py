@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from sracomp.errors import SracompError, name_list
-from sracomp.io.marker_sets import Detected, trunk_markers
+from sracomp.io.marker_sets import Detected, detect_marker_set, trunk_markers
 from sracomp.motion.trajectory import TorsoTrajectory
 from sracomp.spatial import FloatArray
 
@@ -209,10 +209,12 @@ def read_c3d_torso(
             warnings.simplefilter("ignore")  # "No analog data found": markers are all we read
             reader = c3d.Reader(handle)
             labels = [c3d_text(lab) for lab in reader.point_labels]
-            detected = None
+            auto = markers is None
             if markers is None:
-                detected = trunk_markers(labels, str(path))
+                detected: Detected | None = trunk_markers(labels, str(path))
                 markers = detected.trunk
+            else:  # the torso the user's markers; the head and arms a standard set's, if any
+                detected = detect_marker_set(labels)
             cols = resolve_markers(path, markers, labels)
             body = body_columns(detected, labels) if detected is not None else {}
             cols = cols + [c for c in dict.fromkeys(i for ids in body.values() for i in ids)
@@ -258,7 +260,7 @@ def read_c3d_torso(
         if segments is not None:
             torso.trajectory.with_body(segments)
             torso.notes += (f"the wearer's segments from the markers: {', '.join(body)}",)
-    if detected is not None:
+    if detected is not None and auto:
         torso.notes += (detected.note(),)
     if header_frames != len(data):
         cut = f" ({padding} all-zero padding frames at its end left out)" if padding else ""
