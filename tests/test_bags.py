@@ -187,4 +187,5 @@ def test_a_ros2_bridge_bag_carries_the_wearers_segments(tmp_path, kind, storage)
     head = np.array([fr.orientation[MVN_SEGMENTS.index("Head")] for fr in frames])
     assert got.segments.shape == want.shape and np.abs(got.segments - want).max() < 1e-9
     assert np.abs(np.abs(np.sum(got.head_q * head, axis=1)) - 1.0).max() < 1e-12
+    assert "the wearer's Neck, Head, RightUpperArm" in read_bag_torso(out).report
     assert read_bag_torso(write_bridge_bag(tmp_path / "r1.bag", traj)).trajectory.segments is None

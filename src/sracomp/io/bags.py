@@ -303,6 +303,10 @@ def read_bag_torso(
         f"({len(t)} samples, "
         f"{rate:.0f} Hz, {traj.duration:.1f} s; {duplicates} repeated stamps dropped)"
     )
+    if traj.segments is not None:
+        found = [name for k, name in enumerate(BODY_SEGMENTS)
+                 if np.isfinite(traj.segments[0, k]).all()]  # fmt: skip
+        report += f"; the wearer's {', '.join(found)} from the bridge's frames"
     return BagTorso(traj, used, len(t), duplicates, report)
 
 
