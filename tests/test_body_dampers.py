@@ -311,3 +311,120 @@ def test_a_source_that_stops_measuring_the_head_leaves_no_stale_head_and_bad_seg
     bad.segments = bad.segments[:5]
     c.step(bad, q)
     assert c.status & c.status.INVALID_INPUT and c.status.halted
+
+
+def _measured(t: float, segments: dict, head_q: np.ndarray | None = None) -> TorsoSample:
+    """A still torso at (0, 0, 1.3) m, identity, whose suit measures ``segments`` (name →
+    origin in Σ_I) and, if given, the head's orientation."""
+    from sracomp.motion.trajectory import BODY_SEGMENTS
+
+    seg = np.full((len(BODY_SEGMENTS), 3), np.nan)
+    for name, p in segments.items():
+        seg[BODY_SEGMENTS.index(name)] = p
+    return TorsoSample(t, np.array([0.0, 0.0, 1.3]), ID.copy(), segments=seg, head_q=head_q)
+
+
+def _standing_still(setup, samples, parts):
+    """The arm asked to stand still (hqp behind keep_clear, the moved links only) while the
+    suit measures ``samples``; ``parts(k)`` the body capsules (Σ_H) at step k for the
+    distance. Returns the commands, statuses, smallest distance per step, the controller."""
+    arm, mount = setup.arm, setup.mount
+    config = ControllerConfig(solver="hqp", dt=DT, keep_clear=True)
+    links = [k for k in arm_links(arm) if not k.mount_placed]
+    c = CompensationController(arm, mount, config, body=KeepClear(arm, mount, 0.05, [], links))
+    c.solver = Constant(np.zeros(arm.n))
+    q = setup.q0.copy()
+    c.reset(samples[0], q)
+    cmds, statuses, dists = [], [], []
+    for k in range(1, len(samples)):
+        out = c.step(samples[k], q).copy()
+        assert not c.status.halted
+        cmds.append(out)
+        statuses.append(c.status)
+        q = q + out * DT
+        gd, _, _ = _filled_guard(arm, mount, parts(k))
+        dist = np.empty((1, len(links), len(parts(k))))
+        pair_clearances(gd, q[None, :], dist)
+        dists.append(float(dist.min()))
+    return np.array(cmds), statuses, np.array(dists), c
+
+
+def _within_limits(cmds, c):
+    assert np.all(np.abs(cmds) <= c.limits.velocity + 1e-12)
+    acc = np.abs(np.diff(np.vstack((np.zeros(cmds.shape[1]), cmds)), axis=0)) / DT
+    assert np.all(acc <= c.limits.acceleration + 1e-6)
+
+
+def test_the_head_turning_into_the_arm_at_90_deg_per_s_is_kept_out(setup):
+    """The measured head (its sphere about C1 + R_head · the head's offset) turned at 90°/s
+    about C1, its centre swinging at the EE link from 14 cm away: the link never comes nearer
+    than d_s − 1 cm, within the speed and acceleration limits. The same turn with the arm
+    standing still would reach the link (the circle passes through its position)."""
+    from sracomp.body.model import HEAD_OFFSET
+    from sracomp.spatial import quat_from_rotvec, quat_to_matrix
+
+    arm, mount = setup.arm, setup.mount
+    ee_h = mount.p_hb + mount.r_hb @ arm.fk(setup.q0)[0]
+    off = np.asarray(HEAD_OFFSET)
+    radius = float(np.linalg.norm(off))
+    toward = np.array([0.0, -0.6, -0.8])  # from the head's centre to the EE
+    toward /= np.linalg.norm(toward)
+    centre0 = ee_h - (0.14 + 0.095 + 0.04) * toward  # the sphere 14 cm from the link's surface
+    c1 = centre0 - off
+    axis = np.cross(off, toward)
+    axis /= np.linalg.norm(axis)  # turning about it swings the centre towards the EE
+    torso = np.array([0.0, 0.0, 1.3])
+    rate = np.radians(90.0)
+    steps = int(2.0 / DT)
+    turns = [quat_from_rotvec(axis * rate * k * DT) for k in range(steps)]
+    samples = [_measured(k * DT, {"Head": torso + c1}, turns[k]) for k in range(steps)]
+    swing = [c1 + quat_to_matrix(q) @ off for q in turns]
+    closest = min(np.linalg.norm(s - ee_h) for s in swing)
+    assert closest < 0.095 + 0.04  # standing still, the head would reach the EE link
+    assert radius > 0.05
+
+    def parts(k):
+        return [Capsule("head", "head", swing[k], swing[k], 0.095)]
+
+    cmds, statuses, dists, c = _standing_still(setup, samples, parts)
+    assert dists.min() >= c.config.body_safety_distance - 0.01
+    assert any(s & s.CLEARANCE_HELD for s in statuses)
+    _within_limits(cmds, c)
+
+
+def test_the_wearers_hand_swept_through_the_forearm_makes_the_arm_yield(setup):
+    """The measured right hand (wrist → one hand length on) swept at 0.5 m/s straight through
+    the EE link of an arm asked to stand still (which the hand would pass through, 7 cm deep):
+    the arm yields — the link never nearer the hand than d_s − 1 cm —, within its speed and
+    acceleration limits, the status saying CLEARANCE_HELD; never halted."""
+    from sracomp.body.measured import measured_capsules
+
+    arm, mount = setup.arm, setup.mount
+    ee_h = mount.p_hb + mount.r_hb @ arm.fk(setup.q0)[0]
+    torso = np.array([0.0, 0.0, 1.3])
+    sweep = np.array([0.0, 1.0, 0.0])  # across the EE, from its right to its left
+    steps = int(1.2 / DT)
+    wrist = [ee_h + (-0.30 + 0.5 * k * DT) * sweep + np.array([0.0, 0.0, 0.05])
+             for k in range(steps)]  # fmt: skip
+    elbow = [w + np.array([0.0, 0.0, 0.25]) for w in wrist]  # the hand points down
+    samples = [_measured(k * DT, {"RightForeArm": torso + elbow[k], "RightHand": torso + wrist[k]})
+               for k in range(steps)]  # fmt: skip
+
+    def parts(k):
+        caps = measured_capsules(torso, ID, samples[k].segments)
+        hand = caps[4]
+        return [Capsule("hand", "arms", hand[:3], hand[3:6], hand[6])]
+
+    still_q = np.array([setup.q0])
+    gd, _, links = _filled_guard(arm, mount, [])
+    standing = []
+    for k in range(1, steps):
+        gd, _, _ = _filled_guard(arm, mount, parts(k))
+        dist = np.empty((1, len(links), 1))
+        pair_clearances(gd, still_q, dist)
+        standing.append(float(dist.min()))
+    assert min(standing) < 0.0  # the hand goes through the link of an arm standing still
+    cmds, statuses, dists, c = _standing_still(setup, samples, parts)
+    assert any(s & s.CLEARANCE_HELD for s in statuses)
+    assert dists.min() >= c.config.body_safety_distance - 0.01  # yielded in time: d_s held
+    _within_limits(cmds, c)
