@@ -49,6 +49,18 @@ def test_a_copy_of_the_sources_elsewhere_finds_the_compiled_kernels(tmp_path):
     assert where.startswith(str(src)) and not cached
 
 
+def _cache_folder(name: str) -> Path:
+    """A fresh folder inside the kernel cache folder (where the safe cache file applies)."""
+    import numba
+    import pytest
+
+    if not numba.config.CACHE_DIR:
+        pytest.skip("no writable kernel cache folder: numba caches in-tree")
+    folder = Path(numba.config.CACHE_DIR) / f"{name}-{os.getpid()}"
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
 def _cache_files(tmp: Path):
     """Two processes' views (two cache-file objects) of one kernel's index in the cache."""
 
@@ -73,10 +85,7 @@ def _key_and_data(n: int) -> tuple[tuple, tuple]:
 def test_two_signatures_saved_at_once_never_share_a_file(tmp_path):
     """numba numbers a new entry by the index it read: two processes saving two signatures at
     once took the same number, and one signature's code was loaded for the other's."""
-    import numba
-
-    folder = Path(numba.config.CACHE_DIR) / f"test-{os.getpid()}"
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = _cache_folder("test")
     try:
         first, second = _cache_files(folder)
         (k6, d6), (k7, d7) = _key_and_data(6), _key_and_data(7)
@@ -99,10 +108,7 @@ def test_two_signatures_saved_at_once_never_share_a_file(tmp_path):
 
 def test_an_entry_holding_another_signatures_code_is_not_loaded(tmp_path):
     """A cache written by an older version may hold such a crossed entry: it is a miss."""
-    import numba
-
-    folder = Path(numba.config.CACHE_DIR) / f"test-{os.getpid()}-crossed"
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = _cache_folder("crossed")
     try:
         cache, _ = _cache_files(folder)
         (k6, _d6), (_k7, d7) = _key_and_data(6), _key_and_data(7)
