@@ -52,6 +52,8 @@ def main() -> None:
                            conditions="datasheet,paper", methods="ours,rjm",
                            seeds=3)  # fmt: skip
     parser.add_argument("--clearance", type=float, default=0.08, help="asked clearance (m)")
+    parser.add_argument("--safety-distance", type=float, default=None,
+                        help="keep_clear's body_safety_distance d_s (m; default the option's)")
     parser.add_argument("--arms", default="gen3lite", help="built-in names or PATH.urdf:BASE:EE")
     parser.add_argument("--example-arms", action="store_true",
                         help="also Panda, UR5 and xArm7 from example-robot-data")  # fmt: skip
@@ -96,6 +98,9 @@ def set_ups(args, arm: ArmModel, mount: Mount) -> list[tuple[str, Setup]]:
             continue
         out.append((f"{label}, posture only", Setup.create(arm, mount, posture.q)))
         config = dataclasses.replace(ControllerConfig(), keep_clear=True)
+        if args.safety_distance is not None:
+            config = dataclasses.replace(config, body_safety_distance=args.safety_distance)
+            label = f"{label}, d_s {args.safety_distance:g} m"
         out.append((f"{label} (posture + keep_clear)", Setup.create(arm, mount, posture.q,
                                                                     config)))  # fmt: skip
     return out
