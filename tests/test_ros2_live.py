@@ -399,8 +399,13 @@ def test_every_stop_signal_ends_in_a_zero(listener, sig):
     wait_until(lambda: listener.status, "status from the node")
     player = sracomp("play", "--preset", "lr", "--loop")
     try:
-        wait_until(lambda: any(np.any(c) for _, c in list(listener.commands)[-5:]),
-                   "compensating commands", 60)  # fmt: skip
+        try:
+            wait_until(lambda: any(np.any(c) for _, c in list(listener.commands)[-5:]),
+                       "compensating commands", 60)  # fmt: skip
+        except pytest.fail.Exception:
+            pytest.fail(f"no compensating commands within 60 s; {len(listener.commands)} "
+                        f"commands heard; the node said:\n{output(node)[-3000:]}\nthe player:"
+                        f"\n{output(player)[-1500:]}\nthe driver:\n{output(driver)[-1500:]}")
         stop(node, sig=sig)
         time.sleep(0.3)
         with listener.lock:

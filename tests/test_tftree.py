@@ -73,3 +73,42 @@ def test_relative_to_parents_inverts_the_composition():
     # and by hand for one link: s2 in s1 = (world_T_s1)^-1 world_T_s2
     rel = np.linalg.inv(homogeneous(p[1], q[1])) @ homogeneous(p[2], q[2])
     assert np.allclose(p_rel[2], rel[:3, 3]) and np.allclose(quat_to_matrix(q_rel[2]), rel[:3, :3])
+
+
+def test_many_frames_of_one_tree_against_matrices_with_a_stale_branch_refused():
+    """A branching tree (world → a → b → {c, d → e}): each frame's pose in one call equals the
+    product of its chain's homogeneous matrices; a branch with a link of another update is
+    None while the others are still found; the tree's shape count moves only when a child
+    appears or changes parent."""
+    rng = np.random.default_rng(5)
+    tree = TfTree()
+    links = {"a": "world", "b": "a", "c": "b", "d": "b", "e": "d"}
+    pose = {}
+    for child, parent in links.items():
+        pose[child] = random_pose(rng)
+        tree.update(parent, child, 2.0, *pose[child])
+    shape = tree.shape
+    tree.update("b", "c", 2.0, *pose["c"])  # the same link again: the same shape
+    assert tree.shape == shape
+
+    def world_of(frame):
+        m = np.eye(4)
+        chain = []
+        while frame != "world":
+            chain.append(frame)
+            frame = links[frame]
+        for f in reversed(chain):
+            m = m @ homogeneous(*pose[f])
+        return m
+
+    found = tree.lookup_many("world", ["c", "e", "a", "world", "nowhere"])
+    for frame, got in zip(["c", "e", "a"], found[:3], strict=True):
+        want = world_of(frame)
+        assert got[0] == 2.0 and np.allclose(got[1], want[:3, 3], atol=1e-12)
+        assert np.allclose(quat_to_matrix(got[2]), want[:3, :3], atol=1e-12)
+    assert found[3] is None and found[4] is None
+    tree.update("d", "e", 2.5, *pose["e"])  # e of a later update than its chain
+    stale = tree.lookup_many("world", ["e", "c"])
+    assert stale[0] is None and stale[1] is not None
+    tree.update("a", "e", 2.0, *pose["e"])  # e moves to another parent: a new shape
+    assert tree.shape == shape + 1

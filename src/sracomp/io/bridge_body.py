@@ -60,11 +60,13 @@ def body_from_tree(tree: TfTree, world: str, frames: list[str],
     each only when its chain is of the torso's update (its stamp within the tree's tolerance of
     ``stamp``, s)."""
 
+    found = tree.lookup_many(world, frames)  # the chains they share composed once
+
     def pose_of(k: int) -> Pose | None:
-        found = tree.lookup(world, frames[k])
-        if found is None or abs(found[0] - stamp) > tree.tolerance:
+        f = found[k]
+        if f is None or abs(f[0] - stamp) > tree.tolerance:
             return None
-        return found[1], found[2]
+        return f[1], f[2]
 
     return body_from_poses(pose_of)
 

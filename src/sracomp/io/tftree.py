@@ -29,6 +29,10 @@ STAMP_TOLERANCE = 1e-3
 MAX_DEPTH = 64
 
 
+#: A frame's pose in the world: (stamp s, position m, quaternion w, x, y, z).
+Found = tuple[float, FloatArray, FloatArray]
+
+
 @dataclass(frozen=True)
 class Link:
     """One transform: ``child``'s pose in ``parent`` at ``stamp``."""
@@ -46,6 +50,9 @@ class TfTree:
     def __init__(self, tolerance: float = STAMP_TOLERANCE) -> None:
         self.links: dict[str, Link] = {}
         self.tolerance = tolerance
+        #: Counts the changes of the tree's shape (a new child, or a child's new parent), so
+        #: that what depends on the shape alone is recomputed only when it changes.
+        self.shape = 0
 
     @staticmethod
     def _name(frame: str) -> str:
@@ -61,8 +68,12 @@ class TfTree:
         static: bool = False,
     ) -> None:
         """Record ``child``'s pose in ``parent`` (replaces its older transform)."""
-        self.links[self._name(child)] = Link(
-            self._name(parent), float(stamp), np.asarray(p, dtype=np.float64),
+        child, parent = self._name(child), self._name(parent)
+        old = self.links.get(child)
+        if old is None or old.parent != parent:
+            self.shape += 1
+        self.links[child] = Link(
+            parent, float(stamp), np.asarray(p, dtype=np.float64),
             np.asarray(q, dtype=np.float64), static,
         )  # fmt: skip
 
@@ -85,24 +96,37 @@ class TfTree:
             node = link.parent
         return out
 
-    def lookup(self, world: str, frame: str) -> tuple[float, FloatArray, FloatArray] | None:
+    def lookup(self, world: str, frame: str) -> Found | None:
         """``frame``'s pose in ``world`` as (stamp s, position m, quaternion w, x, y, z), or
         None while the chain is incomplete or its links are of different updates. The stamp is
         the newest non-static link's (a fully static chain has stamp 0)."""
-        names = self.chain(world, frame)
-        if not names:
-            return None
-        links = [self.links[n] for n in names]
-        stamps = [link.stamp for link in links if not link.static]
-        stamp = max(stamps) if stamps else 0.0
-        if stamps and stamp - min(stamps) > self.tolerance:
-            return None
-        p = np.zeros(3)
-        q = np.array([1.0, 0.0, 0.0, 0.0])
-        for link in reversed(links):  # world → … → frame: x_world = p + R x_parent
-            p = p + quat_to_matrix(q) @ link.p
-            q = quat_multiply(q, link.q)
-        return stamp, p, quat_normalize(q)
+        return self.lookup_many(world, [frame])[0]
+
+    def lookup_many(self, world: str, frames: list[str]) -> list[Found | None]:
+        """:meth:`lookup` of each of ``frames``, the chains they share composed once."""
+        composed: dict[str, tuple[FloatArray, FloatArray]] = {}  # frame → its pose in world
+        out: list[Found | None] = []
+        for frame in frames:
+            names = self.chain(world, frame)
+            if not names:
+                out.append(None)
+                continue
+            links = [self.links[n] for n in names]
+            stamps = [link.stamp for link in links if not link.static]
+            stamp = max(stamps) if stamps else 0.0
+            if stamps and stamp - min(stamps) > self.tolerance:
+                out.append(None)
+                continue
+            p, q = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
+            for name, link in zip(reversed(names), reversed(links), strict=True):
+                if name in composed:  # world → … → name, already composed for another frame
+                    p, q = composed[name]
+                    continue
+                p = p + quat_to_matrix(q) @ link.p  # x_world = p + R x_parent
+                q = quat_multiply(q, link.q)
+                composed[name] = (p, q)
+            out.append((stamp, p, quat_normalize(q)))
+        return out
 
 
 def relative_to_parents(

@@ -156,18 +156,23 @@ class TfTorso(NewestSample):
         self.world, self.torso, self.clock = world.lstrip("/"), torso.lstrip("/"), clock
         self.tree = TfTree()
         self.body = body_frames(self.torso)  # the wearer's segments' frames (bridge names)
+        self._wanted: tuple[int, set[str] | None] = (-1, None)  # (tree shape, frames)
 
     def wanted(self) -> set[str] | None:
         """The child frames worth recording: once the torso's chain is known its links, the
         wearer's segments' frames and their chains as far as known (the ROS 2 bridge sends 23
         transforms per update, 5 of them on T8's chain); until then, and whenever it breaks,
         every one (None)."""
+        shape, known = self._wanted
+        if shape == self.tree.shape:  # the same tree as last time: the same frames
+            return known
         chain = self.tree.chain(self.world, self.torso)
-        if not chain:
-            return None
-        out = set(chain) | set(self.body)
-        for frame in self.body:
-            out.update(self.tree.chain(self.world, frame) or ())
+        out = None
+        if chain:
+            out = set(chain) | set(self.body)
+            for frame in self.body:
+                out.update(self.tree.chain(self.world, frame) or ())
+        self._wanted = (self.tree.shape, out)
         return out
 
     def on_links(self, links: Sequence[tuple[Any, ...]], static: bool = False) -> None:
@@ -178,7 +183,7 @@ class TfTorso(NewestSample):
         for parent, child, stamp, p, q in links:
             self.tree.update(parent, child, stamp, p, q, static)
         found = self.tree.lookup(self.world, self.torso)
-        if found is not None:
+        if found is not None and not found[0] <= self.last_stamp:  # new (or the first)
             segments, head_q = body_from_tree(self.tree, self.world, self.body, found[0])
             self.offer(TorsoSample(found[0], found[1], found[2], segments=segments,
                                    head_q=head_q), self.clock())  # fmt: skip
