@@ -206,6 +206,8 @@ def test_tf_and_link_states_sources_carry_the_wearers_segments():
     assert np.abs(s.segments - pos[cols]).max() < 1e-12
     assert np.abs(abs(float(s.head_q @ ori[MVN_SEGMENTS.index("Head")])) - 1.0) < 1e-12
     assert {"skeleton_head", "skeleton_right_shoulder"} <= src.wanted()
+    src.on_links(links)  # the same update again: its stamp does not advance, counted as dropped
+    assert src.dropped == 1 and src.poll(0.0) is None
     src.on_links(_bridge_update(5.1, head_stamp=5.0)[0])
     s = src.poll(0.0)
     head = BODY_SEGMENTS.index("Head")

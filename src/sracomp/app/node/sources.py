@@ -183,10 +183,13 @@ class TfTorso(NewestSample):
         for parent, child, stamp, p, q in links:
             self.tree.update(parent, child, stamp, p, q, static)
         found = self.tree.lookup(self.world, self.torso)
-        if found is not None and not found[0] <= self.last_stamp:  # new (or the first)
+        if found is None:
+            return
+        segments = head_q = None  # a stamp that does not advance is dropped by offer: no body
+        if not found[0] <= self.last_stamp:
             segments, head_q = body_from_tree(self.tree, self.world, self.body, found[0])
-            self.offer(TorsoSample(found[0], found[1], found[2], segments=segments,
-                                   head_q=head_q), self.clock())  # fmt: skip
+        self.offer(TorsoSample(found[0], found[1], found[2], segments=segments, head_q=head_q),
+                   self.clock())  # fmt: skip
 
     def on_tf(self, transforms: Sequence[Any], static: bool = False) -> None:
         """One TF message's transforms as message objects (ROS 1 and ROS 2 have the same
