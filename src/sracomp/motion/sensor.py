@@ -158,6 +158,7 @@ class SensorModel:
         """The samples that arrive at ``arrivals`` (s), in order."""
         t_meas = traj.t[0] + arrivals - self.latency
         p, q, v, w = traj.interpolate(t_meas)
+        p_true = p  # the noise and errors below make new arrays
         if self.true_velocity:
             period = 1.0 / self.rate
             p1, q1, _, _ = traj.interpolate(t_meas + period)
@@ -183,7 +184,6 @@ class SensorModel:
         # them with the torso, so they share its position error (its drift moves them all)
         seg, head_q = traj.body_at(t_meas)
         if seg is not None:
-            p_true = traj.interpolate(t_meas)[0]
             seg = seg + (p - p_true)[:, None, :]
 
         def body(k: int) -> tuple[FloatArray | None, FloatArray | None]:
