@@ -50,6 +50,7 @@ def run_and_write(
     from rich.progress import Progress
 
     from sracomp.evaluation.experiments import (
+        CLEARANCE_BODY,
         LOG_ROWS_BUDGET,
         SUBSTEPS,
         check_duration,
@@ -114,7 +115,7 @@ def run_and_write(
     moved = [c for c in rec.clearance or [] if not c.mount_placed]
     if moved:
         source = ("the wearer (the take's own head, neck and arms)"
-                  if "own head" in rec.result.meta.get("clearance_body", "")
+                  if rec.result.meta.get("clearance_body") == CLEARANCE_BODY["measured"]
                   else "a standard wearer (the head over its sweep)")  # fmt: skip
         console.print(f"clearance of the links the joints move from {source}: " + ", ".join(
                           f"{c.part} {1000 * c.distance:.0f} mm" for c in moved[:4])

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from sracomp.body.clearance import NEAR
 from sracomp.evaluation.compare import CompareRow
 from sracomp.sim.kinematic import SimulationResult
 from sracomp.spatial import relative_rotvec
@@ -58,10 +59,6 @@ def _line(ax: Any, t: np.ndarray, y: np.ndarray, **kw: Any) -> None:
     ax.plot(*envelope(t, y), **kw)
 
 
-#: The clearance panel's reference line: keep_clear's default safety distance d_s (m).
-SAFETY_LINE = 0.05
-
-
 def _clearance_panel(fig: Any, row: Any, result: SimulationResult, t_eval: float) -> None:
     """Panel (g), spanning the last row: each body part's clearance over the run (mm)."""
     for ax in row:
@@ -71,7 +68,7 @@ def _clearance_panel(fig: Any, row: Any, result: SimulationResult, t_eval: float
     ax.axvspan(t_eval, float(result.t[-1]), color="0.9", zorder=0)
     for part, d in (result.clearance or {}).items():
         _line(ax, t, 1000.0 * d, lw=1.0, label=part)
-    ax.axhline(1000.0 * SAFETY_LINE, color="k", ls="--", lw=0.8, label="d_s (keep_clear)")
+    ax.axhline(1000.0 * NEAR, color="k", ls="--", lw=0.8, label="d_s (keep_clear)")
     ax.axhline(0.0, color="r", lw=0.8)
     ax.axvline(result.t_home, color="0.3", ls="--", lw=0.8)
     ax.set_title("(g) clearance of the links the joints move from the wearer, per part "

@@ -171,13 +171,17 @@ def _arm_chain_xml(arm: ArmModel, dyn: JointDynamics) -> str:
 WEARER_CONTYPE, ARM_CONAFFINITY = 2, 2
 
 
+def geom_name(name: str) -> str:
+    """A body part's name as MJCF names it (``right upper arm`` → ``right_upper_arm``)."""
+    return name.replace(" ", "_")
+
+
 def _capsule_geom(cap: Capsule, rgba: str) -> str:
     """A wearer's capsule (Σ_H, m) as a geom that the arm's links touch."""
     kind = (f'type="sphere" size="{cap.radius:.4g}" pos="{_fmt(cap.a)}"'
             if np.allclose(cap.a, cap.b) else
             f'type="capsule" size="{cap.radius:.4g}" fromto="{_fmt(cap.a)} {_fmt(cap.b)}"')
-    name = cap.name.replace(" ", "_")
-    return (f'      <geom name="wearer_{name}" {kind} rgba="{rgba}" '
+    return (f'      <geom name="wearer_{geom_name(cap.name)}" {kind} rgba="{rgba}" '
             f'contype="{WEARER_CONTYPE}" conaffinity="0"/>')  # fmt: skip
 
 
@@ -202,6 +206,11 @@ class MeasuredGeom:
     radius: float
     half_length: float
 
+    @property
+    def body_name(self) -> str:
+        """The mocap body's name in the model."""
+        return f"measured_{geom_name(self.name)}"
+
 
 SKIN, CLOTH = "0.85 0.7 0.6 1", "0.25 0.35 0.55 1"
 
@@ -210,12 +219,11 @@ def _measured_xml(parts: list[MeasuredGeom]) -> str:
     """The mocap bodies of the measured parts (placed by the simulator before the first step)."""
     out = []
     for g in parts:
-        name = g.name.replace(" ", "_")
         size = f"{g.radius:.9g}" if g.half_length <= 0.0 else f"{g.radius:.9g} {g.half_length:.9g}"
         kind = "sphere" if g.half_length <= 0.0 else "capsule"
-        out.append(f'    <body name="measured_{name}" mocap="true">\n'
-                   f'      <geom name="wearer_{name}" type="{kind}" size="{size}" rgba="{SKIN}" '
-                   f'contype="{WEARER_CONTYPE}" conaffinity="0"/>\n    </body>')  # fmt: skip
+        geom = (f'<geom name="wearer_{geom_name(g.name)}" type="{kind}" size="{size}" '
+                f'rgba="{SKIN}" contype="{WEARER_CONTYPE}" conaffinity="0"/>')  # fmt: skip
+        out.append(f'    <body name="{g.body_name}" mocap="true">\n      {geom}\n    </body>')
     return "\n".join(out)
 
 
@@ -224,15 +232,14 @@ def _wearer_xml(home_p: FloatArray, home_q: FloatArray, mount: Mount,
     """The wearer's legs and torso (a free body at the home pose carrying
     :func:`wearer_capsules`): the torso body is left open for the arm's bodies."""
     hip = np.asarray(home_p) + np.array([0.0, 0.0, -0.35])
-    skin, cloth = SKIN, CLOTH
-    colour = {"head": skin, "neck": skin, "arms": skin, "support": "0.2 0.2 0.2 1"}
-    parts = "\n".join(_capsule_geom(c, colour.get(c.part, cloth))
+    colour = {"head": SKIN, "neck": SKIN, "arms": SKIN, "support": "0.2 0.2 0.2 1"}
+    parts = "\n".join(_capsule_geom(c, colour.get(c.part, CLOTH))
                       for c in wearer_capsules(mount, replaced=replaced))  # fmt: skip
     return f"""    <geom name="left_leg" type="capsule" size="0.07"
-          fromto="{_fmt(hip + [0, 0.1, 0])} {_fmt([hip[0], hip[1] + 0.1, 0.07])}" rgba="{cloth}"
+          fromto="{_fmt(hip + [0, 0.1, 0])} {_fmt([hip[0], hip[1] + 0.1, 0.07])}" rgba="{CLOTH}"
           contype="{WEARER_CONTYPE}" conaffinity="0"/>
     <geom name="right_leg" type="capsule" size="0.07"
-          fromto="{_fmt(hip + [0, -0.1, 0])} {_fmt([hip[0], hip[1] - 0.1, 0.07])}" rgba="{cloth}"
+          fromto="{_fmt(hip + [0, -0.1, 0])} {_fmt([hip[0], hip[1] - 0.1, 0.07])}" rgba="{CLOTH}"
           contype="{WEARER_CONTYPE}" conaffinity="0"/>
     <body name="torso" pos="{_fmt(home_p)}" quat="{_fmt(home_q)}" gravcomp="1">
       <joint name="torso_free" type="free" armature="{TORSO_ARMATURE:g}" damping="0"/>

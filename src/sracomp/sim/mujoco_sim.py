@@ -166,8 +166,8 @@ class MujocoWorld:
         self.actuators = np.array([self.model.actuator(f"{j}_motor").id for j in names])
         self.body = body
         geoms = body.geoms if body else []
-        self.mocap = np.array([self.model.body(f"measured_{g.name.replace(' ', '_')}").mocapid[0]
-                               for g in geoms], dtype=int)  # fmt: skip
+        self.mocap = np.array([self.model.body(g.body_name).mocapid[0] for g in geoms],
+                              dtype=int)  # fmt: skip
         self.dt = float(self.model.opt.timestep)
         self.reset(q0)
         self._mass = np.zeros((self.model.nv, self.model.nv))  # M(q), refilled by feed-forward
@@ -338,13 +338,14 @@ def measured_body(trajectory: TorsoTrajectory, t_phys: FloatArray) -> MeasuredBo
     t = trajectory.t[0] + t_phys
     flat = ends.reshape(len(rot), -1)
     at = np.column_stack([np.interp(t, trajectory.t, flat[:, c]) for c in range(flat.shape[1])])
-    a, b = at.reshape(len(t), -1, 2, 3)[:, :, 0], at.reshape(len(t), -1, 2, 3)[:, :, 1]
+    at = at.reshape(len(t), -1, 2, 3)
+    a, b = at[:, :, 0], at[:, :, 1]
     axis = b - a
     length = np.linalg.norm(axis, axis=2)
     u = axis / np.maximum(length, 1e-12)[..., None]
     quat = np.zeros((*u.shape[:2], 4))  # the rotation taking z onto u: (1 + u_z, −u_y, u_x, 0)
     quat[..., 0], quat[..., 1], quat[..., 2] = 1.0 + u[..., 2], -u[..., 1], u[..., 0]
-    flip = quat[..., 0] < 1e-9  # u = −z (or a sphere, u = 0 ⇒ z): half a turn about x
+    flip = quat[..., 0] < 1e-9  # u = −z: half a turn about x
     quat[flip] = [0.0, 1.0, 0.0, 0.0]
     quat /= np.linalg.norm(quat, axis=2, keepdims=True)
     quat[length < 1e-9] = [1.0, 0.0, 0.0, 0.0]
