@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from conftest import Constant, still
+from conftest import SHARED, Constant, still
 from sracomp.body.arm_shape import arm_links, arm_points
 from sracomp.body.keep_clear import KeepClear
 from sracomp.body.model import Capsule
@@ -428,3 +428,29 @@ def test_the_wearers_hand_swept_through_the_forearm_makes_the_arm_yield(setup):
     assert any(s & s.CLEARANCE_HELD for s in statuses)
     assert dists.min() >= c.config.body_safety_distance - 0.01  # yielded in time: d_s held
     _within_limits(cmds, c)
+
+
+@pytest.mark.parametrize("method", ["ours", "rjm"])
+def test_an_arm_chasing_out_of_reach_at_its_limits_keeps_clear_of_the_real_walker(method):
+    """../shared/fixtures/real/walk.bvh: the walker leaves the arm's reach (86 % of the take),
+    so the arm chases the EE at its speed limits past the measured head and arms. Where the
+    dampers cannot be met within the step's bounds it must brake as hard as they allow: every
+    link the joints move stays ≥ 2 cm from every body part (d_s 5 cm; the walker's head
+    closing in on a braked link takes the rest). Asking each row for 10 % less than its best
+    ḋ let an arm closing in brake at a tenth of its acceleration: −92 mm in the head."""
+    from sracomp.app.options import RobotOptions
+    from sracomp.app.setup import build_setup
+    from sracomp.evaluation.experiments import run_take
+    from sracomp.io.recordings import load_recording
+
+    setup = build_setup(RobotOptions(clearance="0.08"), say=lambda _: None, warm=False)
+    traj, _ = load_recording(str(SHARED / "fixtures" / "real" / "walk.bvh"), "T8")
+    rec = run_take(setup, method, traj)
+    assert rec.reach is not None and rec.reach.fraction_out > 0.5  # it does chase
+    moved = [c for c in rec.clearance if not c.mount_placed]
+    assert {c.part for c in moved} >= {"head", "arms"}  # the take's own head and arms
+    worst = min(moved, key=lambda c: c.distance)
+    assert worst.distance >= 0.02, worst
+    res = rec.result
+    assert np.all(np.abs(res.qdot) <= res.limits.velocity + 1e-9)
+    assert np.all((res.q >= res.limits.lower - 1e-9) & (res.q <= res.limits.upper + 1e-9))

@@ -64,9 +64,18 @@ BODY_NEAR = STATUS_BITS["BODY_NEAR"]
 #: the mount, not the controller (a point a few centimetres from a joint's axis): it is no
 #: constraint — no command could meet it (``d_min`` still counts every pair).
 MIN_LEVER = 0.02
-#: Where the dampers cannot be met within the step's bounds, each pair is asked for this
-#: much less than the most its row alone could get (the rows together must stay feasible).
+#: Where the dampers cannot be met within the step's bounds, each pair is asked for the most
+#: its row alone could get less this share of the row's span over the bounds (the rows
+#: together must stay feasible). A share of the most (``best − 0.1 |best|``) let an arm
+#: already closing in at its speed limit brake at a tenth of its acceleration: on walk.bvh,
+#: 92 mm into the head.
 YIELD_SLACK = 0.1
+#: The share of a pair's best deceleration along its normal (Σ_k |∂d/∂θ_k| a_k, every
+#: joint braking at once: an upper bound) the braking bound counts on.
+BRAKE_SHARE = 0.5
+#: Pairs this far (m) beyond d_i are rows too, bound by braking alone: a link closing in at
+#: 0.8 m/s that can brake at 2 m/s² needs 0.16 m to get down to ξ.
+BRAKE_RANGE = 0.15
 #: A body part inside d_s moving at the arm faster than this (m/s) is closing in: where the
 #: dampers cannot be met, the arm brakes to a stop rather than chase away from it (above the
 #: measured parts' velocity noise, ~0.02 m/s; a hand reaching through: 0.5 m/s).
@@ -280,7 +289,7 @@ def _closest_pairs(pr, gd):
                                     gd.wb)  # fmt: skip
             if dist < gd.d_min:
                 gd.d_min, gd.link_min, gd.body_min = dist, lk, k
-            if dist >= pr.d_i or (nr == MAX_ROWS and dist >= gd.row_d[nr - 1]):
+            if dist >= pr.d_i + BRAKE_RANGE or (nr == MAX_ROWS and dist >= gd.row_d[nr - 1]):
                 continue
             i = min(nr, MAX_ROWS - 1)  # insertion, nearest first
             while i > 0 and gd.row_d[i - 1] > dist:
@@ -336,7 +345,7 @@ def _lever(gd, r, n):
 
 
 @njit
-def _damper_row(pr, gd, pair, r, n):
+def _damper_row(pr, gd, lim, pair, r, n):
     """The damper of pair ``pair`` (of :func:`_closest_pairs`) as row ``r``: ``gd.qc[r] θ̇ ≥
     gd.qb[r]`` (see the module docstring). False if its normal is undefined (the two
     segments cross) or the joints hardly move its witness point (:data:`MIN_LEVER`)."""
@@ -353,9 +362,31 @@ def _damper_row(pr, gd, pair, r, n):
     toward = 0.0
     for i in range(3):
         toward += gd.nv[i] * ((1.0 - t) * gd.b_va[k, i] + t * gd.b_vb[k, i])
-    gd.qb[r] = -pr.xi * (dist - pr.d_s) / (pr.d_i - pr.d_s) + toward
+    gd.qb[r] = -_approach_allowed(pr, gd, lim, r, n, dist) + toward
     gd.row_v[r] = toward
     return _lever(gd, r, n) >= MIN_LEVER
+
+
+@njit
+def _approach_allowed(pr, gd, lim, r, n, dist):
+    """The speed (m/s) at which pair row ``r`` (its gradient in ``gd.qc[r]``) may close in at
+    distance ``dist`` (m): the damper's ξ (d − d_s) / (d_i − d_s) (negative inside d_s: it
+    must move away), and outside d_s no more than the arm can still brake from before d_s,
+    √(2 β a_n (d − d_s)) with a_n = Σ_k |∂d/∂θ_k| a_k its deceleration along the normal (the
+    joints' acceleration limits ``lim[3]``, rad/s²) and β :data:`BRAKE_SHARE` — the damper
+    alone assumes the speed can change at once, and an arm arriving at its speed limit went
+    through d_s (the braking bound of the joints' position limits, :mod:`~sracomp.
+    compensation.limits`, applied to the distance)."""
+    gap = dist - pr.d_s
+    speed = pr.xi * gap / (pr.d_i - pr.d_s) if dist < pr.d_i else math.inf
+    if gap <= 0.0:
+        return speed
+    a_n = 0.0
+    for k in range(n):
+        a_n += abs(gd.qc[r, k]) * lim[3, k]
+    if math.isfinite(a_n) and a_n > 0.0:
+        speed = min(speed, math.sqrt(2.0 * BRAKE_SHARE * a_n * gap))
+    return speed
 
 
 @njit
@@ -407,7 +438,7 @@ def keep_clear(pr, gd, task, lim, prev, dt, cmd):
     bits = 0
     nr = 0
     for r in range(pairs):
-        if _damper_row(pr, gd, r, nr, n):
+        if _damper_row(pr, gd, lim, r, nr, n):
             if gd.row_d[r] < pr.d_s - NEAR_SLACK:
                 bits = BODY_NEAR
             gd.row_d[nr] = gd.row_d[r]
@@ -441,11 +472,12 @@ def keep_clear(pr, gd, task, lim, prev, dt, cmd):
         closing = closing or (gd.row_d[r] < pr.d_s and gd.row_v[r] > CLOSING_SPEED)
     if not solved and not closing:  # not that fast within the bounds: as fast as they allow
         for r in range(nr):
-            best = 0.0  # the most ḋ the step's box allows this row alone
+            best, worst = 0.0, 0.0  # the most and least ḋ the step's box allows this row
             for k in range(n):
                 c = gd.qc[r, k]
                 best += max(c * task.lower[k], c * task.upper[k])
-            gd.qb[r] = min(gd.qb[r], best - YIELD_SLACK * abs(best) - 1e-9)
+                worst += min(c * task.lower[k], c * task.upper[k])
+            gd.qb[r] = min(gd.qb[r], best - YIELD_SLACK * (best - worst) - 1e-9)
         solved = dual_qp(gd.qh, gd.qg, gd.qc, gd.qb, m, gd.qx, gd) == QP_OPTIMAL
     for k in range(n):
         if solved:
