@@ -45,7 +45,10 @@ def _seeds(text: str) -> int:
 
 
 def default_setup() -> object:
-    """The default arm (Gen3 lite) on the right-shoulder preset at its working posture."""
+    """The default arm (Gen3 lite) on the right-shoulder preset at its working posture without
+    the wearer's clearance (the front ends' ``--clearance 0``; their default keeps 8 cm): the
+    benchmarks' tables were measured so; ``benchmarks.experiments.clearance`` puts both side
+    by side."""
     from sracomp.app.setup import Setup
     from sracomp.kinematics.arm import ArmModel
     from sracomp.kinematics.mount import Mount

@@ -251,9 +251,14 @@ def test_a_mount_that_puts_its_own_links_inside_the_clearance_is_said(setup):
     assert built.controller.keep_clear
     assert any("the mount itself puts link" in s and "inside --clearance 0.08" in s
                for s in said), said  # fmt: skip
-    quiet: list[str] = []
-    assert not build_setup(RobotOptions(), say=quiet.append, warm=False).controller.keep_clear
-    assert not any("the mount itself" in s for s in quiet)
+    quiet: list[str] = []  # the default keeps clear; the shipped preset's mount is documented
+    assert build_setup(RobotOptions(), say=quiet.append, warm=False).controller.keep_clear
+    assert not any("the mount itself" in s for s in quiet), quiet
+    off = build_setup(RobotOptions(clearance="0"), say=quiet.append, warm=False)
+    assert not off.controller.keep_clear
+    shifted: list[str] = []  # a mount of the user's own is said with the default too
+    build_setup(RobotOptions(mount_offset="0,0.02,0"), say=shifted.append, warm=False)
+    assert any("the mount itself puts link" in s for s in shifted), shifted
 
 
 def _segments_at_rest(height: float = 1.75) -> np.ndarray:

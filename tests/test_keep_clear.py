@@ -74,3 +74,23 @@ def test_posture_clearance_option_and_its_errors(capsys):
     assert head >= 39.9
     assert main(["posture", "--clearance", "0.5"]) == 2
     assert "--clearance must be between 0 and 0.3 m" in capsys.readouterr().err
+
+
+def test_the_default_arm_keeps_clear_of_the_wearer_and_0_turns_it_off(tmp_path, capsys):
+    """Without --clearance a run keeps every link the joints move ≥ 5 cm from the standard
+    wearer's head sweep and ≥ 3 cm from the trunk (the issue's targets), with the dampers on;
+    --clearance 0 is the arm without it, whose upper arm passes within 5 cm of the head."""
+    import json
+
+    def run(*extra):
+        out = tmp_path / ("off" if extra else "on")
+        assert main(["simulate", "--preset", "random3d", "--conditions", "datasheet",
+                     "--method", "ours", "--no-figure", "--out", str(out),
+                     *extra]) == 0  # fmt: skip
+        parts = json.loads((out / "metrics.json").read_text())["clearance"]["parts"]
+        return {p["part"]: p["min_m"] for p in parts if p["links"] == "joints"}
+
+    on = run()
+    assert on["head"] >= 0.05 and on["trunk"] >= 0.03, on
+    off = run("--clearance", "0")
+    assert off["head"] < 0.05, off

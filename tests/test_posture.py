@@ -124,10 +124,11 @@ def test_ur3_default_target_warns_and_a_closer_target_is_better(ur3, tmp_path, c
     assert not torso_contains(chosen.target_h)
     p, _ = arm.fk(chosen.q)  # the posture really puts the EE on the chosen target
     assert np.allclose(mount.p_hb + mount.r_hb @ p, chosen.target_h, atol=1e-6)
-    assert main(["posture", "--robot", str(ur3)]) == 0
+    assert main(["posture", "--robot", str(ur3), "--clearance", "0"]) == 0  # the plain search
     err = capsys.readouterr().err
     assert "note: the default target" in err and "poorly conditioned" not in err.split("note")[0]
-    assert main(["posture", "--robot", str(ur3), "--target", "0.30,-0.09,0.10"]) == 0
+    assert main(["posture", "--robot", str(ur3), "--target", "0.30,-0.09,0.10",
+                 "--clearance", "0"]) == 0
     out = capsys.readouterr()
     assert "poorly conditioned" not in out.err and "σ_min(J_Mv)" in out.out
 

@@ -55,7 +55,7 @@ class RobotOptions:
         "", "M",
         "search the working posture with the links the joints move this far from a 1.75 m "
         "standard wearer's head sweep, neck, trunk and shoulder support, and keep them clear "
-        "while compensating (keep_clear; m; default: none)",
+        "while compensating (keep_clear; m; default: 0.08; 0: neither, the paper's arm)",
     )  # fmt: skip
     posture_rotation: str = option(
         "", "DEG",

@@ -19,7 +19,7 @@ from sracomp.compensation.controller import ControllerConfig
 from sracomp.errors import ConfigError, RobotModelError
 from sracomp.io.configfile import load_toml, table_keys
 from sracomp.io.posture_cache import working_posture
-from sracomp.kinematics.arm import ArmModel
+from sracomp.kinematics.arm import BUILTIN_ARMS, ArmModel
 from sracomp.kinematics.mount import Mount, MountConfig
 from sracomp.kinematics.posture import TORSO_BOX, PostureReport, posture_report, torso_contains
 from sracomp.kinematics.reach import ReachReport, ReachShell
@@ -159,9 +159,28 @@ def _one_value(text: str, flag: str, high: float, unit: str) -> float:
     return value
 
 
+#: The clearance (m) kept from the wearer unless ``--clearance`` says otherwise: the issue's
+#: 8 cm for the posture search, above the dampers' safety distance d_s (5 cm, which the
+#: controller holds). The Gen3 lite keeps 59 mm of it over the ±10 cm excursion (docs/body.md).
+DEFAULT_CLEARANCE = 0.08
+
+
 def clearance_of(options: RobotOptions) -> float:
-    """The working posture's clearance from the wearer (m; 0: none searched)."""
+    """The working posture's clearance from the wearer (m; ``--clearance`` unset:
+    :data:`DEFAULT_CLEARANCE`; 0: none searched and no keep_clear)."""
+    if not options.clearance.strip():
+        return DEFAULT_CLEARANCE
     return _one_value(options.clearance, "--clearance", 0.3, "m")
+
+
+def _known_mount(options: RobotOptions, mount: Mount) -> bool:
+    """A built-in arm on its plain shoulder preset with the default clearance: its posture's
+    and its mount's clearance are the documented ones (docs/body.md, ``sracomp posture``),
+    not said at every run."""
+    preset = Mount.preset(options.mount)
+    return (not options.clearance.strip() and options.robot in BUILTIN_ARMS
+            and np.array_equal(mount.p_hb, preset.p_hb)
+            and np.array_equal(mount.r_hb, preset.r_hb))  # fmt: skip
 
 
 def rotation_of(options: RobotOptions) -> float:
@@ -213,12 +232,13 @@ def build_setup(
     setup = Setup.create(arm, mount, q0, config, pinned, target=target_of(options),
                          progress=say, clearance=clearance,
                          rotation=rotation_of(options))  # fmt: skip
-    if setup.posture is not None and setup.posture.note:  # another target, a smaller margin
+    known = _known_mount(options, mount)
+    if setup.posture is not None and setup.posture.note and not known:  # another target, …
         say(f"note: {setup.posture.note}")
     warning = setup.posture.warning() if setup.posture is not None else None
     if warning:
         say(warning)
-    if clearance > 0.0:
+    if clearance > 0.0 and not known:
         placed, link, part = mount_clearance(arm, mount, setup.q0)
         if placed < clearance:
             say(f"warning: the mount itself puts link {link} {1000 * placed:.0f} mm from the "

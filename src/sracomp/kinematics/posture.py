@@ -518,6 +518,12 @@ def clear_posture(
                     if not np.allclose(t, first)]  # fmt: skip
     asked = keep.clearance
     least = LEAST_CLEARANCE * asked
+    if not default:  # a target out of reach is said as such, not as a clearance kept
+        lo, hi = arm.limits.search_box()
+        shell = ReachShell.of(arm, np.clip(np.zeros(arm.n), lo, hi))
+        prob = _Problem(arm, mount, first, 0.0)
+        if shell.margin(prob.target_b)[0] < 0.0:
+            raise _unreachable(arm, first, prob, shell, False, True, 0)
     rng = np.random.default_rng(seed)
     found: list[PostureReport] = []
     for target in targets:
@@ -533,7 +539,7 @@ def clear_posture(
         raise RobotModelError(
             f"no posture of {arm.name} keeps the links its joints move even {least:g} m from "
             f"the wearer's head, neck, trunk and shoulder support ({asked:g} m asked): lower "
-            "--clearance, give --target or move the mount"
+            "--clearance (0: none), give --target or move the mount"
         )
     floor = min(asked, best_w) - CLEAR_TOLERANCE
     best = max((r for r in found if r.worst_clearance >= floor),
