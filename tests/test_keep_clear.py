@@ -92,5 +92,10 @@ def test_the_default_arm_keeps_clear_of_the_wearer_and_0_turns_it_off(tmp_path, 
 
     on = run()
     assert on["head"] >= 0.05 and on["trunk"] >= 0.03, on
+    assert "the mount itself" not in capsys.readouterr().err  # the documented preset: quiet
     off = run("--clearance", "0")
     assert off["head"] < 0.05, off
+    assert main(["posture", "--out", str(tmp_path / "p.png")]) == 0  # where it is all said
+    said = capsys.readouterr()
+    assert "the mount itself puts link" in said.out + said.err
+    assert "chose target" in said.out + said.err

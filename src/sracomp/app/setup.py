@@ -208,13 +208,16 @@ def build_setup(
     say: Callable[[str], None] | None = None,
     *,
     warm: bool = True,
+    explain: bool = False,
 ) -> Setup:
     """The one builder of every front end: arm, mount, working posture and base controller
     config from ``options`` (``controller``: already loaded, e.g. with the CLI's condition
     sets; default: the config file's ``[controller]``). ``say`` (default: stderr) is told of a
     posture search, a poorly conditioned posture and the kernels' compilation (``warm``:
     compile them for this arm if numba's cache does not hold them,
-    :func:`sracomp.app.warm.warm_kernels`). Raises SracompError (one line, naming the option).
+    :func:`sracomp.app.warm.warm_kernels`); the built-in arms' documented posture note and
+    mount clearance only when ``explain`` (``sracomp posture``) or asked for with
+    ``--clearance``. Raises SracompError (one line, naming the option).
     """
     say = say or (lambda text: print(text, file=sys.stderr, flush=True))
     arm = arm_of(options, say)
@@ -232,7 +235,7 @@ def build_setup(
     setup = Setup.create(arm, mount, q0, config, pinned, target=target_of(options),
                          progress=say, clearance=clearance,
                          rotation=rotation_of(options))  # fmt: skip
-    known = _known_mount(options, mount)
+    known = _known_mount(options, mount) and not explain
     if setup.posture is not None and setup.posture.note and not known:  # another target, …
         say(f"note: {setup.posture.note}")
     warning = setup.posture.warning() if setup.posture is not None else None

@@ -255,10 +255,12 @@ def build_setup(
     say: Callable[[str], None] | None = None,
     *,
     warm: bool = True,
+    explain: bool = False,
 ) -> Setup:
     """The command line's arm, mount and posture: :func:`sracomp.app.setup.build_setup` of its
     robot options."""
-    return app_setup.build_setup(RobotOptions.from_namespace(args), controller, say, warm=warm)
+    return app_setup.build_setup(RobotOptions.from_namespace(args), controller, say, warm=warm,
+                                 explain=explain)  # fmt: skip
 
 
 def pick_conditions(name: str, known: dict[str, Conditions]) -> Conditions:

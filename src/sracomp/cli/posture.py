@@ -95,7 +95,8 @@ def cmd_posture(args: argparse.Namespace) -> int:
     controller, _ = load_config(args)
     start = time.perf_counter()
     setup = build_setup(
-        args, controller, say=lambda text: console.print(text, highlight=False), warm=False
+        args, controller, say=lambda text: console.print(text, highlight=False), warm=False,
+        explain=True,
     )
     elapsed = time.perf_counter() - start
     rep = setup.posture
