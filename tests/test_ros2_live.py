@@ -305,7 +305,9 @@ def test_link_states_with_a_nan_and_a_future_stamp(listener):
     bad = [(0.0, np.array([np.nan, 0.0, 1.3]), q0), (1e6, p0 + [0.3, 0, 0], q0)]
     # then 2 cm sideways over a second, held
     moved = [(0.0, p0 + [0.02 * min(k, 100) / 100, 0.0, 0.0], q0) for k in range(150)]
-    _publish_torso(listener.node, [*still[:20], *bad, *moved])
+    # 1 s still first: on a busy machine the wait above can outlast the 2 s input gap after
+    # which the node re-homes, and it must be RUNNING again when the bad samples come
+    _publish_torso(listener.node, [*still[:100], *bad, *moved])
     time.sleep(0.6)
     with listener.lock:
         commands = [c for _, c in listener.commands]
