@@ -8,7 +8,8 @@
 
   Arguments: method (none, nbm, nbm_fb, rjm, ours, ours_nopred, hqp), robot (gen3lite, panda or
   a URDF path), mount (right | left), source (tf | link_states), world_frame, torso_frame,
-  command_topic, config (a TOML file with a [controller] table), play (a TF player instead of
+  command_topic, config (a TOML file with a [controller] table), clearance (m kept from the
+  wearer, in the posture and every step; empty: 0.08; 0: none), play (a TF player instead of
   the suit), preset, sim_arm (a simulated arm instead of the real driver).
 -->
 <launch>
@@ -20,6 +21,7 @@
   <arg name="torso_frame" default="skeleton_t8"/>
   <arg name="command_topic" default="/joint_group_velocity_controller/command"/>
   <arg name="config" default=""/>
+  <arg name="clearance" default=""/>
   <arg name="play" default="false"/>
   <arg name="preset" default="ud"/>
   <arg name="sim_arm" default="false"/>
@@ -33,6 +35,7 @@
     <param name="torso_frame" value="$(arg torso_frame)"/>
     <param name="command_topic" value="$(arg command_topic)"/>
     <param name="config" value="$(arg config)"/>
+    <param name="clearance" type="str" value="$(arg clearance)"/>
     <param name="timeout" value="0.1"/>
     <param name="rehome_after" value="2.0"/>
     <param name="still_time" value="1.0"/>
@@ -42,6 +45,7 @@
         output="screen">
     <param name="robot" value="$(arg robot)"/>
     <param name="mount" value="$(arg mount)"/>
+    <param name="clearance" type="str" value="$(arg clearance)"/>
     <param name="torso_frame" value="$(arg torso_frame)"/>
     <param name="command_topic" value="$(arg command_topic)"/>
   </node>
