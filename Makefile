@@ -24,7 +24,7 @@ SYSDEPS := libegl1 libegl-mesa0 libgl1-mesa-dri \
            python3-sensor-msgs python3-std-msgs python3-diagnostic-msgs python3-genpy \
            tcpdump
 
-.PHONY: demo test test-ros test-ros2 lint sysdeps warm clean
+.PHONY: demo test lint sysdeps warm clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -89,17 +89,12 @@ lint: $(VENV)/.installed-test
 
 # The ROS 1 and ROS 2 venvs and the kernels' compilation are independent: built side by side
 # (2 min of a fresh clone's set-up one after the other here).
-# The ROS 1 and ROS 2 suites run side by side too: each keeps about one core busy (ROS 2:
-# 105 s of CPU in 101 s; ROS 1: 32 s in 45 s), 95-110 s together against 145 s in turn.
+# The ROS suites run one after the other: side by side (95-110 s against 145 s) the ROS 1
+# simulated driver once did not stop on SIGINT within 30 s.
 test: lint sysdeps
 	$(MAKE) --no-print-directory -j3 $(ROSVENV)/.installed $(ROS2VENV)/.installed warm
 	$(BIN)/python -m pytest -m "not ros and not ros2" -n auto
-	$(MAKE) --no-print-directory -j2 --output-sync=target test-ros test-ros2
-
-test-ros:
 	@if [ -f $(ROSVENV)/.installed ]; then $(ROSBIN)/python -m pytest -m ros tests/test_ros_live.py; fi
-
-test-ros2:
 	$(ROS2BIN)/python -m pytest -m ros2 tests/test_ros2_live.py
 
 warm: $(VENV)/.installed
