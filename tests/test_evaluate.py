@@ -85,20 +85,35 @@ def test_evaluate_errors_are_one_line(tmp_path, capsys):
 @pytest.mark.skipif(not REAL.is_dir(), reason="../shared/fixtures/real is not beside the checkout")
 def test_on_the_real_takes_ours_never_loses_to_rjm(tmp_path, capsys):
     """The dancer (T8 positions, 240 Hz) and the MVN 2019 v4 upper-body take, Gen3 lite,
-    recorded conditions: ours ≤ rjm on both, every method from the same reference."""
+    recorded conditions. Without the wearer's clearance (--clearance 0, the paper's arm):
+    ours ≤ rjm on both, every method from the same reference. With it (the default) every
+    method keeps every moved link ≥ 5 cm from the takes' own body, evaluate's runs built by
+    the one builder (it used to skip the clearance: the arm −28 mm in the dancer's arm);
+    ours ≤ rjm on v4 — the dancer's forearm sweeps through the held EE and both yield."""
     folder = tmp_path / "real"
     folder.mkdir()
     for name in ("dancer_xsens_positions.csv", "upper_body_mvn2019.mvnx"):
         (folder / name).symlink_to(REAL / name)
-    code = main(["evaluate", str(folder), "--methods", "none,rjm,ours", "--out",
-                 str(tmp_path / "e")])  # fmt: skip
-    assert code == 0
-    data = json.loads((tmp_path / "e" / "evaluate.json").read_text())
-    by = {(o["recording"], o["method"]): o for o in data["outcomes"]}
+
+    def outcomes(*extra):
+        out = tmp_path / ("e" + "".join(extra))
+        code = main(["evaluate", str(folder), "--methods", "none,rjm,ours", "--out", str(out),
+                     *extra])  # fmt: skip
+        assert code == 0
+        data = json.loads((out / "evaluate.json").read_text())
+        return {(o["recording"], o["method"]): o for o in data["outcomes"]}
+
+    by = outcomes("--clearance", "0")
     for rec in ("dancer_xsens_positions.csv", "upper_body_mvn2019.mvnx"):
         assert by[(rec, "ours")]["rms_pos"] <= by[(rec, "rjm")]["rms_pos"]
         assert by[(rec, "rjm")]["rms_pos"] < 0.7 * by[(rec, "none")]["rms_pos"]
         assert by[(rec, "ours")]["t_home"] == by[(rec, "none")]["t_home"]
+    assert by[("dancer_xsens_positions.csv", "ours")]["clearance"] < 0.0  # through her arm
+    clear = outcomes()
+    for (rec, method), o in clear.items():
+        assert o["clearance"] >= 0.05, (rec, method, o["clearance"], o["clearance_part"])
+    v4 = "upper_body_mvn2019.mvnx"
+    assert clear[(v4, "ours")]["rms_pos"] <= clear[(v4, "rjm")]["rms_pos"]
 
 
 @pytest.mark.skipif(not REAL.is_dir(), reason="../shared/fixtures/real is not beside the checkout")

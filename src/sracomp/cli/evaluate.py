@@ -33,6 +33,9 @@ def add_command(sub: argparse._SubParsersAction) -> None:
         help="recorded (each file's own samples and rate) or a built-in condition set",
     )
     p.add_argument("--mount", choices=("right", "left"), default="right", help="shoulder")
+    p.add_argument("--clearance", default="", metavar="M",
+                   help="the wearer's clearance of every arm, as replay's (m; default 0.08; "
+                   "0: none)")  # fmt: skip
     p.add_argument("--segment", default="T8", help="MVNX segment of the torso")
     p.add_argument("--joint", help="BVH joint of the torso (default: chosen by name)")
     p.add_argument("--markers", help="C3D torso markers A,B,C")
@@ -62,6 +65,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     for m in methods:
         if get_method(m).oracle:
             raise ConfigError(f"method {m!r} needs a simulated truth; evaluate replays files")
+    from sracomp.app.options import RobotOptions
+    from sracomp.app.setup import clearance_of
+
+    clearance_of(RobotOptions(clearance=args.clearance))  # refused here, not in every run
     arms = [corpus.ArmSpec.parse(a) for a in csv_list(args.arms)]
     if not methods or not arms:
         raise ConfigError("--methods and --arms need at least one name each")
@@ -74,7 +81,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     formats = tuple((k, getattr(args, k)) for k in ("joint", "markers") if getattr(args, k))
     jobs = [
         corpus.EvalJob(str(rec), arm, method, args.conditions, args.mount, args.segment,
-                       formats=formats)
+                       formats=formats, clearance=args.clearance)
         for rec in recordings
         for arm in arms
         for method in methods

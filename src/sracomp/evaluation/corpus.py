@@ -80,6 +80,7 @@ class EvalJob:
     segment: str = "T8"
     seed: int = 0
     formats: tuple[tuple[str, Any], ...] = ()  # replay's format options (joint, markers, …)
+    clearance: str = ""  # as typed (m; "": the default 0.08; "0": none), RobotOptions'
 
 
 @dataclass
@@ -144,11 +145,11 @@ def find_recordings(folder: str | Path) -> tuple[list[Path], list[tuple[Path, st
 def run_job(job: EvalJob) -> EvalOutcome:
     """Run one job (in this process; the pool's and the cluster's workers call this too)."""
 
-    from sracomp.app.setup import Setup
+    from sracomp.app.options import RobotOptions
+    from sracomp.app.setup import build_setup
     from sracomp.evaluation.compare import moved_clearance
     from sracomp.evaluation.experiments import run_take
     from sracomp.io.recordings import load_recording
-    from sracomp.kinematics.mount import Mount
     from sracomp.motion.stillness import HOME_WINDOW, homing_plan
     from sracomp.sim.conditions import get_conditions
 
@@ -156,8 +157,12 @@ def run_job(job: EvalJob) -> EvalOutcome:
     start = time.perf_counter()
     try:
         traj, _ = load_recording(job.recording, job.segment, dict(job.formats))
-        arm = job.arm.load()
-        setup = Setup.create(arm, Mount.preset(job.mount))
+        spec = job.arm
+        options = RobotOptions(robot=spec.robot, base_frame=spec.base_frame or "",
+                               ee_frame=spec.ee_frame or "", mount=job.mount,
+                               clearance=job.clearance)  # fmt: skip
+        # the one builder, as replay's: the posture and keep_clear of the same options
+        setup = build_setup(options, say=lambda _: None, warm=False)
         cond = None if job.conditions == "recorded" else get_conditions(job.conditions)
         plan = homing_plan(traj, HOME_WINDOW)
         rec = run_take(setup, job.method, traj, cond, seed=job.seed, plan=plan)
