@@ -88,9 +88,8 @@ lint: $(VENV)/.installed-test
 	$(BIN)/ruff check src tests benchmarks
 
 # The ROS 1 and ROS 2 venvs and the kernels' compilation are independent: built side by side
-# (2 min of a fresh clone's set-up one after the other here).
-# The ROS suites run one after the other: side by side (95-110 s against 145 s) the ROS 1
-# simulated driver once did not stop on SIGINT within 30 s.
+# (2 min of a fresh clone's set-up one after the other here). The ROS suites are not: side by
+# side (95-110 s against 145 s) the ROS 1 simulated driver once did not stop on SIGINT in 30 s.
 test: lint sysdeps
 	$(MAKE) --no-print-directory -j3 $(ROSVENV)/.installed $(ROS2VENV)/.installed warm
 	$(BIN)/python -m pytest -m "not ros and not ros2" -n auto

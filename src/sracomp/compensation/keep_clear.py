@@ -13,8 +13,11 @@ Tournassoud, ICRA 1987, as in mc_rtc's collision constraints):
 with n the unit normal from the body's witness point to the link's, J_p the Jacobian of the
 link's witness point p (revolute joint i: z_i × (p − o_i); prismatic: z_i; only the joints
 before the link) and ξ (m/s) the approach speed allowed at d_i. Below the safety distance
-d_s the bound is positive: the link must move away. At most :data:`MAX_ROWS` pairs, the
-closest, are constraints.
+d_s the bound is positive: the link must move away. The damper alone assumes the speed can
+change at once; outside d_s the approach is also capped at what the arm can still brake from
+before d_s, ḋ ≥ −√(2 β a_n (d − d_s)) with a_n = Σ_k |∂d/∂θ_k| a_k (the joints' acceleration
+limits), and pairs up to :data:`BRAKE_RANGE` beyond d_i are constraints by that bound alone.
+At most :data:`MAX_ROWS` pairs, the closest, are constraints.
 
 The filter (:func:`keep_clear`) leaves the command alone when the command the joint bounds
 allow already meets every row — with no body part within d_i the command is exactly the
@@ -275,7 +278,8 @@ def _link_start(gd, lk):
 def _closest_pairs(pr, gd):
     """Every moved link × body capsule: the smallest distance (``gd.d_min``, m, its link
     ``gd.link_min`` and body capsule ``gd.body_min``) and, sorted nearest first, the (at most
-    MAX_ROWS) pairs closer than d_i (``gd.row_d``, ``gd.row_link``, ``gd.row_body``).
+    MAX_ROWS) pairs closer than d_i + :data:`BRAKE_RANGE` (``gd.row_d``, ``gd.row_link``,
+    ``gd.row_body``).
     Returns their number."""
     nr = 0
     gd.d_min = math.inf
