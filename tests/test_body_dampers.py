@@ -454,3 +454,41 @@ def test_an_arm_chasing_out_of_reach_at_its_limits_keeps_clear_of_the_real_walke
     res = rec.result
     assert np.all(np.abs(res.qdot) <= res.limits.velocity + 1e-9)
     assert np.all((res.q >= res.limits.lower - 1e-9) & (res.q <= res.limits.upper + 1e-9))
+
+
+def test_a_head_closing_in_fast_is_acted_on_before_the_interaction_distance(setup):
+    """The measured head driven at the EE link at 1 m/s from 30 cm (surface), stopping 5 cm
+    short of where the link stands: the arm must start to move away before the head is
+    within d_i — its approach capped at what it can still brake from before d_s,
+    √(2 β a_n (d − d_s)) — and keeps ≥ d_s − 1 cm, within its limits. The damper alone
+    (linear in d, nothing beyond d_i) first acts at d_i."""
+    from sracomp.body.model import HEAD_OFFSET
+
+    arm, mount = setup.arm, setup.mount
+    ee_h = mount.p_hb + mount.r_hb @ arm.fk(setup.q0)[0]
+    outward = np.array([0.0, -0.6, 0.8])
+    outward /= np.linalg.norm(outward)
+    start = ee_h + (0.30 + 0.095 + 0.04) * outward
+    torso = np.array([0.0, 0.0, 1.3])
+    config = ControllerConfig(solver="hqp", dt=DT, keep_clear=True)
+    links = [k for k in arm_links(arm) if not k.mount_placed]
+    c = CompensationController(arm, mount, config, body=KeepClear(arm, mount, 0.05, [], links))
+    c.solver = Constant(np.zeros(arm.n))
+    q = setup.q0.copy()
+    c.reset(measured_sample(0.0, torso + start - np.asarray(HEAD_OFFSET)), q)
+    worst, held_beyond, prev = np.inf, False, np.zeros(arm.n)
+    for k in range(1, int(1.5 / DT)):
+        centre = start - min(1.0 * k * DT, 0.25) * outward
+        out = c.step(measured_sample(k * DT, torso + centre - np.asarray(HEAD_OFFSET)), q).copy()
+        assert np.all(np.abs(out - prev) <= c.limits.acceleration * DT + 1e-9)
+        prev = out
+        dist = np.empty((1, len(links), 1))
+        gd, _, _ = _filled_guard(arm, mount, [Capsule("head", "head", centre, centre, 0.095)])
+        pair_clearances(gd, q[None, :], dist)  # where the arm stood when it was commanded
+        if c.status & c.status.CLEARANCE_HELD and dist.min() > config.body_interaction_distance:
+            held_beyond = True
+        q = q + out * DT
+        pair_clearances(gd, q[None, :], dist)
+        worst = min(worst, float(dist.min()))
+    assert held_beyond
+    assert worst >= config.body_safety_distance - 0.01
