@@ -194,7 +194,9 @@ class ControllerConfig:
     )  # fmt: skip
     keep_clear: bool = option(
         False, "", "keep the links the joints move clear of the wearer (velocity dampers above "
-        "the EE task; the standard body unless the front end gives one)", kernel="keep_clear",
+        "the EE task; the standard body unless the front end gives one); every front end turns "
+        "it on with its --clearance, default 0.08 m (--clearance 0: this value)",
+        kernel="keep_clear",
     )  # fmt: skip
     body_interaction_distance: float = option(
         0.15, "m", "keep_clear: a link nearer the wearer than this may approach only slower "
