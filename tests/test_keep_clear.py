@@ -99,3 +99,26 @@ def test_the_default_arm_keeps_clear_of_the_wearer_and_0_turns_it_off(tmp_path, 
     said = capsys.readouterr()
     assert "the mount itself puts link" in said.out + said.err
     assert "chose target" in said.out + said.err
+
+
+def test_a_posture_inside_the_safety_distance_is_warned_of():
+    """Unitree Z1 (example-robot-data) on the right shoulder: its best posture keeps its moved
+    links 32 mm from the standard wearer, inside keep_clear's d_s = 5 cm — the dampers would
+    hold it still from the first step (random3d: the EE error of no compensation at all), so
+    building it says so; the Gen3 lite's (62 mm) is not warned of."""
+    from sracomp.app.options import RobotOptions
+    from sracomp.app.setup import build_setup
+    from sracomp.kinematics.example_arms import EXAMPLE_ROBOT_DATA_ARMS, urdf
+
+    try:
+        path = urdf("z1")
+    except FileNotFoundError:
+        pytest.skip("example-robot-data is not installed")
+    _, base, ee = EXAMPLE_ROBOT_DATA_ARMS["z1"]
+    said: list[str] = []
+    build_setup(RobotOptions(robot=str(path), base_frame=base, ee_frame=ee), say=said.append,
+                warm=False)  # fmt: skip
+    assert any("inside keep_clear's safety distance 0.05 m" in s for s in said), said
+    quiet: list[str] = []
+    build_setup(RobotOptions(), say=quiet.append, warm=False)
+    assert not any("safety distance" in s for s in quiet), quiet

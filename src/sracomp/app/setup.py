@@ -241,6 +241,14 @@ def build_setup(
     warning = setup.posture.warning() if setup.posture is not None else None
     if warning:
         say(warning)
+    if setup.controller.keep_clear:  # a posture inside d_s: the dampers take the arm out first
+        start = KeepClear.standard(arm, mount, clearance).smallest(setup.q0)
+        near = setup.controller.body_safety_distance
+        if start < near:
+            say(f"warning: at its working posture {arm.name}'s links are {1000 * start:.0f} mm "
+                f"from the wearer, inside keep_clear's safety distance {near:g} m: the dampers "
+                "move them out first and may hold the arm still instead of compensating "
+                "(docs/body.md); give --target or another mount, or --clearance 0")
     if clearance > 0.0 and not known:
         placed, link, part = mount_clearance(arm, mount, setup.q0)
         if placed < clearance:
