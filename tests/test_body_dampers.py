@@ -251,41 +251,60 @@ def measured_sample(t: float, head: np.ndarray) -> TorsoSample:
     return TorsoSample(t, np.array([0.0, 0.0, 1.3]), ID.copy(), segments=segments)
 
 
-def test_a_measured_head_moving_into_the_arm_is_kept_out_by_its_own_velocity(setup):
-    """The wearer's measured head (its sphere about C1 + the head's offset) driven at the EE
-    link at 0.3 m/s for 2 s, the solver asking the arm to stand still: the dampers take the
-    head's velocity into account (ḋ = nᵀ(J_p θ̇ − v_head)) and the link moves away, never
-    nearer than d_s − 1 cm; within the speed and acceleration limits. The arm with the head's
-    velocity ignored would let the head in (d_s − 0.1 × 0.3 / ξ = −5 cm at equilibrium)."""
+def _head_rig(setup, gap):
+    """The arm asked to stand still (hqp behind keep_clear, the moved links only) with the
+    wearer's measured head ``gap`` m (surface) from the EE, coming from above and the left.
+    Returns the controller, the moved links, the head centre's start (Σ_H), its unit
+    direction towards the arm's outside, and ``sample(t, centre)``: the suit's sample with
+    the head there."""
     from sracomp.body.model import HEAD_OFFSET
 
     arm, mount = setup.arm, setup.mount
     ee_h = mount.p_hb + mount.r_hb @ arm.fk(setup.q0)[0]
     outward = np.array([0.0, -0.6, 0.8])  # the head comes from above and the left
     outward /= np.linalg.norm(outward)
-    start = ee_h + (0.14 + 0.095 + 0.04) * outward  # surface distance 14 cm
+    start = ee_h + (gap + 0.095 + 0.04) * outward
     torso = np.array([0.0, 0.0, 1.3])
     config = ControllerConfig(solver="hqp", dt=DT, keep_clear=True)
     links = [k for k in arm_links(arm) if not k.mount_placed]
     c = CompensationController(arm, mount, config, body=KeepClear(arm, mount, 0.05, [], links))
     c.solver = Constant(np.zeros(arm.n))
+
+    def sample(t, centre):
+        return measured_sample(t, torso + centre - np.asarray(HEAD_OFFSET))
+
+    c.reset(sample(0.0, start), setup.q0.copy())
+    return c, links, start, outward, sample
+
+
+def _head_distance(setup, links, centre, q):
+    """The moved links' smallest surface distance (m) at ``q`` from a 9.5 cm head sphere at
+    ``centre`` (Σ_H)."""
+    gd, _, _ = _filled_guard(setup.arm, setup.mount, [Capsule("head", "head", centre, centre,
+                                                              0.095)])  # fmt: skip
+    dist = np.empty((1, len(links), 1))
+    pair_clearances(gd, q[None, :], dist)
+    return float(dist.min())
+
+
+def test_a_measured_head_moving_into_the_arm_is_kept_out_by_its_own_velocity(setup):
+    """The wearer's measured head (its sphere about C1 + the head's offset) driven at the EE
+    link at 0.3 m/s for 2 s, the solver asking the arm to stand still: the dampers take the
+    head's velocity into account (ḋ = nᵀ(J_p θ̇ − v_head)) and the link moves away, never
+    nearer than d_s − 1 cm; within the speed and acceleration limits. The arm with the head's
+    velocity ignored would let the head in (d_s − 0.1 × 0.3 / ξ = −5 cm at equilibrium)."""
+    c, links, start, outward, sample = _head_rig(setup, 0.14)  # surface distance 14 cm
     q = setup.q0.copy()
-    c.reset(measured_sample(0.0, torso + start - np.asarray(HEAD_OFFSET)), q)
-    gd, _, _ = _filled_guard(arm, mount, [])
-    worst, prev = np.inf, np.zeros(arm.n)
+    worst, prev = np.inf, np.zeros(setup.arm.n)
     for k in range(1, int(2.0 / DT)):
         centre = start - 0.3 * k * DT * outward
-        out = c.step(measured_sample(k * DT, torso + centre - np.asarray(HEAD_OFFSET)), q).copy()
+        out = c.step(sample(k * DT, centre), q).copy()
         assert not c.status.halted
         assert np.all(np.abs(out) <= c.limits.velocity + 1e-12)
         assert np.all(np.abs(out - prev) <= c.limits.acceleration * DT + 1e-9)
         prev = out
         q = q + out * DT
-        dist = np.empty((1, len(links), 1))
-        head = Capsule("head", "head", centre, centre, 0.095)
-        gd, _, _ = _filled_guard(arm, mount, [head])
-        pair_clearances(gd, q[None, :], dist)
-        worst = min(worst, float(dist.min()))
+        worst = min(worst, _head_distance(setup, links, centre, q))
     assert worst >= c.config.body_safety_distance - 0.01
 
 
@@ -462,33 +481,19 @@ def test_a_head_closing_in_fast_is_acted_on_before_the_interaction_distance(setu
     within d_i — its approach capped at what it can still brake from before d_s,
     √(2 β a_n (d − d_s)) — and keeps ≥ d_s − 1 cm, within its limits. The damper alone
     (linear in d, nothing beyond d_i) first acts at d_i."""
-    from sracomp.body.model import HEAD_OFFSET
-
-    arm, mount = setup.arm, setup.mount
-    ee_h = mount.p_hb + mount.r_hb @ arm.fk(setup.q0)[0]
-    outward = np.array([0.0, -0.6, 0.8])
-    outward /= np.linalg.norm(outward)
-    start = ee_h + (0.30 + 0.095 + 0.04) * outward
-    torso = np.array([0.0, 0.0, 1.3])
-    config = ControllerConfig(solver="hqp", dt=DT, keep_clear=True)
-    links = [k for k in arm_links(arm) if not k.mount_placed]
-    c = CompensationController(arm, mount, config, body=KeepClear(arm, mount, 0.05, [], links))
-    c.solver = Constant(np.zeros(arm.n))
+    c, links, start, outward, sample = _head_rig(setup, 0.30)
+    config = c.config
     q = setup.q0.copy()
-    c.reset(measured_sample(0.0, torso + start - np.asarray(HEAD_OFFSET)), q)
-    worst, held_beyond, prev = np.inf, False, np.zeros(arm.n)
+    worst, held_beyond, prev = np.inf, False, np.zeros(setup.arm.n)
     for k in range(1, int(1.5 / DT)):
         centre = start - min(1.0 * k * DT, 0.25) * outward
-        out = c.step(measured_sample(k * DT, torso + centre - np.asarray(HEAD_OFFSET)), q).copy()
+        out = c.step(sample(k * DT, centre), q).copy()
         assert np.all(np.abs(out - prev) <= c.limits.acceleration * DT + 1e-9)
         prev = out
-        dist = np.empty((1, len(links), 1))
-        gd, _, _ = _filled_guard(arm, mount, [Capsule("head", "head", centre, centre, 0.095)])
-        pair_clearances(gd, q[None, :], dist)  # where the arm stood when it was commanded
-        if c.status & c.status.CLEARANCE_HELD and dist.min() > config.body_interaction_distance:
+        commanded_at = _head_distance(setup, links, centre, q)  # where the arm stood
+        if c.status & c.status.CLEARANCE_HELD and commanded_at > config.body_interaction_distance:
             held_beyond = True
         q = q + out * DT
-        pair_clearances(gd, q[None, :], dist)
-        worst = min(worst, float(dist.min()))
+        worst = min(worst, _head_distance(setup, links, centre, q))
     assert held_beyond
     assert worst >= config.body_safety_distance - 0.01

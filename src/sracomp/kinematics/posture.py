@@ -511,19 +511,17 @@ def clear_posture(
     default = target_h is None
     first = default_target(mount) if default else np.asarray(target_h, dtype=float)
     targets = [first]
+    lo, hi = arm.limits.search_box()
+    shell = ReachShell.of(arm, np.clip(np.zeros(arm.n), lo, hi))
     if default:
-        lo, hi = arm.limits.search_box()
-        shell = ReachShell.of(arm, np.clip(np.zeros(arm.n), lo, hi))
         targets += [t for t in target_candidates(mount, shell, outside=True)
                     if not np.allclose(t, first)]  # fmt: skip
-    asked = keep.clearance
-    least = LEAST_CLEARANCE * asked
-    if not default:  # a target out of reach is said as such, not as a clearance kept
-        lo, hi = arm.limits.search_box()
-        shell = ReachShell.of(arm, np.clip(np.zeros(arm.n), lo, hi))
+    else:  # a target out of reach is said as such, not as a clearance kept
         prob = _Problem(arm, mount, first, 0.0)
         if shell.margin(prob.target_b)[0] < 0.0:
             raise _unreachable(arm, first, prob, shell, False, True, 0)
+    asked = keep.clearance
+    least = LEAST_CLEARANCE * asked
     rng = np.random.default_rng(seed)
     found: list[PostureReport] = []
     for target in targets:
