@@ -1,6 +1,6 @@
 """The compiled kernels' cache is keyed by the sources' content: a copy of the same sources at
 another path (a fresh clone, another venv) finds what was compiled; a changed source — even
-one the step only calls, such as solvers.py — does not."""
+one the step only calls, such as solvers.py or body/measured.py — does not."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 import sracomp
 from sracomp.app.warm import warm_kernels
@@ -30,10 +32,11 @@ def _ask(src: Path) -> tuple[str, bool]:
     return out[0], out[1] == "True"
 
 
-def test_a_copy_of_the_sources_elsewhere_finds_the_compiled_kernels(tmp_path):
+@pytest.mark.parametrize("changed", ["compensation/solvers.py", "body/measured.py"])
+def test_a_copy_of_the_sources_elsewhere_finds_the_compiled_kernels(tmp_path, changed):
+    """... and a change to a module holding kernels the step calls — the solvers, the
+    measured body's (another folder than the step's) — is a miss."""
     if os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("NUMBA_DISABLE_JIT") == "1":
-        import pytest
-
         pytest.skip("numba's cache folder is set by the environment")
     warm_kernels(ArmModel.builtin("gen3lite"), lambda _text: None)  # compiled here, if not yet
     src = tmp_path / "clone" / "src"
@@ -43,7 +46,7 @@ def test_a_copy_of_the_sources_elsewhere_finds_the_compiled_kernels(tmp_path):
         os.utime(f, (1e9, 1e9))  # another modification time, as a fresh clone has
     where, cached = _ask(src)
     assert where.startswith(str(src)) and cached
-    with (src / "sracomp" / "compensation" / "solvers.py").open("a") as f:
+    with (src / "sracomp" / changed).open("a") as f:
         f.write("\n# a change to a kernel the step calls\n")
     where, cached = _ask(src)
     assert where.startswith(str(src)) and not cached
@@ -52,7 +55,6 @@ def test_a_copy_of_the_sources_elsewhere_finds_the_compiled_kernels(tmp_path):
 def _cache_folder(name: str) -> Path:
     """A fresh folder inside the kernel cache folder (where the safe cache file applies)."""
     import numba
-    import pytest
 
     if not numba.config.CACHE_DIR:
         pytest.skip("no writable kernel cache folder: numba caches in-tree")

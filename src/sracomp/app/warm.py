@@ -6,7 +6,8 @@ it). Compiling the whole step costs about a minute of one core; its two halves �
 stages 1–2 (:func:`~sracomp.compensation.step.prepare_entry`: the gate and the estimator,
 Section IV-B's frames) and 3–4 (:func:`~sracomp.compensation.step.solve_finish_entry`: the
 solvers and Section IV-D's clamp) — compile in two processes at once, and the whole step then
-links their cached code and compiles only its own few seconds. ``make demo`` and ``make test``
+links their cached code and compiles only its own few seconds, with the kernel of the wearer's
+measured segments (:mod:`~sracomp.compensation.body_step`). ``make demo`` and ``make test``
 run it; ``simulate``, ``replay``, ``compare``, ``evaluate``, ``run`` and the ROS nodes run
 :func:`warm_kernels` themselves when the kernels are not cached, and say so. Not core maths
 (it spawns processes and asks numba's cache on disk): the adapters call it, the core never.
@@ -27,10 +28,13 @@ from sracomp.motion.trajectory import TorsoSample
 
 
 def _controller(arm: ArmModel) -> tuple[CompensationController, np.ndarray]:
-    """A controller on ``arm`` with default settings, and joints within its limits (rad)."""
+    """A controller on ``arm`` with default settings but the wearer's clearance on (the front
+    ends' default: its warm-up compiles the measured segments' kernels too), and joints within
+    its limits (rad)."""
     lim = arm.limits
     q = np.clip(np.zeros(arm.n), lim.lower, lim.upper)
-    return CompensationController(arm, Mount.preset("right"), ControllerConfig()), q
+    config = ControllerConfig(keep_clear=True)
+    return CompensationController(arm, Mount.preset("right"), config), q
 
 
 def _warm_stage(item: tuple[ArmModel, str]) -> float:

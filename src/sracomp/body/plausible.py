@@ -22,10 +22,14 @@ Two checks, on each segment's origin in the torso frame Σ_H (m; the segments of
 
 A segment not measured (NaN) is not judged; its last accepted origin stays, with its arrival,
 so a segment that comes back is judged against where it was, with the time since. Pure maths:
-no I/O (eight segments a sample: the arrays are small and made per call).
+no I/O; numba kernels (:func:`gate_plausible`, :func:`gate_accept`) on the caller's arrays,
+by hand because the control step judges eight segments each sample, where numpy's per-call
+overhead cost ~30 µs.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -39,7 +43,8 @@ from sracomp.body.model import (
     UPPER_ARM,
 )
 from sracomp.motion.trajectory import BODY_SEGMENTS
-from sracomp.spatial import FloatArray, rotation_angle_between
+from sracomp.spatial import FloatArray
+from sracomp.spatial.kernels import njit
 
 #: The tallest wearer the envelope admits (m; the body model's upper bound).
 LARGEST_WEARER = 2.5
@@ -71,7 +76,9 @@ BODY_REACH = np.array([_reach(x) for x in (C7_HEIGHT - T8_HEIGHT, C1_HEIGHT - T8
 
 
 class BodyGate:
-    """The envelope of the measured segments (see the module docstring).
+    """The envelope of the measured segments (see the module docstring), on arrays of its own:
+    :func:`gate_plausible` and :func:`gate_accept`, the kernels the controller's step calls on
+    its preallocated record (:func:`sracomp.compensation.state.body_state`).
 
     Args:
         max_speed: v_max (m/s): the fastest a segment moves relative to T8.
@@ -82,54 +89,94 @@ class BodyGate:
         n = len(BODY_SEGMENTS)
         self._ref = np.zeros((n, 3))
         self._ref_a = np.zeros(n)
-        self._has_ref = np.zeros(n, dtype=bool)
-        self._reach2 = BODY_REACH * BODY_REACH
+        self._has_ref = np.zeros(n, dtype=np.int64)
         self._head = np.eye(3)
-        self._head_a = 0.0
-        self._has_head = False
+        self._head_seen = np.zeros(2)  # the accepted head's arrival, and 1 once there is one
 
     def reset(self) -> None:
         """Forget every accepted origin and head orientation (at homing)."""
-        self._has_ref[:] = False
-        self._has_head = False
+        self._has_ref[:] = 0
+        self._head_seen[1] = 0.0
 
     def plausible(self, local: FloatArray, r_head: FloatArray | None, arrival: float) -> bool:
-        """True when every measured segment of ``local`` ((8, 3) origins in Σ_H, m; NaN rows:
-        not measured; an infinite one is refused) is within :data:`BODY_REACH` of T8 and, if
-        it has an accepted origin, within ``BODY_GATE_SLACK + max_speed · (arrival − its
-        arrival)`` of it, and the head's orientation ``r_head`` (3×3 in Σ_H; None: not
-        measured) within :data:`HEAD_TURN_REACH` of the torso's and :data:`MAX_HEAD_RATE` of
-        its last accepted one. ``arrival`` (s): the sample's arrival, or, during a run of
-        rejections, its first sample's."""
-        if r_head is not None and not self._head_plausible(r_head, arrival):
-            return False
-        seen = ~np.isnan(local).any(axis=1)
-        if (np.einsum("ij,ij->i", local, local)[seen] > self._reach2[seen]).any():
-            return False
-        moved = seen & self._has_ref
-        if not moved.any():
-            return True
-        diff = local[moved] - self._ref[moved]
-        allowed = BODY_GATE_SLACK + self.max_speed * np.maximum(arrival - self._ref_a[moved], 0.0)
-        return bool((np.einsum("ij,ij->i", diff, diff) <= allowed * allowed).all())
-
-    def _head_plausible(self, r_head: FloatArray, arrival: float) -> bool:
-        # a non-finite matrix gives π: beyond the reach
-        if not rotation_angle_between(_IDENTITY, r_head) <= HEAD_TURN_REACH:
-            return False
-        if not self._has_head:
-            return True
-        since = rotation_angle_between(self._head, r_head)
-        return since <= HEAD_GATE_SLACK + MAX_HEAD_RATE * max(arrival - self._head_a, 0.0)
+        """:func:`gate_plausible` against this gate's references: ``local`` ((8, 3) origins in
+        Σ_H, m; NaN rows: not measured), ``r_head`` (3×3 in Σ_H; None: not measured),
+        ``arrival`` (s)."""
+        return bool(gate_plausible(self._ref, self._ref_a, self._has_ref, self._head,
+                                   self._head_seen, self.max_speed, _f8(local),
+                                   _IDENTITY if r_head is None else _f8(r_head),
+                                   r_head is not None, float(arrival)))  # fmt: skip
 
     def accept(self, local: FloatArray, r_head: FloatArray | None, arrival: float) -> None:
         """The sample whose segments ``local`` and head ``r_head`` (as :meth:`plausible`'s)
-        arrived at ``arrival`` (s) was followed: its measured origins and head orientation
-        become the reference."""
-        if r_head is not None:
-            self._head[:] = r_head
-            self._head_a, self._has_head = float(arrival), True
-        seen = np.all(np.isfinite(local), axis=1)
-        self._ref[seen] = local[seen]
-        self._ref_a[seen] = arrival
-        self._has_ref |= seen
+        arrived at ``arrival`` (s) was followed: :func:`gate_accept`."""
+        gate_accept(self._ref, self._ref_a, self._has_ref, self._head, self._head_seen,
+                    _f8(local), _IDENTITY if r_head is None else _f8(r_head), r_head is not None,
+                    float(arrival))  # fmt: skip
+
+
+def _f8(x: FloatArray) -> FloatArray:
+    return np.ascontiguousarray(x, dtype=np.float64)
+
+
+@njit
+def _turn(r_a, r_b):
+    """The angle (rad) of R_aᵀ R_b, π when either is not finite (beyond every reach)."""
+    tr = 0.0
+    for i in range(3):
+        for j in range(3):
+            tr += r_a[i, j] * r_b[i, j]
+    if not math.isfinite(tr):
+        return math.pi
+    return math.acos(min(1.0, max(-1.0, 0.5 * (tr - 1.0))))
+
+
+@njit
+def gate_plausible(ref, ref_a, has_ref, head, head_seen, max_speed, local, r_head, has_head,
+                   arrival):  # fmt: skip
+    """True when every measured segment of ``local`` ((8, 3) origins in Σ_H, m; a row with a
+    NaN: not measured; an infinite one is refused) is within :data:`BODY_REACH` of T8 and, if
+    it has an accepted origin (``ref``, arrived at ``ref_a`` s, where ``has_ref``), within
+    ``BODY_GATE_SLACK + max_speed · (arrival − its arrival)`` of it; and, when ``has_head``, the
+    head's orientation ``r_head`` (3×3 in Σ_H) within :data:`HEAD_TURN_REACH` of the torso's
+    and within ``HEAD_GATE_SLACK + MAX_HEAD_RATE · (arrival − head_seen[0])`` of the last
+    accepted one ``head`` (if ``head_seen[1]``). ``arrival`` (s): the sample's arrival, or,
+    during a run of rejections, its first sample's."""
+    if has_head:
+        if _turn(_IDENTITY, r_head) > HEAD_TURN_REACH:
+            return False
+        if head_seen[1] != 0.0:
+            allowed = HEAD_GATE_SLACK + MAX_HEAD_RATE * max(arrival - head_seen[0], 0.0)
+            if _turn(head, r_head) > allowed:
+                return False
+    for i in range(local.shape[0]):
+        x, y, z = local[i, 0], local[i, 1], local[i, 2]
+        if math.isnan(x) or math.isnan(y) or math.isnan(z):
+            continue  # not measured
+        d2 = x * x + y * y + z * z
+        if not d2 <= BODY_REACH[i] * BODY_REACH[i]:
+            return False
+        if has_ref[i]:
+            dx, dy, dz = x - ref[i, 0], y - ref[i, 1], z - ref[i, 2]
+            allowed = BODY_GATE_SLACK + max_speed * max(arrival - ref_a[i], 0.0)
+            if not dx * dx + dy * dy + dz * dz <= allowed * allowed:
+                return False
+    return True
+
+
+@njit
+def gate_accept(ref, ref_a, has_ref, head, head_seen, local, r_head, has_head, arrival):
+    """The sample whose segments ``local`` and head ``r_head`` (as :func:`gate_plausible`'s)
+    arrived at ``arrival`` (s) was followed: its measured (finite) origins and, when
+    ``has_head``, its head orientation become the references, with that arrival."""
+    if has_head:
+        for i in range(3):
+            for j in range(3):
+                head[i, j] = r_head[i, j]
+        head_seen[0], head_seen[1] = arrival, 1.0
+    for i in range(local.shape[0]):
+        if math.isfinite(local[i, 0]) and math.isfinite(local[i, 1]) and \
+                math.isfinite(local[i, 2]):
+            ref[i, 0], ref[i, 1], ref[i, 2] = local[i, 0], local[i, 1], local[i, 2]
+            ref_a[i] = arrival
+            has_ref[i] = 1

@@ -48,7 +48,7 @@ def run_clearance(arm: ArmModel, mount: Mount, t: FloatArray, q: FloatArray,
     gd = state.guard(arm.n)
     set_guard(gd[0], arm, mount, keep)
     view = state.kernel_view(gd)[0]
-    slots = BodySlots(gd, keep)
+    slots = BodySlots(state.kernel_view(gd), keep)
     q = np.ascontiguousarray(q, dtype=np.float64)
     named = [*body, *(Capsule(n, part, np.zeros(3), np.zeros(3), 0.0)
                       for n, part, _ in MEASURED_PARTS)]  # fmt: skip

@@ -18,19 +18,25 @@ in :attr:`CompensationController.status`.
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
 from sracomp.body.keep_clear import KeepClear
-from sracomp.body.measured import MEASURED_PARTS, capsules_in_torso, in_torso
-from sracomp.body.plausible import BodyGate
+from sracomp.body.measured import MEASURED_PARTS
 from sracomp.compensation import state
 from sracomp.compensation import step as kernels
+from sracomp.compensation.body_step import (
+    BODY_NEEDS_HOME,
+    BODY_PENDING,
+    forget_body_entry,
+    measure_body_entry,
+    reset_body_entry,
+    set_body_state,
+    settle_body_entry,
+)
 from sracomp.compensation.codes import REFUSED_INPUT, SOLVERS, StepStatus
 from sracomp.compensation.estimation import estimator_reset
 from sracomp.compensation.frames import HomeFrame, set_geometry, set_home
-from sracomp.compensation.keep_clear import BodySlots, capsules_in_root, set_guard
+from sracomp.compensation.keep_clear import set_guard
 from sracomp.compensation.limits import joint_margin, stop_periods, watchdog_stop_start
 from sracomp.compensation.options import INPUT_TIMEOUT, ControllerConfig, Gain
 from sracomp.compensation.solvers import rjm_rows
@@ -65,11 +71,6 @@ def make_solver(config: ControllerConfig, arm: ArmModel, limits: JointLimits) ->
         )
     return None
 
-
-#: The measured body parts' velocities are taken over this long (s; at most BODY_HISTORY
-#: samples back): the suit's 0.2° rotation noise at half a metre gives 0.02 m/s over 0.1 s.
-BODY_VELOCITY_WINDOW = 0.1
-BODY_HISTORY = 64
 
 #: Gain of the return's joint-space law θ̇ = k_r (θ* − θ) (1/s, :meth:`CompensationController.
 #: move_toward`): at 0.3 rad/s it slows within 0.15 rad of the working posture, decelerating
@@ -129,16 +130,15 @@ class CompensationController:
         self._guard = state.guard(n)
         #: The body and links the controller keeps clear of (None without keep_clear).
         self.body = None
-        self._slots: BodySlots | None = None
+        # the wearer's measured segments: their envelope, velocity history and pending parts
+        self._body = state.body_state()
+        self._body_view = state.kernel_view(self._body)
+        self._measured_on = False  # measured parts may be in the guard's slots
+        self._no_q = np.array([1.0, 0.0, 0.0, 0.0])
         if self.config.keep_clear:
             self.body = body or KeepClear.standard(arm, mount, self.config.body_safety_distance)
             set_guard(self._guard[0], arm, mount, self.body)
-            self._slots = BodySlots(self._guard, self.body)
-        # the measured parts' last samples (time, ends in the root frame): their velocities
-        self._body_seen: deque[tuple[float, FloatArray]] = deque(maxlen=BODY_HISTORY)
-        # the measured segments' envelope, and a sample's parts until the step follows it
-        self._body_gate = BodyGate(self.config.max_body_speed)
-        self._body_pending: tuple | None = None
+            set_body_state(self._body, arm, mount, self.body, self.config.max_body_speed)
         # the kernels take plain ndarray views of the records (see state.kernel_view)
         self._kernel_args = tuple(
             state.kernel_view(a)
@@ -212,9 +212,9 @@ class CompensationController:
         rejections as the torso's, latching ``REHOME_REQUIRED`` as it does)."""
         seg, head_q = sample.segments, sample.head_q
         if seg is None:
-            if self._body_seen:
-                self._body_seen.clear()
-                self._slots.clear()  # type: ignore[union-attr]
+            if self._measured_on:
+                forget_body_entry(self._body_view, self._kernel_args[6])
+                self._measured_on = False
             return None
         if np.shape(seg) != (len(BODY_SEGMENTS), 3) or (head_q is not None
                                                         and np.shape(head_q) != (4,)):
@@ -223,53 +223,33 @@ class CompensationController:
 
     def _measure_body(self, sample: TorsoSample, arrival: float) -> StepStatus | None:
         """keep_clear with a sample that measures the wearer's segments: judged by the body's
-        envelope first; then their parts (:func:`~sracomp.body.measured.capsules_in_torso`,
-        from the sample's own torso pose) into the guard in the URDF root frame, in place of
-        the standard body's guesses, with their ends' velocities over the last
-        :data:`BODY_VELOCITY_WINDOW` s of such samples (zero for the first): a difference of
-        two samples would pass the suit's rotation noise on (0.2° at half a metre: 1.7 mm a
-        sample, 0.14 m/s at 60 Hz). The guard as it was is kept until the step accepts the
-        sample (:meth:`_settle_body`): a sample the step refuses is never followed."""
-        cs = self._state[0]
-        if cs.need_home == 1.0:
+        envelope first; then their parts into the guard in the URDF root frame, in place of
+        the standard body's guesses, with their ends' velocities
+        (:func:`~sracomp.compensation.body_step.measure_body`). The guard as it was is kept
+        until the step accepts the sample (:meth:`_settle_body`): a sample the step refuses is
+        never followed."""
+        def c(x: FloatArray) -> FloatArray:
+            return np.ascontiguousarray(x, dtype=np.float64)
+
+        head_q = sample.head_q
+        _, _, cs, _, _, _, gd = self._kernel_args
+        outcome = measure_body_entry(
+            self._body_view, gd, cs, c(sample.p), c(sample.q), c(sample.segments),
+            self._no_q if head_q is None else c(head_q), head_q is not None, float(sample.t),
+            arrival,
+        )  # fmt: skip
+        if outcome == BODY_PENDING:
+            self._measured_on = True
+            return None
+        if outcome == BODY_NEEDS_HOME:
             return StepStatus.REHOME_REQUIRED
-        local, r_head = in_torso(sample.p, sample.q, sample.segments, sample.head_q)
-        judged_at = float(cs.rej_since) if cs.rej_since >= 0.0 else arrival
-        if not self._body_gate.plausible(local, r_head, judged_at):
-            return StepStatus.of(kernels.refused_entry(self._kernel_args[0],
-                                                       self._kernel_args[2], arrival))
-        caps = capsules_in_root(self.arm, self.mount, capsules_in_torso(local, r_head))
-        ends = caps[:, :6]
-        t = float(sample.t)
-        seen = self._body_seen
-        while seen and (seen[-1][0] >= t or t - seen[0][0] > BODY_VELOCITY_WINDOW):
-            if seen[-1][0] >= t:  # a stamp that does not advance: start over
-                seen.clear()
-            else:
-                seen.popleft()
-        velocity = np.zeros((len(caps), 6))
-        if seen:
-            t0, old = seen[0]
-            velocity = np.nan_to_num((ends - old) / (t - t0))
-        slots = self._slots
-        assert slots is not None  # keep_clear
-        slots.save()
-        slots.put(caps, velocity)
-        self._body_pending = (t, ends, local, r_head, arrival)
-        return None
+        return StepStatus.of(kernels.refused_entry(self._kernel_args[0], cs, arrival))
 
     def _settle_body(self) -> None:
         """After the step: a sample it followed adds its parts to the velocity history and its
         segments to the envelope's reference; one it refused leaves the guard as it was."""
-        pending, self._body_pending = self._body_pending, None
-        if pending is None:
-            return
-        t, ends, local, r_head, arrival = pending
-        if self.status & REFUSED_INPUT:
-            self._slots.restore()  # type: ignore[union-attr]
-            return
-        self._body_seen.append((t, ends))
-        self._body_gate.accept(local, r_head, arrival)
+        settle_body_entry(self._body_view, self._kernel_args[6],
+                          bool(self.status & REFUSED_INPUT))  # fmt: skip
 
     @property
     def raw_command(self) -> FloatArray:
@@ -294,6 +274,9 @@ class CompensationController:
         for k in (1, 2):
             sample = TorsoSample(k * self.config.dt, still.p.copy(), still.q.copy())
             if stage == "step":
+                if k == 2 and self.body is not None:  # the measured segments' kernels too
+                    sample.segments = np.full((len(BODY_SEGMENTS), 3), np.nan)
+                    sample.head_q = still.q.copy()
                 self.step(sample, q)
                 continue
             args = self.kernel_args(sample, q)
@@ -307,6 +290,8 @@ class CompensationController:
                 kernels.finish_entry(pr, cs, gd, task, self._lim, qdot, self._cmd, wk)
         if stage == "step" and self.body is not None:  # the wearer's segments' refusal too
             kernels.refused_entry(self._kernel_args[0], self._kernel_args[2], 3 * self.config.dt)
+            forget_body_entry(self._body_view, self._kernel_args[6])
+            self._measured_on = False
         self._home = None
         self.status = StepStatus.NOT_HOMED
 
@@ -360,9 +345,7 @@ class CompensationController:
         self.home = home
         estimator_reset(pr.estimator, pr, self._estimator[0], *self._sample_parts(sample))
         self._task[0].q_ref[:] = q
-        self._body_seen.clear()
-        self._body_gate.reset()
-        self._body_pending = None
+        reset_body_entry(self._body_view)
         if self.solver is not None:
             self.solver.reset()
         self.status = StepStatus.OK

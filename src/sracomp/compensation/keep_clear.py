@@ -133,66 +133,104 @@ def capsules_in_root(arm: ArmModel, mount: Mount, caps: np.ndarray) -> np.ndarra
     return np.concatenate((ends, caps[..., 6:]), axis=-1)
 
 
-#: The guard's body-capsule fields (:func:`sracomp.compensation.state.guard`).
-BODY_FIELDS = ("b_on", "b_a", "b_b", "b_r", "b_va", "b_vb")
+def root_affine(arm: ArmModel, mount: Mount) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`root_points` as the affine map ``x_root = A x_H + c`` (A 3×3, c in m), read off
+    it at the origin and the unit vectors: for the kernels, which carry the measured parts
+    into the root frame each sample (:func:`sracomp.compensation.body_step`)."""
+    pts = root_points(arm, mount, np.vstack((np.zeros(3), np.eye(3))))
+    return np.ascontiguousarray((pts[1:] - pts[0]).T), np.ascontiguousarray(pts[0])
+
+
+def replaces_table(body: KeepClear) -> np.ndarray:
+    """``table[j, i]``: measured slot i (:data:`~sracomp.body.measured.MEASURED_PARTS`) stands
+    in for the standard capsule j of ``body`` ((n_static, 8), int 0/1): the one rule,
+    :func:`~sracomp.body.measured.replaced_parts`, asked for each slot alone."""
+    alone = np.eye(len(MEASURED_PARTS), dtype=bool)
+    return np.array([[cap.part in replaced_parts(alone[i]) for i in range(len(MEASURED_PARTS))]
+                     for cap in body.body], dtype=np.int64).reshape(len(body.body),
+                                                                    len(MEASURED_PARTS))
+
+
+@njit
+def caps_to_root(caps, a, c, out):
+    """Capsule rows ``caps`` ((k, 7): ``[a, b, radius]``, m, Σ_H) into ``out`` with their ends
+    in the URDF root frame, ``A x + c`` (:func:`root_affine`); NaN stays NaN."""
+    for s in range(caps.shape[0]):
+        for e in (0, 3):
+            for i in range(3):
+                out[s, e + i] = (c[i] + a[i, 0] * caps[s, e] + a[i, 1] * caps[s, e + 1]
+                                 + a[i, 2] * caps[s, e + 2])  # fmt: skip
+        out[s, 6] = caps[s, 6]
+
+
+@njit
+def put_slots(gd, first, replaces, caps_root, velocity):
+    """The measured parts into the guard record ``gd``'s slots from ``first`` on: each part of
+    ``caps_root`` ((8, 7) rows ``[a, b, radius]`` in the URDF root frame, NaN where not
+    measured) on, with its ends' velocities ``velocity`` ((8, 6), m/s), the others off; and
+    each standard capsule j off where a measured slot i replaces it (``replaces[j, i]``,
+    :func:`replaces_table`), on otherwise."""
+    n_static = replaces.shape[0]
+    for i in range(caps_root.shape[0]):
+        have = True
+        for j in range(7):
+            have = have and math.isfinite(caps_root[i, j])
+        row = first + i
+        gd.b_on[row] = 1 if have else 0
+        if not have:
+            continue
+        for j in range(3):
+            gd.b_a[row, j] = caps_root[i, j]
+            gd.b_b[row, j] = caps_root[i, 3 + j]
+            gd.b_va[row, j] = velocity[i, j]
+            gd.b_vb[row, j] = velocity[i, 3 + j]
+        gd.b_r[row] = caps_root[i, 6]
+    for j in range(n_static):
+        on = 1
+        for i in range(caps_root.shape[0]):
+            if replaces[j, i] and gd.b_on[first + i]:
+                on = 0
+        gd.b_on[j] = on
+
+
+@njit
+def clear_slots(gd, first, n_measured):
+    """No part measured: the measured slots off, the standard body's guesses back on."""
+    for j in range(first):
+        gd.b_on[j] = 1
+    for i in range(n_measured):
+        gd.b_on[first + i] = 0
+
+
+@njit
+def put_slots_entry(gd, first, replaces, caps_root, velocity):
+    """:func:`put_slots` on the one-element guard record array."""
+    put_slots(gd[0], first, replaces, caps_root, velocity)
 
 
 class BodySlots:
-    """The guard's measured-part slots, written per sample: each measured part on, with its
-    capsule and its ends' velocities, and the standard body's guess of the same part (its
-    capsules of that body part: the head's sweep, the neck, the arms) off
-    (:func:`sracomp.body.measured.replaced_parts`'s rule). Holds views of the guard record's
-    fields, taken once: a numpy record's attribute lookup costs microseconds, and the sample
-    loop wrote 70 of them (200 µs a sample). :meth:`save` and :meth:`restore` keep the slots
-    as they were while the step has not accepted a sample (preallocated).
+    """The guard's measured-part slots, written per sample (:func:`put_slots`): for callers
+    off the control step (the clearance index of a run's rows); the step writes them in its
+    own kernel (:mod:`sracomp.compensation.body_step`).
 
     Args:
-        guard: the guard record array (:func:`~sracomp.compensation.state.guard`, or its
-            kernel view), filled by :func:`set_guard` with ``body``.
+        guard: the guard record array's kernel view (:func:`~sracomp.compensation.state.
+            kernel_view` of :func:`~sracomp.compensation.state.guard`), filled by
+            :func:`set_guard` with ``body``.
         body: its standard capsules and links.
     """
 
     def __init__(self, guard: np.ndarray, body: KeepClear) -> None:
-        self._fields = tuple(guard[name][0] for name in BODY_FIELDS)
-        self._on, self._a, self._b, self._r, self._va, self._vb = self._fields
+        self._gd = guard
         self.first = len(body.body)
-        self._slots = slice(self.first, self.first + len(MEASURED_PARTS))
-        #: replaces[j, i]: measured slot i stands in for standard capsule j (the one rule,
-        #: replaced_parts, asked for each slot alone)
-        alone = np.eye(len(MEASURED_PARTS), dtype=bool)
-        self._replaces = np.array([[cap.part in replaced_parts(alone[i])
-                                    for i in range(len(MEASURED_PARTS))]
-                                   for cap in body.body], dtype=bool).reshape(
-                                       len(body.body), len(MEASURED_PARTS))  # fmt: skip
-        self._kept = tuple(np.empty_like(x) for x in self._fields)
+        self._replaces = replaces_table(body)
 
     def put(self, caps_root: np.ndarray, velocity: np.ndarray) -> None:
         """The measured parts (``caps_root``: (8, 7) rows ``[a, b, radius]`` in the URDF root
         frame, NaN where not measured; ``velocity``: (8, 6) their ends' velocities, m/s)."""
-        have = np.isfinite(caps_root).all(axis=1)
-        self._on[self._slots] = have
-        rows = self.first + np.flatnonzero(have)
-        self._a[rows] = caps_root[have, :3]
-        self._b[rows] = caps_root[have, 3:6]
-        self._r[rows] = caps_root[have, 6]
-        self._va[rows] = velocity[have, :3]
-        self._vb[rows] = velocity[have, 3:]
-        self._on[: self.first] = ~(self._replaces & have).any(axis=1)
-
-    def clear(self) -> None:
-        """No part measured: the standard body's guesses back."""
-        self._on[self._slots] = 0
-        self._on[: self.first] = 1
-
-    def save(self) -> None:
-        """Keep the body slots as they are (:meth:`restore` puts them back)."""
-        for kept, field in zip(self._kept, self._fields, strict=True):
-            np.copyto(kept, field)
-
-    def restore(self) -> None:
-        """The body slots as :meth:`save` kept them."""
-        for kept, field in zip(self._kept, self._fields, strict=True):
-            np.copyto(field, kept)
+        put_slots_entry(self._gd, self.first, self._replaces,
+                  np.ascontiguousarray(caps_root, dtype=np.float64),
+                  np.ascontiguousarray(velocity, dtype=np.float64))  # fmt: skip
 
 
 @njit

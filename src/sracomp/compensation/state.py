@@ -246,6 +246,37 @@ def guard(n: int) -> np.ndarray:
     return gd
 
 
+def body_state() -> np.ndarray:
+    """The wearer's measured segments in the step (:mod:`sracomp.compensation.body_step`):
+    constants ``max_speed`` (m/s, the envelope's v_max), ``k`` (the wearer's height over the
+    reference), ``root_a``, ``root_c`` (Σ_H → URDF root, ``A x + c``), ``first`` (the guard's
+    first measured slot) and ``replaces`` (standard capsule j replaced by measured slot i);
+    the envelope's references ``g_ref`` (m, Σ_H), ``g_ref_a`` (s, arrival), ``g_has``,
+    ``g_head``, ``g_head_seen`` (arrival, known); the velocity history ``h_t`` (s), ``h_e``
+    (the parts' ends, m, root frame), a ring from ``h_start`` of ``h_n``; the pending sample's
+    ``p_t``, ``p_arrival`` (s), ``p_head`` (its head measured) and its ``local``, ``r_head``,
+    ``caps``; the guard's slots as kept (``k_*``); scratch ``r_h``, ``caps_h``, ``vel``."""
+    from sracomp.compensation.body_step import BODY_HISTORY
+    from sracomp.motion.trajectory import BODY_SEGMENTS
+
+    m, z33 = len(BODY_SEGMENTS), (3, 3)
+    bs = _record(
+        [("max_speed", F8), ("k", F8), ("root_a", F8, z33), ("root_c", F8, (3,)),
+         ("first", I8), ("replaces", I8, (MAX_BODY, m)),
+         ("g_ref", F8, (m, 3)), ("g_ref_a", F8, (m,)), ("g_has", I8, (m,)),
+         ("g_head", F8, z33), ("g_head_seen", F8, (2,)),
+         ("h_t", F8, (BODY_HISTORY,)), ("h_e", F8, (BODY_HISTORY, m, 6)), ("h_start", I8),
+         ("h_n", I8), ("pending", I8), ("p_t", F8), ("p_arrival", F8), ("p_head", I8),
+         ("local", F8, (m, 3)), ("r_head", F8, z33), ("r_h", F8, z33), ("caps_h", F8, (m, 7)),
+         ("caps", F8, (m, 7)), ("vel", F8, (m, 6)),
+         ("k_on", I8, (MAX_BODY,)), ("k_a", F8, (MAX_BODY, 3)), ("k_b", F8, (MAX_BODY, 3)),
+         ("k_r", F8, (MAX_BODY,)), ("k_va", F8, (MAX_BODY, 3)), ("k_vb", F8, (MAX_BODY, 3))]
+    )  # fmt: skip
+    bs[0]["g_head"][:] = np.eye(3)
+    bs[0]["k"] = 1.0
+    return bs
+
+
 def work(n: int) -> np.ndarray:
     """Scratch of every stage (estimator, frames, solvers, step), one record."""
     m = max(n, 6)

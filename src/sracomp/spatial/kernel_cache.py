@@ -1,4 +1,4 @@
-"""Where numba keeps the compiled kernels of :mod:`sracomp.spatial` and
+"""Where numba keeps the compiled kernels of :mod:`sracomp.spatial`, :mod:`sracomp.body` and
 :mod:`sracomp.compensation`: by content, not by path.
 
 numba's own cache keys a kernel by its source file's path and modification time, and by that
@@ -7,8 +7,9 @@ cores), and a changed ``solvers.py`` left ``step.py``'s cached pipeline, which c
 stale. Here, unless ``NUMBA_CACHE_DIR`` is set:
 
 * the cache folder is ``$XDG_CACHE_HOME/sracomp/numba/<digest>`` (default ``~/.cache``), the
-  digest a SHA-256 of every ``spatial/*.py`` and ``compensation/*.py`` source: any change
-  starts afresh, any copy of the same sources finds what another compiled;
+  digest a SHA-256 of every ``spatial/*.py``, ``body/*.py`` and ``compensation/*.py`` source:
+  any change starts afresh (a kernel is compiled with the kernels it calls, which may live in
+  another of these folders), any copy of the same sources finds what another compiled;
 * :class:`SourceContentLocator` (given to numba through its ``CACHE_LOCATOR_CLASSES`` setting,
   unless ``NUMBA_CACHE_LOCATOR_CLASSES`` is set) puts this package's kernels in that folder
   under a name free of the checkout's path, and stamps their index with the file's SHA-256
@@ -45,9 +46,10 @@ try:  # POSIX; elsewhere the names alone keep signatures apart (an index entry m
 except ImportError:  # pragma: no cover - Windows
     fcntl = None
 
-#: The folders whose modules hold kernels (this package's and the control step's).
+#: The folders whose modules hold kernels (this package's, the body model's and the control
+#: step's).
 _HERE = Path(__file__).resolve().parent
-KERNEL_FOLDERS = (_HERE, _HERE.parent / "compensation")
+KERNEL_FOLDERS = (_HERE, _HERE.parent / "body", _HERE.parent / "compensation")
 
 
 class SourceContentLocator(UserProvidedCacheLocator):
