@@ -23,9 +23,11 @@ import functools
 
 import numpy as np
 
+from sracomp.compensation.body_step import BODY_HISTORY
 from sracomp.compensation.keep_clear import MAX_BODY, MAX_LINKS, MAX_ROWS
 from sracomp.compensation.limits import HEADROOM
 from sracomp.compensation.options import ControllerConfig
+from sracomp.motion.trajectory import BODY_SEGMENTS
 
 F8, I8 = np.float64, np.int64
 #: Entries of the velocity cross-check's ring (the last accepted samples).
@@ -256,9 +258,6 @@ def body_state() -> np.ndarray:
     (the parts' ends, m, root frame), a ring from ``h_start`` of ``h_n``; the pending sample's
     ``p_t``, ``p_arrival`` (s), ``p_head`` (its head measured) and its ``local``, ``r_head``,
     ``caps``; the guard's slots as kept (``k_*``); scratch ``r_h``, ``caps_h``, ``vel``."""
-    from sracomp.compensation.body_step import BODY_HISTORY
-    from sracomp.motion.trajectory import BODY_SEGMENTS
-
     m, z33 = len(BODY_SEGMENTS), (3, 3)
     bs = _record(
         [("max_speed", F8), ("k", F8), ("root_a", F8, z33), ("root_c", F8, (3,)),
