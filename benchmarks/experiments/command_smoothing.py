@@ -2,14 +2,16 @@
 
 Usage: python -m benchmarks.experiments.command_smoothing [--presets ud,lr,…] [--seeds 3]
        [--conditions datasheet,paper] [--taus 0,0.0167,0.0333,0.05] [--tuned]
-       [--figure smoothing.png] [--jobs N]
+       [--variant NAME=option:value,option:value …] [--figure smoothing.png] [--jobs N]
 
 Issue 36: the default method's joint commands carry the sensor noise to the motors (joint
 acceleration RMS 7.9× the RTS floor's on random3d under the datasheet's noise). For each
 preset and condition set this runs ``ours`` with ``command_smoothing`` τ (s; 0 is today's
 ``ours``), ``oracle_rts`` (the same noisy samples smoothed over the whole take: the floor) and,
 with ``--tuned``, ``ours`` with its estimator tuned for smooth output (``kf_adaptive`` off,
-``kf_process_pos`` 0.01 m²/s⁵) at the same τ; then the three takes of ``../shared/fixtures/
+``kf_process_pos`` 0.01 m²/s⁵) at the same τ; with ``--variant``, ``ours`` with the given
+controller options (τ = 0; e.g. ``nofuse=kf_fuse_velocity:false``: where the noise comes
+from); then the three takes of ``../shared/fixtures/
 real`` (their own samples, ``recorded`` conditions, homed as ``evaluate`` homes them).
 Prints, per row, the EE position RMS (mm; mean ± 95 % interval over the seeds), the command's
 acceleration RMS (rad/s²) and its sign changes per second (all joints) — the project's
@@ -51,8 +53,24 @@ class Row:
     flips: float
 
 
-def settings(taus: list[float], tuned: bool) -> list[MethodSpec]:
-    """``ours`` at each τ (and the tuned estimator's), named by it."""
+def variant(text: str) -> MethodSpec:
+    """``ours`` with the options of ``NAME=option:value,option:value`` (values as TOML reads
+    them: true, false, numbers, else strings), named NAME."""
+    import tomllib
+
+    name, _, rest = text.partition("=")
+    if not name or not rest:
+        raise SystemExit(f"--variant {text!r}: expected NAME=option:value[,option:value…]")
+    changes = []
+    for item in rest.split(","):
+        key, _, value = item.partition(":")
+        changes.append((key, tomllib.loads(f"v = {value}")["v"] if value else value))
+    ours = get_method("ours")
+    return MethodSpec(name, ours.description, (*ours.overrides, *changes))
+
+
+def settings(taus: list[float], tuned: bool, variants: list[str] = ()) -> list[MethodSpec]:
+    """``ours`` at each τ (and the tuned estimator's), named by it; then the variants."""
     ours = get_method("ours")
     specs = [MethodSpec(f"ours τ={1000 * tau:.1f} ms", ours.description,
                         (*ours.overrides, ("command_smoothing", tau))) for tau in taus]  # fmt: skip
@@ -60,7 +78,7 @@ def settings(taus: list[float], tuned: bool) -> list[MethodSpec]:
         specs += [MethodSpec(f"tuned KF τ={1000 * tau:.1f} ms", ours.description,
                              (*ours.overrides, *TUNED, ("command_smoothing", tau)))
                   for tau in taus]  # fmt: skip
-    return specs
+    return specs + [variant(v) for v in variants]
 
 
 def row_of(records: list[RunRecord]) -> Row:
@@ -145,12 +163,14 @@ def main() -> None:
                            seeds=3, conditions="datasheet,paper", jobs=True)  # fmt: skip
     parser.add_argument("--taus", default="0,0.0167,0.0333,0.05", help="τ values (s)")
     parser.add_argument("--tuned", action="store_true", help="also the tuned estimator")
+    parser.add_argument("--variant", action="append", default=[],
+                        help="also ours with options NAME=option:value,… (repeatable)")
     parser.add_argument("--figure", default="", help="write the trade-off figure here")
     args = parser.parse_args()
     taus = [float(x) for x in args.taus.split(",")]
     if 0.0 not in taus:
         taus.insert(0, 0.0)
-    specs = settings(taus, args.tuned)
+    specs = settings(taus, args.tuned, args.variant)
     floor = get_method("oracle_rts")
     base = specs[0].name
     setup = common.default_setup()
