@@ -128,9 +128,11 @@ def root_points(arm: ArmModel, mount: Mount, p_h: np.ndarray) -> np.ndarray:
 
 def capsules_in_root(arm: ArmModel, mount: Mount, caps: np.ndarray) -> np.ndarray:
     """Capsule rows ``[a, b, radius]`` (…, 7; Σ_H, m) with their ends in the URDF root frame
-    (:func:`root_points`)."""
-    ends = root_points(arm, mount, caps[..., :6].reshape(-1, 3)).reshape(*caps.shape[:-1], 6)
-    return np.concatenate((ends, caps[..., 6:]), axis=-1)
+    (:func:`root_points`, as the step's kernel :func:`caps_to_root` carries them)."""
+    flat = np.ascontiguousarray(np.asarray(caps, dtype=np.float64).reshape(-1, 7))
+    out = np.empty_like(flat)
+    caps_to_root(flat, *root_affine(arm, mount), out)
+    return out.reshape(np.shape(caps))
 
 
 def root_affine(arm: ArmModel, mount: Mount) -> tuple[np.ndarray, np.ndarray]:
