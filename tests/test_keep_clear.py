@@ -103,9 +103,9 @@ def test_the_default_arm_keeps_clear_of_the_wearer_and_0_turns_it_off(tmp_path, 
 
 def test_a_posture_inside_the_safety_distance_is_warned_of():
     """Unitree Z1 (example-robot-data) on the right shoulder: its best posture keeps its moved
-    links 32 mm from the standard wearer, inside keep_clear's d_s = 5 cm — the dampers would
-    hold it still from the first step (random3d: the EE error of no compensation at all), so
-    building it says so; the Gen3 lite's (62 mm) is not warned of."""
+    links 32 mm from the standard wearer, inside keep_clear's d_s = 5 cm — the dampers take
+    them out first, at the EE's expense (random3d: 316 mm, against the 59 mm of no compensation),
+    so building it says so; the Gen3 lite's (62 mm) is not warned of."""
     from sracomp.app.options import RobotOptions
     from sracomp.app.setup import build_setup
     from sracomp.kinematics.example_arms import EXAMPLE_ROBOT_DATA_ARMS, urdf
@@ -122,3 +122,52 @@ def test_a_posture_inside_the_safety_distance_is_warned_of():
     quiet: list[str] = []
     build_setup(RobotOptions(), say=quiet.append, warm=False)
     assert not any("safety distance" in s for s in quiet), quiet
+
+
+def test_links_that_start_inside_the_safety_distance_get_out_at_the_ees_expense():
+    """Unitree Z1 at its clearance posture: a moved link 32 mm from the standard wearer's head
+    sweep and 40 mm from the shoulder support, inside d_s on two sides, and from rest one step's
+    acceleration cannot give both pairs their escape. Braking to a stop there held the arm
+    inside d_s for the whole run (every command zero). Now the pairs get the largest share of
+    their escape the step's bounds allow together: with the torso still, every moved link is
+    out to d_s within 1.5 s, no pair inside d_s gets nearer on the way, every command within
+    the speed and acceleration limits (clearance wins over holding the EE)."""
+    from sracomp.app.options import RobotOptions
+    from sracomp.app.setup import build_setup
+    from sracomp.compensation.controller import CompensationController
+    from sracomp.compensation.methods import get_method, method_config
+    from sracomp.kinematics.example_arms import EXAMPLE_ROBOT_DATA_ARMS, urdf
+    from sracomp.motion.trajectory import TorsoSample
+
+    try:
+        path = urdf("z1")
+    except FileNotFoundError:
+        pytest.skip("example-robot-data is not installed")
+    _, base, ee = EXAMPLE_ROBOT_DATA_ARMS["z1"]
+    setup = build_setup(RobotOptions(robot=str(path), base_frame=base, ee_frame=ee),
+                        say=lambda _: None, warm=False)  # fmt: skip
+    dt = 1.0 / 60.0
+    config = method_config(setup.controller, get_method("ours"), dt=dt)
+    c = CompensationController(setup.arm, setup.mount, config, body=setup.body)
+    keep = c.body
+    d_s = config.body_safety_distance
+
+    def still(k):
+        return TorsoSample(k * dt, np.array([0.0, 0.0, 1.3]), np.array([1.0, 0.0, 0.0, 0.0]))
+
+    q = setup.q0.copy()
+    c.reset(still(0), q)
+    before = keep.distances(q)
+    assert before.min() < d_s - 0.01  # the posture starts well inside d_s
+    lim = c.limits
+    prev = np.zeros(setup.arm.n)
+    for k in range(1, int(1.5 / dt)):
+        cmd = c.step(still(k), q).copy()
+        assert np.all(np.abs(cmd) <= lim.velocity + 1e-9)
+        assert np.all(np.abs(cmd - prev) <= lim.acceleration * dt + 1e-6)
+        q = q + cmd * dt
+        now = keep.distances(q)
+        inside = before < d_s
+        assert np.all(now[inside] >= before[inside] - 5e-4), (k, now[inside] - before[inside])
+        before, prev = now, cmd
+    assert before.min() >= d_s - 1e-3, before.min()

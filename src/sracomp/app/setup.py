@@ -247,8 +247,8 @@ def build_setup(
         if start < near:
             say(f"warning: at its working posture {arm.name}'s links are {1000 * start:.0f} mm "
                 f"from the wearer, inside keep_clear's safety distance {near:g} m: the dampers "
-                "move them out first and may hold the arm still instead of compensating "
-                "(docs/body.md); give --target or another mount, or --clearance 0")
+                "move them out first, whatever that costs the EE (docs/body.md); give "
+                "--target or another mount, or --clearance 0")
     if clearance > 0.0 and not known:
         placed, link, part = mount_clearance(arm, mount, setup.q0)
         if placed < clearance:

@@ -30,8 +30,11 @@ paper's methods and Pink it is the same constraint as a safety filter after thei
 (in the joints' own metric instead, RJM drifted along the dampers on ``lr``: 313 mm). Where no
 command within the bounds meets them (a body part closing faster than the arm can retreat),
 each pair is asked for the most its row alone can get within the bounds — the arm yields as
-fast as its limits allow — and where even that fails, or a body part inside d_s is still
-closing in (the wearer's hand), the arm brakes to a stop. The joint limits stay
+fast as its limits allow; where those rows still conflict (links inside d_s with body parts on
+two sides, the arm at rest), the largest share of their escape the bounds allow together
+(:func:`_escape_share`), so the arm gains speed out step by step — and where even no escape
+at all fails, or a body part inside d_s is still closing in (the wearer's hand), the arm
+brakes to a stop. The joint limits stay
 hard: every command is within the step's bounds.
 
 The joints' frames come from the arm's constant joint placements (:meth:`~sracomp.kinematics.
@@ -83,6 +86,8 @@ BRAKE_RANGE = 0.15
 #: dampers cannot be met, the arm brakes to a stop rather than chase away from it (above the
 #: measured parts' velocity noise, ~0.02 m/s; a hand reaching through: 0.5 m/s).
 CLOSING_SPEED = 0.1
+#: Bisections of the escape's share (:func:`_escape_share`): to 1/256 of it.
+ESCAPE_SHARE_STEPS = 8
 #: BODY_NEAR is said this far (m) inside d_s: from inside, the damper takes the link out to
 #: d_s exponentially (ḋ ∝ d_s − d), and would never quite get there.
 NEAR_SLACK = 1e-3
@@ -464,6 +469,38 @@ def _metric(gd, task, n):
 
 
 @njit
+def _escape_share(gd, nr, m):
+    """Rows that each ask for an escape (ḋ ≥ b > 0: links inside d_s) but cannot all have it
+    within one step's bounds — from rest, the acceleration limit allows a few mm/s; two body
+    parts on either side of a link ask for opposite joint motions — get the largest share
+    λ ∈ [0, 1] of their escape that the bounds allow together (:data:`ESCAPE_SHARE_STEPS`
+    bisections), the other rows kept: every link inside d_s still moves away or stays, none
+    moves nearer, and the arm gains speed out step by step instead of braking to a stop for
+    good (the Unitree Z1 sat at its working posture 32 mm from the head for a whole run).
+    False (``gd.qx`` undefined) when even λ = 0, no escape at all, is not within the bounds."""
+    for r in range(nr):
+        gd.row_b[r] = gd.qb[r]
+    lo, hi = 0.0, 1.0
+    found = False
+    for it in range(ESCAPE_SHARE_STEPS + 1):
+        share = 0.0 if it == 0 else 0.5 * (lo + hi)
+        for r in range(nr):
+            gd.qb[r] = share * gd.row_b[r] if gd.row_b[r] > 0.0 else gd.row_b[r]
+        if dual_qp(gd.qh, gd.qg, gd.qc, gd.qb, m, gd.qx, gd) == QP_OPTIMAL:
+            found = True
+            lo = share
+            for k in range(gd.qx.shape[0]):
+                gd.q_best[k] = gd.qx[k]  # the command of the largest share met so far
+        elif it == 0:
+            return False
+        else:
+            hi = share
+    for k in range(gd.qx.shape[0]):
+        gd.qx[k] = gd.q_best[k]
+    return found
+
+
+@njit
 def keep_clear(pr, gd, task, lim, prev, dt, cmd):
     """The clearance filter on the command ``cmd`` (rad/s, in place; see the module
     docstring), within ``task.lower``–``task.upper``; ``prev`` the command in force (rad/s),
@@ -471,9 +508,11 @@ def keep_clear(pr, gd, task, lim, prev, dt, cmd):
     Returns CLEARANCE_HELD when it changed the command, BODY_NEAR when a pair it constrains is
     closer than d_s (m, less :data:`NEAR_SLACK`). Where no command within the bounds makes the
     pairs retreat as the dampers ask, each is asked for as much as the bounds allow it alone
-    (less :data:`YIELD_SLACK`): the arm yields within its limits; where even that fails, or a
-    body part inside d_s is still closing in (:data:`CLOSING_SPEED`), the command brakes to a
-    stop (as :func:`~sracomp.compensation.limits.brake`): never pressing on, never chasing."""
+    (less :data:`YIELD_SLACK`): the arm yields within its limits; where those conflict, the
+    pairs inside d_s get the largest share of their escape the bounds allow together
+    (:func:`_escape_share`); where even that fails, or a body part inside d_s is still closing
+    in (:data:`CLOSING_SPEED`), the command brakes to a stop (as :func:`~sracomp.compensation.
+    limits.brake`): never pressing on, never chasing."""
     n = cmd.shape[0]
     if pr.keep_clear == 0 or gd.n_links == 0 or gd.n_body == 0:
         return 0
@@ -523,6 +562,8 @@ def keep_clear(pr, gd, task, lim, prev, dt, cmd):
                 worst += min(c * task.lower[k], c * task.upper[k])
             gd.qb[r] = min(gd.qb[r], best - YIELD_SLACK * (best - worst) - 1e-9)
         solved = dual_qp(gd.qh, gd.qg, gd.qc, gd.qb, m, gd.qx, gd) == QP_OPTIMAL
+        if not solved:
+            solved = _escape_share(gd, nr, m)
     for k in range(n):
         if solved:
             x = gd.qx[k]

@@ -220,7 +220,8 @@ def guard(n: int) -> np.ndarray:
     ``l_start``, ``l_end`` (indices into ``pts``: 0 the base, j + 1 joint j, n + 1 the EE;
     ``n_links``) of radius ``l_r``, begun ``l_trim`` along them. The last step's: ``pts``,
     ``zw`` (joint axes), ``d_min`` with ``link_min`` and ``body_min``, the damper rows
-    ``n_rows`` (``row_*``), and the scratch of the filter and its QP."""
+    ``n_rows`` (``row_*``; ``row_b`` the yield's bounds before their escape is scaled), and the
+    scratch of the filter and its QP."""
     rows = MAX_ROWS + 2 * n
     z3, z33 = (3,), (3, 3)
     gd = _record(
@@ -235,10 +236,12 @@ def guard(n: int) -> np.ndarray:
          ("pts", F8, (n + 2, 3)), ("zw", F8, (n, 3)), ("fr", F8, z33), ("fr2", F8, z33),
          ("fr3", F8, z33), ("fo", F8, z3), ("wa", F8, z3), ("wb", F8, z3), ("nv", F8, z3),
          ("d_min", F8), ("link_min", I8), ("body_min", I8), ("n_rows", I8),
-         ("row_d", F8, (MAX_ROWS,)), ("row_v", F8, (MAX_ROWS,)), ("row_link", I8, (MAX_ROWS,)),
+         ("row_d", F8, (MAX_ROWS,)), ("row_v", F8, (MAX_ROWS,)), ("row_b", F8, (MAX_ROWS,)),
+         ("row_link", I8, (MAX_ROWS,)),
          ("row_body", I8, (MAX_ROWS,)),
          ("qc", F8, (rows, n)), ("qb", F8, (rows,)), ("qh", F8, (n, n)), ("qg", F8, (n,)),
-         ("qx", F8, (n,)), ("qp_l", F8, (n, n)), ("qp_j", F8, (n, n)), ("qp_r", F8, (n, n)),
+         ("qx", F8, (n,)), ("q_best", F8, (n,)), ("qp_l", F8, (n, n)), ("qp_j", F8, (n, n)),
+         ("qp_r", F8, (n, n)),
          ("qp_act", I8, (n,)), ("qp_u", F8, (n + 1,)), ("qp_d", F8, (n,)), ("qp_z", F8, (n,)),
          ("qp_rr", F8, (n,))]
     )  # fmt: skip
