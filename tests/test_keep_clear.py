@@ -101,11 +101,9 @@ def test_the_default_arm_keeps_clear_of_the_wearer_and_0_turns_it_off(tmp_path, 
     assert "chose target" in said.out + said.err
 
 
-def test_a_posture_inside_the_safety_distance_is_warned_of():
-    """Unitree Z1 (example-robot-data) on the right shoulder: its best posture keeps its moved
-    links 32 mm from the standard wearer, inside keep_clear's d_s = 5 cm — the dampers take
-    them out first, at the EE's expense (random3d: 316 mm, against the 59 mm of no compensation),
-    so building it says so; the Gen3 lite's (62 mm) is not warned of."""
+def _z1_setup(say):
+    """The Unitree Z1 of example-robot-data as the builder makes it by default (skipped when
+    the package is not installed); ``say`` is told what the builder says."""
     from sracomp.app.options import RobotOptions
     from sracomp.app.setup import build_setup
     from sracomp.kinematics.example_arms import EXAMPLE_ROBOT_DATA_ARMS, urdf
@@ -115,9 +113,20 @@ def test_a_posture_inside_the_safety_distance_is_warned_of():
     except FileNotFoundError:
         pytest.skip("example-robot-data is not installed")
     _, base, ee = EXAMPLE_ROBOT_DATA_ARMS["z1"]
+    return build_setup(RobotOptions(robot=str(path), base_frame=base, ee_frame=ee), say=say,
+                       warm=False)  # fmt: skip
+
+
+def test_a_posture_inside_the_safety_distance_is_warned_of():
+    """Unitree Z1 (example-robot-data) on the right shoulder: its best posture keeps its moved
+    links 32 mm from the standard wearer, inside keep_clear's d_s = 5 cm — the dampers take
+    them out first, at the EE's expense (random3d: 316 mm, against the 59 mm of no compensation),
+    so building it says so; the Gen3 lite's (62 mm) is not warned of."""
+    from sracomp.app.options import RobotOptions
+    from sracomp.app.setup import build_setup
+
     said: list[str] = []
-    build_setup(RobotOptions(robot=str(path), base_frame=base, ee_frame=ee), say=said.append,
-                warm=False)  # fmt: skip
+    _z1_setup(said.append)
     assert any("inside keep_clear's safety distance 0.05 m" in s for s in said), said
     quiet: list[str] = []
     build_setup(RobotOptions(), say=quiet.append, warm=False)
@@ -132,20 +141,11 @@ def test_links_that_start_inside_the_safety_distance_get_out_at_the_ees_expense(
     their escape the step's bounds allow together: with the torso still, every moved link is
     out to d_s within 1.5 s, no pair inside d_s gets nearer on the way, every command within
     the speed and acceleration limits (clearance wins over holding the EE)."""
-    from sracomp.app.options import RobotOptions
-    from sracomp.app.setup import build_setup
     from sracomp.compensation.controller import CompensationController
     from sracomp.compensation.methods import get_method, method_config
-    from sracomp.kinematics.example_arms import EXAMPLE_ROBOT_DATA_ARMS, urdf
     from sracomp.motion.trajectory import TorsoSample
 
-    try:
-        path = urdf("z1")
-    except FileNotFoundError:
-        pytest.skip("example-robot-data is not installed")
-    _, base, ee = EXAMPLE_ROBOT_DATA_ARMS["z1"]
-    setup = build_setup(RobotOptions(robot=str(path), base_frame=base, ee_frame=ee),
-                        say=lambda _: None, warm=False)  # fmt: skip
+    setup = _z1_setup(lambda _: None)
     dt = 1.0 / 60.0
     config = method_config(setup.controller, get_method("ours"), dt=dt)
     c = CompensationController(setup.arm, setup.mount, config, body=setup.body)

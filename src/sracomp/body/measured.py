@@ -29,7 +29,7 @@ import numpy as np
 
 from sracomp.body.model import HAND, HEAD_OFFSET, RADII, REFERENCE_HEIGHT
 from sracomp.motion.trajectory import BODY_SEGMENTS
-from sracomp.spatial import FloatArray
+from sracomp.spatial import FloatArray, as_f8
 from sracomp.spatial.kernels import njit, quat_to_matrix
 
 #: The measured parts in their slot order: (name, body part, radius key).
@@ -73,7 +73,7 @@ def in_torso(p_h: FloatArray, q_h: FloatArray, segments: FloatArray,
     :func:`torso_local` on fresh arrays."""
     local, r_head = np.empty((len(BODY_SEGMENTS), 3)), np.empty((3, 3))
     has_head = head_q is not None
-    torso_local(_f8(p_h), _f8(q_h), _f8(segments), _f8(head_q) if has_head else _NO_Q,
+    torso_local(as_f8(p_h), as_f8(q_h), as_f8(segments), as_f8(head_q) if has_head else _NO_Q,
                 has_head, local, r_head, np.empty((3, 3)))  # fmt: skip
     return local, (r_head if has_head else None)
 
@@ -95,13 +95,10 @@ def capsules_in_torso(local: FloatArray, r_head: FloatArray | None = None,
     m, :func:`in_torso`) and the head's orientation in Σ_H (``r_head``, 3×3; None:
     the torso's). :func:`torso_capsules` on a fresh array."""
     out = np.empty((len(MEASURED_PARTS), 7))
-    torso_capsules(_f8(local), _EYE if r_head is None else _f8(r_head),
+    torso_capsules(as_f8(local), _EYE if r_head is None else as_f8(r_head),
                    height / REFERENCE_HEIGHT, out)  # fmt: skip
     return out
 
-
-def _f8(x: FloatArray) -> FloatArray:
-    return np.ascontiguousarray(x, dtype=np.float64)
 
 
 _NO_Q = np.array([1.0, 0.0, 0.0, 0.0])

@@ -43,7 +43,7 @@ from sracomp.body.model import (
     UPPER_ARM,
 )
 from sracomp.motion.trajectory import BODY_SEGMENTS
-from sracomp.spatial import FloatArray
+from sracomp.spatial import FloatArray, as_f8
 from sracomp.spatial.kernels import njit
 
 #: The tallest wearer the envelope admits (m; the body model's upper bound).
@@ -103,20 +103,17 @@ class BodyGate:
         Σ_H, m; NaN rows: not measured), ``r_head`` (3×3 in Σ_H; None: not measured),
         ``arrival`` (s)."""
         return bool(gate_plausible(self._ref, self._ref_a, self._has_ref, self._head,
-                                   self._head_seen, self.max_speed, _f8(local),
-                                   _IDENTITY if r_head is None else _f8(r_head),
+                                   self._head_seen, self.max_speed, as_f8(local),
+                                   _IDENTITY if r_head is None else as_f8(r_head),
                                    r_head is not None, float(arrival)))  # fmt: skip
 
     def accept(self, local: FloatArray, r_head: FloatArray | None, arrival: float) -> None:
         """The sample whose segments ``local`` and head ``r_head`` (as :meth:`plausible`'s)
         arrived at ``arrival`` (s) was followed: :func:`gate_accept`."""
         gate_accept(self._ref, self._ref_a, self._has_ref, self._head, self._head_seen,
-                    _f8(local), _IDENTITY if r_head is None else _f8(r_head), r_head is not None,
-                    float(arrival))  # fmt: skip
+                    as_f8(local), _IDENTITY if r_head is None else as_f8(r_head),
+                    r_head is not None, float(arrival))  # fmt: skip
 
-
-def _f8(x: FloatArray) -> FloatArray:
-    return np.ascontiguousarray(x, dtype=np.float64)
 
 
 @njit

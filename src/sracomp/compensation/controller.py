@@ -44,7 +44,7 @@ from sracomp.errors import TrajectoryError
 from sracomp.kinematics.arm import ArmModel, JointLimits
 from sracomp.kinematics.mount import Mount
 from sracomp.motion.trajectory import BODY_SEGMENTS, TorsoSample
-from sracomp.spatial import FloatArray
+from sracomp.spatial import FloatArray, as_f8
 
 # the public names of the controller's interface, declared in codes and options
 __all__ = ["INPUT_TIMEOUT", "REFUSED_INPUT", "SOLVERS", "CompensationController",
@@ -228,15 +228,12 @@ class CompensationController:
         (:func:`~sracomp.compensation.body_step.measure_body`). The guard as it was is kept
         until the step accepts the sample (:meth:`_settle_body`): a sample the step refuses is
         never followed."""
-        def c(x: FloatArray) -> FloatArray:
-            return np.ascontiguousarray(x, dtype=np.float64)
-
         head_q = sample.head_q
         _, _, cs, _, _, _, gd = self._kernel_args
         outcome = measure_body_entry(
-            self._body_view, gd, cs, c(sample.p), c(sample.q), c(sample.segments),
-            self._no_q if head_q is None else c(head_q), head_q is not None, float(sample.t),
-            arrival,
+            self._body_view, gd, cs, as_f8(sample.p), as_f8(sample.q), as_f8(sample.segments),
+            self._no_q if head_q is None else as_f8(head_q), head_q is not None,
+            float(sample.t), arrival,
         )  # fmt: skip
         if outcome == BODY_PENDING:
             self._measured_on = True
@@ -352,14 +349,10 @@ class CompensationController:
 
     def _sample_parts(self, sample: TorsoSample) -> tuple:
         v, w = sample.v, sample.w
-
-        def c(x: FloatArray) -> FloatArray:
-            return np.ascontiguousarray(x, dtype=np.float64)
-
         return (
-            float(sample.t), c(sample.p), c(sample.q),
-            self._no_v if v is None else c(v), v is not None,
-            self._no_v if w is None else c(w), w is not None,
+            float(sample.t), as_f8(sample.p), as_f8(sample.q),
+            self._no_v if v is None else as_f8(v), v is not None,
+            self._no_v if w is None else as_f8(w), w is not None,
         )  # fmt: skip
 
     def _halt(self, why: StepStatus) -> FloatArray:
@@ -444,9 +437,9 @@ class CompensationController:
         For :meth:`step` and for tools that ask numba about the kernels (``sracomp warm``)."""
         # contiguous float64 (a copy only of a strided view, e.g. a row of a trajectory's
         # quaternion columns): the kernels are compiled, and cached, for one array layout
-        q = np.ascontiguousarray(q, dtype=np.float64)
-        p = np.ascontiguousarray(sample.p, dtype=np.float64)
-        qh = np.ascontiguousarray(sample.q, dtype=np.float64)
+        q = as_f8(q)
+        p = as_f8(sample.p)
+        qh = as_f8(sample.q)
         v, w = sample.v, sample.w
         if p.shape != (3,) or qh.shape != (4,) or q.shape != (self.n,):
             return None
@@ -457,8 +450,8 @@ class CompensationController:
         return (
             pr, g, cs, st, gd, self._lim, jac, p_raw, rot_raw,
             float(sample.t), float(sample.t) if arrival is None else float(arrival), p, qh,
-            self._no_v if v is None else np.ascontiguousarray(v, dtype=np.float64), v is not None,
-            self._no_v if w is None else np.ascontiguousarray(w, dtype=np.float64), w is not None,
+            self._no_v if v is None else as_f8(v), v is not None,
+            self._no_v if w is None else as_f8(w), w is not None,
             q,
         )  # fmt: skip
 

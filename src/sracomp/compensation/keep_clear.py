@@ -56,6 +56,7 @@ from sracomp.compensation.qp import QP_OPTIMAL, TOL, dual_qp
 from sracomp.errors import ConfigError
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
+from sracomp.spatial import as_f8
 from sracomp.spatial.kernels import njit
 from sracomp.spatial.segments import capsule_distance
 
@@ -134,7 +135,7 @@ def root_points(arm: ArmModel, mount: Mount, p_h: np.ndarray) -> np.ndarray:
 def capsules_in_root(arm: ArmModel, mount: Mount, caps: np.ndarray) -> np.ndarray:
     """Capsule rows ``[a, b, radius]`` (…, 7; Σ_H, m) with their ends in the URDF root frame
     (:func:`root_points`, as the step's kernel :func:`caps_to_root` carries them)."""
-    flat = np.ascontiguousarray(np.asarray(caps, dtype=np.float64).reshape(-1, 7))
+    flat = as_f8(np.reshape(caps, (-1, 7)))
     out = np.empty_like(flat)
     caps_to_root(flat, *root_affine(arm, mount), out)
     return out.reshape(np.shape(caps))
@@ -236,8 +237,7 @@ class BodySlots:
         """The measured parts (``caps_root``: (8, 7) rows ``[a, b, radius]`` in the URDF root
         frame, NaN where not measured; ``velocity``: (8, 6) their ends' velocities, m/s)."""
         put_slots_entry(self._gd, self.first, self._replaces,
-                  np.ascontiguousarray(caps_root, dtype=np.float64),
-                  np.ascontiguousarray(velocity, dtype=np.float64))  # fmt: skip
+                  as_f8(caps_root), as_f8(velocity))  # fmt: skip
 
 
 @njit
@@ -481,13 +481,11 @@ def _escape_share(gd, nr, m):
     for r in range(nr):
         gd.row_b[r] = gd.qb[r]
     lo, hi = 0.0, 1.0
-    found = False
     for it in range(ESCAPE_SHARE_STEPS + 1):
         share = 0.0 if it == 0 else 0.5 * (lo + hi)
         for r in range(nr):
             gd.qb[r] = share * gd.row_b[r] if gd.row_b[r] > 0.0 else gd.row_b[r]
         if dual_qp(gd.qh, gd.qg, gd.qc, gd.qb, m, gd.qx, gd) == QP_OPTIMAL:
-            found = True
             lo = share
             for k in range(gd.qx.shape[0]):
                 gd.q_best[k] = gd.qx[k]  # the command of the largest share met so far
@@ -497,7 +495,7 @@ def _escape_share(gd, nr, m):
             hi = share
     for k in range(gd.qx.shape[0]):
         gd.qx[k] = gd.q_best[k]
-    return found
+    return True
 
 
 @njit

@@ -22,6 +22,12 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 
+def as_f8(x: FloatArray) -> FloatArray:
+    """``x`` as a C-contiguous float64 array (no copy when it is one already): the one layout
+    the numba kernels are compiled, and cached, for."""
+    return np.ascontiguousarray(x, dtype=np.float64)
+
+
 def skew(k: FloatArray) -> FloatArray:
     """Skew-symmetric matrix ``k~`` with ``k~ @ a == cross(k, a)`` (the paper's Eq. 3)."""
     return np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]], dtype=np.float64)
