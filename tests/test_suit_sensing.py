@@ -9,8 +9,14 @@ import math
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
-from sracomp.compensation.estimation import KalmanTuning, TorsoState, make_estimator
+from sracomp.compensation.estimation import (
+    KalmanTuning,
+    TorsoState,
+    channel_noise,
+    make_estimator,
+)
 from sracomp.compensation.methods import get_method
 from sracomp.evaluation.experiments import run_experiment, run_preset
 from sracomp.evaluation.smoothing import SmoothedSensor, rts_smooth
@@ -264,3 +270,55 @@ def test_a_recordings_velocity_channel_is_what_the_file_carried():
     assert not with_v.from_time(1.0).has_w and with_v.in_world(np.eye(3)).has_v
     generated = TorsoTrajectory(t, p, q)  # a preset: its velocities are its truth
     assert all(s.v is not None and s.w is not None for s in sensor.measure(generated, arr))
+
+
+def _channel_samples(noise_v, noise_w, noise_pos=0.0, noise_rot=0.0, seed=0, rate=60.0):
+    """3 s of a closed-form motion — a turn at a constant 0.4 rad/s about a world axis from an
+    orientation 90° about x (so Σ_I and the torso frame differ), a 5 cm sway at 0.5 Hz —
+    sampled with the exact velocity channel plus white noise, and the poses plus their own."""
+    rng = np.random.default_rng(seed)
+    axis, rate_w = np.array([0.0, 0.6, 0.8]), 0.4
+    r0 = Rotation.from_rotvec([math.pi / 2, 0.0, 0.0])
+    out = []
+    for t in np.arange(0.0, 3.0, 1.0 / rate):
+        p = np.array([0.05 * math.sin(math.pi * t), 0.0, 0.02 * t])
+        v = np.array([0.05 * math.pi * math.cos(math.pi * t), 0.0, 0.02])
+        rot = Rotation.from_rotvec(rate_w * t * axis) * r0  # world ω = rate_w · axis
+        rot = Rotation.from_rotvec(rng.normal(scale=noise_rot, size=3)) * rot
+        x, y, z, w = rot.as_quat()
+        out.append(TorsoSample(float(t), p + rng.normal(scale=noise_pos, size=3),
+                               np.array([w, x, y, z]),
+                               v + rng.normal(scale=noise_v, size=3),
+                               rate_w * axis + rng.normal(scale=noise_w, size=3)))  # fmt: skip
+    return out
+
+
+def _channel_noise_over(samples):
+    """The (linear, angular) channel noise the IMM fuses with, after each sample."""
+    est = make_estimator("imm", KalmanTuning(adaptive=True, fuse_velocity=True))
+    est.reset(samples[0])
+    seen = []
+    for s in samples[1:]:
+        est.update(s)
+        seen.append(channel_noise(est._params[0], est.state[0]))
+    return np.array(seen)
+
+
+def test_a_velocity_channel_that_disagrees_with_the_poses_is_trusted_as_little_as_it_deserves():
+    # a channel with 0.03 m/s and 0.05 rad/s of white noise on clean poses: its measured
+    # disagreement is that noise (the closed-form motion's own part is nil at 60 Hz)
+    seen = _channel_noise_over(_channel_samples(0.03, 0.05))
+    assert seen[-1, 0] == pytest.approx(0.03, rel=0.2)
+    assert seen[-1, 1] == pytest.approx(0.05, rel=0.2)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_consistent_channel_keeps_its_configured_trust_on_noisy_poses(seed):
+    # the synthetic conditions' channel (0.01 m/s, 0.1 °/s) on 1 mm / 0.2° poses: the poses'
+    # own noise (their share of the disagreement 2 σ², 60× the channel's) never passes for
+    # the channel's, at any sample; fails with the increment taken in the torso frame
+    # (qmul_conj's order) or the trapezoid's sign flipped
+    samples = _channel_samples(0.01, math.radians(0.1), 0.001, math.radians(0.2), seed)
+    seen = _channel_noise_over(samples)
+    tuning = KalmanTuning()
+    assert np.all(seen[:, 0] == tuning.meas_vel) and np.all(seen[:, 1] == tuning.meas_angvel)

@@ -33,7 +33,14 @@ is ``20 σ²`` for white noise of standard deviation σ and nearly free of the m
 at 60 Hz (a jerk of 10 m/s³ adds 0.05 mm), averaged over the last ``ADAPT_TAU`` seconds, sets
 σ (at least ``ADAPT_FLOOR_POS`` / ``ADAPT_FLOOR_ROT``) in place of ``meas_pos`` / ``meas_rot``
 once ``ADAPT_WARMUP`` samples have been seen: clean data then gets a filter that does not lag,
-noisy data one that averages.
+noisy data one that averages. The velocity channel is judged against the poses the same way
+(:func:`channel_noise`): each increment of the samples less the channel's trapezoid over it
+(Σ_I) has variance ``2 σ²`` from the poses' own noise and ``σ_c² dt² / 2`` from the
+channel's; what exceeds :data:`CHANNEL_POSE_MARGIN` times the poses' share sets σ_c (never
+below ``meas_vel`` / ``meas_angvel``). A channel that does not integrate to the poses — the
+real MVN 2019 take's angular velocity disagrees with its orientations by 0.055 rad/s against
+the configured 0.002 — is then fused as what it is, one that does (a gyroscope's, the
+synthetic conditions', MVN 4.2.4's Meri-020 at 0.001 rad/s) as configured.
 
 The filters are numba kernels over a named state (a record of
 :func:`sracomp.compensation.state.estimator_state`): the one implementation, used by the
@@ -81,6 +88,12 @@ ADAPT_TAU = 2.0
 ADAPT_WARMUP = 10
 ADAPT_FLOOR_POS = 5e-5
 ADAPT_FLOOR_ROT = 1e-4
+#: The velocity channel's consistency with the poses (:func:`channel_noise`): disagreements
+#: seen before it is used, and how many times the poses' own share of them (``2 σ²``) is
+#: taken off first — the margin keeps the estimate's scatter on noisy poses (1 mm / 0.2° at
+#: 60 Hz: ±20 % over the warm-up) from passing for an inconsistent channel.
+CHANNEL_WARMUP = 10
+CHANNEL_POSE_MARGIN = 2.0
 #: Standard deviations the filters start with at homing, (position, rotation): of the rate
 #: (m/s, rad/s) and of the acceleration (m/s², rad/s²).
 START_RATE_SD = (0.01, 0.02)
@@ -401,6 +414,13 @@ def estimator_reset(code, tu, st, t, p, qh, v, has_v, w, has_w):
     st.vi[:] = -1.0  # no innovation yet
     st.var_pos = tu.r_pos * tu.r_pos
     st.var_rot = tu.r_rot * tu.r_rot
+    for i in range(3):
+        st.ch_raw[i] = v[i] if has_v else 0.0
+        st.ch_raw[3 + i] = w[i] if has_w else 0.0
+    st.ch_has[0] = 1 if has_v else 0
+    st.ch_has[1] = 1 if has_w else 0
+    st.n_ch[:] = 0.0
+    st.var_ch[:] = 0.0
     st.kx[:] = 0.0
     st.kp[:] = 0.0
     st.mx[:] = 0.0
@@ -425,21 +445,29 @@ def estimator_reset(code, tu, st, t, p, qh, v, has_v, w, has_w):
 
 
 @njit
-def track_noise(st, p, qh, dt, wk):
+def track_noise(st, p, qh, dt, v, has_v, w, has_w, wk):
     """Update the online estimate of the measurement noise variances (``st.var_pos`` m²,
     ``st.var_rot`` rad²) with a new raw sample: third differences of positions and of rotation
     increments (``inc[0]`` the last increments, ``inc[1]`` the ones before; position, then
-    rotation), whose variance is 20 σ² for white noise."""
+    rotation), whose variance is 20 σ² for white noise. Then the velocity channel's (``v``
+    m/s, ``w`` rad/s, Σ_I, where the sample and the one before carry them): the increments
+    less the channel's trapezoid, :func:`_track_channel`."""
     qmul_conj(qh, st.q_raw, wk.tmp4)
     quat_log(wk.tmp4, wk.phi)  # this rotation increment (Σ_I, rad)
     e_pos = 0.0
     e_rot = 0.0
+    c_pos = 0.0  # the increments less the channel's trapezoid over them (m², rad²)
+    c_rot = 0.0
     for i in range(3):
         d = p[i] - st.p_raw[i]
         e = d - 2.0 * st.inc[0, i] + st.inc[1, i]
         e_pos += e * e
         e = wk.phi[i] - 2.0 * st.inc[0, 3 + i] + st.inc[1, 3 + i]
         e_rot += e * e
+        e = d - 0.5 * (v[i] + st.ch_raw[i]) * dt
+        c_pos += e * e
+        e = wk.phi[i] - 0.5 * (w[i] + st.ch_raw[3 + i]) * dt
+        c_rot += e * e
         st.inc[1, i], st.inc[0, i] = st.inc[0, i], d
         st.inc[1, 3 + i], st.inc[0, 3 + i] = st.inc[0, 3 + i], wk.phi[i]
         st.p_raw[i] = p[i]
@@ -451,6 +479,42 @@ def track_noise(st, p, qh, dt, wk):
         alpha = max(1.0 / (st.n_inc - 2.0), min(1.0, dt / ADAPT_TAU))
         st.var_pos += alpha * (e_pos / 60.0 - st.var_pos)  # 3 axes × 20 σ²
         st.var_rot += alpha * (e_rot / 60.0 - st.var_rot)
+    _track_channel(st, 0, c_pos, has_v, st.var_pos, dt)
+    _track_channel(st, 1, c_rot, has_w, st.var_rot, dt)
+    for i in range(3):
+        st.ch_raw[i] = v[i] if has_v else 0.0
+        st.ch_raw[3 + i] = w[i] if has_w else 0.0
+    st.ch_has[0] = 1 if has_v else 0
+    st.ch_has[1] = 1 if has_w else 0
+
+
+@njit
+def _track_channel(st, f, sq, has, var_pose, dt):
+    """Channel ``f`` (0 the linear velocity, 1 the angular) with this increment's squared
+    disagreement ``sq`` (3 axes; m², rad²) where this sample and the one before carried it:
+    the running mean, then the exponential average over ADAPT_TAU, of the per-axis rate²
+    ``2 (sq / 3 − m · 2 σ²) / dt²`` (``var_pose`` σ², ``m`` :data:`CHANNEL_POSE_MARGIN`) —
+    a channel of white noise σ_c gives ``σ_c²``, a consistent one at most 0."""
+    if not (has and st.ch_has[f] == 1 and st.n_inc >= ADAPT_WARMUP):
+        return
+    st.n_ch[f] += 1.0
+    excess = 2.0 * (sq / 3.0 - CHANNEL_POSE_MARGIN * 2.0 * var_pose) / (dt * dt)
+    alpha = max(1.0 / st.n_ch[f], min(1.0, dt / ADAPT_TAU))
+    st.var_ch[f] += alpha * (excess - st.var_ch[f])
+
+
+@njit
+def channel_noise(tu, st):
+    """The (linear m/s, angular rad/s) velocity-channel noise standard deviations the filters
+    fuse with: the configured ones, or, with ``adaptive`` and ``CHANNEL_WARMUP``
+    disagreements seen, the channel's measured disagreement with the poses where it is
+    larger (:func:`track_noise`)."""
+    r_vel, r_angvel = tu.r_vel, tu.r_angvel
+    if tu.adaptive == 1 and st.n_ch[0] >= CHANNEL_WARMUP and st.var_ch[0] > r_vel * r_vel:
+        r_vel = math.sqrt(st.var_ch[0])
+    if tu.adaptive == 1 and st.n_ch[1] >= CHANNEL_WARMUP and st.var_ch[1] > r_angvel * r_angvel:
+        r_angvel = math.sqrt(st.var_ch[1])
+    return r_vel, r_angvel
 
 
 @njit
@@ -491,8 +555,9 @@ def estimator_update(code, tu, st, t, p, qh, v, has_v, w, has_w, wk):
                 st.w[i] = w[i]
         return True
     if tu.adaptive == 1:
-        track_noise(st, p, qh, dt, wk)
+        track_noise(st, p, qh, dt, v, has_v, w, has_w, wk)
     r_pos, r_rot = measurement_noise(tu, st)
+    r_vel, r_angvel = channel_noise(tu, st)
     fuse_v = tu.fuse_vel == 1 and has_v
     fuse_w = tu.fuse_vel == 1 and has_w
     qmul_conj(qh, st.q_ref, tmp4)
@@ -502,9 +567,9 @@ def estimator_update(code, tu, st, t, p, qh, v, has_v, w, has_w, wk):
     track = tu.adaptive == 1
     if code == EST_KALMAN:
         kalman_step(st.kx[0], st.kp[0], tu.q_pos, r_pos**2, p, dt, wk.qm, v, fuse_v,
-                    tu.r_vel**2, st.vi[0], track)  # fmt: skip
+                    r_vel**2, st.vi[0], track)  # fmt: skip
         kalman_step(st.kx[1], st.kp[1], tu.q_rot, r_rot**2, phi, dt, wk.qm, wk.omega, fuse_w,
-                    tu.r_angvel**2, st.vi[1], track)  # fmt: skip
+                    r_angvel**2, st.vi[1], track)  # fmt: skip
         st.t = t
         xr = st.kx[1]
         if xr[0, 0] ** 2 + xr[0, 1] ** 2 + xr[0, 2] ** 2 > 1.0:
@@ -525,9 +590,9 @@ def estimator_update(code, tu, st, t, p, qh, v, has_v, w, has_w, wk):
                 xr[2, i] = wk.alpha[i]
         return True
     imm_step(st.mx[0], st.mp[0], st.mu[0], tu.stay, tu.q_pos, tu.walk, r_pos**2, p, dt,
-             wk.x_old, wk.p_old, wk.qm, v, fuse_v, tu.r_vel**2, st.vi[0], track)  # fmt: skip
+             wk.x_old, wk.p_old, wk.qm, v, fuse_v, r_vel**2, st.vi[0], track)  # fmt: skip
     imm_step(st.mx[1], st.mp[1], st.mu[1], tu.stay, tu.q_rot, tu.walk, r_rot**2, phi, dt,
-             wk.x_old, wk.p_old, wk.qm, wk.omega, fuse_w, tu.r_angvel**2, st.vi[1],
+             wk.x_old, wk.p_old, wk.qm, wk.omega, fuse_w, r_angvel**2, st.vi[1],
              track)  # fmt: skip
     st.t = t
     xe = wk.xs

@@ -177,14 +177,18 @@ def estimator_state() -> np.ndarray:
     (…, 3, 3), ``mu`` (filter, mode, axis) the IMM's (mode 0 static, 1 moving); the online
     noise estimate: ``p_raw``, ``q_raw`` the newest raw sample, ``inc`` its last two increments
     (newest first; position m, then rotation rad), ``n_inc`` samples seen, ``var_pos`` (m²),
-    ``var_rot`` (rad²) the estimated noise variances; ``vi`` (filter, axis) the strong
+    ``var_rot`` (rad²) the estimated noise variances; the velocity channel's consistency with
+    the poses: ``ch_raw`` the newest sample's channel (m/s, then rad/s), ``ch_has`` (linear,
+    angular) whether it carried them, ``n_ch`` disagreements seen, ``var_ch`` their mean
+    square less the poses' share (m²/s², rad²/s², per axis); ``vi`` (filter, axis) the strong
     tracking's mean square of the CA model's innovations (m², rad²; −1 before the first)."""
     st = _record(
         [("t", F8), ("p", F8, (3,)), ("q", F8, (4,)), ("v", F8, (3,)), ("w", F8, (3,)),
          ("q_ref", F8, (4,)), ("kx", F8, (2, 3, 3)), ("kp", F8, (2, 3, 3)),
          ("mx", F8, (2, 2, 3, 3)), ("mp", F8, (2, 2, 3, 3, 3)), ("mu", F8, (2, 2, 3)),
          ("p_raw", F8, (3,)), ("q_raw", F8, (4,)), ("inc", F8, (2, 6)), ("n_inc", F8),
-         ("var_pos", F8), ("var_rot", F8), ("vi", F8, (2, 3))]
+         ("var_pos", F8), ("var_rot", F8), ("ch_raw", F8, (6,)), ("ch_has", I8, (2,)),
+         ("n_ch", F8, (2,)), ("var_ch", F8, (2,)), ("vi", F8, (2, 3))]
     )  # fmt: skip
     st[0]["q"][0] = st[0]["q_ref"][0] = st[0]["q_raw"][0] = 1.0
     return st
