@@ -38,6 +38,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from std_msgs.msg import Float64MultiArray
 
     from sracomp.app.node.options import option_parser
+    from sracomp.app.stopping import stop_on_signals
     from sracomp.errors import SracompError
     from sracomp.ros1.rosio import import_rospy, start_node, transform_msg
     from sracomp.spatial import matrix_to_quat
@@ -46,7 +47,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     import tf2_ros
 
     options = option_parser("sracomp ros driver", __doc__, DEFAULTS)
-    args = start_node(rospy, "sracomp_sim_driver", options, DEFAULTS, argv)
+    # our own signal handling, as the node's: rospy's handler runs its whole shutdown (the
+    # master's XML-RPC, every connection's close) inside the signal, wherever the main thread
+    # was — mid-publish; once in some twenty runs the driver then never exited. The loop ends
+    # on the flag and shuts rospy down from the main thread.
+    args = start_node(rospy, "sracomp_sim_driver", options, DEFAULTS, argv, disable_signals=True)
+    stop = stop_on_signals()
     try:
         setup = driver_setup(args, rospy.loginfo)
     except SracompError as exc:
@@ -86,7 +92,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rate = rospy.Rate(float(args.rate))
     rospy.loginfo(f"sracomp driver: simulated {arm.name} ({arm.n} joints) on {args.command_topic}")
     joints.tick(rospy.get_time())
-    while not rospy.is_shutdown():
+    while not (stop[0] or rospy.is_shutdown()):
         qdot = joints.tick(rospy.get_time())
         stamp = rospy.Time.now()
         js = JointState(name=list(arm.joint_names), position=joints.q.tolist(),
@@ -104,6 +110,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     log = joints.log
     if log is not None and (failed := write_joints_log(args.joints_log, arm.joint_names, log)):
         rospy.logerr(f"sracomp driver: {failed}")
+    rospy.signal_shutdown("sracomp driver stopped")
     return 0
 
 

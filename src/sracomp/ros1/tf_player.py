@@ -32,6 +32,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     from sracomp.app.node.driver import playback
     from sracomp.app.node.options import option_parser
+    from sracomp.app.stopping import stop_on_signals
     from sracomp.errors import SracompError
     from sracomp.io.mvnx import MVN_SEGMENTS, frames_from_trajectory, read_torso
     from sracomp.motion.presets import make_trajectory
@@ -44,7 +45,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     rospy = import_rospy()
     options = option_parser("sracomp ros play", __doc__, DEFAULTS)
-    args = start_node(rospy, "sracomp_tf_player", options, DEFAULTS, argv)
+    # our own signal handling, as the node's and the driver's (sim_driver.py says why)
+    args = start_node(rospy, "sracomp_tf_player", options, DEFAULTS, argv, disable_signals=True)
+    stop = stop_on_signals()
     try:
         traj = read_torso(args.mvnx).trajectory if args.mvnx else make_trajectory(args.preset)
     except SracompError as exc:
@@ -61,7 +64,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rate = rospy.Rate(rate_hz)
     rospy.loginfo(f"sracomp play: {traj.name} ({traj.duration:.1f} s) at {rate_hz:g} Hz on /tf")
     for k in playback(len(frames), args.loop, float(args.duration), rospy.get_time,
-                      rospy.is_shutdown):  # fmt: skip
+                      lambda: stop[0] or rospy.is_shutdown()):  # fmt: skip
         fr = frames[k]
         stamp = rospy.Time.now()
         msg = TFMessage(
@@ -77,6 +80,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             rate.sleep()
         except rospy.ROSInterruptException:
             break
+    rospy.signal_shutdown("sracomp play stopped")
     return 0
 
 
