@@ -433,3 +433,21 @@ def test_a_rotation_excursion_finds_a_posture_that_keeps_the_orientation(gen3lit
             for q in (today.q, turned.q)]  # fmt: skip
     assert runs[1].rms_rot_deg < 0.25 * runs[0].rms_rot_deg
     assert runs[1].rms_pos < 1.1 * runs[0].rms_pos
+
+
+def test_an_arm_whose_base_link_sits_on_the_support_is_refused_naming_that_link(tmp_path,
+                                                                                  monkeypatch):
+    """UR5 (example-robot-data) on the right shoulder: its first moved link swings about the
+    base within 2 cm of the shoulder support at any posture; the refusal names that link and
+    the support, and does not send the user to move the mount (the support follows it)."""
+    robots = robots_dir()
+    assert robots is not None, "example-robot-data is a test extra: pip install -e '.[test]'"
+    monkeypatch.setenv("SRACOMP_CACHE", str(tmp_path))
+    path, base, ee = EXAMPLE_ROBOT_DATA_ARMS["ur5"]
+    arm = ArmModel.load(str(robots / path), base, ee)
+    mount = Mount.preset("right")
+    with pytest.raises(RobotModelError) as err:
+        working_posture(arm, mount, clearance=0.08)
+    text = str(err.value)
+    assert "shoulder_pan_joint→shoulder_lift_joint is" in text and "shoulder support" in text
+    assert "move the mount" not in text and "--clearance" in text

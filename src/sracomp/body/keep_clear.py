@@ -73,6 +73,13 @@ class KeepClear:
         """The smallest surface distance (m) of the moved links from the body at ``q``."""
         return float(np.min(self.distances(q)))
 
+    def nearest(self, q: FloatArray) -> tuple[float, str, str]:
+        """:meth:`smallest` with that link's and body capsule's names."""
+        d = self.distances(q)
+        i = int(np.argmin(d))
+        link, cap = divmod(i, len(self.body))
+        return float(d[i]), self.links[link].name, self.body[cap].name
+
 
 def mount_clearance(arm: ArmModel, mount: Mount, q: FloatArray,
                     height: float = REFERENCE_HEIGHT) -> tuple[float, str, str]:  # fmt: skip

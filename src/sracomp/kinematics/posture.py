@@ -201,11 +201,14 @@ def _sigma_min(mat: FloatArray) -> tuple[float, FloatArray, FloatArray]:
 
 class Constraint(Protocol):
     """The wearer's clearance the posture keeps (:class:`sracomp.body.keep_clear.KeepClear`:
-    it lives above this layer): ``clearance`` (m) asked, ``smallest(q)`` (m) what q keeps."""
+    it lives above this layer): ``clearance`` (m) asked, ``smallest(q)`` (m) what q keeps,
+    ``nearest(q)`` that distance with the link's and the body capsule's names."""
 
     clearance: float
 
     def smallest(self, q: FloatArray) -> float: ...
+
+    def nearest(self, q: FloatArray) -> tuple[float, str, str]: ...
 
 
 class _Problem:
@@ -524,25 +527,45 @@ def clear_posture(
     least = LEAST_CLEARANCE * asked
     rng = np.random.default_rng(seed)
     found: list[PostureReport] = []
+    closest: tuple[float, FloatArray | None] = (-math.inf, None)  # the best of the rest
     for target in targets:
         prob = _Problem(arm, mount, target, LEAST_MARGIN)
         for _ in range(CLEAR_STARTS):
             q = prob.reached(rng.uniform(prob.lo, prob.hi))
-            if q is not None and keep.smallest(q) >= least:
+            if q is None:
+                continue
+            kept = keep.smallest(q)
+            if kept >= least:
                 rep = posture_report(arm, mount, q, target, excursion, rotation, keep)
                 used = max(m for m in _margins(margin) if rep.limit_margin >= m)
                 found.append(replace(rep, margin_used=used))
+            elif kept > closest[0]:
+                closest = (kept, q)
     best_w = max((r.worst_clearance for r in found), default=-math.inf)
     if best_w < least:
-        raise RobotModelError(
-            f"no posture of {arm.name} keeps the links its joints move even {least:g} m from "
-            f"the wearer's head, neck, trunk and shoulder support ({asked:g} m asked): lower "
-            "--clearance (0: none), give --target or move the mount"
-        )
+        raise _no_clear_posture(arm, keep, least, asked, closest[1])
     floor = min(asked, best_w) - CLEAR_TOLERANCE
     best = max((r for r in found if r.worst_clearance >= floor),
                key=lambda r: (r.margin_used, _score(r)))  # fmt: skip
     return replace(best, note=_clear_note(arm, best, first, default, asked, margin, found))
+
+
+def _no_clear_posture(arm: ArmModel, keep: Constraint, least: float, asked: float,
+                      q: FloatArray | None) -> RobotModelError:  # fmt: skip
+    """:func:`clear_posture`'s refusal, naming the pair that binds at the best posture reached
+    (``q``; None: none reached) — a link near the shoulder support at every posture is the
+    arm's own base on it, which moving the mount does not change (the support ends at the
+    arm's base wherever it is)."""
+    text = (f"no posture of {arm.name} keeps the links its joints move even {least:g} m from "
+            f"the wearer's head, neck, trunk and shoulder support ({asked:g} m asked)")  # fmt: skip
+    fix = "lower --clearance (0: none), give --target or move the mount"
+    if q is not None:
+        d, link, capsule = keep.nearest(q)
+        text += f": at best {link} is {1000.0 * d:.0f} mm from the {capsule}"
+        if capsule == "shoulder support":
+            fix = ("the support ends at the arm's base, so no mount moves that link off it: "
+                   "lower --clearance (0: none)")
+    return RobotModelError(f"{text}; {fix}")
 
 
 def _clear_note(arm: ArmModel, best: PostureReport, first: FloatArray, default: bool,
