@@ -89,7 +89,10 @@ lint: $(VENV)/.installed-test
 
 # The ROS 1 and ROS 2 venvs and the kernels' compilation are independent: built side by side
 # (2 min of a fresh clone's set-up one after the other here). The ROS suites are not: side by
-# side (95-110 s against 145 s) the ROS 1 simulated driver once did not stop on SIGINT in 30 s.
+# side (95-110 s against 145 s) the ROS 1 simulated driver once did not stop on SIGINT in 30 s,
+# and, tried again once the driver handled its own signals (2026-12-25: 117 s against 156 s),
+# ROS 2's held-EE test failed in one of four rounds, its node 50 ms without samples while the
+# ROS 1 suite started its processes.
 test: lint sysdeps
 	$(MAKE) --no-print-directory -j3 $(ROSVENV)/.installed $(ROS2VENV)/.installed warm
 	$(BIN)/python -m pytest -m "not ros and not ros2" -n auto
