@@ -49,8 +49,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     options = option_parser("sracomp ros driver", __doc__, DEFAULTS)
     # our own signal handling, as the node's: rospy's handler runs its whole shutdown (the
     # master's XML-RPC, every connection's close) inside the signal, wherever the main thread
-    # was — mid-publish; once in some twenty runs the driver then never exited. The loop ends
-    # on the flag and shuts rospy down from the main thread.
+    # was — mid-publish, say. With it, once in some twenty runs the driver did not exit within
+    # 30 s of SIGINT (never reproduced at will). The loop ends on the flag and shuts rospy
+    # down from the main thread.
     args = start_node(rospy, "sracomp_sim_driver", options, DEFAULTS, argv, disable_signals=True)
     stop = stop_on_signals()
     try:
