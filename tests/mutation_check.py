@@ -13,9 +13,13 @@ Mutations:
 * ``velocity row``: the fused velocity corrects the acceleration instead of the rate;
 * ``J_l inverse``: the −½ φ× term of J_l(φ)⁻¹ changes sign;
 * ``noise estimate``: the third differences' 20 σ² becomes σ² × 20/3 (a wrong variance factor);
+* ``channel trapezoid``: the velocity channel's trapezoid is added to the increment it is
+  judged against, not taken off;
+* ``channel increment order``: the rotation increment the angular channel is judged against
+  is q_prev ⊗ q⁻¹ instead of q ⊗ q_prev⁻¹;
 * ``watchdog``: a gap past the timeout keeps the last command instead of the controlled stop;
 * ``arrival order``: jittered arrivals may equal their predecessor;
-* ``limit horizon``: the position bounds hold for one period only (these six against
+* ``limit horizon``: the position bounds hold for one period only (these eight against
   ``tests/test_suit_sensing.py``);
 * ``saturation gain``: the bounded solver keeps K_P where the motion is out of reach;
 * ``saturation check``: it softens K_P where the motion is *within* reach (these two against
@@ -116,6 +120,20 @@ MUTATIONS: dict[str, tuple[str, list[tuple[str, str, str]]]] = {
         SUIT,
         [
             (f"{COMP}/estimation.py", "(e_pos / 60.0 - st.var_pos)", "(e_pos / 20.0 - st.var_pos)"),
+        ],
+    ),
+    "channel trapezoid": (
+        SUIT,
+        [
+            (f"{COMP}/estimation.py", "e = d - 0.5 * (v[i] + st.ch_raw[i]) * dt",
+             "e = d + 0.5 * (v[i] + st.ch_raw[i]) * dt"),
+        ],
+    ),
+    "channel increment order": (
+        SUIT,
+        [
+            (f"{COMP}/estimation.py", "qmul_conj(qh, st.q_raw, wk.tmp4)",
+             "qmul_conj(st.q_raw, qh, wk.tmp4)"),
         ],
     ),
     "watchdog": (
