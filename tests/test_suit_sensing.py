@@ -6,12 +6,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from sracomp.compensation.estimation import (
+    ADAPT_WARMUP,
     KalmanTuning,
     TorsoState,
     channel_noise,
@@ -322,3 +324,31 @@ def test_a_consistent_channel_keeps_its_configured_trust_on_noisy_poses(seed):
     seen = _channel_noise_over(samples)
     tuning = KalmanTuning()
     assert np.all(seen[:, 0] == tuning.meas_vel) and np.all(seen[:, 1] == tuning.meas_angvel)
+
+
+V4_TAKE = (Path(__file__).resolve().parents[2] / "shared" / "fixtures" / "real"
+           / "upper_body_mvn2019.mvnx")  # fmt: skip
+
+
+@pytest.mark.skipif(not V4_TAKE.exists(),
+                    reason="../shared/fixtures/real is not beside the checkout")  # fmt: skip
+def test_a_real_takes_angular_velocity_is_judged_against_its_own_orientations():
+    """The real MVN 2019 take: its angularVelocity does not integrate to its orientations. The
+    estimator's channel noise after the take is what SciPy's rotations say of the same
+    samples — the rotation increments less the channel's trapezoid, 2 × their per-axis mean
+    square over dt², from the increment the estimator first judges (its pose-noise estimate
+    warms up over ADAPT_WARMUP samples first) — within 15 %, far above the gyroscope's
+    0.002 rad/s configured (measured: 0.0414 against 0.0419 rad/s)."""
+    from sracomp.io.mvnx import read_torso
+
+    traj = read_torso(V4_TAKE).trajectory
+    samples = [TorsoSample(float(t), p, q, v, w)
+               for t, p, q, v, w in zip(traj.t, traj.p, traj.q, traj.v, traj.w, strict=True)]
+    seen = _channel_noise_over(samples)
+    rot = Rotation.from_quat(traj.q[:, [1, 2, 3, 0]])
+    dt = np.diff(traj.t)
+    e = (rot[1:] * rot[:-1].inv()).as_rotvec() - 0.5 * (traj.w[1:] + traj.w[:-1]) * dt[:, None]
+    judged = e[ADAPT_WARMUP - 1:]
+    independent = math.sqrt(2.0 * np.mean(judged**2) / np.mean(dt) ** 2)
+    assert independent > 10 * KalmanTuning().meas_angvel
+    assert seen[-1, 1] == pytest.approx(independent, rel=0.15)
