@@ -74,8 +74,9 @@ class MethodSpec:
 
 
 # Our methods: torso rotation compensated, the IMM estimator (static / constant acceleration)
-# fusing the suit's velocity channel where the samples carry it, estimating the sensor's
-# noise online (the configured 1 mm / 0.2° until it has seen ten samples) and fading its
+# fusing the suit's velocity channel where the samples carry it (trusted as far as it agrees
+# with the poses), estimating the sensor's noise online (the configured 1 mm / 0.2° until it
+# has seen ten samples) and fading its
 # prediction where the innovations outgrow it (strong tracking: clean real data passes
 # unfiltered), and a stiffer position feedback (K_P = 10 /s) than the paper-method default,
 # softened to 2 /s at the steps where the torso moves faster than the joints' speed and

@@ -140,7 +140,8 @@ class ControllerConfig:
         low=0.0, above=True, kernel="r_angvel",
     )  # fmt: skip
     kf_adaptive: bool = option(
-        False, "", "Kalman/IMM: estimate the position/orientation noise online (kf_meas_* first)",
+        False, "", "Kalman/IMM: estimate the position/orientation noise online (kf_meas_* "
+        "first), and the velocity channel's from its disagreement with the poses",
         kernel="adaptive",
     )  # fmt: skip
     posture_gain: float = option(1.0, "1/s", "HQP: gain of the posture level, >= 0", low=0.0)
