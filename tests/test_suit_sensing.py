@@ -16,7 +16,6 @@ from sracomp.compensation.estimation import (
     ADAPT_WARMUP,
     KalmanTuning,
     TorsoState,
-    channel_noise,
     make_estimator,
 )
 from sracomp.compensation.methods import get_method
@@ -302,7 +301,7 @@ def _channel_noise_over(samples):
     seen = []
     for s in samples[1:]:
         est.update(s)
-        seen.append(channel_noise(est._params[0], est.state[0]))
+        seen.append(est.channel_noise)
     return np.array(seen)
 
 

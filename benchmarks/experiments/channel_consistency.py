@@ -22,7 +22,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from benchmarks import common
-from sracomp.compensation.estimation import KalmanTuning, channel_noise, make_estimator
+from sracomp.compensation.estimation import KalmanTuning, make_estimator
 from sracomp.io.mvnx import read_torso
 from sracomp.motion.trajectory import TorsoSample, TorsoTrajectory
 
@@ -51,8 +51,7 @@ def estimated(traj: TorsoTrajectory) -> tuple[float, float]:
     est.reset(samples[0])
     for s in samples[1:]:
         est.update(s)
-    r_v, r_w = channel_noise(est._params[0], est.state[0])
-    return float(r_v), float(r_w)
+    return est.channel_noise
 
 
 def figure(path: str, traj: TorsoTrajectory) -> None:

@@ -706,6 +706,14 @@ class Estimator:
         """IMM: probability of the static mode per position axis (a diagnostic)."""
         return self.state[0].mu[0, 0].copy()
 
+    @property
+    def channel_noise(self) -> tuple[float, float]:
+        """Kalman/IMM: the (linear m/s, angular rad/s) velocity-channel noise the filters fuse
+        with now (:func:`channel_noise`: the configured, or its measured disagreement with
+        the poses)."""
+        r_vel, r_angvel = channel_noise(self._params[0], self.state[0])
+        return float(r_vel), float(r_angvel)
+
 
 def make_estimator(name: str, tuning: KalmanTuning | None = None) -> Estimator:
     """The estimator called ``name`` (see :data:`ESTIMATORS`)."""
