@@ -100,7 +100,6 @@ def capsules_in_torso(local: FloatArray, r_head: FloatArray | None = None,
     return out
 
 
-
 _NO_Q = np.array([1.0, 0.0, 0.0, 0.0])
 _EYE = np.eye(3)
 

@@ -115,7 +115,6 @@ class BodyGate:
                     r_head is not None, float(arrival))  # fmt: skip
 
 
-
 @njit
 def _turn(r_a, r_b):
     """The angle (rad) of R_aᵀ R_b, π when either is not finite (beyond every reach)."""

@@ -26,7 +26,7 @@ from sracomp.compensation.keep_clear import (
 )
 from sracomp.kinematics.arm import ArmModel
 from sracomp.kinematics.mount import Mount
-from sracomp.spatial import FloatArray
+from sracomp.spatial import FloatArray, as_f8
 
 #: Rows evaluated at once (bounds the pair table's memory: rows × links × capsules × 16 B).
 CHUNK = 1024
@@ -49,7 +49,7 @@ def run_clearance(arm: ArmModel, mount: Mount, t: FloatArray, q: FloatArray,
     set_guard(gd[0], arm, mount, keep)
     view = state.kernel_view(gd)[0]
     slots = BodySlots(state.kernel_view(gd), keep)
-    q = np.ascontiguousarray(q, dtype=np.float64)
+    q = as_f8(q)
     named = [*body, *(Capsule(n, part, np.zeros(3), np.zeros(3), 0.0)
                       for n, part, _ in MEASURED_PARTS)]  # fmt: skip
     rows, n_links, n_body = len(q), len(links), len(named)

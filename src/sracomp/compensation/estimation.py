@@ -414,11 +414,7 @@ def estimator_reset(code, tu, st, t, p, qh, v, has_v, w, has_w):
     st.vi[:] = -1.0  # no innovation yet
     st.var_pos = tu.r_pos * tu.r_pos
     st.var_rot = tu.r_rot * tu.r_rot
-    for i in range(3):
-        st.ch_raw[i] = v[i] if has_v else 0.0
-        st.ch_raw[3 + i] = w[i] if has_w else 0.0
-    st.ch_has[0] = 1 if has_v else 0
-    st.ch_has[1] = 1 if has_w else 0
+    _keep_channel(st, v, has_v, w, has_w)
     st.n_ch[:] = 0.0
     st.var_ch[:] = 0.0
     st.kx[:] = 0.0
@@ -481,6 +477,13 @@ def track_noise(st, p, qh, dt, v, has_v, w, has_w, wk):
         st.var_rot += alpha * (e_rot / 60.0 - st.var_rot)
     _track_channel(st, 0, c_pos, has_v, st.var_pos, dt)
     _track_channel(st, 1, c_rot, has_w, st.var_rot, dt)
+    _keep_channel(st, v, has_v, w, has_w)
+
+
+@njit
+def _keep_channel(st, v, has_v, w, has_w):
+    """The sample's velocity channel (``v`` m/s, ``w`` rad/s; zero where it carries none) as
+    the one the next increment is judged against (:func:`_track_channel`)."""
     for i in range(3):
         st.ch_raw[i] = v[i] if has_v else 0.0
         st.ch_raw[3 + i] = w[i] if has_w else 0.0

@@ -24,7 +24,7 @@ from sracomp.compensation.codes import PINV_CODES
 from sracomp.compensation.linalg import pinv_gain, svd_rows, svf_gain
 from sracomp.compensation.options import ControllerConfig, check_svf_shape
 from sracomp.config import check_value, field_default
-from sracomp.spatial import FloatArray
+from sracomp.spatial import FloatArray, as_f8
 
 
 def svf(sigma: FloatArray | float, sigma0: float, nu: float) -> FloatArray:
@@ -42,7 +42,7 @@ def pseudo_inverse_matrix(
 ) -> FloatArray:
     """``J†`` (n×m) of the m×n ``jac`` (m ≤ n) by ``method`` (svf, dls, mp), from the step's
     own SVD and gain kernels: ``Σ g(σ_i) v_i u_iᵀ``."""
-    a = np.ascontiguousarray(jac, dtype=np.float64)
+    a = as_f8(jac)
     m, n = a.shape
     if m > n:
         raise ValueError("the pseudo-inverses here take a wide or square matrix (m <= n)")
