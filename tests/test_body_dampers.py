@@ -17,6 +17,8 @@ from sracomp.compensation import state
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.compensation.keep_clear import (
     MAX_BODY,
+    MAX_ROWS,
+    _closest_pairs,
     chain_points,
     pair_clearances,
     set_guard,
@@ -150,19 +152,20 @@ def test_more_body_than_the_record_holds_is_refused(setup):
         _filled_guard(setup.arm, setup.mount, body)
 
 
-def pushed(setup, u, body, *, keep_clear=True, seconds=4.0, **options):
-    """Joints integrated under a Constant(u) solver behind the clearance filter, from q0;
-    returns (commands, statuses, q rows, the controller)."""
+def pushed(setup, u, body, *, keep_clear=True, seconds=4.0, sample=still, **options):
+    """Joints integrated under a Constant(u) solver behind the clearance filter, from q0, on
+    the suit's samples ``sample(t)`` (a still torso); returns (commands, statuses, q rows, the
+    controller)."""
     config = ControllerConfig(solver="hqp", dt=DT, keep_clear=keep_clear, **options)
     keep = KeepClear(setup.arm, setup.mount, 0.05, body,
                      [k for k in arm_links(setup.arm) if not k.mount_placed])  # fmt: skip
     c = CompensationController(setup.arm, setup.mount, config, body=keep)
     c.solver = Constant(u)
     q = setup.q0.copy()
-    c.reset(still(0.0), q)
+    c.reset(sample(0.0), q)
     cmds, statuses, qs = [], [], [q.copy()]
     for k in range(1, int(seconds / DT)):
-        out = c.step(still(k * DT), q).copy()
+        out = c.step(sample(k * DT), q).copy()
         cmds.append(out)
         statuses.append(c.status)
         q = q + out * DT
@@ -188,6 +191,31 @@ def _distances(setup, body, qs):
     dist = np.empty((len(qs), len(links), len(body)))
     pair_clearances(gd, np.ascontiguousarray(qs), dist)
     return dist.min(axis=(1, 2))
+
+
+def test_the_heads_sweep_takes_one_damper_row_a_link_and_leaves_room_for_other_parts(setup):
+    """Twelve head spheres (one head in its possible poses, as the standard sweep) 6 cm from
+    the EE's link, and a probe 9 cm from it: the twelve head pairs are nearer than the probe's,
+    yet the guard's rows — at most MAX_ROWS — hold one head row per link and the probe's pair.
+    Eight rows of one sweep left a part beside it unguarded: on the real walker the EE link
+    came to 15 mm of the shoulder support while its rows were the head's."""
+    arm, mount, q = setup.arm, setup.mount, setup.q0
+    ee_h = mount.p_hb + mount.r_hb @ arm.fk(q)[0]
+    off = np.array([0.0, 0.0, 1.0])
+    heads = [Capsule(f"head {i}", "head", c, c, 0.03)
+             for i in range(12)
+             for c in [ee_h + (0.04 + 0.03 + 0.06) * off + 1e-4 * i]]  # fmt: skip
+    probe_c = ee_h - (0.04 + 0.03 + 0.09) * off
+    body = [*heads, Capsule("probe", "probe", probe_c, probe_c, 0.03)]
+    gd, rec, _ = _filled_guard(arm, mount, body)
+    pr = state.kernel_view(state.params_of(ControllerConfig(dt=DT, keep_clear=True)))[0]
+    chain_points(gd, q)
+    n = _closest_pairs(pr, gd)
+    rows = list(zip(rec.row_link[:n], rec.row_body[:n], strict=True))
+    head_rows = [(lk, k) for lk, k in rows if k < len(heads)]
+    assert len(head_rows) == len({lk for lk, _ in head_rows})  # one head row a link
+    assert len(body) - 1 in {k for _, k in rows}  # the probe is guarded
+    assert n <= MAX_ROWS and list(rec.row_d[:n]) == sorted(rec.row_d[:n])
 
 
 def test_a_link_driven_at_a_body_part_stops_short_of_it_within_the_limits(setup):
@@ -285,6 +313,22 @@ def _head_distance(setup, links, centre, q):
     dist = np.empty((1, len(links), 1))
     pair_clearances(gd, q[None, :], dist)
     return float(dist.min())
+
+
+
+def test_a_measured_head_joins_the_heads_sweep_in_the_guard(setup):
+    """The suit measures the head on the far side of the torso; the standard head (part
+    "head", as its sweep) stands 12 cm ahead of the EE, which is driven at it for 4 s: the
+    measured head is where the head is, the sweep where it can be next, so the arm still
+    stops short of the sweep (≥ d_s − 1 cm). Replacing the sweep by the measured head let
+    the arm chase into the head's reach on the real walker (34 mm from her head)."""
+    body = [Capsule("head sweep", "head", cap.a, cap.b, cap.radius)
+            for cap in probe_ahead(setup, U, 0.12)]  # fmt: skip
+    c1 = np.array([-0.05, 0.10, 1.3 + 0.33])  # Σ_I: the torso at (0, 0, 1.3), unturned
+    _, _, qs, c = pushed(setup, U, body, sample=lambda t: measured_sample(t, c1))
+    gd = c._guard[0]
+    assert gd.b_on[len(body)] == 1 and gd.b_on[0] == 1  # the measured head, the sweep kept
+    assert _distances(setup, body, qs).min() >= c.config.body_safety_distance - 0.01
 
 
 def test_a_measured_head_moving_into_the_arm_is_kept_out_by_its_own_velocity(setup):
@@ -454,9 +498,11 @@ def test_an_arm_chasing_out_of_reach_at_its_limits_keeps_clear_of_the_real_walke
     """../shared/fixtures/real/walk.bvh: the walker leaves the arm's reach (86 % of the take),
     so the arm chases the EE at its speed limits past the measured head and arms. Where the
     dampers cannot be met within the step's bounds it must brake as hard as they allow: every
-    link the joints move stays ≥ 2 cm from every body part (d_s 5 cm; the walker's head
-    closing in on a braked link takes the rest). Asking each row for 10 % less than its best
-    ḋ let an arm closing in brake at a tenth of its acceleration: −92 mm in the head."""
+    link the joints move stays ≥ 5 cm from the head and ≥ d_s − 1 cm from every other part.
+    Asking each row for 10 % less than its best ḋ let an arm closing in brake at a tenth of
+    its acceleration (−92 mm in the head); guarding the measured head alone let the arm chase
+    into the head's reach beside it, where a nod closed in faster than the link could retreat
+    (34 mm): the guard keeps the head's sweep too."""
     from sracomp.app.options import RobotOptions
     from sracomp.app.setup import build_setup
     from sracomp.evaluation.experiments import run_take
@@ -468,8 +514,9 @@ def test_an_arm_chasing_out_of_reach_at_its_limits_keeps_clear_of_the_real_walke
     assert rec.reach is not None and rec.reach.fraction_out > 0.5  # it does chase
     moved = [c for c in rec.clearance if not c.mount_placed]
     assert {c.part for c in moved} >= {"head", "arms"}  # the take's own head and arms
+    assert min(c.distance for c in moved if c.part == "head") >= 0.05, moved
     worst = min(moved, key=lambda c: c.distance)
-    assert worst.distance >= 0.02, worst
+    assert worst.distance >= setup.controller.body_safety_distance - 0.01, worst
     res = rec.result
     assert np.all(np.abs(res.qdot) <= res.limits.velocity + 1e-9)
     assert np.all((res.q >= res.limits.lower - 1e-9) & (res.q <= res.limits.upper + 1e-9))

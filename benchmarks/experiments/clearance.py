@@ -11,11 +11,13 @@ as today (no body), the posture searched with ``--clearance`` but the controller
 the body, and ``--clearance`` as the option now does it — that posture *and* the controller's
 velocity dampers (``keep_clear``, ``compensation/keep_clear.py``). Each method runs on the
 presets under the conditions over the seeds, and on the real takes of ``../shared/fixtures/
-real`` that carry the torso (the dancer, the MVN v4 take), whose measured head, neck and arms
-replace the standard body's there (in the index and in the controller). Each run's own
-clearance index (``RunRecord.clearance``; the smallest per body part over the seeds, mm). Prints a
-Markdown table per arm and method: EE position RMS (mean ± 95 % interval over the seeds) and
-the clearances, and for the dampers the share of the evaluated time they shaped the command.
+real`` (the dancer, the MVN v4 take, and the walker of ``walk.bvh``, who leaves every arm's
+reach: the arm chases past her head at its limits), whose measured head, neck and arms replace
+the standard body's there in the index, and join it in the controller (the head's sweep
+kept). Each run's own clearance index (``RunRecord.clearance``; the smallest per body part
+over the seeds, mm). Prints a Markdown table per arm and method: EE position RMS (mean ± 95 %
+interval over the seeds) and the clearances, and for the dampers the share of the evaluated
+time they shaped the command.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory
 from sracomp.sim.conditions import get_conditions
 
-REAL = ("dancer_xsens_positions.csv", "upper_body_mvn2019.mvnx")
+REAL = ("dancer_xsens_positions.csv", "upper_body_mvn2019.mvnx", "walk.bvh")
 
 
 def moved(rec: RunRecord) -> dict[str, float]:

@@ -5,10 +5,11 @@ Usage: python -m benchmarks.experiments.wearer_contacts [--clearance 0.08] [--me
 
 Issue 37: the Gen3 lite on the right shoulder in MuJoCo with contacts on (the default), its
 links against the standard 1.75 m wearer with the head at rest (``sim/mujoco_model.py``), on
-the presets and the real takes of ``../shared/fixtures/real`` that carry the torso. Per run:
-the physics steps with a contact, the seconds, the peak normal force and the first pair, and
-the EE RMS — at the default working posture, and with ``--clearance`` (its posture and the
-controller's ``keep_clear``). Seed 0 (the contact counts are the posture's, not the noise's).
+the presets and the real takes of ``../shared/fixtures/real`` (the walker of ``walk.bvh`` leaves
+the reach: the arm chases past her head). Per run: the physics steps with a contact, the
+seconds, the peak normal force and the first pair, and the EE RMS — at the default working
+posture, and with ``--clearance`` (its posture and the controller's ``keep_clear``). Seed 0
+(the contact counts are the posture's, not the noise's).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from sracomp.kinematics.mount import Mount
 from sracomp.motion.presets import make_trajectory
 from sracomp.sim.conditions import get_conditions
 
-REAL = ("dancer_xsens_positions.csv", "upper_body_mvn2019.mvnx")
+REAL = ("dancer_xsens_positions.csv", "upper_body_mvn2019.mvnx", "walk.bvh")
 
 
 def cells(rec: RunRecord) -> str:

@@ -120,15 +120,17 @@ def run_and_write(
         console.print(f"clearance of the links the joints move from {source}: " + ", ".join(
                           f"{c.part} {1000 * c.distance:.0f} mm" for c in moved[:4])
                       + " (clearance in metrics.json; docs/body.md)", highlight=False)  # fmt: skip
+    damper = rec.damper
     touched = rec.result.meta.get("contacts") or {}
     if touched.get("steps"):
+        why = ("the working posture comes too close to the wearer; try --clearance"
+               if damper is None else "the controller was keeping clear: a body part came "
+               "faster than the arm could get out of its way, or the physics left the "
+               "commanded path")  # fmt: skip
         console.print(f"warning: in MuJoCo the arm touched the wearer for "
                       f"{touched['seconds']:.2f} s (first at {touched['first_at_s']:.2f} s, "
                       f"{touched['first_pair']}; peak {touched['peak_normal_force_n']:.0f} N): "
-                      "the working posture comes too "
-                      "close to the wearer; try --clearance (docs/body.md)",
-                      highlight=False)  # fmt: skip
-    damper = rec.damper
+                      f"{why} (docs/body.md)", highlight=False)  # fmt: skip
     if damper is not None and damper.held_s > 0.0:
         console.print(f"the wearer's clearance shaped the command for {damper.held_s:.2f} s "
                       f"(EE RMS {1000 * damper.rms_pos_held:.2f} mm then, "

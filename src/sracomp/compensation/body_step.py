@@ -66,7 +66,7 @@ def set_body_state(bs: np.ndarray, arm: ArmModel, mount: Mount, body: KeepClear,
     r["root_a"][:], r["root_c"][:] = root_affine(arm, mount)
     r["first"] = len(body.body)
     r["replaces"][:] = 0
-    r["replaces"][: len(body.body)] = replaces_table(body)
+    r["replaces"][: len(body.body)] = replaces_table(body, keep_sweep=True)
 
 
 @njit

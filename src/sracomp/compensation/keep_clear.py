@@ -51,6 +51,7 @@ import numpy as np
 
 from sracomp.body.keep_clear import KeepClear
 from sracomp.body.measured import MEASURED_PARTS, replaced_parts
+from sracomp.body.model import Capsule
 from sracomp.compensation.codes import STATUS_BITS
 from sracomp.compensation.qp import QP_OPTIMAL, TOL, dual_qp
 from sracomp.errors import ConfigError
@@ -117,12 +118,24 @@ def set_guard(gd: np.ndarray, arm: ArmModel, mount: Mount, body: KeepClear) -> N
         gd.b_r[i] = cap.radius
     gd.b_on[:slots] = 0
     gd.b_on[: len(body.body)] = 1
+    gd.b_group[:slots] = body_groups(body.body, slots)
     gd.b_va[:], gd.b_vb[:] = 0.0, 0.0
     for i, link in enumerate(body.links):
         gd.l_start[i], gd.l_end[i] = link.start, link.end
         gd.l_trim[i] = body.radius if link.from_mount else 0.0
     gd.n_body, gd.n_links, gd.l_r = slots, len(body.links), body.radius
     gd.n_static = len(body.body)
+
+
+def body_groups(body: list[Capsule], slots: int) -> np.ndarray:
+    """Each body slot's damper group (:func:`_closest_pairs` keeps one row per link and group):
+    the standard head's sweep spheres (:func:`~sracomp.body.model.head_sweep`) one group — they
+    are one head in its possible poses, and eight rows of them would crowd out every other
+    part near that link; every other capsule and measured slot its own."""
+    groups = np.arange(slots, dtype=np.int64)
+    sweep = [i for i, cap in enumerate(body) if cap.part == "head"]
+    groups[sweep] = sweep[0] if sweep else 0
+    return groups
 
 
 def root_points(arm: ArmModel, mount: Mount, p_h: np.ndarray) -> np.ndarray:
@@ -149,14 +162,21 @@ def root_affine(arm: ArmModel, mount: Mount) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray((pts[1:] - pts[0]).T), np.ascontiguousarray(pts[0])
 
 
-def replaces_table(body: KeepClear) -> np.ndarray:
+def replaces_table(body: KeepClear, keep_sweep: bool = False) -> np.ndarray:
     """``table[j, i]``: measured slot i (:data:`~sracomp.body.measured.MEASURED_PARTS`) stands
     in for the standard capsule j of ``body`` ((n_static, 8), int 0/1): the one rule,
-    :func:`~sracomp.body.measured.replaced_parts`, asked for each slot alone."""
+    :func:`~sracomp.body.measured.replaced_parts`, asked for each slot alone. ``keep_sweep``
+    (the controller's guard): the measured head joins the head's sweep instead of replacing
+    it — the sweep is where the head can be next, the measured head where it is, and the
+    working posture was chosen clear of the sweep; the clearance index, which reports the
+    wearer's own head, replaces it."""
     alone = np.eye(len(MEASURED_PARTS), dtype=bool)
-    return np.array([[cap.part in replaced_parts(alone[i]) for i in range(len(MEASURED_PARTS))]
-                     for cap in body.body], dtype=np.int64).reshape(len(body.body),
-                                                                    len(MEASURED_PARTS))
+    table = np.array([[cap.part in replaced_parts(alone[i]) for i in range(len(MEASURED_PARTS))]
+                      for cap in body.body], dtype=np.int64).reshape(len(body.body),
+                                                                     len(MEASURED_PARTS))
+    if keep_sweep:
+        table[:, [i for i, (_, part, _) in enumerate(MEASURED_PARTS) if part == "head"]] = 0
+    return table
 
 
 @njit
@@ -320,11 +340,21 @@ def _link_start(gd, lk):
 
 
 @njit
+def _row_of_group(gd, nr, lk, group):
+    """The row (of the first ``nr``) of link ``lk`` with a body capsule of ``group``, or −1."""
+    for j in range(nr):
+        if gd.row_link[j] == lk and gd.b_group[gd.row_body[j]] == group:
+            return j
+    return -1
+
+
+@njit
 def _closest_pairs(pr, gd):
     """Every moved link × body capsule: the smallest distance (``gd.d_min``, m, its link
     ``gd.link_min`` and body capsule ``gd.body_min``) and, sorted nearest first, the (at most
     MAX_ROWS) pairs closer than d_i + :data:`BRAKE_RANGE` (``gd.row_d``, ``gd.row_link``,
-    ``gd.row_body``).
+    ``gd.row_body``), one per link and body group (``gd.b_group``: the nearest of the head
+    sweep's spheres, not eight of them).
     Returns their number."""
     nr = 0
     gd.d_min = math.inf
@@ -340,6 +370,15 @@ def _closest_pairs(pr, gd):
                 gd.d_min, gd.link_min, gd.body_min = dist, lk, k
             if dist >= pr.d_i + BRAKE_RANGE or (nr == MAX_ROWS and dist >= gd.row_d[nr - 1]):
                 continue
+            same = _row_of_group(gd, nr, lk, gd.b_group[k])
+            if same >= 0:  # one row per link and group: the nearer capsule keeps it
+                if gd.row_d[same] <= dist:
+                    continue
+                for j in range(same, nr - 1):
+                    gd.row_d[j] = gd.row_d[j + 1]
+                    gd.row_link[j] = gd.row_link[j + 1]
+                    gd.row_body[j] = gd.row_body[j + 1]
+                nr -= 1
             i = min(nr, MAX_ROWS - 1)  # insertion, nearest first
             while i > 0 and gd.row_d[i - 1] > dist:
                 gd.row_d[i] = gd.row_d[i - 1]

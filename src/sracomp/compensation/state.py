@@ -220,7 +220,8 @@ def guard(n: int) -> np.ndarray:
     frame; entry n the EE's in the last joint's), the joints' ``c_axis`` (their own frames) and
     ``c_pris`` (1: prismatic), ``origin`` Σ_B's origin; the body capsules ``b_a``, ``b_b``,
     ``b_r`` (``n_body`` of them: the ``n_static`` given, then the measured parts' slots), on
-    where ``b_on``, their ends' velocities ``b_va``, ``b_vb`` (m/s), and the moved links
+    where ``b_on``, their ends' velocities ``b_va``, ``b_vb`` (m/s), their ``b_group`` (one
+    damper row per link and group: the head sweep's spheres share one), and the moved links
     ``l_start``, ``l_end`` (indices into ``pts``: 0 the base, j + 1 joint j, n + 1 the EE;
     ``n_links``) of radius ``l_r``, begun ``l_trim`` along them. The last step's: ``pts``,
     ``zw`` (joint axes), ``d_min`` with ``link_min`` and ``body_min``, the damper rows
@@ -233,7 +234,8 @@ def guard(n: int) -> np.ndarray:
          ("c_pris", I8, (n,)), ("origin", F8, z3),
          ("n_body", I8), ("b_a", F8, (MAX_BODY, 3)), ("b_b", F8, (MAX_BODY, 3)),
          ("b_r", F8, (MAX_BODY,)), ("b_on", I8, (MAX_BODY,)), ("b_va", F8, (MAX_BODY, 3)),
-         ("b_vb", F8, (MAX_BODY, 3)), ("n_static", I8), ("n_links", I8),
+         ("b_vb", F8, (MAX_BODY, 3)), ("b_group", I8, (MAX_BODY,)), ("n_static", I8),
+         ("n_links", I8),
          ("l_start", I8, (MAX_LINKS,)), ("l_end", I8, (MAX_LINKS,)), ("l_trim", F8, (MAX_LINKS,)),
          ("l_r", F8),
          ("ta", F8, z3),
