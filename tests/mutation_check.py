@@ -35,7 +35,12 @@ Mutations:
 * ``refined home frame``: the refined R_I^{H,t0} is the averaged orientation, not its
   transpose;
 * ``release hysteresis``: RJM's automatic release switches when another axis is *not* better
-  by the margin (these four against ``tests/test_frames_pinned.py``).
+  by the margin (these four against ``tests/test_frames_pinned.py``);
+* ``sweep rows``: every sphere of the head's sweep its own damper group (eight rows of one
+  head crowd out the parts beside it);
+* ``sweep replaced``: the measured head replaces the head's sweep in the guard instead of
+  joining it (these two against ``tests/test_body_dampers.py``; the walker's test needs
+  ``../shared``).
 
 The formulas live once, so each mutation is an edit or two there.
 
@@ -55,7 +60,7 @@ ROOT = Path(__file__).resolve().parents[1]
 COMP = "src/sracomp/compensation"
 PHYSICS, SUIT = "test_physics.py", "test_suit_sensing.py"
 BOUNDED, MUJOCO = "test_bounded.py", "test_mujoco.py"
-PINNED = "test_frames_pinned.py"
+PINNED, DAMPERS = "test_frames_pinned.py", "test_body_dampers.py"
 SIM = "src/sracomp/sim/mujoco_sim.py"
 MUTATIONS: dict[str, tuple[str, list[tuple[str, str, str]]]] = {
     "lever arm": (
@@ -255,6 +260,15 @@ MUTATIONS: dict[str, tuple[str, list[tuple[str, str, str]]]] = {
                 "if not chosen or sig[best] <= margin * sig[current]:",
             )
         ],
+    ),
+    "sweep rows": (
+        DAMPERS,
+        [(f"{COMP}/keep_clear.py", "    groups[sweep] = sweep[0] if sweep else 0\n", "")],
+    ),
+    "sweep replaced": (
+        DAMPERS,
+        [(f"{COMP}/body_step.py", "replaces_table(body, keep_sweep=True)",
+          "replaces_table(body)")],
     ),
 }
 
