@@ -39,8 +39,11 @@ Mutations:
 * ``sweep rows``: every sphere of the head's sweep its own damper group (eight rows of one
   head crowd out the parts beside it);
 * ``sweep replaced``: the measured head replaces the head's sweep in the guard instead of
-  joining it (these two against ``tests/test_body_dampers.py``; the walker's test needs
-  ``../shared``).
+  joining it;
+* ``outrun horizon``: a part closing in faster than the link can retreat is judged at its
+  distance, not nearer; ``outrun retreat sign``: the link's best retreat is added to the part's
+  speed instead of taken off (these four against ``tests/test_body_dampers.py``; the walker's
+  tests need ``../shared``).
 
 The formulas live once, so each mutation is an edit or two there.
 
@@ -264,6 +267,16 @@ MUTATIONS: dict[str, tuple[str, list[tuple[str, str, str]]]] = {
     "sweep rows": (
         DAMPERS,
         [(f"{COMP}/keep_clear.py", "    groups[sweep] = sweep[0] if sweep else 0\n", "")],
+    ),
+    "outrun horizon": (
+        DAMPERS,
+        [(f"{COMP}/keep_clear.py", "judged = dist - pr.outrun_t * max(outrun, 0.0)",
+          "judged = dist")],
+    ),
+    "outrun retreat sign": (
+        DAMPERS,
+        [(f"{COMP}/keep_clear.py", "outrun -= abs(gd.qc[r, j]) * lim[2, j]",
+          "outrun += abs(gd.qc[r, j]) * lim[2, j]")],
     ),
     "sweep replaced": (
         DAMPERS,

@@ -16,11 +16,15 @@ from sracomp.body.model import Capsule
 from sracomp.compensation import state
 from sracomp.compensation.controller import CompensationController, ControllerConfig
 from sracomp.compensation.keep_clear import (
+    BRAKE_SHARE,
     MAX_BODY,
     MAX_ROWS,
     _closest_pairs,
+    _damper_row,
     chain_points,
     pair_clearances,
+    put_slots,
+    root_points,
     set_guard,
 )
 from sracomp.compensation.qp import QP_INFEASIBLE, QP_OPTIMAL, dual_qp
@@ -216,6 +220,56 @@ def test_the_heads_sweep_takes_one_damper_row_a_link_and_leaves_room_for_other_p
     assert len(head_rows) == len({lk for lk, _ in head_rows})  # one head row a link
     assert len(body) - 1 in {k for _, k in rows}  # the probe is guarded
     assert n <= MAX_ROWS and list(rec.row_d[:n]) == sorted(rec.row_d[:n])
+
+
+def _row_of_moving_probe(setup, gap, speed, horizon):
+    """The guard's one damper row for a 3 cm probe ``gap`` m ahead of the EE (a measured slot)
+    closing in on it at ``speed`` m/s: (its bound qb, its gradient, the distance, the probe's
+    speed along the row's normal, the options, the limit rows)."""
+    arm, mount, q = setup.arm, setup.mount, setup.q0
+    probe = probe_ahead(setup, U, gap)[0]
+    gd, rec, _ = _filled_guard(arm, mount, [])
+    slot = np.full((8, 7), np.nan)
+    a, b = root_points(arm, mount, probe.a), root_points(arm, mount, probe.b)
+    slot[0] = [*a, *b, probe.radius]
+    chain_points(gd, q)
+    ee = rec.pts[-1]
+    toward = (ee - a) / np.linalg.norm(ee - a)  # from the probe to the EE: closing in
+    vel = np.zeros((8, 6))
+    vel[0] = [*(speed * toward), *(speed * toward)]
+    put_slots(gd, 0, np.zeros((0, 8), dtype=np.int64), slot, vel)
+    config = ControllerConfig(dt=DT, keep_clear=True, body_outrun_horizon=horizon)
+    pr = state.kernel_view(state.params_of(config))[0]
+    lim = np.vstack((arm.limits.lower, arm.limits.upper, arm.limits.velocity,
+                     np.full(arm.n, 5.0)))  # fmt: skip
+    assert _closest_pairs(pr, gd) >= 1
+    assert _damper_row(pr, gd, lim, 0, 0, arm.n)
+    v_n = float(rec.nv @ (speed * toward))  # its speed along the row's normal
+    return float(rec.qb[0]), rec.qc[0, : arm.n].copy(), float(rec.row_d[0]), v_n, config, lim
+
+
+@pytest.mark.parametrize("speed", [0.2, 3.0])
+def test_a_part_closing_in_faster_than_the_link_can_retreat_is_judged_nearer(setup, speed):
+    """The row's bound against its closed form: a part closing in at v is allowed the damper
+    and braking speed at the distance d − T max(0, v − r), r = Σ_k |∂d/∂θ_k| v_k the link's
+    best retreat, and the row is ḋ_arm ≥ v − allowed. At 0.2 m/s (slower than the EE link can
+    retreat) that is the distance itself; at 3 m/s the row asks for more than the plain
+    damper's (fails with the horizon ignored)."""
+    qb, grad, d, v_n, config, lim = _row_of_moving_probe(setup, 0.12, speed, 0.5)
+    assert v_n > 0.9 * speed  # closing in, nearly along the normal
+    retreat = float(np.sum(np.abs(grad) * lim[2]))
+    judged = d - config.body_outrun_horizon * max(v_n - retreat, 0.0)
+    d_s, d_i = config.body_safety_distance, config.body_interaction_distance
+    a_n = float(np.sum(np.abs(grad) * lim[3]))
+    damper = config.body_damper_speed * (judged - d_s) / (d_i - d_s) if judged < d_i else np.inf
+    brake = np.sqrt(2.0 * BRAKE_SHARE * a_n * (judged - d_s)) if judged > d_s else np.inf
+    allowed = min(damper, brake) if judged > d_s else damper
+    assert qb == pytest.approx(v_n - allowed, rel=1e-9)
+    plain, *_ = _row_of_moving_probe(setup, 0.12, speed, 0.0)
+    if v_n > retreat:
+        assert qb > plain + 0.1  # judged nearer: it must retreat faster
+    else:
+        assert qb == pytest.approx(plain, rel=1e-12)
 
 
 def test_a_link_driven_at_a_body_part_stops_short_of_it_within_the_limits(setup):
@@ -520,6 +574,24 @@ def test_an_arm_chasing_out_of_reach_at_its_limits_keeps_clear_of_the_real_walke
     res = rec.result
     assert np.all(np.abs(res.qdot) <= res.limits.velocity + 1e-9)
     assert np.all((res.q >= res.limits.lower - 1e-9) & (res.q <= res.limits.upper + 1e-9))
+
+
+@pytest.mark.parametrize("method", ["ours", "rjm"])
+def test_the_arm_chasing_past_the_real_walker_never_touches_her_in_mujoco(method):
+    """../shared/fixtures/real/walk.bvh in MuJoCo, the wearer's geoms following her measured
+    head, neck and arms: no contact step. Her right forearm swings in at 1.3–1.6 m/s relative
+    to the torso, faster than the wrist link can retreat; judged at the distance it would
+    still gain over body_outrun_horizon, the arm gets out of its way (ours touched her for
+    0.04 s with the horizon 0, 0.06 s at 0.1 s)."""
+    from sracomp.app.options import RobotOptions
+    from sracomp.app.setup import build_setup
+    from sracomp.evaluation.experiments import run_take
+    from sracomp.io.recordings import load_recording
+
+    setup = build_setup(RobotOptions(clearance="0.08"), say=lambda _: None, warm=False)
+    traj, _ = load_recording(str(SHARED / "fixtures" / "real" / "walk.bvh"), "T8")
+    rec = run_take(setup, method, traj, engine="mujoco")
+    assert rec.result.meta["contacts"]["steps"] == 0
 
 
 def test_a_head_closing_in_fast_is_acted_on_before_the_interaction_distance(setup):

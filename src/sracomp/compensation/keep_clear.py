@@ -436,8 +436,11 @@ def _lever(gd, r, n):
 @njit
 def _damper_row(pr, gd, lim, pair, r, n):
     """The damper of pair ``pair`` (of :func:`_closest_pairs`) as row ``r``: ``gd.qc[r] θ̇ ≥
-    gd.qb[r]`` (see the module docstring). False if its normal is undefined (the two
-    segments cross) or the joints hardly move its witness point (:data:`MIN_LEVER`)."""
+    gd.qb[r]`` (see the module docstring). A measured part closing in at v along the normal
+    faster than the link's best retreat r = Σ_k |∂d/∂θ_k| v_k (the joints' speed limits) is
+    judged at d − T (v − r), T ``body_outrun_horizon`` (ISO/TS 15066's separation term v_h T,
+    for the speed the arm cannot match). False if its normal is undefined (the two segments
+    cross) or the joints hardly move its witness point (:data:`MIN_LEVER`)."""
     k = gd.row_body[pair]
     dist = _pair_gradient(gd, gd.row_link[pair], k, r, n)
     # a moving body part (measured): ḋ = nᵀ (J_p θ̇ − v_w), v_w its witness point's velocity
@@ -451,7 +454,13 @@ def _damper_row(pr, gd, lim, pair, r, n):
     toward = 0.0
     for i in range(3):
         toward += gd.nv[i] * ((1.0 - t) * gd.b_va[k, i] + t * gd.b_vb[k, i])
-    gd.qb[r] = -_approach_allowed(pr, gd, lim, r, n, dist) + toward
+    # a part closing in faster than the link could ever retreat (its speed limits, every
+    # joint at once: an upper bound) is judged nearer by what it gains over the horizon
+    outrun = toward
+    for j in range(n):
+        outrun -= abs(gd.qc[r, j]) * lim[2, j]
+    judged = dist - pr.outrun_t * max(outrun, 0.0)
+    gd.qb[r] = -_approach_allowed(pr, gd, lim, r, n, judged) + toward
     gd.row_v[r] = toward
     return _lever(gd, r, n) >= MIN_LEVER
 

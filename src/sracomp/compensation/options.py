@@ -212,6 +212,11 @@ class ControllerConfig:
         0.3, "m/s", "keep_clear: the approach speed allowed at body_interaction_distance (ξ), > 0",
         low=0.0, above=True, kernel="xi",
     )  # fmt: skip
+    body_outrun_horizon: float = option(
+        0.5, "s", "keep_clear: a measured body part closing in faster than the link could "
+        "retreat is judged nearer by this long at the speed it gains, >= 0",
+        low=0.0, kernel="outrun_t",
+    )  # fmt: skip
     max_body_speed: float = option(
         10.0, "m/s", "keep_clear: a measured segment implying a faster move relative to T8 is "
         "rejected like a torso jump (body.plausible), > 0",
