@@ -17,8 +17,11 @@ d_s the bound is positive: the link must move away. The damper alone assumes the
 change at once; outside d_s the approach is also capped at what the arm can still brake from
 before d_s, ḋ ≥ −√(2 β a_n (d − d_s)) with a_n = Σ_k |∂d/∂θ_k| a_k (the joints' acceleration
 limits), and pairs up to :data:`BRAKE_RANGE` beyond d_i are constraints by that bound alone.
-At most :data:`MAX_ROWS` pairs, the closest, are constraints, one per link and body group (the
-head's sweep, one head in its possible poses, is one group: :func:`body_groups`).
+A measured body part moving at v_w enters as ḋ = nᵀ(J_p θ̇ − v_w); one closing in faster than
+the link's best retreat Σ_k |∂d/∂θ_k| v_k is judged nearer by ``body_outrun_horizon`` times
+the excess (:func:`_damper_row`). At most :data:`MAX_ROWS` pairs, the closest, are
+constraints, one per link and body group (the head's sweep, one head in its possible poses,
+is one group: :func:`body_groups`).
 
 The filter (:func:`keep_clear`) leaves the command alone when the command the joint bounds
 allow already meets every row — with no body part within d_i the command is exactly the
