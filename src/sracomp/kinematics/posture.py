@@ -564,7 +564,8 @@ def _no_clear_posture(arm: ArmModel, keep: Constraint, least: float, asked: floa
         text += f": at best {link} is {1000.0 * d:.0f} mm from the {capsule}"
         if capsule == "shoulder support":
             fix = ("the support ends at the arm's base, so no mount moves that link off it: "
-                   "lower --clearance (0: none)")
+                   "this arm does not fit the shoulder support as modelled (docs/body.md); "
+                   "--clearance 0 runs it without the wearer's body")
     return RobotModelError(f"{text}; {fix}")
 
 
