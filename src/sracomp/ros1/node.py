@@ -41,7 +41,6 @@ from sracomp.app.node.reports import (
     status_values,
     write_steps_log,
 )
-from sracomp.app.stopping import stop_on_signals
 from sracomp.compensation.command import JointCommand
 from sracomp.io.ros_messages import (
     DEFAULT_COMMAND_TOPIC,
@@ -97,10 +96,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
 
     rospy = import_rospy()
-    # Our own signal handling (SIGINT, SIGTERM, SIGHUP, SIGPIPE): the loop ends, sends its last
-    # zero command while the publisher is still open, and only then is ROS shut down.
-    args = start_node(rospy, "sracomp", parser(), DEFAULTS, argv, disable_signals=True)
-    stop = stop_on_signals()
+    # our own signal handling (start_node): the loop ends, sends its last zero command while
+    # the publisher is still open, and only then is ROS shut down
+    args, stop = start_node(rospy, "sracomp", parser(), DEFAULTS, argv)
     try:
         check_source(args.source, SOURCES)
         setup = build_node(args, rospy.loginfo)

@@ -14,6 +14,7 @@ from typing import Any
 
 from sracomp.app.node.controller_check import controller_namespace
 from sracomp.app.node.sources import JointStateBuffer, LinkStatesTorso, PoseTorso, TfTorso
+from sracomp.app.stopping import stop_on_signals
 from sracomp.errors import SracompError
 from sracomp.io.ros_messages import LINK_STATE_ARRAY_TYPE, LINK_STATE_TYPE, genpy_full_text
 from sracomp.spatial import FloatArray
@@ -125,15 +126,21 @@ def start_node(
     parser: argparse.ArgumentParser,
     defaults: dict[str, Any],
     argv: Sequence[str] | None,
-    **init: Any,
-) -> argparse.Namespace:
+) -> tuple[argparse.Namespace, list[bool]]:
     """Parse the options (without ROS remappings), start the node, then fill every option left
-    at its default from the node's private parameters."""
+    at its default from the node's private parameters. Returns them and the stop flag of our
+    own signal handling (:func:`~sracomp.app.stopping.stop_on_signals`), in place of rospy's:
+    rospy's handler runs its whole shutdown (the master's XML-RPC, every connection's close)
+    inside the signal, wherever the main thread was — mid-publish, say; a process of ours
+    ends its loop on the flag (the node sending its last zero command while the publisher is
+    open) and shuts rospy down from the main thread. With rospy's, the simulated driver once
+    in some twenty runs did not exit within 30 s of SIGINT (never reproduced at will)."""
     full = [sys.argv[0], *(sys.argv[1:] if argv is None else argv)]
     args = parser.parse_args(rospy.myargv(full)[1:])
-    rospy.init_node(name, argv=full, **init)
+    rospy.init_node(name, argv=full, disable_signals=True)
+    stop = stop_on_signals()
     ros_params(rospy, args, defaults)
-    return args
+    return args, stop
 
 
 def ros_params(rospy: Any, args: argparse.Namespace, defaults: dict[str, Any]) -> None:

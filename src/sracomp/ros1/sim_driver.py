@@ -38,7 +38,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     from std_msgs.msg import Float64MultiArray
 
     from sracomp.app.node.options import option_parser
-    from sracomp.app.stopping import stop_on_signals
     from sracomp.errors import SracompError
     from sracomp.ros1.rosio import import_rospy, start_node, transform_msg
     from sracomp.spatial import matrix_to_quat
@@ -47,13 +46,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     import tf2_ros
 
     options = option_parser("sracomp ros driver", __doc__, DEFAULTS)
-    # our own signal handling, as the node's: rospy's handler runs its whole shutdown (the
-    # master's XML-RPC, every connection's close) inside the signal, wherever the main thread
-    # was — mid-publish, say. With it, once in some twenty runs the driver did not exit within
-    # 30 s of SIGINT (never reproduced at will). The loop ends on the flag and shuts rospy
-    # down from the main thread.
-    args = start_node(rospy, "sracomp_sim_driver", options, DEFAULTS, argv, disable_signals=True)
-    stop = stop_on_signals()
+    args, stop = start_node(rospy, "sracomp_sim_driver", options, DEFAULTS, argv)
     try:
         setup = driver_setup(args, rospy.loginfo)
     except SracompError as exc:

@@ -32,7 +32,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     from sracomp.app.node.driver import playback
     from sracomp.app.node.options import option_parser
-    from sracomp.app.stopping import stop_on_signals
     from sracomp.errors import SracompError
     from sracomp.io.mvnx import MVN_SEGMENTS, frames_from_trajectory, read_torso
     from sracomp.motion.presets import make_trajectory
@@ -45,9 +44,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     rospy = import_rospy()
     options = option_parser("sracomp ros play", __doc__, DEFAULTS)
-    # our own signal handling, as the node's and the driver's (sim_driver.py says why)
-    args = start_node(rospy, "sracomp_tf_player", options, DEFAULTS, argv, disable_signals=True)
-    stop = stop_on_signals()
+    args, stop = start_node(rospy, "sracomp_tf_player", options, DEFAULTS, argv)
     try:
         traj = read_torso(args.mvnx).trajectory if args.mvnx else make_trajectory(args.preset)
     except SracompError as exc:
