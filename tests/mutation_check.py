@@ -266,7 +266,7 @@ MUTATIONS: dict[str, tuple[str, list[tuple[str, str, str]]]] = {
     ),
     "sweep rows": (
         DAMPERS,
-        [(f"{COMP}/keep_clear.py", "    groups[sweep] = sweep[0] if sweep else 0\n", "")],
+        [(f"{COMP}/keep_clear.py", "        groups[sweep] = sweep[0]\n", "        pass\n")],
     ),
     "outrun horizon": (
         DAMPERS,

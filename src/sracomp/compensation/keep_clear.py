@@ -138,7 +138,8 @@ def body_groups(body: list[Capsule], slots: int) -> np.ndarray:
     part near that link; every other capsule and measured slot its own."""
     groups = np.arange(slots, dtype=np.int64)
     sweep = [i for i, cap in enumerate(body) if cap.part == "head"]
-    groups[sweep] = sweep[0] if sweep else 0
+    if sweep:
+        groups[sweep] = sweep[0]
     return groups
 
 
